@@ -1,0 +1,1 @@
+"""Sub-commands of the ``probdet`` command line (see :mod:`probdet.cli`)."""

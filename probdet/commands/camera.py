@@ -1,0 +1,56 @@
+"""``probdet camera``: a camera file's derived constants and its floor resolution table."""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from probdet.io.camera_file import load_camera
+
+NAME = "camera"
+HELP = "show a camera model: derived constants, floor ring, resolution against range"
+DESCRIPTION = """Show a camera model file (FORMATS.md probdet-camera/1).
+
+Prints beta = b/c, the focus height h = c - Z, the equivalent unified-model xi and gamma,
+the floor ring the usable annulus sees, and a table of radial and tangential floor
+resolution (metres per pixel) against range: the paper's Section 4.3.2 problem, quantified.
+
+example:
+  probdet camera models/cameras/default.yaml --ranges 0.5 1 2 3 4
+"""
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("camera", help="camera file (YAML)")
+    p.add_argument("--ranges", type=float, nargs="+", metavar="M",
+                   default=[0.3, 0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 4.5],
+                   help="floor ranges [m] for the resolution table")
+    p.add_argument("--markdown", action="store_true", help="print the table as Markdown")
+
+
+def run(args: argparse.Namespace) -> int:
+    cam = load_camera(args.camera)
+    uc = cam.unified()
+    lo, hi = cam.floor_ring_m()
+    print(f"camera {args.camera}")
+    print(f"  beta = b/c = {cam.beta:.6f}   h = c - Z = {cam.h:.4f} m   f = {cam.f:.2f} px")
+    print(f"  unified model: xi = {uc.xi:.6f}   gamma = {uc.gamma:.3f} px   centre ({uc.cx}, {uc.cy})")
+    print(f"  annulus {cam.r_min_px:g}-{cam.r_max_px:g} px sees the floor from {lo:.3f} to {hi:.3f} m")
+    R = np.asarray(args.ranges, dtype=float)
+    radial, tangential = cam.metres_per_pixel(R)
+    r_px = cam.radius_px(R)
+    sep = "|" if args.markdown else " "
+    head = ["range_m", "radius_px", "radial_m_per_px", "tangential_m_per_px", "radial_err_3px_m"]
+    if args.markdown:
+        print("| " + " | ".join(head) + " |")
+        print("|" + "---|" * len(head))
+    else:
+        print("  " + "  ".join(f"{h:>19}" for h in head))
+    for Ri, ri, a, b in zip(R, r_px, radial, tangential, strict=True):
+        cells = [f"{Ri:.2f}", f"{ri:.1f}", f"{a:.4f}", f"{b:.4f}", f"{3 * a:.3f}"]
+        if args.markdown:
+            print(f"{sep} " + f" {sep} ".join(cells) + f" {sep}")
+        else:
+            print("  " + "  ".join(f"{c:>19}" for c in cells))
+    return 0

@@ -1,0 +1,295 @@
+"""Sequence directories (FORMATS.md ``probdet-sequence/1``): frames, odometry, ground truth."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import struct
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+
+from probdet.camera import HyperbolicMirror
+from probdet.errors import InputError, check_format
+from probdet.io.atomic import atomic_write_text
+from probdet.io.camera_file import camera_from_spec
+from probdet.io.tables import Column, format_float, read_csv_table, write_csv_rows
+from probdet.io.yamlio import dump_yaml, load_yaml
+
+__all__ = ["FORMAT", "FreeSpace", "Odometry", "GroundTruth", "Sequence", "read_sequence",
+           "write_sequence", "read_groundtruth", "GT_KINDS"]
+
+FORMAT = "probdet-sequence/1"
+GT_KINDS = ("person", "robot", "box", "other")
+_PNG_SIG = b"\x89PNG\r\n\x1a\n"
+
+
+@dataclass(frozen=True, slots=True)
+class FreeSpace:
+    """Floor rectangle known to be free in frame 0 (robot frame) [m]."""
+
+    x: tuple[float, float]
+    y: tuple[float, float]
+
+
+@dataclass(frozen=True, slots=True)
+class Odometry:
+    """Wheel odometry, one row per frame.
+
+    Attributes
+    ----------
+    frame : ndarray of int, shape (N,)
+    t : ndarray, shape (N,) [s], strictly increasing
+    pose : ndarray, shape (N, 3)
+        (x [m], y [m], theta [rad]) of the robot in its odometry frame.
+    """
+
+    frame: np.ndarray
+    t: np.ndarray
+    pose: np.ndarray
+
+
+@dataclass(frozen=True, slots=True)
+class GroundTruth:
+    """True object positions in the robot frame, one row per (frame, object); all arrays (M,)."""
+
+    frame: np.ndarray
+    object_id: np.ndarray
+    kind: np.ndarray
+    moving: np.ndarray  # bool
+    x: np.ndarray  # [m]
+    y: np.ndarray  # [m]
+    radius: np.ndarray  # [m]
+
+
+@dataclass(frozen=True, slots=True)
+class Sequence:
+    """A sequence directory, validated; frames are decoded on demand by :meth:`image`."""
+
+    root: Path
+    name: str
+    fps: float
+    camera: HyperbolicMirror
+    free_space: FreeSpace
+    frame_paths: tuple[Path, ...]
+    odometry: Odometry
+    groundtruth: GroundTruth | None
+    width: int
+    height: int
+
+    def __len__(self) -> int:
+        return len(self.frame_paths)
+
+    def image(self, i: int) -> np.ndarray:
+        """Frame ``i`` as (H, W, 3) uint8 BGR (OpenCV order); corrupt files raise InputError."""
+        path = self.frame_paths[i]
+        buf = np.fromfile(path, dtype=np.uint8)
+        img = cv2.imdecode(buf, cv2.IMREAD_COLOR) if buf.size else None
+        if img is None:
+            raise InputError("cannot decode the image (corrupt or truncated PNG)", source=path)
+        if img.shape[1] != self.width or img.shape[0] != self.height:
+            raise InputError(f"frame is {img.shape[1]}x{img.shape[0]}, the sequence is "
+                             f"{self.width}x{self.height}", source=path)
+        return img
+
+    def frames(self) -> Iterator[tuple[int, float, np.ndarray, np.ndarray]]:
+        """Yield ``(frame, t [s], image (H, W, 3) uint8 BGR, pose (3,) odom frame)`` in order."""
+        for i in range(len(self)):
+            yield int(self.odometry.frame[i]), float(self.odometry.t[i]), self.image(i), self.odometry.pose[i]
+
+
+def _png_size(path: Path) -> tuple[int, int]:
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(24)
+    except OSError as exc:
+        raise InputError(f"cannot read: {exc}", source=path) from None
+    if len(head) < 24 or head[:8] != _PNG_SIG or head[12:16] != b"IHDR":
+        raise InputError("not a PNG image (bad or truncated header)", source=path)
+    w, h = struct.unpack(">II", head[16:24])
+    return int(w), int(h)
+
+
+def _free_space(spec: Any, source: Path) -> FreeSpace:
+    def pair(key: str) -> tuple[float, float]:
+        v = spec.get(key) if isinstance(spec, dict) else None
+        if (not isinstance(v, list | tuple) or len(v) != 2
+                or not all(isinstance(e, int | float) and not isinstance(e, bool) for e in v)
+                or not np.all(np.isfinite(v)) or not v[0] < v[1]):
+            raise InputError(f"must be [low, high] in metres with low < high, got {v!r}",
+                             source=source, where=f"field 'free_space.{key}'")
+        return float(v[0]), float(v[1])
+
+    if not isinstance(spec, dict):
+        raise InputError("must be a mapping {x: [lo, hi], y: [lo, hi]}", source=source,
+                         where="field 'free_space'")
+    return FreeSpace(x=pair("x"), y=pair("y"))
+
+
+def read_odometry(path: Path) -> Odometry:
+    """Read and check ``odometry.csv``: finite values, frames 0..N-1, time strictly increasing."""
+    cols = read_csv_table(path, [Column("frame", "int"), Column("t"), Column("x"), Column("y"),
+                                 Column("theta")])
+    frame = cols["frame"]
+    expected = np.arange(len(frame))
+    if not np.array_equal(frame, expected):
+        i = int(np.flatnonzero(frame != expected)[0])
+        raise InputError(f"frame numbers must run 0, 1, 2, ... one row per frame; expected {i}, "
+                         f"got {int(frame[i])}", source=path, where=f"row {i + 2}, column 'frame'")
+    t = cols["t"]
+    dt = np.diff(t)
+    if np.any(dt <= 0):
+        i = int(np.flatnonzero(dt <= 0)[0]) + 1
+        what = "repeats" if dt[i - 1] == 0 else "goes backwards"
+        raise InputError(f"time {what} ({t[i - 1]} then {t[i]})", source=path,
+                         where=f"row {i + 2}, column 't'")
+    return Odometry(frame=frame, t=t, pose=np.stack([cols["x"], cols["y"], cols["theta"]], axis=1))
+
+
+def read_groundtruth(path: Path, n_frames: int | None = None) -> GroundTruth:
+    """Read ``groundtruth.csv`` (FORMATS.md)."""
+    cols = read_csv_table(path, [Column("frame", "int"), Column("object_id", "str"),
+                                 Column("kind", "str", choices=GT_KINDS), Column("moving", "int"),
+                                 Column("x"), Column("y"), Column("radius")], allow_empty=True)
+    bad = ~np.isin(cols["moving"], (0, 1))
+    if np.any(bad):
+        i = int(np.flatnonzero(bad)[0])
+        raise InputError("moving must be 0 or 1", source=path, where=f"row {i + 2}, column 'moving'")
+    if n_frames is not None and np.any((cols["frame"] < 0) | (cols["frame"] >= n_frames)):
+        i = int(np.flatnonzero((cols["frame"] < 0) | (cols["frame"] >= n_frames))[0])
+        raise InputError(f"frame {int(cols['frame'][i])} is not in the sequence (0..{n_frames - 1})",
+                         source=path, where=f"row {i + 2}, column 'frame'")
+    if np.any(cols["radius"] < 0):
+        i = int(np.flatnonzero(cols["radius"] < 0)[0])
+        raise InputError("radius must be >= 0", source=path, where=f"row {i + 2}, column 'radius'")
+    return GroundTruth(frame=cols["frame"], object_id=cols["object_id"], kind=cols["kind"],
+                       moving=cols["moving"].astype(bool), x=cols["x"], y=cols["y"],
+                       radius=cols["radius"])
+
+
+def read_sequence(root: str | Path) -> Sequence:
+    """Open and validate a sequence directory; every problem is an InputError naming the file.
+
+    Checks: ``sequence.yaml`` (format, fps, camera, free_space), ``frames/NNNNNN.png`` numbered
+    0..N-1 with equal PNG sizes (header only; pixels are decoded by :meth:`Sequence.image`),
+    ``odometry.csv`` with one finite row per frame and increasing time, optional ground truth.
+    """
+    root = Path(root)
+    if not root.is_dir():
+        raise InputError("not a sequence directory (does not exist)" if not root.exists()
+                         else "not a directory", source=root)
+    meta_path = root / "sequence.yaml"
+    meta = load_yaml(meta_path)
+    if "format" not in meta:
+        raise InputError(f"missing 'format: {FORMAT}'", source=meta_path, where="field 'format'")
+    try:
+        check_format(meta["format"], FORMAT)
+    except InputError as exc:
+        raise exc.with_source(meta_path) from None
+    known = {"format", "name", "fps", "camera", "free_space"}
+    for k in meta:
+        if k not in known:
+            raise InputError(f"unknown field; known fields are {sorted(known)}", source=meta_path,
+                             where=f"field '{k}'")
+    for k in ("fps", "camera", "free_space"):
+        if k not in meta:
+            raise InputError("missing required field", source=meta_path, where=f"field '{k}'")
+    fps = meta["fps"]
+    if isinstance(fps, bool) or not isinstance(fps, int | float) or not np.isfinite(fps) or fps <= 0:
+        raise InputError(f"must be a positive number, got {fps!r}", source=meta_path, where="field 'fps'")
+    camera = camera_from_spec(meta["camera"], base=root, source=meta_path)
+    free_space = _free_space(meta["free_space"], meta_path)
+    name = str(meta.get("name", root.name))
+
+    frames_dir = root / "frames"
+    if not frames_dir.is_dir():
+        raise InputError("missing frames/ directory", source=root)
+    pngs = sorted(p for p in frames_dir.iterdir() if p.suffix.lower() == ".png")
+    if not pngs:
+        raise InputError("no PNG frames", source=frames_dir)
+    numbers = []
+    for p in pngs:
+        if not p.stem.isdigit():
+            raise InputError("frame files must be named NNNNNN.png", source=p)
+        numbers.append(int(p.stem))
+    order = np.argsort(numbers)
+    pngs = [pngs[i] for i in order]
+    numbers = [numbers[i] for i in order]
+    for i, n in enumerate(numbers):
+        if n != i:
+            raise InputError(f"frame {i:06d}.png is missing (frames must run 0..N-1)", source=frames_dir)
+    w, h = _png_size(pngs[0])
+    for p in pngs[1:]:
+        if _png_size(p) != (w, h):
+            pw, ph = _png_size(p)
+            raise InputError(f"frame is {pw}x{ph}, frame 000000.png is {w}x{h}", source=p)
+    if camera.width is not None and (camera.width, camera.height) != (w, h):
+        raise InputError(f"frames are {w}x{h} but the camera is {camera.width}x{camera.height}",
+                         source=meta_path, where="field 'camera'")
+    odo_path = root / "odometry.csv"
+    odometry = read_odometry(odo_path)
+    if len(odometry.frame) != len(pngs):
+        raise InputError(f"has {len(odometry.frame)} rows but there are {len(pngs)} frames "
+                         "(one row per frame)", source=odo_path)
+    gt_path = root / "groundtruth.csv"
+    groundtruth = read_groundtruth(gt_path, len(pngs)) if gt_path.exists() else None
+    return Sequence(root=root, name=name, fps=float(fps), camera=camera, free_space=free_space,
+                    frame_paths=tuple(pngs), odometry=odometry, groundtruth=groundtruth,
+                    width=w, height=h)
+
+
+def write_sequence(root: str | Path, *, name: str, fps: float, camera: HyperbolicMirror | str,
+                   free_space: FreeSpace, images: Iterable[np.ndarray], t: np.ndarray,
+                   pose: np.ndarray, groundtruth: Iterable[dict[str, Any]] | None = None) -> Path:
+    """Write a sequence directory atomically (built in ``ROOT.partial``, then renamed).
+
+    Parameters
+    ----------
+    camera : HyperbolicMirror or str
+        Written inline, or as a path relative to ``root``.
+    images : iterable of ndarray (H, W, 3) uint8 BGR
+        One per frame, as many as ``t``.
+    t : ndarray, shape (N,) [s]
+    pose : ndarray, shape (N, 3)
+        Odometry (x [m], y [m], theta [rad]).
+    groundtruth : iterable of dict, optional
+        Rows with keys frame, object_id, kind, moving, x, y, radius.
+    """
+    root = Path(root)
+    tmp = root.with_name(root.name + ".partial")
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    (tmp / "frames").mkdir(parents=True)
+    cam_spec: Any = camera if isinstance(camera, str) else {
+        k: v for k, v in camera.to_mapping().items()}
+    meta = {"format": FORMAT, "name": name, "fps": float(fps), "camera": cam_spec,
+            "free_space": {"x": list(free_space.x), "y": list(free_space.y)}}
+    atomic_write_text(tmp / "sequence.yaml", dump_yaml(meta))
+    n = 0
+    for i, img in enumerate(images):
+        ok, enc = cv2.imencode(".png", img)
+        if not ok:
+            raise RuntimeError(f"PNG encoding failed for frame {i}")
+        (tmp / "frames" / f"{i:06d}.png").write_bytes(enc.tobytes())
+        n += 1
+    t = np.asarray(t, dtype=float)
+    pose = np.asarray(pose, dtype=float)
+    if n != len(t) or pose.shape != (n, 3):
+        raise ValueError(f"{n} images but {len(t)} times and pose shape {pose.shape}")
+    write_csv_rows(tmp / "odometry.csv", ["frame", "t", "x", "y", "theta"],
+                   ([i, format_float(t[i]), format_float(pose[i, 0]), format_float(pose[i, 1]),
+                     format_float(pose[i, 2], 8)] for i in range(n)))
+    if groundtruth is not None:
+        header = ["frame", "object_id", "kind", "moving", "x", "y", "radius"]
+        write_csv_rows(tmp / "groundtruth.csv", header,
+                       ([r["frame"], r["object_id"], r["kind"], int(bool(r["moving"])),
+                         format_float(float(r["x"])), format_float(float(r["y"])),
+                         format_float(float(r["radius"]))] for r in groundtruth))
+    if root.exists():
+        shutil.rmtree(root)
+    os.replace(tmp, root)
+    return root
