@@ -61,6 +61,9 @@ class Detector(Protocol):
 
 # method name -> "module:factory"; the factory takes (camera, config, free_space=...) keywords
 REGISTRY: dict[str, str] = {
+    "paper": "probdet.detectors.paper:make_paper",
+    "simple": "probdet.detectors.paper:make_simple",
+    "previous": "probdet.detectors.previous:make_previous",
 }
 
 

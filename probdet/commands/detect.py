@@ -1,0 +1,81 @@
+"""``probdet detect``: run a moving-people detector on a sequence directory."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import cv2
+
+from probdet.detectors.base import detector_names
+from probdet.detectors.run import run_sequence
+from probdet.io.atomic import atomic_write_bytes
+from probdet.io.detections import detection_rows, write_detections
+from probdet.io.sequence import read_sequence
+from probdet.io.yamlio import load_yaml
+from probdet.overlay import draw_overlay
+
+NAME = "detect"
+HELP = "detect moving people in a sequence directory, write detections.csv"
+DESCRIPTION = """Run a moving-people detector frame by frame on a sequence directory (FORMATS.md
+probdet-sequence/1) and write detections.csv (frame,t,bearing_deg,range_m,x,y,score).
+
+Methods: paper (classification equation with the dynamic threshold, Sections 3.1-3.2),
+simple (constant threshold, Table 2), previous (panorama + background motion, ref. [26]),
+probabilistic (Kalman point tracks with mirror-Jacobian noise and a Mahalanobis gate).
+
+--config takes a YAML mapping of parameter overrides, either for the chosen method directly
+or with one section per method name, e.g.  paper: {epsilon_m: 0.15, dt_s: 0.25}
+
+example:
+  probdet simulate table2_pass_robot --seed 0 --output seq
+  probdet detect seq --method paper --output det.csv --overlay overlay/
+  probdet evaluate seq det.csv
+"""
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("sequence", help="sequence directory")
+    p.add_argument("--method", default="paper", help=f"detector: {', '.join(detector_names())} "
+                   "(default: paper)")
+    p.add_argument("--output", "-o", required=True, help="detections.csv to write")
+    p.add_argument("--config", help="YAML file of parameter overrides")
+    p.add_argument("--overlay", metavar="DIR", help="write Fig. 7-style overlay frames to DIR")
+    p.add_argument("--mp4", action="store_true", help="with --overlay, also write DIR/overlay.mp4")
+    p.add_argument("--progress", choices=["auto", "on", "off"], default="auto",
+                   help="progress bar on stderr (auto: when stderr is a terminal)")
+
+
+def run(args: argparse.Namespace) -> int:
+    seq = read_sequence(args.sequence)
+    config = load_yaml(args.config) if args.config else {}
+    frames_out: list[bytes] = []
+    overlay_dir = Path(args.overlay) if args.overlay else None
+
+    def on_frame(frame, dets, det):
+        if overlay_dir is None:
+            return
+        last = getattr(det, "last", None)
+        img = draw_overlay(frame.image, seq.camera, pixels_uv=getattr(last, "pixels_uv", None),
+                           label=getattr(last, "label", None), detections=dets)
+        ok, enc = cv2.imencode(".png", img)
+        atomic_write_bytes(overlay_dir / f"{frame.index:06d}.png", enc.tobytes())
+        if args.mp4:
+            frames_out.append(img)
+
+    show = args.progress == "on" or (args.progress == "auto" and sys.stderr.isatty())
+    results = run_sequence(seq, args.method, config, on_frame=on_frame, progress=show)
+    rows = [r for frame, t, dets in results for r in detection_rows(frame, t, dets)]
+    write_detections(args.output, rows)
+    if overlay_dir is not None and args.mp4 and frames_out:
+        h, w = frames_out[0].shape[:2]
+        tmp = overlay_dir / ".overlay.mp4.part"
+        vw = cv2.VideoWriter(str(tmp), cv2.VideoWriter_fourcc(*"mp4v"), seq.fps, (w, h))
+        for img in frames_out:
+            vw.write(img)
+        vw.release()
+        tmp.replace(overlay_dir / "overlay.mp4")
+    n_det = len(rows)
+    print(f"{args.method}: {len(results)} frames, {n_det} detections -> {args.output}")
+    return 0

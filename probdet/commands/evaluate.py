@@ -1,0 +1,59 @@
+"""``probdet evaluate``: R, P, F of a detections file against a sequence's ground truth (eq. 15)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from probdet.errors import InputError
+from probdet.io.detections import read_detections
+from probdet.io.sequence import read_sequence
+from probdet.metrics.detection import score_detections
+
+NAME = "evaluate"
+HELP = "score detections.csv against groundtruth.csv: N_A, N_O, N_C, R, P, F (eq. 15)"
+DESCRIPTION = """Score a detections file against the sequence's ground truth exactly as FORMATS.md
+defines it: moving objects inside the floor ring are visible, those within --max-range are
+projected; detections match visible objects of the same frame within 10 degrees of bearing,
+one to one, greedily by smallest error; matches to visible objects beyond the range are ignored.
+
+example:
+  probdet evaluate seq det.csv --json
+"""
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("sequence", help="sequence directory with groundtruth.csv")
+    p.add_argument("detections", help="detections.csv")
+    p.add_argument("--max-range", type=float, default=5.0, help="evaluation range [m] (default 5)")
+    p.add_argument("--match-deg", type=float, default=10.0, help="bearing match window [deg]")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def evaluate_files(seq_dir: str, det_path: str, *, max_range_m: float = 5.0, match_deg: float = 10.0):
+    """Score ``det_path`` against the ground truth of ``seq_dir``; returns a DetectionScore."""
+    seq = read_sequence(seq_dir)
+    if seq.groundtruth is None:
+        raise InputError("no groundtruth.csv: nothing to evaluate against", source=seq.root)
+    det = read_detections(det_path)
+    if len(det.frame) and det.frame.max() >= len(seq):
+        raise InputError(f"detection frame {int(det.frame.max())} is beyond the sequence's "
+                         f"{len(seq)} frames", source=det_path)
+    gt = seq.groundtruth
+    return score_detections(gt_frame=gt.frame, gt_moving=gt.moving, gt_x_m=gt.x, gt_y_m=gt.y,
+                            det_frame=det.frame, det_bearing_rad=det.bearing_rad,
+                            ring_m=seq.camera.floor_ring_m(), mount_m=tuple(seq.camera.mount),
+                            max_range_m=max_range_m, match_deg=match_deg)
+
+
+def run(args: argparse.Namespace) -> int:
+    if not args.max_range > 0:
+        raise InputError(f"--max-range must be > 0, got {args.max_range}")
+    s = evaluate_files(args.sequence, args.detections, max_range_m=args.max_range, match_deg=args.match_deg)
+    if args.json:
+        print(json.dumps(s.as_dict()))
+    else:
+        d = s.as_dict()
+        fmt = lambda v: "nan" if v is None else f"{v:.3f}"  # noqa: E731
+        print(f"N_A={s.N_A} N_O={s.N_O} N_C={s.N_C}  R={fmt(d['R'])} P={fmt(d['P'])} F={fmt(d['F'])}")
+    return 0

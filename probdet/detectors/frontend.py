@@ -1,0 +1,128 @@
+"""The front end shared by the boundary-point detectors: floor learning, ray scan, history.
+
+It composes the stages (camera, floor, tracking) and keeps a short ring buffer of past frames
+so that a detector can compare frame ``t`` with frame ``t - dt`` on every frame.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from probdet.camera import HyperbolicMirror
+from probdet.detectors.base import Frame
+from probdet.errors import InputError
+from probdet.floor import (
+    FloorColours,
+    RayGrid,
+    floor_distance,
+    free_space_pixels,
+    scan_boundary,
+    ward_floor_colours,
+)
+from probdet.tracking import to_gray
+
+__all__ = ["FloorParams", "FrameRecord", "FrontEnd"]
+
+
+@dataclass(frozen=True, slots=True)
+class FloorParams:
+    """Floor learning and boundary scan (paper Sections 3.1.1 and 4.1)."""
+
+    T_D: float = 18000.0  # eq. 7 merge-cost threshold [8-bit units x data] (paper: 18000)
+    T_N: int = 10  # eq. 8 minimum representative-cluster size [data] (paper: 10)
+    p: int = 3  # consecutive non-floor samples that make a boundary (paper: 3)
+    n_rays: int = 360  # rays, one per degree (paper: 360)
+    max_colour_data: int = 4000  # free-floor pixels used for learning (evenly subsampled)
+
+    def __post_init__(self) -> None:
+        if self.T_D <= 0 or self.T_N < 1 or self.p < 1 or self.n_rays < 8 or self.max_colour_data < 10:
+            raise InputError("floor parameters need T_D > 0, T_N >= 1, p >= 1, n_rays >= 8, "
+                             "max_colour_data >= 10")
+
+
+@dataclass(slots=True)
+class FrameRecord:
+    """What the front end keeps of one frame.
+
+    ``boundary_uv`` (R, 2) holds each ray's boundary pixel (NaN where none), and ``found`` (R,)
+    whether there is one; ``distance`` (R, S) is eq. 9's distance along every ray sample.
+    """
+
+    index: int
+    t: float
+    pose: np.ndarray
+    gray: np.ndarray
+    distance: np.ndarray
+    boundary_uv: np.ndarray
+    found: np.ndarray
+
+
+class FrontEnd:
+    """Floor colours from the first frame's free space, the ray grid and a history of frames.
+
+    Parameters
+    ----------
+    camera : HyperbolicMirror
+    params : FloorParams
+    free_space : FreeSpace-like
+        Object with ``x`` and ``y`` (lo, hi) ranges [m] in the robot frame of the first frame.
+    history : int
+        Number of past frames kept; the detectors' lag ``dt`` must fit in it.
+    """
+
+    def __init__(self, camera: HyperbolicMirror, params: FloorParams, free_space, history: int):
+        self.camera = camera
+        self.params = params
+        self.free_space = free_space
+        self.grid = RayGrid.build(camera, n_rays=params.n_rays)
+        self.colours: FloorColours | None = None
+        self.records: deque[FrameRecord] = deque(maxlen=max(2, history))
+
+    def learn(self, image: np.ndarray) -> FloorColours:
+        """Learn the representative floor colours from the free-space pixels of ``image``."""
+        mask = free_space_pixels(self.camera, self.free_space.x, self.free_space.y, image.shape[:2])
+        data = image[mask].reshape(-1, image.shape[2] if image.ndim == 3 else 1).astype(float)
+        if data.shape[1] != 3:
+            raise InputError("floor learning needs 3-channel colour images")
+        if data.shape[0] < 2 * self.params.T_N:
+            raise InputError(f"the free_space rectangle covers only {data.shape[0]} pixels of the "
+                             "usable annulus: too few to learn the floor colour")
+        if data.shape[0] > self.params.max_colour_data:
+            idx = np.linspace(0, data.shape[0] - 1, self.params.max_colour_data).astype(int)
+            data = data[idx]
+        self.colours = ward_floor_colours(data, T_D=self.params.T_D, T_N=self.params.T_N)
+        return self.colours
+
+    def distance(self, image: np.ndarray) -> np.ndarray:
+        """Eq. 9 distance (R, S) along every ray sample of ``image``."""
+        if self.colours is None:
+            self.learn(image)
+        return floor_distance(self.grid.sample(image), self.colours)
+
+    def observe(self, frame: Frame, sigma: np.ndarray) -> FrameRecord:
+        """Scan ``frame`` with per-ray thresholds ``sigma`` (R,), store and return its record."""
+        if frame.image.ndim != 3 or frame.image.shape[2] != 3:
+            raise InputError(f"frame {frame.index}: expected an (H, W, 3) colour image, got shape "
+                             f"{frame.image.shape}")
+        if self.records and frame.t <= self.records[-1].t:
+            raise InputError(f"frame {frame.index}: time {frame.t} s does not increase "
+                             f"(previous {self.records[-1].t} s)")
+        if not np.all(np.isfinite(frame.pose)):
+            raise InputError(f"frame {frame.index}: odometry pose is not finite: {frame.pose}")
+        dist = self.distance(frame.image)
+        b = scan_boundary(dist, sigma, self.grid, p=self.params.p)
+        rec = FrameRecord(index=frame.index, t=frame.t, pose=np.asarray(frame.pose, dtype=float),
+                          gray=to_gray(frame.image), distance=dist, boundary_uv=b.pixels_uv,
+                          found=b.found)
+        self.records.append(rec)
+        return rec
+
+    def before(self, t_s: float) -> FrameRecord | None:
+        """The newest stored record, other than the latest, with ``t <= t_s``; None if there is none."""
+        for rec in reversed(list(self.records)[:-1]):
+            if rec.t <= t_s + 1e-9:
+                return rec
+        return None

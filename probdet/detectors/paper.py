@@ -1,0 +1,196 @@
+"""The paper's moving-obstacle classifier (Sections 3.1-3.2) and its "simple" variant (Table 2).
+
+Per frame ``t`` (every frame, compared with the newest stored frame at least ``dt_s`` older):
+
+1. scan the 360 rays of frame t for floor boundary points with each ray's threshold sigma;
+2. track the boundary points m of frame t - dt to t with pyramidal Lucas-Kanade;
+3. classification equation (eq. 12): map both positions to the floor, predict the static position
+   from the odometry step, and call m static when the prediction error is below ``epsilon_m``;
+4. (paper only) a point failing the CE is re-detected in frame t with ``sigma - dsigma`` on its ray,
+   the new point m' is tracked back to t - dt and checked again: if it passes, m was a misplaced
+   boundary of a static obstacle (relocated to m', and the ray keeps the lower sigma); otherwise m
+   is moving;
+5. moving points within 10 degrees are grouped into detections.
+
+"simple" is the same pipeline with a constant sigma and no re-detection.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from probdet.camera import HyperbolicMirror
+from probdet.detectors.base import Detection, Frame
+from probdet.detectors.frontend import FloorParams, FrameRecord, FrontEnd
+from probdet.detectors.grouping import group_points
+from probdet.errors import InputError
+from probdet.floor import scan_boundary
+from probdet.odometry import apply_eq12, relative_motion
+from probdet.params import build_params
+from probdet.tracking import LKParams, track_points
+
+__all__ = ["PaperParams", "PaperDetector", "ClassifiedPoints", "classify_ce", "make_paper", "make_simple"]
+
+STATIC, MOVING, UNKNOWN = 0, 1, -1
+
+
+@dataclass(frozen=True, slots=True)
+class PaperParams:
+    """Parameters of the paper method; paper values where it gives them (Section 4.1)."""
+
+    floor: FloorParams = field(default_factory=FloorParams)
+    lk: LKParams = field(default_factory=LKParams)
+    sigma_start: float = 8.0  # initial eq. 9 threshold of every ray [1] ("first uses high thresholds")
+    sigma_min: float = 3.0  # lowest threshold a ray may adapt to [1]
+    dsigma: float = 0.5  # decrement of the re-detection (Section 3.2.2) [1]
+    sigma_recover: float = 0.01  # per-frame return of sigma toward sigma_start on rays that pass [1]
+    dynamic: bool = True  # False: the "simple" method (constant sigma, no re-detection)
+    epsilon_m: float = 0.10  # CE tolerance on the floor [m] (eq. 12's "small error")
+    dt_s: float = 0.2  # time between the compared frames [s] (the paper's processing interval)
+    history: int = 64  # frames kept to find t - dt
+    group_deg: float = 10.0  # grouping of moving points (Section 4.1) [deg]
+    min_points: int = 1  # smallest group reported [points]
+
+    def __post_init__(self) -> None:
+        if not 0 < self.sigma_min <= self.sigma_start:
+            raise InputError(f"need 0 < sigma_min <= sigma_start, got {self.sigma_min}, {self.sigma_start}")
+        if self.dsigma <= 0 or self.sigma_recover < 0:
+            raise InputError("dsigma must be > 0 and sigma_recover >= 0")
+        if self.epsilon_m <= 0:
+            raise InputError(f"epsilon_m={self.epsilon_m} must be > 0 m")
+        if self.dt_s <= 0 or self.history < 2:
+            raise InputError("dt_s must be > 0 s and history >= 2 frames")
+        if not 0 < self.group_deg < 180 or self.min_points < 1:
+            raise InputError("group_deg must be in (0, 180) and min_points >= 1")
+
+
+@dataclass(frozen=True, slots=True)
+class ClassifiedPoints:
+    """The classification of one frame, for overlays and analysis.
+
+    ``label`` (R,) is 0 static, 1 moving, -1 unknown (no boundary or tracking failed) per ray;
+    ``pixels_uv`` (R, 2) are the points' positions in frame t [px]; ``points_robot_m`` (R, 2) on
+    the floor [m]; ``error_m`` (R,) the CE error [m].
+    """
+
+    label: np.ndarray
+    pixels_uv: np.ndarray
+    points_robot_m: np.ndarray
+    error_m: np.ndarray
+
+
+def classify_ce(camera: HyperbolicMirror, uv_old: np.ndarray, uv_new: np.ndarray, motion: np.ndarray,
+                epsilon_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Paper eq. 12 as a classification equation, for all points at once.
+
+    Parameters
+    ----------
+    camera : HyperbolicMirror
+    uv_old, uv_new : ndarray, shape (N, 2)
+        A point's pixel at t - dt and at t [px] (NaN where untracked).
+    motion : ndarray, shape (3,)
+        (dX, dY, dTheta) of eq. 12 from :func:`probdet.odometry.relative_motion`.
+    epsilon_m : float
+        Tolerance [m].
+
+    Returns
+    -------
+    static : ndarray of bool, shape (N,)
+        True where eq. 12 holds within ``epsilon_m``.
+    valid : ndarray of bool, shape (N,)
+        Both pixels map to the floor.
+    error_m : ndarray, shape (N,)
+        ``|R(dTheta) p_old + d - p_new|`` [m], NaN where not valid.
+    """
+    old = camera.floor_point(uv_old)
+    new = camera.floor_point(uv_new)
+    pred = apply_eq12(old.points_robot_m, motion)
+    err = np.linalg.norm(pred - new.points_robot_m, axis=1)
+    valid = old.valid & new.valid
+    with np.errstate(invalid="ignore"):
+        static = valid & (err < epsilon_m)
+    return static, valid, err
+
+
+class PaperDetector:
+    """The paper's detector (``dynamic=True``) or the simple one (``dynamic=False``).
+
+    Examples
+    --------
+    See :func:`probdet.detectors.make_detector`; ``step`` is called once per frame.
+    """
+
+    def __init__(self, camera: HyperbolicMirror, params: PaperParams, *, free_space: Any):
+        self.camera = camera
+        self.params = params
+        self.front = FrontEnd(camera, params.floor, free_space, history=params.history)
+        self.sigma = np.full(params.floor.n_rays, params.sigma_start)
+        self.last: ClassifiedPoints | None = None
+
+    def step(self, frame: Frame) -> list[Detection]:
+        """Classify the boundary points of ``frame`` and return the grouped moving obstacles."""
+        p = self.params
+        rec = self.front.observe(frame, self.sigma)
+        old = self.front.before(frame.t - p.dt_s)
+        n = p.floor.n_rays
+        if old is None:
+            self.last = ClassifiedPoints(np.full(n, UNKNOWN), np.full((n, 2), np.nan),
+                                         np.full((n, 2), np.nan), np.full(n, np.nan))
+            return []
+        label, uv_new, pts, err = self._classify(old, rec)
+        self.last = ClassifiedPoints(label, uv_new, pts, err)
+        moving = label == MOVING
+        return group_points(pts[moving], np.ones(int(moving.sum())), max_gap_rad=np.radians(p.group_deg),
+                            min_points=p.min_points)
+
+    def _classify(self, old: FrameRecord, rec: FrameRecord):
+        p = self.params
+        n = p.floor.n_rays
+        motion = relative_motion(old.pose, rec.pose)
+        tr = track_points(old.gray, rec.gray, old.boundary_uv, p.lk)
+        static, valid, err = classify_ce(self.camera, old.boundary_uv, tr.pixels_uv, motion, p.epsilon_m)
+        valid &= tr.valid
+        label = np.full(n, UNKNOWN)
+        label[valid & static] = STATIC
+        failing = valid & ~static
+        label[failing] = MOVING
+        uv_new = tr.pixels_uv.copy()
+        if p.dynamic and failing.any():
+            rays = np.flatnonzero(failing)
+            lowered = np.maximum(self.sigma[rays] - p.dsigma, p.sigma_min)
+            sig = self.sigma.copy()
+            sig[rays] = lowered
+            b = scan_boundary(rec.distance, sig, self.front.grid, p=p.floor.p, rays=rays)
+            back = track_points(rec.gray, old.gray, b.pixels_uv, p.lk)
+            ok2, valid2, _ = classify_ce(self.camera, back.pixels_uv, b.pixels_uv, motion, p.epsilon_m)
+            relocated = b.found & back.valid & valid2 & ok2
+            r_ok = rays[relocated]
+            label[r_ok] = STATIC
+            uv_new[r_ok] = b.pixels_uv[relocated]
+            self.sigma[r_ok] = lowered[relocated]
+            # the relocated boundary is where this ray's point is in frame t from now on
+            rec.boundary_uv[r_ok] = b.pixels_uv[relocated]
+            rec.found[r_ok] = True
+        if p.dynamic and p.sigma_recover > 0:
+            passing = label == STATIC
+            self.sigma[passing] = np.minimum(self.sigma[passing] + p.sigma_recover, p.sigma_start)
+        pts = self.camera.floor_point(uv_new).points_robot_m
+        label[np.any(~np.isfinite(pts), axis=1) & (label != UNKNOWN)] = UNKNOWN
+        return label, uv_new, pts, err
+
+
+def make_paper(camera: HyperbolicMirror, config: dict[str, Any], *, free_space: Any) -> PaperDetector:
+    """The paper method (dynamic sigma) with ``config`` overrides of :class:`PaperParams`."""
+    params = build_params(PaperParams, {**config, "dynamic": config.get("dynamic", True)})
+    return PaperDetector(camera, params, free_space=free_space)
+
+
+def make_simple(camera: HyperbolicMirror, config: dict[str, Any], *, free_space: Any) -> PaperDetector:
+    """The "simple" method of Table 2: constant sigma, no re-detection."""
+    if config.get("dynamic", False):
+        raise InputError("the simple method has no dynamic threshold; use method 'paper'")
+    params = build_params(PaperParams, {**config, "dynamic": False})
+    return PaperDetector(camera, params, free_space=free_space)

@@ -1,0 +1,329 @@
+"""Floor colour learning and floor boundary points (paper Section 3.1.1, eqs. 6-9).
+
+1. :func:`ward_floor_colours` learns representative floor colours from pixels of a patch of
+   floor known to be free, by the paper's Ward-style agglomeration (eq. 6, with the *norm* of
+   each datum's deviation, not its square as in textbook Ward) and its stopping rule (eqs. 7, 8).
+2. :func:`floor_distance` is eq. 9's Mahalanobis distance to the nearest representative colour.
+3. :class:`RayGrid` samples the usable annulus along 360 rays (one per degree) with one
+   precomputed ``cv2.remap``; :func:`scan_boundary` finds, per ray, the first of ``p``
+   consecutive non-floor samples (eq. 9 failing at that ray's threshold sigma).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from probdet.camera import HyperbolicMirror
+from probdet.errors import InputError, check_shape
+
+__all__ = ["FloorColours", "ward_floor_colours", "floor_distance", "RayGrid", "Boundary",
+           "scan_boundary", "free_space_pixels"]
+
+
+@dataclass(frozen=True, slots=True)
+class FloorColours:
+    """Representative floor colours of eq. 9.
+
+    Attributes
+    ----------
+    mean : ndarray, shape (K, 3)
+        Mean colour mu_o of each representative cluster (image channel order) [8-bit units].
+    cov_inv : ndarray, shape (K, 3, 3)
+        Inverse covariance Sigma_o^-1 of each cluster (regularised) [1 / 8-bit units^2].
+    size : ndarray of int, shape (K,)
+        Number of colour data in each cluster.
+    """
+
+    mean: np.ndarray
+    cov_inv: np.ndarray
+    size: np.ndarray
+
+
+def _spread(points: np.ndarray, labels: np.ndarray, centres: np.ndarray) -> np.ndarray:
+    """Per-datum ``|| x - c_label ||`` (eq. 6's summand)."""
+    return np.linalg.norm(points - centres[labels], axis=1)
+
+
+def ward_floor_colours(colours: np.ndarray, *, T_D: float, T_N: int, max_initial: int = 160,
+                       cov_floor: float = 4.0) -> FloorColours:
+    """Representative floor colours by the paper's clustering (eqs. 6-8).
+
+    ``D(C1, C2) = d(C1 u C2) - d(C1) - d(C2)`` with ``d(C) = sum_{x in C} ||x - c||``; the pair
+    with the smallest D merges into C_k. When ``min_i D(C_k, C_i) > T_D`` (eq. 7), C_k leaves
+    the merging; it is a representative colour if also ``|C_k| > T_N`` (eq. 8). This repeats
+    until no data remain.
+
+    To handle thousands of pixels in milliseconds, identical and near-identical colours are
+    first pooled on a colour grid (the finest grid with at most ``max_initial`` occupied
+    cells): those merges have D near zero and are the ones exact agglomeration makes first.
+    D is then evaluated exactly on the member data.
+
+    Parameters
+    ----------
+    colours : ndarray, shape (N, 3)
+        Colour data [8-bit units], e.g. BGR pixels of the free floor.
+    T_D : float
+        Merge-cost threshold of eq. 7 [8-bit units x data]; it scales with the number of data.
+    T_N : int
+        Minimum cluster size of eq. 8 [data].
+    max_initial : int
+        Largest number of initial clusters after pooling.
+    cov_floor : float
+        Added to the diagonal of every cluster covariance [8-bit units^2], so a uniform colour
+        keeps a finite Mahalanobis distance (about one grey level of sensor noise, squared x 4).
+
+    Returns
+    -------
+    FloorColours
+        Raises :class:`InputError` when no cluster passes eq. 8 (no representative colour).
+
+    References
+    ----------
+    Paper eqs. 6, 7, 8.
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(5)
+    >>> data = np.vstack([rng.normal(60, 2, (300, 3)), rng.normal(200, 2, (300, 3))])
+    >>> fc = ward_floor_colours(data, T_D=2000.0, T_N=10)
+    >>> np.round(np.sort(fc.mean[:, 0]), -1)
+    array([ 60., 200.])
+    """
+    x = np.asarray(colours, dtype=float)
+    check_shape(x, "(N, 3)", name="colours")
+    if x.shape[0] == 0:
+        raise InputError("no colour data to learn the floor from (empty free-space region)")
+    # --- pool near-identical colours on the finest grid with <= max_initial cells
+    step = 1.0
+    while True:
+        keys = np.floor(x / step).astype(np.int64)
+        _, labels = np.unique(keys, axis=0, return_inverse=True)
+        labels = labels.ravel()
+        if labels.max() + 1 <= max_initial:
+            break
+        step *= 1.25
+    n_cl = int(labels.max()) + 1
+    alive = np.ones(n_cl, dtype=bool)
+    counts = np.bincount(labels, minlength=n_cl).astype(float)
+    sums = np.zeros((n_cl, 3))
+    np.add.at(sums, labels, x)
+    centres = sums / counts[:, None]
+    d_self = np.bincount(labels, weights=_spread(x, labels, centres), minlength=n_cl)
+
+    def merge_cost(k: int, others: np.ndarray) -> np.ndarray:
+        """D(C_k, C_i) for every i in ``others``, exact on the member data."""
+        nk = counts[k]
+        c_union = (centres[k] * nk + centres[others] * counts[others, None]) / (nk + counts[others, None])
+        # distances of C_k's data to each union centre, and of each C_i's data to its own
+        xk = x[labels == k]
+        dk = np.linalg.norm(xk[:, None, :] - c_union[None, :, :], axis=2).sum(axis=0)
+        pos = np.full(n_cl, -1)
+        pos[others] = np.arange(len(others))
+        member = pos[labels] >= 0
+        di = np.bincount(pos[labels[member]],
+                         weights=np.linalg.norm(x[member] - c_union[pos[labels[member]]], axis=1),
+                         minlength=len(others))
+        return dk + di - d_self[k] - d_self[others]
+
+    # pairwise D for the initial clusters (symmetric; inf on the diagonal)
+    D = np.full((n_cl, n_cl), np.inf)
+    for k in range(n_cl - 1):  # loop over clusters (<= max_initial), vectorised over partners
+        others = np.arange(k + 1, n_cl)
+        D[k, others] = D[others, k] = merge_cost(k, others)
+
+    reps: list[int] = []
+
+    def retire(k: int) -> None:
+        alive[k] = False
+        D[k, :] = D[:, k] = np.inf
+        if counts[k] > T_N:
+            reps.append(k)
+
+    while alive.any():
+        if alive.sum() == 1:
+            retire(int(np.flatnonzero(alive)[0]))
+            break
+        flat = int(np.argmin(D))
+        i, j = divmod(flat, n_cl)
+        if not np.isfinite(D[i, j]) or D[i, j] > T_D:
+            # every remaining cluster satisfies eq. 7
+            for k in np.flatnonzero(alive):
+                retire(int(k))
+            break
+        # merge j into i -> C_k (kept in slot i)
+        labels[labels == j] = i
+        sums[i] += sums[j]
+        counts[i] += counts[j]
+        centres[i] = sums[i] / counts[i]
+        alive[j] = False
+        D[j, :] = D[:, j] = np.inf
+        members = labels == i
+        d_self[i] = np.linalg.norm(x[members] - centres[i], axis=1).sum()
+        others = np.flatnonzero(alive & (np.arange(n_cl) != i))
+        if others.size == 0:
+            retire(i)
+            break
+        cost = merge_cost(i, others)
+        D[i, others] = D[others, i] = cost
+        if cost.min() > T_D:  # eq. 7 holds for the merged cluster
+            retire(i)
+    if not reps:
+        raise InputError(f"floor learning found no representative colour (no cluster larger than "
+                         f"T_N={T_N}); the free-space region may be too small or T_D too low")
+    reps_arr = np.array(sorted(reps))
+    means, cov_invs = [], []
+    for k in reps_arr:  # loop over the few representative colours
+        xs = x[labels == k]
+        cov = np.cov(xs, rowvar=False) if xs.shape[0] > 1 else np.zeros((3, 3))
+        cov = cov + cov_floor * np.eye(3)
+        means.append(xs.mean(axis=0))
+        cov_invs.append(np.linalg.inv(cov))
+    return FloorColours(mean=np.array(means), cov_inv=np.array(cov_invs),
+                        size=counts[reps_arr].astype(int))
+
+
+def floor_distance(pixels: np.ndarray, colours: FloorColours) -> np.ndarray:
+    """Eq. 9's Mahalanobis distance of each colour to its nearest representative floor colour.
+
+    Parameters
+    ----------
+    pixels : ndarray, shape (..., 3)
+        Colours [8-bit units], any leading shape.
+    colours : FloorColours
+
+    Returns
+    -------
+    ndarray, shape (...)
+        ``min_o sqrt((I - mu_o)^T Sigma_o^-1 (I - mu_o))`` [1]; the pixel is floor where this is
+        below the threshold sigma.
+    """
+    I = np.asarray(pixels, dtype=np.float32)
+    flat = I.reshape(-1, 3)
+    best = np.full(flat.shape[0], np.inf, dtype=np.float32)
+    for mu, ci in zip(colours.mean.astype(np.float32), colours.cov_inv.astype(np.float32), strict=True):
+        d = flat - mu
+        m2 = np.einsum("ni,ij,nj->n", d, ci, d)
+        np.minimum(best, m2, out=best)
+    return np.sqrt(np.maximum(best, 0.0)).reshape(I.shape[:-1])
+
+
+def free_space_pixels(camera: HyperbolicMirror, x_range_m: tuple[float, float],
+                      y_range_m: tuple[float, float], shape_hw: tuple[int, int]) -> np.ndarray:
+    """Boolean mask (H, W) of annulus pixels whose floor point lies in the free rectangle (robot frame)."""
+    h, w = shape_hw
+    v, u = np.mgrid[0:h, 0:w]
+    fp = camera.floor_point(np.stack([u.ravel(), v.ravel()], axis=1).astype(float))
+    X, Y = fp.points_robot_m[:, 0], fp.points_robot_m[:, 1]
+    with np.errstate(invalid="ignore"):
+        inside = (fp.valid & (X >= x_range_m[0]) & (X <= x_range_m[1])
+                  & (Y >= y_range_m[0]) & (Y <= y_range_m[1]))
+    return inside.reshape(h, w)
+
+
+@dataclass(frozen=True, slots=True)
+class RayGrid:
+    """360 rays around the mirror axis, sampled every ``step_px`` from r_min to r_max.
+
+    Ray k points along the image angle ``angle_rad[k]`` = ``atan2(v - cy, u - cx)``, which equals
+    the floor bearing around the mirror axis (FORMATS.md: x and y carry the signs of X and Y).
+
+    Attributes
+    ----------
+    angle_rad : ndarray, shape (R,)
+    radius_px : ndarray, shape (S,)
+        Sample radii [px], increasing.
+    map_u, map_v : ndarray, shape (R, S), float32
+        Pixel coordinates of each sample, for ``cv2.remap``.
+    """
+
+    angle_rad: np.ndarray
+    radius_px: np.ndarray
+    map_u: np.ndarray
+    map_v: np.ndarray
+
+    @classmethod
+    def build(cls, camera: HyperbolicMirror, *, n_rays: int = 360, step_px: float = 1.0) -> RayGrid:
+        """Rays one degree apart (for ``n_rays=360``), first ray at bearing 0 (forward)."""
+        angle = np.arange(n_rays) * (2.0 * np.pi / n_rays)
+        angle = (angle + np.pi) % (2.0 * np.pi) - np.pi
+        radius = np.arange(camera.r_min_px, camera.r_max_px + 1e-9, step_px)
+        mu = (camera.cx + np.cos(angle)[:, None] * radius[None, :]).astype(np.float32)
+        mv = (camera.cy + np.sin(angle)[:, None] * radius[None, :]).astype(np.float32)
+        return cls(angle_rad=angle, radius_px=radius, map_u=mu, map_v=mv)
+
+    def sample(self, image: np.ndarray) -> np.ndarray:
+        """Polar image (R, S, C) of ``image`` along the rays (bilinear, border black)."""
+        return cv2.remap(image, self.map_u, self.map_v, interpolation=cv2.INTER_LINEAR,
+                         borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+
+    def pixel(self, ray: np.ndarray, radius_px: np.ndarray) -> np.ndarray:
+        """Pixels (N, 2) (u, v) at ``radius_px`` (N,) along rays ``ray`` (N,) [px]; centre from the grid."""
+        cx = float(self.map_u[0, 0] - np.cos(self.angle_rad[0]) * self.radius_px[0])
+        cy = float(self.map_v[0, 0] - np.sin(self.angle_rad[0]) * self.radius_px[0])
+        a = self.angle_rad[ray]
+        return np.stack([cx + np.cos(a) * radius_px, cy + np.sin(a) * radius_px], axis=1)
+
+
+@dataclass(frozen=True, slots=True)
+class Boundary:
+    """Floor boundary points found on a set of rays.
+
+    Attributes
+    ----------
+    rays : ndarray of int, shape (N,)
+        Ray index of each point.
+    radius_px : ndarray, shape (N,)
+        Image radius of the boundary [px]; NaN where the ray meets no obstacle in the annulus.
+    found : ndarray of bool, shape (N,)
+        True where a boundary was found.
+    pixels_uv : ndarray, shape (N, 2)
+        Boundary pixel (u, v) [px]; NaN where not found.
+    """
+
+    rays: np.ndarray
+    radius_px: np.ndarray
+    found: np.ndarray
+    pixels_uv: np.ndarray
+
+
+def scan_boundary(distance: np.ndarray, sigma: np.ndarray, grid: RayGrid, *, p: int,
+                  rays: np.ndarray | None = None) -> Boundary:
+    """First run of ``p`` consecutive non-floor samples along each ray (paper Section 3.1.1).
+
+    Parameters
+    ----------
+    distance : ndarray, shape (R, S)
+        Eq. 9 distance of every ray sample (:func:`floor_distance` of :meth:`RayGrid.sample`).
+    sigma : ndarray, shape (R,) or scalar
+        Threshold of eq. 9 per ray [1].
+    grid : RayGrid
+    p : int
+        Run length [samples]: the boundary is at the first sample of the first run of ``p``.
+    rays : ndarray of int, optional
+        Scan only these rays (``distance`` and ``sigma`` still indexed by all rays).
+
+    Returns
+    -------
+    Boundary
+    """
+    if p < 1:
+        raise InputError(f"p={p} must be >= 1")
+    idx = np.arange(distance.shape[0]) if rays is None else np.asarray(rays, dtype=int)
+    sig = np.broadcast_to(np.asarray(sigma, dtype=float), (distance.shape[0],))[idx]
+    nonfloor = distance[idx] >= sig[:, None]
+    S = nonfloor.shape[1]
+    if S < p:
+        run = np.zeros((len(idx), 0), dtype=bool)
+    else:
+        c = np.concatenate([np.zeros((len(idx), 1), dtype=np.int32),
+                            np.cumsum(nonfloor, axis=1, dtype=np.int32)], axis=1)
+        run = (c[:, p:] - c[:, :-p]) == p  # run[:, s]: samples s .. s+p-1 all non-floor
+    found = run.any(axis=1)
+    first = np.argmax(run, axis=1)
+    radius = np.where(found, grid.radius_px[np.minimum(first, S - 1)], np.nan)
+    pix = grid.pixel(idx, np.nan_to_num(radius))
+    pix[~found] = np.nan
+    return Boundary(rays=idx, radius_px=radius, found=found, pixels_uv=pix)

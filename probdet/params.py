@@ -1,0 +1,82 @@
+"""Frozen parameter dataclasses from plain mappings (config files, ``--config`` overrides)."""
+
+from __future__ import annotations
+
+import dataclasses
+import typing
+from collections.abc import Mapping
+from typing import Any, TypeVar
+
+from probdet.errors import InputError
+
+__all__ = ["build_params", "params_to_mapping"]
+
+T = TypeVar("T")
+
+
+def build_params(cls: type[T], mapping: Mapping[str, Any] | None, *, where: str = "") -> T:
+    """Instantiate dataclass ``cls`` from ``mapping``; nested dataclass fields take nested mappings.
+
+    Unknown keys are refused with the valid ones listed, and types are checked (an int is
+    accepted for a float field); the dataclass's own ``__post_init__`` checks values.
+
+    Examples
+    --------
+    >>> from probdet.tracking import LKParams
+    >>> build_params(LKParams, {"levels": 2}).levels
+    2
+    >>> build_params(LKParams, {"level": 2})
+    Traceback (most recent call last):
+    ...
+    probdet.errors.InputError: unknown parameter 'level'; valid: eps_px, fb_max_px, levels, max_iter, min_eig, window_px
+    """
+    mapping = dict(mapping or {})
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    kwargs: dict[str, Any] = {}
+    for key, value in mapping.items():
+        path = f"{where}.{key}" if where else key
+        if key not in fields:
+            raise InputError(f"unknown parameter '{path}'; valid: {', '.join(sorted(fields))}")
+        hint = hints[key]
+        if dataclasses.is_dataclass(hint):
+            if not isinstance(value, Mapping):
+                raise InputError(f"parameter '{path}' must be a mapping")
+            kwargs[key] = build_params(hint, value, where=path)
+        else:
+            kwargs[key] = _coerce(value, hint, path)
+    try:
+        return cls(**kwargs)
+    except InputError as exc:
+        raise InputError(f"{where + ': ' if where else ''}{exc.problem}", where=exc.where) from None
+
+
+def _coerce(value: Any, hint: Any, path: str) -> Any:
+    if hint is float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise InputError(f"parameter '{path}' must be a number, got {value!r}")
+        return float(value)
+    if hint is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise InputError(f"parameter '{path}' must be an integer, got {value!r}")
+        return value
+    if hint is bool:
+        if not isinstance(value, bool):
+            raise InputError(f"parameter '{path}' must be true or false, got {value!r}")
+        return value
+    if typing.get_origin(hint) is typing.Literal:
+        choices = typing.get_args(hint)
+        if value not in choices:
+            raise InputError(f"parameter '{path}' must be one of {', '.join(map(str, choices))}, "
+                             f"got {value!r}")
+        return value
+    if hint is str:
+        if not isinstance(value, str):
+            raise InputError(f"parameter '{path}' must be a string, got {value!r}")
+        return value
+    return value
+
+
+def params_to_mapping(params: Any) -> dict[str, Any]:
+    """Plain nested mapping of a parameter dataclass (for writing resolved configs)."""
+    return dataclasses.asdict(params)
