@@ -1,0 +1,55 @@
+import numpy as np
+
+from probdet.detectors.grouping import group_points
+from probdet.detectors.paper import classify_ce
+from probdet.odometry import relative_motion
+
+
+def test_ce_accepts_static_points_and_rejects_moved_ones(camera, rng):
+    pose0, pose1 = np.array([0.0, 0.0, 0.0]), np.array([0.12, 0.01, 0.05])
+    motion = relative_motion(pose0, pose1)
+    R = rng.uniform(0.5, 3.0, 50)
+    a = rng.uniform(-np.pi, np.pi, 50)
+    p_old = np.stack([R * np.cos(a), R * np.sin(a)], 1)
+    c, s = np.cos(motion[2]), np.sin(motion[2])
+    p_new = p_old @ np.array([[c, -s], [s, c]]).T + motion[:2]
+    moved = p_new.copy()
+    moved[:10] += np.array([0.3, -0.2])  # ten points moved on their own
+    static, valid, err = classify_ce(camera, camera.project(p_old), camera.project(moved), motion, 0.1)
+    assert valid.all()
+    assert not static[:10].any() and static[10:].all()
+    np.testing.assert_allclose(err[10:], 0.0, atol=1e-9)
+    np.testing.assert_allclose(err[:10], np.hypot(0.3, 0.2), atol=1e-9)
+
+
+def test_ce_zero_odometry_identical_points_are_static(camera):
+    uv = camera.project(np.array([[1.0, 0.5], [-2.0, 1.0]]))
+    static, valid, _ = classify_ce(camera, uv, uv, np.zeros(3), 1e-6)
+    assert static.all() and valid.all()
+
+
+def test_ce_invalid_outside_annulus(camera):
+    uv = np.array([[camera.cx + 2.0, camera.cy], [np.nan, np.nan]])
+    static, valid, err = classify_ce(camera, uv, uv, np.zeros(3), 0.1)
+    assert not valid.any() and not static.any() and np.isnan(err).all()
+
+
+def test_grouping_on_known_bearings():
+    deg = np.array([0, 5, 9, 30, 45, 52, 175, -178, -100])
+    rng_m = np.array([2.0, 1.5, 2.5, 1.0, 3.0, 2.0, 1.0, 1.2, 4.0])
+    pts = np.stack([rng_m * np.cos(np.radians(deg)), rng_m * np.sin(np.radians(deg))], 1)
+    dets = group_points(pts, np.linspace(0.1, 0.9, 9), max_gap_rad=np.radians(10))
+    got = sorted((round(float(np.degrees(d.bearing_rad)), 1), round(d.range_m, 9), d.score) for d in dets)
+    # groups: {0,5,9} -> mean 4.67 deg, nearest 1.5 m; {30}; {45, 52}; {175, -178} across the seam; {-100}
+    assert len(got) == 5
+    assert (4.7, 1.5) in [g[:2] for g in got]
+    seam = [g for g in got if abs(g[0]) > 170][0]
+    assert abs(abs(seam[0]) - 178.5) < 0.1 and seam[1] == 1.0
+    assert dict((g[0], g[2]) for g in got)[4.7] == np.linspace(0.1, 0.9, 9)[2]
+    assert group_points(np.zeros((0, 2)), np.zeros(0), max_gap_rad=0.1) == []
+
+
+def test_grouping_min_points():
+    pts = np.array([[1.0, 0.0], [1.0, 0.01], [0.0, 1.0]])
+    dets = group_points(pts, np.ones(3), max_gap_rad=np.radians(10), min_points=2)
+    assert len(dets) == 1 and abs(dets[0].bearing_rad) < 0.01

@@ -1,0 +1,74 @@
+"""Sequence directories: round trip, and every bad input refused with one line and exit status 2."""
+
+import shutil
+
+import cv2
+import numpy as np
+import pytest
+
+from probdet.cli import main
+from probdet.io.sequence import FreeSpace, read_sequence, write_sequence
+
+
+@pytest.fixture
+def seq_dir(tmp_path, camera):
+    rng = np.random.default_rng(11)
+    n = 5
+    images = [rng.integers(0, 255, (240, 320, 3), dtype=np.uint8) for _ in range(n)]
+    t = np.arange(n) / 30.0
+    pose = np.column_stack([0.01 * np.arange(n), np.zeros(n), np.zeros(n)])
+    gt = [dict(frame=i, object_id="p1", kind="person", moving=1, x=2.0, y=0.5, radius=0.2) for i in range(n)]
+    return write_sequence(tmp_path / "seq", name="tiny", fps=30, camera=camera,
+                          free_space=FreeSpace((-0.5, 0.5), (-1.0, 1.0)), images=images, t=t, pose=pose,
+                          groundtruth=gt)
+
+
+def test_round_trip(seq_dir, camera):
+    seq = read_sequence(seq_dir)
+    assert len(seq) == 5 and seq.width == 320 and seq.height == 240 and seq.name == "tiny"
+    assert seq.camera == camera
+    np.testing.assert_allclose(seq.odometry.t, np.arange(5) / 30.0, atol=1e-6)
+    assert seq.groundtruth.moving.all() and list(seq.groundtruth.kind) == ["person"] * 5
+    assert seq.image(2).shape == (240, 320, 3)
+    assert not (seq_dir.parent / "seq.partial").exists()
+
+
+def _detect(seq_dir, tmp_path, capsys):
+    out = tmp_path / "det.csv"
+    code = main(["detect", str(seq_dir), "--method", "paper", "--output", str(out), "--progress", "off"])
+    err = capsys.readouterr().err.strip()
+    return code, err, out
+
+
+def _replace_line(path, old, new):
+    path.write_text(path.read_text().replace(old, new))
+
+
+@pytest.mark.parametrize("mutate, expect", [
+    (lambda d: (d / "frames" / "000002.png").unlink(), "000002.png is missing"),
+    (lambda d: cv2.imwrite(str(d / "frames" / "000001.png"), np.zeros((100, 100, 3), np.uint8)), "100x100"),
+    (lambda d: _replace_line(d / "odometry.csv", "\n2,", "\n2,nan#"), "odometry.csv"),
+    (lambda d: _replace_line(d / "odometry.csv", "0.066667", "0.01"), "time goes backwards"),
+    (lambda d: _replace_line(d / "odometry.csv", "\n3,0.1,", "\n3,0.066667,"), "time repeats"),
+    (lambda d: _replace_line(d / "odometry.csv", "frame,t,x,y,theta", "frame,t,x,y"), "missing column"),
+    (lambda d: _replace_line(d / "sequence.yaml", "probdet-sequence/1", "probdet-sequence/2"), "unsupported version"),
+    (lambda d: (d / "odometry.csv").write_text(""), "empty file"),
+    (lambda d: (d / "frames" / "000000.png").write_bytes(b"\x89PNG\r\n\x1a\n" + bytes(20)), "PNG"),
+    (lambda d: (d / "frames" / "000003.png").write_bytes(
+        (d / "frames" / "000003.png").read_bytes()[:200]), "cannot decode"),
+    (lambda d: _replace_line(d / "sequence.yaml", "b: 0.0234", "b: 0.5"), "field 'c'"),
+    (lambda d: shutil.rmtree(d / "frames"), "frames"),
+])
+def test_bad_sequences_exit_2_with_one_line(seq_dir, tmp_path, capsys, mutate, expect):
+    mutate(seq_dir)
+    code, err, out = _detect(seq_dir, tmp_path, capsys)
+    assert code == 2, err
+    assert len(err.splitlines()) == 1 and "Traceback" not in err
+    if expect:
+        assert expect in err
+    assert not out.exists()  # nothing written when the input is refused
+
+
+def test_missing_directory(tmp_path, capsys):
+    code, err, out = _detect(tmp_path / "nope", tmp_path, capsys)
+    assert code == 2 and "does not exist" in err

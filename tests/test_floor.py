@@ -1,0 +1,128 @@
+import numpy as np
+import pytest
+
+from probdet.errors import InputError
+from probdet.floor import RayGrid, floor_distance, free_space_pixels, scan_boundary, ward_floor_colours
+
+
+def _exact_paper_clustering(x, T_D, T_N):
+    """Literal eqs. 6-8 on every datum (O(N^3)), the reference for small sets."""
+    clusters = [[i] for i in range(len(x))]
+    reps = []
+
+    def d(members):
+        pts = x[members]
+        return np.linalg.norm(pts - pts.mean(0), axis=1).sum()
+
+    def D(a, b):
+        return d(a + b) - d(a) - d(b)
+
+    while clusters:
+        if len(clusters) == 1:
+            if len(clusters[0]) > T_N:
+                reps.append(clusters[0])
+            break
+        best = min((D(a, b), i, j) for i, a in enumerate(clusters) for j, b in enumerate(clusters) if i < j)
+        if best[0] > T_D:
+            reps += [c for c in clusters if len(c) > T_N]
+            break
+        _, i, j = best
+        k = clusters[i] + clusters[j]
+        clusters = [c for n, c in enumerate(clusters) if n not in (i, j)]
+        if not clusters or min(D(k, c) for c in clusters) > T_D:
+            if len(k) > T_N:
+                reps.append(k)
+        else:
+            clusters.append(k)
+    return sorted(tuple(x[r].mean(0).round(6)) for r in reps)
+
+
+def test_ward_matches_literal_equations_on_a_small_set(rng):
+    centres = np.array([[40.0, 50.0, 60.0], [120.0, 110.0, 100.0], [200.0, 30.0, 90.0]])
+    x = np.vstack([c + rng.uniform(-6, 6, (14, 3)) for c in centres] + [rng.uniform(0, 255, (3, 3))])
+    x = np.round(x / 1.5) * 1.5 + 0.25  # distinct grid cells: no pooling on this small set
+    ref = _exact_paper_clustering(x, T_D=300.0, T_N=10)
+    fc = ward_floor_colours(x, T_D=300.0, T_N=10, max_initial=200)
+    got = sorted(tuple(m.round(6)) for m in fc.mean)
+    assert len(ref) == 3
+    np.testing.assert_allclose(np.array(got), np.array(ref), atol=1e-6)
+
+
+def test_ward_stopping_rule_drops_small_clusters(rng):
+    big = rng.normal([30, 30, 30], 3.0, (400, 3))
+    # merging these 6 into the big cluster costs about 2*6*400/406 * 346 = 4090 > T_D (eq. 7),
+    # while |C| = 6 <= T_N (eq. 8): they leave the merging and are not a representative colour
+    small = rng.normal([230, 230, 230], 1.0, (6, 3))
+    fc = ward_floor_colours(np.vstack([big, small]), T_D=2000.0, T_N=10)
+    assert fc.mean.shape == (1, 3)
+    np.testing.assert_allclose(fc.mean[0], [30, 30, 30], atol=1.0)
+    # with a larger T_D the same data merge into one cluster whose mean is pulled toward them
+    merged = ward_floor_colours(np.vstack([big, small]), T_D=5000.0, T_N=10)
+    assert merged.mean.shape == (1, 3) and merged.mean[0, 0] > 32.0
+    assert fc.size[0] >= 390
+
+
+def test_ward_raises_when_nothing_is_representative():
+    with pytest.raises(InputError, match="no representative colour"):
+        ward_floor_colours(np.array([[0.0, 0, 0], [255.0, 255, 255]]), T_D=1.0, T_N=10)
+
+
+def test_ward_handles_thousands_of_pixels_quickly(rng):
+    import time
+
+    x = np.vstack([rng.normal([100, 110, 120], 4, (3000, 3)), rng.normal([140, 110, 90], 4, (2000, 3))])
+    t0 = time.perf_counter()
+    fc = ward_floor_colours(x, T_D=18000.0, T_N=10)
+    assert time.perf_counter() - t0 < 5.0  # generous: the benchmark measures the real figure
+    assert 1 <= len(fc.mean) <= 4
+
+
+def test_floor_distance_is_eq9_mahalanobis():
+    from probdet.floor import FloorColours
+
+    cov = np.diag([4.0, 9.0, 16.0])
+    fc = FloorColours(mean=np.array([[10.0, 20, 30]]), cov_inv=np.linalg.inv(cov)[None], size=np.array([50]))
+    px = np.array([[12.0, 20, 30], [10, 23, 30], [10, 20, 26]])
+    np.testing.assert_allclose(floor_distance(px, fc), [1.0, 1.0, 1.0], atol=1e-5)
+
+
+def test_scan_boundary_finds_first_run_of_p(camera):
+    grid = RayGrid.build(camera, n_rays=8)
+    S = len(grid.radius_px)
+    dist = np.zeros((8, S))
+    dist[0, 10] = 9  # a single non-floor sample: not a boundary with p = 3
+    dist[0, 30:] = 9
+    dist[1, 5:7] = 9  # run of 2 only
+    dist[2, 40:43] = 9  # run of exactly 3
+    b = scan_boundary(dist, np.full(8, 5.0), grid, p=3)
+    np.testing.assert_allclose(b.radius_px[:3], grid.radius_px[[30, 0, 40]][[0, 1, 2]] * [1, np.nan, 1])
+    assert list(b.found) == [True, False, True] + [False] * 5
+    # a higher threshold sees floor everywhere
+    assert not scan_boundary(dist, 10.0, grid, p=3).found.any()
+
+
+def test_boundary_on_a_synthetic_image(camera):
+    """A floor disc of known radius per bearing inside a differently coloured surround."""
+    h, w = 240, 320
+    v, u = np.mgrid[0:h, 0:w]
+    ang = np.arctan2(v - camera.cy, u - camera.cx)
+    r = np.hypot(u - camera.cx, v - camera.cy)
+    r_edge = 60 + 25 * np.cos(3 * ang)
+    img = np.where((r < r_edge)[..., None], np.uint8([90, 100, 110]), np.uint8([30, 160, 200])).astype(np.uint8)
+    grid = RayGrid.build(camera)
+    from probdet.floor import FloorColours
+
+    fc = FloorColours(mean=np.array([[90.0, 100, 110]]), cov_inv=np.eye(3)[None] / 16.0, size=np.array([99]))
+    dist = floor_distance(grid.sample(img), fc)
+    b = scan_boundary(dist, 4.0, grid, p=3)
+    expected = 60 + 25 * np.cos(3 * grid.angle_rad)
+    assert b.found.all()
+    assert np.max(np.abs(b.radius_px - expected)) <= 1.5
+
+
+def test_free_space_pixels_project_inside_rectangle(camera):
+    mask = free_space_pixels(camera, (-0.5, 0.5), (-1.0, 1.0), (240, 320))
+    v, u = np.nonzero(mask)
+    pts = camera.floor_point(np.stack([u, v], 1).astype(float)).points_robot_m
+    assert mask.sum() > 1000
+    assert np.all(np.abs(pts[:, 0]) <= 0.5 + 1e-9) and np.all(np.abs(pts[:, 1]) <= 1.0 + 1e-9)
