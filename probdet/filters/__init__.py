@@ -6,8 +6,10 @@ See ``docs/filters.md`` for a tour with runnable examples.
 """
 
 from probdet.filters._kernels import NotPositiveDefiniteError
+from probdet.filters.bank import TrackBank, assign, concatenate, num_rows, take
+from probdet.filters.imm import IMMState, IMMUpdateResult, combine, imm_predict, imm_update, mixing_probabilities
 from probdet.filters.kalman import GaussianState, UpdateResult, predict, update
-from probdet.filters.stateful import BatchKalmanFilter
+from probdet.filters.stateful import BatchIMMEstimator, BatchKalmanFilter
 
 __all__ = [
     "GaussianState",
@@ -16,4 +18,16 @@ __all__ = [
     "update",
     "NotPositiveDefiniteError",
     "BatchKalmanFilter",
+    "TrackBank",
+    "take",
+    "concatenate",
+    "assign",
+    "num_rows",
+    "IMMState",
+    "IMMUpdateResult",
+    "mixing_probabilities",
+    "imm_predict",
+    "imm_update",
+    "combine",
+    "BatchIMMEstimator",
 ]

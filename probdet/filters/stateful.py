@@ -1,13 +1,24 @@
-"""filterpy's ``KalmanFilter`` interface over N batched filters; all maths is in :mod:`.kalman`."""
+"""filterpy's ``KalmanFilter`` and ``IMMEstimator`` interfaces over N batched filters.
+
+Thin stateful shells: all maths is in :mod:`.kalman` and :mod:`.imm`.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 
 from probdet.errors import InputError
+from probdet.filters.imm import (
+    IMMState,
+    IMMUpdateResult,
+    combine,
+    imm_predict,
+    imm_update,
+    mixing_probabilities,
+)
 from probdet.filters.kalman import GaussianState, UpdateResult, predict, update
 
-__all__ = ["BatchKalmanFilter"]
+__all__ = ["BatchKalmanFilter", "BatchIMMEstimator"]
 
 
 class BatchKalmanFilter:
@@ -114,3 +125,115 @@ class BatchKalmanFilter:
     def d2(self) -> np.ndarray:
         """Squared Mahalanobis distance of the last measurement, shape (N,)."""
         return self._last("d2")
+
+
+def _stack_models(mats: list[np.ndarray], N: int) -> np.ndarray:
+    """Each model's matrix, shared (a, b) or per filter (N, a, b), as one (1 or N, M, a, b) array."""
+    mats = [np.asarray(a, dtype=float) for a in mats]
+    if all(a.ndim == 2 for a in mats):
+        return np.stack(mats)[None]
+    return np.stack([np.broadcast_to(a, (N,) + a.shape[-2:]) for a in mats], axis=1)
+
+
+class BatchIMMEstimator:
+    """filterpy's ``IMMEstimator`` interface over ``N`` tracks; all maths is in :mod:`.imm`.
+
+    Parameters
+    ----------
+    filters : sequence of BatchKalmanFilter
+        One per model (M >= 2), all with the same ``N`` and ``dim_x``; each holds its model's
+        ``F, Q, H, R`` (``B`` too when ``predict(u)`` is used) and its model-conditioned ``x, P``.
+    mu : ndarray, shape (M,) or (N, M)
+        Initial model probabilities (normalised here, as filterpy does).
+    M : ndarray, shape (M, M) or (N, M, M)
+        Markov transition matrix, ``M[i, j] = P(model j next | model i now)``.
+
+    Attributes
+    ----------
+    x, P : ndarray, shapes (N, dim_x), (N, dim_x, dim_x)
+        Combined estimate. After :meth:`predict` it is weighted by the predicted model
+        probabilities ``cbar`` (filterpy weights by the previous ``mu``); after :meth:`update`
+        by ``mu``, as filterpy.
+    mu : ndarray, shape (N, M)
+        Model probabilities after the last update (unchanged by predict, as in filterpy).
+    cbar, omega : ndarray, shapes (N, M), (N, M, M)
+        Predicted model probabilities and mixing weights for the next predict.
+    likelihood : ndarray, shape (N, M)
+        Each model's likelihood of the last measurement (NaN where masked).
+    log_likelihood : ndarray, shape (N,)
+        Log-likelihood of the last measurement under the IMM mixture (NaN where masked).
+
+    Examples
+    --------
+    >>> fs = [BatchKalmanFilter(dim_x=1, dim_z=1, N=4) for _ in range(2)]
+    >>> for f, q in zip(fs, [1e-4, 1.0]):  # a nearly static and a random-walk model
+    ...     f.H, f.Q, f.R = np.eye(1), q * np.eye(1), 0.01 * np.eye(1)
+    >>> imm = BatchIMMEstimator(fs, mu=np.array([0.5, 0.5]), M=np.array([[0.97, 0.03], [0.03, 0.97]]))
+    >>> for z in [0.0, 1.0, 2.0, 3.0]:  # a track that moves one unit per step
+    ...     imm.predict()
+    ...     imm.update(np.full(4, z))
+    >>> bool(imm.mu[0, 1] > 0.99)  # the random walk explains it
+    True
+    """
+
+    def __init__(self, filters: list[BatchKalmanFilter], mu: np.ndarray, M: np.ndarray) -> None:
+        if len(filters) < 2:
+            raise InputError("filters must contain at least two filters")
+        N, n = filters[0].N, filters[0].dim_x
+        if any(f.N != N or f.dim_x != n for f in filters):
+            raise InputError("all filters must have the same N and dim_x")
+        self.filters = list(filters)
+        self.N = N
+        mu = np.broadcast_to(np.asarray(mu, dtype=float), (N, len(filters)))
+        self.mu = mu / mu.sum(axis=1, keepdims=True)
+        self.M = np.asarray(M, dtype=float)
+        self.likelihood = np.zeros((N, len(filters)))
+        self.log_likelihood = np.full(N, np.nan)
+        self.result: IMMUpdateResult | None = None
+        self.cbar, self.omega = mixing_probabilities(self.mu, self.M)
+        self._combine(self.mu)
+        self.x_prior, self.P_prior = self.x.copy(), self.P.copy()
+        self.x_post, self.P_post = self.x.copy(), self.P.copy()
+
+    def _gather(self, mu: np.ndarray) -> IMMState:
+        return IMMState(np.stack([f.x for f in self.filters], axis=1),
+                        np.stack([f.P for f in self.filters], axis=1), mu)
+
+    def _scatter(self, s: IMMState) -> None:
+        for j, f in enumerate(self.filters):
+            f.x, f.P = s.x[:, j], s.P[:, j]
+
+    def _combine(self, mu: np.ndarray) -> None:
+        c = combine(self._gather(mu))
+        self.x, self.P = c.x, c.P
+
+    def predict(self, u: np.ndarray | None = None, *, mask: np.ndarray | None = None) -> None:
+        """Mix, then predict every model with its own ``F, Q`` (and ``B`` with ``u``)."""
+        B = None if u is None else _stack_models([f.B for f in self.filters], self.N)
+        s = imm_predict(self._gather(self.mu), _stack_models([f.F for f in self.filters], self.N),
+                        _stack_models([f.Q for f in self.filters], self.N), self.M, B, u, mask=mask)
+        self._scatter(s)
+        for f in self.filters:
+            f.x_prior, f.P_prior = f.x.copy(), f.P.copy()
+        self.cbar = s.mu
+        self._combine(s.mu)
+        self.x_prior, self.P_prior = self.x.copy(), self.P.copy()
+
+    def update(self, z: np.ndarray, *, mask: np.ndarray | None = None) -> None:
+        """Update every model with ``z`` (N, dim_z) and the model probabilities ``mu``."""
+        s, res = imm_update(self._gather(self.cbar), z,
+                            _stack_models([f.H for f in self.filters], self.N),
+                            _stack_models([f.R for f in self.filters], self.N), mask=mask)
+        self._scatter(s)
+        for j, f in enumerate(self.filters):
+            f.result = UpdateResult(res.y[:, j], res.S[:, j], res.K[:, j], res.d2[:, j],
+                                    res.log_likelihood[:, j], res.mask)
+            f.y, f.S, f.K = f.result.y, f.result.S, f.result.K
+            f.x_post, f.P_post = f.x.copy(), f.P.copy()
+        self.result = res
+        self.mu = s.mu
+        self.likelihood = np.exp(res.log_likelihood)
+        self.log_likelihood = res.log_likelihood_mixture
+        self.cbar, self.omega = mixing_probabilities(self.mu, self.M)
+        self._combine(self.mu)
+        self.x_post, self.P_post = self.x.copy(), self.P.copy()

@@ -1,0 +1,312 @@
+"""A batched Interacting Multiple Model (IMM) estimator as pure functions over a state value.
+
+Each of ``N`` tracks runs ``M`` linear Kalman filters (the models: same state dimension ``n``,
+their own ``F`` and ``Q``) and carries the probability of each model, ``mu`` of shape ``(N, M)``.
+One cycle (Bar-Shalom, Li and Kirubarajan 2001, Sec. 11.6.6; filterpy's ``IMMEstimator``):
+
+1. mixing: ``cbar = mu @ T`` and ``omega[i, j] = T[i, j] mu[i] / cbar[j]`` with the Markov
+   transition matrix ``T[i, j] = P(model j at k | model i at k-1)`` (filterpy's ``M``); each model
+   starts from the ``omega``-weighted mixture of all models' estimates (:func:`imm_predict`);
+2. model-conditioned prediction with that model's ``F``, ``Q``; ``mu`` becomes ``cbar``;
+3. model-conditioned Joseph-form update and ``mu_j <- cbar_j L_j / sum(cbar L)`` computed in the
+   log domain (:func:`imm_update`);
+4. combination into one Gaussian per track (:func:`combine`).
+
+Shapes of matrices: in :func:`imm_predict` ``F``, ``Q`` (and ``B``) are shared ``(n, n)``, per
+model ``(M, n, n)``, or fully general ``(N or 1, M or 1, n, n)``; in :func:`imm_update` ``H``, ``R``
+are shared ``(m, n)``, per track ``(N, m, n)`` (same for every model) or ``(N or 1, M or 1, m, n)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from scipy.special import logsumexp
+
+from probdet.errors import InputError
+from probdet.filters._kernels import predict_arrays, symmetrise, update_arrays
+from probdet.filters.kalman import GaussianState, as_mask
+
+__all__ = ["IMMState", "IMMUpdateResult", "mixing_probabilities", "imm_predict", "imm_update", "combine"]
+
+
+@dataclass(frozen=True, slots=True)
+class IMMState:
+    """Model-conditioned estimates and model probabilities of ``N`` tracks under ``M`` models.
+
+    Attributes
+    ----------
+    x : ndarray, shape (N, M, n)
+        Mean of each track under each model.
+    P : ndarray, shape (N, M, n, n)
+        Covariance of each track under each model.
+    mu : ndarray, shape (N, M)
+        Model probabilities (rows sum to 1): posterior after :func:`imm_update`, predicted
+        (``cbar``) after :func:`imm_predict`.
+    """
+
+    x: np.ndarray
+    P: np.ndarray
+    mu: np.ndarray
+
+    def __post_init__(self) -> None:
+        x = np.asarray(self.x, dtype=float)
+        P = np.asarray(self.P, dtype=float)
+        mu = np.asarray(self.mu, dtype=float)
+        if x.ndim != 3:
+            raise InputError(f"x must have shape (N, M, n), got {x.shape}")
+        if P.shape != x.shape + (x.shape[2],):
+            raise InputError(f"P must have shape (N, M, n, n) = {x.shape + (x.shape[2],)}, got {P.shape}")
+        if mu.shape != x.shape[:2]:
+            raise InputError(f"mu must have shape (N, M) = {x.shape[:2]}, got {mu.shape}")
+        object.__setattr__(self, "x", x)
+        object.__setattr__(self, "P", P)
+        object.__setattr__(self, "mu", mu)
+
+    @property
+    def N(self) -> int:
+        """Number of tracks."""
+        return self.x.shape[0]
+
+    @property
+    def M(self) -> int:
+        """Number of models."""
+        return self.x.shape[1]
+
+    @property
+    def n(self) -> int:
+        """State dimension."""
+        return self.x.shape[2]
+
+    @classmethod
+    def broadcast(cls, x: np.ndarray, P: np.ndarray, mu: np.ndarray, N: int) -> IMMState:
+        """``N`` tracks starting alike: ``x`` (n,) or (M, n), ``P`` (n, n) or (M, n, n), ``mu`` (M,)."""
+        mu = np.asarray(mu, dtype=float)
+        if mu.ndim != 1 or mu.size < 2 or np.any(mu < 0) or mu.sum() <= 0:
+            raise InputError(f"mu must be (M,) non-negative with M >= 2 and a positive sum, got {mu}")
+        M = mu.size
+        x = np.broadcast_to(np.asarray(x, dtype=float), (M, np.shape(x)[-1]))
+        P = np.broadcast_to(np.asarray(P, dtype=float), (M,) + np.shape(P)[-2:])
+        return cls(np.tile(x, (N, 1, 1)), np.tile(P, (N, 1, 1, 1)), np.tile(mu / mu.sum(), (N, 1)))
+
+
+@dataclass(frozen=True, slots=True)
+class IMMUpdateResult:
+    """Per-track, per-model results of one :func:`imm_update` (model axis second).
+
+    Attributes
+    ----------
+    y : ndarray, shape (N, M, m)
+        Innovation of each model; NaN where ``mask`` is False.
+    S : ndarray, shape (N, M, m, m)
+        Innovation covariance of each model.
+    K : ndarray, shape (N, M, n, m)
+        Kalman gain of each model.
+    d2 : ndarray, shape (N, M)
+        Squared Mahalanobis distance of each model's innovation; NaN where masked.
+    log_likelihood : ndarray, shape (N, M)
+        ``log N(y_j; 0, S_j)`` of each model [nats]; NaN where masked.
+    log_likelihood_mixture : ndarray, shape (N,)
+        ``log sum_j cbar_j N(y_j; 0, S_j)``, the measurement's likelihood under the IMM; NaN where
+        masked.
+    mask : ndarray, shape (N,), bool
+        True where a measurement was applied.
+    """
+
+    y: np.ndarray
+    S: np.ndarray
+    K: np.ndarray
+    d2: np.ndarray
+    log_likelihood: np.ndarray
+    log_likelihood_mixture: np.ndarray
+    mask: np.ndarray
+
+
+def _model_matrix(A: np.ndarray | None, name: str, N: int, M: int, rows: int, cols: int | None,
+                  three: Literal["model", "track"]) -> np.ndarray:
+    """``A`` as an array broadcasting against (N, M, rows, cols); ``cols=None`` accepts any."""
+    A = np.asarray(A, dtype=float)
+    tail_ok = A.ndim >= 2 and A.shape[-2] == rows and (cols is None or A.shape[-1] == cols)
+    c = "k" if cols is None else cols
+    if tail_ok and A.ndim == 2:
+        return A
+    if tail_ok and A.ndim == 3 and A.shape[0] == (M if three == "model" else N):
+        return A if three == "model" else A[:, None]
+    if tail_ok and A.ndim == 4 and A.shape[0] in (1, N) and A.shape[1] in (1, M):
+        return A
+    lead = "(M" if three == "model" else "(N"
+    raise InputError(f"{name} must have shape ({rows}, {c}), {lead}, {rows}, {c}) or "
+                     f"(N|1, M|1, {rows}, {c}) with N={N}, M={M}, got {A.shape}")
+
+
+def _transition(T: np.ndarray, N: int, M: int) -> np.ndarray:
+    T = np.asarray(T, dtype=float)
+    if T.shape not in ((M, M), (N, M, M)):
+        raise InputError(f"transition must have shape ({M}, {M}) or (N, {M}, {M}) with N={N}, got {T.shape}")
+    if np.any(T < 0) or not np.allclose(T.sum(-1), 1.0, rtol=0, atol=1e-9):
+        raise InputError("transition must be non-negative with rows summing to 1 "
+                         "(T[i, j] = P(model j next | model i now))")
+    return T
+
+
+def mixing_probabilities(mu: np.ndarray, transition: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Predicted model probabilities ``cbar`` (N, M) and mixing weights ``omega`` (N, M, M).
+
+    ``cbar[j] = sum_i T[i, j] mu[i]`` and ``omega[i, j] = T[i, j] mu[i] / cbar[j]`` (columns of
+    ``omega`` sum to 1); where ``cbar[j] = 0`` model j keeps its own estimate (``omega[:, j] = e_j``).
+
+    Examples
+    --------
+    >>> cbar, omega = mixing_probabilities(np.array([[0.9, 0.1]]), np.array([[0.95, 0.05], [0.1, 0.9]]))
+    >>> cbar.round(3), omega[0].sum(axis=0)
+    (array([[0.865, 0.135]]), array([1., 1.]))
+    """
+    mu = np.asarray(mu, dtype=float)
+    N, M = mu.shape
+    T = _transition(transition, N, M)
+    cbar = (mu[:, None, :] @ T)[:, 0, :]
+    num = T * mu[:, :, None]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        omega = num / cbar[:, None, :]
+    zero = ~(cbar > 0)
+    if zero.any():
+        omega = np.where(zero[:, None, :], np.eye(M), omega)
+    return cbar, omega
+
+
+def imm_predict(state: IMMState, F: np.ndarray, Q: np.ndarray, transition: np.ndarray,
+                B: np.ndarray | None = None, u: np.ndarray | None = None, *,
+                mask: np.ndarray | None = None) -> IMMState:
+    """IMM mixing and model-conditioned prediction of every track.
+
+    Parameters
+    ----------
+    state : IMMState
+        Posterior of the last step (``mu`` the posterior model probabilities).
+    F, Q : ndarray
+        Transition and process noise per model: ``(n, n)`` shared, ``(M, n, n)`` per model, or
+        ``(N|1, M|1, n, n)``.
+    transition : ndarray, shape (M, M) or (N, M, M)
+        Markov model-transition matrix, rows summing to 1 (filterpy's ``M``).
+    B : ndarray, optional
+        Control matrix ``(n, k)``, ``(M, n, k)`` or ``(N|1, M|1, n, k)``; only with ``u``.
+    u : ndarray, shape (k,) or (N, k), optional
+        Control input, the same for every model.
+    mask : ndarray, shape (N,), bool, optional
+        Tracks to predict (others keep their state; free slots of a TrackBank).
+
+    Returns
+    -------
+    IMMState
+        Model-conditioned priors; ``mu`` holds the predicted model probabilities ``cbar``.
+
+    Examples
+    --------
+    A static and a drifting model of a 1-D position:
+
+    >>> s = IMMState.broadcast(np.zeros(1), np.eye(1), np.array([0.5, 0.5]), N=2)
+    >>> T = np.array([[0.9, 0.1], [0.1, 0.9]])
+    >>> Q = np.array([[[0.0]], [[1.0]]])
+    >>> p = imm_predict(s, np.eye(1), Q, T)
+    >>> p.P[0, :, 0, 0], p.mu[0]
+    (array([1., 2.]), array([0.5, 0.5]))
+    """
+    N, M, n = state.N, state.M, state.n
+    F = _model_matrix(F, "F", N, M, n, n, "model")
+    Q = _model_matrix(Q, "Q", N, M, n, n, "model")
+    Bu = None
+    if u is not None:
+        if B is None:
+            raise InputError("u was given without B; pass the control matrix B of shape (n, k)")
+        B = _model_matrix(B, "B", N, M, n, None, "model")
+        u = np.asarray(u, dtype=float)
+        if u.shape not in ((B.shape[-1],), (N, B.shape[-1])):
+            raise InputError(f"u must have shape ({B.shape[-1]},) or (N, {B.shape[-1]}) with N={N}, "
+                             f"got {u.shape}")
+        u4 = u[None, None, :, None] if u.ndim == 1 else u[:, None, :, None]
+        Bu = (B @ u4)[..., 0]
+    cbar, omega = mixing_probabilities(state.mu, transition)
+    x0 = np.einsum("nij,nik->njk", omega, state.x)
+    dx = state.x[:, :, None, :] - x0[:, None, :, :]  # (N, M_from, M_to, n)
+    P0 = np.einsum("nij,nikl->njkl", omega, state.P) + np.einsum(
+        "nijk,nijl->njkl", omega[..., None] * dx, dx)
+    x, P = predict_arrays(x0, symmetrise(P0), F, Q, Bu)  # every array is already (N, M, ...)
+    if mask is not None:
+        keep = ~as_mask(mask, N)
+        x = np.where(keep[:, None, None], state.x, x)
+        P = np.where(keep[:, None, None, None], state.P, P)
+        cbar = np.where(keep[:, None], state.mu, cbar)
+    return IMMState(x, P, cbar)
+
+
+def imm_update(state: IMMState, z: np.ndarray, H: np.ndarray, R: np.ndarray, *,
+               mask: np.ndarray | None = None) -> tuple[IMMState, IMMUpdateResult]:
+    """Model-conditioned Joseph-form updates and the model-probability update of every track.
+
+    Parameters
+    ----------
+    state : IMMState
+        Priors from :func:`imm_predict` (``mu`` the predicted model probabilities).
+    z : ndarray, shape (N, m) (or (N,) when m = 1)
+        One measurement per track; rows where ``mask`` is False are ignored and may hold NaN.
+    H, R : ndarray
+        Measurement matrix and noise: ``(m, n)`` / ``(m, m)`` shared, ``(N, m, n)`` / ``(N, m, m)``
+        per track, or ``(N|1, M|1, m, n)`` / ``(N|1, M|1, m, m)`` per model.
+    mask : ndarray, shape (N,), bool, optional
+        **True where track i receives** ``z[i]``; False rows keep their priors and their
+        predicted ``mu``. All True when None.
+
+    Returns
+    -------
+    state : IMMState
+        Posterior estimates per model and posterior model probabilities.
+    result : IMMUpdateResult
+        Per-model innovations, covariances, gains, distances and log-likelihoods.
+    """
+    N, M, n = state.N, state.M, state.n
+    z = np.asarray(z, dtype=float)
+    if z.ndim == 1:
+        z = z[:, None]
+    if z.ndim != 2 or z.shape[0] != N:
+        raise InputError(f"z must have shape (N, m) with N={N}, got {z.shape}")
+    m = z.shape[1]
+    H = _model_matrix(H, "H", N, M, m, n, "track")
+    R = _model_matrix(R, "R", N, M, m, m, "track")
+    meas = as_mask(mask, N)
+    bad = meas & ~np.isfinite(z).all(axis=1)
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise InputError(f"z holds a non-finite value in row {i}, which is to be applied; "
+                         f"set mask[{i}] = False for a track without a measurement")
+    out = update_arrays(state.x, state.P, z[:, None, :], H, R, meas[:, None])
+    ll = out["log_likelihood"]
+    with np.errstate(divide="ignore"):
+        log_joint = np.log(state.mu) + np.where(meas[:, None], ll, 0.0)
+    log_total = logsumexp(log_joint, axis=1)
+    mu = np.where(meas[:, None], np.exp(log_joint - log_total[:, None]), state.mu)
+    result = IMMUpdateResult(out["y"], out["S"], out["K"], out["d2"], ll,
+                             np.where(meas, log_total, np.nan), meas)
+    return IMMState(out["x"], out["P"], mu), result
+
+
+def combine(state: IMMState) -> GaussianState:
+    """One Gaussian per track: the ``mu``-weighted mixture of the model-conditioned estimates.
+
+    ``x = sum_j mu_j x_j`` and ``P = sum_j mu_j (P_j + (x_j - x)(x_j - x)^T)``, shapes (N, n),
+    (N, n, n). After :func:`imm_predict` this weights by the predicted ``cbar`` (filterpy's
+    ``IMMEstimator.predict`` combines with the previous posterior ``mu`` instead).
+
+    Examples
+    --------
+    >>> s = IMMState(np.array([[[0.0], [2.0]]]), np.ones((1, 2, 1, 1)), np.array([[0.5, 0.5]]))
+    >>> c = combine(s)
+    >>> c.x, c.P
+    (array([[1.]]), array([[[2.]]]))
+    """
+    mu = state.mu
+    x = np.einsum("nj,njk->nk", mu, state.x)
+    dx = state.x - x[:, None, :]
+    P = np.einsum("nj,njkl->nkl", mu, state.P) + np.einsum("njk,njl->nkl", mu[..., None] * dx, dx)
+    return GaussianState(x, symmetrise(P))

@@ -1,0 +1,120 @@
+"""Births and deaths: the TrackBank and the row helpers."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from probdet.errors import InputError
+from probdet.filters import (
+    GaussianState,
+    IMMState,
+    TrackBank,
+    assign,
+    concatenate,
+    imm_predict,
+    imm_update,
+    predict,
+    take,
+    update,
+)
+
+F = np.array([[1.0, 0.1], [0.0, 1.0]])
+Q = 0.01 * np.eye(2)
+H = np.array([[1.0, 0.0]])
+
+
+def _rows(rng: np.random.Generator, k: int) -> GaussianState:
+    return GaussianState(rng.normal(size=(k, 2)), np.tile(np.diag([0.5, 2.0]), (k, 1, 1)))
+
+
+def test_births_and_deaths_keep_survivors_bit_identical() -> None:
+    """Tracks run in a churning bank equal, bit for bit, the same tracks run alone."""
+    rng = np.random.default_rng(6021)
+    bank = TrackBank.empty(GaussianState.broadcast(np.zeros(2), np.eye(2), N=1), capacity=4)
+    bank, ids = bank.spawn(_rows(rng, 6))
+    alone = {int(i): take(bank.state, bank.slots([i])) for i in ids}  # each track in its own batch
+    r_of = {int(i): 0.1 + 0.05 * int(i) for i in ids}  # per-track measurement noise
+    for step in range(40):
+        R = np.ones((bank.capacity, 1, 1))
+        R[bank.alive, 0, 0] = [r_of[int(i)] for i in bank.live_ids()]
+        z = rng.normal(size=(bank.capacity, 1))
+        seen = bank.alive & (rng.random(bank.capacity) < 0.8)
+        s = predict(bank.state, F, Q, mask=bank.alive)
+        s, _ = update(s, z, H, R, mask=seen)
+        bank = bank.with_state(s)
+        for slot in np.flatnonzero(bank.alive):
+            i = int(bank.ids[slot])
+            a = predict(alone[i], F, Q)
+            a, _ = update(a, z[[slot]], H, np.array([[r_of[i]]]), mask=seen[[slot]])
+            alone[i] = a
+            assert np.array_equal(bank.state.x[slot], a.x[0]) and np.array_equal(bank.state.P[slot], a.P[0])
+        if step % 5 == 2:  # deaths of a random third, births of a few
+            live = bank.live_ids()
+            dead = rng.choice(live, size=len(live) // 3, replace=False)
+            before = {int(i): (bank.state.x[bank.slots([i])[0]].copy()) for i in live}
+            bank = bank.kill(dead)
+            for i in bank.live_ids():
+                assert np.array_equal(bank.state.x[bank.slots([i])[0]], before[int(i)])
+            bank, new = bank.spawn(_rows(rng, int(rng.integers(1, 4))))
+            for i in new:
+                alone[int(i)] = take(bank.state, bank.slots([i]))
+                r_of[int(i)] = 0.1 + 0.05 * int(i)
+            for i in set(bank.live_ids().tolist()) - set(new.tolist()):
+                assert np.array_equal(bank.state.x[bank.slots([i])[0]], before[i])
+    assert len(set(bank.ids[bank.alive].tolist())) == bank.n_alive  # ids unique
+
+
+def test_spawn_fills_free_slots_then_doubles() -> None:
+    rng = np.random.default_rng(1)
+    bank = TrackBank.empty(GaussianState.broadcast(np.zeros(2), np.eye(2), N=1), capacity=3)
+    bank, ids = bank.spawn(_rows(rng, 3))
+    assert bank.capacity == 3 and list(ids) == [0, 1, 2]
+    bank = bank.kill([1])
+    bank, ids = bank.spawn(_rows(rng, 1))
+    assert bank.capacity == 3 and list(bank.slots(ids)) == [1] and list(ids) == [3]
+    bank, ids = bank.spawn(_rows(rng, 2))
+    assert bank.capacity == 6 and list(bank.slots(ids)) == [3, 4]
+    assert not bank.alive[5] and np.isfinite(bank.state.P[5]).all()
+    c = bank.compact()
+    assert c.capacity == 5 and list(c.live_ids()) == [0, 3, 2, 4, 5]
+    assert np.array_equal(c.state.x, bank.state.x[bank.alive])
+
+
+def test_bank_of_imm_states_and_row_helpers() -> None:
+    rng = np.random.default_rng(2)
+    filler = IMMState.broadcast(np.zeros(2), np.eye(2), np.array([0.5, 0.5]), N=1)
+    bank = TrackBank.empty(filler, capacity=2)
+    bank, ids = bank.spawn(IMMState.broadcast(np.ones(2), np.eye(2), np.array([0.9, 0.1]), N=3))
+    Fm = np.stack([np.eye(2), F])
+    Qm = np.stack([1e-4 * np.eye(2), Q])
+    T = np.array([[0.95, 0.05], [0.05, 0.95]])
+    assert bank.capacity == 4 and list(np.flatnonzero(~bank.alive)) == [3]
+    free_before = take(bank.state, [3])
+    s = imm_predict(bank.state, Fm, Qm, T, mask=bank.alive)
+    s, _ = imm_update(s, rng.normal(size=(bank.capacity, 1)), H, np.eye(1), mask=bank.alive)
+    bank = bank.with_state(s).kill([ids[0]])
+    assert_allclose(bank.live().mu.sum(1), 1.0, atol=1e-14)
+    for name in ("x", "P", "mu"):  # the free slot is untouched by masked predict and update
+        assert np.array_equal(getattr(bank.state, name)[3], getattr(free_before, name)[0])
+    joined = concatenate([take(s, [0]), take(s, [2])])
+    assert np.array_equal(joined.x, s.x[[0, 2]])
+    swapped = assign(s, [0, 2], take(s, [2, 0]))
+    assert np.array_equal(swapped.P[0], s.P[2]) and np.array_equal(swapped.P[2], s.P[0])
+
+
+def test_bank_errors() -> None:
+    bank = TrackBank.empty(GaussianState.broadcast(np.zeros(1), np.eye(1), N=1), capacity=2)
+    with pytest.raises(InputError, match="no live track with id 0"):
+        bank.kill([0])
+    bank, _ = bank.spawn(GaussianState([[1.0]], [[[1.0]]]))
+    with pytest.raises(InputError, match="no live track with id 7"):
+        bank.slots([7])
+    with pytest.raises(InputError, match="2 rows"):
+        bank.with_state(GaussianState([[1.0]], [[[1.0]]]))
+    with pytest.raises(InputError, match="exactly one row"):
+        TrackBank.empty(GaussianState(np.zeros((2, 1)), np.ones((2, 1, 1))), capacity=3)
+    with pytest.raises(InputError, match="one type"):
+        concatenate([GaussianState([[1.0]], [[[1.0]]]), IMMState.broadcast(np.zeros(1), np.eye(1),
+                                                                           np.array([1.0, 1.0]), N=1)])
