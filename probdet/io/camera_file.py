@@ -1,22 +1,43 @@
-"""Camera model files (FORMATS.md ``probdet-camera/1``)."""
+"""Camera model files (FORMATS.md ``probdet-camera/1``) and their unified-model twin.
+
+``probdet-unified/1`` holds the same camera as the unified (Mei / Geyer-Daniilidis) central
+catadioptric model of OpenCV's omnidir module, GTSAM's ``Cal3Unified`` and Kalibr's ``omni``
+camera: ``xi``, ``fx = fy = gamma``, ``cx``, ``cy`` (no skew, no distortion), plus what probdet
+needs to come back to the hyperbolic mirror: the data-sheet ``c``, the floor height ``Z`` and
+the usable annulus. docs/camera.md derives the equivalence and maps the fields onto each tool.
+"""
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
-from probdet.camera import HyperbolicMirror
-from probdet.errors import InputError
+from probdet.camera import HyperbolicMirror, UnifiedCamera
+from probdet.errors import InputError, check_format
 from probdet.io.atomic import atomic_write_text
 from probdet.io.yamlio import dump_yaml, load_yaml
 
-__all__ = ["load_camera", "save_camera", "camera_from_spec"]
+__all__ = ["load_camera", "save_camera", "camera_from_spec", "load_unified", "save_unified",
+           "UNIFIED_FORMAT"]
+
+UNIFIED_FORMAT = "probdet-unified/1"
+_UNIFIED_REQUIRED = ("xi", "fx", "fy", "cx", "cy", "c", "Z", "r_min_px", "r_max_px")
+_UNIFIED_OPTIONAL = ("format", "model", "skew", "distortion", "width", "height", "mount",
+                     "pixel_sigma")
+_FOCAL_RTOL = 1e-6  # fx and fy must agree this well: the mirror model has one focal length
 
 
-def load_camera(path: str | Path) -> HyperbolicMirror:
-    """Read and validate a camera file; errors name the file and the field."""
+def load_camera(path: str | Path, *, allow_unified: bool = False) -> HyperbolicMirror:
+    """Read and validate a camera file; errors name the file and the field.
+
+    ``allow_unified=True`` also accepts a ``probdet-unified/1`` file (see :func:`load_unified`).
+    """
     data = load_yaml(path)
     try:
+        fmt = data.get("format")
+        if allow_unified and isinstance(fmt, str) and fmt.partition("/")[0] == "probdet-unified":
+            return _unified_from_mapping(data)
         return HyperbolicMirror.from_mapping(data)
     except InputError as exc:
         raise exc.with_source(path) from None
@@ -42,3 +63,106 @@ def save_camera(camera: HyperbolicMirror, path: str | Path, *, comment: str | No
     if comment:
         text = "".join(f"# {line}\n" for line in comment.splitlines()) + text
     atomic_write_text(path, text)
+
+
+# ------------------------------------------------------------------ unified model
+def save_unified(camera: HyperbolicMirror, path: str | Path, *, comment: str | None = None) -> None:
+    """Write ``camera`` as a ``probdet-unified/1`` file, atomically.
+
+    The file's ``xi``, ``fx``, ``fy``, ``cx``, ``cy`` are OpenCV omnidir's ``xi`` and ``K``
+    (with ``D = 0``), GTSAM ``Cal3Unified(fx, fy, 0, cx, cy, 0, 0, 0, 0, xi)`` and Kalibr's
+    ``intrinsics: [xi, fx, fy, cx, cy]``; ``c``, ``Z``, the annulus and the mount bring it back.
+    """
+    uc = camera.unified()
+    data: dict[str, Any] = {"format": UNIFIED_FORMAT, "model": "unified", "xi": float(uc.xi),
+                            "fx": float(uc.gamma), "fy": float(uc.gamma), "skew": 0.0,
+                            "cx": float(uc.cx), "cy": float(uc.cy),
+                            "distortion": [0.0, 0.0, 0.0, 0.0]}
+    if camera.width is not None:
+        data["width"] = camera.width
+    if camera.height is not None:
+        data["height"] = camera.height
+    data.update({"c": float(camera.c), "Z": float(camera.Z), "r_min_px": float(camera.r_min_px),
+                 "r_max_px": float(camera.r_max_px),
+                 "mount": {"x": float(camera.mount_x), "y": float(camera.mount_y)},
+                 "pixel_sigma": float(camera.pixel_sigma)})
+    head = ("Unified (Mei / Geyer-Daniilidis) model of a probdet hyperbolic-mirror camera.\n"
+            "xi, fx = fy = gamma, cx, cy: OpenCV omnidir (D = 0), GTSAM Cal3Unified, Kalibr omni.\n"
+            "Unified frame: origin at the mirror focus, (x, y, z) = (X, Y, c - Z) of mirror\n"
+            "coordinates, z toward the floor; left-handed (docs/camera.md).\n"
+            "c, Z, r_min_px, r_max_px, mount, pixel_sigma: what probdet needs to come back.")
+    if comment:
+        head = comment + "\n" + head
+    text = "".join(f"# {line}\n" for line in head.splitlines()) + dump_yaml(data)
+    atomic_write_text(path, text)
+
+
+def load_unified(path: str | Path) -> HyperbolicMirror:
+    """Read a ``probdet-unified/1`` file as the hyperbolic-mirror camera it describes.
+
+    ``beta = (1 - sqrt(1 - xi^2)) / xi``, ``b = beta c``, ``f = gamma (1 + beta^2) / (1 - beta^2)``.
+    Refused, naming the file and field: unknown fields or format major, ``fx != fy`` (relative
+    difference above 1e-6: the mirror model has one focal length; set both to their mean to
+    accept the approximation), a non-zero skew or distortion, ``xi`` outside (0, 1), and every
+    check of :class:`~probdet.camera.HyperbolicMirror`.
+    """
+    data = load_yaml(path)
+    try:
+        return _unified_from_mapping(data)
+    except InputError as exc:
+        raise exc.with_source(path) from None
+
+
+def _num(data: dict[str, Any], key: str) -> float:
+    v = data[key]
+    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(float(v)):
+        raise InputError(f"must be a finite number, got {v!r}", where=f"field '{key}'")
+    return float(v)
+
+
+def _unified_from_mapping(data: dict[str, Any]) -> HyperbolicMirror:
+    if "format" not in data:
+        raise InputError(f"missing 'format: {UNIFIED_FORMAT}'", where="field 'format'")
+    check_format(data["format"], UNIFIED_FORMAT)
+    if data.get("model", "unified") != "unified":
+        raise InputError(f"unknown model {data['model']!r}; a {UNIFIED_FORMAT} file holds 'unified'",
+                         where="field 'model'")
+    known = set(_UNIFIED_REQUIRED) | set(_UNIFIED_OPTIONAL)
+    for k in data:
+        if k not in known:
+            raise InputError(f"unknown field; known fields are {sorted(known)}", where=f"field '{k}'")
+    for k in _UNIFIED_REQUIRED:
+        if k not in data:
+            raise InputError("missing required field", where=f"field '{k}'")
+    v = {k: _num(data, k) for k in _UNIFIED_REQUIRED}
+    if v["fx"] <= 0.0:
+        raise InputError(f"must be > 0 px, got {v['fx']}", where="field 'fx'")
+    if abs(v["fx"] - v["fy"]) > _FOCAL_RTOL * abs(v["fx"]):
+        raise InputError(f"fy = {v['fy']} differs from fx = {v['fx']}: the hyperbolic-mirror model "
+                         "has one focal length (set both to their mean to accept that)",
+                         where="field 'fy'")
+    if "skew" in data and _num(data, "skew") != 0.0:
+        raise InputError("must be 0: the hyperbolic-mirror model has no skew", where="field 'skew'")
+    dist = data.get("distortion", [0.0, 0.0, 0.0, 0.0])
+    if (not isinstance(dist, list) or len(dist) != 4
+            or any(isinstance(d, bool) or not isinstance(d, int | float) or d != 0 for d in dist)):
+        raise InputError(f"must be [0, 0, 0, 0] (k1, k2, p1, p2): the hyperbolic-mirror model has no "
+                         f"lens distortion, got {dist!r}", where="field 'distortion'")
+    kwargs: dict[str, Any] = {}
+    if "pixel_sigma" in data:
+        kwargs["pixel_sigma"] = _num(data, "pixel_sigma")
+    mount = data.get("mount") or {}
+    if not isinstance(mount, dict) or set(mount) - {"x", "y"}:
+        raise InputError("must be a mapping {x: metres, y: metres}", where="field 'mount'")
+    for axis in ("x", "y"):
+        if axis in mount:
+            kwargs[f"mount_{axis}"] = _num(mount, axis)
+    for k in ("width", "height"):
+        if k in data:
+            w = data[k]
+            if isinstance(w, bool) or not isinstance(w, int):
+                raise InputError(f"must be a positive integer, got {w!r}", where=f"field '{k}'")
+            kwargs[k] = w
+    uc = UnifiedCamera(xi=v["xi"], gamma=v["fx"], cx=v["cx"], cy=v["cy"])
+    return HyperbolicMirror.from_unified(uc, c=v["c"], Z=v["Z"], r_min_px=v["r_min_px"],
+                                         r_max_px=v["r_max_px"], **kwargs)
