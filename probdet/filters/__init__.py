@@ -7,7 +7,24 @@ See ``docs/filters.md`` for a tour with runnable examples.
 
 from probdet.filters._kernels import NotPositiveDefiniteError
 from probdet.filters.bank import TrackBank, assign, concatenate, num_rows, take
-from probdet.filters.imm import IMMState, IMMUpdateResult, combine, imm_predict, imm_update, mixing_probabilities
+from probdet.filters.consistency import (
+    ConsistencyResult,
+    average_test,
+    chi2_interval,
+    nees,
+    nees_test,
+    nis,
+    nis_test,
+)
+from probdet.filters.gating import chi2_gate, chi2_threshold
+from probdet.filters.imm import (
+    IMMState,
+    IMMUpdateResult,
+    combine,
+    imm_predict,
+    imm_update,
+    mixing_probabilities,
+)
 from probdet.filters.kalman import GaussianState, UpdateResult, predict, update
 from probdet.filters.stateful import BatchIMMEstimator, BatchKalmanFilter
 
@@ -30,4 +47,13 @@ __all__ = [
     "imm_update",
     "combine",
     "BatchIMMEstimator",
+    "nees",
+    "nis",
+    "chi2_interval",
+    "ConsistencyResult",
+    "average_test",
+    "nees_test",
+    "nis_test",
+    "chi2_gate",
+    "chi2_threshold",
 ]

@@ -1,0 +1,52 @@
+"""Chi-square gates on squared Mahalanobis distances, from a confidence (never a bare 9.21)."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.stats import chi2
+
+from probdet.errors import InputError
+
+__all__ = ["chi2_threshold", "chi2_gate"]
+
+
+def chi2_threshold(confidence: float, dof: int) -> float:
+    """The gate ``chi2.ppf(confidence, dof)`` on a squared Mahalanobis distance.
+
+    Examples
+    --------
+    >>> round(chi2_threshold(0.99, 2), 3)
+    9.21
+    """
+    if not 0.0 < confidence < 1.0:
+        raise InputError(f"confidence={confidence} must be in (0, 1)")
+    if int(dof) != dof or dof < 1:
+        raise InputError(f"dof={dof} must be a positive integer")
+    return float(chi2.ppf(confidence, int(dof)))
+
+
+def chi2_gate(d2: np.ndarray, confidence: float, dof: int) -> np.ndarray:
+    """True where ``d2`` lies inside the ``confidence`` chi-square gate with ``dof`` degrees of freedom.
+
+    Parameters
+    ----------
+    d2 : ndarray, any shape
+        Squared Mahalanobis distances ``y^T S^-1 y`` (e.g. :attr:`UpdateResult.d2`).
+    confidence : float
+        Probability that a correct measurement falls inside the gate, in (0, 1).
+    dof : int
+        Measurement dimension.
+
+    Returns
+    -------
+    ndarray of bool, shape of ``d2``
+        ``d2 <= chi2.ppf(confidence, dof)``; False where ``d2`` is NaN (no measurement).
+
+    Examples
+    --------
+    >>> chi2_gate(np.array([1.0, 9.0, 9.5, np.nan]), 0.99, 2)
+    array([ True,  True, False, False])
+    """
+    d2 = np.asarray(d2, dtype=float)
+    return np.less_equal(d2, chi2_threshold(confidence, dof), where=~np.isnan(d2),
+                         out=np.zeros(d2.shape, dtype=bool))
