@@ -1,0 +1,95 @@
+"""``probdet simulate``: render a named scenario into a sequence (or interaction) directory."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from probdet.errors import InputError
+from probdet.io.atomic import atomic_write_bytes
+from probdet.sim import all_scenarios
+
+NAME = "simulate"
+HELP = "render a built-in scenario: frames, odometry and ground truth (or an interaction log)"
+DESCRIPTION = """Render a named, seeded scenario of the built-in suite.
+
+Sequence scenarios write a sequence directory (FORMATS.md probdet-sequence/1: frames,
+odometry.csv, groundtruth.csv); interaction scenarios write an interaction directory. The same
+name and seed give byte-identical files. 'calibration' renders the paper's floor cross-stripes
+(Fig. 3a) and writes image.png, points.csv (X,Y,u,v) and the true camera.yaml.
+
+examples:
+  probdet simulate --list
+  probdet simulate table2_pass_robot --seed 0 --output runs/sim/table2_s0
+  probdet simulate p3 --seed 2 --preview p3.png
+  probdet simulate calibration --seed 0 --output runs/sim/calibration
+"""
+
+CALIBRATION = "calibration"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("name", nargs="?", help="scenario name (see --list)")
+    p.add_argument("--list", action="store_true", help="list the scenarios and exit")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--output", type=Path, help="directory to write")
+    p.add_argument("--preview", type=Path, metavar="OUT.png",
+                   help="write a contact sheet of a few frames instead of the whole sequence")
+    p.add_argument("--frames", type=int, default=8, help="frames on the contact sheet (default 8)")
+
+
+def _describe(fn: object) -> str:
+    desc = getattr(fn, "description", None)
+    if desc is None:
+        doc = (getattr(fn, "__doc__", None) or "").strip().splitlines()
+        desc = doc[0] if doc else ""
+    return str(desc)
+
+
+def run(args: argparse.Namespace) -> int:
+    scenarios = all_scenarios()
+    if args.list:
+        width = max(len(n) for n in [*scenarios, CALIBRATION])
+        for name, fn in scenarios.items():
+            print(f"{name:<{width}}  {_describe(fn)}")
+        print(f"{CALIBRATION:<{width}}  floor cross-stripes (paper Fig. 3a) with true cross-point pixels")
+        return 0
+    if args.name is None:
+        raise InputError("give a scenario name, or --list to see them")
+    if args.seed < 0:
+        raise InputError(f"must be >= 0, got {args.seed}", where="option '--seed'")
+    if args.name == CALIBRATION:
+        from probdet.sim.calibration import write_calibration_scene
+
+        if args.output is None:
+            raise InputError("needs --output DIR", where="option '--output'")
+        out = write_calibration_scene(args.seed, args.output)
+        print(f"wrote {out}")
+        return 0
+    if args.name not in scenarios:
+        raise InputError(f"unknown scenario {args.name!r}; known: {', '.join([*scenarios, CALIBRATION])}")
+    fn = scenarios[args.name]
+    if args.preview is not None:
+        build = getattr(fn, "build", None)
+        if build is None:
+            raise InputError(f"{args.name} is not an image sequence: nothing to preview", where="option '--preview'")
+        if args.frames < 1:
+            raise InputError(f"must be >= 1, got {args.frames}", where="option '--frames'")
+        from probdet.sim.run import preview_sheet
+
+        sheet = preview_sheet(build(args.seed), n_frames=args.frames)
+        ok, enc = cv2.imencode(".png", sheet)
+        if not ok:
+            raise RuntimeError("PNG encoding failed")
+        atomic_write_bytes(args.preview, np.asarray(enc).tobytes())
+        print(f"wrote {args.preview}")
+        if args.output is None:
+            return 0
+    if args.output is None:
+        raise InputError("needs --output DIR (or --preview OUT.png)", where="option '--output'")
+    out = fn(args.seed, args.output)
+    print(f"wrote {out}")
+    return 0

@@ -1,0 +1,54 @@
+"""Parameter files under ``models/``: the odometry error models (``probdet-odometry/1``).
+
+A model is named by a path to a YAML file, or by a bare name (``default``, ``scale3pct``) looked up
+in the repository's ``models/odometry/`` directory.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from probdet.errors import InputError
+from probdet.io.yamlio import load_yaml
+from probdet.odometry import OdometryNoise
+
+__all__ = ["models_dir", "load_odometry_model", "odometry_model_names"]
+
+
+def models_dir() -> Path:
+    """The repository's ``models/`` directory (next to the ``probdet`` package)."""
+    return Path(__file__).resolve().parents[2] / "models"
+
+
+def _resolve(name_or_path: str | Path, kind: str) -> Path:
+    p = Path(name_or_path)
+    if p.suffix in (".yaml", ".yml") or p.parent != Path("."):
+        return p
+    return models_dir() / kind / f"{p.name}.yaml"
+
+
+def odometry_model_names() -> list[str]:
+    """Names of the odometry models shipped in ``models/odometry/``."""
+    d = models_dir() / "odometry"
+    return sorted(p.stem for p in d.glob("*.yaml")) if d.is_dir() else []
+
+
+def load_odometry_model(name_or_path: str | Path) -> OdometryNoise:
+    """Read an odometry error model; errors name the file and the field.
+
+    Examples
+    --------
+    >>> load_odometry_model("scale3pct").scale_error
+    0.03
+    """
+    path = _resolve(name_or_path, "odometry")
+    if not path.exists():
+        names = ", ".join(odometry_model_names()) or "none found"
+        raise InputError(f"odometry model not found (shipped models: {names})", source=path)
+    data = load_yaml(path)
+    try:
+        return OdometryNoise.from_mapping(data)
+    except InputError as exc:
+        raise exc.with_source(path) from None
+    except TypeError as exc:
+        raise InputError(f"bad odometry model: {exc}", source=path) from None

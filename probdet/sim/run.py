@@ -1,0 +1,199 @@
+"""A simulation: camera, world, the robot's route, odometry model and sensor; and running it.
+
+:func:`write_simulation` renders every frame, corrupts the true motion into wheel odometry and
+writes a sequence directory (FORMATS.md ``probdet-sequence/1``) through
+:func:`probdet.io.sequence.write_sequence`, ground truth included. Randomness comes from one
+``numpy.random.SeedSequence`` per (scenario name, seed), split into independent streams, so the
+same name and seed give byte-identical files.
+"""
+
+from __future__ import annotations
+
+import zlib
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from probdet.camera import HyperbolicMirror
+from probdet.errors import InputError
+from probdet.io.sequence import FreeSpace, write_sequence
+from probdet.odometry import OdometryNoise
+from probdet.sim.motion import RobotRoute, simulate_odometry
+from probdet.sim.render import RayTable, make_rays, render_frame
+from probdet.sim.scene import Scene
+
+__all__ = ["IlluminationChange", "SensorSpec", "Simulation", "streams", "true_poses",
+           "groundtruth_rows", "render_frames", "write_simulation", "contact_sheet", "preview_sheet",
+           "MOVING_SPEED_M_S"]
+
+MOVING_SPEED_M_S = 0.05  # FORMATS.md: moving while the speed over the floor exceeds this
+
+
+@dataclass(frozen=True, slots=True)
+class IlluminationChange:
+    """The light changes by ``factor_bgr`` over ``duration_s`` starting at ``t_start_s`` (smoothstep)."""
+
+    t_start_s: float
+    duration_s: float
+    factor_bgr: tuple[float, float, float]
+
+    def __post_init__(self) -> None:
+        if not self.duration_s > 0 or not all(f > 0 for f in self.factor_bgr):
+            raise InputError("needs duration_s > 0 and positive factors", where="field 'illumination'")
+
+    def factor(self, t_s: float) -> np.ndarray:
+        """Gain factor (3,) at ``t_s`` [s]: 1 before the change, ``factor_bgr`` after it."""
+        a = float(np.clip((t_s - self.t_start_s) / self.duration_s, 0.0, 1.0))
+        a = a * a * (3.0 - 2.0 * a)
+        return 1.0 + a * (np.asarray(self.factor_bgr) - 1.0)
+
+
+@dataclass(frozen=True, slots=True)
+class SensorSpec:
+    """Camera sensor effects: exposure gain per channel, pixel noise, optional light change."""
+
+    gain_bgr: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    noise_sigma: float = 2.0  # [grey levels]
+    change: IlluminationChange | None = None
+
+    def __post_init__(self) -> None:
+        if not self.noise_sigma >= 0:
+            raise InputError(f"must be >= 0, got {self.noise_sigma}", where="field 'noise_sigma'")
+
+    def gain(self, t_s: float) -> np.ndarray:
+        """Exposure gain (3,) at ``t_s`` [s]."""
+        g = np.asarray(self.gain_bgr, dtype=float)
+        return g * self.change.factor(t_s) if self.change is not None else g
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class Simulation:
+    """Everything needed to produce one sequence."""
+
+    name: str
+    seed: int
+    description: str
+    fps: float
+    n_frames: int
+    camera: HyperbolicMirror
+    scene: Scene
+    robot: RobotRoute
+    odometry: OdometryNoise
+    sensor: SensorSpec
+    free_space: FreeSpace
+
+    def times(self) -> np.ndarray:
+        """Frame times (N,) [s]."""
+        return np.arange(self.n_frames) / self.fps
+
+
+def streams(name: str, seed: int) -> dict[str, np.random.Generator]:
+    """Independent generators ``layout``, ``camera``, ``odometry``, ``pixels`` for (name, seed).
+
+    Examples
+    --------
+    >>> a = streams("static_drive", 3)["layout"].random()
+    >>> b = streams("static_drive", 3)["layout"].random()
+    >>> a == b, a == streams("static_drive", 4)["layout"].random()
+    (True, False)
+    """
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+        raise InputError(f"seed must be a non-negative integer, got {seed!r}", where="field 'seed'")
+    ss = np.random.SeedSequence([int(seed), zlib.crc32(name.encode("utf-8"))])
+    keys = ("layout", "camera", "odometry", "pixels")
+    return {k: np.random.default_rng(child) for k, child in zip(keys, ss.spawn(len(keys)), strict=True)}
+
+
+def true_poses(sim: Simulation) -> np.ndarray:
+    """True world poses (N, 3) of the robot at the frame times."""
+    return sim.robot.poses(sim.times())
+
+
+def groundtruth_rows(sim: Simulation, poses_world: np.ndarray) -> list[dict[str, Any]]:
+    """Ground-truth rows (FORMATS.md ``groundtruth.csv``) in the robot frame of the TRUE poses.
+
+    Moving is decided from the speed over the floor (> :data:`MOVING_SPEED_M_S`), measured by a
+    central difference of the footprint centre over one frame.
+    """
+    t = sim.times()
+    dt = 0.5 / sim.fps
+    P = np.asarray(poses_world, dtype=float)
+    c, s = np.cos(P[:, 2]), np.sin(P[:, 2])
+    per_object: list[tuple[str, str, np.ndarray, np.ndarray, float]] = []
+    for ob in sim.scene.obstacles:
+        xy = np.broadcast_to(np.array([ob.x, ob.y]), (len(t), 2))
+        per_object.append((ob.object_id, ob.kind, xy, np.zeros(len(t), dtype=bool), ob.radius))
+    for a in sim.scene.actors:
+        xy, _ = a.footprint(t)
+        ahead, _ = a.footprint(t + dt)
+        behind, _ = a.footprint(t - dt)
+        speed = np.hypot(*(ahead - behind).T) / (2 * dt)
+        per_object.append((a.object_id, a.kind, xy, speed > MOVING_SPEED_M_S, float(a.radius)))
+    rows: list[dict[str, Any]] = []
+    robot_xy = []  # per object: (N,) x and y in the robot frame, batched over frames
+    for _, _, xy, _, _ in per_object:
+        d = xy - P[:, :2]
+        robot_xy.append((c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]))
+    for k in range(len(t)):
+        for (oid, kind, _, mv, r), (x, y) in zip(per_object, robot_xy, strict=True):
+            rows.append({"frame": k, "object_id": oid, "kind": kind, "moving": bool(mv[k]),
+                         "x": float(x[k]), "y": float(y[k]), "radius": r})
+    return rows
+
+
+def render_frames(sim: Simulation, poses_world: np.ndarray, *, rng: np.random.Generator,
+                  rays: RayTable | None = None, frames: np.ndarray | None = None) -> Iterator[np.ndarray]:
+    """Yield the (H, W, 3) uint8 BGR images of ``frames`` (default: all), in order."""
+    rays = rays if rays is not None else make_rays(sim.camera)
+    t = sim.times()
+    idx = np.arange(sim.n_frames) if frames is None else np.asarray(frames, dtype=int)
+    for k in idx:
+        yield render_frame(rays, sim.scene, poses_world[k], float(t[k]), gain_bgr=sim.sensor.gain(t[k]),
+                           noise_sigma=sim.sensor.noise_sigma, rng=rng)
+
+
+def write_simulation(sim: Simulation, output: str | Path) -> Path:
+    """Render ``sim`` and write its sequence directory at ``output``; returns the directory."""
+    rs = streams(sim.name, sim.seed)
+    poses = true_poses(sim)
+    odo = simulate_odometry(poses, sim.odometry, rs["odometry"])
+    images = render_frames(sim, poses, rng=rs["pixels"])
+    return write_sequence(output, name=sim.name, fps=sim.fps, camera=sim.camera,
+                          free_space=sim.free_space, images=images, t=sim.times(), pose=odo,
+                          groundtruth=groundtruth_rows(sim, poses))
+
+
+def contact_sheet(images: list[np.ndarray], labels: list[str] | None = None, *, columns: int = 4) -> np.ndarray:
+    """Tile equal-sized (H, W, 3) uint8 images into one (rows H, columns W, 3) uint8 sheet.
+
+    Labels, when given, are written in the top-left corner of each tile.
+    """
+    import cv2
+
+    if not images:
+        raise InputError("no images for the contact sheet")
+    h, w = images[0].shape[:2]
+    n = len(images)
+    cols = min(columns, n)
+    rows = -(-n // cols)
+    sheet = np.zeros((rows * h, cols * w, 3), dtype=np.uint8)
+    for i, img in enumerate(images):
+        r, c = divmod(i, cols)
+        tile = img.copy()
+        if labels is not None:
+            cv2.putText(tile, labels[i], (4, 14), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (255, 255, 255), 1,
+                        cv2.LINE_AA)
+        sheet[r * h:(r + 1) * h, c * w:(c + 1) * w] = tile
+    return sheet
+
+
+def preview_sheet(sim: Simulation, *, n_frames: int = 8, columns: int = 4) -> np.ndarray:
+    """Contact sheet (uint8 BGR) of ``n_frames`` frames spread evenly over ``sim``, labelled with time."""
+    idx = np.unique(np.linspace(0, sim.n_frames - 1, n_frames).round().astype(int))
+    poses = true_poses(sim)
+    images = list(render_frames(sim, poses, rng=streams(sim.name, sim.seed)["pixels"], frames=idx))
+    labels = [f"{sim.name} t={k / sim.fps:.1f}s" for k in idx]
+    return contact_sheet(images, labels, columns=columns)

@@ -1,0 +1,232 @@
+"""The built-in scenario suite: the paper's experiments (Sections 4.3, 4.4) and harder cases.
+
+Every scenario is a function of its seed alone: the seed picks the camera (mirror centre, focal
+length), the room, floor and wall colours, light, clutter, clothing, speeds and odometry bias
+within sensible ranges. The robot always starts at the world origin facing +x with the
+``free_space`` rectangle (robot frame) free of objects, for floor-colour learning.
+
+``SCENARIOS`` maps a name to a :class:`Scenario`; calling one, ``SCENARIOS[name](seed, output)``,
+writes the sequence directory and returns its path (the same shape as the interaction scenarios).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from probdet.io.sequence import FreeSpace
+from probdet.sim.actors import OtherRobot
+from probdet.sim.motion import Arc, Drive, RobotRoute, Rotate, Route, Waypoint
+from probdet.sim.run import IlluminationChange, SensorSpec, Simulation, streams, write_simulation
+from probdet.sim.world import (make_scene, place_clutter, polyline_samples, random_camera, random_floor,
+                               random_odometry, random_person, random_room)
+
+__all__ = ["Scenario", "SCENARIOS", "FREE_SPACE", "FPS", "DURATION_S"]
+
+FREE_SPACE = FreeSpace(x=(-0.5, 0.5), y=(-1.0, 1.0))
+FPS = 30.0
+DURATION_S = 8.0
+
+
+@dataclass(frozen=True, slots=True)
+class Scenario:
+    """A named, seeded scenario: ``build(seed)`` gives the :class:`Simulation`; calling writes it."""
+
+    name: str
+    description: str
+    build: Callable[[int], Simulation]
+
+    def __call__(self, seed: int, output: str | Path) -> Path:
+        """Render the scenario for ``seed`` into the sequence directory ``output``; return it."""
+        return write_simulation(self.build(seed), output)
+
+
+def _free_space_points() -> np.ndarray:
+    xs = np.linspace(FREE_SPACE.x[0], FREE_SPACE.x[1], 21)
+    ys = np.linspace(FREE_SPACE.y[0], FREE_SPACE.y[1], 41)
+    return np.stack(np.meshgrid(xs, ys), axis=-1).reshape(-1, 2)
+
+
+def _assemble(name: str, seed: int, rng: np.random.Generator, robot: RobotRoute, actors: tuple, *,
+              floor: str | None = None, n_clutter: int = 7, path_clearance: float = 0.7,
+              odometry: str = "default", jitter_odometry: bool = True,
+              change: IlluminationChange | None = None,
+              room_x: tuple[float, float] = (-3.5, 8.0),
+              room_y: tuple[float, float] = (-3.0, 3.0)) -> Simulation:
+    rs = streams(name, seed)
+    camera = random_camera(rs["camera"])
+    room = random_room(rng, x=room_x, y=room_y)
+    t = np.arange(int(DURATION_S * FPS)) / FPS
+    keep = [(robot.poses(t)[:, :2], path_clearance), (_free_space_points(), 0.1)]
+    for a in actors:
+        keep.append((polyline_samples(np.array([[w.x, w.y] for w in a.route.waypoints])), a.radius + 0.35))
+    obstacles = place_clutter(rng, room, n_clutter, keep)
+    scene = make_scene(rng, room, random_floor(rng, pattern=floor), obstacles, actors)
+    wb = rng.uniform(0.97, 1.03, 3) * rng.uniform(0.88, 1.12)
+    sensor = SensorSpec(gain_bgr=(float(wb[0]), float(wb[1]), float(wb[2])),
+                        noise_sigma=float(rng.uniform(1.5, 3.0)), change=change)
+    return Simulation(name=name, seed=seed, description=SCENARIOS[name].description, fps=FPS,
+                      n_frames=len(t), camera=camera, scene=scene, robot=robot,
+                      odometry=random_odometry(rng, odometry, jitter=jitter_odometry), sensor=sensor,
+                      free_space=FREE_SPACE)
+
+
+def _drive(rng: np.random.Generator) -> RobotRoute:
+    v = float(rng.uniform(0.3, 0.5))
+    return RobotRoute((Drive(v * (DURATION_S + 1.0), v),))
+
+
+def _route_a(rng: np.random.Generator, oid: str, speed: float, *, back: bool = False) -> Route:
+    """Straight toward the robot and past it, at a lateral offset of 0.6-0.9 m."""
+    y = float(rng.choice([-1.0, 1.0]) * rng.uniform(0.6, 0.9))
+    wps = [Waypoint(6.5, y), Waypoint(-3.0, y, speed_m_s=speed, pause_s=float(rng.uniform(0.5, 1.0)))]
+    if back:
+        wps.append(Waypoint(6.5, -y, speed_m_s=speed))
+    return Route(tuple(wps), start_s=float(rng.uniform(0.3, 1.0)))
+
+
+def _route_b(rng: np.random.Generator, oid: str, speed: float, crossings: int) -> Route:
+    """Across the robot's path, 2-3.5 m ahead, back and forth ``crossings`` times."""
+    x = float(rng.uniform(2.0, 3.0))
+    side = float(rng.choice([-1.0, 1.0]))
+    wps = [Waypoint(x, side * 2.6)]
+    for k in range(crossings):
+        x += float(rng.uniform(0.4, 0.9))
+        wps.append(Waypoint(x, -side * 2.6 * (-1) ** k, speed_m_s=speed, pause_s=float(rng.uniform(0.2, 0.6))))
+    return Route(tuple(wps), start_s=float(rng.uniform(0.2, 0.8)))
+
+
+def _table2_pass_robot(seed: int) -> Simulation:
+    rng = streams("table2_pass_robot", seed)["layout"]
+    robot = _drive(rng)
+    y = float(rng.choice([-1.0, 1.0]) * rng.uniform(0.8, 1.2))
+    other = OtherRobot("r1", Route((Waypoint(float(rng.uniform(5.0, 6.0)), y),
+                                    Waypoint(-3.0, y, speed_m_s=float(rng.uniform(0.3, 0.5))))),
+                       body_radius_m=float(rng.uniform(0.2, 0.3)), body_height_m=float(rng.uniform(0.5, 0.8)))
+    return _assemble("table2_pass_robot", seed, rng, robot, (other,))
+
+
+def _p1(seed: int) -> Simulation:
+    rng = streams("p1", seed)["layout"]
+    robot = _drive(rng)
+    person = random_person(rng, "p1", _route_a(rng, "p1", float(rng.uniform(1.1, 1.3))))
+    return _assemble("p1", seed, rng, robot, (person,))
+
+
+def _p2(seed: int) -> Simulation:
+    rng = streams("p2", seed)["layout"]
+    robot = _drive(rng)
+    person = random_person(rng, "p1", _route_b(rng, "p1", float(rng.uniform(1.1, 1.3)), 2))
+    return _assemble("p2", seed, rng, robot, (person,))
+
+
+def _p3(seed: int) -> Simulation:
+    rng = streams("p3", seed)["layout"]
+    robot = _drive(rng)
+    person = random_person(rng, "p1", _route_a(rng, "p1", float(rng.uniform(2.7, 3.3)), back=True))
+    return _assemble("p3", seed, rng, robot, (person,))
+
+
+def _p4(seed: int) -> Simulation:
+    rng = streams("p4", seed)["layout"]
+    robot = _drive(rng)
+    person = random_person(rng, "p1", _route_b(rng, "p1", float(rng.uniform(2.7, 3.3)), 4))
+    return _assemble("p4", seed, rng, robot, (person,))
+
+
+def _p5(seed: int) -> Simulation:
+    rng = streams("p5", seed)["layout"]
+    rate = float(rng.uniform(0.4, 0.6)) * float(rng.choice([-1.0, 1.0]))
+    robot = RobotRoute((Rotate(abs(rate) * (DURATION_S + 1.0) * np.sign(rate), abs(rate)),))
+    y = float(rng.choice([-1.0, 1.0]) * rng.uniform(0.8, 1.2))
+    route = Route((Waypoint(4.5, y), Waypoint(-3.0, y, speed_m_s=float(rng.uniform(1.1, 1.3)))),
+                  start_s=float(rng.uniform(0.3, 1.0)))
+    person = random_person(rng, "p1", route)
+    return _assemble("p5", seed, rng, robot, (person,), path_clearance=1.1, room_x=(-4.0, 6.0))
+
+
+def _two_people_crossing(seed: int) -> Simulation:
+    rng = streams("two_people_crossing", seed)["layout"]
+    robot = _drive(rng)
+    x = float(rng.uniform(2.2, 3.0))
+    dx = float(rng.uniform(0.6, 1.2))
+    a = Route((Waypoint(x, -2.7), Waypoint(x + dx, 2.7, speed_m_s=float(rng.uniform(1.0, 1.4)))),
+              start_s=float(rng.uniform(0.5, 1.5)))
+    b = Route((Waypoint(x + dx, 2.7), Waypoint(x, -2.7, speed_m_s=float(rng.uniform(1.0, 1.4)))),
+              start_s=float(rng.uniform(0.5, 1.5)))
+    people = (random_person(rng, "p1", a), random_person(rng, "p2", b))
+    return _assemble("two_people_crossing", seed, rng, robot, people)
+
+
+def _illumination_change(seed: int) -> Simulation:
+    rng = streams("illumination_change", seed)["layout"]
+    robot = _drive(rng)
+    person = random_person(rng, "p1", _route_a(rng, "p1", float(rng.uniform(1.1, 1.3))))
+    k = float(rng.choice([0.62, 1.35])) * rng.uniform(0.95, 1.05, 3)
+    change = IlluminationChange(t_start_s=float(rng.uniform(3.5, 4.5)), duration_s=float(rng.uniform(0.3, 0.8)),
+                                factor_bgr=(float(k[0]), float(k[1]), float(k[2])))
+    return _assemble("illumination_change", seed, rng, robot, (person,), change=change)
+
+
+def _dense_clutter(seed: int) -> Simulation:
+    rng = streams("dense_clutter", seed)["layout"]
+    robot = _drive(rng)
+    person = random_person(rng, "p1", _route_b(rng, "p1", float(rng.uniform(1.1, 1.3)), 2))
+    return _assemble("dense_clutter", seed, rng, robot, (person,), n_clutter=18, path_clearance=0.55,
+                     room_y=(-3.0, 3.0))
+
+
+def _two_colour_floor(seed: int) -> Simulation:
+    rng = streams("two_colour_floor", seed)["layout"]
+    robot = _drive(rng)
+    person = random_person(rng, "p1", _route_a(rng, "p1", float(rng.uniform(1.1, 1.3))))
+    return _assemble("two_colour_floor", seed, rng, robot, (person,), floor="checker")
+
+
+def _odometry_scale_3pct(seed: int) -> Simulation:
+    rng = streams("odometry_scale_3pct", seed)["layout"]
+    robot = _drive(rng)
+    person = random_person(rng, "p1", _route_b(rng, "p1", float(rng.uniform(1.1, 1.3)), 2))
+    return _assemble("odometry_scale_3pct", seed, rng, robot, (person,), odometry="scale3pct",
+                     jitter_odometry=False)
+
+
+def _static_drive(seed: int) -> Simulation:
+    rng = streams("static_drive", seed)["layout"]
+    v = float(rng.uniform(0.3, 0.5))
+    turn = float(rng.choice([-1.0, 1.0]) * np.pi / 2)
+    robot = RobotRoute((Drive(float(rng.uniform(1.2, 1.8)), v), Arc(turn, float(rng.uniform(0.8, 1.2)), v),
+                        Drive(3.0, v)))
+    return _assemble("static_drive", seed, rng, robot, (), n_clutter=10, room_x=(-3.0, 6.5),
+                     room_y=(-4.0, 4.0))
+
+
+SCENARIOS: dict[str, Scenario] = {s.name: s for s in (
+    Scenario("table2_pass_robot", "the robot and another robot drive past each other, 0.8-1.2 m apart "
+             "(paper Section 4.3, Table 2)", _table2_pass_robot),
+    Scenario("p1", "pattern 1: a person walks on route A, straight toward and past the driving robot "
+             "(paper Table 3)", _p1),
+    Scenario("p2", "pattern 2: a person walks on route B, crossing the driving robot's path twice "
+             "(paper Table 3)", _p2),
+    Scenario("p3", "pattern 3: a person runs on route A, toward and past the robot and back "
+             "(paper Table 3)", _p3),
+    Scenario("p4", "pattern 4: a person runs on route B, crossing the robot's path four times "
+             "(paper Table 3)", _p4),
+    Scenario("p5", "pattern 5: the robot rotates in place while a person walks past "
+             "(paper Table 3)", _p5),
+    Scenario("two_people_crossing", "two people cross each other's path in front of the driving robot",
+             _two_people_crossing),
+    Scenario("illumination_change", "the light dims or brightens by about a third mid-run while a "
+             "person walks on route A", _illumination_change),
+    Scenario("dense_clutter", "eighteen static obstacles close to the robot's path; a person crosses it",
+             _dense_clutter),
+    Scenario("two_colour_floor", "a floor of two distinct tile colours; a person walks on route A",
+             _two_colour_floor),
+    Scenario("odometry_scale_3pct", "wheels report 3 percent too far (models/odometry/scale3pct.yaml); "
+             "a person crosses the robot's path", _odometry_scale_3pct),
+    Scenario("static_drive", "the robot drives, turns and drives on among static clutter; nothing moves "
+             "(false-alarm test)", _static_drive),
+)}
