@@ -19,8 +19,6 @@ __all__ = ["main", "COMMANDS"]
 # module names under probdet.commands, in the order --help lists them
 COMMANDS = (
     "camera",
-    "calibrate",
-    "birdseye",
     "detect",
     "evaluate",
     "simulate",
