@@ -19,6 +19,8 @@ __all__ = ["main", "COMMANDS"]
 # module names under probdet.commands, in the order --help lists them
 COMMANDS = (
     "camera",
+    "calibrate",
+    "birdseye",
     "detect",
     "evaluate",
     "simulate",
