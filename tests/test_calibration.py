@@ -11,6 +11,7 @@ from numpy.testing import assert_allclose
 
 from probdet import calibration as calib
 from probdet.calibration import FloorParameters, calibrate
+from probdet.calibration import model as cmodel
 from probdet.camera import HyperbolicMirror
 from probdet.cli import main
 from probdet.errors import InputError
@@ -64,12 +65,12 @@ def test_floor_model_is_eq10_and_its_jacobian_is_right() -> None:
     same = cam.with_params(b=2 * cam.b, c=2 * cam.c, Z=2 * cam.c - cam.h)  # same beta and h
     assert_allclose(same.project(pts), cam.project(pts), rtol=0, atol=1e-9)
     # analytic Jacobians, in (beta, h, f, cx, cy) and in the unified coordinates
-    _, J = calib._model(theta, q, True)
-    phi = calib._to_unified(theta)
-    uv_phi, J_phi = calib._model_unified(phi, q)
+    _, J = cmodel._model(theta, q, True)
+    phi = cmodel._to_unified(theta)
+    uv_phi, J_phi = cmodel._model_unified(phi, q)
     assert_allclose(uv_phi, cam.project(pts), rtol=0, atol=1e-10)
-    for x, model, Jx in ((theta, lambda t: calib._model(t, q, False)[0], J),
-                         (phi, lambda p: calib._model_unified(p, q)[0], J_phi)):
+    for x, model, Jx in ((theta, lambda t: cmodel._model(t, q, False)[0], J),
+                         (phi, lambda p: cmodel._model_unified(p, q)[0], J_phi)):
         for k in range(5):
             eps = 1e-6 * max(1.0, abs(x[k]))
             d = np.zeros(5)
@@ -77,12 +78,12 @@ def test_floor_model_is_eq10_and_its_jacobian_is_right() -> None:
             fd = (model(x + d) - model(x - d)) / (2 * eps)
             assert_allclose(Jx[:, :, k], fd, rtol=1e-6, atol=1e-6 * np.abs(fd).max())
     # the coordinate change and its derivative
-    assert_allclose(calib._from_unified(phi), theta, rtol=1e-13)
-    T = calib._d_unified(theta)
+    assert_allclose(cmodel._from_unified(phi), theta, rtol=1e-13)
+    T = cmodel._d_unified(theta)
     for k in range(5):
         d = np.zeros(5)
         d[k] = 1e-7 * max(1.0, abs(theta[k]))
-        assert_allclose(T[:, k], (calib._to_unified(theta + d) - calib._to_unified(theta - d))
+        assert_allclose(T[:, k], (cmodel._to_unified(theta + d) - cmodel._to_unified(theta - d))
                         / (2 * d[k]), rtol=1e-6, atol=1e-9)
 
 
