@@ -340,3 +340,34 @@ def test_bad_unified_files_are_refused(tmp_path: Path, cam: HyperbolicMirror, ch
     with pytest.raises(InputError) as info:
         load_unified(path)
     assert str(path) in str(info.value) and f"field '{field}'" in str(info.value)
+
+
+# ------------------------------------------------------------------ command line
+def test_camera_command_converts_both_ways(tmp_path: Path, cam: HyperbolicMirror,
+                                           capsys: pytest.CaptureFixture[str]) -> None:
+    from probdet.cli import main
+
+    other = cam.with_params(b=0.0251, Z=-1.0432, f=317.25)
+    save_camera(other, tmp_path / "cam.yaml")
+    assert main(["camera", str(tmp_path / "cam.yaml"), "--export-unified",
+                 str(tmp_path / "u.yaml")]) == 0
+    assert main(["camera", str(tmp_path / "u.yaml"), "--output", str(tmp_path / "back.yaml"),
+                 "--markdown"]) == 0
+    out = capsys.readouterr().out
+    assert f"xi = {other.unified().xi:.6f}" in out and "| range_m |" in out
+    back = load_camera(tmp_path / "back.yaml")
+    for name in ("b", "c", "f", "Z", "cx", "cy"):
+        assert getattr(back, name) == pytest.approx(getattr(other, name), rel=1e-12)
+    # a plain load_camera refuses the unified file, naming it
+    with pytest.raises(InputError, match="u.yaml.*format"):
+        load_camera(tmp_path / "u.yaml")
+
+
+@pytest.mark.parametrize("command", ["camera", "calibrate", "birdseye"])
+def test_help(command: str, capsys: pytest.CaptureFixture[str]) -> None:
+    from probdet.cli import main
+
+    with pytest.raises(SystemExit) as info:
+        main([command, "--help"])
+    assert info.value.code == 0
+    assert "example" in capsys.readouterr().out

@@ -6,7 +6,7 @@ import argparse
 
 import numpy as np
 
-from probdet.io.camera_file import load_camera
+from probdet.io.camera_file import load_camera, save_camera, save_unified
 
 NAME = "camera"
 HELP = "show a camera model: derived constants, floor ring, resolution against range"
@@ -16,8 +16,15 @@ Prints beta = b/c, the focus height h = c - Z, the equivalent unified-model xi a
 the floor ring the usable annulus sees, and a table of radial and tangential floor
 resolution (metres per pixel) against range: the paper's Section 4.3.2 problem, quantified.
 
-example:
+CAMERA may also be a unified-model file (probdet-unified/1). --export-unified writes the
+camera as one, for OpenCV omnidir, GTSAM Cal3Unified or Kalibr (xi, fx = fy = gamma, cx, cy,
+plus the c, Z and annulus needed to come back); --output writes it as a probdet camera file,
+so the two commands convert in either direction (docs/camera.md).
+
+examples:
   probdet camera models/cameras/default.yaml --ranges 0.5 1 2 3 4
+  probdet camera models/cameras/default.yaml --export-unified default_unified.yaml
+  probdet camera default_unified.yaml --output default_again.yaml
 """
 
 
@@ -27,10 +34,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    default=[0.3, 0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 4.5],
                    help="floor ranges [m] for the resolution table")
     p.add_argument("--markdown", action="store_true", help="print the table as Markdown")
+    p.add_argument("--export-unified", metavar="OUT.yaml",
+                   help="write the camera as a unified-model file (probdet-unified/1)")
+    p.add_argument("--output", metavar="CAMERA.yaml",
+                   help="write the camera as a probdet camera file (probdet-camera/1)")
 
 
 def run(args: argparse.Namespace) -> int:
-    cam = load_camera(args.camera)
+    cam = load_camera(args.camera, allow_unified=True)
     uc = cam.unified()
     lo, hi = cam.floor_ring_m()
     print(f"camera {args.camera}")
@@ -53,4 +64,10 @@ def run(args: argparse.Namespace) -> int:
             print(f"{sep} " + f" {sep} ".join(cells) + f" {sep}")
         else:
             print("  " + "  ".join(f"{c:>19}" for c in cells))
+    if args.export_unified:
+        save_unified(cam, args.export_unified)
+        print(f"wrote {args.export_unified} (unified model)")
+    if args.output:
+        save_camera(cam, args.output)
+        print(f"wrote {args.output} (probdet camera)")
     return 0
