@@ -1,0 +1,101 @@
+"""Per-frame time of the "previous" method (panorama + background motion) on 320x240 frames.
+
+A synthetic sequence: a smooth random texture that rotates about the mirror axis by
+``--deg-per-frame`` (the background's motion), with a textured patch moving radially outward
+(a moving object), plus pixel noise. Frames are built before timing, so PNG decoding and
+synthesis are excluded. Prints the median per-frame time of ``PreviousDetector.step`` and the
+median split over its stages.
+
+Usage::
+
+    python experiments/benchmarks/bench_previous.py [--frames 200] [--flow dis|farneback]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+
+import cv2
+import numpy as np
+
+from probdet.camera import HyperbolicMirror
+from probdet.detectors.base import Frame
+from probdet.detectors.previous import PreviousDetector, PreviousParams
+
+
+def _texture(rng: np.random.Generator, h: int, w: int, cell_px: float) -> np.ndarray:
+    a = rng.random((int(h / cell_px) + 3, int(w / cell_px) + 3)).astype(np.float32)
+    a = cv2.resize(a, (int(a.shape[1] * cell_px), int(a.shape[0] * cell_px)),
+                   interpolation=cv2.INTER_CUBIC)[:h, :w]
+    a = (a - a.min()) / (a.max() - a.min())
+    return (40.0 + 175.0 * a).astype(np.uint8)
+
+
+def synthetic_frames(camera: HyperbolicMirror, n: int, *, deg_per_frame: float,
+                     rng: np.random.Generator) -> list[np.ndarray]:
+    """``n`` BGR frames (240, 320, 3): rotating background, one patch moving 1 px/frame outward."""
+    h, w = camera.height or 240, camera.width or 320
+    background = _texture(rng, h, w, 4.0)
+    patch = _texture(rng, 20, 20, 3.0)
+    bearing0 = math.radians(40.0)
+    frames = []
+    for k in range(n):
+        rot = cv2.getRotationMatrix2D((camera.cx, camera.cy), deg_per_frame * k, 1.0)
+        img = cv2.warpAffine(background, rot, (w, h), borderMode=cv2.BORDER_REFLECT)
+        r = 40.0 + (k % 50)
+        u0 = int(round(camera.cx + r * math.cos(bearing0))) - 10
+        v0 = int(round(camera.cy + r * math.sin(bearing0))) - 10
+        img[v0:v0 + 20, u0:u0 + 20] = patch
+        noisy = np.clip(img + rng.normal(0.0, 2.0, img.shape), 0, 255).astype(np.uint8)
+        frames.append(cv2.cvtColor(noisy, cv2.COLOR_GRAY2BGR))
+    return frames
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--frames", type=int, default=200)
+    ap.add_argument("--flow", choices=["dis", "farneback"], default="dis")
+    ap.add_argument("--deg-per-frame", type=float, default=0.5)
+    args = ap.parse_args()
+    camera = HyperbolicMirror(b=0.0234, c=0.0365, f=320.0, Z=-1.0, cx=160.0, cy=120.0, r_min_px=20.0,
+                              r_max_px=115.0, width=320, height=240)
+    frames = synthetic_frames(camera, args.frames, deg_per_frame=args.deg_per_frame,
+                              rng=np.random.default_rng(20111108))
+    det = PreviousDetector(camera, PreviousParams(flow_method=args.flow))
+    total, n_det = [], 0
+    for k, img in enumerate(frames):
+        t0 = time.perf_counter()
+        dets = det.step(Frame(index=k, t=k / 30.0, image=img, pose=np.zeros(3)))
+        total.append(time.perf_counter() - t0)
+        n_det += len(dets)
+    # stage split, re-run on the same frames
+    stages: dict[str, list[float]] = {"panorama": [], "flow": [], "texture": [], "background": [],
+                                      "mask+blobs+grouping": []}
+    prev = det.panorama(frames[0])
+    for img in frames[1:]:
+        t0 = time.perf_counter()
+        pano = det.panorama(img)
+        t1 = time.perf_counter()
+        flow = det.flow(pano, prev)
+        t2 = time.perf_counter()
+        textured = det.texture(pano) > det.params.min_texture
+        t3 = time.perf_counter()
+        det.background(flow, textured)
+        t4 = time.perf_counter()
+        det._detect(pano, prev)  # the whole comparison; the stages above subtracted below
+        t5 = time.perf_counter()
+        for key, dt in zip(stages, (t1 - t0, t2 - t1, t3 - t2, t4 - t3, (t5 - t4) - (t4 - t1)),
+                           strict=True):
+            stages[key].append(dt)
+        prev = pano
+    med = float(np.median(total[1:])) * 1e3
+    print(f"previous ({args.flow}), 320x240, {args.frames} frames: median {med:.2f} ms/frame "
+          f"({1e3 / med:.0f} fps); {n_det} detections")
+    for key, v in stages.items():
+        print(f"  {key:22s} {float(np.median(v)) * 1e3:6.2f} ms")
+
+
+if __name__ == "__main__":
+    main()
