@@ -90,8 +90,8 @@ def test_floor_model_is_eq10_and_its_jacobian_is_right() -> None:
 def test_beta_is_barely_determined_by_floor_points(initial: HyperbolicMirror) -> None:
     """docs/camera.md's identifiability claim: a very different mirror fits the same floor pixels.
 
-    With beta 0.55 instead of 0.64 (b 15% off), fitting only h, f, cx, cy to the noise-free pixels
-    of the whole grid leaves under 0.05 px RMS, a tenth of the pixel noise, with f 80 px off.
+    With beta 0.55 instead of 0.64 (b 14% off), fitting only h, f, cx, cy to the noise-free pixels
+    of the whole grid leaves 0.03 px RMS, a twentieth of the pixel noise, with f 86 px off.
     """
     true = _true_camera(initial)
     pts = _grid(true)

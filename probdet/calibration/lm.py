@@ -130,8 +130,9 @@ def calibrate_gtsam(points_robot_m: np.ndarray, pixels_uv: np.ndarray, initial: 
     if unified:
         theta = _from_unified(x)
         if not math.isfinite(theta[0]):
-            raise InputError("the fit gives no hyperbolic mirror (h / xi <= h); check the "
-                             "correspondences")
+            raise InputError("the least-squares optimum is no hyperbolic mirror (xi >= 1): these "
+                             "points do not determine beta = b/c; hold it at the data sheet's value "
+                             "(--fix beta) or give its tolerance (--beta-sigma)")
         T = np.linalg.solve(_d_unified(theta), np.eye(5))[np.ix_(free, free)]  # d theta / d phi
         cov_free = T @ cov_x @ T.T
     else:
