@@ -13,7 +13,7 @@ import numpy as np
 
 from probdet.errors import InputError, check_shape
 
-__all__ = ["LKParams", "Track", "track_points", "to_gray"]
+__all__ = ["LKParams", "Track", "track_points", "to_gray", "structure_tensor", "lk_covariance"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -101,3 +101,67 @@ def track_points(gray0: np.ndarray, gray1: np.ndarray, pixels_uv: np.ndarray, pa
     valid[idx] = good
     out[idx[good]] = p1f[good]
     return Track(out, valid, fb)
+
+
+def structure_tensor(gray: np.ndarray, window_px: int) -> np.ndarray:
+    """Lucas-Kanade's gradient matrix ``G = sum_window grad(I) grad(I)^T`` at every pixel.
+
+    Parameters
+    ----------
+    gray : ndarray, shape (H, W), uint8
+    window_px : int
+        Side of the tracking window [px].
+
+    Returns
+    -------
+    ndarray, shape (H, W, 3), float32
+        ``(Gxx, Gxy, Gyy)`` [grey levels^2 / px^2, summed over the window]: x is u (columns),
+        y is v (rows).
+    """
+    g = gray.astype(np.float32)
+    ix = cv2.Sobel(g, cv2.CV_32F, 1, 0, ksize=3, scale=1.0 / 8.0)
+    iy = cv2.Sobel(g, cv2.CV_32F, 0, 1, ksize=3, scale=1.0 / 8.0)
+    prods = np.stack([ix * ix, ix * iy, iy * iy], axis=-1)
+    return cv2.boxFilter(prods, -1, (window_px, window_px), normalize=False,
+                         borderType=cv2.BORDER_REFLECT)
+
+
+def lk_covariance(tensor: np.ndarray, pixels_uv: np.ndarray, *, pixel_sigma: float,
+                  aperture_power: float = 2.0) -> np.ndarray:
+    """Pixel covariance of Lucas-Kanade estimates from the window's gradient matrix G.
+
+    Along G's strong eigenvector the error is ``pixel_sigma``; along the weak one it grows as
+    ``(lambda_max / lambda_min) ** (aperture_power / 2)``: the aperture problem. A window on a
+    straight edge (the base of a wall, the rim of a box) pins the motion across the edge only;
+    along it the least-squares solution follows whatever dominates the window, which for a
+    contact edge is the obstacle's own, motion-invariant edge. ``aperture_power = 1`` is the
+    shape of the Cramer-Rao bound ``G^-1`` normalised to ``pixel_sigma``; 2 (default) also
+    discounts the along-edge direction for that model error.
+
+    Parameters
+    ----------
+    tensor : ndarray, shape (H, W, 3)
+        From :func:`structure_tensor`.
+    pixels_uv : ndarray, shape (N, 2)
+        Pixels (u, v) [px].
+    pixel_sigma : float
+        Error along the best-constrained direction [px].
+    aperture_power : float
+        Exponent of the anisotropy inflation (0: isotropic ``pixel_sigma^2 I``).
+
+    Returns
+    -------
+    ndarray, shape (N, 2, 2)
+        Covariance of (u, v) [px^2].
+    """
+    h, w = tensor.shape[:2]
+    u = np.clip(np.rint(np.nan_to_num(pixels_uv[:, 0])).astype(int), 0, w - 1)
+    v = np.clip(np.rint(np.nan_to_num(pixels_uv[:, 1])).astype(int), 0, h - 1)
+    G = np.empty((u.size, 2, 2))
+    G[:, 0, 0] = tensor[v, u, 0]
+    G[:, 0, 1] = G[:, 1, 0] = tensor[v, u, 1]
+    G[:, 1, 1] = tensor[v, u, 2]
+    lam, vec = np.linalg.eigh(G)  # ascending
+    lam = np.maximum(lam, 1e-9 + 1e-6 * lam[:, 1:2])
+    scale = (lam[:, 1:2] / lam) ** aperture_power  # (N, 2): >= 1, 1 on the strong direction
+    return pixel_sigma ** 2 * np.einsum("nik,nk,njk->nij", vec, scale, vec)

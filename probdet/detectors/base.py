@@ -63,6 +63,7 @@ class Detector(Protocol):
 REGISTRY: dict[str, str] = {
     "paper": "probdet.detectors.paper:make_paper",
     "simple": "probdet.detectors.paper:make_simple",
+    "probabilistic": "probdet.detectors.probabilistic:make_probabilistic",
     "previous": "probdet.detectors.previous:make_previous",
 }
 

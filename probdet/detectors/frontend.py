@@ -9,6 +9,7 @@ from __future__ import annotations
 from collections import deque
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 from probdet.camera import HyperbolicMirror
@@ -36,11 +37,15 @@ class FloorParams:
     p: int = 3  # consecutive non-floor samples that make a boundary (paper: 3)
     n_rays: int = 360  # rays, one per degree (paper: 360)
     max_colour_data: int = 4000  # free-floor pixels used for learning (evenly subsampled)
+    edge_margin_px: float = 3.0  # boundaries this close to the annulus edges are not obstacles [px]:
+    # there the image blends into the robot body and the mirror rim, which do not move with the world
 
     def __post_init__(self) -> None:
         if self.T_D <= 0 or self.T_N < 1 or self.p < 1 or self.n_rays < 8 or self.max_colour_data < 10:
             raise InputError("floor parameters need T_D > 0, T_N >= 1, p >= 1, n_rays >= 8, "
                              "max_colour_data >= 10")
+        if self.edge_margin_px < 0:
+            raise InputError(f"edge_margin_px={self.edge_margin_px} must be >= 0")
 
 
 @dataclass(slots=True)
@@ -79,6 +84,7 @@ class FrontEnd:
         self.free_space = free_space
         self.grid = RayGrid.build(camera, n_rays=params.n_rays)
         self.colours: FloorColours | None = None
+        self._clamp_maps: tuple[np.ndarray, np.ndarray] | None = None
         self.records: deque[FrameRecord] = deque(maxlen=max(2, history))
 
     def learn(self, image: np.ndarray) -> FloorColours:
@@ -102,6 +108,27 @@ class FrontEnd:
             self.learn(image)
         return floor_distance(self.grid.sample(image), self.colours)
 
+    def tracking_image(self, image: np.ndarray) -> np.ndarray:
+        """Grey image for Lucas-Kanade with everything outside the usable annulus filled in.
+
+        The robot's own body (inside ``r_min_px``) and the mirror rim (outside ``r_max_px``) are
+        fixed in the image and would pull tracking windows that overlap them; each pixel there
+        takes the value of the nearest annulus pixel on its ray (a precomputed radial clamp), so
+        the fill has no radial gradient and cannot anchor a track.
+        """
+        gray = to_gray(image)
+        if self._clamp_maps is None:
+            h, w = gray.shape
+            v, u = np.mgrid[0:h, 0:w].astype(np.float64)
+            du, dv = u - self.camera.cx, v - self.camera.cy
+            r = np.hypot(du, dv)
+            rc = np.clip(r, self.camera.r_min_px + 1.0, self.camera.r_max_px - 1.0)
+            k = np.where(r > 0, rc / np.maximum(r, 1e-9), 0.0)
+            self._clamp_maps = ((self.camera.cx + du * k).astype(np.float32),
+                                (self.camera.cy + dv * k).astype(np.float32))
+        return cv2.remap(gray, *self._clamp_maps, interpolation=cv2.INTER_LINEAR,
+                         borderMode=cv2.BORDER_REPLICATE)
+
     def observe(self, frame: Frame, sigma: np.ndarray) -> FrameRecord:
         """Scan ``frame`` with per-ray thresholds ``sigma`` (R,), store and return its record."""
         if frame.image.ndim != 3 or frame.image.shape[2] != 3:
@@ -113,12 +140,22 @@ class FrontEnd:
         if not np.all(np.isfinite(frame.pose)):
             raise InputError(f"frame {frame.index}: odometry pose is not finite: {frame.pose}")
         dist = self.distance(frame.image)
-        b = scan_boundary(dist, sigma, self.grid, p=self.params.p)
+        uv, found = self.scan(dist, sigma)
         rec = FrameRecord(index=frame.index, t=frame.t, pose=np.asarray(frame.pose, dtype=float),
-                          gray=to_gray(frame.image), distance=dist, boundary_uv=b.pixels_uv,
-                          found=b.found)
+                          gray=self.tracking_image(frame.image), distance=dist, boundary_uv=uv,
+                          found=found)
         self.records.append(rec)
         return rec
+
+    def scan(self, distance: np.ndarray, sigma: np.ndarray,
+             rays: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Boundary pixels (K, 2) and found flags (K,) of ``rays`` (all when None), edges excluded."""
+        b = scan_boundary(distance, sigma, self.grid, p=self.params.p, rays=rays)
+        m = self.params.edge_margin_px
+        with np.errstate(invalid="ignore"):
+            found = b.found & (b.radius_px >= self.camera.r_min_px + m) & (b.radius_px <= self.camera.r_max_px - m)
+        uv = np.where(found[:, None], b.pixels_uv, np.nan)
+        return uv, found
 
     def before(self, t_s: float) -> FrameRecord | None:
         """The newest stored record, other than the latest, with ``t <= t_s``; None if there is none."""

@@ -27,7 +27,6 @@ from probdet.detectors.base import Detection, Frame
 from probdet.detectors.frontend import FloorParams, FrameRecord, FrontEnd
 from probdet.detectors.grouping import group_points
 from probdet.errors import InputError
-from probdet.floor import scan_boundary
 from probdet.odometry import apply_eq12, relative_motion
 from probdet.params import build_params
 from probdet.tracking import LKParams, track_points
@@ -163,16 +162,16 @@ class PaperDetector:
             lowered = np.maximum(self.sigma[rays] - p.dsigma, p.sigma_min)
             sig = self.sigma.copy()
             sig[rays] = lowered
-            b = scan_boundary(rec.distance, sig, self.front.grid, p=p.floor.p, rays=rays)
-            back = track_points(rec.gray, old.gray, b.pixels_uv, p.lk)
-            ok2, valid2, _ = classify_ce(self.camera, back.pixels_uv, b.pixels_uv, motion, p.epsilon_m)
-            relocated = b.found & back.valid & valid2 & ok2
+            b_uv, b_found = self.front.scan(rec.distance, sig, rays)
+            back = track_points(rec.gray, old.gray, b_uv, p.lk)
+            ok2, valid2, _ = classify_ce(self.camera, back.pixels_uv, b_uv, motion, p.epsilon_m)
+            relocated = b_found & back.valid & valid2 & ok2
             r_ok = rays[relocated]
             label[r_ok] = STATIC
-            uv_new[r_ok] = b.pixels_uv[relocated]
+            uv_new[r_ok] = b_uv[relocated]
             self.sigma[r_ok] = lowered[relocated]
             # the relocated boundary is where this ray's point is in frame t from now on
-            rec.boundary_uv[r_ok] = b.pixels_uv[relocated]
+            rec.boundary_uv[r_ok] = b_uv[relocated]
             rec.found[r_ok] = True
         if p.dynamic and p.sigma_recover > 0:
             passing = label == STATIC

@@ -1,0 +1,382 @@
+"""The probabilistic detector (DESIGN.md "The probabilistic method"), ours.
+
+Every ray holds one point track, seeded at the ray's floor boundary point and followed frame to
+frame by pyramidal Lucas-Kanade. A track is a two-model IMM over the state
+``s = (X, Y, vX, vY)`` in the robot frame [m, m/s]:
+
+* static: ``p' = R p + d`` (eq. 12 with the odometry step), ``v' = 0``;
+* moving: constant velocity in the moving robot frame, ``p' = R (p + v dt) + d``, ``v' = R v``.
+
+Each measurement is the tracked pixel mapped to the floor; its covariance comes from the mirror,
+``R = J^-1 S_px J^-T`` with ``J = d(u, v)/d(X, Y)`` of eq. 10 and
+``S_px = pixel_sigma^2 I + radial_sigma^2 r r^T`` (r the image-radial unit vector): far points get
+large, radially stretched covariances, the paper's "a few pixels become a few metres" modelled.
+The odometry noise enters both models through the Jacobian of eq. 12 with respect to
+(dX, dY, dTheta). The CE becomes a chi-square gate on the static model's innovation at the
+configured confidence; a point failing it is re-detected with ``sigma - dsigma`` on its ray and
+re-gated (the paper's dynamic threshold). A point is called moving when the IMM's posterior
+probability of the moving model reaches the same confidence; that probability is its score.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from scipy.stats import chi2
+
+from probdet.camera import HyperbolicMirror
+from probdet.detectors.base import Detection, Frame
+from probdet.detectors.frontend import FloorParams, FrameRecord, FrontEnd
+from probdet.detectors.grouping import group_points
+from probdet.detectors.paper import MOVING, STATIC, UNKNOWN, ClassifiedPoints
+from probdet.errors import InputError
+from probdet.filters import IMMState, imm_predict, imm_update
+from probdet.odometry import OdometryNoise, apply_eq12, eq12_jacobians, relative_motion
+from probdet.params import build_params
+from probdet.tracking import LKParams, lk_covariance, structure_tensor, track_points
+
+__all__ = ["ProbParams", "ProbabilisticDetector", "floor_covariance", "make_probabilistic"]
+
+
+@dataclass(frozen=True, slots=True)
+class ProbParams:
+    """Parameters of the probabilistic detector (defaults from the physics, not from a data set)."""
+
+    floor: FloorParams = field(default_factory=FloorParams)
+    lk: LKParams = field(default_factory=LKParams)
+    odometry: OdometryNoise = field(default_factory=OdometryNoise)
+    confidence: float = 0.95  # chi-square gate of the CE and posterior needed to call a point moving
+    pixel_sigma: float = 0.0  # 1-sigma tracked-pixel noise [px]; 0 takes the camera file's pixel_sigma
+    radial_sigma_px: float = 1.0  # extra 1-sigma along the ray of a new point: where the boundary was found [px]
+    aperture_power: float = 2.0  # LK's along-edge error growth (tracking.lk_covariance); 0: isotropic
+    jacobian_noise: bool = True  # ablation: False gives every point the isotropic iso_sigma_m
+    iso_sigma_m: float = 0.05  # the isotropic, range-independent floor noise of that ablation [m]
+    odometry_noise: bool = True  # ablation: False ignores odometry errors
+    temporal: bool = True  # ablation: False restarts every track each frame (no evidence over time)
+    static_jitter_m: float = 0.02  # random walk of a static point's floor projection [m / sqrt(s)]
+    accel_sigma: float = 2.0  # white-noise acceleration of a moving person [m / s^2]
+    birth_speed_sigma: float = 1.5  # prior 1-sigma speed of a new track's moving model [m/s]
+    start_rate: float = 0.5  # static -> moving switching rate [1/s]
+    stop_rate: float = 0.5  # moving -> static switching rate [1/s]
+    prior_moving: float = 0.05  # probability that a newly seen point moves
+    match_px: float = 3.0  # a track this close (along its ray) to the ray's boundary follows it [px]
+    max_age_s: float = 3.0  # tracks are re-seeded at least this often [s]
+    inherit_radius_m: float = 0.4  # a re-seeded point inherits motion evidence from this close [m]
+    sigma_start: float = 8.0  # eq. 9 threshold per ray, as the paper method
+    sigma_min: float = 3.0
+    dsigma: float = 0.5
+    sigma_recover: float = 0.01
+    group_deg: float = 10.0  # grouping of moving points (paper Section 4.1) [deg]
+    min_points: int = 1
+    history: int = 4  # frames kept (only the previous one is used)
+
+    def __post_init__(self) -> None:
+        if not 0.5 <= self.confidence < 1.0:
+            raise InputError(f"confidence={self.confidence} must be in [0.5, 1)")
+        positive = ("radial_sigma_px", "iso_sigma_m", "static_jitter_m", "accel_sigma",
+                    "birth_speed_sigma", "match_px", "max_age_s", "inherit_radius_m", "dsigma")
+        for name in positive:
+            if not getattr(self, name) > 0:
+                raise InputError(f"{name}={getattr(self, name)} must be > 0")
+        if self.pixel_sigma < 0 or self.start_rate < 0 or self.stop_rate < 0 or self.sigma_recover < 0:
+            raise InputError("pixel_sigma, start_rate, stop_rate and sigma_recover must be >= 0")
+        if not 0 < self.prior_moving < 1:
+            raise InputError(f"prior_moving={self.prior_moving} must be in (0, 1)")
+        if not 0 < self.sigma_min <= self.sigma_start:
+            raise InputError("need 0 < sigma_min <= sigma_start")
+
+
+def floor_covariance(camera: HyperbolicMirror, points_robot_m: np.ndarray, pixels_uv: np.ndarray, *,
+                     pixel_sigma: float, radial_sigma_px: float,
+                     pixel_cov: np.ndarray | None = None) -> np.ndarray:
+    """Floor covariance ``R = J^-1 S_px J^-T`` of tracked pixels, (N, 2, 2) [m^2].
+
+    Parameters
+    ----------
+    camera : HyperbolicMirror
+    points_robot_m : ndarray, shape (N, 2)
+        The pixels' floor points [m] (where the Jacobian of eq. 10 is evaluated).
+    pixels_uv : ndarray, shape (N, 2)
+        The pixels [px], for the image-radial direction.
+    pixel_sigma, radial_sigma_px : float
+        Isotropic and extra radial 1-sigma pixel noise [px].
+    pixel_cov : ndarray, shape (N, 2, 2), optional
+        Replaces the isotropic term ``pixel_sigma^2 I`` (e.g. Lucas-Kanade's own covariance from
+        :func:`probdet.tracking.lk_covariance`) [px^2].
+
+    Returns
+    -------
+    ndarray, shape (N, 2, 2)
+        Floor covariance in the robot frame [m^2].
+    """
+    J = camera.jacobian(points_robot_m)
+    rad = pixels_uv - np.array([camera.cx, camera.cy])
+    rad = rad / np.maximum(np.linalg.norm(rad, axis=1, keepdims=True), 1e-12)
+    base = pixel_sigma ** 2 * np.eye(2) if pixel_cov is None else pixel_cov
+    S_px = base + radial_sigma_px ** 2 * np.einsum("ni,nj->nij", rad, rad)
+    Jinv = np.linalg.inv(J)
+    return np.einsum("nij,njk,nlk->nil", Jinv, S_px, Jinv)
+
+
+class ProbabilisticDetector:
+    """Kalman/IMM point tracks with mirror-Jacobian noise; ``step(frame)`` per frame.
+
+    Tracks live in a fixed bank of slots (no reallocation). Each frame every ray whose boundary
+    point is not already followed by a track (within ``bin`` of one degree and ``match_px`` along
+    the ray) gets a new one; a track dies when Lucas-Kanade loses it, when it is no longer at the
+    boundary of its direction, when another track follows the same boundary point, or when it
+    is older than ``max_age_s``.
+    """
+
+    def __init__(self, camera: HyperbolicMirror, params: ProbParams, *, free_space: Any):
+        self.camera = camera
+        self.params = params
+        self.front = FrontEnd(camera, params.floor, free_space, history=params.history)
+        n_rays = params.floor.n_rays
+        cap = 2 * n_rays
+        self.sigma = np.full(n_rays, params.sigma_start)
+        self.pixel_sigma = params.pixel_sigma or camera.pixel_sigma
+        self.gate = float(chi2.ppf(params.confidence, df=2))
+        self.state = IMMState(np.zeros((cap, 2, 4)), np.tile(np.eye(4), (cap, 2, 1, 1)),
+                              np.tile([1.0 - params.prior_moving, params.prior_moving], (cap, 1)))
+        self.alive = np.zeros(cap, dtype=bool)
+        self.pixels = np.full((cap, 2), np.nan)
+        self.age_s = np.zeros(cap)
+        self.last: ClassifiedPoints | None = None
+        self.last_d2 = np.full(cap, np.nan)  # static-model squared Mahalanobis distance, last frame
+        self.last_measured = np.zeros(cap, dtype=bool)
+
+    # ------------------------------------------------------------------ models
+    def _models(self, motion: np.ndarray, dt: float, points: np.ndarray):
+        """F (2, 4, 4), B (2, 4, 2) and per-track Q (N, 2, 4, 4) of the two models for one step."""
+        p = self.params
+        Fp, G = eq12_jacobians(points, motion)
+        F = np.zeros((2, 4, 4))
+        F[0, :2, :2] = Fp  # static: p' = R p + d, v' = 0
+        F[1, :2, :2] = Fp  # moving: p' = R (p + v dt) + d, v' = R v
+        F[1, :2, 2:] = Fp * dt
+        F[1, 2:, 2:] = Fp
+        B = np.zeros((2, 4, 2))
+        B[:, 0, 0] = B[:, 1, 1] = 1.0
+        n = points.shape[0]
+        Q = np.zeros((n, 2, 4, 4))
+        if p.odometry_noise:
+            Q_odo = np.einsum("nij,jk,nlk->nil", G, p.odometry.motion_covariance(motion), G)
+            Q[:, :, :2, :2] += Q_odo[:, None]
+        jitter = (p.static_jitter_m ** 2 * dt) * np.eye(2)
+        Q[:, :, :2, :2] += jitter
+        Q[:, 0, 2:, 2:] += 1e-6 * np.eye(2)
+        q = p.accel_sigma ** 2
+        Q[:, 1, :2, :2] += q * dt ** 3 / 3.0 * np.eye(2)
+        Q[:, 1, :2, 2:] += q * dt ** 2 / 2.0 * np.eye(2)
+        Q[:, 1, 2:, :2] += q * dt ** 2 / 2.0 * np.eye(2)
+        Q[:, 1, 2:, 2:] += q * dt * np.eye(2)
+        return F, B, Q
+
+    def _meas_cov(self, points: np.ndarray, pixels: np.ndarray, radial_sigma_px: float = 0.0,
+                  tensor: np.ndarray | None = None) -> np.ndarray:
+        """Floor covariance (N, 2, 2) of tracked pixels; with ``tensor``, LK's aperture term too."""
+        p = self.params
+        if not p.jacobian_noise:
+            return np.tile(p.iso_sigma_m ** 2 * np.eye(2), (points.shape[0], 1, 1))
+        pixel_cov = None
+        if tensor is not None and p.aperture_power > 0:
+            pixel_cov = lk_covariance(tensor, pixels, pixel_sigma=self.pixel_sigma,
+                                      aperture_power=p.aperture_power)
+        return floor_covariance(self.camera, points, pixels, pixel_sigma=self.pixel_sigma,
+                                radial_sigma_px=radial_sigma_px, pixel_cov=pixel_cov)
+
+    def _transition(self, dt: float) -> np.ndarray:
+        a = 1.0 - np.exp(-self.params.start_rate * dt)
+        b = 1.0 - np.exp(-self.params.stop_rate * dt)
+        return np.array([[1.0 - a, a], [b, 1.0 - b]])
+
+    # ------------------------------------------------------------------ tracks
+    def _seed(self, uv: np.ndarray, donors: np.ndarray | None) -> np.ndarray:
+        """Start tracks at boundary pixels ``uv`` (K, 2) in free slots; returns their slots.
+
+        The initial covariance carries the radial term (where along its ray the boundary was
+        found). With a ``donors`` mask over the slots, a new point inherits the model
+        probabilities and the moving model's velocity from the nearest donor track within
+        ``inherit_radius_m``: the evidence stays with the object when its boundary passes from
+        one track to the next.
+        """
+        p = self.params
+        fp = self.camera.floor_point(uv)
+        uv, z = uv[fp.valid], fp.points_robot_m[fp.valid]
+        free = np.flatnonzero(~self.alive)
+        n = min(len(free), len(uv))
+        slots, uv, z = free[:n], uv[:n], z[:n]
+        if n == 0:
+            return slots
+        Rz = self._meas_cov(z, uv, p.radial_sigma_px)
+        x = np.zeros((n, 2, 4))
+        x[:, :, :2] = z[:, None, :]
+        P = np.zeros((n, 2, 4, 4))
+        P[:, :, :2, :2] = Rz[:, None]
+        P[:, 0, 2:, 2:] = 1e-6 * np.eye(2)
+        P[:, 1, 2:, 2:] = p.birth_speed_sigma ** 2 * np.eye(2)
+        mu = np.tile([1.0 - p.prior_moving, p.prior_moving], (n, 1))
+        if donors is not None and donors.any():
+            dpos = np.einsum("nj,njk->nk", self.state.mu[donors], self.state.x[donors, :, :2])
+            d = np.linalg.norm(z[:, None, :] - dpos[None, :, :], axis=2)
+            j = np.argmin(d, axis=1)
+            near = d[np.arange(n), j] <= p.inherit_radius_m
+            donor = np.flatnonzero(donors)[j[near]]
+            mu[near] = self.state.mu[donor]
+            x[near, 1, 2:] = self.state.x[donor, 1, 2:]
+            P[near, 1, 2:, 2:] = self.state.P[donor, 1, 2:, 2:]
+        self.state.x[slots] = x
+        self.state.P[slots] = P
+        self.state.mu[slots] = mu
+        self.alive[slots] = True
+        self.pixels[slots] = uv
+        self.age_s[slots] = 0.0
+        return slots
+
+    def _ray_of(self, pixels: np.ndarray) -> np.ndarray:
+        """Nearest ray index (K,) of pixels (K, 2); -1 where not finite."""
+        n_rays = self.params.floor.n_rays
+        a = np.arctan2(pixels[:, 1] - self.camera.cy, pixels[:, 0] - self.camera.cx)
+        with np.errstate(invalid="ignore"):
+            k = np.round(a / (2.0 * np.pi / n_rays)) % n_rays
+        return np.where(np.isfinite(k), k, -1).astype(int)
+
+    def step(self, frame: Frame) -> list[Detection]:
+        """One frame: track, predict, gate, fuse, re-detect, re-seed, group."""
+        p = self.params
+        prev = self.front.records[-1] if self.front.records else None
+        rec = self.front.observe(frame, self.sigma)
+        cap = self.alive.size
+        if prev is None:
+            self._seed(rec.boundary_uv[rec.found], None)
+            self.last = ClassifiedPoints(np.full(cap, UNKNOWN), self.pixels.copy(), np.full((cap, 2), np.nan),
+                                         np.full(cap, np.nan))
+            return []
+        dt = rec.t - prev.t
+        motion = relative_motion(prev.pose, rec.pose)
+        live = np.flatnonzero(self.alive)
+        tr = track_points(prev.gray, rec.gray, self.pixels[live], p.lk)
+        fp = self.camera.floor_point(np.where(tr.valid[:, None], tr.pixels_uv, -1.0))
+        ok = tr.valid & fp.valid
+        z = np.where(ok[:, None], fp.points_robot_m, 0.0)
+        Rz = np.tile(np.eye(2), (live.size, 1, 1))
+        if ok.any():
+            tensor = structure_tensor(rec.gray, p.lk.window_px)
+            Rz[ok] = self._meas_cov(z[ok], tr.pixels_uv[ok], tensor=tensor)
+        sub = IMMState(self.state.x[live], self.state.P[live], self.state.mu[live])
+        pos = np.einsum("nj,njk->nk", sub.mu, sub.x[:, :, :2])
+        F, B, Q = self._models(motion, dt, pos)
+        prior = imm_predict(sub, F, Q, self._transition(dt), B=B, u=motion[:2])
+        post, res = imm_update(prior, z, np.eye(2, 4), Rz, mask=ok)
+        self.state.x[live], self.state.P[live], self.state.mu[live] = post.x, post.P, post.mu
+        meas = np.zeros(cap, dtype=bool)
+        meas[live[ok]] = True
+        d2 = np.full(cap, np.nan)
+        d2[live] = res.d2[:, 0]
+        self.last_d2, self.last_measured = d2, meas
+        self.pixels[live] = np.where(ok[:, None], tr.pixels_uv, np.nan)
+        self.age_s[live] += dt
+        with np.errstate(invalid="ignore"):
+            fails_gate = meas & (d2 > self.gate)
+        if p.temporal:
+            p_moving = np.where(meas, self.state.mu[:, 1], 0.0)
+            candidate = meas & (p_moving >= p.confidence)
+        else:  # the gate alone on this frame pair: the Mahalanobis form of the paper's CE
+            p_moving = np.where(meas, chi2.cdf(np.nan_to_num(d2), df=2), 0.0)
+            candidate = fails_gate
+        # the paper's dynamic threshold: a point failing the gate is re-detected with sigma - dsigma
+        rescued = self._redetect(np.flatnonzero(candidate & fails_gate), prev, rec, motion)
+        moving = candidate.copy()
+        moving[rescued] = False
+        label = np.full(cap, UNKNOWN)
+        label[meas] = STATIC
+        label[moving] = MOVING
+        if p.sigma_recover > 0:
+            rays_ok = self._ray_of(self.pixels[meas & ~fails_gate])
+            self.sigma[rays_ok] = np.minimum(self.sigma[rays_ok] + p.sigma_recover, p.sigma_start)
+        points = np.einsum("nj,njk->nk", self.state.mu, self.state.x[:, :, :2])
+        points[~meas] = np.nan
+        self.last = ClassifiedPoints(label, self.pixels.copy(), points, np.sqrt(d2))
+        dets = group_points(points[moving], p_moving[moving], max_gap_rad=np.radians(p.group_deg),
+                            min_points=p.min_points)
+        self._renew(meas, rescued, rec)
+        return dets
+
+    def _renew(self, meas: np.ndarray, rescued: np.ndarray, rec: FrameRecord) -> None:
+        """Deaths (lost, off the boundary, duplicate, too old) and births on uncovered rays."""
+        p = self.params
+        n_rays = p.floor.n_rays
+        donors = meas.copy() if p.temporal else None
+        alive = meas.copy()
+        alive[rescued] = True
+        alive &= self.age_s <= p.max_age_s
+        if not p.temporal:
+            alive[:] = False
+        idx = np.flatnonzero(alive)
+        ray = self._ray_of(self.pixels[idx])
+        r_track = np.hypot(self.pixels[idx, 0] - self.camera.cx, self.pixels[idx, 1] - self.camera.cy)
+        r_bound = np.hypot(rec.boundary_uv[ray, 0] - self.camera.cx, rec.boundary_uv[ray, 1] - self.camera.cy)
+        with np.errstate(invalid="ignore"):
+            at_boundary = rec.found[ray] & (np.abs(r_track - r_bound) <= p.match_px)
+        # one track per ray: the oldest at the boundary stays
+        order = np.lexsort((-self.age_s[idx], ray))
+        first = np.ones(idx.size, dtype=bool)
+        first[1:] = ray[order][1:] != ray[order][:-1]
+        keep = np.zeros(idx.size, dtype=bool)
+        keep[order] = first
+        keep &= at_boundary
+        alive[idx[~keep]] = False
+        self.alive = alive
+        covered = np.zeros(n_rays, dtype=bool)
+        covered[ray[keep]] = True
+        new_rays = np.flatnonzero(rec.found & ~covered)
+        self._seed(rec.boundary_uv[new_rays], donors)
+
+    def _redetect(self, slots: np.ndarray, prev: FrameRecord, rec: FrameRecord, motion: np.ndarray) -> np.ndarray:
+        """Section 3.2.2 with a gate: re-scan the slots' rays at sigma - dsigma, track back, gate again.
+
+        Returns the slots whose re-detected point is consistent with a static floor point; their
+        tracks restart there (static) and the rays keep the lower threshold.
+        """
+        p = self.params
+        if slots.size == 0:
+            return slots
+        rays = self._ray_of(self.pixels[slots])
+        lowered = np.maximum(self.sigma[rays] - p.dsigma, p.sigma_min)
+        sig = self.sigma.copy()
+        sig[rays] = lowered
+        b_uv, b_found = self.front.scan(rec.distance, sig, rays)
+        back = track_points(rec.gray, prev.gray, b_uv, p.lk)
+        new = self.camera.floor_point(np.where(b_found[:, None], b_uv, -1.0))
+        old = self.camera.floor_point(np.where(back.valid[:, None], back.pixels_uv, -1.0))
+        ok = b_found & back.valid & new.valid & old.valid
+        if not ok.any():
+            return slots[:0]
+        pred = apply_eq12(old.points_robot_m[ok], motion)
+        S = (self._meas_cov(new.points_robot_m[ok], b_uv[ok])
+             + self._meas_cov(old.points_robot_m[ok], back.pixels_uv[ok]))
+        if p.odometry_noise:
+            _, G = eq12_jacobians(old.points_robot_m[ok], motion)
+            S = S + np.einsum("nij,jk,nlk->nil", G, p.odometry.motion_covariance(motion), G)
+        nu = new.points_robot_m[ok] - pred
+        d2 = np.einsum("ni,ni->n", nu, np.linalg.solve(S, nu[..., None])[..., 0])
+        passed = np.zeros(slots.size, dtype=bool)
+        passed[np.flatnonzero(ok)[d2 <= self.gate]] = True
+        s_ok, r_ok = slots[passed], rays[passed]
+        if s_ok.size:
+            self.sigma[r_ok] = lowered[passed]
+            rec.boundary_uv[r_ok] = b_uv[passed]
+            rec.found[r_ok] = True
+            # restart the rescued tracks, static, at their relocated points
+            self.alive[s_ok] = False
+            self._seed(b_uv[passed], None)
+        return s_ok
+
+
+def make_probabilistic(camera: HyperbolicMirror, config: dict[str, Any], *,
+                       free_space: Any) -> ProbabilisticDetector:
+    """The probabilistic detector with ``config`` overrides of :class:`ProbParams`."""
+    return ProbabilisticDetector(camera, build_params(ProbParams, config), free_space=free_space)
