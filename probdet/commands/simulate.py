@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import functools
 from pathlib import Path
 
 import cv2
@@ -39,10 +40,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--preview", type=Path, metavar="OUT.png",
                    help="write a contact sheet of a few frames instead of the whole sequence")
     p.add_argument("--frames", type=int, default=8, help="frames on the contact sheet (default 8)")
+    p.add_argument("--duration", type=float, metavar="S",
+                   help="cut a sequence scenario short: only its first S seconds")
 
 
 def _describe(fn: object) -> str:
     desc = getattr(fn, "description", None)
+    while desc is None and isinstance(fn, functools.partial):
+        fn = fn.func
+        desc = getattr(fn, "description", None)
     if desc is None:
         doc = (getattr(fn, "__doc__", None) or "").strip().splitlines()
         desc = doc[0] if doc else ""
@@ -90,6 +96,11 @@ def run(args: argparse.Namespace) -> int:
             return 0
     if args.output is None:
         raise InputError("needs --output DIR (or --preview OUT.png)", where="option '--output'")
-    out = fn(args.seed, args.output)
+    if args.duration is not None:
+        if getattr(fn, "build", None) is None:
+            raise InputError(f"{args.name} does not take --duration", where="option '--duration'")
+        out = fn(args.seed, args.output, duration_s=args.duration)
+    else:
+        out = fn(args.seed, args.output)
     print(f"wrote {out}")
     return 0

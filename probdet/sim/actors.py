@@ -41,54 +41,73 @@ class Person:
     hair_bgr: BGR = (30.0, 35.0, 45.0)
     torso_radius_m: float = 0.17
     leg_radius_m: float = 0.065
-    radius: float = 0.25  # footprint radius for ground truth [m]
     kind: ObjectKind = "person"
 
     def __post_init__(self) -> None:
         if not 1.0 < self.height_m < 2.2:
             raise InputError(f"height must be in (1.0, 2.2) m, got {self.height_m}", where="field 'height_m'")
 
+    @property
+    def radius(self) -> float:
+        """Footprint radius [m]: the torso, or the farthest a foot swings at the route's top speed."""
+        v = max((w.speed_m_s for w in self.route.waypoints[1:]), default=0.0)
+        return max(self.torso_radius_m + 0.03, 0.8 * self._amplitude(v) + self.leg_radius_m)
+
+    @staticmethod
+    def _step_m(v: float) -> float:
+        return 0.45 + 0.25 * v  # step length: 0.75 m walking at 1.2 m/s, 1.2 m running at 3 m/s
+
+    @classmethod
+    def _amplitude(cls, v: float) -> float:
+        return min(0.5 * cls._step_m(v), 0.45) * min(1.0, v / 0.8)
+
     def footprint(self, t_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """World footprint centres (N, 2) [m] and speeds (N,) [m/s] at times ``t_s`` (N,) [s]."""
         st = self.route.state(np.asarray(t_s, dtype=float))
         return st.xy, st.speed
 
-    def primitives(self, t_s: float) -> tuple[Primitive, ...]:
-        """The person's cylinders at time ``t_s`` [s], world frame."""
+    def _gait(self, t_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, float, float]:
+        """Centre (2,), forward and left unit vectors (2,), gait phase [rad], swing amplitude and
+        swing-foot lift [m] at ``t_s``."""
         st = self.route.state(np.array([t_s]))
-        x, y = st.xy[0]
         hd = float(st.heading[0])
         v = float(st.speed[0])
-        s = float(st.distance[0])
-        H = self.height_m
         fwd = np.array([np.cos(hd), np.sin(hd)])
-        left = np.array([-fwd[1], fwd[0]])
-        step_m = 0.45 + 0.25 * v  # 0.75 m walking at 1.2 m/s, 1.2 m running at 3 m/s
-        phase = np.pi * s / step_m
-        amp = min(0.5 * step_m, 0.45) * min(1.0, v / 0.8)
-        lift_max = 0.03 + 0.08 * max(0.0, v - 1.5)  # swing-foot lift [m]
-        hip = 0.47 * H
-        out: list[Primitive] = []
+        phase = float(np.pi * st.distance[0] / self._step_m(v))
+        amp = self._amplitude(v)
+        lift = (0.03 + 0.08 * max(0.0, v - 1.5)) if v > 0.05 else 0.0
+        return st.xy[0], fwd, np.array([-fwd[1], fwd[0]]), phase, amp, lift
+
+    def legs(self, t_s: float) -> tuple[Cylinder, Cylinder]:
+        """The two legs (with shoes) at time ``t_s`` [s], world frame: what touches the floor."""
+        c, fwd, left, phase, amp, lift_max = self._gait(t_s)
+        hip = 0.47 * self.height_m
+        out = []
         for side in (1.0, -1.0):
-            swing = side * np.sin(phase)
-            foot = np.array([x, y]) + 0.8 * amp * swing * fwd + side * 0.09 * left
-            lift = lift_max * max(0.0, side * np.cos(phase)) if v > 0.05 else 0.0
+            foot = c + 0.8 * amp * side * np.sin(phase) * fwd + side * 0.09 * left
+            lift = lift_max * max(0.0, side * np.cos(phase))
             out.append(Cylinder(x=float(foot[0]), y=float(foot[1]), radius=self.leg_radius_m,
                                 z0=lift, z1=hip + 0.02, colour_bgr=self.trousers_bgr,
                                 lower_bgr=self.shoes_bgr, z_split=lift + 0.08))
-            arm = (np.array([x, y]) - 0.6 * amp * swing * fwd
-                   + side * (self.torso_radius_m + 0.045) * left)
+        return out[0], out[1]
+
+    def primitives(self, t_s: float) -> tuple[Primitive, ...]:
+        """The person's cylinders at time ``t_s`` [s], world frame: legs first, then arms and body."""
+        c, fwd, left, phase, amp, _ = self._gait(t_s)
+        x, y = float(c[0]), float(c[1])
+        H = self.height_m
+        out: list[Primitive] = list(self.legs(t_s))
+        for side in (1.0, -1.0):
+            arm = c - 0.6 * amp * side * np.sin(phase) * fwd + side * (self.torso_radius_m + 0.045) * left
             out.append(Cylinder(x=float(arm[0]), y=float(arm[1]), radius=0.042, z0=0.44 * H,
                                 z1=0.8 * H, colour_bgr=self.shirt_bgr, lower_bgr=self.skin_bgr,
                                 z_split=0.5 * H))
-        out.append(Cylinder(x=float(x), y=float(y), radius=self.torso_radius_m, z0=hip, z1=0.82 * H,
-                            colour_bgr=self.shirt_bgr, lower_bgr=self.trousers_bgr,
-                            z_split=0.55 * H))
-        out.append(Cylinder(x=float(x), y=float(y), radius=0.06, z0=0.82 * H, z1=0.87 * H,
-                            colour_bgr=self.skin_bgr))
-        out.append(Cylinder(x=float(x), y=float(y), radius=0.095, z0=0.87 * H, z1=H,
-                            colour_bgr=self.hair_bgr, lower_bgr=self.skin_bgr, z_split=0.95 * H))
-        out.append(Cylinder(x=float(x), y=float(y), radius=self.torso_radius_m + 0.005, z0=0.55 * H - 0.03,
+        out.append(Cylinder(x=x, y=y, radius=self.torso_radius_m, z0=0.47 * H, z1=0.82 * H,
+                            colour_bgr=self.shirt_bgr, lower_bgr=self.trousers_bgr, z_split=0.55 * H))
+        out.append(Cylinder(x=x, y=y, radius=0.06, z0=0.82 * H, z1=0.87 * H, colour_bgr=self.skin_bgr))
+        out.append(Cylinder(x=x, y=y, radius=0.095, z0=0.87 * H, z1=H, colour_bgr=self.hair_bgr,
+                            lower_bgr=self.skin_bgr, z_split=0.95 * H))
+        out.append(Cylinder(x=x, y=y, radius=self.torso_radius_m + 0.005, z0=0.55 * H - 0.03,
                             z1=0.55 * H, colour_bgr=(40.0, 40.0, 40.0)))  # belt
         return tuple(out)
 

@@ -1,8 +1,10 @@
 """Routes of the robot and of the actors, and wheel odometry corrupted by :class:`OdometryNoise`.
 
 The robot's route is a list of segments (straight drive, arc turn, rotation in place, wait) that
-becomes a commanded (v, omega) profile, smoothed over ``smoothing_s`` so the robot accelerates as
-a real base does, and integrated on a fine time grid. Actors follow polylines of waypoints at a
+becomes a commanded (v, omega) profile and is integrated on a fine time grid. Each segment ramps
+its speed up and down linearly over ``smoothing_s``, as a real base accelerates, and lasts that
+much longer, so it still covers exactly its distance and angle; the robot comes to rest between
+segments, so they compose exactly. Actors follow polylines of waypoints at a
 speed per leg with optional pauses. Poses are (x [m], y [m], theta [rad]) in the world frame.
 """
 
@@ -91,6 +93,19 @@ class Wait:
 Segment = Drive | Arc | Rotate | Wait
 
 
+def _ramp_integral(t: np.ndarray, t0: float, dur: float, tau: float) -> np.ndarray:
+    """Integral from -inf to ``t`` of a unit trapezoid: up over [t0, t0 + tau], down over
+    [t0 + dur, t0 + dur + tau] (area ``dur``); a box on [t0, t0 + dur] when ``tau`` is 0."""
+    if tau <= 0:
+        return np.clip(t - t0, 0.0, dur)
+
+    def g(x: np.ndarray) -> np.ndarray:  # integral of clip(s, 0, tau) from 0 to x
+        xc = np.clip(x, 0.0, tau)
+        return 0.5 * xc * xc + tau * np.maximum(x - tau, 0.0)
+
+    return (g(t - t0) - g(t - t0 - dur)) / tau
+
+
 @dataclass(frozen=True, slots=True)
 class RobotRoute:
     """The observing robot's route from ``start_pose`` (world x [m], y [m], theta [rad]).
@@ -104,7 +119,7 @@ class RobotRoute:
 
     segments: tuple[Segment, ...]
     start_pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    smoothing_s: float = 0.3  # width of the moving average on (v, omega): acceleration ramps [s]
+    smoothing_s: float = 0.3  # duration of each segment's linear speed-up and slow-down ramps [s]
     dt_s: float = 1.0 / 600.0  # integration step [s]
 
     def __post_init__(self) -> None:
@@ -113,8 +128,8 @@ class RobotRoute:
         _positive(self.dt_s, "dt_s")
 
     def duration_s(self) -> float:
-        """Time until the route (including its smoothing ramp) is finished [s]."""
-        return sum(s.command()[0] for s in self.segments) + self.smoothing_s
+        """Time until the route (each segment with its ramps) is finished [s]."""
+        return sum(s.command()[0] + self.smoothing_s for s in self.segments)
 
     def poses(self, t_s: np.ndarray) -> np.ndarray:
         """True world poses (N, 3) at times ``t_s`` (N,) [s]; the robot stays put after its route."""
@@ -122,20 +137,16 @@ class RobotRoute:
         t_end = max(self.duration_s(), float(t_s.max(initial=0.0))) + 2 * self.dt_s
         n = int(np.ceil(t_end / self.dt_s)) + 1
         grid = np.arange(n) * self.dt_s
-        v = np.zeros(n)  # mean command over each grid interval [grid_i, grid_i + dt)
+        v = np.zeros(n)  # exact mean command over each grid interval [grid_i, grid_i + dt)
         w = np.zeros(n)
         t0 = 0.0
+        tau = self.smoothing_s
         for seg in self.segments:
             dur, vs, ws = seg.command()
-            overlap = np.clip(np.minimum(grid + self.dt_s, t0 + dur) - np.maximum(grid, t0), 0.0, self.dt_s)
-            v += vs * overlap / self.dt_s
-            w += ws * overlap / self.dt_s
-            t0 += dur
-        k = int(round(self.smoothing_s / self.dt_s))
-        if k > 1:  # causal moving average: preserves distance and angle, delays by smoothing_s / 2
-            kern = np.ones(k) / k
-            v = np.convolve(v, kern)[:n]
-            w = np.convolve(w, kern)[:n]
+            frac = (_ramp_integral(grid + self.dt_s, t0, dur, tau) - _ramp_integral(grid, t0, dur, tau)) / self.dt_s
+            v += vs * frac
+            w += ws * frac
+            t0 += dur + tau
         x0, y0, th0 = self.start_pose
         # constant (v, omega) over each interval, integrated with the midpoint heading
         dth = w[:-1] * self.dt_s

@@ -54,7 +54,8 @@ class RayTable:
     inside_ss : ndarray, shape (H2, W2, 1), uint8
         1 for samples inside the usable annulus.
     inside : ndarray, shape (H, W, 1), float32
-        1 for pixels with at least one sample inside the annulus.
+        Vignetting gain (1 at the centre, ``1 - vignetting`` at ``r_max_px``) for pixels with at
+        least one sample inside the annulus, 0 elsewhere.
     """
 
     camera: HyperbolicMirror
@@ -104,10 +105,11 @@ def lift_to_sphere(pixels_uv: np.ndarray, camera: HyperbolicMirror) -> np.ndarra
 
 
 def make_rays(camera: HyperbolicMirror, *, width: int | None = None, height: int | None = None,
-              supersample: int = 2) -> RayTable:
+              supersample: int = 2, vignetting: float = 0.12) -> RayTable:
     """Precompute the rays of ``camera`` for images of ``width`` x ``height`` px.
 
-    ``width`` and ``height`` default to the camera's; ``supersample`` samples per pixel and axis.
+    ``width`` and ``height`` default to the camera's; ``supersample`` samples per pixel and axis;
+    ``vignetting`` is the relative brightness loss at the annulus rim (quadratic in radius).
     """
     W = width if width is not None else camera.width
     H = height if height is not None else camera.height
@@ -137,6 +139,8 @@ def make_rays(camera: HyperbolicMirror, *, width: int | None = None, height: int
     r_px = np.hypot(uu - camera.cx, vv - camera.cy)
     inside_ss = (r_px >= camera.r_min_px) & (r_px <= camera.r_max_px)
     cover = inside_ss.reshape(H, s, W, s).mean(axis=(1, 3))
+    pu, pv = np.meshgrid(np.arange(W), np.arange(H))
+    vig = 1.0 - vignetting * (np.hypot(pu - camera.cx, pv - camera.cy) / camera.r_max_px) ** 2
     f32 = np.float32
     return RayTable(
         camera=camera, width=W, height=H, supersample=s,
@@ -145,7 +149,7 @@ def make_rays(camera: HyperbolicMirror, *, width: int | None = None, height: int
         axy2=np.ascontiguousarray(d[..., 0] ** 2 + d[..., 1] ** 2, dtype=f32),
         t_floor=t_floor.astype(f32), floor_robot=np.ascontiguousarray(floor_robot, dtype=f32),
         fine_w=(1.0 - coarse_w).astype(f32), coarse_w=coarse_w.astype(f32),
-        inside_ss=inside_ss.astype(np.uint8)[..., None], inside=(cover > 0).astype(f32)[..., None])
+        inside_ss=inside_ss.astype(np.uint8)[..., None], inside=((cover > 0) * vig).astype(f32)[..., None])
 
 
 def _image_radius(camera: HyperbolicMirror, rho_m: float, z_m: float) -> float:
@@ -294,6 +298,34 @@ def _draw_box(rays: RayTable, bx: Box, c_rel: tuple[float, float], yaw_rel: floa
     colour[j0:j1, i0:i1][closer] = _shade(albedo, factor.astype(np.float32))
 
 
+def _draw_shadow(rays: RayTable, prim: Cylinder | Box, c_rel: tuple[float, float], yaw_rel: float,
+                 depth: np.ndarray, colour: np.ndarray, *, strength: float = 0.3) -> None:
+    """Darken the floor around a footprint (soft contact shadow / ambient occlusion)."""
+    size = prim.radius if isinstance(prim, Cylinder) else min(prim.half_x, prim.half_y)
+    width_m = 0.5 * size + 0.05
+    box = image_bbox(rays, c_rel, prim.radius + 3.0 * width_m, 0.0, 0.0)
+    if box is None:
+        return
+    j0, j1, i0, i1 = box
+    fr = rays.floor_robot[j0:j1, i0:i1]
+    cam = rays.camera
+    qx = fr[..., 0] - cam.mount_x - c_rel[0]
+    qy = fr[..., 1] - cam.mount_y - c_rel[1]
+    if isinstance(prim, Cylinder):
+        gap = np.hypot(qx, qy) - prim.radius
+    else:  # distance to the rectangle, in the box frame
+        cy_, sy_ = math.cos(yaw_rel), math.sin(yaw_rel)
+        bx_ = np.abs(cy_ * qx + sy_ * qy) - prim.half_x
+        by_ = np.abs(-sy_ * qx + cy_ * qy) - prim.half_y
+        gap = np.hypot(np.maximum(bx_, 0.0), np.maximum(by_, 0.0))
+    on_floor = depth[j0:j1, i0:i1] >= rays.t_floor[j0:j1, i0:i1]
+    sel = on_floor & (gap < 3.0 * width_m)
+    if sel.any():
+        k = 1.0 - strength * np.exp(-np.maximum(gap[sel], 0.0) / width_m)
+        blk = colour[j0:j1, i0:i1]
+        blk[sel] = (blk[sel].astype(np.float32) * k[:, None] + 0.5).astype(np.uint8)
+
+
 def _draw_walls(rays: RayTable, scene: Scene, pose: np.ndarray, focus_w: np.ndarray, mapxy: np.ndarray,
                 depth: np.ndarray, colour: np.ndarray, light_w: np.ndarray) -> None:
     room = scene.room
@@ -342,7 +374,8 @@ def _draw_walls(rays: RayTable, scene: Scene, pose: np.ndarray, focus_w: np.ndar
 
 
 def render_frame(rays: RayTable, scene: Scene, pose_world: np.ndarray, t_s: float, *,
-                 gain_bgr: np.ndarray, noise_sigma: float, rng: np.random.Generator) -> np.ndarray:
+                 gain_bgr: np.ndarray, noise_sigma: float, rng: np.random.Generator,
+                 blur_px: float = 0.5, shadows: bool = True) -> np.ndarray:
     """Render one frame seen by the robot at ``pose_world`` at time ``t_s``.
 
     Parameters
@@ -359,6 +392,10 @@ def render_frame(rays: RayTable, scene: Scene, pose_world: np.ndarray, t_s: floa
         1-sigma Gaussian pixel noise [grey levels].
     rng : numpy.random.Generator
         Source of the pixel noise.
+    blur_px : float
+        1-sigma Gaussian lens blur [px] applied before the noise (0: none).
+    shadows : bool
+        Draw soft contact shadows around everything standing on the floor.
 
     Returns
     -------
@@ -383,15 +420,23 @@ def render_frame(rays: RayTable, scene: Scene, pose_world: np.ndarray, t_s: floa
     floor_factor = scene.light.ambient + scene.light.diffuse * max(light_w[2], 0.0)
     light = (scene.light.ambient / floor_factor, scene.light.diffuse / floor_factor)
     light_rel = np.array([c * light_w[0] + s * light_w[1], -s * light_w[0] + c * light_w[1], light_w[2]])
-    for prim in scene.primitives(t_s):
+    prims = scene.primitives(t_s)
+    rel = []
+    for prim in prims:
         px, py = prim.x - focus_w[0], prim.y - focus_w[1]
-        c_rel = (c * px + s * py, -s * px + c * py)
+        rel.append((c * px + s * py, -s * px + c * py))
+        if shadows and prim.z0 < 0.05:
+            yaw_rel = prim.yaw - pose[2] if isinstance(prim, Box) else 0.0
+            _draw_shadow(rays, prim, rel[-1], yaw_rel, depth, colour)
+    for prim, c_rel in zip(prims, rel, strict=True):
         if isinstance(prim, Cylinder):
             _draw_cylinder(rays, prim, c_rel, light_rel, light, depth, colour)
         else:
             _draw_box(rays, prim, c_rel, prim.yaw - pose[2], light_rel, light, depth, colour)
     colour *= rays.inside_ss
     small = cv2.resize(colour, (rays.width, rays.height), interpolation=cv2.INTER_AREA)
+    if blur_px > 0:
+        small = cv2.GaussianBlur(small, (0, 0), blur_px)
     img = small.astype(np.float32) * np.asarray(gain_bgr, dtype=np.float32)
     if noise_sigma > 0:
         img += np.float32(noise_sigma) * rng.standard_normal(img.shape, dtype=np.float32)

@@ -12,17 +12,26 @@ writes the sequence directory and returns its path (the same shape as the intera
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
+from probdet.errors import InputError
 from probdet.io.sequence import FreeSpace
 from probdet.sim.actors import OtherRobot
 from probdet.sim.motion import Arc, Drive, RobotRoute, Rotate, Route, Waypoint
 from probdet.sim.run import IlluminationChange, SensorSpec, Simulation, streams, write_simulation
-from probdet.sim.world import (make_scene, place_clutter, polyline_samples, random_camera, random_floor,
-                               random_odometry, random_person, random_room)
+from probdet.sim.world import (
+    make_scene,
+    place_clutter,
+    polyline_samples,
+    random_camera,
+    random_floor,
+    random_odometry,
+    random_person,
+    random_room,
+)
 
 __all__ = ["Scenario", "SCENARIOS", "FREE_SPACE", "FPS", "DURATION_S"]
 
@@ -39,9 +48,17 @@ class Scenario:
     description: str
     build: Callable[[int], Simulation]
 
-    def __call__(self, seed: int, output: str | Path) -> Path:
-        """Render the scenario for ``seed`` into the sequence directory ``output``; return it."""
-        return write_simulation(self.build(seed), output)
+    def __call__(self, seed: int, output: str | Path, *, duration_s: float | None = None) -> Path:
+        """Render the scenario for ``seed`` into the sequence directory ``output``; return it.
+
+        ``duration_s`` cuts the sequence short (at least one frame).
+        """
+        sim = self.build(seed)
+        if duration_s is not None:
+            if not duration_s > 0:
+                raise InputError(f"must be > 0 s, got {duration_s}", where="field 'duration_s'")
+            sim = replace(sim, n_frames=max(1, min(sim.n_frames, int(round(duration_s * sim.fps)))))
+        return write_simulation(sim, output)
 
 
 def _free_space_points() -> np.ndarray:
@@ -55,7 +72,7 @@ def _assemble(name: str, seed: int, rng: np.random.Generator, robot: RobotRoute,
               odometry: str = "default", jitter_odometry: bool = True,
               change: IlluminationChange | None = None,
               room_x: tuple[float, float] = (-3.5, 8.0),
-              room_y: tuple[float, float] = (-3.0, 3.0)) -> Simulation:
+              room_y: tuple[float, float] = (-3.1, 3.1)) -> Simulation:
     rs = streams(name, seed)
     camera = random_camera(rs["camera"])
     room = random_room(rng, x=room_x, y=room_y)
@@ -74,34 +91,49 @@ def _assemble(name: str, seed: int, rng: np.random.Generator, robot: RobotRoute,
                       free_space=FREE_SPACE)
 
 
-def _drive(rng: np.random.Generator) -> RobotRoute:
+def _drive(rng: np.random.Generator) -> tuple[RobotRoute, float]:
+    """A straight drive at 0.3-0.5 m/s for the whole sequence; returns the route and its speed."""
     v = float(rng.uniform(0.3, 0.5))
-    return RobotRoute((Drive(v * (DURATION_S + 1.0), v),))
+    return RobotRoute((Drive(v * (DURATION_S + 1.0), v),)), v
 
 
-def _route_a(rng: np.random.Generator, oid: str, speed: float, *, back: bool = False) -> Route:
-    """Straight toward the robot and past it, at a lateral offset of 0.6-0.9 m."""
-    y = float(rng.choice([-1.0, 1.0]) * rng.uniform(0.6, 0.9))
+def _route_a(rng: np.random.Generator, speed: float, *, back: bool = False) -> Route:
+    """Straight toward the robot and past it, at a lateral offset of 0.8-1.1 m (more when running)."""
+    y = float(rng.choice([-1.0, 1.0]) * (rng.uniform(0.8, 1.1) + (0.1 if speed > 2.0 else 0.0)))
     wps = [Waypoint(6.5, y), Waypoint(-3.0, y, speed_m_s=speed, pause_s=float(rng.uniform(0.5, 1.0)))]
     if back:
-        wps.append(Waypoint(6.5, -y, speed_m_s=speed))
+        wps.append(Waypoint(6.5, y, speed_m_s=speed))
     return Route(tuple(wps), start_s=float(rng.uniform(0.3, 1.0)))
 
 
-def _route_b(rng: np.random.Generator, oid: str, speed: float, crossings: int) -> Route:
-    """Across the robot's path, 2-3.5 m ahead, back and forth ``crossings`` times."""
-    x = float(rng.uniform(2.0, 3.0))
+def _route_b(rng: np.random.Generator, speed: float, crossings: int, robot_v: float,
+             half_width_m: float = 2.5) -> Route:
+    """Across the robot's path (perpendicular to it), back and forth ``crossings`` times, each
+    crossing 1.6-2.6 m ahead of where the robot (driving at ``robot_v``) is at that moment; between
+    crossings the person walks along the side to the next crossing point."""
     side = float(rng.choice([-1.0, 1.0]))
-    wps = [Waypoint(x, side * 2.6)]
+    start = float(rng.uniform(0.2, 0.8))
+    leg_s = 2.0 * half_width_m / speed
+    t = start
+    x = robot_v * (t + 0.5 * leg_s) + float(rng.uniform(1.6, 2.6))
+    y = side * half_width_m
+    wps = [Waypoint(x, y)]
     for k in range(crossings):
-        x += float(rng.uniform(0.4, 0.9))
-        wps.append(Waypoint(x, -side * 2.6 * (-1) ** k, speed_m_s=speed, pause_s=float(rng.uniform(0.2, 0.6))))
-    return Route(tuple(wps), start_s=float(rng.uniform(0.2, 0.8)))
+        if k > 0:  # along the side to the next crossing point
+            x_next = max(x + 0.3, robot_v * (t + 0.5 * leg_s) + float(rng.uniform(1.6, 2.6)))
+            t += (x_next - x) / speed
+            x = x_next
+            wps.append(Waypoint(x, y, speed_m_s=speed))
+        y = -y
+        pause = float(rng.uniform(0.2, 0.6))
+        wps.append(Waypoint(x, y, speed_m_s=speed, pause_s=pause))
+        t += leg_s + pause
+    return Route(tuple(wps), start_s=start)
 
 
 def _table2_pass_robot(seed: int) -> Simulation:
     rng = streams("table2_pass_robot", seed)["layout"]
-    robot = _drive(rng)
+    robot, v = _drive(rng)
     y = float(rng.choice([-1.0, 1.0]) * rng.uniform(0.8, 1.2))
     other = OtherRobot("r1", Route((Waypoint(float(rng.uniform(5.0, 6.0)), y),
                                     Waypoint(-3.0, y, speed_m_s=float(rng.uniform(0.3, 0.5))))),
@@ -111,29 +143,29 @@ def _table2_pass_robot(seed: int) -> Simulation:
 
 def _p1(seed: int) -> Simulation:
     rng = streams("p1", seed)["layout"]
-    robot = _drive(rng)
-    person = random_person(rng, "p1", _route_a(rng, "p1", float(rng.uniform(1.1, 1.3))))
+    robot, v = _drive(rng)
+    person = random_person(rng, "p1", _route_a(rng, float(rng.uniform(1.1, 1.3))))
     return _assemble("p1", seed, rng, robot, (person,))
 
 
 def _p2(seed: int) -> Simulation:
     rng = streams("p2", seed)["layout"]
-    robot = _drive(rng)
-    person = random_person(rng, "p1", _route_b(rng, "p1", float(rng.uniform(1.1, 1.3)), 2))
+    robot, v = _drive(rng)
+    person = random_person(rng, "p1", _route_b(rng, float(rng.uniform(1.1, 1.3)), 2, v))
     return _assemble("p2", seed, rng, robot, (person,))
 
 
 def _p3(seed: int) -> Simulation:
     rng = streams("p3", seed)["layout"]
-    robot = _drive(rng)
-    person = random_person(rng, "p1", _route_a(rng, "p1", float(rng.uniform(2.7, 3.3)), back=True))
+    robot, v = _drive(rng)
+    person = random_person(rng, "p1", _route_a(rng, float(rng.uniform(2.7, 3.3)), back=True))
     return _assemble("p3", seed, rng, robot, (person,))
 
 
 def _p4(seed: int) -> Simulation:
     rng = streams("p4", seed)["layout"]
-    robot = _drive(rng)
-    person = random_person(rng, "p1", _route_b(rng, "p1", float(rng.uniform(2.7, 3.3)), 4))
+    robot, v = _drive(rng)
+    person = random_person(rng, "p1", _route_b(rng, float(rng.uniform(2.7, 3.3)), 4, v))
     return _assemble("p4", seed, rng, robot, (person,))
 
 
@@ -150,21 +182,22 @@ def _p5(seed: int) -> Simulation:
 
 def _two_people_crossing(seed: int) -> Simulation:
     rng = streams("two_people_crossing", seed)["layout"]
-    robot = _drive(rng)
-    x = float(rng.uniform(2.2, 3.0))
+    robot, v = _drive(rng)
+    sa, sb = float(rng.uniform(1.0, 1.4)), float(rng.uniform(1.0, 1.4))
+    ta, tb = float(rng.uniform(0.5, 1.5)), float(rng.uniform(0.5, 1.5))
+    t_mid = 0.5 * (ta + 2.5 / sa + tb + 2.5 / sb)  # both near the robot's path around then
+    x = v * t_mid + float(rng.uniform(1.5, 2.2))
     dx = float(rng.uniform(0.6, 1.2))
-    a = Route((Waypoint(x, -2.7), Waypoint(x + dx, 2.7, speed_m_s=float(rng.uniform(1.0, 1.4)))),
-              start_s=float(rng.uniform(0.5, 1.5)))
-    b = Route((Waypoint(x + dx, 2.7), Waypoint(x, -2.7, speed_m_s=float(rng.uniform(1.0, 1.4)))),
-              start_s=float(rng.uniform(0.5, 1.5)))
+    a = Route((Waypoint(x, -2.5), Waypoint(x + dx, 2.5, speed_m_s=sa)), start_s=ta)
+    b = Route((Waypoint(x + dx, 2.5), Waypoint(x, -2.5, speed_m_s=sb)), start_s=tb)
     people = (random_person(rng, "p1", a), random_person(rng, "p2", b))
     return _assemble("two_people_crossing", seed, rng, robot, people)
 
 
 def _illumination_change(seed: int) -> Simulation:
     rng = streams("illumination_change", seed)["layout"]
-    robot = _drive(rng)
-    person = random_person(rng, "p1", _route_a(rng, "p1", float(rng.uniform(1.1, 1.3))))
+    robot, v = _drive(rng)
+    person = random_person(rng, "p1", _route_a(rng, float(rng.uniform(1.1, 1.3))))
     k = float(rng.choice([0.62, 1.35])) * rng.uniform(0.95, 1.05, 3)
     change = IlluminationChange(t_start_s=float(rng.uniform(3.5, 4.5)), duration_s=float(rng.uniform(0.3, 0.8)),
                                 factor_bgr=(float(k[0]), float(k[1]), float(k[2])))
@@ -173,23 +206,22 @@ def _illumination_change(seed: int) -> Simulation:
 
 def _dense_clutter(seed: int) -> Simulation:
     rng = streams("dense_clutter", seed)["layout"]
-    robot = _drive(rng)
-    person = random_person(rng, "p1", _route_b(rng, "p1", float(rng.uniform(1.1, 1.3)), 2))
-    return _assemble("dense_clutter", seed, rng, robot, (person,), n_clutter=18, path_clearance=0.55,
-                     room_y=(-3.0, 3.0))
+    robot, v = _drive(rng)
+    person = random_person(rng, "p1", _route_b(rng, float(rng.uniform(1.1, 1.3)), 2, v))
+    return _assemble("dense_clutter", seed, rng, robot, (person,), n_clutter=18, path_clearance=0.55)
 
 
 def _two_colour_floor(seed: int) -> Simulation:
     rng = streams("two_colour_floor", seed)["layout"]
-    robot = _drive(rng)
-    person = random_person(rng, "p1", _route_a(rng, "p1", float(rng.uniform(1.1, 1.3))))
+    robot, v = _drive(rng)
+    person = random_person(rng, "p1", _route_a(rng, float(rng.uniform(1.1, 1.3))))
     return _assemble("two_colour_floor", seed, rng, robot, (person,), floor="checker")
 
 
 def _odometry_scale_3pct(seed: int) -> Simulation:
     rng = streams("odometry_scale_3pct", seed)["layout"]
-    robot = _drive(rng)
-    person = random_person(rng, "p1", _route_b(rng, "p1", float(rng.uniform(1.1, 1.3)), 2))
+    robot, v = _drive(rng)
+    person = random_person(rng, "p1", _route_b(rng, float(rng.uniform(1.1, 1.3)), 2, v))
     return _assemble("odometry_scale_3pct", seed, rng, robot, (person,), odometry="scale3pct",
                      jitter_odometry=False)
 
