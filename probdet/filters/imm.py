@@ -23,11 +23,10 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from scipy.special import logsumexp
 
 from probdet.errors import InputError
 from probdet.filters._kernels import predict_arrays, symmetrise, update_arrays
-from probdet.filters.kalman import GaussianState, as_mask
+from probdet.filters.kalman import GaussianState, as_mask, check_measured_finite
 
 __all__ = ["IMMState", "IMMUpdateResult", "mixing_probabilities", "imm_predict", "imm_update", "combine"]
 
@@ -145,7 +144,7 @@ def _transition(T: np.ndarray, N: int, M: int) -> np.ndarray:
     T = np.asarray(T, dtype=float)
     if T.shape not in ((M, M), (N, M, M)):
         raise InputError(f"transition must have shape ({M}, {M}) or (N, {M}, {M}) with N={N}, got {T.shape}")
-    if np.any(T < 0) or not np.allclose(T.sum(-1), 1.0, rtol=0, atol=1e-9):
+    if not (T.min() >= 0.0 and np.abs(T.sum(-1) - 1.0).max() <= 1e-9):
         raise InputError("transition must be non-negative with rows summing to 1 "
                          "(T[i, j] = P(model j next | model i now))")
     return T
@@ -228,10 +227,11 @@ def imm_predict(state: IMMState, F: np.ndarray, Q: np.ndarray, transition: np.nd
         u4 = u[None, None, :, None] if u.ndim == 1 else u[:, None, :, None]
         Bu = (B @ u4)[..., 0]
     cbar, omega = mixing_probabilities(state.mu, transition)
-    x0 = np.einsum("nij,nik->njk", omega, state.x)
-    dx = state.x[:, :, None, :] - x0[:, None, :, :]  # (N, M_from, M_to, n)
-    P0 = np.einsum("nij,nikl->njkl", omega, state.P) + np.einsum(
-        "nijk,nijl->njkl", omega[..., None] * dx, dx)
+    omega_t = np.ascontiguousarray(np.swapaxes(omega, 1, 2))  # (N, M_to, M_from)
+    x0 = np.matmul(omega_t, state.x)  # x0_j = sum_i omega_ij x_i
+    dx = state.x[:, None, :, :] - x0[:, :, None, :]  # (N, M_to, M_from, n)
+    wdx = np.ascontiguousarray(np.swapaxes(omega_t[..., None] * dx, -1, -2))  # (N, M_to, n, M_from)
+    P0 = np.matmul(omega_t, state.P.reshape(N, M, n * n)).reshape(N, M, n, n) + np.matmul(wdx, dx)
     x, P = predict_arrays(x0, symmetrise(P0), F, Q, Bu)  # every array is already (N, M, ...)
     if mask is not None:
         keep = ~as_mask(mask, N)
@@ -275,17 +275,18 @@ def imm_update(state: IMMState, z: np.ndarray, H: np.ndarray, R: np.ndarray, *,
     H = _model_matrix(H, "H", N, M, m, n, "track")
     R = _model_matrix(R, "R", N, M, m, m, "track")
     meas = as_mask(mask, N)
-    bad = meas & ~np.isfinite(z).all(axis=1)
-    if bad.any():
-        i = int(np.argmax(bad))
-        raise InputError(f"z holds a non-finite value in row {i}, which is to be applied; "
-                         f"set mask[{i}] = False for a track without a measurement")
-    out = update_arrays(state.x, state.P, z[:, None, :], H, R, meas[:, None])
+    check_measured_finite(z, meas)
+    out = update_arrays(state.x, state.P, z[:, None, :], H, R, None if mask is None else meas[:, None])
     ll = out["log_likelihood"]
-    with np.errstate(divide="ignore"):
-        log_joint = np.log(state.mu) + np.where(meas[:, None], ll, 0.0)
-    log_total = logsumexp(log_joint, axis=1)
-    mu = np.where(meas[:, None], np.exp(log_joint - log_total[:, None]), state.mu)
+    with np.errstate(divide="ignore"):  # a model of probability 0 stays at 0
+        log_joint = np.log(state.mu) + (ll if mask is None else np.where(meas[:, None], ll, 0.0))
+    top = log_joint.max(axis=1, keepdims=True)  # log-sum-exp, stable
+    w = np.exp(log_joint - top)
+    total = w.sum(axis=1, keepdims=True)
+    mu = w / total
+    log_total = top[:, 0] + np.log(total[:, 0])
+    if mask is not None:
+        mu = np.where(meas[:, None], mu, state.mu)
     result = IMMUpdateResult(out["y"], out["S"], out["K"], out["d2"], ll,
                              np.where(meas, log_total, np.nan), meas)
     return IMMState(out["x"], out["P"], mu), result
@@ -305,8 +306,10 @@ def combine(state: IMMState) -> GaussianState:
     >>> c.x, c.P
     (array([[1.]]), array([[[2.]]]))
     """
-    mu = state.mu
-    x = np.einsum("nj,njk->nk", mu, state.x)
-    dx = state.x - x[:, None, :]
-    P = np.einsum("nj,njkl->nkl", mu, state.P) + np.einsum("njk,njl->nkl", mu[..., None] * dx, dx)
+    N, M, n = state.N, state.M, state.n
+    mu = state.mu[:, None, :]  # (N, 1, M)
+    x = np.matmul(mu, state.x)[:, 0]  # sum_j mu_j x_j
+    dx = state.x - x[:, None, :]  # (N, M, n)
+    wdx = np.ascontiguousarray(np.swapaxes(state.mu[..., None] * dx, 1, 2))  # (N, n, M)
+    P = np.matmul(mu, state.P.reshape(N, M, n * n)).reshape(N, n, n) + np.matmul(wdx, dx)
     return GaussianState(x, symmetrise(P))

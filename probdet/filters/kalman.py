@@ -147,6 +147,17 @@ def as_mask(mask: np.ndarray | None, N: int, name: str = "mask") -> np.ndarray:
     return m
 
 
+def check_measured_finite(z: np.ndarray, measured: np.ndarray) -> None:
+    """Raise InputError naming the first row of (N, m) ``z`` that is to be applied but not finite."""
+    if np.isfinite(z).all():
+        return
+    bad = measured & ~np.isfinite(z).all(axis=1)
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise InputError(f"z holds a non-finite value in row {i}, which is to be applied; "
+                         f"set mask[{i}] = False for a filter without a measurement")
+
+
 def control_term(B: np.ndarray | None, u: np.ndarray | None, N: int, n: int) -> np.ndarray | None:
     """``B u`` of shape (N, n) or (n,), or None without a control input; B alone is refused."""
     if u is None:
@@ -269,11 +280,7 @@ def update(state: GaussianState, z: np.ndarray, H: np.ndarray, R: np.ndarray, *,
     H = as_matrix(H, "H", N, m, n)
     R = as_matrix(R, "R", N, m, m)
     meas = as_mask(mask, N)
-    bad = meas & ~np.isfinite(z).all(axis=1)
-    if bad.any():
-        raise InputError(f"z holds a non-finite value in row {int(np.argmax(bad))}, which is to be "
-                         f"applied; set mask[{int(np.argmax(bad))}] = False for a filter without a "
-                         f"measurement")
-    out = update_arrays(state.x, state.P, z, H, R, meas)
+    check_measured_finite(z, meas)
+    out = update_arrays(state.x, state.P, z, H, R, None if mask is None else meas)
     result = UpdateResult(out["y"], out["S"], out["K"], out["d2"], out["log_likelihood"], meas)
     return GaussianState(out["x"], out["P"]), result

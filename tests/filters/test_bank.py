@@ -29,41 +29,62 @@ def _rows(rng: np.random.Generator, k: int) -> GaussianState:
     return GaussianState(rng.normal(size=(k, 2)), np.tile(np.diag([0.5, 2.0]), (k, 1, 1)))
 
 
+def _step(bank: TrackBank, z: np.ndarray, R: np.ndarray, seen: np.ndarray) -> TrackBank:
+    s = predict(bank.state, F, Q, mask=bank.alive)
+    s, _ = update(s, z, H, R, mask=bank.alive & seen)
+    return bank.with_state(s)
+
+
 def test_births_and_deaths_keep_survivors_bit_identical() -> None:
-    """Tracks run in a churning bank equal, bit for bit, the same tracks run alone."""
+    """A churning bank and one where nobody dies or is born give the survivors the same bits."""
     rng = np.random.default_rng(6021)
-    bank = TrackBank.empty(GaussianState.broadcast(np.zeros(2), np.eye(2), N=1), capacity=4)
-    bank, ids = bank.spawn(_rows(rng, 6))
-    alone = {int(i): take(bank.state, bank.slots([i])) for i in ids}  # each track in its own batch
-    r_of = {int(i): 0.1 + 0.05 * int(i) for i in ids}  # per-track measurement noise
+    empty = TrackBank.empty(GaussianState.broadcast(np.zeros(2), np.eye(2), N=1), capacity=24)
+    churn, ids = empty.spawn(_rows(rng, 12))
+    steady = churn
     for step in range(40):
-        R = np.ones((bank.capacity, 1, 1))
-        R[bank.alive, 0, 0] = [r_of[int(i)] for i in bank.live_ids()]
+        C = churn.capacity
+        z = rng.normal(size=(C, 1))
+        R = (0.1 + 0.05 * np.arange(C)).reshape(C, 1, 1)  # per-slot measurement noise
+        seen = rng.random(C) < 0.8
+        churn, steady = _step(churn, z, R, seen), _step(steady, z, R, seen)
+        if step % 8 == 3:  # two deaths and a few births, in the churning bank only
+            live = churn.live_ids()
+            before = churn.state
+            churn = churn.kill(rng.choice(live, size=2, replace=False))
+            assert churn.state is before  # a death does not touch the state arrays
+            survivors = churn.alive.copy()
+            churn, _ = churn.spawn(_rows(rng, int(rng.integers(1, 4))))
+            assert churn.capacity == C  # no growth: the slots keep their positions
+            assert np.array_equal(churn.state.x[survivors], before.x[survivors])
+            assert np.array_equal(churn.state.P[survivors], before.P[survivors])
+        both = np.isin(churn.ids, steady.ids) & churn.alive
+        assert np.array_equal(churn.state.x[both], steady.state.x[both])
+        assert np.array_equal(churn.state.P[both], steady.state.P[both])
+    assert len(set(churn.live_ids().tolist())) == churn.n_alive  # ids unique
+    assert 2 <= both.sum() < 12  # some of the first tracks died, some survived every churn
+
+
+def test_growth_copies_survivors_and_matches_singleton_runs() -> None:
+    rng = np.random.default_rng(99)
+    bank = TrackBank.empty(GaussianState.broadcast(np.zeros(2), np.eye(2), N=1), capacity=3)
+    bank, ids = bank.spawn(_rows(rng, 3))
+    alone = {int(i): take(bank.state, bank.slots([i])) for i in ids}
+    for step in range(20):
         z = rng.normal(size=(bank.capacity, 1))
-        seen = bank.alive & (rng.random(bank.capacity) < 0.8)
-        s = predict(bank.state, F, Q, mask=bank.alive)
-        s, _ = update(s, z, H, R, mask=seen)
-        bank = bank.with_state(s)
-        for slot in np.flatnonzero(bank.alive):
-            i = int(bank.ids[slot])
-            a = predict(alone[i], F, Q)
-            a, _ = update(a, z[[slot]], H, np.array([[r_of[i]]]), mask=seen[[slot]])
+        bank = _step(bank, z, 0.2 * np.ones((bank.capacity, 1, 1)), np.ones(bank.capacity, bool))
+        for i, a in alone.items():
+            slot = bank.slots([i])
+            a, _ = update(predict(a, F, Q), z[slot], H, np.array([[0.2]]))
             alone[i] = a
-            assert np.array_equal(bank.state.x[slot], a.x[0]) and np.array_equal(bank.state.P[slot], a.P[0])
-        if step % 5 == 2:  # deaths of a random third, births of a few
-            live = bank.live_ids()
-            dead = rng.choice(live, size=len(live) // 3, replace=False)
-            before = {int(i): (bank.state.x[bank.slots([i])[0]].copy()) for i in live}
-            bank = bank.kill(dead)
-            for i in bank.live_ids():
-                assert np.array_equal(bank.state.x[bank.slots([i])[0]], before[int(i)])
-            bank, new = bank.spawn(_rows(rng, int(rng.integers(1, 4))))
-            for i in new:
-                alone[int(i)] = take(bank.state, bank.slots([i]))
-                r_of[int(i)] = 0.1 + 0.05 * int(i)
-            for i in set(bank.live_ids().tolist()) - set(new.tolist()):
-                assert np.array_equal(bank.state.x[bank.slots([i])[0]], before[i])
-    assert len(set(bank.ids[bank.alive].tolist())) == bank.n_alive  # ids unique
+            assert_allclose(bank.state.x[slot], a.x, rtol=1e-13, atol=1e-15)  # batch size: rounding only
+            assert_allclose(bank.state.P[slot], a.P, rtol=1e-13, atol=1e-15)
+        if step == 10:
+            before = bank
+            bank, new = bank.spawn(_rows(rng, 2))  # no free slot: the capacity doubles
+            assert bank.capacity == 6
+            assert np.array_equal(bank.state.x[:3], before.state.x) and np.array_equal(bank.state.P[:3],
+                                                                                       before.state.P)
+            alone.update({int(i): take(bank.state, bank.slots([i])) for i in new})
 
 
 def test_spawn_fills_free_slots_then_doubles() -> None:
