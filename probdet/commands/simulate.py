@@ -40,6 +40,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--preview", type=Path, metavar="OUT.png",
                    help="write a contact sheet of a few frames instead of the whole sequence")
     p.add_argument("--frames", type=int, default=8, help="frames on the contact sheet (default 8)")
+    p.add_argument("--scale", type=float, default=1.0, help="scale of the contact sheet's tiles (default 1)")
     p.add_argument("--duration", type=float, metavar="S",
                    help="cut a sequence scenario short: only its first S seconds")
 
@@ -86,8 +87,8 @@ def run(args: argparse.Namespace) -> int:
             raise InputError(f"must be >= 1, got {args.frames}", where="option '--frames'")
         from probdet.sim.run import preview_sheet
 
-        sheet = preview_sheet(build(args.seed), n_frames=args.frames)
-        ok, enc = cv2.imencode(".png", sheet)
+        sheet = preview_sheet(build(args.seed), n_frames=args.frames, scale=args.scale)
+        ok, enc = cv2.imencode(".png", sheet, [cv2.IMWRITE_PNG_COMPRESSION, 9])
         if not ok:
             raise RuntimeError("PNG encoding failed")
         atomic_write_bytes(args.preview, np.asarray(enc).tobytes())

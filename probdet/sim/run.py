@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import cv2
 import numpy as np
 
 from probdet.camera import HyperbolicMirror
@@ -26,7 +27,7 @@ from probdet.sim.render import RayTable, make_rays, render_frame
 from probdet.sim.scene import Scene
 
 __all__ = ["IlluminationChange", "SensorSpec", "Simulation", "streams", "true_poses",
-           "groundtruth_rows", "render_frames", "write_simulation", "contact_sheet", "preview_sheet",
+           "groundtruth_rows", "render_frames", "write_simulation", "contact_sheet", "preview_sheet", "preview_frames",
            "MOVING_SPEED_M_S"]
 
 MOVING_SPEED_M_S = 0.05  # FORMATS.md: moving while the speed over the floor exceeds this
@@ -171,8 +172,6 @@ def contact_sheet(images: list[np.ndarray], labels: list[str] | None = None, *, 
 
     Labels, when given, are written in the top-left corner of each tile.
     """
-    import cv2
-
     if not images:
         raise InputError("no images for the contact sheet")
     h, w = images[0].shape[:2]
@@ -184,16 +183,41 @@ def contact_sheet(images: list[np.ndarray], labels: list[str] | None = None, *, 
         r, c = divmod(i, cols)
         tile = img.copy()
         if labels is not None:
-            cv2.putText(tile, labels[i], (4, 14), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (255, 255, 255), 1,
+            cv2.putText(tile, labels[i], (3, 11), cv2.FONT_HERSHEY_SIMPLEX, 0.35, (255, 255, 255), 1,
                         cv2.LINE_AA)
         sheet[r * h:(r + 1) * h, c * w:(c + 1) * w] = tile
     return sheet
 
 
-def preview_sheet(sim: Simulation, *, n_frames: int = 8, columns: int = 4) -> np.ndarray:
-    """Contact sheet (uint8 BGR) of ``n_frames`` frames spread evenly over ``sim``, labelled with time."""
-    idx = np.unique(np.linspace(0, sim.n_frames - 1, n_frames).round().astype(int))
+def preview_frames(sim: Simulation, n_frames: int) -> np.ndarray:
+    """Frame numbers for a preview: frame 0, then frames spread over those where a moving object is
+    within the floor ring the camera sees (all frames when nothing moves in view)."""
     poses = true_poses(sim)
-    images = list(render_frames(sim, poses, rng=streams(sim.name, sim.seed)["pixels"], frames=idx))
-    labels = [f"{sim.name} t={k / sim.fps:.1f}s" for k in idx]
+    lo, hi = sim.camera.floor_ring_m()
+    rows = groundtruth_rows(sim, poses)
+    seen = sorted({r["frame"] for r in rows if r["moving"] and lo + 0.3 < np.hypot(r["x"], r["y"]) < hi - 0.5})
+    if len(seen) < n_frames:
+        return np.unique(np.linspace(0, sim.n_frames - 1, n_frames).round().astype(int))
+    pick = np.asarray(seen)[np.linspace(0, len(seen) - 1, max(n_frames - 1, 1)).round().astype(int)]
+    return np.unique(np.concatenate([[0], pick]))[:n_frames]
+
+
+def _crop_annulus(img: np.ndarray, camera: HyperbolicMirror, scale: float) -> np.ndarray:
+    h = int(np.ceil(camera.r_max_px)) + 2
+    cx, cy = int(round(camera.cx)), int(round(camera.cy))
+    pad = cv2.copyMakeBorder(img, h, h, h, h, cv2.BORDER_CONSTANT)
+    tile = pad[cy:cy + 2 * h, cx:cx + 2 * h]
+    return tile if scale == 1.0 else cv2.resize(tile, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
+
+
+def preview_sheet(sim: Simulation, *, n_frames: int = 8, columns: int = 4, scale: float = 1.0) -> np.ndarray:
+    """Contact sheet (uint8 BGR) of ``n_frames`` frames of ``sim`` (see :func:`preview_frames`),
+    each cropped to the mirror's annulus, scaled by ``scale`` and labelled with its time."""
+    if not 0.1 <= scale <= 4.0:
+        raise InputError(f"must be in [0.1, 4], got {scale}", where="field 'scale'")
+    idx = preview_frames(sim, n_frames)
+    poses = true_poses(sim)
+    images = [_crop_annulus(im, sim.camera, scale)
+              for im in render_frames(sim, poses, rng=streams(sim.name, sim.seed)["pixels"], frames=idx)]
+    labels = [f"t={k / sim.fps:.1f}s" for k in idx]
     return contact_sheet(images, labels, columns=columns)

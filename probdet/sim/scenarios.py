@@ -198,7 +198,7 @@ def _illumination_change(seed: int) -> Simulation:
     rng = streams("illumination_change", seed)["layout"]
     robot, v = _drive(rng)
     person = random_person(rng, "p1", _route_a(rng, float(rng.uniform(1.1, 1.3))))
-    k = float(rng.choice([0.62, 1.35])) * rng.uniform(0.95, 1.05, 3)
+    k = float(rng.choice([0.6, 1.25])) * rng.uniform(0.95, 1.05, 3)
     change = IlluminationChange(t_start_s=float(rng.uniform(3.5, 4.5)), duration_s=float(rng.uniform(0.3, 0.8)),
                                 factor_bgr=(float(k[0]), float(k[1]), float(k[2])))
     return _assemble("illumination_change", seed, rng, robot, (person,), change=change)
@@ -251,7 +251,7 @@ SCENARIOS: dict[str, Scenario] = {s.name: s for s in (
              "(paper Table 3)", _p5),
     Scenario("two_people_crossing", "two people cross each other's path in front of the driving robot",
              _two_people_crossing),
-    Scenario("illumination_change", "the light dims or brightens by about a third mid-run while a "
+    Scenario("illumination_change", "the light dims by 40 percent or brightens by 25 percent mid-run while a "
              "person walks on route A", _illumination_change),
     Scenario("dense_clutter", "eighteen static obstacles close to the robot's path; a person crosses it",
              _dense_clutter),

@@ -18,6 +18,7 @@ from probdet.io.models import load_odometry_model, models_dir
 from probdet.odometry import OdometryNoise
 from probdet.sim.actors import Person
 from probdet.sim.motion import Route
+from probdet.sim.render import bake_contact_shadows
 from probdet.sim.scene import Box, Cylinder, Light, Room, Scene, StaticObstacle
 from probdet.sim.texture import FloorSpec, make_floor_texture, make_wall_texture
 
@@ -170,8 +171,10 @@ def random_person(rng: np.random.Generator, oid: str, route: Route) -> Person:
 
 def make_scene(rng: np.random.Generator, room: Room, floor: FloorSpec, obstacles: tuple[StaticObstacle, ...],
                actors: tuple, *, light: Light | None = None) -> Scene:
-    """Textures for ``room`` and ``floor``, random wall colours and light; the assembled scene."""
+    """Textures for ``room`` and ``floor`` (with the obstacles' contact shadows), random wall colours
+    and light; the assembled scene."""
     tex = make_floor_texture(floor, (room.x0 - 0.05, room.x1 + 0.05, room.y0 - 0.05, room.y1 + 0.05), rng)
+    tex = bake_contact_shadows(tex, [p for o in obstacles for p in o.primitives])
     order = rng.permutation(len(_WALLS))
     walls = tuple(make_wall_texture(length, room.wall_height_m, _jitter(rng, _WALLS[order[k]], 10), rng)
                   for k, length in enumerate((room.y1 - room.y0, room.y1 - room.y0,

@@ -21,7 +21,7 @@ def test_short_sequence_preview_and_calibration(tmp_path, capsys):
     assert len(seq) == 6 and seq.name == "p2"
     assert main(["simulate", "static_drive", "--preview", str(tmp_path / "sheet.png"), "--frames", "4"]) == 0
     sheet = cv2.imread(str(tmp_path / "sheet.png"))
-    assert sheet.shape == (240, 4 * 320, 3)
+    assert sheet.shape == (234, 4 * 234, 3)  # tiles cropped to the annulus (r_max 115 px + 2)
     assert main(["simulate", "calibration", "--output", str(tmp_path / "cal")]) == 0
     assert (tmp_path / "cal" / "points.csv").exists()
 

@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
-from probdet.sim.render import image_bbox, lift_to_sphere, make_rays, render_frame
+from probdet.sim.actors import OtherRobot
+from probdet.sim.motion import Route, Waypoint
+from probdet.sim.render import bake_contact_shadows, image_bbox, lift_to_sphere, make_rays, render_frame
 from probdet.sim.scene import Box, Cylinder, Light, Room, Scene, StaticObstacle
 from probdet.sim.texture import FloorSpec, make_floor_texture, make_wall_texture
 
@@ -117,15 +120,21 @@ def test_the_nearest_surface_wins(camera):
     assert behind[2] > 80 and behind[1] < 60
 
 
-def test_contact_shadow_darkens_the_floor_next_to_an_object(camera):
+def test_contact_shadows_darken_the_floor_next_to_objects(camera):
     rays = make_rays(camera)
-    scene = plain_scene((_red_cylinder(1.5, 0.0),))
-    lit, shaded = quiet(rays, scene), quiet(rays, scene, shadows=True)
-    u, v = camera.project(np.array([[1.5, 0.25]]))[0]  # 5 cm beside the footprint
-    pix = (int(round(v)), int(round(u)))
-    assert int(shaded[pix][1]) < int(lit[pix][1]) - 15
-    u, v = camera.project(np.array([[-1.5, 0.0]]))[0]  # far from it: untouched
-    assert np.array_equal(shaded[int(round(v)), int(round(u))], lit[int(round(v)), int(round(u))])
+    ob = _red_cylinder(1.5, 0.0)
+    scene = plain_scene((ob,))
+    baked = replace(scene, floor=bake_contact_shadows(scene.floor, list(ob.primitives)))
+    robot = OtherRobot("r", Route((Waypoint(-1.5, 0.0),)), body_radius_m=0.2)  # standing still
+    with_actor = replace(scene, obstacles=(), actors=(robot,))
+    plain = quiet(rays, scene)
+    for x, img in ((1.5, quiet(rays, baked)), (-1.5, quiet(rays, with_actor, shadows=True))):
+        near = camera.project(np.array([[x, 0.26]]))[0]  # 3-6 cm beside the footprint
+        far = camera.project(np.array([[0.0, -1.5]]))[0]  # far from it: untouched
+        pn = (int(round(near[1])), int(round(near[0])))
+        pf = (int(round(far[1])), int(round(far[0])))
+        assert int(img[pn][1]) < int(plain[pn][1]) - 15
+        assert np.array_equal(img[pf], plain[pf])
 
 
 def test_bounding_box_covers_the_drawn_object(camera):
