@@ -1,10 +1,11 @@
 """Per-frame time of the "previous" method (panorama + background motion) on 320x240 frames.
 
-A synthetic sequence: a smooth random texture that rotates about the mirror axis by
-``--deg-per-frame`` (the background's motion), with a textured patch moving radially outward
-(a moving object), plus pixel noise. Frames are built before timing, so PNG decoding and
-synthesis are excluded. Prints the median per-frame time of ``PreviousDetector.step`` and the
-median split over its stages.
+A synthetic sequence: a smooth random texture (texture everywhere: the most work for the
+background fit) that rotates about the mirror axis by ``--deg-per-frame``, with a textured patch
+moving radially outward by 2 px per frame, plus pixel noise. Frames are built before timing, so
+PNG decoding and synthesis are excluded. Prints the median time of ``PreviousDetector.step`` over
+the frames that compare (every frame once ``interval_s`` has passed), and the median of each stage
+timed separately on the same frame pairs.
 
 Usage::
 
@@ -35,7 +36,7 @@ def _texture(rng: np.random.Generator, h: int, w: int, cell_px: float) -> np.nda
 
 def synthetic_frames(camera: HyperbolicMirror, n: int, *, deg_per_frame: float,
                      rng: np.random.Generator) -> list[np.ndarray]:
-    """``n`` BGR frames (240, 320, 3): rotating background, one patch moving 1 px/frame outward."""
+    """``n`` BGR frames (240, 320, 3): rotating background, one patch moving 2 px/frame outward."""
     h, w = camera.height or 240, camera.width or 320
     background = _texture(rng, h, w, 4.0)
     patch = _texture(rng, 20, 20, 3.0)
@@ -44,7 +45,7 @@ def synthetic_frames(camera: HyperbolicMirror, n: int, *, deg_per_frame: float,
     for k in range(n):
         rot = cv2.getRotationMatrix2D((camera.cx, camera.cy), deg_per_frame * k, 1.0)
         img = cv2.warpAffine(background, rot, (w, h), borderMode=cv2.BORDER_REFLECT)
-        r = 40.0 + (k % 50)
+        r = 35.0 + 2.0 * (k % 30)
         u0 = int(round(camera.cx + r * math.cos(bearing0))) - 10
         v0 = int(round(camera.cy + r * math.sin(bearing0))) - 10
         img[v0:v0 + 20, u0:u0 + 20] = patch
@@ -63,38 +64,43 @@ def main() -> None:
                               r_max_px=115.0, width=320, height=240)
     frames = synthetic_frames(camera, args.frames, deg_per_frame=args.deg_per_frame,
                               rng=np.random.default_rng(20111108))
+    fps = 30.0
     det = PreviousDetector(camera, PreviousParams(flow_method=args.flow))
     total, n_det = [], 0
     for k, img in enumerate(frames):
         t0 = time.perf_counter()
-        dets = det.step(Frame(index=k, t=k / 30.0, image=img, pose=np.zeros(3)))
-        total.append(time.perf_counter() - t0)
+        dets = det.step(Frame(index=k, t=k / fps, image=img, pose=np.zeros(3)))
+        dt = time.perf_counter() - t0
+        if det.last_mask is not None:  # the frame was compared with an earlier one
+            total.append(dt)
         n_det += len(dets)
-    # stage split, re-run on the same frames
+    gap = max(1, round(det.params.interval_s * fps))
     stages: dict[str, list[float]] = {"panorama": [], "flow": [], "texture": [], "background": [],
-                                      "mask+blobs+grouping": []}
-    prev = det.panorama(frames[0])
-    for img in frames[1:]:
+                                      "whole comparison": []}
+    for k in range(gap, len(frames)):
         t0 = time.perf_counter()
-        pano = det.panorama(img)
+        pano = det.panorama(frames[k])
         t1 = time.perf_counter()
-        flow = det.flow(pano, prev)
+        earlier = det.panorama(frames[k - gap])
         t2 = time.perf_counter()
-        textured = det.texture(pano) > det.params.min_texture
+        flow = det.flow(pano, earlier)
         t3 = time.perf_counter()
-        det.background(flow, textured)
+        textured = det.texture(pano) > det.params.min_texture
         t4 = time.perf_counter()
-        det._detect(pano, prev)  # the whole comparison; the stages above subtracted below
+        det.background(flow, textured)
         t5 = time.perf_counter()
-        for key, dt in zip(stages, (t1 - t0, t2 - t1, t3 - t2, t4 - t3, (t5 - t4) - (t4 - t1)),
-                           strict=True):
+        det._detect(pano, earlier)  # flow, texture, background, mask, blobs, grouping
+        t6 = time.perf_counter()
+        for key, dt in zip(stages, (t1 - t0, t3 - t2, t4 - t3, t5 - t4, t6 - t5), strict=True):
             stages[key].append(dt)
-        prev = pano
-    med = float(np.median(total[1:])) * 1e3
-    print(f"previous ({args.flow}), 320x240, {args.frames} frames: median {med:.2f} ms/frame "
-          f"({1e3 / med:.0f} fps); {n_det} detections")
-    for key, v in stages.items():
-        print(f"  {key:22s} {float(np.median(v)) * 1e3:6.2f} ms")
+    med = {key: float(np.median(v)) * 1e3 for key, v in stages.items()}
+    step = float(np.median(total)) * 1e3
+    print(f"previous ({args.flow}), 320x240, {args.frames} frames: median step {step:.2f} ms/frame "
+          f"({1e3 / step:.0f} fps); {n_det} detections (one moving patch)")
+    for key, v in med.items():
+        print(f"  {key:18s} {v:6.2f} ms")
+    rest = med["whole comparison"] - med["flow"] - med["texture"] - med["background"]
+    print(f"  {'mask+blobs+group':18s} {rest:6.2f} ms (whole comparison minus its stages)")
 
 
 if __name__ == "__main__":

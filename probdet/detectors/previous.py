@@ -7,11 +7,12 @@ from that sentence alone, with image data only (no odometry):
 1. unwarp each frame to a greyscale panorama: column = bearing (counter-clockwise, FORMATS.md),
    row = image radius over the usable annulus, outermost radius on top, so that the panorama is
    upright (the row nearest the image centre is the lowest in the world);
-2. dense optical flow (DIS or Farneback) from the current panorama back to the one
-   newest frame at least ``interval_s`` older, on a panorama padded across the +-180 deg seam;
-3. the background's motion: the median flow of the textured pixels in each cell of a grid of
-   column bands x row bands (cells with too few samples filled from their neighbours in bearing),
-   interpolated smoothly (circularly in bearing) back to every pixel;
+2. dense optical flow (DIS or Farneback) from the current panorama back to the panorama of the
+   newest frame at least ``interval_s`` older, both padded across the +-180 deg seam;
+3. the background's motion, image only: in each column band (20 deg by default) a robust
+   (Tukey-weighted least squares) polynomial in the row fitted to the flow of the textured
+   pixels, so that the near floor may move faster than the far floor; interpolated linearly
+   (circularly) in bearing between band centres back to every pixel;
 4. pixels whose flow differs from the background's by more than
    ``residual_px + residual_rel * |background|``, where the image has texture, form a mask;
    after a closing, its connected blobs above ``min_blob_px`` become candidates, each with the
@@ -41,10 +42,12 @@ from probdet.params import build_params
 
 __all__ = ["PreviousParams", "PanoramaMap", "panorama_map", "PreviousDetector", "make_previous"]
 
-_INT_FIELDS = ("panorama_width", "seam_pad_cols", "farneback_levels",
-               "farneback_winsize", "farneback_iterations", "background_bands",
-               "background_row_bands", "background_stride", "background_min_px", "texture_block",
-               "close_px", "min_blob_px")
+_INT_FIELDS = ("panorama_width", "seam_pad_cols", "farneback_levels", "farneback_winsize",
+               "farneback_iterations", "background_bands", "background_degree", "background_iterations",
+               "background_stride", "background_min_px", "texture_block", "close_px", "min_blob_px")
+_FLOAT_FIELDS = ("inner_margin_px", "interval_s", "background_tukey", "min_texture", "residual_px",
+                 "residual_rel", "group_deg")
+_RIDGE = 0.01  # weight (in samples x t^2) pulling a band's slope and curvature in the row to zero
 _CHOICES = {"flow_method": ("dis", "farneback"), "dis_preset": ("ultrafast", "fast", "medium")}
 
 
@@ -59,16 +62,19 @@ class PreviousParams:
     panorama_width: int = 720  # columns over 360 deg [px]
     panorama_rows: int | None = None  # rows over [r_min_px, r_max_px]; None: one per px of radius
     seam_pad_cols: int = 32  # columns repeated across the +-180 deg seam before the flow [px]
+    inner_margin_px: float = 4.0  # rows within this image radius of r_min_px are not tested [px]
     interval_s: float = 0.1  # compare with the newest frame at least this much older [s]; 0: previous
     flow_method: Literal["dis", "farneback"] = "dis"  # OpenCV dense optical flow
     dis_preset: Literal["ultrafast", "fast", "medium"] = "medium"  # DIS preset (flow_method dis)
     farneback_levels: int = 3  # pyramid levels (flow_method farneback)
     farneback_winsize: int = 15  # averaging window [px] (flow_method farneback)
     farneback_iterations: int = 3  # iterations per level (flow_method farneback)
-    background_bands: int = 18  # column bands of the background grid (18: 20 deg each)
-    background_row_bands: int = 4  # row bands of the background grid
+    background_bands: int = 18  # column bands of the background model (18: 20 deg each)
+    background_degree: int = 2  # degree of the background's polynomial in the row, per band
+    background_iterations: int = 3  # passes of iteratively reweighted least squares
+    background_tukey: float = 4.685  # Tukey biweight cut-off [robust sigmas of the residual]
     background_stride: int = 2  # fit the background on every n-th row and column [px]
-    background_min_px: int = 8  # textured samples a cell needs for its own median [samples]
+    background_min_px: int = 8  # textured samples a band needs for its own fit [samples]
     texture_block: int = 5  # window of the structure tensor [px], odd
     min_texture: float = 4.0  # smallest eigenvalue of the structure tensor [(grey level/px)^2]
     residual_px: float = 1.0  # flow difference from the background that counts as motion [px]
@@ -82,7 +88,7 @@ class PreviousParams:
             _check_int(name, getattr(self, name))
         if self.panorama_rows is not None:
             _check_int("panorama_rows", self.panorama_rows)
-        for name in ("interval_s", "min_texture", "residual_px", "residual_rel", "group_deg"):
+        for name in _FLOAT_FIELDS:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
                 raise InputError(f"must be a finite number, got {v!r}", where=f"field '{name}'")
@@ -96,13 +102,16 @@ class PreviousParams:
               "must be >= 8 rows (or null for one per pixel of radius)")
         _need(0 <= self.seam_pad_cols <= self.panorama_width // 2, "seam_pad_cols",
               f"must be in [0, panorama_width / 2 = {self.panorama_width // 2}]")
+        _need(self.inner_margin_px >= 0.0, "inner_margin_px", "must be >= 0 px")
         _need(0.0 <= self.interval_s <= 10.0, "interval_s", "must be in [0, 10] s")
         _need(self.farneback_levels >= 1, "farneback_levels", "must be >= 1")
         _need(self.farneback_winsize >= 3, "farneback_winsize", "must be >= 3 px")
         _need(self.farneback_iterations >= 1, "farneback_iterations", "must be >= 1")
         _need(3 <= self.background_bands <= self.panorama_width, "background_bands",
               f"must be in [3, panorama_width = {self.panorama_width}]")
-        _need(self.background_row_bands >= 1, "background_row_bands", "must be >= 1")
+        _need(0 <= self.background_degree <= 4, "background_degree", "must be in [0, 4]")
+        _need(self.background_iterations >= 1, "background_iterations", "must be >= 1")
+        _need(self.background_tukey > 0.0, "background_tukey", "must be > 0")
         _need(self.background_stride >= 1, "background_stride", "must be >= 1 px")
         _need(self.background_min_px >= 1, "background_min_px", "must be >= 1 sample")
         _need(self.texture_block >= 3 and self.texture_block % 2 == 1, "texture_block",
@@ -217,23 +226,12 @@ def panorama_map(camera: HyperbolicMirror, params: PreviousParams) -> PanoramaMa
                        r_min_px=float(camera.r_min_px), r_max_px=float(camera.r_max_px))
 
 
-def _interp_matrix(pos: np.ndarray, n: int, *, circular: bool) -> np.ndarray:
-    """(M,) positions in cell units (cell k centred at k) -> (M, n) linear interpolation weights.
-
-    ``circular``: cells wrap around (bearing); otherwise the outer half-cells are extrapolated.
-    """
-    if circular:
-        k0 = np.floor(pos)
-        w = pos - k0
-        i0 = k0.astype(int) % n
-        i1 = (i0 + 1) % n
-    elif n == 1:
-        i0 = i1 = np.zeros(pos.shape[0], dtype=int)
-        w = np.zeros(pos.shape[0])
-    else:  # linear between centres, extended linearly beyond the first and last centre
-        i0 = np.clip(np.floor(pos).astype(int), 0, n - 2)
-        i1 = i0 + 1
-        w = pos - i0
+def _interp_matrix(pos: np.ndarray, n: int) -> np.ndarray:
+    """(M,) positions in band units (band k centred at k, n bands around the circle) -> (M, n) weights."""
+    k0 = np.floor(pos)
+    w = pos - k0
+    i0 = k0.astype(int) % n
+    i1 = (i0 + 1) % n
     A = np.zeros((pos.shape[0], n))
     rows = np.arange(pos.shape[0])
     np.add.at(A, (rows, i0), 1.0 - w)
@@ -241,46 +239,103 @@ def _interp_matrix(pos: np.ndarray, n: int, *, circular: bool) -> np.ndarray:
     return A
 
 
-def _grouped_median(values: np.ndarray, groups: np.ndarray, n_groups: int) -> tuple[np.ndarray, np.ndarray]:
-    """Median of (M,) ``values`` per group id in [0, n_groups); returns (medians, counts), NaN if empty."""
-    counts = np.bincount(groups, minlength=n_groups)
-    med = np.full(n_groups, np.nan)
-    if values.size == 0:
-        return med, counts
-    lo, hi = float(values.min()), float(values.max())
-    key = groups + (values.astype(np.float64) - lo) / ((hi - lo) * 1.000001 + 1e-12)  # [g, g + 1)
-    v = values[np.argsort(key)]
-    start = np.cumsum(counts) - counts
-    ok = counts > 0
-    a = v[(start + (counts - 1) // 2)[ok]]
-    b = v[(start + counts // 2)[ok]]
-    med[ok] = 0.5 * (a.astype(np.float64) + b)
-    return med, counts
+def _fill_bands(coef: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    """Fill the invalid columns of a (K, bands) array from the valid bands beside them in bearing.
 
-
-def _fill_cells(grid: np.ndarray, valid: np.ndarray) -> np.ndarray:
-    """Fill the invalid cells of a (row bands, column bands) grid from valid cells at the same depth first.
-
-    Within a row band, each pass gives every invalid cell with a valid neighbour in bearing (the
-    bands wrap around) the mean of those neighbours, until the row band is full; a row band
-    without any valid cell then copies the nearest filled row band. A grid without any valid
-    cell is all zeros. The loop runs over passes on the small grid (at most half the number of
-    column bands), never over pixels.
+    Each pass gives every invalid band with a valid neighbour (bands wrap around) the mean of
+    its valid neighbours, until all are filled; without any valid band the result is zero. The
+    loop runs over passes (at most half the number of bands), never over pixels.
     """
     if not valid.any():
-        return np.zeros(grid.shape)
-    g = np.where(valid, grid, 0.0)
+        return np.zeros(coef.shape)
+    g = np.where(valid[None, :], coef, 0.0)
     v = valid.astype(float)
-    has = valid.any(axis=1)
-    while not (v[has] > 0).all():
+    while not (v > 0).all():
         num = np.roll(g * v, 1, axis=1) + np.roll(g * v, -1, axis=1)
-        den = np.roll(v, 1, axis=1) + np.roll(v, -1, axis=1)
+        den = np.roll(v, 1) + np.roll(v, -1)
         new = (v == 0) & (den > 0)
-        g = np.where(new, num / np.maximum(den, 1e-12), g)
+        g = np.where(new[None, :], num / np.maximum(den, 1e-12), g)
         v = np.where(new, 1.0, v)
-    filled = np.flatnonzero(has)
-    nearest = filled[np.argmin(np.abs(np.arange(g.shape[0])[:, None] - filled[None, :]), axis=1)]
-    return g[nearest]
+    return g
+
+
+def _robust_band_fit(row: np.ndarray, band: np.ndarray, flow: np.ndarray, phi_rows: np.ndarray,
+                     n_bands: int, *, iterations: int, tukey: float,
+                     ridge: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per-band robust least squares ``flow ~ phi_rows[row] @ beta[band]`` by iteratively reweighted LS.
+
+    Parameters
+    ----------
+    row : ndarray of int, shape (M,)
+        Panorama row of each sample.
+    band : ndarray of int, shape (M,)
+        Column band of each sample, in [0, n_bands), sorted (non-decreasing).
+    flow : ndarray, shape (M, 2)
+        Flow of each sample [px].
+    phi_rows : ndarray, shape (rows, K)
+        Basis functions of each panorama row (powers of the normalised row).
+    iterations, tukey, ridge
+        IRLS passes, started from weights against the median flow of each band's near,
+        middle and far third of the rows; Tukey biweight
+        cut-off in robust sigmas (1.4826 x the median residual norm over all samples, at least
+        0.05 px); ridge weight pulling the non-constant coefficients to zero (keeps a band whose
+        samples lie on few rows solvable).
+
+    Returns
+    -------
+    beta : ndarray, shape (n_bands, K, 2)
+        Coefficients per band and flow component (zero for a band without samples).
+    count : ndarray of int, shape (n_bands,)
+        Samples per band.
+    """
+    k = phi_rows.shape[1]
+    count = np.bincount(band, minlength=n_bands)
+    starts = np.minimum(np.cumsum(count) - count, max(band.size - 1, 0))
+    iu, ju = np.triu_indices(k)
+    phi_t = np.ascontiguousarray(phi_rows[row].T)  # (K, M)
+    flat = band * phi_rows.shape[0] + row  # index of each sample in a (bands x rows) table
+    # the normal equations' products per sample, once: K (K + 1) / 2 for A, 2 K for the right side
+    prod = np.concatenate([phi_t[iu] * phi_t[ju], phi_t * flow[:, 0], phi_t * flow[:, 1]])  # (S, M)
+    reg = np.diag(np.r_[0.0, np.full(k - 1, ridge)]) + 1e-9 * np.eye(k)
+    # robust start: weights from the residuals to the median flow of each band's third of the
+    # rows (near, middle, far floor), so that neither a moving object nor the depth trend wins
+    cell = band * 3 + np.minimum(3 * row // phi_rows.shape[0], 2)
+    cell_count = np.bincount(cell, minlength=3 * n_bands)
+    order = np.argsort(cell, kind="stable")
+    med = np.zeros((3 * n_bands, 2))
+    for c in range(2):  # two flow components
+        med[:, c] = _band_median(flow[order, c], cell[order], cell_count)
+    w = _tukey_weights(flow - med[cell], tukey)
+    beta = np.zeros((n_bands, k, 2))
+    for _ in range(iterations):  # IRLS passes, each vectorised over all samples and bands
+        sums = np.add.reduceat(prod * w, starts, axis=1) * (count > 0)  # (S, bands); samples sorted
+        A = np.zeros((n_bands, k, k))
+        A[:, iu, ju] = sums[:iu.size].T
+        A[:, ju, iu] = A[:, iu, ju]
+        y = np.stack([sums[iu.size:iu.size + k].T, sums[iu.size + k:].T], axis=2)  # (bands, K, 2)
+        beta = np.linalg.solve(A + reg[None], y)
+        model = np.einsum("rk,bkc->brc", phi_rows, beta).reshape(-1, 2)  # each band's curve per row
+        w = _tukey_weights(flow - np.take(model, flat, axis=0), tukey)
+    return beta, count
+
+
+def _tukey_weights(e: np.ndarray, tukey: float) -> np.ndarray:
+    """Tukey biweights of (M, 2) residuals [px]; scale 1.4826 x their median norm, at least 0.05 px."""
+    norm = np.hypot(e[:, 0], e[:, 1])
+    u = norm / (tukey * max(1.4826 * float(np.median(norm)), 0.05))
+    return np.where(u < 1.0, (1.0 - u * u) ** 2, 0.0)
+
+
+def _band_median(values: np.ndarray, band: np.ndarray, count: np.ndarray) -> np.ndarray:
+    """Median of (M,) ``values`` per group, for samples sorted by group; 0 for an empty group."""
+    lo, hi = float(values.min()), float(values.max())
+    key = band + (values - lo) / ((hi - lo) * 1.000001 + 1e-12)  # in [band, band + 1): one sort
+    v = values[np.argsort(key)]
+    start = np.cumsum(count) - count
+    ok = count > 0
+    med = np.zeros(count.size)
+    med[ok] = 0.5 * (v[(start + (count - 1) // 2)[ok]] + v[(start + count // 2)[ok]])
+    return med
 
 
 class PreviousDetector:
@@ -305,18 +360,19 @@ class PreviousDetector:
                       "fast": cv2.DISOPTICAL_FLOW_PRESET_FAST,
                       "medium": cv2.DISOPTICAL_FLOW_PRESET_MEDIUM}[p.dis_preset]
             self._dis = cv2.DISOpticalFlow_create(preset)
-        # background grid: cell of each fitted sample, interpolation back to every padded pixel
-        nb, nr, s = p.background_bands, p.background_row_bands, p.background_stride
-        r_idx = np.arange(0, pm.rows, s)
-        c_idx = np.arange(0, pm.width, s)
-        row_band = np.minimum(r_idx * nr // pm.rows, nr - 1)
-        col_band = np.minimum(c_idx * nb // pm.width, nb - 1)
-        self._fit_rows, self._fit_cols = r_idx, c_idx + pm.pad
-        self._fit_cell = (row_band[:, None] * nb + col_band[None, :]).ravel()
-        self._fit_band = np.broadcast_to(col_band[None, :], (r_idx.size, c_idx.size)).ravel()
+        # background model: the fitted samples (sorted by band), the row basis, and the
+        # interpolation in bearing from band centres back to every padded column
+        nb, s = p.background_bands, p.background_stride
+        # rows next to the robot's own body (inside r_min_px) see its edge, which moves with the camera
+        self._tested_rows = pm.radius_px >= camera.r_min_px + p.inner_margin_px
+        rr, cc = np.meshgrid(np.flatnonzero(self._tested_rows)[::s], np.arange(0, pm.width, s), indexing="ij")
+        band = np.minimum(cc.ravel() * nb // pm.width, nb - 1)
+        order = np.argsort(band, kind="stable")  # samples sorted by band, for reduceat
+        self._fit_row, self._fit_col, self._fit_band = rr.ravel()[order], cc.ravel()[order] + pm.pad, band[order]
+        t_all = 2.0 * np.arange(pm.rows) / max(pm.rows - 1, 1) - 1.0  # row normalised to [-1, 1]
+        self._phi_rows = t_all[:, None] ** np.arange(p.background_degree + 1)[None, :]  # (rows, K)
         cols_all = np.arange(-pm.pad, pm.width + pm.pad)
-        self._A_rows = _interp_matrix((np.arange(pm.rows) + 0.5) * nr / pm.rows - 0.5, nr, circular=False)
-        self._A_cols = _interp_matrix((cols_all + 0.5) * nb / pm.width - 0.5, nb, circular=True)
+        self._A_cols_T = np.ascontiguousarray(_interp_matrix((cols_all + 0.5) * nb / pm.width - 0.5, nb).T)
         k = max(p.close_px, 1)
         self._kernel = cv2.getStructuringElement(cv2.MORPH_RECT, (k, k))
 
@@ -349,22 +405,28 @@ class PreviousDetector:
         return 0.5 * (jxx + jyy) - np.sqrt(half * half + jxy * jxy)
 
     def background(self, flow: np.ndarray, textured: np.ndarray) -> np.ndarray:
-        """Background flow (rows, width + 2 pad, 2) [px]: cell medians of textured samples, interpolated.
+        """Background flow (rows, width + 2 pad, 2) [px] from the textured pixels' flow.
 
-        A cell with fewer than ``background_min_px`` textured samples is filled from the cells
-        beside it in bearing, or from the nearest row band (:func:`_fill_cells`); with no such
-        cell at all, the background is zero.
+        Per column band, a polynomial of degree ``background_degree`` in the row is fitted
+        robustly (:func:`_robust_band_fit`) to the flow of the textured pixels, sampled every
+        ``background_stride`` px; a band with fewer than ``background_min_px`` samples takes
+        the coefficients of the bands beside it (:func:`_fill_bands`). The band models are
+        interpolated linearly in bearing between band centres. Without texture: zero.
         """
         p = self.params
-        nb, nr = p.background_bands, p.background_row_bands
-        sub = np.ix_(self._fit_rows, self._fit_cols)
-        ok = textured[sub].ravel()
-        cells = self._fit_cell[ok]
+        ok = textured[self._fit_row, self._fit_col]
+        row, band = self._fit_row[ok], self._fit_band[ok]
+        if row.size == 0:
+            return np.zeros(flow.shape, dtype=np.float32)
+        samples = flow[row, self._fit_col[ok]].astype(np.float64)  # (M, 2)
+        beta, count = _robust_band_fit(row, band, samples, self._phi_rows, p.background_bands,
+                                       iterations=p.background_iterations, tukey=p.background_tukey,
+                                       ridge=_RIDGE)
         out = np.empty(flow.shape, dtype=np.float32)
+        good = count >= p.background_min_px
         for comp in range(2):  # two flow components, not a loop over pixels
-            med, n = _grouped_median(flow[..., comp][sub].ravel()[ok], cells, nb * nr)
-            grid = _fill_cells(med.reshape(nr, nb), (n >= p.background_min_px).reshape(nr, nb))
-            out[..., comp] = self._A_rows @ grid @ self._A_cols.T
+            coef = _fill_bands(beta[:, :, comp].T, good)  # (K, bands)
+            out[..., comp] = self._phi_rows @ (coef @ self._A_cols_T)
         return out
 
     # ------------------------------------------------------------------ protocol
@@ -399,7 +461,7 @@ class PreviousDetector:
         bg = self.background(flow, textured)
         residual = np.hypot(flow[..., 0] - bg[..., 0], flow[..., 1] - bg[..., 1])
         limit = p.residual_px + p.residual_rel * np.hypot(bg[..., 0], bg[..., 1])
-        mask = ((residual > limit) & textured).astype(np.uint8)
+        mask = ((residual > limit) & textured & self._tested_rows[:, None]).astype(np.uint8)
         if p.close_px > 1:
             mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, self._kernel)
         core = mask[:, pm.pad:pm.pad + pm.width]

@@ -10,8 +10,7 @@ import pytest
 
 from probdet.camera import HyperbolicMirror
 from probdet.detectors.base import Frame, make_detector
-from probdet.detectors.previous import (PanoramaMap, PreviousDetector, PreviousParams, make_previous,
-                                        panorama_map)
+from probdet.detectors.previous import PanoramaMap, PreviousDetector, PreviousParams, make_previous, panorama_map
 from probdet.errors import InputError
 from probdet.geometry import wrap_angle_rad
 
@@ -174,6 +173,16 @@ def test_patch_moving_against_the_background_gives_one_detection_at_its_bearing(
     assert lo <= d.range_m <= hi
 
 
+def test_farneback_flow_finds_the_same_patch(background: np.ndarray, patch: np.ndarray) -> None:
+    th = math.radians(-45.0)
+    u0, v0 = CAM.cx + 70.0 * math.cos(th), CAM.cy + 70.0 * math.sin(th)
+    frames = [_paste(background, patch, u0, v0),
+              _paste(_rotate(background, 1.0), patch, u0 + 3.0 * math.cos(th), v0 + 3.0 * math.sin(th))]
+    _, out = _run(frames, PreviousParams(interval_s=0.0, flow_method="farneback"))
+    assert len(out[1]) == 1
+    assert abs(float(wrap_angle_rad(out[1][0].bearing_rad - th))) < math.radians(10.0)
+
+
 def test_interval_compares_with_the_newest_frame_old_enough(background: np.ndarray,
                                                              patch: np.ndarray) -> None:
     # the patch moves 1 px per frame at 30 fps: under a 1.5 px threshold frame to frame, but
@@ -210,30 +219,74 @@ def test_image_size_change_is_refused(background: np.ndarray) -> None:
         det.step(Frame(index=1, t=0.03, image=_bgr(background[:200]), pose=np.zeros(3)))
 
 
-def test_background_median_ignores_a_minority_of_outliers() -> None:
+def _flow_field(det: PreviousDetector, u_of_row_bearing, v: float) -> np.ndarray:
+    pm = det.pmap
+    shape = (pm.rows, pm.width + 2 * pm.pad)
+    t = 2.0 * np.arange(pm.rows) / (pm.rows - 1) - 1.0  # the row normalised to [-1, 1]
+    cols = np.arange(-pm.pad, pm.width + pm.pad)
+    bearing = -np.pi + (cols + 0.5) * 2.0 * np.pi / pm.width
+    flow = np.empty(shape + (2,), np.float32)
+    flow[..., 0] = u_of_row_bearing(t[:, None], bearing[None, :])
+    flow[..., 1] = v
+    return flow
+
+
+def test_background_follows_a_flow_growing_toward_the_robot_and_varying_with_bearing() -> None:
+    # the near floor moves faster than the far floor (quadratic in the row here), and the
+    # motion changes smoothly with bearing (a translation): the band model must follow both
     det = PreviousDetector(CAM, PreviousParams())
-    shape = (det.pmap.rows, det.pmap.width + 2 * det.pmap.pad)
+    flow = _flow_field(det, lambda t, b: (1.0 + 2.0 * t + 1.5 * t * t) * (0.5 + np.sin(b)), 0.25)
+    bg = det.background(flow, np.ones(flow.shape[:2], bool))
+    # a pure sinusoid in bearing is reproduced to (20 deg)^2 / 8 + (20 deg)^2 / 24 = 2 % of its
+    # amplitude (band means, linear between band centres); the robust weights, which see the
+    # change across a band as residual, may double that: within 6 % of each row's amplitude
+    t = (2.0 * np.arange(det.pmap.rows) / (det.pmap.rows - 1) - 1.0)[:, None]
+    amplitude = 1.5 * (1.0 + 2.0 * t + 1.5 * t * t)
+    assert np.max(np.abs(bg[..., 0] - flow[..., 0]) / amplitude) < 0.06
+    np.testing.assert_allclose(bg[..., 1], 0.25, atol=1e-3)
+    # a constant per-row profile (a rotation seen over a floor) is exact
+    flow = _flow_field(det, lambda t, b: 1.0 + 2.0 * t + 1.5 * t * t + 0.0 * b, 0.0)
+    bg = det.background(flow, np.ones(flow.shape[:2], bool))
+    np.testing.assert_allclose(bg[..., 0], flow[..., 0], atol=2e-3)
+
+
+def test_background_ignores_a_minority_of_outliers() -> None:
+    det = PreviousDetector(CAM, PreviousParams())
     rng = np.random.default_rng(11)
-    flow = np.zeros(shape + (2,), np.float32)
-    flow[..., 0] = 2.0 + rng.normal(0.0, 0.05, shape)
-    flow[..., 1] = -0.5
-    flow[10:40, 100:130] = (9.0, 4.0)  # a moving object: well under half of any cell
-    bg = det.background(flow, np.ones(shape, bool))
-    np.testing.assert_allclose(bg[..., 0], 2.0, atol=0.05)
-    np.testing.assert_allclose(bg[..., 1], -0.5, atol=1e-6)
+    flow = _flow_field(det, lambda t, b: 2.0 + 0.5 * t + 0.0 * b, -0.5)
+    flow[..., 0] += rng.normal(0.0, 0.05, flow.shape[:2]).astype(np.float32)
+    flow[10:60, 100:130] = (9.0, 4.0)  # a moving object covering most of the rows of its band
+    bg = det.background(flow, np.ones(flow.shape[:2], bool))
+    t = (2.0 * np.arange(det.pmap.rows) / (det.pmap.rows - 1) - 1.0)[:, None]
+    np.testing.assert_allclose(bg[..., 0], np.broadcast_to(2.0 + 0.5 * t, bg.shape[:2]), atol=0.05)
+    np.testing.assert_allclose(bg[..., 1], -0.5, atol=0.02)
 
 
-def test_background_falls_back_where_cells_lack_texture() -> None:
+def test_background_fills_bands_without_texture_from_their_neighbours() -> None:
     det = PreviousDetector(CAM, PreviousParams())
-    shape = (det.pmap.rows, det.pmap.width + 2 * det.pmap.pad)
-    flow = np.zeros(shape + (2,), np.float32)
-    flow[..., 0] = 1.5
-    textured = np.zeros(shape, bool)
-    textured[:30] = True  # only the top row band has texture
+    flow = _flow_field(det, lambda t, b: 1.5 + 0.0 * t * b, 0.0)
+    textured = np.ones(flow.shape[:2], bool)
+    textured[:, 32 + 200:32 + 320] = False  # three bands (60 deg) without texture
+    flow[:, 32 + 200:32 + 320] = 7.0  # their (unreliable) flow must not matter
     bg = det.background(flow, textured)
-    np.testing.assert_allclose(bg[..., 0], 1.5, atol=1e-6)
-    bg0 = det.background(flow, np.zeros(shape, bool))  # no texture anywhere: zero motion
+    np.testing.assert_allclose(bg[..., 0], 1.5, atol=1e-3)
+    bg0 = det.background(flow, np.zeros(flow.shape[:2], bool))  # no texture anywhere: zero motion
     np.testing.assert_allclose(bg0, 0.0, atol=0.0)
+
+
+def test_rows_next_to_the_robot_body_are_not_tested(background: np.ndarray, patch: np.ndarray) -> None:
+    # a patch moving at the inner edge of the annulus: its motion reaches the untested rows
+    u0, v0 = CAM.cx + 24.0, CAM.cy
+    frames = [_paste(background, patch[:12, :10], u0, v0), _paste(background, patch[:12, :10], u0, v0 - 3.0)]
+    det = PreviousDetector(CAM, PreviousParams(interval_s=0.0, inner_margin_px=0.0))
+    for k, img in enumerate(frames):
+        det.step(Frame(index=k, t=k / 30.0, image=_bgr(img), pose=np.zeros(3)))
+    inner = det.pmap.radius_px < CAM.r_min_px + 4.0
+    assert det.last_mask is not None and det.last_mask[inner].any()
+    det = PreviousDetector(CAM, PreviousParams(interval_s=0.0))  # inner_margin_px = 4 by default
+    for k, img in enumerate(frames):
+        det.step(Frame(index=k, t=k / 30.0, image=_bgr(img), pose=np.zeros(3)))
+    assert det.last_mask is not None and det.last_mask.any() and not det.last_mask[inner].any()
 
 
 # ---------------------------------------------------------------- configuration
@@ -262,6 +315,9 @@ def test_unknown_parameter_lists_the_valid_ones() -> None:
     ({"interval_s": "0.1"}, "interval_s"),
     ({"seam_pad_cols": 400}, "seam_pad_cols"),
     ({"background_bands": 2}, "background_bands"),
+    ({"background_degree": 5}, "background_degree"),
+    ({"background_tukey": 0}, "background_tukey"),
+    ({"inner_margin_px": -1}, "inner_margin_px"),
     ({"min_blob_px": True}, "min_blob_px"),
 ])
 def test_invalid_values_are_refused_naming_the_field(override: dict, match: str) -> None:
