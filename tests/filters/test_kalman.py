@@ -39,8 +39,16 @@ def _row(A: np.ndarray, i: int, N: int, ndim: int) -> np.ndarray:
 @pytest.mark.parametrize("seed", range(12))
 def test_equals_filterpy_filter_by_filter(seed: int) -> None:
     rng = np.random.default_rng(3125 + seed)
-    n = int(rng.integers(2, 7))
-    m = int(rng.integers(1, 4))
+    _compare_with_filterpy(rng, int(rng.integers(2, 7)), int(rng.integers(1, 4)))
+
+
+@pytest.mark.parametrize(("n", "m"), [(5, 4), (6, 5)])
+def test_equals_filterpy_with_large_measurements(n: int, m: int) -> None:
+    """m = 4 is the largest explicit batched Cholesky; m = 5 takes the LAPACK path."""
+    _compare_with_filterpy(np.random.default_rng(n * 10 + m), n, m)
+
+
+def _compare_with_filterpy(rng: np.random.Generator, n: int, m: int) -> None:
     k = int(rng.integers(1, 3))
     N = int(rng.integers(1, 9))
     per = {name: bool(rng.integers(2)) for name in "FQHRB"}
