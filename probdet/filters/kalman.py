@@ -9,8 +9,9 @@ and meanings are filterpy's where they overlap (``x, P, F, Q, B, u, H, R, z, y, 
 interface.
 
 Numerics: the update is in Joseph form, ``P+ = (I - K H) P (I - K H)^T + K R K^T``, the gain comes
-from ``solve(S, H P)`` (never an explicit inverse), ``log|S|`` from its Cholesky factor, and every
-covariance leaves re-symmetrised.
+from a Cholesky solve ``S K^T = H P`` (never an explicit inverse), ``log|S|`` from the same factor,
+and every covariance leaves exactly symmetric. ``P`` is assumed symmetric on input (every state
+these functions return is).
 """
 
 from __future__ import annotations
