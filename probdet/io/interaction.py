@@ -525,13 +525,16 @@ def _file_key(field_name: str) -> str:
     return field_name[:-4] + "_deg" if field_name.endswith("_rad") else field_name
 
 
-def _build(cls: type, data: Any, where: str) -> Any:
-    """Dataclass ``cls`` from a file mapping; ``*_deg`` keys fill ``*_rad`` fields; unknown keys refused."""
+def _build(cls: type, data: Any, where: str, base: Any) -> Any:
+    """Dataclass ``cls`` from a file mapping over the defaults ``base`` (an instance of ``cls``).
+
+    ``*_deg`` keys fill ``*_rad`` fields (converted once, here); unknown keys are refused.
+    """
     if not isinstance(data, dict):
         raise InputError("must be a mapping", where=f"field '{where}'" if where else None)
     hints = typing.get_type_hints(cls)
     by_key = {_file_key(f.name): f.name for f in dataclasses.fields(cls)}
-    kwargs: dict[str, Any] = {}
+    kwargs: dict[str, Any] = {f.name: getattr(base, f.name) for f in dataclasses.fields(cls)}
     for key, value in data.items():
         path = f"{where}.{key}" if where else str(key)
         if key not in by_key:
@@ -540,7 +543,7 @@ def _build(cls: type, data: Any, where: str) -> Any:
         hint = hints[name]
         scale = math.pi / 180.0 if name.endswith("_rad") else 1.0
         if dataclasses.is_dataclass(hint):
-            kwargs[name] = _build(hint, value, path)
+            kwargs[name] = _build(hint, value, path, getattr(base, name))
         elif typing.get_origin(hint) is tuple:
             if not isinstance(value, list) or not all(_is_number(v) for v in value):
                 raise InputError(f"must be a list of numbers, got {value!r}", where=f"field '{path}'")
@@ -572,7 +575,7 @@ def load_sensor_model(path: str | Path) -> SensorModel:
         raise InputError(f"missing 'format: {SENSORS_FORMAT}'", source=path, where="field 'format'")
     try:
         check_format(data["format"], SENSORS_FORMAT)
-        return _build(SensorModel, {k: v for k, v in data.items() if k != "format"}, "")
+        return _build(SensorModel, {k: v for k, v in data.items() if k != "format"}, "", SensorModel())
     except InputError as exc:
         raise exc.with_source(path) from None
 

@@ -27,13 +27,20 @@ METHODS = ("paper", "evidence")
 
 
 def run_method(
-    method: str, events: Events, cells: Cells, model: SensorModel, steps_t, *, explain: bool = False
+    method: str,
+    events: Events,
+    cells: Cells,
+    model: SensorModel,
+    steps_t,
+    *,
+    explain: bool = False,
+    maps: bool = False,
 ) -> PartnerTrack:
     """Run partner method ``method`` (one of :data:`METHODS`) over ``events`` at ``steps_t`` [s]."""
     from probdet.errors import InputError
 
     if method == "paper":
-        return run_paper(events, cells, model, steps_t, explain=explain)
+        return run_paper(events, cells, model, steps_t, explain=explain, maps=maps)
     if method == "evidence":
-        return run_evidence(events, cells, model, steps_t, explain=explain)
+        return run_evidence(events, cells, model, steps_t, explain=explain, maps=maps)
     raise InputError(f"unknown partner method {method!r}; valid: {', '.join(METHODS)}")

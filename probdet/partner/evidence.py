@@ -116,8 +116,8 @@ class GridState:
     sound_memory : ndarray, shape (S,)
         Recent sound-localisation bearings (sector mass, decaying with ``speech_sound_window_s``).
     face_w, face_cos, face_sin, face_r : ndarray
-        Sums of face reports' mass, bearing and range per cell, decaying with
-        ``position_tau_s`` (the partner's position estimate).
+        Sums of face reports' mass, bearing and range per cell (the partner's position
+        estimate); mass and range decay with ``position_tau_s``, bearing with ``bearing_tau_s``.
     """
 
     t_s: float
@@ -433,12 +433,13 @@ def _locate(
 ) -> tuple[tuple[int, int], float, float]:
     """The partner's position from the recent face reports around ``cell``, and the cell holding it.
 
-    The reports of the 3 x 3 cells around the chosen one are averaged (their weights decay with
-    ``position_tau_s``, so after a silence the last reports still count): the grid resolves
-    which person, the reports where exactly. The band weighs the averaged range (its random
-    error shrinks with averaging, a person's face-size bias does not) against the touch
-    evidence of the sector, since touch is always intimate. Without any face report there the
-    chosen cell and its centre are returned.
+    The reports of the 3 x 3 cells around the chosen one are averaged with weights decaying
+    with ``position_tau_s`` for the range and the longer ``bearing_tau_s`` for the bearing (a
+    head sways around the feet; people mostly step toward and away from the robot); after a
+    silence the last reports still count. The grid resolves which person, the reports where.
+    The band weighs the averaged range (its random error shrinks with averaging, a person's
+    face-size bias does not) against the touch evidence of the sector, since touch is always
+    intimate. Without any face report there the chosen cell and its centre are returned.
     """
     cells = ctx.cells
     f = ctx.model.functions.face
@@ -461,7 +462,13 @@ def _locate(
 
 
 def run_evidence(
-    events: Events, cells: Cells, model: SensorModel, steps_t: np.ndarray, *, explain: bool = False
+    events: Events,
+    cells: Cells,
+    model: SensorModel,
+    steps_t: np.ndarray,
+    *,
+    explain: bool = False,
+    maps: bool = False,
 ) -> PartnerTrack:
     """Run the evidence grid over an event log and choose a partner at each step.
 
@@ -473,13 +480,15 @@ def run_evidence(
         Increasing step times (``k * step_s``), all ``>= 0``.
     explain : bool
         Also return, per step, the chosen cell's evidence and the events that built it.
+    maps : bool
+        Also return the friendliness map of every step.
 
     Returns
     -------
     PartnerTrack
-        The partner's bearing and range are the mean of the faces located around the chosen
-        cell during the last ``position_tau_s`` (see :func:`_locate`), and the reported cell the
-        one holding that position; the cell's centre when no face was located there.
+        The partner's bearing and range are the recent mean of the faces located around the
+        chosen cell (see :func:`_locate`), and the reported cell the one holding that position;
+        the cell's centre when no face was located there.
     """
     ctx = make_context(cells, model)
     state = initial_state(ctx)
@@ -487,6 +496,7 @@ def run_evidence(
     out_band, out_sector = np.full(K, -1), np.full(K, -1)
     out_b, out_r, out_f = np.full(K, np.nan), np.full(K, np.nan), np.full(K, np.nan)
     notes: list[str] = []
+    all_maps = np.zeros((K, *cells.shape)) if maps else None
     log: list[tuple[float, int, dict[str, np.ndarray]]] = []
     current = (-1, -1)
     i, n = 0, len(events)
@@ -499,6 +509,8 @@ def run_evidence(
             i += 1
         state = advance(state, float(t), ctx)
         F, terms = friendliness_map(state, ctx)
+        if all_maps is not None:
+            all_maps[s_i] = F
         current = choose(F, terms["p"], current, model.evidence)
         if current[0] >= 0:
             current, bearing, rng_m = _locate(state, current, ctx)
@@ -515,4 +527,5 @@ def run_evidence(
         range_m=out_r,
         friendliness=out_f,
         explanations=tuple(notes) if explain else None,
+        maps=all_maps,
     )

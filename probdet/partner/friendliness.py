@@ -262,7 +262,13 @@ def _explain(
 
 
 def run_paper(
-    events: Events, cells: Cells, model: SensorModel, steps_t: np.ndarray, *, explain: bool = False
+    events: Events,
+    cells: Cells,
+    model: SensorModel,
+    steps_t: np.ndarray,
+    *,
+    explain: bool = False,
+    maps: bool = False,
 ) -> PartnerTrack:
     """Run the friendliness space map over an event log and choose a partner at each step.
 
@@ -274,6 +280,8 @@ def run_paper(
         Increasing step times (``k * step_s``).
     explain : bool
         Also return, per step, the HED terms and stimulus behind the chosen cell.
+    maps : bool
+        Also return the friendliness map I (eq. 5) of every step.
 
     Returns
     -------
@@ -287,12 +295,15 @@ def run_paper(
     out_band, out_sector = np.full(K, -1), np.full(K, -1)
     out_b, out_r, out_f = np.full(K, np.nan), np.full(K, np.nan), np.full(K, np.nan)
     notes: list[str] = []
+    all_maps = np.zeros((K, *cells.shape)) if maps else None
     i, n = 0, len(events)
     for s, t in enumerate(np.asarray(steps_t, dtype=float)):
         while i < n and events.t[i] <= t + 1e-9:
             state = mark(state, events, i, cells, model, bands)
             i += 1
-        band, sector, value, _ = select(state, float(t), model.paper)
+        band, sector, value, I_map = select(state, float(t), model.paper)
+        if all_maps is not None:
+            all_maps[s] = I_map
         if band >= 0:
             out_band[s], out_sector[s], out_f[s] = band, sector, value
             fb = state.face_bearing_rad[band, sector]
@@ -309,4 +320,5 @@ def run_paper(
         range_m=out_r,
         friendliness=out_f,
         explanations=tuple(notes) if explain else None,
+        maps=all_maps,
     )

@@ -351,7 +351,7 @@ class EvidenceFunction:
         q = self.unseen_prob
         a = -dt / self.unseen_mean_s + math.log(q) if q > 0 else np.full_like(dt, -np.inf)
         b = -self.report_rate_hz * dt + math.log1p(-q) if q < 1 else np.full_like(dt, -np.inf)
-        return -np.logaddexp(a, b)
+        return np.maximum(-np.logaddexp(a, b), 0.0)
 
 
 @dataclass(frozen=True, slots=True)
@@ -392,8 +392,8 @@ class EvidenceParams:
     ``p`` the occupancy probability, ``proximity = proximity_gain * exp(-band middle /
     proximity_scale_m)``, ``engagement`` in [0, 1] raised by recognised speech and ``comfort``
     in [-1, 1] raised or lowered by touch stimuli. The reported cell is the one holding the
-    partner's position estimate: the mean of the face reports of the last ``position_tau_s``
-    seconds (exponential weights) around the chosen cell.
+    partner's position estimate: the mean of the face reports around the chosen cell, over the
+    last ``position_tau_s`` for the range and ``bearing_tau_s`` for the bearing.
     """
 
     functions: EvidenceFunctions = field(default_factory=EvidenceFunctions)
@@ -481,6 +481,8 @@ class PartnerTrack:
         The selected cell's friendliness; NaN for nobody.
     explanations : tuple of str, length K, or None
         Why each choice was made (``--explain``).
+    maps : ndarray, shape (K, B, S), or None
+        The friendliness of every cell at every step (for plots and animations).
     """
 
     t: np.ndarray
@@ -490,6 +492,7 @@ class PartnerTrack:
     range_m: np.ndarray
     friendliness: np.ndarray
     explanations: tuple[str, ...] | None = None
+    maps: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         n = np.shape(self.t)

@@ -1,0 +1,150 @@
+"""``probdet partner``: choose the interaction partner at every step of an interaction log."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+from probdet.errors import InputError
+from probdet.io.interaction import (
+    Interaction,
+    load_sensor_model,
+    people_positions,
+    read_interaction,
+    write_partners,
+)
+from probdet.partner import METHODS, run_method
+from probdet.partner.model import PartnerTrack, SensorModel
+
+NAME = "partner"
+HELP = "find the person calling the robot in an interaction log (paper friendliness map or evidence grid)"
+DESCRIPTION = """Run a partner-detection method over an interaction directory (FORMATS.md) and write
+partners.csv: one row per step (t = k * step_s) with the chosen cell, the partner's estimated
+bearing and range and the cell's friendliness, blank for nobody.
+
+methods:
+  paper     the paper's friendliness space map: HED (eqs. 1-2), touched cell (eq. 3),
+            comfortable degree (eq. 4), friendliness (eq. 5)
+  evidence  our decaying evidence grid: per-function inverse sensor models, free space and
+            silence as negative evidence, signed comfort and engagement, hysteresis
+
+--explain prints, per step, what made the chosen cell win; --animate draws the polar map
+over time with the people's true positions (needs people.csv for the people; GIF through
+matplotlib's Pillow writer). The sensor model defaults to the built-in one, which is
+models/sensors/default.yaml.
+
+example:
+  probdet partner runs/int_s0 --method evidence --output runs/int_s0/partners.csv --explain
+"""
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("run", help="interaction directory (interaction.yaml, events.csv)")
+    p.add_argument("--method", choices=METHODS, default="evidence", help="partner method (default evidence)")
+    p.add_argument("--output", type=Path, required=True, help="partners.csv to write")
+    p.add_argument("--sensors", type=Path, metavar="FILE", help="sensor model (models/sensors/*.yaml)")
+    p.add_argument("--explain", action="store_true", help="print why each step's cell was chosen")
+    p.add_argument("--animate", type=Path, metavar="OUT.gif", help="write an animation of the map")
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.animate is not None and args.animate.suffix.lower() != ".gif":
+        raise InputError(f"can only write a .gif, got {args.animate.name!r}", where="option '--animate'")
+    model = load_sensor_model(args.sensors) if args.sensors is not None else SensorModel()
+    interaction = read_interaction(args.run)
+    track = run_method(
+        args.method,
+        interaction.events,
+        interaction.meta.cells,
+        model,
+        interaction.steps_t,
+        explain=args.explain,
+        maps=args.animate is not None,
+    )
+    write_partners(args.output, track, interaction.meta.cells)
+    if args.explain and track.explanations is not None:
+        for line in track.explanations:
+            print(line)
+    chosen = int(np.sum(track.band >= 0))
+    print(f"wrote {args.output}: {len(track.t)} steps, a partner in {chosen}")
+    if args.animate is not None:
+        animate(interaction, track, args.animate, title=f"{interaction.meta.name}: {args.method}")
+        print(f"wrote {args.animate}")
+    return 0
+
+
+def animate(
+    interaction: Interaction, track: PartnerTrack, path: Path, *, title: str = "", fps: float = 2.0
+) -> None:
+    """Draw the friendliness map of every step as a GIF: cells coloured, the choice outlined, people dotted.
+
+    Forward (+X) points up and left (+Y) to the left, so the picture reads like the robot's
+    view from above. Needs ``track.maps`` and Pillow (a matplotlib dependency).
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    if not PillowWriter.isAvailable():
+        raise InputError("--animate needs Pillow (pip install pillow)", where="option '--animate'")
+    if track.maps is None:
+        raise ValueError("the track has no maps: run the method with maps=True")
+    cells = interaction.meta.cells
+    half = np.deg2rad(cells.sector_deg) / 2
+    theta_edges = np.append(cells.sector_centres_rad - half, cells.sector_centres_rad[-1] + half)
+    r_edges = np.asarray(cells.band_edges_m)
+    if interaction.people is not None:
+        ids, pb, pr = people_positions(interaction.people, track.t)
+    else:
+        ids, pb, pr = (), np.zeros((0, len(track.t))), np.zeros((0, len(track.t)))
+    lim = float(np.nanmax(np.abs(track.maps))) or 1.0
+    fig = plt.figure(figsize=(5.5, 5.5))
+    ax = fig.add_subplot(projection="polar")
+    ax.set_theta_zero_location("N")
+    ax.set_thetamin(-180.0)
+    ax.set_thetamax(180.0)
+    ax.set_ylim(0, r_edges[-1])
+    ax.set_yticks(r_edges[1:])
+    ax.set_xticks(np.deg2rad(np.arange(-180, 180, 45)))
+    mesh = ax.pcolormesh(
+        theta_edges, r_edges, track.maps[0], cmap="RdBu", vmin=-lim, vmax=lim, shading="flat"
+    )
+    fig.colorbar(mesh, ax=ax, shrink=0.7, label="friendliness")
+    dots = ax.scatter(np.zeros(len(ids)), np.zeros(len(ids)), c="k", s=18, zorder=3)
+    names = [ax.text(0.0, 0.0, pid, fontsize=7, zorder=4) for pid in ids]
+    (box,) = ax.plot([], [], color="gold", lw=2.5, zorder=5)
+    head = ax.set_title(title, fontsize=9)
+
+    def draw(k: int):
+        mesh.set_array(track.maps[k].ravel())
+        ok = np.isfinite(pr[:, k]) & (pr[:, k] <= r_edges[-1])
+        dots.set_offsets(np.column_stack([np.where(ok, pb[:, k], 0.0), np.where(ok, pr[:, k], 0.0)]))
+        dots.set_sizes(np.where(ok, 18.0, 0.0))
+        for i, text in enumerate(names):
+            text.set_position((pb[i, k], pr[i, k]) if ok[i] else (0.0, 0.0))
+            text.set_visible(bool(ok[i]))
+        b, s = int(track.band[k]), int(track.sector[k])
+        if b >= 0:
+            th = np.linspace(theta_edges[s], theta_edges[s + 1], 8)
+            box.set_data(
+                np.r_[th, th[::-1], th[0]],
+                np.r_[np.full(8, r_edges[b]), np.full(8, r_edges[b + 1]), r_edges[b]],
+            )
+        else:
+            box.set_data([], [])
+        head.set_text(f"{title}  t={track.t[k]:g} s  " + (cells.label(b, s) if b >= 0 else "nobody"))
+        return (mesh, dots, box, head, *names)
+
+    anim = FuncAnimation(fig, draw, frames=len(track.t), blit=False)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.stem}.partial.gif")
+    try:
+        anim.save(tmp, writer=PillowWriter(fps=fps))
+        tmp.replace(path)
+    finally:
+        tmp.unlink(missing_ok=True)
+        plt.close(fig)

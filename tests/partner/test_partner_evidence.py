@@ -1,0 +1,174 @@
+"""Our evidence grid: report update, spread, free space, decay, silence, clamping, attitudes, choice."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.testing import assert_allclose
+from scipy import stats
+
+from probdet.partner import evidence as ev
+from probdet.partner.cells import Cells
+from probdet.partner.model import FACE, FUNCTIONS, SOUND, TACTILE, Events, EvidenceParams, SensorModel
+
+CELLS = Cells.default()
+MODEL = SensorModel()
+CTX = ev.make_context(CELLS, MODEL)
+J = {k: k + 12 for k in range(-12, 12)}
+
+
+def events(rows: list[tuple[float, str, float, float, int]]) -> Events:
+    t, f, b, r, s = zip(*rows, strict=True)
+    return Events(
+        t=np.array(t, float),
+        function=np.array([FUNCTIONS.index(x) for x in f]),
+        bearing_rad=np.deg2rad(np.array(b, float)),
+        range_m=np.array(r, float),
+        stimulus=np.array(s),
+    )
+
+
+def feed(ev_log: Events, until: float | None = None) -> ev.GridState:
+    st = ev.initial_state(CTX)
+    for i in range(len(ev_log)):
+        st = ev.advance(st, float(ev_log.t[i]), CTX)
+        st, _ = ev.update(st, ev_log, i, CTX)
+    return ev.advance(st, until if until is not None else st.t_s, CTX)
+
+
+def test_a_face_report_raises_the_cells_its_error_covers():
+    st = feed(events([(0.0, "face", 30.0, 0.85, 0)]))
+    f = MODEL.functions.face
+    sig_r = math.hypot(f.range_sigma_m + f.range_sigma_per_m2 * 0.85**2, f.range_rel_sigma * 0.85)
+    # independent: Gaussian masses per sector and band, then log(1 + (e^hit - 1) w)
+    sec = stats.norm.cdf(np.deg2rad(37.5), np.deg2rad(30), f.bearing_sigma_rad) - stats.norm.cdf(
+        np.deg2rad(22.5), np.deg2rad(30), f.bearing_sigma_rad
+    )
+    band = stats.norm.cdf(1.2, 0.85, sig_r) - stats.norm.cdf(0.5, 0.85, sig_r)
+    expected = math.log1p(math.expm1(1.0) * sec * band)
+    assert_allclose(st.L[FACE, 1, J[2]], expected, rtol=1e-9)
+    assert st.L[FACE, 1, J[2]] > 0.99  # almost all the mass is in one cell
+    assert np.count_nonzero(st.L[FACE] > 1e-3) == 1
+    assert np.all(st.L[[0, 1, 2]] == 0)  # other functions untouched
+
+
+def test_the_spread_follows_the_localisation_error():
+    near = ev.report_mass(FACE, math.radians(30.0), 0.85, CTX)
+    far = ev.report_mass(FACE, math.radians(30.0), 3.55, CTX)  # sigma_r grows as r^2, straddles 3.6 m
+    assert np.count_nonzero(far > 0.05) > np.count_nonzero(near > 0.05)
+    assert far.max() < near.max()
+    sound = ev.report_mass(SOUND, math.radians(30.0), math.nan, CTX)  # bearing only: along the ray
+    assert_allclose(sound.sum(axis=1)[:3], [0.5 / 3.0, 0.7 / 3.0, 1.8 / 3.0], atol=1e-12)
+    assert sound[3].sum() == 0.0  # sound does not hear beyond 3 m
+    touch = ev.report_mass(TACTILE, math.radians(45.0), math.nan, CTX)
+    assert touch[1:].sum() == 0.0 and touch[0].argmax() == J[3]  # touch is intimate
+
+
+def test_free_space_in_front_of_a_located_face():
+    st = feed(events([(0.0, "face", 0.0, 2.4, 0)]))
+    L = st.L[FACE]
+    assert L[2, J[0]] > 0.9  # the face's own cell
+    assert L[0, J[0]] < -0.9 and L[1, J[0]] < -0.9  # the line of sight in front of it is free
+    assert L[3, J[0]] > -1e-6  # behind the face: unknown, untouched
+    assert np.all(L[:, J[6]] == 0)  # other directions untouched
+    # a face at 0.55 m: the person's own body fills the intimate band, which is not cleared
+    st = feed(events([(0.0, "face", 0.0, 0.55, 0)]))
+    assert st.L[FACE, 0, J[0]] > -0.05
+
+
+def test_relaxation_is_exact_however_the_interval_is_cut():
+    st = feed(events([(0.0, "face", 30.0, 0.85, 0), (0.0, "tactile", 45.0, math.nan, 1)]))
+    once = ev.advance(st, 6.0, CTX)
+    twice = ev.advance(ev.advance(st, 2.5, CTX), 6.0, CTX)
+    assert_allclose(once.L, twice.L, rtol=1e-12)
+    assert_allclose(once.L[FACE], st.L[FACE] * math.exp(-6.0 / 8.0), rtol=1e-12)  # tau_face = 8 s
+    assert_allclose(once.L[TACTILE], st.L[TACTILE] * math.exp(-6.0 / 6.0), rtol=1e-12)
+    assert_allclose(once.comfort, st.comfort * math.exp(-6.0 / 20.0), rtol=1e-12)
+
+
+def test_silence_lowers_covered_cells_only():
+    st = feed(events([(0.0, "face", 30.0, 0.85, 0)]), until=3.0)
+    C = ev.components(st, CTX)
+    f = MODEL.evidence.functions.face
+    expected = np.clip(st.L[FACE, 1, J[2]] - f.silence(3.0), f.clamp_min, f.clamp_max)
+    assert_allclose(C[FACE, 1, J[2]], expected, rtol=1e-12)
+    q, T, lam, d = 0.25, 1.5, 4.25, 3.0 - 0.2  # the closed form of the model's silence
+    assert_allclose(
+        f.silence(3.0), -math.log(q * math.exp(-d / T) + (1 - q) * math.exp(-lam * d)), rtol=1e-12
+    )
+    # face covers 61 % of the public band's area (4.5 of 5 m), sound none of it
+    assert_allclose(C[FACE, 3, J[-6]], -min(0.605 * f.silence(3.0), 2.0), rtol=2e-3)
+    assert C[SOUND, 3, J[-6]] == 0.0
+    assert C[TACTILE].min() == 0.0  # touch has no silence: not touching says nothing
+    # a later report in the cell resets its silence
+    assert f.silence(0.0) == 0.0
+
+
+def test_clamping():
+    rows = [(0.2 * i, "face", 30.0, 0.85, 0) for i in range(40)]
+    st = feed(events(rows))
+    C = ev.components(st, CTX)
+    assert_allclose(C[FACE, 1, J[2]], MODEL.evidence.functions.face.clamp_max)
+    assert np.all(st.L[FACE] >= MODEL.evidence.functions.face.clamp_min)
+    p = ev.occupancy(st, CTX)
+    assert p.max() <= 1 / (1 + math.exp(-MODEL.evidence.log_odds_max)) + 1e-12
+    # long silence everywhere else bottoms out at the clamps, not below
+    far = ev.advance(st, 200.0, CTX)
+    assert ev.components(far, CTX)[FACE].min() >= MODEL.evidence.functions.face.clamp_min
+    assert ev.occupancy(far, CTX).min() >= 1 / (1 + math.exp(-MODEL.evidence.log_odds_min)) - 1e-12
+
+
+def test_touch_stimuli_are_signed_and_credited_to_the_toucher():
+    base = [(0.2 * i, "face", 30.0, 0.45, 0) for i in range(10)] + [
+        (0.2 * i, "face", -90.0, 0.8, 0) for i in range(10)
+    ]
+    pat = feed(events(sorted([*base, (2.0, "tactile", 45.0, math.nan, 1)], key=lambda r: r[0])))
+    hit = feed(events(sorted([*base, (2.0, "tactile", 45.0, math.nan, -1)], key=lambda r: r[0])))
+    assert pat.comfort[0, J[2]] > 0.4 and hit.comfort[0, J[2]] < -0.4
+    assert pat.comfort[1, J[2]] == pat.comfort[0, J[2]]  # within reach: the toucher may step back
+    assert pat.comfort[2].max() == 0.0  # not beyond comfort_reach_m
+    assert abs(pat.comfort[0, J[-6]]) < 1e-3  # not the other person
+    F_pat, _ = ev.friendliness_map(pat, CTX)
+    F_hit, _ = ev.friendliness_map(hit, CTX)
+    assert F_pat.argmax() == np.ravel_multi_index((0, J[2]), CELLS.shape)
+    assert F_hit[0, J[2]] < 0 < F_hit[1, J[-6]]  # the teaser is the least friendly
+
+
+def test_a_stimulus_near_nobody_credits_nobody():
+    st = feed(events([(0.0, "tactile", 45.0, math.nan, 1)]))
+    assert st.comfort.max() < 0.5 * MODEL.evidence.comfort_gain
+
+
+def test_choice_needs_occupancy_and_keeps_the_partner_with_hysteresis():
+    F = np.zeros(CELLS.shape)
+    p = np.full(CELLS.shape, 0.9)
+    F[1, 5], F[1, 6] = 0.6, 0.7
+    params = EvidenceParams()
+    assert ev.choose(F, p, (1, 5), params) == (1, 5)
+    F[1, 6] = 0.8
+    assert ev.choose(F, p, (1, 5), params) == (1, 6)  # beaten by more than the margin
+    p[1, 6] = 0.3
+    assert ev.choose(F, p, (-1, -1), params) == (1, 5)  # (1, 6) is probably empty
+    assert ev.choose(np.full(CELLS.shape, 0.1), p, (-1, -1), params) == (-1, -1)
+
+
+def test_run_evidence_follows_a_caller_and_explains_why():
+    rows = [(0.2 * i, "face", 30.0 + 0.5 * math.sin(i), 0.8, 0) for i in range(30)]
+    rows += [
+        (1.0, "sound", 31.0, math.nan, 0),
+        (1.2, "speech", math.nan, math.nan, 0),
+        (3.0, "face", -100.0, 2.5, 0),
+        (4.0, "tactile", 45.0, math.nan, 1),
+    ]
+    rows.sort(key=lambda r: r[0])
+    track = ev.run_evidence(events(rows), CELLS, MODEL, np.arange(0.0, 12.0), explain=True, maps=True)
+    assert (track.band[2], track.sector[2]) == (1, J[2])
+    assert_allclose(np.rad2deg(track.bearing_rad[5]), 30.0, atol=1.0)
+    assert_allclose(track.range_m[5], 0.8, atol=0.05)
+    assert track.maps.shape == (12, 4, 24) and track.maps[5, 1, J[2]] == track.friendliness[5]
+    assert "speech@1.2" in track.explanations[2] and "tactile comfortable@4" in track.explanations[5]
+    assert track.explanations[0].startswith("t=0: nobody")
+    # the face stops after 5.8 s: the partner is kept through a short silence (a look away),
+    # released once the cell is probably empty
+    assert track.band[6] == 1 and np.all(track.band[9:] == -1)
