@@ -24,6 +24,8 @@ COMMANDS = (
     "detect",
     "evaluate",
     "simulate",
+    "partner",
+    "evaluate_partner",
 )
 
 
