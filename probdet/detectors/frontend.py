@@ -37,8 +37,10 @@ class FloorParams:
     p: int = 3  # consecutive non-floor samples that make a boundary (paper: 3)
     n_rays: int = 360  # rays, one per degree (paper: 360)
     max_colour_data: int = 4000  # free-floor pixels used for learning (evenly subsampled)
-    edge_margin_px: float = 3.0  # boundaries this close to the annulus edges are not obstacles [px]:
-    # there the image blends into the robot body and the mirror rim, which do not move with the world
+    edge_margin_px: float = 3.0  # boundaries this close to the inner annulus edge are not obstacles
+    # [px]: there the image blends into the robot's body, which does not move with the world
+    rim_margin_px: float = -1.0  # the same at the outer edge (the mirror rim) [px]; -1: half the
+    # tracking window, so that no tracked window reaches past the rim
 
     def __post_init__(self) -> None:
         if self.T_D <= 0 or self.T_N < 1 or self.p < 1 or self.n_rays < 8 or self.max_colour_data < 10:
@@ -78,9 +80,11 @@ class FrontEnd:
         Number of past frames kept; the detectors' lag ``dt`` must fit in it.
     """
 
-    def __init__(self, camera: HyperbolicMirror, params: FloorParams, free_space, history: int):
+    def __init__(self, camera: HyperbolicMirror, params: FloorParams, free_space, history: int,
+                 window_px: int = 15):
         self.camera = camera
         self.params = params
+        self.rim_margin_px = params.rim_margin_px if params.rim_margin_px >= 0 else (window_px + 1) / 2
         self.free_space = free_space
         self.grid = RayGrid.build(camera, n_rays=params.n_rays)
         self.colours: FloorColours | None = None
@@ -151,11 +155,31 @@ class FrontEnd:
              rays: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Boundary pixels (K, 2) and found flags (K,) of ``rays`` (all when None), edges excluded."""
         b = scan_boundary(distance, sigma, self.grid, p=self.params.p, rays=rays)
-        m = self.params.edge_margin_px
+        lo = self.camera.r_min_px + self.params.edge_margin_px
+        hi = self.camera.r_max_px - self.rim_margin_px
         with np.errstate(invalid="ignore"):
-            found = b.found & (b.radius_px >= self.camera.r_min_px + m) & (b.radius_px <= self.camera.r_max_px - m)
+            found = b.found & (b.radius_px >= lo) & (b.radius_px <= hi)
         uv = np.where(found[:, None], b.pixels_uv, np.nan)
         return uv, found
+
+    def beside_nearer(self, boundary_uv: np.ndarray, found: np.ndarray, *, window_px: float,
+                      jump_px: float) -> np.ndarray:
+        """Rays (R,) whose boundary lies beside a much nearer boundary: occlusion edges.
+
+        A tracking window at such a point straddles the silhouette of a nearer obstacle, whose
+        image moves with another parallax: the window's T-junction is no physical point. Ray k is
+        flagged when a ray within the window's angular half-width has a boundary more than
+        ``jump_px`` nearer the centre.
+        """
+        r = np.hypot(boundary_uv[:, 0] - self.camera.cx, boundary_uv[:, 1] - self.camera.cy)
+        r = np.where(found, r, self.camera.r_max_px)  # no boundary: free to the rim
+        n = r.size
+        half = np.ceil(np.degrees((window_px / 2.0) / np.maximum(r, 1.0)) * n / 360.0).astype(int)
+        near = np.full(n, np.inf)
+        for k in range(1, int(half.max()) + 1):  # loop over window offsets, vectorised over rays
+            m = np.minimum(np.roll(r, k), np.roll(r, -k))
+            near = np.where(half >= k, np.minimum(near, m), near)
+        return found & (r - near > jump_px)
 
     def before(self, t_s: float) -> FrameRecord | None:
         """The newest stored record, other than the latest, with ``t <= t_s``; None if there is none."""

@@ -125,7 +125,8 @@ class PaperDetector:
     def __init__(self, camera: HyperbolicMirror, params: PaperParams, *, free_space: Any):
         self.camera = camera
         self.params = params
-        self.front = FrontEnd(camera, params.floor, free_space, history=params.history)
+        self.front = FrontEnd(camera, params.floor, free_space, history=params.history,
+                              window_px=params.lk.window_px)
         self.sigma = np.full(params.floor.n_rays, params.sigma_start)
         self.last: ClassifiedPoints | None = None
 

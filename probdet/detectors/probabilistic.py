@@ -48,22 +48,30 @@ class ProbParams:
     lk: LKParams = field(default_factory=LKParams)
     odometry: OdometryNoise = field(default_factory=OdometryNoise)
     confidence: float = 0.95  # chi-square gate of the CE and posterior needed to call a point moving
-    pixel_sigma: float = 0.0  # 1-sigma tracked-pixel noise [px]; 0 takes the camera file's pixel_sigma
+    pixel_sigma: float = 0.0  # 1-sigma tracked-pixel noise [px]; 0: estimated online from the tracker's
+    # forward-backward errors (starting from the camera file's pixel_sigma)
+    pixel_sigma_min: float = 0.03  # lower bound of the online estimate [px]
+    pixel_sigma_rate: float = 0.1  # weight of each frame in the online estimate [1]
     radial_sigma_px: float = 1.0  # extra 1-sigma along the ray of a new point: where the boundary was found [px]
-    aperture_power: float = 2.0  # LK's along-edge error growth (tracking.lk_covariance); 0: isotropic
+    aperture_power: float = 4.0  # LK's along-edge error growth (tracking.lk_covariance); 0: isotropic
     jacobian_noise: bool = True  # ablation: False gives every point the isotropic iso_sigma_m
     iso_sigma_m: float = 0.05  # the isotropic, range-independent floor noise of that ablation [m]
     odometry_noise: bool = True  # ablation: False ignores odometry errors
     temporal: bool = True  # ablation: False restarts every track each frame (no evidence over time)
-    static_jitter_m: float = 0.02  # random walk of a static point's floor projection [m / sqrt(s)]
+    static_jitter_px: float = 0.5  # random walk of a static point's image position [px / sqrt(s)]:
+    # slow sliding of a boundary point along its edge and the tracker's drift, mapped to the floor
+    # through the mirror Jacobian (so it is larger far away)
     accel_sigma: float = 2.0  # white-noise acceleration of a moving person [m / s^2]
     birth_speed_sigma: float = 1.5  # prior 1-sigma speed of a new track's moving model [m/s]
-    start_rate: float = 0.5  # static -> moving switching rate [1/s]
-    stop_rate: float = 0.5  # moving -> static switching rate [1/s]
+    start_rate: float = 0.0  # static -> moving switching rate of the IMM [1/s] (0: no mixing)
+    stop_rate: float = 0.0  # moving -> static switching rate of the IMM [1/s]
+    min_model_probability: float = 1e-3  # floor of each model's probability: no hypothesis is ever
+    # certain, so evidence can turn (a bounded log-likelihood ratio)
     prior_moving: float = 0.05  # probability that a newly seen point moves
     match_px: float = 3.0  # a track this close (along its ray) to the ray's boundary follows it [px]
-    max_age_s: float = 3.0  # tracks are re-seeded at least this often [s]
-    inherit_radius_m: float = 0.4  # a re-seeded point inherits motion evidence from this close [m]
+    occlusion_jump_px: float = 6.0  # a boundary this much farther than one within the tracking
+    # window's reach lies beside a nearer silhouette: no point is tracked there [px]; 0 switches off
+    max_age_s: float = 10.0  # tracks are re-seeded at least this often [s]
     sigma_start: float = 8.0  # eq. 9 threshold per ray, as the paper method
     sigma_min: float = 3.0
     dsigma: float = 0.5
@@ -75,13 +83,15 @@ class ProbParams:
     def __post_init__(self) -> None:
         if not 0.5 <= self.confidence < 1.0:
             raise InputError(f"confidence={self.confidence} must be in [0.5, 1)")
-        positive = ("radial_sigma_px", "iso_sigma_m", "static_jitter_m", "accel_sigma",
-                    "birth_speed_sigma", "match_px", "max_age_s", "inherit_radius_m", "dsigma")
+        positive = ("radial_sigma_px", "iso_sigma_m", "static_jitter_px", "accel_sigma",
+                    "birth_speed_sigma", "match_px", "max_age_s", "dsigma")
         for name in positive:
             if not getattr(self, name) > 0:
                 raise InputError(f"{name}={getattr(self, name)} must be > 0")
         if self.pixel_sigma < 0 or self.start_rate < 0 or self.stop_rate < 0 or self.sigma_recover < 0:
             raise InputError("pixel_sigma, start_rate, stop_rate and sigma_recover must be >= 0")
+        if not 0 <= self.min_model_probability < 0.5:
+            raise InputError(f"min_model_probability={self.min_model_probability} must be in [0, 0.5)")
         if not 0 < self.prior_moving < 1:
             raise InputError(f"prior_moving={self.prior_moving} must be in (0, 1)")
         if not 0 < self.sigma_min <= self.sigma_start:
@@ -133,7 +143,8 @@ class ProbabilisticDetector:
     def __init__(self, camera: HyperbolicMirror, params: ProbParams, *, free_space: Any):
         self.camera = camera
         self.params = params
-        self.front = FrontEnd(camera, params.floor, free_space, history=params.history)
+        self.front = FrontEnd(camera, params.floor, free_space, history=params.history,
+                              window_px=params.lk.window_px)
         n_rays = params.floor.n_rays
         cap = 2 * n_rays
         self.sigma = np.full(n_rays, params.sigma_start)
@@ -165,8 +176,12 @@ class ProbabilisticDetector:
         if p.odometry_noise:
             Q_odo = np.einsum("nij,jk,nlk->nil", G, p.odometry.motion_covariance(motion), G)
             Q[:, :, :2, :2] += Q_odo[:, None]
-        jitter = (p.static_jitter_m ** 2 * dt) * np.eye(2)
-        Q[:, :, :2, :2] += jitter
+        if p.jacobian_noise:
+            Jinv = np.linalg.inv(self.camera.jacobian(points))
+            jitter = (p.static_jitter_px ** 2 * dt) * np.einsum("nij,nkj->nik", Jinv, Jinv)
+        else:
+            jitter = (p.iso_sigma_m ** 2 * dt) * np.eye(2)[None]
+        Q[:, :, :2, :2] += jitter[:, None]
         Q[:, 0, 2:, 2:] += 1e-6 * np.eye(2)
         q = p.accel_sigma ** 2
         Q[:, 1, :2, :2] += q * dt ** 3 / 3.0 * np.eye(2)
@@ -176,8 +191,13 @@ class ProbabilisticDetector:
         return F, B, Q
 
     def _meas_cov(self, points: np.ndarray, pixels: np.ndarray, radial_sigma_px: float = 0.0,
-                  tensor: np.ndarray | None = None) -> np.ndarray:
-        """Floor covariance (N, 2, 2) of tracked pixels; with ``tensor``, LK's aperture term too."""
+                  tensor: np.ndarray | None = None, fb_error_px: np.ndarray | None = None) -> np.ndarray:
+        """Floor covariance (N, 2, 2) of tracked pixels.
+
+        With ``tensor``, LK's aperture shape; with ``fb_error_px`` (N,), each point's own
+        forward-backward error inflates its isotropic term (a track that does not retrace itself
+        is a poor measurement).
+        """
         p = self.params
         if not p.jacobian_noise:
             return np.tile(p.iso_sigma_m ** 2 * np.eye(2), (points.shape[0], 1, 1))
@@ -185,8 +205,24 @@ class ProbabilisticDetector:
         if tensor is not None and p.aperture_power > 0:
             pixel_cov = lk_covariance(tensor, pixels, pixel_sigma=self.pixel_sigma,
                                       aperture_power=p.aperture_power)
+        if fb_error_px is not None:
+            own = np.nan_to_num(fb_error_px / 1.488) ** 2
+            base = pixel_cov if pixel_cov is not None else self.pixel_sigma ** 2 * np.eye(2)[None]
+            pixel_cov = base + own[:, None, None] * np.eye(2)
         return floor_covariance(self.camera, points, pixels, pixel_sigma=self.pixel_sigma,
                                 radial_sigma_px=radial_sigma_px, pixel_cov=pixel_cov)
+
+    def _update_pixel_sigma(self, fb_error_px: np.ndarray) -> None:
+        """Online pixel noise from forward-backward errors (when ``pixel_sigma`` is 0).
+
+        The forward-backward error is the difference of two tracking errors, ``N(0, 2 s^2)`` per
+        axis; the median of its larger component is ``1.488 s``.
+        """
+        p = self.params
+        if p.pixel_sigma > 0 or fb_error_px.size < 10:
+            return
+        est = max(float(np.median(fb_error_px)) / 1.488, p.pixel_sigma_min)
+        self.pixel_sigma += p.pixel_sigma_rate * (est - self.pixel_sigma)
 
     def _transition(self, dt: float) -> np.ndarray:
         a = 1.0 - np.exp(-self.params.start_rate * dt)
@@ -199,9 +235,9 @@ class ProbabilisticDetector:
 
         The initial covariance carries the radial term (where along its ray the boundary was
         found). With a ``donors`` mask over the slots, a new point inherits the model
-        probabilities and the moving model's velocity from the nearest donor track within
-        ``inherit_radius_m``: the evidence stays with the object when its boundary passes from
-        one track to the next.
+        probabilities and the moving model's velocity from the nearest donor track inside the
+        chi-square gate: the evidence stays with the object when its boundary passes from one
+        track to the next.
         """
         p = self.params
         fp = self.camera.floor_point(uv)
@@ -220,10 +256,17 @@ class ProbabilisticDetector:
         P[:, 1, 2:, 2:] = p.birth_speed_sigma ** 2 * np.eye(2)
         mu = np.tile([1.0 - p.prior_moving, p.prior_moving], (n, 1))
         if donors is not None and donors.any():
-            dpos = np.einsum("nj,njk->nk", self.state.mu[donors], self.state.x[donors, :, :2])
-            d = np.linalg.norm(z[:, None, :] - dpos[None, :, :], axis=2)
-            j = np.argmin(d, axis=1)
-            near = d[np.arange(n), j] <= p.inherit_radius_m
+            # the nearest donor, in the Mahalanobis sense of the donor's and the new point's
+            # covariances, passes its evidence on when it is statistically the same point
+            dx = self.state.x[donors, :, :2]
+            dmu = self.state.mu[donors]
+            dpos = np.einsum("nj,njk->nk", dmu, dx)
+            dcov = np.einsum("nj,njkl->nkl", dmu, self.state.P[donors, :, :2, :2])
+            diff = z[:, None, :] - dpos[None, :, :]  # (n, D, 2)
+            S = Rz[:, None] + dcov[None]
+            d2 = np.einsum("ndi,ndi->nd", diff, np.linalg.solve(S, diff[..., None])[..., 0])
+            j = np.argmin(d2, axis=1)
+            near = d2[np.arange(n), j] <= self.gate
             donor = np.flatnonzero(donors)[j[near]]
             mu[near] = self.state.mu[donor]
             x[near, 1, 2:] = self.state.x[donor, 1, 2:]
@@ -261,17 +304,19 @@ class ProbabilisticDetector:
         tr = track_points(prev.gray, rec.gray, self.pixels[live], p.lk)
         fp = self.camera.floor_point(np.where(tr.valid[:, None], tr.pixels_uv, -1.0))
         ok = tr.valid & fp.valid
+        self._update_pixel_sigma(tr.fb_error_px[ok])
         z = np.where(ok[:, None], fp.points_robot_m, 0.0)
         Rz = np.tile(np.eye(2), (live.size, 1, 1))
         if ok.any():
             tensor = structure_tensor(rec.gray, p.lk.window_px)
-            Rz[ok] = self._meas_cov(z[ok], tr.pixels_uv[ok], tensor=tensor)
+            Rz[ok] = self._meas_cov(z[ok], tr.pixels_uv[ok], tensor=tensor, fb_error_px=tr.fb_error_px[ok])
         sub = IMMState(self.state.x[live], self.state.P[live], self.state.mu[live])
         pos = np.einsum("nj,njk->nk", sub.mu, sub.x[:, :, :2])
         F, B, Q = self._models(motion, dt, pos)
         prior = imm_predict(sub, F, Q, self._transition(dt), B=B, u=motion[:2])
         post, res = imm_update(prior, z, np.eye(2, 4), Rz, mask=ok)
-        self.state.x[live], self.state.P[live], self.state.mu[live] = post.x, post.P, post.mu
+        mu = np.clip(post.mu, p.min_model_probability, 1.0 - p.min_model_probability)
+        self.state.x[live], self.state.P[live], self.state.mu[live] = post.x, post.P, mu / mu.sum(1, keepdims=True)
         meas = np.zeros(cap, dtype=bool)
         meas[live[ok]] = True
         d2 = np.full(cap, np.nan)
@@ -315,12 +360,16 @@ class ProbabilisticDetector:
         alive &= self.age_s <= p.max_age_s
         if not p.temporal:
             alive[:] = False
+        usable = rec.found.copy()
+        if p.occlusion_jump_px > 0:
+            usable &= ~self.front.beside_nearer(rec.boundary_uv, rec.found, window_px=p.lk.window_px,
+                                                jump_px=p.occlusion_jump_px)
         idx = np.flatnonzero(alive)
         ray = self._ray_of(self.pixels[idx])
         r_track = np.hypot(self.pixels[idx, 0] - self.camera.cx, self.pixels[idx, 1] - self.camera.cy)
         r_bound = np.hypot(rec.boundary_uv[ray, 0] - self.camera.cx, rec.boundary_uv[ray, 1] - self.camera.cy)
         with np.errstate(invalid="ignore"):
-            at_boundary = rec.found[ray] & (np.abs(r_track - r_bound) <= p.match_px)
+            at_boundary = usable[ray] & (np.abs(r_track - r_bound) <= p.match_px)
         # one track per ray: the oldest at the boundary stays
         order = np.lexsort((-self.age_s[idx], ray))
         first = np.ones(idx.size, dtype=bool)
@@ -332,7 +381,7 @@ class ProbabilisticDetector:
         self.alive = alive
         covered = np.zeros(n_rays, dtype=bool)
         covered[ray[keep]] = True
-        new_rays = np.flatnonzero(rec.found & ~covered)
+        new_rays = np.flatnonzero(usable & ~covered)
         self._seed(rec.boundary_uv[new_rays], donors)
 
     def _redetect(self, slots: np.ndarray, prev: FrameRecord, rec: FrameRecord, motion: np.ndarray) -> np.ndarray:
