@@ -86,4 +86,5 @@ evidence:                       # our decaying evidence grid (docs/partner.md)
   switch_margin: 0.15           # another cell must beat the partner by this
   min_occupancy: 0.5            # and the cell must probably hold somebody
   position_tau_s: 0.5           # the partner's range: faces of the last half second
-  bearing_tau_s: 2.0            # the partner's bearing: faces of the last two seconds
+  settle_tau_s: 4.0             # the partner's bearing: faces of the last 4 s (a head sways) ...
+  move_gate_m: 0.1              # ... unless the last half second moved 10 cm across the ray
