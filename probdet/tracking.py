@@ -13,7 +13,7 @@ import numpy as np
 
 from probdet.errors import InputError, check_shape
 
-__all__ = ["LKParams", "Track", "track_points", "to_gray", "structure_tensor", "lk_covariance"]
+__all__ = ["LKParams", "Track", "track_points", "to_gray", "structure_tensor", "lk_covariance", "aperture"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -165,3 +165,33 @@ def lk_covariance(tensor: np.ndarray, pixels_uv: np.ndarray, *, pixel_sigma: flo
     lam = np.maximum(lam, 1e-9 + 1e-6 * lam[:, 1:2])
     scale = (lam[:, 1:2] / lam) ** aperture_power  # (N, 2): >= 1, 1 on the strong direction
     return pixel_sigma ** 2 * np.einsum("nik,nk,njk->nij", vec, scale, vec)
+
+
+def aperture(tensor: np.ndarray, pixels_uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The weak direction of each tracking window and how edge-like the window is.
+
+    Parameters
+    ----------
+    tensor : ndarray, shape (H, W, 3)
+        From :func:`structure_tensor`.
+    pixels_uv : ndarray, shape (N, 2)
+        Pixels (u, v) [px].
+
+    Returns
+    -------
+    weak_uv : ndarray, shape (N, 2)
+        Unit vector (u, v) of G's smaller eigenvalue: the direction along an edge.
+    edginess : ndarray, shape (N,)
+        ``1 - lambda_min / lambda_max`` in [0, 1]: 0 for isotropic texture (a corner, a blob),
+        1 for a straight edge, where the motion along the edge is not seen.
+    """
+    h, w = tensor.shape[:2]
+    u = np.clip(np.rint(np.nan_to_num(pixels_uv[:, 0])).astype(int), 0, w - 1)
+    v = np.clip(np.rint(np.nan_to_num(pixels_uv[:, 1])).astype(int), 0, h - 1)
+    G = np.empty((u.size, 2, 2))
+    G[:, 0, 0] = tensor[v, u, 0]
+    G[:, 0, 1] = G[:, 1, 0] = tensor[v, u, 1]
+    G[:, 1, 1] = tensor[v, u, 2]
+    lam, vec = np.linalg.eigh(G)
+    edginess = 1.0 - lam[:, 0] / np.maximum(lam[:, 1], 1e-12)
+    return vec[:, :, 0], np.clip(edginess, 0.0, 1.0)

@@ -35,7 +35,7 @@ from probdet.errors import InputError
 from probdet.filters import IMMState, imm_predict, imm_update
 from probdet.odometry import OdometryNoise, apply_eq12, eq12_jacobians, relative_motion
 from probdet.params import build_params
-from probdet.tracking import LKParams, lk_covariance, structure_tensor, track_points
+from probdet.tracking import LKParams, aperture, lk_covariance, structure_tensor, track_points
 
 __all__ = ["ProbParams", "ProbabilisticDetector", "floor_covariance", "make_probabilistic"]
 
@@ -53,7 +53,9 @@ class ProbParams:
     pixel_sigma_min: float = 0.03  # lower bound of the online estimate [px]
     pixel_sigma_rate: float = 0.1  # weight of each frame in the online estimate [1]
     radial_sigma_px: float = 1.0  # extra 1-sigma along the ray of a new point: where the boundary was found [px]
-    aperture_power: float = 4.0  # LK's along-edge error growth (tracking.lk_covariance); 0: isotropic
+    edge_slide: float = 1.0  # a tracked point on an edge slides along it by this fraction of its
+    # predicted image motion per frame, times the window's edginess (process noise of both models)
+    aperture_power: float = 1.0  # LK's along-edge error growth (tracking.lk_covariance); 0: isotropic
     jacobian_noise: bool = True  # ablation: False gives every point the isotropic iso_sigma_m
     iso_sigma_m: float = 0.05  # the isotropic, range-independent floor noise of that ablation [m]
     odometry_noise: bool = True  # ablation: False ignores odometry errors
@@ -190,6 +192,24 @@ class ProbabilisticDetector:
         Q[:, 1, 2:, 2:] += q * dt * np.eye(2)
         return F, B, Q
 
+    def _slide_noise(self, points: np.ndarray, pixels: np.ndarray, motion: np.ndarray,
+                     tensor: np.ndarray) -> np.ndarray:
+        """Floor covariance (N, 2, 2) of a tracked point sliding along its edge for one step.
+
+        A window on an edge pins the motion across the edge only; along it the tracker follows
+        the edge's own, motion-invariant pixels and lags the true motion. The lag is modelled as
+        process noise along the edge's image direction w, of 1-sigma
+        ``edge_slide * edginess * |w . predicted image motion|``, mapped to the floor by J^-1.
+        """
+        weak, edginess = aperture(tensor, pixels)
+        J = self.camera.jacobian(points)
+        moved = apply_eq12(points, motion) - points
+        du = np.einsum("nij,nj->ni", J, moved)  # predicted image motion of a static point [px]
+        a = self.params.edge_slide * edginess * np.abs(np.einsum("ni,ni->n", weak, du))
+        Jinv = np.linalg.inv(J)
+        wf = np.einsum("nij,nj->ni", Jinv, weak)  # the edge direction on the floor [m/px]
+        return np.einsum("n,ni,nj->nij", a * a, wf, wf)
+
     def _meas_cov(self, points: np.ndarray, pixels: np.ndarray, radial_sigma_px: float = 0.0,
                   tensor: np.ndarray | None = None, fb_error_px: np.ndarray | None = None) -> np.ndarray:
         """Floor covariance (N, 2, 2) of tracked pixels.
@@ -307,12 +327,14 @@ class ProbabilisticDetector:
         self._update_pixel_sigma(tr.fb_error_px[ok])
         z = np.where(ok[:, None], fp.points_robot_m, 0.0)
         Rz = np.tile(np.eye(2), (live.size, 1, 1))
+        tensor = structure_tensor(prev.gray, p.lk.window_px)
         if ok.any():
-            tensor = structure_tensor(rec.gray, p.lk.window_px)
             Rz[ok] = self._meas_cov(z[ok], tr.pixels_uv[ok], tensor=tensor, fb_error_px=tr.fb_error_px[ok])
         sub = IMMState(self.state.x[live], self.state.P[live], self.state.mu[live])
         pos = np.einsum("nj,njk->nk", sub.mu, sub.x[:, :, :2])
         F, B, Q = self._models(motion, dt, pos)
+        if p.edge_slide > 0 and p.jacobian_noise:
+            Q[:, :, :2, :2] += self._slide_noise(pos, self.pixels[live], motion, tensor)[:, None]
         prior = imm_predict(sub, F, Q, self._transition(dt), B=B, u=motion[:2])
         post, res = imm_update(prior, z, np.eye(2, 4), Rz, mask=ok)
         mu = np.clip(post.mu, p.min_model_probability, 1.0 - p.min_model_probability)
