@@ -48,8 +48,12 @@ def failures(
                 ds = min((ps[p, k] - s) % S, (s - ps[p, k]) % S) if ps[p, k] >= 0 else S
                 if inside:
                     e1[f"another person ({role[inside[0]]})"] += 1
+                elif ds == 1 and pb[p, k] == b:
+                    e1["the partner's neighbouring sector"] += 1
+                elif ds == 0 and abs(int(pb[p, k]) - b) == 1:
+                    e1[f"the partner's sector, {cells.band_names[b]} for {cells.band_names[pb[p, k]]}"] += 1
                 elif ds <= 1 and abs(int(pb[p, k]) - b) <= 1:
-                    e1["the partner's neighbouring cell"] += 1
+                    e1["the partner's diagonal neighbour"] += 1
                 else:
                     e1["an empty cell elsewhere"] += 1
         if b >= 0 and not inside:

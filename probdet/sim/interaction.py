@@ -10,13 +10,16 @@ People play roles (paper Section 4.2 and Section 2.2.3):
 - *watcher*: stands at social distance looking at the robot for a while, silent.
 
 The functions report only from inside their effective areas (Table 1, Sec. 2.1.2, and the
-:class:`~probdet.partner.model.FunctionSpec` of the sensor model): faces turned toward the robot
-and not hidden behind a nearer person, to 4.5 m, with a bearing error, a range error growing as
-r^2 and a per-person range bias (faces differ in size); the loudest sounding person within 3 m,
-bearing only; recognised utterances within 1.5 m; touches within 0.5 m on the nearest of eight
-body sensors. Every function has missed detections and false alarms, and half the scenes hold
-a poster whose printed face is sometimes detected. Two labelers with different reaction
-times and patience pick the person who is calling each second (nobody otherwise).
+:class:`~probdet.partner.params.FunctionSpec` of the sensor model): faces turned toward the
+robot and not hidden behind a nearer person, to 4.5 m, with a bearing error, a range error
+growing as r^2 and a per-person range bias (faces differ in size); the loudest sounding person
+within 3 m, bearing only; recognised utterances within 1.5 m; touches within 0.5 m on the
+nearest of eight body sensors. Faces and voices are located at the head, which sways a few
+centimetres around the feet; ``people.csv`` holds where the person stands. Every function has
+missed detections and false alarms, and half the scenes hold a poster whose printed face is
+sometimes detected. People look away now and then. Two labelers with different reaction times
+and patience pick, each second, the person who is calling (nobody otherwise); with two callers
+each keeps the current one until the other calls more recently for long enough or pats.
 
 Each scenario is ``function(seed, output_dir) -> Path`` in :data:`INTERACTION_SCENARIOS`; the
 same name and seed give byte-identical directories.
