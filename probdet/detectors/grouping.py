@@ -11,11 +11,13 @@ __all__ = ["group_points"]
 
 
 def group_points(points_robot_m: np.ndarray, scores: np.ndarray, *, max_gap_rad: float,
-                 min_points: int = 1) -> list[Detection]:
+                 min_points: int = 1, max_gap_m: float = 0.0) -> list[Detection]:
     """Single-linkage grouping of moving points by bearing around the robot origin.
 
-    Points whose bearings are within ``max_gap_rad`` of a neighbour join one group (chains
-    across the -180/180 degree seam too). A group's bearing is the circular mean of its
+    Points whose bearings are within ``max_gap_rad`` of their neighbour in bearing join one
+    group (chains across the -180/180 degree seam too); with ``max_gap_m > 0`` neighbours also
+    join when their floor points are at most that far apart (one person seen close, whose two
+    legs are more than ``max_gap_rad`` apart in bearing). A group's bearing is the circular mean of its
     points' bearings, its range that of its nearest point, its foot point ``range * (cos, sin)``
     of the bearing, and its score the largest point score.
 
@@ -51,8 +53,14 @@ def group_points(points_robot_m: np.ndarray, scores: np.ndarray, *, max_gap_rad:
     order = np.argsort(bearing)
     b = bearing[order]
     gaps = np.diff(np.concatenate([b, b[:1] + 2.0 * np.pi]))  # gap after each point, seam last
-    # a group starts where the gap before a point is too large (for the first point: the seam gap)
-    starts = np.roll(gaps, 1) > max_gap_rad
+    linked = gaps <= max_gap_rad
+    if max_gap_m > 0:
+        ps = p[order]
+        linked |= np.linalg.norm(np.roll(ps, -1, axis=0) - ps, axis=1) <= max_gap_m
+    if n == 1:
+        linked[:] = False
+    # a group starts where the link before a point is missing (for the first point: the seam)
+    starts = ~np.roll(linked, 1)
     label_sorted = np.cumsum(starts) - 1  # -1: points before the first start chain over the seam
     label_sorted[label_sorted < 0] = max(int(label_sorted.max()), 0)
     lab = np.empty(n, dtype=int)

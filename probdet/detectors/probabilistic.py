@@ -63,7 +63,8 @@ class ProbParams:
     static_jitter_px: float = 0.5  # random walk of a static point's image position [px / sqrt(s)]:
     # slow sliding of a boundary point along its edge and the tracker's drift, mapped to the floor
     # through the mirror Jacobian (so it is larger far away)
-    accel_sigma: float = 2.0  # white-noise acceleration of a moving person [m / s^2]
+    accel_sigma: float = 1.0  # white-noise acceleration of a moving person: its velocity wanders by
+    # this much per sqrt(second) [m / s^1.5]
     birth_speed_sigma: float = 1.5  # prior 1-sigma speed of a new track's moving model [m/s]
     start_rate: float = 0.0  # static -> moving switching rate of the IMM [1/s] (0: no mixing)
     stop_rate: float = 0.0  # moving -> static switching rate of the IMM [1/s]
@@ -79,6 +80,7 @@ class ProbParams:
     dsigma: float = 0.5
     sigma_recover: float = 0.01
     group_deg: float = 10.0  # grouping of moving points (paper Section 4.1) [deg]
+    group_m: float = 0.8  # neighbours this close on the floor also group: one person's legs [m]
     min_points: int = 1
     history: int = 4  # frames kept (only the previous one is used)
 
@@ -368,7 +370,7 @@ class ProbabilisticDetector:
         points[~meas] = np.nan
         self.last = ClassifiedPoints(label, self.pixels.copy(), points, np.sqrt(d2))
         dets = group_points(points[moving], p_moving[moving], max_gap_rad=np.radians(p.group_deg),
-                            min_points=p.min_points)
+                            min_points=p.min_points, max_gap_m=p.group_m)
         self._renew(meas, rescued, rec)
         return dets
 
