@@ -19,7 +19,7 @@ import numpy as np
 from probdet.camera import HyperbolicMirror
 from probdet.errors import InputError, check_shape
 
-__all__ = ["FloorColours", "ward_floor_colours", "floor_distance", "RayGrid", "Boundary",
+__all__ = ["FloorColours", "ward_floor_colours", "floor_distance", "FloorDistanceTable", "RayGrid", "Boundary",
            "scan_boundary", "free_space_pixels"]
 
 
@@ -202,12 +202,54 @@ def floor_distance(pixels: np.ndarray, colours: FloorColours) -> np.ndarray:
     """
     I = np.asarray(pixels, dtype=np.float32)
     flat = I.reshape(-1, 3)
-    best = np.full(flat.shape[0], np.inf, dtype=np.float32)
-    for mu, ci in zip(colours.mean.astype(np.float32), colours.cov_inv.astype(np.float32), strict=True):
-        d = flat - mu
-        m2 = np.einsum("ni,ij,nj->n", d, ci, d)
-        np.minimum(best, m2, out=best)
-    return np.sqrt(np.maximum(best, 0.0)).reshape(I.shape[:-1])
+    # whiten once for all colours: with L_o L_o^T = Sigma_o^-1, the distance is |L_o^T (I - mu_o)|
+    W, b = _whitening(colours)
+    y = flat @ W - b  # (N, 3K)
+    d2 = np.einsum("nkj,nkj->nk", *(y.reshape(-1, len(colours.mean), 3),) * 2)
+    return np.sqrt(d2.min(axis=1)).reshape(I.shape[:-1])
+
+
+def _whitening(colours: FloorColours) -> tuple[np.ndarray, np.ndarray]:
+    """(3, 3K) matrix of the stacked L_o (Cholesky factors of Sigma_o^-1) and its (3K,) offset."""
+    L = np.linalg.cholesky(colours.cov_inv)  # (K, 3, 3), L L^T = Sigma^-1
+    W = np.concatenate(list(L), axis=1).astype(np.float32)  # x^T L_o for every o at once
+    b = np.einsum("ki,kij->kj", colours.mean, L).reshape(-1).astype(np.float32)
+    return W, b
+
+
+@dataclass(frozen=True, slots=True)
+class FloorDistanceTable:
+    """Eq. 9's distance tabulated over the 8-bit colour cube, for per-frame lookup.
+
+    The cube is sampled every ``2 ** shift`` grey levels per channel (default 2: 128^3 cells,
+    4 MB of float16); a pixel's distance is that of its cell's centre, within one grey level
+    per channel of the exact value (:func:`floor_distance`).
+    """
+
+    table: np.ndarray  # (2 ** (3 * (8 - shift)),) float16
+    shift: int
+
+    @classmethod
+    def build(cls, colours: FloorColours, *, shift: int = 1) -> FloorDistanceTable:
+        """Tabulate :func:`floor_distance` of ``colours`` at the cell centres."""
+        if not 0 <= shift <= 4:
+            raise InputError(f"shift={shift} must be in 0..4")
+        n = 256 >> shift
+        centres = (np.arange(n, dtype=np.float32) * (1 << shift) + 0.5 * ((1 << shift) - 1))
+        b, c = np.meshgrid(centres, centres, indexing="ij")
+        plane = np.stack([b.ravel(), c.ravel()], axis=1)  # (n^2, 2): the last two channels
+        table = np.empty((n, n * n), dtype=np.float16)
+        for i, a in enumerate(centres):  # one slab of the cube at a time (bounded memory)
+            slab = np.concatenate([np.full((plane.shape[0], 1), a, dtype=np.float32), plane], axis=1)
+            table[i] = floor_distance(slab, colours)
+        return cls(table=table.ravel(), shift=shift)
+
+    def lookup(self, pixels: np.ndarray) -> np.ndarray:
+        """Distance of uint8 colours of shape (..., 3), same leading shape, float32."""
+        q = np.asarray(pixels, dtype=np.uint8) >> self.shift
+        bits = 8 - self.shift
+        idx = (q[..., 0].astype(np.int32) << (2 * bits)) | (q[..., 1].astype(np.int32) << bits) | q[..., 2]
+        return self.table[idx].astype(np.float32)
 
 
 def free_space_pixels(camera: HyperbolicMirror, x_range_m: tuple[float, float],
@@ -318,9 +360,9 @@ def scan_boundary(distance: np.ndarray, sigma: np.ndarray, grid: RayGrid, *, p: 
     if S < p:
         run = np.zeros((len(idx), 0), dtype=bool)
     else:
-        c = np.concatenate([np.zeros((len(idx), 1), dtype=np.int32),
-                            np.cumsum(nonfloor, axis=1, dtype=np.int32)], axis=1)
-        run = (c[:, p:] - c[:, :-p]) == p  # run[:, s]: samples s .. s+p-1 all non-floor
+        run = nonfloor[:, : S - p + 1].copy()  # run[:, s]: samples s .. s+p-1 all non-floor
+        for k in range(1, p):  # p is a handful of samples: shifted ANDs, vectorised over rays
+            run &= nonfloor[:, k: S - p + 1 + k]
     found = run.any(axis=1)
     first = np.argmax(run, axis=1)
     radius = np.where(found, grid.radius_px[np.minimum(first, S - 1)], np.nan)

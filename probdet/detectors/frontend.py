@@ -9,7 +9,6 @@ from __future__ import annotations
 from collections import deque
 from dataclasses import dataclass
 
-import cv2
 import numpy as np
 
 from probdet.camera import HyperbolicMirror
@@ -17,8 +16,8 @@ from probdet.detectors.base import Frame
 from probdet.errors import InputError
 from probdet.floor import (
     FloorColours,
+    FloorDistanceTable,
     RayGrid,
-    floor_distance,
     free_space_pixels,
     scan_boundary,
     ward_floor_colours,
@@ -88,6 +87,7 @@ class FrontEnd:
         self.free_space = free_space
         self.grid = RayGrid.build(camera, n_rays=params.n_rays)
         self.colours: FloorColours | None = None
+        self.table: FloorDistanceTable | None = None
         self._clamp_maps: tuple[np.ndarray, np.ndarray] | None = None
         self.records: deque[FrameRecord] = deque(maxlen=max(2, history))
 
@@ -104,13 +104,14 @@ class FrontEnd:
             idx = np.linspace(0, data.shape[0] - 1, self.params.max_colour_data).astype(int)
             data = data[idx]
         self.colours = ward_floor_colours(data, T_D=self.params.T_D, T_N=self.params.T_N)
+        self.table = FloorDistanceTable.build(self.colours)
         return self.colours
 
     def distance(self, image: np.ndarray) -> np.ndarray:
         """Eq. 9 distance (R, S) along every ray sample of ``image``."""
-        if self.colours is None:
+        if self.table is None:
             self.learn(image)
-        return floor_distance(self.grid.sample(image), self.colours)
+        return self.table.lookup(self.grid.sample(image))
 
     def tracking_image(self, image: np.ndarray) -> np.ndarray:
         """Grey image for Lucas-Kanade with everything outside the usable annulus filled in.
@@ -126,12 +127,16 @@ class FrontEnd:
             v, u = np.mgrid[0:h, 0:w].astype(np.float64)
             du, dv = u - self.camera.cx, v - self.camera.cy
             r = np.hypot(du, dv)
+            outside = (r < self.camera.r_min_px + 1.0) | (r > self.camera.r_max_px - 1.0)
             rc = np.clip(r, self.camera.r_min_px + 1.0, self.camera.r_max_px - 1.0)
             k = np.where(r > 0, rc / np.maximum(r, 1e-9), 0.0)
-            self._clamp_maps = ((self.camera.cx + du * k).astype(np.float32),
-                                (self.camera.cy + dv * k).astype(np.float32))
-        return cv2.remap(gray, *self._clamp_maps, interpolation=cv2.INTER_LINEAR,
-                         borderMode=cv2.BORDER_REPLICATE)
+            su = np.clip(np.rint(self.camera.cx + du * k), 0, w - 1).astype(np.intp)
+            sv = np.clip(np.rint(self.camera.cy + dv * k), 0, h - 1).astype(np.intp)
+            self._clamp_maps = (np.flatnonzero(outside), (sv * w + su).ravel()[outside.ravel()])
+        dst, src = self._clamp_maps
+        out = gray.copy()
+        out.ravel()[dst] = gray.ravel()[src]
+        return out
 
     def observe(self, frame: Frame, sigma: np.ndarray) -> FrameRecord:
         """Scan ``frame`` with per-ray thresholds ``sigma`` (R,), store and return its record."""

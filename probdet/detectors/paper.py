@@ -82,7 +82,7 @@ class ClassifiedPoints:
 
 
 def classify_ce(camera: HyperbolicMirror, uv_old: np.ndarray, uv_new: np.ndarray, motion: np.ndarray,
-                epsilon_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                epsilon_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Paper eq. 12 as a classification equation, for all points at once.
 
     Parameters
@@ -103,6 +103,8 @@ def classify_ce(camera: HyperbolicMirror, uv_old: np.ndarray, uv_new: np.ndarray
         Both pixels map to the floor.
     error_m : ndarray, shape (N,)
         ``|R(dTheta) p_old + d - p_new|`` [m], NaN where not valid.
+    points_new_m : ndarray, shape (N, 2)
+        ``uv_new`` on the floor, robot frame [m] (NaN outside the annulus).
     """
     old = camera.floor_point(uv_old)
     new = camera.floor_point(uv_new)
@@ -111,7 +113,7 @@ def classify_ce(camera: HyperbolicMirror, uv_old: np.ndarray, uv_new: np.ndarray
     valid = old.valid & new.valid
     with np.errstate(invalid="ignore"):
         static = valid & (err < epsilon_m)
-    return static, valid, err
+    return static, valid, err, new.points_robot_m
 
 
 class PaperDetector:
@@ -151,7 +153,7 @@ class PaperDetector:
         n = p.floor.n_rays
         motion = relative_motion(old.pose, rec.pose)
         tr = track_points(old.gray, rec.gray, old.boundary_uv, p.lk)
-        static, valid, err = classify_ce(self.camera, old.boundary_uv, tr.pixels_uv, motion, p.epsilon_m)
+        static, valid, err, pts = classify_ce(self.camera, old.boundary_uv, tr.pixels_uv, motion, p.epsilon_m)
         valid &= tr.valid
         label = np.full(n, UNKNOWN)
         label[valid & static] = STATIC
@@ -165,11 +167,12 @@ class PaperDetector:
             sig[rays] = lowered
             b_uv, b_found = self.front.scan(rec.distance, sig, rays)
             back = track_points(rec.gray, old.gray, b_uv, p.lk)
-            ok2, valid2, _ = classify_ce(self.camera, back.pixels_uv, b_uv, motion, p.epsilon_m)
+            ok2, valid2, _, pts2 = classify_ce(self.camera, back.pixels_uv, b_uv, motion, p.epsilon_m)
             relocated = b_found & back.valid & valid2 & ok2
             r_ok = rays[relocated]
             label[r_ok] = STATIC
             uv_new[r_ok] = b_uv[relocated]
+            pts[r_ok] = pts2[relocated]
             self.sigma[r_ok] = lowered[relocated]
             # the relocated boundary is where this ray's point is in frame t from now on
             rec.boundary_uv[r_ok] = b_uv[relocated]
@@ -177,7 +180,6 @@ class PaperDetector:
         if p.dynamic and p.sigma_recover > 0:
             passing = label == STATIC
             self.sigma[passing] = np.minimum(self.sigma[passing] + p.sigma_recover, p.sigma_start)
-        pts = self.camera.floor_point(uv_new).points_robot_m
         label[np.any(~np.isfinite(pts), axis=1) & (label != UNKNOWN)] = UNKNOWN
         return label, uv_new, pts, err
 

@@ -15,7 +15,7 @@ def test_ce_accepts_static_points_and_rejects_moved_ones(camera, rng):
     p_new = p_old @ np.array([[c, -s], [s, c]]).T + motion[:2]
     moved = p_new.copy()
     moved[:10] += np.array([0.3, -0.2])  # ten points moved on their own
-    static, valid, err = classify_ce(camera, camera.project(p_old), camera.project(moved), motion, 0.1)
+    static, valid, err, _ = classify_ce(camera, camera.project(p_old), camera.project(moved), motion, 0.1)
     assert valid.all()
     assert not static[:10].any() and static[10:].all()
     np.testing.assert_allclose(err[10:], 0.0, atol=1e-9)
@@ -24,13 +24,13 @@ def test_ce_accepts_static_points_and_rejects_moved_ones(camera, rng):
 
 def test_ce_zero_odometry_identical_points_are_static(camera):
     uv = camera.project(np.array([[1.0, 0.5], [-2.0, 1.0]]))
-    static, valid, _ = classify_ce(camera, uv, uv, np.zeros(3), 1e-6)
+    static, valid, _, _ = classify_ce(camera, uv, uv, np.zeros(3), 1e-6)
     assert static.all() and valid.all()
 
 
 def test_ce_invalid_outside_annulus(camera):
     uv = np.array([[camera.cx + 2.0, camera.cy], [np.nan, np.nan]])
-    static, valid, err = classify_ce(camera, uv, uv, np.zeros(3), 0.1)
+    static, valid, err, _ = classify_ce(camera, uv, uv, np.zeros(3), 0.1)
     assert not valid.any() and not static.any() and np.isnan(err).all()
 
 
