@@ -13,7 +13,7 @@ import numpy as np
 
 from probdet.errors import InputError, check_shape
 
-__all__ = ["LKParams", "Track", "track_points", "to_gray", "structure_tensor", "lk_covariance", "aperture"]
+__all__ = ["LKParams", "Track", "track_points", "to_gray", "window_tensor", "lk_covariance", "aperture"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -103,30 +103,7 @@ def track_points(gray0: np.ndarray, gray1: np.ndarray, pixels_uv: np.ndarray, pa
     return Track(out, valid, fb)
 
 
-def structure_tensor(gray: np.ndarray, window_px: int) -> np.ndarray:
-    """Lucas-Kanade's gradient matrix ``G = sum_window grad(I) grad(I)^T`` at every pixel.
-
-    Parameters
-    ----------
-    gray : ndarray, shape (H, W), uint8
-    window_px : int
-        Side of the tracking window [px].
-
-    Returns
-    -------
-    ndarray, shape (H, W, 3), float32
-        ``(Gxx, Gxy, Gyy)`` [grey levels^2 / px^2, summed over the window]: x is u (columns),
-        y is v (rows).
-    """
-    g = gray.astype(np.float32)
-    ix = cv2.Sobel(g, cv2.CV_32F, 1, 0, ksize=3, scale=1.0 / 8.0)
-    iy = cv2.Sobel(g, cv2.CV_32F, 0, 1, ksize=3, scale=1.0 / 8.0)
-    prods = np.stack([ix * ix, ix * iy, iy * iy], axis=-1)
-    return cv2.boxFilter(prods, -1, (window_px, window_px), normalize=False,
-                         borderType=cv2.BORDER_REFLECT)
-
-
-def lk_covariance(tensor: np.ndarray, pixels_uv: np.ndarray, *, pixel_sigma: float,
+def lk_covariance(tensor: np.ndarray, *, pixel_sigma: float,
                   aperture_power: float = 2.0) -> np.ndarray:
     """Pixel covariance of Lucas-Kanade estimates from the window's gradient matrix G.
 
@@ -140,10 +117,8 @@ def lk_covariance(tensor: np.ndarray, pixels_uv: np.ndarray, *, pixel_sigma: flo
 
     Parameters
     ----------
-    tensor : ndarray, shape (H, W, 3)
-        From :func:`structure_tensor`.
-    pixels_uv : ndarray, shape (N, 2)
-        Pixels (u, v) [px].
+    tensor : ndarray, shape (N, 3)
+        Per-point gradient matrices from :func:`window_tensor`.
     pixel_sigma : float
         Error along the best-constrained direction [px].
     aperture_power : float
@@ -154,28 +129,59 @@ def lk_covariance(tensor: np.ndarray, pixels_uv: np.ndarray, *, pixel_sigma: flo
     ndarray, shape (N, 2, 2)
         Covariance of (u, v) [px^2].
     """
-    h, w = tensor.shape[:2]
-    u = np.clip(np.rint(np.nan_to_num(pixels_uv[:, 0])).astype(int), 0, w - 1)
-    v = np.clip(np.rint(np.nan_to_num(pixels_uv[:, 1])).astype(int), 0, h - 1)
-    G = np.empty((u.size, 2, 2))
-    G[:, 0, 0] = tensor[v, u, 0]
-    G[:, 0, 1] = G[:, 1, 0] = tensor[v, u, 1]
-    G[:, 1, 1] = tensor[v, u, 2]
+    G = _tensor_at(tensor)
     lam, vec = np.linalg.eigh(G)  # ascending
     lam = np.maximum(lam, 1e-9 + 1e-6 * lam[:, 1:2])
     scale = (lam[:, 1:2] / lam) ** aperture_power  # (N, 2): >= 1, 1 on the strong direction
     return pixel_sigma ** 2 * np.einsum("nik,nk,njk->nij", vec, scale, vec)
 
 
-def aperture(tensor: np.ndarray, pixels_uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def window_tensor(gray: np.ndarray, pixels_uv: np.ndarray, window_px: int) -> np.ndarray:
+    """Lucas-Kanade's gradient matrix ``G = sum_window grad(I) grad(I)^T`` at each point.
+
+    Parameters
+    ----------
+    gray : ndarray, shape (H, W), uint8
+    pixels_uv : ndarray, shape (N, 2)
+        Window centres (u, v) [px] (rounded; NaN rows give the window at (0, 0)).
+    window_px : int
+        Side of the tracking window [px].
+
+    Returns
+    -------
+    ndarray, shape (N, 3)
+        ``(Gxx, Gxy, Gyy)`` [grey levels^2 / px^2, summed over the window]; x is u (columns),
+        y is v (rows). Central differences inside each (window + 2)-pixel patch, edges replicated.
+    """
+    h, w = gray.shape
+    half = window_px // 2
+    off = np.arange(-half - 1, half + 2)
+    u = np.rint(np.nan_to_num(pixels_uv[:, 0])).astype(np.intp)
+    v = np.rint(np.nan_to_num(pixels_uv[:, 1])).astype(np.intp)
+    rows = np.clip(v[:, None] + off[None, :], 0, h - 1)
+    cols = np.clip(u[:, None] + off[None, :], 0, w - 1)
+    patch = gray[rows[:, :, None], cols[:, None, :]].astype(np.float32)  # (N, W + 2, W + 2)
+    ix = 0.5 * (patch[:, 1:-1, 2:] - patch[:, 1:-1, :-2])
+    iy = 0.5 * (patch[:, 2:, 1:-1] - patch[:, :-2, 1:-1])
+    return np.stack([(ix * ix).sum((1, 2)), (ix * iy).sum((1, 2)), (iy * iy).sum((1, 2))], axis=1)
+
+
+def _tensor_at(tensor: np.ndarray) -> np.ndarray:
+    """(N, 2, 2) gradient matrices from per-point (N, 3) values ``(Gxx, Gxy, Gyy)``."""
+    G = np.empty((tensor.shape[0], 2, 2))
+    G[:, 0, 0] = tensor[:, 0]
+    G[:, 0, 1] = G[:, 1, 0] = tensor[:, 1]
+    G[:, 1, 1] = tensor[:, 2]
+    return G
+
+
+def aperture(tensor: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The weak direction of each tracking window and how edge-like the window is.
 
     Parameters
     ----------
-    tensor : ndarray, shape (H, W, 3)
-        From :func:`structure_tensor`.
-    pixels_uv : ndarray, shape (N, 2)
-        Pixels (u, v) [px].
+    tensor : ndarray, shape (N, 3)
+        Per-point gradient matrices from :func:`window_tensor`.
 
     Returns
     -------
@@ -185,13 +191,7 @@ def aperture(tensor: np.ndarray, pixels_uv: np.ndarray) -> tuple[np.ndarray, np.
         ``1 - lambda_min / lambda_max`` in [0, 1]: 0 for isotropic texture (a corner, a blob),
         1 for a straight edge, where the motion along the edge is not seen.
     """
-    h, w = tensor.shape[:2]
-    u = np.clip(np.rint(np.nan_to_num(pixels_uv[:, 0])).astype(int), 0, w - 1)
-    v = np.clip(np.rint(np.nan_to_num(pixels_uv[:, 1])).astype(int), 0, h - 1)
-    G = np.empty((u.size, 2, 2))
-    G[:, 0, 0] = tensor[v, u, 0]
-    G[:, 0, 1] = G[:, 1, 0] = tensor[v, u, 1]
-    G[:, 1, 1] = tensor[v, u, 2]
+    G = _tensor_at(tensor)
     lam, vec = np.linalg.eigh(G)
     edginess = 1.0 - lam[:, 0] / np.maximum(lam[:, 1], 1e-12)
     return vec[:, :, 0], np.clip(edginess, 0.0, 1.0)

@@ -35,7 +35,7 @@ from probdet.errors import InputError
 from probdet.filters import IMMState, imm_predict, imm_update
 from probdet.odometry import OdometryNoise, apply_eq12, eq12_jacobians, relative_motion
 from probdet.params import build_params
-from probdet.tracking import LKParams, aperture, lk_covariance, structure_tensor, track_points
+from probdet.tracking import LKParams, aperture, lk_covariance, track_points, window_tensor
 
 __all__ = ["ProbParams", "ProbabilisticDetector", "floor_covariance", "make_probabilistic"]
 
@@ -203,7 +203,7 @@ class ProbabilisticDetector:
         process noise along the edge's image direction w, of 1-sigma
         ``edge_slide * edginess * |w . predicted image motion|``, mapped to the floor by J^-1.
         """
-        weak, edginess = aperture(tensor, pixels)
+        weak, edginess = aperture(tensor)
         J = self.camera.jacobian(points)
         moved = apply_eq12(points, motion) - points
         du = np.einsum("nij,nj->ni", J, moved)  # predicted image motion of a static point [px]
@@ -225,7 +225,7 @@ class ProbabilisticDetector:
             return np.tile(p.iso_sigma_m ** 2 * np.eye(2), (points.shape[0], 1, 1))
         pixel_cov = None
         if tensor is not None and p.aperture_power > 0:
-            pixel_cov = lk_covariance(tensor, pixels, pixel_sigma=self.pixel_sigma,
+            pixel_cov = lk_covariance(tensor, pixel_sigma=self.pixel_sigma,
                                       aperture_power=p.aperture_power)
         if fb_error_px is not None:
             own = np.nan_to_num(fb_error_px / 1.488) ** 2
@@ -329,9 +329,9 @@ class ProbabilisticDetector:
         self._update_pixel_sigma(tr.fb_error_px[ok])
         z = np.where(ok[:, None], fp.points_robot_m, 0.0)
         Rz = np.tile(np.eye(2), (live.size, 1, 1))
-        tensor = structure_tensor(prev.gray, p.lk.window_px)
+        tensor = window_tensor(prev.gray, self.pixels[live], p.lk.window_px)  # (n_live, 3)
         if ok.any():
-            Rz[ok] = self._meas_cov(z[ok], tr.pixels_uv[ok], tensor=tensor, fb_error_px=tr.fb_error_px[ok])
+            Rz[ok] = self._meas_cov(z[ok], tr.pixels_uv[ok], tensor=tensor[ok], fb_error_px=tr.fb_error_px[ok])
         sub = IMMState(self.state.x[live], self.state.P[live], self.state.mu[live])
         pos = np.einsum("nj,njk->nk", sub.mu, sub.x[:, :, :2])
         F, B, Q = self._models(motion, dt, pos)
