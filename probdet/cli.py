@@ -21,6 +21,7 @@ COMMANDS = (
     "camera",
     "calibrate",
     "birdseye",
+    "convert",
     "detect",
     "evaluate",
     "simulate",

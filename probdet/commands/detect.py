@@ -1,4 +1,4 @@
-"""``probdet detect``: run a moving-people detector on a sequence directory."""
+"""``probdet detect``: run a moving-people detector on a sequence directory, a ROS bag or a video."""
 
 from __future__ import annotations
 
@@ -8,11 +8,11 @@ from pathlib import Path
 
 import cv2
 
+from probdet.commands.convert import add_input_arguments, open_input
 from probdet.detectors.base import detector_names
 from probdet.detectors.run import run_sequence
 from probdet.io.atomic import atomic_write_bytes
 from probdet.io.detections import detection_rows, write_detections
-from probdet.io.sequence import read_sequence
 from probdet.io.yamlio import load_yaml
 from probdet.overlay import draw_overlay
 
@@ -28,15 +28,21 @@ probabilistic (Kalman point tracks with mirror-Jacobian noise and a Mahalanobis 
 --config takes a YAML mapping of parameter overrides, either for the chosen method directly
 or with one section per method name, e.g.  paper: {epsilon_m: 0.15, dt_s: 0.25}
 
-example:
+A ROS bag or a video is read directly, frame by frame, with the input options of
+'probdet convert' (see its help): odometry is interpolated to each image's time stamp and
+frames without odometry on both sides are dropped.
+
+examples:
   probdet simulate table2_pass_robot --seed 0 --output seq
   probdet detect seq --method paper --output det.csv --overlay overlay/
   probdet evaluate seq det.csv
+  probdet detect run.bag --image-topic /omni/image_raw --odom-topic /odom \
+      --camera models/cameras/default.yaml --output det.csv
 """
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("sequence", help="sequence directory")
+    p.add_argument("sequence", help="sequence directory, ROS bag or video")
     p.add_argument("--method", default="paper", help=f"detector: {', '.join(detector_names())} "
                    "(default: paper)")
     p.add_argument("--output", "-o", required=True, help="detections.csv to write")
@@ -45,10 +51,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--mp4", action="store_true", help="with --overlay, also write DIR/overlay.mp4")
     p.add_argument("--progress", choices=["auto", "on", "off"], default="auto",
                    help="progress bar on stderr (auto: when stderr is a terminal)")
+    add_input_arguments(p)
 
 
 def run(args: argparse.Namespace) -> int:
-    seq = read_sequence(args.sequence)
+    seq = open_input(args, args.sequence)
     config = load_yaml(args.config) if args.config else {}
     frames_out: list[bytes] = []
     overlay_dir = Path(args.overlay) if args.overlay else None
@@ -65,7 +72,8 @@ def run(args: argparse.Namespace) -> int:
             frames_out.append(img)
 
     show = args.progress == "on" or (args.progress == "auto" and sys.stderr.isatty())
-    results = run_sequence(seq, args.method, config, on_frame=on_frame, progress=show)
+    results = run_sequence(seq, args.method, config, on_frame=on_frame, progress=show,
+                           config_source=args.config)
     rows = [r for frame, t, dets in results for r in detection_rows(frame, t, dets)]
     write_detections(args.output, rows)
     if overlay_dir is not None and args.mp4 and frames_out:
@@ -77,5 +85,7 @@ def run(args: argparse.Namespace) -> int:
         vw.release()
         tmp.replace(overlay_dir / "overlay.mp4")
     n_det = len(rows)
-    print(f"{args.method}: {len(results)} frames, {n_det} detections -> {args.output}")
+    counts = getattr(seq, "counts", None)
+    dropped = f" ({counts.dropped} dropped without odometry)" if counts is not None else ""
+    print(f"{args.method}: {len(results)} frames{dropped}, {n_det} detections -> {args.output}")
     return 0

@@ -1,14 +1,20 @@
-"""Run a detector over a sequence directory: the one place that joins io and a detector."""
+"""Run a detector over a frame source: the one place that joins io and a detector.
+
+A source is a sequence directory (:class:`~probdet.io.sequence.Sequence`), a ROS bag or a video
+(:mod:`probdet.io.sources`); frames are streamed, never all held in memory.
+"""
 
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from probdet.detectors.base import Detection, Frame, make_detector
-from probdet.io.sequence import Sequence
+from probdet.detectors.base import REGISTRY, Detection, Frame, make_detector
+from probdet.errors import InputError
+from probdet.io.sources import FrameSource
 
 __all__ = ["run_sequence", "method_config"]
 
@@ -24,28 +30,46 @@ def method_config(config: Mapping[str, Any] | None, method: str) -> dict[str, An
     cfg = {k: v for k, v in dict(config or {}).items() if k != "format"}
     names = set(detector_names())
     if any(k in names for k in cfg):
-        return dict(cfg.get(method) or {})
+        section = cfg.get(method) or {}
+        if not isinstance(section, Mapping):
+            raise InputError(f"must be a mapping of parameter overrides, got {section!r}",
+                             where=f"section '{method}'")
+        return dict(section)
     return cfg
 
 
-def run_sequence(seq: Sequence, method: str, config: Mapping[str, Any] | None = None, *,
+def run_sequence(seq: FrameSource, method: str, config: Mapping[str, Any] | None = None, *,
                  on_frame: Callable[[Frame, list[Detection], Any], None] | None = None,
-                 progress: bool = False) -> list[tuple[int, float, list[Detection]]]:
+                 progress: bool = False,
+                 config_source: str | Path | None = None) -> list[tuple[int, float, list[Detection]]]:
     """Run ``method`` on every frame of ``seq``; returns ``(frame, t, detections)`` per frame.
 
+    ``seq`` is any :class:`~probdet.io.sources.FrameSource` (a sequence directory, a bag, a video).
     ``on_frame(frame, detections, detector)`` is called after each step (overlays, streaming).
+    ``config_source`` names the file ``config`` came from in the errors it causes.
     """
-    det = make_detector(method, seq.camera, method_config(config, method), free_space=seq.free_space)
+    try:
+        det = make_detector(method, seq.camera, method_config(config, method), free_space=seq.free_space)
+    except InputError as exc:
+        if config_source is not None and method in REGISTRY:
+            raise exc.with_source(config_source) from None
+        raise
     out: list[tuple[int, float, list[Detection]]] = []
-    it = range(len(seq))
+    it: Any = seq.frames()
     if progress:
         from tqdm import tqdm
 
-        it = tqdm(it, desc=f"{method} {seq.name}", unit="frame", leave=False)
-    for i in it:
-        frame = Frame(index=int(seq.odometry.frame[i]), t=float(seq.odometry.t[i]), image=seq.image(i),
-                      pose=np.asarray(seq.odometry.pose[i]))
-        dets = det.step(frame)
+        total = len(seq) if hasattr(seq, "__len__") else None
+        it = tqdm(it, total=total, desc=f"{method} {seq.name}", unit="frame", leave=False)
+    source = getattr(seq, "path", None)
+    for index, t, image, pose in it:
+        frame = Frame(index=int(index), t=float(t), image=image, pose=np.asarray(pose))
+        try:
+            dets = det.step(frame)
+        except InputError as exc:
+            if source is None:
+                raise
+            raise exc.with_source(source) from None
         out.append((frame.index, frame.t, dets))
         if on_frame is not None:
             on_frame(frame, dets, det)

@@ -41,6 +41,8 @@ def load_camera(path: str | Path, *, allow_unified: bool = False) -> HyperbolicM
         return HyperbolicMirror.from_mapping(data)
     except InputError as exc:
         raise exc.with_source(path) from None
+    except ArithmeticError as exc:  # a number so large or small that the mirror maths breaks down
+        raise _out_of_range(exc, data, path) from None
 
 
 def camera_from_spec(spec: Any, *, base: str | Path, source: str | Path) -> HyperbolicMirror:
@@ -53,6 +55,8 @@ def camera_from_spec(spec: Any, *, base: str | Path, source: str | Path) -> Hype
         except InputError as exc:
             where = f"camera: {exc.where}" if exc.where else "camera"
             raise InputError(exc.problem, source=source, where=where) from None
+        except ArithmeticError as exc:
+            raise _out_of_range(exc, spec, source, prefix="camera: ") from None
     raise InputError("must be a path to a camera file or an inline mapping", source=source,
                      where="field 'camera'")
 
@@ -111,11 +115,24 @@ def load_unified(path: str | Path) -> HyperbolicMirror:
         return _unified_from_mapping(data)
     except InputError as exc:
         raise exc.with_source(path) from None
+    except ArithmeticError as exc:
+        raise _out_of_range(exc, data, path) from None
+
+
+def _out_of_range(exc: ArithmeticError, data: dict[str, Any], source: str | Path, *,
+                  prefix: str = "") -> InputError:
+    """The error for a camera whose numbers overflow or divide by zero, naming the odd field."""
+    odd = [k for k, v in data.items() if isinstance(v, int | float) and not isinstance(v, bool)
+           and v != 0 and not 1e-100 < abs(v) < 1e100]
+    where = f"{prefix}field '{odd[0]}'" if odd else (prefix.rstrip(": ") or None)
+    return InputError(f"value out of range for a camera ({type(exc).__name__}: {exc})", source=source,
+                      where=where)
 
 
 def _num(data: dict[str, Any], key: str) -> float:
     v = data[key]
-    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(float(v)):
+    if (isinstance(v, bool) or not isinstance(v, int | float) or abs(v) > 1e300
+            or not math.isfinite(float(v))):
         raise InputError(f"must be a finite number, got {v!r}", where=f"field '{key}'")
     return float(v)
 

@@ -21,7 +21,7 @@ from probdet.io.tables import Column, format_float, read_csv_table, write_csv_ro
 from probdet.io.yamlio import dump_yaml, load_yaml
 
 __all__ = ["FORMAT", "FreeSpace", "Odometry", "GroundTruth", "Sequence", "read_sequence",
-           "write_sequence", "read_groundtruth", "GT_KINDS"]
+           "write_sequence", "write_sequence_frames", "read_groundtruth", "GT_KINDS"]
 
 FORMAT = "probdet-sequence/1"
 GT_KINDS = ("person", "robot", "box", "other")
@@ -84,10 +84,18 @@ class Sequence:
     def __len__(self) -> int:
         return len(self.frame_paths)
 
+    @property
+    def path(self) -> Path:
+        """The sequence directory (the name frame sources give their input by)."""
+        return self.root
+
     def image(self, i: int) -> np.ndarray:
         """Frame ``i`` as (H, W, 3) uint8 BGR (OpenCV order); corrupt files raise InputError."""
         path = self.frame_paths[i]
-        buf = np.fromfile(path, dtype=np.uint8)
+        try:
+            buf = np.fromfile(path, dtype=np.uint8)
+        except OSError as exc:
+            raise InputError(f"cannot read: {exc.strerror or exc}", source=path) from None
         img = cv2.imdecode(buf, cv2.IMREAD_COLOR) if buf.size else None
         if img is None:
             raise InputError("cannot decode the image (corrupt or truncated PNG)", source=path)
@@ -105,12 +113,17 @@ class Sequence:
 def _png_size(path: Path) -> tuple[int, int]:
     try:
         with open(path, "rb") as fh:
-            head = fh.read(24)
+            head = fh.read(26)
     except OSError as exc:
-        raise InputError(f"cannot read: {exc}", source=path) from None
-    if len(head) < 24 or head[:8] != _PNG_SIG or head[12:16] != b"IHDR":
+        raise InputError(f"cannot read: {exc.strerror or exc}", source=path) from None
+    if len(head) < 26 or head[:8] != _PNG_SIG or head[12:16] != b"IHDR":
         raise InputError("not a PNG image (bad or truncated header)", source=path)
     w, h = struct.unpack(">II", head[16:24])
+    if w == 0 or h == 0:
+        raise InputError(f"PNG header gives an empty image ({w}x{h})", source=path)
+    if head[24] > 8:
+        raise InputError(f"{head[24]}-bit PNG: frames must be 8-bit colour (pixels are never "
+                         "rescaled)", source=path)
     return int(w), int(h)
 
 
@@ -118,8 +131,9 @@ def _free_space(spec: Any, source: Path) -> FreeSpace:
     def pair(key: str) -> tuple[float, float]:
         v = spec.get(key) if isinstance(spec, dict) else None
         if (not isinstance(v, list | tuple) or len(v) != 2
-                or not all(isinstance(e, int | float) and not isinstance(e, bool) for e in v)
-                or not np.all(np.isfinite(v)) or not v[0] < v[1]):
+                or not all(isinstance(e, int | float) and not isinstance(e, bool)
+                           and abs(e) < 1e300 for e in v)
+                or not np.all(np.isfinite(np.asarray(v, dtype=float))) or not v[0] < v[1]):
             raise InputError(f"must be [low, high] in metres with low < high, got {v!r}",
                              source=source, where=f"field 'free_space.{key}'")
         return float(v[0]), float(v[1])
@@ -216,9 +230,12 @@ def read_sequence(root: str | Path) -> Sequence:
         if not p.stem.isdigit():
             raise InputError("frame files must be named NNNNNN.png", source=p)
         numbers.append(int(p.stem))
-    order = np.argsort(numbers)
+    order = np.argsort(numbers, kind="stable")
     pngs = [pngs[i] for i in order]
     numbers = [numbers[i] for i in order]
+    for a, b in zip(pngs, pngs[1:], strict=False):
+        if int(a.stem) == int(b.stem):
+            raise InputError(f"{a.name} and {b.name} are the same frame number", source=frames_dir)
     for i, n in enumerate(numbers):
         if n != i:
             raise InputError(f"frame {i:06d}.png is missing (frames must run 0..N-1)", source=frames_dir)
@@ -259,37 +276,92 @@ def write_sequence(root: str | Path, *, name: str, fps: float, camera: Hyperboli
     groundtruth : iterable of dict, optional
         Rows with keys frame, object_id, kind, moving, x, y, radius.
     """
+    t = np.asarray(t, dtype=float)
+    pose = np.asarray(pose, dtype=float)
+    if pose.shape != (len(t), 3):
+        raise ValueError(f"{len(t)} times but pose shape {pose.shape}")
+    frames = ((float(ti), img, pi) for ti, img, pi in zip(t, images, pose, strict=True))
+    return write_sequence_frames(root, name=name, fps=fps, camera=camera, free_space=free_space,
+                                 frames=frames, groundtruth=groundtruth, check_frames=False)[0]
+
+
+def write_sequence_frames(root: str | Path, *, name: str, fps: float, camera: HyperbolicMirror | str,
+                          free_space: FreeSpace, frames: Iterable[tuple[float, np.ndarray, np.ndarray]],
+                          groundtruth: Iterable[dict[str, Any]] | None = None,
+                          check_frames: bool = True) -> tuple[Path, int]:
+    """Write a sequence directory from a stream of frames, atomically; return it and its length.
+
+    Frames are encoded as they arrive (constant memory); the directory is built in
+    ``ROOT.partial`` and renamed to ``ROOT`` only when every frame has been written, so an input
+    refused half-way (an :class:`InputError` raised by ``frames``) leaves nothing behind.
+
+    Parameters
+    ----------
+    frames : iterable of (t [s], image (H, W, 3) uint8 BGR, pose (3,))
+        In time order; pose is odometry (x [m], y [m], theta [rad]).
+    check_frames : bool
+        Refuse frames of differing sizes, non-increasing or non-finite times and poses.
+    """
     root = Path(root)
+    if root.exists() and not root.is_dir():
+        raise InputError("exists and is not a directory", source=root)
     tmp = root.with_name(root.name + ".partial")
     if tmp.exists():
         shutil.rmtree(tmp)
-    (tmp / "frames").mkdir(parents=True)
-    cam_spec: Any = camera if isinstance(camera, str) else {
-        k: v for k, v in camera.to_mapping().items()}
-    meta = {"format": FORMAT, "name": name, "fps": float(fps), "camera": cam_spec,
-            "free_space": {"x": list(free_space.x), "y": list(free_space.y)}}
-    atomic_write_text(tmp / "sequence.yaml", dump_yaml(meta))
-    n = 0
-    for i, img in enumerate(images):
-        ok, enc = cv2.imencode(".png", img)
-        if not ok:
-            raise RuntimeError(f"PNG encoding failed for frame {i}")
-        (tmp / "frames" / f"{i:06d}.png").write_bytes(enc.tobytes())
-        n += 1
-    t = np.asarray(t, dtype=float)
-    pose = np.asarray(pose, dtype=float)
-    if n != len(t) or pose.shape != (n, 3):
-        raise ValueError(f"{n} images but {len(t)} times and pose shape {pose.shape}")
-    write_csv_rows(tmp / "odometry.csv", ["frame", "t", "x", "y", "theta"],
-                   ([i, format_float(t[i]), format_float(pose[i, 0]), format_float(pose[i, 1]),
-                     format_float(pose[i, 2], 8)] for i in range(n)))
-    if groundtruth is not None:
-        header = ["frame", "object_id", "kind", "moving", "x", "y", "radius"]
-        write_csv_rows(tmp / "groundtruth.csv", header,
-                       ([r["frame"], r["object_id"], r["kind"], int(bool(r["moving"])),
-                         format_float(float(r["x"])), format_float(float(r["y"])),
-                         format_float(float(r["radius"]))] for r in groundtruth))
+    try:
+        (tmp / "frames").mkdir(parents=True)
+        cam_spec: Any = camera if isinstance(camera, str) else dict(camera.to_mapping())
+        meta = {"format": FORMAT, "name": name, "fps": float(fps), "camera": cam_spec,
+                "free_space": {"x": list(free_space.x), "y": list(free_space.y)}}
+        atomic_write_text(tmp / "sequence.yaml", dump_yaml(meta))
+        ts: list[float] = []
+        poses: list[np.ndarray] = []
+        size: tuple[int, ...] | None = None
+        for i, (ti, img, pi) in enumerate(frames):
+            if check_frames:
+                _check_frame(i, ti, img, pi, size, ts[-1] if ts else None)
+                size = img.shape
+            ok, enc = cv2.imencode(".png", img)
+            if not ok:
+                raise RuntimeError(f"PNG encoding failed for frame {i}")
+            (tmp / "frames" / f"{i:06d}.png").write_bytes(enc.tobytes())
+            ts.append(float(ti))
+            poses.append(np.asarray(pi, dtype=float))
+        n = len(ts)
+        if check_frames and n == 0:
+            raise InputError("no frames to write", source=root)
+        t = np.asarray(ts, dtype=float)
+        pose = np.asarray(poses, dtype=float).reshape(n, 3)
+        write_csv_rows(tmp / "odometry.csv", ["frame", "t", "x", "y", "theta"],
+                       ([i, format_float(t[i]), format_float(pose[i, 0]), format_float(pose[i, 1]),
+                         format_float(pose[i, 2], 8)] for i in range(n)))
+        if groundtruth is not None:
+            header = ["frame", "object_id", "kind", "moving", "x", "y", "radius"]
+            write_csv_rows(tmp / "groundtruth.csv", header,
+                           ([r["frame"], r["object_id"], r["kind"], int(bool(r["moving"])),
+                             format_float(float(r["x"])), format_float(float(r["y"])),
+                             format_float(float(r["radius"]))] for r in groundtruth))
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
     if root.exists():
         shutil.rmtree(root)
     os.replace(tmp, root)
-    return root
+    return root, n
+
+
+def _check_frame(i: int, t: float, img: np.ndarray, pose: np.ndarray, size: tuple[int, ...] | None,
+                 t_prev: float | None) -> None:
+    where = f"frame {i}"
+    if not isinstance(img, np.ndarray) or img.dtype != np.uint8 or img.ndim != 3 or img.shape[2] != 3:
+        got = (img.dtype, img.shape) if isinstance(img, np.ndarray) else type(img).__name__
+        raise InputError(f"expected an (H, W, 3) uint8 image, got {got}", where=where)
+    if size is not None and img.shape != size:
+        raise InputError(f"frame is {img.shape[1]}x{img.shape[0]}, frame 0 is {size[1]}x{size[0]}",
+                         where=where)
+    if not np.isfinite(t) or (t_prev is not None and t <= t_prev):
+        raise InputError(f"time {t} s is not finite and greater than the previous {t_prev} s",
+                         where=where)
+    p = np.asarray(pose, dtype=float)
+    if p.shape != (3,) or not np.all(np.isfinite(p)):
+        raise InputError(f"pose must be 3 finite numbers (x, y, theta), got {p}", where=where)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import io
 import math
+import re
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,6 +19,8 @@ from probdet.io.atomic import atomic_write_text
 __all__ = ["Column", "read_csv_table", "write_csv_rows", "format_float"]
 
 Kind = Literal["int", "float", "str", "opt_float", "opt_str"]
+_INT = re.compile(r"[+-]?\d{1,30}", re.ASCII)
+_FLOAT = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?", re.ASCII)
 
 
 @dataclass(frozen=True, slots=True)
@@ -61,7 +64,11 @@ def read_csv_table(path: str | Path, columns: Sequence[Column], *,
         raise InputError("file not found", source=path) from None
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError(f"cannot read: {exc}", source=path) from None
-    rows = list(csv.reader(io.StringIO(text)))
+    reader = csv.reader(io.StringIO(text))
+    try:
+        rows = list(reader)
+    except csv.Error as exc:
+        raise InputError(f"not valid CSV: {exc}", source=path, where=f"line {reader.line_num}") from None
     while rows and not any(cell.strip() for cell in rows[-1]):
         rows.pop()
     if not rows:
@@ -69,6 +76,9 @@ def read_csv_table(path: str | Path, columns: Sequence[Column], *,
                          f"'{','.join(c.name for c in columns if c.required)}'", source=path)
     header = [h.strip() for h in rows[0]]
     by_name = {c.name: c for c in columns}
+    if "" in header:
+        raise InputError(f"column {header.index('') + 1} of the header has no name (header is "
+                         f"'{','.join(header)}')", source=path, where="row 1")
     if len(set(header)) != len(header):
         dup = next(h for h in header if header.count(h) > 1)
         raise InputError(f"column '{dup}' appears twice in the header", source=path, where="row 1")
@@ -112,10 +122,12 @@ def _parse(cells: list[str], col: Column, path: Path) -> np.ndarray:
     if col.kind == "int":
         vals = np.empty(len(cells), dtype=np.int64)
         for i, s in enumerate(cells):
-            try:
-                vals[i] = int(s)
-            except ValueError:
-                raise fail(i, f"expected an integer, got {s!r}") from None
+            if not _INT.fullmatch(s):
+                raise fail(i, f"expected an integer, got {s!r}")
+            v = int(s)
+            if not -(2**63) <= v < 2**63:
+                raise fail(i, f"integer {s} is out of range")
+            vals[i] = v
         return vals
     vals = np.empty(len(cells), dtype=float)
     for i, s in enumerate(cells):
@@ -124,10 +136,11 @@ def _parse(cells: list[str], col: Column, path: Path) -> np.ndarray:
                 vals[i] = math.nan
                 continue
             raise fail(i, "blank value")
-        try:
-            v = float(s)
-        except ValueError:
-            raise fail(i, f"expected a number, got {s!r}") from None
+        if not _FLOAT.fullmatch(s):
+            if s.lower().lstrip("+-") in ("nan", "inf", "infinity"):
+                raise fail(i, f"non-finite value {s!r}")
+            raise fail(i, f"expected a number, got {s!r}")
+        v = float(s)
         if not math.isfinite(v):
             raise fail(i, f"non-finite value {s!r}")
         vals[i] = v
