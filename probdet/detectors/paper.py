@@ -48,7 +48,8 @@ class PaperParams:
     sigma_recover: float = 0.01  # per-frame return of sigma toward sigma_start on rays that pass [1]
     dynamic: bool = True  # False: the "simple" method (constant sigma, no re-detection)
     epsilon_m: float = 0.10  # CE tolerance on the floor [m] (eq. 12's "small error")
-    dt_s: float = 0.2  # time between the compared frames [s] (the paper's processing interval)
+    dt_s: float = 0.33  # time between the compared frames [s]: the paper compares frames its
+    # processing rate allows, with the robot some 10-20 cm further on (Fig. 4: 20 cm)
     history: int = 64  # frames kept to find t - dt
     group_deg: float = 10.0  # grouping of moving points (Section 4.1) [deg]
     min_points: int = 1  # smallest group reported [points]

@@ -1,0 +1,68 @@
+import numpy as np
+import pytest
+
+from probdet.detectors import Frame, make_detector
+from probdet.detectors.probabilistic import ProbParams, floor_covariance
+from probdet.errors import InputError
+from probdet.io.sequence import FreeSpace
+from probdet.params import build_params
+
+
+def test_floor_covariance_matches_monte_carlo_through_the_mirror(camera):
+    rng = np.random.default_rng(2024)
+    for R_m in (0.6, 1.5, 3.0, 4.0):
+        p = np.array([[R_m * np.cos(0.7), R_m * np.sin(0.7)]])
+        uv = camera.project(p)
+        cov = floor_covariance(camera, p, uv, pixel_sigma=0.3, radial_sigma_px=0.5)[0]
+        rad = (uv[0] - [camera.cx, camera.cy]) / np.linalg.norm(uv[0] - [camera.cx, camera.cy])
+        noise = rng.normal(0, 0.3, (40000, 2)) + rng.normal(0, 0.5, (40000, 1)) * rad
+        samples = camera.floor_point(uv + noise).points_robot_m
+        emp = np.cov(samples, rowvar=False)
+        np.testing.assert_allclose(cov, emp, rtol=0.08, atol=1e-7)
+    # far points are much less certain than near ones (the paper's Section 4.3.2)
+    near, far = (floor_covariance(camera, np.array([[r, 0.0]]), camera.project(np.array([[r, 0.0]])),
+                                  pixel_sigma=0.5, radial_sigma_px=0.0)[0] for r in (0.6, 4.0))
+    assert far[0, 0] > 30 * near[0, 0]
+
+
+def _textured_scene(camera, rng):
+    """A floor texture with a dark disc of obstacles around the robot, and an equivalent free-space."""
+    h, w = 240, 320
+    v, u = np.mgrid[0:h, 0:w]
+    base = np.array([120, 130, 140], dtype=float)
+    tex = rng.normal(0, 6, (h // 4 + 1, w // 4 + 1))
+    tex = np.kron(tex, np.ones((4, 4)))[:h, :w]
+    img = np.clip(base[None, None, :] + tex[..., None], 0, 255)
+    r = np.hypot(u - camera.cx, v - camera.cy)
+    ang = np.arctan2(v - camera.cy, u - camera.cx)
+    wall = r > 85 + 10 * np.cos(4 * ang)
+    img[wall] = np.array([40.0, 60.0, 160.0]) + tex[wall][:, None] * 2
+    return img.astype(np.uint8)
+
+
+def test_identical_frames_give_no_moving_points(camera):
+    img = _textured_scene(camera, np.random.default_rng(5))
+    det = make_detector("probabilistic", camera, {}, free_space=FreeSpace((-0.5, 0.5), (-0.5, 0.5)))
+    for i in range(40):
+        dets = det.step(Frame(i, i / 30.0, img, np.zeros(3)))
+        assert dets == []
+    assert (det.last.label == 1).sum() == 0
+    assert (det.last.label == 0).sum() > 200  # the boundary is tracked and static
+
+
+def test_time_must_increase_and_pose_be_finite(camera):
+    img = _textured_scene(camera, np.random.default_rng(5))
+    det = make_detector("probabilistic", camera, {}, free_space=FreeSpace((-0.5, 0.5), (-0.5, 0.5)))
+    det.step(Frame(0, 0.0, img, np.zeros(3)))
+    with pytest.raises(InputError, match="does not increase"):
+        det.step(Frame(1, 0.0, img, np.zeros(3)))
+    with pytest.raises(InputError, match="not finite"):
+        det.step(Frame(1, 0.1, img, np.array([0.0, np.nan, 0.0])))
+
+
+def test_parameters_are_validated():
+    with pytest.raises(InputError, match="confidence"):
+        build_params(ProbParams, {"confidence": 1.5})
+    with pytest.raises(InputError, match="unknown parameter 'odometry.trans'"):
+        build_params(ProbParams, {"odometry": {"trans": 0.1}})
+    assert build_params(ProbParams, {"lk": {"levels": 2}}).lk.levels == 2
