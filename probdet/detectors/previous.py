@@ -20,7 +20,7 @@ from that sentence alone, with image data only (no odometry):
 5. candidates within ``group_deg`` of each other are one detection (score 1), grouped as the
    paper method groups its points (:func:`probdet.detectors.grouping.group_points`).
 
-The choices the paper leaves open are written down in ``docs/paper-method-previous.md``.
+The choices the paper leaves open are written down in ``docs/paper-method.md`` (section "Previous method").
 """
 
 from __future__ import annotations
