@@ -6,6 +6,7 @@ A source is a sequence directory (:class:`~probdet.io.sequence.Sequence`), a ROS
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
@@ -24,6 +25,7 @@ def method_config(config: Mapping[str, Any] | None, method: str) -> dict[str, An
 
     A config is either the method's overrides directly, or a mapping with one section per
     method name (``{paper: {...}, probabilistic: {...}}``), of which ``method``'s is taken.
+    A NaN or infinite number anywhere in the overrides is refused.
     """
     from probdet.detectors.base import detector_names
 
@@ -34,8 +36,18 @@ def method_config(config: Mapping[str, Any] | None, method: str) -> dict[str, An
         if not isinstance(section, Mapping):
             raise InputError(f"must be a mapping of parameter overrides, got {section!r}",
                              where=f"section '{method}'")
-        return dict(section)
+        cfg = dict(section)
+    _check_finite_numbers(cfg, "")
     return cfg
+
+
+def _check_finite_numbers(mapping: Mapping[str, Any], where: str) -> None:
+    for key, value in mapping.items():
+        path = f"{where}.{key}" if where else str(key)
+        if isinstance(value, Mapping):
+            _check_finite_numbers(value, path)
+        elif isinstance(value, float) and not math.isfinite(value):
+            raise InputError(f"parameter '{path}' must be a finite number, got {value}")
 
 
 def run_sequence(seq: FrameSource, method: str, config: Mapping[str, Any] | None = None, *,

@@ -197,6 +197,8 @@ def read_sequence(root: str | Path) -> Sequence:
         raise InputError("not a sequence directory (does not exist)" if not root.exists()
                          else "not a directory", source=root)
     meta_path = root / "sequence.yaml"
+    if not meta_path.exists():
+        raise InputError("not a sequence directory (no sequence.yaml)", source=root)
     meta = load_yaml(meta_path)
     if "format" not in meta:
         raise InputError(f"missing 'format: {FORMAT}'", source=meta_path, where="field 'format'")

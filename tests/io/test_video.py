@@ -112,7 +112,7 @@ def test_detect_reads_a_video_like_the_sequence(sim, tmp_path, capsys):
         assert abs(ta - tb) < 1e-6 and np.allclose(pa, pb, atol=1e-6)
         np.testing.assert_array_equal(la, lb)
         np.testing.assert_allclose(ea, eb, atol=1e-5)
-    assert sum(int((la >= 0).sum()) for _, _, la, _ in a) > 1000  # points were really classified
+    assert sum(int((la >= 0).sum()) for _, _, la, _ in a) > 10 * len(a)  # points were really classified
 
 
 def test_fps_override_sets_frame_times(sim, tmp_path):
