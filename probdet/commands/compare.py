@@ -1,0 +1,63 @@
+"""``probdet compare``: run what is missing, print the side-by-side table, write plots and reports."""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+from pathlib import Path
+
+from probdet.commands.run import add_execution_arguments, describe, options_from, report_failures
+from probdet.experiments.compare import compare_experiment, write_results_markdown
+from probdet.experiments.config import load_experiment
+from probdet.experiments.report import comparison_text
+
+NAME = "compare"
+HELP = "compare methods on an experiment: table of R/P/F (or E1/E2) over seeds, plots, report"
+DESCRIPTION = """Run the missing cells of each experiment (as probdet run does), then print the
+side-by-side table: methods as columns, scenarios as rows, R, P, F (E1, E2 for partner
+experiments) as the mean over seeds with its 95 % interval (Student t, or the percentile
+bootstrap with 'interval: bootstrap'), and the paper's published number where there is one.
+
+Writes results/<experiment>/plots/: bars of F per scenario and method, PR curves (when a method's
+threshold is swept, e.g. probabilistic.confidence and paper.epsilon_m on the same axes), F against
+the moving object's range, F against each swept parameter, and a Fig. 7-style overlay strip of
+one scenario; report.md links them.
+
+--markdown FILE writes one Markdown file of all the given experiments with the figures copied
+into FILE's folder (how docs/results.md is made).
+
+examples:
+  probdet compare experiments/headline.yaml
+  probdet compare --markdown docs/results.md experiments/paper_table2.yaml experiments/paper_table3.yaml
+"""
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    add_execution_arguments(p)
+    p.add_argument("--markdown", type=Path, metavar="FILE",
+                   help="also write one Markdown file of all the experiments (figures beside it)")
+    p.add_argument("--no-plots", action="store_true", help="tables and report only")
+    p.add_argument("--no-overlay", action="store_true", help="skip the overlay strip")
+
+
+def run(args: argparse.Namespace) -> int:
+    experiments = [load_experiment(c) for c in args.configs]  # all validated before anything runs
+    opts = options_from(args)
+    status = 0
+    done = []
+    for exp in experiments:
+        c = compare_experiment(exp, opts, plots=not args.no_plots, overlay=not (args.no_overlay or args.no_plots))
+        done.append(c)
+        print(comparison_text(c.comparison))
+        print()
+        print(describe(c.run))
+        if c.run.failed:
+            report_failures(c.run)
+            status = 1
+        sys.stdout.flush()
+    if args.markdown is not None:
+        command = "probdet compare --markdown " + " ".join(shlex.quote(str(x)) for x in (args.markdown, *args.configs))
+        path = write_results_markdown(args.markdown, done, command=command)
+        print(f"wrote {path}")
+    return status

@@ -1,0 +1,85 @@
+"""``probdet run``: run every cell of an experiment config, resuming where an earlier run stopped."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from probdet.experiments.config import load_experiment
+from probdet.experiments.runner import RunOptions, RunResult, run_experiment
+
+NAME = "run"
+HELP = "run an experiment config: every (scenario, method, seed, sweep point) cell, into results/"
+DESCRIPTION = """Run an experiment file (format: probdet-experiment/1, see experiments/README.md):
+every (scenario, method, seed, sweep point) cell. Each simulated sequence is made once and shared
+by all methods. Writes results/<experiment>/: cells.csv (one row per cell), summary.json (config
+hash, package version, resolved config, seeds), report.md, and per cell its detections.csv or
+partners.csv and result.json.
+
+Finished cells are never recomputed (a cell is done when its result.json exists and its config
+has not changed), so an interrupted run resumes; failed cells are reported with their error, do
+not stop the others, and are retried by the next run. --fresh starts the experiment over.
+
+Cells run in --jobs local processes (default: all cores), or on Dask with --scheduler ADDRESS or
+--scheduler local (pip install 'probdet[distributed]'; on a cluster the results folder must be
+on a file system every worker sees). The numbers are the same whichever way they run.
+
+example:
+  probdet run experiments/headline.yaml --jobs 2
+  probdet run experiments/pr_curves.yaml --scheduler tcp://10.0.0.5:8786
+"""
+
+
+def add_execution_arguments(p: argparse.ArgumentParser) -> None:
+    """Options shared by ``run`` and ``compare``."""
+    p.add_argument("configs", nargs="+", metavar="CONFIG", help="experiment file(s) (YAML)")
+    p.add_argument("--results", type=Path, default=Path("results"), metavar="DIR",
+                   help="results folder (default: results); the experiment writes DIR/<name>/")
+    p.add_argument("--jobs", "-j", type=int, metavar="N",
+                   help="parallel local processes, or local Dask workers (default: all cores)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="run on Dask: a scheduler address, or 'local' for a local cluster")
+    p.add_argument("--fresh", action="store_true", help="discard this experiment's earlier results first")
+    p.add_argument("--progress", choices=["auto", "on", "off"], default="auto",
+                   help="progress bar on stderr (auto: when stderr is a terminal)")
+
+
+def options_from(args: argparse.Namespace) -> RunOptions:
+    """RunOptions from the parsed shared options."""
+    show = args.progress == "on" or (args.progress == "auto" and sys.stderr.isatty())
+    return RunOptions(results_dir=args.results, jobs=args.jobs, scheduler=args.scheduler, fresh=args.fresh,
+                      progress=show)
+
+
+def describe(result: RunResult) -> str:
+    """One line: cells run, reused, failed, the time, and where the report is."""
+    failed = len(result.failed)
+    return (f"{result.experiment.name}: {len(result.outcomes)} cells ({result.computed} run now, "
+            f"{result.reused} reused, {failed} failed; {result.simulated} sequences simulated) in "
+            f"{result.wall_s:.0f} s -> {result.out_dir / 'report.md'}")
+
+
+def report_failures(result: RunResult, limit: int = 10) -> None:
+    """Print the failed cells and their errors to stderr."""
+    for o in result.failed[:limit]:
+        print(f"  failed {o.cell.cell_id}: {o.error}", file=sys.stderr)
+    if len(result.failed) > limit:
+        print(f"  ... {len(result.failed) - limit} more failed (see cells.csv)", file=sys.stderr)
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    add_execution_arguments(p)
+
+
+def run(args: argparse.Namespace) -> int:
+    experiments = [load_experiment(c) for c in args.configs]  # all validated before anything runs
+    opts = options_from(args)
+    status = 0
+    for exp in experiments:
+        result = run_experiment(exp, opts)
+        print(describe(result))
+        if result.failed:
+            report_failures(result)
+            status = 1
+    return status

@@ -1,0 +1,84 @@
+"""``compare``: run what is missing, then the tables, the plots, the overlay strip and the reports."""
+
+from __future__ import annotations
+
+import shutil
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from probdet.experiments.aggregate import Comparison, aggregate
+from probdet.experiments.config import Experiment
+from probdet.experiments.report import Figure, markdown_section, write_report
+from probdet.experiments.runner import RunOptions, RunResult, run_experiment
+from probdet.io.atomic import atomic_write_text
+
+__all__ = ["Compared", "compare_experiment", "write_results_markdown"]
+
+
+@dataclass(frozen=True, slots=True)
+class Compared:
+    """An experiment after ``compare``: its run, its comparison and its figures."""
+
+    run: RunResult
+    comparison: Comparison
+    figures: tuple[Figure, ...]
+
+
+def compare_experiment(exp: Experiment, options: RunOptions | None = None, *, plots: bool = True,
+                       overlay: bool = True) -> Compared:
+    """Run the missing cells of ``exp``, then write ``plots/`` and ``report.md`` with the figures.
+
+    Parameters
+    ----------
+    plots : bool
+        Write the plots (bars, PR curves, F against range, metric against each swept parameter).
+    overlay : bool
+        Also draw the Fig. 7-style overlay strip (runs each shown method once more on one sequence).
+    """
+    from probdet.experiments.plots import write_plots
+    from probdet.experiments.strip import overlay_strip
+
+    run = run_experiment(exp, options or RunOptions())
+    cmp = aggregate(exp, run.outcomes)
+    figures: list[Figure] = []
+    if any(o.status == "ok" for o in run.outcomes):
+        plot_dir = run.out_dir / "plots"
+        if plots:
+            figures += write_plots(cmp, plot_dir)
+        if overlay:
+            strip = overlay_strip(exp, run.out_dir, plot_dir / "overlay_strip.png")
+            if strip is not None:
+                figures.append(strip)
+        write_report(run, figures=figures)
+    return Compared(run=run, comparison=cmp, figures=tuple(figures))
+
+
+def write_results_markdown(path: Path, compared: Sequence[Compared], *, title: str = "Measured results",
+                           command: str | None = None) -> Path:
+    """One Markdown file of several experiments (``docs/results.md``), figures copied beside it.
+
+    The figures go to ``<folder of path>/<stem of path>/<experiment>/`` and are linked relatively,
+    so the file and its pictures can be committed together (``results/`` is not).
+    """
+    path = Path(path)
+    assets = path.parent / path.stem
+    lines = [f"# {title}", ""]
+    if command:
+        lines += [f"Regenerate with `{command}`. Every number below is measured by that command on the "
+                  "built-in simulated suite; nothing is typed in by hand.", ""]
+    lines += ["Entries are the mean over seeds with the 95 % interval in brackets; `paper` gives the value "
+              "the paper published for that scenario and method, where there is one.", ""]
+    for c in compared:
+        exp_assets = assets / c.run.experiment.name
+        if exp_assets.exists():
+            shutil.rmtree(exp_assets)
+        figs = []
+        for caption, fig_path in c.figures:
+            dest = exp_assets / Path(fig_path).name
+            dest.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(fig_path, dest)
+            figs.append((caption, dest))
+        lines.append(markdown_section(c.comparison, figures=figs, relative_to=path.parent, level=2))
+    atomic_write_text(path, "\n".join(lines))
+    return path

@@ -1,0 +1,200 @@
+"""The two tasks an experiment runs in its workers: simulate one sequence, run one cell.
+
+Both are plain top-level functions of picklable arguments, so a local process pool and a Dask
+cluster run them alike, and neither raises on a failure of its own: it returns the error, so a
+failed cell is reported and the others go on. Each uses one OpenCV thread (the parallelism is
+across cells), which also keeps results independent of how many cores a worker has.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+import traceback
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from probdet.experiments.cells import Cell, DataSpec
+from probdet.experiments.config import Scoring
+from probdet.io.atomic import atomic_write_text
+
+__all__ = ["CellJob", "simulate_data", "run_cell", "range_bin_edges", "range_binned_counts", "data_ready",
+           "RESULT_FILE", "ERROR_FILE"]
+
+RESULT_FILE = "result.json"  # written last and atomically: its presence marks the cell done
+ERROR_FILE = "error.json"
+CELL_FORMAT = "probdet-cell/1"
+
+
+def _limit_threads() -> None:
+    import cv2
+
+    cv2.setNumThreads(1)
+
+
+def data_ready(spec: DataSpec, data_dir: str | Path) -> bool:
+    """True when the data of ``spec`` is present at ``data_dir`` (directories on disk always are)."""
+    if spec.path is not None:
+        return True
+    marker = "sequence.yaml" if spec.kind == "sequence" else "interaction.yaml"
+    return (Path(data_dir) / marker).is_file()
+
+
+def simulate_data(spec: DataSpec, data_dir: str) -> dict[str, Any]:
+    """Simulate ``spec`` into ``data_dir`` unless it is there already.
+
+    Returns ``{"ok": True, "path": ..., "seconds": ...}`` or ``{"ok": False, "error": ...}``.
+    The directory appears whole or not at all (the sequence and interaction writers build it
+    beside its final name and rename it).
+    """
+    t0 = time.perf_counter()
+    try:
+        if not data_ready(spec, data_dir):
+            _limit_threads()
+            if spec.kind == "sequence":
+                from probdet.experiments.simdata import apply_sim_change
+                from probdet.sim.run import write_simulation
+                from probdet.sim.scenarios import SCENARIOS
+
+                sim = apply_sim_change(SCENARIOS[spec.name].build(spec.seed), spec.sim, duration_s=spec.duration_s)
+                write_simulation(sim, data_dir)
+            else:
+                from probdet.sim import all_scenarios
+
+                all_scenarios()[spec.name](spec.seed, Path(data_dir))
+        return {"ok": True, "path": spec.path or data_dir, "seconds": time.perf_counter() - t0}
+    except Exception as exc:  # reported per cell, the run goes on
+        return {"ok": False, "error": f"simulating {spec.name} seed {spec.seed} failed: {type(exc).__name__}: {exc}"}
+
+
+@dataclass(frozen=True, slots=True)
+class CellJob:
+    """Everything a worker needs to run one cell (paths as strings: they cross processes)."""
+
+    cell: Cell
+    task: str  # "detection" or "partner"
+    data_dir: str  # the sequence or interaction directory
+    cell_dir: str  # where the cell writes its files
+    scoring: Scoring
+    code: str  # package version (recorded)
+
+
+def range_bin_edges(scoring: Scoring) -> np.ndarray:
+    """Edges (B + 1,) [m] of the range bins from 0 to the evaluation range.
+
+    Examples
+    --------
+    >>> range_bin_edges(Scoring(max_range_m=5.0, range_bin_m=2.0)).tolist()
+    [0.0, 1.6666666666666667, 3.3333333333333335, 5.0]
+    """
+    n = max(1, int(math.ceil(scoring.max_range_m / scoring.range_bin_m - 1e-9)))
+    return np.linspace(0.0, scoring.max_range_m, n + 1)
+
+
+def range_binned_counts(seq: Any, det: Any, scoring: Scoring) -> dict[str, list]:
+    """N_A, N_O, N_C per range bin: eq. 15 over the frames where a moving object is in the bin.
+
+    A frame belongs to a bin when a moving ground-truth object's distance from the mirror axis
+    lies in it (last bin closed); the frames of a bin are scored exactly as the whole sequence
+    is (:func:`probdet.metrics.detection.score_detections`), so a false alarm counts against the
+    bins of the frame it occurs in, and frames where nothing moves are in no bin.
+    """
+    from probdet.metrics.detection import score_detections
+
+    gt, cam = seq.groundtruth, seq.camera
+    edges = range_bin_edges(scoring)
+    dist = np.hypot(gt.x - cam.mount[0], gt.y - cam.mount[1])
+    moving = np.asarray(gt.moving, dtype=bool)
+    out: dict[str, list] = {"edges_m": edges.tolist(), "N_A": [], "N_O": [], "N_C": []}
+    for k in range(len(edges) - 1):  # a handful of bins, each scored whole
+        upper = dist <= edges[k + 1] if k == len(edges) - 2 else dist < edges[k + 1]
+        frames = np.unique(gt.frame[moving & (dist >= edges[k]) & upper])
+        g = np.isin(gt.frame, frames)
+        d = np.isin(det.frame, frames)
+        s = score_detections(gt_frame=gt.frame[g], gt_moving=gt.moving[g], gt_x_m=gt.x[g], gt_y_m=gt.y[g],
+                             det_frame=det.frame[d], det_bearing_rad=det.bearing_rad[d],
+                             ring_m=cam.floor_ring_m(), mount_m=tuple(cam.mount),
+                             max_range_m=scoring.max_range_m, match_deg=scoring.match_deg)
+        out["N_A"].append(s.N_A)
+        out["N_O"].append(s.N_O)
+        out["N_C"].append(s.N_C)
+    return out
+
+
+def _detect(job: CellJob, cell_dir: Path) -> dict[str, Any]:
+    from probdet.detectors.run import run_sequence
+    from probdet.errors import InputError
+    from probdet.io.detections import detection_rows, read_detections, write_detections
+    from probdet.io.sequence import read_sequence
+    from probdet.metrics.detection import score_detections
+
+    seq = read_sequence(job.data_dir)
+    if seq.groundtruth is None:
+        raise InputError("no groundtruth.csv: nothing to score against", source=seq.root)
+    frames = run_sequence(seq, job.cell.variant.method, job.cell.variant.params)
+    path = cell_dir / "detections.csv"
+    write_detections(path, [r for frame, t, dets in frames for r in detection_rows(frame, t, dets)])
+    det = read_detections(path)  # score what was written, as `probdet evaluate` would
+    gt, cam = seq.groundtruth, seq.camera
+    s = score_detections(gt_frame=gt.frame, gt_moving=gt.moving, gt_x_m=gt.x, gt_y_m=gt.y, det_frame=det.frame,
+                         det_bearing_rad=det.bearing_rad, ring_m=cam.floor_ring_m(), mount_m=tuple(cam.mount),
+                         max_range_m=job.scoring.max_range_m, match_deg=job.scoring.match_deg)
+    return {"counts": {"N_A": s.N_A, "N_O": s.N_O, "N_C": s.N_C},
+            "metrics": {"R": s.R, "P": s.P, "F": s.F}, "frames": len(seq),
+            "range_bins": range_binned_counts(seq, det, job.scoring)}
+
+
+def _partner(job: CellJob, cell_dir: Path) -> dict[str, Any]:
+    from probdet.commands.evaluate_partner import evaluate_files
+    from probdet.experiments.methods import sensor_model
+    from probdet.io.interaction import read_interaction, write_partners
+    from probdet.partner import run_method
+
+    run = read_interaction(job.data_dir)
+    track = run_method(job.cell.variant.method, run.events, run.meta.cells, sensor_model(job.cell.variant.params),
+                       run.steps_t)
+    path = cell_dir / "partners.csv"
+    write_partners(path, track, run.meta.cells)
+    s = evaluate_files(job.data_dir, path)  # score what was written, as `probdet evaluate-partner` would
+    return {"counts": {"T_lab": s.T_lab, "T_rob": s.T_rob, "T_out": s.T_out, "T_exist": s.T_exist},
+            "metrics": {"E1": s.E1, "E2": s.E2}, "steps": s.n_steps}
+
+
+def _json_safe(obj: Any) -> Any:
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, dict):
+        return {k: _json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_json_safe(v) for v in obj]
+    return obj
+
+
+def run_cell(job: CellJob) -> dict[str, Any]:
+    """Run one cell, write its files into ``job.cell_dir``, and return its result mapping.
+
+    On success ``cell_dir`` holds ``detections.csv`` (or ``partners.csv``) and then ``result.json``
+    (written last, atomically: a cell is done exactly when that file exists). On failure it holds
+    ``error.json`` with the error and traceback, and the mapping has ``status: failed``.
+    """
+    cell_dir = Path(job.cell_dir)
+    cell_dir.mkdir(parents=True, exist_ok=True)
+    (cell_dir / RESULT_FILE).unlink(missing_ok=True)  # a stale result (other digest) must not survive a failure
+    t0 = time.perf_counter()
+    head = {"format": CELL_FORMAT, "cell": job.cell.cell_id, "digest": job.cell.digest, "code": job.code}
+    try:
+        _limit_threads()
+        body = _detect(job, cell_dir) if job.task == "detection" else _partner(job, cell_dir)
+    except Exception as exc:  # the cell fails, the experiment goes on
+        err = {**head, "status": "failed", "error": f"{type(exc).__name__}: {exc}",
+               "traceback": traceback.format_exc()}
+        atomic_write_text(cell_dir / ERROR_FILE, json.dumps(err, indent=1) + "\n")
+        return err
+    result = _json_safe({**head, "status": "ok", **body, "seconds": round(time.perf_counter() - t0, 3)})
+    atomic_write_text(cell_dir / RESULT_FILE, json.dumps(result, indent=1) + "\n")
+    (cell_dir / ERROR_FILE).unlink(missing_ok=True)
+    return result
