@@ -27,6 +27,8 @@ COMMANDS = (
     "simulate",
     "partner",
     "evaluate_partner",
+    "run",
+    "compare",
 )
 
 
