@@ -220,6 +220,7 @@ class BagSource:
             img_conns, self.image_type = _connections(reader, self.path, image_topic, IMAGE_TYPES)
             odo_conns, _ = _connections(reader, self.path, odom_topic, (ODOMETRY_TYPE,))
             self.odom_t_ns, self.odom_pose = self._read_odometry(reader, odo_conns)
+            self._odom_t_s = (self.odom_t_ns - self.odom_t_ns[0]) / 1e9  # from the first sample
             stamps = []
             prev = None
             for k, stamp, _msg in _messages(reader, img_conns, self.path, image_topic, time_source):
@@ -264,10 +265,8 @@ class BagSource:
 
     def pose_at(self, stamp_ns: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Interpolated poses (M, 3) and :class:`~probdet.io.sources.SyncStatus` codes (M,) at stamps [ns]."""
-        ref = int(self.odom_t_ns[0])
-        t_odom = (self.odom_t_ns - ref) / 1e9
-        t_q = (np.asarray(stamp_ns, dtype=np.int64) - ref) / 1e9
-        return interpolate_poses(t_odom, self.odom_pose, t_q, max_gap_s=self.max_gap_s)
+        t_q = (np.asarray(stamp_ns, dtype=np.int64) - int(self.odom_t_ns[0])) / 1e9
+        return interpolate_poses(self._odom_t_s, self.odom_pose, t_q, max_gap_s=self.max_gap_s)
 
     def frames(self) -> Iterator[tuple[int, float, np.ndarray, np.ndarray]]:
         """Stream ``(frame, t [s], image (H, W, 3) uint8 BGR, pose (3,))``; see :class:`FrameSource`."""
