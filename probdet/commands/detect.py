@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import os
+import shutil
 import sys
 from pathlib import Path
 
@@ -57,33 +59,49 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     seq = open_input(args, args.sequence)
     config = load_yaml(args.config) if args.config else {}
-    frames_out: list[bytes] = []
     overlay_dir = Path(args.overlay) if args.overlay else None
+    # overlays are staged in DIR.partial and moved into DIR only when the whole input was read;
+    # the mp4 is encoded frame by frame (constant memory on long bags and videos)
+    staging = None if overlay_dir is None else overlay_dir.with_name(overlay_dir.name + ".partial")
+    video: list[cv2.VideoWriter] = []
 
     def on_frame(frame, dets, det):
-        if overlay_dir is None:
+        if staging is None:
             return
         last = getattr(det, "last", None)
         img = draw_overlay(frame.image, seq.camera, pixels_uv=getattr(last, "pixels_uv", None),
                            label=getattr(last, "label", None), detections=dets)
         ok, enc = cv2.imencode(".png", img)
-        atomic_write_bytes(overlay_dir / f"{frame.index:06d}.png", enc.tobytes())
+        atomic_write_bytes(staging / f"{frame.index:06d}.png", enc.tobytes())
         if args.mp4:
-            frames_out.append(img)
+            if not video:
+                h, w = img.shape[:2]
+                video.append(cv2.VideoWriter(str(staging / "overlay.mp4"), cv2.VideoWriter_fourcc(*"mp4v"),
+                                             seq.fps, (w, h)))
+            video[0].write(img)
 
     show = args.progress == "on" or (args.progress == "auto" and sys.stderr.isatty())
-    results = run_sequence(seq, args.method, config, on_frame=on_frame, progress=show,
-                           config_source=args.config)
-    rows = [r for frame, t, dets in results for r in detection_rows(frame, t, dets)]
-    write_detections(args.output, rows)
-    if overlay_dir is not None and args.mp4 and frames_out:
-        h, w = frames_out[0].shape[:2]
-        tmp = overlay_dir / ".overlay.mp4.part"
-        vw = cv2.VideoWriter(str(tmp), cv2.VideoWriter_fourcc(*"mp4v"), seq.fps, (w, h))
-        for img in frames_out:
-            vw.write(img)
-        vw.release()
-        tmp.replace(overlay_dir / "overlay.mp4")
+    if staging is not None:
+        shutil.rmtree(staging, ignore_errors=True)
+        staging.mkdir(parents=True)
+    try:
+        results = run_sequence(seq, args.method, config, on_frame=on_frame, progress=show,
+                               config_source=args.config)
+        rows = [r for frame, t, dets in results for r in detection_rows(frame, t, dets)]
+        write_detections(args.output, rows)
+    except BaseException:
+        for vw in video:
+            vw.release()
+        if staging is not None:
+            shutil.rmtree(staging, ignore_errors=True)
+        raise
+    if staging is not None and overlay_dir is not None:
+        for vw in video:
+            vw.release()
+        overlay_dir.mkdir(parents=True, exist_ok=True)
+        for f in sorted(staging.iterdir()):
+            os.replace(f, overlay_dir / f.name)
+        staging.rmdir()
     n_det = len(rows)
     counts = getattr(seq, "counts", None)
     dropped = f" ({counts.dropped} dropped without odometry)" if counts is not None else ""

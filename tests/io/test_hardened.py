@@ -508,10 +508,12 @@ def test_cli_bag_with_a_corrupt_image_midway(tmp_path, capsys):
     _cli_refuses(capsys, ["convert", str(bag), "--image-topic", "/camera/image", "--odom-topic", "/odom",
                           "--camera", str(tmp_path / "cam.yaml"), "--output", str(out)],
                  "topic '/camera/image', message 3: cannot decode the compressed image", out)
-    det = tmp_path / "det.csv"
+    det, overlay = tmp_path / "det.csv", tmp_path / "overlay"
     _cli_refuses(capsys, ["detect", str(bag), "--image-topic", "/camera/image", "--odom-topic", "/odom",
-                          "--camera", str(tmp_path / "cam.yaml"), "--output", str(det), "--progress", "off"],
+                          "--camera", str(tmp_path / "cam.yaml"), "--output", str(det), "--progress", "off",
+                          "--overlay", str(overlay), "--mp4"],
                  "message 3: cannot decode the compressed image", det)
+    assert not overlay.exists() and not (tmp_path / "overlay.partial").exists()
 
 
 @pytest.mark.parametrize("mutate, expect", [

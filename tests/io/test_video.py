@@ -115,6 +115,22 @@ def test_detect_reads_a_video_like_the_sequence(sim, tmp_path, capsys):
     assert sum(int((la >= 0).sum()) for _, _, la, _ in a) > 10 * len(a)  # points were really classified
 
 
+def test_detect_overlays_from_a_video(sim, tmp_path, capsys):
+    video = _write_video(tmp_path / "walk.mkv", sim.images[:8], sim.seq.fps, "FFV1")
+    overlay = tmp_path / "overlay"
+    overlay.mkdir()
+    (overlay / "keep.txt").write_text("not ours")
+    assert main(["detect", str(video), "--odometry", str(sim.odo), "--camera", str(sim.camera),
+                 "--output", str(tmp_path / "det.csv"), "--overlay", str(overlay), "--mp4",
+                 "--progress", "off"]) == 0
+    pngs = sorted(p.name for p in overlay.glob("*.png"))
+    assert pngs == [f"{i:06d}.png" for i in range(7)]  # frames 1..7 kept, numbered from 0
+    cap = cv2.VideoCapture(str(overlay / "overlay.mp4"))
+    assert int(cap.get(cv2.CAP_PROP_FRAME_COUNT)) == 7
+    cap.release()
+    assert (overlay / "keep.txt").exists() and not (tmp_path / "overlay.partial").exists()
+
+
 def test_fps_override_sets_frame_times(sim, tmp_path):
     video = _write_video(tmp_path / "walk.mkv", sim.images[:10], sim.seq.fps, "FFV1")
     t = np.arange(0.0, 1.5, 0.05)
