@@ -41,8 +41,8 @@ RAW_ENCODINGS: dict[str, tuple[int, int | None]] = {
 }
 
 
-
 def _buffer(data: Any) -> np.ndarray:
+    """The bytes of a message's ``data`` field (numpy array, bytes or array.array) as uint8 (N,)."""
     if isinstance(data, np.ndarray):
         return np.ascontiguousarray(data).reshape(-1).view(np.uint8)
     return np.frombuffer(data, dtype=np.uint8)
@@ -145,11 +145,11 @@ def pose_from_odometry(msg: Any) -> tuple[float, float, float, float, float, flo
 
 
 def stamp_ns(msg: Any) -> int:
+    """``header.stamp`` of a message in integer nanoseconds (ROS 2 ``sec``/``nanosec``, ROS 1 ``secs``/``nsecs``)."""
     st = msg.header.stamp
     sec = getattr(st, "sec", getattr(st, "secs", 0))
     nsec = getattr(st, "nanosec", getattr(st, "nsecs", 0))
     return int(sec) * 1_000_000_000 + int(nsec)
-
 
 
 def encode_raw(image_bgr: np.ndarray, encoding: str) -> tuple[np.ndarray, int]:

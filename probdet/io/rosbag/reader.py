@@ -39,8 +39,8 @@ class BagTopic:
     count: int
 
 
-
 def rosbags_module() -> Any:
+    """``rosbags.highlevel``, imported on first use; a one-line InputError when it is not installed."""
     try:
         return importlib.import_module("rosbags.highlevel")
     except ImportError:
