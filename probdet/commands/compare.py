@@ -10,7 +10,7 @@ from pathlib import Path
 from probdet.commands.run import add_execution_arguments, describe, options_from, report_failures
 from probdet.experiments.compare import compare_experiment, write_results_markdown
 from probdet.experiments.config import load_experiment
-from probdet.experiments.report import comparison_text
+from probdet.experiments.report import comparison_text, shown_path
 
 NAME = "compare"
 HELP = "compare methods on an experiment: table of R/P/F (or E1/E2) over seeds, plots, report"
@@ -52,12 +52,12 @@ def run(args: argparse.Namespace) -> int:
         print(comparison_text(c.comparison))
         print()
         print(describe(c.run))
-        if c.run.failed:
-            report_failures(c.run)
-            status = 1
+        report_failures(c.run)
+        status = max(status, 1 if c.run.failed else 0)
         sys.stdout.flush()
     if args.markdown is not None:
-        command = "probdet compare --markdown " + " ".join(shlex.quote(str(x)) for x in (args.markdown, *args.configs))
+        command = "probdet compare --markdown " + " ".join(shlex.quote(shown_path(x)) for x in (args.markdown,
+                                                                                                  *args.configs))
         path = write_results_markdown(args.markdown, done, command=command)
         print(f"wrote {path}")
     return status

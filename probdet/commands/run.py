@@ -61,7 +61,11 @@ def describe(result: RunResult) -> str:
 
 
 def report_failures(result: RunResult, limit: int = 10) -> None:
-    """Print the failed cells and their errors to stderr."""
+    """Print the failed cells and their errors, and a warning about stale cells, to stderr."""
+    stale = result.stale
+    if stale:
+        print(f"  note: {len(stale)} reused cell(s) were computed by different probdet code; "
+              "--fresh recomputes everything", file=sys.stderr)
     for o in result.failed[:limit]:
         print(f"  failed {o.cell.cell_id}: {o.error}", file=sys.stderr)
     if len(result.failed) > limit:
@@ -79,7 +83,6 @@ def run(args: argparse.Namespace) -> int:
     for exp in experiments:
         result = run_experiment(exp, opts)
         print(describe(result))
-        if result.failed:
-            report_failures(result)
-            status = 1
+        report_failures(result)
+        status = max(status, 1 if result.failed else 0)
     return status

@@ -53,8 +53,14 @@ def open_backend(*, jobs: int | None = None, scheduler: str | None = None) -> It
     n = jobs or default_jobs()
     if scheduler is None:
         if n == 1:
-            with ThreadPoolExecutor(max_workers=1, thread_name_prefix="probdet-cell") as ex:
-                yield Backend(ex, 1, "1 process")
+            import cv2
+
+            threads = cv2.getNumThreads()  # the cells set one OpenCV thread; give this process its own back
+            try:
+                with ThreadPoolExecutor(max_workers=1, thread_name_prefix="probdet-cell") as ex:
+                    yield Backend(ex, 1, "1 process")
+            finally:
+                cv2.setNumThreads(threads)
             return
         ctx = multiprocessing.get_context("spawn")  # no fork of a threaded parent; workers start clean
         ex = ProcessPoolExecutor(max_workers=n, mp_context=ctx)

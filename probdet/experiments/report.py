@@ -11,9 +11,20 @@ from probdet.experiments.aggregate import Comparison, aggregate
 from probdet.experiments.tables import metric_table, pooled_table, render, table_caption
 from probdet.io.atomic import atomic_write_text
 
-__all__ = ["Figure", "markdown_section", "write_report", "comparison_text"]
+__all__ = ["Figure", "markdown_section", "write_report", "comparison_text", "shown_path"]
 
 Figure = tuple[str, Path]  # (caption, path of the image)
+
+
+def shown_path(path: str | Path) -> str:
+    """``path`` as a reader should see it: relative to the working folder when inside it."""
+    p = Path(path)
+    if p.is_absolute():
+        try:
+            return p.relative_to(Path.cwd()).as_posix()
+        except ValueError:
+            return p.as_posix()
+    return p.as_posix()
 
 
 def comparison_text(cmp: Comparison) -> str:
@@ -45,7 +56,7 @@ def markdown_section(cmp: Comparison, *, figures: Sequence[Figure] = (), relativ
     if exp.sweep:
         lines += ["Sweep: " + "; ".join(f"`{a.path}` in {list(a.values)}" for a in exp.sweep) + "."]
     if exp.source:
-        lines += ["", f"Reproduce: `probdet compare {exp.source}`"]
+        lines += ["", f"Reproduce: `probdet compare {shown_path(exp.source)}`"]
     if summary is not None:
         rev = summary.get("package", {}).get("revision")
         lines += ["", f"probdet {__version__}" + (f" (revision {rev[:12]}{'+dirty' if rev.endswith('+dirty') else ''})"

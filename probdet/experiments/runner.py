@@ -36,7 +36,7 @@ from probdet.io.atomic import atomic_write_text
 from probdet.io.tables import write_csv_rows
 
 __all__ = ["RunOptions", "CellOutcome", "RunResult", "run_experiment", "load_outcomes", "experiment_dir",
-           "code_revision"]
+           "code_revision", "code_hash"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -79,6 +79,12 @@ class RunResult:
         """The cells that failed."""
         return [o for o in self.outcomes if o.status == "failed"]
 
+    @property
+    def stale(self) -> list[CellOutcome]:
+        """Finished cells whose result was made by other probdet code than this run's."""
+        current = code_hash()
+        return [o for o in self.outcomes if o.status == "ok" and (o.result or {}).get("code_hash") != current]
+
 
 def experiment_dir(exp: Experiment, results_dir: str | Path) -> Path:
     """``results_dir / exp.name``."""
@@ -99,6 +105,26 @@ def code_revision() -> str | None:
         return head.stdout.strip() + ("+dirty" if dirty.stdout.strip() else "")
     except (OSError, subprocess.SubprocessError):
         return None
+
+
+def code_hash() -> str:
+    """SHA-256 (first 16 hex digits) of the probdet package's source: which code made a result.
+
+    Cells record it; reusing a result made by other code is allowed (the config decides what is
+    rerun) but reported, since a changed detector gives changed numbers (``--fresh`` reruns).
+    """
+    import hashlib
+
+    root = Path(__file__).resolve().parents[1]
+    h = hashlib.sha256()
+    for path in sorted(root.rglob("*.py")):
+        rel = path.relative_to(root).as_posix()
+        if rel.startswith("commands/") or (rel.startswith("experiments/") and
+                                           rel not in ("experiments/worker.py", "experiments/simdata.py")):
+            continue  # command line, tables and plots: they do not change a cell's numbers
+        h.update(rel.encode())
+        h.update(path.read_bytes())
+    return h.hexdigest()[:16]
 
 
 def _read_result(cell: Cell, cell_dir: Path) -> dict[str, Any] | None:
@@ -196,7 +222,8 @@ def _drive(exp: Experiment, out: Path, todo: dict[str, list[Cell]], specs: dict[
 
     def job(cell: Cell) -> CellJob:
         return CellJob(cell=cell, task=exp.task, data_dir=data_dir[_data_key(cell.data)],
-                       cell_dir=str(out / "cells" / cell.cell_id), scoring=exp.scoring, code=__version__)
+                       cell_dir=str(out / "cells" / cell.cell_id), scoring=exp.scoring, code=__version__,
+                       code_hash=source_hash)
 
     def finish(cell: Cell, res: dict[str, Any]) -> None:
         if res.get("status") == "ok":
@@ -215,6 +242,8 @@ def _drive(exp: Experiment, out: Path, todo: dict[str, list[Cell]], specs: dict[
             bar.set_postfix_str((f"sim {done_sims}/{n_sims}" if n_sims else "")
                                 + (f", {n_failed} failed" if n_failed else ""))
 
+    source_hash = code_hash()
+    interrupted: BaseException | None = None
     with open_backend(jobs=options.jobs, scheduler=options.scheduler) as backend:
         limit = 2 * backend.slots
         try:
@@ -243,10 +272,17 @@ def _drive(exp: Experiment, out: Path, todo: dict[str, list[Cell]], specs: dict[
                                 finish(cell, {"status": "failed", "error": res.get("error")})
                     else:
                         finish(item, res)
-        except BaseException:
+        except BaseException as exc:
+            interrupted = exc
             for fut in inflight:
                 fut.cancel()
-            raise
+    if interrupted is not None:  # the backend has closed: keep the cells that finished meanwhile
+        for fut, (what, item) in inflight.items():
+            if what == "cell" and fut.done() and not fut.cancelled() and fut.exception() is None:
+                res = fut.result()
+                if res.get("status") == "ok":
+                    state[item.index] = CellOutcome(item, "ok", res)
+        raise interrupted
     return done_sims
 
 
@@ -294,7 +330,8 @@ def _write_outputs(exp: Experiment, out: Path, cells: list[Cell], state: dict[in
         "experiment": exp.name,
         "config_file": exp.source,
         "config_hash": exp.digest(),
-        "package": {"name": "probdet", "version": __version__, "revision": code_revision()},
+        "package": {"name": "probdet", "version": __version__, "revision": code_revision(),
+                    "source_hash": code_hash()},
         "python": sys.version.split()[0],
         "task": exp.task,
         "seeds": list(exp.seeds),

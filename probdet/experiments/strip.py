@@ -45,19 +45,13 @@ def _crop(img: np.ndarray, cx: float, cy: float, r: float) -> np.ndarray:
     return pad[v - h:v + h, u - h:u + h]
 
 
-def overlay_strip(exp: Experiment, out_dir: Path, path: Path, *, tile_px: int = 240) -> tuple[str, Path] | None:
+def overlay_strip(exp: Experiment, out_dir: Path, path: Path, *, tile_px: int = 200) -> tuple[str, Path] | None:
     """Draw the strip of ``exp.overlay`` (defaults: first sequence scenario, first seed, up to four
     methods at their first sweep point, six frames) into ``path``; None for partner experiments.
 
     Uses the experiment's cached sequence (simulating it when missing) and runs each method once.
     """
     import cv2
-
-    from probdet.detectors.run import run_sequence
-    from probdet.experiments.worker import simulate_data
-    from probdet.io.sequence import read_sequence
-    from probdet.overlay import draw_overlay
-    from probdet.sim.run import contact_sheet
 
     if exp.task != "detection":
         return None
@@ -66,6 +60,23 @@ def overlay_strip(exp: Experiment, out_dir: Path, path: Path, *, tile_px: int = 
     seed = spec.seed if spec.seed is not None else exp.seeds[0]
     ds = next(d for d in data_specs(exp) if d.scenario == label and d.seed in (seed, None))
     data_dir = ds.path or str(out_dir / "sequences" / ds.key)
+    threads = cv2.getNumThreads()
+    try:
+        return _draw(exp, ds, data_dir, path, tile_px=tile_px, label=label)
+    finally:
+        cv2.setNumThreads(threads)  # simulating and the detectors use one OpenCV thread, as in the cells
+
+
+def _draw(exp: Experiment, ds, data_dir: str, path: Path, *, tile_px: int, label: str) -> tuple[str, Path]:
+    import cv2
+
+    from probdet.detectors.run import run_sequence
+    from probdet.experiments.worker import simulate_data
+    from probdet.io.sequence import read_sequence
+    from probdet.overlay import draw_overlay
+    from probdet.sim.run import contact_sheet
+
+    spec = exp.overlay
     res = simulate_data(ds, data_dir)
     if not res.get("ok"):
         raise InputError(str(res.get("error")), where="report.overlay")

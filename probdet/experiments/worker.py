@@ -81,6 +81,7 @@ class CellJob:
     cell_dir: str  # where the cell writes its files
     scoring: Scoring
     code: str  # package version (recorded)
+    code_hash: str = ""  # hash of the package source that runs the cell (recorded)
 
 
 def range_bin_edges(scoring: Scoring) -> np.ndarray:
@@ -185,7 +186,8 @@ def run_cell(job: CellJob) -> dict[str, Any]:
     cell_dir.mkdir(parents=True, exist_ok=True)
     (cell_dir / RESULT_FILE).unlink(missing_ok=True)  # a stale result (other digest) must not survive a failure
     t0 = time.perf_counter()
-    head = {"format": CELL_FORMAT, "cell": job.cell.cell_id, "digest": job.cell.digest, "code": job.code}
+    head = {"format": CELL_FORMAT, "cell": job.cell.cell_id, "digest": job.cell.digest, "code": job.code,
+            "code_hash": job.code_hash}
     try:
         _limit_threads()
         body = _detect(job, cell_dir) if job.task == "detection" else _partner(job, cell_dir)

@@ -133,7 +133,7 @@ def test_compare_runs_nothing_new_and_draws_the_overlay_strip(reference, capsys)
     names = [p.name for _, p in c.figures]
     assert names == ["bars_F.png", "f_vs_range.png", "overlay_strip.png"]
     strip = cv2.imread(str(ref.out_dir / "plots" / "overlay_strip.png"))
-    assert strip.shape == (2 * 240, 6 * 240, 3)  # two methods x six frames
+    assert strip.shape == (2 * 200, 6 * 200, 3)  # two methods x six frames
     report = (ref.out_dir / "report.md").read_text()
     for n in names:
         assert f"](plots/{n})" in report

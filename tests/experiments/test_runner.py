@@ -96,14 +96,15 @@ def test_an_interrupted_run_resumes_without_recomputing_finished_cells(reference
     with pytest.raises(KeyboardInterrupt):
         run_experiment(exp, RunOptions(results_dir=tmp_path, jobs=1, on_cell=stop_after_two))
     out = tmp_path / "tiny"
-    rows = (out / "cells.csv").read_text().splitlines()[1:]
-    assert sorted(r.split(",")[5] for r in rows) == ["ok", "ok", "pending", "pending"]
+    finished = sorted(p.parent.name for p in (out / "cells").glob("*/result.json"))
+    assert set(seen) <= set(finished) and len(finished) < 4  # a cell already running may finish too
+    rows = {r.split(",")[0]: r.split(",")[5] for r in (out / "cells.csv").read_text().splitlines()[1:]}
+    assert sorted(c for c, status in rows.items() if status == "ok") == finished
+    assert sum(status == "pending" for status in rows.values()) == 4 - len(finished)
     done = {c: (out / "cells" / c / "result.json").stat().st_mtime_ns for c in seen}
     # debris of a crash: a half-built sequence directory and a temporary file beside a result
     (out / "sequences" / "p2-s9.partial").mkdir(parents=True)
     (out / "cells" / seen[0] / ".result.json.x.part").write_text("{")
-    finished = sorted(p.parent.name for p in (out / "cells").glob("*/result.json"))
-    assert set(seen) <= set(finished) and len(finished) < 4  # a cell already running may finish too
     resumed = run_experiment(exp, RunOptions(results_dir=tmp_path, jobs=1))
     assert resumed.reused == len(finished) and resumed.computed == 4 - len(finished)
     assert {c: (out / "cells" / c / "result.json").stat().st_mtime_ns for c in seen} == done
