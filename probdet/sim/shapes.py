@@ -217,6 +217,9 @@ def draw_walls(rays: RayTable, scene: Scene, pose: np.ndarray, focus_w: np.ndarr
         ty = np.where(wy > 0, (room.y1 - fy) / wy, (room.y0 - fy) / wy)
     xwall = tx < ty
     t = np.where(xwall, tx, ty)
+    # a ray parallel to both walls' normals (wx = wy = 0: straight down) has no wall hit; its
+    # pixel is floor, drawn elsewhere, so its wall coordinates only need to be finite here
+    t = np.nan_to_num(t, nan=0.0, posinf=0.0, neginf=0.0)
     z = rays.h + t * dz
     wall = np.where(xwall, np.where(wx < 0, 0, 1), np.where(wy < 0, 2, 3))
     along = np.where(xwall, fy + t * wy - room.y0, fx + t * wx - room.x0)
