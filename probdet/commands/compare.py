@@ -24,6 +24,7 @@ threshold is swept, e.g. probabilistic.confidence and paper.epsilon_m on the sam
 the moving object's range, F against each swept parameter, and a Fig. 7-style overlay strip of
 one scenario; report.md links them.
 
+--no-run tabulates the cells already done and runs nothing (to look at a sweep while it runs).
 --markdown FILE writes one Markdown file of all the given experiments with the figures copied
 into FILE's folder (how docs/results.md is made).
 
@@ -37,6 +38,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_execution_arguments(p)
     p.add_argument("--markdown", type=Path, metavar="FILE",
                    help="also write one Markdown file of all the experiments (figures beside it)")
+    p.add_argument("--no-run", action="store_true",
+                   help="run nothing: tabulate the cells already done (e.g. while a cluster works)")
     p.add_argument("--no-plots", action="store_true", help="tables and report only")
     p.add_argument("--no-overlay", action="store_true", help="skip the overlay strip")
 
@@ -47,7 +50,8 @@ def run(args: argparse.Namespace) -> int:
     status = 0
     done = []
     for exp in experiments:
-        c = compare_experiment(exp, opts, plots=not args.no_plots, overlay=not (args.no_overlay or args.no_plots))
+        c = compare_experiment(exp, opts, plots=not args.no_plots, overlay=not (args.no_overlay or args.no_plots),
+                               run_missing=not args.no_run)
         done.append(c)
         print(comparison_text(c.comparison))
         print()

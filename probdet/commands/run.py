@@ -19,7 +19,9 @@ partners.csv and result.json.
 
 Finished cells are never recomputed (a cell is done when its result.json exists and its config
 has not changed), so an interrupted run resumes; failed cells are reported with their error, do
-not stop the others, and are retried by the next run. --fresh starts the experiment over.
+not stop the others, and are retried by the next run. The code is not part of that check: after
+changing a detector, --fresh recomputes every cell (keeping the simulated sequences), and
+--resimulate also simulates the sequences again (after changing the simulator).
 
 Cells run in --jobs local processes (default: all cores), or on Dask with --scheduler ADDRESS or
 --scheduler local (pip install 'probdet[distributed]'; on a cluster the results folder must be
@@ -40,7 +42,10 @@ def add_execution_arguments(p: argparse.ArgumentParser) -> None:
                    help="parallel local processes, or local Dask workers (default: all cores)")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="run on Dask: a scheduler address, or 'local' for a local cluster")
-    p.add_argument("--fresh", action="store_true", help="discard this experiment's earlier results first")
+    p.add_argument("--fresh", action="store_true",
+                   help="recompute every cell (after changing a detector); simulated sequences are kept")
+    p.add_argument("--resimulate", action="store_true",
+                   help="also simulate every sequence again (after changing the simulator)")
     p.add_argument("--progress", choices=["auto", "on", "off"], default="auto",
                    help="progress bar on stderr (auto: when stderr is a terminal)")
 
@@ -49,6 +54,7 @@ def options_from(args: argparse.Namespace) -> RunOptions:
     """RunOptions from the parsed shared options."""
     show = args.progress == "on" or (args.progress == "auto" and sys.stderr.isatty())
     return RunOptions(results_dir=args.results, jobs=args.jobs, scheduler=args.scheduler, fresh=args.fresh,
+                      resimulate=args.resimulate,
                       progress=show)
 
 
@@ -65,7 +71,7 @@ def report_failures(result: RunResult, limit: int = 10) -> None:
     stale = result.stale
     if stale:
         print(f"  note: {len(stale)} reused cell(s) were computed by different probdet code; "
-              "--fresh recomputes everything", file=sys.stderr)
+              "--fresh recomputes them", file=sys.stderr)
     for o in result.failed[:limit]:
         print(f"  failed {o.cell.cell_id}: {o.error}", file=sys.stderr)
     if len(result.failed) > limit:

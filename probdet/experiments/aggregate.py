@@ -112,7 +112,7 @@ def aggregate(exp: Experiment, outcomes: Sequence[CellOutcome]) -> Comparison:
         first = os_[0].cell
         sc = exp.scenario(first.data.scenario)
         paper = None
-        if sc.sim.is_empty() and not first.data.sim_point:
+        if sc.sim.is_empty() and not first.data.sim_point and not first.variant.point:  # the paper's setting
             paper = published(exp.task, sc.name, first.variant.method)
         groups[(r, c)] = Group(row=r, column=c, scenario=sc.label, sim_point=first.data.sim_point,
                                variant=first.variant, outcomes=tuple(os_), stats=stats, counts=counts,

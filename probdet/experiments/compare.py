@@ -26,11 +26,13 @@ class Compared:
 
 
 def compare_experiment(exp: Experiment, options: RunOptions | None = None, *, plots: bool = True,
-                       overlay: bool = True) -> Compared:
+                       overlay: bool = True, run_missing: bool = True) -> Compared:
     """Run the missing cells of ``exp``, then write ``plots/`` and ``report.md`` with the figures.
 
     Parameters
     ----------
+    run_missing : bool
+        False: run nothing, tabulate the cells already done (the others show as pending).
     plots : bool
         Write the plots (bars, PR curves, F against range, metric against each swept parameter).
     overlay : bool
@@ -39,14 +41,23 @@ def compare_experiment(exp: Experiment, options: RunOptions | None = None, *, pl
     from probdet.experiments.plots import write_plots
     from probdet.experiments.strip import overlay_strip
 
-    run = run_experiment(exp, options or RunOptions())
+    options = options or RunOptions()
+    if run_missing:
+        run = run_experiment(exp, options)
+    else:
+        from probdet.experiments.runner import experiment_dir, load_outcomes
+
+        out = experiment_dir(exp, options.results_dir)
+        outcomes = tuple(load_outcomes(exp, out))
+        run = RunResult(experiment=exp, out_dir=out, outcomes=outcomes, computed=0,
+                        reused=sum(o.status == "ok" for o in outcomes), simulated=0, wall_s=0.0)
     cmp = aggregate(exp, run.outcomes)
     figures: list[Figure] = []
     if any(o.status == "ok" for o in run.outcomes):
         plot_dir = run.out_dir / "plots"
         if plots:
             figures += write_plots(cmp, plot_dir)
-        if overlay:
+        if overlay and run_missing:  # the strip runs the methods once more
             strip = overlay_strip(exp, run.out_dir, plot_dir / "overlay_strip.png")
             if strip is not None:
                 figures.append(strip)

@@ -46,7 +46,8 @@ class RunOptions:
     results_dir: Path = Path("results")
     jobs: int | None = None  # local processes (default all cores), or local Dask workers
     scheduler: str | None = None  # None: local processes; "local": a local Dask cluster; else an address
-    fresh: bool = False  # discard this experiment's earlier cells and sequences first
+    fresh: bool = False  # recompute every cell (the simulated sequences are kept)
+    resimulate: bool = False  # also simulate every sequence again
     progress: bool = False  # tqdm bar on stderr
     on_cell: Callable[[CellOutcome], None] | None = None  # called in this process as each cell ends
 
@@ -166,9 +167,10 @@ def run_experiment(exp: Experiment, options: RunOptions | None = None) -> RunRes
     t0 = time.perf_counter()
     options = options or RunOptions()
     out = experiment_dir(exp, options.results_dir)
-    if options.fresh:
-        for sub in ("cells", "sequences"):
-            shutil.rmtree(out / sub, ignore_errors=True)
+    if options.fresh or options.resimulate:
+        shutil.rmtree(out / "cells", ignore_errors=True)
+    if options.resimulate:
+        shutil.rmtree(out / "sequences", ignore_errors=True)
     out.mkdir(parents=True, exist_ok=True)
     cells = expand_cells(exp)
     state: dict[int, CellOutcome] = {}

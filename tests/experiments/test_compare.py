@@ -21,7 +21,8 @@ from probdet.metrics.detection import prf
 
 from .conftest import write_config
 
-SWEPT = {"name": "swept", "scenarios": ["p2", "p4"], "methods": ["simple", "paper", "probabilistic"],
+SWEPT = {"name": "swept", "scenarios": ["p2", "p4"],
+         "methods": ["simple", "paper", {"method": "paper", "label": "paper_default"}, "probabilistic"],
          "seeds": [0, 1, 2], "duration_s": 1.0,
          "sweep": {"grid": {"probabilistic.confidence": [0.9, 0.99], "paper.epsilon_m": [0.05, 0.1, 0.2]}}}
 
@@ -56,7 +57,7 @@ def test_groups_summarise_seeds_and_pool_counts(synthetic):
     cmp = aggregate(exp, outcomes)
     assert cmp.rows == ("p2", "p4")
     assert cmp.columns == ("simple", "paper epsilon_m=0.05", "paper epsilon_m=0.1", "paper epsilon_m=0.2",
-                           "probabilistic confidence=0.9", "probabilistic confidence=0.99")
+                           "paper_default", "probabilistic confidence=0.9", "probabilistic confidence=0.99")
     g = cmp.group("p2", "paper epsilon_m=0.1")
     cells = [o.cell for o in outcomes if o.cell.data.scenario == "p2" and o.cell.variant.column == g.column]
     F = np.array([prf(*(_counts(c)[i] for i in (0, 1, 2)))[2] for c in cells])
@@ -67,12 +68,14 @@ def test_groups_summarise_seeds_and_pool_counts(synthetic):
     assert g.counts == {"N_A": sums[0], "N_O": sums[1], "N_C": sums[2]}
     assert g.pooled["R"] == pytest.approx(sums[2] / sums[0], abs=1e-12)
     assert pooled_entry(g, "R") == f"{sums[2] / sums[0]:.2f} ({sums[2]}/{sums[0]})"
-    # the paper's published numbers appear where they exist (Table 3, pattern 2: F 0.77)
-    assert entry(g, "F").endswith("· paper 0.77")
+    # the paper's published numbers appear where they exist (Table 3, pattern 2: F 0.77), for the
+    # paper's method at its own setting (not at other sweep points)
+    assert entry(cmp.group("p2", "paper_default"), "F").endswith("· paper 0.77")
+    assert "paper" not in entry(g, "F")
     assert "paper" not in entry(cmp.group("p2", "probabilistic confidence=0.9"), "F")
     table = metric_table(cmp, "P")
     assert table[0][0] == "scenario" and [r[0] for r in table[1:]] == ["p2", "p4"]
-    assert table[2][2].endswith("· paper 0.59")  # Table 3, pattern 4
+    assert table[2][5].endswith("· paper 0.59")  # Table 3, pattern 4
 
 
 def test_pr_points_pool_each_sweep_value_over_scenarios_and_seeds(synthetic):
@@ -80,7 +83,7 @@ def test_pr_points_pool_each_sweep_value_over_scenarios_and_seeds(synthetic):
     pts = pr_points(aggregate(exp, outcomes))
     assert [p[0] for p in pts["paper"]] == [0.05, 0.1, 0.2]
     assert [p[0] for p in pts["probabilistic"]] == [0.9, 0.99]
-    assert [p[0] for p in pts["simple"]] == [None]
+    assert [p[0] for p in pts["simple"]] == [None] and [p[0] for p in pts["paper_default"]] == [None]
     for value, R, P in pts["paper"]:
         mine = [_counts(o.cell) for o in outcomes if dict(o.cell.variant.point).get("paper.epsilon_m") == value]
         n_a, n_o, n_c = np.sum(mine, axis=0)
@@ -144,6 +147,15 @@ def test_compare_runs_nothing_new_and_draws_the_overlay_strip(reference, capsys)
         next(x for x in out.splitlines() if x.startswith("F: "))):] if line.startswith("p2 "))
     assert "paper 0.77" in f_row
     assert "tiny: 4 cells (0 run now, 4 reused, 0 failed" in out
+    # --no-run tabulates what is done, and runs nothing even where cells are missing
+    (ref.out_dir / "cells" / "p2--paper--s1" / "result.json").rename(ref.out_dir / "result.json.kept")
+    try:
+        assert main(["compare", str(exp.source), "--results", str(ref.out_dir.parent), "--no-run"]) == 0
+        out = capsys.readouterr().out
+        assert "(1 of 2 cells missing)" in out and "tiny: 4 cells (0 run now, 3 reused" in out
+        assert not (ref.out_dir / "cells" / "p2--paper--s1" / "result.json").exists()
+    finally:
+        (ref.out_dir / "result.json.kept").rename(ref.out_dir / "cells" / "p2--paper--s1" / "result.json")
 
 
 def test_nan_metrics_are_left_out_of_the_mean(synthetic):

@@ -114,6 +114,10 @@ def test_an_interrupted_run_resumes_without_recomputing_finished_cells(reference
     again = run_experiment(exp, RunOptions(results_dir=tmp_path, jobs=1))
     assert again.computed == 1 and again.reused == 3
     assert _files(out) == _files(ref.out_dir)
+    # --fresh recomputes every cell and keeps the simulated sequences
+    fresh = run_experiment(exp, RunOptions(results_dir=tmp_path, jobs=1, fresh=True))
+    assert fresh.computed == 4 and fresh.reused == 0 and fresh.simulated == 0
+    assert _files(out) == _files(ref.out_dir)
 
 
 def test_a_failing_cell_is_reported_and_does_not_stop_the_others(tmp_path, capsys):
