@@ -157,3 +157,19 @@ def test_a_partner_experiment_scores_e1_e2_as_evaluate_partner_does(tmp_path, ca
         assert {k: got[k] for k in ("T_lab", "T_rob", "T_out", "T_exist")} == o.result["counts"]
     header = (result.out_dir / "cells.csv").read_text().splitlines()[0]
     assert header == "cell,scenario,method,method_name,seed,status,T_lab,T_rob,T_out,T_exist,E1,E2,steps,error"
+
+
+def test_without_dask_the_scheduler_option_says_how_to_install_it(monkeypatch):
+    import sys
+
+    from probdet.errors import InputError
+    from probdet.experiments.execution import open_backend
+
+    monkeypatch.setitem(sys.modules, "dask", None)  # import dask now fails as if it were not installed
+    monkeypatch.setitem(sys.modules, "dask.distributed", None)
+    with pytest.raises(InputError, match=r"option '--scheduler': needs Dask: pip install 'probdet\[distributed\]'"):
+        with open_backend(jobs=1, scheduler="local"):
+            pass
+    with pytest.raises(InputError, match="option '--jobs': must be a positive integer"):
+        with open_backend(jobs=0):
+            pass
