@@ -63,7 +63,7 @@ def describe(result: RunResult) -> str:
     failed = len(result.failed)
     return (f"{result.experiment.name}: {len(result.outcomes)} cells ({result.computed} run now, "
             f"{result.reused} reused, {failed} failed; {result.simulated} sequences simulated) in "
-            f"{result.wall_s:.0f} s -> {result.out_dir / 'report.md'}")
+            f"{result.wall_s:.0f} s ({result.cpu_s:.0f} CPU-s in the workers) -> {result.out_dir / 'report.md'}")
 
 
 def report_failures(result: RunResult, limit: int = 10) -> None:

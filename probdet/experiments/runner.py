@@ -74,6 +74,7 @@ class RunResult:
     reused: int  # cells an earlier run had finished
     simulated: int  # sequences simulated now
     wall_s: float
+    cpu_s: float = 0.0  # CPU time of the simulations and cells run now [s], summed over workers
 
     @property
     def failed(self) -> list[CellOutcome]:
@@ -185,7 +186,7 @@ def run_experiment(exp: Experiment, options: RunOptions | None = None) -> RunRes
             todo.setdefault(key, []).append(cell)
             specs[key] = cell.data
     n_reused = len(state)
-    n_sim = 0
+    n_sim, sim_cpu = 0, 0.0
     bar = None
     if options.progress and todo:
         from tqdm import tqdm
@@ -194,14 +195,14 @@ def run_experiment(exp: Experiment, options: RunOptions | None = None) -> RunRes
                    dynamic_ncols=True)
     try:
         if todo:
-            n_sim = _drive(exp, out, todo, specs, state, options, bar)
+            n_sim, sim_cpu = _drive(exp, out, todo, specs, state, options, bar)
     except BaseException:
-        _write_outputs(exp, out, cells, state, options, t0, n_reused, n_sim)
+        _write_outputs(exp, out, cells, state, options, t0, n_reused, n_sim, sim_cpu)
         raise
     finally:
         if bar is not None:
             bar.close()
-    return _write_outputs(exp, out, cells, state, options, t0, n_reused, n_sim)
+    return _write_outputs(exp, out, cells, state, options, t0, n_reused, n_sim, sim_cpu)
 
 
 def _data_key(ds: DataSpec) -> str:
@@ -209,8 +210,9 @@ def _data_key(ds: DataSpec) -> str:
 
 
 def _drive(exp: Experiment, out: Path, todo: dict[str, list[Cell]], specs: dict[str, DataSpec],
-           state: dict[int, CellOutcome], options: RunOptions, bar: Any) -> int:
-    """Run the simulations and cells of ``todo`` on the backend; fill ``state``; return sims run.
+           state: dict[int, CellOutcome], options: RunOptions, bar: Any) -> tuple[int, float]:
+    """Run the simulations and cells of ``todo`` on the backend; fill ``state``; return the number
+    of sequences simulated and their CPU time [s].
 
     Ready cells go before new simulations and at most twice the backend's slots are in flight, so
     cells start as soon as their sequence exists and the progress bar's time estimate is honest.
@@ -220,6 +222,7 @@ def _drive(exp: Experiment, out: Path, todo: dict[str, list[Cell]], specs: dict[
     ready: list[Cell] = [c for k in todo if k not in waiting_sims for c in todo[k]]
     n_sims = len(waiting_sims)
     done_sims = 0
+    sim_cpu = 0.0
     inflight: dict[Future, tuple[str, Any]] = {}
 
     def job(cell: Cell) -> CellJob:
@@ -266,6 +269,7 @@ def _drive(exp: Experiment, out: Path, todo: dict[str, list[Cell]], specs: dict[
                         res = {"ok": False, "status": "failed", "error": f"worker failed: {type(exc).__name__}: {exc}"}
                     if what == "sim":
                         done_sims += 1
+                        sim_cpu += float(res.get("cpu_s", 0.0))
                         postfix()
                         if res.get("ok"):
                             ready.extend(todo[item])
@@ -285,7 +289,7 @@ def _drive(exp: Experiment, out: Path, todo: dict[str, list[Cell]], specs: dict[
                 if res.get("status") == "ok":
                     state[item.index] = CellOutcome(item, "ok", res)
         raise interrupted
-    return done_sims
+    return done_sims, sim_cpu
 
 
 def _order(entry: tuple[str, Any]) -> tuple[int, int]:
@@ -319,7 +323,7 @@ def _row(exp: Experiment, o: CellOutcome) -> dict[str, Any]:
 
 
 def _write_outputs(exp: Experiment, out: Path, cells: list[Cell], state: dict[int, CellOutcome],
-                   options: RunOptions, t0: float, n_reused: int, n_sim: int) -> RunResult:
+                   options: RunOptions, t0: float, n_reused: int, n_sim: int, sim_cpu: float) -> RunResult:
     from probdet.experiments.methods import resolved_params
     from probdet.experiments.report import write_report
 
@@ -342,10 +346,14 @@ def _write_outputs(exp: Experiment, out: Path, cells: list[Cell], state: dict[in
         "cells": {"total": len(outcomes), **counts},
         "last_run": {"computed": sum(1 for o in outcomes if o.status != "pending" and not o.reused),
                      "reused": n_reused, "simulated": n_sim, "wall_s": round(wall, 2),
+                     "cpu_s": {"simulation": round(sim_cpu, 1),
+                               "cells": round(sum(float((o.result or {}).get("cpu_s", 0.0)) for o in outcomes
+                                                  if o.status == "ok" and not o.reused), 1)},
                      "backend": options.scheduler or f"{options.jobs or 'all'} local"},
     }
     atomic_write_text(out / "summary.json", json.dumps(summary, indent=1, default=str) + "\n")
-    result = RunResult(experiment=exp, out_dir=out, outcomes=outcomes,
-                       computed=summary["last_run"]["computed"], reused=n_reused, simulated=n_sim, wall_s=wall)
+    cpu = summary["last_run"]["cpu_s"]
+    result = RunResult(experiment=exp, out_dir=out, outcomes=outcomes, computed=summary["last_run"]["computed"],
+                       reused=n_reused, simulated=n_sim, wall_s=wall, cpu_s=cpu["simulation"] + cpu["cells"])
     write_report(result)
     return result

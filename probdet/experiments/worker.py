@@ -51,7 +51,7 @@ def simulate_data(spec: DataSpec, data_dir: str) -> dict[str, Any]:
     The directory appears whole or not at all (the sequence and interaction writers build it
     beside its final name and rename it).
     """
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     try:
         if not data_ready(spec, data_dir):
             _limit_threads()
@@ -66,7 +66,8 @@ def simulate_data(spec: DataSpec, data_dir: str) -> dict[str, Any]:
                 from probdet.sim import all_scenarios
 
                 all_scenarios()[spec.name](spec.seed, Path(data_dir))
-        return {"ok": True, "path": spec.path or data_dir, "seconds": time.perf_counter() - t0}
+        return {"ok": True, "path": spec.path or data_dir, "seconds": time.perf_counter() - t0,
+                "cpu_s": time.process_time() - c0}
     except Exception as exc:  # reported per cell, the run goes on
         return {"ok": False, "error": f"simulating {spec.name} seed {spec.seed} failed: {type(exc).__name__}: {exc}"}
 
@@ -185,7 +186,7 @@ def run_cell(job: CellJob) -> dict[str, Any]:
     cell_dir = Path(job.cell_dir)
     cell_dir.mkdir(parents=True, exist_ok=True)
     (cell_dir / RESULT_FILE).unlink(missing_ok=True)  # a stale result (other digest) must not survive a failure
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     head = {"format": CELL_FORMAT, "cell": job.cell.cell_id, "digest": job.cell.digest, "code": job.code,
             "code_hash": job.code_hash}
     try:
@@ -196,7 +197,8 @@ def run_cell(job: CellJob) -> dict[str, Any]:
                "traceback": traceback.format_exc()}
         atomic_write_text(cell_dir / ERROR_FILE, json.dumps(err, indent=1) + "\n")
         return err
-    result = _json_safe({**head, "status": "ok", **body, "seconds": round(time.perf_counter() - t0, 3)})
+    result = _json_safe({**head, "status": "ok", **body, "seconds": round(time.perf_counter() - t0, 3),
+                         "cpu_s": round(time.process_time() - c0, 3)})
     atomic_write_text(cell_dir / RESULT_FILE, json.dumps(result, indent=1) + "\n")
     (cell_dir / ERROR_FILE).unlink(missing_ok=True)
     return result
