@@ -7,7 +7,7 @@ with the tables and the figures copied beside it (``docs/results/<experiment>/*.
     .venv/bin/python experiments/make_results.py --jobs 8 --scheduler tcp://host:8786
     .venv/bin/python experiments/make_results.py --configs experiments/headline.yaml --output /tmp/r.md
 
-It is the same as ``probdet compare --markdown docs/results.md CONFIG ...`` with the configs in
+It does what ``probdet compare --markdown docs/results.md CONFIG ...`` does, with the configs in
 this order; finished cells in results/ are reused, so a second run only redraws.
 """
 
@@ -17,7 +17,12 @@ import argparse
 import sys
 from pathlib import Path
 
-from probdet.cli import main as probdet
+from probdet.commands.run import describe, report_failures
+from probdet.errors import InputError
+from probdet.experiments.compare import compare_experiment, write_results_markdown
+from probdet.experiments.config import load_experiment
+from probdet.experiments.report import comparison_text, shown_path
+from probdet.experiments.runner import RunOptions
 
 HERE = Path(__file__).resolve().parent
 CONFIGS = ["headline", "paper_table2", "paper_table3", "partner", "ablations", "pr_curves", "noise_odometry",
@@ -33,12 +38,25 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--scheduler", help="Dask scheduler address, or 'local'")
     args = p.parse_args(argv)
     configs = args.configs or [HERE / f"{name}.yaml" for name in CONFIGS]
-    cmd = ["compare", "--markdown", str(args.output), "--results", str(args.results), *map(str, configs)]
-    if args.jobs:
-        cmd += ["--jobs", str(args.jobs)]
-    if args.scheduler:
-        cmd += ["--scheduler", args.scheduler]
-    return probdet(cmd)
+    try:
+        experiments = [load_experiment(c) for c in configs]  # all validated before anything runs
+        opts = RunOptions(results_dir=args.results, jobs=args.jobs, scheduler=args.scheduler,
+                          progress=sys.stderr.isatty())
+        done = []
+        for exp in experiments:
+            c = compare_experiment(exp, opts)
+            print(comparison_text(c.comparison), end="\n\n")
+            print(describe(c.run), flush=True)
+            report_failures(c.run)
+            done.append(c)
+    except InputError as exc:
+        print(f"make_results: error: {exc}", file=sys.stderr)
+        return 2
+    command = "python experiments/make_results.py" + (
+        "" if args.configs is None else " --configs " + " ".join(shown_path(c) for c in configs))
+    path = write_results_markdown(args.output, done, command=command)
+    print(f"wrote {shown_path(path)}")
+    return 1 if any(c.run.failed for c in done) else 0
 
 
 if __name__ == "__main__":
