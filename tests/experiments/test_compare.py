@@ -14,7 +14,7 @@ from probdet.experiments.aggregate import aggregate
 from probdet.experiments.cells import expand_cells
 from probdet.experiments.compare import Compared, compare_experiment, write_results_markdown
 from probdet.experiments.config import load_experiment
-from probdet.experiments.plots import pr_points, write_plots
+from probdet.experiments.plots import plot_bars, pr_points, write_plots
 from probdet.experiments.runner import CellOutcome, RunOptions, RunResult
 from probdet.experiments.tables import entry, metric_table, pooled_entry
 from probdet.metrics.detection import prf
@@ -172,7 +172,7 @@ def test_nan_metrics_are_left_out_of_the_mean(synthetic):
 def test_markdown_links_are_relative_to_the_file(tmp_path, synthetic):
     exp, outcomes = synthetic
     cmp = aggregate(exp, outcomes)
-    figs = write_plots(cmp, tmp_path / "elsewhere" / "plots")[:1]
+    figs = [plot_bars(cmp, "F", tmp_path / "elsewhere" / "plots" / "bars_F.png")]
     run = RunResult(experiment=exp, out_dir=tmp_path, outcomes=tuple(outcomes), computed=0, reused=0, simulated=0,
                     wall_s=0.0)
     md = write_results_markdown(tmp_path / "a" / "b" / "res.md", [Compared(run, cmp, tuple(figs))])
