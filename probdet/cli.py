@@ -20,6 +20,7 @@ __all__ = ["main", "COMMANDS"]
 COMMANDS = (
     "camera",
     "calibrate",
+    "calibrate_board",
     "birdseye",
     "convert",
     "detect",
