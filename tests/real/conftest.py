@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib.util
+import sys
 from pathlib import Path
 
 import pytest
@@ -25,5 +26,6 @@ def nubot(real):
         pytest.skip("nubot-msl-omni pictures not found")
     spec = importlib.util.spec_from_file_location("probdet_tests_nubot", Path(__file__).with_name("nubot.py"))
     module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # dataclasses resolve their annotations through it
     spec.loader.exec_module(module)
     return module
