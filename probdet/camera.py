@@ -385,6 +385,10 @@ class HyperbolicMirror:
 
 
 def _number(v: Any, name: str) -> float:
-    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(float(v)):
-        raise InputError(f"must be a finite number, got {v!r}", where=f"field '{name}'")
+    try:
+        ok = not isinstance(v, bool) and isinstance(v, int | float) and math.isfinite(float(v))
+    except OverflowError:  # an integer too large for a float
+        ok = False
+    if not ok:
+        raise InputError(f"must be a finite number, got {str(v)[:40]}", where=f"field '{name}'")
     return float(v)

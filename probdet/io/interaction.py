@@ -57,6 +57,9 @@ FORMAT = "probdet-interaction/1"
 _STEP_TOL_S = 1e-4
 
 
+MAX_STEPS = 10_000_000  # label steps of one interaction log (a week at 0.1 s)
+
+
 @dataclass(frozen=True, slots=True)
 class InteractionMeta:
     """``interaction.yaml``: name, duration [s], label step [s] and the map's cells."""
@@ -71,6 +74,9 @@ class InteractionMeta:
             v = getattr(self, n)
             if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or v <= 0:
                 raise InputError(f"must be a positive number of seconds, got {v!r}", where=f"field '{n}'")
+        if self.duration_s / self.step_s > MAX_STEPS:
+            raise InputError(f"duration_s / step_s = {self.duration_s / self.step_s:.3g} label steps; at most "
+                             f"{MAX_STEPS:.0e} are supported", where="field 'step_s'")
 
 
 @dataclass(frozen=True, slots=True)

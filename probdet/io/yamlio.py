@@ -36,8 +36,9 @@ def load_yaml(path: str | Path, *, mapping: bool = True) -> Any:
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}" if mark is not None else None
-        problem = getattr(exc, "problem", None) or "not valid YAML"
-        raise InputError(f"not valid YAML: {problem}", source=path, where=where) from None
+        problem = getattr(exc, "problem", None)
+        raise InputError(f"not valid YAML: {problem}" if problem else "not valid YAML", source=path,
+                         where=where) from None
     if mapping and not isinstance(data, dict):
         kind = "empty" if data is None else f"a {type(data).__name__}"
         raise InputError(f"expected a mapping of fields, the file is {kind}", source=path)
