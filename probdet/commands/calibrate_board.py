@@ -37,7 +37,7 @@ examples:
   probdet calibrate-board imgMei_*.jpg --pattern 8x6 --square 0.042 --parabolic \\
       --distortion radial --output mei_unified.yaml
   probdet calibrate-board --points VMRImagePts_corners.csv --square 0.03 --output vmr_unified.yaml \\
-      --floor-height 0.8 --mirror-c 0.0365 --annulus 60 380 --camera-output vmr_camera.yaml
+      --floor-height 0.8 --mirror-c 0.0365 --annulus 60 250 --camera-output vmr_camera.yaml
 """
 
 _DEFAULTS = BoardOptions()

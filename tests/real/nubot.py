@@ -301,3 +301,66 @@ def _draw(image: np.ndarray, centre: tuple[float, float], radius: np.ndarray, co
     if polygon is not None:
         cv2.polylines(out, [np.round(polygon * scale).astype(np.int32)], True, (0, 255, 255), 1)
     return out
+
+
+def report() -> None:
+    """Print the figures docs/real-cameras.md quotes (floor scan, turning in place, moving patch)."""
+    import collections
+
+    from probdet.detectors.base import make_detector
+
+    setup = ScanSetup()
+    r = roi()
+    img0 = cv2.imread(str(NUBOT / "pic_save0.bmp"))
+    img1 = cv2.imread(str(NUBOT / "pic_save1.bmp"))
+    c1 = disc_centre(img1)
+    print(f"pic_save1 mirror disc: centre ({c1[0]:.1f}, {c1[1]:.1f}), radius {c1[2]:.1f} px; "
+          f"ROI.xml centre ({r.cx:g}, {r.cy:g}), {np.hypot(c1[0] - r.cx, c1[1] - r.cy):.1f} px away")
+    cam0, dev = plausible_camera(r.cx, r.cy)
+    print(f"camera: xi 0.95, gamma {cam0.unified().gamma:.1f} px, h {cam0.h:.3f} m; largest deviation from "
+          f"the team's law {dev:.2f} px")
+    for name, centre in (("ROI.xml centre", (r.cx, r.cy)), ("disc centre", c1[:2])):
+        cam, _ = plausible_camera(*centre)
+        rad, _, col = boundary_radii(img1, cam, setup)
+        edge = ray_polygon_radius(centre, CARPET_EDGE_PIC1)
+        cls = collections.Counter(classify_pic1(img1, centre, rad, edge, r_min=cam.r_min_px))
+        print(f"pic_save1 with the {name}: {len(col.size)} floor colours; rays " +
+              ", ".join(f"{k} {v} ({100 * v / 360:.1f}%)" for k, v in sorted(cls.items())))
+    tex = img0[420:452, 300:332].copy()
+    scenes = {"pic_save0": (img0, (r.cx, r.cy)), "pic_save1": (img1, c1[:2])}
+    for rate in (20.0, 30.0, 45.0):
+        for name, (img, centre) in scenes.items():
+            cam, _ = plausible_camera(*centre)
+            frames, _ = rotation_sequence(img, centre, rate_deg_s=rate, fps=10.0, n_frames=20, setup=setup)
+            line = []
+            for method in ("paper", "probabilistic"):
+                det = make_detector(method, cam, setup.detector_config(), free_space=setup.free_space)
+                s = m = 0
+                for f in frames:  # loop over frames
+                    det.step(f)
+                    s += int(np.sum(det.last.label == 0))
+                    m += int(np.sum(det.last.label == 1))
+                line.append(f"{method} {s}/{s + m} static ({100 * s / max(s + m, 1):.2f}%)")
+            print(f"turning {rate:g} deg/s, {name}: " + "; ".join(line))
+    paths = [((380.0, 150.0), (-4.0, 0.0)), ((360.0, 330.0), (-3.0, -3.0)), ((120.0, 330.0), (5.0, 0.0)),
+             ((330.0, 120.0), (0.0, 4.0)), ((150.0, 150.0), (3.0, 3.0)), ((250.0, 120.0), (4.0, 1.0)),
+             ((120.0, 240.0), (0.0, -4.0)), ((380.0, 300.0), (0.0, -5.0))]
+    img, centre = scenes["pic_save1"]
+    cam, _ = plausible_camera(*centre)
+    for start, vel in paths:
+        frames, uv = rotation_sequence(img, centre, rate_deg_s=20.0, fps=10.0, n_frames=24, setup=setup,
+                                       blob=(tex, start, vel))
+        line = []
+        for method in ("paper", "probabilistic"):
+            det = make_detector(method, cam, setup.detector_config(), free_space=setup.free_space)
+            n = hit = 0
+            for f in frames:  # loop over frames
+                dets = det.step(f)
+                rr = np.hypot(*(uv[f.index] - np.asarray(centre)))
+                if f.index < 4 or not (cam.r_min_px + 8.0 <= rr - 16.0 and rr + 16.0 <= cam.r_max_px - 8.0):
+                    continue
+                b = np.arctan2(uv[f.index, 1] - centre[1], uv[f.index, 0] - centre[0])
+                n += 1
+                hit += any(abs(np.angle(np.exp(1j * (d.bearing_rad - b)))) < np.radians(10.0) for d in dets)
+            line.append(f"{method} {hit}/{n}")
+        print(f"patch from {start} moving {vel} px/frame: " + "; ".join(line))

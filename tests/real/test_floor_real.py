@@ -66,7 +66,7 @@ def test_rays_at_the_crouching_person_end_at_the_person(nubot, pictures):
 def test_rays_on_the_empty_field_end_at_its_edge(nubot, pictures):
     """pic_save1 (nobody on the field): 61% of the 360 rays (219) end within 12 px of the traced
     carpet edge and 9% (33) at the ball or the board; 21% run past the edge into the lab's floor
-    and 9% stop short, mostly on the lit right half of the carpet (docs/real-cameras.md)."""
+    and 9% stop short, 14 of those 32 on the lit right half of the carpet (docs/real-cameras.md)."""
     img = pictures["pic_save1"]
     centre = nubot.disc_centre(img)[:2]
     r = nubot.roi()
