@@ -6,11 +6,13 @@ model of :mod:`probdet.calibration.omni` (xi, gamma_x, gamma_y, cx, cy and optio
 k1, k2, p1, p2) and every view's board pose jointly:
 
 1. **initialise** (:mod:`probdet.calibration.board_init`): principal point at the image centre,
-   ``xi = 1``, gamma from Mei's line-image estimates (every board row and column of every view),
-   the candidate that lets the most views' planar DLT poses fit best wins; each view's pose is
+   ``xi = 1``, gamma from Mei's line-image estimates (every board row and column of every view):
+   of their quantiles (and, if none fits, a generic grid) the one whose planar DLT poses fit a
+   sample of up to 8 views best (25th percentile of their RMS) wins; each view's pose is then
    refined alone (Gauss-Newton) with those intrinsics. A view whose DLT is degenerate, or whose
-   refined pose still misses by far more than the others, is rejected with that reason;
-2. **optimise** in GTSAM: a ``gtsam.Pose3`` per view and one vector key for the free intrinsics,
+   refined pose still misses by 20 px and 10 times the best view, is rejected with that reason;
+2. **optimise** in GTSAM (:mod:`probdet.calibration.board_lm`): a ``gtsam.Pose3`` per view and
+   one vector key for the free intrinsics,
    one ``gtsam.CustomFactor`` per view holding its 2N residuals with analytic Jacobians,
    Levenberg-Marquardt; parameter standard deviations from ``gtsam.Marginals``, scaled by the
    pixel noise estimated from the residuals;
@@ -27,112 +29,20 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Literal
 
 import numpy as np
 
-from probdet.calibration.board_init import (
-    PoseGuess,
-    _skew,
-    gamma_from_lines,
-    initial_poses,
-    refine_pose,
-)
-from probdet.calibration.omni import INTRINSIC_NAMES, OmniIntrinsics, project_with_jacobians
-from probdet.errors import InputError, check_finite, check_shape
+from probdet.calibration.board_init import PoseGuess, gamma_from_lines, initial_poses, refine_pose
+from probdet.calibration.board_lm import _solve
+from probdet.calibration.board_types import BoardModel, BoardOptions, BoardView, Distortion, Focal
+from probdet.calibration.omni import INTRINSIC_NAMES, OmniIntrinsics
+from probdet.errors import InputError
 
 __all__ = ["BoardView", "BoardModel", "BoardOptions", "ViewFit", "RejectedView", "BoardCalibration",
            "calibrate_board", "Distortion", "Focal"]
 
-Distortion = Literal["none", "radial", "full"]
-Focal = Literal["single", "separate"]
-_NOT_IMAGED_PX = 1.0e4  # residual of a point the model cannot image (an LM step there is refused)
-
-
-@dataclass(frozen=True, slots=True)
-class BoardView:
-    """One view of a planar board: its corners on the board and in the image.
-
-    Attributes
-    ----------
-    name : str
-        Image file name or view label, used in reports.
-    points_board : ndarray, shape (N, 3)
-        Corner positions in the board frame, third coordinate 0 [m, or the file's unit].
-    pixels_uv : ndarray, shape (N, 2)
-        Their pixels (u column, v row), 0-based [px].
-    """
-
-    name: str
-    points_board: np.ndarray
-    pixels_uv: np.ndarray
-
-    def __post_init__(self) -> None:
-        n = check_shape(self.points_board, "(N, 3)", name=f"view {self.name}: points_board")["N"]
-        check_shape(self.pixels_uv, f"({n}, 2)", name=f"view {self.name}: pixels_uv")
-        check_finite(self.points_board, name=f"view {self.name}: points_board")
-        check_finite(self.pixels_uv, name=f"view {self.name}: pixels_uv")
-        if np.any(self.points_board[:, 2] != 0.0):
-            raise InputError(f"view {self.name}: board points must be planar (third coordinate 0)")
-
-
-@dataclass(frozen=True, slots=True)
-class BoardModel:
-    """Which intrinsics are free.
-
-    ``xi=None`` fits xi; a number holds it there (1.0 for a parabolic mirror). ``focal="single"``
-    fits one gamma for both axes (the hyperbolic-mirror model), ``"separate"`` gamma_x and
-    gamma_y (OpenCV omnidir, Mei). ``distortion``: ``"none"``, ``"radial"`` (k1, k2) or
-    ``"full"`` (k1, k2, p1, p2).
-    """
-
-    xi: float | None = None
-    focal: Focal = "separate"
-    distortion: Distortion = "none"
-
-    def __post_init__(self) -> None:
-        if self.xi is not None and not (math.isfinite(self.xi) and self.xi >= 0.0):
-            raise InputError(f"a fixed xi must be a number >= 0, got {self.xi!r}")
-        if self.focal not in ("single", "separate"):
-            raise InputError(f"focal must be 'single' or 'separate', got {self.focal!r}")
-        if self.distortion not in ("none", "radial", "full"):
-            raise InputError(f"distortion must be 'none', 'radial' or 'full', got {self.distortion!r}")
-
-    def free_names(self) -> tuple[str, ...]:
-        """Names of the fitted coordinates (``gamma`` stands for both axes when single)."""
-        names = [] if self.xi is not None else ["xi"]
-        names += ["gamma"] if self.focal == "single" else ["gamma_x", "gamma_y"]
-        names += ["cx", "cy"]
-        names += {"none": [], "radial": ["k1", "k2"], "full": ["k1", "k2", "p1", "p2"]}[self.distortion]
-        return tuple(names)
-
-    def embedding(self) -> np.ndarray:
-        """E (9, k): the full intrinsics are ``theta = theta_fixed + E z`` for the free z (k,)."""
-        names = self.free_names()
-        E = np.zeros((9, len(names)))
-        for j, name in enumerate(names):
-            for target in (("gamma_x", "gamma_y") if name == "gamma" else (name,)):
-                E[INTRINSIC_NAMES.index(target), j] = 1.0
-        return E
-
-
-@dataclass(frozen=True, slots=True)
-class BoardOptions:
-    """Numerical and rejection settings of :func:`calibrate_board`."""
-
-    reject_factor: float = 3.0  # a view whose RMS exceeds this times the median view RMS ...
-    reject_min_px: float = 1.0  # ... and this [px] is set aside and the rest refitted
-    init_reject_px: float = 20.0  # after initialisation: a view missing by more [px] and by more
-    # than 10x the best view is set aside before the joint fit (wrong corner order, another board)
-    min_views: int = 3  # fewest views a calibration accepts
-    max_rounds: int = 10  # reject-and-refit rounds at most
-    max_iterations: int = 100  # Levenberg-Marquardt iterations per round
-
-    def __post_init__(self) -> None:
-        if not (self.reject_factor > 1.0 and self.reject_min_px > 0.0 and self.init_reject_px > 0.0):
-            raise InputError("reject_factor must be > 1, reject_min_px and init_reject_px > 0 px")
-        if self.min_views < 1 or self.max_rounds < 1 or self.max_iterations < 1:
-            raise InputError("min_views, max_rounds and max_iterations must be >= 1")
+_DEFAULT_MODEL = BoardModel()
+_DEFAULT_OPTIONS = BoardOptions()
 
 
 @dataclass(frozen=True, slots=True)
@@ -291,90 +201,12 @@ def _initialise(views: list[BoardView], model: BoardModel, centre: tuple[float, 
     return k, [r if not why else None for r, why in zip(refined, reasons, strict=True)], reasons
 
 
-# --------------------------------------------------------------------------- the GTSAM fit
-def _pose_jacobian(R: np.ndarray, P: np.ndarray) -> np.ndarray:
-    """d p_camera / d (omega, v) of GTSAM's Pose3 retract, (N, 3, 6): ``[-R [p]_x | R]``."""
-    return np.concatenate([-np.einsum("ij,njk->nik", R, _skew(P)),
-                           np.broadcast_to(R, (P.shape[0], 3, 3))], axis=2)
-
-
-def _residuals(theta: np.ndarray, R: np.ndarray, t: np.ndarray, view: BoardView,
-               E: np.ndarray | None) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
-    """Observed minus projected (N, 2); with E, d residual / d pose (2N, 6) and / d z (2N, k)."""
-    p = view.points_board @ R.T + t
-    uv, d_dp, J = project_with_jacobians(theta, p)
-    bad = ~np.all(np.isfinite(uv), axis=1)
-    res = view.pixels_uv - uv
-    res[bad] = _NOT_IMAGED_PX
-    if E is None:
-        return res, None, None
-    Hp = -np.einsum("nij,njk->nik", d_dp, _pose_jacobian(R, view.points_board))
-    Hk = -np.einsum("nij,jk->nik", J, E)
-    Hp[bad] = 0.0
-    Hk[bad] = 0.0
-    return res, Hp.reshape(-1, 6), Hk.reshape(-1, E.shape[1])
-
-
-def _solve(views: list[BoardView], poses: list[PoseGuess], k0: OmniIntrinsics, model: BoardModel,
-           options: BoardOptions):
-    """Joint Levenberg-Marquardt; returns theta (9,), poses, residuals, free covariance, iterations."""
-    import gtsam  # a heavy import, needed only here
-
-    E = model.embedding()
-    theta0 = k0.to_array()
-    z0 = np.linalg.lstsq(E, theta0, rcond=None)[0]
-    base = theta0 - E @ z0  # the fixed part
-    kkey = gtsam.symbol("k", 0)
-    pkeys = [gtsam.symbol("x", i) for i in range(len(views))]
-
-    def make_error(view: BoardView, pkey: int):
-        def error(this: gtsam.CustomFactor, values: gtsam.Values,
-                  H: list[np.ndarray] | None) -> np.ndarray:
-            pose = values.atPose3(pkey)
-            theta = base + E @ values.atVector(kkey)
-            res, Hp, Hk = _residuals(theta, pose.rotation().matrix(), pose.translation(), view,
-                                     None if H is None else E)
-            if H is not None:
-                H[0], H[1] = Hp, Hk
-            return res.reshape(-1)
-        return error
-
-    graph = gtsam.NonlinearFactorGraph()
-    values = gtsam.Values()
-    for view, pkey, pose in zip(views, pkeys, poses, strict=True):
-        noise = gtsam.noiseModel.Isotropic.Sigma(2 * view.pixels_uv.shape[0], 1.0)
-        graph.add(gtsam.CustomFactor(noise, [pkey, kkey], make_error(view, pkey)))
-        values.insert(pkey, gtsam.Pose3(gtsam.Rot3(pose.R), pose.t))
-    values.insert(kkey, z0)
-    params = gtsam.LevenbergMarquardtParams()
-    params.setMaxIterations(options.max_iterations)
-    params.setRelativeErrorTol(1e-12)
-    params.setAbsoluteErrorTol(1e-12)
-    params.setDiagonalDamping(True)
-    optimizer = gtsam.LevenbergMarquardtOptimizer(graph, values, params)
-    solution = optimizer.optimize()
-    try:
-        marginals = gtsam.Marginals(graph, solution)
-        cov_z = np.asarray(marginals.marginalCovariance(kkey), dtype=float)
-    except RuntimeError as exc:  # indeterminant system: too few views, or a degenerate set
-        raise InputError(f"the views do not determine the camera ({exc}); add views that tilt "
-                         "the board and fill the image") from None
-    theta = base + E @ solution.atVector(kkey)
-    fitted, residuals = [], []
-    for view, pkey in zip(views, pkeys, strict=True):
-        pose = solution.atPose3(pkey)
-        R, t = pose.rotation().matrix(), pose.translation()
-        fitted.append(PoseGuess(R, t, True))
-        residuals.append(_residuals(theta, R, t, view, None)[0])
-    return theta, fitted, residuals, E @ cov_z @ E.T, int(optimizer.iterations())
-
-
 def _view_rms(res: np.ndarray) -> float:
     return float(np.sqrt(np.mean(np.einsum("ni,ni->n", res, res))))
 
 
-def calibrate_board(views: list[BoardView], *, model: BoardModel = BoardModel(),
-                    options: BoardOptions = BoardOptions(),
+def calibrate_board(views: list[BoardView], *, model: BoardModel = _DEFAULT_MODEL,
+                    options: BoardOptions = _DEFAULT_OPTIONS,
                     image_size: tuple[int, int] | None = None) -> BoardCalibration:
     """Calibrate the unified model and every view's board pose from checkerboard corners.
 

@@ -116,7 +116,7 @@ def test_lift_inverts_the_projection_with_distortion():
 
 def test_pose_jacobian_follows_gtsam_retract():
     """The factor's d p_camera / d (omega, v) is first-order exact for gtsam.Pose3.retract."""
-    from probdet.calibration.board import _pose_jacobian
+    from probdet.calibration.board_lm import _pose_jacobian
 
     rng = np.random.default_rng(15)
     pose = gtsam.Pose3(gtsam.Rot3(_rot(rng.normal(size=3), 0.7)), rng.normal(size=3))
