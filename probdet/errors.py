@@ -105,10 +105,11 @@ def check_format(fmt: object, expected: str) -> None:
     Examples
     --------
     >>> check_format("probdet-camera/1", "probdet-camera/1")
-    >>> check_format("probdet-camera/2", "probdet-camera/1")
-    Traceback (most recent call last):
-    ...
-    probdet.errors.InputError: field 'format': unsupported version 'probdet-camera/2'; this probdet reads probdet-camera/1
+    >>> try:
+    ...     check_format("probdet-camera/2", "probdet-camera/1")
+    ... except InputError as exc:
+    ...     print(exc.problem)
+    unsupported version 'probdet-camera/2'; this probdet reads probdet-camera/1
     """
     name, _, major = expected.partition("/")
     if not isinstance(fmt, str) or "/" not in fmt:

@@ -57,7 +57,8 @@ def test_motion_covariance_matches_monte_carlo():
     c, si = np.cos(-s[:, 2]), np.sin(-s[:, 2])
     m = np.column_stack([-(c * s[:, 0] - si * s[:, 1]), -(si * s[:, 0] + c * s[:, 1]), -s[:, 2]])
     emp = np.cov(m, rowvar=False)
-    np.testing.assert_allclose(noise.motion_covariance(motion), emp, rtol=0.03, atol=1.2e-6)  # atol: 4 Monte Carlo standard errors
+    # atol: about 4 Monte Carlo standard errors of the small off-diagonal terms
+    np.testing.assert_allclose(noise.motion_covariance(motion), emp, rtol=0.03, atol=1.2e-6)
 
 
 def test_odometry_noise_validation():
