@@ -95,6 +95,18 @@ class FrameCounts:
         """Frames dropped for want of odometry on both sides."""
         return self.before + self.after + self.gap
 
+    def drop(self, status: int) -> bool:
+        """Count a frame whose pose interpolation gave ``status``; True when it is to be dropped."""
+        if status == SyncStatus.OK:
+            return False
+        if status == SyncStatus.BEFORE:
+            self.before += 1
+        elif status == SyncStatus.AFTER:
+            self.after += 1
+        else:
+            self.gap += 1
+        return True
+
     def summary(self, max_gap_s: float) -> str:
         """One line: ``"30 frames, 2 dropped (1 before the first odometry sample, ...)"``."""
         parts = [f"{n} {why}" for n, why in (

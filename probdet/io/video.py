@@ -30,7 +30,7 @@ import numpy as np
 from probdet.camera import HyperbolicMirror
 from probdet.errors import InputError
 from probdet.io.sequence import FreeSpace
-from probdet.io.sources import FrameChecker, FrameCounts, SyncStatus, interpolate_poses
+from probdet.io.sources import FrameChecker, FrameCounts, interpolate_poses
 from probdet.io.tables import Column, read_csv_table
 
 __all__ = ["VideoSource", "read_video_odometry", "VIDEO_ODOMETRY_HEADER"]
@@ -169,14 +169,7 @@ class VideoSource:
                 counts.read += 1
                 pose, status = interpolate_poses(self.odom_t, self.odom_pose, np.array([t_video]),
                                                  max_gap_s=self.max_gap_s)
-                s = int(status[0])
-                if s != SyncStatus.OK:
-                    if s == SyncStatus.BEFORE:
-                        counts.before += 1
-                    elif s == SyncStatus.AFTER:
-                        counts.after += 1
-                    else:
-                        counts.gap += 1
+                if counts.drop(int(status[0])):
                     continue
                 if image is None or image.ndim != 3 or image.shape[2] != 3:
                     shape = None if image is None else image.shape

@@ -23,7 +23,7 @@ from probdet.io.rosbag.messages import (
     yaw_from_quaternion,
 )
 from probdet.io.sequence import FreeSpace
-from probdet.io.sources import FrameChecker, FrameCounts, SyncStatus, interpolate_poses
+from probdet.io.sources import FrameChecker, FrameCounts, interpolate_poses
 
 __all__ = ["BagTopic", "BagSource", "list_topics", "rosbags_module"]
 
@@ -282,14 +282,7 @@ class BagSource:
                 prev = stamp
                 counts.read += 1
                 pose, status = self.pose_at(np.array([stamp]))
-                s = int(status[0])
-                if s != SyncStatus.OK:
-                    if s == SyncStatus.BEFORE:
-                        counts.before += 1
-                    elif s == SyncStatus.AFTER:
-                        counts.after += 1
-                    else:
-                        counts.gap += 1
+                if counts.drop(int(status[0])):
                     continue
                 where = f"topic '{topic}', message {k}"
                 image = decode(msg, source=self.path, where=where)
