@@ -5,7 +5,7 @@ with the tables and the figures copied beside it (``docs/results/<experiment>/*.
 
     .venv/bin/python experiments/make_results.py                 # all shipped configs
     .venv/bin/python experiments/make_results.py --jobs 8 --scheduler tcp://host:8786
-    .venv/bin/python experiments/make_results.py --configs experiments/headline.yaml --output /tmp/r.md
+    .venv/bin/python experiments/make_results.py --configs experiments/headline.yaml --output my-results.md
 
 It does what ``probdet compare --markdown docs/results.md CONFIG ...`` does, with the configs in
 this order; finished cells in results/ are reused, so a second run only redraws.
