@@ -164,8 +164,11 @@ class ProbabilisticDetector:
         self.last_measured = np.zeros(cap, dtype=bool)
 
     # ------------------------------------------------------------------ models
-    def _models(self, motion: np.ndarray, dt: float, points: np.ndarray):
-        """F (2, 4, 4), B (2, 4, 2) and per-track Q (N, 2, 4, 4) of the two models for one step."""
+    def _models(self, motion: np.ndarray, dt: float, points: np.ndarray, tensor: np.ndarray):
+        """F (2, 4, 4), B (2, 4, 2) and per-track Q (N, 2, 4, 4) of the two models for one step.
+
+        ``tensor`` (N, 3) holds each track's window gradient matrix, for the edge-sliding term.
+        """
         p = self.params
         Fp, G = eq12_jacobians(points, motion)
         F = np.zeros((2, 4, 4))
@@ -181,8 +184,11 @@ class ProbabilisticDetector:
             Q_odo = np.einsum("nij,jk,nlk->nil", G, p.odometry.motion_covariance(motion), G)
             Q[:, :, :2, :2] += Q_odo[:, None]
         if p.jacobian_noise:
-            Jinv = np.linalg.inv(self.camera.jacobian(points))
+            J = self.camera.jacobian(points)
+            Jinv = np.linalg.inv(J)
             jitter = (p.static_jitter_px ** 2 * dt) * np.einsum("nij,nkj->nik", Jinv, Jinv)
+            if p.edge_slide > 0:
+                jitter = jitter + self._slide_noise(points, motion, tensor, J, Jinv)
         else:
             jitter = (p.iso_sigma_m ** 2 * dt) * np.eye(2)[None]
         Q[:, :, :2, :2] += jitter[:, None]
@@ -194,8 +200,8 @@ class ProbabilisticDetector:
         Q[:, 1, 2:, 2:] += q * dt * np.eye(2)
         return F, B, Q
 
-    def _slide_noise(self, points: np.ndarray, pixels: np.ndarray, motion: np.ndarray,
-                     tensor: np.ndarray) -> np.ndarray:
+    def _slide_noise(self, points: np.ndarray, motion: np.ndarray, tensor: np.ndarray, J: np.ndarray,
+                     Jinv: np.ndarray) -> np.ndarray:
         """Floor covariance (N, 2, 2) of a tracked point sliding along its edge for one step.
 
         A window on an edge pins the motion across the edge only; along it the tracker follows
@@ -204,11 +210,9 @@ class ProbabilisticDetector:
         ``edge_slide * edginess * |w . predicted image motion|``, mapped to the floor by J^-1.
         """
         weak, edginess = aperture(tensor)
-        J = self.camera.jacobian(points)
         moved = apply_eq12(points, motion) - points
         du = np.einsum("nij,nj->ni", J, moved)  # predicted image motion of a static point [px]
         a = self.params.edge_slide * edginess * np.abs(np.einsum("ni,ni->n", weak, du))
-        Jinv = np.linalg.inv(J)
         wf = np.einsum("nij,nj->ni", Jinv, weak)  # the edge direction on the floor [m/px]
         return np.einsum("n,ni,nj->nij", a * a, wf, wf)
 
@@ -334,9 +338,7 @@ class ProbabilisticDetector:
             Rz[ok] = self._meas_cov(z[ok], tr.pixels_uv[ok], tensor=tensor[ok], fb_error_px=tr.fb_error_px[ok])
         sub = IMMState(self.state.x[live], self.state.P[live], self.state.mu[live])
         pos = np.einsum("nj,njk->nk", sub.mu, sub.x[:, :, :2])
-        F, B, Q = self._models(motion, dt, pos)
-        if p.edge_slide > 0 and p.jacobian_noise:
-            Q[:, :, :2, :2] += self._slide_noise(pos, self.pixels[live], motion, tensor)[:, None]
+        F, B, Q = self._models(motion, dt, pos, tensor)
         prior = imm_predict(sub, F, Q, self._transition(dt), B=B, u=motion[:2])
         post, res = imm_update(prior, z, np.eye(2, 4), Rz, mask=ok)
         mu = np.clip(post.mu, p.min_model_probability, 1.0 - p.min_model_probability)

@@ -122,8 +122,12 @@ def step_times(duration_s: float, step_s: float) -> np.ndarray:
     >>> step_times(3.0, 1.0).tolist()
     [0.0, 1.0, 2.0, 3.0]
     """
-    n = int(math.floor(duration_s / step_s + 1e-9)) + 1
-    return np.arange(n) * float(step_s)
+    return np.arange(n_steps(duration_s, step_s)) * float(step_s)
+
+
+def n_steps(duration_s: float, step_s: float) -> int:
+    """Number of label steps ``k * step_s <= duration_s`` (k = 0, 1, ...)."""
+    return int(math.floor(duration_s / step_s + 1e-9)) + 1
 
 
 # ---- interaction directories ------------------------------------------------------------------
@@ -248,9 +252,8 @@ def read_labels(path: str | Path, *, duration_s: float, step_s: float) -> Labels
     cols = read_csv_table(
         path, [Column("t"), Column("labeler", "str"), Column("partner_id", "opt_str")], allow_empty=True
     )
-    _step_index(cols["t"], duration_s, step_s, path)
+    k = _step_index(cols["t"], duration_s, step_s, path)
     seen: set[tuple[int, str]] = set()
-    k = np.round(cols["t"] / step_s).astype(int)
     for i, (kk, lab) in enumerate(zip(k.tolist(), cols["labeler"].tolist(), strict=True)):
         if (kk, lab) in seen:
             raise InputError(
@@ -270,8 +273,7 @@ def _step_index(t: np.ndarray, duration_s: float, step_s: float, path: Path) -> 
             source=path,
             where=f"row {i + 2}, column 't'",
         )
-    n = len(step_times(duration_s, step_s))
-    out = (k < 0) | (k >= n)
+    out = (k < 0) | (k >= n_steps(duration_s, step_s))
     if np.any(out):
         i = int(np.flatnonzero(out)[0])
         raise InputError(
