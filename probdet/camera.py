@@ -261,16 +261,20 @@ class HyperbolicMirror:
         check_shape(uv, "(N, 2)", name="pixels_uv")
         x = uv[:, 0] - self.cx
         y = uv[:, 1] - self.cy
-        r = np.hypot(x, y)
-        R = self.range_m(r)
+        r2 = x * x + y * y
+        # range_m's closed form with R / r folded in: R / r = h lam / (gamma (lam - xi)), finite at r = 0
+        uc = self.unified()
+        m2 = r2 * (1.0 / (uc.gamma * uc.gamma))
+        lam = (uc.xi + np.sqrt(1.0 + (1.0 - uc.xi * uc.xi) * m2)) / (1.0 + m2)
+        s_down = lam - uc.xi
         with np.errstate(invalid="ignore"):
-            valid = (r >= self.r_min_px) & (r <= self.r_max_px) & np.isfinite(R)
+            valid = (r2 >= self.r_min_px * self.r_min_px) & (r2 <= self.r_max_px * self.r_max_px) & (s_down > 0.0)
         if strict and not np.all(valid):
             i = int(np.flatnonzero(~valid)[0])
             raise InputError(f"pixel {i} at ({uv[i, 0]:.2f}, {uv[i, 1]:.2f}) is outside the usable "
                              f"annulus [{self.r_min_px}, {self.r_max_px}] px")
         with np.errstate(divide="ignore", invalid="ignore"):
-            k = np.where(r > 0.0, R / r, 0.0)
+            k = (self.h / uc.gamma) * lam / s_down
         pts = np.stack([x * k + self.mount_x, y * k + self.mount_y], axis=1)
         pts[~valid] = np.nan
         return FloorPoints(points_robot_m=pts, valid=valid)

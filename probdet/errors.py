@@ -7,6 +7,7 @@ the problem. The command line prints that line and exits with status 2.
 
 from __future__ import annotations
 
+import functools
 import re
 from pathlib import Path
 
@@ -58,6 +59,16 @@ class InputError(ProbdetError):
 _DIM = re.compile(r"^\s*(\d+|[A-Za-z_]\w*|\.\.\.)\s*$")
 
 
+@functools.lru_cache(maxsize=256)
+def _parse_shape(shape: str) -> tuple[int | str, ...]:
+    """``"(N, 2)"`` -> ``("N", 2)``; raises ValueError on a malformed spec (a programming error)."""
+    dims = [d.strip() for d in shape.strip().strip("()").split(",") if d.strip()]
+    for d in dims:
+        if not _DIM.match(d):
+            raise ValueError(f"bad shape spec {shape!r}")
+    return tuple(int(d) if d.isdigit() else d for d in dims)
+
+
 def check_shape(array: np.ndarray, shape: str, *, name: str) -> dict[str, int]:
     """Check that ``array`` has the shape described by ``shape``, e.g. ``"(N, 2)"``.
 
@@ -74,16 +85,14 @@ def check_shape(array: np.ndarray, shape: str, *, name: str) -> dict[str, int]:
     >>> check_shape(np.zeros((4, 2)), "(N, 2)", name="pixels_uv")
     {'N': 4}
     """
-    dims = [d.strip() for d in shape.strip().strip("()").split(",") if d.strip()]
+    dims = _parse_shape(shape)
     got = tuple(np.shape(array))
     bound: dict[str, int] = {}
     ok = len(dims) == len(got)
     if ok:
         for d, g in zip(dims, got, strict=True):
-            if not _DIM.match(d):
-                raise ValueError(f"bad shape spec {shape!r}")
-            if d.isdigit():
-                ok = ok and int(d) == g
+            if isinstance(d, int):
+                ok = ok and d == g
             elif bound.setdefault(d, g) != g:
                 ok = False
     if not ok:

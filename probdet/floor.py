@@ -221,35 +221,84 @@ def _whitening(colours: FloorColours) -> tuple[np.ndarray, np.ndarray]:
 class FloorDistanceTable:
     """Eq. 9's distance tabulated over the 8-bit colour cube, for per-frame lookup.
 
-    The cube is sampled every ``2 ** shift`` grey levels per channel (default 2: 128^3 cells,
-    4 MB of float16); a pixel's distance is that of its cell's centre, within one grey level
-    per channel of the exact value (:func:`floor_distance`).
+    The cube is sampled every ``2 ** shift`` grey levels per channel (default 2: 128^3 cells);
+    a pixel's distance is that of its cell's centre, within one grey level per channel of the
+    exact value (:func:`floor_distance`). Two tables are kept: ``table`` (float16, for
+    :meth:`lookup`) and ``codes`` (uint8, for the per-frame scan): the distance in steps of
+    ``1 / code_scale``, rounded down and saturated at 255. A code compared with
+    :meth:`threshold_codes` of a threshold sigma says "distance >= sigma" to within one step
+    (default 1/16 for distances up to 16; everything beyond the largest code is non-floor for
+    every threshold below it).
     """
 
     table: np.ndarray  # (2 ** (3 * (8 - shift)),) float16
     shift: int
+    codes: np.ndarray  # same cells, uint8 codes of the distance
+    code_scale: float  # codes per unit of eq. 9's distance
 
     @classmethod
-    def build(cls, colours: FloorColours, *, shift: int = 1) -> FloorDistanceTable:
-        """Tabulate :func:`floor_distance` of ``colours`` at the cell centres."""
+    def build(cls, colours: FloorColours, *, shift: int = 1, d_max: float = 16.0) -> FloorDistanceTable:
+        """Tabulate :func:`floor_distance` of ``colours`` at the cell centres.
+
+        ``d_max`` is the distance of the largest code (255) [1]: make it at least the largest
+        threshold the scan will use.
+        """
         if not 0 <= shift <= 4:
             raise InputError(f"shift={shift} must be in 0..4")
+        if not (np.isfinite(d_max) and d_max > 0):
+            raise InputError(f"d_max={d_max} must be a positive number")
         n = 256 >> shift
         centres = (np.arange(n, dtype=np.float32) * (1 << shift) + 0.5 * ((1 << shift) - 1))
         b, c = np.meshgrid(centres, centres, indexing="ij")
         plane = np.stack([b.ravel(), c.ravel()], axis=1)  # (n^2, 2): the last two channels
         table = np.empty((n, n * n), dtype=np.float16)
+        codes = np.empty((n, n * n), dtype=np.uint8)
+        scale = 255.0 / d_max
         for i, a in enumerate(centres):  # one slab of the cube at a time (bounded memory)
             slab = np.concatenate([np.full((plane.shape[0], 1), a, dtype=np.float32), plane], axis=1)
-            table[i] = floor_distance(slab, colours)
-        return cls(table=table.ravel(), shift=shift)
+            d = floor_distance(slab, colours)
+            table[i] = d
+            codes[i] = np.minimum(np.floor(d * scale), 255.0)
+        return cls(table=table.ravel(), shift=shift, codes=codes.ravel(), code_scale=scale)
+
+    def index(self, pixels: np.ndarray) -> np.ndarray:
+        """Cell index (...,) int32 of uint8 colours of shape (..., 3)."""
+        q = np.asarray(pixels, dtype=np.uint8) >> self.shift
+        bits = 8 - self.shift
+        return (q[..., 0].astype(np.int32) << (2 * bits)) | (q[..., 1].astype(np.int32) << bits) | q[..., 2]
+
+    def index_packed(self, packed: np.ndarray) -> np.ndarray:
+        """Cell index of colours packed four bytes to a uint32: channel k in byte k (little-endian).
+
+        This is a 4-channel uint8 image viewed as ``'<u4'`` (the fourth byte is ignored); it
+        avoids splitting the channels, which costs more than the arithmetic here.
+        """
+        v = np.asarray(packed, dtype="<u4")
+        s, bits = self.shift, 8 - self.shift
+        mask = (1 << bits) - 1
+        idx = (v >> s) & mask
+        idx <<= 2 * bits
+        idx |= ((v >> (8 + s)) & mask) << bits
+        idx |= (v >> (16 + s)) & mask
+        return idx
 
     def lookup(self, pixels: np.ndarray) -> np.ndarray:
         """Distance of uint8 colours of shape (..., 3), same leading shape, float32."""
-        q = np.asarray(pixels, dtype=np.uint8) >> self.shift
-        bits = 8 - self.shift
-        idx = (q[..., 0].astype(np.int32) << (2 * bits)) | (q[..., 1].astype(np.int32) << bits) | q[..., 2]
-        return self.table[idx].astype(np.float32)
+        return np.take(self.table, self.index(pixels)).astype(np.float32)
+
+    def code_lookup_packed(self, packed: np.ndarray) -> np.ndarray:
+        """uint8 distance codes of packed colours (see :meth:`index_packed`), same shape."""
+        return np.take(self.codes, self.index_packed(packed))
+
+    def threshold_codes(self, sigma: np.ndarray | float) -> np.ndarray:
+        """uint8 codes c with ``code >= c`` equivalent to ``distance >= sigma`` to one code step.
+
+        Thresholds at or beyond the largest code saturate at 255.
+        """
+        c = np.ceil(np.asarray(sigma, dtype=float) * self.code_scale)
+        if not np.isfinite(c).all():
+            raise InputError("floor thresholds sigma must be finite")
+        return np.clip(c, 0.0, 255.0).astype(np.uint8)
 
 
 def free_space_pixels(camera: HyperbolicMirror, x_range_m: tuple[float, float],
@@ -279,12 +328,18 @@ class RayGrid:
         Sample radii [px], increasing.
     map_u, map_v : ndarray, shape (R, S), float32
         Pixel coordinates of each sample, for ``cv2.remap``.
+    centre_uv : tuple of float
+        The mirror centre (cx, cy) [px].
+    direction : ndarray, shape (R, 2)
+        (cos, sin) of each ray's angle.
     """
 
     angle_rad: np.ndarray
     radius_px: np.ndarray
     map_u: np.ndarray
     map_v: np.ndarray
+    centre_uv: tuple[float, float]
+    direction: np.ndarray
 
     @classmethod
     def build(cls, camera: HyperbolicMirror, *, n_rays: int = 360, step_px: float = 1.0) -> RayGrid:
@@ -294,19 +349,29 @@ class RayGrid:
         radius = np.arange(camera.r_min_px, camera.r_max_px + 1e-9, step_px)
         mu = (camera.cx + np.cos(angle)[:, None] * radius[None, :]).astype(np.float32)
         mv = (camera.cy + np.sin(angle)[:, None] * radius[None, :]).astype(np.float32)
-        return cls(angle_rad=angle, radius_px=radius, map_u=mu, map_v=mv)
+        return cls(angle_rad=angle, radius_px=radius, map_u=mu, map_v=mv,
+                   centre_uv=(float(camera.cx), float(camera.cy)),
+                   direction=np.stack([np.cos(angle), np.sin(angle)], axis=1))
 
     def sample(self, image: np.ndarray) -> np.ndarray:
         """Polar image (R, S, C) of ``image`` along the rays (bilinear, border black)."""
         return cv2.remap(image, self.map_u, self.map_v, interpolation=cv2.INTER_LINEAR,
                          borderMode=cv2.BORDER_CONSTANT, borderValue=0)
 
+    def sample_packed(self, image: np.ndarray) -> np.ndarray:
+        """Polar samples (R, S) of a uint8 (H, W, 3) image, each pixel's channels packed in a uint32.
+
+        Channel k is byte k (:meth:`FloorDistanceTable.index_packed`); bilinear, border black.
+        One 4-channel remap is cheaper than splitting the three channels afterwards.
+        """
+        four = cv2.cvtColor(image, cv2.COLOR_BGR2BGRA)  # appends a constant byte, keeps the order
+        polar = cv2.remap(four, self.map_u, self.map_v, interpolation=cv2.INTER_LINEAR,
+                          borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+        return polar.view("<u4")[..., 0]
+
     def pixel(self, ray: np.ndarray, radius_px: np.ndarray) -> np.ndarray:
-        """Pixels (N, 2) (u, v) at ``radius_px`` (N,) along rays ``ray`` (N,) [px]; centre from the grid."""
-        cx = float(self.map_u[0, 0] - np.cos(self.angle_rad[0]) * self.radius_px[0])
-        cy = float(self.map_v[0, 0] - np.sin(self.angle_rad[0]) * self.radius_px[0])
-        a = self.angle_rad[ray]
-        return np.stack([cx + np.cos(a) * radius_px, cy + np.sin(a) * radius_px], axis=1)
+        """Pixels (N, 2) (u, v) at ``radius_px`` (N,) along rays ``ray`` (N,) [px] (NaN radius: NaN pixel)."""
+        return self.direction[ray] * np.asarray(radius_px, dtype=float)[:, None] + self.centre_uv
 
 
 @dataclass(frozen=True, slots=True)
@@ -338,9 +403,11 @@ def scan_boundary(distance: np.ndarray, sigma: np.ndarray, grid: RayGrid, *, p: 
     Parameters
     ----------
     distance : ndarray, shape (R, S)
-        Eq. 9 distance of every ray sample (:func:`floor_distance` of :meth:`RayGrid.sample`).
+        Eq. 9 distance of every ray sample (:func:`floor_distance` of :meth:`RayGrid.sample`),
+        or its uint8 codes (:meth:`FloorDistanceTable.code_lookup_packed`).
     sigma : ndarray, shape (R,) or scalar
-        Threshold of eq. 9 per ray [1].
+        Threshold of eq. 9 per ray [1], or its codes (:meth:`FloorDistanceTable.threshold_codes`)
+        when ``distance`` holds codes.
     grid : RayGrid
     p : int
         Run length [samples]: the boundary is at the first sample of the first run of ``p``.
@@ -353,19 +420,27 @@ def scan_boundary(distance: np.ndarray, sigma: np.ndarray, grid: RayGrid, *, p: 
     """
     if p < 1:
         raise InputError(f"p={p} must be >= 1")
-    idx = np.arange(distance.shape[0]) if rays is None else np.asarray(rays, dtype=int)
-    sig = np.broadcast_to(np.asarray(sigma, dtype=float), (distance.shape[0],))[idx]
-    nonfloor = distance[idx] >= sig[:, None]
-    S = nonfloor.shape[1]
-    if S < p:
-        run = np.zeros((len(idx), 0), dtype=bool)
+    if rays is None:
+        idx = np.arange(distance.shape[0])
+        rows = distance
     else:
-        run = nonfloor[:, : S - p + 1].copy()  # run[:, s]: samples s .. s+p-1 all non-floor
-        for k in range(1, p):  # p is a handful of samples: shifted ANDs, vectorised over rays
+        idx = np.asarray(rays, dtype=int)
+        rows = distance[idx]
+    sig = np.asarray(sigma)
+    if sig.dtype.kind not in "fu":
+        sig = sig.astype(float)
+    sig = np.broadcast_to(sig, (distance.shape[0],))[idx]
+    nonfloor = rows >= sig[:, None]
+    S = nonfloor.shape[1]
+    if S < p or len(idx) == 0:
+        first = np.zeros(len(idx), dtype=np.intp)
+        found = np.zeros(len(idx), dtype=bool)
+    else:
+        run = nonfloor[:, : S - p + 1] & nonfloor[:, 1: S - p + 2] if p > 1 else nonfloor.copy()
+        for k in range(2, p):  # run[:, s]: samples s .. s+p-1 all non-floor (shifted ANDs)
             run &= nonfloor[:, k: S - p + 1 + k]
-    found = run.any(axis=1)
-    first = np.argmax(run, axis=1)
+        first = np.argmax(run, axis=1)
+        found = run[np.arange(run.shape[0]), first]
     radius = np.where(found, grid.radius_px[np.minimum(first, S - 1)], np.nan)
-    pix = grid.pixel(idx, np.nan_to_num(radius))
-    pix[~found] = np.nan
+    pix = grid.pixel(idx, radius)
     return Boundary(rays=idx, radius_px=radius, found=found, pixels_uv=pix)

@@ -8,6 +8,7 @@ its odometry frame at the two times, ``dTheta = theta_old - theta_new`` and
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -29,10 +30,11 @@ def relative_motion(pose_old: np.ndarray, pose_new: np.ndarray) -> np.ndarray:
     >>> relative_motion(np.array([0.0, 0.0, 0.0]), np.array([0.1, 0.0, 0.0]))  # drove 10 cm forward
     array([-0.1,  0. ,  0. ])
     """
-    p0 = np.asarray(pose_old, dtype=float)
-    p1 = np.asarray(pose_new, dtype=float)
-    d = rot2(-p1[2]) @ (p0[:2] - p1[:2])
-    return np.array([d[0], d[1], float(wrap_angle_rad(p0[2] - p1[2]))])
+    x0, y0, th0 = (float(v) for v in pose_old)
+    x1, y1, th1 = (float(v) for v in pose_new)
+    c, s = math.cos(th1), math.sin(th1)
+    dx, dy = x0 - x1, y0 - y1  # R(-theta_new) (t_old - t_new), three numbers: plain floats
+    return np.array([c * dx + s * dy, -s * dx + c * dy, float(wrap_angle_rad(th0 - th1))])
 
 
 def robot_step(pose_old: np.ndarray, pose_new: np.ndarray) -> np.ndarray:
@@ -58,8 +60,10 @@ def apply_eq12(points_robot_m: np.ndarray, motion: np.ndarray) -> np.ndarray:
     ndarray, shape (N, 2)
         The points in the robot frame at t [m].
     """
-    m = np.asarray(motion, dtype=float)
-    return np.asarray(points_robot_m, dtype=float) @ rot2(m[2]).T + m[:2]
+    dx, dy, dth = (float(v) for v in motion)
+    c, s = math.cos(dth), math.sin(dth)
+    p = np.asarray(points_robot_m, dtype=float)
+    return np.stack([c * p[..., 0] - s * p[..., 1] + dx, s * p[..., 0] + c * p[..., 1] + dy], axis=-1)
 
 
 def eq12_jacobians(points_robot_m: np.ndarray, motion: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

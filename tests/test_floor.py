@@ -2,7 +2,14 @@ import numpy as np
 import pytest
 
 from probdet.errors import InputError
-from probdet.floor import RayGrid, floor_distance, free_space_pixels, scan_boundary, ward_floor_colours
+from probdet.floor import (
+    FloorColours,
+    RayGrid,
+    floor_distance,
+    free_space_pixels,
+    scan_boundary,
+    ward_floor_colours,
+)
 
 
 def _exact_paper_clustering(x, T_D, T_N):
@@ -126,3 +133,61 @@ def test_free_space_pixels_project_inside_rectangle(camera):
     pts = camera.floor_point(np.stack([u, v], 1).astype(float)).points_robot_m
     assert mask.sum() > 1000
     assert np.all(np.abs(pts[:, 0]) <= 0.5 + 1e-9) and np.all(np.abs(pts[:, 1]) <= 1.0 + 1e-9)
+
+
+def _two_colour_floor():
+    cov = np.array([[36.0, 5, 0], [5, 25, 3], [0, 3, 49]])
+    return FloorColours(mean=np.array([[90.0, 100, 110], [40, 60, 30]]),
+                        cov_inv=np.stack([np.linalg.inv(cov), np.linalg.inv(2 * cov)]), size=np.array([60, 40]))
+
+
+def test_distance_codes_agree_with_eq9_to_one_step(rng):
+    from probdet.floor import FloorDistanceTable
+
+    fc = _two_colour_floor()
+    table = FloorDistanceTable.build(fc, d_max=16.0)
+    px = rng.integers(0, 256, size=(5000, 3)).astype(np.uint8)
+    exact_cell = floor_distance((px >> 1).astype(float) * 2 + 0.5, fc)  # the cell-centre value
+    packed = np.concatenate([px, np.zeros((len(px), 1), np.uint8)], axis=1).view("<u4")[:, 0]
+    np.testing.assert_array_equal(table.index_packed(packed), table.index(px))
+    codes = table.code_lookup_packed(packed)
+    step = 1.0 / table.code_scale
+    for sigma in (3.0, 5.25, 8.0):
+        non_floor = codes >= table.threshold_codes(sigma)
+        # a code decision differs from the exact one only within a code step of the threshold
+        assert np.all(exact_cell[non_floor] >= sigma - 1e-3)
+        assert np.all(exact_cell[~non_floor] < sigma + step + 1e-3)
+    # beyond d_max everything saturates: non-floor for every threshold up to it
+    far = exact_cell > 16.0
+    assert far.any() and np.all(codes[far] == 255)
+    np.testing.assert_allclose(table.lookup(px), exact_cell, rtol=2e-3, atol=2e-3)  # float16 table
+
+
+def test_threshold_codes_refuse_nan():
+    from probdet.floor import FloorDistanceTable
+
+    table = FloorDistanceTable.build(_two_colour_floor(), shift=3)
+    with pytest.raises(InputError, match="finite"):
+        table.threshold_codes(np.array([3.0, np.nan]))
+    with pytest.raises(InputError, match="d_max"):
+        FloorDistanceTable.build(_two_colour_floor(), d_max=0.0)
+
+
+def test_packed_samples_are_the_colour_samples(camera, rng):
+    grid = RayGrid.build(camera)
+    img = rng.integers(0, 256, size=(camera.height, camera.width, 3)).astype(np.uint8)
+    colour = grid.sample(img)
+    packed = grid.sample_packed(img)
+    assert packed.shape == colour.shape[:2] and packed.dtype == np.dtype("<u4")
+    for k in range(3):
+        np.testing.assert_array_equal((packed >> (8 * k)) & 0xFF, colour[..., k])
+
+
+def test_ray_pixels_lie_on_their_rays(camera):
+    grid = RayGrid.build(camera)
+    rays = np.array([0, 45, 90, 359])
+    uv = grid.pixel(rays, np.array([30.0, 40.0, np.nan, 50.0]))
+    np.testing.assert_allclose(uv[0], [camera.cx + 30.0, camera.cy], atol=1e-12)
+    assert np.all(np.isnan(uv[2]))
+    r = np.hypot(uv[[0, 1, 3], 0] - camera.cx, uv[[0, 1, 3], 1] - camera.cy)
+    np.testing.assert_allclose(r, [30.0, 40.0, 50.0], atol=1e-12)

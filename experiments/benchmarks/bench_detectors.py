@@ -1,9 +1,13 @@
 """Frames per second of the detectors on a simulated 320x240 sequence, PNG decoding excluded.
 
-Prints the median per-frame time of each method and, for the paper method, the split between
-Lucas-Kanade and everything else (floor distance, ray scan, CE, re-detection, grouping).
+Prints the median per-frame time of each method and, for the boundary-point methods, the split
+between Lucas-Kanade and everything else (floor distance, ray scan, CE, re-detection, grouping).
+
+Each figure is measured with one OpenCV thread (``--threads 1``, how the experiment workers run:
+the cores go to sequences in parallel) and with OpenCV's default thread pool (``--threads 0``).
 
     python experiments/benchmarks/bench_detectors.py [--scenario table2_pass_robot] [--repeats 3]
+        [--threads 1,0]
 """
 
 from __future__ import annotations
@@ -13,6 +17,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import cv2
 import numpy as np
 
 import probdet.tracking as tracking
@@ -46,11 +51,23 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--methods", default="paper,simple,probabilistic,previous")
+    ap.add_argument("--threads", default="1,0",
+                    help="OpenCV thread counts to measure, comma-separated (0: OpenCV's default)")
     args = ap.parse_args()
+    default_threads = cv2.getNumThreads()
     with tempfile.TemporaryDirectory() as tmp:
         seq = read_sequence(SCENARIOS[args.scenario](args.seed, Path(tmp) / "seq"))
         frames = [Frame(int(seq.odometry.frame[i]), float(seq.odometry.t[i]), seq.image(i),
                         seq.odometry.pose[i]) for i in range(len(seq))]
+    print(f"{args.scenario} seed {args.seed}: {len(frames)} frames of {seq.width}x{seq.height}")
+    for threads in (int(t) for t in args.threads.split(",")):
+        cv2.setNumThreads(threads if threads > 0 else default_threads)
+        print(f"OpenCV threads: {cv2.getNumThreads()}")
+        measure(args, seq, frames)
+
+
+def measure(args: argparse.Namespace, seq, frames: list[Frame]) -> None:
+    """Print the Lucas-Kanade reference and every method's per-frame time at the current threads."""
     # the reference of issue 4: Lucas-Kanade of 360 boundary-like points, forward and backward
     from probdet.detectors.frontend import FloorParams, FrontEnd
     from probdet.tracking import LKParams
@@ -68,7 +85,6 @@ def main() -> None:
         lk_ref.append((time.perf_counter() - t0) / (len(grays) - 1))
     lk360 = 1e3 * float(np.median(lk_ref))
     spent = timed_lk()
-    print(f"{args.scenario} seed {args.seed}: {len(frames)} frames of {seq.width}x{seq.height}")
     print(f"  Lucas-Kanade of 360 points, forward-backward: {lk360:.2f} ms (budget for the rest: "
           f"{lk360 / 4:.2f} ms)")
     per_frame = {}
@@ -94,6 +110,59 @@ def main() -> None:
         print(line)
     if "paper" in per_frame and "probabilistic" in per_frame:
         print(f"  probabilistic / paper per-frame time: {per_frame['probabilistic'] / per_frame['paper']:.2f}")
+    if "paper" in per_frame:
+        stage_split(args, seq, frames, lk360)
+
+
+STAGES = [  # (label, module, owner or None for a module function, attribute)
+    ("eq. 9 distance along the rays", "probdet.detectors.frontend", "FrontEnd", "distance_codes"),
+    ("boundary scan (and re-scan)", "probdet.detectors.frontend", "FrontEnd", "scan"),
+    ("tracking image", "probdet.detectors.frontend", "FrontEnd", "tracking_image"),
+    ("floor points of the boundary", "probdet.camera", "HyperbolicMirror", "floor_point"),
+    ("classification equation", "probdet.detectors.paper", None, "classify_ce"),
+    ("grouping", "probdet.detectors.paper", None, "group_points"),
+    ("Lucas-Kanade", "probdet.detectors.paper", None, "track_points"),
+]
+
+
+def stage_split(args: argparse.Namespace, seq, frames: list[Frame], lk360: float) -> None:
+    """Per-stage time of the paper method (each stage wrapped by a timer; nested stages overlap)."""
+    import importlib
+
+    spent: dict[str, float] = {}
+    undo = []
+    for label, module, owner, attr in STAGES:
+        holder = importlib.import_module(module)
+        if owner is not None:
+            holder = getattr(holder, owner)
+        orig = getattr(holder, attr)
+
+        def timed(*a, _orig=orig, _label=label, **k):
+            t0 = time.perf_counter()
+            out = _orig(*a, **k)
+            spent[_label] = spent.get(_label, 0.0) + time.perf_counter() - t0
+            return out
+
+        setattr(holder, attr, timed)
+        undo.append((holder, attr, orig))
+    try:
+        runs = []
+        for _ in range(args.repeats):
+            det = make_detector("paper", seq.camera, {}, free_space=seq.free_space)
+            det.step(frames[0])
+            spent.clear()
+            t0 = time.perf_counter()
+            for f in frames[1:]:
+                det.step(f)
+            runs.append(({k: 1e3 * v / (len(frames) - 1) for k, v in spent.items()},
+                         1e3 * (time.perf_counter() - t0) / (len(frames) - 1)))
+    finally:
+        for holder, attr, orig in undo:
+            setattr(holder, attr, orig)
+    print("  paper, per stage (median ms/frame; floor points run inside the CE too):")
+    for label, *_ in STAGES:
+        ms = float(np.median([r[0].get(label, 0.0) for r in runs]))
+        print(f"    {label:32s} {ms:5.3f} ms  ({ms / lk360:.2f} x LK of 360 points)")
 
 
 if __name__ == "__main__":

@@ -53,8 +53,10 @@ class FloorParams:
 class FrameRecord:
     """What the front end keeps of one frame.
 
-    ``boundary_uv`` (R, 2) holds each ray's boundary pixel (NaN where none), and ``found`` (R,)
-    whether there is one; ``distance`` (R, S) is eq. 9's distance along every ray sample.
+    ``boundary_uv`` (R, 2) holds each ray's boundary pixel (NaN where none), ``found`` (R,)
+    whether there is one, and ``points_m`` (R, 2) its floor point in the robot frame [m] (NaN
+    where none); ``distance`` (R, S) is eq. 9's distance along every ray sample as uint8 codes
+    (:meth:`probdet.floor.FloorDistanceTable.code_lookup_packed`), what :meth:`FrontEnd.scan` takes.
     """
 
     index: int
@@ -64,6 +66,7 @@ class FrameRecord:
     distance: np.ndarray
     boundary_uv: np.ndarray
     found: np.ndarray
+    points_m: np.ndarray
 
 
 class FrontEnd:
@@ -77,10 +80,18 @@ class FrontEnd:
         Object with ``x`` and ``y`` (lo, hi) ranges [m] in the robot frame of the first frame.
     history : int
         Number of past frames kept; the detectors' lag ``dt`` must fit in it.
+    window_px : int
+        The tracking window [px]; the default rim margin is half of it.
+    max_sigma : float
+        The largest eq. 9 threshold the detector will scan with [1]; distances are coded
+        finely up to twice it.
     """
 
     def __init__(self, camera: HyperbolicMirror, params: FloorParams, free_space, history: int,
-                 window_px: int = 15):
+                 window_px: int = 15, max_sigma: float = 8.0):
+        if not (np.isfinite(max_sigma) and max_sigma > 0):
+            raise InputError(f"max_sigma={max_sigma} must be a positive number")
+        self.max_sigma = float(max_sigma)
         self.camera = camera
         self.params = params
         self.rim_margin_px = params.rim_margin_px if params.rim_margin_px >= 0 else (window_px + 1) / 2
@@ -104,14 +115,20 @@ class FrontEnd:
             idx = np.linspace(0, data.shape[0] - 1, self.params.max_colour_data).astype(int)
             data = data[idx]
         self.colours = ward_floor_colours(data, T_D=self.params.T_D, T_N=self.params.T_N)
-        self.table = FloorDistanceTable.build(self.colours)
+        self.table = FloorDistanceTable.build(self.colours, d_max=2.0 * self.max_sigma)
         return self.colours
 
     def distance(self, image: np.ndarray) -> np.ndarray:
-        """Eq. 9 distance (R, S) along every ray sample of ``image``."""
+        """Eq. 9 distance (R, S) along every ray sample of ``image``, float32."""
         if self.table is None:
             self.learn(image)
         return self.table.lookup(self.grid.sample(image))
+
+    def distance_codes(self, image: np.ndarray) -> np.ndarray:
+        """Eq. 9 distance (R, S) along every ray sample of ``image`` as uint8 codes (for :meth:`scan`)."""
+        if self.table is None:
+            self.learn(image)
+        return self.table.code_lookup_packed(self.grid.sample_packed(image))
 
     def tracking_image(self, image: np.ndarray) -> np.ndarray:
         """Grey image for Lucas-Kanade with everything outside the usable annulus filled in.
@@ -122,6 +139,8 @@ class FrontEnd:
         the fill has no radial gradient and cannot anchor a track.
         """
         gray = to_gray(image)
+        if gray is image:  # a grey input is filled in place below: work on a copy
+            gray = gray.copy()
         if self._clamp_maps is None:
             h, w = gray.shape
             v, u = np.mgrid[0:h, 0:w].astype(np.float64)
@@ -134,9 +153,9 @@ class FrontEnd:
             sv = np.clip(np.rint(self.camera.cy + dv * k), 0, h - 1).astype(np.intp)
             self._clamp_maps = (np.flatnonzero(outside), (sv * w + su).ravel()[outside.ravel()])
         dst, src = self._clamp_maps
-        out = gray.copy()
-        out.ravel()[dst] = gray.ravel()[src]
-        return out
+        flat = gray.reshape(-1)  # a view of the fresh grey image: filled in place (the gather
+        flat[dst] = flat[src]  # on the right is complete before the scatter writes)
+        return gray
 
     def observe(self, frame: Frame, sigma: np.ndarray) -> FrameRecord:
         """Scan ``frame`` with per-ray thresholds ``sigma`` (R,), store and return its record."""
@@ -148,18 +167,25 @@ class FrontEnd:
                              f"(previous {self.records[-1].t} s)")
         if not np.all(np.isfinite(frame.pose)):
             raise InputError(f"frame {frame.index}: odometry pose is not finite: {frame.pose}")
-        dist = self.distance(frame.image)
+        if frame.image.dtype != np.uint8:
+            raise InputError(f"frame {frame.index}: expected 8-bit colour, got {frame.image.dtype}")
+        dist = self.distance_codes(frame.image)
         uv, found = self.scan(dist, sigma)
         rec = FrameRecord(index=frame.index, t=frame.t, pose=np.asarray(frame.pose, dtype=float),
                           gray=self.tracking_image(frame.image), distance=dist, boundary_uv=uv,
-                          found=found)
+                          found=found, points_m=self.camera.floor_point(uv).points_robot_m)
         self.records.append(rec)
         return rec
 
     def scan(self, distance: np.ndarray, sigma: np.ndarray,
              rays: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """Boundary pixels (K, 2) and found flags (K,) of ``rays`` (all when None), edges excluded."""
-        b = scan_boundary(distance, sigma, self.grid, p=self.params.p, rays=rays)
+        """Boundary pixels (K, 2) and found flags (K,) of ``rays`` (all when None), edges excluded.
+
+        ``distance`` (R, S) holds the uint8 codes of :meth:`distance_codes` (a frame record's
+        ``distance``) and ``sigma`` (R,) the per-ray thresholds [1].
+        """
+        b = scan_boundary(distance, self.table.threshold_codes(sigma), self.grid, p=self.params.p,
+                          rays=rays)
         lo = self.camera.r_min_px + self.params.edge_margin_px
         hi = self.camera.r_max_px - self.rim_margin_px
         with np.errstate(invalid="ignore"):

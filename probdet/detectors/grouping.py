@@ -52,30 +52,33 @@ def group_points(points_robot_m: np.ndarray, scores: np.ndarray, *, max_gap_rad:
     rng = np.hypot(p[:, 0], p[:, 1])
     order = np.argsort(bearing)
     b = bearing[order]
-    gaps = np.diff(np.concatenate([b, b[:1] + 2.0 * np.pi]))  # gap after each point, seam last
+    gaps = np.empty(n)  # gap after each sorted point, the seam last
+    gaps[:-1] = b[1:] - b[:-1]
+    gaps[-1] = b[0] + 2.0 * np.pi - b[-1]
     linked = gaps <= max_gap_rad
     if max_gap_m > 0:
         ps = p[order]
-        linked |= np.linalg.norm(np.roll(ps, -1, axis=0) - ps, axis=1) <= max_gap_m
-    if n == 1:
-        linked[:] = False
-    # a group starts where the link before a point is missing (for the first point: the seam)
-    starts = ~np.roll(linked, 1)
-    label_sorted = np.cumsum(starts) - 1  # -1: points before the first start chain over the seam
-    label_sorted[label_sorted < 0] = max(int(label_sorted.max()), 0)
-    lab = np.empty(n, dtype=int)
-    lab[order] = label_sorted
-    uniq, inv, counts = np.unique(lab, return_inverse=True, return_counts=True)
-    k = len(uniq)
-    sin_sum = np.bincount(inv, weights=np.sin(bearing), minlength=k)
-    cos_sum = np.bincount(inv, weights=np.cos(bearing), minlength=k)
-    mean_b = wrap_angle_rad(np.arctan2(sin_sum, cos_sum))
-    near = np.full(k, np.inf)
-    np.minimum.at(near, inv, rng)
-    best = np.zeros(k)
-    np.maximum.at(best, inv, s)
-    dets = [Detection(bearing_rad=float(mean_b[g]), range_m=float(near[g]),
-                      x_m=float(near[g] * np.cos(mean_b[g])), y_m=float(near[g] * np.sin(mean_b[g])),
-                      score=float(best[g]))
-            for g in range(k) if counts[g] >= min_points]
+        step = np.empty_like(ps)
+        step[:-1] = ps[1:] - ps[:-1]
+        step[-1] = ps[0] - ps[-1]
+        linked |= np.hypot(step[:, 0], step[:, 1]) <= max_gap_m
+    # a group starts where the link before a point is missing (for the first point: the seam);
+    # rotate the sorted points so that a start comes first: groups are then contiguous runs
+    starts = np.empty(n, dtype=bool)
+    starts[0] = n == 1 or not linked[-1]
+    starts[1:] = ~linked[:-1]
+    first = int(np.argmax(starts))  # 0 when no point starts a group: one ring of points
+    if first:
+        order = np.concatenate([order[first:], order[:first]])
+        starts = np.concatenate([starts[first:], starts[:first]])
+    starts[0] = True
+    at = np.flatnonzero(starts)
+    counts = np.diff(at, append=n)
+    bo = bearing[order]
+    mean_b = wrap_angle_rad(np.arctan2(np.add.reduceat(np.sin(bo), at), np.add.reduceat(np.cos(bo), at)))
+    near = np.minimum.reduceat(rng[order], at)
+    best = np.maximum.reduceat(s[order], at)
+    xs, ys = near * np.cos(mean_b), near * np.sin(mean_b)
+    dets = [Detection(bearing_rad=float(mb), range_m=float(r), x_m=float(x), y_m=float(y), score=float(sc))
+            for mb, r, x, y, sc, c in zip(mean_b, near, xs, ys, best, counts, strict=True) if c >= min_points]
     return sorted(dets, key=lambda d: d.bearing_rad)

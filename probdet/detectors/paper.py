@@ -83,7 +83,8 @@ class ClassifiedPoints:
 
 
 def classify_ce(camera: HyperbolicMirror, uv_old: np.ndarray, uv_new: np.ndarray, motion: np.ndarray,
-                epsilon_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+                epsilon_m: float, *, points_old_m: np.ndarray | None = None
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Paper eq. 12 as a classification equation, for all points at once.
 
     Parameters
@@ -95,6 +96,9 @@ def classify_ce(camera: HyperbolicMirror, uv_old: np.ndarray, uv_new: np.ndarray
         (dX, dY, dTheta) of eq. 12 from :func:`probdet.odometry.relative_motion`.
     epsilon_m : float
         Tolerance [m].
+    points_old_m : ndarray, shape (N, 2), optional
+        ``uv_old`` already on the floor (robot frame at t - dt [m], NaN where invalid), to
+        save mapping it again.
 
     Returns
     -------
@@ -107,14 +111,18 @@ def classify_ce(camera: HyperbolicMirror, uv_old: np.ndarray, uv_new: np.ndarray
     points_new_m : ndarray, shape (N, 2)
         ``uv_new`` on the floor, robot frame [m] (NaN outside the annulus).
     """
-    old = camera.floor_point(uv_old)
-    new = camera.floor_point(uv_new)
-    pred = apply_eq12(old.points_robot_m, motion)
-    err = np.linalg.norm(pred - new.points_robot_m, axis=1)
-    valid = old.valid & new.valid
+    if points_old_m is None:  # one mapping call for both ends
+        n = len(uv_old)
+        both = camera.floor_point(np.concatenate([uv_old, uv_new])).points_robot_m
+        points_old_m, points_new_m = both[:n], both[n:]
+    else:
+        points_new_m = camera.floor_point(uv_new).points_robot_m
+    d = apply_eq12(points_old_m, motion) - points_new_m
+    err = np.hypot(d[:, 0], d[:, 1])
+    valid = ~np.isnan(err)  # NaN exactly where either end is off the floor
     with np.errstate(invalid="ignore"):
         static = valid & (err < epsilon_m)
-    return static, valid, err, new.points_robot_m
+    return static, valid, err, points_new_m
 
 
 class PaperDetector:
@@ -129,7 +137,7 @@ class PaperDetector:
         self.camera = camera
         self.params = params
         self.front = FrontEnd(camera, params.floor, free_space, history=params.history,
-                              window_px=params.lk.window_px)
+                              window_px=params.lk.window_px, max_sigma=params.sigma_start)
         self.sigma = np.full(params.floor.n_rays, params.sigma_start)
         self.last: ClassifiedPoints | None = None
 
@@ -154,7 +162,8 @@ class PaperDetector:
         n = p.floor.n_rays
         motion = relative_motion(old.pose, rec.pose)
         tr = track_points(old.gray, rec.gray, old.boundary_uv, p.lk)
-        static, valid, err, pts = classify_ce(self.camera, old.boundary_uv, tr.pixels_uv, motion, p.epsilon_m)
+        static, valid, err, pts = classify_ce(self.camera, old.boundary_uv, tr.pixels_uv, motion,
+                                              p.epsilon_m, points_old_m=old.points_m)
         valid &= tr.valid
         label = np.full(n, UNKNOWN)
         label[valid & static] = STATIC
@@ -177,11 +186,12 @@ class PaperDetector:
             self.sigma[r_ok] = lowered[relocated]
             # the relocated boundary is where this ray's point is in frame t from now on
             rec.boundary_uv[r_ok] = b_uv[relocated]
+            rec.points_m[r_ok] = pts2[relocated]
             rec.found[r_ok] = True
         if p.dynamic and p.sigma_recover > 0:
             passing = label == STATIC
             self.sigma[passing] = np.minimum(self.sigma[passing] + p.sigma_recover, p.sigma_start)
-        label[np.any(~np.isfinite(pts), axis=1) & (label != UNKNOWN)] = UNKNOWN
+        label[np.isnan(pts[:, 0]) & (label != UNKNOWN)] = UNKNOWN
         return label, uv_new, pts, err
 
 

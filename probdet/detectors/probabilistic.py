@@ -148,7 +148,7 @@ class ProbabilisticDetector:
         self.camera = camera
         self.params = params
         self.front = FrontEnd(camera, params.floor, free_space, history=params.history,
-                              window_px=params.lk.window_px)
+                              window_px=params.lk.window_px, max_sigma=params.sigma_start)
         n_rays = params.floor.n_rays
         cap = 2 * n_rays
         self.sigma = np.full(n_rays, params.sigma_start)
