@@ -300,11 +300,15 @@ class HyperbolicMirror:
         check_shape(p, "(N, 2)", name="points_robot_m")
         q = p - self.mount
         b, c, h = self.b, self.c, self.h
-        D = np.sqrt(np.einsum("ni,ni->n", q, q) + h * h)
+        qx, qy = q[:, 0], q[:, 1]
+        D = np.sqrt(qx * qx + qy * qy + h * h)
         den = (b * b + c * c) * h + 2.0 * b * c * D
         g = self.f * (c * c - b * b) / den
-        k = 2.0 * b * c / (D * den)
-        J = np.einsum("n,ij->nij", g, np.eye(2)) - np.einsum("n,ni,nj->nij", g * k, q, q)
+        gk = g * (2.0 * b * c) / (D * den)
+        J = np.empty((q.shape[0], 2, 2))
+        J[:, 0, 0] = g - gk * qx * qx
+        J[:, 1, 1] = g - gk * qy * qy
+        J[:, 0, 1] = J[:, 1, 0] = -gk * qx * qy
         return J
 
     def metres_per_pixel(self, range_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -10,8 +10,10 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
 
 from probdet.errors import InputError, check_shape
+from probdet.mat2 import eigh2, outer2
 
 __all__ = ["LKParams", "Track", "track_points", "to_gray", "window_tensor", "lk_covariance", "aperture"]
 
@@ -129,11 +131,14 @@ def lk_covariance(tensor: np.ndarray, *, pixel_sigma: float,
     ndarray, shape (N, 2, 2)
         Covariance of (u, v) [px^2].
     """
-    G = _tensor_at(tensor)
-    lam, vec = np.linalg.eigh(G)  # ascending
+    lam, vec = eigh2(_tensor_at(tensor))  # ascending
     lam = np.maximum(lam, 1e-9 + 1e-6 * lam[:, 1:2])
     scale = (lam[:, 1:2] / lam) ** aperture_power  # (N, 2): >= 1, 1 on the strong direction
-    return pixel_sigma ** 2 * np.einsum("nik,nk,njk->nij", vec, scale, vec)
+    w = vec[:, :, 0]  # the weak direction, where the scale is; the strong one keeps scale 1
+    out = outer2(w * np.sqrt(scale[:, 0] - 1.0)[:, None])
+    out[:, 0, 0] += 1.0
+    out[:, 1, 1] += 1.0
+    return pixel_sigma ** 2 * out
 
 
 def window_tensor(gray: np.ndarray, pixels_uv: np.ndarray, window_px: int) -> np.ndarray:
@@ -143,7 +148,8 @@ def window_tensor(gray: np.ndarray, pixels_uv: np.ndarray, window_px: int) -> np
     ----------
     gray : ndarray, shape (H, W), uint8
     pixels_uv : ndarray, shape (N, 2)
-        Window centres (u, v) [px] (rounded; NaN rows give the window at (0, 0)).
+        Window centres (u, v) [px] (rounded and clamped to the image; NaN rows give the
+        window at (0, 0)).
     window_px : int
         Side of the tracking window [px].
 
@@ -151,19 +157,22 @@ def window_tensor(gray: np.ndarray, pixels_uv: np.ndarray, window_px: int) -> np
     -------
     ndarray, shape (N, 3)
         ``(Gxx, Gxy, Gyy)`` [grey levels^2 / px^2, summed over the window]; x is u (columns),
-        y is v (rows). Central differences inside each (window + 2)-pixel patch, edges replicated.
+        y is v (rows). Central differences inside each (window + 2)-pixel patch, the image's
+        edges replicated.
     """
     h, w = gray.shape
-    half = window_px // 2
-    off = np.arange(-half - 1, half + 2)
-    u = np.rint(np.nan_to_num(pixels_uv[:, 0])).astype(np.intp)
-    v = np.rint(np.nan_to_num(pixels_uv[:, 1])).astype(np.intp)
-    rows = np.clip(v[:, None] + off[None, :], 0, h - 1)
-    cols = np.clip(u[:, None] + off[None, :], 0, w - 1)
-    patch = gray[rows[:, :, None], cols[:, None, :]].astype(np.float32)  # (N, W + 2, W + 2)
-    ix = 0.5 * (patch[:, 1:-1, 2:] - patch[:, 1:-1, :-2])
-    iy = 0.5 * (patch[:, 2:, 1:-1] - patch[:, :-2, 1:-1])
-    return np.stack([(ix * ix).sum((1, 2)), (ix * iy).sum((1, 2)), (iy * iy).sum((1, 2))], axis=1)
+    n = pixels_uv.shape[0]
+    side = window_px + 2
+    pad = window_px // 2 + 1
+    padded = cv2.copyMakeBorder(gray, pad, pad, pad, pad, cv2.BORDER_REPLICATE)
+    # the window centred at image pixel (u, v) starts at padded pixel (u, v)
+    u = np.clip(np.rint(np.nan_to_num(pixels_uv[:, 0])).astype(np.intp), 0, w - 1)
+    v = np.clip(np.rint(np.nan_to_num(pixels_uv[:, 1])).astype(np.intp), 0, h - 1)
+    patch = sliding_window_view(padded, (side, side))[v, u].astype(np.int16)  # (N, W + 2, W + 2)
+    ix = (patch[:, 1:-1, 2:] - patch[:, 1:-1, :-2]).reshape(n, -1).astype(np.float32)  # 2 x dI/du
+    iy = (patch[:, 2:, 1:-1] - patch[:, :-2, 1:-1]).reshape(n, -1).astype(np.float32)
+    return 0.25 * np.stack([np.einsum("ni,ni->n", ix, ix), np.einsum("ni,ni->n", ix, iy),
+                            np.einsum("ni,ni->n", iy, iy)], axis=1)
 
 
 def _tensor_at(tensor: np.ndarray) -> np.ndarray:
@@ -191,7 +200,6 @@ def aperture(tensor: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         ``1 - lambda_min / lambda_max`` in [0, 1]: 0 for isotropic texture (a corner, a blob),
         1 for a straight edge, where the motion along the edge is not seen.
     """
-    G = _tensor_at(tensor)
-    lam, vec = np.linalg.eigh(G)
+    lam, vec = eigh2(_tensor_at(tensor))
     edginess = 1.0 - lam[:, 0] / np.maximum(lam[:, 1], 1e-12)
     return vec[:, :, 0], np.clip(edginess, 0.0, 1.0)

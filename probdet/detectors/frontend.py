@@ -24,7 +24,7 @@ from probdet.floor import (
 )
 from probdet.tracking import to_gray
 
-__all__ = ["FloorParams", "FrameRecord", "FrontEnd"]
+__all__ = ["FloorParams", "FrameRecord", "FrontEnd", "circular_range_min"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -67,6 +67,27 @@ class FrameRecord:
     boundary_uv: np.ndarray
     found: np.ndarray
     points_m: np.ndarray
+
+
+def circular_range_min(values: np.ndarray, start: np.ndarray, length: np.ndarray) -> np.ndarray:
+    """``min(values[start .. start + length - 1])`` (K,) over a circular array, for every query.
+
+    A sparse table of minima over power-of-two runs answers each query with two lookups
+    (vectorised over queries). ``values`` (n,); ``start`` (K,) any integers (taken modulo n);
+    ``length`` (K,) in 1..n.
+    """
+    v = np.asarray(values, dtype=float)
+    n = v.size
+    length = np.asarray(length, dtype=np.intp)
+    levels = [v]
+    while (1 << len(levels)) <= length.max():
+        prev, s = levels[-1], 1 << (len(levels) - 1)
+        levels.append(np.minimum(prev, np.concatenate([prev[s:], prev[:s]])))  # runs of 2s
+    table = np.stack(levels)
+    j = np.floor(np.log2(length)).astype(np.intp)
+    a = np.mod(start, n)
+    b = np.mod(a + length - (1 << j), n)
+    return np.minimum(table[j, a], table[j, b])
 
 
 class FrontEnd:
@@ -205,11 +226,11 @@ class FrontEnd:
         r = np.hypot(boundary_uv[:, 0] - self.camera.cx, boundary_uv[:, 1] - self.camera.cy)
         r = np.where(found, r, self.camera.r_max_px)  # no boundary: free to the rim
         n = r.size
-        half = np.ceil(np.degrees((window_px / 2.0) / np.maximum(r, 1.0)) * n / 360.0).astype(int)
-        near = np.full(n, np.inf)
-        for k in range(1, int(half.max()) + 1):  # loop over window offsets, vectorised over rays
-            m = np.minimum(np.roll(r, k), np.roll(r, -k))
-            near = np.where(half >= k, np.minimum(near, m), near)
+        half = np.ceil(np.degrees((window_px / 2.0) / np.maximum(r, 1.0)) * n / 360.0).astype(np.intp)
+        half = np.clip(half, 1, n - 1)
+        i = np.arange(n)
+        both = circular_range_min(r, np.concatenate([i + 1, i - half]), np.concatenate([half, half]))
+        near = np.minimum(both[:n], both[n:])  # the rays after and before each ray
         return found & (r - near > jump_px)
 
     def before(self, t_s: float) -> FrameRecord | None:

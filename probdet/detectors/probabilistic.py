@@ -33,6 +33,7 @@ from probdet.detectors.grouping import group_points
 from probdet.detectors.paper import MOVING, STATIC, UNKNOWN, ClassifiedPoints
 from probdet.errors import InputError
 from probdet.filters import IMMState, imm_predict, imm_update
+from probdet.mat2 import inv2, mahalanobis2, outer2, sandwich2, sandwich2_t
 from probdet.odometry import OdometryNoise, apply_eq12, eq12_jacobians, relative_motion
 from probdet.params import build_params
 from probdet.tracking import LKParams, aperture, lk_covariance, track_points, window_tensor
@@ -125,13 +126,13 @@ def floor_covariance(camera: HyperbolicMirror, points_robot_m: np.ndarray, pixel
     ndarray, shape (N, 2, 2)
         Floor covariance in the robot frame [m^2].
     """
-    J = camera.jacobian(points_robot_m)
-    rad = pixels_uv - np.array([camera.cx, camera.cy])
-    rad = rad / np.maximum(np.linalg.norm(rad, axis=1, keepdims=True), 1e-12)
-    base = pixel_sigma ** 2 * np.eye(2) if pixel_cov is None else pixel_cov
-    S_px = base + radial_sigma_px ** 2 * np.einsum("ni,nj->nij", rad, rad)
-    Jinv = np.linalg.inv(J)
-    return np.einsum("nij,njk,nlk->nil", Jinv, S_px, Jinv)
+    Jinv = inv2(camera.jacobian(points_robot_m))
+    ru = pixels_uv[:, 0] - camera.cx
+    rv = pixels_uv[:, 1] - camera.cy
+    k = radial_sigma_px / np.sqrt(np.maximum(ru * ru + rv * rv, 1e-24))  # radial sigma / r
+    S_px = outer2(np.stack([k * ru, k * rv], axis=1))
+    S_px += pixel_sigma ** 2 * np.eye(2) if pixel_cov is None else pixel_cov
+    return sandwich2(Jinv, S_px)
 
 
 class ProbabilisticDetector:
@@ -181,12 +182,12 @@ class ProbabilisticDetector:
         n = points.shape[0]
         Q = np.zeros((n, 2, 4, 4))
         if p.odometry_noise:
-            Q_odo = np.einsum("nij,jk,nlk->nil", G, p.odometry.motion_covariance(motion), G)
+            Q_odo = G @ p.odometry.motion_covariance(motion) @ G.transpose(0, 2, 1)
             Q[:, :, :2, :2] += Q_odo[:, None]
         if p.jacobian_noise:
             J = self.camera.jacobian(points)
-            Jinv = np.linalg.inv(J)
-            jitter = (p.static_jitter_px ** 2 * dt) * np.einsum("nij,nkj->nik", Jinv, Jinv)
+            Jinv = inv2(J)
+            jitter = (p.static_jitter_px ** 2 * dt) * sandwich2_t(Jinv)
             if p.edge_slide > 0:
                 jitter = jitter + self._slide_noise(points, motion, tensor, J, Jinv)
         else:
@@ -211,10 +212,10 @@ class ProbabilisticDetector:
         """
         weak, edginess = aperture(tensor)
         moved = apply_eq12(points, motion) - points
-        du = np.einsum("nij,nj->ni", J, moved)  # predicted image motion of a static point [px]
-        a = self.params.edge_slide * edginess * np.abs(np.einsum("ni,ni->n", weak, du))
-        wf = np.einsum("nij,nj->ni", Jinv, weak)  # the edge direction on the floor [m/px]
-        return np.einsum("n,ni,nj->nij", a * a, wf, wf)
+        du = (J @ moved[:, :, None])[:, :, 0]  # predicted image motion of a static point [px]
+        a = self.params.edge_slide * edginess * np.abs(weak[:, 0] * du[:, 0] + weak[:, 1] * du[:, 1])
+        wf = (Jinv @ weak[:, :, None])[:, :, 0]  # the edge direction on the floor [m/px]
+        return outer2(wf * a[:, None])
 
     def _meas_cov(self, points: np.ndarray, pixels: np.ndarray, radial_sigma_px: float = 0.0,
                   tensor: np.ndarray | None = None, fb_error_px: np.ndarray | None = None) -> np.ndarray:
@@ -256,8 +257,10 @@ class ProbabilisticDetector:
         return np.array([[1.0 - a, a], [b, 1.0 - b]])
 
     # ------------------------------------------------------------------ tracks
-    def _seed(self, uv: np.ndarray, donors: np.ndarray | None) -> np.ndarray:
+    def _seed(self, uv: np.ndarray, donors: np.ndarray | None, points_m: np.ndarray | None = None) -> np.ndarray:
         """Start tracks at boundary pixels ``uv`` (K, 2) in free slots; returns their slots.
+
+        ``points_m`` (K, 2) are the pixels' floor points [m] when already known (NaN: off the floor).
 
         The initial covariance carries the radial term (where along its ray the boundary was
         found). With a ``donors`` mask over the slots, a new point inherits the model
@@ -266,8 +269,10 @@ class ProbabilisticDetector:
         track to the next.
         """
         p = self.params
-        fp = self.camera.floor_point(uv)
-        uv, z = uv[fp.valid], fp.points_robot_m[fp.valid]
+        if points_m is None:
+            points_m = self.camera.floor_point(uv).points_robot_m
+        on_floor = ~np.isnan(points_m[:, 0])
+        uv, z = uv[on_floor], points_m[on_floor]
         free = np.flatnonzero(~self.alive)
         n = min(len(free), len(uv))
         slots, uv, z = free[:n], uv[:n], z[:n]
@@ -290,7 +295,7 @@ class ProbabilisticDetector:
             dcov = np.einsum("nj,njkl->nkl", dmu, self.state.P[donors, :, :2, :2])
             diff = z[:, None, :] - dpos[None, :, :]  # (n, D, 2)
             S = Rz[:, None] + dcov[None]
-            d2 = np.einsum("ndi,ndi->nd", diff, np.linalg.solve(S, diff[..., None])[..., 0])
+            d2 = mahalanobis2(S, diff)
             j = np.argmin(d2, axis=1)
             near = d2[np.arange(n), j] <= self.gate
             donor = np.flatnonzero(donors)[j[near]]
@@ -320,7 +325,7 @@ class ProbabilisticDetector:
         rec = self.front.observe(frame, self.sigma)
         cap = self.alive.size
         if prev is None:
-            self._seed(rec.boundary_uv[rec.found], None)
+            self._seed(rec.boundary_uv[rec.found], None, rec.points_m[rec.found])
             self.last = ClassifiedPoints(np.full(cap, UNKNOWN), self.pixels.copy(), np.full((cap, 2), np.nan),
                                          np.full(cap, np.nan))
             return []
@@ -332,7 +337,8 @@ class ProbabilisticDetector:
         ok = tr.valid & fp.valid
         self._update_pixel_sigma(tr.fb_error_px[ok])
         z = np.where(ok[:, None], fp.points_robot_m, 0.0)
-        Rz = np.tile(np.eye(2), (live.size, 1, 1))
+        Rz = np.empty((live.size, 2, 2))
+        Rz[:] = np.eye(2)
         tensor = window_tensor(prev.gray, self.pixels[live], p.lk.window_px)  # (n_live, 3)
         if ok.any():
             Rz[ok] = self._meas_cov(z[ok], tr.pixels_uv[ok], tensor=tensor[ok], fb_error_px=tr.fb_error_px[ok])
@@ -408,7 +414,7 @@ class ProbabilisticDetector:
         covered = np.zeros(n_rays, dtype=bool)
         covered[ray[keep]] = True
         new_rays = np.flatnonzero(usable & ~covered)
-        self._seed(rec.boundary_uv[new_rays], donors)
+        self._seed(rec.boundary_uv[new_rays], donors, rec.points_m[new_rays])
 
     def _redetect(self, slots: np.ndarray, prev: FrameRecord, rec: FrameRecord, motion: np.ndarray) -> np.ndarray:
         """Section 3.2.2 with a gate: re-scan the slots' rays at sigma - dsigma, track back, gate again.
@@ -431,23 +437,26 @@ class ProbabilisticDetector:
         if not ok.any():
             return slots[:0]
         pred = apply_eq12(old.points_robot_m[ok], motion)
-        S = (self._meas_cov(new.points_robot_m[ok], b_uv[ok])
-             + self._meas_cov(old.points_robot_m[ok], back.pixels_uv[ok]))
+        k = int(ok.sum())  # both ends' covariances in one call
+        both = self._meas_cov(np.concatenate([new.points_robot_m[ok], old.points_robot_m[ok]]),
+                              np.concatenate([b_uv[ok], back.pixels_uv[ok]]))
+        S = both[:k] + both[k:]
         if p.odometry_noise:
             _, G = eq12_jacobians(old.points_robot_m[ok], motion)
-            S = S + np.einsum("nij,jk,nlk->nil", G, p.odometry.motion_covariance(motion), G)
+            S = S + G @ p.odometry.motion_covariance(motion) @ G.transpose(0, 2, 1)
         nu = new.points_robot_m[ok] - pred
-        d2 = np.einsum("ni,ni->n", nu, np.linalg.solve(S, nu[..., None])[..., 0])
+        d2 = mahalanobis2(S, nu)
         passed = np.zeros(slots.size, dtype=bool)
         passed[np.flatnonzero(ok)[d2 <= self.gate]] = True
         s_ok, r_ok = slots[passed], rays[passed]
         if s_ok.size:
             self.sigma[r_ok] = lowered[passed]
             rec.boundary_uv[r_ok] = b_uv[passed]
+            rec.points_m[r_ok] = new.points_robot_m[passed]
             rec.found[r_ok] = True
             # restart the rescued tracks, static, at their relocated points
             self.alive[s_ok] = False
-            self._seed(b_uv[passed], None)
+            self._seed(b_uv[passed], None, new.points_robot_m[passed])
         return s_ok
 
 

@@ -101,3 +101,39 @@ def test_grouping_matches_a_union_find_reference(rng):
             assert abs(np.angle(np.exp(1j * (d.bearing_rad - mean)))) < 1e-9
             assert d.range_m == pytest.approx(near) and d.score == pytest.approx(best)
             assert np.hypot(d.x_m, d.y_m) == pytest.approx(near)
+
+
+def test_circular_range_min_matches_brute_force(rng):
+    from probdet.detectors.frontend import circular_range_min
+
+    for n in (1, 2, 7, 360):
+        v = rng.normal(size=n)
+        start = rng.integers(-2 * n, 2 * n, size=200)
+        length = rng.integers(1, n + 1, size=200)
+        want = [min(v[(s + k) % n] for k in range(L)) for s, L in zip(start, length, strict=True)]
+        np.testing.assert_array_equal(circular_range_min(v, start, length), want)
+
+
+def test_beside_nearer_flags_windows_beside_a_nearer_boundary(camera, rng):
+    from probdet.detectors.frontend import FloorParams, FrontEnd
+
+    class Free:
+        x, y = (0.3, 0.8), (-0.3, 0.3)
+
+    fe = FrontEnd(camera, FloorParams(), Free, history=2)
+    ang = np.radians(np.arange(360))
+    for _ in range(20):
+        r = rng.uniform(camera.r_min_px, camera.r_max_px, size=360)
+        r[rng.uniform(size=360) < 0.3] = np.nan  # no boundary on some rays
+        found = np.isfinite(r)
+        uv = np.stack([camera.cx + r * np.cos(ang), camera.cy + r * np.sin(ang)], axis=1)
+        got = fe.beside_nearer(uv, found, window_px=15, jump_px=6.0)
+        # reference: each ray against every ray within the window's angular half-width
+        rr = np.where(found, r, camera.r_max_px)
+        half = np.ceil(np.degrees(7.5 / rr))
+        want = np.zeros(360, dtype=bool)
+        for k in range(360):
+            d = np.abs((np.arange(360) - k + 180) % 360 - 180)
+            beside = (d >= 1) & (d <= half[k])
+            want[k] = found[k] and rr[k] - rr[beside].min() > 6.0
+        np.testing.assert_array_equal(got, want)
