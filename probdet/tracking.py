@@ -169,8 +169,9 @@ def window_tensor(gray: np.ndarray, pixels_uv: np.ndarray, window_px: int) -> np
     u = np.clip(np.rint(np.nan_to_num(pixels_uv[:, 0])).astype(np.intp), 0, w - 1)
     v = np.clip(np.rint(np.nan_to_num(pixels_uv[:, 1])).astype(np.intp), 0, h - 1)
     patch = sliding_window_view(padded, (side, side))[v, u].astype(np.int16)  # (N, W + 2, W + 2)
-    ix = (patch[:, 1:-1, 2:] - patch[:, 1:-1, :-2]).reshape(n, -1).astype(np.float32)  # 2 x dI/du
-    iy = (patch[:, 2:, 1:-1] - patch[:, :-2, 1:-1]).reshape(n, -1).astype(np.float32)
+    area = window_px * window_px
+    ix = (patch[:, 1:-1, 2:] - patch[:, 1:-1, :-2]).reshape(n, area).astype(np.float32)  # 2 x dI/du
+    iy = (patch[:, 2:, 1:-1] - patch[:, :-2, 1:-1]).reshape(n, area).astype(np.float32)
     return 0.25 * np.stack([np.einsum("ni,ni->n", ix, ix), np.einsum("ni,ni->n", ix, iy),
                             np.einsum("ni,ni->n", iy, iy)], axis=1)
 

@@ -48,6 +48,8 @@ class PaperParams:
     sigma_recover: float = 0.01  # per-frame return of sigma toward sigma_start on rays that pass [1]
     dynamic: bool = True  # False: the "simple" method (constant sigma, no re-detection)
     epsilon_m: float = 0.10  # CE tolerance on the floor [m] (eq. 12's "small error")
+    epsilon_px: float = 0.0  # the tolerance is at least this many pixels' footprint on the floor
+    # at the point (eq. 12's error "depending on an image resolution"); 0: a constant epsilon_m
     dt_s: float = 0.33  # time between the compared frames [s]: the paper compares frames its
     # processing rate allows, with the robot some 10-20 cm further on (Fig. 4: 20 cm)
     history: int = 64  # frames kept to find t - dt
@@ -61,6 +63,8 @@ class PaperParams:
             raise InputError("dsigma must be > 0 and sigma_recover >= 0")
         if self.epsilon_m <= 0:
             raise InputError(f"epsilon_m={self.epsilon_m} must be > 0 m")
+        if not self.epsilon_px >= 0:
+            raise InputError(f"epsilon_px={self.epsilon_px} must be >= 0 px")
         if self.dt_s <= 0 or self.history < 2:
             raise InputError("dt_s must be > 0 s and history >= 2 frames")
         if not 0 < self.group_deg < 180 or self.min_points < 1:
@@ -83,7 +87,7 @@ class ClassifiedPoints:
 
 
 def classify_ce(camera: HyperbolicMirror, uv_old: np.ndarray, uv_new: np.ndarray, motion: np.ndarray,
-                epsilon_m: float, *, points_old_m: np.ndarray | None = None
+                epsilon_m: float, *, points_old_m: np.ndarray | None = None, epsilon_px: float = 0.0
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Paper eq. 12 as a classification equation, for all points at once.
 
@@ -99,11 +103,14 @@ def classify_ce(camera: HyperbolicMirror, uv_old: np.ndarray, uv_new: np.ndarray
     points_old_m : ndarray, shape (N, 2), optional
         ``uv_old`` already on the floor (robot frame at t - dt [m], NaN where invalid), to
         save mapping it again.
+    epsilon_px : float
+        With ``> 0``, each point's tolerance is ``max(epsilon_m, epsilon_px * m/px)`` with the
+        radial floor footprint of a pixel [m/px] at the new point's range.
 
     Returns
     -------
     static : ndarray of bool, shape (N,)
-        True where eq. 12 holds within ``epsilon_m``.
+        True where eq. 12 holds within the tolerance.
     valid : ndarray of bool, shape (N,)
         Both pixels map to the floor.
     error_m : ndarray, shape (N,)
@@ -120,8 +127,13 @@ def classify_ce(camera: HyperbolicMirror, uv_old: np.ndarray, uv_new: np.ndarray
     d = apply_eq12(points_old_m, motion) - points_new_m
     err = np.hypot(d[:, 0], d[:, 1])
     valid = ~np.isnan(err)  # NaN exactly where either end is off the floor
+    tol = epsilon_m
+    if epsilon_px > 0:
+        q = points_new_m - camera.mount
+        radial_m_per_px, _ = camera.metres_per_pixel(np.hypot(q[:, 0], q[:, 1]))
+        tol = np.fmax(epsilon_m, epsilon_px * radial_m_per_px)  # NaN rows keep epsilon_m
     with np.errstate(invalid="ignore"):
-        static = valid & (err < epsilon_m)
+        static = valid & (err < tol)
     return static, valid, err, points_new_m
 
 
@@ -163,7 +175,8 @@ class PaperDetector:
         motion = relative_motion(old.pose, rec.pose)
         tr = track_points(old.gray, rec.gray, old.boundary_uv, p.lk)
         static, valid, err, pts = classify_ce(self.camera, old.boundary_uv, tr.pixels_uv, motion,
-                                              p.epsilon_m, points_old_m=old.points_m)
+                                              p.epsilon_m, points_old_m=old.points_m,
+                                              epsilon_px=p.epsilon_px)
         valid &= tr.valid
         label = np.full(n, UNKNOWN)
         label[valid & static] = STATIC
@@ -177,7 +190,8 @@ class PaperDetector:
             sig[rays] = lowered
             b_uv, b_found = self.front.scan(rec.distance, sig, rays)
             back = track_points(rec.gray, old.gray, b_uv, p.lk)
-            ok2, valid2, _, pts2 = classify_ce(self.camera, back.pixels_uv, b_uv, motion, p.epsilon_m)
+            ok2, valid2, _, pts2 = classify_ce(self.camera, back.pixels_uv, b_uv, motion, p.epsilon_m,
+                                               epsilon_px=p.epsilon_px)
             relocated = b_found & back.valid & valid2 & ok2
             r_ok = rays[relocated]
             label[r_ok] = STATIC

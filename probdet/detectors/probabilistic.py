@@ -56,7 +56,9 @@ class ProbParams:
     radial_sigma_px: float = 1.0  # extra 1-sigma along the ray of a new point: where the boundary was found [px]
     edge_slide: float = 1.0  # a tracked point on an edge slides along it by this fraction of its
     # predicted image motion per frame, times the window's edginess (process noise of both models)
-    aperture_power: float = 1.0  # LK's along-edge error growth (tracking.lk_covariance); 0: isotropic
+    aperture_power: float = 2.0  # LK's along-edge error growth (tracking.lk_covariance): the
+    # along-edge standard deviation grows with the window's eigenvalue ratio (power 2; power 1, the
+    # noise-only bound, ignores that the tracker lags along edges); 0: isotropic
     jacobian_noise: bool = True  # ablation: False gives every point the isotropic iso_sigma_m
     iso_sigma_m: float = 0.05  # the isotropic, range-independent floor noise of that ablation [m]
     odometry_noise: bool = True  # ablation: False ignores odometry errors
@@ -76,6 +78,9 @@ class ProbParams:
     occlusion_jump_px: float = 6.0  # a boundary this much farther than one within the tracking
     # window's reach lies beside a nearer silhouette: no point is tracked there [px]; 0 switches off
     max_age_s: float = 10.0  # tracks are re-seeded at least this often [s]
+    recentre: bool = True  # each frame the next tracking window is centred on the filtered point
+    # (projected back into the image), not on the raw tracker output: along an edge the tracker
+    # slides, and chained windows would accumulate that slide
     sigma_start: float = 8.0  # eq. 9 threshold per ray, as the paper method
     sigma_min: float = 3.0
     dsigma: float = 0.5
@@ -354,7 +359,15 @@ class ProbabilisticDetector:
         d2 = np.full(cap, np.nan)
         d2[live] = res.d2[:, 0]
         self.last_d2, self.last_measured = d2, meas
-        self.pixels[live] = np.where(ok[:, None], tr.pixels_uv, np.nan)
+        if p.recentre and ok.any():
+            est = np.einsum("nj,njk->nk", mu[ok] / mu[ok].sum(1, keepdims=True), post.x[ok, :, :2])
+            uv_est = self.camera.project(est)
+            inside = np.isfinite(uv_est[:, 0])
+            uv_next = tr.pixels_uv.copy()
+            uv_next[np.flatnonzero(ok)[inside]] = uv_est[inside]
+        else:
+            uv_next = tr.pixels_uv
+        self.pixels[live] = np.where(ok[:, None], uv_next, np.nan)
         self.age_s[live] += dt
         with np.errstate(invalid="ignore"):
             fails_gate = meas & (d2 > self.gate)

@@ -63,3 +63,15 @@ def test_static_drive_has_few_false_alarms(tmp_path):
         res = run_sequence(seq, method)
         late = sum(len(ds) for _, t, ds in res if t >= 1.0)
         assert late <= limit, (method, late)
+
+
+def test_recentred_windows_do_not_slide_into_false_alarms(tmp_path):
+    """Far walls along the drive (this seed's camera sees 6.8 m): chained tracking windows slide
+    along the wall-floor edge and the slide reads as motion; windows re-centred on the filtered
+    point do not accumulate it."""
+    seq = read_sequence(SCENARIOS["static_drive"](1, tmp_path / "s"))
+    late = {}
+    for recentre in (True, False):
+        res = run_sequence(seq, "probabilistic", {"recentre": recentre})
+        late[recentre] = sum(len(ds) for _, t, ds in res if t >= 1.0)
+    assert late[True] <= 40 and 3 * late[True] < late[False], late
