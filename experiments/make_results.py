@@ -8,7 +8,8 @@ with the tables and the figures copied beside it (``docs/results/<experiment>/*.
     .venv/bin/python experiments/make_results.py --configs experiments/headline.yaml --output my-results.md
 
 It does what ``probdet compare --markdown docs/results.md CONFIG ...`` does, with the configs in
-this order; finished cells in results/ are reused, so a second run only redraws.
+this order; finished cells in results/ are reused, so a second run only redraws (``--fresh``
+recomputes them after a change of the detectors).
 """
 
 from __future__ import annotations
@@ -36,12 +37,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--results", type=Path, default=Path("results"), help="results folder (default: results)")
     p.add_argument("--jobs", "-j", type=int, help="local processes (default: all cores)")
     p.add_argument("--scheduler", help="Dask scheduler address, or 'local'")
+    p.add_argument("--fresh", action="store_true",
+                   help="recompute every cell (the simulated sequences are kept)")
     args = p.parse_args(argv)
     configs = args.configs or [HERE / f"{name}.yaml" for name in CONFIGS]
     try:
         experiments = [load_experiment(c) for c in configs]  # all validated before anything runs
         opts = RunOptions(results_dir=args.results, jobs=args.jobs, scheduler=args.scheduler,
-                          progress=sys.stderr.isatty())
+                          fresh=args.fresh, progress=sys.stderr.isatty())
         done = []
         for exp in experiments:
             c = compare_experiment(exp, opts)

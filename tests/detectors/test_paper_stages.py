@@ -137,3 +137,19 @@ def test_beside_nearer_flags_windows_beside_a_nearer_boundary(camera, rng):
             beside = (d >= 1) & (d <= half[k])
             want[k] = found[k] and rr[k] - rr[beside].min() > 6.0
         np.testing.assert_array_equal(got, want)
+
+
+def test_ce_resolution_aware_tolerance(camera):
+    """With epsilon_px the tolerance is at least that many pixels' radial footprint at the point."""
+    far = np.array([[3.4, 0.0], [0.8, 0.0]])
+    uv_old = camera.project(far)
+    uv_new = uv_old + np.array([1.2, 0.0])  # 1.2 px along the ray (image u is radial here)
+    zero = np.zeros(3)
+    mpp, _ = camera.metres_per_pixel(np.hypot(*far.T))
+    assert 1.2 * mpp[0] > 0.10 > 1.2 * mpp[1]  # far: beyond a 10 cm epsilon; near: inside it
+    static0, *_ = classify_ce(camera, uv_old, uv_new, zero, 0.10)
+    static1, *_ = classify_ce(camera, uv_old, uv_new, zero, 0.10, epsilon_px=1.5)
+    np.testing.assert_array_equal(static0, [False, True])
+    np.testing.assert_array_equal(static1, [True, True])
+    static2, *_ = classify_ce(camera, uv_old, uv_new, zero, 0.10, epsilon_px=1.0)
+    assert not static2[0]  # 1.2 px is more than one pixel's footprint
