@@ -38,6 +38,9 @@ from probdet.odometry import OdometryNoise, apply_eq12, eq12_jacobians, relative
 from probdet.params import build_params
 from probdet.tracking import LKParams, aperture, lk_covariance, track_points, window_tensor
 
+_I2 = np.eye(2)
+_H_POSITION = np.eye(2, 4)  # the tracker measures the position of the state (X, Y, vX, vY)
+
 __all__ = ["ProbParams", "ProbabilisticDetector", "floor_covariance", "make_probabilistic"]
 
 
@@ -136,7 +139,7 @@ def floor_covariance(camera: HyperbolicMirror, points_robot_m: np.ndarray, pixel
     rv = pixels_uv[:, 1] - camera.cy
     k = radial_sigma_px / np.sqrt(np.maximum(ru * ru + rv * rv, 1e-24))  # radial sigma / r
     S_px = outer2(np.stack([k * ru, k * rv], axis=1))
-    S_px += pixel_sigma ** 2 * np.eye(2) if pixel_cov is None else pixel_cov
+    S_px += pixel_sigma ** 2 * _I2 if pixel_cov is None else pixel_cov
     return sandwich2(Jinv, S_px)
 
 
@@ -185,25 +188,24 @@ class ProbabilisticDetector:
         B = np.zeros((2, 4, 2))
         B[:, 0, 0] = B[:, 1, 1] = 1.0
         n = points.shape[0]
-        Q = np.zeros((n, 2, 4, 4))
-        if p.odometry_noise:
-            Q_odo = G @ p.odometry.motion_covariance(motion) @ G.transpose(0, 2, 1)
-            Q[:, :, :2, :2] += Q_odo[:, None]
+        q = p.accel_sigma ** 2
+        base = np.zeros((2, 4, 4))  # what every track shares: the models' velocity noise
+        base[0, 2:, 2:] = 1e-6 * _I2
+        base[1, :2, :2] = q * dt ** 3 / 3.0 * _I2
+        base[1, :2, 2:] = base[1, 2:, :2] = q * dt ** 2 / 2.0 * _I2
+        base[1, 2:, 2:] = q * dt * _I2
         if p.jacobian_noise:
             J = self.camera.jacobian(points)
             Jinv = inv2(J)
-            jitter = (p.static_jitter_px ** 2 * dt) * sandwich2_t(Jinv)
+            pos = (p.static_jitter_px ** 2 * dt) * sandwich2_t(Jinv)
             if p.edge_slide > 0:
-                jitter = jitter + self._slide_noise(points, motion, tensor, J, Jinv)
+                pos += self._slide_noise(points, motion, tensor, J, Jinv)
         else:
-            jitter = (p.iso_sigma_m ** 2 * dt) * np.eye(2)[None]
-        Q[:, :, :2, :2] += jitter[:, None]
-        Q[:, 0, 2:, 2:] += 1e-6 * np.eye(2)
-        q = p.accel_sigma ** 2
-        Q[:, 1, :2, :2] += q * dt ** 3 / 3.0 * np.eye(2)
-        Q[:, 1, :2, 2:] += q * dt ** 2 / 2.0 * np.eye(2)
-        Q[:, 1, 2:, :2] += q * dt ** 2 / 2.0 * np.eye(2)
-        Q[:, 1, 2:, 2:] += q * dt * np.eye(2)
+            pos = np.broadcast_to((p.iso_sigma_m ** 2 * dt) * _I2, (n, 2, 2)).copy()
+        if p.odometry_noise:
+            pos += G @ p.odometry.motion_covariance(motion) @ G.transpose(0, 2, 1)
+        Q = np.repeat(base[None], n, axis=0)
+        Q[:, :, :2, :2] += pos[:, None]
         return F, B, Q
 
     def _slide_noise(self, points: np.ndarray, motion: np.ndarray, tensor: np.ndarray, J: np.ndarray,
@@ -239,8 +241,8 @@ class ProbabilisticDetector:
                                       aperture_power=p.aperture_power)
         if fb_error_px is not None:
             own = np.nan_to_num(fb_error_px / 1.488) ** 2
-            base = pixel_cov if pixel_cov is not None else self.pixel_sigma ** 2 * np.eye(2)[None]
-            pixel_cov = base + own[:, None, None] * np.eye(2)
+            base = pixel_cov if pixel_cov is not None else self.pixel_sigma ** 2 * _I2[None]
+            pixel_cov = base + own[:, None, None] * _I2
         return floor_covariance(self.camera, points, pixels, pixel_sigma=self.pixel_sigma,
                                 radial_sigma_px=radial_sigma_px, pixel_cov=pixel_cov)
 
@@ -343,7 +345,7 @@ class ProbabilisticDetector:
         self._update_pixel_sigma(tr.fb_error_px[ok])
         z = np.where(ok[:, None], fp.points_robot_m, 0.0)
         Rz = np.empty((live.size, 2, 2))
-        Rz[:] = np.eye(2)
+        Rz[:] = _I2
         tensor = window_tensor(prev.gray, self.pixels[live], p.lk.window_px)  # (n_live, 3)
         if ok.any():
             Rz[ok] = self._meas_cov(z[ok], tr.pixels_uv[ok], tensor=tensor[ok], fb_error_px=tr.fb_error_px[ok])
@@ -351,7 +353,7 @@ class ProbabilisticDetector:
         pos = np.einsum("nj,njk->nk", sub.mu, sub.x[:, :, :2])
         F, B, Q = self._models(motion, dt, pos, tensor)
         prior = imm_predict(sub, F, Q, self._transition(dt), B=B, u=motion[:2])
-        post, res = imm_update(prior, z, np.eye(2, 4), Rz, mask=ok)
+        post, res = imm_update(prior, z, _H_POSITION, Rz, mask=ok)
         mu = np.clip(post.mu, p.min_model_probability, 1.0 - p.min_model_probability)
         self.state.x[live], self.state.P[live], self.state.mu[live] = post.x, post.P, mu / mu.sum(1, keepdims=True)
         meas = np.zeros(cap, dtype=bool)

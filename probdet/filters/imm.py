@@ -226,13 +226,19 @@ def imm_predict(state: IMMState, F: np.ndarray, Q: np.ndarray, transition: np.nd
                              f"got {u.shape}")
         u4 = u[None, None, :, None] if u.ndim == 1 else u[:, None, :, None]
         Bu = (B @ u4)[..., 0]
-    cbar, omega = mixing_probabilities(state.mu, transition)
-    omega_t = np.ascontiguousarray(np.swapaxes(omega, 1, 2))  # (N, M_to, M_from)
-    x0 = np.matmul(omega_t, state.x)  # x0_j = sum_i omega_ij x_i
-    dx = state.x[:, None, :, :] - x0[:, :, None, :]  # (N, M_to, M_from, n)
-    wdx = np.ascontiguousarray(np.swapaxes(omega_t[..., None] * dx, -1, -2))  # (N, M_to, n, M_from)
-    P0 = np.matmul(omega_t, state.P.reshape(N, M, n * n)).reshape(N, M, n, n) + np.matmul(wdx, dx)
-    x, P = predict_arrays(x0, symmetrise(P0), F, Q, Bu)  # every array is already (N, M, ...)
+    T = np.asarray(transition, dtype=float)
+    if T.shape == (M, M) and np.array_equal(T, np.eye(M)):
+        # no switching: cbar = mu and omega = I, so mixing leaves every model's estimate as it is
+        cbar = np.array(state.mu, dtype=float)
+        x, P = predict_arrays(state.x, state.P, F, Q, Bu)
+    else:
+        cbar, omega = mixing_probabilities(state.mu, transition)
+        omega_t = np.ascontiguousarray(np.swapaxes(omega, 1, 2))  # (N, M_to, M_from)
+        x0 = np.matmul(omega_t, state.x)  # x0_j = sum_i omega_ij x_i
+        dx = state.x[:, None, :, :] - x0[:, :, None, :]  # (N, M_to, M_from, n)
+        wdx = np.ascontiguousarray(np.swapaxes(omega_t[..., None] * dx, -1, -2))  # (N, M_to, n, M_from)
+        P0 = np.matmul(omega_t, state.P.reshape(N, M, n * n)).reshape(N, M, n, n) + np.matmul(wdx, dx)
+        x, P = predict_arrays(x0, symmetrise(P0), F, Q, Bu)  # every array is already (N, M, ...)
     if mask is not None:
         keep = ~as_mask(mask, N)
         x = np.where(keep[:, None, None], state.x, x)

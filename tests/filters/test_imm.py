@@ -196,3 +196,25 @@ def test_mixing_with_an_impossible_model_and_bad_inputs() -> None:
         imm_predict(s, np.zeros((3, 2, 2)), np.eye(2), np.eye(2))  # 3-D F is per model (M=2)
     with pytest.raises(InputError, match="H must have shape"):
         imm_update(s, np.zeros((3, 1)), np.zeros((2, 1, 2)), np.eye(1))  # 3-D H is per track (N=3)
+
+
+def test_no_switching_predicts_each_model_on_its_own() -> None:
+    """With the identity transition (no switching) mixing is a no-op: each model is predicted from
+    its own posterior and the predicted probabilities are the posterior ones."""
+    rng = np.random.default_rng(7)
+    N, M, n = 5, 2, 4
+    A = rng.normal(size=(N, M, n, n))
+    state = IMMState(rng.normal(size=(N, M, n)), A @ np.swapaxes(A, -1, -2) + np.eye(n),
+                     np.array([[0.3, 0.7]] * N))
+    F = np.stack([np.eye(n), np.eye(n) + 0.1 * rng.normal(size=(n, n))])
+    Q = np.stack([0.01 * np.eye(n), 0.1 * np.eye(n)])
+    prior = imm_predict(state, F, Q, np.eye(M))
+    for j in range(M):
+        np.testing.assert_allclose(prior.x[:, j], state.x[:, j] @ F[j].T, rtol=1e-12, atol=1e-12)
+        want = F[j] @ state.P[:, j] @ F[j].T + Q[j]
+        np.testing.assert_allclose(prior.P[:, j], want, rtol=1e-12, atol=1e-12)
+    np.testing.assert_array_equal(prior.mu, state.mu)
+    # the general mixing path with a transition that is the identity up to rounding agrees
+    near = imm_predict(state, F, Q, np.array([[1.0 - 1e-15, 1e-15], [1e-15, 1.0 - 1e-15]]))
+    np.testing.assert_allclose(near.x, prior.x, atol=1e-9)
+    np.testing.assert_allclose(near.P, prior.P, atol=1e-9)
