@@ -17,6 +17,8 @@ from probdet.mat2 import eigh2, outer2
 
 __all__ = ["LKParams", "Track", "track_points", "to_gray", "window_tensor", "lk_covariance", "aperture"]
 
+_MAX_INFLATION = 1e6  # largest variance inflation of lk_covariance's weak direction
+
 
 @dataclass(frozen=True, slots=True)
 class LKParams:
@@ -115,7 +117,9 @@ def lk_covariance(tensor: np.ndarray, *, pixel_sigma: float,
     along it the least-squares solution follows whatever dominates the window, which for a
     contact edge is the obstacle's own, motion-invariant edge. ``aperture_power = 1`` is the
     shape of the Cramer-Rao bound ``G^-1`` normalised to ``pixel_sigma``; 2 (default) also
-    discounts the along-edge direction for that model error.
+    discounts the along-edge direction for that model error. The variance inflation is capped
+    at ``1e6`` (a direction that uncertain carries no information, and the covariance stays
+    well conditioned for the filters' factorisations).
 
     Parameters
     ----------
@@ -133,9 +137,9 @@ def lk_covariance(tensor: np.ndarray, *, pixel_sigma: float,
     """
     lam, vec = eigh2(_tensor_at(tensor))  # ascending
     lam = np.maximum(lam, 1e-9 + 1e-6 * lam[:, 1:2])
-    scale = (lam[:, 1:2] / lam) ** aperture_power  # (N, 2): >= 1, 1 on the strong direction
+    scale = np.minimum((lam[:, 1:2] / lam) ** aperture_power, _MAX_INFLATION)  # (N, 2): >= 1
     w = vec[:, :, 0]  # the weak direction, where the scale is; the strong one keeps scale 1
-    out = outer2(w * np.sqrt(scale[:, 0] - 1.0)[:, None])
+    out = outer2(w * np.sqrt(np.maximum(scale[:, 0] - 1.0, 0.0))[:, None])
     out[:, 0, 0] += 1.0
     out[:, 1, 1] += 1.0
     return pixel_sigma ** 2 * out

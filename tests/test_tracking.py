@@ -50,3 +50,10 @@ def test_lk_covariance_scales_the_weak_direction(rng):
         scale = (lam[:, 1:2] / lam) ** power
         want = 0.09 * np.einsum("nik,nk,njk->nij", vec, scale, vec)
         np.testing.assert_allclose(cov, want, rtol=1e-8, atol=1e-12)
+
+
+def test_lk_covariance_inflation_is_capped():
+    # a perfect straight edge: the weak direction would be inflated by 1e12 at power 2
+    cov = lk_covariance(np.array([[5.0, 0.0, 0.0]]), pixel_sigma=1.0, aperture_power=2.0)
+    np.testing.assert_allclose(cov[0], np.diag([1.0, 1e6]), rtol=1e-9)
+    assert np.linalg.cond(cov[0]) <= 1e6 * (1 + 1e-9)
