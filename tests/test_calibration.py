@@ -10,7 +10,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from probdet import calibration as calib
-from probdet.calibration import FloorParameters, calibrate
+from probdet.calibration import FloorParameters, calibrate, floor_grid_points
 from probdet.calibration import model as cmodel
 from probdet.camera import HyperbolicMirror
 from probdet.cli import main
@@ -35,18 +35,8 @@ def _true_camera(initial: HyperbolicMirror, beta: float | None = None) -> Hyperb
                            cy=118.7).camera(initial)
 
 
-def _grid(camera: HyperbolicMirror, spacing_m: float = 0.5) -> np.ndarray:
-    """Cross-points of a floor grid that the camera's usable annulus sees, (N, 2) [m]."""
-    k = np.arange(-12, 13) * spacing_m
-    X, Y = np.meshgrid(k, k)
-    pts = np.stack([X.ravel(), Y.ravel()], axis=1)
-    uv = camera.project(pts)
-    r = np.hypot(uv[:, 0] - camera.cx, uv[:, 1] - camera.cy)
-    return pts[(r > camera.r_min_px) & (r < camera.r_max_px)]
-
-
 def _data(camera: HyperbolicMirror, rng: np.random.Generator, n: int) -> tuple[np.ndarray, ...]:
-    grid = _grid(camera)
+    grid = floor_grid_points(camera)
     pts = grid[rng.choice(len(grid), n, replace=False)]
     noise = rng.normal(0.0, NOISE_PX, (n, 2))
     return pts, camera.project(pts) + noise, noise
@@ -94,7 +84,7 @@ def test_beta_is_barely_determined_by_floor_points(initial: HyperbolicMirror) ->
     of the whole grid leaves 0.03 px RMS, a twentieth of the pixel noise, with f 86 px off.
     """
     true = _true_camera(initial)
-    pts = _grid(true)
+    pts = floor_grid_points(true)
     uv = true.project(pts)
     wrong_start = true.with_params(b=0.55 * true.c)
     fit = calibrate(pts, uv, wrong_start, method="gtsam", fixed=("beta",))
@@ -129,7 +119,7 @@ def test_recovers_the_camera(initial: HyperbolicMirror, method: str, options: di
     assert abs(res.rms_px - noise_rms) < 0.1 * noise_rms
     assert res.rms_px < 1.1 * NOISE_PX
     # ... and maps the whole floor ring like the true camera, far better than the start does
-    grid = _grid(true, 0.1)
+    grid = floor_grid_points(true, 0.1)
     err = np.sqrt(np.mean((res.camera.project(grid) - true.project(grid)) ** 2))
     err0 = np.sqrt(np.mean((initial.project(grid) - true.project(grid)) ** 2))
     assert err < 0.5 * NOISE_PX and err < 0.1 * err0

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from probdet.calibration import FloorParameters, calibrate
+from probdet.calibration import FloorParameters, calibrate, floor_grid_points
 from probdet.camera import HyperbolicMirror
 from probdet.errors import InputError
 from probdet.io.camera_file import load_camera
@@ -61,20 +61,11 @@ def bench_camera(cam: HyperbolicMirror, n: int, repeats: int, rng: np.random.Gen
     print(f"  project + floor_point + jacobian: {t_all:.4f} ms")
 
 
-def grid(camera: HyperbolicMirror, spacing_m: float = 0.5) -> np.ndarray:
-    k = np.arange(-12, 13) * spacing_m
-    X, Y = np.meshgrid(k, k)
-    pts = np.stack([X.ravel(), Y.ravel()], axis=1)
-    uv = camera.project(pts)
-    r = np.hypot(uv[:, 0] - camera.cx, uv[:, 1] - camera.cy)
-    return pts[(r > camera.r_min_px) & (r < camera.r_max_px)]
-
-
 def bench_calibration(initial: HyperbolicMirror, trials: int, n: int, beta_offset: float) -> None:
     true = FloorParameters(beta=initial.beta + beta_offset, h=1.08, f=315.0, cx=161.2,
                            cy=118.7).camera(initial)
-    pool = grid(true)
-    dense = grid(true, 0.1)
+    pool = floor_grid_points(true)
+    dense = floor_grid_points(true, 0.1)
     truth = FloorParameters.of_camera(true).to_array()
     print(f"\ncalibration, {trials} seeded problems of {n} points, 0.5 px noise, true beta = "
           f"start {beta_offset:+g} (medians; map = RMS of fitted minus true pixels over the ring):")
@@ -120,7 +111,7 @@ def bench_coverage(initial: HyperbolicMirror, trials: int) -> None:
         for _ in range(trials):
             beta = initial.beta + (rng.normal(0.0, beta_sigma) if beta_sigma else 0.0)
             true = FloorParameters(beta=beta, h=1.08, f=315.0, cx=161.2, cy=118.7).camera(initial)
-            pool = grid(true)
+            pool = floor_grid_points(true)
             pts = pool[rng.choice(len(pool), int(rng.integers(30, 101)), replace=False)]
             uv = true.project(pts) + rng.normal(0.0, 0.5, pts.shape)
             try:

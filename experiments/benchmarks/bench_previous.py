@@ -24,22 +24,15 @@ import numpy as np
 from probdet.camera import HyperbolicMirror
 from probdet.detectors.base import Frame
 from probdet.detectors.previous import PreviousDetector, PreviousParams
-
-
-def _texture(rng: np.random.Generator, h: int, w: int, cell_px: float) -> np.ndarray:
-    a = rng.random((int(h / cell_px) + 3, int(w / cell_px) + 3)).astype(np.float32)
-    a = cv2.resize(a, (int(a.shape[1] * cell_px), int(a.shape[0] * cell_px)),
-                   interpolation=cv2.INTER_CUBIC)[:h, :w]
-    a = (a - a.min()) / (a.max() - a.min())
-    return (40.0 + 175.0 * a).astype(np.uint8)
+from probdet.sim.texture import grey_texture
 
 
 def synthetic_frames(camera: HyperbolicMirror, n: int, *, deg_per_frame: float,
                      rng: np.random.Generator) -> list[np.ndarray]:
     """``n`` BGR frames (240, 320, 3): rotating background, one patch moving 2 px/frame outward."""
     h, w = camera.height or 240, camera.width or 320
-    background = _texture(rng, h, w, 4.0)
-    patch = _texture(rng, 20, 20, 3.0)
+    background = grey_texture(rng, h, w, 4.0)
+    patch = grey_texture(rng, 20, 20, 3.0)
     bearing0 = math.radians(40.0)
     frames = []
     for k in range(n):

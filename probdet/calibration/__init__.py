@@ -58,7 +58,23 @@ __all__ = [
     "calibrate_gtsam",
     "project_floor",
     "reprojection_residuals",
+    "floor_grid_points",
 ]
+
+
+def floor_grid_points(camera: HyperbolicMirror, spacing_m: float = 0.5, half_count: int = 12) -> np.ndarray:
+    """Cross-points of a square floor grid that ``camera``'s usable annulus sees, (N, 2) [m].
+
+    The grid is ``spacing_m`` apart, ``2 half_count + 1`` lines each way, centred on the robot
+    origin (robot frame); points whose pixel lies strictly inside ``(r_min_px, r_max_px)`` are
+    kept. The data of a floor calibration (paper Section 3.1.2) in tests and benchmarks.
+    """
+    k = np.arange(-half_count, half_count + 1) * spacing_m
+    X, Y = np.meshgrid(k, k)
+    pts = np.stack([X.ravel(), Y.ravel()], axis=1)
+    uv = camera.project(pts)
+    r = np.hypot(uv[:, 0] - camera.cx, uv[:, 1] - camera.cy)
+    return pts[(r > camera.r_min_px) & (r < camera.r_max_px)]
 
 
 def calibrate(points_robot_m: np.ndarray, pixels_uv: np.ndarray, initial: HyperbolicMirror, *,

@@ -446,20 +446,22 @@ class ProbabilisticDetector:
         sig[rays] = lowered
         b_uv, b_found = self.front.scan(rec.distance, sig, rays)
         back = track_points(rec.gray, prev.gray, b_uv, p.lk)
-        new = self.camera.floor_point(np.where(b_found[:, None], b_uv, -1.0))
-        old = self.camera.floor_point(np.where(back.valid[:, None], back.pixels_uv, -1.0))
-        ok = b_found & back.valid & new.valid & old.valid
+        m = len(slots)  # both ends on the floor in one mapping call
+        fp = self.camera.floor_point(np.concatenate([np.where(b_found[:, None], b_uv, -1.0),
+                                                     np.where(back.valid[:, None], back.pixels_uv, -1.0)]))
+        new_m, old_m = fp.points_robot_m[:m], fp.points_robot_m[m:]
+        ok = b_found & back.valid & fp.valid[:m] & fp.valid[m:]
         if not ok.any():
             return slots[:0]
-        pred = apply_eq12(old.points_robot_m[ok], motion)
+        pred = apply_eq12(old_m[ok], motion)
         k = int(ok.sum())  # both ends' covariances in one call
-        both = self._meas_cov(np.concatenate([new.points_robot_m[ok], old.points_robot_m[ok]]),
+        both = self._meas_cov(np.concatenate([new_m[ok], old_m[ok]]),
                               np.concatenate([b_uv[ok], back.pixels_uv[ok]]))
         S = both[:k] + both[k:]
         if p.odometry_noise:
-            _, G = eq12_jacobians(old.points_robot_m[ok], motion)
+            _, G = eq12_jacobians(old_m[ok], motion)
             S = S + G @ p.odometry.motion_covariance(motion) @ G.transpose(0, 2, 1)
-        nu = new.points_robot_m[ok] - pred
+        nu = new_m[ok] - pred
         d2 = mahalanobis2(S, nu)
         passed = np.zeros(slots.size, dtype=bool)
         passed[np.flatnonzero(ok)[d2 <= self.gate]] = True
@@ -467,11 +469,11 @@ class ProbabilisticDetector:
         if s_ok.size:
             self.sigma[r_ok] = lowered[passed]
             rec.boundary_uv[r_ok] = b_uv[passed]
-            rec.points_m[r_ok] = new.points_robot_m[passed]
+            rec.points_m[r_ok] = new_m[passed]
             rec.found[r_ok] = True
             # restart the rescued tracks, static, at their relocated points
             self.alive[s_ok] = False
-            self._seed(b_uv[passed], None, new.points_robot_m[passed])
+            self._seed(b_uv[passed], None, new_m[passed])
         return s_ok
 
 

@@ -18,7 +18,7 @@ import numpy as np
 
 from probdet.errors import InputError
 
-__all__ = ["FloorSpec", "FloorTexture", "make_floor_texture", "WallTexture", "make_wall_texture"]
+__all__ = ["FloorSpec", "FloorTexture", "make_floor_texture", "WallTexture", "make_wall_texture", "grey_texture"]
 
 FloorPattern = Literal["tiles", "carpet", "checker"]
 
@@ -200,3 +200,13 @@ def make_wall_texture(length_m: float, height_m: float, colour_bgr: tuple[float,
         img[z0:z1, i0:i0 + iw] = item_col
     img += 2.0 * rng.standard_normal((h, w, 1)).astype(np.float32)
     return WallTexture(image=np.clip(img + 0.5, 0, 255).astype(np.uint8), resolution_m=resolution_m)
+
+
+def grey_texture(rng: np.random.Generator, h: int, w: int, cell_px: float) -> np.ndarray:
+    """Smooth random grey texture (h, w) uint8 in [40, 215]: cubic-upsampled value noise with
+    features of about ``cell_px`` pixels (synthetic panoramas of tests and benchmarks)."""
+    a = rng.random((int(h / cell_px) + 3, int(w / cell_px) + 3)).astype(np.float32)
+    a = cv2.resize(a, (int(a.shape[1] * cell_px), int(a.shape[0] * cell_px)),
+                   interpolation=cv2.INTER_CUBIC)[:h, :w]
+    a = (a - a.min()) / (a.max() - a.min())
+    return (40.0 + 175.0 * a).astype(np.uint8)

@@ -13,19 +13,11 @@ from probdet.detectors.base import Frame, make_detector
 from probdet.detectors.previous import PanoramaMap, PreviousDetector, PreviousParams, make_previous, panorama_map
 from probdet.errors import InputError
 from probdet.geometry import wrap_angle_rad
+from probdet.sim.texture import grey_texture
 
 CAM = HyperbolicMirror(b=0.0234, c=0.0365, f=320.0, Z=-1.0, cx=160.0, cy=120.0, r_min_px=20.0,
                        r_max_px=115.0, width=320, height=240)
 PATCH_PX = 24
-
-
-def _texture(rng: np.random.Generator, h: int, w: int, cell_px: float) -> np.ndarray:
-    """Smooth random grey texture (h, w) uint8 in [40, 215]: cubic-upsampled value noise."""
-    a = rng.random((int(h / cell_px) + 3, int(w / cell_px) + 3)).astype(np.float32)
-    a = cv2.resize(a, (int(a.shape[1] * cell_px), int(a.shape[0] * cell_px)),
-                   interpolation=cv2.INTER_CUBIC)[:h, :w]
-    a = (a - a.min()) / (a.max() - a.min())
-    return (40.0 + 175.0 * a).astype(np.uint8)
 
 
 def _rotate(img: np.ndarray, deg: float) -> np.ndarray:
@@ -56,12 +48,12 @@ def _run(images: list[np.ndarray], params: PreviousParams | None = None) -> tupl
 
 @pytest.fixture(scope="module")
 def background() -> np.ndarray:
-    return _texture(np.random.default_rng(3125), 240, 320, 4.0)
+    return grey_texture(np.random.default_rng(3125), 240, 320, 4.0)
 
 
 @pytest.fixture(scope="module")
 def patch() -> np.ndarray:
-    return _texture(np.random.default_rng(7), PATCH_PX, PATCH_PX, 3.0)
+    return grey_texture(np.random.default_rng(7), PATCH_PX, PATCH_PX, 3.0)
 
 
 # ---------------------------------------------------------------- panorama map
