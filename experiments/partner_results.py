@@ -1,11 +1,13 @@
 """E1 and E2 (paper eqs. 13, 14) of both partner methods on the simulated interaction scenarios.
 
-Runs every interaction scenario for seeds 0 .. N-1, scores the paper's friendliness space map
-and our evidence grid exactly as ``probdet evaluate-partner`` does, and prints Markdown: the
+Runs every interaction scenario for seeds F .. F+N-1 (``--first-seed F``, default 0; design
+on 0-9, confirm on the held-out 10-19), scores the paper's friendliness space map and our
+evidence grid exactly as ``probdet evaluate-partner`` does, and prints Markdown: the
 results table (E pooled over the runs, i.e. sums of T over sums of T, and the spread of the
 per-run values) and where each method goes wrong, by situation.
 
     .venv/bin/python experiments/partner_results.py --seeds 10
+    .venv/bin/python experiments/partner_results.py --seeds 10 --first-seed 10   # held out
 """
 
 from __future__ import annotations
@@ -92,8 +94,13 @@ def ceiling(
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seeds", type=int, default=10, help="seeds 0 .. N-1 per scenario (default 10)")
+    ap.add_argument("--seeds", type=int, default=10, help="N seeds per scenario (default 10)")
+    ap.add_argument(
+        "--first-seed", type=int, default=0, help="seeds F .. F+N-1 (default 0; e.g. 10 for held-out runs)"
+    )
     args = ap.parse_args(argv)
+    if args.seeds < 1 or args.first_seed < 0:
+        ap.error("--seeds must be >= 1 and --first-seed >= 0")
     model = SensorModel()
     rows = []
     tot = {m: np.zeros(4, dtype=int) for m in METHODS}
@@ -110,7 +117,7 @@ def main(argv: list[str] | None = None) -> int:
         sums = {m: np.zeros(4, dtype=int) for m in METHODS}
         per_run = {m: [] for m in METHODS}
         durations = []
-        for seed in range(args.seeds):
+        for seed in range(args.first_seed, args.first_seed + args.seeds):
             sim = generate_interaction(name, seed, model)
             run = Interaction(
                 root=Path(name), meta=sim.meta, events=sim.events, people=sim.people, labels=sim.labels

@@ -68,6 +68,18 @@ evidence:                       # our decaying evidence grid (docs/partner.md)
       unseen_prob: 0.25         # share of the time a present person looks away
       unseen_mean_s: 1.5        # for spells this long
       silence_grace_s: 0.2      # one frame
+  tracking:                     # per-person position filters that locate the partner (IMM EKF)
+    stand_speed_sigma_m_s: 0.005  # a standing person's feet drift (weight shifts) [m/s per axis]
+    walk_speed_sigma_m_s: 0.7   # walking velocity spread per axis [m/s] ...
+    walk_speed_tau_s: 2.0       # ... kept for about this long [s]
+    start_walk_hz: 0.1          # a standing person starts walking [1/s]
+    stop_walk_hz: 0.3           # a walking person stops [1/s]
+    sway_sigma_m: 0.025         # the head (where faces are located) sways around the feet [m] ...
+    sway_tau_s: 1.5             # ... over about this long [s]
+    gate_chi2: 13.8             # a face joins a track within this Mahalanobis distance (99.9 %, 2 dof)
+    new_sigma_m: 1.0            # a new track's feet-position spread before its first face [m]
+    min_touch_weight: 0.05      # a touch constrains the likeliest toucher when it is at least this likely
+    drop_sigma_m: 1.0           # tracks more uncertain than this are dropped [m]
   prior_prob: 0.05              # a few people among 96 cells
   log_odds_min: -6.0
   log_odds_max: 6.0

@@ -4,7 +4,8 @@ The partner is the cell of highest expected friendliness ``F`` (see :mod:`~probd
 among the cells that probably hold somebody, with hysteresis (keep the current partner while
 it stays above ``release_threshold`` and no cell beats it by ``switch_margin``) and nobody
 below ``nobody_threshold``. The reported position, and the cell holding it, come from the
-recent face reports around the chosen cell (:func:`_locate`).
+per-person position filter around the chosen cell (:mod:`probdet.partner.track`,
+:func:`_locate_track`), or, without one, from the recent face reports there (:func:`_locate`).
 """
 
 from __future__ import annotations
@@ -28,7 +29,8 @@ from probdet.partner.grid import (
     smooth_sectors,
     update,
 )
-from probdet.partner.model import FUNCTIONS, TACTILE, Events, EvidenceParams, PartnerTrack, SensorModel
+from probdet.partner.model import FACE, FUNCTIONS, TACTILE, Events, EvidenceParams, PartnerTrack, SensorModel
+from probdet.partner.track import Tracks, constrain_reach, empty_tracks, predict, prune, update_face
 
 __all__ = [
     "GridContext",
@@ -181,6 +183,30 @@ def _locate(
     return (nb, ns), bearing, rng_m, state
 
 
+def _locate_track(
+    tracks: Tracks, cell: tuple[int, int], ctx: GridContext
+) -> tuple[tuple[int, int], float, float] | None:
+    """The partner's position from the best-localised person filter around ``cell``, or None.
+
+    The candidates are the tracks whose feet lie in the 3 x 3 cells around the chosen one;
+    the one of smallest position spread (fresh and well observed) is the partner. Returns the
+    cell holding its feet, their bearing [rad] and range [m].
+    """
+    if len(tracks) == 0:
+        return None
+    cells = ctx.cells
+    b, r = tracks.feet()
+    tb, ts = cells.cell_of(b, r)
+    S = cells.n_sectors
+    ds = np.minimum((ts - cell[1]) % S, (cell[1] - ts) % S)
+    near = (tb >= 0) & (np.abs(tb - cell[0]) <= 1) & (ds <= 1)
+    if not near.any():
+        return None
+    sig = np.where(near, tracks.position_sigma_m(), np.inf)
+    j = int(np.argmin(sig))
+    return (int(tb[j]), int(ts[j])), float(b[j]), float(r[j])
+
+
 def run_evidence(
     events: Events,
     cells: Cells,
@@ -206,9 +232,10 @@ def run_evidence(
     Returns
     -------
     PartnerTrack
-        The partner's bearing and range are the recent mean of the faces located around the
-        chosen cell (see :func:`_locate`), and the reported cell the one holding that position;
-        the cell's centre when no face was located there.
+        The partner's bearing and range are the feet of the best-localised person filter around
+        the chosen cell (see :func:`_locate_track`), else the recent mean of the faces located
+        there (see :func:`_locate`), and the reported cell the one holding that position; the
+        cell's centre when no face was located there.
     """
     ctx = make_context(cells, model)
     state = initial_state(ctx)
@@ -219,21 +246,34 @@ def run_evidence(
     all_maps = np.zeros((K, *cells.shape)) if maps else None
     log: list[tuple[float, int, dict[str, np.ndarray]]] = []
     current = (-1, -1)
+    tracks = empty_tracks()
     i, n = 0, len(events)
     for s_i, t in enumerate(np.asarray(steps_t, dtype=float)):
         while i < n and events.t[i] <= t + 1e-9:
             state = advance(state, max(float(events.t[i]), state.t_s), ctx)
             state, dep = update(state, events, i, ctx)
+            k = int(events.function[i])
+            if k == FACE or k == TACTILE:
+                tracks = predict(tracks, state.t_s, model)
+                if k == FACE:
+                    tracks, _ = update_face(tracks, float(events.bearing_rad[i]), float(events.range_m[i]), model)
+                else:
+                    tracks, _ = constrain_reach(tracks, float(events.bearing_rad[i]), model)
             if explain:
                 log.append((float(events.t[i]), i, {k: v.astype(np.float32) for k, v in dep.items()}))
             i += 1
         state = advance(state, float(t), ctx)
+        tracks = prune(predict(tracks, float(t), model), model)
         F, terms = friendliness_map(state, ctx)
         if all_maps is not None:
             all_maps[s_i] = F
         current = choose(F, terms["p"], current, model.evidence)
         if current[0] >= 0:
-            current, bearing, rng_m, state = _locate(state, current, ctx)
+            found = _locate_track(tracks, current, ctx)
+            if found is not None:
+                current, bearing, rng_m = found
+            else:
+                current, bearing, rng_m, state = _locate(state, current, ctx)
             b, s = current
             out_band[s_i], out_sector[s_i], out_f[s_i] = b, s, F[b, s]
             out_b[s_i], out_r[s_i] = bearing, rng_m

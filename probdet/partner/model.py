@@ -27,6 +27,7 @@ from probdet.partner.params import (
     PaperParams,
     PerFunction,
     SensorModel,
+    TrackingParams,
 )
 
 __all__ = [
@@ -41,6 +42,7 @@ __all__ = [
     "EvidenceFunction",
     "EvidenceFunctions",
     "EvidenceParams",
+    "TrackingParams",
     "SensorModel",
     "PartnerTrack",
     "SENSORS_FORMAT",

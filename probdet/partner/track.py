@@ -1,0 +1,376 @@
+"""Per-person position filters for the evidence grid's partner location (docs/partner.md).
+
+The grid says *which* person is the partner; these filters say *where* that person stands.
+Every located face starts or feeds one track: an interacting-multiple-model (IMM) extended
+Kalman filter with two modes, the person standing or walking, on the state
+
+``x = [px, py, vx, vy, hx, hy, u]`` (shape (7,), robot frame, metres, seconds):
+
+- ``(px, py)`` the person's feet on the floor [m] and ``(vx, vy)`` their velocity [m/s], an
+  integrated Ornstein-Uhlenbeck motion whose spread depends on the mode (a standing person
+  shifts weight, a walking one walks);
+- ``(hx, hy)`` the head's sway around the feet [m], an Ornstein-Uhlenbeck process: faces are
+  located at the head, cells and people at the feet;
+- ``u`` the log of the person's face-size factor (faces differ in size, so a face's range is
+  biased by a factor of the person's own, ``range_rel_sigma``), constant for a person.
+
+A face report measures the head's bearing (``bearing_sigma``) and its range times ``exp(u)``
+(the random range error ``range_sigma(r)``). Reports are assigned to the most likely track
+inside a chi-square gate, or start a new track. A touch says the toucher's feet are within
+the touch sensors' reach (``range_m`` of the tactile function): the most likely toucher's
+track is conditioned on that inequality (a moment-matched truncated-Gaussian update of its
+feet range), which also tells the filter about the person's face size. Tracks whose position
+becomes too uncertain are dropped.
+
+All tracks share one time; arrays run over tracks and modes at once.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.special import ndtr
+
+from probdet.partner.model import SensorModel
+
+__all__ = [
+    "Tracks",
+    "empty_tracks",
+    "motion_model",
+    "mode_transition",
+    "predict",
+    "update_face",
+    "toucher_weights",
+    "constrain_reach",
+    "prune",
+]
+
+N_STATE = 7
+N_MODES = 2  # standing, walking
+_PX, _PY, _VX, _VY, _HX, _HY, _U = range(N_STATE)
+
+
+@dataclass(frozen=True, slots=True)
+class Tracks:
+    """The people's position filters at time ``t_s`` (N tracks, M = 2 modes: standing, walking).
+
+    Attributes
+    ----------
+    t_s : float
+    x : ndarray, shape (N, M, 7)
+        Mode-conditioned states ``[px, py, vx, vy, hx, hy, u]`` (m, m/s, m, 1).
+    P : ndarray, shape (N, M, 7, 7)
+        Mode-conditioned covariances.
+    mu : ndarray, shape (N, M)
+        Mode probabilities (rows sum to 1).
+    last_s : ndarray, shape (N,) [s]
+        When each track last took a face report.
+    n : ndarray, shape (N,)
+        Face reports each track has taken.
+    """
+
+    t_s: float
+    x: np.ndarray
+    P: np.ndarray
+    mu: np.ndarray
+    last_s: np.ndarray
+    n: np.ndarray
+
+    def __len__(self) -> int:
+        return int(self.x.shape[0])
+
+    def mean(self) -> tuple[np.ndarray, np.ndarray]:
+        """(N, 7) combined state means and (N, 7, 7) covariances (the mode mixture's moments)."""
+        xm = np.einsum("nm,nmi->ni", self.mu, self.x)
+        d = self.x - xm[:, None, :]
+        Pm = np.einsum("nm,nmij->nij", self.mu, self.P + d[..., :, None] * d[..., None, :])
+        return xm, Pm
+
+    def feet(self) -> tuple[np.ndarray, np.ndarray]:
+        """(N,) bearing [rad] and range [m] of each track's feet, in its more probable mode."""
+        xm = self.x[np.arange(len(self)), np.argmax(self.mu, axis=1)] if len(self) else np.zeros((0, N_STATE))
+        return np.arctan2(xm[:, _PY], xm[:, _PX]), np.hypot(xm[:, _PX], xm[:, _PY])
+
+    def position_sigma_m(self) -> np.ndarray:
+        """(N,) square root of the larger eigenvalue of each track's feet-position covariance [m]."""
+        if len(self) == 0:
+            return np.zeros(0)
+        _, Pm = self.mean()
+        return np.sqrt(np.maximum(np.linalg.eigvalsh(Pm[:, :2, :2])[:, -1], 0.0))
+
+    def _with(self, **kw: object) -> Tracks:
+        d = {k: getattr(self, k) for k in ("t_s", "x", "P", "mu", "last_s", "n")}
+        d.update(kw)
+        return Tracks(**d)
+
+
+def empty_tracks(t_s: float = 0.0) -> Tracks:
+    """No tracks at ``t_s`` [s]."""
+    return Tracks(
+        t_s=float(t_s),
+        x=np.zeros((0, N_MODES, N_STATE)),
+        P=np.zeros((0, N_MODES, N_STATE, N_STATE)),
+        mu=np.zeros((0, N_MODES)),
+        last_s=np.zeros(0),
+        n=np.zeros(0, dtype=int),
+    )
+
+
+def motion_model(dt_s: float, model: SensorModel) -> tuple[np.ndarray, np.ndarray]:
+    """(M, 7, 7) transitions ``F`` and process noises ``Q`` of the modes over ``dt_s`` [s] >= 0.
+
+    Exact discretisation. Per axis the velocity is an OU process with stationary spread ``s``
+    (``stand_speed_sigma_m_s`` or ``walk_speed_sigma_m_s``) and rate ``beta = 1 /
+    walk_speed_tau_s``, the position its integral: with ``a = exp(-beta dt)``,
+    ``F_pv = (1 - a) / beta``, ``F_vv = a``, ``Q_vv = s^2 (1 - a^2)``,
+    ``Q_pv = s^2 (1 - a)^2 / beta``, ``Q_pp = 2 s^2 / beta (dt - 2 (1 - a) / beta + (1 - a^2) / (2 beta))``.
+    The sway decays by ``a_h = exp(-dt / sway_tau_s)`` and gains ``sway_sigma^2 (1 - a_h^2)``;
+    the face-size term is constant.
+
+    Examples
+    --------
+    >>> F, Q = motion_model(0.0, SensorModel())
+    >>> bool(np.allclose(F, np.eye(7)) and np.allclose(Q, 0.0))
+    True
+    """
+    tp = model.evidence.tracking
+    dt = max(float(dt_s), 0.0)
+    beta = 1.0 / tp.walk_speed_tau_s
+    a = math.exp(-beta * dt)
+    ah = math.exp(-dt / tp.sway_tau_s)
+    F = np.tile(np.eye(N_STATE), (N_MODES, 1, 1))
+    Q = np.zeros((N_MODES, N_STATE, N_STATE))
+    for m, sv in enumerate((tp.stand_speed_sigma_m_s, tp.walk_speed_sigma_m_s)):
+        s2 = sv * sv
+        qpp = 2.0 * s2 / beta * (dt - 2.0 * (1.0 - a) / beta + (1.0 - a * a) / (2.0 * beta))
+        qpv = s2 * (1.0 - a) ** 2 / beta
+        qvv = s2 * (1.0 - a * a)
+        for p, v in ((_PX, _VX), (_PY, _VY)):
+            F[m, p, v] = (1.0 - a) / beta
+            F[m, v, v] = a
+            Q[m, p, p], Q[m, p, v], Q[m, v, p], Q[m, v, v] = max(qpp, 0.0), qpv, qpv, qvv
+        for h in (_HX, _HY):
+            F[m, h, h] = ah
+            Q[m, h, h] = tp.sway_sigma_m**2 * (1.0 - ah * ah)
+    return F, Q
+
+
+def mode_transition(dt_s: float, model: SensorModel) -> np.ndarray:
+    """(2, 2) probability of going from mode i (row: standing, walking) to mode j over ``dt_s`` [s].
+
+    The continuous-time two-state chain with rates ``start_walk_hz`` and ``stop_walk_hz``.
+
+    Examples
+    --------
+    >>> T = mode_transition(1e9, SensorModel())   # the stationary split: 0.1 / (0.1 + 0.3)
+    >>> [round(float(v), 6) for v in T[0]]
+    [0.75, 0.25]
+    """
+    tp = model.evidence.tracking
+    a, b = tp.start_walk_hz, tp.stop_walk_hz
+    e = math.exp(-(a + b) * max(float(dt_s), 0.0))
+    p_sw = a / (a + b) * (1.0 - e)
+    p_ws = b / (a + b) * (1.0 - e)
+    return np.array([[1.0 - p_sw, p_sw], [p_ws, 1.0 - p_ws]])
+
+
+def predict(tracks: Tracks, t_s: float, model: SensorModel) -> Tracks:
+    """Every track moved to ``t_s`` [s] (no change when ``t_s <= tracks.t_s``): IMM mixing, then
+    each mode's motion."""
+    dt = float(t_s) - tracks.t_s
+    if dt <= 0:
+        return tracks
+    if len(tracks) == 0:
+        return tracks._with(t_s=float(t_s))
+    T = mode_transition(dt, model)
+    c = tracks.mu @ T  # (N, M) predicted mode probabilities
+    w = tracks.mu[:, :, None] * T[None] / np.maximum(c[:, None, :], 1e-300)  # (N, i, j): P(i | j)
+    x0 = np.einsum("nij,nik->njk", w, tracks.x)
+    d = tracks.x[:, :, None, :] - x0[:, None, :, :]  # (N, i, j, 7)
+    P0 = np.einsum("nij,nikl->njkl", w, tracks.P) + np.einsum("nij,nijk,nijl->njkl", w, d, d)
+    # a standing person has no walking velocity: the standing mode does not inherit one
+    tp = model.evidence.tracking
+    v = [_VX, _VY]
+    x0[:, 0, v] = 0.0
+    P0[:, 0, v, :] = 0.0
+    P0[:, 0, :, v] = 0.0
+    P0[:, 0, v, v] = tp.stand_speed_sigma_m_s**2
+    F, Q = motion_model(dt, model)
+    x = np.einsum("mij,nmj->nmi", F, x0)
+    P = np.einsum("mij,nmjk,mlk->nmil", F, P0, F) + Q[None]
+    return tracks._with(t_s=float(t_s), x=x, P=P, mu=c / c.sum(axis=1, keepdims=True))
+
+
+def _face_model(x: np.ndarray, model: SensorModel) -> tuple[np.ndarray, np.ndarray]:
+    """Predicted face report ``(N, 2)`` = (bearing [rad], range [m]) and its Jacobian ``(N, 2, 7)``."""
+    X, Y = x[:, _PX] + x[:, _HX], x[:, _PY] + x[:, _HY]
+    r2 = np.maximum(X * X + Y * Y, 1e-6)
+    r = np.sqrt(r2)
+    g = np.exp(x[:, _U])
+    z = np.stack([np.arctan2(Y, X), g * r], axis=1)
+    H = np.zeros((x.shape[0], 2, N_STATE))
+    for c in (_PX, _HX):
+        H[:, 0, c] = -Y / r2
+        H[:, 1, c] = g * X / r
+    for c in (_PY, _HY):
+        H[:, 0, c] = X / r2
+        H[:, 1, c] = g * Y / r
+    H[:, 1, _U] = g * r
+    return z, H
+
+
+def _kalman(
+    x: np.ndarray, P: np.ndarray, nu: np.ndarray, H: np.ndarray, R: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Kalman update of each mode: ``x`` (M, 7), ``P`` (M, 7, 7), innovations ``nu`` (M, k),
+    Jacobians ``H`` (M, k, 7), noise ``R`` (k, k). Returns the states, covariances (Joseph form)
+    and the log-likelihood (M,) of the innovations."""
+    S = np.einsum("mij,mjk,mlk->mil", H, P, H) + R
+    PHt = np.einsum("mij,mkj->mik", P, H)
+    K = np.linalg.solve(S, np.swapaxes(PHt, 1, 2)).swapaxes(1, 2)  # (M, 7, k)
+    x = x + np.einsum("mik,mk->mi", K, nu)
+    IKH = np.eye(N_STATE)[None] - np.einsum("mik,mkj->mij", K, H)
+    P = np.einsum("mij,mjk,mlk->mil", IKH, P, IKH) + np.einsum("mik,kl,mjl->mij", K, R, K)
+    d2 = np.einsum("mi,mi->m", nu, np.linalg.solve(S, nu[..., None])[..., 0])
+    loglik = -0.5 * d2 - 0.5 * np.log(np.linalg.det(S)) - 0.5 * nu.shape[1] * math.log(2 * math.pi)
+    return x, 0.5 * (P + np.swapaxes(P, 1, 2)), loglik
+
+
+def _innovations(x: np.ndarray, P: np.ndarray, zm: np.ndarray, R: np.ndarray, model: SensorModel):
+    """Face-report innovations of states ``x`` (K, 7): ``nu`` (K, 2), ``H`` (K, 2, 7), Mahalanobis ``d2`` (K,)
+    and log-likelihoods (K,)."""
+    z, H = _face_model(x, model)
+    nu = zm[None, :] - z
+    nu[:, 0] = np.remainder(nu[:, 0] + math.pi, 2 * math.pi) - math.pi
+    S = np.einsum("nij,njk,nlk->nil", H, P, H) + R
+    d2 = np.einsum("ni,ni->n", nu, np.linalg.solve(S, nu[:, :, None])[:, :, 0])
+    loglik = -0.5 * d2 - 0.5 * np.log(np.linalg.det(S)) - math.log(2 * math.pi)
+    return nu, H, d2, loglik
+
+
+def update_face(tracks: Tracks, bearing_rad: float, range_m: float, model: SensorModel) -> tuple[Tracks, int]:
+    """Tracks after a face report at the head's bearing [rad] and range [m] (call :func:`predict` first).
+
+    The report goes to the gated track of highest likelihood (the mode mixture's); a track is
+    gated when some mode's Mahalanobis distance is within ``gate_chi2`` (two degrees of
+    freedom). Otherwise it starts a track whose feet are at the report's position with a broad
+    prior (``new_sigma_m``) and the modes in their long-run proportions. Each mode is updated
+    by its own extended Kalman filter and the mode probabilities by their likelihoods.
+    Returns the tracks and the index of the track that took the report.
+    """
+    f = model.functions.face
+    tp = model.evidence.tracking
+    R = np.diag([f.bearing_sigma_rad**2, float(f.range_sigma(range_m)) ** 2])
+    zm = np.array([bearing_rad, range_m])
+    N, M = len(tracks), N_MODES
+    j = -1
+    if N:
+        nu, H, d2, ll = _innovations(
+            tracks.x.reshape(N * M, N_STATE), tracks.P.reshape(N * M, N_STATE, N_STATE), zm, R, model
+        )
+        d2, ll = d2.reshape(N, M), ll.reshape(N, M)
+        gated = d2.min(axis=1) <= tp.gate_chi2
+        if gated.any():
+            score = np.log(np.maximum(np.einsum("nm,nm->n", tracks.mu, np.exp(ll - ll.max())), 1e-300))
+            j = int(np.argmax(np.where(gated, score, -np.inf)))
+    if j < 0:  # a new person
+        c, s = math.cos(bearing_rad), math.sin(bearing_rad)
+        x0 = np.array([range_m * c, range_m * s, 0.0, 0.0, 0.0, 0.0, 0.0])
+        P0 = np.diag(
+            [tp.new_sigma_m**2] * 2
+            + [tp.walk_speed_sigma_m_s**2] * 2
+            + [tp.sway_sigma_m**2] * 2
+            + [math.log1p(f.range_rel_sigma) ** 2]
+        )
+        mu0 = mode_transition(math.inf, model)[0]
+        tracks = tracks._with(
+            x=np.concatenate([tracks.x, np.broadcast_to(x0, (1, M, N_STATE))]),
+            P=np.concatenate([tracks.P, np.broadcast_to(P0, (1, M, N_STATE, N_STATE))]),
+            mu=np.vstack([tracks.mu, mu0[None]]),
+            last_s=np.append(tracks.last_s, tracks.t_s),
+            n=np.append(tracks.n, 0),
+        )
+        j = len(tracks) - 1
+    nu, H, _, _ = _innovations(tracks.x[j], tracks.P[j], zm, R, model)
+    xj, Pj, ll = _kalman(tracks.x[j], tracks.P[j], nu, H, R)
+    lw = np.log(np.maximum(tracks.mu[j], 1e-300)) + ll
+    mu_j = np.exp(lw - lw.max())
+    x, P, mu, last, n = tracks.x.copy(), tracks.P.copy(), tracks.mu.copy(), tracks.last_s.copy(), tracks.n.copy()
+    x[j], P[j], mu[j], last[j], n[j] = xj, Pj, mu_j / mu_j.sum(), tracks.t_s, n[j] + 1
+    return tracks._with(x=x, P=P, mu=mu, last_s=last, n=n), j
+
+
+def _range_moments(x: np.ndarray, P: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Feet range mean [m], its standard deviation [m] and the linearised row ``dr/dx`` (..., 7)
+    of states ``x`` (..., 7) with covariances ``P`` (..., 7, 7)."""
+    px, py = x[..., _PX], x[..., _PY]
+    r = np.maximum(np.hypot(px, py), 1e-6)
+    h = np.zeros(x.shape)
+    h[..., _PX], h[..., _PY] = px / r, py / r
+    var = np.einsum("...i,...ij,...j->...", h, P, h)
+    return r, np.sqrt(np.maximum(var, 1e-12)), h
+
+
+def toucher_weights(tracks: Tracks, sensor_bearing_rad: float, model: SensorModel) -> np.ndarray:
+    """(N,) likelihood that each track touched the sensor at ``sensor_bearing_rad`` [rad], in [0, 1].
+
+    The probability that the person's feet are within the touch reach (``range_m`` of the
+    tactile function), times the unnormalised Gaussian likelihood of the touched sensor's
+    direction (its ``bearing_sigma``) given the person's bearing.
+    """
+    if len(tracks) == 0:
+        return np.zeros(0)
+    t = model.functions.tactile
+    xm, Pm = tracks.mean()
+    r, sd, _ = _range_moments(xm, Pm)
+    inside = ndtr((t.range_m - r) / sd)
+    b = np.arctan2(xm[:, _PY], xm[:, _PX])
+    d = np.remainder(b - sensor_bearing_rad + math.pi, 2 * math.pi) - math.pi
+    return inside * np.exp(-0.5 * (d / t.bearing_sigma_rad) ** 2)
+
+
+def constrain_reach(tracks: Tracks, sensor_bearing_rad: float, model: SensorModel) -> tuple[Tracks, int]:
+    """Tracks after a touch at the sensor ``sensor_bearing_rad`` [rad]: the toucher is within reach.
+
+    The most likely toucher (:func:`toucher_weights`, when some track reaches ``min_touch_weight``)
+    is conditioned, mode by mode, on ``feet range <= a`` (``range_m`` of the tactile function):
+    the feet range's Gaussian ``N(m, s^2)`` truncated above at ``a`` has mean ``m - s lambda``
+    and variance ``s^2 (1 - alpha lambda - lambda^2)``, ``alpha = (a - m) / s``,
+    ``lambda = phi(alpha) / Phi(alpha)``; the state follows through its regression on the
+    range (a moment-matched inequality update) and each mode's probability is weighted by
+    ``Phi(alpha)``. Returns the tracks and the toucher's index, -1 when nobody tracked is likely.
+    """
+    w = toucher_weights(tracks, sensor_bearing_rad, model)
+    if w.size == 0 or float(w.max()) < model.evidence.tracking.min_touch_weight:
+        return tracks, -1
+    j = int(np.argmax(w))
+    a = model.functions.tactile.range_m
+    xj, Pj = tracks.x[j], tracks.P[j]
+    m, s, h = _range_moments(xj, Pj)  # (M,)
+    alpha = (a - m) / s
+    cdf = np.maximum(ndtr(alpha), 1e-300)
+    lam = np.exp(-0.5 * alpha * alpha) / math.sqrt(2.0 * math.pi) / cdf
+    mean = m - s * lam
+    var = s * s * np.maximum(1.0 - alpha * lam - lam * lam, 1e-6)
+    g = np.einsum("mij,mj->mi", Pj, h) / (s * s)[:, None]  # regression of the state on the range
+    x, P, mu = tracks.x.copy(), tracks.P.copy(), tracks.mu.copy()
+    x[j] = xj + g * (mean - m)[:, None]
+    Pn = Pj - g[:, :, None] * g[:, None, :] * (s * s - var)[:, None, None]
+    P[j] = 0.5 * (Pn + np.swapaxes(Pn, 1, 2))
+    mj = tracks.mu[j] * cdf
+    mu[j] = mj / mj.sum()
+    return tracks._with(x=x, P=P, mu=mu), j
+
+
+def prune(tracks: Tracks, model: SensorModel) -> Tracks:
+    """Tracks without those whose feet position has become too uncertain (``drop_sigma_m``)."""
+    if len(tracks) == 0:
+        return tracks
+    keep = tracks.position_sigma_m() <= model.evidence.tracking.drop_sigma_m
+    if bool(keep.all()):
+        return tracks
+    return tracks._with(
+        x=tracks.x[keep], P=tracks.P[keep], mu=tracks.mu[keep], last_s=tracks.last_s[keep], n=tracks.n[keep]
+    )
