@@ -20,7 +20,7 @@ probability of the moving model reaches the same confidence; that probability is
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -36,7 +36,7 @@ from probdet.filters import IMMState, imm_predict, imm_update
 from probdet.mat2 import inv2, mahalanobis2, outer2, sandwich2, sandwich2_t
 from probdet.odometry import OdometryNoise, apply_eq12, eq12_jacobians, relative_motion
 from probdet.params import build_params
-from probdet.tracking import LKParams, Track, aperture, lk_covariance, track_points, window_tensor
+from probdet.tracking import LKParams, aperture, lk_covariance, track_points, window_tensor
 
 _I2 = np.eye(2)
 _H_POSITION = np.eye(2, 4)  # the tracker measures the position of the state (X, Y, vX, vY)
@@ -81,9 +81,6 @@ class ProbParams:
     occlusion_jump_px: float = 6.0  # a boundary this much farther than one within the tracking
     # window's reach lies beside a nearer silhouette: no point is tracked there [px]; 0 switches off
     max_age_s: float = 10.0  # tracks are re-seeded at least this often [s]
-    rim_window_px: int = 11  # tracking window of points within half a (full) window of the rim
-    # [px], odd; the rim margin becomes half of it, so that no window reaches past the rim while
-    # boundaries nearer the rim (farther away) are still tracked; 0: one window everywhere
     recentre: bool = True  # each frame the next tracking window is centred on the filtered point
     # (projected back into the image), not on the raw tracker output: along an edge the tracker
     # slides, and chained windows would accumulate that slide
@@ -110,8 +107,6 @@ class ProbParams:
             raise InputError(f"min_model_probability={self.min_model_probability} must be in [0, 0.5)")
         if not 0 < self.prior_moving < 1:
             raise InputError(f"prior_moving={self.prior_moving} must be in (0, 1)")
-        if self.rim_window_px != 0 and (self.rim_window_px < 3 or self.rim_window_px % 2 == 0):
-            raise InputError(f"rim_window_px={self.rim_window_px} must be 0 or an odd integer >= 3")
         if not 0 < self.sigma_min <= self.sigma_start:
             raise InputError("need 0 < sigma_min <= sigma_start")
 
@@ -161,10 +156,7 @@ class ProbabilisticDetector:
     def __init__(self, camera: HyperbolicMirror, params: ProbParams, *, free_space: Any):
         self.camera = camera
         self.params = params
-        floor = params.floor
-        if params.rim_window_px > 0 and floor.rim_margin_px < 0:
-            floor = replace(floor, rim_margin_px=(params.rim_window_px + 1) / 2)
-        self.front = FrontEnd(camera, floor, free_space, history=params.history,
+        self.front = FrontEnd(camera, params.floor, free_space, history=params.history,
                               window_px=params.lk.window_px, max_sigma=params.sigma_start)
         n_rays = params.floor.n_rays
         cap = 2 * n_rays
@@ -325,37 +317,6 @@ class ProbabilisticDetector:
         self.age_s[slots] = 0.0
         return slots
 
-    def _track(self, gray0: np.ndarray, gray1: np.ndarray, uv: np.ndarray,
-               tensor: bool = True) -> tuple[Track, np.ndarray | None]:
-        """Lucas-Kanade from ``gray0`` to ``gray1`` and the window tensors (N, 3) in ``gray0``.
-
-        Points within half a window of the rim are tracked with the smaller ``rim_window_px``
-        window, so that no window reaches past the rim.
-        """
-        p = self.params
-        rw = p.rim_window_px
-        if rw <= 0 or rw >= p.lk.window_px:
-            tr = track_points(gray0, gray1, uv, p.lk)
-            return tr, (window_tensor(gray0, uv, p.lk.window_px) if tensor else None)
-        r = np.hypot(uv[:, 0] - self.camera.cx, uv[:, 1] - self.camera.cy)
-        with np.errstate(invalid="ignore"):
-            near = r > self.camera.r_max_px - (p.lk.window_px + 1) / 2
-        small = replace(p.lk, window_px=rw)
-        big = ~near
-        a = track_points(gray0, gray1, uv[big], p.lk)
-        b = track_points(gray0, gray1, uv[near], small)
-        px = np.full(uv.shape, np.nan)
-        valid = np.zeros(uv.shape[0], dtype=bool)
-        fb = np.full(uv.shape[0], np.nan)
-        px[big], valid[big], fb[big] = a.pixels_uv, a.valid, a.fb_error_px
-        px[near], valid[near], fb[near] = b.pixels_uv, b.valid, b.fb_error_px
-        T = None
-        if tensor:
-            T = np.empty((uv.shape[0], 3))
-            T[big] = window_tensor(gray0, uv[big], p.lk.window_px)
-            T[near] = window_tensor(gray0, uv[near], rw)
-        return Track(px, valid, fb), T
-
     def _ray_of(self, pixels: np.ndarray) -> np.ndarray:
         """Nearest ray index (K,) of pixels (K, 2); -1 where not finite."""
         n_rays = self.params.floor.n_rays
@@ -378,13 +339,14 @@ class ProbabilisticDetector:
         dt = rec.t - prev.t
         motion = relative_motion(prev.pose, rec.pose)
         live = np.flatnonzero(self.alive)
-        tr, tensor = self._track(prev.gray, rec.gray, self.pixels[live])
+        tr = track_points(prev.gray, rec.gray, self.pixels[live], p.lk)
         fp = self.camera.floor_point(np.where(tr.valid[:, None], tr.pixels_uv, -1.0))
         ok = tr.valid & fp.valid
         self._update_pixel_sigma(tr.fb_error_px[ok])
         z = np.where(ok[:, None], fp.points_robot_m, 0.0)
         Rz = np.empty((live.size, 2, 2))
         Rz[:] = _I2
+        tensor = window_tensor(prev.gray, self.pixels[live], p.lk.window_px)  # (n_live, 3)
         if ok.any():
             Rz[ok] = self._meas_cov(z[ok], tr.pixels_uv[ok], tensor=tensor[ok], fb_error_px=tr.fb_error_px[ok])
         sub = IMMState(self.state.x[live], self.state.P[live], self.state.mu[live])
@@ -483,7 +445,7 @@ class ProbabilisticDetector:
         sig = self.sigma.copy()
         sig[rays] = lowered
         b_uv, b_found = self.front.scan(rec.distance, sig, rays)
-        back, _ = self._track(rec.gray, prev.gray, b_uv, tensor=False)
+        back = track_points(rec.gray, prev.gray, b_uv, p.lk)
         m = len(slots)  # both ends on the floor in one mapping call
         fp = self.camera.floor_point(np.concatenate([np.where(b_found[:, None], b_uv, -1.0),
                                                      np.where(back.valid[:, None], back.pixels_uv, -1.0)]))

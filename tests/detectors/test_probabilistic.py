@@ -66,31 +66,3 @@ def test_parameters_are_validated():
     with pytest.raises(InputError, match="unknown parameter 'odometry.trans'"):
         build_params(ProbParams, {"odometry": {"trans": 0.1}})
     assert build_params(ProbParams, {"lk": {"levels": 2}}).lk.levels == 2
-    with pytest.raises(InputError, match="rim_window_px"):
-        build_params(ProbParams, {"rim_window_px": 8})
-
-
-def test_points_near_the_rim_are_tracked_with_the_smaller_window(camera):
-    """No tracking window reaches past the rim: points within half a full window of it get the
-    rim window (their tensors are that window's) and are still tracked; inner points keep the
-    full window. The boundary scan reaches as far as the smaller window allows."""
-    from probdet.sim.texture import grey_texture
-    from probdet.tracking import window_tensor
-
-    det = make_detector("probabilistic", camera, {}, free_space=FreeSpace((-0.5, 0.5), (-0.5, 0.5)))
-    p = det.params
-    assert det.front.rim_margin_px == (p.rim_window_px + 1) / 2 < (p.lk.window_px + 1) / 2
-    tex = grey_texture(np.random.default_rng(7), 260, 340, 4.0)
-    g0 = np.ascontiguousarray(tex[10:250, 10:330])
-    g1 = np.ascontiguousarray(tex[10:250, 9:329])  # the scene moves +1 px in u
-    ang = np.radians([30.0, 100.0, 200.0, 300.0])
-    r = np.array([camera.r_max_px - 6.5, camera.r_max_px - 6.5, 60.0, 60.0])
-    uv = np.stack([camera.cx + r * np.cos(ang), camera.cy + r * np.sin(ang)], axis=1)
-    tr, T = det._track(g0, g1, uv)
-    assert tr.valid.all()
-    np.testing.assert_allclose(tr.pixels_uv - uv, [[1.0, 0.0]] * 4, atol=0.15)
-    np.testing.assert_allclose(T[:2], window_tensor(g0, uv[:2], p.rim_window_px))
-    np.testing.assert_allclose(T[2:], window_tensor(g0, uv[2:], p.lk.window_px))
-    one = make_detector("probabilistic", camera, {"rim_window_px": 0},
-                        free_space=FreeSpace((-0.5, 0.5), (-0.5, 0.5)))
-    np.testing.assert_allclose(one._track(g0, g1, uv)[1], window_tensor(g0, uv, p.lk.window_px))

@@ -74,4 +74,4 @@ def test_recentred_windows_do_not_slide_into_false_alarms(tmp_path):
     for recentre in (True, False):
         res = run_sequence(seq, "probabilistic", {"recentre": recentre})
         late[recentre] = sum(len(ds) for _, t, ds in res if t >= 1.0)
-    assert late[True] <= 60 and 3 * late[True] < late[False], late
+    assert late[True] <= 40 and 3 * late[True] < late[False], late
