@@ -65,12 +65,11 @@ def to_gray(image: np.ndarray) -> np.ndarray:
     return image if image.ndim == 2 else cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
 
 
-def track_points(gray0: np.ndarray, gray1: np.ndarray, pixels_uv: np.ndarray, params: LKParams,
-                 *, pyr0: tuple | None = None, pyr1: tuple | None = None) -> Track:
+def track_points(gray0: np.ndarray, gray1: np.ndarray, pixels_uv: np.ndarray, params: LKParams) -> Track:
     """Track (N, 2) pixels from grey image ``gray0`` to ``gray1`` with pyramidal LK.
 
-    Points with NaN coordinates are skipped (invalid on output). Optional prebuilt pyramids
-    (from ``cv2.buildOpticalFlowPyramid``) avoid rebuilding them for several calls.
+    Points with NaN coordinates are skipped (invalid on output). Each call builds both
+    pyramids (OpenCV's Python binding takes images here, not prebuilt pyramids).
 
     Returns
     -------
@@ -88,14 +87,12 @@ def track_points(gray0: np.ndarray, gray1: np.ndarray, pixels_uv: np.ndarray, pa
     p0 = p[ok_in].astype(np.float32).reshape(-1, 1, 2)
     win = (params.window_px, params.window_px)
     crit = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, params.max_iter, params.eps_px)
-    a = pyr0 if pyr0 is not None else gray0
-    b = pyr1 if pyr1 is not None else gray1
     kw = dict(winSize=win, maxLevel=params.levels, criteria=crit, minEigThreshold=params.min_eig)
-    p1, st, _ = cv2.calcOpticalFlowPyrLK(a, b, p0, None, **kw)
+    p1, st, _ = cv2.calcOpticalFlowPyrLK(gray0, gray1, p0, None, **kw)
     p1f = p1.reshape(-1, 2).astype(float)
     good = st.ravel().astype(bool) & np.all(np.isfinite(p1f), axis=1)
     if params.fb_max_px > 0:
-        p0r, st_r, _ = cv2.calcOpticalFlowPyrLK(b, a, p1, None, **kw)
+        p0r, st_r, _ = cv2.calcOpticalFlowPyrLK(gray1, gray0, p1, None, **kw)
         err = np.abs(p0r.reshape(-1, 2).astype(float) - p[ok_in]).max(axis=1)
         good &= st_r.ravel().astype(bool) & (err <= params.fb_max_px)
         fb[ok_in] = err
