@@ -8,7 +8,9 @@ with its own time constant (this replaces eq. 1's damping):
   Gaussians; sound: a bearing Gaussian spread over the bands it hears; touch: the touched
   sensor's direction in the intimate band; speech: its whole area);
 - a face report also lowers the cells in front of it on its line of sight (free space, as a
-  range sensor's inverse model does), so a person who steps back leaves the nearer cell;
+  range sensor's inverse model does), so a person who steps back leaves the nearer cell; a
+  report holding mass ``w`` in a cell first scales the cell's negative evidence by ``1 - w``
+  (free space is about the past: a person who steps into a cell seen free is not held back);
 - these contributions relax toward the prior, ``L <- L exp(-dt / tau)``;
 - silence lowers each cell a function covers, by a closed form of the time since the last
   report there (:meth:`~probdet.partner.params.EvidenceFunction.silence`): fast at first (a
@@ -265,7 +267,9 @@ def update(
     if k == FACE and ctx.free[FACE] > 0:
         dL = dL - ctx.free[FACE] * _free_space(b, r, ctx)
     L = state.L.copy()
-    L[k] = np.clip(L[k] + dL, ctx.clamp_min[k], ctx.clamp_max[k])
+    # negative evidence (free space) says a cell was empty; a report there says somebody has
+    # stepped in since: the report's share of the cell's past emptiness is forgotten first
+    L[k] = np.clip(np.where(L[k] < 0, L[k] * (1.0 - w), L[k]) + dL, ctx.clamp_min[k], ctx.clamp_max[k])
     last = state.last_report_s.copy()
     last[k] = np.where(w >= ctx.reset_mass[k], state.t_s, last[k])
     new = replace(state, L=L, last_report_s=last)

@@ -9,6 +9,7 @@ from numpy.testing import assert_allclose
 from scipy import stats
 
 from probdet.partner import evidence as ev
+from probdet.partner import grid
 from probdet.partner.cells import Cells
 from probdet.partner.model import FACE, FUNCTIONS, SOUND, TACTILE, Events, EvidenceParams, SensorModel
 
@@ -75,6 +76,23 @@ def test_free_space_in_front_of_a_located_face():
     # a face at 0.55 m: the person's own body fills the intimate band, which is not cleared
     st = feed(events([(0.0, "face", 0.0, 0.55, 0)]))
     assert st.L[FACE, 0, J[0]] > -0.05
+
+
+def test_a_face_in_a_cell_seen_free_first_forgets_that_share_of_its_emptiness():
+    # two faces at 2.4 m clear the personal cell in front; a third face at 0.85 m lands in it
+    seen = [(0.0, "face", 0.0, 2.4, 0), (0.2, "face", 0.0, 2.4, 0)]
+    before = feed(events(seen), until=0.4).L[FACE, 1, J[0]]
+    assert before < -1.5  # seen free twice
+    after = feed(events([*seen, (0.4, "face", 0.0, 0.85, 0)])).L[FACE, 1, J[0]]
+    w = ev.report_mass(FACE, 0.0, 0.85, CTX)[1, J[0]]
+    free = grid._free_space(0.0, 0.85, CTX)[1, J[0]]  # the report's own free space (~0 in its cell)
+    expected = before * (1.0 - w) + math.log1p(math.expm1(1.0) * w) - free
+    assert_allclose(after, expected, rtol=1e-9)
+    assert after > 0.8  # without forgetting: before + 1 < -0.5, the person's cell still looks empty
+    # positive evidence is not scaled: a second face in an occupied cell just adds
+    one = feed(events([(0.0, "face", 0.0, 0.85, 0)])).L[FACE, 1, J[0]]
+    two = feed(events([(0.0, "face", 0.0, 0.85, 0), (0.0, "face", 0.0, 0.85, 0)])).L[FACE, 1, J[0]]
+    assert_allclose(two, 2 * one, rtol=1e-9)
 
 
 def test_relaxation_is_exact_however_the_interval_is_cut():
