@@ -9,9 +9,10 @@ and meanings are filterpy's where they overlap (``x, P, F, Q, B, u, H, R, z, y, 
 interface.
 
 Numerics: the update is in Joseph form, ``P+ = (I - K H) P (I - K H)^T + K R K^T``, the gain comes
-from a Cholesky solve ``S K^T = H P`` (never an explicit inverse), ``log|S|`` from the same factor,
-and every covariance leaves exactly symmetric. ``P`` is assumed symmetric on input (every state
-these functions return is).
+from a Cholesky solve ``S K^T = H P`` (never an explicit inverse; for m <= 2 the square-root-free
+``L D L^T`` written out on the entries), ``log|S|`` from the same factor, and every covariance
+leaves exactly symmetric. ``P`` is assumed symmetric on input (every state these functions
+return is).
 """
 
 from __future__ import annotations
@@ -56,6 +57,14 @@ class GaussianState:
             raise InputError(f"P must have shape (N, n, n) = {x.shape + (x.shape[1],)}, got {P.shape}")
         object.__setattr__(self, "x", x)
         object.__setattr__(self, "P", P)
+
+    @classmethod
+    def _of(cls, x: np.ndarray, P: np.ndarray) -> GaussianState:
+        """A state of float arrays already known to have the shapes (N, n) and (N, n, n): no checks."""
+        state = object.__new__(cls)
+        object.__setattr__(state, "x", x)
+        object.__setattr__(state, "P", P)
+        return state
 
     @property
     def N(self) -> int:
@@ -214,15 +223,15 @@ def predict(state: GaussianState, F: np.ndarray, Q: np.ndarray, B: np.ndarray | 
     array([[2.01, 1.  ],
            [1.  , 1.01]])
     """
-    N, n = state.N, state.n
+    N, n = state.x.shape
     F = as_matrix(F, "F", N, n, n)
     Q = as_matrix(Q, "Q", N, n, n)
-    x, P = predict_arrays(state.x, state.P, F, Q, control_term(B, u, N, n))
+    x, P = predict_arrays(state.x, state.P, F, Q, None if u is None else control_term(B, u, N, n))
     if mask is not None:
         keep = ~as_mask(mask, N)
         x = np.where(keep[:, None], state.x, x)
         P = np.where(keep[:, None, None], state.P, P)
-    return GaussianState(x, P)
+    return GaussianState._of(x, P)
 
 
 def update(state: GaussianState, z: np.ndarray, H: np.ndarray, R: np.ndarray, *,
@@ -271,7 +280,7 @@ def update(state: GaussianState, z: np.ndarray, H: np.ndarray, R: np.ndarray, *,
     >>> res.d2, res.S.ravel()
     (array([0.5, nan]), array([2., 2.]))
     """
-    N, n = state.N, state.n
+    N, n = state.x.shape
     z = np.asarray(z, dtype=float)
     if z.ndim == 1:
         z = z[:, None]
@@ -284,4 +293,4 @@ def update(state: GaussianState, z: np.ndarray, H: np.ndarray, R: np.ndarray, *,
     check_measured_finite(z, meas)
     out = update_arrays(state.x, state.P, z, H, R, None if mask is None else meas)
     result = UpdateResult(out["y"], out["S"], out["K"], out["d2"], out["log_likelihood"], meas)
-    return GaussianState(out["x"], out["P"]), result
+    return GaussianState._of(out["x"], out["P"]), result

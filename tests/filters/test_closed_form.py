@@ -1,0 +1,262 @@
+"""The closed-form update (m <= 2) and the shared-F prediction against the general kernels and filterpy.
+
+The public functions take these paths for small systems; here each is held to the general
+row-major path (Cholesky solve, stacked products) on random inputs: shared and per-filter H and R,
+selecting and dense H, masks, a batch of two axes (as the IMM uses), and a non-positive-definite S.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from filterpy.kalman import KalmanFilter
+from numpy.testing import assert_allclose
+
+from probdet.filters import GaussianState, NotPositiveDefiniteError, predict, update
+from probdet.filters import _kernels as kr
+
+TOL = {"rtol": 1e-9, "atol": 1e-12}
+OUTPUTS = ("x", "P", "y", "S", "K", "d2", "log_likelihood")
+
+
+def _spd(rng: np.random.Generator, shape: tuple[int, ...], d: int, scale: float) -> np.ndarray:
+    A = rng.normal(size=shape + (d, d))
+    S = scale * (A @ np.swapaxes(A, -1, -2) / d + 0.1 * np.eye(d))
+    return 0.5 * (S + np.swapaxes(S, -1, -2))  # exactly symmetric, as every state the filters return
+
+
+def _H(rng: np.random.Generator, kind: str, N: int, m: int, n: int) -> np.ndarray:
+    if kind == "rows of I":  # consecutive state entries, e.g. positions out of [position, velocity]
+        c0 = int(rng.integers(0, n - m + 1))
+        return np.eye(n)[c0:c0 + m].copy()
+    if kind == "permuted rows of I":
+        return np.eye(n)[rng.permutation(n)[:m]].copy()
+    if kind == "dense":
+        return rng.normal(size=(m, n))
+    return rng.normal(size=(N, m, n))  # per filter
+
+
+def _assert_same(fast: dict, ref: dict) -> None:
+    for key in OUTPUTS:
+        assert fast[key].shape == ref[key].shape, key
+        assert_allclose(fast[key], ref[key], err_msg=key, **TOL)  # NaN where the other has NaN
+    assert np.array_equal(fast["P"], np.swapaxes(fast["P"], -1, -2))  # exactly symmetric
+    assert np.array_equal(fast["S"], np.swapaxes(fast["S"], -1, -2))
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_closed_form_update_equals_general_path(seed: int) -> None:
+    rng = np.random.default_rng(9100 + seed)
+    n, m = int(rng.integers(1, 7)), int(rng.integers(1, 3))
+    m = min(m, n)
+    N = int(rng.choice([1, 5, 37]))
+    kind = str(rng.choice(["rows of I", "permuted rows of I", "dense", "per filter"]))
+    H = _H(rng, kind, N, m, n)
+    R = _spd(rng, (N,) if rng.integers(2) else (), m, 0.5)
+    x = rng.normal(size=(N, n))
+    P = _spd(rng, (N,), n, 2.0)
+    z = rng.normal(size=(N, m)) * 2.0
+    measured = None if seed % 3 == 0 else rng.random(N) < 0.6
+    if measured is not None:
+        z[~measured] = np.nan  # unmeasured rows may hold anything
+    if kind != "per filter":
+        assert (kr._selection(H) is not None) == kind.endswith("rows of I")
+    fast = kr._update_closed(x, P, z, H, R, measured)
+    _assert_same(fast, kr._update_general(x, P, z, H, R, measured))
+    if measured is not None:
+        keep = ~measured
+        assert np.array_equal(fast["x"][keep], x[keep]) and np.array_equal(fast["P"][keep], P[keep])
+        assert np.isnan(fast["y"][keep]).all() and np.isnan(fast["d2"][keep]).all()
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_closed_form_update_over_two_batch_axes(seed: int) -> None:
+    """(N, M) filters with z, mask and per-track H, R broadcast over the model axis (the IMM's shapes)."""
+    rng = np.random.default_rng(9200 + seed)
+    N, M, n, m = 6, 3, int(rng.integers(2, 7)), int(rng.integers(1, 3))
+    kind = ["rows of I", "permuted rows of I", "dense", "per filter"][seed % 4]
+    H = _H(rng, kind, N, m, n)
+    if H.ndim == 3:
+        H = H[:, None]  # (N, 1, m, n): per track, the same for every model
+    R = [_spd(rng, (), m, 0.5), _spd(rng, (N, 1), m, 0.5), _spd(rng, (1, M), m, 0.5)][seed % 3]
+    x = rng.normal(size=(N, M, n))
+    P = _spd(rng, (N, M), n, 2.0)
+    z = rng.normal(size=(N, 1, m))
+    measured = (rng.random(N) < 0.7)[:, None]
+    z[~measured[:, 0]] = np.inf
+    fast = kr._update_closed(x, P, z, H, R, measured)
+    _assert_same(fast, kr._update_general(x, P, z, H, R, measured))
+
+
+def test_closed_form_update_inputs_untouched_and_layout_free() -> None:
+    rng = np.random.default_rng(31)
+    N, n = 9, 4
+    P = _spd(rng, (N,), n, 1.0)
+    x = rng.normal(size=(N, n))
+    z = rng.normal(size=(N, 2))
+    H, R = np.eye(2, n), _spd(rng, (), 2, 0.3)
+    copies = [a.copy() for a in (x, P, z, H, R)]
+    ref = kr._update_closed(x, P, z, H, R, None)
+    for a, c in zip((x, P, z, H, R), copies, strict=True):
+        assert np.array_equal(a, c)
+    # the same values in other memory layouts give the same bits
+    P_f = np.asfortranarray(P)
+    x_f = np.asfortranarray(x)
+    other = kr._update_closed(x_f, P_f, np.asfortranarray(z), H, R, None)
+    for key in OUTPUTS:
+        assert np.array_equal(other[key], ref[key]), key
+        assert other[key].flags.c_contiguous, key
+
+
+def test_closed_form_unmeasured_rows_keep_the_prior_bit_for_bit() -> None:
+    """Even a P that is symmetric only to rounding (as a user may pass it) comes back unchanged."""
+    rng = np.random.default_rng(44)
+    N, n = 8, 4
+    A = rng.normal(size=(N, n, n))
+    P = A @ np.swapaxes(A, 1, 2) + np.eye(n)
+    P[:, 0, 1] += 1e-15 * P[:, 0, 1]  # no longer exactly symmetric
+    x = rng.normal(size=(N, n))
+    z = rng.normal(size=(N, 2))
+    measured = np.arange(N) % 2 == 0
+    out = kr._update_closed(x, P, z, np.eye(2, n), 0.1 * np.eye(2), measured)
+    assert np.array_equal(out["P"][~measured], P[~measured])
+    assert np.array_equal(out["x"][~measured], x[~measured])
+    assert np.array_equal(out["P"][measured], np.swapaxes(out["P"][measured], 1, 2))
+
+
+@pytest.mark.parametrize("m", [1, 2])
+@pytest.mark.parametrize("H_kind", ["rows of I", "dense", "per filter"])
+def test_closed_form_not_positive_definite_names_the_filter(m: int, H_kind: str) -> None:
+    rng = np.random.default_rng(7)
+    N, n = 4, 3
+    H = _H(rng, H_kind, N, m, n)
+    x = rng.normal(size=(N, n))
+    P = np.tile(0.01 * np.eye(n), (N, 1, 1))
+    z = rng.normal(size=(N, m))
+    bad = [np.tile(np.eye(m), (N, 1, 1)) for _ in range(2)]
+    bad[0][2] = -5.0 * np.eye(m)  # first pivot of filter 2 negative
+    if m == 2:
+        bad[1][2] = np.array([[1.0, 2.0], [2.0, 1.0]])  # first pivot fine, determinant negative
+    for R in bad[: m]:
+        with pytest.raises(NotPositiveDefiniteError, match=r"filter \(2,\)") as fast:
+            kr._update_closed(x, P, z, H, R, None)
+        with pytest.raises(NotPositiveDefiniteError) as general:
+            kr._update_general(x, P, z, H, R, None)
+        assert str(fast.value) == str(general.value)
+    P_nan = P.copy()
+    P_nan[1] = np.nan  # a NaN in S fails the check too, with no floating-point warning
+    with pytest.raises(NotPositiveDefiniteError, match=r"filter \(1,\)"):
+        kr._update_closed(x, P_nan, z, H, np.eye(m), None)
+
+
+def test_selection_detection() -> None:
+    sel = kr._selection
+    assert sel(np.eye(2)) == (0, 1)
+    assert sel(np.eye(2, 4)) == (0, 1)
+    assert sel(np.eye(4)[[2, 3]]) == (2, 3)
+    assert sel(np.eye(4)[[3, 0]]) == (3, 0)
+    assert sel(np.array([[0.0, -0.0, 1.0]])) == (2,)
+    assert sel(np.array([[1.0, 0.0], [1.0, 0.0]])) is None  # one state measured twice
+    assert sel(np.array([[2.0, 0.0]])) is None
+    assert sel(np.array([[1.0, 1e-300]])) is None
+    assert sel(np.array([[1.0, np.nan]])) is None
+    assert sel(np.tile(np.eye(2), (3, 1, 1))) is None  # per filter: the general product
+    H = np.eye(2, 3)
+    assert sel(H) == (0, 1)
+    H[0, 2] = 0.5  # the same array changed in place is looked at anew
+    assert sel(H) is None
+
+
+@pytest.mark.parametrize("seed", range(16))
+def test_shared_F_prediction_equals_general_path(seed: int) -> None:
+    rng = np.random.default_rng(9300 + seed)
+    n = int(rng.integers(1, 7))
+    batch = [(1,), (23,), (5, 3)][seed % 3]
+    F = np.eye(n) if seed % 4 == 0 else np.eye(n) + 0.3 * rng.normal(size=(n, n))
+    Q = _spd(rng, batch if seed % 2 else (), n, 0.1)
+    x = rng.normal(size=batch + (n,))
+    P = _spd(rng, batch, n, 1.0)
+    Bu = rng.normal(size=batch + (n,)) if seed % 5 == 1 else None
+    x_new, P_new = kr.predict_arrays(x, P, F, Q, Bu)
+    F_each = np.broadcast_to(F, batch + (n, n))  # per filter: the stacked-product path
+    x_ref, P_ref = kr.predict_arrays(x, P, F_each, Q, Bu)
+    assert_allclose(x_new, x_ref, **TOL)
+    assert_allclose(P_new, P_ref, **TOL)
+    assert np.array_equal(P_new, np.swapaxes(P_new, -1, -2))
+    assert P_new.flags.c_contiguous and x_new.flags.c_contiguous
+    assert not np.shares_memory(x_new, x) and not np.shares_memory(P_new, P)
+
+
+def test_joseph_accuracy_with_a_vague_prior_and_a_precise_measurement() -> None:
+    """P / R ~ 1e12: the measured block shrinks by twelve orders; the product form keeps full accuracy.
+
+    The reference is the Joseph form in extended precision; the error of each entry is taken
+    relative to ``sqrt(P+_ii P+_jj)``. Both kernels evaluate the product form
+    ``(I - K H) P (I - K H)^T + K R K^T`` with ``I - K H`` formed first. The algebraically equal
+    rewrite ``A P + (K R - A P H^T) K^T`` with ``A P = P - K (H P)`` (fewer products, which is why it
+    was tried) and the short form ``(I - K H) P`` both lose accuracy here; they are checked to,
+    so that the test can tell them apart.
+    """
+    rng = np.random.default_rng(12)
+    N, n = 50, 4
+    P = _spd(rng, (N,), n, 1e6)
+    R = _spd(rng, (), 2, 1e-6)
+    H = np.eye(2, n)
+    x = rng.normal(size=(N, n))
+    z = rng.normal(size=(N, 2))
+    ld = np.longdouble
+    Pl, Rl, Hl = P.astype(ld), R.astype(ld), H.astype(ld)
+    S = Hl @ Pl @ Hl.T + Rl
+    Sinv = np.stack([np.array([[s[1, 1], -s[0, 1]], [-s[1, 0], s[0, 0]]]) / (s[0, 0] * s[1, 1] - s[0, 1] * s[1, 0])
+                     for s in S])
+    K = Pl @ Hl.T @ Sinv
+    A = np.eye(n, dtype=ld) - K @ Hl
+    P_ref = A @ Pl @ np.swapaxes(A, 1, 2) + K @ Rl @ np.swapaxes(K, 1, 2)
+    sd = np.sqrt(np.diagonal(P_ref, axis1=1, axis2=2))
+    scale = sd[:, :, None] * sd[:, None, :]
+
+    def err(P_new: np.ndarray) -> float:
+        return float((np.abs(P_new.astype(ld) - P_ref) / scale).max())
+
+    general = kr._update_general(x, P, z, H, R, None)
+    assert err(kr._update_closed(x, P, z, H, R, None)["P"]) < 1e-12
+    assert err(general["P"]) < 1e-12
+    Kf = general["K"]
+    AP = P - Kf @ (H @ P)
+    assert err(AP + (Kf @ R - AP @ H.T) @ np.swapaxes(Kf, 1, 2)) > 1e-11
+    assert err((np.eye(n) - Kf @ H) @ P) > 1e-6
+
+
+@pytest.mark.parametrize(("n", "H"), [(2, np.eye(2)), (4, np.eye(2, 4)), (4, np.eye(4)[[1]]), (3, np.eye(3)[[2, 0]])])
+def test_selecting_H_equals_filterpy(n: int, H: np.ndarray) -> None:
+    """The slice path through the public functions, filter by filter, with masks."""
+    rng = np.random.default_rng(n * 10 + H.shape[0])
+    N, m = 6, H.shape[0]
+    F = np.eye(n) + 0.05 * rng.normal(size=(n, n))
+    Q = _spd(rng, (), n, 0.01)
+    R = _spd(rng, (N,), m, 0.2)
+    state = GaussianState(rng.normal(size=(N, n)), _spd(rng, (N,), n, 1.0))
+    refs = []
+    for i in range(N):
+        f = KalmanFilter(dim_x=n, dim_z=m)
+        f.x, f.P = state.x[i].reshape(n, 1).copy(), state.P[i].copy()
+        f.F, f.Q, f.H, f.R = F.copy(), Q.copy(), H.copy(), R[i].copy()
+        refs.append(f)
+    for _ in range(30):
+        state = predict(state, F, Q)
+        mask = rng.random(N) < 0.7
+        z = rng.normal(size=(N, m))
+        z[~mask] = np.nan
+        state, res = update(state, z, H, R, mask=mask)
+        for i, f in enumerate(refs):
+            f.predict()
+            if mask[i]:
+                f.update(z[i].reshape(m, 1))
+                assert_allclose(res.K[i], f.K, **TOL)
+                assert_allclose(res.S[i], f.S, **TOL)
+                assert_allclose(res.log_likelihood[i], f.log_likelihood, **TOL)
+                assert_allclose(res.mahalanobis[i], f.mahalanobis, **TOL)
+            else:
+                f.update(None)
+            assert_allclose(state.x[i], f.x.ravel(), **TOL)
+            assert_allclose(state.P[i], 0.5 * (f.P + f.P.T), **TOL)
