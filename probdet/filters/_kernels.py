@@ -35,6 +35,7 @@ from functools import lru_cache
 import numpy as np
 
 from probdet.errors import InputError
+from probdet.filters import _compiled
 
 __all__ = ["NotPositiveDefiniteError", "symmetrise", "predict_arrays", "update_arrays", "LOG_2PI"]
 
@@ -290,14 +291,44 @@ def update_arrays(x: np.ndarray, P: np.ndarray, z: np.ndarray, H: np.ndarray, R:
     """Joseph-form measurement update, batched; rows where ``measured`` is False keep ``x``, ``P``.
 
     ``K`` comes from a Cholesky (or, for m <= 2, closed-form ``L D L^T``) solve with ``S``, never an
-    inverse, and ``log|S|`` from the same factor. ``measured`` None means every row. Returns a dict
+    inverse, and ``log|S|`` from the same factor. With Numba installed (a dependency) the update
+    runs as one compiled loop over the filters (:mod:`probdet.filters._compiled`); the numpy paths
+    remain the reference its tests hold it to, and the fallback. ``measured`` None means every row. Returns a dict
     with ``x, P`` (posterior) and ``y, S, K, d2, log_likelihood``; ``y``, ``d2`` and
     ``log_likelihood`` are NaN where no measurement was applied, ``S`` and ``K`` are always the
     predicted innovation covariance and the gain that a measurement would have had.
     """
+    if _compiled.AVAILABLE:
+        return _update_compiled(x, P, z, H, R, measured)
     if 1 <= z.shape[-1] <= 2 and x.shape[-1] <= _CLOSED_N:
         return _update_closed(x, P, z, H, R, measured)
     return _update_general(x, P, z, H, R, measured)
+
+
+def _flat_shared(A: np.ndarray, batch: tuple[int, ...], B: int) -> np.ndarray:
+    """A (r, c) matrix shared by the batch as (1, r, c), or a stack as (B, r, c), C-contiguous float64."""
+    if A.ndim == 2:
+        return np.ascontiguousarray(A, dtype=np.float64)[None]
+    return np.ascontiguousarray(np.broadcast_to(A, batch + A.shape[-2:]), dtype=np.float64).reshape(B, *A.shape[-2:])
+
+
+def _update_compiled(x: np.ndarray, P: np.ndarray, z: np.ndarray, H: np.ndarray, R: np.ndarray,
+                     measured: np.ndarray | None) -> dict[str, np.ndarray]:
+    """:func:`update_arrays` by the compiled loop of :mod:`probdet.filters._compiled` on the flat batch."""
+    n, m = x.shape[-1], z.shape[-1]
+    batch = _batch_shape(x.shape[:-1], P.shape[:-2], z.shape[:-1], H.shape[:-2], R.shape[:-2],
+                         () if measured is None else measured.shape)
+    B = int(np.prod(batch, dtype=np.int64))
+    xf = np.ascontiguousarray(np.broadcast_to(x, batch + (n,)), dtype=np.float64).reshape(B, n)
+    Pf = np.ascontiguousarray(np.broadcast_to(P, batch + (n, n)), dtype=np.float64).reshape(B, n, n)
+    zf = np.ascontiguousarray(np.broadcast_to(z, batch + (m,)), dtype=np.float64).reshape(B, m)
+    mf = (np.ones(B, dtype=bool) if measured is None
+          else np.ascontiguousarray(np.broadcast_to(measured, batch), dtype=bool).reshape(B))
+    out, bad = _compiled.update_flat(xf, Pf, zf, _flat_shared(H, batch, B), _flat_shared(R, batch, B), mf)
+    if bad >= 0:  # the numpy path names the filter and raises
+        return _update_general(x, P, z, H, R, measured)
+    shapes = {"x": (n,), "P": (n, n), "y": (m,), "S": (m, m), "K": (n, m), "d2": (), "log_likelihood": ()}
+    return {k: v.reshape(batch + shapes[k]) for k, v in out.items()}
 
 
 def _update_general(x: np.ndarray, P: np.ndarray, z: np.ndarray, H: np.ndarray, R: np.ndarray,
