@@ -5,24 +5,18 @@ Every array carries its batch on the leading axes and broadcasts by ``np.matmul`
 ``(..., m, n)`` and ``R`` is ``(..., m, m)``. No kernel mutates its inputs.
 
 Speed (the filters run on hundreds of tiny matrices per frame, where numpy's per-call overhead
-dominates, and an operation on arrays whose last axis is short costs several times one on long
-contiguous rows):
+dominates):
 
-- small updates (``m <= 2``, ``n <= 6``, the common tracking case) run component-major: ``P`` is
-  copied once to shape ``(n, n, ...)`` so that every entry ``P[i, j]`` is a contiguous array over
-  the batch. ``S`` is factored in closed form (``S = L D L^T`` written out on its entries), and a
-  shared ``H`` that selects state entries (``H = I`` or rows of ``I``, recognised once per distinct
-  ``H``) reads ``H P``, ``H P H^T`` and ``K H`` as slices. The Joseph form stays the product
-  ``[A P | K R] [A | K]^T`` with ``A = I - K H``;
-- with a shared ``F``, the prediction multiplies the component-major ``P`` by ``F`` with BLAS over
-  the whole batch (an identity ``F``, a static model, skips the products);
-- larger updates keep the row-major layout: a matrix shared by the whole batch is applied as one
-  BLAS product on the flattened batch, stacked products never take a transposed view (numpy's
-  slow path), and ``S`` (m <= 4) is factored by an explicit batched Cholesky whose loops run over
-  the m x m entries, never over filters.
+- the update runs as one compiled loop over the filters (:mod:`probdet.filters._compiled`, with
+  Numba); the numpy update here is its reference and the fallback without Numba: a matrix shared
+  by the whole batch is applied as one BLAS product on the flattened batch, stacked products never
+  take a transposed view (numpy's slow path), and ``S`` (m <= 4) is factored by an explicit
+  batched Cholesky whose loops run over the m x m entries, never over filters;
+- with a shared ``F``, the prediction copies ``P`` once to the component-major shape
+  ``(n, n, ...)``, so that every entry is a contiguous array over the batch, and multiplies it by
+  ``F`` with BLAS over the whole batch (an identity ``F``, a static model, skips the products).
 
-Both layouts give the same results to rounding (``tests/filters/test_closed_form.py`` holds one to
-the other). One consequence of the BLAS products over the whole batch: a filter's result can
+One consequence of the BLAS products over the whole batch: a filter's predicted covariance can
 differ in the last bit with the size of the batch it runs in (BLAS blocks rows by position); it
 never depends on the values of the other filters.
 """
@@ -41,7 +35,6 @@ __all__ = ["NotPositiveDefiniteError", "symmetrise", "predict_arrays", "update_a
 
 LOG_2PI = float(np.log(2.0 * np.pi))
 _SMALL_M = 4  # largest measurement dimension factored by the explicit batched Cholesky
-_CLOSED_N = 6  # largest state dimension of the component-major closed-form update (m <= 2)
 
 
 class NotPositiveDefiniteError(InputError):
@@ -96,50 +89,12 @@ def _is_identity(F: np.ndarray) -> bool:
     return F.shape[0] == F.shape[1] and F.dtype == np.float64 and F.tobytes() == _eye_bytes(F.shape[0])
 
 
-_SELECTIONS: dict[tuple, tuple[int, ...] | None] = {}
-
-
-def _selection(H: np.ndarray) -> tuple[int, ...] | None:
-    """The state index each row of a shared ``H`` (m, n) picks, if every row is a row of the identity.
-
-    Returns None for a per-filter ``H``, a state picked twice, or any other matrix. ``H = I`` and
-    ``H = [I 0]`` (positions out of a position-velocity state) are the common cases. Answers are
-    remembered by the bytes of ``H`` (an ``H`` usually stays the same from call to call).
-    """
-    if H.ndim != 2:
-        return None
-    key = (H.dtype.char, H.shape, H.tobytes())
-    try:
-        return _SELECTIONS[key]
-    except KeyError:
-        pass
-    cols: list[int] | None = []
-    for row in H.tolist():
-        if row.count(1.0) != 1 or row.count(0.0) != H.shape[1] - 1:
-            cols = None
-            break
-        cols.append(row.index(1.0))
-    sel = tuple(cols) if cols is not None and len(set(cols)) == len(cols) else None
-    if len(_SELECTIONS) >= 256:
-        _SELECTIONS.clear()
-    _SELECTIONS[key] = sel
-    return sel
-
-
 def _batch_shape(*shapes: tuple[int, ...]) -> tuple[int, ...]:
     """Broadcast of batch shapes; the common case (all equal or empty) without numpy."""
     full = max(shapes, key=len)
     if all(s == full or s == () for s in shapes):
         return full
     return tuple(np.broadcast_shapes(*shapes))
-
-
-@lru_cache(maxsize=32)
-def _eye_block(n: int, nb: int) -> np.ndarray:
-    """The n x n identity shaped (n, n, 1, ...) with ``nb`` unit axes: component-major, read only."""
-    eye = np.eye(n).reshape((n, n) + (1,) * nb)
-    eye.flags.writeable = False
-    return eye
 
 
 @lru_cache(maxsize=32)
@@ -290,18 +245,16 @@ def update_arrays(x: np.ndarray, P: np.ndarray, z: np.ndarray, H: np.ndarray, R:
                   measured: np.ndarray | None) -> dict[str, np.ndarray]:
     """Joseph-form measurement update, batched; rows where ``measured`` is False keep ``x``, ``P``.
 
-    ``K`` comes from a Cholesky (or, for m <= 2, closed-form ``L D L^T``) solve with ``S``, never an
-    inverse, and ``log|S|`` from the same factor. With Numba installed (a dependency) the update
-    runs as one compiled loop over the filters (:mod:`probdet.filters._compiled`); the numpy paths
-    remain the reference its tests hold it to, and the fallback. ``measured`` None means every row. Returns a dict
+    ``K`` comes from a Cholesky solve with ``S``, never an inverse, and ``log|S|`` from the same
+    factor. With Numba installed (a dependency) the update runs as one compiled loop over the
+    filters (:mod:`probdet.filters._compiled`); the numpy update (:func:`_update_general`) remains
+    the reference its tests hold it to, and the fallback. ``measured`` None means every row. Returns a dict
     with ``x, P`` (posterior) and ``y, S, K, d2, log_likelihood``; ``y``, ``d2`` and
     ``log_likelihood`` are NaN where no measurement was applied, ``S`` and ``K`` are always the
     predicted innovation covariance and the gain that a measurement would have had.
     """
     if _compiled.AVAILABLE:
         return _update_compiled(x, P, z, H, R, measured)
-    if 1 <= z.shape[-1] <= 2 and x.shape[-1] <= _CLOSED_N:
-        return _update_closed(x, P, z, H, R, measured)
     return _update_general(x, P, z, H, R, measured)
 
 
@@ -344,174 +297,6 @@ def _update_general(x: np.ndarray, P: np.ndarray, z: np.ndarray, H: np.ndarray, 
     out["d2"] = np.where(measured, out["d2"], np.nan)
     out["log_likelihood"] = np.where(measured, out["log_likelihood"], np.nan)
     return out
-
-
-def _update_closed(x: np.ndarray, P: np.ndarray, z: np.ndarray, H: np.ndarray, R: np.ndarray,
-                   measured: np.ndarray | None) -> dict[str, np.ndarray]:
-    """:func:`update_arrays` for m in (1, 2), component-major, with ``S`` factored in closed form.
-
-    ``T = P`` component-major, shape (n, n, ...), so that each entry is a contiguous array over the
-    batch. ``S = L D L^T`` with ``L = [[1, 0], [l, 1]]``, ``D = diag(d0, d1)``, ``l = S01 / S00``,
-    ``d0 = S00``, ``d1 = S11 - l S01`` (the Cholesky factor without square roots); ``S`` is
-    positive definite iff ``d0 > 0`` and ``d1 > 0``. Forward and back substitution on the entries
-    solve ``S X = [H P | y]`` for the rows of ``K^T`` and for ``S^-1 y`` at once (``y`` rides along
-    as one more column of ``H P``); ``d2 = y0^2 / d0 + w1^2 / d1`` with ``w = L^-1 y`` (a sum of
-    non-negative terms) and ``log|S| = log(d0 d1)``.
-
-    The Joseph form is the product form of the row-major path: ``A = I - K H`` is formed first,
-    then ``A P A^T + K R K^T = [A P | K R] [A | K]^T``, two batched contractions. (Rewriting it as
-    ``P - K H P + ...`` would be cheaper but trades the exact subtraction ``1 - K`` of a precisely
-    measured entry for a cancellation of large terms, which loses accuracy when ``P >> R``.) A
-    selecting ``H`` makes ``H P``, ``H P H^T`` and ``K H`` slices. Unmeasured rows carry a NaN
-    innovation through the arithmetic (NaN raises no floating-point warning), which makes their
-    ``y``, ``d2`` and log-likelihood NaN without further masking; their ``x`` and ``P`` are copied
-    from the prior.
-    """
-    n, m = x.shape[-1], z.shape[-1]
-    batch = P.shape[:-2]
-    if (x.shape[:-1] != batch or z.shape[:-1] != batch or H.ndim > 2 or R.ndim > 2
-            or (measured is not None and measured.shape != batch)):
-        batch = _batch_shape(batch, x.shape[:-1], z.shape[:-1], H.shape[:-2], R.shape[:-2],
-                             () if measured is None else measured.shape)
-        if P.shape[:-2] != batch:
-            P = np.broadcast_to(P, batch + (n, n))
-        if x.shape[:-1] != batch:
-            x = np.broadcast_to(x, batch + (n,))
-    nb = len(batch)
-    flat = math.prod(batch)
-    front1, back1 = _front(1, nb + 1), _back(1, nb + 1)
-
-    # innovation, component-major (m, ...), NaN where unmeasured
-    sel = _selection(H)
-    if sel is not None:
-        c0 = sel[0]
-        run = sel == tuple(range(c0, c0 + m))
-        Hx = x[..., c0:c0 + m] if run else x[..., list(sel)]
-    elif H.ndim == 2:
-        Hx = _mv(H, x)
-    else:
-        Hx = np.matmul(H, x[..., None])[..., 0]
-    yT = np.subtract(z.transpose(_front(1, z.ndim)), Hx.transpose(front1), out=np.empty((m,) + batch))
-    if measured is not None:
-        yT = np.where(measured, yT, np.nan)
-
-    # T = P component-major; rows of [H P | y] (HPy[l], each (n + 1, ...)); H P H^T
-    if sel is not None:  # H P is a set of rows of P: keep y in an extra column of T
-        Tx = np.empty((n, n + 1) + batch)
-        T = Tx[:, :n]
-        np.copyto(T, P.transpose(_front(2, nb + 2)))
-        if run:
-            Tx[c0:c0 + m, n] = yT
-        else:
-            for j, c in enumerate(sel):
-                Tx[c, n] = yT[j]
-        HPy = [Tx[c] for c in sel]
-        hph = [[T[i, j] for j in sel] for i in sel]
-    else:
-        T = np.ascontiguousarray(P.transpose(_front(2, nb + 2)))  # read only
-        if H.ndim == 2:
-            HP = (H @ T.reshape(n, n * flat)).reshape((m, n) + batch)
-            HPH = np.matmul(H, HP.reshape(m, n, flat)).reshape((m, m) + batch)  # [j, l] = (H P H^T)_lj
-        else:
-            HT = H.transpose(_front(2, H.ndim))  # (m, n, ...)
-            HP = np.einsum("lk...,jk...->lj...", HT, T)  # (H P)_lj = sum_k H_lk P_jk, P symmetric
-            HPH = np.einsum("lk...,jk...->lj...", HP, HT)
-        HPyA = np.empty((m, n + 1) + batch)
-        HPyA[:, :n] = HP
-        HPyA[:, n] = yT
-        HPy = list(HPyA)
-        hph = [[HPH[j, i] for j in range(m)] for i in range(m)]
-    r = R.tolist() if R.ndim == 2 else [[R[..., i, j] for j in range(m)] for i in range(m)]
-
-    # S (exactly symmetric) and its L D L^T factor
-    S = np.empty(batch + (m, m))
-    d0 = np.add(hph[0][0], r[0][0], out=S[..., 0, 0])
-    if m == 2:
-        if sel is not None:  # P symmetric: H P H^T is symmetric as it is read
-            s01 = np.add(hph[0][1], (r[0][1] + r[1][0]) * 0.5, out=S[..., 0, 1])
-        else:
-            s01 = np.multiply(hph[0][1] + hph[1][0], 0.5, out=S[..., 0, 1])
-            s01 += (r[0][1] + r[1][0]) * 0.5
-        S[..., 1, 0] = s01
-        s11 = np.add(hph[1][1], r[1][1], out=S[..., 1, 1])
-    if not d0.min(initial=np.inf) > 0.0:
-        raise _not_pd(S)
-    inv_d0 = 1.0 / d0
-    if m == 2:
-        el = s01 * inv_d0
-        d1 = s11 - el * s01
-        if not d1.min(initial=np.inf) > 0.0:
-            raise _not_pd(S)
-        inv_d1 = 1.0 / d1
-
-    # X = S^-1 [H P | y], component-major, as the last m columns of G = [A | K] (n + 1, n + m, ...):
-    # Kx[:n, l] is row l of K^T, Kx[n] is S^-1 y (the extra row n of G is not part of the product)
-    G = np.empty((n + 1, n + m) + batch)
-    Kx = G[:, n:]
-    K0 = Kx[:, 0]
-    if m == 1:
-        np.multiply(HPy[0], inv_d0, out=K0)
-        d2 = yT[0] * K0[n]
-        logdet = np.log(d0)
-    else:
-        K1 = Kx[:, 1]
-        t = HPy[0] * el
-        np.subtract(HPy[1], t, out=t)  # L^-1: t = row 1 - l row 0, t[n] = w1
-        np.multiply(t, inv_d1, out=K1)  # row 1 of X
-        np.multiply(HPy[0], inv_d0, out=K0)
-        d2 = yT[0] * K0[n]
-        d2 += t[n] * K1[n]  # y0^2 / d0 + w1^2 / d1
-        np.multiply(K1, el, out=t)
-        np.subtract(K0, t, out=K0)  # row 0 of X: back substitution
-        logdet = np.log(d0 * d1)
-    ll = (d2 + logdet + m * LOG_2PI) * -0.5
-    Kc = Kx[:n]
-    Ky = Kc[:, 0] * yT[0]
-    if m == 2:
-        Ky += Kc[:, 1] * yT[1]
-    x_new = np.empty(batch + (n,))
-    np.add(x, Ky.transpose(back1), out=x_new)
-
-    # Joseph form in product form: A = I - K H formed first (1 - K of a measured entry is a single
-    # exact subtraction, as in filterpy), then A P A^T + K R K^T = [A P | K R] [A | K]^T
-    Kc3 = Kc if nb == 1 else Kc.reshape(n, m, flat)  # a copy for several batch axes
-    A = G[:n, :n]
-    eye = _eye_block(n, nb)
-    if sel is not None and run:  # the columns sel of A are those of I minus K, the others those of I
-        np.subtract(eye[:, c0:c0 + m], Kc, out=A[:, c0:c0 + m])
-        if c0 > 0:
-            A[:, :c0] = eye[:, :c0]
-        if c0 + m < n:
-            A[:, c0 + m:] = eye[:, c0 + m:]
-    elif sel is not None:
-        A[...] = eye
-        for j, c in enumerate(sel):
-            A[:, c] -= Kc[:, j]
-    elif H.ndim == 2:
-        A[...] = eye
-        A -= np.matmul(H.T, Kc3).reshape((n, n) + batch)  # (K H)_ik = sum_l K_il H_lk
-    else:
-        A[...] = eye
-        A -= np.einsum("il...,lk...->ik...", Kc, HT)
-    W = np.empty((n, n + m) + batch)
-    np.einsum("ik...,jk...->ij...", A, T, out=W[:, :n])  # (A P)_ij = sum_k A_ik P_jk, P symmetric
-    if R.ndim == 2 and nb == 1:
-        np.matmul(R.T, Kc, out=W[:, n:])  # (K R)_il = sum_k K_ik R_kl
-    elif R.ndim == 2:
-        W[:, n:] = np.matmul(R.T, Kc3).reshape(Kc.shape)
-    else:
-        for b in range(m):
-            KR = W[:, n + b]
-            np.multiply(Kc[:, 0], r[0][b], out=KR)
-            for c in range(1, m):
-                KR += Kc[:, c] * r[c][b]
-    PJ = _mirror(np.einsum("ik...,jk...->ij...", W, G[:n]))
-    if measured is not None:  # unmeasured rows: the prior, bit for bit
-        PJ = np.where(measured, PJ, T)
-        x_new = np.where(measured[..., None], x_new, x)
-    back2 = _back(2, nb + 2)
-    return {"x": x_new, "P": PJ.transpose(back2).copy(), "y": yT.transpose(back1).copy(),
-            "S": S, "K": Kc.transpose(back2).copy(), "d2": d2, "log_likelihood": ll}
 
 
 def _update_unmasked(x: np.ndarray, P: np.ndarray, z: np.ndarray, H: np.ndarray, R: np.ndarray,

@@ -9,9 +9,8 @@ and meanings are filterpy's where they overlap (``x, P, F, Q, B, u, H, R, z, y, 
 interface.
 
 Numerics: the update is in Joseph form, ``P+ = (I - K H) P (I - K H)^T + K R K^T``, the gain comes
-from a Cholesky solve ``S K^T = H P`` (never an explicit inverse; for m <= 2 the square-root-free
-``L D L^T`` written out on the entries), ``log|S|`` from the same factor, and every covariance
-leaves exactly symmetric. ``P`` is assumed symmetric on input (every state these functions
+from a Cholesky solve ``S K^T = H P`` (never an explicit inverse), ``log|S|`` from the same
+factor, and every covariance leaves exactly symmetric. ``P`` is assumed symmetric on input (every state these functions
 return is).
 """
 

@@ -1,8 +1,9 @@
-"""The closed-form update (m <= 2) and the shared-F prediction against the general kernels and filterpy.
+"""The fast paths the public functions take, against the numpy reference kernels and filterpy.
 
-The public functions take these paths for small systems; here each is held to the general
-row-major path (Cholesky solve, stacked products) on random inputs: shared and per-filter H and R,
-selecting and dense H, masks, a batch of two axes (as the IMM uses), and a non-positive-definite S.
+The compiled update (probdet.filters._compiled, what ``update_arrays`` runs when Numba is
+installed) and the shared-F prediction are each held to the general row-major path (Cholesky
+solve, stacked products) on random inputs: shared and per-filter H and R, selecting and dense H,
+masks, a batch of two axes (as the IMM uses), and a non-positive-definite S.
 """
 
 from __future__ import annotations
@@ -13,10 +14,12 @@ from filterpy.kalman import KalmanFilter
 from numpy.testing import assert_allclose
 
 from probdet.filters import GaussianState, NotPositiveDefiniteError, predict, update
+from probdet.filters import _compiled as co
 from probdet.filters import _kernels as kr
 
 TOL = {"rtol": 1e-9, "atol": 1e-12}
 OUTPUTS = ("x", "P", "y", "S", "K", "d2", "log_likelihood")
+compiled = pytest.mark.skipif(not co.AVAILABLE, reason="numba is not installed: update_arrays is the reference")
 
 
 def _spd(rng: np.random.Generator, shape: tuple[int, ...], d: int, scale: float) -> np.ndarray:
@@ -44,10 +47,11 @@ def _assert_same(fast: dict, ref: dict) -> None:
     assert np.array_equal(fast["S"], np.swapaxes(fast["S"], -1, -2))
 
 
+@compiled
 @pytest.mark.parametrize("seed", range(40))
-def test_closed_form_update_equals_general_path(seed: int) -> None:
+def test_fast_update_equals_general_path(seed: int) -> None:
     rng = np.random.default_rng(9100 + seed)
-    n, m = int(rng.integers(1, 7)), int(rng.integers(1, 3))
+    n, m = int(rng.integers(1, 7)), int(rng.integers(1, 4))
     m = min(m, n)
     N = int(rng.choice([1, 5, 37]))
     kind = str(rng.choice(["rows of I", "permuted rows of I", "dense", "per filter"]))
@@ -59,9 +63,7 @@ def test_closed_form_update_equals_general_path(seed: int) -> None:
     measured = None if seed % 3 == 0 else rng.random(N) < 0.6
     if measured is not None:
         z[~measured] = np.nan  # unmeasured rows may hold anything
-    if kind != "per filter":
-        assert (kr._selection(H) is not None) == kind.endswith("rows of I")
-    fast = kr._update_closed(x, P, z, H, R, measured)
+    fast = kr.update_arrays(x, P, z, H, R, measured)
     _assert_same(fast, kr._update_general(x, P, z, H, R, measured))
     if measured is not None:
         keep = ~measured
@@ -69,8 +71,9 @@ def test_closed_form_update_equals_general_path(seed: int) -> None:
         assert np.isnan(fast["y"][keep]).all() and np.isnan(fast["d2"][keep]).all()
 
 
+@compiled
 @pytest.mark.parametrize("seed", range(12))
-def test_closed_form_update_over_two_batch_axes(seed: int) -> None:
+def test_fast_update_over_two_batch_axes(seed: int) -> None:
     """(N, M) filters with z, mask and per-track H, R broadcast over the model axis (the IMM's shapes)."""
     rng = np.random.default_rng(9200 + seed)
     N, M, n, m = 6, 3, int(rng.integers(2, 7)), int(rng.integers(1, 3))
@@ -84,11 +87,12 @@ def test_closed_form_update_over_two_batch_axes(seed: int) -> None:
     z = rng.normal(size=(N, 1, m))
     measured = (rng.random(N) < 0.7)[:, None]
     z[~measured[:, 0]] = np.inf
-    fast = kr._update_closed(x, P, z, H, R, measured)
+    fast = kr.update_arrays(x, P, z, H, R, measured)
     _assert_same(fast, kr._update_general(x, P, z, H, R, measured))
 
 
-def test_closed_form_update_inputs_untouched_and_layout_free() -> None:
+@compiled
+def test_fast_update_inputs_untouched_and_layout_free() -> None:
     rng = np.random.default_rng(31)
     N, n = 9, 4
     P = _spd(rng, (N,), n, 1.0)
@@ -96,19 +100,20 @@ def test_closed_form_update_inputs_untouched_and_layout_free() -> None:
     z = rng.normal(size=(N, 2))
     H, R = np.eye(2, n), _spd(rng, (), 2, 0.3)
     copies = [a.copy() for a in (x, P, z, H, R)]
-    ref = kr._update_closed(x, P, z, H, R, None)
+    ref = kr.update_arrays(x, P, z, H, R, None)
     for a, c in zip((x, P, z, H, R), copies, strict=True):
         assert np.array_equal(a, c)
     # the same values in other memory layouts give the same bits
     P_f = np.asfortranarray(P)
     x_f = np.asfortranarray(x)
-    other = kr._update_closed(x_f, P_f, np.asfortranarray(z), H, R, None)
+    other = kr.update_arrays(x_f, P_f, np.asfortranarray(z), H, R, None)
     for key in OUTPUTS:
         assert np.array_equal(other[key], ref[key]), key
         assert other[key].flags.c_contiguous, key
 
 
-def test_closed_form_unmeasured_rows_keep_the_prior_bit_for_bit() -> None:
+@compiled
+def test_fast_unmeasured_rows_keep_the_prior_bit_for_bit() -> None:
     """Even a P that is symmetric only to rounding (as a user may pass it) comes back unchanged."""
     rng = np.random.default_rng(44)
     N, n = 8, 4
@@ -118,15 +123,16 @@ def test_closed_form_unmeasured_rows_keep_the_prior_bit_for_bit() -> None:
     x = rng.normal(size=(N, n))
     z = rng.normal(size=(N, 2))
     measured = np.arange(N) % 2 == 0
-    out = kr._update_closed(x, P, z, np.eye(2, n), 0.1 * np.eye(2), measured)
+    out = kr.update_arrays(x, P, z, np.eye(2, n), 0.1 * np.eye(2), measured)
     assert np.array_equal(out["P"][~measured], P[~measured])
     assert np.array_equal(out["x"][~measured], x[~measured])
     assert np.array_equal(out["P"][measured], np.swapaxes(out["P"][measured], 1, 2))
 
 
+@compiled
 @pytest.mark.parametrize("m", [1, 2])
 @pytest.mark.parametrize("H_kind", ["rows of I", "dense", "per filter"])
-def test_closed_form_not_positive_definite_names_the_filter(m: int, H_kind: str) -> None:
+def test_fast_not_positive_definite_names_the_filter(m: int, H_kind: str) -> None:
     rng = np.random.default_rng(7)
     N, n = 4, 3
     H = _H(rng, H_kind, N, m, n)
@@ -139,32 +145,14 @@ def test_closed_form_not_positive_definite_names_the_filter(m: int, H_kind: str)
         bad[1][2] = np.array([[1.0, 2.0], [2.0, 1.0]])  # first pivot fine, determinant negative
     for R in bad[: m]:
         with pytest.raises(NotPositiveDefiniteError, match=r"filter \(2,\)") as fast:
-            kr._update_closed(x, P, z, H, R, None)
+            kr.update_arrays(x, P, z, H, R, None)
         with pytest.raises(NotPositiveDefiniteError) as general:
             kr._update_general(x, P, z, H, R, None)
         assert str(fast.value) == str(general.value)
     P_nan = P.copy()
     P_nan[1] = np.nan  # a NaN in S fails the check too, with no floating-point warning
     with pytest.raises(NotPositiveDefiniteError, match=r"filter \(1,\)"):
-        kr._update_closed(x, P_nan, z, H, np.eye(m), None)
-
-
-def test_selection_detection() -> None:
-    sel = kr._selection
-    assert sel(np.eye(2)) == (0, 1)
-    assert sel(np.eye(2, 4)) == (0, 1)
-    assert sel(np.eye(4)[[2, 3]]) == (2, 3)
-    assert sel(np.eye(4)[[3, 0]]) == (3, 0)
-    assert sel(np.array([[0.0, -0.0, 1.0]])) == (2,)
-    assert sel(np.array([[1.0, 0.0], [1.0, 0.0]])) is None  # one state measured twice
-    assert sel(np.array([[2.0, 0.0]])) is None
-    assert sel(np.array([[1.0, 1e-300]])) is None
-    assert sel(np.array([[1.0, np.nan]])) is None
-    assert sel(np.tile(np.eye(2), (3, 1, 1))) is None  # per filter: the general product
-    H = np.eye(2, 3)
-    assert sel(H) == (0, 1)
-    H[0, 2] = 0.5  # the same array changed in place is looked at anew
-    assert sel(H) is None
+        kr.update_arrays(x, P_nan, z, H, np.eye(m), None)
 
 
 @pytest.mark.parametrize("seed", range(16))
@@ -191,7 +179,7 @@ def test_joseph_accuracy_with_a_vague_prior_and_a_precise_measurement() -> None:
     """P / R ~ 1e12: the measured block shrinks by twelve orders; the product form keeps full accuracy.
 
     The reference is the Joseph form in extended precision; the error of each entry is taken
-    relative to ``sqrt(P+_ii P+_jj)``. Both kernels evaluate the product form
+    relative to ``sqrt(P+_ii P+_jj)``. Every update path evaluates the product form
     ``(I - K H) P (I - K H)^T + K R K^T`` with ``I - K H`` formed first. The algebraically equal
     rewrite ``A P + (K R - A P H^T) K^T`` with ``A P = P - K (H P)`` (fewer products, which is why it
     was tried) and the short form ``(I - K H) P`` both lose accuracy here; they are checked to,
@@ -219,7 +207,7 @@ def test_joseph_accuracy_with_a_vague_prior_and_a_precise_measurement() -> None:
         return float((np.abs(P_new.astype(ld) - P_ref) / scale).max())
 
     general = kr._update_general(x, P, z, H, R, None)
-    assert err(kr._update_closed(x, P, z, H, R, None)["P"]) < 1e-12
+    assert err(kr.update_arrays(x, P, z, H, R, None)["P"]) < 1e-12
     assert err(general["P"]) < 1e-12
     Kf = general["K"]
     AP = P - Kf @ (H @ P)
@@ -229,7 +217,7 @@ def test_joseph_accuracy_with_a_vague_prior_and_a_precise_measurement() -> None:
 
 @pytest.mark.parametrize(("n", "H"), [(2, np.eye(2)), (4, np.eye(2, 4)), (4, np.eye(4)[[1]]), (3, np.eye(3)[[2, 0]])])
 def test_selecting_H_equals_filterpy(n: int, H: np.ndarray) -> None:
-    """The slice path through the public functions, filter by filter, with masks."""
+    """Selecting H through the public functions, filter by filter, with masks."""
     rng = np.random.default_rng(n * 10 + H.shape[0])
     N, m = 6, H.shape[0]
     F = np.eye(n) + 0.05 * rng.normal(size=(n, n))
