@@ -9,6 +9,9 @@ in compiled loops: ``y = z - H x``, ``S = H P H^T + R``, its Cholesky factor ``L
 ``A = I - K H`` formed first, the product form the numpy paths use (exactly symmetric: the upper
 triangle is copied onto the lower).
 
+:func:`predict_flat` is the prediction ``x' = F x + Bu``, ``P' = F P F^T + Q`` the same way: per
+filter ``F P`` and the upper triangle of ``(F P) F^T``, mirrored.
+
 :func:`update_flat` takes flat batches: ``x`` (B, n), ``P`` (B, n, n), ``z`` (B, m), ``H``
 (1 or B, m, n), ``R`` (1 or B, m, m) (a leading 1 is shared by all filters) and ``measured`` (B,),
 all C-contiguous float64 (bool for ``measured``). :data:`AVAILABLE` is False when Numba cannot be
@@ -27,7 +30,7 @@ try:
 except ImportError:  # pragma: no cover - numba is a dependency; this keeps numpy as the fallback
     numba = None
 
-__all__ = ["AVAILABLE", "update_flat"]
+__all__ = ["AVAILABLE", "update_flat", "predict_flat"]
 
 AVAILABLE = numba is not None
 _LOG_2PI = math.log(2.0 * math.pi)
@@ -108,11 +111,17 @@ def _kernel(n: int, m: int):
                 llo[b] = math.nan
                 continue
             d2 = 0.0
-            logdet = 0.0
+            det_l = 1.0  # |L|: one logarithm per filter, unless the product leaves the float range
             for i in range(m):
                 d2 += W[i, n] * W[i, n]
-                logdet += 2.0 * math.log(L[i, i])
+                det_l *= L[i, i]
                 yo[b, i] = HP[i, n]
+            if 1e-300 < det_l < 1e300:
+                logdet = 2.0 * math.log(det_l)
+            else:
+                logdet = 0.0
+                for i in range(m):
+                    logdet += 2.0 * math.log(L[i, i])
             d2o[b] = d2
             llo[b] = -0.5 * (d2 + logdet + m * _LOG_2PI)
             for i in range(n):
@@ -168,3 +177,57 @@ def update_flat(x: np.ndarray, P: np.ndarray, z: np.ndarray, H: np.ndarray, R: n
     bad = _kernel(n, m)(x, P, z, H, R, measured, out["x"], out["P"], out["y"], out["S"], out["K"],
                        out["d2"], out["log_likelihood"])
     return out, int(bad)
+
+
+@cache
+def _predict_kernel(n: int, identity: bool):
+    """The prediction loop compiled for n states; ``identity`` (a static model, ``F = I``) skips the
+    products."""
+
+    def loop(x, P, F, Q, Bu, xo, Po):  # pragma: no cover - compiled
+        """``F``, ``Q`` and ``Bu`` are (K, ...) with K dividing B: filter b uses entry ``b % K``."""
+        B = x.shape[0]
+        kf, kq, ku = F.shape[0], Q.shape[0], Bu.shape[0]
+        FP = np.empty((n, n))
+        for b in range(B):
+            fb, qb, ub = b % kf, b % kq, b % ku
+            if identity:
+                for i in range(n):
+                    xo[b, i] = x[b, i] + Bu[ub, i]
+                    for j in range(i, n):
+                        s = P[b, i, j] + 0.5 * (Q[qb, i, j] + Q[qb, j, i])
+                        Po[b, i, j] = s
+                        Po[b, j, i] = s
+                continue
+            for i in range(n):
+                s = Bu[ub, i]
+                for k in range(n):
+                    s += F[fb, i, k] * x[b, k]
+                xo[b, i] = s
+                for j in range(n):
+                    s = 0.0
+                    for k in range(n):
+                        s += F[fb, i, k] * P[b, k, j]
+                    FP[i, j] = s
+            for i in range(n):  # (F P) F^T + Q, upper triangle, mirrored
+                for j in range(i, n):
+                    s = 0.5 * (Q[qb, i, j] + Q[qb, j, i])
+                    for k in range(n):
+                        s += FP[i, k] * F[fb, j, k]
+                    Po[b, i, j] = s
+                    Po[b, j, i] = s
+
+    return numba.njit(nogil=True, error_model="numpy")(loop)
+
+
+def predict_flat(x: np.ndarray, P: np.ndarray, F: np.ndarray, Q: np.ndarray, Bu: np.ndarray,
+                 identity: bool) -> tuple[np.ndarray, np.ndarray]:
+    """The prediction of B filters: ``x`` (B, n), ``P`` (B, n, n); ``F``, ``Q`` (K, n, n) and ``Bu``
+    (K, n), each with its own K dividing B, filter b taking entry ``b % K`` (K = 1: shared; K = B:
+    per filter; K = M for the M models of an (N, M) batch). ``identity`` says ``F`` is exactly the
+    identity. All C-contiguous float64; returns ``x'`` (B, n) and the exactly symmetric ``P'``
+    (B, n, n) (``Q`` enters as ``(Q + Q^T) / 2``, as the numpy path's re-symmetrisation has it)."""
+    B, n = x.shape
+    xo, Po = np.empty((B, n)), np.empty((B, n, n))
+    _predict_kernel(n, identity)(x, P, F, Q, Bu, xo, Po)
+    return xo, Po

@@ -118,7 +118,53 @@ def _mirror(T: np.ndarray) -> np.ndarray:
 
 def predict_arrays(x: np.ndarray, P: np.ndarray, F: np.ndarray, Q: np.ndarray,
                    Bu: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
-    """``x' = F x + Bu`` and ``P' = F P F^T + Q`` (re-symmetrised), batched."""
+    """``x' = F x + Bu`` and ``P' = F P F^T + Q`` (re-symmetrised), batched.
+
+    With Numba, one compiled loop over the filters (:func:`probdet.filters._compiled.predict_flat`);
+    the numpy paths below are its reference and the fallback.
+    """
+    if _compiled.AVAILABLE:
+        return _predict_compiled(x, P, F, Q, Bu)
+    return _predict_numpy(x, P, F, Q, Bu)
+
+
+@lru_cache(maxsize=32)
+def _no_control(n: int) -> np.ndarray:
+    """The (1, n) zero control term (shared; the kernels never write to it)."""
+    return np.zeros((1, n))
+
+
+def _periodic(A: np.ndarray, batch: tuple[int, ...], tail: int) -> np.ndarray:
+    """``A`` (..., *core) broadcasting against ``batch`` as a flat C-contiguous float64 stack (K, *core)
+    whose entry ``b % K`` belongs to flat filter b: K = 1 when shared, the product of the trailing
+    batch axes ``A`` varies along when those are all it varies along, else the whole batch."""
+    core = A.shape[A.ndim - tail:]
+    lead = A.shape[:A.ndim - tail]
+    while lead and lead[0] == 1:
+        lead = lead[1:]
+    if not lead or lead == batch[len(batch) - len(lead):]:
+        return np.ascontiguousarray(A, dtype=np.float64).reshape((math.prod(lead),) + core)
+    return np.ascontiguousarray(np.broadcast_to(A, batch + core), dtype=np.float64).reshape(
+        (math.prod(batch),) + core)
+
+
+def _predict_compiled(x: np.ndarray, P: np.ndarray, F: np.ndarray, Q: np.ndarray,
+                      Bu: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`predict_arrays` by the compiled loop on the flat batch."""
+    n = x.shape[-1]
+    batch = _batch_shape(x.shape[:-1], P.shape[:-2], F.shape[:-2], Q.shape[:-2],
+                         () if Bu is None else Bu.shape[:-1])
+    B = math.prod(batch)
+    Buf = _no_control(n) if Bu is None else _periodic(Bu, batch, 1)
+    x_new, P_new = _compiled.predict_flat(_flat(x, batch, B, 1), _flat(P, batch, B, 2),
+                                          _periodic(F, batch, 2), _periodic(Q, batch, 2), Buf,
+                                          F.ndim == 2 and _is_identity(F))
+    return x_new.reshape(batch + (n,)), P_new.reshape(batch + (n, n))
+
+
+def _predict_numpy(x: np.ndarray, P: np.ndarray, F: np.ndarray, Q: np.ndarray,
+                   Bu: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`predict_arrays` in numpy."""
     if F.ndim == 2 and P.ndim > 2:
         return _predict_shared(x, P, F, Q, Bu)
     x_new = _mv(F, x)
@@ -134,7 +180,7 @@ def predict_arrays(x: np.ndarray, P: np.ndarray, F: np.ndarray, Q: np.ndarray,
 
 def _predict_shared(x: np.ndarray, P: np.ndarray, F: np.ndarray, Q: np.ndarray,
                     Bu: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`predict_arrays` for an ``F`` (n, n) shared by the batch of ``P`` (..., n, n).
+    """:func:`_predict_numpy` for an ``F`` (n, n) shared by the batch of ``P`` (..., n, n).
 
     ``P`` goes component-major, ``T[i, j] = P[..., i, j]``: ``F T`` is one BLAS product over the
     whole batch and ``(F T) F^T`` one product per row of ``F T``; an identity ``F`` (a static model)
@@ -258,11 +304,18 @@ def update_arrays(x: np.ndarray, P: np.ndarray, z: np.ndarray, H: np.ndarray, R:
     return _update_general(x, P, z, H, R, measured)
 
 
+def _flat(A: np.ndarray, batch: tuple[int, ...], B: int, tail: int) -> np.ndarray:
+    """``A`` (..., *core) with ``tail`` core axes, broadcast to ``batch``, as a flat C-contiguous float64
+    (B, *core); a view when it is one already."""
+    core = A.shape[A.ndim - tail:]
+    if A.shape[:A.ndim - tail] != batch:
+        A = np.broadcast_to(A, batch + core)
+    return np.ascontiguousarray(A, dtype=np.float64).reshape((B,) + core)
 def _flat_shared(A: np.ndarray, batch: tuple[int, ...], B: int) -> np.ndarray:
     """A (r, c) matrix shared by the batch as (1, r, c), or a stack as (B, r, c), C-contiguous float64."""
     if A.ndim == 2:
         return np.ascontiguousarray(A, dtype=np.float64)[None]
-    return np.ascontiguousarray(np.broadcast_to(A, batch + A.shape[-2:]), dtype=np.float64).reshape(B, *A.shape[-2:])
+    return _flat(A, batch, B, 2)
 
 
 def _update_compiled(x: np.ndarray, P: np.ndarray, z: np.ndarray, H: np.ndarray, R: np.ndarray,
@@ -271,13 +324,11 @@ def _update_compiled(x: np.ndarray, P: np.ndarray, z: np.ndarray, H: np.ndarray,
     n, m = x.shape[-1], z.shape[-1]
     batch = _batch_shape(x.shape[:-1], P.shape[:-2], z.shape[:-1], H.shape[:-2], R.shape[:-2],
                          () if measured is None else measured.shape)
-    B = int(np.prod(batch, dtype=np.int64))
-    xf = np.ascontiguousarray(np.broadcast_to(x, batch + (n,)), dtype=np.float64).reshape(B, n)
-    Pf = np.ascontiguousarray(np.broadcast_to(P, batch + (n, n)), dtype=np.float64).reshape(B, n, n)
-    zf = np.ascontiguousarray(np.broadcast_to(z, batch + (m,)), dtype=np.float64).reshape(B, m)
+    B = math.prod(batch)
     mf = (np.ones(B, dtype=bool) if measured is None
           else np.ascontiguousarray(np.broadcast_to(measured, batch), dtype=bool).reshape(B))
-    out, bad = _compiled.update_flat(xf, Pf, zf, _flat_shared(H, batch, B), _flat_shared(R, batch, B), mf)
+    out, bad = _compiled.update_flat(_flat(x, batch, B, 1), _flat(P, batch, B, 2), _flat(z, batch, B, 1),
+                                     _flat_shared(H, batch, B), _flat_shared(R, batch, B), mf)
     if bad >= 0:  # the numpy path names the filter and raises
         return _update_general(x, P, z, H, R, measured)
     shapes = {"x": (n,), "P": (n, n), "y": (m,), "S": (m, m), "K": (n, m), "d2": (), "log_likelihood": ()}

@@ -165,14 +165,53 @@ def test_shared_F_prediction_equals_general_path(seed: int) -> None:
     x = rng.normal(size=batch + (n,))
     P = _spd(rng, batch, n, 1.0)
     Bu = rng.normal(size=batch + (n,)) if seed % 5 == 1 else None
-    x_new, P_new = kr.predict_arrays(x, P, F, Q, Bu)
+    x_new, P_new = kr._predict_numpy(x, P, F, Q, Bu)
     F_each = np.broadcast_to(F, batch + (n, n))  # per filter: the stacked-product path
-    x_ref, P_ref = kr.predict_arrays(x, P, F_each, Q, Bu)
+    x_ref, P_ref = kr._predict_numpy(x, P, F_each, Q, Bu)
     assert_allclose(x_new, x_ref, **TOL)
     assert_allclose(P_new, P_ref, **TOL)
     assert np.array_equal(P_new, np.swapaxes(P_new, -1, -2))
     assert P_new.flags.c_contiguous and x_new.flags.c_contiguous
     assert not np.shares_memory(x_new, x) and not np.shares_memory(P_new, P)
+
+
+@compiled
+@pytest.mark.parametrize("seed", range(24))
+def test_compiled_prediction_equals_numpy(seed: int) -> None:
+    """Every layout the public functions pass: F, Q and Bu shared, per filter, per model of an
+    (N, M) batch (the IMM) and per track of it; an identity F (the static model)."""
+    rng = np.random.default_rng(9500 + seed)
+    n = int(rng.integers(1, 7))
+    batch = [(1,), (23,), (7, 3), (0,)][seed % 4]
+    layouts = [(), batch, batch[-1:], (batch[0],) + (1,) * (len(batch) - 1)]
+
+    def draw(kind: int, make):
+        return make(layouts[kind])
+
+    F = draw(seed % 4, lambda b: np.broadcast_to(np.eye(n), b + (n, n)).copy() if seed % 3 == 0
+             else np.eye(n) + 0.3 * rng.normal(size=b + (n, n)))
+    Q = draw((seed // 4) % 4, lambda b: _spd(rng, b, n, 0.1))
+    Bu = None if seed % 5 == 0 else draw((seed // 2) % 4, lambda b: rng.normal(size=b + (n,)))
+    x = rng.normal(size=batch + (n,))
+    P = _spd(rng, batch, n, 1.0)
+    x_new, P_new = kr._predict_compiled(x, P, F, Q, Bu)
+    x_ref, P_ref = kr._predict_numpy(x, P, F, Q, Bu)
+    assert x_new.shape == x_ref.shape and P_new.shape == P_ref.shape
+    assert_allclose(x_new, x_ref, **TOL)
+    assert_allclose(P_new, P_ref, **TOL)
+    assert np.array_equal(P_new, np.swapaxes(P_new, -1, -2))
+    assert not np.shares_memory(x_new, x) and not np.shares_memory(P_new, P)
+
+
+@compiled
+def test_compiled_prediction_of_the_identity_is_exact() -> None:
+    """F = I (the static hypothesis): P' = P + Q bit for bit, no products."""
+    rng = np.random.default_rng(9600)
+    P, Q = _spd(rng, (11,), 3, 1.0), _spd(rng, (), 3, 0.1)
+    x = rng.normal(size=(11, 3))
+    x_new, P_new = kr._predict_compiled(x, P, np.eye(3), Q, None)
+    assert np.array_equal(x_new, x)
+    assert np.array_equal(P_new, P + Q)
 
 
 def test_joseph_accuracy_with_a_vague_prior_and_a_precise_measurement() -> None:
