@@ -7,16 +7,17 @@ Every array carries its batch on the leading axes and broadcasts by ``np.matmul`
 Speed (the filters run on hundreds of tiny matrices per frame, where numpy's per-call overhead
 dominates):
 
-- the update runs as one compiled loop over the filters (:mod:`probdet.filters._compiled`, with
-  Numba); the numpy update here is its reference and the fallback without Numba: a matrix shared
-  by the whole batch is applied as one BLAS product on the flattened batch, stacked products never
-  take a transposed view (numpy's slow path), and ``S`` (m <= 4) is factored by an explicit
-  batched Cholesky whose loops run over the m x m entries, never over filters;
-- with a shared ``F``, the prediction copies ``P`` once to the component-major shape
+- the prediction and the update run as compiled loops over the filters
+  (:mod:`probdet.filters._compiled`, with Numba); the numpy kernels here are their reference and
+  the fallback without Numba: a matrix shared by the whole batch is applied as one BLAS product on
+  the flattened batch, stacked products never take a transposed view (numpy's slow path), and
+  ``S`` (m <= 4) is factored by an explicit batched Cholesky whose loops run over the m x m
+  entries, never over filters;
+- in numpy, with a shared ``F``, the prediction copies ``P`` once to the component-major shape
   ``(n, n, ...)``, so that every entry is a contiguous array over the batch, and multiplies it by
   ``F`` with BLAS over the whole batch (an identity ``F``, a static model, skips the products).
 
-One consequence of the BLAS products over the whole batch: a filter's predicted covariance can
+One consequence of the numpy path's BLAS products over the whole batch: a filter's predicted covariance can
 differ in the last bit with the size of the batch it runs in (BLAS blocks rows by position); it
 never depends on the values of the other filters.
 """

@@ -1,9 +1,10 @@
 """The fast paths the public functions take, against the numpy reference kernels and filterpy.
 
-The compiled update (probdet.filters._compiled, what ``update_arrays`` runs when Numba is
-installed) and the shared-F prediction are each held to the general row-major path (Cholesky
-solve, stacked products) on random inputs: shared and per-filter H and R, selecting and dense H,
-masks, a batch of two axes (as the IMM uses), and a non-positive-definite S.
+The compiled update and prediction (probdet.filters._compiled, what ``update_arrays`` and
+``predict_arrays`` run when Numba is installed) and numpy's shared-F prediction are each held to
+the general row-major path (Cholesky solve, stacked products) on random inputs: shared and
+per-filter F, Q, H and R, selecting and dense H, masks, a batch of two axes (as the IMM uses), and
+a non-positive-definite S.
 """
 
 from __future__ import annotations
