@@ -20,7 +20,7 @@ probability of the moving model reaches the same confidence; that probability is
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -445,7 +445,10 @@ class ProbabilisticDetector:
         sig = self.sigma.copy()
         sig[rays] = lowered
         b_uv, b_found = self.front.scan(rec.distance, sig, rays)
-        back = track_points(rec.gray, prev.gray, b_uv, p.lk)
+        # no forward-backward check here: the gate below already asks the back-tracked point to be
+        # where the static hypothesis puts it, which a failed track rarely is, and the check costs
+        # another Lucas-Kanade call per frame
+        back = track_points(rec.gray, prev.gray, b_uv, replace(p.lk, fb_max_px=0.0))
         m = len(slots)  # both ends on the floor in one mapping call
         fp = self.camera.floor_point(np.concatenate([np.where(b_found[:, None], b_uv, -1.0),
                                                      np.where(back.valid[:, None], back.pixels_uv, -1.0)]))
