@@ -66,9 +66,13 @@ class ProbParams:
     iso_sigma_m: float = 0.05  # the isotropic, range-independent floor noise of that ablation [m]
     odometry_noise: bool = True  # ablation: False ignores odometry errors
     temporal: bool = True  # ablation: False restarts every track each frame (no evidence over time)
-    static_jitter_px: float = 0.5  # random walk of a static point's image position [px / sqrt(s)]:
-    # slow sliding of a boundary point along its edge and the tracker's drift, mapped to the floor
-    # through the mirror Jacobian (so it is larger far away)
+    static_jitter_px: float = 0.1  # random walk of a static point's image position [px / sqrt(s)]:
+    # the tracker's slow drift whatever the motion, mapped to the floor through the mirror
+    # Jacobian (so it is larger far away)
+    motion_jitter: float = 0.05  # 1-sigma error of a static point's predicted image motion per
+    # step, as a fraction of that motion [1] (isotropic in the image, mapped like the above): the
+    # tracker's relative error on a displacement and the calibration's error in predicting it.
+    # A textured floor under a 0.018 rad/frame turn is tracked at 96 % of its true motion
     accel_sigma: float = 1.0  # white-noise acceleration of a moving person: its velocity wanders by
     # this much per sqrt(second) [m / s^1.5]
     birth_speed_sigma: float = 1.5  # prior 1-sigma speed of a new track's moving model [m/s]
@@ -94,6 +98,8 @@ class ProbParams:
     history: int = 4  # frames kept (only the previous one is used)
 
     def __post_init__(self) -> None:
+        if not self.motion_jitter >= 0:
+            raise InputError(f"motion_jitter={self.motion_jitter} must be >= 0")
         if not 0.5 <= self.confidence < 1.0:
             raise InputError(f"confidence={self.confidence} must be in [0.5, 1)")
         positive = ("radial_sigma_px", "iso_sigma_m", "static_jitter_px", "accel_sigma",
@@ -197,9 +203,12 @@ class ProbabilisticDetector:
         if p.jacobian_noise:
             J = self.camera.jacobian(points)
             Jinv = inv2(J)
-            pos = (p.static_jitter_px ** 2 * dt) * sandwich2_t(Jinv)
+            du = (J @ (apply_eq12(points, motion) - points)[:, :, None])[:, :, 0]  # static point [px]
+            # drift in time and an error proportional to the predicted image motion, both isotropic
+            jitter_px2 = p.static_jitter_px ** 2 * dt + p.motion_jitter ** 2 * (du[:, 0] ** 2 + du[:, 1] ** 2)
+            pos = jitter_px2[:, None, None] * sandwich2_t(Jinv)
             if p.edge_slide > 0:
-                pos += self._slide_noise(points, motion, tensor, J, Jinv)
+                pos += self._slide_noise(du, tensor, Jinv)
         else:
             pos = np.broadcast_to((p.iso_sigma_m ** 2 * dt) * _I2, (n, 2, 2)).copy()
         if p.odometry_noise:
@@ -208,18 +217,16 @@ class ProbabilisticDetector:
         Q[:, :, :2, :2] += pos[:, None]
         return F, B, Q
 
-    def _slide_noise(self, points: np.ndarray, motion: np.ndarray, tensor: np.ndarray, J: np.ndarray,
-                     Jinv: np.ndarray) -> np.ndarray:
+    def _slide_noise(self, du: np.ndarray, tensor: np.ndarray, Jinv: np.ndarray) -> np.ndarray:
         """Floor covariance (N, 2, 2) of a tracked point sliding along its edge for one step.
 
         A window on an edge pins the motion across the edge only; along it the tracker follows
         the edge's own, motion-invariant pixels and lags the true motion. The lag is modelled as
         process noise along the edge's image direction w, of 1-sigma
-        ``edge_slide * edginess * |w . predicted image motion|``, mapped to the floor by J^-1.
+        ``edge_slide * edginess * |w . du|``, ``du`` (N, 2) the predicted image motion of a static
+        point [px], mapped to the floor by ``Jinv`` (N, 2, 2) [m/px].
         """
         weak, edginess = aperture(tensor)
-        moved = apply_eq12(points, motion) - points
-        du = (J @ moved[:, :, None])[:, :, 0]  # predicted image motion of a static point [px]
         a = self.params.edge_slide * edginess * np.abs(weak[:, 0] * du[:, 0] + weak[:, 1] * du[:, 1])
         wf = (Jinv @ weak[:, :, None])[:, :, 0]  # the edge direction on the floor [m/px]
         return outer2(wf * a[:, None])

@@ -66,3 +66,34 @@ def test_parameters_are_validated():
     with pytest.raises(InputError, match="unknown parameter 'odometry.trans'"):
         build_params(ProbParams, {"odometry": {"trans": 0.1}})
     assert build_params(ProbParams, {"lk": {"levels": 2}}).lk.levels == 2
+
+
+def test_static_process_noise_is_drift_in_time_plus_a_fraction_of_the_image_motion(camera):
+    """Q's position block for a static point: (static_jitter^2 dt + motion_jitter^2 |du|^2) J^-1 J^-T,
+    with du the point's image motion under the odometry step, here taken by projecting the point
+    before and after the step (a finite difference, not the Jacobian the detector uses)."""
+    cfg = {"odometry_noise": False, "edge_slide": 0.0, "static_jitter_px": 0.2, "motion_jitter": 0.1}
+    det = make_detector("probabilistic", camera, cfg, free_space=FreeSpace((-0.5, 0.5), (-0.5, 0.5)))
+    from probdet.odometry import apply_eq12
+    pts = np.array([[0.8, 0.3], [2.0, -1.0], [-3.0, 0.5], [0.2, 3.5]])
+    tensor = np.tile([1.0, 0.0, 1.0], (len(pts), 1))
+    dt = 1 / 30
+    J = camera.jacobian(pts)
+    JJ = np.linalg.inv(J) @ np.linalg.inv(J).transpose(0, 2, 1)
+    # small steps, so that the finite difference equals the linearisation to well under 1 %
+    for motion in (np.zeros(3), np.array([0.003, 0.001, 0.0]), np.array([0.0, 0.0, 0.003])):
+        _, _, Q = det._models(motion, dt, pts, tensor)
+        du = camera.project(apply_eq12(pts, motion)) - camera.project(pts)
+        want = (0.2 ** 2 * dt + 0.1 ** 2 * (du ** 2).sum(1))[:, None, None] * JJ
+        for model in (0, 1):
+            extra = 0.0 if model == 0 else 1.0 ** 2 * dt ** 3 / 3.0 * np.eye(2)  # the walker's own noise
+            np.testing.assert_allclose(Q[:, model, :2, :2], want + extra, rtol=2e-3)
+    # a turn moves far points more in the image than the drift does: the motion term dominates
+    _, _, Q_turn = det._models(np.array([0.0, 0.0, 0.02]), dt, pts, tensor)
+    _, _, Q_still = det._models(np.zeros(3), dt, pts, tensor)
+    assert np.all(Q_turn[:, 0, 0, 0] + Q_turn[:, 0, 1, 1] > 2 * (Q_still[:, 0, 0, 0] + Q_still[:, 0, 1, 1]))
+
+
+def test_motion_jitter_is_validated():
+    with pytest.raises(InputError, match="motion_jitter"):
+        build_params(ProbParams, {"motion_jitter": -0.1})
