@@ -23,6 +23,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 from typing import Any
 
+import cv2
 import numpy as np
 from scipy.stats import chi2
 
@@ -73,6 +74,8 @@ class ProbParams:
     # step, as a fraction of that motion [1] (isotropic in the image, mapped like the above): the
     # tracker's relative error on a displacement and the calibration's error in predicting it.
     # A textured floor under a 0.018 rad/frame turn is tracked at 96 % of its true motion
+    gain_compensation: bool = True  # LK on the previous image times the global gain between frames
+    # (an exposure or light change breaks brightness constancy for every window at once)
     accel_sigma: float = 1.0  # white-noise acceleration of a moving person: its velocity wanders by
     # this much per sqrt(second) [m / s^1.5]
     birth_speed_sigma: float = 1.5  # prior 1-sigma speed of a new track's moving model [m/s]
@@ -177,6 +180,7 @@ class ProbabilisticDetector:
         self.last: ClassifiedPoints | None = None
         self.last_d2 = np.full(cap, np.nan)  # static-model squared Mahalanobis distance, last frame
         self.last_measured = np.zeros(cap, dtype=bool)
+        self._gain_sample: np.ndarray | None = None  # flat pixel indices for the global gain
 
     # ------------------------------------------------------------------ models
     def _models(self, motion: np.ndarray, dt: float, points: np.ndarray, tensor: np.ndarray):
@@ -346,7 +350,8 @@ class ProbabilisticDetector:
         dt = rec.t - prev.t
         motion = relative_motion(prev.pose, rec.pose)
         live = np.flatnonzero(self.alive)
-        tr = track_points(prev.gray, rec.gray, self.pixels[live], p.lk)
+        prev_gray = self._gain_matched(prev, rec)
+        tr = track_points(prev_gray, rec.gray, self.pixels[live], p.lk)
         fp = self.camera.floor_point(np.where(tr.valid[:, None], tr.pixels_uv, -1.0))
         ok = tr.valid & fp.valid
         self._update_pixel_sigma(tr.fb_error_px[ok])
@@ -387,7 +392,7 @@ class ProbabilisticDetector:
             p_moving = np.where(meas, chi2.cdf(np.nan_to_num(d2), df=2), 0.0)
             candidate = fails_gate
         # the paper's dynamic threshold: a point failing the gate is re-detected with sigma - dsigma
-        rescued = self._redetect(np.flatnonzero(candidate & fails_gate), prev, rec, motion)
+        rescued = self._redetect(np.flatnonzero(candidate & fails_gate), prev, rec, motion, prev_gray)
         moving = candidate.copy()
         moving[rescued] = False
         label = np.full(cap, UNKNOWN)
@@ -438,7 +443,34 @@ class ProbabilisticDetector:
         new_rays = np.flatnonzero(usable & ~covered)
         self._seed(rec.boundary_uv[new_rays], donors, rec.points_m[new_rays])
 
-    def _redetect(self, slots: np.ndarray, prev: FrameRecord, rec: FrameRecord, motion: np.ndarray) -> np.ndarray:
+    def _gain_matched(self, prev: FrameRecord, rec: FrameRecord) -> np.ndarray:
+        """The previous tracking image times the global gain between it and the current one.
+
+        Lucas-Kanade assumes brightness constancy; a change of exposure or of the light breaks
+        it for every window at once. The gain is the median over a fixed sample of annulus pixels
+        of their brightness ratio (robust to what moves or enters the view); below a 0.3 % change
+        the previous image is used as it is.
+        """
+        if not self.params.gain_compensation:
+            return prev.gray
+        if self._gain_sample is None:
+            h, w = rec.gray.shape
+            v, u = np.mgrid[0:h:3, 0:w:3]
+            r = np.hypot(u - self.camera.cx, v - self.camera.cy)
+            inside = (r > self.camera.r_min_px + 2) & (r < self.camera.r_max_px - 2)
+            self._gain_sample = (v[inside] * w + u[inside]).astype(np.intp)
+        g0 = prev.gray.reshape(-1)[self._gain_sample].astype(np.float32)
+        g1 = rec.gray.reshape(-1)[self._gain_sample].astype(np.float32)
+        lit = g0 >= 16.0
+        if lit.sum() < 100:
+            return prev.gray
+        gain = float(np.median(g1[lit] / g0[lit]))
+        if abs(gain - 1.0) < 3e-3:
+            return prev.gray
+        return cv2.convertScaleAbs(prev.gray, alpha=gain)
+
+    def _redetect(self, slots: np.ndarray, prev: FrameRecord, rec: FrameRecord, motion: np.ndarray,
+                  prev_gray: np.ndarray) -> np.ndarray:
         """Section 3.2.2 with a gate: re-scan the slots' rays at sigma - dsigma, track back, gate again.
 
         Returns the slots whose re-detected point is consistent with a static floor point; their
@@ -455,7 +487,7 @@ class ProbabilisticDetector:
         # no forward-backward check here: the gate below already asks the back-tracked point to be
         # where the static hypothesis puts it, which a failed track rarely is, and the check costs
         # another Lucas-Kanade call per frame
-        back = track_points(rec.gray, prev.gray, b_uv, replace(p.lk, fb_max_px=0.0))
+        back = track_points(rec.gray, prev_gray, b_uv, replace(p.lk, fb_max_px=0.0))
         m = len(slots)  # both ends on the floor in one mapping call
         fp = self.camera.floor_point(np.concatenate([np.where(b_found[:, None], b_uv, -1.0),
                                                      np.where(back.valid[:, None], back.pixels_uv, -1.0)]))

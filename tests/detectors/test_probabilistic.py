@@ -97,3 +97,30 @@ def test_static_process_noise_is_drift_in_time_plus_a_fraction_of_the_image_moti
 def test_motion_jitter_is_validated():
     with pytest.raises(InputError, match="motion_jitter"):
         build_params(ProbParams, {"motion_jitter": -0.1})
+
+
+def test_global_gain_is_estimated_robustly_and_matched(camera):
+    """The previous tracking image is scaled by the median brightness ratio: a 15 % light change
+    is recovered to 1 % while a tenth of the image also changes for other reasons."""
+    from types import SimpleNamespace
+    rng = np.random.default_rng(11)
+    det = make_detector("probabilistic", camera, {}, free_space=FreeSpace((-0.5, 0.5), (-0.5, 0.5)))
+    g0 = det.front.tracking_image(_textured_scene(camera, rng))
+    g1 = np.clip(np.rint(0.85 * g0.astype(float)), 0, 255).astype(np.uint8)
+    g1[:24] = rng.integers(0, 255, (24, g1.shape[1]))  # something else changes too
+    matched = det._gain_matched(SimpleNamespace(gray=g0), SimpleNamespace(gray=g1))
+    sample = det._gain_sample
+    ratio = matched.reshape(-1)[sample].astype(float).sum() / g0.reshape(-1)[sample].astype(float).sum()
+    assert abs(ratio - 0.85) < 0.01
+    # no change: the previous image itself
+    assert det._gain_matched(SimpleNamespace(gray=g0), SimpleNamespace(gray=g0.copy())) is g0
+
+
+def test_a_light_change_at_standstill_gives_no_moving_points(camera):
+    img = _textured_scene(camera, np.random.default_rng(5)).astype(float)
+    det = make_detector("probabilistic", camera, {}, free_space=FreeSpace((-0.5, 0.5), (-0.5, 0.5)))
+    for i in range(30):
+        gain = 1.0 - 0.3 * min(i / 15.0, 1.0)  # 2 % darker per frame for half a second
+        frame = np.clip(np.rint(gain * img), 0, 255).astype(np.uint8)
+        assert det.step(Frame(i, i / 30.0, frame, np.zeros(3))) == []
+    assert (det.last.label == 1).sum() == 0

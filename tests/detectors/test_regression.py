@@ -75,3 +75,13 @@ def test_recentred_windows_do_not_slide_into_false_alarms(tmp_path):
         res = run_sequence(seq, "probabilistic", {"recentre": recentre})
         late[recentre] = sum(len(ds) for _, t, ds in res if t >= 1.0)
     assert late[True] <= 40 and 3 * late[True] < late[False], late
+
+
+def test_a_light_change_does_not_read_as_motion(tmp_path):
+    """The light drops or rises by a factor 0.6-1.25 mid-sequence: Lucas-Kanade without the global
+    gain between frames shifts windows on every edge, which the filters take for motion."""
+    seq = read_sequence(SCENARIOS["illumination_change"](0, tmp_path / "s"))
+    P = {}
+    for gain in (True, False):
+        _, P[gain], _ = _pooled([seq], "probabilistic", {"gain_compensation": gain})
+    assert P[True] >= 0.9 and P[True] > P[False] + 0.1, P
