@@ -455,7 +455,7 @@ class ProbabilisticDetector:
             return prev.gray
         if self._gain_sample is None:
             h, w = rec.gray.shape
-            v, u = np.mgrid[0:h:3, 0:w:3]
+            v, u = np.mgrid[0:h:6, 0:w:6]  # about a thousand pixels: the median to 0.1 %
             r = np.hypot(u - self.camera.cx, v - self.camera.cy)
             inside = (r > self.camera.r_min_px + 2) & (r < self.camera.r_max_px - 2)
             self._gain_sample = (v[inside] * w + u[inside]).astype(np.intp)
