@@ -17,9 +17,9 @@ dominates):
   ``(n, n, ...)``, so that every entry is a contiguous array over the batch, and multiplies it by
   ``F`` with BLAS over the whole batch (an identity ``F``, a static model, skips the products).
 
-One consequence of the numpy path's BLAS products over the whole batch: a filter's predicted covariance can
-differ in the last bit with the size of the batch it runs in (BLAS blocks rows by position); it
-never depends on the values of the other filters.
+One consequence of the numpy path's BLAS products over the whole batch: a filter's predicted
+covariance can differ in the last bit with the size of the batch it runs in (BLAS blocks rows by
+position); it never depends on the values of the other filters.
 """
 
 from __future__ import annotations
@@ -312,6 +312,8 @@ def _flat(A: np.ndarray, batch: tuple[int, ...], B: int, tail: int) -> np.ndarra
     if A.shape[:A.ndim - tail] != batch:
         A = np.broadcast_to(A, batch + core)
     return np.ascontiguousarray(A, dtype=np.float64).reshape((B,) + core)
+
+
 def _flat_shared(A: np.ndarray, batch: tuple[int, ...], B: int) -> np.ndarray:
     """A (r, c) matrix shared by the batch as (1, r, c), or a stack as (B, r, c), C-contiguous float64."""
     if A.ndim == 2:
