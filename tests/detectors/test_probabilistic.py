@@ -1,3 +1,5 @@
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
@@ -5,6 +7,7 @@ from probdet.detectors import Frame, make_detector
 from probdet.detectors.probabilistic import ProbParams, floor_covariance
 from probdet.errors import InputError
 from probdet.io.sequence import FreeSpace
+from probdet.odometry import apply_eq12
 from probdet.params import build_params
 
 
@@ -74,7 +77,6 @@ def test_static_process_noise_is_drift_in_time_plus_a_fraction_of_the_image_moti
     before and after the step (a finite difference, not the Jacobian the detector uses)."""
     cfg = {"odometry_noise": False, "edge_slide": 0.0, "static_jitter_px": 0.2, "motion_jitter": 0.1}
     det = make_detector("probabilistic", camera, cfg, free_space=FreeSpace((-0.5, 0.5), (-0.5, 0.5)))
-    from probdet.odometry import apply_eq12
     pts = np.array([[0.8, 0.3], [2.0, -1.0], [-3.0, 0.5], [0.2, 3.5]])
     tensor = np.tile([1.0, 0.0, 1.0], (len(pts), 1))
     dt = 1 / 30
@@ -102,7 +104,6 @@ def test_motion_jitter_is_validated():
 def test_global_gain_is_estimated_robustly_and_matched(camera):
     """The previous tracking image is scaled by the median brightness ratio: a 15 % light change
     is recovered to 1 % while a tenth of the image also changes for other reasons."""
-    from types import SimpleNamespace
     rng = np.random.default_rng(11)
     det = make_detector("probabilistic", camera, {}, free_space=FreeSpace((-0.5, 0.5), (-0.5, 0.5)))
     g0 = det.front.tracking_image(_textured_scene(camera, rng))
