@@ -13,8 +13,9 @@ triangle is copied onto the lower).
 filter ``F P`` and the upper triangle of ``(F P) F^T``, mirrored.
 
 :func:`update_flat` takes flat batches: ``x`` (B, n), ``P`` (B, n, n), ``z`` (B, m), ``H``
-(1 or B, m, n), ``R`` (1 or B, m, m) (a leading 1 is shared by all filters) and ``measured`` (B,),
-all C-contiguous float64 (bool for ``measured``). :data:`AVAILABLE` is False when Numba cannot be
+(K, m, n) and ``R`` (K', m, m), each K dividing B with filter b taking entry ``b % K`` (1: shared
+by all filters; B: one each; M: per model of an (N, M) batch), and ``measured`` (B,), all
+C-contiguous float64 (bool for ``measured``). :data:`AVAILABLE` is False when Numba cannot be
 imported; the numpy kernels are then used.
 """
 
@@ -45,8 +46,7 @@ def _kernel(n: int, m: int):
         """Fill the outputs for every filter; returns the index of the first filter whose ``S`` is not
         positive definite, or -1."""
         B = x.shape[0]
-        shared_h = H.shape[0] == 1
-        shared_r = R.shape[0] == 1
+        kh, kr = H.shape[0], R.shape[0]
         HP = np.empty((m, n + 1))  # rows of [H P | y]
         L = np.empty((m, m))
         W = np.empty((m, n + 1))
@@ -55,8 +55,7 @@ def _kernel(n: int, m: int):
         AP = np.empty((n, n))
         KR = np.empty((n, m))
         for b in range(B):
-            hb = 0 if shared_h else b
-            rb = 0 if shared_r else b
+            hb, rb = b % kh, b % kr
             meas = measured[b]
             for i in range(m):  # H P (P symmetric) and the innovation
                 hx = 0.0

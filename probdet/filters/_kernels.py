@@ -295,10 +295,10 @@ def update_arrays(x: np.ndarray, P: np.ndarray, z: np.ndarray, H: np.ndarray, R:
     ``K`` comes from a Cholesky solve with ``S``, never an inverse, and ``log|S|`` from the same
     factor. With Numba installed (a dependency) the update runs as one compiled loop over the
     filters (:mod:`probdet.filters._compiled`); the numpy update (:func:`_update_general`) remains
-    the reference its tests hold it to, and the fallback. ``measured`` None means every row. Returns a dict
-    with ``x, P`` (posterior) and ``y, S, K, d2, log_likelihood``; ``y``, ``d2`` and
-    ``log_likelihood`` are NaN where no measurement was applied, ``S`` and ``K`` are always the
-    predicted innovation covariance and the gain that a measurement would have had.
+    the reference its tests hold it to, and the fallback. ``measured`` None means every row.
+    Returns a dict with ``x, P`` (posterior) and ``y, S, K, d2, log_likelihood``; ``y``, ``d2``
+    and ``log_likelihood`` are NaN where no measurement was applied, ``S`` and ``K`` are always
+    the predicted innovation covariance and the gain that a measurement would have had.
     """
     if _compiled.AVAILABLE:
         return _update_compiled(x, P, z, H, R, measured)
@@ -314,13 +314,6 @@ def _flat(A: np.ndarray, batch: tuple[int, ...], B: int, tail: int) -> np.ndarra
     return np.ascontiguousarray(A, dtype=np.float64).reshape((B,) + core)
 
 
-def _flat_shared(A: np.ndarray, batch: tuple[int, ...], B: int) -> np.ndarray:
-    """A (r, c) matrix shared by the batch as (1, r, c), or a stack as (B, r, c), C-contiguous float64."""
-    if A.ndim == 2:
-        return np.ascontiguousarray(A, dtype=np.float64)[None]
-    return _flat(A, batch, B, 2)
-
-
 def _update_compiled(x: np.ndarray, P: np.ndarray, z: np.ndarray, H: np.ndarray, R: np.ndarray,
                      measured: np.ndarray | None) -> dict[str, np.ndarray]:
     """:func:`update_arrays` by the compiled loop of :mod:`probdet.filters._compiled` on the flat batch."""
@@ -331,7 +324,7 @@ def _update_compiled(x: np.ndarray, P: np.ndarray, z: np.ndarray, H: np.ndarray,
     mf = (np.ones(B, dtype=bool) if measured is None
           else np.ascontiguousarray(np.broadcast_to(measured, batch), dtype=bool).reshape(B))
     out, bad = _compiled.update_flat(_flat(x, batch, B, 1), _flat(P, batch, B, 2), _flat(z, batch, B, 1),
-                                     _flat_shared(H, batch, B), _flat_shared(R, batch, B), mf)
+                                     _periodic(H, batch, 2), _periodic(R, batch, 2), mf)
     if bad >= 0:  # the numpy path names the filter and raises
         return _update_general(x, P, z, H, R, measured)
     shapes = {"x": (n,), "P": (n, n), "y": (m,), "S": (m, m), "K": (n, m), "d2": (), "log_likelihood": ()}

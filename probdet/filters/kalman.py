@@ -10,8 +10,8 @@ interface.
 
 Numerics: the update is in Joseph form, ``P+ = (I - K H) P (I - K H)^T + K R K^T``, the gain comes
 from a Cholesky solve ``S K^T = H P`` (never an explicit inverse), ``log|S|`` from the same
-factor, and every covariance leaves exactly symmetric. ``P`` is assumed symmetric on input (every state these functions
-return is).
+factor, and every covariance leaves exactly symmetric. ``P`` is assumed symmetric on input
+(every state these functions return is).
 """
 
 from __future__ import annotations
