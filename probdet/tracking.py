@@ -12,12 +12,13 @@ import cv2
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
+from probdet import _compiled
 from probdet.errors import InputError, check_shape
 from probdet.mat2 import eigh2, outer2
 
 __all__ = ["LKParams", "Track", "track_points", "to_gray", "window_tensor", "lk_covariance", "aperture"]
 
-_MAX_INFLATION = 1e6  # largest variance inflation of lk_covariance's weak direction
+_MAX_INFLATION = _compiled.MAX_INFLATION  # largest variance inflation of lk_covariance's weak direction
 
 
 @dataclass(frozen=True, slots=True)
@@ -161,14 +162,16 @@ def window_tensor(gray: np.ndarray, pixels_uv: np.ndarray, window_px: int) -> np
         y is v (rows). Central differences inside each (window + 2)-pixel patch, the image's
         edges replicated.
     """
-    h, w = gray.shape
     n = pixels_uv.shape[0]
+    u, v = _compiled.as_pixels(pixels_uv, gray.shape)
+    if _compiled.AVAILABLE:  # one compiled loop over the points (numpy's per-call overhead dominates)
+        out = np.empty((n, 3))
+        _compiled.window_tensor_into(np.ascontiguousarray(gray, dtype=np.uint8), u, v, int(window_px), out)
+        return out
     side = window_px + 2
     pad = window_px // 2 + 1
     padded = cv2.copyMakeBorder(gray, pad, pad, pad, pad, cv2.BORDER_REPLICATE)
     # the window centred at image pixel (u, v) starts at padded pixel (u, v)
-    u = np.clip(np.rint(np.nan_to_num(pixels_uv[:, 0])).astype(np.intp), 0, w - 1)
-    v = np.clip(np.rint(np.nan_to_num(pixels_uv[:, 1])).astype(np.intp), 0, h - 1)
     patch = sliding_window_view(padded, (side, side))[v, u].astype(np.int16)  # (N, W + 2, W + 2)
     area = window_px * window_px
     ix = (patch[:, 1:-1, 2:] - patch[:, 1:-1, :-2]).reshape(n, area).astype(np.float32)  # 2 x dI/du

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from probdet import _compiled
 from probdet.camera import HyperbolicMirror
 from probdet.detectors.base import Frame
 from probdet.errors import InputError
@@ -228,9 +229,13 @@ class FrontEnd:
         n = r.size
         half = np.ceil(np.degrees((window_px / 2.0) / np.maximum(r, 1.0)) * n / 360.0).astype(np.intp)
         half = np.clip(half, 1, n - 1)
-        i = np.arange(n)
-        both = circular_range_min(r, np.concatenate([i + 1, i - half]), np.concatenate([half, half]))
-        near = np.minimum(both[:n], both[n:])  # the rays after and before each ray
+        if _compiled.AVAILABLE:
+            near = np.empty(n)
+            _compiled.nearest_beside_into(np.ascontiguousarray(r, dtype=float), half, near)
+        else:
+            i = np.arange(n)
+            both = circular_range_min(r, np.concatenate([i + 1, i - half]), np.concatenate([half, half]))
+            near = np.minimum(both[:n], both[n:])  # the rays after and before each ray
         return found & (r - near > jump_px)
 
     def before(self, t_s: float) -> FrameRecord | None:

@@ -27,6 +27,7 @@ import cv2
 import numpy as np
 from scipy.stats import chi2
 
+from probdet import _compiled
 from probdet.camera import HyperbolicMirror
 from probdet.detectors.base import Detection, Frame
 from probdet.detectors.frontend import FloorParams, FrameRecord, FrontEnd
@@ -40,6 +41,7 @@ from probdet.params import build_params
 from probdet.tracking import LKParams, aperture, lk_covariance, track_points, window_tensor
 
 _I2 = np.eye(2)
+_EMPTY, _EMPTY_TENSOR = np.zeros(0), np.zeros((0, 3))  # "not given" to the compiled kernels
 _H_POSITION = np.eye(2, 4)  # the tracker measures the position of the state (X, Y, vX, vY)
 
 __all__ = ["ProbParams", "ProbabilisticDetector", "floor_covariance", "make_probabilistic"]
@@ -204,22 +206,40 @@ class ProbabilisticDetector:
         base[1, :2, :2] = q * dt ** 3 / 3.0 * _I2
         base[1, :2, 2:] = base[1, 2:, :2] = q * dt ** 2 / 2.0 * _I2
         base[1, 2:, 2:] = q * dt * _I2
+        S_odo = p.odometry.motion_covariance(motion) if p.odometry_noise else np.zeros((3, 3))
         if p.jacobian_noise:
             J = self.camera.jacobian(points)
-            Jinv = inv2(J)
             du = (J @ (apply_eq12(points, motion) - points)[:, :, None])[:, :, 0]  # static point [px]
-            # drift in time and an error proportional to the predicted image motion, both isotropic
-            jitter_px2 = p.static_jitter_px ** 2 * dt + p.motion_jitter ** 2 * (du[:, 0] ** 2 + du[:, 1] ** 2)
-            pos = jitter_px2[:, None, None] * sandwich2_t(Jinv)
-            if p.edge_slide > 0:
-                pos += self._slide_noise(du, tensor, Jinv)
+            pos = self._static_noise(J, du, tensor, dt, G, S_odo)
         else:
-            pos = np.broadcast_to((p.iso_sigma_m ** 2 * dt) * _I2, (n, 2, 2)).copy()
-        if p.odometry_noise:
-            pos += G @ p.odometry.motion_covariance(motion) @ G.transpose(0, 2, 1)
+            pos = np.broadcast_to((p.iso_sigma_m ** 2 * dt) * _I2, (n, 2, 2)) + G @ S_odo @ G.transpose(0, 2, 1)
         Q = np.repeat(base[None], n, axis=0)
         Q[:, :, :2, :2] += pos[:, None]
         return F, B, Q
+
+    def _static_noise(self, J: np.ndarray, du: np.ndarray, tensor: np.ndarray, dt: float, G: np.ndarray,
+                      S_odo: np.ndarray) -> np.ndarray:
+        """Position process noise (N, 2, 2) [m^2] of static points over one step of ``dt`` [s].
+
+        The tracker's drift in time and its error proportional to the predicted image motion
+        ``du`` (N, 2) [px], both isotropic in the image, plus sliding along an edge
+        (:meth:`_slide_noise`), all mapped to the floor by the inverse of the mirror Jacobian
+        ``J`` (N, 2, 2) [px/m]; plus the odometry covariance ``S_odo`` (3, 3) through eq. 12's
+        Jacobian ``G`` (N, 2, 3).
+        """
+        p = self.params
+        if _compiled.AVAILABLE:
+            out = np.empty(J.shape)
+            _compiled.static_noise_into(J, np.ascontiguousarray(du), tensor, p.static_jitter_px ** 2 * dt,
+                                          float(p.motion_jitter), float(p.edge_slide), np.ascontiguousarray(G[:, :, 2]),
+                                          S_odo, out)
+            return out
+        Jinv = inv2(J)
+        jitter_px2 = p.static_jitter_px ** 2 * dt + p.motion_jitter ** 2 * (du[:, 0] ** 2 + du[:, 1] ** 2)
+        pos = jitter_px2[:, None, None] * sandwich2_t(Jinv) + G @ S_odo @ G.transpose(0, 2, 1)
+        if p.edge_slide > 0:
+            pos += self._slide_noise(du, tensor, Jinv)
+        return pos
 
     def _slide_noise(self, du: np.ndarray, tensor: np.ndarray, Jinv: np.ndarray) -> np.ndarray:
         """Floor covariance (N, 2, 2) of a tracked point sliding along its edge for one step.
@@ -246,6 +266,14 @@ class ProbabilisticDetector:
         p = self.params
         if not p.jacobian_noise:
             return np.tile(p.iso_sigma_m ** 2 * np.eye(2), (points.shape[0], 1, 1))
+        if _compiled.AVAILABLE:
+            out = np.empty((points.shape[0], 2, 2))
+            rel = np.ascontiguousarray(pixels - (self.camera.cx, self.camera.cy))
+            tensor = _EMPTY_TENSOR if tensor is None else np.ascontiguousarray(tensor)
+            fb = _EMPTY if fb_error_px is None else np.ascontiguousarray(fb_error_px)
+            _compiled.measurement_cov_into(self.camera.jacobian(points), rel, tensor, fb, float(self.pixel_sigma),
+                                           float(radial_sigma_px), float(p.aperture_power), out)
+            return out
         pixel_cov = None
         if tensor is not None and p.aperture_power > 0:
             pixel_cov = lk_covariance(tensor, pixel_sigma=self.pixel_sigma,
@@ -459,13 +487,14 @@ class ProbabilisticDetector:
             r = np.hypot(u - self.camera.cx, v - self.camera.cy)
             inside = (r > self.camera.r_min_px + 2) & (r < self.camera.r_max_px - 2)
             self._gain_sample = (v[inside] * w + u[inside]).astype(np.intp)
-        g0 = prev.gray.reshape(-1)[self._gain_sample].astype(np.float32)
-        g1 = rec.gray.reshape(-1)[self._gain_sample].astype(np.float32)
-        lit = g0 >= 16.0
-        if lit.sum() < 100:
-            return prev.gray
-        gain = float(np.median(g1[lit] / g0[lit]))
-        if abs(gain - 1.0) < 3e-3:
+        if _compiled.AVAILABLE:
+            gain = _compiled.median_gain(prev.gray, rec.gray, self._gain_sample, 16.0, 100)
+        else:
+            g0 = prev.gray.reshape(-1)[self._gain_sample].astype(float)
+            g1 = rec.gray.reshape(-1)[self._gain_sample].astype(float)
+            lit = g0 >= 16.0
+            gain = float(np.median(g1[lit] / g0[lit])) if lit.sum() >= 100 else np.nan
+        if not abs(gain - 1.0) >= 3e-3:  # also NaN: too few lit pixels to tell
             return prev.gray
         return cv2.convertScaleAbs(prev.gray, alpha=gain)
 

@@ -1,0 +1,222 @@
+"""Per-point and per-pixel kernels of the detectors compiled with Numba: one loop over the points.
+
+A detector frame computes, for a few hundred tracked points, each tracking window's gradient
+matrix and two 2x2 floor covariances (the measurement's and the static model's process noise),
+plus a few per-ray and per-pixel reductions. In numpy each of those is some tens of array calls on
+arrays of a few hundred elements, so numpy's per-call overhead, not the arithmetic, is the cost.
+Here every point's few dozen operations run in one compiled loop. The formulas are those of the
+numpy forms named in each docstring, which stay as the reference (the tests hold the kernels to
+them) and as the fallback when Numba cannot be imported (:data:`AVAILABLE`).
+
+Conventions: pixels (u, v) [px], floor points (X, Y) in the robot frame [m], ``J = d(u, v)/d(X, Y)``
+[px/m] of eq. 10, gradient matrices as (Gxx, Gxy, Gyy) [grey levels^2 / px^2]. Inputs are
+C-contiguous float64 (uint8 for images, intp for indices) and outputs are written into arrays the
+caller allocates. Compiled code is cached on disk, so a new process does not compile again.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+try:
+    import numba
+except ImportError:  # pragma: no cover - numba is a dependency; this keeps numpy as the fallback
+    numba = None
+
+__all__ = ["AVAILABLE", "window_tensor_into", "measurement_cov_into", "static_noise_into", "median_gain",
+           "nearest_beside_into", "as_pixels"]
+
+AVAILABLE = numba is not None
+MAX_INFLATION = 1e6  # largest variance inflation of the weak direction (tracking.lk_covariance)
+
+
+def _jit(fn):
+    return numba.njit(cache=True, nogil=True)(fn) if AVAILABLE else fn
+
+
+@_jit
+def _weak_direction(gxx, gxy, gyy):  # pragma: no cover - compiled
+    """Eigenvalues (ascending) and the weak unit eigenvector of [[gxx, gxy], [gxy, gyy]] (eigh2's
+    closed form)."""
+    mean = 0.5 * (gxx + gyy)
+    rad = math.hypot(0.5 * (gxx - gyy), gxy)
+    phi = 0.5 * math.atan2(2.0 * gxy, gxx - gyy)
+    return mean - rad, mean + rad, -math.sin(phi), math.cos(phi)
+
+
+@_jit
+def window_tensor_into(gray, u, v, window, out):  # pragma: no cover - compiled
+    """Gradient matrices (N, 3) of windows of side ``window`` centred at integer pixels ``u``, ``v`` (N,).
+
+    Central differences with the image's edges replicated, summed over the window; ``gray`` (H, W)
+    uint8. The numpy form is :func:`probdet.tracking.window_tensor`.
+    """
+    h, w = gray.shape
+    half = window // 2
+    for k in range(u.shape[0]):
+        sxx = 0.0
+        sxy = 0.0
+        syy = 0.0
+        u0, v0 = u[k] - half, v[k] - half  # the window's first column and row
+        if u0 >= 1 and v0 >= 1 and u0 + window < w and v0 + window < h:  # inside: no clamping
+            for y in range(v0, v0 + window):
+                for x in range(u0, u0 + window):
+                    ix = float(gray[y, x + 1]) - float(gray[y, x - 1])
+                    iy = float(gray[y + 1, x]) - float(gray[y - 1, x])
+                    sxx += ix * ix
+                    sxy += ix * iy
+                    syy += iy * iy
+            out[k, 0] = 0.25 * sxx
+            out[k, 1] = 0.25 * sxy
+            out[k, 2] = 0.25 * syy
+            continue
+        for dy in range(-half, window - half):
+            y0 = v[k] + dy  # every coordinate clamped on its own: the replicated border
+            y, ym, yp = min(max(y0, 0), h - 1), min(max(y0 - 1, 0), h - 1), min(max(y0 + 1, 0), h - 1)
+            for dx in range(-half, window - half):
+                x0 = u[k] + dx
+                x, xm, xp = min(max(x0, 0), w - 1), min(max(x0 - 1, 0), w - 1), min(max(x0 + 1, 0), w - 1)
+                ix = float(gray[y, xp]) - float(gray[y, xm])
+                iy = float(gray[yp, x]) - float(gray[ym, x])
+                sxx += ix * ix
+                sxy += ix * iy
+                syy += iy * iy
+        out[k, 0] = 0.25 * sxx
+        out[k, 1] = 0.25 * sxy
+        out[k, 2] = 0.25 * syy
+
+
+@_jit
+def measurement_cov_into(J, rel_uv, tensor, fb_px, pixel_sigma, radial_sigma_px, aperture_power,
+                         out):  # pragma: no cover - compiled
+    """Floor covariances ``J^-1 S_px J^-T`` (N, 2, 2) [m^2] of tracked pixels.
+
+    ``S_px = k^2 r r^T + C`` with ``r = rel_uv`` (N, 2) the pixel's offset from the image centre
+    and ``k = radial_sigma_px / |r|`` (the radial term); ``C`` is Lucas-Kanade's aperture covariance
+    from ``tensor`` (N, 3) when ``aperture_power > 0`` and ``tensor`` has N rows, else
+    ``pixel_sigma^2 I``; a forward-backward error ``fb_px`` (N,) [px] (when it has N entries; NaN
+    counts as 0) adds ``(fb / 1.488)^2 I``.
+    """
+    n = J.shape[0]
+    use_tensor = aperture_power > 0.0 and tensor.shape[0] == n
+    use_fb = fb_px.shape[0] == n
+    ps2 = pixel_sigma * pixel_sigma
+    for i in range(n):
+        a, b, c, d = J[i, 0, 0], J[i, 0, 1], J[i, 1, 0], J[i, 1, 1]
+        inv_det = 1.0 / (a * d - b * c)
+        i00, i01, i10, i11 = d * inv_det, -b * inv_det, -c * inv_det, a * inv_det
+        ru, rv = rel_uv[i, 0], rel_uv[i, 1]
+        k = radial_sigma_px / math.sqrt(max(ru * ru + rv * rv, 1e-24))
+        s00, s01, s11 = k * ru * k * ru, k * ru * k * rv, k * rv * k * rv
+        if use_tensor:
+            lam0, lam1, wu, wv = _weak_direction(tensor[i, 0], tensor[i, 1], tensor[i, 2])
+            floor = 1e-9 + 1e-6 * lam1
+            lam0 = max(lam0, floor)
+            lam1 = max(lam1, floor)
+            grow = math.sqrt(max(min((lam1 / lam0) ** aperture_power, MAX_INFLATION) - 1.0, 0.0))
+            wu *= grow
+            wv *= grow
+            s00 += ps2 * (wu * wu + 1.0)
+            s01 += ps2 * (wu * wv)
+            s11 += ps2 * (wv * wv + 1.0)
+        else:
+            s00 += ps2
+            s11 += ps2
+        if use_fb:
+            e = fb_px[i] / 1.488
+            if e == e:
+                s00 += e * e
+                s11 += e * e
+        m00, m01 = i00 * s00 + i01 * s01, i00 * s01 + i01 * s11
+        m10, m11 = i10 * s00 + i11 * s01, i10 * s01 + i11 * s11
+        out[i, 0, 0] = m00 * i00 + m01 * i01
+        out[i, 1, 1] = m10 * i10 + m11 * i11
+        out[i, 0, 1] = out[i, 1, 0] = m00 * i10 + m01 * i11
+
+
+@_jit
+def static_noise_into(J, du_px, tensor, jitter_time_px2, motion_jitter, edge_slide, g_turn, S_odo,
+                      out):  # pragma: no cover - compiled
+    """Position process noise (N, 2, 2) [m^2] of a static point over one step.
+
+    * ``(jitter_time_px2 + motion_jitter^2 |du|^2) J^-1 J^-T``: the tracker's drift and its error
+      proportional to the predicted image motion ``du_px`` (N, 2) [px];
+    * ``a^2 (J^-1 w)(J^-1 w)^T`` with ``a = edge_slide * edginess * |w . du|``, ``w`` the weak
+      direction of ``tensor`` (N, 3) (skipped when ``edge_slide`` is 0): sliding along an edge;
+    * ``G S_odo G^T`` with ``G = [I | g_turn]`` (``g_turn`` (N, 2): d p / d dTheta of eq. 12,
+      ``S_odo`` (3, 3) the step's odometry covariance; zeros for none).
+    """
+    for i in range(J.shape[0]):
+        a, b, c, d = J[i, 0, 0], J[i, 0, 1], J[i, 1, 0], J[i, 1, 1]
+        inv_det = 1.0 / (a * d - b * c)
+        i00, i01, i10, i11 = d * inv_det, -b * inv_det, -c * inv_det, a * inv_det
+        du, dv = du_px[i, 0], du_px[i, 1]
+        jit = jitter_time_px2 + motion_jitter * motion_jitter * (du * du + dv * dv)
+        q00 = jit * (i00 * i00 + i01 * i01)
+        q11 = jit * (i10 * i10 + i11 * i11)
+        q01 = jit * (i00 * i10 + i01 * i11)
+        if edge_slide > 0.0:
+            lam0, lam1, wu, wv = _weak_direction(tensor[i, 0], tensor[i, 1], tensor[i, 2])
+            edginess = min(max(1.0 - lam0 / max(lam1, 1e-12), 0.0), 1.0)
+            s = edge_slide * edginess * abs(wu * du + wv * dv)
+            fx = (i00 * wu + i01 * wv) * s
+            fy = (i10 * wu + i11 * wv) * s
+            q00 += fx * fx
+            q11 += fy * fy
+            q01 += fx * fy
+        gx, gy = g_turn[i, 0], g_turn[i, 1]
+        # rows of G S are S[0] + gx S[2] and S[1] + gy S[2]; then (G S) G^T
+        r00 = S_odo[0, 0] + gx * S_odo[2, 0]
+        r01 = S_odo[0, 1] + gx * S_odo[2, 1]
+        r02 = S_odo[0, 2] + gx * S_odo[2, 2]
+        r11 = S_odo[1, 1] + gy * S_odo[2, 1]
+        r12 = S_odo[1, 2] + gy * S_odo[2, 2]
+        q00 += r00 + r02 * gx
+        q11 += r11 + r12 * gy
+        q01 += r01 + r02 * gy
+        out[i, 0, 0] = q00
+        out[i, 1, 1] = q11
+        out[i, 0, 1] = out[i, 1, 0] = q01
+
+
+@_jit
+def median_gain(prev, cur, sample, min_level, min_count):  # pragma: no cover - compiled
+    """Median of ``cur / prev`` over the flat pixel indices ``sample`` (K,) where ``prev >= min_level``
+    (images uint8, any shape); NaN when fewer than ``min_count`` pixels qualify."""
+    a = prev.ravel()
+    b = cur.ravel()
+    ratio = np.empty(sample.shape[0])
+    k = 0
+    for i in range(sample.shape[0]):
+        g0 = float(a[sample[i]])
+        if g0 >= min_level:
+            ratio[k] = float(b[sample[i]]) / g0
+            k += 1
+    if k < min_count:
+        return np.nan
+    return np.median(ratio[:k])
+
+
+@_jit
+def nearest_beside_into(r, half, out):  # pragma: no cover - compiled
+    """``out[k] = min(r[k - half[k] .. k - 1], r[k + 1 .. k + half[k]])`` (n,), indices circular.
+
+    The numpy form is :func:`probdet.detectors.frontend.circular_range_min` over the two runs.
+    """
+    n = r.shape[0]
+    for k in range(n):
+        best = np.inf
+        for j in range(1, half[k] + 1):
+            best = min(best, r[(k + j) % n], r[(k - j) % n])
+        out[k] = best
+
+
+def as_pixels(pixels_uv: np.ndarray, shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+    """Rounded, clamped integer window centres (u, v) of pixels (N, 2) in an image of ``shape`` (H, W)
+    (NaN rows give the window at (0, 0))."""
+    h, w = shape
+    u = np.clip(np.rint(np.nan_to_num(pixels_uv[:, 0])).astype(np.intp), 0, w - 1)
+    v = np.clip(np.rint(np.nan_to_num(pixels_uv[:, 1])).astype(np.intp), 0, h - 1)
+    return u, v

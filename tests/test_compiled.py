@@ -1,0 +1,94 @@
+"""The compiled per-point kernels against the numpy forms they replace (probdet._compiled)."""
+
+import numpy as np
+import pytest
+
+from probdet import _compiled
+from probdet.detectors import make_detector
+from probdet.detectors.frontend import circular_range_min
+from probdet.detectors.probabilistic import floor_covariance
+from probdet.io.sequence import FreeSpace
+from probdet.odometry import apply_eq12, eq12_jacobians
+from probdet.tracking import lk_covariance, window_tensor
+
+pytestmark = pytest.mark.skipif(not _compiled.AVAILABLE, reason="numba is not installed")
+
+
+def _points_and_tensors(camera, rng, n=300):
+    """Floor points over the annulus, their pixels, and gradient matrices from edges to corners."""
+    rng_m = rng.uniform(0.5, 4.5, n)
+    ang = rng.uniform(-np.pi, np.pi, n)
+    pts = np.stack([rng_m * np.cos(ang), rng_m * np.sin(ang)], axis=1)
+    uv = camera.project(pts)
+    a, c = rng.uniform(0, 5e4, n), rng.uniform(0, 5e4, n)
+    b = rng.uniform(-1, 1, n) * np.sqrt(a * c)  # positive semi-definite, some nearly singular
+    tensor = np.stack([a, b, c], axis=1)
+    tensor[:5] = [[3e4, 0.0, 0.0], [0.0, 0.0, 2e4], [1e4, 1e4, 1e4], [0.0, 0.0, 0.0], [5.0, 0.0, 5.0]]
+    return pts, uv, tensor
+
+
+def test_window_tensor_equals_the_numpy_form_inside_and_at_the_edges(rng, monkeypatch):
+    gray = rng.integers(0, 256, size=(60, 80)).astype(np.uint8)
+    uv = np.concatenate([rng.uniform(-5, 85, (200, 2)) * [1, 0.75], [[40.0, 30.0], [np.nan, 3.0]]])
+    for window in (3, 7, 15, 21):
+        fast = window_tensor(gray, uv, window)
+        monkeypatch.setattr(_compiled, "AVAILABLE", False)
+        slow = window_tensor(gray, uv, window)
+        monkeypatch.setattr(_compiled, "AVAILABLE", True)
+        np.testing.assert_allclose(fast, slow, rtol=1e-12, atol=1e-9)
+
+
+def test_measurement_covariance_equals_floor_and_lk_covariance(camera, rng):
+    pts, uv, tensor = _points_and_tensors(camera, rng)
+    fb = rng.uniform(0, 0.8, pts.shape[0])
+    fb[::7] = np.nan  # not computed: no inflation
+    for power in (0.0, 1.0, 2.0):
+        for with_tensor, with_fb in ((True, True), (True, False), (False, True), (False, False)):
+            out = np.empty((pts.shape[0], 2, 2))
+            _compiled.measurement_cov_into(camera.jacobian(pts), uv - (camera.cx, camera.cy),
+                                           tensor if with_tensor else np.zeros((0, 3)),
+                                           fb if with_fb else np.zeros(0), 0.3, 0.7, power, out)
+            pix = (lk_covariance(tensor, pixel_sigma=0.3, aperture_power=power)
+                   if with_tensor and power > 0 else 0.09 * np.eye(2)[None].repeat(pts.shape[0], 0))
+            if with_fb:
+                pix = pix + (np.nan_to_num(fb / 1.488) ** 2)[:, None, None] * np.eye(2)
+            want = floor_covariance(camera, pts, uv, pixel_sigma=0.3, radial_sigma_px=0.7, pixel_cov=pix)
+            np.testing.assert_allclose(out, want, rtol=1e-9, atol=1e-15)
+
+
+@pytest.mark.parametrize("config", [{}, {"edge_slide": 0.0}, {"odometry_noise": False}, {"motion_jitter": 0.0}])
+def test_static_noise_equals_the_numpy_form(camera, rng, monkeypatch, config):
+    det = make_detector("probabilistic", camera, config, free_space=FreeSpace((-1, 1), (-1, 1)))
+    pts, _, tensor = _points_and_tensors(camera, rng)
+    motion = np.array([0.03, -0.004, 0.02])
+    _, G = eq12_jacobians(pts, motion)
+    S_odo = det.params.odometry.motion_covariance(motion) if det.params.odometry_noise else np.zeros((3, 3))
+    J = camera.jacobian(pts)
+    du = (J @ (apply_eq12(pts, motion) - pts)[:, :, None])[:, :, 0]
+    fast = det._static_noise(J, du, tensor, 0.1, G, S_odo)
+    monkeypatch.setattr(_compiled, "AVAILABLE", False)
+    slow = det._static_noise(J, du, tensor, 0.1, G, S_odo)
+    np.testing.assert_allclose(fast, slow, rtol=1e-9, atol=1e-15)
+    assert np.all(np.linalg.eigvalsh(fast) > 0)
+
+
+def test_median_gain_and_its_too_dark_case(rng):
+    prev = rng.integers(0, 200, size=(50, 60)).astype(np.uint8)
+    cur = np.clip(np.rint(prev * 1.07), 0, 255).astype(np.uint8)
+    sample = rng.choice(prev.size, 1200, replace=False).astype(np.intp)
+    g0, g1 = prev.reshape(-1)[sample].astype(float), cur.reshape(-1)[sample].astype(float)
+    lit = g0 >= 16
+    assert _compiled.median_gain(prev, cur, sample, 16.0, 100) == pytest.approx(np.median(g1[lit] / g0[lit]), abs=0)
+    assert abs(_compiled.median_gain(prev, cur, sample, 16.0, 100) - 1.07) < 0.01
+    assert np.isnan(_compiled.median_gain(prev, cur, sample, 16.0, 5000))
+
+
+def test_nearest_beside_equals_circular_range_min(rng):
+    r = rng.uniform(20, 110, 360)
+    half = rng.integers(1, 359, 360).astype(np.intp)
+    half[:40] = rng.integers(1, 5, 40)
+    out = np.empty(360)
+    _compiled.nearest_beside_into(r, half, out)
+    i = np.arange(360)
+    both = circular_range_min(r, np.concatenate([i + 1, i - half]), np.concatenate([half, half]))
+    np.testing.assert_array_equal(out, np.minimum(both[:360], both[360:]))
