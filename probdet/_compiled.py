@@ -26,7 +26,7 @@ except ImportError:  # pragma: no cover - numba is a dependency; this keeps nump
     numba = None
 
 __all__ = ["AVAILABLE", "window_tensor_into", "measurement_cov_into", "static_noise_into", "median_gain",
-           "nearest_beside_into", "as_pixels"]
+           "nearest_beside_into", "nearest_donor_into", "as_pixels"]
 
 AVAILABLE = numba is not None
 MAX_INFLATION = 1e6  # largest variance inflation of the weak direction (tracking.lk_covariance)
@@ -61,13 +61,17 @@ def window_tensor_into(gray, u, v, window, out):  # pragma: no cover - compiled
         syy = 0.0
         u0, v0 = u[k] - half, v[k] - half  # the window's first column and row
         if u0 >= 1 and v0 >= 1 and u0 + window < w and v0 + window < h:  # inside: no clamping
+            ixx = 0  # exact integer sums (at most 225 * 255^2 per window at the default size)
+            ixy = 0
+            iyy = 0
             for y in range(v0, v0 + window):
                 for x in range(u0, u0 + window):
-                    ix = float(gray[y, x + 1]) - float(gray[y, x - 1])
-                    iy = float(gray[y + 1, x]) - float(gray[y - 1, x])
-                    sxx += ix * ix
-                    sxy += ix * iy
-                    syy += iy * iy
+                    ix = np.int64(gray[y, x + 1]) - np.int64(gray[y, x - 1])
+                    iy = np.int64(gray[y + 1, x]) - np.int64(gray[y - 1, x])
+                    ixx += ix * ix
+                    ixy += ix * iy
+                    iyy += iy * iy
+            sxx, sxy, syy = float(ixx), float(ixy), float(iyy)
             out[k, 0] = 0.25 * sxx
             out[k, 1] = 0.25 * sxy
             out[k, 2] = 0.25 * syy
@@ -89,21 +93,22 @@ def window_tensor_into(gray, u, v, window, out):  # pragma: no cover - compiled
 
 
 @_jit
-def measurement_cov_into(J, rel_uv, tensor, fb_px, pixel_sigma, radial_sigma_px, aperture_power,
+def measurement_cov_into(J, rel_uv, tensor, fb_px, scale, pixel_sigma, radial_sigma_px, aperture_power,
                          out):  # pragma: no cover - compiled
     """Floor covariances ``J^-1 S_px J^-T`` (N, 2, 2) [m^2] of tracked pixels.
 
     ``S_px = k^2 r r^T + C`` with ``r = rel_uv`` (N, 2) the pixel's offset from the image centre
     and ``k = radial_sigma_px / |r|`` (the radial term); ``C`` is Lucas-Kanade's aperture covariance
     from ``tensor`` (N, 3) when ``aperture_power > 0`` and ``tensor`` has N rows, else
-    ``pixel_sigma^2 I``; a forward-backward error ``fb_px`` (N,) [px] (when it has N entries; NaN
-    counts as 0) adds ``(fb / 1.488)^2 I``.
+    ``pixel_sigma^2 I``, times ``scale[i]^2`` when ``scale`` has N entries; a forward-backward error
+    ``fb_px`` (N,) [px] (when it has N entries; NaN counts as 0) adds ``(fb / 1.488)^2 I``.
     """
     n = J.shape[0]
     use_tensor = aperture_power > 0.0 and tensor.shape[0] == n
     use_fb = fb_px.shape[0] == n
-    ps2 = pixel_sigma * pixel_sigma
+    use_scale = scale.shape[0] == n
     for i in range(n):
+        ps2 = pixel_sigma * pixel_sigma * (scale[i] * scale[i] if use_scale else 1.0)
         a, b, c, d = J[i, 0, 0], J[i, 0, 1], J[i, 1, 0], J[i, 1, 1]
         inv_det = 1.0 / (a * d - b * c)
         i00, i01, i10, i11 = d * inv_det, -b * inv_det, -c * inv_det, a * inv_det
@@ -211,6 +216,30 @@ def nearest_beside_into(r, half, out):  # pragma: no cover - compiled
         for j in range(1, half[k] + 1):
             best = min(best, r[(k + j) % n], r[(k - j) % n])
         out[k] = best
+
+
+@_jit
+def nearest_donor_into(z, Rz, dpos, dcov, j_out, d2_out):  # pragma: no cover - compiled
+    """For each point ``z`` (n, 2) with covariance ``Rz`` (n, 2, 2), the donor (D, 2) / (D, 2, 2) of
+    least ``(z - d)^T (Rz + C_d)^-1 (z - d)``: its index in ``j_out`` (n,) and that distance in
+    ``d2_out`` (n,) (inf and -1 when there is no donor or every sum is singular)."""
+    for i in range(z.shape[0]):
+        best = np.inf
+        arg = -1
+        for j in range(dpos.shape[0]):
+            a = z[i, 0] - dpos[j, 0]
+            b = z[i, 1] - dpos[j, 1]
+            s00 = Rz[i, 0, 0] + dcov[j, 0, 0]
+            s01 = Rz[i, 0, 1] + dcov[j, 0, 1]
+            s11 = Rz[i, 1, 1] + dcov[j, 1, 1]
+            det = s00 * s11 - s01 * s01
+            if det > 0.0:
+                d2 = (s11 * a * a - 2.0 * s01 * a * b + s00 * b * b) / det
+                if d2 < best:
+                    best = d2
+                    arg = j
+        j_out[i] = arg
+        d2_out[i] = best
 
 
 def as_pixels(pixels_uv: np.ndarray, shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:

@@ -66,11 +66,17 @@ def to_gray(image: np.ndarray) -> np.ndarray:
     return image if image.ndim == 2 else cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
 
 
-def track_points(gray0: np.ndarray, gray1: np.ndarray, pixels_uv: np.ndarray, params: LKParams) -> Track:
+def track_points(gray0: np.ndarray, gray1: np.ndarray, pixels_uv: np.ndarray, params: LKParams,
+                 guess_uv: np.ndarray | None = None) -> Track:
     """Track (N, 2) pixels from grey image ``gray0`` to ``gray1`` with pyramidal LK.
 
     Points with NaN coordinates are skipped (invalid on output). Each call builds both
     pyramids (OpenCV's Python binding takes images here, not prebuilt pyramids).
+
+    ``guess_uv`` (N, 2) [px], optional, is where each point is expected in ``gray1`` (a motion
+    model's prediction; NaN rows: no motion): the search starts there, so the pyramid only has to
+    bridge the error of the prediction, not the whole motion. The backward pass of the
+    forward-backward check then starts at the tracked point minus the guessed displacement.
 
     Returns
     -------
@@ -89,11 +95,23 @@ def track_points(gray0: np.ndarray, gray1: np.ndarray, pixels_uv: np.ndarray, pa
     win = (params.window_px, params.window_px)
     crit = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, params.max_iter, params.eps_px)
     kw = dict(winSize=win, maxLevel=params.levels, criteria=crit, minEigThreshold=params.min_eig)
-    p1, st, _ = cv2.calcOpticalFlowPyrLK(gray0, gray1, p0, None, **kw)
+    shift = None
+    if guess_uv is None:
+        p1, st, _ = cv2.calcOpticalFlowPyrLK(gray0, gray1, p0, None, **kw)
+    else:
+        g = np.asarray(guess_uv, dtype=float)
+        check_shape(g, f"({n}, 2)", name="guess_uv")
+        shift = np.nan_to_num(g[ok_in] - p[ok_in]).astype(np.float32).reshape(-1, 1, 2)
+        p1, st, _ = cv2.calcOpticalFlowPyrLK(gray0, gray1, p0, p0 + shift, flags=cv2.OPTFLOW_USE_INITIAL_FLOW,
+                                             **kw)
     p1f = p1.reshape(-1, 2).astype(float)
     good = st.ravel().astype(bool) & np.all(np.isfinite(p1f), axis=1)
     if params.fb_max_px > 0:
-        p0r, st_r, _ = cv2.calcOpticalFlowPyrLK(gray1, gray0, p1, None, **kw)
+        if shift is None:
+            p0r, st_r, _ = cv2.calcOpticalFlowPyrLK(gray1, gray0, p1, None, **kw)
+        else:
+            p0r, st_r, _ = cv2.calcOpticalFlowPyrLK(gray1, gray0, p1, p1 - shift,
+                                                    flags=cv2.OPTFLOW_USE_INITIAL_FLOW, **kw)
         err = np.abs(p0r.reshape(-1, 2).astype(float) - p[ok_in]).max(axis=1)
         good &= st_r.ravel().astype(bool) & (err <= params.fb_max_px)
         fb[ok_in] = err

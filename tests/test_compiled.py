@@ -47,7 +47,7 @@ def test_measurement_covariance_equals_floor_and_lk_covariance(camera, rng):
             out = np.empty((pts.shape[0], 2, 2))
             _compiled.measurement_cov_into(camera.jacobian(pts), uv - (camera.cx, camera.cy),
                                            tensor if with_tensor else np.zeros((0, 3)),
-                                           fb if with_fb else np.zeros(0), 0.3, 0.7, power, out)
+                                           fb if with_fb else np.zeros(0), np.zeros(0), 0.3, 0.7, power, out)
             pix = (lk_covariance(tensor, pixel_sigma=0.3, aperture_power=power)
                    if with_tensor and power > 0 else 0.09 * np.eye(2)[None].repeat(pts.shape[0], 0))
             if with_fb:
@@ -92,3 +92,30 @@ def test_nearest_beside_equals_circular_range_min(rng):
     i = np.arange(360)
     both = circular_range_min(r, np.concatenate([i + 1, i - half]), np.concatenate([half, half]))
     np.testing.assert_array_equal(out, np.minimum(both[:360], both[360:]))
+
+
+def test_measurement_covariance_scales_the_tracking_term_only(camera, rng):
+    pts, uv, tensor = _points_and_tensors(camera, rng, n=50)
+    scale = np.where(np.arange(50) % 2 == 0, 15 / 7, 1.0)
+    out = np.empty((50, 2, 2))
+    _compiled.measurement_cov_into(camera.jacobian(pts), uv - (camera.cx, camera.cy), tensor, np.zeros(0), scale,
+                                   0.3, 0.7, 2.0, out)
+    pix = lk_covariance(tensor, pixel_sigma=0.3, aperture_power=2.0) * scale[:, None, None] ** 2
+    want = floor_covariance(camera, pts, uv, pixel_sigma=0.3, radial_sigma_px=0.7, pixel_cov=pix)
+    np.testing.assert_allclose(out, want, rtol=1e-9, atol=1e-15)
+
+
+def test_nearest_donor_equals_the_numpy_argmin(rng):
+    n, D = 40, 70
+    z, dpos = rng.normal(0, 2, (n, 2)), rng.normal(0, 2, (D, 2))
+    A, B = rng.normal(0, 0.3, (n, 2, 2)), rng.normal(0, 0.3, (D, 2, 2))
+    Rz, dcov = A @ A.transpose(0, 2, 1) + 1e-3 * np.eye(2), B @ B.transpose(0, 2, 1)
+    j, d2 = np.empty(n, dtype=np.intp), np.empty(n)
+    _compiled.nearest_donor_into(z, Rz, dpos, dcov, j, d2)
+    S = Rz[:, None] + dcov[None]
+    diff = z[:, None] - dpos[None]
+    full = np.einsum("ndi,ndij,ndj->nd", diff, np.linalg.inv(S), diff)
+    np.testing.assert_array_equal(j, np.argmin(full, axis=1))
+    np.testing.assert_allclose(d2, full.min(axis=1), rtol=1e-9)
+    _compiled.nearest_donor_into(z, Rz, dpos[:0], dcov[:0], j, d2)
+    assert np.all(j == -1) and np.all(np.isinf(d2))

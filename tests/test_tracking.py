@@ -1,6 +1,9 @@
+import cv2
 import numpy as np
+import pytest
 
-from probdet.tracking import aperture, lk_covariance, window_tensor
+from probdet.errors import InputError
+from probdet.tracking import LKParams, aperture, lk_covariance, track_points, window_tensor
 
 
 def _reference_tensor(gray, uv, window_px):
@@ -57,3 +60,20 @@ def test_lk_covariance_inflation_is_capped():
     cov = lk_covariance(np.array([[5.0, 0.0, 0.0]]), pixel_sigma=1.0, aperture_power=2.0)
     np.testing.assert_allclose(cov[0], np.diag([1.0, 1e6]), rtol=1e-9)
     assert np.linalg.cond(cov[0]) <= 1e6 * (1 + 1e-9)
+
+
+
+def test_a_guess_lets_a_flat_pyramid_follow_a_large_motion(rng):
+    tex = rng.normal(128, 40, (34, 44))
+    big = cv2.GaussianBlur(np.clip(np.kron(tex, np.ones((6, 6))), 0, 255).astype(np.uint8), (0, 0), 1.5)
+    a, b = big[20:180, 20:240], big[14:174, 29:249]  # content at a(u, v) is at b(u - 9, v + 6)
+    pts = np.array([[60.0, 60.0], [110.0, 80.0], [150.0, 100.0]])
+    true = pts + [-9.0, 6.0]  # beyond a 15-px window's reach without a pyramid
+    flat = LKParams(levels=0, fb_max_px=0.5)
+    guessed = track_points(a, b, pts, flat, guess_uv=true + 0.4)
+    assert guessed.valid.all()
+    np.testing.assert_allclose(guessed.pixels_uv, true, atol=0.1)
+    blind = track_points(a, b, pts, flat)
+    assert not np.allclose(np.where(blind.valid[:, None], blind.pixels_uv, 0.0), true, atol=0.5)
+    with pytest.raises(InputError):
+        track_points(a, b, pts, flat, guess_uv=np.zeros((2, 2)))

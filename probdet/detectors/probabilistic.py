@@ -38,7 +38,7 @@ from probdet.filters import IMMState, imm_predict, imm_update
 from probdet.mat2 import inv2, mahalanobis2, outer2, sandwich2, sandwich2_t
 from probdet.odometry import OdometryNoise, apply_eq12, eq12_jacobians, relative_motion
 from probdet.params import build_params
-from probdet.tracking import LKParams, aperture, lk_covariance, track_points, window_tensor
+from probdet.tracking import LKParams, Track, aperture, lk_covariance, track_points, window_tensor
 
 _I2 = np.eye(2)
 _EMPTY, _EMPTY_TENSOR = np.zeros(0), np.zeros((0, 3))  # "not given" to the compiled kernels
@@ -90,6 +90,11 @@ class ProbParams:
     occlusion_jump_px: float = 6.0  # a boundary this much farther than one within the tracking
     # window's reach lies beside a nearer silhouette: no point is tracked there [px]; 0 switches off
     max_age_s: float = 10.0  # tracks are re-seeded at least this often [s]
+    rim_window_px: int = 7  # Lucas-Kanade window of points whose main window would reach past the
+    # mirror rim (odd, smaller than lk.window_px; 0: none, and no point is tracked that near the rim)
+    # [px]: the rim is a fixed image edge, so a window across it is pulled toward zero image motion.
+    # Its estimate is noisier by the ratio of the window sides (Lucas-Kanade's error falls as the
+    # square root of the window's pixel count)
     recentre: bool = True  # each frame the next tracking window is centred on the filtered point
     # (projected back into the image), not on the raw tracker output: along an edge the tracker
     # slides, and chained windows would accumulate that slide
@@ -120,6 +125,10 @@ class ProbParams:
             raise InputError(f"prior_moving={self.prior_moving} must be in (0, 1)")
         if not 0 < self.sigma_min <= self.sigma_start:
             raise InputError("need 0 < sigma_min <= sigma_start")
+        if self.rim_window_px != 0 and not (3 <= self.rim_window_px < self.lk.window_px
+                                            and self.rim_window_px % 2 == 1):
+            raise InputError(f"rim_window_px={self.rim_window_px} must be 0 or an odd integer in "
+                             f"[3, lk.window_px={self.lk.window_px})")
 
 
 def floor_covariance(camera: HyperbolicMirror, points_robot_m: np.ndarray, pixels_uv: np.ndarray, *,
@@ -167,8 +176,15 @@ class ProbabilisticDetector:
     def __init__(self, camera: HyperbolicMirror, params: ProbParams, *, free_space: Any):
         self.camera = camera
         self.params = params
+        # the rim margin of the boundary scan follows the smallest window that tracks there
         self.front = FrontEnd(camera, params.floor, free_space, history=params.history,
-                              window_px=params.lk.window_px, max_sigma=params.sigma_start)
+                              window_px=params.rim_window_px or params.lk.window_px, max_sigma=params.sigma_start)
+        # one pyramid level at the rim: a point there is 3 m or more away, where a mover's own motion
+        # is about a pixel a frame and a turn's a few
+        self.rim_lk = (replace(params.lk, window_px=params.rim_window_px, levels=min(1, params.lk.levels))
+                       if params.rim_window_px else None)
+        # points beyond this image radius would have their main window reach past the rim [px]
+        self.rim_radius_px = camera.r_max_px - (params.lk.window_px + 1) / 2
         n_rays = params.floor.n_rays
         cap = 2 * n_rays
         self.sigma = np.full(n_rays, params.sigma_start)
@@ -256,12 +272,14 @@ class ProbabilisticDetector:
         return outer2(wf * a[:, None])
 
     def _meas_cov(self, points: np.ndarray, pixels: np.ndarray, radial_sigma_px: float = 0.0,
-                  tensor: np.ndarray | None = None, fb_error_px: np.ndarray | None = None) -> np.ndarray:
+                  tensor: np.ndarray | None = None, fb_error_px: np.ndarray | None = None,
+                  rim: np.ndarray | None = None) -> np.ndarray:
         """Floor covariance (N, 2, 2) of tracked pixels.
 
         With ``tensor``, LK's aperture shape; with ``fb_error_px`` (N,), each point's own
         forward-backward error inflates its isotropic term (a track that does not retrace itself
-        is a poor measurement).
+        is a poor measurement); ``rim`` (N,) marks pixels tracked with the rim window, whose
+        tracking noise is larger by the ratio of the window sides.
         """
         p = self.params
         if not p.jacobian_noise:
@@ -271,19 +289,28 @@ class ProbabilisticDetector:
             rel = np.ascontiguousarray(pixels - (self.camera.cx, self.camera.cy))
             tensor = _EMPTY_TENSOR if tensor is None else np.ascontiguousarray(tensor)
             fb = _EMPTY if fb_error_px is None else np.ascontiguousarray(fb_error_px)
-            _compiled.measurement_cov_into(self.camera.jacobian(points), rel, tensor, fb, float(self.pixel_sigma),
-                                           float(radial_sigma_px), float(p.aperture_power), out)
+            scale = _EMPTY if rim is None or not rim.any() else self._pixel_scale(rim)
+            _compiled.measurement_cov_into(self.camera.jacobian(points), rel, tensor, fb, scale,
+                                           float(self.pixel_sigma), float(radial_sigma_px), float(p.aperture_power),
+                                           out)
             return out
         pixel_cov = None
         if tensor is not None and p.aperture_power > 0:
             pixel_cov = lk_covariance(tensor, pixel_sigma=self.pixel_sigma,
                                       aperture_power=p.aperture_power)
+        if rim is not None and rim.any():
+            base = pixel_cov if pixel_cov is not None else self.pixel_sigma ** 2 * _I2[None]
+            pixel_cov = base * self._pixel_scale(rim)[:, None, None] ** 2
         if fb_error_px is not None:
             own = np.nan_to_num(fb_error_px / 1.488) ** 2
             base = pixel_cov if pixel_cov is not None else self.pixel_sigma ** 2 * _I2[None]
             pixel_cov = base + own[:, None, None] * _I2
         return floor_covariance(self.camera, points, pixels, pixel_sigma=self.pixel_sigma,
                                 radial_sigma_px=radial_sigma_px, pixel_cov=pixel_cov)
+
+    def _pixel_scale(self, rim: np.ndarray) -> np.ndarray:
+        """(N,) factor on the tracking noise: the main window's side over the rim window's where ``rim``."""
+        return np.where(rim, self.params.lk.window_px / max(self.params.rim_window_px, 1), 1.0)
 
     def _update_pixel_sigma(self, fb_error_px: np.ndarray) -> None:
         """Online pixel noise from forward-backward errors (when ``pixel_sigma`` is 0).
@@ -339,11 +366,15 @@ class ProbabilisticDetector:
             dmu = self.state.mu[donors]
             dpos = np.einsum("nj,njk->nk", dmu, dx)
             dcov = np.einsum("nj,njkl->nkl", dmu, self.state.P[donors, :, :2, :2])
-            diff = z[:, None, :] - dpos[None, :, :]  # (n, D, 2)
-            S = Rz[:, None] + dcov[None]
-            d2 = mahalanobis2(S, diff)
-            j = np.argmin(d2, axis=1)
-            near = d2[np.arange(n), j] <= self.gate
+            if _compiled.AVAILABLE:
+                j, d2_min = np.empty(n, dtype=np.intp), np.empty(n)
+                _compiled.nearest_donor_into(z, Rz, dpos, dcov, j, d2_min)
+            else:
+                diff = z[:, None, :] - dpos[None, :, :]  # (n, D, 2)
+                d2 = mahalanobis2(Rz[:, None] + dcov[None], diff)
+                j = np.argmin(d2, axis=1)
+                d2_min = d2[np.arange(n), j]
+            near = d2_min <= self.gate
             donor = np.flatnonzero(donors)[j[near]]
             mu[near] = self.state.mu[donor]
             x[near, 1, 2:] = self.state.x[donor, 1, 2:]
@@ -355,6 +386,32 @@ class ProbabilisticDetector:
         self.pixels[slots] = uv
         self.age_s[slots] = 0.0
         return slots
+
+    def _at_rim(self, pixels: np.ndarray) -> np.ndarray:
+        """(K,) bool: pixels (K, 2) tracked with the rim window (False everywhere when there is none)."""
+        if self.rim_lk is None:
+            return np.zeros(pixels.shape[0], dtype=bool)
+        with np.errstate(invalid="ignore"):
+            return np.hypot(pixels[:, 0] - self.camera.cx, pixels[:, 1] - self.camera.cy) > self.rim_radius_px
+
+    def _track(self, gray0: np.ndarray, gray1: np.ndarray, pixels: np.ndarray, lk: LKParams,
+               rim: np.ndarray) -> Track:
+        """Lucas-Kanade of pixels (K, 2) from ``gray0`` to ``gray1``: the ``rim`` (K,) ones with the rim window."""
+        if not rim.any():
+            return track_points(gray0, gray1, pixels, lk)
+        main = track_points(gray0, gray1, np.where(rim[:, None], np.nan, pixels), lk)
+        edge = track_points(gray0, gray1, pixels[rim], replace(self.rim_lk, fb_max_px=lk.fb_max_px))
+        main.pixels_uv[rim], main.valid[rim], main.fb_error_px[rim] = edge.pixels_uv, edge.valid, edge.fb_error_px
+        return main
+
+    def _tensor(self, gray: np.ndarray, pixels: np.ndarray, rim: np.ndarray) -> np.ndarray:
+        """Window gradient matrices (K, 3) of pixels (K, 2), each over the window that tracks it."""
+        if not rim.any():
+            return window_tensor(gray, pixels, self.params.lk.window_px)
+        out = np.empty((pixels.shape[0], 3))
+        out[~rim] = window_tensor(gray, pixels[~rim], self.params.lk.window_px)
+        out[rim] = window_tensor(gray, pixels[rim], self.params.rim_window_px)
+        return out
 
     def _ray_of(self, pixels: np.ndarray) -> np.ndarray:
         """Nearest ray index (K,) of pixels (K, 2); -1 where not finite."""
@@ -379,18 +436,20 @@ class ProbabilisticDetector:
         motion = relative_motion(prev.pose, rec.pose)
         live = np.flatnonzero(self.alive)
         prev_gray = self._gain_matched(prev, rec)
-        tr = track_points(prev_gray, rec.gray, self.pixels[live], p.lk)
+        sub = IMMState(self.state.x[live], self.state.P[live], self.state.mu[live])
+        pos = np.einsum("nj,njk->nk", sub.mu, sub.x[:, :, :2])
+        rim = self._at_rim(self.pixels[live])
+        tr = self._track(prev_gray, rec.gray, self.pixels[live], p.lk, rim)
         fp = self.camera.floor_point(np.where(tr.valid[:, None], tr.pixels_uv, -1.0))
         ok = tr.valid & fp.valid
         self._update_pixel_sigma(tr.fb_error_px[ok])
         z = np.where(ok[:, None], fp.points_robot_m, 0.0)
         Rz = np.empty((live.size, 2, 2))
         Rz[:] = _I2
-        tensor = window_tensor(prev.gray, self.pixels[live], p.lk.window_px)  # (n_live, 3)
+        tensor = self._tensor(prev.gray, self.pixels[live], rim)  # (n_live, 3)
         if ok.any():
-            Rz[ok] = self._meas_cov(z[ok], tr.pixels_uv[ok], tensor=tensor[ok], fb_error_px=tr.fb_error_px[ok])
-        sub = IMMState(self.state.x[live], self.state.P[live], self.state.mu[live])
-        pos = np.einsum("nj,njk->nk", sub.mu, sub.x[:, :, :2])
+            Rz[ok] = self._meas_cov(z[ok], tr.pixels_uv[ok], tensor=tensor[ok], fb_error_px=tr.fb_error_px[ok],
+                                    rim=rim[ok])
         F, B, Q = self._models(motion, dt, pos, tensor)
         prior = imm_predict(sub, F, Q, self._transition(dt), B=B, u=motion[:2])
         post, res = imm_update(prior, z, _H_POSITION, Rz, mask=ok)
@@ -516,7 +575,8 @@ class ProbabilisticDetector:
         # no forward-backward check here: the gate below already asks the back-tracked point to be
         # where the static hypothesis puts it, which a failed track rarely is, and the check costs
         # another Lucas-Kanade call per frame
-        back = track_points(rec.gray, prev_gray, b_uv, replace(p.lk, fb_max_px=0.0))
+        back_rim = self._at_rim(b_uv)
+        back = self._track(rec.gray, prev_gray, b_uv, replace(p.lk, fb_max_px=0.0), back_rim)
         m = len(slots)  # both ends on the floor in one mapping call
         fp = self.camera.floor_point(np.concatenate([np.where(b_found[:, None], b_uv, -1.0),
                                                      np.where(back.valid[:, None], back.pixels_uv, -1.0)]))
@@ -527,7 +587,8 @@ class ProbabilisticDetector:
         pred = apply_eq12(old_m[ok], motion)
         k = int(ok.sum())  # both ends' covariances in one call
         both = self._meas_cov(np.concatenate([new_m[ok], old_m[ok]]),
-                              np.concatenate([b_uv[ok], back.pixels_uv[ok]]))
+                              np.concatenate([b_uv[ok], back.pixels_uv[ok]]),
+                              rim=np.concatenate([np.zeros(k, dtype=bool), back_rim[ok]]))
         S = both[:k] + both[k:]
         if p.odometry_noise:
             _, G = eq12_jacobians(old_m[ok], motion)

@@ -125,3 +125,25 @@ def test_a_light_change_at_standstill_gives_no_moving_points(camera):
         frame = np.clip(np.rint(gain * img), 0, 255).astype(np.uint8)
         assert det.step(Frame(i, i / 30.0, frame, np.zeros(3))) == []
     assert (det.last.label == 1).sum() == 0
+
+
+def test_rim_window_must_be_odd_and_smaller_than_the_main_window():
+    for bad in (2, 8, 15, 17):
+        with pytest.raises(InputError, match="rim_window_px"):
+            build_params(ProbParams, {"rim_window_px": bad})
+    assert build_params(ProbParams, {"rim_window_px": 0}).rim_window_px == 0
+
+
+def test_rim_points_are_those_whose_main_window_would_cross_the_rim(camera):
+    free = FreeSpace((-1.0, 1.0), (-1.0, 1.0))
+    det = make_detector("probabilistic", camera, {}, free_space=free)
+    half = (det.params.lk.window_px + 1) / 2
+    ring = np.array([camera.r_max_px - half - 0.5, camera.r_max_px - half + 0.5])
+    uv = np.stack([camera.cx + ring, np.full(2, camera.cy)], axis=1)
+    assert det._at_rim(uv).tolist() == [False, True]  # the main window would reach past the rim
+    # the scan stops where the rim window, not the main one, would reach the rim
+    assert det.front.rim_margin_px == (det.params.rim_window_px + 1) / 2
+    # the rim window tracks with at most one pyramid level: a point there is far away
+    assert det.rim_lk.window_px == det.params.rim_window_px and det.rim_lk.levels == 1
+    off = make_detector("probabilistic", camera, {"rim_window_px": 0}, free_space=free)
+    assert not off._at_rim(uv).any() and off.front.rim_margin_px == half
