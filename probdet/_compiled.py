@@ -142,23 +142,27 @@ def measurement_cov_into(J, rel_uv, tensor, fb_px, scale, pixel_sigma, radial_si
 
 
 @_jit
-def static_noise_into(J, du_px, tensor, jitter_time_px2, motion_jitter, edge_slide, g_turn, S_odo,
+def static_noise_into(J, du_px, tensor, scale, jitter_time_px2, motion_jitter, edge_slide, g_turn, S_odo,
                       out):  # pragma: no cover - compiled
     """Position process noise (N, 2, 2) [m^2] of a static point over one step.
 
-    * ``(jitter_time_px2 + motion_jitter^2 |du|^2) J^-1 J^-T``: the tracker's drift and its error
-      proportional to the predicted image motion ``du_px`` (N, 2) [px];
+    * ``s^2 (jitter_time_px2 + motion_jitter^2 |du|^2) J^-1 J^-T``: the tracker's drift and its error
+      proportional to the predicted image motion ``du_px`` (N, 2) [px], ``s = scale[i]`` when
+      ``scale`` has N entries, else 1;
     * ``a^2 (J^-1 w)(J^-1 w)^T`` with ``a = edge_slide * edginess * |w . du|``, ``w`` the weak
       direction of ``tensor`` (N, 3) (skipped when ``edge_slide`` is 0): sliding along an edge;
     * ``G S_odo G^T`` with ``G = [I | g_turn]`` (``g_turn`` (N, 2): d p / d dTheta of eq. 12,
       ``S_odo`` (3, 3) the step's odometry covariance; zeros for none).
     """
+    use_scale = scale.shape[0] == J.shape[0]
     for i in range(J.shape[0]):
         a, b, c, d = J[i, 0, 0], J[i, 0, 1], J[i, 1, 0], J[i, 1, 1]
         inv_det = 1.0 / (a * d - b * c)
         i00, i01, i10, i11 = d * inv_det, -b * inv_det, -c * inv_det, a * inv_det
         du, dv = du_px[i, 0], du_px[i, 1]
         jit = jitter_time_px2 + motion_jitter * motion_jitter * (du * du + dv * dv)
+        if use_scale:
+            jit *= scale[i] * scale[i]
         q00 = jit * (i00 * i00 + i01 * i01)
         q11 = jit * (i10 * i10 + i11 * i11)
         q01 = jit * (i00 * i10 + i01 * i11)

@@ -65,11 +65,14 @@ def test_static_noise_equals_the_numpy_form(camera, rng, monkeypatch, config):
     S_odo = det.params.odometry.motion_covariance(motion) if det.params.odometry_noise else np.zeros((3, 3))
     J = camera.jacobian(pts)
     du = (J @ (apply_eq12(pts, motion) - pts)[:, :, None])[:, :, 0]
-    fast = det._static_noise(J, du, tensor, 0.1, G, S_odo)
+    rim = np.arange(pts.shape[0]) % 3 == 0
+    fast = [det._static_noise(J, du, tensor, 0.1, G, S_odo, r) for r in (None, rim)]
     monkeypatch.setattr(_compiled, "AVAILABLE", False)
-    slow = det._static_noise(J, du, tensor, 0.1, G, S_odo)
-    np.testing.assert_allclose(fast, slow, rtol=1e-9, atol=1e-15)
-    assert np.all(np.linalg.eigvalsh(fast) > 0)
+    slow = [det._static_noise(J, du, tensor, 0.1, G, S_odo, r) for r in (None, rim)]
+    for f, s in zip(fast, slow, strict=True):
+        np.testing.assert_allclose(f, s, rtol=1e-9, atol=1e-15)
+        assert np.all(np.linalg.eigvalsh(f) > 0)
+    assert np.all(fast[1][rim, 0, 0] > fast[0][rim, 0, 0]) and np.array_equal(fast[1][~rim], fast[0][~rim])
 
 
 def test_median_gain_and_its_too_dark_case(rng):

@@ -201,10 +201,12 @@ class ProbabilisticDetector:
         self._gain_sample: np.ndarray | None = None  # flat pixel indices for the global gain
 
     # ------------------------------------------------------------------ models
-    def _models(self, motion: np.ndarray, dt: float, points: np.ndarray, tensor: np.ndarray):
+    def _models(self, motion: np.ndarray, dt: float, points: np.ndarray, tensor: np.ndarray,
+                rim: np.ndarray | None = None):
         """F (2, 4, 4), B (2, 4, 2) and per-track Q (N, 2, 4, 4) of the two models for one step.
 
-        ``tensor`` (N, 3) holds each track's window gradient matrix, for the edge-sliding term.
+        ``tensor`` (N, 3) holds each track's window gradient matrix, for the edge-sliding term;
+        ``rim`` (N,) marks the tracks followed with the rim window.
         """
         p = self.params
         Fp, G = eq12_jacobians(points, motion)
@@ -226,7 +228,7 @@ class ProbabilisticDetector:
         if p.jacobian_noise:
             J = self.camera.jacobian(points)
             du = (J @ (apply_eq12(points, motion) - points)[:, :, None])[:, :, 0]  # static point [px]
-            pos = self._static_noise(J, du, tensor, dt, G, S_odo)
+            pos = self._static_noise(J, du, tensor, dt, G, S_odo, rim)
         else:
             pos = np.broadcast_to((p.iso_sigma_m ** 2 * dt) * _I2, (n, 2, 2)) + G @ S_odo @ G.transpose(0, 2, 1)
         Q = np.repeat(base[None], n, axis=0)
@@ -234,11 +236,12 @@ class ProbabilisticDetector:
         return F, B, Q
 
     def _static_noise(self, J: np.ndarray, du: np.ndarray, tensor: np.ndarray, dt: float, G: np.ndarray,
-                      S_odo: np.ndarray) -> np.ndarray:
+                      S_odo: np.ndarray, rim: np.ndarray | None = None) -> np.ndarray:
         """Position process noise (N, 2, 2) [m^2] of static points over one step of ``dt`` [s].
 
         The tracker's drift in time and its error proportional to the predicted image motion
-        ``du`` (N, 2) [px], both isotropic in the image, plus sliding along an edge
+        ``du`` (N, 2) [px], both isotropic in the image and larger by the window-side ratio where
+        ``rim`` (N,) (the tracker's error, as in :meth:`_meas_cov`), plus sliding along an edge
         (:meth:`_slide_noise`), all mapped to the floor by the inverse of the mirror Jacobian
         ``J`` (N, 2, 2) [px/m]; plus the odometry covariance ``S_odo`` (3, 3) through eq. 12's
         Jacobian ``G`` (N, 2, 3).
@@ -246,12 +249,15 @@ class ProbabilisticDetector:
         p = self.params
         if _compiled.AVAILABLE:
             out = np.empty(J.shape)
-            _compiled.static_noise_into(J, np.ascontiguousarray(du), tensor, p.static_jitter_px ** 2 * dt,
-                                          float(p.motion_jitter), float(p.edge_slide), np.ascontiguousarray(G[:, :, 2]),
-                                          S_odo, out)
+            scale = _EMPTY if rim is None or not rim.any() else self._pixel_scale(rim)
+            _compiled.static_noise_into(J, np.ascontiguousarray(du), tensor, scale, p.static_jitter_px ** 2 * dt,
+                                        float(p.motion_jitter), float(p.edge_slide), np.ascontiguousarray(G[:, :, 2]),
+                                        S_odo, out)
             return out
         Jinv = inv2(J)
         jitter_px2 = p.static_jitter_px ** 2 * dt + p.motion_jitter ** 2 * (du[:, 0] ** 2 + du[:, 1] ** 2)
+        if rim is not None and rim.any():
+            jitter_px2 = jitter_px2 * self._pixel_scale(rim) ** 2
         pos = jitter_px2[:, None, None] * sandwich2_t(Jinv) + G @ S_odo @ G.transpose(0, 2, 1)
         if p.edge_slide > 0:
             pos += self._slide_noise(du, tensor, Jinv)
@@ -450,7 +456,7 @@ class ProbabilisticDetector:
         if ok.any():
             Rz[ok] = self._meas_cov(z[ok], tr.pixels_uv[ok], tensor=tensor[ok], fb_error_px=tr.fb_error_px[ok],
                                     rim=rim[ok])
-        F, B, Q = self._models(motion, dt, pos, tensor)
+        F, B, Q = self._models(motion, dt, pos, tensor, rim)
         prior = imm_predict(sub, F, Q, self._transition(dt), B=B, u=motion[:2])
         post, res = imm_update(prior, z, _H_POSITION, Rz, mask=ok)
         mu = np.clip(post.mu, p.min_model_probability, 1.0 - p.min_model_probability)
