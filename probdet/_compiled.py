@@ -47,15 +47,16 @@ def _weak_direction(gxx, gxy, gyy):  # pragma: no cover - compiled
 
 
 @_jit
-def window_tensor_into(gray, u, v, window, out):  # pragma: no cover - compiled
-    """Gradient matrices (N, 3) of windows of side ``window`` centred at integer pixels ``u``, ``v`` (N,).
+def window_tensor_into(gray, u, v, windows, out):  # pragma: no cover - compiled
+    """Gradient matrices (N, 3) of windows of side ``windows`` (N,) centred at integer pixels ``u``, ``v`` (N,).
 
     Central differences with the image's edges replicated, summed over the window; ``gray`` (H, W)
     uint8. The numpy form is :func:`probdet.tracking.window_tensor`.
     """
     h, w = gray.shape
-    half = window // 2
     for k in range(u.shape[0]):
+        window = windows[k]
+        half = window // 2
         sxx = 0.0
         sxy = 0.0
         syy = 0.0

@@ -32,6 +32,9 @@ class LKParams:
     fb_max_px: float = 1.0  # forward-backward disagreement above which a track is invalid [px];
     # <= 0 switches the backward pass off
     min_eig: float = 1e-4  # OpenCV's minimum eigenvalue threshold (texture-less windows fail)
+    fb_levels: int = -1  # -1: the backward pass searches like the forward one, from the tracked
+    # point (Kalal et al.); k >= 0: it starts at the original point with k pyramid levels, a local
+    # check of whether the tracked window leads back there (converged tracks cost a few iterations)
 
     def __post_init__(self) -> None:
         if self.window_px < 3 or self.window_px % 2 == 0:
@@ -40,6 +43,8 @@ class LKParams:
             raise InputError(f"levels={self.levels} must be in 0..8")
         if self.max_iter < 1 or self.eps_px <= 0:
             raise InputError("max_iter must be >= 1 and eps_px > 0")
+        if self.fb_levels < -1:
+            raise InputError(f"fb_levels={self.fb_levels} must be -1 or a number of levels >= 0")
 
 
 @dataclass(frozen=True, slots=True)
@@ -76,7 +81,8 @@ def track_points(gray0: np.ndarray, gray1: np.ndarray, pixels_uv: np.ndarray, pa
     ``guess_uv`` (N, 2) [px], optional, is where each point is expected in ``gray1`` (a motion
     model's prediction; NaN rows: no motion): the search starts there, so the pyramid only has to
     bridge the error of the prediction, not the whole motion. The backward pass of the
-    forward-backward check then starts at the tracked point minus the guessed displacement.
+    forward-backward check then starts at the tracked point minus the guessed displacement
+    (unless ``params.fb_levels`` makes it start at the original point).
 
     Returns
     -------
@@ -107,7 +113,11 @@ def track_points(gray0: np.ndarray, gray1: np.ndarray, pixels_uv: np.ndarray, pa
     p1f = p1.reshape(-1, 2).astype(float)
     good = st.ravel().astype(bool) & np.all(np.isfinite(p1f), axis=1)
     if params.fb_max_px > 0:
-        if shift is None:
+        if params.fb_levels >= 0:  # a local check: start back at the original point, a shallow pyramid
+            kb = dict(kw, maxLevel=min(params.fb_levels, params.levels))
+            p0r, st_r, _ = cv2.calcOpticalFlowPyrLK(gray1, gray0, p1, p0.copy(), flags=cv2.OPTFLOW_USE_INITIAL_FLOW,
+                                                    **kb)
+        elif shift is None:
             p0r, st_r, _ = cv2.calcOpticalFlowPyrLK(gray1, gray0, p1, None, **kw)
         else:
             p0r, st_r, _ = cv2.calcOpticalFlowPyrLK(gray1, gray0, p1, p1 - shift,
@@ -161,7 +171,7 @@ def lk_covariance(tensor: np.ndarray, *, pixel_sigma: float,
     return pixel_sigma ** 2 * out
 
 
-def window_tensor(gray: np.ndarray, pixels_uv: np.ndarray, window_px: int) -> np.ndarray:
+def window_tensor(gray: np.ndarray, pixels_uv: np.ndarray, window_px: int | np.ndarray) -> np.ndarray:
     """Lucas-Kanade's gradient matrix ``G = sum_window grad(I) grad(I)^T`` at each point.
 
     Parameters
@@ -170,8 +180,8 @@ def window_tensor(gray: np.ndarray, pixels_uv: np.ndarray, window_px: int) -> np
     pixels_uv : ndarray, shape (N, 2)
         Window centres (u, v) [px] (rounded and clamped to the image; NaN rows give the
         window at (0, 0)).
-    window_px : int
-        Side of the tracking window [px].
+    window_px : int or ndarray of int, shape (N,)
+        Side of the tracking window [px], shared or per point.
 
     Returns
     -------
@@ -184,7 +194,14 @@ def window_tensor(gray: np.ndarray, pixels_uv: np.ndarray, window_px: int) -> np
     u, v = _compiled.as_pixels(pixels_uv, gray.shape)
     if _compiled.AVAILABLE:  # one compiled loop over the points (numpy's per-call overhead dominates)
         out = np.empty((n, 3))
-        _compiled.window_tensor_into(np.ascontiguousarray(gray, dtype=np.uint8), u, v, int(window_px), out)
+        _compiled.window_tensor_into(np.ascontiguousarray(gray, dtype=np.uint8), u, v,
+                                     np.broadcast_to(np.intp(window_px), (n,)), out)
+        return out
+    if np.ndim(window_px):  # the numpy form, one window size at a time
+        sizes = np.asarray(window_px, dtype=np.intp)
+        out = np.empty((n, 3))
+        for size in np.unique(sizes):
+            out[sizes == size] = window_tensor(gray, pixels_uv[sizes == size], int(size))
         return out
     side = window_px + 2
     pad = window_px // 2 + 1

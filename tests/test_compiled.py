@@ -36,6 +36,12 @@ def test_window_tensor_equals_the_numpy_form_inside_and_at_the_edges(rng, monkey
         slow = window_tensor(gray, uv, window)
         monkeypatch.setattr(_compiled, "AVAILABLE", True)
         np.testing.assert_allclose(fast, slow, rtol=1e-12, atol=1e-9)
+    sizes = np.where(np.arange(uv.shape[0]) % 3 == 0, 7, 15)  # a window per point
+    mixed = window_tensor(gray, uv, sizes)
+    for size in (7, 15):
+        np.testing.assert_array_equal(mixed[sizes == size], window_tensor(gray, uv[sizes == size], size))
+    monkeypatch.setattr(_compiled, "AVAILABLE", False)
+    np.testing.assert_allclose(window_tensor(gray, uv, sizes), mixed, rtol=1e-12, atol=1e-9)
 
 
 def test_measurement_covariance_equals_floor_and_lk_covariance(camera, rng):

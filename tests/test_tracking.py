@@ -77,3 +77,17 @@ def test_a_guess_lets_a_flat_pyramid_follow_a_large_motion(rng):
     assert not np.allclose(np.where(blind.valid[:, None], blind.pixels_uv, 0.0), true, atol=0.5)
     with pytest.raises(InputError):
         track_points(a, b, pts, flat, guess_uv=np.zeros((2, 2)))
+
+
+def test_a_local_backward_check_agrees_with_the_full_one_on_good_tracks(rng):
+    tex = rng.normal(128, 40, (34, 44))
+    big = cv2.GaussianBlur(np.clip(np.kron(tex, np.ones((6, 6))), 0, 255).astype(np.uint8), (0, 0), 1.5)
+    a, b = big[20:180, 20:240], big[22:182, 17:237]  # a shift of (-3, +2) px
+    pts = rng.uniform(30, 130, (20, 2))
+    full = track_points(a, b, pts, LKParams())
+    local = track_points(a, b, pts, LKParams(fb_levels=1))
+    np.testing.assert_array_equal(local.valid, full.valid)
+    np.testing.assert_allclose(local.pixels_uv, full.pixels_uv)  # the forward pass is the same
+    assert np.nanmax(local.fb_error_px) < 0.1 and np.nanmax(full.fb_error_px) < 0.1
+    with pytest.raises(InputError, match="fb_levels"):
+        LKParams(fb_levels=-2)

@@ -52,7 +52,9 @@ class ProbParams:
     """Parameters of the probabilistic detector (defaults from the physics, not from a data set)."""
 
     floor: FloorParams = field(default_factory=FloorParams)
-    lk: LKParams = field(default_factory=LKParams)
+    lk: LKParams = field(default_factory=lambda: LKParams(fb_levels=1))  # the forward-backward check
+    # is local: back from the original point with one pyramid level (no change in F on 44
+    # sequences, and half the backward pass's cost)
     odometry: OdometryNoise = field(default_factory=OdometryNoise)
     confidence: float = 0.95  # chi-square gate of the CE and posterior needed to call a point moving
     pixel_sigma: float = 0.0  # 1-sigma tracked-pixel noise [px]; 0: estimated online from the tracker's
@@ -93,8 +95,9 @@ class ProbParams:
     rim_window_px: int = 7  # Lucas-Kanade window of points whose main window would reach past the
     # mirror rim (odd, smaller than lk.window_px; 0: none, and no point is tracked that near the rim)
     # [px]: the rim is a fixed image edge, so a window across it is pulled toward zero image motion.
-    # Its estimate is noisier by the ratio of the window sides (Lucas-Kanade's error falls as the
-    # square root of the window's pixel count)
+    # Its tracking error, drift included, is larger by the ratio of the window sides (Lucas-Kanade's
+    # error falls as the square root of the window's pixel count); no pyramid, the search starting
+    # at the static prediction
     recentre: bool = True  # each frame the next tracking window is centred on the filtered point
     # (projected back into the image), not on the raw tracker output: along an edge the tracker
     # slides, and chained windows would accumulate that slide
@@ -179,10 +182,9 @@ class ProbabilisticDetector:
         # the rim margin of the boundary scan follows the smallest window that tracks there
         self.front = FrontEnd(camera, params.floor, free_space, history=params.history,
                               window_px=params.rim_window_px or params.lk.window_px, max_sigma=params.sigma_start)
-        # one pyramid level at the rim: a point there is 3 m or more away, where a mover's own motion
-        # is about a pixel a frame and a turn's a few
-        self.rim_lk = (replace(params.lk, window_px=params.rim_window_px, levels=min(1, params.lk.levels))
-                       if params.rim_window_px else None)
+        # no pyramid at the rim: each rim point's search starts at its static prediction, and a point
+        # there is 3 m or more away, where a mover's own motion is about a pixel a frame
+        self.rim_lk = replace(params.lk, window_px=params.rim_window_px, levels=0) if params.rim_window_px else None
         # points beyond this image radius would have their main window reach past the rim [px]
         self.rim_radius_px = camera.r_max_px - (params.lk.window_px + 1) / 2
         n_rays = params.floor.n_rays
@@ -325,6 +327,7 @@ class ProbabilisticDetector:
         axis; the median of its larger component is ``1.488 s``.
         """
         p = self.params
+        fb_error_px = fb_error_px[np.isfinite(fb_error_px)]  # NaN: not checked
         if p.pixel_sigma > 0 or fb_error_px.size < 10:
             return
         est = max(float(np.median(fb_error_px)) / 1.488, p.pixel_sigma_min)
@@ -401,12 +404,15 @@ class ProbabilisticDetector:
             return np.hypot(pixels[:, 0] - self.camera.cx, pixels[:, 1] - self.camera.cy) > self.rim_radius_px
 
     def _track(self, gray0: np.ndarray, gray1: np.ndarray, pixels: np.ndarray, lk: LKParams,
-               rim: np.ndarray) -> Track:
-        """Lucas-Kanade of pixels (K, 2) from ``gray0`` to ``gray1``: the ``rim`` (K,) ones with the rim window."""
+               rim: np.ndarray, guess: np.ndarray | None = None) -> Track:
+        """Lucas-Kanade of pixels (K, 2) from ``gray0`` to ``gray1``: the ``rim`` (K,) ones with the rim
+        window (with ``lk``'s forward-backward threshold and at most its levels); the search starts at
+        ``guess`` (K, 2) when given."""
         if not rim.any():
-            return track_points(gray0, gray1, pixels, lk)
-        main = track_points(gray0, gray1, np.where(rim[:, None], np.nan, pixels), lk)
-        edge = track_points(gray0, gray1, pixels[rim], replace(self.rim_lk, fb_max_px=lk.fb_max_px))
+            return track_points(gray0, gray1, pixels, lk, guess)
+        main = track_points(gray0, gray1, np.where(rim[:, None], np.nan, pixels), lk, guess)
+        edge_lk = replace(self.rim_lk, fb_max_px=lk.fb_max_px)
+        edge = track_points(gray0, gray1, pixels[rim], edge_lk, None if guess is None else guess[rim])
         main.pixels_uv[rim], main.valid[rim], main.fb_error_px[rim] = edge.pixels_uv, edge.valid, edge.fb_error_px
         return main
 
@@ -414,10 +420,7 @@ class ProbabilisticDetector:
         """Window gradient matrices (K, 3) of pixels (K, 2), each over the window that tracks it."""
         if not rim.any():
             return window_tensor(gray, pixels, self.params.lk.window_px)
-        out = np.empty((pixels.shape[0], 3))
-        out[~rim] = window_tensor(gray, pixels[~rim], self.params.lk.window_px)
-        out[rim] = window_tensor(gray, pixels[rim], self.params.rim_window_px)
-        return out
+        return window_tensor(gray, pixels, np.where(rim, self.params.rim_window_px, self.params.lk.window_px))
 
     def _ray_of(self, pixels: np.ndarray) -> np.ndarray:
         """Nearest ray index (K,) of pixels (K, 2); -1 where not finite."""
@@ -445,10 +448,15 @@ class ProbabilisticDetector:
         sub = IMMState(self.state.x[live], self.state.P[live], self.state.mu[live])
         pos = np.einsum("nj,njk->nk", sub.mu, sub.x[:, :, :2])
         rim = self._at_rim(self.pixels[live])
-        tr = self._track(prev_gray, rec.gray, self.pixels[live], p.lk, rim)
+        guess = None
+        if rim.any():  # the rim points' search starts at their static prediction (see rim_lk)
+            guess = np.full((live.size, 2), np.nan)
+            guess[rim] = self.camera.project(apply_eq12(pos[rim], motion))
+        tr = self._track(prev_gray, rec.gray, self.pixels[live], p.lk, rim, guess)
         fp = self.camera.floor_point(np.where(tr.valid[:, None], tr.pixels_uv, -1.0))
         ok = tr.valid & fp.valid
-        self._update_pixel_sigma(tr.fb_error_px[ok])
+        # in units of the main window's noise: the rim window's errors are larger by the side ratio
+        self._update_pixel_sigma(tr.fb_error_px[ok] / self._pixel_scale(rim[ok]))
         z = np.where(ok[:, None], fp.points_robot_m, 0.0)
         Rz = np.empty((live.size, 2, 2))
         Rz[:] = _I2
@@ -582,7 +590,12 @@ class ProbabilisticDetector:
         # where the static hypothesis puts it, which a failed track rarely is, and the check costs
         # another Lucas-Kanade call per frame
         back_rim = self._at_rim(b_uv)
-        back = self._track(rec.gray, prev_gray, b_uv, replace(p.lk, fb_max_px=0.0), back_rim)
+        # the question is whether each re-detected point is a static floor point: its search starts
+        # where that point was in the previous frame (eq. 12 backwards) and need only bridge the
+        # prediction's error, a pixel or two (one pyramid level)
+        before = apply_eq12(self.camera.floor_point(b_uv).points_robot_m, relative_motion(rec.pose, prev.pose))
+        back = self._track(rec.gray, prev_gray, b_uv, replace(p.lk, fb_max_px=0.0, levels=min(1, p.lk.levels)),
+                           back_rim, self.camera.project(before))
         m = len(slots)  # both ends on the floor in one mapping call
         fp = self.camera.floor_point(np.concatenate([np.where(b_found[:, None], b_uv, -1.0),
                                                      np.where(back.valid[:, None], back.pixels_uv, -1.0)]))

@@ -143,7 +143,7 @@ def test_rim_points_are_those_whose_main_window_would_cross_the_rim(camera):
     assert det._at_rim(uv).tolist() == [False, True]  # the main window would reach past the rim
     # the scan stops where the rim window, not the main one, would reach the rim
     assert det.front.rim_margin_px == (det.params.rim_window_px + 1) / 2
-    # the rim window tracks with at most one pyramid level: a point there is far away
-    assert det.rim_lk.window_px == det.params.rim_window_px and det.rim_lk.levels == 1
+    # the rim window tracks without a pyramid, from the static prediction: a point there is far away
+    assert det.rim_lk.window_px == det.params.rim_window_px and det.rim_lk.levels == 0
     off = make_detector("probabilistic", camera, {"rim_window_px": 0}, free_space=free)
     assert not off._at_rim(uv).any() and off.front.rim_margin_px == half
