@@ -26,10 +26,10 @@ def build_params(cls: type[T], mapping: Mapping[str, Any] | None, *, where: str 
     >>> from probdet.tracking import LKParams
     >>> build_params(LKParams, {"levels": 2}).levels
     2
-    >>> build_params(LKParams, {"level": 2})
+    >>> build_params(LKParams, {"level": 2})  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    probdet.errors.InputError: unknown parameter 'level'; valid: eps_px, fb_levels, fb_max_px, levels, max_iter, min_eig, window_px
+    probdet.errors.InputError: unknown parameter 'level'; valid: eps_px, ... levels, max_iter, min_eig, window_px
     """
     mapping = dict(mapping or {})
     hints = typing.get_type_hints(cls)

@@ -195,7 +195,7 @@ def window_tensor(gray: np.ndarray, pixels_uv: np.ndarray, window_px: int | np.n
     if _compiled.AVAILABLE:  # one compiled loop over the points (numpy's per-call overhead dominates)
         out = np.empty((n, 3))
         _compiled.window_tensor_into(np.ascontiguousarray(gray, dtype=np.uint8), u, v,
-                                     np.broadcast_to(np.intp(window_px), (n,)), out)
+                                     np.ascontiguousarray(np.broadcast_to(np.intp(window_px), (n,))), out)
         return out
     if np.ndim(window_px):  # the numpy form, one window size at a time
         sizes = np.asarray(window_px, dtype=np.intp)
