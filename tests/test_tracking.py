@@ -63,9 +63,14 @@ def test_lk_covariance_inflation_is_capped():
 
 
 
-def test_a_guess_lets_a_flat_pyramid_follow_a_large_motion(rng):
+def _blobs(rng):
+    """A 204x264 image of blurred 6-px blobs: texture Lucas-Kanade tracks well."""
     tex = rng.normal(128, 40, (34, 44))
-    big = cv2.GaussianBlur(np.clip(np.kron(tex, np.ones((6, 6))), 0, 255).astype(np.uint8), (0, 0), 1.5)
+    return cv2.GaussianBlur(np.clip(np.kron(tex, np.ones((6, 6))), 0, 255).astype(np.uint8), (0, 0), 1.5)
+
+
+def test_a_guess_lets_a_flat_pyramid_follow_a_large_motion(rng):
+    big = _blobs(rng)
     a, b = big[20:180, 20:240], big[14:174, 29:249]  # content at a(u, v) is at b(u - 9, v + 6)
     pts = np.array([[60.0, 60.0], [110.0, 80.0], [150.0, 100.0]])
     true = pts + [-9.0, 6.0]  # beyond a 15-px window's reach without a pyramid
@@ -80,8 +85,7 @@ def test_a_guess_lets_a_flat_pyramid_follow_a_large_motion(rng):
 
 
 def test_a_local_backward_check_agrees_with_the_full_one_on_good_tracks(rng):
-    tex = rng.normal(128, 40, (34, 44))
-    big = cv2.GaussianBlur(np.clip(np.kron(tex, np.ones((6, 6))), 0, 255).astype(np.uint8), (0, 0), 1.5)
+    big = _blobs(rng)
     a, b = big[20:180, 20:240], big[22:182, 17:237]  # a shift of (-3, +2) px
     pts = rng.uniform(30, 130, (20, 2))
     full = track_points(a, b, pts, LKParams())

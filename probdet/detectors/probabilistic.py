@@ -406,8 +406,8 @@ class ProbabilisticDetector:
     def _track(self, gray0: np.ndarray, gray1: np.ndarray, pixels: np.ndarray, lk: LKParams,
                rim: np.ndarray, guess: np.ndarray | None = None) -> Track:
         """Lucas-Kanade of pixels (K, 2) from ``gray0`` to ``gray1``: the ``rim`` (K,) ones with the rim
-        window (with ``lk``'s forward-backward threshold and at most its levels); the search starts at
-        ``guess`` (K, 2) when given."""
+        tracker (``rim_lk`` with ``lk``'s forward-backward threshold); the search starts at ``guess``
+        (K, 2) when given."""
         if not rim.any():
             return track_points(gray0, gray1, pixels, lk, guess)
         main = track_points(gray0, gray1, np.where(rim[:, None], np.nan, pixels), lk, guess)
@@ -590,17 +590,16 @@ class ProbabilisticDetector:
         # where the static hypothesis puts it, which a failed track rarely is, and the check costs
         # another Lucas-Kanade call per frame
         back_rim = self._at_rim(b_uv)
+        new_fp = self.camera.floor_point(np.where(b_found[:, None], b_uv, -1.0))
         # the question is whether each re-detected point is a static floor point: its search starts
         # where that point was in the previous frame (eq. 12 backwards) and need only bridge the
         # prediction's error, a pixel or two (one pyramid level)
-        before = apply_eq12(self.camera.floor_point(b_uv).points_robot_m, relative_motion(rec.pose, prev.pose))
+        before = apply_eq12(new_fp.points_robot_m, relative_motion(rec.pose, prev.pose))
         back = self._track(rec.gray, prev_gray, b_uv, replace(p.lk, fb_max_px=0.0, levels=min(1, p.lk.levels)),
                            back_rim, self.camera.project(before))
-        m = len(slots)  # both ends on the floor in one mapping call
-        fp = self.camera.floor_point(np.concatenate([np.where(b_found[:, None], b_uv, -1.0),
-                                                     np.where(back.valid[:, None], back.pixels_uv, -1.0)]))
-        new_m, old_m = fp.points_robot_m[:m], fp.points_robot_m[m:]
-        ok = b_found & back.valid & fp.valid[:m] & fp.valid[m:]
+        old_fp = self.camera.floor_point(np.where(back.valid[:, None], back.pixels_uv, -1.0))
+        new_m, old_m = new_fp.points_robot_m, old_fp.points_robot_m
+        ok = b_found & back.valid & new_fp.valid & old_fp.valid
         if not ok.any():
             return slots[:0]
         pred = apply_eq12(old_m[ok], motion)
