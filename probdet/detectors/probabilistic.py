@@ -34,7 +34,7 @@ from probdet.detectors.frontend import FloorParams, FrameRecord, FrontEnd
 from probdet.detectors.grouping import group_points
 from probdet.detectors.paper import MOVING, STATIC, UNKNOWN, ClassifiedPoints
 from probdet.errors import InputError
-from probdet.filters import IMMState, imm_predict, imm_update
+from probdet.filters import IMMState, imm_step
 from probdet.mat2 import inv2, mahalanobis2, outer2, sandwich2, sandwich2_t
 from probdet.odometry import OdometryNoise, apply_eq12, eq12_jacobians, relative_motion
 from probdet.params import build_params
@@ -465,8 +465,7 @@ class ProbabilisticDetector:
             Rz[ok] = self._meas_cov(z[ok], tr.pixels_uv[ok], tensor=tensor[ok], fb_error_px=tr.fb_error_px[ok],
                                     rim=rim[ok])
         F, B, Q = self._models(motion, dt, pos, tensor, rim)
-        prior = imm_predict(sub, F, Q, self._transition(dt), B=B, u=motion[:2])
-        post, res = imm_update(prior, z, _H_POSITION, Rz, mask=ok)
+        post, res = imm_step(sub, F, Q, self._transition(dt), z, _H_POSITION, Rz, B=B, u=motion[:2], mask=ok)
         mu = np.clip(post.mu, p.min_model_probability, 1.0 - p.min_model_probability)
         self.state.x[live], self.state.P[live], self.state.mu[live] = post.x, post.P, mu / mu.sum(1, keepdims=True)
         meas = np.zeros(cap, dtype=bool)

@@ -22,6 +22,7 @@ from probdet.filters.imm import (
     IMMUpdateResult,
     combine,
     imm_predict,
+    imm_step,
     imm_update,
     mixing_probabilities,
 )
@@ -45,6 +46,7 @@ __all__ = [
     "mixing_probabilities",
     "imm_predict",
     "imm_update",
+    "imm_step",
     "combine",
     "BatchIMMEstimator",
     "nees",

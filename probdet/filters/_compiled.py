@@ -17,6 +17,10 @@ filter ``F P`` and the upper triangle of ``(F P) F^T``, mirrored.
 by all filters; B: one each; M: per model of an (N, M) batch), and ``measured`` (B,), all
 C-contiguous float64 (bool for ``measured``). :data:`AVAILABLE` is False when Numba cannot be
 imported; the numpy kernels are then used.
+
+:func:`imm_cycle_flat` is one whole IMM cycle of N tracks under M models in one compiled call: the
+mixing, the two loops above over the N M model-conditioned filters, and the model-probability
+update in the log domain (what :func:`probdet.filters.imm_step` runs).
 """
 
 from __future__ import annotations
@@ -31,7 +35,7 @@ try:
 except ImportError:  # pragma: no cover - numba is a dependency; this keeps numpy as the fallback
     numba = None
 
-__all__ = ["AVAILABLE", "update_flat", "predict_flat"]
+__all__ = ["AVAILABLE", "update_flat", "predict_flat", "imm_cycle_flat"]
 
 AVAILABLE = numba is not None
 _LOG_2PI = math.log(2.0 * math.pi)
@@ -230,3 +234,106 @@ def predict_flat(x: np.ndarray, P: np.ndarray, F: np.ndarray, Q: np.ndarray, Bu:
     xo, Po = np.empty((B, n)), np.empty((B, n, n))
     _predict_kernel(n, identity)(x, P, F, Q, Bu, xo, Po)
     return xo, Po
+
+
+@cache
+def _cycle_kernel(n: int, m: int, M: int, identity: bool, mix: bool):
+    """One IMM cycle compiled for n states, m measurements and M models; ``identity``: every F is I;
+    ``mix``: the transition matrix is not the identity (else each model keeps its own estimate)."""
+    predict = _predict_kernel(n, identity)
+    update = _kernel(n, m)
+
+    def loop(x, P, mu, T, F, Q, Bu, z, H, R, measured, cbar, x0, P0, xp, Pp, zz, mm,
+             xo, Po, yo, So, Ko, d2o, llo, muo, llmix):  # pragma: no cover - compiled
+        """x (N, M, n), P (N, M, n, n), mu (N, M), T (M, M), z (N, m), measured (N,); F, Q, Bu, H,
+        R flat (K, ...) over the N M filters (entry b % K); the rest are outputs and scratch.
+        Returns the flat index (track * M + model) of the first filter whose S is not positive
+        definite, or -1."""
+        N = x.shape[0]
+        for t in range(N):
+            for j in range(M):
+                c = 0.0
+                for i in range(M):
+                    c += T[i, j] * mu[t, i]
+                cbar[t, j] = c if mix else mu[t, j]
+                if not mix:
+                    for a in range(n):
+                        x0[t, j, a] = x[t, j, a]
+                        for b in range(n):
+                            P0[t, j, a, b] = P[t, j, a, b]
+                    continue
+                for a in range(n):  # x0_j = sum_i omega_ij x_i
+                    s = 0.0
+                    for i in range(M):
+                        w = (T[i, j] * mu[t, i] / c) if c > 0.0 else (1.0 if i == j else 0.0)
+                        s += w * x[t, i, a]
+                    x0[t, j, a] = s
+                for a in range(n):  # P0_j = sum_i omega_ij (P_i + dx dx^T), upper triangle, mirrored
+                    for b in range(a, n):
+                        s = 0.0
+                        for i in range(M):
+                            w = (T[i, j] * mu[t, i] / c) if c > 0.0 else (1.0 if i == j else 0.0)
+                            da = x[t, i, a] - x0[t, j, a]
+                            db = x[t, i, b] - x0[t, j, b]
+                            s += w * (0.5 * (P[t, i, a, b] + P[t, i, b, a]) + da * db)
+                        P0[t, j, a, b] = s
+                        P0[t, j, b, a] = s
+            for j in range(M):
+                mm[t * M + j] = measured[t]
+                for i in range(m):
+                    zz[t * M + j, i] = z[t, i]
+        B = N * M
+        predict(x0.reshape((B, n)), P0.reshape((B, n, n)), F, Q, Bu, xp, Pp)
+        bad = update(xp, Pp, zz, H, R, mm, xo, Po, yo, So, Ko, d2o, llo)
+        if bad >= 0:
+            return bad
+        for t in range(N):
+            if not measured[t]:
+                for j in range(M):
+                    muo[t, j] = cbar[t, j]
+                llmix[t] = math.nan
+                continue
+            top = -math.inf
+            for j in range(M):  # log-sum-exp of log cbar_j + log L_j; a model of probability 0 stays at 0
+                lj = math.log(cbar[t, j]) + llo[t * M + j] if cbar[t, j] > 0.0 else -math.inf
+                muo[t, j] = lj
+                top = max(top, lj)
+            total = 0.0
+            for j in range(M):
+                muo[t, j] = math.exp(muo[t, j] - top)
+                total += muo[t, j]
+            for j in range(M):
+                muo[t, j] /= total
+            llmix[t] = top + math.log(total)
+        return -1
+
+    return numba.njit(nogil=True, error_model="numpy")(loop)
+
+
+def imm_cycle_flat(x: np.ndarray, P: np.ndarray, mu: np.ndarray, T: np.ndarray, F: np.ndarray, Q: np.ndarray,
+                   Bu: np.ndarray, z: np.ndarray, H: np.ndarray, R: np.ndarray, measured: np.ndarray,
+                   identity: bool, mix: bool) -> tuple[dict[str, np.ndarray], int]:
+    """One IMM cycle of N tracks under M models.
+
+    ``x`` (N, M, n), ``P`` (N, M, n, n), ``mu`` (N, M) the last posterior, ``T`` (M, M) the
+    transition matrix, ``z`` (N, m), ``measured`` (N,) bool; ``F``, ``Q`` (K, n, n), ``Bu`` (K, n),
+    ``H`` (K, m, n) and ``R`` (K, m, m) flat over the N M model-conditioned filters (track-major),
+    each with its own K dividing N M, filter b taking entry ``b % K``. All C-contiguous float64.
+
+    Returns the outputs (flat over the N M filters: ``x, P, y, S, K, d2, log_likelihood``; per
+    track: ``mu`` (N, M) the posterior model probabilities, ``cbar`` (N, M) the predicted ones,
+    ``log_likelihood_mixture`` (N,)) and the flat index of the first filter whose innovation
+    covariance is not positive definite (-1: none; the outputs are then incomplete).
+    """
+    N, M, n = x.shape
+    m = z.shape[1]
+    B = N * M
+    out = {"x": np.empty((B, n)), "P": np.empty((B, n, n)), "y": np.empty((B, m)), "S": np.empty((B, m, m)),
+           "K": np.empty((B, n, m)), "d2": np.empty(B), "log_likelihood": np.empty(B), "mu": np.empty((N, M)),
+           "cbar": np.empty((N, M)), "log_likelihood_mixture": np.empty(N)}
+    bad = _cycle_kernel(n, m, M, identity, mix)(
+        x, P, mu, T, F, Q, Bu, z, H, R, measured, out["cbar"], np.empty((N, M, n)), np.empty((N, M, n, n)),
+        np.empty((B, n)), np.empty((B, n, n)), np.empty((B, m)), np.empty(B, dtype=np.bool_),
+        out["x"], out["P"], out["y"], out["S"], out["K"], out["d2"], out["log_likelihood"], out["mu"],
+        out["log_likelihood_mixture"])
+    return out, int(bad)

@@ -25,10 +25,12 @@ from typing import Literal
 import numpy as np
 
 from probdet.errors import InputError
-from probdet.filters._kernels import predict_arrays, symmetrise, update_arrays
+from probdet.filters import _compiled
+from probdet.filters._kernels import _is_identity, _periodic, predict_arrays, symmetrise, update_arrays
 from probdet.filters.kalman import GaussianState, as_mask, check_measured_finite
 
-__all__ = ["IMMState", "IMMUpdateResult", "mixing_probabilities", "imm_predict", "imm_update", "combine"]
+__all__ = ["IMMState", "IMMUpdateResult", "mixing_probabilities", "imm_predict", "imm_update", "imm_step",
+           "combine"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -150,6 +152,21 @@ def _transition(T: np.ndarray, N: int, M: int) -> np.ndarray:
     return T
 
 
+def _control(B: np.ndarray | None, u: np.ndarray | None, N: int, M: int, n: int) -> np.ndarray | None:
+    """``B u`` broadcasting against (N, M, n), or None without a control input; B alone is refused."""
+    if u is None:
+        return None
+    if B is None:
+        raise InputError("u was given without B; pass the control matrix B of shape (n, k)")
+    B = _model_matrix(B, "B", N, M, n, None, "model")
+    u = np.asarray(u, dtype=float)
+    if u.shape not in ((B.shape[-1],), (N, B.shape[-1])):
+        raise InputError(f"u must have shape ({B.shape[-1]},) or (N, {B.shape[-1]}) with N={N}, "
+                         f"got {u.shape}")
+    u4 = u[None, None, :, None] if u.ndim == 1 else u[:, None, :, None]
+    return (B @ u4)[..., 0]
+
+
 def mixing_probabilities(mu: np.ndarray, transition: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Predicted model probabilities ``cbar`` (N, M) and mixing weights ``omega`` (N, M, M).
 
@@ -215,17 +232,7 @@ def imm_predict(state: IMMState, F: np.ndarray, Q: np.ndarray, transition: np.nd
     N, M, n = state.N, state.M, state.n
     F = _model_matrix(F, "F", N, M, n, n, "model")
     Q = _model_matrix(Q, "Q", N, M, n, n, "model")
-    Bu = None
-    if u is not None:
-        if B is None:
-            raise InputError("u was given without B; pass the control matrix B of shape (n, k)")
-        B = _model_matrix(B, "B", N, M, n, None, "model")
-        u = np.asarray(u, dtype=float)
-        if u.shape not in ((B.shape[-1],), (N, B.shape[-1])):
-            raise InputError(f"u must have shape ({B.shape[-1]},) or (N, {B.shape[-1]}) with N={N}, "
-                             f"got {u.shape}")
-        u4 = u[None, None, :, None] if u.ndim == 1 else u[:, None, :, None]
-        Bu = (B @ u4)[..., 0]
+    Bu = _control(B, u, N, M, n)
     T = np.asarray(transition, dtype=float)
     if T.shape == (M, M) and np.array_equal(T, np.eye(M)):
         # no switching: cbar = mu and omega = I, so mixing leaves every model's estimate as it is
@@ -296,6 +303,67 @@ def imm_update(state: IMMState, z: np.ndarray, H: np.ndarray, R: np.ndarray, *,
     result = IMMUpdateResult(out["y"], out["S"], out["K"], out["d2"], ll,
                              np.where(meas, log_total, np.nan), meas)
     return IMMState(out["x"], out["P"], mu), result
+
+
+def imm_step(state: IMMState, F: np.ndarray, Q: np.ndarray, transition: np.ndarray, z: np.ndarray,
+             H: np.ndarray, R: np.ndarray, *, B: np.ndarray | None = None, u: np.ndarray | None = None,
+             mask: np.ndarray | None = None) -> tuple[IMMState, IMMUpdateResult]:
+    """One whole IMM cycle: :func:`imm_predict` then :func:`imm_update`, with their arguments.
+
+    ``mask`` (N,) here marks the tracks that get a measurement; every track is predicted. With
+    Numba the cycle is one compiled call over the tracks (mixing, the model-conditioned
+    prediction and Joseph-form update, the model probabilities), for batches of a few hundred
+    tracks, where the two calls' per-call overhead is most of the cost; the results equal the
+    two calls' (tests hold them to 1e-9).
+
+    Returns
+    -------
+    state : IMMState
+        Posterior estimates per model and posterior model probabilities, shapes as ``state``.
+    result : IMMUpdateResult
+        As :func:`imm_update`'s.
+
+    Examples
+    --------
+    >>> s = IMMState.broadcast(np.zeros(1), np.eye(1), np.array([0.5, 0.5]), N=3)
+    >>> T = np.array([[0.9, 0.1], [0.1, 0.9]])
+    >>> Q = np.array([[[0.0]], [[1.0]]])
+    >>> post, res = imm_step(s, np.eye(1), Q, T, np.full((3, 1), 2.0), np.eye(1), np.eye(1))
+    >>> bool(np.all(post.mu[:, 1] > 0.5)), res.d2.shape
+    (True, (3, 2))
+    """
+    N, M, n = state.N, state.M, state.n
+    T = _transition(transition, N, M)
+    if not _compiled.AVAILABLE or T.ndim == 3:
+        return imm_update(imm_predict(state, F, Q, T, B, u), z, H, R, mask=mask)
+    F = _model_matrix(F, "F", N, M, n, n, "model")
+    Q = _model_matrix(Q, "Q", N, M, n, n, "model")
+    Bu = _control(B, u, N, M, n)
+    z = np.asarray(z, dtype=float)
+    if z.ndim == 1:
+        z = z[:, None]
+    if z.ndim != 2 or z.shape[0] != N:
+        raise InputError(f"z must have shape (N, m) with N={N}, got {z.shape}")
+    m = z.shape[1]
+    H = _model_matrix(H, "H", N, M, m, n, "track")
+    R = _model_matrix(R, "R", N, M, m, m, "track")
+    meas = as_mask(mask, N)
+    check_measured_finite(z, meas)
+    batch = (N, M)
+    identity = F.ndim == 2 and _is_identity(F)
+    c = np.ascontiguousarray
+    out, bad = _compiled.imm_cycle_flat(
+        c(state.x), c(state.P), c(state.mu), c(T), _periodic(F, batch, 2), _periodic(Q, batch, 2),
+        np.zeros((1, n)) if Bu is None else _periodic(Bu, batch, 1), c(z),
+        _periodic(H, batch, 2), _periodic(R, batch, 2), c(meas), identity,
+        not np.array_equal(T, np.eye(M)))
+    if bad >= 0:  # the numpy path names the filter and raises
+        return imm_update(imm_predict(state, F, Q, T, B, u), z, H, R, mask=mask)
+    shapes = {"x": (n,), "P": (n, n), "y": (m,), "S": (m, m), "K": (n, m), "d2": (), "log_likelihood": ()}
+    o = {k: out[k].reshape(batch + shapes[k]) for k in shapes}
+    result = IMMUpdateResult(o["y"], o["S"], o["K"], o["d2"], o["log_likelihood"], out["log_likelihood_mixture"],
+                             meas)
+    return IMMState(o["x"], o["P"], out["mu"]), result
 
 
 def combine(state: IMMState) -> GaussianState:
