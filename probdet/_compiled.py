@@ -26,7 +26,8 @@ except ImportError:  # pragma: no cover - numba is a dependency; this keeps nump
     numba = None
 
 __all__ = ["AVAILABLE", "window_tensor_into", "measurement_cov_into", "static_noise_into", "median_gain",
-           "nearest_beside_into", "nearest_donor_into", "as_pixels"]
+           "nearest_beside_into", "nearest_donor_into", "as_pixels", "project_floor_into", "floor_point_into",
+           "mirror_jacobian_into"]
 
 AVAILABLE = numba is not None
 MAX_INFLATION = 1e6  # largest variance inflation of the weak direction (tracking.lk_covariance)
@@ -245,6 +246,76 @@ def nearest_donor_into(z, Rz, dpos, dcov, j_out, d2_out):  # pragma: no cover - 
                     arg = j
         j_out[i] = arg
         d2_out[i] = best
+
+
+@_jit
+def project_floor_into(points, mount_x, mount_y, Z, b, c, f, cx, cy, out):  # pragma: no cover - compiled
+    """Pixels (N, 2) of floor points (N, 2) [m] by eq. 10; NaN where the denominator is not negative.
+
+    The numpy form is :meth:`probdet.camera.HyperbolicMirror.project`.
+    """
+    k = b * b + c * c
+    num = f * (b * b - c * c)
+    dz = Z - c
+    for i in range(points.shape[0]):
+        X = points[i, 0] - mount_x
+        Y = points[i, 1] - mount_y
+        den = k * dz - 2.0 * b * c * math.sqrt(X * X + Y * Y + dz * dz)
+        if den < 0.0:
+            scale = num / den
+            out[i, 0] = cx + X * scale
+            out[i, 1] = cy + Y * scale
+        else:
+            out[i, 0] = np.nan
+            out[i, 1] = np.nan
+
+
+@_jit
+def floor_point_into(uv, cx, cy, gamma, xi, h, mount_x, mount_y, r_min_px, r_max_px, out,
+                     valid):  # pragma: no cover - compiled
+    """Floor points (N, 2) [m] of pixels (N, 2) (the exact inverse of eq. 10 through the unified
+    model ``gamma``, ``xi``) and ``valid`` (N,): inside ``[r_min_px, r_max_px]`` and seeing the floor
+    (NaN points elsewhere). The numpy form is :meth:`probdet.camera.HyperbolicMirror.floor_point`.
+    """
+    inv_g2 = 1.0 / (gamma * gamma)
+    rmin2, rmax2 = r_min_px * r_min_px, r_max_px * r_max_px
+    for i in range(uv.shape[0]):
+        x = uv[i, 0] - cx
+        y = uv[i, 1] - cy
+        r2 = x * x + y * y
+        m2 = r2 * inv_g2
+        lam = (xi + math.sqrt(1.0 + (1.0 - xi * xi) * m2)) / (1.0 + m2)
+        s_down = lam - xi
+        ok = r2 >= rmin2 and r2 <= rmax2 and s_down > 0.0
+        valid[i] = ok
+        if ok:
+            k = (h / gamma) * lam / s_down
+            out[i, 0] = x * k + mount_x
+            out[i, 1] = y * k + mount_y
+        else:
+            out[i, 0] = np.nan
+            out[i, 1] = np.nan
+
+
+@_jit
+def mirror_jacobian_into(points, mount_x, mount_y, b, c, f, h, out):  # pragma: no cover - compiled
+    """``J = d(u, v)/d(X, Y)`` (N, 2, 2) [px/m] of eq. 10 at floor points (N, 2) [m].
+
+    The numpy form is :meth:`probdet.camera.HyperbolicMirror.jacobian`.
+    """
+    k = b * b + c * c
+    num = f * (c * c - b * b)
+    for i in range(points.shape[0]):
+        qx = points[i, 0] - mount_x
+        qy = points[i, 1] - mount_y
+        D = math.sqrt(qx * qx + qy * qy + h * h)
+        den = k * h + 2.0 * b * c * D
+        g = num / den
+        gk = g * (2.0 * b * c) / (D * den)
+        out[i, 0, 0] = g - gk * qx * qx
+        out[i, 1, 1] = g - gk * qy * qy
+        out[i, 0, 1] = -gk * qx * qy
+        out[i, 1, 0] = out[i, 0, 1]
 
 
 def as_pixels(pixels_uv: np.ndarray, shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:

@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from probdet import _compiled
 from probdet.errors import InputError, check_format, check_shape
 
 __all__ = ["HyperbolicMirror", "UnifiedCamera", "FORMAT", "FloorPoints"]
@@ -211,6 +212,11 @@ class HyperbolicMirror:
         ----------
         Paper eq. 10.
         """
+        if _compiled.AVAILABLE and np.ndim(points) == 2 and np.shape(points)[1] == 2:  # floor points
+            out = np.empty((np.shape(points)[0], 2))
+            _compiled.project_floor_into(np.ascontiguousarray(points, dtype=float), self.mount_x, self.mount_y,
+                                         self.Z, self.b, self.c, self.f, self.cx, self.cy, out)
+            return out
         p = self._to_mirror(points)
         X, Y, Zm = p[:, 0], p[:, 1], p[:, 2]
         b, c, f = self.b, self.c, self.f
@@ -259,25 +265,37 @@ class HyperbolicMirror:
         """
         uv = np.asarray(pixels_uv, dtype=float)
         check_shape(uv, "(N, 2)", name="pixels_uv")
+        uc = self.unified()
+        if _compiled.AVAILABLE:
+            pts = np.empty(uv.shape)
+            valid = np.empty(uv.shape[0], dtype=bool)
+            _compiled.floor_point_into(np.ascontiguousarray(uv), self.cx, self.cy, uc.gamma, uc.xi, self.h,
+                                       self.mount_x, self.mount_y, self.r_min_px, self.r_max_px, pts, valid)
+            if strict and not np.all(valid):
+                self._refuse_outside(uv, valid)
+            return FloorPoints(points_robot_m=pts, valid=valid)
         x = uv[:, 0] - self.cx
         y = uv[:, 1] - self.cy
         r2 = x * x + y * y
         # range_m's closed form with R / r folded in: R / r = h lam / (gamma (lam - xi)), finite at r = 0
-        uc = self.unified()
         m2 = r2 * (1.0 / (uc.gamma * uc.gamma))
         lam = (uc.xi + np.sqrt(1.0 + (1.0 - uc.xi * uc.xi) * m2)) / (1.0 + m2)
         s_down = lam - uc.xi
         with np.errstate(invalid="ignore"):
             valid = (r2 >= self.r_min_px * self.r_min_px) & (r2 <= self.r_max_px * self.r_max_px) & (s_down > 0.0)
         if strict and not np.all(valid):
-            i = int(np.flatnonzero(~valid)[0])
-            raise InputError(f"pixel {i} at ({uv[i, 0]:.2f}, {uv[i, 1]:.2f}) is outside the usable "
-                             f"annulus [{self.r_min_px}, {self.r_max_px}] px")
+            self._refuse_outside(uv, valid)
         with np.errstate(divide="ignore", invalid="ignore"):
             k = (self.h / uc.gamma) * lam / s_down
         pts = np.stack([x * k + self.mount_x, y * k + self.mount_y], axis=1)
         pts[~valid] = np.nan
         return FloorPoints(points_robot_m=pts, valid=valid)
+
+    def _refuse_outside(self, uv: np.ndarray, valid: np.ndarray) -> None:
+        """Raise InputError naming the first pixel (N, 2) of ``uv`` that is not ``valid`` (N,)."""
+        i = int(np.flatnonzero(~valid)[0])
+        raise InputError(f"pixel {i} at ({uv[i, 0]:.2f}, {uv[i, 1]:.2f}) is outside the usable "
+                         f"annulus [{self.r_min_px}, {self.r_max_px}] px")
 
     def jacobian(self, points_robot_m: np.ndarray) -> np.ndarray:
         """Analytic d(u, v)/d(X, Y) of eq. 10 on the floor.
@@ -298,6 +316,11 @@ class HyperbolicMirror:
         """
         p = np.asarray(points_robot_m, dtype=float)
         check_shape(p, "(N, 2)", name="points_robot_m")
+        if _compiled.AVAILABLE:
+            J = np.empty((p.shape[0], 2, 2))
+            _compiled.mirror_jacobian_into(np.ascontiguousarray(p), self.mount_x, self.mount_y, self.b, self.c,
+                                           self.f, self.h, J)
+            return J
         q = p - self.mount
         b, c, h = self.b, self.c, self.h
         qx, qy = q[:, 0], q[:, 1]

@@ -7,6 +7,7 @@ from probdet import _compiled
 from probdet.detectors import make_detector
 from probdet.detectors.frontend import circular_range_min
 from probdet.detectors.probabilistic import floor_covariance
+from probdet.errors import InputError
 from probdet.io.sequence import FreeSpace
 from probdet.odometry import apply_eq12, eq12_jacobians
 from probdet.tracking import lk_covariance, window_tensor
@@ -128,3 +129,24 @@ def test_nearest_donor_equals_the_numpy_argmin(rng):
     np.testing.assert_allclose(d2, full.min(axis=1), rtol=1e-9)
     _compiled.nearest_donor_into(z, Rz, dpos[:0], dcov[:0], j, d2)
     assert np.all(j == -1) and np.all(np.isinf(d2))
+
+
+def test_camera_kernels_equal_the_numpy_forms(camera, rng, monkeypatch):
+    """project, floor_point and jacobian of eq. 10 compiled against their numpy forms, with a mount
+    offset, pixels outside the annulus, beyond the horizon and NaN."""
+    cam = camera.with_params(mount_x=0.03, mount_y=-0.02)
+    rng_m = np.concatenate([rng.uniform(0.0, 8.0, 300), [0.0, 1e3, np.nan]])
+    ang = rng.uniform(-np.pi, np.pi, rng_m.size)
+    pts = np.stack([rng_m * np.cos(ang), rng_m * np.sin(ang)], axis=1)
+    uv = np.concatenate([rng.uniform(-20, 340, (300, 2)) * [1, 0.75], [[cam.cx, cam.cy], [np.nan, 1.0]]])
+    fast = cam.project(pts), cam.floor_point(uv), cam.jacobian(pts[:-1])
+    monkeypatch.setattr(_compiled, "AVAILABLE", False)
+    slow = cam.project(pts), cam.floor_point(uv), cam.jacobian(pts[:-1])
+    np.testing.assert_allclose(fast[0], slow[0], rtol=1e-12, atol=1e-9)  # NaN where NaN
+    np.testing.assert_array_equal(fast[1].valid, slow[1].valid)
+    assert 0 < fast[1].valid.sum() < uv.shape[0]
+    np.testing.assert_allclose(fast[1].points_robot_m, slow[1].points_robot_m, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(fast[2], slow[2], rtol=1e-12, atol=1e-9)
+    monkeypatch.setattr(_compiled, "AVAILABLE", True)
+    with pytest.raises(InputError, match="outside the usable annulus"):
+        cam.floor_point(uv, strict=True)
