@@ -26,8 +26,8 @@ except ImportError:  # pragma: no cover - numba is a dependency; this keeps nump
     numba = None
 
 __all__ = ["AVAILABLE", "window_tensor_into", "measurement_cov_into", "static_noise_into", "median_gain",
-           "nearest_beside_into", "nearest_donor_into", "as_pixels", "project_floor_into", "floor_point_into",
-           "mirror_jacobian_into"]
+           "nearest_beside_into", "nearest_donor_into", "as_pixels", "finite_median", "project_floor_into",
+           "floor_point_into", "mirror_jacobian_into"]
 
 AVAILABLE = numba is not None
 MAX_INFLATION = 1e6  # largest variance inflation of the weak direction (tracking.lk_covariance)
@@ -211,6 +211,15 @@ def median_gain(prev, cur, sample, min_level, min_count):  # pragma: no cover - 
 
 
 @_jit
+def finite_median(values):  # pragma: no cover - compiled
+    """Median of the finite entries of ``values`` (N,) and their count (NaN median when there are none)."""
+    keep = values[np.isfinite(values)]
+    if keep.shape[0] == 0:
+        return np.nan, 0
+    return np.median(keep), keep.shape[0]
+
+
+@_jit
 def nearest_beside_into(r, half, out):  # pragma: no cover - compiled
     """``out[k] = min(r[k - half[k] .. k - 1], r[k + 1 .. k + half[k]])`` (n,), indices circular.
 
@@ -318,10 +327,22 @@ def mirror_jacobian_into(points, mount_x, mount_y, b, c, f, h, out):  # pragma: 
         out[i, 1, 0] = out[i, 0, 1]
 
 
+@_jit
+def _as_pixels_into(uv, h, w, u, v):  # pragma: no cover - compiled
+    for i in range(uv.shape[0]):
+        x, y = uv[i, 0], uv[i, 1]
+        u[i] = int(min(max(np.rint(x if x == x else 0.0), 0.0), w - 1.0))
+        v[i] = int(min(max(np.rint(y if y == y else 0.0), 0.0), h - 1.0))
+
+
 def as_pixels(pixels_uv: np.ndarray, shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
-    """Rounded, clamped integer window centres (u, v) of pixels (N, 2) in an image of ``shape`` (H, W)
-    (NaN rows give the window at (0, 0))."""
+    """Rounded (half to even), clamped integer window centres (u, v), each (N,) intp, of pixels (N, 2)
+    in an image of ``shape`` (H, W) (NaN rows give the window at (0, 0))."""
     h, w = shape
-    u = np.clip(np.rint(np.nan_to_num(pixels_uv[:, 0])).astype(np.intp), 0, w - 1)
-    v = np.clip(np.rint(np.nan_to_num(pixels_uv[:, 1])).astype(np.intp), 0, h - 1)
+    if AVAILABLE:
+        u, v = np.empty(pixels_uv.shape[0], dtype=np.intp), np.empty(pixels_uv.shape[0], dtype=np.intp)
+        _as_pixels_into(np.ascontiguousarray(pixels_uv, dtype=np.float64), h, w, u, v)
+        return u, v
+    u = np.clip(np.rint(np.nan_to_num(pixels_uv[:, 0])), 0, w - 1).astype(np.intp)
+    v = np.clip(np.rint(np.nan_to_num(pixels_uv[:, 1])), 0, h - 1).astype(np.intp)
     return u, v

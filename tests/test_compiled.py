@@ -150,3 +150,26 @@ def test_camera_kernels_equal_the_numpy_forms(camera, rng, monkeypatch):
     monkeypatch.setattr(_compiled, "AVAILABLE", True)
     with pytest.raises(InputError, match="outside the usable annulus"):
         cam.floor_point(uv, strict=True)
+
+
+def test_as_pixels_rounds_half_to_even_and_clamps_like_numpy(rng, monkeypatch):
+    uv = np.concatenate([rng.uniform(-10, 90, (100, 2)), [[0.5, 1.5], [2.5, -0.5], [np.nan, 79.5],
+                                                           [np.inf, -np.inf], [1e30, 59.49]]])
+    fast = _compiled.as_pixels(uv, (60, 80))
+    monkeypatch.setattr(_compiled, "AVAILABLE", False)
+    slow = _compiled.as_pixels(uv, (60, 80))
+    for a, b in zip(fast, slow, strict=True):
+        assert a.dtype == b.dtype == np.intp
+        np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(np.stack(fast, 1)[-5:], [[0, 2], [2, 0], [0, 59], [79, 0], [79, 59]])
+
+
+def test_finite_median_skips_nan_and_inf(rng):
+    values = rng.normal(size=51)
+    values[::5] = np.nan
+    values[3] = np.inf
+    finite = values[np.isfinite(values)]
+    median, count = _compiled.finite_median(values)
+    assert count == finite.size and median == np.median(finite)
+    median, count = _compiled.finite_median(np.full(4, np.nan))
+    assert count == 0 and np.isnan(median)

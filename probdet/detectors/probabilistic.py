@@ -134,6 +134,12 @@ class ProbParams:
                              f"[3, lk.window_px={self.lk.window_px})")
 
 
+def _mean_position(mu: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Position (K, 2) [m] of the two-model mixture: model probabilities ``mu`` (K, 2), states ``x``
+    (K, 2, 4) or their positions (K, 2, 2)."""
+    return mu[:, 0, None] * x[:, 0, :2] + mu[:, 1, None] * x[:, 1, :2]
+
+
 def floor_covariance(camera: HyperbolicMirror, points_robot_m: np.ndarray, pixels_uv: np.ndarray, *,
                      pixel_sigma: float, radial_sigma_px: float,
                      pixel_cov: np.ndarray | None = None) -> np.ndarray:
@@ -204,11 +210,12 @@ class ProbabilisticDetector:
 
     # ------------------------------------------------------------------ models
     def _models(self, motion: np.ndarray, dt: float, points: np.ndarray, tensor: np.ndarray,
-                rim: np.ndarray | None = None):
+                rim: np.ndarray | None = None, S_odo: np.ndarray | None = None):
         """F (2, 4, 4), B (2, 4, 2) and per-track Q (N, 2, 4, 4) of the two models for one step.
 
         ``tensor`` (N, 3) holds each track's window gradient matrix, for the edge-sliding term;
-        ``rim`` (N,) marks the tracks followed with the rim window.
+        ``rim`` (N,) marks the tracks followed with the rim window; ``S_odo`` (3, 3) is the step's
+        odometry covariance (:meth:`_odometry_cov` when not given).
         """
         p = self.params
         Fp, G = eq12_jacobians(points, motion)
@@ -226,7 +233,7 @@ class ProbabilisticDetector:
         base[1, :2, :2] = q * dt ** 3 / 3.0 * _I2
         base[1, :2, 2:] = base[1, 2:, :2] = q * dt ** 2 / 2.0 * _I2
         base[1, 2:, 2:] = q * dt * _I2
-        S_odo = p.odometry.motion_covariance(motion) if p.odometry_noise else np.zeros((3, 3))
+        S_odo = self._odometry_cov(motion) if S_odo is None else S_odo
         if p.jacobian_noise:
             J = self.camera.jacobian(points)
             du = (J @ (apply_eq12(points, motion) - points)[:, :, None])[:, :, 0]  # static point [px]
@@ -236,6 +243,11 @@ class ProbabilisticDetector:
         Q = np.repeat(base[None], n, axis=0)
         Q[:, :, :2, :2] += pos[:, None]
         return F, B, Q
+
+    def _odometry_cov(self, motion: np.ndarray) -> np.ndarray:
+        """Covariance (3, 3) [m^2, m rad, rad^2] of the odometry step ``motion`` (3,) (dX, dY, dTheta);
+        zeros in the no-odometry-noise ablation."""
+        return self.params.odometry.motion_covariance(motion) if self.params.odometry_noise else np.zeros((3, 3))
 
     def _static_noise(self, J: np.ndarray, du: np.ndarray, tensor: np.ndarray, dt: float, G: np.ndarray,
                       S_odo: np.ndarray, rim: np.ndarray | None = None) -> np.ndarray:
@@ -327,10 +339,16 @@ class ProbabilisticDetector:
         axis; the median of its larger component is ``1.488 s``.
         """
         p = self.params
-        fb_error_px = fb_error_px[np.isfinite(fb_error_px)]  # NaN: not checked
-        if p.pixel_sigma > 0 or fb_error_px.size < 10:
+        if p.pixel_sigma > 0:
             return
-        est = max(float(np.median(fb_error_px)) / 1.488, p.pixel_sigma_min)
+        if _compiled.AVAILABLE:  # NaN: not checked
+            median, count = _compiled.finite_median(np.ascontiguousarray(fb_error_px, dtype=np.float64))
+        else:
+            finite = fb_error_px[np.isfinite(fb_error_px)]
+            median, count = (float(np.median(finite)) if finite.size else np.nan), finite.size
+        if count < 10:
+            return
+        est = max(float(median) / 1.488, p.pixel_sigma_min)
         self.pixel_sigma += p.pixel_sigma_rate * (est - self.pixel_sigma)
 
     def _transition(self, dt: float) -> np.ndarray:
@@ -373,8 +391,9 @@ class ProbabilisticDetector:
             # covariances, passes its evidence on when it is statistically the same point
             dx = self.state.x[donors, :, :2]
             dmu = self.state.mu[donors]
-            dpos = np.einsum("nj,njk->nk", dmu, dx)
-            dcov = np.einsum("nj,njkl->nkl", dmu, self.state.P[donors, :, :2, :2])
+            dpos = _mean_position(dmu, dx)
+            dP = self.state.P[donors, :, :2, :2]
+            dcov = dmu[:, 0, None, None] * dP[:, 0] + dmu[:, 1, None, None] * dP[:, 1]
             if _compiled.AVAILABLE:
                 j, d2_min = np.empty(n, dtype=np.intp), np.empty(n)
                 _compiled.nearest_donor_into(z, Rz, dpos, dcov, j, d2_min)
@@ -446,7 +465,7 @@ class ProbabilisticDetector:
         live = np.flatnonzero(self.alive)
         prev_gray = self._gain_matched(prev, rec)
         sub = IMMState(self.state.x[live], self.state.P[live], self.state.mu[live])
-        pos = np.einsum("nj,njk->nk", sub.mu, sub.x[:, :, :2])
+        pos = _mean_position(sub.mu, sub.x)
         rim = self._at_rim(self.pixels[live])
         guess = None
         if rim.any():  # the rim points' search starts at their static prediction (see rim_lk)
@@ -464,17 +483,19 @@ class ProbabilisticDetector:
         if ok.any():
             Rz[ok] = self._meas_cov(z[ok], tr.pixels_uv[ok], tensor=tensor[ok], fb_error_px=tr.fb_error_px[ok],
                                     rim=rim[ok])
-        F, B, Q = self._models(motion, dt, pos, tensor, rim)
+        S_odo = self._odometry_cov(motion)
+        F, B, Q = self._models(motion, dt, pos, tensor, rim, S_odo)
         post, res = imm_step(sub, F, Q, self._transition(dt), z, _H_POSITION, Rz, B=B, u=motion[:2], mask=ok)
         mu = np.clip(post.mu, p.min_model_probability, 1.0 - p.min_model_probability)
-        self.state.x[live], self.state.P[live], self.state.mu[live] = post.x, post.P, mu / mu.sum(1, keepdims=True)
+        mu /= mu.sum(1, keepdims=True)
+        self.state.x[live], self.state.P[live], self.state.mu[live] = post.x, post.P, mu
         meas = np.zeros(cap, dtype=bool)
         meas[live[ok]] = True
         d2 = np.full(cap, np.nan)
         d2[live] = res.d2[:, 0]
         self.last_d2, self.last_measured = d2, meas
         if p.recentre and ok.any():
-            est = np.einsum("nj,njk->nk", mu[ok] / mu[ok].sum(1, keepdims=True), post.x[ok, :, :2])
+            est = _mean_position(mu[ok], post.x[ok])
             uv_est = self.camera.project(est)
             inside = np.isfinite(uv_est[:, 0])
             uv_next = tr.pixels_uv.copy()
@@ -492,7 +513,7 @@ class ProbabilisticDetector:
             p_moving = np.where(meas, chi2.cdf(np.nan_to_num(d2), df=2), 0.0)
             candidate = fails_gate
         # the paper's dynamic threshold: a point failing the gate is re-detected with sigma - dsigma
-        rescued = self._redetect(np.flatnonzero(candidate & fails_gate), prev, rec, motion, prev_gray)
+        rescued = self._redetect(np.flatnonzero(candidate & fails_gate), prev, rec, motion, prev_gray, S_odo)
         moving = candidate.copy()
         moving[rescued] = False
         label = np.full(cap, UNKNOWN)
@@ -501,7 +522,7 @@ class ProbabilisticDetector:
         if p.sigma_recover > 0:
             rays_ok = self._ray_of(self.pixels[meas & ~fails_gate])
             self.sigma[rays_ok] = np.minimum(self.sigma[rays_ok] + p.sigma_recover, p.sigma_start)
-        points = np.einsum("nj,njk->nk", self.state.mu, self.state.x[:, :, :2])
+        points = _mean_position(self.state.mu, self.state.x)
         points[~meas] = np.nan
         self.last = ClassifiedPoints(label, self.pixels.copy(), points, np.sqrt(d2))
         dets = group_points(points[moving], p_moving[moving], max_gap_rad=np.radians(p.group_deg),
@@ -571,8 +592,10 @@ class ProbabilisticDetector:
         return cv2.convertScaleAbs(prev.gray, alpha=gain)
 
     def _redetect(self, slots: np.ndarray, prev: FrameRecord, rec: FrameRecord, motion: np.ndarray,
-                  prev_gray: np.ndarray) -> np.ndarray:
+                  prev_gray: np.ndarray, S_odo: np.ndarray) -> np.ndarray:
         """Section 3.2.2 with a gate: re-scan the slots' rays at sigma - dsigma, track back, gate again.
+
+        ``S_odo`` (3, 3) is the covariance of the odometry step ``motion``.
 
         Returns the slots whose re-detected point is consistent with a static floor point; their
         tracks restart there (static) and the rays keep the lower threshold.
@@ -609,7 +632,7 @@ class ProbabilisticDetector:
         S = both[:k] + both[k:]
         if p.odometry_noise:
             _, G = eq12_jacobians(old_m[ok], motion)
-            S = S + G @ p.odometry.motion_covariance(motion) @ G.transpose(0, 2, 1)
+            S = S + G @ S_odo @ G.transpose(0, 2, 1)
         nu = new_m[ok] - pred
         d2 = mahalanobis2(S, nu)
         passed = np.zeros(slots.size, dtype=bool)

@@ -243,13 +243,17 @@ def _cycle_kernel(n: int, m: int, M: int, identity: bool, mix: bool):
     predict = _predict_kernel(n, identity)
     update = _kernel(n, m)
 
-    def loop(x, P, mu, T, F, Q, Bu, z, H, R, measured, cbar, x0, P0, xp, Pp, zz, mm,
-             xo, Po, yo, So, Ko, d2o, llo, muo, llmix):  # pragma: no cover - compiled
+    def loop(x, P, mu, T, F, Q, Bu, z, H, R, measured):  # pragma: no cover - compiled
         """x (N, M, n), P (N, M, n, n), mu (N, M), T (M, M), z (N, m), measured (N,); F, Q, Bu, H,
-        R flat (K, ...) over the N M filters (entry b % K); the rest are outputs and scratch.
-        Returns the flat index (track * M + model) of the first filter whose S is not positive
-        definite, or -1."""
+        R flat (K, ...) over the N M filters (entry b % K). Returns the flat index (track * M +
+        model) of the first filter whose S is not positive definite (-1: none) and the outputs."""
         N = x.shape[0]
+        B = N * M
+        cbar, x0, P0 = np.empty((N, M)), np.empty((N, M, n)), np.empty((N, M, n, n))
+        xp, Pp, zz, mm = np.empty((B, n)), np.empty((B, n, n)), np.empty((B, m)), np.empty(B, dtype=np.bool_)
+        xo, Po, yo, So, Ko = np.empty((B, n)), np.empty((B, n, n)), np.empty((B, m)), np.empty((B, m, m)), \
+            np.empty((B, n, m))
+        d2o, llo, muo, llmix = np.empty(B), np.empty(B), np.empty((N, M)), np.empty(N)
         for t in range(N):
             for j in range(M):
                 c = 0.0
@@ -282,11 +286,10 @@ def _cycle_kernel(n: int, m: int, M: int, identity: bool, mix: bool):
                 mm[t * M + j] = measured[t]
                 for i in range(m):
                     zz[t * M + j, i] = z[t, i]
-        B = N * M
         predict(x0.reshape((B, n)), P0.reshape((B, n, n)), F, Q, Bu, xp, Pp)
         bad = update(xp, Pp, zz, H, R, mm, xo, Po, yo, So, Ko, d2o, llo)
         if bad >= 0:
-            return bad
+            return bad, xo, Po, yo, So, Ko, d2o, llo, muo, cbar, llmix
         for t in range(N):
             if not measured[t]:
                 for j in range(M):
@@ -305,7 +308,7 @@ def _cycle_kernel(n: int, m: int, M: int, identity: bool, mix: bool):
             for j in range(M):
                 muo[t, j] /= total
             llmix[t] = top + math.log(total)
-        return -1
+        return -1, xo, Po, yo, So, Ko, d2o, llo, muo, cbar, llmix
 
     return numba.njit(nogil=True, error_model="numpy")(loop)
 
@@ -326,14 +329,6 @@ def imm_cycle_flat(x: np.ndarray, P: np.ndarray, mu: np.ndarray, T: np.ndarray, 
     covariance is not positive definite (-1: none; the outputs are then incomplete).
     """
     N, M, n = x.shape
-    m = z.shape[1]
-    B = N * M
-    out = {"x": np.empty((B, n)), "P": np.empty((B, n, n)), "y": np.empty((B, m)), "S": np.empty((B, m, m)),
-           "K": np.empty((B, n, m)), "d2": np.empty(B), "log_likelihood": np.empty(B), "mu": np.empty((N, M)),
-           "cbar": np.empty((N, M)), "log_likelihood_mixture": np.empty(N)}
-    bad = _cycle_kernel(n, m, M, identity, mix)(
-        x, P, mu, T, F, Q, Bu, z, H, R, measured, out["cbar"], np.empty((N, M, n)), np.empty((N, M, n, n)),
-        np.empty((B, n)), np.empty((B, n, n)), np.empty((B, m)), np.empty(B, dtype=np.bool_),
-        out["x"], out["P"], out["y"], out["S"], out["K"], out["d2"], out["log_likelihood"], out["mu"],
-        out["log_likelihood_mixture"])
-    return out, int(bad)
+    bad, *arrays = _cycle_kernel(n, z.shape[1], M, identity, mix)(x, P, mu, T, F, Q, Bu, z, H, R, measured)
+    names = ("x", "P", "y", "S", "K", "d2", "log_likelihood", "mu", "cbar", "log_likelihood_mixture")
+    return dict(zip(names, arrays, strict=True)), int(bad)

@@ -355,8 +355,7 @@ def imm_step(state: IMMState, F: np.ndarray, Q: np.ndarray, transition: np.ndarr
     out, bad = _compiled.imm_cycle_flat(
         c(state.x), c(state.P), c(state.mu), c(T), _periodic(F, batch, 2), _periodic(Q, batch, 2),
         np.zeros((1, n)) if Bu is None else _periodic(Bu, batch, 1), c(z),
-        _periodic(H, batch, 2), _periodic(R, batch, 2), c(meas), identity,
-        not np.array_equal(T, np.eye(M)))
+        _periodic(H, batch, 2), _periodic(R, batch, 2), c(meas), identity, not _is_identity(T))
     if bad >= 0:  # the numpy path names the filter and raises
         return imm_update(imm_predict(state, F, Q, T, B, u), z, H, R, mask=mask)
     shapes = {"x": (n,), "P": (n, n), "y": (m,), "S": (m, m), "K": (n, m), "d2": (), "log_likelihood": ()}
