@@ -27,7 +27,7 @@ except ImportError:  # pragma: no cover - numba is a dependency; this keeps nump
 
 __all__ = ["AVAILABLE", "window_tensor_into", "measurement_cov_into", "static_noise_into", "median_gain",
            "nearest_beside_into", "nearest_donor_into", "as_pixels", "finite_median", "project_floor_into",
-           "floor_point_into", "mirror_jacobian_into"]
+           "floor_point_into", "mirror_jacobian_into", "filter_inputs_into"]
 
 AVAILABLE = numba is not None
 MAX_INFLATION = 1e6  # largest variance inflation of the weak direction (tracking.lk_covariance)
@@ -325,6 +325,82 @@ def mirror_jacobian_into(points, mount_x, mount_y, b, c, f, h, out):  # pragma: 
         out[i, 1, 1] = g - gk * qy * qy
         out[i, 0, 1] = -gk * qx * qy
         out[i, 1, 0] = out[i, 0, 1]
+
+
+@_jit
+def filter_inputs_into(x, mu, z, ok, tracked_uv, fb_px, scale, tensor, camera, motion, S_odo, pixel_sigma,
+                       aperture_power, jitter_time_px2, motion_jitter, edge_slide, q_accel, dt, v_static_var,
+                       R, Q):  # pragma: no cover - compiled
+    """The noise of one frame of the probabilistic detector's two-model IMM, for L live tracks.
+
+    ``x`` (L, 2, 4) and ``mu`` (L, 2) are the tracks' states (X, Y, vX, vY) [m, m/s] and model
+    probabilities; ``z`` (L, 2) [m] their measurements (the tracked pixels ``tracked_uv`` (L, 2)
+    [px] on the floor) where ``ok`` (L,); ``fb_px`` (L,) the forward-backward errors, ``scale``
+    (L,) the tracking noise factor (the rim window), ``tensor`` (L, 3) the windows' gradient
+    matrices. ``camera`` is (cx, cy, h, mount_x, mount_y, b, c, f), ``motion`` (3,) the odometry
+    step (dX, dY, dTheta) of eq. 12 and ``S_odo`` (3, 3) its covariance.
+
+    Writes the measurement covariances ``R`` (L, 2, 2, 2) [m^2] (one copy per model; the identity
+    where not ``ok``; :func:`measurement_cov_into`) and the process noise ``Q`` (L, 2, 4, 4): per
+    model the shared velocity noise (``v_static_var`` I for the static model, white acceleration
+    ``q_accel`` [m^2/s^3] over ``dt`` [s] for the moving one) plus, on the position, the static
+    point's noise at its mixture position (:func:`static_noise_into`). The numpy form is the
+    probabilistic detector's ``_filter_numpy``.
+    """
+    n = x.shape[0]
+    cx, cy, h, mx, my, b, c, f = camera[0], camera[1], camera[2], camera[3], camera[4], camera[5], camera[6], \
+        camera[7]
+    J = np.empty((n, 2, 2))
+    rel = np.empty((n, 2))
+    for i in range(n):
+        rel[i, 0] = tracked_uv[i, 0] - cx
+        rel[i, 1] = tracked_uv[i, 1] - cy
+    mirror_jacobian_into(z, mx, my, b, c, f, h, J)
+    Rz = np.empty((n, 2, 2))
+    measurement_cov_into(J, rel, tensor, fb_px, scale, pixel_sigma, 0.0, aperture_power, Rz)
+    co, si = math.cos(motion[2]), math.sin(motion[2])
+    pos = np.empty((n, 2))
+    du = np.empty((n, 2))
+    g_turn = np.empty((n, 2))
+    for i in range(n):
+        px = mu[i, 0] * x[i, 0, 0] + mu[i, 1] * x[i, 1, 0]
+        py = mu[i, 0] * x[i, 0, 1] + mu[i, 1] * x[i, 1, 1]
+        pos[i, 0], pos[i, 1] = px, py
+        du[i, 0] = (co * px - si * py + motion[0]) - px  # the static point's step [m], eq. 12
+        du[i, 1] = (si * px + co * py + motion[1]) - py
+        g_turn[i, 0] = -si * px - co * py  # d p' / d dTheta
+        g_turn[i, 1] = co * px - si * py
+    mirror_jacobian_into(pos, mx, my, b, c, f, h, J)
+    for i in range(n):  # the step in the image [px]
+        d0, d1 = du[i, 0], du[i, 1]
+        du[i, 0] = J[i, 0, 0] * d0 + J[i, 0, 1] * d1
+        du[i, 1] = J[i, 1, 0] * d0 + J[i, 1, 1] * d1
+    noise = np.empty((n, 2, 2))
+    static_noise_into(J, du, tensor, scale, jitter_time_px2, motion_jitter, edge_slide, g_turn, S_odo, noise)
+    q3, q2, q1 = q_accel * dt ** 3 / 3.0, q_accel * dt ** 2 / 2.0, q_accel * dt
+    for i in range(n):
+        for m in range(2):
+            for a in range(2):
+                for k in range(2):
+                    if ok[i]:
+                        R[i, m, a, k] = Rz[i, a, k]
+                    else:
+                        R[i, m, a, k] = 1.0 if a == k else 0.0
+            for a in range(4):
+                for k in range(4):
+                    Q[i, m, a, k] = 0.0
+            for a in range(2):
+                for k in range(2):
+                    Q[i, m, a, k] = noise[i, a, k]
+            if m == 0:
+                Q[i, 0, 2, 2] = v_static_var
+                Q[i, 0, 3, 3] = v_static_var
+            else:
+                for a in range(2):
+                    Q[i, 1, a, a] += q3
+                    Q[i, 1, a, a + 2] = q2
+                    Q[i, 1, a + 2, a] = q2
+                    Q[i, 1, a + 2, a + 2] = q1
 
 
 @_jit

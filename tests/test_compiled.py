@@ -173,3 +173,30 @@ def test_finite_median_skips_nan_and_inf(rng):
     assert count == finite.size and median == np.median(finite)
     median, count = _compiled.finite_median(np.full(4, np.nan))
     assert count == 0 and np.isnan(median)
+
+
+def test_probabilistic_detector_is_the_same_with_and_without_the_compiled_kernels(tmp_path, monkeypatch):
+    """The whole per-frame filter (noise models, IMM cycle) and every other kernel against the numpy
+    forms: the same detections, scores and track states over 60 frames of a pass-by."""
+    from probdet.detectors import Frame
+    from probdet.filters import _compiled as filters_compiled
+    from probdet.io.sequence import read_sequence
+    from probdet.sim.scenarios import SCENARIOS
+
+    seq = read_sequence(SCENARIOS["table2_pass_robot"](0, tmp_path / "s"))
+    frames = [Frame(int(seq.odometry.frame[i]), float(seq.odometry.t[i]), seq.image(i), seq.odometry.pose[i])
+              for i in range(60, 120)]
+    runs = []
+    for available in (True, False):
+        monkeypatch.setattr(_compiled, "AVAILABLE", available)
+        monkeypatch.setattr(filters_compiled, "AVAILABLE", available)
+        det = make_detector("probabilistic", seq.camera, {}, free_space=seq.free_space)
+        dets = [[(d.score, d.x_m, d.y_m) for d in det.step(f)] for f in frames]
+        runs.append((dets, det.state.x.copy(), det.state.mu.copy(), det.alive.copy()))
+    (fast, x_fast, mu_fast, alive_fast), (slow, x_slow, mu_slow, alive_slow) = runs
+    assert sum(map(len, fast)) > 5  # the other robot is detected
+    assert [len(d) for d in fast] == [len(d) for d in slow]
+    np.testing.assert_allclose(np.array(sum(fast, [])), np.array(sum(slow, [])), rtol=1e-9, atol=1e-12)
+    assert np.array_equal(alive_fast, alive_slow)
+    np.testing.assert_allclose(x_fast[alive_fast], x_slow[alive_fast], rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(mu_fast[alive_fast], mu_slow[alive_fast], rtol=1e-9, atol=1e-12)

@@ -35,6 +35,7 @@ from probdet.detectors.grouping import group_points
 from probdet.detectors.paper import MOVING, STATIC, UNKNOWN, ClassifiedPoints
 from probdet.errors import InputError
 from probdet.filters import IMMState, imm_step
+from probdet.filters import _compiled as _filters_compiled
 from probdet.mat2 import inv2, mahalanobis2, outer2, sandwich2, sandwich2_t
 from probdet.odometry import OdometryNoise, apply_eq12, eq12_jacobians, relative_motion
 from probdet.params import build_params
@@ -43,6 +44,8 @@ from probdet.tracking import LKParams, Track, aperture, lk_covariance, track_poi
 _I2 = np.eye(2)
 _EMPTY, _EMPTY_TENSOR = np.zeros(0), np.zeros((0, 3))  # "not given" to the compiled kernels
 _H_POSITION = np.eye(2, 4)  # the tracker measures the position of the state (X, Y, vX, vY)
+_H_FLAT = _H_POSITION[None].copy()  # the same, as the compiled cycle's (1, 2, 4) stack
+_V_STATIC_VAR = 1e-6  # the static model's velocity noise [m^2/s^2 per step]: v stays 0
 
 __all__ = ["ProbParams", "ProbabilisticDetector", "floor_covariance", "make_probabilistic"]
 
@@ -197,6 +200,8 @@ class ProbabilisticDetector:
         cap = 2 * n_rays
         self.sigma = np.full(n_rays, params.sigma_start)
         self.pixel_sigma = params.pixel_sigma or camera.pixel_sigma
+        self._camera_constants = np.array([camera.cx, camera.cy, camera.h, camera.mount_x, camera.mount_y, camera.b,
+                                           camera.c, camera.f])  # for the compiled noise models
         self.gate = float(chi2.ppf(params.confidence, df=2))
         self.state = IMMState(np.zeros((cap, 2, 4)), np.tile(np.eye(4), (cap, 2, 1, 1)),
                               np.tile([1.0 - params.prior_moving, params.prior_moving], (cap, 1)))
@@ -218,18 +223,12 @@ class ProbabilisticDetector:
         odometry covariance (:meth:`_odometry_cov` when not given).
         """
         p = self.params
-        Fp, G = eq12_jacobians(points, motion)
-        F = np.zeros((2, 4, 4))
-        F[0, :2, :2] = Fp  # static: p' = R p + d, v' = 0
-        F[1, :2, :2] = Fp  # moving: p' = R (p + v dt) + d, v' = R v
-        F[1, :2, 2:] = Fp * dt
-        F[1, 2:, 2:] = Fp
-        B = np.zeros((2, 4, 2))
-        B[:, 0, 0] = B[:, 1, 1] = 1.0
+        _, G = eq12_jacobians(points, motion)
+        F, B = self._transitions(motion, dt)
         n = points.shape[0]
         q = p.accel_sigma ** 2
         base = np.zeros((2, 4, 4))  # what every track shares: the models' velocity noise
-        base[0, 2:, 2:] = 1e-6 * _I2
+        base[0, 2:, 2:] = _V_STATIC_VAR * _I2
         base[1, :2, :2] = q * dt ** 3 / 3.0 * _I2
         base[1, :2, 2:] = base[1, 2:, :2] = q * dt ** 2 / 2.0 * _I2
         base[1, 2:, 2:] = q * dt * _I2
@@ -244,10 +243,65 @@ class ProbabilisticDetector:
         Q[:, :, :2, :2] += pos[:, None]
         return F, B, Q
 
+    @staticmethod
+    def _transitions(motion: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """F (2, 4, 4) and B (2, 4, 2) of the static and the moving model for the odometry step
+        ``motion`` (3,) over ``dt`` [s]; the control input is (dX, dY)."""
+        Fp, _ = eq12_jacobians(np.zeros((0, 2)), motion)
+        F = np.zeros((2, 4, 4))
+        F[0, :2, :2] = Fp  # static: p' = R p + d, v' = 0
+        F[1, :2, :2] = Fp  # moving: p' = R (p + v dt) + d, v' = R v
+        F[1, :2, 2:] = Fp * dt
+        F[1, 2:, 2:] = Fp
+        B = np.zeros((2, 4, 2))
+        B[:, 0, 0] = B[:, 1, 1] = 1.0
+        return F, B
+
     def _odometry_cov(self, motion: np.ndarray) -> np.ndarray:
         """Covariance (3, 3) [m^2, m rad, rad^2] of the odometry step ``motion`` (3,) (dX, dY, dTheta);
         zeros in the no-odometry-noise ablation."""
         return self.params.odometry.motion_covariance(motion) if self.params.odometry_noise else np.zeros((3, 3))
+
+    def _filter(self, sub: IMMState, pos: np.ndarray, z: np.ndarray, ok: np.ndarray, tr: Track, rim: np.ndarray,
+                tensor: np.ndarray, motion: np.ndarray, dt: float, S_odo: np.ndarray) -> tuple[IMMState, np.ndarray]:
+        """One IMM cycle of the L live tracks ``sub``; returns the posterior and the static model's
+        squared Mahalanobis distance (L,) (NaN where not measured).
+
+        ``pos`` (L, 2) [m] are the tracks' mixture positions, ``z`` (L, 2) [m] their floor
+        measurements where ``ok`` (L,), ``tr`` the Lucas-Kanade result they came from, ``rim`` (L,)
+        the tracks followed with the rim window, ``tensor`` (L, 3) their windows' gradient
+        matrices, ``motion`` (3,) and ``S_odo`` (3, 3) the odometry step and its covariance. With
+        Numba the noise models and the cycle are two compiled calls
+        (:func:`probdet._compiled.filter_inputs_into`, then the IMM cycle); the numpy form
+        (:meth:`_meas_cov`, :meth:`_models` and :func:`probdet.filters.imm_step`) is their
+        reference and the path of the ablations.
+        """
+        p = self.params
+        T = self._transition(dt)
+        if _compiled.AVAILABLE and _filters_compiled.AVAILABLE and p.jacobian_noise:
+            n = z.shape[0]
+            R, Q = np.empty((n, 2, 2, 2)), np.empty((n, 2, 4, 4))
+            _compiled.filter_inputs_into(
+                sub.x, sub.mu, z, ok, np.ascontiguousarray(tr.pixels_uv), np.ascontiguousarray(tr.fb_error_px),
+                self._pixel_scale(rim), tensor, self._camera_constants, motion, S_odo, float(self.pixel_sigma),
+                float(p.aperture_power), p.static_jitter_px ** 2 * dt, float(p.motion_jitter), float(p.edge_slide),
+                p.accel_sigma ** 2, dt, _V_STATIC_VAR, R, Q)
+            F, _ = self._transitions(motion, dt)
+            Bu = np.array([[motion[0], motion[1], 0.0, 0.0]])
+            out, bad = _filters_compiled.imm_cycle_flat(sub.x, sub.P, sub.mu, T, F, Q.reshape(2 * n, 4, 4), Bu, z,
+                                                        _H_FLAT, R.reshape(2 * n, 2, 2), ok, False,
+                                                        not np.array_equal(T, _I2))
+            if bad < 0:
+                return (IMMState(out["x"].reshape(n, 2, 4), out["P"].reshape(n, 2, 4, 4), out["mu"]),
+                        out["d2"].reshape(n, 2)[:, 0])
+        Rz = np.empty((z.shape[0], 2, 2))
+        Rz[:] = _I2
+        if ok.any():
+            Rz[ok] = self._meas_cov(z[ok], tr.pixels_uv[ok], tensor=tensor[ok], fb_error_px=tr.fb_error_px[ok],
+                                    rim=rim[ok])
+        F, B, Q = self._models(motion, dt, pos, tensor, rim, S_odo)
+        post, res = imm_step(sub, F, Q, T, z, _H_POSITION, Rz, B=B, u=motion[:2], mask=ok)
+        return post, res.d2[:, 0]
 
     def _static_noise(self, J: np.ndarray, du: np.ndarray, tensor: np.ndarray, dt: float, G: np.ndarray,
                       S_odo: np.ndarray, rim: np.ndarray | None = None) -> np.ndarray:
@@ -477,22 +531,16 @@ class ProbabilisticDetector:
         # in units of the main window's noise: the rim window's errors are larger by the side ratio
         self._update_pixel_sigma(tr.fb_error_px[ok] / self._pixel_scale(rim[ok]))
         z = np.where(ok[:, None], fp.points_robot_m, 0.0)
-        Rz = np.empty((live.size, 2, 2))
-        Rz[:] = _I2
         tensor = self._tensor(prev.gray, self.pixels[live], rim)  # (n_live, 3)
-        if ok.any():
-            Rz[ok] = self._meas_cov(z[ok], tr.pixels_uv[ok], tensor=tensor[ok], fb_error_px=tr.fb_error_px[ok],
-                                    rim=rim[ok])
         S_odo = self._odometry_cov(motion)
-        F, B, Q = self._models(motion, dt, pos, tensor, rim, S_odo)
-        post, res = imm_step(sub, F, Q, self._transition(dt), z, _H_POSITION, Rz, B=B, u=motion[:2], mask=ok)
+        post, d2_static = self._filter(sub, pos, z, ok, tr, rim, tensor, motion, dt, S_odo)
         mu = np.clip(post.mu, p.min_model_probability, 1.0 - p.min_model_probability)
         mu /= mu.sum(1, keepdims=True)
         self.state.x[live], self.state.P[live], self.state.mu[live] = post.x, post.P, mu
         meas = np.zeros(cap, dtype=bool)
         meas[live[ok]] = True
         d2 = np.full(cap, np.nan)
-        d2[live] = res.d2[:, 0]
+        d2[live] = d2_static
         self.last_d2, self.last_measured = d2, meas
         if p.recentre and ok.any():
             est = _mean_position(mu[ok], post.x[ok])
