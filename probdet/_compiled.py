@@ -27,7 +27,7 @@ except ImportError:  # pragma: no cover - numba is a dependency; this keeps nump
 
 __all__ = ["AVAILABLE", "window_tensor_into", "measurement_cov_into", "static_noise_into", "median_gain",
            "nearest_beside_into", "nearest_donor_into", "as_pixels", "finite_median", "project_floor_into",
-           "floor_point_into", "mirror_jacobian_into", "filter_inputs_into"]
+           "floor_point_into", "mirror_jacobian_into", "filter_inputs_into", "beside_nearer_into"]
 
 AVAILABLE = numba is not None
 MAX_INFLATION = 1e6  # largest variance inflation of the weak direction (tracking.lk_covariance)
@@ -234,19 +234,32 @@ def nearest_beside_into(r, half, out):  # pragma: no cover - compiled
 
 
 @_jit
-def nearest_donor_into(z, Rz, dpos, dcov, j_out, d2_out):  # pragma: no cover - compiled
-    """For each point ``z`` (n, 2) with covariance ``Rz`` (n, 2, 2), the donor (D, 2) / (D, 2, 2) of
-    least ``(z - d)^T (Rz + C_d)^-1 (z - d)``: its index in ``j_out`` (n,) and that distance in
-    ``d2_out`` (n,) (inf and -1 when there is no donor or every sum is singular)."""
+def nearest_donor_into(z, Rz, x, P, mu, donors, j_out, d2_out):  # pragma: no cover - compiled
+    """For each point ``z`` (n, 2) with covariance ``Rz`` (n, 2, 2), the donor track of least
+    ``(z - d)^T (Rz + C_d)^-1 (z - d)``, ``d`` and ``C_d`` the model-probability-weighted position
+    and position covariance of track ``donors[k]`` (D,) of the two-model states ``x`` (S, 2, 4),
+    ``P`` (S, 2, 4, 4), ``mu`` (S, 2): its position k in ``donors`` in ``j_out`` (n,) and that
+    distance in ``d2_out`` (n,) (-1 and inf when there is no donor or every sum is singular)."""
+    D = donors.shape[0]
+    dpos = np.empty((D, 2))
+    dcov = np.empty((D, 3))
+    for k in range(D):
+        s = donors[k]
+        w0, w1 = mu[s, 0], mu[s, 1]
+        dpos[k, 0] = w0 * x[s, 0, 0] + w1 * x[s, 1, 0]
+        dpos[k, 1] = w0 * x[s, 0, 1] + w1 * x[s, 1, 1]
+        dcov[k, 0] = w0 * P[s, 0, 0, 0] + w1 * P[s, 1, 0, 0]
+        dcov[k, 1] = w0 * P[s, 0, 0, 1] + w1 * P[s, 1, 0, 1]
+        dcov[k, 2] = w0 * P[s, 0, 1, 1] + w1 * P[s, 1, 1, 1]
     for i in range(z.shape[0]):
         best = np.inf
         arg = -1
-        for j in range(dpos.shape[0]):
+        for j in range(D):
             a = z[i, 0] - dpos[j, 0]
             b = z[i, 1] - dpos[j, 1]
-            s00 = Rz[i, 0, 0] + dcov[j, 0, 0]
-            s01 = Rz[i, 0, 1] + dcov[j, 0, 1]
-            s11 = Rz[i, 1, 1] + dcov[j, 1, 1]
+            s00 = Rz[i, 0, 0] + dcov[j, 0]
+            s01 = Rz[i, 0, 1] + dcov[j, 1]
+            s11 = Rz[i, 1, 1] + dcov[j, 2]
             det = s00 * s11 - s01 * s01
             if det > 0.0:
                 d2 = (s11 * a * a - 2.0 * s01 * a * b + s00 * b * b) / det
@@ -255,6 +268,25 @@ def nearest_donor_into(z, Rz, dpos, dcov, j_out, d2_out):  # pragma: no cover - 
                     arg = j
         j_out[i] = arg
         d2_out[i] = best
+
+
+@_jit
+def beside_nearer_into(boundary_uv, found, cx, cy, r_max_px, window_px, jump_px, out):  # pragma: no cover
+    """Rays (R,) whose boundary ``boundary_uv`` (R, 2) [px] lies more than ``jump_px`` farther from the
+    image centre (``cx``, ``cy``) than a boundary within the tracking window's angular half-width
+    (``window_px`` / 2 at the boundary's radius, at least one ray); rays not ``found`` count as free to
+    ``r_max_px``. The numpy form is :meth:`probdet.detectors.frontend.FrontEnd.beside_nearer`."""
+    n = boundary_uv.shape[0]
+    r = np.empty(n)
+    half = np.empty(n, dtype=np.intp)
+    for k in range(n):
+        r[k] = math.hypot(boundary_uv[k, 0] - cx, boundary_uv[k, 1] - cy) if found[k] else r_max_px
+        h = math.ceil(math.degrees((window_px / 2.0) / max(r[k], 1.0)) * n / 360.0)
+        half[k] = min(max(h, 1), n - 1)
+    near = np.empty(n)
+    nearest_beside_into(r, half, near)
+    for k in range(n):
+        out[k] = found[k] and r[k] - near[k] > jump_px
 
 
 @_jit

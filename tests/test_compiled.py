@@ -116,19 +116,46 @@ def test_measurement_covariance_scales_the_tracking_term_only(camera, rng):
 
 
 def test_nearest_donor_equals_the_numpy_argmin(rng):
-    n, D = 40, 70
-    z, dpos = rng.normal(0, 2, (n, 2)), rng.normal(0, 2, (D, 2))
-    A, B = rng.normal(0, 0.3, (n, 2, 2)), rng.normal(0, 0.3, (D, 2, 2))
-    Rz, dcov = A @ A.transpose(0, 2, 1) + 1e-3 * np.eye(2), B @ B.transpose(0, 2, 1)
+    n, S = 40, 90
+    z = rng.normal(0, 2, (n, 2))
+    A = rng.normal(0, 0.3, (n, 2, 2))
+    Rz = A @ A.transpose(0, 2, 1) + 1e-3 * np.eye(2)
+    x = rng.normal(0, 2, (S, 2, 4))
+    B = rng.normal(0, 0.3, (S, 2, 4, 4))
+    P = B @ B.transpose(0, 1, 3, 2)
+    mu = rng.dirichlet([1.0, 1.0], S)
+    donors = np.flatnonzero(rng.random(S) < 0.7)
     j, d2 = np.empty(n, dtype=np.intp), np.empty(n)
-    _compiled.nearest_donor_into(z, Rz, dpos, dcov, j, d2)
-    S = Rz[:, None] + dcov[None]
+    _compiled.nearest_donor_into(z, Rz, x, P, mu, donors, j, d2)
+    dpos = np.einsum("nj,njk->nk", mu[donors], x[donors, :, :2])
+    dcov = np.einsum("nj,njkl->nkl", mu[donors], P[donors, :, :2, :2])
+    S2 = Rz[:, None] + dcov[None]
     diff = z[:, None] - dpos[None]
-    full = np.einsum("ndi,ndij,ndj->nd", diff, np.linalg.inv(S), diff)
+    full = np.einsum("ndi,ndij,ndj->nd", diff, np.linalg.inv(S2), diff)
     np.testing.assert_array_equal(j, np.argmin(full, axis=1))
     np.testing.assert_allclose(d2, full.min(axis=1), rtol=1e-9)
-    _compiled.nearest_donor_into(z, Rz, dpos[:0], dcov[:0], j, d2)
+    _compiled.nearest_donor_into(z, Rz, x, P, mu, donors[:0], j, d2)
     assert np.all(j == -1) and np.all(np.isinf(d2))
+
+
+def test_beside_nearer_equals_the_numpy_form(camera, rng, monkeypatch):
+    from probdet.detectors.frontend import FloorParams, FrontEnd
+
+    front = FrontEnd(camera, FloorParams(), FreeSpace((-1, 1), (-1, 1)), history=2)
+    n = 360
+    r = rng.uniform(camera.r_min_px, camera.r_max_px, n)
+    r[100:110] -= 30.0  # a near silhouette
+    ang = 2 * np.pi * np.arange(n) / n
+    uv = np.stack([camera.cx + r * np.cos(ang), camera.cy + r * np.sin(ang)], axis=1)
+    found = rng.random(n) < 0.9
+    uv[~found] = np.nan
+    for window, jump in ((15, 6.0), (7, 3.0), (41, 1.0)):
+        fast = front.beside_nearer(uv, found, window_px=window, jump_px=jump)
+        monkeypatch.setattr(_compiled, "AVAILABLE", False)
+        slow = front.beside_nearer(uv, found, window_px=window, jump_px=jump)
+        monkeypatch.setattr(_compiled, "AVAILABLE", True)
+        np.testing.assert_array_equal(fast, slow)
+        assert 0 < fast.sum() < found.sum()
 
 
 def test_camera_kernels_equal_the_numpy_forms(camera, rng, monkeypatch):

@@ -224,18 +224,20 @@ class FrontEnd:
         flagged when a ray within the window's angular half-width has a boundary more than
         ``jump_px`` nearer the centre.
         """
+        if _compiled.AVAILABLE:
+            out = np.empty(found.shape[0], dtype=bool)
+            _compiled.beside_nearer_into(np.ascontiguousarray(boundary_uv, dtype=float), np.ascontiguousarray(found),
+                                         self.camera.cx, self.camera.cy, self.camera.r_max_px, float(window_px),
+                                         float(jump_px), out)
+            return out
         r = np.hypot(boundary_uv[:, 0] - self.camera.cx, boundary_uv[:, 1] - self.camera.cy)
         r = np.where(found, r, self.camera.r_max_px)  # no boundary: free to the rim
         n = r.size
         half = np.ceil(np.degrees((window_px / 2.0) / np.maximum(r, 1.0)) * n / 360.0).astype(np.intp)
         half = np.clip(half, 1, n - 1)
-        if _compiled.AVAILABLE:
-            near = np.empty(n)
-            _compiled.nearest_beside_into(np.ascontiguousarray(r, dtype=float), half, near)
-        else:
-            i = np.arange(n)
-            both = circular_range_min(r, np.concatenate([i + 1, i - half]), np.concatenate([half, half]))
-            near = np.minimum(both[:n], both[n:])  # the rays after and before each ray
+        i = np.arange(n)
+        both = circular_range_min(r, np.concatenate([i + 1, i - half]), np.concatenate([half, half]))
+        near = np.minimum(both[:n], both[n:])  # the rays after and before each ray
         return found & (r - near > jump_px)
 
     def before(self, t_s: float) -> FrameRecord | None:

@@ -443,15 +443,15 @@ class ProbabilisticDetector:
         if donors is not None and donors.any():
             # the nearest donor, in the Mahalanobis sense of the donor's and the new point's
             # covariances, passes its evidence on when it is statistically the same point
-            dx = self.state.x[donors, :, :2]
-            dmu = self.state.mu[donors]
-            dpos = _mean_position(dmu, dx)
-            dP = self.state.P[donors, :, :2, :2]
-            dcov = dmu[:, 0, None, None] * dP[:, 0] + dmu[:, 1, None, None] * dP[:, 1]
             if _compiled.AVAILABLE:
                 j, d2_min = np.empty(n, dtype=np.intp), np.empty(n)
-                _compiled.nearest_donor_into(z, Rz, dpos, dcov, j, d2_min)
+                _compiled.nearest_donor_into(z, Rz, self.state.x, self.state.P, self.state.mu, np.flatnonzero(donors),
+                                             j, d2_min)
             else:
+                dmu = self.state.mu[donors]
+                dpos = _mean_position(dmu, self.state.x[donors])
+                dP = self.state.P[donors, :, :2, :2]
+                dcov = dmu[:, 0, None, None] * dP[:, 0] + dmu[:, 1, None, None] * dP[:, 1]
                 diff = z[:, None, :] - dpos[None, :, :]  # (n, D, 2)
                 d2 = mahalanobis2(Rz[:, None] + dcov[None], diff)
                 j = np.argmin(d2, axis=1)
