@@ -87,21 +87,27 @@ def measure(args: argparse.Namespace, seq, frames: list[Frame]) -> None:
     spent = timed_lk()
     print(f"  Lucas-Kanade of 360 points, forward-backward: {lk360:.2f} ms (budget for the rest: "
           f"{lk360 / 4:.2f} ms)")
-    per_frame = {}
-    for method in args.methods.split(","):
-        runs, lk_share = [], []
-        for _ in range(args.repeats):
+    methods = args.methods.split(",")
+    for method in methods:  # compile and load what each method compiles before anything is timed
+        det = make_detector(method, seq.camera, {}, free_space=seq.free_space)
+        for f in frames[:3]:
+            det.step(f)
+    runs = {m: [] for m in methods}
+    lk_share = {m: [] for m in methods}
+    for _ in range(args.repeats):  # the methods take turns, so that a slow spell of the machine hits all
+        for method in methods:
             det = make_detector(method, seq.camera, {}, free_space=seq.free_space)
             det.step(frames[0])  # floor learning happens once, on the first frame
             spent[0] = 0.0
             t0 = time.perf_counter()
             for f in frames[1:]:
                 det.step(f)
-            total = time.perf_counter() - t0
-            runs.append(total / (len(frames) - 1))
-            lk_share.append(spent[0] / (len(frames) - 1))
-        ms = 1e3 * float(np.median(runs))
-        lk = 1e3 * float(np.median(lk_share))
+            runs[method].append((time.perf_counter() - t0) / (len(frames) - 1))
+            lk_share[method].append(spent[0] / (len(frames) - 1))
+    per_frame = {}
+    for method in methods:
+        ms = 1e3 * float(np.median(runs[method]))
+        lk = 1e3 * float(np.median(lk_share[method]))
         per_frame[method] = ms
         line = f"  {method:14s} {ms:6.2f} ms/frame  {1e3 / ms:6.1f} frames/s"
         if method != "previous":
@@ -109,7 +115,10 @@ def measure(args: argparse.Namespace, seq, frames: list[Frame]) -> None:
                      f"({(ms - lk) / lk360:.2f} x LK of 360 points)")
         print(line)
     if "paper" in per_frame and "probabilistic" in per_frame:
-        print(f"  probabilistic / paper per-frame time: {per_frame['probabilistic'] / per_frame['paper']:.2f}")
+        ratios = np.array(runs["probabilistic"]) / np.array(runs["paper"])  # within each turn
+        print(f"  probabilistic / paper per-frame time: {per_frame['probabilistic'] / per_frame['paper']:.2f} "
+              f"(the ratio within each turn: median {np.median(ratios):.2f}, range {ratios.min():.2f}-"
+              f"{ratios.max():.2f})")
     if "paper" in per_frame:
         stage_split(args, seq, frames, lk360)
 
