@@ -3,7 +3,8 @@
 Prints the median wall time of one step over repeats, and the ratio, for:
 - a 2-D static point (F = I, the detector's static hypothesis),
 - a 4-D constant-velocity target measured in position,
-- a two-model IMM (static and constant velocity in the 4-D state).
+- a two-model IMM (static and constant velocity in the 4-D state), as imm_predict + imm_update and
+  as one imm_step call.
 
 Run:  python experiments/benchmarks/bench_filters.py [--n 360 [3600 ...]] [--repeats 30]
 """
@@ -17,7 +18,7 @@ from collections.abc import Callable
 import numpy as np
 from filterpy.kalman import IMMEstimator, KalmanFilter
 
-from probdet.filters import GaussianState, IMMState, imm_predict, imm_update, predict, update
+from probdet.filters import GaussianState, IMMState, imm_predict, imm_step, imm_update, predict, update
 
 
 def median_ms(batched: Callable[[], None], loop: Callable[[], None], repeats: int) -> tuple[float, float]:
@@ -83,6 +84,9 @@ def bench_imm(N: int, repeats: int, rng: np.random.Generator) -> None:
         s = imm_predict(state[0], F, Q, T)
         state[0], _ = imm_update(s, z, cv["H"], cv["R"])
 
+    def one_call() -> None:
+        state[0], _ = imm_step(state[0], F, Q, T, z, cv["H"], cv["R"])
+
     imms = []
     for _ in range(N):
         fs = []
@@ -98,6 +102,7 @@ def bench_imm(N: int, repeats: int, rng: np.random.Generator) -> None:
             imm.update(zi)
 
     report("IMM, static + constant velocity, 4-D", N, *median_ms(batched, loop, repeats))
+    report("IMM as above, one imm_step call", N, *median_ms(one_call, loop, repeats))
 
 
 def report(what: str, N: int, batched_ms: float, loop_ms: float) -> None:

@@ -86,8 +86,15 @@ class ProbParams:
     accel_sigma: float = 1.0  # white-noise acceleration of a moving person: its velocity wanders by
     # this much per sqrt(second) [m / s^1.5]
     birth_speed_sigma: float = 1.5  # prior 1-sigma speed of a new track's moving model [m/s]
-    start_rate: float = 0.0  # static -> moving switching rate of the IMM [1/s] (0: no mixing)
-    stop_rate: float = 0.0  # moving -> static switching rate of the IMM [1/s]
+    start_rate: float = 0.0  # static -> moving switching rate of the IMM [1/s]: a static point is
+    # floor or furniture, which does not start to move
+    stop_rate: float = 0.2  # moving -> static switching rate of the IMM [1/s]: a person keeps moving
+    # for some seconds at a time (mean 1 / stop_rate); a track left on a static point by a passing
+    # mover, or whose mover stopped, thus returns to "static" instead of keeping the old evidence
+    redetect: str = "new"  # which points failing the gate are re-detected with sigma - dsigma (the
+    # paper's dynamic threshold): "new", those seeded in the previous frame, whose position the
+    # boundary scan gave (a tracked point's position is the tracker's, and one frame pair cannot
+    # overrule its evidence over frames); "all", every point about to be called moving; "off"
     min_model_probability: float = 1e-3  # floor of each model's probability: no hypothesis is ever
     # certain, so evidence can turn (a bounded log-likelihood ratio)
     prior_moving: float = 0.05  # probability that a newly seen point moves
@@ -131,6 +138,8 @@ class ProbParams:
             raise InputError(f"prior_moving={self.prior_moving} must be in (0, 1)")
         if not 0 < self.sigma_min <= self.sigma_start:
             raise InputError("need 0 < sigma_min <= sigma_start")
+        if self.redetect not in ("new", "all", "off"):
+            raise InputError(f"redetect={self.redetect!r} must be 'new', 'all' or 'off'")
         if self.rim_window_px != 0 and not (3 <= self.rim_window_px < self.lk.window_px
                                             and self.rim_window_px % 2 == 1):
             raise InputError(f"rim_window_px={self.rim_window_px} must be 0 or an odd integer in "
@@ -551,6 +560,8 @@ class ProbabilisticDetector:
         else:
             uv_next = tr.pixels_uv
         self.pixels[live] = np.where(ok[:, None], uv_next, np.nan)
+        new = np.zeros(cap, dtype=bool)
+        new[live] = self.age_s[live] == 0.0  # seeded at the end of the previous frame
         self.age_s[live] += dt
         with np.errstate(invalid="ignore"):
             fails_gate = meas & (d2 > self.gate)
@@ -561,7 +572,10 @@ class ProbabilisticDetector:
             p_moving = np.where(meas, chi2.cdf(np.nan_to_num(d2), df=2), 0.0)
             candidate = fails_gate
         # the paper's dynamic threshold: a point failing the gate is re-detected with sigma - dsigma
-        rescued = self._redetect(np.flatnonzero(candidate & fails_gate), prev, rec, motion, prev_gray, S_odo)
+        again = candidate & fails_gate
+        if p.redetect != "all":
+            again &= new if p.redetect == "new" else False
+        rescued = self._redetect(np.flatnonzero(again), prev, rec, motion, prev_gray, S_odo)
         moving = candidate.copy()
         moving[rescued] = False
         label = np.full(cap, UNKNOWN)

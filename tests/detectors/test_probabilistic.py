@@ -147,3 +147,36 @@ def test_rim_points_are_those_whose_main_window_would_cross_the_rim(camera):
     assert det.rim_lk.window_px == det.params.rim_window_px and det.rim_lk.levels == 0
     off = make_detector("probabilistic", camera, {"rim_window_px": 0}, free_space=free)
     assert not off._at_rim(uv).any() and off.front.rim_margin_px == half
+
+
+def test_redetect_rule_is_validated():
+    with pytest.raises(InputError, match="redetect"):
+        build_params(ProbParams, {"redetect": "sometimes"})
+
+
+def test_only_points_seeded_in_the_previous_frame_are_re_detected(tmp_path):
+    """With ``redetect: new`` the dynamic threshold acts on points whose position the boundary scan
+    gave one frame ago; with ``all`` also on tracked ones (the check is not vacuous); ``off`` never."""
+    from probdet.io.sequence import read_sequence
+    from probdet.sim.scenarios import SCENARIOS
+
+    seq = read_sequence(SCENARIOS["table2_pass_robot"](0, tmp_path / "s"))
+    frames = [Frame(int(seq.odometry.frame[i]), float(seq.odometry.t[i]), seq.image(i), seq.odometry.pose[i])
+              for i in range(len(seq))]
+    ages = {}
+    for rule in ("new", "all", "off"):
+        det = make_detector("probabilistic", seq.camera, {"redetect": rule}, free_space=seq.free_space)
+        seen = ages.setdefault(rule, [])
+        orig = det._redetect
+
+        def record(slots, *args, _det=det, _orig=orig, _seen=seen):
+            _seen.extend(_det.age_s[slots])  # after this frame's step was added
+            return _orig(slots, *args)
+
+        det._redetect = record
+        for f in frames:
+            det.step(f)
+    dt = float(np.median(np.diff(seq.odometry.t)))
+    assert len(ages["new"]) > 0 and np.allclose(ages["new"], dt, rtol=0.2)
+    assert np.max(ages["all"]) > 3 * dt
+    assert ages["off"] == []
