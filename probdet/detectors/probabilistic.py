@@ -573,8 +573,10 @@ class ProbabilisticDetector:
             candidate = fails_gate
         # the paper's dynamic threshold: a point failing the gate is re-detected with sigma - dsigma
         again = candidate & fails_gate
-        if p.redetect != "all":
-            again &= new if p.redetect == "new" else False
+        if p.redetect == "new":
+            again &= new
+        elif p.redetect == "off":
+            again[:] = False
         rescued = self._redetect(np.flatnonzero(again), prev, rec, motion, prev_gray, S_odo)
         moving = candidate.copy()
         moving[rescued] = False

@@ -27,7 +27,7 @@ import numpy as np
 from probdet.errors import InputError
 from probdet.filters import _compiled
 from probdet.filters._kernels import _is_identity, _periodic, predict_arrays, symmetrise, update_arrays
-from probdet.filters.kalman import GaussianState, as_mask, check_measured_finite
+from probdet.filters.kalman import GaussianState, as_mask, as_measurements, check_measured_finite
 
 __all__ = ["IMMState", "IMMUpdateResult", "mixing_probabilities", "imm_predict", "imm_update", "imm_step",
            "combine"]
@@ -167,6 +167,19 @@ def _control(B: np.ndarray | None, u: np.ndarray | None, N: int, M: int, n: int)
     return (B @ u4)[..., 0]
 
 
+def _measurement_inputs(z: np.ndarray, H: np.ndarray, R: np.ndarray, mask: np.ndarray | None, N: int, M: int,
+                        n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``z`` (N, m), ``H`` and ``R`` broadcasting against (N, M, ...) and the (N,) mask, checked: the
+    measured rows of ``z`` must be finite."""
+    z = as_measurements(z, N)
+    m = z.shape[1]
+    H = _model_matrix(H, "H", N, M, m, n, "track")
+    R = _model_matrix(R, "R", N, M, m, m, "track")
+    meas = as_mask(mask, N)
+    check_measured_finite(z, meas)
+    return z, H, R, meas
+
+
 def mixing_probabilities(mu: np.ndarray, transition: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Predicted model probabilities ``cbar`` (N, M) and mixing weights ``omega`` (N, M, M).
 
@@ -279,16 +292,7 @@ def imm_update(state: IMMState, z: np.ndarray, H: np.ndarray, R: np.ndarray, *,
         Per-model innovations, covariances, gains, distances and log-likelihoods.
     """
     N, M, n = state.N, state.M, state.n
-    z = np.asarray(z, dtype=float)
-    if z.ndim == 1:
-        z = z[:, None]
-    if z.ndim != 2 or z.shape[0] != N:
-        raise InputError(f"z must have shape (N, m) with N={N}, got {z.shape}")
-    m = z.shape[1]
-    H = _model_matrix(H, "H", N, M, m, n, "track")
-    R = _model_matrix(R, "R", N, M, m, m, "track")
-    meas = as_mask(mask, N)
-    check_measured_finite(z, meas)
+    z, H, R, meas = _measurement_inputs(z, H, R, mask, N, M, n)
     out = update_arrays(state.x, state.P, z[:, None, :], H, R, None if mask is None else meas[:, None])
     ll = out["log_likelihood"]
     with np.errstate(divide="ignore"):  # a model of probability 0 stays at 0
@@ -316,6 +320,24 @@ def imm_step(state: IMMState, F: np.ndarray, Q: np.ndarray, transition: np.ndarr
     tracks, where the two calls' per-call overhead is most of the cost; the results equal the
     two calls' (tests hold them to 1e-9).
 
+    Parameters
+    ----------
+    state : IMMState
+        Posterior of the last step: ``x`` (N, M, n), ``P`` (N, M, n, n), ``mu`` (N, M).
+    F, Q : ndarray
+        Per model, as in :func:`imm_predict`: ``(n, n)``, ``(M, n, n)`` or ``(N|1, M|1, n, n)``.
+    transition : ndarray, shape (M, M) or (N, M, M)
+        Markov model-transition matrix, rows summing to 1.
+    z : ndarray, shape (N, m)
+        One measurement per track (rows where ``mask`` is False are ignored).
+    H, R : ndarray
+        As in :func:`imm_update`: ``(m, n)`` / ``(m, m)``, per track ``(N, m, n)`` / ``(N, m, m)``, or
+        ``(N|1, M|1, ...)``.
+    B, u : ndarray, optional
+        Control matrix and input, as in :func:`imm_predict`.
+    mask : ndarray, shape (N,), bool, optional
+        True where track i receives ``z[i]``.
+
     Returns
     -------
     state : IMMState
@@ -339,16 +361,8 @@ def imm_step(state: IMMState, F: np.ndarray, Q: np.ndarray, transition: np.ndarr
     F = _model_matrix(F, "F", N, M, n, n, "model")
     Q = _model_matrix(Q, "Q", N, M, n, n, "model")
     Bu = _control(B, u, N, M, n)
-    z = np.asarray(z, dtype=float)
-    if z.ndim == 1:
-        z = z[:, None]
-    if z.ndim != 2 or z.shape[0] != N:
-        raise InputError(f"z must have shape (N, m) with N={N}, got {z.shape}")
+    z, H, R, meas = _measurement_inputs(z, H, R, mask, N, M, n)
     m = z.shape[1]
-    H = _model_matrix(H, "H", N, M, m, n, "track")
-    R = _model_matrix(R, "R", N, M, m, m, "track")
-    meas = as_mask(mask, N)
-    check_measured_finite(z, meas)
     batch = (N, M)
     identity = F.ndim == 2 and _is_identity(F)
     c = np.ascontiguousarray

@@ -156,6 +156,16 @@ def as_mask(mask: np.ndarray | None, N: int, name: str = "mask") -> np.ndarray:
     return m
 
 
+def as_measurements(z: np.ndarray, N: int) -> np.ndarray:
+    """``z`` as a (N, m) float array (a (N,) one as m = 1); InputError for any other shape."""
+    z = np.asarray(z, dtype=float)
+    if z.ndim == 1:
+        z = z[:, None]
+    if z.ndim != 2 or z.shape[0] != N:
+        raise InputError(f"z must have shape (N, m) with N={N}, got {z.shape}")
+    return z
+
+
 def check_measured_finite(z: np.ndarray, measured: np.ndarray) -> None:
     """Raise InputError naming the first row of (N, m) ``z`` that is to be applied but not finite."""
     if np.isfinite(z).all():
@@ -280,11 +290,7 @@ def update(state: GaussianState, z: np.ndarray, H: np.ndarray, R: np.ndarray, *,
     (array([0.5, nan]), array([2., 2.]))
     """
     N, n = state.x.shape
-    z = np.asarray(z, dtype=float)
-    if z.ndim == 1:
-        z = z[:, None]
-    if z.ndim != 2 or z.shape[0] != N:
-        raise InputError(f"z must have shape (N, m) with N={N}, got {z.shape}")
+    z = as_measurements(z, N)
     m = z.shape[1]
     H = as_matrix(H, "H", N, m, n)
     R = as_matrix(R, "R", N, m, m)
