@@ -377,7 +377,7 @@ def filter_inputs_into(x, mu, z, ok, tracked_uv, fb_px, scale, tensor, camera, m
     model the shared velocity noise (``v_static_var`` I for the static model, white acceleration
     ``q_accel`` [m^2/s^3] over ``dt`` [s] for the moving one) plus, on the position, the static
     point's noise at its mixture position (:func:`static_noise_into`). The numpy form is the
-    probabilistic detector's ``_filter_numpy``.
+    numpy path of ``ProbabilisticDetector._filter`` (its ``_meas_cov`` and ``_models``).
     """
     n = x.shape[0]
     cx, cy, h, mx, my, b, c, f = camera[0], camera[1], camera[2], camera[3], camera[4], camera[5], camera[6], \

@@ -90,7 +90,7 @@ def measure(args: argparse.Namespace, seq, frames: list[Frame]) -> None:
     methods = args.methods.split(",")
     for method in methods:  # compile and load what each method compiles before anything is timed
         det = make_detector(method, seq.camera, {}, free_space=seq.free_space)
-        for f in frames[:3]:
+        for f in frames[:30]:
             det.step(f)
     runs = {m: [] for m in methods}
     lk_share = {m: [] for m in methods}
