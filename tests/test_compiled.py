@@ -227,3 +227,39 @@ def test_probabilistic_detector_is_the_same_with_and_without_the_compiled_kernel
     assert np.array_equal(alive_fast, alive_slow)
     np.testing.assert_allclose(x_fast[alive_fast], x_slow[alive_fast], rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(mu_fast[alive_fast], mu_slow[alive_fast], rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("config", [{}, {"edge_slide": 0.0, "aperture_power": 0.0}, {"odometry_noise": False}])
+def test_filter_inputs_equal_the_numpy_noise_models(camera, rng, config):
+    """filter_inputs_into's R and Q against _meas_cov and _models on random tracks: rim and main
+    windows, lost tracks (NaN pixels, R = I), unchecked forward-backward errors (NaN)."""
+    det = make_detector("probabilistic", camera, config, free_space=FreeSpace((-1, 1), (-1, 1)))
+    pts, uv, tensor = _points_and_tensors(camera, rng, n=80)
+    n = pts.shape[0]
+    x = np.zeros((n, 2, 4))
+    x[:, :, :2] = pts[:, None] + rng.normal(0, 0.01, (n, 2, 2))
+    x[:, 1, 2:] = rng.normal(0, 0.5, (n, 2))
+    mu = rng.dirichlet([1.0, 1.0], n)
+    ok = rng.random(n) < 0.8
+    z = np.where(ok[:, None], pts + rng.normal(0, 0.02, (n, 2)), 0.0)
+    tracked = camera.project(z)
+    tracked[~ok] = np.nan
+    fb = rng.uniform(0, 0.5, n)
+    fb[::5] = np.nan
+    rim = np.arange(n) % 4 == 0
+    motion, dt = np.array([0.02, -0.003, 0.015]), 1 / 30
+    S_odo = det._odometry_cov(motion)
+    R, Q = np.empty((n, 2, 2, 2)), np.empty((n, 2, 4, 4))
+    p = det.params
+    _compiled.filter_inputs_into(x, mu, z, ok, tracked, fb, det._pixel_scale(rim), tensor, det._camera_constants,
+                                 motion, S_odo, float(det.pixel_sigma), float(p.aperture_power),
+                                 p.static_jitter_px ** 2 * dt, float(p.motion_jitter), float(p.edge_slide),
+                                 p.accel_sigma ** 2, dt, 1e-6, R, Q)
+    want_R = np.tile(np.eye(2), (n, 1, 1))
+    want_R[ok] = det._meas_cov(z[ok], tracked[ok], tensor=tensor[ok], fb_error_px=fb[ok], rim=rim[ok])
+    pos = mu[:, 0, None] * x[:, 0, :2] + mu[:, 1, None] * x[:, 1, :2]
+    _, _, want_Q = det._models(motion, dt, pos, tensor, rim, S_odo)
+    for m in (0, 1):
+        np.testing.assert_allclose(R[:, m], want_R, rtol=1e-9, atol=1e-15)
+    np.testing.assert_allclose(Q, want_Q, rtol=1e-9, atol=1e-15)
+    assert np.all(np.linalg.eigvalsh(R[ok, 0]) > 0) and np.all(np.linalg.eigvalsh(Q[:, 1]) > 0)
