@@ -571,7 +571,8 @@ class ProbabilisticDetector:
         else:  # the gate alone on this frame pair: the Mahalanobis form of the paper's CE
             p_moving = np.where(meas, chi2.cdf(np.nan_to_num(d2), df=2), 0.0)
             candidate = fails_gate
-        # the paper's dynamic threshold: a point failing the gate is re-detected with sigma - dsigma
+        # the paper's dynamic threshold: a point failing the gate is re-detected with sigma - dsigma,
+        # by default only where the boundary scan gave its position (seeded in the previous frame)
         again = candidate & fails_gate
         if p.redetect == "new":
             again &= new
