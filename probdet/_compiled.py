@@ -372,8 +372,8 @@ def filter_inputs_into(x, mu, z, ok, tracked_uv, fb_px, scale, tensor, camera, m
     matrices. ``camera`` is (cx, cy, h, mount_x, mount_y, b, c, f), ``motion`` (3,) the odometry
     step (dX, dY, dTheta) of eq. 12 and ``S_odo`` (3, 3) its covariance.
 
-    Writes the measurement covariances ``R`` (L, 2, 2, 2) [m^2] (one copy per model; the identity
-    where not ``ok``; :func:`measurement_cov_into`) and the process noise ``Q`` (L, 2, 4, 4): per
+    Writes the measurement covariances ``R`` (L, 2, 2) [m^2] (the identity where not ``ok``;
+    :func:`measurement_cov_into`) and the process noise ``Q`` (L, 2, 4, 4): per
     model the shared velocity noise (``v_static_var`` I for the static model, white acceleration
     ``q_accel`` [m^2/s^3] over ``dt`` [s] for the moving one) plus, on the position, the static
     point's noise at its mixture position (:func:`static_noise_into`). The numpy form is the
@@ -388,8 +388,10 @@ def filter_inputs_into(x, mu, z, ok, tracked_uv, fb_px, scale, tensor, camera, m
         rel[i, 0] = tracked_uv[i, 0] - cx
         rel[i, 1] = tracked_uv[i, 1] - cy
     mirror_jacobian_into(z, mx, my, b, c, f, h, J)
-    Rz = np.empty((n, 2, 2))
-    measurement_cov_into(J, rel, tensor, fb_px, scale, pixel_sigma, 0.0, aperture_power, Rz)
+    measurement_cov_into(J, rel, tensor, fb_px, scale, pixel_sigma, 0.0, aperture_power, R)
+    for i in range(n):
+        if not ok[i]:
+            R[i, 0, 0], R[i, 0, 1], R[i, 1, 0], R[i, 1, 1] = 1.0, 0.0, 0.0, 1.0
     co, si = math.cos(motion[2]), math.sin(motion[2])
     pos = np.empty((n, 2))
     du = np.empty((n, 2))
@@ -412,12 +414,6 @@ def filter_inputs_into(x, mu, z, ok, tracked_uv, fb_px, scale, tensor, camera, m
     q3, q2, q1 = q_accel * dt ** 3 / 3.0, q_accel * dt ** 2 / 2.0, q_accel * dt
     for i in range(n):
         for m in range(2):
-            for a in range(2):
-                for k in range(2):
-                    if ok[i]:
-                        R[i, m, a, k] = Rz[i, a, k]
-                    else:
-                        R[i, m, a, k] = 1.0 if a == k else 0.0
             for a in range(4):
                 for k in range(4):
                     Q[i, m, a, k] = 0.0

@@ -249,7 +249,7 @@ def test_filter_inputs_equal_the_numpy_noise_models(camera, rng, config):
     rim = np.arange(n) % 4 == 0
     motion, dt = np.array([0.02, -0.003, 0.015]), 1 / 30
     S_odo = det._odometry_cov(motion)
-    R, Q = np.empty((n, 2, 2, 2)), np.empty((n, 2, 4, 4))
+    R, Q = np.empty((n, 2, 2)), np.empty((n, 2, 4, 4))
     p = det.params
     _compiled.filter_inputs_into(x, mu, z, ok, tracked, fb, det._pixel_scale(rim), tensor, det._camera_constants,
                                  motion, S_odo, float(det.pixel_sigma), float(p.aperture_power),
@@ -259,7 +259,6 @@ def test_filter_inputs_equal_the_numpy_noise_models(camera, rng, config):
     want_R[ok] = det._meas_cov(z[ok], tracked[ok], tensor=tensor[ok], fb_error_px=fb[ok], rim=rim[ok])
     pos = mu[:, 0, None] * x[:, 0, :2] + mu[:, 1, None] * x[:, 1, :2]
     _, _, want_Q = det._models(motion, dt, pos, tensor, rim, S_odo)
-    for m in (0, 1):
-        np.testing.assert_allclose(R[:, m], want_R, rtol=1e-9, atol=1e-15)
+    np.testing.assert_allclose(R, want_R, rtol=1e-9, atol=1e-15)
     np.testing.assert_allclose(Q, want_Q, rtol=1e-9, atol=1e-15)
-    assert np.all(np.linalg.eigvalsh(R[ok, 0]) > 0) and np.all(np.linalg.eigvalsh(Q[:, 1]) > 0)
+    assert np.all(np.linalg.eigvalsh(R[ok]) > 0) and np.all(np.linalg.eigvalsh(Q[:, 1]) > 0)

@@ -35,7 +35,6 @@ from probdet.detectors.grouping import group_points
 from probdet.detectors.paper import MOVING, STATIC, UNKNOWN, ClassifiedPoints
 from probdet.errors import InputError
 from probdet.filters import IMMState, imm_step
-from probdet.filters import _compiled as _filters_compiled
 from probdet.mat2 import inv2, mahalanobis2, outer2, sandwich2, sandwich2_t
 from probdet.odometry import OdometryNoise, apply_eq12, eq12_jacobians, relative_motion
 from probdet.params import build_params
@@ -44,7 +43,6 @@ from probdet.tracking import LKParams, Track, aperture, lk_covariance, track_poi
 _I2 = np.eye(2)
 _EMPTY, _EMPTY_TENSOR = np.zeros(0), np.zeros((0, 3))  # "not given" to the compiled kernels
 _H_POSITION = np.eye(2, 4)  # the tracker measures the position of the state (X, Y, vX, vY)
-_H_FLAT = _H_POSITION[None].copy()  # the same, as the compiled cycle's (1, 2, 4) stack
 _V_STATIC_VAR = 1e-6  # the static model's velocity noise [m^2/s^2 per step]: v stays 0
 
 __all__ = ["ProbParams", "ProbabilisticDetector", "floor_covariance", "make_probabilistic"]
@@ -280,36 +278,29 @@ class ProbabilisticDetector:
         measurements where ``ok`` (L,), ``tr`` the Lucas-Kanade result they came from, ``rim`` (L,)
         the tracks followed with the rim window, ``tensor`` (L, 3) their windows' gradient
         matrices, ``motion`` (3,) and ``S_odo`` (3, 3) the odometry step and its covariance. With
-        Numba the noise models and the cycle are two compiled calls
-        (:func:`probdet._compiled.filter_inputs_into`, then the IMM cycle); the numpy form
-        (:meth:`_meas_cov`, :meth:`_models` and :func:`probdet.filters.imm_step`) is their
-        reference and the path of the ablations.
+        Numba the noise models of every track are one compiled call
+        (:func:`probdet._compiled.filter_inputs_into`; the numpy form, :meth:`_meas_cov` and
+        :meth:`_models`, is its reference and the path of the ablations), and the cycle is
+        :func:`probdet.filters.imm_step`.
         """
         p = self.params
-        T = self._transition(dt)
-        if _compiled.AVAILABLE and _filters_compiled.AVAILABLE and p.jacobian_noise:
+        if _compiled.AVAILABLE and p.jacobian_noise:
             n = z.shape[0]
-            R, Q = np.empty((n, 2, 2, 2)), np.empty((n, 2, 4, 4))
+            Rz, Q = np.empty((n, 2, 2)), np.empty((n, 2, 4, 4))
             _compiled.filter_inputs_into(
                 sub.x, sub.mu, z, ok, np.ascontiguousarray(tr.pixels_uv), np.ascontiguousarray(tr.fb_error_px),
                 self._pixel_scale(rim), tensor, self._camera_constants, motion, S_odo, float(self.pixel_sigma),
                 float(p.aperture_power), p.static_jitter_px ** 2 * dt, float(p.motion_jitter), float(p.edge_slide),
-                p.accel_sigma ** 2, dt, _V_STATIC_VAR, R, Q)
-            F, _ = self._transitions(motion, dt)
-            Bu = np.array([[motion[0], motion[1], 0.0, 0.0]])
-            out, bad = _filters_compiled.imm_cycle_flat(sub.x, sub.P, sub.mu, T, F, Q.reshape(2 * n, 4, 4), Bu, z,
-                                                        _H_FLAT, R.reshape(2 * n, 2, 2), ok, False,
-                                                        not np.array_equal(T, _I2))
-            if bad < 0:
-                return (IMMState(out["x"].reshape(n, 2, 4), out["P"].reshape(n, 2, 4, 4), out["mu"]),
-                        out["d2"].reshape(n, 2)[:, 0])
-        Rz = np.empty((z.shape[0], 2, 2))
-        Rz[:] = _I2
-        if ok.any():
-            Rz[ok] = self._meas_cov(z[ok], tr.pixels_uv[ok], tensor=tensor[ok], fb_error_px=tr.fb_error_px[ok],
-                                    rim=rim[ok])
-        F, B, Q = self._models(motion, dt, pos, tensor, rim, S_odo)
-        post, res = imm_step(sub, F, Q, T, z, _H_POSITION, Rz, B=B, u=motion[:2], mask=ok)
+                p.accel_sigma ** 2, dt, _V_STATIC_VAR, Rz, Q)
+            F, B = self._transitions(motion, dt)
+        else:
+            Rz = np.empty((z.shape[0], 2, 2))
+            Rz[:] = _I2
+            if ok.any():
+                Rz[ok] = self._meas_cov(z[ok], tr.pixels_uv[ok], tensor=tensor[ok], fb_error_px=tr.fb_error_px[ok],
+                                        rim=rim[ok])
+            F, B, Q = self._models(motion, dt, pos, tensor, rim, S_odo)
+        post, res = imm_step(sub, F, Q, self._transition(dt), z, _H_POSITION, Rz, B=B, u=motion[:2], mask=ok)
         return post, res.d2[:, 0]
 
     def _static_noise(self, J: np.ndarray, du: np.ndarray, tensor: np.ndarray, dt: float, G: np.ndarray,
