@@ -63,8 +63,19 @@ def test_measurement_covariance_equals_floor_and_lk_covariance(camera, rng):
             np.testing.assert_allclose(out, want, rtol=1e-9, atol=1e-15)
 
 
+def _static_noise_compiled(det, J, du, tensor, dt, G, S_odo, rim):
+    """static_noise_into with the detector's parameters (an empty scale when no point is at the rim)."""
+    p = det.params
+    out = np.empty(J.shape)
+    scale = np.zeros(0) if rim is None or not rim.any() else det._pixel_scale(rim)
+    _compiled.static_noise_into(J, np.ascontiguousarray(du), tensor, scale, p.static_jitter_px ** 2 * dt,
+                                float(p.motion_jitter), float(p.edge_slide), np.ascontiguousarray(G[:, :, 2]),
+                                S_odo, out)
+    return out
+
+
 @pytest.mark.parametrize("config", [{}, {"edge_slide": 0.0}, {"odometry_noise": False}, {"motion_jitter": 0.0}])
-def test_static_noise_equals_the_numpy_form(camera, rng, monkeypatch, config):
+def test_static_noise_equals_the_numpy_form(camera, rng, config):
     det = make_detector("probabilistic", camera, config, free_space=FreeSpace((-1, 1), (-1, 1)))
     pts, _, tensor = _points_and_tensors(camera, rng)
     motion = np.array([0.03, -0.004, 0.02])
@@ -73,8 +84,7 @@ def test_static_noise_equals_the_numpy_form(camera, rng, monkeypatch, config):
     J = camera.jacobian(pts)
     du = (J @ (apply_eq12(pts, motion) - pts)[:, :, None])[:, :, 0]
     rim = np.arange(pts.shape[0]) % 3 == 0
-    fast = [det._static_noise(J, du, tensor, 0.1, G, S_odo, r) for r in (None, rim)]
-    monkeypatch.setattr(_compiled, "AVAILABLE", False)
+    fast = [_static_noise_compiled(det, J, du, tensor, 0.1, G, S_odo, r) for r in (None, rim)]
     slow = [det._static_noise(J, du, tensor, 0.1, G, S_odo, r) for r in (None, rim)]
     for f, s in zip(fast, slow, strict=True):
         np.testing.assert_allclose(f, s, rtol=1e-9, atol=1e-15)

@@ -312,16 +312,10 @@ class ProbabilisticDetector:
         ``rim`` (N,) (the tracker's error, as in :meth:`_meas_cov`), plus sliding along an edge
         (:meth:`_slide_noise`), all mapped to the floor by the inverse of the mirror Jacobian
         ``J`` (N, 2, 2) [px/m]; plus the odometry covariance ``S_odo`` (3, 3) through eq. 12's
-        Jacobian ``G`` (N, 2, 3).
+        Jacobian ``G`` (N, 2, 3). The numpy form of :func:`probdet._compiled.static_noise_into`, which
+        :meth:`_filter` runs (inside ``filter_inputs_into``) when Numba is installed.
         """
         p = self.params
-        if _compiled.AVAILABLE:
-            out = np.empty(J.shape)
-            scale = _EMPTY if rim is None or not rim.any() else self._pixel_scale(rim)
-            _compiled.static_noise_into(J, np.ascontiguousarray(du), tensor, scale, p.static_jitter_px ** 2 * dt,
-                                        float(p.motion_jitter), float(p.edge_slide), np.ascontiguousarray(G[:, :, 2]),
-                                        S_odo, out)
-            return out
         Jinv = inv2(J)
         jitter_px2 = p.static_jitter_px ** 2 * dt + p.motion_jitter ** 2 * (du[:, 0] ** 2 + du[:, 1] ** 2)
         if rim is not None and rim.any():
