@@ -1,4 +1,4 @@
-"""Changes an experiment makes to a simulated scenario's data: pixel noise, odometry, light.
+"""Changes an experiment makes to a simulated scenario's data: camera, pixel noise, odometry, light.
 
 A :class:`SimChange` is what the ``sim:`` mapping of a scenario (and ``sim.*`` sweep axes)
 describes; :func:`apply_sim_change` turns a scenario's :class:`~probdet.sim.run.Simulation` into
@@ -17,7 +17,8 @@ from typing import Any
 
 from probdet.errors import InputError
 
-__all__ = ["IlluminationSpec", "SimChange", "parse_sim_change", "apply_sim_change", "ODOMETRY_SIGMA_FIELDS"]
+__all__ = ["IlluminationSpec", "SimChange", "parse_sim_change", "apply_sim_change", "changed_camera",
+           "ODOMETRY_SIGMA_FIELDS"]
 
 # the random (per-step sigma) terms of probdet.odometry.OdometryNoise, which noise_scale multiplies;
 # its bias terms (scale_error, heading_drift_rad_per_m) are left alone
@@ -49,6 +50,7 @@ class SimChange:
     odometry_noise_scale: float | None = None  # multiplies the odometry's random terms [1]
     odometry: tuple[tuple[str, float], ...] = ()  # OdometryNoise fields set to these values
     illumination: IlluminationSpec | None = None  # replaces the scenario's light change, if any
+    camera: str | None = None  # a shipped camera model (models/cameras/NAME.yaml) replaces the default
 
     def __post_init__(self) -> None:
         if self.pixel_noise_sigma is not None and not (math.isfinite(self.pixel_noise_sigma)
@@ -73,6 +75,8 @@ class SimChange:
             out["odometry"] = dict(self.odometry)
         if self.illumination is not None:
             out["illumination"] = {k: v for k, v in dataclasses.asdict(self.illumination).items() if v is not None}
+        if self.camera is not None:
+            out["camera"] = self.camera
         return out
 
 
@@ -136,10 +140,27 @@ def parse_sim_change(mapping: Any, *, where: str = "sim") -> SimChange:
             kwargs["illumination"] = IlluminationSpec(**spec)
         except InputError as exc:
             raise InputError(exc.problem, where=_nest(ill_where, exc.where)) from None
+    if "camera" in mapping:
+        kwargs["camera"] = _camera_name(mapping["camera"], f"{where}.camera")
     try:
         return SimChange(**kwargs)
     except InputError as exc:
         raise InputError(exc.problem, where=_nest(where, exc.where)) from None
+
+
+def _camera_name(value: Any, where: str) -> str:
+    """A shipped camera model's name, checked by loading the model (errors name the key)."""
+    from probdet.io.models import camera_model_names, load_camera_model
+
+    names = camera_model_names()
+    if not isinstance(value, str) or value not in names:
+        raise InputError(f"must name a camera model in models/cameras ({', '.join(names)}), got {value!r}",
+                         where=f"key '{where}'")
+    try:
+        load_camera_model(value)
+    except InputError as exc:
+        raise InputError(str(exc), where=f"key '{where}'") from None
+    return value
 
 
 def _nest(prefix: str, where: str | None) -> str:
@@ -147,6 +168,17 @@ def _nest(prefix: str, where: str | None) -> str:
     if where and where.startswith("key '"):
         return f"key '{prefix}.{where[5:-1]}'"
     return f"key '{prefix}'"
+
+
+def changed_camera(sim: Any, name: str) -> Any:
+    """The camera model ``name`` with the jitter the scenario gave its default camera (mirror centre
+    up to 3 px off, focal length within 10 %): the same draws from the scenario's ``camera`` stream,
+    so the seeds vary the camera as they did."""
+    from probdet.io.models import load_camera_model
+    from probdet.sim.run import streams
+    from probdet.sim.world import random_camera
+
+    return random_camera(streams(sim.name, sim.seed)["camera"], load_camera_model(name))
 
 
 def apply_sim_change(sim: Any, change: SimChange, *, duration_s: float | None = None) -> Any:
@@ -161,6 +193,8 @@ def apply_sim_change(sim: Any, change: SimChange, *, duration_s: float | None = 
     """
     from probdet.sim.run import IlluminationChange
 
+    if change.camera is not None:
+        sim = dataclasses.replace(sim, camera=changed_camera(sim, change.camera))
     if duration_s is not None:
         sim = dataclasses.replace(sim, n_frames=max(1, min(sim.n_frames, int(round(duration_s * sim.fps)))))
     sensor, odometry = sim.sensor, sim.odometry

@@ -1,18 +1,20 @@
-"""Parameter files under ``models/``: the odometry error models (``probdet-odometry/1``).
+"""Parameter files under ``models/``: odometry error models (``probdet-odometry/1``) and cameras.
 
 A model is named by a path to a YAML file, or by a bare name (``default``, ``scale3pct``) looked up
-in the repository's ``models/odometry/`` directory.
+in the repository's ``models/odometry/`` (or ``models/cameras/``) directory.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
+from probdet.camera import HyperbolicMirror
 from probdet.errors import InputError
+from probdet.io.camera_file import load_camera
 from probdet.io.yamlio import load_yaml
 from probdet.odometry import OdometryNoise
 
-__all__ = ["models_dir", "load_odometry_model", "odometry_model_names"]
+__all__ = ["models_dir", "load_odometry_model", "odometry_model_names", "load_camera_model", "camera_model_names"]
 
 
 def models_dir() -> Path:
@@ -25,6 +27,27 @@ def _resolve(name_or_path: str | Path, kind: str) -> Path:
     if p.suffix in (".yaml", ".yml") or p.parent != Path("."):
         return p
     return models_dir() / kind / f"{p.name}.yaml"
+
+
+def camera_model_names() -> list[str]:
+    """Names of the camera models shipped in ``models/cameras/``."""
+    d = models_dir() / "cameras"
+    return sorted(p.stem for p in d.glob("*.yaml")) if d.is_dir() else []
+
+
+def load_camera_model(name_or_path: str | Path) -> HyperbolicMirror:
+    """A camera file (``probdet-camera/1``) by path or by the name of a shipped model.
+
+    Examples
+    --------
+    >>> load_camera_model("vga").width
+    640
+    """
+    path = _resolve(name_or_path, "cameras")
+    if not path.exists():
+        names = ", ".join(camera_model_names()) or "none found"
+        raise InputError(f"camera model not found (shipped models: {names})", source=path)
+    return load_camera(path)
 
 
 def odometry_model_names() -> list[str]:

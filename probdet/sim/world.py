@@ -42,9 +42,11 @@ def _jitter(rng: np.random.Generator, colour: tuple[float, ...], amount: float) 
     return (float(round(c[0])), float(round(c[1])), float(round(c[2])))
 
 
-def random_camera(rng: np.random.Generator) -> HyperbolicMirror:
-    """The default camera with its mirror centre up to 3 px off and its focal length within 10 %."""
-    base = load_camera(models_dir() / "cameras" / "default.yaml")
+def random_camera(rng: np.random.Generator, base: HyperbolicMirror | None = None) -> HyperbolicMirror:
+    """``base`` (the default camera when None) with its mirror centre up to 3 px off and its focal
+    length within 10 %."""
+    if base is None:
+        base = load_camera(models_dir() / "cameras" / "default.yaml")
     return base.with_params(cx=round(base.cx + rng.uniform(-3, 3), 2),
                             cy=round(base.cy + rng.uniform(-3, 3), 2),
                             f=round(base.f * rng.uniform(0.9, 1.1), 2))

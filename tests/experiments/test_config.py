@@ -75,6 +75,10 @@ CASES = [
      "key 'scenarios[0].sim.pixel_noise_sigma'", "must be >= 0"),
     ("impossible illumination", _with("scenarios", [{"scenario": "p2", "sim": {"illumination": {"factor": 0}}}]),
      "key 'scenarios[0].sim.illumination.factor'", "must be > 0"),
+    ("unknown camera", _with("scenarios", [{"scenario": "p2", "sim": {"camera": "fisheye"}}]),
+     "key 'scenarios[0].sim.camera'", "must name a camera model in models/cameras (default, "),
+    ("unknown camera in a sweep", _with("sweep", {"parameter": "sim.camera", "values": ["default", "fisheye"]}),
+     "key 'sweep.values[1]'", "sim.camera = 'fisheye': must name a camera model"),
     ("label used twice", _with("methods", ["paper", {"method": "paper"}]), "key 'methods[1].label'",
      "method label 'paper' is used twice"),
     ("task and scenario disagree", _with("scenarios", ["interaction_default"]), "key 'scenarios[0]'",
@@ -158,6 +162,25 @@ def test_sim_changes_reach_the_simulation():
     assert new.sensor.change.factor(1.6).tolist() == [0.5, 0.5, 0.5]
     assert apply_sim_change(sim, parse_sim_change({})) is not sim  # a copy, unchanged
     assert apply_sim_change(sim, parse_sim_change({})).odometry == sim.odometry
+
+
+def test_a_camera_change_keeps_the_scenes_and_the_per_seed_jitter():
+    from probdet.io.models import load_camera_model
+    from probdet.sim.scenarios import SCENARIOS
+
+    sim = SCENARIOS["p1"].build(4)
+    default, vga = load_camera_model("default"), load_camera_model("vga")
+    same = apply_sim_change(sim, parse_sim_change({"camera": "default"}))
+    assert same.camera == sim.camera  # naming the default camera changes nothing
+    new = apply_sim_change(sim, parse_sim_change({"camera": "vga"}))
+    cam = new.camera
+    assert (cam.width, cam.height, cam.r_max_px) == (640, 480, 230.0)
+    # the scenario's offsets of the mirror centre and its focal-length ratio, on the other camera
+    assert cam.cx - vga.cx == pytest.approx(sim.camera.cx - default.cx, abs=0.011)
+    assert cam.cy - vga.cy == pytest.approx(sim.camera.cy - default.cy, abs=0.011)
+    assert cam.f / vga.f == pytest.approx(sim.camera.f / default.f, abs=1e-4)
+    assert new.scene == sim.scene and new.robot == sim.robot and new.odometry == sim.odometry
+    assert parse_sim_change({"camera": "vga"}).to_mapping() == {"camera": "vga"}
 
 
 def test_the_noise_scale_covers_every_random_odometry_term():
