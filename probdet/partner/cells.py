@@ -96,16 +96,16 @@ class Cells:
     def from_spec(cls, bands_m: Mapping[str, object] | None = None, sector_deg: object = None) -> Cells:
         """Cells from the optional ``bands_m`` mapping and ``sector_deg`` of ``interaction.yaml``.
 
-        ``bands_m`` maps each band name to ``[lo, hi]`` [m], nearest first; consecutive bands
-        must touch (``hi`` of one equals ``lo`` of the next).
+        ``bands_m`` maps each band name to ``[lo, hi]`` [m], in any order (a YAML writer may sort
+        the keys); sorted by distance, consecutive bands must touch (``hi`` of one equals ``lo`` of
+        the next).
         """
         if bands_m is None:
             names, edges = tuple(DEFAULT_BANDS_M), (0.0, 0.5, 1.2, 3.6, 5.0)
         else:
             if not isinstance(bands_m, Mapping) or not bands_m:
                 raise InputError("must be a mapping {name: [lo, hi]} in metres", where="field 'bands_m'")
-            names_l: list[str] = []
-            edges_l: list[float] = []
+            bands: list[tuple[float, float, str]] = []
             for name, pair in bands_m.items():
                 if (
                     not isinstance(pair, list | tuple)
@@ -115,17 +115,21 @@ class Cells:
                     raise InputError(
                         f"must be [lo, hi] in metres, got {pair!r}", where=f"field 'bands_m.{name}'"
                     )
-                lo, hi = float(pair[0]), float(pair[1])
+                bands.append((float(pair[0]), float(pair[1]), str(name)))
+            bands.sort(key=lambda b: (b[0], b[1]))  # nearest first, whatever the file's order
+            names_l: list[str] = []
+            edges_l: list[float] = []
+            for lo, hi, name in bands:
                 if edges_l and abs(lo - edges_l[-1]) > 1e-9:
                     raise InputError(
-                        f"starts at {lo} m but the previous band ends at {edges_l[-1]} m "
-                        "(bands must touch, nearest first)",
+                        f"starts at {lo} m but the next nearer band ({names_l[-1]}) ends at {edges_l[-1]} m "
+                        "(bands must touch)",
                         where=f"field 'bands_m.{name}'",
                     )
                 if not edges_l:
                     edges_l.append(lo)
                 edges_l.append(hi)
-                names_l.append(str(name))
+                names_l.append(name)
             names, edges = tuple(names_l), tuple(edges_l)
         s = DEFAULT_SECTOR_DEG if sector_deg is None else sector_deg
         if isinstance(s, bool) or not isinstance(s, int | float):

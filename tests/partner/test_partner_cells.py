@@ -110,10 +110,19 @@ def test_custom_cells_from_interaction_yaml_fields():
     assert c.to_spec() == {"bands_m": {"near": [0.0, 1.0], "far": [1.0, 3.0]}, "sector_deg": 30.0}
 
 
+def test_bands_may_come_in_any_order():
+    # a YAML writer that sorts keys puts 'public' before 'social': the bands are ordered by distance
+    alphabetical = {"intimate": [0.0, 0.5], "personal": [0.5, 1.2], "public": [3.6, 5.0], "social": [1.2, 3.6]}
+    assert Cells.from_spec(alphabetical, 15) == CELLS
+    assert Cells.from_spec({"far": [1.0, 3.0], "near": [0.0, 1.0]}, 30).band_names == ("near", "far")
+
+
 @pytest.mark.parametrize(
     ("bands", "sector", "match"),
     [
         ({"a": [0.0, 1.0], "b": [1.5, 2.0]}, 15, "must touch"),
+        ({"b": [1.5, 2.0], "a": [0.0, 1.0]}, 15, r"starts at 1.5 m but the next nearer band \(a\) ends at 1.0 m"),
+        ({"a": [0.0, 1.0], "b": [0.5, 2.0]}, 15, "must touch"),
         ({"a": [0.0, 1.0], "b": [1.0, 0.5]}, 15, "strictly increasing"),
         ({"a": [0.0, "x"]}, 15, r"\[lo, hi\]"),
         (None, 14, "even integer"),
