@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import collections
+import math
 from pathlib import Path
 
 import numpy as np
@@ -21,7 +22,7 @@ import numpy as np
 from probdet.commands.evaluate_partner import score_track
 from probdet.io.interaction import Interaction, label_matrix, people_positions
 from probdet.partner import METHODS, run_method
-from probdet.partner.model import SensorModel
+from probdet.partner.model import FACE, SensorModel
 from probdet.sim.interaction import INTERACTION_SCENARIOS, generate_interaction
 
 PAPER = {"E1": 0.95, "E2": 0.87}
@@ -92,6 +93,30 @@ def ceiling(
     return t_lab, t_rob
 
 
+def report_average(run: Interaction, source: np.ndarray, *, window_s: float) -> tuple[int, int]:
+    """(T_lab, T_rob) of an oracle that knows which face reports are the labelled partner's and
+    places the partner at their mean over +-``window_s`` around the step, future reports included:
+    a bound on what averaging the face function can give, whoever the partner is."""
+    cells, steps = run.meta.cells, run.steps_t
+    ids, B, R = people_positions(run.people, steps)
+    pb, ps = cells.cell_of(B, R)
+    labelers, M = label_matrix(run.labels, steps, run.meta.step_s)
+    ev = run.events
+    face = ev.function == FACE
+    x, y = ev.range_m * np.cos(ev.bearing_rad), ev.range_m * np.sin(ev.bearing_rad)
+    t_lab = t_rob = 0
+    for k in range(len(steps)):
+        if M[0, k] and all(M[i, k] == M[0, k] for i in range(len(labelers))):
+            p = ids.index(M[0, k])
+            t_lab += 1
+            sel = face & (source == int(M[0, k][1:]) - 1) & (np.abs(ev.t - steps[k]) <= window_s)
+            if sel.any():
+                mx, my = float(x[sel].mean()), float(y[sel].mean())
+                eb, es = cells.cell_of(np.array([math.atan2(my, mx)]), np.array([math.hypot(mx, my)]))
+                t_rob += int(eb[0] == pb[p, k] and es[0] == ps[p, k])
+    return t_lab, t_rob
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=10, help="N seeds per scenario (default 10)")
@@ -105,6 +130,7 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     tot = {m: np.zeros(4, dtype=int) for m in METHODS}
     oracle = {(0.25, 0.0, 0.0): [0, 0], (0.0, 1.0, 0.03): [0, 0], (0.25, 1.0, 0.03): [0, 0]}
+    averaged = {w: [0, 0] for w in (1.0, 2.0, 4.0)}
     rng = np.random.default_rng(2024)
     why = {
         m: {
@@ -125,6 +151,10 @@ def main(argv: list[str] | None = None) -> int:
             durations.append(sim.meta.duration_s)
             for (lag, sd, sm), acc in oracle.items():
                 a, b = ceiling(run, lag_s=lag, sigma_deg=sd, sigma_m=sm, rng=rng)
+                acc[0] += a
+                acc[1] += b
+            for w, acc in averaged.items():
+                a, b = report_average(run, sim.source, window_s=w)
                 acc[0] += a
                 acc[1] += b
             for m in METHODS:
@@ -174,6 +204,9 @@ def main(argv: list[str] | None = None) -> int:
     print("\nE1 of an oracle that knows the labelled partner's true position, late and noisy:")
     for (lag, sd, sm), (a, b) in oracle.items():
         print(f"- {lag:g} s late, {sd:g} deg and {sm:g} m noise: E1 = {b / a:.3f}")
+    print("\nE1 of an oracle that knows the labelled partner's own face reports and averages them, future included:")
+    for w, (a, b) in averaged.items():
+        print(f"- over +-{w:g} s: E1 = {b / a:.3f}")
     for m in METHODS:
         for metric, title in (("E1", "labelled partner missed"), ("E2", "chosen cell empty")):
             print(f"\n{m}, {title} (steps):\n")
