@@ -70,8 +70,8 @@ def report_failures(result: RunResult, limit: int = 10) -> None:
     """Print the failed cells and their errors, and a warning about stale cells, to stderr."""
     stale = result.stale
     if stale:
-        print(f"  note: {len(stale)} reused cell(s) were computed by different probdet code; "
-              "--fresh recomputes them", file=sys.stderr)
+        print(f"  note: {len(stale)} cell(s) were computed by other probdet code than the installed one "
+              "(reused, or the code changed during the run); --fresh recomputes them", file=sys.stderr)
     for o in result.failed[:limit]:
         print(f"  failed {o.cell.cell_id}: {o.error}", file=sys.stderr)
     if len(result.failed) > limit:

@@ -116,8 +116,9 @@ def make_rays(camera: HyperbolicMirror, *, width: int | None = None, height: int
     h = camera.h
     with np.errstate(divide="ignore"):
         t_floor = np.where(d[..., 2] < 0.0, h / -d[..., 2], np.inf)
-    fx = np.where(np.isfinite(t_floor), t_floor * d[..., 0], _FAR_M * d[..., 0])
-    fy = np.where(np.isfinite(t_floor), t_floor * d[..., 1], _FAR_M * d[..., 1])
+    t_hit = np.where(np.isfinite(t_floor), t_floor, _FAR_M)  # rays that miss the floor: far away
+    fx = t_hit * d[..., 0]
+    fy = t_hit * d[..., 1]
     rng_m = np.hypot(fx, fy)
     k = np.where(rng_m > _FAR_M, _FAR_M / np.maximum(rng_m, 1e-12), 1.0)
     floor_robot = np.stack([fx * k + camera.mount_x, fy * k + camera.mount_y], axis=-1)
