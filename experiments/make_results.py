@@ -27,7 +27,7 @@ from probdet.experiments.runner import RunOptions
 
 HERE = Path(__file__).resolve().parent
 CONFIGS = ["headline", "paper_table2", "paper_table3", "partner", "ablations", "pr_curves", "noise_odometry",
-           "noise_odometry_model", "noise_pixel", "noise_illumination"]
+           "noise_odometry_model", "noise_pixel", "noise_illumination", "cameras"]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -39,12 +39,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--scheduler", help="Dask scheduler address, or 'local'")
     p.add_argument("--fresh", action="store_true",
                    help="recompute every cell (the simulated sequences are kept)")
+    p.add_argument("--resimulate", action="store_true",
+                   help="also simulate every sequence again (after a change of the simulator)")
     args = p.parse_args(argv)
     configs = args.configs or [HERE / f"{name}.yaml" for name in CONFIGS]
     try:
         experiments = [load_experiment(c) for c in configs]  # all validated before anything runs
         opts = RunOptions(results_dir=args.results, jobs=args.jobs, scheduler=args.scheduler,
-                          fresh=args.fresh, progress=sys.stderr.isatty())
+                          fresh=args.fresh, resimulate=args.resimulate, progress=sys.stderr.isatty())
         done = []
         for exp in experiments:
             c = compare_experiment(exp, opts)

@@ -191,6 +191,25 @@ def draw_shadow(rays: RayTable, prim: Cylinder | Box, c_rel: tuple[float, float]
         blk[sel] = (blk[sel].astype(np.float32) * k[:, None] + 0.5).astype(np.uint8)
 
 
+def _bilinear_texel(img: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Colours (K, 3) float32 of texture ``img`` (h, w, 3) at texel coordinates ``x`` (along) and ``y``
+    (up), (K,) each, texel centres at integer + 0.5, interpolated between the four nearest texels
+    (the edges clamped). A nearest-texel lookup would alias where a pixel covers about one texel:
+    the pattern then crawls across the wall as the robot moves."""
+    h, w = img.shape[:2]
+    xf = np.clip(x - 0.5, 0.0, w - 1.0)
+    yf = np.clip(y - 0.5, 0.0, h - 1.0)
+    x0 = np.minimum(xf.astype(np.int64), w - 2) if w > 1 else np.zeros(xf.shape, np.int64)
+    y0 = np.minimum(yf.astype(np.int64), h - 2) if h > 1 else np.zeros(yf.shape, np.int64)
+    x1, y1 = np.minimum(x0 + 1, w - 1), np.minimum(y0 + 1, h - 1)
+    fx = (xf - x0).astype(np.float32)[:, None]
+    fy = (yf - y0).astype(np.float32)[:, None]
+    im = img.astype(np.float32) if img.dtype != np.float32 else img
+    top = im[y0, x0] * (1 - fx) + im[y0, x1] * fx
+    bot = im[y1, x0] * (1 - fx) + im[y1, x1] * fx
+    return top * (1 - fy) + bot * fy
+
+
 def draw_walls(rays: RayTable, scene: Scene, pose: np.ndarray, focus_w: np.ndarray, mapxy: np.ndarray,
                depth: np.ndarray, colour: np.ndarray, light_w: np.ndarray) -> None:
     """Draw the room's walls (and ceiling) for the samples whose floor hit lies outside the room;
@@ -231,9 +250,8 @@ def draw_walls(rays: RayTable, scene: Scene, pose: np.ndarray, focus_w: np.ndarr
         sel = wall == k
         wt = scene.walls[k]
         img = wt.image
-        col = np.clip((along[sel] / wt.resolution_m).astype(np.int64), 0, img.shape[1] - 1)
-        row = np.clip((z[sel] / wt.resolution_m).astype(np.int64), 0, img.shape[0] - 1)
-        out[sel] = np.clip(img[row, col].astype(np.float32) * factors[k] + 0.5, 0, 255).astype(np.uint8)
+        out[sel] = np.clip(_bilinear_texel(img, along[sel] / wt.resolution_m, z[sel] / wt.resolution_m)
+                           * factors[k] + 0.5, 0, 255).astype(np.uint8)
     ceiling = z > room.wall_height_m
     if ceiling.any():
         out[ceiling] = np.asarray(scene.ceiling_bgr, dtype=np.uint8)

@@ -146,3 +146,14 @@ def test_bounding_box_covers_the_drawn_object(camera):
         vv, uu = np.nonzero((img[..., 2] > 80) & (img[..., 2] > 2 * img[..., 1].astype(int)))
         assert uu.size > 10
         assert uu.min() >= i0 // s and uu.max() <= i1 // s and vv.min() >= j0 // s and vv.max() <= j1 // s
+
+
+def test_wall_texels_are_interpolated_not_picked():
+    from probdet.sim.shapes import _bilinear_texel
+
+    img = np.zeros((2, 3, 3), dtype=np.uint8)
+    img[0, :, 0] = [0, 100, 200]  # along the wall
+    img[1, :, 0] = [50, 150, 250]  # one texel up
+    at = _bilinear_texel(img, np.array([0.5, 1.5, 1.0, 2.0, 1.5, 9.0]), np.array([0.5, 0.5, 0.5, 0.5, 1.0, 0.5]))
+    # texel centres are exact, between them the colour is the mean, outside the texture the edge holds
+    np.testing.assert_allclose(at[:, 0], [0.0, 100.0, 50.0, 150.0, 125.0, 200.0], atol=1e-4)
