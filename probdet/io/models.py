@@ -29,10 +29,24 @@ def _resolve(name_or_path: str | Path, kind: str) -> Path:
     return models_dir() / kind / f"{p.name}.yaml"
 
 
+def _names(kind: str) -> list[str]:
+    """Names of the models shipped in ``models/<kind>/``."""
+    d = models_dir() / kind
+    return sorted(p.stem for p in d.glob("*.yaml")) if d.is_dir() else []
+
+
+def _existing(name_or_path: str | Path, kind: str, what: str) -> Path:
+    """The file of a model named by path or shipped name; a missing one is refused with the names."""
+    path = _resolve(name_or_path, kind)
+    if not path.exists():
+        raise InputError(f"{what} not found (shipped models: {', '.join(_names(kind)) or 'none found'})",
+                         source=path)
+    return path
+
+
 def camera_model_names() -> list[str]:
     """Names of the camera models shipped in ``models/cameras/``."""
-    d = models_dir() / "cameras"
-    return sorted(p.stem for p in d.glob("*.yaml")) if d.is_dir() else []
+    return _names("cameras")
 
 
 def load_camera_model(name_or_path: str | Path) -> HyperbolicMirror:
@@ -43,17 +57,12 @@ def load_camera_model(name_or_path: str | Path) -> HyperbolicMirror:
     >>> load_camera_model("vga").width
     640
     """
-    path = _resolve(name_or_path, "cameras")
-    if not path.exists():
-        names = ", ".join(camera_model_names()) or "none found"
-        raise InputError(f"camera model not found (shipped models: {names})", source=path)
-    return load_camera(path)
+    return load_camera(_existing(name_or_path, "cameras", "camera model"))
 
 
 def odometry_model_names() -> list[str]:
     """Names of the odometry models shipped in ``models/odometry/``."""
-    d = models_dir() / "odometry"
-    return sorted(p.stem for p in d.glob("*.yaml")) if d.is_dir() else []
+    return _names("odometry")
 
 
 def load_odometry_model(name_or_path: str | Path) -> OdometryNoise:
@@ -64,10 +73,7 @@ def load_odometry_model(name_or_path: str | Path) -> OdometryNoise:
     >>> load_odometry_model("scale3pct").scale_error
     0.03
     """
-    path = _resolve(name_or_path, "odometry")
-    if not path.exists():
-        names = ", ".join(odometry_model_names()) or "none found"
-        raise InputError(f"odometry model not found (shipped models: {names})", source=path)
+    path = _existing(name_or_path, "odometry", "odometry model")
     data = load_yaml(path)
     try:
         return OdometryNoise.from_mapping(data)
