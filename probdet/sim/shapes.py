@@ -204,9 +204,9 @@ def _bilinear_texel(img: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray
     x1, y1 = np.minimum(x0 + 1, w - 1), np.minimum(y0 + 1, h - 1)
     fx = (xf - x0).astype(np.float32)[:, None]
     fy = (yf - y0).astype(np.float32)[:, None]
-    im = img.astype(np.float32) if img.dtype != np.float32 else img
-    top = im[y0, x0] * (1 - fx) + im[y0, x1] * fx
-    bot = im[y1, x0] * (1 - fx) + im[y1, x1] * fx
+    f32 = np.float32
+    top = img[y0, x0].astype(f32) * (1 - fx) + img[y0, x1].astype(f32) * fx
+    bot = img[y1, x0].astype(f32) * (1 - fx) + img[y1, x1].astype(f32) * fx
     return top * (1 - fy) + bot * fy
 
 
