@@ -43,6 +43,5 @@ def test_a_crossing_person_is_detected_through_each_camera(tmp_path, name):
                          det_bearing_rad=bearings, ring_m=seq.camera.floor_ring_m())
     R, P, _ = prf(s.N_A, s.N_O, s.N_C)
     assert s.N_A >= 30  # the person is in view for most of the two seconds
-    # the default camera gets R 0.97, P 1.0 on the first 3 s of this scene; through the vga camera
-    # the back wall's base, 4.6 m behind the robot, gives a few false alarms
-    assert R >= 0.7 and P >= 0.8, (name, s.N_A, s.N_O, s.N_C)
+    # the default camera gets R 0.95, P 1.0 on these two seconds
+    assert R >= 0.7 and P >= 0.9, (name, s.N_A, s.N_O, s.N_C)
