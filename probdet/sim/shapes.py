@@ -199,8 +199,8 @@ def _bilinear_texel(img: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray
     h, w = img.shape[:2]
     xf = np.clip(x - 0.5, 0.0, w - 1.0)
     yf = np.clip(y - 0.5, 0.0, h - 1.0)
-    x0 = np.minimum(xf.astype(np.int64), w - 2) if w > 1 else np.zeros(xf.shape, np.int64)
-    y0 = np.minimum(yf.astype(np.int64), h - 2) if h > 1 else np.zeros(yf.shape, np.int64)
+    x0 = np.minimum(xf.astype(np.int64), max(w - 2, 0))  # the last cell's left texel at the far edge
+    y0 = np.minimum(yf.astype(np.int64), max(h - 2, 0))
     x1, y1 = np.minimum(x0 + 1, w - 1), np.minimum(y0 + 1, h - 1)
     fx = (xf - x0).astype(np.float32)[:, None]
     fy = (yf - y0).astype(np.float32)[:, None]
