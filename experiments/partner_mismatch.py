@@ -14,12 +14,10 @@ from __future__ import annotations
 import argparse
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 
 from probdet.commands.evaluate_partner import score_track
-from probdet.io.interaction import Interaction
 from probdet.partner import run_method
 from probdet.partner.model import SensorModel
 from probdet.sim.interaction import INTERACTION_SCENARIOS, generate_interaction
@@ -59,7 +57,7 @@ def _one(job: tuple[str, str, int]) -> tuple[str, np.ndarray]:
     name, scenario, seed = job
     true = variant(name)
     sim = generate_interaction(scenario, seed, true)
-    run = Interaction(root=Path(scenario), meta=sim.meta, events=sim.events, people=sim.people, labels=sim.labels)
+    run = sim.as_run(scenario)
     out = []
     for model in (SensorModel(), true):
         sc = score_track(run, run_method("evidence", run.events, run.meta.cells, model, run.steps_t))

@@ -15,7 +15,6 @@ from __future__ import annotations
 import argparse
 import collections
 import math
-from pathlib import Path
 
 import numpy as np
 
@@ -145,9 +144,7 @@ def main(argv: list[str] | None = None) -> int:
         durations = []
         for seed in range(args.first_seed, args.first_seed + args.seeds):
             sim = generate_interaction(name, seed, model)
-            run = Interaction(
-                root=Path(name), meta=sim.meta, events=sim.events, people=sim.people, labels=sim.labels
-            )
+            run = sim.as_run(name)
             durations.append(sim.meta.duration_s)
             for (lag, sd, sm), acc in oracle.items():
                 a, b = ceiling(run, lag_s=lag, sigma_deg=sd, sigma_m=sm, rng=rng)

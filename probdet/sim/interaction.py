@@ -37,7 +37,7 @@ import numpy as np
 from scipy.signal import lfilter
 
 from probdet.geometry import wrap_angle_rad
-from probdet.io.interaction import InteractionMeta, Labels, People, write_interaction
+from probdet.io.interaction import Interaction, InteractionMeta, Labels, People, write_interaction
 from probdet.partner.cells import Cells
 from probdet.partner.model import FACE, SOUND, SPEECH, TACTILE, Events, SensorModel
 
@@ -83,6 +83,12 @@ class SimulatedInteraction:
     t_grid: np.ndarray
     x: np.ndarray  # (P, T) true positions on the motion grid [m], NaN when absent
     y: np.ndarray
+
+    def as_run(self, root: str | Path = ".") -> Interaction:
+        """The log, people and labels as an :class:`~probdet.io.interaction.Interaction` named ``root``,
+        unrounded: to run and score the partner methods without writing the directory."""
+        return Interaction(root=Path(root), meta=self.meta, events=self.events, people=self.people,
+                           labels=self.labels)
 
 
 class _Plan:

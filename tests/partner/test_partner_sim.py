@@ -25,6 +25,11 @@ def test_same_seed_gives_identical_files(tmp_path: Path):
     assert (a / "events.csv").read_bytes() != (c / "events.csv").read_bytes()
     run = read_interaction(a)  # what it writes, the reader accepts
     assert 60.0 <= run.meta.duration_s <= 120.0 and run.meta.step_s == 1.0
+    # in memory, the same run to the files' rounding
+    mem = generate_interaction("interaction_default", 3).as_run(a)
+    assert mem.meta == run.meta and len(mem.events) == len(run.events)
+    np.testing.assert_allclose(mem.events.t, run.events.t, atol=1e-6)
+    np.testing.assert_allclose(mem.events.range_m, run.events.range_m, atol=1e-3, equal_nan=True)
 
 
 @pytest.mark.parametrize("name", sorted(INTERACTION_SCENARIOS))
