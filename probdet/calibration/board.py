@@ -32,10 +32,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from probdet.calibration.board_checks import board_condition, check_views
 from probdet.calibration.board_init import PoseGuess, gamma_from_lines, initial_poses, refine_pose
 from probdet.calibration.board_lm import _solve
 from probdet.calibration.board_types import BoardModel, BoardOptions, BoardView, Distortion, Focal
 from probdet.calibration.omni import INTRINSIC_NAMES, OmniIntrinsics
+from probdet.calibration.result import MAX_CONDITION
 from probdet.errors import InputError
 
 __all__ = ["BoardView", "BoardModel", "BoardOptions", "ViewFit", "RejectedView", "BoardCalibration",
@@ -94,6 +96,9 @@ class BoardCalibration:
         Reject-and-refit rounds run.
     iterations : int
         Levenberg-Marquardt iterations, summed over rounds.
+    condition : float
+        Condition number of the normal equations ``J^T J`` of the final fit (poses and free
+        intrinsics, columns of J scaled to unit length).
     time_s : float
     """
 
@@ -108,6 +113,7 @@ class BoardCalibration:
     rejected: tuple[RejectedView, ...]
     rounds: int
     iterations: int
+    condition: float
     time_s: float = field(compare=False)
 
     @property
@@ -120,7 +126,8 @@ class BoardCalibration:
         k, s = self.intrinsics, self.std
         lines = [f"{len(self.views)} views, {self.n_points} corners: RMS {self.rms_px:.4f} px per "
                  f"point (max {self.max_error_px:.3f} px), sigma {self.sigma_px:.4f} px per axis, "
-                 f"{self.iterations} LM iterations in {self.rounds} round(s), {self.time_s:.2f} s"]
+                 f"{self.iterations} LM iterations in {self.rounds} round(s), {self.time_s:.2f} s, "
+                 f"condition number of J^T J {self.condition:.3g}"]
         free = {INTRINSIC_NAMES.index(n) for n in INTRINSIC_NAMES if self.covariance[
             INTRINSIC_NAMES.index(n), INTRINSIC_NAMES.index(n)] > 0.0}
         for i, name in enumerate(INTRINSIC_NAMES):
@@ -237,6 +244,7 @@ def calibrate_board(views: list[BoardView], *, model: BoardModel = _DEFAULT_MODE
     views = list(views)
     if not views:
         raise InputError("no board views to calibrate from")
+    check_views(views)
     if image_size is not None:
         centre = ((image_size[0] - 1) / 2.0, (image_size[1] - 1) / 2.0)
     else:
@@ -270,6 +278,10 @@ def calibrate_board(views: list[BoardView], *, model: BoardModel = _DEFAULT_MODE
             poses[i] = fitted[j]
         k0 = OmniIntrinsics.from_array(theta)
         keep = [i for j, i in enumerate(keep) if j != worst]
+    condition = board_condition(theta, kv, fitted, model)
+    if not condition < MAX_CONDITION:
+        raise InputError(f"the views do not constrain the parameters: the normal equations J^T J are singular "
+                         f"(condition number {condition:.3g}); add views that tilt the board and fill the image")
     allres = np.vstack(residuals)
     d2 = np.einsum("ni,ni->n", allres, allres)
     n_obs = allres.size
@@ -285,7 +297,7 @@ def calibrate_board(views: list[BoardView], *, model: BoardModel = _DEFAULT_MODE
                             model=model, rms_px=float(np.sqrt(np.mean(d2))),
                             max_error_px=float(np.sqrt(d2.max())), sigma_px=sigma, views=fits,
                             rejected=tuple(rejected), rounds=rounds, iterations=iterations,
-                            time_s=time.perf_counter() - t0)
+                            condition=condition, time_s=time.perf_counter() - t0)
 
 
 def _homogeneous(p: PoseGuess) -> np.ndarray:

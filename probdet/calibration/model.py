@@ -145,6 +145,14 @@ def _check_data(points_robot_m: np.ndarray, pixels_uv: np.ndarray) -> tuple[np.n
     check_finite(uv, name="pixels_uv")
     if n < MIN_POINTS:
         raise InputError(f"calibration needs at least {MIN_POINTS} correspondences, got {n}")
+    distinct = np.unique(np.round(pts, 9), axis=0)
+    if len(distinct) < MIN_POINTS:
+        raise InputError(f"calibration needs at least {MIN_POINTS} distinct floor points, got {len(distinct)} "
+                         f"among {n} correspondences (the rest repeat them)")
+    sv = np.linalg.svd(distinct - distinct.mean(axis=0), compute_uv=False)
+    if sv[1] <= 1e-6 * sv[0]:
+        raise InputError(f"the {len(distinct)} distinct floor points lie on one line: they do not determine "
+                         "the camera; use points spread over the floor")
     return pts, uv
 
 

@@ -20,7 +20,7 @@ from probdet.calibration.model import (
 from probdet.camera import HyperbolicMirror
 from probdet.errors import InputError, check_shape
 
-__all__ = ["CalibrationResult", "Method", "METHODS"]
+__all__ = ["CalibrationResult", "Method", "METHODS", "normal_condition", "MAX_CONDITION"]
 
 Method = Literal["nelder-mead", "gtsam"]
 METHODS: tuple[str, ...] = ("nelder-mead", "gtsam")
@@ -61,6 +61,11 @@ class CalibrationResult:
         Wall-clock time of the fit [s].
     n_points : int
         Number of correspondences n.
+    condition : float
+        Condition number of the normal equations ``J^T J`` at the solution, over the free
+        parameters, with the columns of J scaled to unit length (so that it does not depend on the
+        parameters' units): 1 for independent parameters, large when the points barely separate
+        them (about 1e4-1e6 with beta free over a floor ring, docs/camera.md).
     """
 
     camera: HyperbolicMirror
@@ -76,6 +81,7 @@ class CalibrationResult:
     evaluations: int
     time_s: float
     n_points: int
+    condition: float
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -87,7 +93,8 @@ class CalibrationResult:
         """A few lines: RMS, iterations, time and each parameter with its standard deviation."""
         lines = [f"method {self.method}: {self.n_points} points, RMS {self.rms_px:.4f} px "
                  f"(max {self.max_error_px:.3f} px), sigma {self.sigma_px:.4f} px, "
-                 f"{self.iterations} iterations, {self.time_s * 1e3:.1f} ms"]
+                 f"{self.iterations} iterations, {self.time_s * 1e3:.1f} ms, condition number of "
+                 f"J^T J {self.condition:.3g}"]
         for name in PARAMETER_NAMES:
             unit = UNITS[name]
             spread = "(fixed)" if name in self.fixed else f"+- {getattr(self.std, name):.6f} {unit}"
@@ -154,7 +161,12 @@ def _result(pb: _Problem, theta: np.ndarray, cov_free: np.ndarray, initial: Hype
         camera = params.camera(initial)
     except InputError as exc:
         raise InputError(f"the fit gives no valid camera: {exc.problem}", where=exc.where) from None
-    res = pb.uv - _model(theta, pb.q, False)[0]
+    pred, J = _model(theta, pb.q, True)
+    res = pb.uv - pred
+    condition = normal_condition(J[:, :, pb.free].reshape(-1, int(pb.free.sum())))
+    if not condition < MAX_CONDITION:
+        raise InputError(f"the points do not constrain the parameters: the normal equations J^T J are singular "
+                         f"(condition number {condition:.3g}); use points spread over the floor ring")
     cov = np.zeros((5, 5))
     cov[np.ix_(pb.free, pb.free)] = cov_free
     cov = 0.5 * (cov + cov.T)
@@ -164,4 +176,28 @@ def _result(pb: _Problem, theta: np.ndarray, cov_free: np.ndarray, initial: Hype
                              fixed=fixed, rms_px=float(np.sqrt(np.mean(res * res))),
                              max_error_px=float(np.max(np.hypot(res[:, 0], res[:, 1]))),
                              sigma_px=sigma, iterations=iterations, evaluations=evaluations,
-                             time_s=time.perf_counter() - t0, n_points=pb.pts.shape[0])
+                             time_s=time.perf_counter() - t0, n_points=pb.pts.shape[0], condition=condition)
+
+
+MAX_CONDITION = 1e12  # beyond this J^T J is numerically singular: some parameter is not determined
+
+
+def normal_condition(J: np.ndarray) -> float:
+    """Condition number of ``J^T J`` for a (M, k) Jacobian, columns scaled to unit length first.
+
+    Scaling makes the number independent of the parameters' units; a zero column (a parameter no
+    residual depends on) gives infinity.
+
+    Examples
+    --------
+    >>> normal_condition(np.array([[1.0, 0.0], [0.0, 1000.0]]))
+    1.0
+    >>> normal_condition(np.array([[1.0, 2.0], [1.0, 2.0]])) > MAX_CONDITION  # two parameters, one direction
+    True
+    """
+    norms = np.linalg.norm(J, axis=0)
+    if J.size == 0 or not np.all(norms > 0.0) or not np.all(np.isfinite(J)):
+        return math.inf
+    Js = J / norms
+    sv = np.linalg.svd(Js, compute_uv=False)
+    return float((sv[0] / sv[-1]) ** 2) if sv[-1] > 0.0 else math.inf

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from probdet.calibration import METHODS, PARAMETER_NAMES, calibrate
+from probdet.errors import InputError
 from probdet.io.camera_file import load_camera, save_camera
 from probdet.io.tables import Column, read_csv_table
 
@@ -60,8 +61,11 @@ def run(args: argparse.Namespace) -> int:
     cols = read_csv_table(args.points, POINT_COLUMNS)
     pts = np.column_stack([cols["X"], cols["Y"]])
     uv = np.column_stack([cols["u"], cols["v"]])
-    result = calibrate(pts, uv, initial, method=args.method, pixel_sigma=args.pixel_sigma,
-                       fixed=tuple(args.fix), beta_sigma=args.beta_sigma)
+    try:
+        result = calibrate(pts, uv, initial, method=args.method, pixel_sigma=args.pixel_sigma,
+                           fixed=tuple(args.fix), beta_sigma=args.beta_sigma)
+    except InputError as exc:
+        raise exc.with_source(args.points) from None
     print(f"calibrated {args.points} from {args.initial}")
     print(result.summary())
     if "beta" not in result.fixed and args.beta_sigma is None:
@@ -74,6 +78,6 @@ def run(args: argparse.Namespace) -> int:
         save_camera(result.camera, args.output,
                     comment=f"calibrated by probdet calibrate --method {result.method} from "
                             f"{Path(args.points).name}: {result.n_points} points, RMS "
-                            f"{result.rms_px:.3f} px")
+                            f"{result.rms_px:.3f} px, condition number of J^T J {result.condition:.3g}")
         print(f"wrote {args.output}")
     return 0

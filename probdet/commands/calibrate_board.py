@@ -123,7 +123,10 @@ def run(args: argparse.Namespace) -> int:
         if args.save_points:
             write_board_csv(args.save_points, views)
             print(f"wrote {args.save_points} ({len(views)} views)")
-    result = calibrate_board(views, model=model, options=options, image_size=size)
+    try:
+        result = calibrate_board(views, model=model, options=options, image_size=size)
+    except InputError as exc:
+        raise exc.with_source(args.points) if args.points else exc from None
     print(result.summary())
     camera, fit = _camera(args, result, views, options, size)
     note = f"{len(failed)} image(s) without a board" if failed else None
@@ -136,7 +139,8 @@ def run(args: argparse.Namespace) -> int:
             print(f"camera file: refitted with one focal length and no distortion: RMS {fit.rms_px:.4f} px")
         save_camera(camera, args.camera_output,
                     comment=f"from probdet calibrate-board: {len(fit.views)} views, RMS {fit.rms_px:.3f} px "
-                            f"per point, mirror focus {args.floor_height} m above the floor")
+                            f"per point, condition number of J^T J {fit.condition:.3g}, mirror focus "
+                            f"{args.floor_height} m above the floor")
         print(f"wrote {args.camera_output} (probdet-camera/1)")
     return 0
 

@@ -243,7 +243,8 @@ def save_board_unified(result: BoardCalibration, path: str | Path, *,
                      "pixel_sigma": float(floor.pixel_sigma)})
     data = {key: (float(v) if isinstance(v, np.floating) else v) for key, v in data.items()}
     head = [f"Checkerboard calibration (probdet calibrate-board): {len(result.views)} views, "
-            f"{result.n_points} corners, RMS {result.rms_px:.4f} px per point",
+            f"{result.n_points} corners, RMS {result.rms_px:.4f} px per point, condition number of J^T J "
+            f"{result.condition:.3g}",
             f"free: {', '.join(result.model.free_names())}",
             "1-sigma: " + ", ".join(f"{n} {getattr(s, n):.4g}" for n in ("xi", "gamma_x", "gamma_y",
                                                                         "cx", "cy", "k1", "k2", "p1", "p2")),

@@ -19,7 +19,7 @@ from probdet.io.atomic import atomic_write_text
 from probdet.io.yamlio import dump_yaml, load_yaml
 
 __all__ = ["load_camera", "save_camera", "camera_from_spec", "load_unified", "save_unified",
-           "UNIFIED_FORMAT"]
+           "UNIFIED_FORMAT", "check_annulus_in_image", "check_rim"]
 
 UNIFIED_FORMAT = "probdet-unified/1"
 _UNIFIED_REQUIRED = ("xi", "fx", "fy", "cx", "cy", "c", "Z", "r_min_px", "r_max_px")
@@ -37,8 +37,8 @@ def load_camera(path: str | Path, *, allow_unified: bool = False) -> HyperbolicM
     try:
         fmt = data.get("format")
         if allow_unified and isinstance(fmt, str) and fmt.partition("/")[0] == "probdet-unified":
-            return _unified_from_mapping(data)
-        return HyperbolicMirror.from_mapping(data)
+            return _physical(_unified_from_mapping(data))
+        return _physical(HyperbolicMirror.from_mapping(data))
     except InputError as exc:
         raise exc.with_source(path) from None
     except ArithmeticError as exc:  # a number so large or small that the mirror maths breaks down
@@ -51,7 +51,7 @@ def camera_from_spec(spec: Any, *, base: str | Path, source: str | Path) -> Hype
         return load_camera(Path(base) / spec)
     if isinstance(spec, dict):
         try:
-            return HyperbolicMirror.from_mapping(spec, require_format=False)
+            return _physical(HyperbolicMirror.from_mapping(spec, require_format=False))
         except InputError as exc:
             where = f"camera: {exc.where}" if exc.where else "camera"
             raise InputError(exc.problem, source=source, where=where) from None
@@ -59,6 +59,55 @@ def camera_from_spec(spec: Any, *, base: str | Path, source: str | Path) -> Hype
             raise _out_of_range(exc, spec, source, prefix="camera: ") from None
     raise InputError("must be a path to a camera file or an inline mapping", source=source,
                      where="field 'camera'")
+
+
+def check_rim(camera: HyperbolicMirror) -> None:
+    """Refuse a usable annulus that reaches the mirror's horizon radius (or beyond), naming ``r_max_px``.
+
+    The camera model carries no rim, so the bound is the horizon: the radius ``gamma / xi`` [px] at
+    which the reflected ray is horizontal (elevation 0, eq. 10 at ``Z = c``). Floor points approach
+    it as their range grows without bound; beyond it the mirror images walls and ceiling, never the
+    floor, and a real mirror's rim lies there or farther out (docs/camera.md).
+    """
+    uc = camera.unified()
+    horizon_px = uc.gamma / uc.xi
+    if not camera.r_max_px < horizon_px:
+        raise InputError(f"{camera.r_max_px:g} px reaches the mirror's horizon at {horizon_px:.1f} px (where rays "
+                         "reach elevation 0; beyond it the mirror sees no floor): r_max_px must stay inside the "
+                         "mirror rim, below the horizon", where="field 'r_max_px'")
+
+
+def check_annulus_in_image(camera: HyperbolicMirror, width: int, height: int, *, source: str | Path | None = None,
+                           where: str | None = None, image: str | None = None) -> None:
+    """Refuse a usable annulus (radius ``r_max_px`` around ``(cx, cy)``) that leaves a ``width`` x ``height`` image.
+
+    Parameters
+    ----------
+    camera : HyperbolicMirror
+    width, height : int
+        Image size [px] (of the frames, or of the camera file).
+    source, where : optional
+        Named in the error (the file and the field that gives the camera).
+    image : str, optional
+        The frame the size comes from, named in the error.
+    """
+    inner = min(camera.cx, camera.cy, width - camera.cx, height - camera.cy)
+    if camera.r_max_px > inner:
+        of = f" ({image})" if image else ""
+        raise InputError(f"the usable annulus leaves the {width}x{height} image{of}: r_max_px {camera.r_max_px:g} "
+                         f"but the mirror axis ({camera.cx:g}, {camera.cy:g}) is {inner:g} px from the nearest "
+                         "edge", source=source, where=where)
+
+
+def _physical(camera: HyperbolicMirror) -> HyperbolicMirror:
+    """``camera`` after the checks that need more than its own fields' ranges: rim, and image size if known."""
+    check_rim(camera)
+    if camera.width is not None and camera.height is not None:
+        try:
+            check_annulus_in_image(camera, camera.width, camera.height)
+        except InputError as exc:
+            raise InputError(exc.problem, where="field 'r_max_px'") from None
+    return camera
 
 
 def save_camera(camera: HyperbolicMirror, path: str | Path, *, comment: str | None = None) -> None:
@@ -112,7 +161,7 @@ def load_unified(path: str | Path) -> HyperbolicMirror:
     """
     data = load_yaml(path)
     try:
-        return _unified_from_mapping(data)
+        return _physical(_unified_from_mapping(data))
     except InputError as exc:
         raise exc.with_source(path) from None
     except ArithmeticError as exc:

@@ -12,9 +12,10 @@ from probdet.camera import HyperbolicMirror
 from probdet.errors import InputError
 from probdet.io.camera_file import load_camera
 from probdet.io.yamlio import load_yaml
-from probdet.odometry import OdometryNoise
+from probdet.odometry import OdometryLimits, OdometryNoise
 
-__all__ = ["models_dir", "load_odometry_model", "odometry_model_names", "load_camera_model", "camera_model_names"]
+__all__ = ["models_dir", "load_odometry_model", "load_odometry_limits", "odometry_model_names", "load_camera_model",
+           "camera_model_names"]
 
 
 def models_dir() -> Path:
@@ -81,3 +82,24 @@ def load_odometry_model(name_or_path: str | Path) -> OdometryNoise:
         raise exc.with_source(path) from None
     except TypeError as exc:
         raise InputError(f"bad odometry model: {exc}", source=path) from None
+
+
+def load_odometry_limits(name_or_path: str | Path = "default") -> OdometryLimits:
+    """The physical limits (``limits:``) of an odometry model; a model without them gets the defaults.
+
+    Readers of recorded odometry (sequences, bags, videos) check it against the shipped
+    ``default`` model's limits (:func:`probdet.odometry.implausible_motion`).
+
+    Examples
+    --------
+    >>> load_odometry_limits().speed_m_s
+    3.0
+    """
+    path = _existing(name_or_path, "odometry", "odometry model")
+    data = load_yaml(path)
+    try:
+        return OdometryLimits.from_mapping(data.get("limits"))
+    except InputError as exc:
+        raise exc.with_source(path) from None
+    except TypeError as exc:
+        raise InputError(f"bad odometry limits: {exc}", source=path) from None

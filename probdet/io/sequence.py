@@ -16,7 +16,8 @@ import numpy as np
 from probdet.camera import HyperbolicMirror
 from probdet.errors import InputError, check_format
 from probdet.io.atomic import atomic_write_text
-from probdet.io.camera_file import camera_from_spec
+from probdet.io.camera_file import camera_from_spec, check_annulus_in_image
+from probdet.io.plausibility import check_odometry
 from probdet.io.tables import Column, format_float, read_csv_table, write_csv_rows
 from probdet.io.yamlio import dump_yaml, load_yaml
 
@@ -145,7 +146,8 @@ def _free_space(spec: Any, source: Path) -> FreeSpace:
 
 
 def read_odometry(path: Path) -> Odometry:
-    """Read and check ``odometry.csv``: finite values, frames 0..N-1, time strictly increasing."""
+    """Read and check ``odometry.csv``: finite values, frames 0..N-1, time strictly increasing, motion
+    that a ground robot can make (:func:`probdet.io.plausibility.check_odometry`)."""
     cols = read_csv_table(path, [Column("frame", "int"), Column("t"), Column("x"), Column("y"),
                                  Column("theta")])
     frame = cols["frame"]
@@ -161,7 +163,9 @@ def read_odometry(path: Path) -> Odometry:
         what = "repeats" if dt[i - 1] == 0 else "goes backwards"
         raise InputError(f"time {what} ({t[i - 1]} then {t[i]})", source=path,
                          where=f"row {i + 2}, column 't'")
-    return Odometry(frame=frame, t=t, pose=np.stack([cols["x"], cols["y"], cols["theta"]], axis=1))
+    pose = np.stack([cols["x"], cols["y"], cols["theta"]], axis=1)
+    check_odometry(t, pose, source=path, where=lambda i: f"row {i + 2}")
+    return Odometry(frame=frame, t=t, pose=pose)
 
 
 def read_groundtruth(path: Path, n_frames: int | None = None) -> GroundTruth:
@@ -249,6 +253,7 @@ def read_sequence(root: str | Path) -> Sequence:
     if camera.width is not None and (camera.width, camera.height) != (w, h):
         raise InputError(f"frames are {w}x{h} but the camera is {camera.width}x{camera.height}",
                          source=meta_path, where="field 'camera'")
+    check_annulus_in_image(camera, w, h, source=meta_path, where="field 'camera'", image=pngs[0].name)
     odo_path = root / "odometry.csv"
     odometry = read_odometry(odo_path)
     if len(odometry.frame) != len(pngs):

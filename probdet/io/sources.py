@@ -24,6 +24,7 @@ import numpy as np
 from probdet.camera import HyperbolicMirror
 from probdet.errors import InputError
 from probdet.geometry import wrap_angle_rad
+from probdet.io.camera_file import check_annulus_in_image
 from probdet.io.sequence import FreeSpace
 
 __all__ = ["FrameSource", "FrameCounts", "SyncStatus", "interpolate_poses", "open_source",
@@ -195,7 +196,8 @@ class FrameChecker:
     source : str or Path
         Named in the errors.
     camera : HyperbolicMirror
-        Its ``width`` and ``height``, when set, must match the frames.
+        Its ``width`` and ``height``, when set, must match the frames; its usable annulus must lie
+        inside them (:func:`probdet.io.camera_file.check_annulus_in_image`).
     """
 
     def __init__(self, source: str | Path, camera: HyperbolicMirror):
@@ -215,6 +217,7 @@ class FrameChecker:
             if cam.width is not None and cam.height is not None and (cam.width, cam.height) != (w, h):
                 raise InputError(f"frames are {w}x{h} but the camera file says "
                                  f"{cam.width}x{cam.height}", source=self.source, where=where)
+            check_annulus_in_image(cam, w, h, source=self.source, where=where)
             self.size = (w, h)
         elif self.size != (w, h):
             raise InputError(f"frame is {w}x{h}, the first frame is {self.size[0]}x{self.size[1]} "

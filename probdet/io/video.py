@@ -29,6 +29,7 @@ import numpy as np
 
 from probdet.camera import HyperbolicMirror
 from probdet.errors import InputError
+from probdet.io.plausibility import check_odometry
 from probdet.io.sequence import FreeSpace
 from probdet.io.sources import FrameChecker, FrameCounts, interpolate_poses
 from probdet.io.tables import Column, read_csv_table
@@ -52,7 +53,8 @@ def read_video_odometry(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     ------
     InputError
         Missing or extra columns, non-numeric or non-finite values, time that repeats or goes
-        backwards (naming the row), fewer than two rows.
+        backwards (naming the row), fewer than two rows, motion a ground robot cannot make
+        (:func:`probdet.io.plausibility.check_odometry`).
     """
     path = Path(path)
     cols = read_csv_table(path, [Column(c) for c in VIDEO_ODOMETRY_HEADER])
@@ -65,7 +67,9 @@ def read_video_odometry(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
                          where=f"row {i + 2}, column 't'")
     if t.size < 2:
         raise InputError("has one odometry row; interpolation needs at least 2", source=path)
-    return t, np.column_stack([cols["x"], cols["y"], cols["theta"]])
+    pose = np.column_stack([cols["x"], cols["y"], cols["theta"]])
+    check_odometry(t, pose, source=path, where=lambda i: f"row {i + 2}")
+    return t, pose
 
 
 @contextmanager

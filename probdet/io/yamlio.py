@@ -125,9 +125,10 @@ def load_yaml(path: str | Path, *, mapping: bool = True, max_bytes: int = MAX_BY
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise InputError(f"not UTF-8 text (byte {exc.start}): not a YAML file", source=path) from None
-    loader = _LimitedLoader(text)
-    loader.max_nodes = max_nodes
+    loader = None
     try:
+        loader = _LimitedLoader(text)
+        loader.max_nodes = max_nodes
         data = loader.get_single_data()
     except _Refused as exc:
         raise InputError(exc.problem, source=path, where=None if exc.line is None else f"line {exc.line}") from None
@@ -140,7 +141,8 @@ def load_yaml(path: str | Path, *, mapping: bool = True, max_bytes: int = MAX_BY
     except RecursionError:
         raise InputError("nested too deeply to be a probdet file", source=path) from None
     finally:
-        loader.dispose()
+        if loader is not None:
+            loader.dispose()
     if mapping and not isinstance(data, dict):
         kind = "empty" if data is None else f"a {type(data).__name__}"
         raise InputError(f"expected a mapping of fields, the file is {kind}", source=path)

@@ -23,6 +23,7 @@ from probdet.io.rosbag.messages import (
     yaw_from_quaternion,
 )
 from probdet.io.sequence import FreeSpace
+from probdet.io.plausibility import check_odometry
 from probdet.io.sources import FrameChecker, FrameCounts, interpolate_poses
 
 __all__ = ["BagTopic", "BagSource", "list_topics", "rosbags_module"]
@@ -239,6 +240,7 @@ class BagSource:
     def _read_odometry(self, reader: Any, conns: list[Any]) -> tuple[np.ndarray, np.ndarray]:
         topic = self.odom_topic
         t_ns: list[int] = []
+        ks: list[int] = []
         vals: list[tuple[float, ...]] = []
         prev = None
         for k, stamp, msg in _messages(reader, conns, self.path, topic, self.time_source):
@@ -254,6 +256,7 @@ class BagSource:
                 raise InputError("orientation quaternion is zero", source=self.path,
                                  where=f"topic '{topic}', message {k}, field 'pose.pose.orientation'")
             t_ns.append(stamp)
+            ks.append(k)
             vals.append(v)
             prev = stamp
         if len(t_ns) < 2:
@@ -261,7 +264,10 @@ class BagSource:
                              "least 2", source=self.path)
         a = np.asarray(vals, dtype=float)
         pose = np.column_stack([a[:, 0], a[:, 1], yaw_from_quaternion(a[:, 2:6])])
-        return np.asarray(t_ns, dtype=np.int64), pose
+        stamps = np.asarray(t_ns, dtype=np.int64)
+        check_odometry((stamps - stamps[0]) / 1e9, pose, source=self.path,
+                       where=lambda i: f"topic '{topic}', message {ks[i]}")
+        return stamps, pose
 
     def pose_at(self, stamp_ns: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Interpolated poses (M, 3) and :class:`~probdet.io.sources.SyncStatus` codes (M,) at stamps [ns]."""
