@@ -162,6 +162,7 @@ class OdometryNoise:
 # ---------------------------------------------------------------- physical plausibility
 RATE_WINDOW_S = 0.03  # speed and yaw rate over the shortest span of samples at least this long [s]
 ACCEL_WINDOW_S = 0.2  # acceleration from mean velocities over spans at least this long [s]
+_SUSTAINED = 3  # a unit error shows in this many spans at least; fewer is a jump
 
 
 @dataclass(frozen=True, slots=True)
@@ -251,7 +252,8 @@ def implausible_motion(t_s: np.ndarray, pose: np.ndarray, limits: OdometryLimits
         time-stamp jitter does not count), theta unwrapped; acceleration from the mean velocities
         of consecutive spans of at least ``ACCEL_WINDOW_S`` (per-step pose noise would dominate
         shorter ones). The probable cause is named when one explains the numbers: theta in
-        degrees, x and y in centimetres or millimetres, or a jump of the pose.
+        degrees, x and y in centimetres or millimetres (when at least three spans exceed the limit
+        and the rescaled values are all plausible), or else a jump of the pose.
 
     Examples
     --------
@@ -282,14 +284,14 @@ def implausible_motion(t_s: np.ndarray, pose: np.ndarray, limits: OdometryLimits
             value, limit = float(yaw[k]), limits.yaw_rate_rad_s
             deg_yaw = _rates(t, xy, np.unwrap(np.deg2rad(p[:, 2])))[1]
             cause = ("theta looks like degrees (read as degrees every turn rate is plausible; theta must be in "
-                     "radians)" if np.all(deg_yaw <= limits.yaw_rate_rad_s)
+                     "radians)" if len(bad_yaw) >= _SUSTAINED and np.all(deg_yaw <= limits.yaw_rate_rad_s)
                      else "theta jumps (a reset of the odometry, or a glitch)")
             what = f"yaw rate {value:.3g} rad/s {span} exceeds the limit of {limit:g} rad/s"
         else:
             value, limit = float(speed[k]), limits.speed_m_s
             cause = "the pose jumps (a reset of the odometry, or a glitch)"
             for scale, unit in ((100.0, "centimetres"), (1000.0, "millimetres")):
-                if np.all(_rates(t, xy / scale, theta)[0] <= limits.speed_m_s):
+                if len(bad_speed) >= _SUSTAINED and np.all(_rates(t, xy / scale, theta)[0] <= limits.speed_m_s):
                     cause = f"x and y look like {unit} (they must be in metres)"
                     break
             what = f"speed {value:.3g} m/s {span} exceeds the limit of {limit:g} m/s"

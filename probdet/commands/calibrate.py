@@ -10,7 +10,7 @@ import numpy as np
 
 from probdet.calibration import METHODS, PARAMETER_NAMES, calibrate
 from probdet.errors import InputError
-from probdet.io.camera_file import load_camera, save_camera
+from probdet.io.camera_file import check_rim, load_camera, save_camera
 from probdet.io.tables import Column, read_csv_table
 
 NAME = "calibrate"
@@ -75,6 +75,10 @@ def run(args: argparse.Namespace) -> int:
                   "floor mapping is still fitted, but if b and c come from the data sheet, "
                   "--fix beta (or --beta-sigma) gives well-determined h and f", file=sys.stderr)
     if args.output:
+        try:  # the camera file must read back: the fit may move the horizon inside the initial annulus
+            check_rim(result.camera)
+        except InputError as exc:
+            raise InputError(f"the fitted camera: {exc.problem}", source=args.initial) from None
         save_camera(result.camera, args.output,
                     comment=f"calibrated by probdet calibrate --method {result.method} from "
                             f"{Path(args.points).name}: {result.n_points} points, RMS "

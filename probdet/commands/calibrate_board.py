@@ -10,7 +10,7 @@ from probdet.calibration.board_camera import mirror_from_board
 from probdet.calibration.corners import BoardPattern, detect_corners
 from probdet.errors import InputError
 from probdet.io.board_points import read_board_points, save_board_unified, write_board_csv
-from probdet.io.camera_file import load_camera, save_camera
+from probdet.io.camera_file import check_annulus_in_image, check_rim, load_camera, save_camera
 from probdet.io.images import read_image
 
 NAME = "calibrate-board"
@@ -161,5 +161,12 @@ def _camera(args: argparse.Namespace, result: BoardCalibration, views: list[Boar
         kwargs = {"mount_x": ref.mount_x, "mount_y": ref.mount_y, "pixel_sigma": ref.pixel_sigma}
     if annulus is None:
         raise InputError("--camera-output needs the usable annulus: --annulus R_MIN R_MAX [px] (or --mirror)")
-    return mirror_from_board(result, views, c=c, floor_height_m=args.floor_height, r_min_px=annulus[0],
-                             r_max_px=annulus[1], options=options, image_size=size, **kwargs)
+    camera, fit = mirror_from_board(result, views, c=c, floor_height_m=args.floor_height, r_min_px=annulus[0],
+                                    r_max_px=annulus[1], options=options, image_size=size, **kwargs)
+    try:  # the camera file must read back: refuse before writing anything
+        check_rim(camera)
+        if size is not None:
+            check_annulus_in_image(camera, *size)
+    except InputError as exc:
+        raise InputError(f"the fitted camera: {exc.problem}", where="--annulus") from None
+    return camera, fit

@@ -59,10 +59,16 @@ def options_from(args: argparse.Namespace) -> RunOptions:
 
 
 def describe(result: RunResult) -> str:
-    """One line: cells run, reused, failed, the time, and where the report is."""
+    """One line: cells run, reused, recomputed for bad outputs, failed, the time, and where the report is."""
     failed = len(result.failed)
+    redo = ""
+    if result.recomputed:
+        cell, why = result.recomputed[0]
+        more = f" and {len(result.recomputed) - 1} more" if len(result.recomputed) > 1 else ""
+        redo = (f", {len(result.recomputed)} finished cell(s) recomputed because their outputs failed the check "
+                f"({cell}: {why}{more})")
     return (f"{result.experiment.name}: {len(result.outcomes)} cells ({result.computed} run now, "
-            f"{result.reused} reused, {failed} failed; {result.simulated} sequences simulated) in "
+            f"{result.reused} reused{redo}, {failed} failed; {result.simulated} sequences simulated) in "
             f"{result.wall_s:.0f} s ({result.cpu_s:.0f} CPU-s in the workers) -> {result.out_dir / 'report.md'}")
 
 

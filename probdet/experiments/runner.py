@@ -23,7 +23,7 @@ import sys
 import time
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, Future, wait
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Literal
 
@@ -31,7 +31,15 @@ from probdet import __version__
 from probdet.experiments.cells import Cell, DataSpec, expand_cells, format_value, variants
 from probdet.experiments.config import COUNTS, METRICS, Experiment
 from probdet.experiments.execution import open_backend
-from probdet.experiments.worker import ERROR_FILE, RESULT_FILE, CellJob, data_ready, run_cell, simulate_data
+from probdet.experiments.worker import (
+    ERROR_FILE,
+    RESULT_FILE,
+    CellJob,
+    check_outputs,
+    data_ready,
+    run_cell,
+    simulate_data,
+)
 from probdet.io.atomic import atomic_write_text
 from probdet.io.tables import write_csv_rows
 
@@ -75,6 +83,7 @@ class RunResult:
     simulated: int  # sequences simulated now
     wall_s: float
     cpu_s: float = 0.0  # CPU time of the simulations and cells run now [s], summed over workers
+    recomputed: tuple[tuple[str, str], ...] = ()  # (cell id, why): finished cells whose outputs failed the check
 
     @property
     def failed(self) -> list[CellOutcome]:
@@ -129,15 +138,21 @@ def code_hash() -> str:
     return h.hexdigest()[:16]
 
 
-def _read_result(cell: Cell, cell_dir: Path) -> dict[str, Any] | None:
+def _check_result(cell: Cell, cell_dir: Path) -> tuple[dict[str, Any] | None, str | None]:
+    """(result.json's mapping, None) for a reusable cell; (None, why) for a finished cell whose outputs fail."""
     path = cell_dir / RESULT_FILE
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, ValueError):
-        return None
-    if data.get("digest") != cell.digest or data.get("status") != "ok":
-        return None
-    return data
+        return None, None
+    if not isinstance(data, dict) or data.get("digest") != cell.digest or data.get("status") != "ok":
+        return None, None
+    why = check_outputs(data, cell_dir)
+    return (None, why) if why else (data, None)
+
+
+def _read_result(cell: Cell, cell_dir: Path) -> dict[str, Any] | None:
+    return _check_result(cell, cell_dir)[0]
 
 
 def load_outcomes(exp: Experiment, out_dir: Path) -> list[CellOutcome]:
@@ -177,8 +192,11 @@ def run_experiment(exp: Experiment, options: RunOptions | None = None) -> RunRes
     state: dict[int, CellOutcome] = {}
     todo: dict[str, list[Cell]] = {}  # data key -> cells to run on it
     specs: dict[str, DataSpec] = {}
+    rechecked: list[tuple[str, str]] = []  # finished cells whose outputs failed the check, and why
     for cell in cells:
-        res = _read_result(cell, out / "cells" / cell.cell_id)
+        res, why = _check_result(cell, out / "cells" / cell.cell_id)
+        if why is not None:
+            rechecked.append((cell.cell_id, why))
         if res is not None:
             state[cell.index] = CellOutcome(cell, "ok", res, reused=True)
         else:
@@ -202,7 +220,8 @@ def run_experiment(exp: Experiment, options: RunOptions | None = None) -> RunRes
     finally:
         if bar is not None:
             bar.close()
-    return _write_outputs(exp, out, cells, state, options, t0, n_reused, n_sim, sim_cpu)
+    return replace(_write_outputs(exp, out, cells, state, options, t0, n_reused, n_sim, sim_cpu),
+                   recomputed=tuple(rechecked))
 
 
 def _data_key(ds: DataSpec) -> str:

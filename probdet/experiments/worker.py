@@ -8,6 +8,7 @@ across cells), which also keeps results independent of how many cores a worker h
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import time
@@ -23,11 +24,43 @@ from probdet.experiments.config import Scoring
 from probdet.io.atomic import atomic_write_text
 
 __all__ = ["CellJob", "simulate_data", "run_cell", "range_bin_edges", "range_binned_counts", "data_ready",
-           "RESULT_FILE", "ERROR_FILE"]
+           "RESULT_FILE", "ERROR_FILE", "OUTPUT_FILES", "file_sha256", "check_outputs"]
 
 RESULT_FILE = "result.json"  # written last and atomically: its presence marks the cell done
 ERROR_FILE = "error.json"
 CELL_FORMAT = "probdet-cell/1"
+OUTPUT_FILES = {"detection": "detections.csv", "partner": "partners.csv"}  # what a cell writes before result.json
+
+
+def file_sha256(path: str | Path) -> str:
+    """Hex SHA-256 of a file's bytes (read in 1 MiB blocks)."""
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def check_outputs(result: dict[str, Any], cell_dir: str | Path) -> str | None:
+    """Why a finished cell's outputs cannot be reused, or None when each matches its hash in ``result``.
+
+    ``result["outputs"]`` maps each output file name to its SHA-256; a result without it (an
+    older probdet), a missing or unreadable file, or another hash means the cell is recomputed.
+    """
+    outputs = result.get("outputs")
+    if not isinstance(outputs, dict) or not outputs:
+        return "result.json records no output hashes"
+    for name, digest in outputs.items():
+        path = Path(cell_dir) / str(name)
+        try:
+            got = file_sha256(path)
+        except FileNotFoundError:
+            return f"{name} is missing"
+        except OSError as exc:
+            return f"{name} cannot be read ({exc.strerror or exc})"
+        if got != digest:
+            return f"{name} does not match its hash in result.json (changed or corrupt)"
+    return None
 
 
 def _limit_threads() -> None:
@@ -180,7 +213,8 @@ def run_cell(job: CellJob) -> dict[str, Any]:
     """Run one cell, write its files into ``job.cell_dir``, and return its result mapping.
 
     On success ``cell_dir`` holds ``detections.csv`` (or ``partners.csv``) and then ``result.json``
-    (written last, atomically: a cell is done exactly when that file exists). On failure it holds
+    (written last, atomically, with the SHA-256 of each output under ``outputs``: a cell is done
+    when that file exists and its outputs match, :func:`check_outputs`). On failure it holds
     ``error.json`` with the error and traceback, and the mapping has ``status: failed``.
     """
     cell_dir = Path(job.cell_dir)
@@ -197,8 +231,10 @@ def run_cell(job: CellJob) -> dict[str, Any]:
                "traceback": traceback.format_exc()}
         atomic_write_text(cell_dir / ERROR_FILE, json.dumps(err, indent=1) + "\n")
         return err
-    result = _json_safe({**head, "status": "ok", **body, "seconds": round(time.perf_counter() - t0, 3),
-                         "cpu_s": round(time.process_time() - c0, 3)})
+    name = OUTPUT_FILES[job.task]
+    outputs = {name: file_sha256(cell_dir / name)}
+    result = _json_safe({**head, "status": "ok", **body, "outputs": outputs,
+                         "seconds": round(time.perf_counter() - t0, 3), "cpu_s": round(time.process_time() - c0, 3)})
     atomic_write_text(cell_dir / RESULT_FILE, json.dumps(result, indent=1) + "\n")
     (cell_dir / ERROR_FILE).unlink(missing_ok=True)
     return result

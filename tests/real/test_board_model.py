@@ -279,7 +279,7 @@ def test_unified_file_round_trip_and_camera_file(tmp_path):
     k = OmniIntrinsics(xi=0.9, gamma_x=250.0, gamma_y=250.0, cx=512.0, cy=384.0)
     views = _views(rng, k, 8, 0.2)
     res = calibrate_board(views, model=BoardModel(focal="single"), image_size=(1024, 768))
-    cam, fit = mirror_from_board(res, views, c=0.0365, floor_height_m=1.0, r_min_px=40.0, r_max_px=300.0,
+    cam, fit = mirror_from_board(res, views, c=0.0365, floor_height_m=1.0, r_min_px=40.0, r_max_px=260.0,
                                  image_size=(1024, 768))
     assert fit is res
     uc = cam.unified()
@@ -295,12 +295,12 @@ def test_unified_file_round_trip_and_camera_file(tmp_path):
         load_unified(tmp_path / "bare.yaml")
     # a richer fit is refitted as the mirror model for the camera file
     rich = calibrate_board(views, model=BoardModel(distortion="radial"), image_size=(1024, 768))
-    cam2, fit2 = mirror_from_board(rich, views, c=0.0365, floor_height_m=1.0, r_min_px=40.0, r_max_px=300.0)
+    cam2, fit2 = mirror_from_board(rich, views, c=0.0365, floor_height_m=1.0, r_min_px=40.0, r_max_px=260.0)
     assert fit2.model.focal == "single" and fit2.model.distortion == "none"
     assert cam2.unified().xi == pytest.approx(fit2.intrinsics.xi)
     with pytest.raises(InputError, match="no hyperbolic mirror"):
         mirror_from_board(calibrate_board(views, model=BoardModel(xi=1.0)), views, c=0.0365,
-                          floor_height_m=1.0, r_min_px=40.0, r_max_px=300.0)
+                          floor_height_m=1.0, r_min_px=40.0, r_max_px=260.0)
 
 
 def test_command_from_points(tmp_path, capsys):
@@ -311,7 +311,7 @@ def test_command_from_points(tmp_path, capsys):
     out, cam = tmp_path / "u.yaml", tmp_path / "cam.yaml"
     rc = main(["calibrate-board", "--points", str(tmp_path / "pts.csv"), "--image-size", "1024x768",
                "--output", str(out), "--floor-height", "0.9", "--mirror-c", "0.0365",
-               "--annulus", "40", "300", "--camera-output", str(cam)])
+               "--annulus", "40", "260", "--camera-output", str(cam)])
     assert rc == 0
     text = capsys.readouterr().out
     assert "RMS" in text and "per view RMS" in text and "refitted with one focal length" in text
