@@ -137,7 +137,8 @@ def test_views_that_cannot_fix_a_pose_are_refused():
     row = BoardView("row", views[0].points_board[:7], views[0].pixels_uv[:7])  # one board row: collinear
     with pytest.raises(InputError, match="view row: its 7 corners lie on one board line"):
         calibrate_board(views + [row])
-    few = BoardView("few", np.repeat(views[1].points_board[:3], 4, axis=0), np.repeat(views[1].pixels_uv[:3], 4, axis=0))
+    few = BoardView("few", np.repeat(views[1].points_board[:3], 4, axis=0),
+                    np.repeat(views[1].pixels_uv[:3], 4, axis=0))
     with pytest.raises(InputError, match="view few: 3 distinct corners"):
         calibrate_board(views + [few])
 
