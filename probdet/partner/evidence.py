@@ -11,7 +11,8 @@ per-person position filter around the chosen cell (:mod:`probdet.partner.track`,
 from __future__ import annotations
 
 import math
-from dataclasses import replace
+from collections import deque
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -21,6 +22,7 @@ from probdet.partner.grid import (
     GridState,
     advance,
     components,
+    frames,
     friendliness_map,
     initial_state,
     make_context,
@@ -28,9 +30,10 @@ from probdet.partner.grid import (
     report_mass,
     smooth_sectors,
     update,
+    update_frame,
 )
 from probdet.partner.model import FACE, FUNCTIONS, TACTILE, Events, EvidenceParams, PartnerTrack, SensorModel
-from probdet.partner.track import Tracks, constrain_reach, empty_tracks, predict, prune, update_face
+from probdet.partner.track import Tracks, constrain_reaches, empty_tracks, predict, prune, update_faces
 
 __all__ = [
     "GridContext",
@@ -41,6 +44,8 @@ __all__ = [
     "components",
     "report_mass",
     "update",
+    "update_frame",
+    "frames",
     "occupancy",
     "friendliness_map",
     "choose",
@@ -90,6 +95,16 @@ def choose(F: np.ndarray, p: np.ndarray, current: tuple[int, int], params: Evide
     return -1, -1
 
 
+@dataclass(frozen=True, slots=True)
+class _Frame:
+    """What one frame deposited (``explain``): events ``start:stop`` at ``t_s``, (M, B, S) deposits."""
+
+    t_s: float
+    start: int
+    stop: int
+    dep: dict[str, np.ndarray]
+
+
 def _explain(
     state: GridState,
     ctx: GridContext,
@@ -97,7 +112,7 @@ def _explain(
     cell: tuple[int, int],
     F: np.ndarray,
     terms: dict[str, np.ndarray],
-    log: list[tuple[float, int, dict[str, np.ndarray]]],
+    log: deque[_Frame],
     events: Events,
 ) -> str:
     ev = ctx.model.evidence
@@ -111,26 +126,29 @@ def _explain(
         f"(log-odds {comps}) proximity {ctx.proximity[b]:.2f} engagement {terms['engagement'][b, s]:.2f} "
         f"comfort {terms['comfort'][b, s]:+.2f}"
     )
+    horizon_s = 3.0 * max(float(ctx.tau_s.max()), ev.comfort_tau_s, ev.engagement_tau_s)
+    p = terms["p"][b, s]
     contrib = []
-    for t_e, i, dep in log:
-        k = int(events.function[i])
-        age = t - t_e
-        if age > 3.0 * max(float(ctx.tau_s.max()), ev.comfort_tau_s, ev.engagement_tau_s):
+    for fr in log:
+        age = t - fr.t_s
+        if age > horizon_s:
             continue
-        occ = float(dep["L"][b, s]) * math.exp(-age / ctx.tau_s[k])
-        com = float(smooth_sectors(dep["comfort"])[b, s]) * math.exp(-age / ev.comfort_tau_s)
-        eng = float(smooth_sectors(dep["engagement"])[b, s]) * math.exp(-age / ev.engagement_tau_s)
-        score = abs(occ) * terms["p"][b, s] * (1 - terms["p"][b, s]) + abs(com) * ev.W_C + abs(eng) * ev.W_L
-        if score > 0.01:
-            what = FUNCTIONS[k]
-            if k == TACTILE and events.stimulus[i]:
+        k = np.asarray(events.function[fr.start:fr.stop], dtype=int)
+        occ = fr.dep["L"][:, b, s] * np.exp(-age / ctx.tau_s[k])
+        com = smooth_sectors(fr.dep["comfort"][:, b, :])[:, s] * math.exp(-age / ev.comfort_tau_s)
+        eng = smooth_sectors(fr.dep["engagement"][:, b, :])[:, s] * math.exp(-age / ev.engagement_tau_s)
+        score = np.abs(occ) * p * (1 - p) + np.abs(com) * ev.W_C + np.abs(eng) * ev.W_L
+        for j in np.flatnonzero(score > 0.01):
+            i = fr.start + int(j)
+            what = FUNCTIONS[k[j]]
+            if k[j] == TACTILE and events.stimulus[i]:
                 what += " comfortable" if events.stimulus[i] > 0 else " uncomfortable"
             bits = (
-                [f"log-odds {occ:+.2f}"]
-                + ([f"comfort {com:+.2f}"] if com else [])
-                + ([f"engagement {eng:+.2f}"] if eng else [])
+                [f"log-odds {occ[j]:+.2f}"]
+                + ([f"comfort {com[j]:+.2f}"] if com[j] else [])
+                + ([f"engagement {eng[j]:+.2f}"] if eng[j] else [])
             )
-            contrib.append((score, f"{what}@{t_e:g} ({', '.join(bits)})"))
+            contrib.append((float(score[j]), f"{what}@{fr.t_s:g} ({', '.join(bits)})"))
     contrib.sort(key=lambda c: -c[0])
     return head + "; events: " + ("; ".join(c[1] for c in contrib[:6]) or "none")
 
@@ -244,24 +262,30 @@ def run_evidence(
     out_b, out_r, out_f = np.full(K, np.nan), np.full(K, np.nan), np.full(K, np.nan)
     notes: list[str] = []
     all_maps = np.zeros((K, *cells.shape)) if maps else None
-    log: list[tuple[float, int, dict[str, np.ndarray]]] = []
+    log: deque[_Frame] = deque()
+    horizon_s = 3.0 * max(float(ctx.tau_s.max()), model.evidence.comfort_tau_s, model.evidence.engagement_tau_s)
     current = (-1, -1)
     tracks = empty_tracks()
-    i, n = 0, len(events)
-    for s_i, t in enumerate(np.asarray(steps_t, dtype=float)):
-        while i < n and events.t[i] <= t + 1e-9:
-            state = advance(state, max(float(events.t[i]), state.t_s), ctx)
-            state, dep = update(state, events, i, ctx)
-            k = int(events.function[i])
-            if k == FACE or k == TACTILE:
+    starts, stops = frames(events)
+    steps = np.asarray(steps_t, dtype=float)
+    step_frames = np.searchsorted(events.t[starts], steps + 1e-9, side="right")  # frames seen by each step
+    f = 0
+    for s_i, t in enumerate(steps):
+        while f < step_frames[s_i]:
+            a, e = int(starts[f]), int(stops[f])
+            f += 1
+            state = advance(state, max(float(events.t[a]), state.t_s), ctx)
+            state, dep = update_frame(state, events, a, e, ctx)
+            kf = events.function[a:e]
+            touch, face = kf == TACTILE, kf == FACE
+            if touch.any() or face.any():
                 tracks = predict(tracks, state.t_s, model)
-                if k == FACE:
-                    tracks, _ = update_face(tracks, float(events.bearing_rad[i]), float(events.range_m[i]), model)
-                else:
-                    tracks, _ = constrain_reach(tracks, float(events.bearing_rad[i]), model)
+                if touch.any():
+                    tracks, _ = constrain_reaches(tracks, events.bearing_rad[a:e][touch], model)
+                if face.any():
+                    tracks, _ = update_faces(tracks, events.bearing_rad[a:e][face], events.range_m[a:e][face], model)
             if explain:
-                log.append((float(events.t[i]), i, {k: v.astype(np.float32) for k, v in dep.items()}))
-            i += 1
+                log.append(_Frame(float(events.t[a]), a, e, {k: v.astype(np.float32) for k, v in dep.items()}))
         state = advance(state, float(t), ctx)
         tracks = prune(predict(tracks, float(t), model), model)
         F, terms = friendliness_map(state, ctx)
@@ -278,6 +302,8 @@ def run_evidence(
             out_band[s_i], out_sector[s_i], out_f[s_i] = b, s, F[b, s]
             out_b[s_i], out_r[s_i] = bearing, rng_m
         if explain:
+            while log and float(t) - log[0].t_s > horizon_s:  # what can no longer explain anything
+                log.popleft()
             notes.append(_explain(state, ctx, float(t), current, F, terms, log, events))
     return PartnerTrack(
         t=np.asarray(steps_t, dtype=float),

@@ -48,7 +48,10 @@ __all__ = [
     "advance",
     "components",
     "report_mass",
+    "report_masses",
     "update",
+    "update_frame",
+    "frames",
     "occupancy",
     "friendliness_map",
     "smooth_sectors",
@@ -204,96 +207,177 @@ def components(state: GridState, ctx: GridContext) -> np.ndarray:
     return np.clip(state.L - ctx.coverage * sil, ctx.clamp_min[:, None, None], ctx.clamp_max[:, None, None])
 
 
-def report_mass(k: int, bearing_rad: float, range_m: float, ctx: GridContext) -> np.ndarray:
-    """(B, S) probability mass of one report's position in each cell (the localisation error).
+def report_masses(
+    function: np.ndarray, bearing_rad: np.ndarray, range_m: np.ndarray, ctx: GridContext
+) -> np.ndarray:
+    """(M, B, S) probability mass of each report's position in each cell (the localisation error).
 
     face: bearing and range Gaussians (sigma_r grows with range); sound: the bearing Gaussian
     spread over the bands by the radial length heard; tactile: the touched direction (the
     sensor model's bearing sigma) in the intimate band; speech: uniform over its area.
+
+    Parameters
+    ----------
+    function : ndarray of int, shape (M,)
+        Index into :data:`FUNCTIONS` of each report.
+    bearing_rad, range_m : ndarray, shape (M,)
+        The reports' bearings [rad] and ranges [m]; NaN where the function does not measure them.
     """
-    cells, f = ctx.cells, ctx.model.functions.by_index(k)
-    B, S = cells.shape
-    if k == SPEECH:
+    cells, fs = ctx.cells, ctx.model.functions
+    k = np.asarray(function, dtype=int)
+    b = np.asarray(bearing_rad, dtype=float)
+    r = np.asarray(range_m, dtype=float)
+    out = np.empty((k.size, *cells.shape))
+    speech = k == SPEECH
+    if speech.any():
         c = ctx.coverage[SPEECH]
-        return c / c.sum()
-    sec = cells.sector_mass(np.array([bearing_rad]), f.bearing_sigma_rad)[0]
-    if k == FACE:
-        band = cells.band_mass(np.array([range_m]), f.range_sigma_total(range_m))[0]
-    elif k == SOUND:
-        band = ctx.sound_band_weight
-    else:  # TACTILE
-        band = np.zeros(B)
-        band[0] = 1.0
-    return band[:, None] * sec[None, :]
+        out[speech] = c / c.sum()
+    located = ~speech
+    if located.any():
+        kl = k[located]
+        sigma = np.array([fs.by_index(j).bearing_sigma_rad for j in range(len(FUNCTIONS))])[kl]
+        sec = cells.sector_mass(b[located], sigma)
+        band = np.zeros((kl.size, cells.n_bands))
+        face = kl == FACE
+        if face.any():
+            rf = r[located][face]
+            band[face] = cells.band_mass(rf, fs.face.range_sigma_total(rf))
+        band[kl == SOUND] = ctx.sound_band_weight
+        band[kl == TACTILE, 0] = 1.0
+        out[located] = band[:, :, None] * sec[:, None, :]
+    return out
+
+
+def report_mass(k: int, bearing_rad: float, range_m: float, ctx: GridContext) -> np.ndarray:
+    """(B, S) :func:`report_masses` of one report of function ``k``."""
+    return report_masses(np.array([k]), np.array([bearing_rad]), np.array([range_m]), ctx)[0]
 
 
 def _responsibility(state: GridState, likelihood_s: np.ndarray, ctx: GridContext) -> np.ndarray:
-    """(S,) posterior share of a stimulus per sector: who, in reach, touched or spoke.
+    """(..., S) posterior share of a stimulus per sector: who, in reach, touched or spoke.
 
     Each sector's odds are those of its most likely occupied cell within ``comfort_reach_m``
     (the person may stand at a band edge); times the stimulus's likelihood ``likelihood_s``
-    (S,), summing to 1; a "somebody else" hypothesis (a false alarm, a person we have not
-    located) at the prior odds takes the rest, so a stimulus near nobody we know credits
-    nobody in particular.
+    (..., S), summing to 1 over the sectors; a "somebody else" hypothesis (a false alarm, a
+    person we have not located) at the prior odds takes the rest, so a stimulus near nobody we
+    know credits nobody in particular.
     """
     odds = np.exp(_total_log_odds(state, ctx))[ctx.comfort_bands].max(axis=0)
     w = odds * likelihood_s
-    return w / (w.sum() + math.exp(ctx.prior_log_odds))
+    return w / (w.sum(axis=-1, keepdims=True) + math.exp(ctx.prior_log_odds))
+
+
+def _free_spaces(bearing_rad: np.ndarray, range_m: np.ndarray, ctx: GridContext) -> np.ndarray:
+    """(M, B, S) probability that each cell lies on the line of sight in front of each face report."""
+    cells, f = ctx.cells, ctx.model.functions.face
+    b = np.asarray(bearing_rad, dtype=float)
+    r = np.asarray(range_m, dtype=float)[:, None]
+    sec = cells.sector_mass(b, f.bearing_sigma_rad)
+    far_edge = np.asarray(cells.band_edges_m[1:], dtype=float)[None, :]
+    margin = ctx.model.evidence.functions.face.free_margin_m
+    front = ndtr((r - margin - far_edge) / f.range_sigma_total(r))  # P(band before the body)
+    return front[:, :, None] * sec[:, None, :]
 
 
 def _free_space(bearing_rad: float, range_m: float, ctx: GridContext) -> np.ndarray:
-    """(B, S) probability that each cell lies on the line of sight in front of a face report."""
-    cells, f = ctx.cells, ctx.model.functions.face
-    sec = cells.sector_mass(np.array([bearing_rad]), f.bearing_sigma_rad)[0]
-    far_edge = np.asarray(cells.band_edges_m[1:], dtype=float)
-    margin = ctx.model.evidence.functions.face.free_margin_m
-    front = ndtr((range_m - margin - far_edge) / f.range_sigma_total(range_m))  # P(band before the body)
-    return front[:, None] * sec[None, :]
+    """(B, S) :func:`_free_spaces` of one face report."""
+    return _free_spaces(np.array([bearing_rad]), np.array([range_m]), ctx)[0]
+
+
+def frames(events: Events) -> tuple[np.ndarray, np.ndarray]:
+    """(F,) first and (F,) one-past-last event index of each frame: the runs of equal time stamps.
+
+    The reports of one frame (a camera frame's faces, one scan of the microphone array) share
+    a time stamp and are taken together by :func:`update_frame`.
+
+    Examples
+    --------
+    >>> ev = Events(t=np.array([0.0, 0.0, 0.2, 0.4, 0.4]), function=np.zeros(5, int),
+    ...             bearing_rad=np.zeros(5), range_m=np.zeros(5), stimulus=np.zeros(5, int))
+    >>> [a.tolist() for a in frames(ev)]
+    [[0, 2, 3], [2, 3, 5]]
+    """
+    t = np.asarray(events.t, dtype=float)
+    starts = np.flatnonzero(np.r_[True, t[1:] != t[:-1]]) if t.size else np.zeros(0, dtype=int)
+    return starts, np.r_[starts[1:], t.size].astype(int)
+
+
+def update_frame(
+    state: GridState, events: Events, start: int, stop: int, ctx: GridContext
+) -> tuple[GridState, dict[str, np.ndarray]]:
+    """The grid after the events ``start:stop``, one frame: reports of one time, ``state.t_s``.
+
+    Call :func:`advance` to the frame's time first. The frame's reports are simultaneous and
+    are taken together, function by function in :data:`FUNCTIONS` order (so that whom a touch
+    or a word is credited to sees the frame's reports before it, whatever the order of the
+    log): per function, each cell first forgets the share ``prod(1 - w)`` of its negative
+    evidence that the reports hold, then gains the sum of their log-odds, then is clamped
+    once; attitudes add the sum of the reports' deposits and are clamped once. A frame of one
+    report is the report-by-report update; several reports of one function in one cell give
+    the same result as one after the other unless the clamp binds in between. The work is
+    vectorised over the frame's reports and the cells and does not depend on the history.
+
+    Returns the new state and the deposits of each report, for ``explain``: ``"L"`` (M, B, S)
+    the log-odds added to its function, ``"comfort"`` and ``"engagement"`` (M, B, S).
+    """
+    ev = ctx.model.evidence
+    k = np.asarray(events.function[start:stop], dtype=int)
+    b = np.asarray(events.bearing_rad[start:stop], dtype=float)
+    r = np.asarray(events.range_m[start:stop], dtype=float)
+    stim = np.asarray(events.stimulus[start:stop])
+    w = report_masses(k, b, r, ctx)
+    dL = np.log1p(np.expm1(ctx.hit[k])[:, None, None] * w)
+    face = k == FACE
+    if ctx.free[FACE] > 0 and face.any():
+        dL[face] = dL[face] - ctx.free[FACE] * _free_spaces(b[face], r[face], ctx)
+    dep_comfort, dep_engagement = np.zeros_like(w), np.zeros_like(w)
+    L, last = state.L.copy(), state.last_report_s.copy()
+    new = state
+    for f in range(len(FUNCTIONS)):
+        sel = k == f
+        if not sel.any():
+            continue
+        wf = w[sel]
+        # negative evidence (free space) says a cell was empty; a report there says somebody has
+        # stepped in since: the reports' share of the cell's past emptiness is forgotten first
+        keep = np.prod(1.0 - wf, axis=0)
+        L[f] = np.clip(np.where(L[f] < 0, L[f] * keep, L[f]) + dL[sel].sum(axis=0), ctx.clamp_min[f],
+                       ctx.clamp_max[f])
+        last[f] = np.where((wf >= ctx.reset_mass[f]).any(axis=0), state.t_s, last[f])
+        new = replace(new, L=L.copy(), last_report_s=last.copy())
+        if f == FACE:
+            c, s = np.cos(b[sel])[:, None, None], np.sin(b[sel])[:, None, None]
+            sums = np.stack([wf, wf * c, wf * s, wf * r[sel][:, None, None]], axis=1).sum(axis=0)
+            new = replace(new, face_sums=state.face_sums + sums[None])
+        elif f == SOUND:
+            new = replace(new, sound_memory=state.sound_memory + wf.sum(axis=1).sum(axis=0))
+        elif f == SPEECH:
+            lik = 0.05 + state.sound_memory  # the voice's direction, from sound localisation
+            share = _responsibility(new, lik / lik.sum(), ctx)
+            d = ev.engagement_gain * (ctx.comfort_bands[:, None] * share[None, :])
+            idx = np.flatnonzero(sel)
+            dep_engagement[idx] = d
+            new = replace(new, engagement=np.clip(state.engagement + dep_engagement[idx].sum(axis=0), 0.0, 1.0))
+        elif f == TACTILE:
+            idx = np.flatnonzero(sel & (stim != 0))
+            if idx.size:
+                share = _responsibility(new, w[idx].sum(axis=1), ctx)  # the touched side
+                d = (stim[idx] * ev.comfort_gain)[:, None, None] * (ctx.comfort_bands[None, :, None] * share[:, None, :])
+                dep_comfort[idx] = d
+                new = replace(new, comfort=np.clip(state.comfort + d.sum(axis=0), -1.0, 1.0))
+    return new, {"L": dL, "comfort": dep_comfort, "engagement": dep_engagement}
 
 
 def update(
     state: GridState, events: Events, i: int, ctx: GridContext
 ) -> tuple[GridState, dict[str, np.ndarray]]:
-    """The grid after event ``i`` (call :func:`advance` to its time first).
+    """The grid after event ``i`` alone (call :func:`advance` to its time first): a frame of one report.
 
     Returns the new state and the deposits of the event, for ``explain``: ``"L"`` (B, S) the
     log-odds added to its function, ``"comfort"`` and ``"engagement"`` (B, S).
     """
-    k = int(events.function[i])
-    ev = ctx.model.evidence
-    b, r = float(events.bearing_rad[i]), float(events.range_m[i])
-    w = report_mass(k, b, r, ctx)
-    dL = np.log1p(math.expm1(ctx.hit[k]) * w)
-    if k == FACE and ctx.free[FACE] > 0:
-        dL = dL - ctx.free[FACE] * _free_space(b, r, ctx)
-    L = state.L.copy()
-    # negative evidence (free space) says a cell was empty; a report there says somebody has
-    # stepped in since: the report's share of the cell's past emptiness is forgotten first
-    L[k] = np.clip(np.where(L[k] < 0, L[k] * (1.0 - w), L[k]) + dL, ctx.clamp_min[k], ctx.clamp_max[k])
-    last = state.last_report_s.copy()
-    last[k] = np.where(w >= ctx.reset_mass[k], state.t_s, last[k])
-    new = replace(state, L=L, last_report_s=last)
-    zero = np.zeros_like(w)
-    dep = {"L": dL, "comfort": zero, "engagement": zero}
-    if k == FACE:
-        new = replace(
-            new,
-            face_sums=state.face_sums + np.stack([w, w * math.cos(b), w * math.sin(b), w * r])[None],
-        )
-    elif k == SOUND:
-        new = replace(new, sound_memory=state.sound_memory + w.sum(axis=0))
-    elif k == SPEECH:
-        lik = 0.05 + state.sound_memory  # the voice's direction, from sound localisation
-        share = _responsibility(new, lik / lik.sum(), ctx)
-        d = ev.engagement_gain * (ctx.comfort_bands[:, None] * share[None, :])
-        new = replace(new, engagement=np.clip(state.engagement + d, 0.0, 1.0))
-        dep["engagement"] = d
-    elif k == TACTILE and events.stimulus[i] != 0:
-        share = _responsibility(new, w.sum(axis=0), ctx)  # the touched side
-        d = float(events.stimulus[i]) * ev.comfort_gain * (ctx.comfort_bands[:, None] * share[None, :])
-        new = replace(new, comfort=np.clip(state.comfort + d, -1.0, 1.0))
-        dep["comfort"] = d
-    return new, dep
+    new, dep = update_frame(state, events, i, i + 1, ctx)
+    return new, {key: v[0] for key, v in dep.items()}
 
 
 def _total_log_odds(state: GridState, ctx: GridContext) -> np.ndarray:

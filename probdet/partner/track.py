@@ -41,8 +41,10 @@ __all__ = [
     "motion_model",
     "mode_transition",
     "predict",
+    "update_faces",
     "update_face",
     "toucher_weights",
+    "constrain_reaches",
     "constrain_reach",
     "prune",
 ]
@@ -225,24 +227,24 @@ def _kalman(
     x: np.ndarray, P: np.ndarray, nu: np.ndarray, H: np.ndarray, R: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Kalman update of each mode: ``x`` (M, 7), ``P`` (M, 7, 7), innovations ``nu`` (M, k),
-    Jacobians ``H`` (M, k, 7), noise ``R`` (k, k). Returns the states, covariances (Joseph form)
+    Jacobians ``H`` (M, k, 7), noise ``R`` (k, k) or (M, k, k). Returns the states, covariances (Joseph form)
     and the log-likelihood (M,) of the innovations."""
     S = np.einsum("mij,mjk,mlk->mil", H, P, H) + R
     PHt = np.einsum("mij,mkj->mik", P, H)
     K = np.linalg.solve(S, np.swapaxes(PHt, 1, 2)).swapaxes(1, 2)  # (M, 7, k)
     x = x + np.einsum("mik,mk->mi", K, nu)
     IKH = np.eye(N_STATE)[None] - np.einsum("mik,mkj->mij", K, H)
-    P = np.einsum("mij,mjk,mlk->mil", IKH, P, IKH) + np.einsum("mik,kl,mjl->mij", K, R, K)
+    P = np.einsum("mij,mjk,mlk->mil", IKH, P, IKH) + np.einsum("mik,mkl,mjl->mij", K, np.broadcast_to(R, S.shape), K)
     d2 = np.einsum("mi,mi->m", nu, np.linalg.solve(S, nu[..., None])[..., 0])
     loglik = -0.5 * d2 - 0.5 * np.log(np.linalg.det(S)) - 0.5 * nu.shape[1] * math.log(2 * math.pi)
     return x, 0.5 * (P + np.swapaxes(P, 1, 2)), loglik
 
 
 def _innovations(x: np.ndarray, P: np.ndarray, zm: np.ndarray, R: np.ndarray, model: SensorModel):
-    """Face-report innovations of states ``x`` (K, 7): ``nu`` (K, 2), ``H`` (K, 2, 7), Mahalanobis ``d2`` (K,)
-    and log-likelihoods (K,)."""
+    """Face-report innovations of states ``x`` (K, 7) for reports ``zm`` (2,) or (K, 2) with noise ``R`` (2, 2) or
+    (K, 2, 2): ``nu`` (K, 2), ``H`` (K, 2, 7), Mahalanobis ``d2`` (K,) and log-likelihoods (K,)."""
     z, H = _face_model(x, model)
-    nu = zm[None, :] - z
+    nu = zm - z
     nu[:, 0] = np.remainder(nu[:, 0] + math.pi, 2 * math.pi) - math.pi
     S = np.einsum("nij,njk,nlk->nil", H, P, H) + R
     d2 = np.einsum("ni,ni->n", nu, np.linalg.solve(S, nu[:, :, None])[:, :, 0])
@@ -250,34 +252,100 @@ def _innovations(x: np.ndarray, P: np.ndarray, zm: np.ndarray, R: np.ndarray, mo
     return nu, H, d2, loglik
 
 
-def update_face(tracks: Tracks, bearing_rad: float, range_m: float, model: SensorModel) -> tuple[Tracks, int]:
-    """Tracks after a face report at the head's bearing [rad] and range [m] (call :func:`predict` first).
+def _bearing_pairs(zb: np.ndarray, tb: np.ndarray, half: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Pairs (report, track-mode) whose bearings [rad], ``zb`` (M,) and ``tb`` (T,), differ by at most
+    ``half`` (T,) [rad] on the circle, as index arrays (a pair may appear twice)."""
+    order = np.argsort(wrap := np.remainder(zb + math.pi, 2 * math.pi) - math.pi)
+    ext = np.concatenate([wrap[order] - 2 * math.pi, wrap[order], wrap[order] + 2 * math.pi])
+    lo = np.searchsorted(ext, tb - np.minimum(half, math.pi), side="left")
+    n = np.searchsorted(ext, tb + np.minimum(half, math.pi), side="right") - lo
+    pt = np.repeat(np.arange(tb.size), n)
+    pos = np.arange(pt.size) - np.repeat(np.cumsum(n) - n - lo, n)
+    return np.tile(order, 3)[pos], pt
 
-    The report goes to the gated track of highest likelihood (the mode mixture's); a track is
-    gated when some mode's Mahalanobis distance is within ``gate_chi2`` (two degrees of
-    freedom). Otherwise it starts a track whose feet are at the report's position with a broad
-    prior (``new_sigma_m``) and the modes in their long-run proportions. Each mode is updated
-    by its own extended Kalman filter and the mode probabilities by their likelihoods.
-    Returns the tracks and the index of the track that took the report.
+
+def _match(gated: np.ndarray, score: np.ndarray, rank: np.ndarray) -> np.ndarray:
+    """(M,) track taken by each of M reports, -1 for none: each track takes at most one report.
+
+    ``gated`` (M, N) says which pairs may match; ``score`` (M, N) ranks a report's tracks and
+    ``rank`` (M, N) a track's reports. Mutually best pairs are matched, round after round, which
+    is the greedy matching; with disjoint gates every report takes its best track.
+    """
+    M, N = gated.shape
+    take = np.full(M, -1)
+    open_r, open_t = np.ones(M, dtype=bool), np.ones(N, dtype=bool)
+    rows = np.arange(M)
+    while True:
+        cand = np.where(gated & open_r[:, None] & open_t[None, :], score, -np.inf)
+        best = np.argmax(cand, axis=1)
+        ok = np.isfinite(cand[rows, best])
+        if not ok.any():
+            return take
+        r = np.where(ok, rank[rows, best], -np.inf)
+        top = np.full(N, -np.inf)
+        np.maximum.at(top, best[ok], r[ok])
+        win = ok & (r == top[best])
+        first = np.full(N, M)
+        np.minimum.at(first, best[win], rows[win])  # ties: the earlier report
+        win &= first[best] == rows
+        take[win] = best[win]
+        open_r[win] = False
+        open_t[best[win]] = False
+
+
+def update_faces(
+    tracks: Tracks, bearing_rad: np.ndarray, range_m: np.ndarray, model: SensorModel
+) -> tuple[Tracks, np.ndarray]:
+    """Tracks after the face reports of one frame, at the heads' bearings [rad] and ranges [m], shape (M,)
+    (call :func:`predict` to the frame's time first).
+
+    A person shows one face per frame, so each track takes at most one of the frame's reports.
+    A track is gated for a report when some mode's Mahalanobis distance is within ``gate_chi2``
+    (two degrees of freedom); each report prefers its gated track of highest likelihood (the
+    mode mixture's), and gated pairs are matched greedily, most likely first
+    (:func:`_match`). A report left without a track starts one, in report order, whose feet are
+    at the report's position with a broad prior (``new_sigma_m``) and the modes in their
+    long-run proportions. Each mode of each track is updated by its own extended Kalman
+    filter and the mode probabilities by their likelihoods, all pairs at once. With one
+    report, or reports whose gates hold different tracks, this is the report-by-report update.
+    Returns the tracks and (M,) the index of the track that took each report.
     """
     f = model.functions.face
     tp = model.evidence.tracking
-    R = np.diag([f.bearing_sigma_rad**2, float(f.range_sigma(range_m)) ** 2])
-    zm = np.array([bearing_rad, range_m])
-    N, M = len(tracks), N_MODES
-    j = -1
-    if N:
-        nu, H, d2, ll = _innovations(
-            tracks.x.reshape(N * M, N_STATE), tracks.P.reshape(N * M, N_STATE, N_STATE), zm, R, model
-        )
-        d2, ll = d2.reshape(N, M), ll.reshape(N, M)
-        gated = d2.min(axis=1) <= tp.gate_chi2
-        if gated.any():
-            score = np.log(np.maximum(np.einsum("nm,nm->n", tracks.mu, np.exp(ll - ll.max())), 1e-300))
-            j = int(np.argmax(np.where(gated, score, -np.inf)))
-    if j < 0:  # a new person
-        c, s = math.cos(bearing_rad), math.sin(bearing_rad)
-        x0 = np.array([range_m * c, range_m * s, 0.0, 0.0, 0.0, 0.0, 0.0])
+    zb = np.atleast_1d(np.asarray(bearing_rad, dtype=float))
+    zr = np.atleast_1d(np.asarray(range_m, dtype=float))
+    M, N = zb.size, len(tracks)
+    zm = np.stack([zb, zr], axis=1)
+    R = np.zeros((M, 2, 2))
+    R[:, 0, 0] = f.bearing_sigma_rad**2
+    R[:, 1, 1] = np.asarray(f.range_sigma(zr), dtype=float) ** 2
+    take = np.full(M, -1)
+    if N and M:
+        T = N * N_MODES
+        z, H = _face_model(tracks.x.reshape(T, N_STATE), model)
+        HPH = np.einsum("nij,njk,nlk->nil", H, tracks.P.reshape(T, N_STATE, N_STATE), H)
+        # d2 >= nu_b^2 / S_bb: only reports within a track-mode's bearing window can pass its gate
+        half = np.sqrt(tp.gate_chi2 * (HPH[:, 0, 0] + f.bearing_sigma_rad**2)) * (1.0 + 1e-9)
+        pr, pt = _bearing_pairs(zb, z[:, 0], half)
+        nu = zm[pr] - z[pt]
+        nu[:, 0] = np.remainder(nu[:, 0] + math.pi, 2 * math.pi) - math.pi
+        S = HPH[pt] + R[pr]
+        det = S[:, 0, 0] * S[:, 1, 1] - S[:, 0, 1] * S[:, 1, 0]
+        d2 = (S[:, 1, 1] * nu[:, 0] ** 2 - (S[:, 0, 1] + S[:, 1, 0]) * nu[:, 0] * nu[:, 1]
+              + S[:, 0, 0] * nu[:, 1] ** 2) / det
+        D2, ll = np.full((M, T), np.inf), np.full((M, T), -np.inf)
+        D2[pr, pt], ll[pr, pt] = d2, -0.5 * d2 - 0.5 * np.log(det) - math.log(2 * math.pi)
+        gated = D2.reshape(M, N, N_MODES).min(axis=2) <= tp.gate_chi2
+        ll = ll.reshape(M, N, N_MODES)
+        top = ll.max(axis=(1, 2), keepdims=True)
+        top = np.where(np.isfinite(top), top, 0.0)
+        score = np.log(np.maximum(np.einsum("nm,knm->kn", tracks.mu, np.exp(ll - top)), 1e-300))
+        take = _match(gated, score, score + top[:, :, 0])
+    new = np.flatnonzero(take < 0)
+    if new.size:  # new people
+        c, s = np.cos(zb[new]), np.sin(zb[new])
+        x0 = np.zeros((new.size, N_MODES, N_STATE))
+        x0[:, :, _PX], x0[:, :, _PY] = (zr[new] * c)[:, None], (zr[new] * s)[:, None]
         P0 = np.diag(
             [tp.new_sigma_m**2] * 2
             + [tp.walk_speed_sigma_m_s**2] * 2
@@ -286,20 +354,37 @@ def update_face(tracks: Tracks, bearing_rad: float, range_m: float, model: Senso
         )
         mu0 = mode_transition(math.inf, model)[0]
         tracks = tracks._with(
-            x=np.concatenate([tracks.x, np.broadcast_to(x0, (1, M, N_STATE))]),
-            P=np.concatenate([tracks.P, np.broadcast_to(P0, (1, M, N_STATE, N_STATE))]),
-            mu=np.vstack([tracks.mu, mu0[None]]),
-            last_s=np.append(tracks.last_s, tracks.t_s),
-            n=np.append(tracks.n, 0),
+            x=np.concatenate([tracks.x, x0]),
+            P=np.concatenate([tracks.P, np.broadcast_to(P0, (new.size, N_MODES, N_STATE, N_STATE))]),
+            mu=np.vstack([tracks.mu, np.broadcast_to(mu0, (new.size, N_MODES))]),
+            last_s=np.append(tracks.last_s, np.full(new.size, tracks.t_s)),
+            n=np.append(tracks.n, np.zeros(new.size, dtype=int)),
         )
-        j = len(tracks) - 1
-    nu, H, _, _ = _innovations(tracks.x[j], tracks.P[j], zm, R, model)
-    xj, Pj, ll = _kalman(tracks.x[j], tracks.P[j], nu, H, R)
-    lw = np.log(np.maximum(tracks.mu[j], 1e-300)) + ll
-    mu_j = np.exp(lw - lw.max())
+        take[new] = N + np.arange(new.size)
+    if M == 0:
+        return tracks, take
+    xj = tracks.x[take].reshape(M * N_MODES, N_STATE)
+    Pj = tracks.P[take].reshape(M * N_MODES, N_STATE, N_STATE)
+    zj, Rj = np.repeat(zm, N_MODES, axis=0), np.repeat(R, N_MODES, axis=0)
+    nu, H, _, _ = _innovations(xj, Pj, zj, Rj, model)
+    xj, Pj, ll = _kalman(xj, Pj, nu, H, Rj)
+    lw = np.log(np.maximum(tracks.mu[take], 1e-300)) + ll.reshape(M, N_MODES)
+    mu_j = np.exp(lw - lw.max(axis=1, keepdims=True))
     x, P, mu, last, n = tracks.x.copy(), tracks.P.copy(), tracks.mu.copy(), tracks.last_s.copy(), tracks.n.copy()
-    x[j], P[j], mu[j], last[j], n[j] = xj, Pj, mu_j / mu_j.sum(), tracks.t_s, n[j] + 1
-    return tracks._with(x=x, P=P, mu=mu, last_s=last, n=n), j
+    x[take], P[take] = xj.reshape(M, N_MODES, N_STATE), Pj.reshape(M, N_MODES, N_STATE, N_STATE)
+    mu[take], last[take], n[take] = mu_j / mu_j.sum(axis=1, keepdims=True), tracks.t_s, n[take] + 1
+    return tracks._with(x=x, P=P, mu=mu, last_s=last, n=n), take
+
+
+def update_face(tracks: Tracks, bearing_rad: float, range_m: float, model: SensorModel) -> tuple[Tracks, int]:
+    """Tracks after one face report at the head's bearing [rad] and range [m] (call :func:`predict` first).
+
+    The report goes to the gated track of highest likelihood, or starts a track
+    (:func:`update_faces` of a frame of one report). Returns the tracks and the index of the
+    track that took the report.
+    """
+    tracks, take = update_faces(tracks, np.array([bearing_rad]), np.array([range_m]), model)
+    return tracks, int(take[0])
 
 
 def _range_moments(x: np.ndarray, P: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -313,55 +398,74 @@ def _range_moments(x: np.ndarray, P: np.ndarray) -> tuple[np.ndarray, np.ndarray
     return r, np.sqrt(np.maximum(var, 1e-12)), h
 
 
-def toucher_weights(tracks: Tracks, sensor_bearing_rad: float, model: SensorModel) -> np.ndarray:
-    """(N,) likelihood that each track touched the sensor at ``sensor_bearing_rad`` [rad], in [0, 1].
+def toucher_weights(tracks: Tracks, sensor_bearing_rad: np.ndarray | float, model: SensorModel) -> np.ndarray:
+    """(..., N) likelihood that each track touched the sensor at ``sensor_bearing_rad`` [rad] (any shape), in [0, 1].
 
     The probability that the person's feet are within the touch reach (``range_m`` of the
     tactile function), times the unnormalised Gaussian likelihood of the touched sensor's
     direction (its ``bearing_sigma``) given the person's bearing.
     """
+    sensor = np.asarray(sensor_bearing_rad, dtype=float)[..., None]
     if len(tracks) == 0:
-        return np.zeros(0)
+        return np.zeros(sensor.shape[:-1] + (0,))
     t = model.functions.tactile
     xm, Pm = tracks.mean()
     r, sd, _ = _range_moments(xm, Pm)
     inside = ndtr((t.range_m - r) / sd)
     b = np.arctan2(xm[:, _PY], xm[:, _PX])
-    d = np.remainder(b - sensor_bearing_rad + math.pi, 2 * math.pi) - math.pi
+    d = np.remainder(b - sensor + math.pi, 2 * math.pi) - math.pi
     return inside * np.exp(-0.5 * (d / t.bearing_sigma_rad) ** 2)
 
 
-def constrain_reach(tracks: Tracks, sensor_bearing_rad: float, model: SensorModel) -> tuple[Tracks, int]:
-    """Tracks after a touch at the sensor ``sensor_bearing_rad`` [rad]: the toucher is within reach.
+def constrain_reaches(
+    tracks: Tracks, sensor_bearing_rad: np.ndarray, model: SensorModel
+) -> tuple[Tracks, np.ndarray]:
+    """Tracks after the touches of one frame at the sensors ``sensor_bearing_rad`` (T,) [rad]: the
+    touchers are within reach.
 
-    The most likely toucher (:func:`toucher_weights`, when some track reaches ``min_touch_weight``)
-    is conditioned, mode by mode, on ``feet range <= a`` (``range_m`` of the tactile function):
-    the feet range's Gaussian ``N(m, s^2)`` truncated above at ``a`` has mean ``m - s lambda``
-    and variance ``s^2 (1 - alpha lambda - lambda^2)``, ``alpha = (a - m) / s``,
+    Each touch's most likely toucher (:func:`toucher_weights`, when some track reaches
+    ``min_touch_weight``) is conditioned, mode by mode, on ``feet range <= a`` (``range_m`` of
+    the tactile function), once however many of the frame's touches chose it (they state the
+    same fact): the feet range's Gaussian ``N(m, s^2)`` truncated above at ``a`` has mean
+    ``m - s lambda`` and variance ``s^2 (1 - alpha lambda - lambda^2)``, ``alpha = (a - m) / s``,
     ``lambda = phi(alpha) / Phi(alpha)``; the state follows through its regression on the
     range (a moment-matched inequality update) and each mode's probability is weighted by
-    ``Phi(alpha)``. Returns the tracks and the toucher's index, -1 when nobody tracked is likely.
+    ``Phi(alpha)``. Returns the tracks and (T,) each touch's toucher, -1 when nobody tracked
+    is likely.
     """
-    w = toucher_weights(tracks, sensor_bearing_rad, model)
-    if w.size == 0 or float(w.max()) < model.evidence.tracking.min_touch_weight:
-        return tracks, -1
-    j = int(np.argmax(w))
+    sensor = np.atleast_1d(np.asarray(sensor_bearing_rad, dtype=float))
+    w = toucher_weights(tracks, sensor, model)  # (T, N)
+    if w.size == 0:
+        return tracks, np.full(sensor.size, -1)
+    best = np.argmax(w, axis=1)
+    toucher = np.where(w.max(axis=1) >= model.evidence.tracking.min_touch_weight, best, -1)
+    j = np.unique(toucher[toucher >= 0])
+    if j.size == 0:
+        return tracks, toucher
     a = model.functions.tactile.range_m
-    xj, Pj = tracks.x[j], tracks.P[j]
-    m, s, h = _range_moments(xj, Pj)  # (M,)
+    xj, Pj = tracks.x[j], tracks.P[j]  # (J, M, 7), (J, M, 7, 7)
+    m, s, h = _range_moments(xj, Pj)  # (J, M)
     alpha = (a - m) / s
     cdf = np.maximum(ndtr(alpha), 1e-300)
     lam = np.exp(-0.5 * alpha * alpha) / math.sqrt(2.0 * math.pi) / cdf
     mean = m - s * lam
     var = s * s * np.maximum(1.0 - alpha * lam - lam * lam, 1e-6)
-    g = np.einsum("mij,mj->mi", Pj, h) / (s * s)[:, None]  # regression of the state on the range
+    g = np.einsum("...ij,...j->...i", Pj, h) / (s * s)[..., None]  # regression of the state on the range
     x, P, mu = tracks.x.copy(), tracks.P.copy(), tracks.mu.copy()
-    x[j] = xj + g * (mean - m)[:, None]
-    Pn = Pj - g[:, :, None] * g[:, None, :] * (s * s - var)[:, None, None]
-    P[j] = 0.5 * (Pn + np.swapaxes(Pn, 1, 2))
+    x[j] = xj + g * (mean - m)[..., None]
+    Pn = Pj - g[..., :, None] * g[..., None, :] * (s * s - var)[..., None, None]
+    P[j] = 0.5 * (Pn + np.swapaxes(Pn, -1, -2))
     mj = tracks.mu[j] * cdf
-    mu[j] = mj / mj.sum()
-    return tracks._with(x=x, P=P, mu=mu), j
+    mu[j] = mj / mj.sum(axis=-1, keepdims=True)
+    return tracks._with(x=x, P=P, mu=mu), toucher
+
+
+def constrain_reach(tracks: Tracks, sensor_bearing_rad: float, model: SensorModel) -> tuple[Tracks, int]:
+    """Tracks after one touch at the sensor ``sensor_bearing_rad`` [rad]: the toucher is within reach
+    (:func:`constrain_reaches` of a frame of one touch). Returns the tracks and the toucher's
+    index, -1 when nobody tracked is likely."""
+    tracks, toucher = constrain_reaches(tracks, np.array([sensor_bearing_rad]), model)
+    return tracks, int(toucher[0])
 
 
 def prune(tracks: Tracks, model: SensorModel) -> Tracks:
