@@ -191,7 +191,7 @@ def predict(tracks: Tracks, t_s: float, model: SensorModel) -> Tracks:
     w = tracks.mu[:, :, None] * T[None] / np.maximum(c[:, None, :], 1e-300)  # (N, i, j): P(i | j)
     x0 = np.einsum("nij,nik->njk", w, tracks.x)
     d = tracks.x[:, :, None, :] - x0[:, None, :, :]  # (N, i, j, 7)
-    P0 = np.einsum("nij,nikl->njkl", w, tracks.P) + np.einsum("nij,nijk,nijl->njkl", w, d, d)
+    P0 = np.einsum("nij,nikl->njkl", w, tracks.P) + np.einsum("nij,nijkl->njkl", w, d[..., :, None] * d[..., None, :])
     # a standing person has no walking velocity: the standing mode does not inherit one
     tp = model.evidence.tracking
     v = [_VX, _VY]
@@ -201,7 +201,7 @@ def predict(tracks: Tracks, t_s: float, model: SensorModel) -> Tracks:
     P0[:, 0, v, v] = tp.stand_speed_sigma_m_s**2
     F, Q = motion_model(dt, model)
     x = np.einsum("mij,nmj->nmi", F, x0)
-    P = np.einsum("mij,nmjk,mlk->nmil", F, P0, F) + Q[None]
+    P = F[None] @ P0 @ np.swapaxes(F, 1, 2)[None] + Q[None]
     return tracks._with(t_s=float(t_s), x=x, P=P, mu=c / c.sum(axis=1, keepdims=True))
 
 
@@ -229,12 +229,13 @@ def _kalman(
     """Kalman update of each mode: ``x`` (M, 7), ``P`` (M, 7, 7), innovations ``nu`` (M, k),
     Jacobians ``H`` (M, k, 7), noise ``R`` (k, k) or (M, k, k). Returns the states, covariances (Joseph form)
     and the log-likelihood (M,) of the innovations."""
-    S = np.einsum("mij,mjk,mlk->mil", H, P, H) + R
-    PHt = np.einsum("mij,mkj->mik", P, H)
+    Ht = np.swapaxes(H, 1, 2)
+    S = H @ P @ Ht + R
+    PHt = P @ Ht
     K = np.linalg.solve(S, np.swapaxes(PHt, 1, 2)).swapaxes(1, 2)  # (M, 7, k)
     x = x + np.einsum("mik,mk->mi", K, nu)
     IKH = np.eye(N_STATE)[None] - np.einsum("mik,mkj->mij", K, H)
-    P = np.einsum("mij,mjk,mlk->mil", IKH, P, IKH) + np.einsum("mik,mkl,mjl->mij", K, np.broadcast_to(R, S.shape), K)
+    P = IKH @ P @ np.swapaxes(IKH, 1, 2) + K @ R @ np.swapaxes(K, 1, 2)
     d2 = np.einsum("mi,mi->m", nu, np.linalg.solve(S, nu[..., None])[..., 0])
     loglik = -0.5 * d2 - 0.5 * np.log(np.linalg.det(S)) - 0.5 * nu.shape[1] * math.log(2 * math.pi)
     return x, 0.5 * (P + np.swapaxes(P, 1, 2)), loglik
@@ -323,7 +324,7 @@ def update_faces(
     if N and M:
         T = N * N_MODES
         z, H = _face_model(tracks.x.reshape(T, N_STATE), model)
-        HPH = np.einsum("nij,njk,nlk->nil", H, tracks.P.reshape(T, N_STATE, N_STATE), H)
+        HPH = H @ tracks.P.reshape(T, N_STATE, N_STATE) @ np.swapaxes(H, 1, 2)
         # d2 >= nu_b^2 / S_bb: only reports within a track-mode's bearing window can pass its gate
         half = np.sqrt(tp.gate_chi2 * (HPH[:, 0, 0] + f.bearing_sigma_rad**2)) * (1.0 + 1e-9)
         pr, pt = _bearing_pairs(zb, z[:, 0], half)
@@ -335,12 +336,12 @@ def update_faces(
               + S[:, 0, 0] * nu[:, 1] ** 2) / det
         D2, ll = np.full((M, T), np.inf), np.full((M, T), -np.inf)
         D2[pr, pt], ll[pr, pt] = d2, -0.5 * d2 - 0.5 * np.log(det) - math.log(2 * math.pi)
-        gated = D2.reshape(M, N, N_MODES).min(axis=2) <= tp.gate_chi2
-        ll = ll.reshape(M, N, N_MODES)
-        top = ll.max(axis=(1, 2), keepdims=True)
+        gated = np.minimum(D2[:, 0::2], D2[:, 1::2]) <= tp.gate_chi2  # (M, N): some mode passes
+        top = ll.max(axis=1, keepdims=True)
         top = np.where(np.isfinite(top), top, 0.0)
-        score = np.log(np.maximum(np.einsum("nm,knm->kn", tracks.mu, np.exp(ll - top)), 1e-300))
-        take = _match(gated, score, score + top[:, :, 0])
+        e = np.exp(ll - top)
+        score = np.log(np.maximum(e[:, 0::2] * tracks.mu[:, 0] + e[:, 1::2] * tracks.mu[:, 1], 1e-300))
+        take = _match(gated, score, score + top)
     new = np.flatnonzero(take < 0)
     if new.size:  # new people
         c, s = np.cos(zb[new]), np.sin(zb[new])
