@@ -33,6 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.special import ndtr
 
+from probdet.partner.association import bearing_pairs, match
 from probdet.partner.model import SensorModel
 
 __all__ = [
@@ -253,47 +254,6 @@ def _innovations(x: np.ndarray, P: np.ndarray, zm: np.ndarray, R: np.ndarray, mo
     return nu, H, d2, loglik
 
 
-def _bearing_pairs(zb: np.ndarray, tb: np.ndarray, half: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Pairs (report, track-mode) whose bearings [rad], ``zb`` (M,) and ``tb`` (T,), differ by at most
-    ``half`` (T,) [rad] on the circle, as index arrays (a pair may appear twice)."""
-    order = np.argsort(wrap := np.remainder(zb + math.pi, 2 * math.pi) - math.pi)
-    ext = np.concatenate([wrap[order] - 2 * math.pi, wrap[order], wrap[order] + 2 * math.pi])
-    lo = np.searchsorted(ext, tb - np.minimum(half, math.pi), side="left")
-    n = np.searchsorted(ext, tb + np.minimum(half, math.pi), side="right") - lo
-    pt = np.repeat(np.arange(tb.size), n)
-    pos = np.arange(pt.size) - np.repeat(np.cumsum(n) - n - lo, n)
-    return np.tile(order, 3)[pos], pt
-
-
-def _match(gated: np.ndarray, score: np.ndarray, rank: np.ndarray) -> np.ndarray:
-    """(M,) track taken by each of M reports, -1 for none: each track takes at most one report.
-
-    ``gated`` (M, N) says which pairs may match; ``score`` (M, N) ranks a report's tracks and
-    ``rank`` (M, N) a track's reports. Mutually best pairs are matched, round after round, which
-    is the greedy matching; with disjoint gates every report takes its best track.
-    """
-    M, N = gated.shape
-    take = np.full(M, -1)
-    open_r, open_t = np.ones(M, dtype=bool), np.ones(N, dtype=bool)
-    rows = np.arange(M)
-    while True:
-        cand = np.where(gated & open_r[:, None] & open_t[None, :], score, -np.inf)
-        best = np.argmax(cand, axis=1)
-        ok = np.isfinite(cand[rows, best])
-        if not ok.any():
-            return take
-        r = np.where(ok, rank[rows, best], -np.inf)
-        top = np.full(N, -np.inf)
-        np.maximum.at(top, best[ok], r[ok])
-        win = ok & (r == top[best])
-        first = np.full(N, M)
-        np.minimum.at(first, best[win], rows[win])  # ties: the earlier report
-        win &= first[best] == rows
-        take[win] = best[win]
-        open_r[win] = False
-        open_t[best[win]] = False
-
-
 def update_faces(
     tracks: Tracks, bearing_rad: np.ndarray, range_m: np.ndarray, model: SensorModel
 ) -> tuple[Tracks, np.ndarray]:
@@ -304,7 +264,7 @@ def update_faces(
     A track is gated for a report when some mode's Mahalanobis distance is within ``gate_chi2``
     (two degrees of freedom); each report prefers its gated track of highest likelihood (the
     mode mixture's), and gated pairs are matched greedily, most likely first
-    (:func:`_match`). A report left without a track starts one, in report order, whose feet are
+    (:func:`~probdet.partner.association.match`). A report left without a track starts one, in report order, whose feet are
     at the report's position with a broad prior (``new_sigma_m``) and the modes in their
     long-run proportions. Each mode of each track is updated by its own extended Kalman
     filter and the mode probabilities by their likelihoods, all pairs at once. With one
@@ -327,7 +287,7 @@ def update_faces(
         HPH = H @ tracks.P.reshape(T, N_STATE, N_STATE) @ np.swapaxes(H, 1, 2)
         # d2 >= nu_b^2 / S_bb: only reports within a track-mode's bearing window can pass its gate
         half = np.sqrt(tp.gate_chi2 * (HPH[:, 0, 0] + f.bearing_sigma_rad**2)) * (1.0 + 1e-9)
-        pr, pt = _bearing_pairs(zb, z[:, 0], half)
+        pr, pt = bearing_pairs(zb, z[:, 0], half)
         nu = zm[pr] - z[pt]
         nu[:, 0] = np.remainder(nu[:, 0] + math.pi, 2 * math.pi) - math.pi
         S = HPH[pt] + R[pr]
@@ -341,7 +301,7 @@ def update_faces(
         top = np.where(np.isfinite(top), top, 0.0)
         e = np.exp(ll - top)
         score = np.log(np.maximum(e[:, 0::2] * tracks.mu[:, 0] + e[:, 1::2] * tracks.mu[:, 1], 1e-300))
-        take = _match(gated, score, score + top)
+        take = match(gated, score, score + top)
     new = np.flatnonzero(take < 0)
     if new.size:  # new people
         c, s = np.cos(zb[new]), np.sin(zb[new])
