@@ -22,7 +22,6 @@ from probdet.partner.grid import (
     GridState,
     advance,
     components,
-    frames,
     friendliness_map,
     initial_state,
     make_context,
@@ -32,7 +31,16 @@ from probdet.partner.grid import (
     update,
     update_frame,
 )
-from probdet.partner.model import FACE, FUNCTIONS, TACTILE, Events, EvidenceParams, PartnerTrack, SensorModel
+from probdet.partner.model import (
+    FACE,
+    FUNCTIONS,
+    TACTILE,
+    Events,
+    EvidenceParams,
+    PartnerTrack,
+    SensorModel,
+    frames,
+)
 from probdet.partner.track import Tracks, constrain_reaches, empty_tracks, predict, prune, update_faces
 
 __all__ = [
@@ -45,7 +53,6 @@ __all__ = [
     "report_mass",
     "update",
     "update_frame",
-    "frames",
     "occupancy",
     "friendliness_map",
     "choose",

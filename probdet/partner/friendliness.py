@@ -40,6 +40,7 @@ from probdet.partner.model import (
     PaperParams,
     PartnerTrack,
     SensorModel,
+    frames,
 )
 
 __all__ = [
@@ -51,6 +52,7 @@ __all__ = [
     "comfort_degree",
     "friendliness",
     "initial_state",
+    "mark_frame",
     "mark",
     "select",
     "run_paper",
@@ -151,13 +153,7 @@ def touched_sector(
     >>> touched_sector(E, np.deg2rad(45.0), Cells.default(), np.deg2rad(45.0)) - 12   # k = 2: 30 deg
     2
     """
-    off = np.abs(wrap_angle_rad(cells.sector_centres_rad - sensor_bearing_rad))
-    inside = off <= half_width_rad + 1e-9
-    if not np.any(inside):
-        inside = off == off.min()
-    # highest E first, then nearest to the sensor
-    order = np.lexsort((off, -np.where(inside, E_intimate, -np.inf)))
-    return int(order[0])
+    return int(_touched_sectors(E_intimate, np.array([sensor_bearing_rad]), cells, half_width_rad)[0])
 
 
 def comfort_degree(
@@ -180,46 +176,87 @@ def friendliness(E: np.ndarray, C: np.ndarray, W_L: float, W_C: float) -> np.nda
     return W_L * E + W_C * C
 
 
+def _touched_sectors(
+    E_intimate: np.ndarray, sensor_bearing_rad: np.ndarray, cells: Cells, half_width_rad: float
+) -> np.ndarray:
+    """(T,) :func:`touched_sector` of each of T touched sensors' directions [rad]."""
+    off = np.abs(wrap_angle_rad(cells.sector_centres_rad[None, :] - np.asarray(sensor_bearing_rad)[:, None]))
+    inside = off <= half_width_rad + 1e-9
+    inside |= ~inside.any(axis=1, keepdims=True) & (off == off.min(axis=1, keepdims=True))
+    key = np.where(inside, E_intimate[None, :], -np.inf)
+    best = key == key.max(axis=1, keepdims=True)  # highest E first, then nearest to the sensor
+    return np.argmin(np.where(best, off, np.inf), axis=1)
+
+
+def _last_of_each(flat: np.ndarray) -> np.ndarray:
+    """Indices of the last occurrence of each distinct value of ``flat`` (N,)."""
+    _, first_rev = np.unique(flat[::-1], return_index=True)
+    return flat.size - 1 - first_rev
+
+
+def mark_frame(
+    state: PaperState, events: Events, start: int, stop: int, cells: Cells, model: SensorModel, bands: np.ndarray
+) -> PaperState:
+    """The map after the events ``start:stop`` of one frame (one time stamp): renews ``t_k0``; a touch also ``t_C0``.
+
+    ``bands`` is :func:`function_bands` (4, B). Reports outside the map are ignored. The
+    frame's reports are taken function by function in :data:`FUNCTIONS` order, so a touch's
+    eq. 3 sees the frame's touches and not its later reports, whatever the order of the log;
+    where two reports of one frame renew the same face position or stimulus, the later one
+    in the log wins. A frame of one report is the report-by-report update.
+    """
+    p = model.paper
+    k = np.asarray(events.function[start:stop], dtype=int)
+    t = float(events.t[start])
+    b_rad = np.asarray(events.bearing_rad[start:stop], dtype=float)
+    r_m = np.asarray(events.range_m[start:stop], dtype=float)
+    stim = np.asarray(events.stimulus[start:stop])
+    B, S = cells.shape
+    last = state.last_mark_s.copy()
+    new = state
+    touch = k == TACTILE
+    if touch.any():
+        off = np.abs(wrap_angle_rad(cells.sector_centres_rad[None, :] - b_rad[touch][:, None]))
+        side = off <= p.tactile_half_width_rad + 1e-9
+        side |= ~side.any(axis=1, keepdims=True) & (off == off.min(axis=1, keepdims=True))
+        last[TACTILE, 0, side.any(axis=0)] = t
+        hit = touch & (stim != 0)
+        if hit.any():
+            E1 = existence(hed(last, t, p.damping_per_s.array()))[0]
+            j = _touched_sectors(E1, b_rad[hit], cells, p.tactile_half_width_rad)
+            keep = _last_of_each(j)
+            st, nu = state.stimulus_t_s.copy(), state.stimulus_nu.copy()
+            st[0, j[keep]], nu[0, j[keep]] = t, stim[hit][keep].astype(float)
+            new = replace(new, stimulus_t_s=st, stimulus_nu=nu)
+    if (k == SPEECH).any():
+        last[SPEECH][bands[SPEECH], :] = t
+    sound = k == SOUND
+    if sound.any():
+        sectors = np.zeros(S, dtype=bool)
+        sectors[cells.sector_of(b_rad[sound])] = True
+        last[SOUND][bands[SOUND][:, None] & sectors[None, :]] = t
+    face = k == FACE
+    if face.any():
+        band, sector = cells.cell_of(b_rad[face], r_m[face])
+        ok = (band >= 0) & bands[FACE][np.maximum(band, 0)]
+        if ok.any():
+            band, sector, fb, fr = band[ok], sector[ok], b_rad[face][ok], r_m[face][ok]
+            last[FACE, band, sector] = t
+            keep = _last_of_each(band * S + sector)
+            face_b, face_r = state.face_bearing_rad.copy(), state.face_range_m.copy()
+            face_b[band[keep], sector[keep]], face_r[band[keep], sector[keep]] = fb[keep], fr[keep]
+            new = replace(new, face_bearing_rad=face_b, face_range_m=face_r)
+    return replace(new, last_mark_s=last)
+
+
 def mark(
     state: PaperState, events: Events, i: int, cells: Cells, model: SensorModel, bands: np.ndarray
 ) -> PaperState:
-    """The map after event ``i`` of ``events`` (renews ``t_k0``; a touch also ``t_C0`` via eq. 3).
+    """The map after event ``i`` of ``events`` alone (:func:`mark_frame` of a frame of one report).
 
     ``bands`` is :func:`function_bands` (4, B). Reports outside the map are ignored.
     """
-    p = model.paper
-    k = int(events.function[i])
-    t = float(events.t[i])
-    b_rad, r_m = float(events.bearing_rad[i]), float(events.range_m[i])
-    B, S = cells.shape
-    sel = np.zeros((B, S), dtype=bool)
-    face_b, face_r = state.face_bearing_rad, state.face_range_m
-    if k == FACE:
-        band, sector = cells.cell_of(np.array([b_rad]), np.array([r_m]))
-        if band[0] >= 0 and bands[FACE, band[0]]:
-            sel[band[0], sector[0]] = True
-            face_b, face_r = face_b.copy(), face_r.copy()
-            face_b[band[0], sector[0]], face_r[band[0], sector[0]] = b_rad, r_m
-    elif k == SOUND:
-        sel[bands[SOUND], int(cells.sector_of(np.array([b_rad]))[0])] = True
-    elif k == SPEECH:
-        sel[bands[SPEECH], :] = True
-    elif k == TACTILE:
-        off = np.abs(wrap_angle_rad(cells.sector_centres_rad - b_rad))
-        side = off <= p.tactile_half_width_rad + 1e-9
-        if not np.any(side):
-            side = off == off.min()
-        sel[0, side] = True
-    last = state.last_mark_s.copy()
-    last[k][sel] = t
-    new = replace(state, last_mark_s=last, face_bearing_rad=face_b, face_range_m=face_r)
-    if k == TACTILE and events.stimulus[i] != 0:
-        E1 = existence(hed(last, t, p.damping_per_s.array()))[0]
-        j = touched_sector(E1, b_rad, cells, p.tactile_half_width_rad)
-        st, nu = state.stimulus_t_s.copy(), state.stimulus_nu.copy()
-        st[0, j], nu[0, j] = t, float(events.stimulus[i])
-        new = replace(new, stimulus_t_s=st, stimulus_nu=nu)
-    return new
+    return mark_frame(state, events, i, i + 1, cells, model, bands)
 
 
 def select(state: PaperState, t_s: float, params: PaperParams) -> tuple[int, int, float, np.ndarray]:
@@ -296,11 +333,14 @@ def run_paper(
     out_b, out_r, out_f = np.full(K, np.nan), np.full(K, np.nan), np.full(K, np.nan)
     notes: list[str] = []
     all_maps = np.zeros((K, *cells.shape)) if maps else None
-    i, n = 0, len(events)
-    for s, t in enumerate(np.asarray(steps_t, dtype=float)):
-        while i < n and events.t[i] <= t + 1e-9:
-            state = mark(state, events, i, cells, model, bands)
-            i += 1
+    starts, stops = frames(events)
+    steps = np.asarray(steps_t, dtype=float)
+    step_frames = np.searchsorted(events.t[starts], steps + 1e-9, side="right")  # frames seen by each step
+    f = 0
+    for s, t in enumerate(steps):
+        while f < step_frames[s]:
+            state = mark_frame(state, events, int(starts[f]), int(stops[f]), cells, model, bands)
+            f += 1
         band, sector, value, I_map = select(state, float(t), model.paper)
         if all_maps is not None:
             all_maps[s] = I_map

@@ -51,7 +51,6 @@ __all__ = [
     "report_masses",
     "update",
     "update_frame",
-    "frames",
     "occupancy",
     "friendliness_map",
     "smooth_sectors",
@@ -284,24 +283,6 @@ def _free_space(bearing_rad: float, range_m: float, ctx: GridContext) -> np.ndar
     return _free_spaces(np.array([bearing_rad]), np.array([range_m]), ctx)[0]
 
 
-def frames(events: Events) -> tuple[np.ndarray, np.ndarray]:
-    """(F,) first and (F,) one-past-last event index of each frame: the runs of equal time stamps.
-
-    The reports of one frame (a camera frame's faces, one scan of the microphone array) share
-    a time stamp and are taken together by :func:`update_frame`.
-
-    Examples
-    --------
-    >>> ev = Events(t=np.array([0.0, 0.0, 0.2, 0.4, 0.4]), function=np.zeros(5, int),
-    ...             bearing_rad=np.zeros(5), range_m=np.zeros(5), stimulus=np.zeros(5, int))
-    >>> [a.tolist() for a in frames(ev)]
-    [[0, 2, 3], [2, 3, 5]]
-    """
-    t = np.asarray(events.t, dtype=float)
-    starts = np.flatnonzero(np.r_[True, t[1:] != t[:-1]]) if t.size else np.zeros(0, dtype=int)
-    return starts, np.r_[starts[1:], t.size].astype(int)
-
-
 def update_frame(
     state: GridState, events: Events, start: int, stop: int, ctx: GridContext
 ) -> tuple[GridState, dict[str, np.ndarray]]:
@@ -362,7 +343,8 @@ def update_frame(
             idx = np.flatnonzero(sel & (stim != 0))
             if idx.size:
                 share = _responsibility(new, w[idx].sum(axis=1), ctx)  # the touched side
-                d = (stim[idx] * ev.comfort_gain)[:, None, None] * (ctx.comfort_bands[None, :, None] * share[:, None, :])
+                gain = (stim[idx] * ev.comfort_gain)[:, None, None]
+                d = gain * (ctx.comfort_bands[None, :, None] * share[:, None, :])
                 dep_comfort[idx] = d
                 new = replace(new, comfort=np.clip(state.comfort + d.sum(axis=0), -1.0, 1.0))
     return new, {"L": dL, "comfort": dep_comfort, "engagement": dep_engagement}

@@ -45,6 +45,7 @@ __all__ = [
     "TrackingParams",
     "SensorModel",
     "PartnerTrack",
+    "frames",
     "SENSORS_FORMAT",
 ]
 
@@ -100,6 +101,24 @@ class Events:
     def empty(cls) -> Events:
         z = np.zeros(0)
         return cls(t=z, function=z.astype(int), bearing_rad=z, range_m=z, stimulus=z.astype(int))
+
+
+def frames(events: Events) -> tuple[np.ndarray, np.ndarray]:
+    """(F,) first and (F,) one-past-last event index of each frame: the runs of equal time stamps.
+
+    The reports of one frame (a camera frame's faces, one scan of the microphone array) share
+    a time stamp and are taken together by :func:`update_frame`.
+
+    Examples
+    --------
+    >>> ev = Events(t=np.array([0.0, 0.0, 0.2, 0.4, 0.4]), function=np.zeros(5, int),
+    ...             bearing_rad=np.zeros(5), range_m=np.zeros(5), stimulus=np.zeros(5, int))
+    >>> [a.tolist() for a in frames(ev)]
+    [[0, 2, 3], [2, 3, 5]]
+    """
+    t = np.asarray(events.t, dtype=float)
+    starts = np.flatnonzero(np.r_[True, t[1:] != t[:-1]]) if t.size else np.zeros(0, dtype=int)
+    return starts, np.r_[starts[1:], t.size].astype(int)
 
 
 @dataclass(frozen=True, slots=True)

@@ -264,8 +264,8 @@ def update_faces(
     A track is gated for a report when some mode's Mahalanobis distance is within ``gate_chi2``
     (two degrees of freedom); each report prefers its gated track of highest likelihood (the
     mode mixture's), and gated pairs are matched greedily, most likely first
-    (:func:`~probdet.partner.association.match`). A report left without a track starts one, in report order, whose feet are
-    at the report's position with a broad prior (``new_sigma_m``) and the modes in their
+    (:func:`~probdet.partner.association.match`). A report left without a track starts one, in
+    report order, whose feet are at the report's position with a broad prior (``new_sigma_m``) and the modes in their
     long-run proportions. Each mode of each track is updated by its own extended Kalman
     filter and the mode probabilities by their likelihoods, all pairs at once. With one
     report, or reports whose gates hold different tracks, this is the report-by-report update.
