@@ -57,7 +57,13 @@ __all__ = [
     "friendliness_map",
     "choose",
     "run_evidence",
+    "FRAME_S",
 ]
+
+#: width of the grid's frames [s]: well under the period of any interaction sensor (faces at up to
+#: 30 frames/s, sound scans at about 10/s), so a frame never holds two of one sensor's reports,
+#: and wide enough that a log of 3,000 reports a second costs 50 frames a second
+FRAME_S = 0.02
 
 
 def _near_max(x: np.ndarray) -> np.ndarray:
@@ -240,6 +246,7 @@ def run_evidence(
     *,
     explain: bool = False,
     maps: bool = False,
+    frame_s: float = FRAME_S,
 ) -> PartnerTrack:
     """Run the evidence grid over an event log and choose a partner at each step.
 
@@ -253,6 +260,11 @@ def run_evidence(
         Also return, per step, the chosen cell's evidence and the events that built it.
     maps : bool
         Also return the friendliness map of every step.
+    frame_s : float
+        Width [s] of the grid's frames: the reports of one frame (:func:`frames` slots of this
+        width, never across a step) are taken together at the time of the frame's last report,
+        so that the work per report stays constant however dense the log. 0 takes only reports
+        of equal time stamps together.
 
     Returns
     -------
@@ -273,15 +285,16 @@ def run_evidence(
     horizon_s = 3.0 * max(float(ctx.tau_s.max()), model.evidence.comfort_tau_s, model.evidence.engagement_tau_s)
     current = (-1, -1)
     tracks = empty_tracks()
-    starts, stops = frames(events)
     steps = np.asarray(steps_t, dtype=float)
-    step_frames = np.searchsorted(events.t[starts], steps + 1e-9, side="right")  # frames seen by each step
+    starts, stops = frames(events, window_s=frame_s, steps_t=steps)
+    frame_t = events.t[stops - 1] if len(stops) else np.zeros(0)  # a frame's time: its last report's
+    step_frames = np.searchsorted(frame_t, steps + 1e-9, side="right")  # frames seen by each step
     f = 0
     for s_i, t in enumerate(steps):
         while f < step_frames[s_i]:
             a, e = int(starts[f]), int(stops[f])
             f += 1
-            state = advance(state, max(float(events.t[a]), state.t_s), ctx)
+            state = advance(state, max(float(frame_t[f - 1]), state.t_s), ctx)
             state, dep = update_frame(state, events, a, e, ctx)
             kf = events.function[a:e]
             touch, face = kf == TACTILE, kf == FACE
@@ -292,7 +305,7 @@ def run_evidence(
                 if face.any():
                     tracks, _ = update_faces(tracks, events.bearing_rad[a:e][face], events.range_m[a:e][face], model)
             if explain:
-                log.append(_Frame(float(events.t[a]), a, e, {k: v.astype(np.float32) for k, v in dep.items()}))
+                log.append(_Frame(float(frame_t[f - 1]), a, e, {k: v.astype(np.float32) for k, v in dep.items()}))
         state = advance(state, float(t), ctx)
         tracks = prune(predict(tracks, float(t), model), model)
         F, terms = friendliness_map(state, ctx)

@@ -103,11 +103,18 @@ class Events:
         return cls(t=z, function=z.astype(int), bearing_rad=z, range_m=z, stimulus=z.astype(int))
 
 
-def frames(events: Events) -> tuple[np.ndarray, np.ndarray]:
-    """(F,) first and (F,) one-past-last event index of each frame: the runs of equal time stamps.
+def frames(
+    events: Events, *, window_s: float = 0.0, steps_t: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """(F,) first and (F,) one-past-last event index of each frame of the log.
 
-    The reports of one frame (a camera frame's faces, one scan of the microphone array) share
-    a time stamp and are taken together by :func:`update_frame`.
+    With ``window_s = 0`` a frame is a run of equal time stamps: the reports of one camera frame
+    (its faces), one scan of the microphone array. With ``window_s > 0`` a frame is the run of
+    events in one slot ``((j - 1) w, j w]`` of a fixed grid of width ``w = window_s`` [s], so that a
+    log whose every report carries its own time stamp is still taken a few reports at a time. With
+    ``steps_t`` (K,) [s], no frame holds events on both sides of a step (``t <= step`` and
+    ``t > step``), so a step sees whole frames only. The frames are taken together by
+    :func:`~probdet.partner.grid.update_frame` and :func:`~probdet.partner.friendliness.mark_frame`.
 
     Examples
     --------
@@ -115,9 +122,24 @@ def frames(events: Events) -> tuple[np.ndarray, np.ndarray]:
     ...             bearing_rad=np.zeros(5), range_m=np.zeros(5), stimulus=np.zeros(5, int))
     >>> [a.tolist() for a in frames(ev)]
     [[0, 2, 3], [2, 3, 5]]
+    >>> ev = Events(t=np.array([0.001, 0.013, 0.019, 0.021, 0.5]), function=np.zeros(5, int),
+    ...             bearing_rad=np.zeros(5), range_m=np.zeros(5), stimulus=np.zeros(5, int))
+    >>> [a.tolist() for a in frames(ev, window_s=0.02)]
+    [[0, 3, 4], [3, 4, 5]]
+    >>> [a.tolist() for a in frames(ev, window_s=0.02, steps_t=np.array([0.0, 0.015]))]
+    [[0, 2, 3, 4], [2, 3, 4, 5]]
     """
     t = np.asarray(events.t, dtype=float)
-    starts = np.flatnonzero(np.r_[True, t[1:] != t[:-1]]) if t.size else np.zeros(0, dtype=int)
+    if not t.size:
+        return np.zeros(0, dtype=int), np.zeros(0, dtype=int)
+    if not (window_s >= 0.0 and np.isfinite(window_s)):
+        raise ValueError(f"window_s={window_s!r} must be finite and >= 0 [s]")
+    key = np.ceil(t / window_s - 1e-9) if window_s > 0 else t  # equal times share a slot
+    new = np.r_[True, key[1:] != key[:-1]]
+    if steps_t is not None:  # the first step that sees each event
+        step = np.searchsorted(np.asarray(steps_t, dtype=float), t - 1e-9, side="left")
+        new |= np.r_[True, step[1:] != step[:-1]]
+    starts = np.flatnonzero(new)
     return starts, np.r_[starts[1:], t.size].astype(int)
 
 

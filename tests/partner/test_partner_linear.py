@@ -124,3 +124,24 @@ def test_two_reports_in_one_gate_share_no_track():
     tr = track.predict(track.update_face(track.empty_tracks(), 0.3, 1.0, MODEL)[0], 0.2, MODEL)
     tr2, take = track.update_faces(tr, np.array([0.301, 0.299]), np.array([1.0, 1.01]), MODEL)
     assert sorted(take.tolist()) == [0, 1] and len(tr2) == 2  # one face per person per frame
+
+
+def test_a_log_of_distinct_time_stamps_is_taken_in_frames_of_the_grid(monkeypatch):
+    # every report with its own time stamp (no two share one): the grid still takes them a frame
+    # of FRAME_S at a time, no frame straddles a step, and the number of updates is set by the
+    # duration, not by the number of reports
+    rng = np.random.default_rng(31)
+    for n in (3000, 30000):
+        t = np.sort(rng.uniform(0.0, 10.0, n))
+        ev = Events(t=t, function=rng.choice([FACE, SOUND], n), bearing_rad=rng.uniform(-3, 3, n),
+                    range_m=rng.uniform(0.5, 4.0, n), stimulus=np.zeros(n, int))
+        calls = _count(monkeypatch, evidence, "update_frame")
+        steps = np.arange(11.0)
+        evidence.run_evidence(ev, CELLS, MODEL, steps)
+        assert sum(c[0] for c in calls) == n  # every report taken once
+        assert len(calls) <= 10.0 / evidence.FRAME_S + steps.size
+        starts, stops = frames(ev, window_s=evidence.FRAME_S, steps_t=steps)
+        seen = np.searchsorted(steps, ev.t - 1e-9)
+        assert np.all(seen[starts] == seen[stops - 1])  # a frame lies between two steps
+        assert np.all(ev.t[stops - 1] - ev.t[starts] < evidence.FRAME_S)
+        monkeypatch.undo()
