@@ -17,7 +17,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from probdet.commands.evaluate_partner import score_track
+from probdet.metrics.partner_files import score_track
 from probdet.partner import run_method
 from probdet.partner.model import SensorModel
 from probdet.sim.interaction import INTERACTION_SCENARIOS, generate_interaction

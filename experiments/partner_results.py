@@ -18,8 +18,8 @@ import math
 
 import numpy as np
 
-from probdet.commands.evaluate_partner import score_track
 from probdet.io.interaction import Interaction, label_matrix, people_positions
+from probdet.metrics.partner_files import score_track
 from probdet.partner import METHODS, run_method
 from probdet.partner.model import FACE, SensorModel
 from probdet.sim.interaction import INTERACTION_SCENARIOS, generate_interaction
