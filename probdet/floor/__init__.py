@@ -1,0 +1,17 @@
+"""Floor colour learning and floor boundary points (paper Section 3.1.1, eqs. 6-9).
+
+1. :func:`ward_floor_colours` learns representative floor colours from pixels of a patch of
+   floor known to be free, by the paper's Ward-style agglomeration (eq. 6, with the *norm* of
+   each datum's deviation, not its square as in textbook Ward) and its stopping rule (eqs. 7, 8).
+2. :func:`floor_distance` is eq. 9's Mahalanobis distance to the nearest representative colour.
+3. :class:`RayGrid` samples the usable annulus along 360 rays (one per degree) with one
+   precomputed ``cv2.remap``; :func:`scan_boundary` finds, per ray, the first of ``p``
+   consecutive non-floor samples (eq. 9 failing at that ray's threshold sigma).
+"""
+
+from probdet.floor.boundary import Boundary, RayGrid, scan_boundary
+from probdet.floor.colours import FloorColours, FloorDistanceTable, floor_distance, ward_floor_colours
+from probdet.floor.free_space import free_space_pixels
+
+__all__ = ["FloorColours", "ward_floor_colours", "floor_distance", "FloorDistanceTable", "RayGrid", "Boundary",
+           "scan_boundary", "free_space_pixels"]
