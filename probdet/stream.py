@@ -24,7 +24,7 @@ import numpy as np
 from probdet.camera import HyperbolicMirror
 from probdet.detectors.base import Detection, Detector, Frame, make_detector
 from probdet.errors import InputError
-from probdet.io.sequence import FreeSpace
+from probdet.floor import FreeSpace
 from probdet.io.sources import FrameChecker, SyncStatus, interpolate_poses
 
 __all__ = ["StreamingDetector", "OdometryBuffer"]
@@ -45,7 +45,7 @@ class StreamingDetector:
 
     Examples
     --------
-    >>> from probdet.io.sequence import FreeSpace
+    >>> from probdet.floor import FreeSpace
     >>> cam = HyperbolicMirror(b=0.0234, c=0.0365, f=320.0, Z=-1.0, cx=160.0, cy=120.0,
     ...                        r_min_px=20.0, r_max_px=115.0)
     >>> det = StreamingDetector("paper", cam, free_space=FreeSpace((-0.5, 0.5), (-1.0, 1.0)))

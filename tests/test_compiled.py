@@ -8,7 +8,7 @@ from probdet.detectors import make_detector
 from probdet.detectors.frontend import circular_range_min
 from probdet.detectors.probabilistic import floor_covariance
 from probdet.errors import InputError
-from probdet.io.sequence import FreeSpace
+from probdet.floor import FreeSpace
 from probdet.odometry import apply_eq12, eq12_jacobians
 from probdet.tracking import lk_covariance, window_tensor
 

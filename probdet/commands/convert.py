@@ -10,8 +10,9 @@ import argparse
 from pathlib import Path
 
 from probdet.errors import InputError
+from probdet.floor import FreeSpace
 from probdet.io.camera_file import load_camera
-from probdet.io.sequence import FreeSpace, write_sequence_frames
+from probdet.io.sequence import write_sequence_frames
 from probdet.io.sources import DEFAULT_FREE_SPACE, DEFAULT_MAX_GAP_S, FrameSource, input_kind, open_source
 
 NAME = "convert"

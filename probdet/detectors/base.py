@@ -11,6 +11,7 @@ import numpy as np
 
 from probdet.camera import HyperbolicMirror
 from probdet.errors import InputError
+from probdet.floor import FreeSpace
 
 __all__ = ["Frame", "Detection", "Detector", "make_detector", "detector_names", "REGISTRY"]
 
@@ -74,7 +75,7 @@ def detector_names() -> list[str]:
 
 
 def make_detector(name: str, camera: HyperbolicMirror, config: Mapping[str, Any] | None = None, *,
-                  free_space: Any) -> Detector:
+                  free_space: FreeSpace | None) -> Detector:
     """Build the detector ``name`` for ``camera`` with parameter overrides ``config``.
 
     Parameters
@@ -84,7 +85,7 @@ def make_detector(name: str, camera: HyperbolicMirror, config: Mapping[str, Any]
     camera : HyperbolicMirror
     config : mapping, optional
         Parameter overrides (keys of the method's parameter dataclass); unknown keys are refused.
-    free_space : probdet.io.sequence.FreeSpace
+    free_space : probdet.floor.FreeSpace
         Floor rectangle known free in the first frame, for floor-colour learning.
     """
     if name not in REGISTRY:

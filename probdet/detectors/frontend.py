@@ -18,6 +18,7 @@ from probdet.errors import InputError
 from probdet.floor import (
     FloorColours,
     FloorDistanceTable,
+    FreeSpace,
     RayGrid,
     free_space_pixels,
     scan_boundary,
@@ -98,7 +99,7 @@ class FrontEnd:
     ----------
     camera : HyperbolicMirror
     params : FloorParams
-    free_space : FreeSpace-like
+    free_space : FreeSpace
         Object with ``x`` and ``y`` (lo, hi) ranges [m] in the robot frame of the first frame.
     history : int
         Number of past frames kept; the detectors' lag ``dt`` must fit in it.
@@ -109,7 +110,7 @@ class FrontEnd:
         finely up to twice it.
     """
 
-    def __init__(self, camera: HyperbolicMirror, params: FloorParams, free_space, history: int,
+    def __init__(self, camera: HyperbolicMirror, params: FloorParams, free_space: FreeSpace, history: int,
                  window_px: int = 15, max_sigma: float = 8.0):
         if not (np.isfinite(max_sigma) and max_sigma > 0):
             raise InputError(f"max_sigma={max_sigma} must be a positive number")

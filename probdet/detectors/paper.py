@@ -27,6 +27,7 @@ from probdet.detectors.base import Detection, Frame
 from probdet.detectors.frontend import FloorParams, FrameRecord, FrontEnd
 from probdet.detectors.grouping import group_points
 from probdet.errors import InputError
+from probdet.floor import FreeSpace
 from probdet.odometry import apply_eq12, relative_motion
 from probdet.params import build_params
 from probdet.tracking import LKParams, track_points
@@ -145,7 +146,7 @@ class PaperDetector:
     See :func:`probdet.detectors.make_detector`; ``step`` is called once per frame.
     """
 
-    def __init__(self, camera: HyperbolicMirror, params: PaperParams, *, free_space: Any):
+    def __init__(self, camera: HyperbolicMirror, params: PaperParams, *, free_space: FreeSpace):
         self.camera = camera
         self.params = params
         self.front = FrontEnd(camera, params.floor, free_space, history=params.history,
@@ -209,13 +210,13 @@ class PaperDetector:
         return label, uv_new, pts, err
 
 
-def make_paper(camera: HyperbolicMirror, config: dict[str, Any], *, free_space: Any) -> PaperDetector:
+def make_paper(camera: HyperbolicMirror, config: dict[str, Any], *, free_space: FreeSpace) -> PaperDetector:
     """The paper method (dynamic sigma) with ``config`` overrides of :class:`PaperParams`."""
     params = build_params(PaperParams, {**config, "dynamic": config.get("dynamic", True)})
     return PaperDetector(camera, params, free_space=free_space)
 
 
-def make_simple(camera: HyperbolicMirror, config: dict[str, Any], *, free_space: Any) -> PaperDetector:
+def make_simple(camera: HyperbolicMirror, config: dict[str, Any], *, free_space: FreeSpace) -> PaperDetector:
     """The "simple" method of Table 2: constant sigma, no re-detection."""
     if config.get("dynamic", False):
         raise InputError("the simple method has no dynamic threshold; use method 'paper'")

@@ -53,7 +53,7 @@ def check_params(task: str, method: str, params: Mapping[str, Any]) -> None:
     """Raise :class:`InputError` when ``params`` are not valid overrides of ``method``."""
     if task == "detection":
         from probdet.detectors.base import make_detector
-        from probdet.io.sequence import FreeSpace
+        from probdet.floor import FreeSpace
 
         make_detector(method, _probe_camera(), dict(params), free_space=FreeSpace(x=(-0.5, 0.5), y=(-1.0, 1.0)))
     else:
@@ -64,7 +64,7 @@ def resolved_params(task: str, method: str, params: Mapping[str, Any]) -> dict[s
     """Every parameter of ``method`` with ``params`` applied, as a plain mapping (for summaries)."""
     if task == "detection":
         from probdet.detectors.base import make_detector
-        from probdet.io.sequence import FreeSpace
+        from probdet.floor import FreeSpace
         from probdet.params import params_to_mapping
 
         det = make_detector(method, _probe_camera(), dict(params), free_space=FreeSpace(x=(-0.5, 0.5), y=(-1.0, 1.0)))

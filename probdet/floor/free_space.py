@@ -2,11 +2,21 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from probdet.camera import HyperbolicMirror
 
-__all__ = ["free_space_pixels"]
+__all__ = ["FreeSpace", "free_space_pixels"]
+
+
+@dataclass(frozen=True, slots=True)
+class FreeSpace:
+    """Floor rectangle known to be free in frame 0 (robot frame) [m]."""
+
+    x: tuple[float, float]
+    y: tuple[float, float]
 
 
 def free_space_pixels(camera: HyperbolicMirror, x_range_m: tuple[float, float],

@@ -15,26 +15,19 @@ import numpy as np
 
 from probdet.camera import HyperbolicMirror
 from probdet.errors import InputError, check_format
+from probdet.floor import FreeSpace
 from probdet.io.atomic import atomic_write_text
 from probdet.io.camera_file import camera_from_spec, check_annulus_in_image
 from probdet.io.plausibility import check_odometry
 from probdet.io.tables import Column, format_float, read_csv_table, write_csv_rows
 from probdet.io.yamlio import dump_yaml, load_yaml
 
-__all__ = ["FORMAT", "FreeSpace", "Odometry", "GroundTruth", "Sequence", "read_sequence",
+__all__ = ["FORMAT", "Odometry", "GroundTruth", "Sequence", "read_sequence",
            "write_sequence", "write_sequence_frames", "read_groundtruth", "GT_KINDS"]
 
 FORMAT = "probdet-sequence/1"
 GT_KINDS = ("person", "robot", "box", "other")
 _PNG_SIG = b"\x89PNG\r\n\x1a\n"
-
-
-@dataclass(frozen=True, slots=True)
-class FreeSpace:
-    """Floor rectangle known to be free in frame 0 (robot frame) [m]."""
-
-    x: tuple[float, float]
-    y: tuple[float, float]
 
 
 @dataclass(frozen=True, slots=True)

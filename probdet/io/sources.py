@@ -23,9 +23,9 @@ import numpy as np
 
 from probdet.camera import HyperbolicMirror
 from probdet.errors import InputError
+from probdet.floor import FreeSpace
 from probdet.geometry import wrap_angle_rad
 from probdet.io.camera_file import check_annulus_in_image
-from probdet.io.sequence import FreeSpace
 
 __all__ = ["FrameSource", "FrameCounts", "SyncStatus", "interpolate_poses", "open_source",
            "DEFAULT_FREE_SPACE", "DEFAULT_MAX_GAP_S", "VIDEO_SUFFIXES", "BAG_SUFFIXES", "input_kind",

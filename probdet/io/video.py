@@ -29,8 +29,8 @@ import numpy as np
 
 from probdet.camera import HyperbolicMirror
 from probdet.errors import InputError
+from probdet.floor import FreeSpace
 from probdet.io.plausibility import check_odometry
-from probdet.io.sequence import FreeSpace
 from probdet.io.sources import FrameChecker, FrameCounts, interpolate_poses
 from probdet.io.tables import Column, read_csv_table
 

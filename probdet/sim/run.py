@@ -20,7 +20,8 @@ import numpy as np
 
 from probdet.camera import HyperbolicMirror
 from probdet.errors import InputError
-from probdet.io.sequence import FreeSpace, write_sequence
+from probdet.floor import FreeSpace
+from probdet.io.sequence import write_sequence
 from probdet.odometry import OdometryNoise
 from probdet.sim.motion import RobotRoute, simulate_odometry
 from probdet.sim.render import RayTable, make_rays, render_frame

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from probdet.errors import InputError
-from probdet.io.sequence import FreeSpace
+from probdet.floor import FreeSpace
 from probdet.sim.actors import OtherRobot
 from probdet.sim.motion import Arc, Drive, RobotRoute, Rotate, Route, Waypoint
 from probdet.sim.run import IlluminationChange, SensorSpec, Simulation, streams, write_simulation

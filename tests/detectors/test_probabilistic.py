@@ -6,7 +6,7 @@ import pytest
 from probdet.detectors import Frame, make_detector
 from probdet.detectors.probabilistic import ProbParams, floor_covariance
 from probdet.errors import InputError
-from probdet.io.sequence import FreeSpace
+from probdet.floor import FreeSpace
 from probdet.odometry import apply_eq12
 from probdet.params import build_params
 

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from probdet.cli import main
-from probdet.io.sequence import FreeSpace, read_sequence, write_sequence
+from probdet.floor import FreeSpace
+from probdet.io.sequence import read_sequence, write_sequence
 
 
 @pytest.fixture

@@ -20,8 +20,7 @@ from scipy.optimize import least_squares
 from probdet.camera import HyperbolicMirror, UnifiedCamera
 from probdet.detectors.base import Frame
 from probdet.detectors.frontend import FloorParams, FrontEnd
-from probdet.floor import FloorColours, scan_boundary
-from probdet.io.sequence import FreeSpace
+from probdet.floor import FloorColours, FreeSpace, scan_boundary
 
 REAL = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "real"
 NUBOT = REAL / "nubot-msl-omni"

@@ -13,6 +13,7 @@ import numpy as np
 
 from probdet.camera import HyperbolicMirror
 from probdet.errors import InputError
+from probdet.floor import FreeSpace
 from probdet.io.plausibility import check_odometry
 from probdet.io.rosbag.messages import (
     IMAGE_TYPES,
@@ -23,7 +24,6 @@ from probdet.io.rosbag.messages import (
     stamp_ns,
     yaw_from_quaternion,
 )
-from probdet.io.sequence import FreeSpace
 from probdet.io.sources import FrameChecker, FrameCounts, interpolate_poses
 
 __all__ = ["BagTopic", "BagSource", "list_topics", "rosbags_module"]
