@@ -149,7 +149,8 @@ def test_nearest_donor_equals_the_numpy_argmin(rng):
 
 
 def test_beside_nearer_equals_the_numpy_form(camera, rng, monkeypatch):
-    from probdet.detectors.frontend import FloorParams, FrontEnd
+    from probdet.detectors.frontend import FrontEnd
+    from probdet.floor import FloorParams
 
     front = FrontEnd(camera, FloorParams(), FreeSpace((-1, 1), (-1, 1)), history=2)
     n = 360

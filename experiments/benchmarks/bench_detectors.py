@@ -69,7 +69,8 @@ def main() -> None:
 def measure(args: argparse.Namespace, seq, frames: list[Frame]) -> None:
     """Print the Lucas-Kanade reference and every method's per-frame time at the current threads."""
     # the reference of issue 4: Lucas-Kanade of 360 boundary-like points, forward and backward
-    from probdet.detectors.frontend import FloorParams, FrontEnd
+    from probdet.detectors.frontend import FrontEnd
+    from probdet.floor import FloorParams
     from probdet.tracking import LKParams
 
     fe = FrontEnd(seq.camera, FloorParams(), seq.free_space, history=2)

@@ -24,10 +24,10 @@ import numpy as np
 
 from probdet.camera import HyperbolicMirror
 from probdet.detectors.base import Detection, Frame
-from probdet.detectors.frontend import FloorParams, FrameRecord, FrontEnd
+from probdet.detectors.frontend import FrameRecord, FrontEnd
 from probdet.detectors.grouping import group_points
 from probdet.errors import InputError
-from probdet.floor import FreeSpace
+from probdet.floor import FloorParams, FreeSpace
 from probdet.odometry import apply_eq12, relative_motion
 from probdet.params import build_params
 from probdet.tracking import LKParams, track_points

@@ -30,11 +30,12 @@ from scipy.stats import chi2
 from probdet import _compiled
 from probdet.camera import HyperbolicMirror
 from probdet.detectors.base import Detection, Frame
-from probdet.detectors.frontend import FloorParams, FrameRecord, FrontEnd
+from probdet.detectors.frontend import FrameRecord, FrontEnd
 from probdet.detectors.grouping import group_points
 from probdet.detectors.paper import MOVING, STATIC, UNKNOWN, ClassifiedPoints
 from probdet.errors import InputError
 from probdet.filters import IMMState, imm_step
+from probdet.floor import FloorParams
 from probdet.mat2 import inv2, mahalanobis2, outer2, sandwich2, sandwich2_t
 from probdet.odometry import OdometryNoise, apply_eq12, eq12_jacobians, relative_motion
 from probdet.params import build_params

@@ -11,7 +11,8 @@
 
 from probdet.floor.boundary import Boundary, RayGrid, scan_boundary
 from probdet.floor.colours import FloorColours, FloorDistanceTable, floor_distance, ward_floor_colours
+from probdet.floor.floor_params import FloorParams
 from probdet.floor.free_space import FreeSpace, free_space_pixels
 
 __all__ = ["FloorColours", "ward_floor_colours", "floor_distance", "FloorDistanceTable", "RayGrid", "Boundary",
-           "scan_boundary", "FreeSpace", "free_space_pixels"]
+           "scan_boundary", "FloorParams", "FreeSpace", "free_space_pixels"]

@@ -115,7 +115,8 @@ def test_circular_range_min_matches_brute_force(rng):
 
 
 def test_beside_nearer_flags_windows_beside_a_nearer_boundary(camera, rng):
-    from probdet.detectors.frontend import FloorParams, FrontEnd
+    from probdet.detectors.frontend import FrontEnd
+    from probdet.floor import FloorParams
 
     class Free:
         x, y = (0.3, 0.8), (-0.3, 0.3)

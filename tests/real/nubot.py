@@ -19,8 +19,8 @@ from scipy.optimize import least_squares
 
 from probdet.camera import HyperbolicMirror, UnifiedCamera
 from probdet.detectors.base import Frame
-from probdet.detectors.frontend import FloorParams, FrontEnd
-from probdet.floor import FloorColours, FreeSpace, scan_boundary
+from probdet.detectors.frontend import FrontEnd
+from probdet.floor import FloorColours, FloorParams, FreeSpace, scan_boundary
 
 REAL = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "real"
 NUBOT = REAL / "nubot-msl-omni"

@@ -1,0 +1,31 @@
+"""Parameters of the floor stage: colour learning (eqs. 7, 8) and the boundary scan (Section 4.1)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from probdet.errors import InputError
+
+__all__ = ["FloorParams"]
+
+
+@dataclass(frozen=True, slots=True)
+class FloorParams:
+    """Floor learning and boundary scan (paper Sections 3.1.1 and 4.1)."""
+
+    T_D: float = 18000.0  # eq. 7 merge-cost threshold [8-bit units x data] (paper: 18000)
+    T_N: int = 10  # eq. 8 minimum representative-cluster size [data] (paper: 10)
+    p: int = 3  # consecutive non-floor samples that make a boundary (paper: 3)
+    n_rays: int = 360  # rays, one per degree (paper: 360)
+    max_colour_data: int = 4000  # free-floor pixels used for learning (evenly subsampled)
+    edge_margin_px: float = 3.0  # boundaries this close to the inner annulus edge are not obstacles
+    # [px]: there the image blends into the robot's body, which does not move with the world
+    rim_margin_px: float = -1.0  # the same at the outer edge (the mirror rim) [px]; -1: half the
+    # tracking window, so that no tracked window reaches past the rim
+
+    def __post_init__(self) -> None:
+        if self.T_D <= 0 or self.T_N < 1 or self.p < 1 or self.n_rays < 8 or self.max_colour_data < 10:
+            raise InputError("floor parameters need T_D > 0, T_N >= 1, p >= 1, n_rays >= 8, "
+                             "max_colour_data >= 10")
+        if self.edge_margin_px < 0:
+            raise InputError(f"edge_margin_px={self.edge_margin_px} must be >= 0")
