@@ -12,8 +12,9 @@ from pathlib import Path
 from probdet.errors import InputError
 from probdet.floor import FreeSpace
 from probdet.io.camera_file import load_camera
+from probdet.io.open_input import DEFAULT_FREE_SPACE, DEFAULT_MAX_GAP_S, input_kind, open_source
 from probdet.io.sequence import write_sequence_frames
-from probdet.io.sources import DEFAULT_FREE_SPACE, DEFAULT_MAX_GAP_S, FrameSource, input_kind, open_source
+from probdet.io.sources import FrameSource
 
 NAME = "convert"
 HELP = "convert a ROS bag or a video plus odometry CSV into a sequence directory"

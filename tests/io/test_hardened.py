@@ -26,8 +26,8 @@ from probdet.detectors.run import method_config, run_sequence
 from probdet.errors import InputError
 from probdet.floor import FreeSpace
 from probdet.io.camera_file import load_camera, load_unified, save_unified
+from probdet.io.open_input import DEFAULT_FREE_SPACE
 from probdet.io.sequence import read_sequence, write_sequence
-from probdet.io.sources import DEFAULT_FREE_SPACE
 from probdet.io.tables import Column, read_csv_table
 from probdet.io.video import VideoSource
 from probdet.io.yamlio import load_yaml

@@ -22,6 +22,7 @@ from probdet.cli import main  # noqa: E402
 from probdet.errors import InputError  # noqa: E402
 from probdet.geometry import wrap_angle_rad  # noqa: E402
 from probdet.io.camera_file import save_camera  # noqa: E402
+from probdet.io.open_input import DEFAULT_FREE_SPACE  # noqa: E402
 from probdet.io.rosbag import (  # noqa: E402
     BagSource,
     image_from_ros,
@@ -30,7 +31,6 @@ from probdet.io.rosbag import (  # noqa: E402
     yaw_from_quaternion,
 )
 from probdet.io.sequence import read_sequence  # noqa: E402
-from probdet.io.sources import DEFAULT_FREE_SPACE  # noqa: E402
 from probdet.sim.scenarios import SCENARIOS  # noqa: E402
 
 T0_NS = 1_700_000_000 * 10**9  # an epoch-sized origin, as real bags have

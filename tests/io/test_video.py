@@ -13,8 +13,8 @@ from probdet.detectors.run import run_sequence
 from probdet.errors import InputError
 from probdet.geometry import wrap_angle_rad
 from probdet.io.camera_file import save_camera
+from probdet.io.open_input import DEFAULT_FREE_SPACE, open_source
 from probdet.io.sequence import read_sequence
-from probdet.io.sources import DEFAULT_FREE_SPACE, open_source
 from probdet.io.tables import write_csv_rows
 from probdet.io.video import VideoSource, read_video_odometry
 from probdet.sim.scenarios import SCENARIOS
