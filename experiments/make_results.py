@@ -22,7 +22,7 @@ from probdet.commands.run import describe, report_failures
 from probdet.errors import InputError
 from probdet.experiments.compare import compare_experiment, write_results_markdown
 from probdet.experiments.config import load_experiment
-from probdet.experiments.report import comparison_text, shown_path
+from probdet.experiments.report import comparison_text, shown_path, write_report
 from probdet.experiments.runner import RunOptions
 
 HERE = Path(__file__).resolve().parent
@@ -50,6 +50,7 @@ def main(argv: list[str] | None = None) -> int:
         done = []
         for exp in experiments:
             c = compare_experiment(exp, opts)
+            write_report(c.run, figures=c.figures)
             print(comparison_text(c.comparison), end="\n\n")
             print(describe(c.run), flush=True)
             report_failures(c.run)

@@ -10,7 +10,7 @@ from pathlib import Path
 from probdet.commands.run import add_execution_arguments, describe, options_from, report_failures
 from probdet.experiments.compare import compare_experiment, write_results_markdown
 from probdet.experiments.config import load_experiment
-from probdet.experiments.report import comparison_text, shown_path
+from probdet.experiments.report import comparison_text, shown_path, write_report
 
 NAME = "compare"
 HELP = "compare methods on an experiment: table of R/P/F (or E1/E2) over seeds, plots, report"
@@ -52,6 +52,8 @@ def run(args: argparse.Namespace) -> int:
     for exp in experiments:
         c = compare_experiment(exp, opts, plots=not args.no_plots, overlay=not (args.no_overlay or args.no_plots),
                                run_missing=not args.no_run)
+        if not args.no_run or any(o.status == "ok" for o in c.run.outcomes):
+            write_report(c.run, figures=c.figures)
         done.append(c)
         print(comparison_text(c.comparison))
         print()

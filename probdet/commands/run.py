@@ -7,7 +7,9 @@ import sys
 from pathlib import Path
 
 from probdet.experiments.config import load_experiment
-from probdet.experiments.runner import RunOptions, RunResult, run_experiment
+from probdet.experiments.report import write_report
+from probdet.experiments.results import RunResult
+from probdet.experiments.runner import RunOptions, run_experiment
 
 NAME = "run"
 HELP = "run an experiment config: every (scenario, method, seed, sweep point) cell, into results/"
@@ -94,6 +96,7 @@ def run(args: argparse.Namespace) -> int:
     status = 0
     for exp in experiments:
         result = run_experiment(exp, opts)
+        write_report(result)
         print(describe(result))
         report_failures(result)
         status = max(status, 1 if result.failed else 0)

@@ -17,7 +17,7 @@ import numpy as np
 from probdet.experiments.cells import Variant
 from probdet.experiments.config import COUNTS, METRICS, Experiment
 from probdet.experiments.paper_numbers import Published, published
-from probdet.experiments.runner import CellOutcome
+from probdet.experiments.results import CellOutcome
 from probdet.experiments.stats import Interval, mean_interval
 
 __all__ = ["Group", "Comparison", "aggregate", "pooled_ratios"]

@@ -9,8 +9,9 @@ from pathlib import Path
 
 from probdet.experiments.aggregate import Comparison, aggregate
 from probdet.experiments.config import Experiment
-from probdet.experiments.report import Figure, markdown_section, write_report
-from probdet.experiments.runner import RunOptions, RunResult, run_experiment
+from probdet.experiments.report import Figure, markdown_section
+from probdet.experiments.results import RunResult
+from probdet.experiments.runner import RunOptions, run_experiment
 from probdet.io.atomic import atomic_write_text
 
 __all__ = ["Compared", "compare_experiment", "write_results_markdown"]
@@ -27,7 +28,7 @@ class Compared:
 
 def compare_experiment(exp: Experiment, options: RunOptions | None = None, *, plots: bool = True,
                        overlay: bool = True, run_missing: bool = True) -> Compared:
-    """Run the missing cells of ``exp``, then write ``plots/`` and ``report.md`` with the figures.
+    """Run the missing cells of ``exp``, then write ``plots/``; the figures are for ``write_report``.
 
     Parameters
     ----------
@@ -61,7 +62,6 @@ def compare_experiment(exp: Experiment, options: RunOptions | None = None, *, pl
             strip = overlay_strip(exp, run.out_dir, plot_dir / "overlay_strip.png")
             if strip is not None:
                 figures.append(strip)
-        write_report(run, figures=figures)
     return Compared(run=run, comparison=cmp, figures=tuple(figures))
 
 

@@ -8,6 +8,7 @@ from typing import Any
 
 from probdet import __version__
 from probdet.experiments.aggregate import Comparison, aggregate
+from probdet.experiments.results import RunResult
 from probdet.experiments.tables import metric_table, pooled_table, render, table_caption
 from probdet.io.atomic import atomic_write_text
 
@@ -87,7 +88,7 @@ def _relpath(path: Path, start: Path) -> str:
     return os.path.relpath(path.resolve(), start.resolve())
 
 
-def write_report(result: Any, *, figures: Sequence[Figure] = ()) -> Path:
+def write_report(result: RunResult, *, figures: Sequence[Figure] = ()) -> Path:
     """Write ``report.md`` in the experiment's results folder; returns its path."""
     import json
 

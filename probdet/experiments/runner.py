@@ -1,4 +1,4 @@
-"""Run an experiment: simulate each sequence once, run the missing cells, write the results.
+"""Run an experiment: simulate each sequence once, run the missing cells, write the cell table and summary.
 
 ``results/<experiment>/`` holds
 
@@ -6,8 +6,9 @@
   changes) and shared by every method, so all methods see identical frames;
 - ``cells/<cell>/``: each cell's ``detections.csv`` (or ``partners.csv``) and ``result.json``,
   written last and atomically (the cell is done exactly when it exists), or ``error.json``;
-- ``cells.csv`` (one row per cell, in table order), ``summary.json`` (config hash, package
-  version, resolved config, seeds) and ``report.md``.
+- ``cells.csv`` (one row per cell, in table order) and ``summary.json`` (config hash, package
+  version, resolved config, seeds); ``report.md`` is written from the returned
+  :class:`~probdet.experiments.results.RunResult` by :func:`probdet.experiments.report.write_report`.
 
 A finished cell whose digest still matches its config is never recomputed, so an interrupted
 run resumes where it stopped; a failed cell is retried on the next run. The order in which
@@ -18,19 +19,20 @@ from __future__ import annotations
 
 import json
 import shutil
-import subprocess
 import sys
 import time
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, Future, wait
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 from probdet import __version__
 from probdet.experiments.cells import Cell, DataSpec, expand_cells, format_value, variants
 from probdet.experiments.config import COUNTS, METRICS, Experiment
 from probdet.experiments.execution import open_backend
+from probdet.experiments.provenance import code_hash, code_revision
+from probdet.experiments.results import CellOutcome, RunResult
 from probdet.experiments.worker import (
     ERROR_FILE,
     RESULT_FILE,
@@ -43,8 +45,7 @@ from probdet.experiments.worker import (
 from probdet.io.atomic import atomic_write_text
 from probdet.io.tables import write_csv_rows
 
-__all__ = ["RunOptions", "CellOutcome", "RunResult", "run_experiment", "load_outcomes", "experiment_dir",
-           "code_revision", "code_hash"]
+__all__ = ["RunOptions", "run_experiment", "load_outcomes", "experiment_dir"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -60,82 +61,9 @@ class RunOptions:
     on_cell: Callable[[CellOutcome], None] | None = None  # called in this process as each cell ends
 
 
-@dataclass(frozen=True, slots=True)
-class CellOutcome:
-    """What became of one cell."""
-
-    cell: Cell
-    status: Literal["ok", "failed", "pending"]
-    result: dict[str, Any] | None  # result.json's mapping when ok
-    error: str | None = None
-    reused: bool = False  # finished by an earlier run
-
-
-@dataclass(frozen=True, slots=True)
-class RunResult:
-    """The outcome of :func:`run_experiment`."""
-
-    experiment: Experiment
-    out_dir: Path
-    outcomes: tuple[CellOutcome, ...]
-    computed: int  # cells run now
-    reused: int  # cells an earlier run had finished
-    simulated: int  # sequences simulated now
-    wall_s: float
-    cpu_s: float = 0.0  # CPU time of the simulations and cells run now [s], summed over workers
-    recomputed: tuple[tuple[str, str], ...] = ()  # (cell id, why): finished cells whose outputs failed the check
-
-    @property
-    def failed(self) -> list[CellOutcome]:
-        """The cells that failed."""
-        return [o for o in self.outcomes if o.status == "failed"]
-
-    @property
-    def stale(self) -> list[CellOutcome]:
-        """Finished cells whose result was made by other probdet code than this run's."""
-        current = code_hash()
-        return [o for o in self.outcomes if o.status == "ok" and (o.result or {}).get("code_hash") != current]
-
-
 def experiment_dir(exp: Experiment, results_dir: str | Path) -> Path:
     """``results_dir / exp.name``."""
     return Path(results_dir) / exp.name
-
-
-def code_revision() -> str | None:
-    """The git commit of the source tree probdet runs from (``+dirty`` when modified), or None."""
-    root = Path(__file__).resolve().parents[2]
-    if not (root / ".git").exists():
-        return None
-    try:
-        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, timeout=5)
-        if head.returncode != 0:
-            return None
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", "probdet"],
-                               cwd=root, capture_output=True, text=True, timeout=5)
-        return head.stdout.strip() + ("+dirty" if dirty.stdout.strip() else "")
-    except (OSError, subprocess.SubprocessError):
-        return None
-
-
-def code_hash() -> str:
-    """SHA-256 (first 16 hex digits) of the probdet package's source: which code made a result.
-
-    Cells record it; reusing a result made by other code is allowed (the config decides what is
-    rerun) but reported, since a changed detector gives changed numbers (``--fresh`` reruns).
-    """
-    import hashlib
-
-    root = Path(__file__).resolve().parents[1]
-    h = hashlib.sha256()
-    for path in sorted(root.rglob("*.py")):
-        rel = path.relative_to(root).as_posix()
-        if rel.startswith("commands/") or (rel.startswith("experiments/") and
-                                           rel not in ("experiments/worker.py", "experiments/simdata.py")):
-            continue  # command line, tables and plots: they do not change a cell's numbers
-        h.update(rel.encode())
-        h.update(path.read_bytes())
-    return h.hexdigest()[:16]
 
 
 def _check_result(cell: Cell, cell_dir: Path) -> tuple[dict[str, Any] | None, str | None]:
@@ -176,7 +104,7 @@ def load_outcomes(exp: Experiment, out_dir: Path) -> list[CellOutcome]:
 
 
 def run_experiment(exp: Experiment, options: RunOptions | None = None) -> RunResult:
-    """Run every cell of ``exp`` that has no current result; write cells.csv, summary.json, report.md.
+    """Run every cell of ``exp`` that has no current result; write cells.csv and summary.json.
 
     Raises ``KeyboardInterrupt`` after writing what finished when interrupted.
     """
@@ -344,7 +272,6 @@ def _row(exp: Experiment, o: CellOutcome) -> dict[str, Any]:
 def _write_outputs(exp: Experiment, out: Path, cells: list[Cell], state: dict[int, CellOutcome],
                    options: RunOptions, t0: float, n_reused: int, n_sim: int, sim_cpu: float) -> RunResult:
     from probdet.experiments.methods import resolved_params
-    from probdet.experiments.report import write_report
 
     outcomes = tuple(state.get(c.index, CellOutcome(c, "pending", None)) for c in cells)
     write_csv_rows(out / "cells.csv", _columns(exp), [_row(exp, o) for o in outcomes])
@@ -374,5 +301,4 @@ def _write_outputs(exp: Experiment, out: Path, cells: list[Cell], state: dict[in
     cpu = summary["last_run"]["cpu_s"]
     result = RunResult(experiment=exp, out_dir=out, outcomes=outcomes, computed=summary["last_run"]["computed"],
                        reused=n_reused, simulated=n_sim, wall_s=wall, cpu_s=cpu["simulation"] + cpu["cells"])
-    write_report(result)
     return result

@@ -26,8 +26,11 @@ def write_config(folder: Path, doc: dict, name: str = "exp.yaml") -> Path:
 def reference(tmp_path_factory):
     """The tiny experiment run once in this process (jobs=1): (experiment, RunResult)."""
     from probdet.experiments.config import load_experiment
+    from probdet.experiments.report import write_report
     from probdet.experiments.runner import RunOptions, run_experiment
 
     base = tmp_path_factory.mktemp("ref")
     exp = load_experiment(write_config(base, TINY))
-    return exp, run_experiment(exp, RunOptions(results_dir=base / "results", jobs=1))
+    result = run_experiment(exp, RunOptions(results_dir=base / "results", jobs=1))
+    write_report(result)
+    return exp, result

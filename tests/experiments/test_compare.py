@@ -15,7 +15,9 @@ from probdet.experiments.cells import expand_cells
 from probdet.experiments.compare import Compared, compare_experiment, write_results_markdown
 from probdet.experiments.config import load_experiment
 from probdet.experiments.plots import plot_bars, pr_points, write_plots
-from probdet.experiments.runner import CellOutcome, RunOptions, RunResult
+from probdet.experiments.report import write_report
+from probdet.experiments.results import CellOutcome, RunResult
+from probdet.experiments.runner import RunOptions
 from probdet.experiments.tables import entry, metric_table, pooled_entry
 from probdet.metrics.detection import prf
 
@@ -133,6 +135,7 @@ def test_compare_runs_nothing_new_and_draws_the_overlay_strip(reference, capsys)
     exp, ref = reference
     c = compare_experiment(exp, RunOptions(results_dir=ref.out_dir.parent, jobs=1))
     assert c.run.reused == 4 and c.run.computed == 0
+    write_report(c.run, figures=c.figures)
     names = [p.name for _, p in c.figures]
     assert names == ["bars_F.png", "f_vs_range.png", "overlay_strip.png"]
     strip = cv2.imread(str(ref.out_dir / "plots" / "overlay_strip.png"))

@@ -69,6 +69,8 @@ def test_the_same_config_twice_gives_identical_files(reference, tmp_path):
     again = run_experiment(exp, RunOptions(results_dir=tmp_path, jobs=1))
     assert again.computed == 4
     assert _files(again.out_dir) == _files(ref.out_dir)
+    # the runner writes the cell table and the summary; the report is the caller's (probdet run writes it)
+    assert (again.out_dir / "summary.json").exists() and not (again.out_dir / "report.md").exists()
 
 
 def test_two_processes_and_a_dask_cluster_give_identical_files(reference, tmp_path):
