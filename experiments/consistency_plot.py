@@ -14,7 +14,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from probdet.detectors.consistency import static_track_consistency  # noqa: E402
+from probdet.experiments.consistency_study import static_track_consistency  # noqa: E402
 from probdet.io.camera_file import load_camera  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from probdet.detectors.consistency import static_track_consistency
+from probdet.experiments.consistency_study import static_track_consistency
 from probdet.filters.consistency import chi2_interval
 
 
