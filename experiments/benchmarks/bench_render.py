@@ -19,8 +19,8 @@ import cv2
 import numpy as np
 
 from probdet.sim.render import make_rays, render_frame
-from probdet.sim.run import true_poses
 from probdet.sim.scenarios import SCENARIOS
+from probdet.sim.simulation import true_poses
 
 
 def main() -> None:

@@ -85,7 +85,7 @@ def run(args: argparse.Namespace) -> int:
             raise InputError(f"{args.name} is not an image sequence: nothing to preview", where="option '--preview'")
         if args.frames < 1:
             raise InputError(f"must be >= 1, got {args.frames}", where="option '--frames'")
-        from probdet.sim.run import preview_sheet
+        from probdet.sim.simulation import preview_sheet
 
         sheet = preview_sheet(build(args.seed), n_frames=args.frames, scale=args.scale)
         ok, enc = cv2.imencode(".png", sheet, [cv2.IMWRITE_PNG_COMPRESSION, 9])

@@ -1,7 +1,7 @@
 """Changes an experiment makes to a simulated scenario's data: camera, pixel noise, odometry, light.
 
 A :class:`SimChange` is what the ``sim:`` mapping of a scenario (and ``sim.*`` sweep axes)
-describes; :func:`apply_sim_change` turns a scenario's :class:`~probdet.sim.run.Simulation` into
+describes; :func:`apply_sim_change` turns a scenario's :class:`~probdet.sim.simulation.Simulation` into
 the changed one. The scenario's own random streams are kept, so a sweep over, say, pixel noise
 renders the same people on the same routes with the same noise pattern scaled (common random
 numbers: differences between sweep points come from the change, not from a new draw).
@@ -175,23 +175,23 @@ def changed_camera(sim: Any, name: str) -> Any:
     up to 3 px off, focal length within 10 %): the same draws from the scenario's ``camera`` stream,
     so the seeds vary the camera as they did."""
     from probdet.io.models import load_camera_model
-    from probdet.sim.run import streams
+    from probdet.sim.simulation import streams
     from probdet.sim.world import random_camera
 
     return random_camera(streams(sim.name, sim.seed)["camera"], load_camera_model(name))
 
 
 def apply_sim_change(sim: Any, change: SimChange, *, duration_s: float | None = None) -> Any:
-    """The :class:`~probdet.sim.run.Simulation` ``sim`` with ``change`` applied and cut to ``duration_s``.
+    """The :class:`~probdet.sim.simulation.Simulation` ``sim`` with ``change`` applied and cut to ``duration_s``.
 
     Parameters
     ----------
-    sim : probdet.sim.run.Simulation
+    sim : probdet.sim.simulation.Simulation
     change : SimChange
     duration_s : float, optional
         Keep the first ``round(duration_s * fps)`` frames (at least one).
     """
-    from probdet.sim.run import IlluminationChange
+    from probdet.sim.simulation import IlluminationChange
 
     if change.camera is not None:
         sim = dataclasses.replace(sim, camera=changed_camera(sim, change.camera))

@@ -74,7 +74,7 @@ def _draw(exp: Experiment, ds, data_dir: str, path: Path, *, tile_px: int, label
     from probdet.experiments.worker import simulate_data
     from probdet.io.sequence import read_sequence
     from probdet.overlay import draw_overlay
-    from probdet.sim.run import contact_sheet
+    from probdet.sim.simulation import contact_sheet
 
     spec = exp.overlay
     res = simulate_data(ds, data_dir)

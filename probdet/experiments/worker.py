@@ -90,8 +90,8 @@ def simulate_data(spec: DataSpec, data_dir: str) -> dict[str, Any]:
             _limit_threads()
             if spec.kind == "sequence":
                 from probdet.experiments.simdata import apply_sim_change
-                from probdet.sim.run import write_simulation
                 from probdet.sim.scenarios import SCENARIOS
+                from probdet.sim.simulation import write_simulation
 
                 sim = apply_sim_change(SCENARIOS[spec.name].build(spec.seed), spec.sim, duration_s=spec.duration_s)
                 write_simulation(sim, data_dir)

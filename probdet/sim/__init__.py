@@ -5,7 +5,7 @@
 (``INTERACTION_SCENARIOS``) when that module is present. Every entry is a callable
 ``(seed: int, output: Path) -> Path`` that writes one directory (a sequence or an interaction
 log, FORMATS.md) and returns it. Sequence scenarios are :class:`~probdet.sim.scenarios.Scenario`
-objects that also expose ``build(seed)`` (the :class:`~probdet.sim.run.Simulation`, for previews).
+objects that also expose ``build(seed)`` (the :class:`~probdet.sim.simulation.Simulation`, for previews).
 """
 
 from __future__ import annotations

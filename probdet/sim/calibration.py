@@ -19,8 +19,8 @@ from probdet.io.atomic import atomic_write_bytes
 from probdet.io.camera_file import save_camera
 from probdet.io.tables import write_csv_rows
 from probdet.sim.render import make_rays, render_frame
-from probdet.sim.run import streams
 from probdet.sim.scene import Light, Room, Scene
+from probdet.sim.simulation import streams
 from probdet.sim.texture import FloorSpec, FloorTexture, make_floor_texture, make_wall_texture
 from probdet.sim.world import random_camera
 

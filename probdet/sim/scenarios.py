@@ -21,7 +21,7 @@ from probdet.errors import InputError
 from probdet.floor import FreeSpace
 from probdet.sim.actors import OtherRobot
 from probdet.sim.motion import Arc, Drive, RobotRoute, Rotate, Route, Waypoint
-from probdet.sim.run import IlluminationChange, SensorSpec, Simulation, streams, write_simulation
+from probdet.sim.simulation import IlluminationChange, SensorSpec, Simulation, streams, write_simulation
 from probdet.sim.world import (
     make_scene,
     place_clutter,

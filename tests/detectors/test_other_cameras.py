@@ -14,8 +14,8 @@ from probdet.experiments.simdata import apply_sim_change, parse_sim_change
 from probdet.io.models import camera_model_names, load_camera_model
 from probdet.io.sequence import read_sequence
 from probdet.metrics.detection import prf, score_detections
-from probdet.sim.run import write_simulation
 from probdet.sim.scenarios import SCENARIOS
+from probdet.sim.simulation import write_simulation
 
 
 @pytest.mark.parametrize("name", camera_model_names())

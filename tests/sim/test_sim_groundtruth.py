@@ -15,8 +15,8 @@ import numpy as np
 from probdet.geometry import rot2
 from probdet.sim.actors import Person
 from probdet.sim.render import make_rays, render_frame
-from probdet.sim.run import groundtruth_rows, true_poses
 from probdet.sim.scenarios import SCENARIOS
+from probdet.sim.simulation import groundtruth_rows, true_poses
 
 
 def _render(sim, rays, pose, t, scene=None):

@@ -14,8 +14,8 @@ from probdet.errors import InputError
 from probdet.io.sequence import read_sequence
 from probdet.sim import all_scenarios
 from probdet.sim.motion import simulate_odometry
-from probdet.sim.run import groundtruth_rows, streams, true_poses, write_simulation
 from probdet.sim.scenarios import FREE_SPACE, SCENARIOS
+from probdet.sim.simulation import groundtruth_rows, streams, true_poses, write_simulation
 
 REQUIRED = {"table2_pass_robot", "p1", "p2", "p3", "p4", "p5", "two_people_crossing",
             "illumination_change", "dense_clutter", "two_colour_floor", "odometry_scale_3pct",
