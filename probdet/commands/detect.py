@@ -12,7 +12,7 @@ import cv2
 
 from probdet.commands.convert import add_input_arguments, open_input
 from probdet.detectors.base import detector_names
-from probdet.detectors.run import run_sequence
+from probdet.detectors.run_on_source import run_sequence
 from probdet.io.atomic import atomic_write_bytes
 from probdet.io.detections import detection_rows, write_detections
 from probdet.io.yamlio import load_yaml

@@ -70,7 +70,7 @@ def overlay_strip(exp: Experiment, out_dir: Path, path: Path, *, tile_px: int = 
 def _draw(exp: Experiment, ds, data_dir: str, path: Path, *, tile_px: int, label: str) -> tuple[str, Path]:
     import cv2
 
-    from probdet.detectors.run import run_sequence
+    from probdet.detectors.run_on_source import run_sequence
     from probdet.experiments.worker import simulate_data
     from probdet.io.sequence import read_sequence
     from probdet.overlay import draw_overlay

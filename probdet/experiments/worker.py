@@ -161,7 +161,7 @@ def range_binned_counts(seq: Any, det: Any, scoring: Scoring) -> dict[str, list]
 
 
 def _detect(job: CellJob, cell_dir: Path) -> dict[str, Any]:
-    from probdet.detectors.run import run_sequence
+    from probdet.detectors.run_on_source import run_sequence
     from probdet.errors import InputError
     from probdet.io.detections import detection_rows, read_detections, write_detections
     from probdet.io.sequence import read_sequence

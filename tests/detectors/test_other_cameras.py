@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from probdet.detectors.run import run_sequence
+from probdet.detectors.run_on_source import run_sequence
 from probdet.experiments.simdata import apply_sim_change, parse_sim_change
 from probdet.io.models import camera_model_names, load_camera_model
 from probdet.io.sequence import read_sequence

@@ -5,7 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from probdet.detectors.run import run_sequence
+from probdet.detectors.run_on_source import run_sequence
 from probdet.io.sequence import read_sequence
 from probdet.metrics.detection import prf, score_detections
 from probdet.sim.scenarios import SCENARIOS

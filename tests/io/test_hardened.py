@@ -22,7 +22,7 @@ from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 from probdet.camera import HyperbolicMirror
-from probdet.detectors.run import method_config, run_sequence
+from probdet.detectors.run_on_source import method_config, run_sequence
 from probdet.errors import InputError
 from probdet.floor import FreeSpace
 from probdet.io.camera_file import load_camera, load_unified, save_unified

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from probdet.cli import main
-from probdet.detectors.run import run_sequence
+from probdet.detectors.run_on_source import run_sequence
 from probdet.errors import InputError
 from probdet.geometry import wrap_angle_rad
 from probdet.io.camera_file import save_camera
