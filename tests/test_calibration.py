@@ -11,7 +11,7 @@ from numpy.testing import assert_allclose
 
 from probdet import calibration as calib
 from probdet.calibration import FloorParameters, calibrate, floor_grid_points
-from probdet.calibration import model as cmodel
+from probdet.calibration import floor_model as cmodel
 from probdet.camera import HyperbolicMirror
 from probdet.cli import main
 from probdet.errors import InputError

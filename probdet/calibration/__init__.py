@@ -35,13 +35,13 @@ from collections.abc import Collection
 
 import numpy as np
 
-from probdet.calibration.lm import calibrate_gtsam
-from probdet.calibration.model import (
+from probdet.calibration.floor_model import (
     PARAMETER_NAMES,
     FloorParameters,
     project_floor,
     reprojection_residuals,
 )
+from probdet.calibration.lm import calibrate_gtsam
 from probdet.calibration.result import METHODS, CalibrationResult, Method
 from probdet.calibration.simplex import calibrate_nelder_mead
 from probdet.camera import HyperbolicMirror

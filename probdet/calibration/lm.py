@@ -8,7 +8,7 @@ from collections.abc import Collection
 
 import numpy as np
 
-from probdet.calibration.model import (
+from probdet.calibration.floor_model import (
     _d_unified,
     _from_unified,
     _model,

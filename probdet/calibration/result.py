@@ -10,7 +10,7 @@ from typing import Literal
 
 import numpy as np
 
-from probdet.calibration.model import (
+from probdet.calibration.floor_model import (
     PARAMETER_NAMES,
     UNITS,
     FloorParameters,

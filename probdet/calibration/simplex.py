@@ -9,7 +9,7 @@ from collections.abc import Collection
 import numpy as np
 from scipy.optimize import minimize
 
-from probdet.calibration.model import _model
+from probdet.calibration.floor_model import _model
 from probdet.calibration.result import CalibrationResult, _noise_sigma, _problem, _result
 from probdet.camera import HyperbolicMirror
 from probdet.errors import InputError
