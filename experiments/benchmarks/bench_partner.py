@@ -27,7 +27,7 @@ import time
 import numpy as np
 
 from probdet.partner import run_method
-from probdet.partner.cells import Cells
+from probdet.partner.map_cells import Cells
 from probdet.partner.model import FACE, SOUND, SPEECH, TACTILE, Events, SensorModel
 from probdet.sim.interaction import generate_interaction
 

@@ -22,7 +22,7 @@ from probdet.errors import InputError, check_format
 from probdet.io.atomic import atomic_write_text
 from probdet.io.tables import Column, format_float, read_csv_table, write_csv_rows
 from probdet.io.yamlio import dump_yaml, load_yaml
-from probdet.partner.cells import Cells
+from probdet.partner.map_cells import Cells
 from probdet.partner.model import (
     FUNCTIONS,
     MEASURES,

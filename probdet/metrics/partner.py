@@ -9,7 +9,7 @@ Per step (t = k * step_s):
 - ``E1 = T_rob / T_lab`` (eq. 13), ``E2 = T_exist / T_out`` (eq. 14).
 
 A person is inside a cell when the cell holds the person's true position at the step
-(half-open bands except the outermost, half-open sectors; :class:`~probdet.partner.cells.Cells`).
+(half-open bands except the outermost, half-open sectors; :class:`~probdet.partner.map_cells.Cells`).
 """
 
 from __future__ import annotations

@@ -12,9 +12,9 @@ from __future__ import annotations
 import numpy as np
 
 from probdet.errors import InputError
-from probdet.partner.cells import Cells
 from probdet.partner.evidence import run_evidence
 from probdet.partner.friendliness import run_paper
+from probdet.partner.map_cells import Cells
 from probdet.partner.model import FUNCTIONS, Events, PartnerTrack, SensorModel
 
 __all__ = ["Cells", "Events", "FUNCTIONS", "PartnerTrack", "SensorModel", "run_paper", "run_evidence",

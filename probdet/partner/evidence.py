@@ -16,7 +16,6 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from probdet.partner.cells import Cells
 from probdet.partner.grid import (
     GridContext,
     GridState,
@@ -31,6 +30,7 @@ from probdet.partner.grid import (
     update,
     update_frame,
 )
+from probdet.partner.map_cells import Cells
 from probdet.partner.model import (
     FACE,
     FUNCTIONS,

@@ -28,7 +28,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from probdet.geometry import wrap_angle_rad
-from probdet.partner.cells import Cells
+from probdet.partner.map_cells import Cells
 from probdet.partner.model import (
     FACE,
     FUNCTIONS,

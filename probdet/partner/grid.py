@@ -37,7 +37,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from scipy.special import ndtr
 
-from probdet.partner.cells import Cells
+from probdet.partner.map_cells import Cells
 from probdet.partner.model import FACE, FUNCTIONS, SOUND, SPEECH, TACTILE, Events, EvidenceParams, SensorModel
 
 __all__ = [

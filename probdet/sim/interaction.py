@@ -38,7 +38,7 @@ from scipy.signal import lfilter
 
 from probdet.geometry import wrap_angle_rad
 from probdet.io.interaction import Interaction, InteractionMeta, Labels, People, write_interaction
-from probdet.partner.cells import Cells
+from probdet.partner.map_cells import Cells
 from probdet.partner.model import FACE, SOUND, SPEECH, TACTILE, Events, SensorModel
 
 __all__ = ["INTERACTION_SCENARIOS", "SimulatedInteraction", "generate_interaction", "simulate_interaction"]

@@ -8,7 +8,7 @@ from numpy.testing import assert_allclose
 from scipy import integrate, stats
 
 from probdet.errors import InputError
-from probdet.partner.cells import Cells
+from probdet.partner.map_cells import Cells
 
 CELLS = Cells.default()
 

@@ -10,7 +10,7 @@ from scipy import stats
 
 from probdet.partner import evidence as ev
 from probdet.partner import grid
-from probdet.partner.cells import Cells
+from probdet.partner.map_cells import Cells
 from probdet.partner.model import FACE, FUNCTIONS, SOUND, TACTILE, Events, EvidenceParams, SensorModel
 
 CELLS = Cells.default()

@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from probdet.partner.cells import Cells
 from probdet.partner.friendliness import (
     comfort_degree,
     existence,
@@ -20,6 +19,7 @@ from probdet.partner.friendliness import (
     run_paper,
     touched_sector,
 )
+from probdet.partner.map_cells import Cells
 from probdet.partner.model import FUNCTIONS, Events, SensorModel
 
 CELLS = Cells.default()

@@ -23,7 +23,7 @@ from probdet.io.interaction import (
     write_partners,
 )
 from probdet.io.yamlio import dump_yaml
-from probdet.partner.cells import Cells
+from probdet.partner.map_cells import Cells
 from probdet.partner.model import Events, PartnerTrack, SensorModel
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -16,7 +16,7 @@ import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
 from probdet.partner import evidence, friendliness, grid, track
-from probdet.partner.cells import Cells
+from probdet.partner.map_cells import Cells
 from probdet.partner.model import FACE, SOUND, SPEECH, TACTILE, Events, SensorModel, frames
 
 CELLS = Cells.default()

@@ -12,8 +12,8 @@ from scipy import linalg, stats
 
 from probdet.errors import InputError
 from probdet.partner import track as tk
-from probdet.partner.cells import Cells
 from probdet.partner.evidence import run_evidence
+from probdet.partner.map_cells import Cells
 from probdet.partner.model import FUNCTIONS, Events, SensorModel
 
 MODEL = SensorModel()
