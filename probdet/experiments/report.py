@@ -8,8 +8,8 @@ from typing import Any
 
 from probdet import __version__
 from probdet.experiments.aggregate import Comparison, aggregate
+from probdet.experiments.result_tables import metric_table, pooled_table, render, table_caption
 from probdet.experiments.results import RunResult
-from probdet.experiments.tables import metric_table, pooled_table, render, table_caption
 from probdet.io.atomic import atomic_write_text
 
 __all__ = ["Figure", "markdown_section", "write_report", "comparison_text", "shown_path"]

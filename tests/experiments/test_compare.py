@@ -16,9 +16,9 @@ from probdet.experiments.compare import Compared, compare_experiment, write_resu
 from probdet.experiments.config import load_experiment
 from probdet.experiments.plots import plot_bars, pr_points, write_plots
 from probdet.experiments.report import write_report
+from probdet.experiments.result_tables import entry, metric_table, pooled_entry
 from probdet.experiments.results import CellOutcome, RunResult
 from probdet.experiments.runner import RunOptions
-from probdet.experiments.tables import entry, metric_table, pooled_entry
 from probdet.metrics.detection import prf
 
 from .conftest import write_config
