@@ -18,7 +18,8 @@ import math
 
 import numpy as np
 
-from probdet.io.interaction import Interaction, label_matrix, people_positions
+from probdet.io.interaction import Interaction
+from probdet.io.interaction_truth import label_matrix, people_positions
 from probdet.metrics.partner_files import score_track
 from probdet.partner import METHODS, run_method
 from probdet.partner.model import FACE, SensorModel

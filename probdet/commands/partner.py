@@ -8,13 +8,10 @@ from pathlib import Path
 import numpy as np
 
 from probdet.errors import InputError
-from probdet.io.interaction import (
-    Interaction,
-    load_sensor_model,
-    people_positions,
-    read_interaction,
-    write_partners,
-)
+from probdet.io.interaction import Interaction, read_interaction
+from probdet.io.interaction_truth import people_positions
+from probdet.io.partners_file import write_partners
+from probdet.io.sensor_file import load_sensor_model
 from probdet.partner import METHODS, run_method
 from probdet.partner.model import PartnerTrack, SensorModel
 

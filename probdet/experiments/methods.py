@@ -40,13 +40,13 @@ def _probe_camera() -> Any:
 
 def sensor_model(params: Mapping[str, Any] | None) -> Any:
     """The built-in :class:`~probdet.partner.model.SensorModel` with ``params`` (file keys) applied."""
-    from probdet.io.interaction import _build
     from probdet.partner.model import SensorModel
+    from probdet.partner.sensor_mapping import sensor_model_from_mapping
 
     base = SensorModel()
     if not params:
         return base
-    return _build(SensorModel, dict(params), "", base)
+    return sensor_model_from_mapping(dict(params), base=base)
 
 
 def check_params(task: str, method: str, params: Mapping[str, Any]) -> None:
@@ -70,7 +70,7 @@ def resolved_params(task: str, method: str, params: Mapping[str, Any]) -> dict[s
         det = make_detector(method, _probe_camera(), dict(params), free_space=FreeSpace(x=(-0.5, 0.5), y=(-1.0, 1.0)))
         p = getattr(det, "params", None)
         return params_to_mapping(p) if p is not None else dict(params)
-    from probdet.io.interaction import sensor_model_mapping
+    from probdet.partner.sensor_mapping import sensor_model_mapping
 
     return sensor_model_mapping(sensor_model(params))
 

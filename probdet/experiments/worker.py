@@ -185,7 +185,8 @@ def _detect(job: CellJob, cell_dir: Path) -> dict[str, Any]:
 
 def _partner(job: CellJob, cell_dir: Path) -> dict[str, Any]:
     from probdet.experiments.methods import sensor_model
-    from probdet.io.interaction import read_interaction, write_partners
+    from probdet.io.interaction import read_interaction
+    from probdet.io.partners_file import write_partners
     from probdet.metrics.partner_files import evaluate_files
     from probdet.partner import run_method
 

@@ -16,7 +16,7 @@ import numpy as np
 from probdet.errors import InputError
 from probdet.io.atomic import atomic_write_text
 
-__all__ = ["Column", "read_csv_table", "write_csv_rows", "format_float"]
+__all__ = ["Column", "read_csv_table", "write_csv_rows", "format_float", "check_bearing_deg", "bearing_deg_text"]
 
 Kind = Literal["int", "float", "str", "opt_float", "opt_str"]
 _INT = re.compile(r"[+-]?\d{1,30}", re.ASCII)
@@ -165,3 +165,26 @@ def write_csv_rows(path: str | Path, header: Sequence[str],
         values = [row.get(h, "") for h in header] if isinstance(row, Mapping) else list(row)
         w.writerow([format_float(v) if isinstance(v, float) else v for v in values])
     atomic_write_text(path, buf.getvalue())
+
+
+def check_bearing_deg(deg: np.ndarray, path: Path, col: str, rows: np.ndarray | None = None) -> None:
+    """Refuse a bearing column (degrees, NaN for blank) outside [-180, 180), naming file, row and column."""
+    bad = np.isfinite(deg) & ((deg < -180.0) | (deg >= 180.0))
+    if np.any(bad):
+        i = int(np.flatnonzero(bad)[0])
+        row = int(rows[i]) if rows is not None else i + 2
+        raise InputError(
+            f"bearing {deg[i]:g} deg is out of range [-180, 180)",
+            source=path,
+            where=f"row {row}, column '{col}'",
+        )
+
+
+def bearing_deg_text(rad: float) -> str:
+    """A bearing [rad] as the degrees text of the files, wrapped to [-180, 180); blank for NaN."""
+    if not math.isfinite(rad):
+        return ""
+    d = float(format_float(math.degrees(math.remainder(rad, 2 * math.pi))))
+    if d >= 180.0:
+        d -= 360.0
+    return format_float(d)

@@ -7,13 +7,9 @@ from pathlib import Path
 import numpy as np
 
 from probdet.errors import InputError
-from probdet.io.interaction import (
-    Interaction,
-    label_matrix,
-    people_positions,
-    read_interaction,
-    read_partners,
-)
+from probdet.io.interaction import Interaction, read_interaction
+from probdet.io.interaction_truth import label_matrix, people_positions
+from probdet.io.partners_file import read_partners
 from probdet.metrics.partner import PartnerScore, score_partners
 from probdet.partner.model import PartnerTrack
 

@@ -1,6 +1,6 @@
 """Parameters: the sensor functions and both partner methods (``models/sensors/*.yaml``).
 
-A ``probdet-sensors/1`` file loads into one :class:`SensorModel` (``probdet.io.interaction.
+A ``probdet-sensors/1`` file loads into one :class:`SensorModel` (``probdet.io.sensor_file.
 load_sensor_model``); ``SensorModel()`` is the shipped ``models/sensors/default.yaml``.
 """
 

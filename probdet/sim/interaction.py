@@ -37,7 +37,9 @@ import numpy as np
 from scipy.signal import lfilter
 
 from probdet.geometry import wrap_angle_rad
-from probdet.io.interaction import Interaction, InteractionMeta, Labels, People, write_interaction
+from probdet.io.interaction import Interaction, write_interaction
+from probdet.io.interaction_meta import InteractionMeta
+from probdet.io.interaction_truth import Labels, People
 from probdet.partner.map_cells import Cells
 from probdet.partner.model import FACE, SOUND, SPEECH, TACTILE, Events, SensorModel
 

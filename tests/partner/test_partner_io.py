@@ -11,20 +11,15 @@ from numpy.testing import assert_allclose
 
 from probdet.cli import main
 from probdet.errors import InputError
-from probdet.io.interaction import (
-    InteractionMeta,
-    Labels,
-    People,
-    load_sensor_model,
-    read_interaction,
-    read_partners,
-    sensor_model_mapping,
-    write_interaction,
-    write_partners,
-)
+from probdet.io.interaction import read_interaction, write_interaction
+from probdet.io.interaction_meta import InteractionMeta
+from probdet.io.interaction_truth import Labels, People
+from probdet.io.partners_file import read_partners, write_partners
+from probdet.io.sensor_file import load_sensor_model
 from probdet.io.yamlio import dump_yaml
 from probdet.partner.map_cells import Cells
 from probdet.partner.model import Events, PartnerTrack, SensorModel
+from probdet.partner.sensor_mapping import sensor_model_mapping
 
 ROOT = Path(__file__).resolve().parents[2]
 GOOD_EVENTS = """t,function,bearing_deg,range_m,stimulus
