@@ -6,8 +6,8 @@ from pathlib import Path
 
 from probdet.errors import InputError, check_format
 from probdet.io.yamlio import load_yaml
-from probdet.partner.model import SENSORS_FORMAT, SensorModel
 from probdet.partner.sensor_mapping import sensor_model_from_mapping
+from probdet.partner.sensor_model import SENSORS_FORMAT, SensorModel
 
 __all__ = ["load_sensor_model"]
 

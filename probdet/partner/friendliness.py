@@ -37,7 +37,7 @@ from probdet.partner.model import (
     TACTILE,
     Events,
     Functions,
-    PaperParams,
+    PaperMapParams,
     PartnerTrack,
     SensorModel,
     frames,
@@ -259,7 +259,7 @@ def mark(
     return mark_frame(state, events, i, i + 1, cells, model, bands)
 
 
-def select(state: PaperState, t_s: float, params: PaperParams) -> tuple[int, int, float, np.ndarray]:
+def select(state: PaperState, t_s: float, params: PaperMapParams) -> tuple[int, int, float, np.ndarray]:
     """The partner at ``t_s``: ``(band, sector, I, I_map)``; band = sector = -1 for nobody.
 
     The highest-friendliness cell wins (ties go to the nearest band, then the lowest sector
@@ -277,7 +277,7 @@ def select(state: PaperState, t_s: float, params: PaperParams) -> tuple[int, int
 
 
 def _explain(
-    state: PaperState, t_s: float, band: int, sector: int, value: float, cells: Cells, params: PaperParams
+    state: PaperState, t_s: float, band: int, sector: int, value: float, cells: Cells, params: PaperMapParams
 ) -> str:
     if band < 0:
         return f"t={t_s:g}: nobody (highest friendliness {value:.3f} < {params.nobody_threshold:g})"

@@ -13,7 +13,7 @@ with its own time constant (this replaces eq. 1's damping):
   (free space is about the past: a person who steps into a cell seen free is not held back);
 - these contributions relax toward the prior, ``L <- L exp(-dt / tau)``;
 - silence lowers each cell a function covers, by a closed form of the time since the last
-  report there (:meth:`~probdet.partner.params.EvidenceFunction.silence`): fast at first (a
+  report there (:meth:`~probdet.partner.evidence_params.EvidenceFunction.silence`): fast at first (a
   visible person would have been reported), slowly later (the person may have turned away);
 - each function's total and the cell's total (prior plus the four) are clamped.
 

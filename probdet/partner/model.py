@@ -5,7 +5,7 @@ The robot's four interaction functions (paper Section 2.1.2, Table 1) are ``tact
 measures is fixed by FORMATS.md: tactile gives the bearing of the touched sensor and a
 stimulus, speech gives nothing but the fact that words were recognised, sound gives a bearing,
 face gives bearing and range. Everything else about them (effective range, errors, rates) is
-a :class:`~probdet.partner.params.FunctionSpec` of the sensor model (:mod:`probdet.partner.params`,
+a :class:`~probdet.partner.sensor_functions.FunctionSpec` of the sensor model (:mod:`probdet.partner.sensor_model`,
 re-exported here).
 """
 
@@ -16,19 +16,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from probdet.errors import InputError
-from probdet.partner.params import (
-    FUNCTIONS,
-    SENSORS_FORMAT,
-    EvidenceFunction,
-    EvidenceFunctions,
-    EvidenceParams,
-    Functions,
-    FunctionSpec,
-    PaperParams,
-    PerFunction,
-    SensorModel,
-    TrackingParams,
-)
+from probdet.partner.evidence_params import EvidenceFunction, EvidenceFunctions, EvidenceParams
+from probdet.partner.friendliness_params import PaperMapParams
+from probdet.partner.sensor_functions import FUNCTIONS, Functions, FunctionSpec, PerFunction
+from probdet.partner.sensor_model import SENSORS_FORMAT, SensorModel
+from probdet.partner.track_params import TrackingParams
 
 __all__ = [
     "FUNCTIONS",
@@ -38,7 +30,7 @@ __all__ = [
     "FunctionSpec",
     "Functions",
     "PerFunction",
-    "PaperParams",
+    "PaperMapParams",
     "EvidenceFunction",
     "EvidenceFunctions",
     "EvidenceParams",

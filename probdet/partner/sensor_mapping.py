@@ -11,7 +11,7 @@ import typing
 from typing import Any
 
 from probdet.errors import InputError
-from probdet.partner.model import SENSORS_FORMAT, SensorModel
+from probdet.partner.sensor_model import SENSORS_FORMAT, SensorModel
 
 __all__ = ["sensor_model_from_mapping", "sensor_model_mapping"]
 

@@ -10,7 +10,7 @@ People play roles (paper Section 4.2 and Section 2.2.3):
 - *watcher*: stands at social distance looking at the robot for a while, silent.
 
 The functions report only from inside their effective areas (Table 1, Sec. 2.1.2, and the
-:class:`~probdet.partner.params.FunctionSpec` of the sensor model): faces turned toward the
+:class:`~probdet.partner.sensor_functions.FunctionSpec` of the sensor model): faces turned toward the
 robot and not hidden behind a nearer person, to 4.5 m, with a bearing error, a range error
 growing as r^2 and a per-person range bias (faces differ in size); the loudest sounding person
 within 3 m, bearing only; recognised utterances within 1.5 m; touches within 0.5 m on the
