@@ -1,7 +1,7 @@
 """The simulator: omnidirectional sequences with odometry and ground truth, and interaction logs.
 
 :func:`all_scenarios` is the one name lookup the command line uses: the sequence scenarios of
-:mod:`probdet.sim.scenarios` merged with the interaction scenarios of ``probdet.sim.interaction``
+:mod:`probdet.sim.scenarios` merged with the interaction scenarios of ``probdet.sim.interaction_generator``
 (``INTERACTION_SCENARIOS``) when that module is present. Every entry is a callable
 ``(seed: int, output: Path) -> Path`` that writes one directory (a sequence or an interaction
 log, FORMATS.md) and returns it. Sequence scenarios are :class:`~probdet.sim.scenarios.Scenario`
@@ -32,9 +32,9 @@ def all_scenarios() -> dict[str, ScenarioFn]:
 
     merged: dict[str, ScenarioFn] = dict(SCENARIOS)
     try:
-        interaction = importlib.import_module("probdet.sim.interaction")
+        interaction = importlib.import_module("probdet.sim.interaction_generator")
     except ModuleNotFoundError as exc:
-        if exc.name != "probdet.sim.interaction":
+        if exc.name != "probdet.sim.interaction_generator":
             raise
         interaction = None
     if interaction is not None:

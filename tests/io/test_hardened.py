@@ -280,7 +280,7 @@ def test_csv_table(base, header, drop, rows, tail, ragged):
 # ---------------------------------------------------------------- interaction logs
 @pytest.fixture(scope="module")
 def interaction_dir(base):
-    sim = pytest.importorskip("probdet.sim.interaction")
+    sim = pytest.importorskip("probdet.sim.interaction_generator")
     return sim.INTERACTION_SCENARIOS["interaction_default"](0, base / "run")
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 from pathlib import Path
 
 import numpy as np
@@ -10,7 +11,7 @@ import pytest
 from probdet.cli import main
 from probdet.io.interaction import read_interaction
 from probdet.partner.model import FACE, FUNCTIONS, SOUND, SPEECH, TACTILE, SensorModel
-from probdet.sim.interaction import DT_S, INTERACTION_SCENARIOS, generate_interaction
+from probdet.sim.interaction_generator import DT_S, INTERACTION_SCENARIOS, generate_interaction
 
 RANGE = {k: getattr(SensorModel().functions, FUNCTIONS[k]).range_m for k in range(4)}
 
@@ -30,6 +31,30 @@ def test_same_seed_gives_identical_files(tmp_path: Path):
     assert mem.meta == run.meta and len(mem.events) == len(run.events)
     np.testing.assert_allclose(mem.events.t, run.events.t, atol=1e-6)
     np.testing.assert_allclose(mem.events.range_m, run.events.range_m, atol=1e-3, equal_nan=True)
+
+
+# sha-256 (first 32 hex digits) over the file names and bytes of each scenario's directory for seed 0, as the
+# simulator wrote them when its scenarios became data: a change of the simulated logs must be deliberate
+PINNED_SEED0 = {
+    "interaction_default": "ca3fe3deb224ae70a6a2415d056aeccd",
+    "interaction_passers_by": "2b7233606b4237afb57aca776946978c",
+    "interaction_teasing": "11ae09656704787faa0c39bf07fcdf79",
+    "interaction_two_callers": "ea0e49a4bf33b032750110f69b99e325",
+}
+
+
+@pytest.mark.parametrize("name", sorted(PINNED_SEED0))
+def test_the_simulated_logs_are_pinned(tmp_path: Path, name: str):
+    root = INTERACTION_SCENARIOS[name](0, tmp_path / name)
+    h = hashlib.sha256()
+    for path in sorted(root.iterdir()):
+        h.update(path.name.encode())
+        h.update(path.read_bytes())
+    assert h.hexdigest()[:32] == PINNED_SEED0[name]
+
+
+def test_every_scenario_is_pinned():
+    assert sorted(PINNED_SEED0) == sorted(INTERACTION_SCENARIOS)
 
 
 @pytest.mark.parametrize("name", sorted(INTERACTION_SCENARIOS))

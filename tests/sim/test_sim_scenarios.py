@@ -146,9 +146,9 @@ def test_interaction_scenarios_merge_into_the_lookup(monkeypatch):
     def fake(seed: int, output: Path) -> Path:
         return Path(output)
 
-    mod = types.ModuleType("probdet.sim.interaction")
+    mod = types.ModuleType("probdet.sim.interaction_generator")
     mod.INTERACTION_SCENARIOS = {"zz_fake_interaction": fake}
-    monkeypatch.setitem(sys.modules, "probdet.sim.interaction", mod)
+    monkeypatch.setitem(sys.modules, "probdet.sim.interaction_generator", mod)
     names = all_scenarios()
     assert names["zz_fake_interaction"] is fake and REQUIRED <= set(names)
     mod.INTERACTION_SCENARIOS = {"p1": fake}
