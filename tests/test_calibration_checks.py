@@ -59,7 +59,7 @@ def test_every_fit_reports_the_condition_number_of_its_normal_equations(initial,
     cols = np.loadtxt(SAMPLE, delimiter=",", skiprows=1)
     res = calibrate(cols[:, :2], cols[:, 2:], initial, method=method, fixed=("beta",))
     # independent: finite-difference Jacobian of the fitted camera's pixels over (h, f, cx, cy)
-    from probdet.calibration.model import FloorParameters
+    from probdet.calibration.floor_model import FloorParameters
 
     theta = res.params.to_array()
     cols_j = []

@@ -29,7 +29,7 @@ import numpy as np
 from probdet.partner import run_method
 from probdet.partner.map_cells import Cells
 from probdet.partner.model import FACE, SOUND, SPEECH, TACTILE, Events, SensorModel
-from probdet.sim.interaction import generate_interaction
+from probdet.sim.interaction_generator import generate_interaction
 
 DURATION_S = 60.0
 MIX = {FACE: 0.5, SOUND: 0.35, SPEECH: 0.05, TACTILE: 0.10}

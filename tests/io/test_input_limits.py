@@ -11,9 +11,10 @@ import pytest
 from probdet.camera import HyperbolicMirror
 from probdet.cli import main
 from probdet.errors import InputError
+from probdet.floor import FreeSpace
 from probdet.io.camera_file import check_annulus_in_image, load_camera
 from probdet.io.models import load_odometry_limits, load_odometry_model, odometry_model_names
-from probdet.io.sequence import FreeSpace, read_sequence, write_sequence
+from probdet.io.sequence import read_sequence, write_sequence
 from probdet.io.video import read_video_odometry
 from probdet.io.yamlio import load_yaml
 from probdet.odometry import OdometryLimits, implausible_motion
@@ -156,8 +157,8 @@ def test_acceleration_beyond_the_limit_is_refused_and_noise_is_not():
 
 def test_every_simulated_scenario_passes_the_checks():
     from probdet.sim.motion import simulate_odometry
-    from probdet.sim.run import streams, true_poses
     from probdet.sim.scenarios import SCENARIOS
+    from probdet.sim.simulation import streams, true_poses
 
     limits = load_odometry_limits()
     for name, scenario in SCENARIOS.items():

@@ -26,11 +26,12 @@ from probdet.calibration.board_types import BoardView
 from probdet.cli import main
 from probdet.errors import InputError
 from probdet.experiments.config import load_experiment
+from probdet.floor import FreeSpace
 from probdet.io.board_points import read_board_points, write_board_csv
 from probdet.io.camera_file import load_camera
 from probdet.io.detections import read_detections
 from probdet.io.interaction import read_interaction
-from probdet.io.sequence import FreeSpace, read_sequence, write_sequence
+from probdet.io.sequence import read_sequence, write_sequence
 
 ROOT = Path(__file__).resolve().parents[2]
 CLASSES = ("missing_column", "nan", "inf", "backwards", "duplicate", "version", "truncate", "junk", "huge")

@@ -1,7 +1,7 @@
 """Both partner methods give the pinned outputs on the four simulated interaction scenarios.
 
 ``data/partners_pinned.csv`` holds, for seeds 0 and 1 of every scenario of
-:data:`~probdet.sim.interaction.INTERACTION_SCENARIOS`, each step's choice (band, sector: -1 for
+:data:`~probdet.sim.interaction_generator.INTERACTION_SCENARIOS`, each step's choice (band, sector: -1 for
 nobody), the partner's bearing [rad] and range [m] and the cell's friendliness, as the
 event-by-event implementation of both methods computed them (10 significant digits). The
 batched implementations must choose the same cells and report the same values.
@@ -18,7 +18,7 @@ from numpy.testing import assert_allclose, assert_array_equal
 
 from probdet.partner import run_method
 from probdet.partner.model import SensorModel
-from probdet.sim.interaction import INTERACTION_SCENARIOS, generate_interaction
+from probdet.sim.interaction_generator import INTERACTION_SCENARIOS, generate_interaction
 
 DATA = Path(__file__).parent / "data" / "partners_pinned.csv"
 
