@@ -114,10 +114,11 @@ class PreviousDetector:
         """Background flow (rows, width + 2 pad, 2) [px] from the textured pixels' flow.
 
         Per column band, a polynomial of degree ``background_degree`` in the row is fitted
-        robustly (:func:`~probdet.detectors.background_motion.robust_band_fit`) to the flow of the textured pixels, sampled every
-        ``background_stride`` px; a band with fewer than ``background_min_px`` samples takes
-        the coefficients of the bands beside it (:func:`~probdet.detectors.background_motion.fill_bands`). The band models are
-        interpolated linearly in bearing between band centres. Without texture: zero.
+        robustly (:func:`~probdet.detectors.background_motion.robust_band_fit`) to the flow of
+        the textured pixels, sampled every ``background_stride`` px; a band with fewer than
+        ``background_min_px`` samples takes the coefficients of the bands beside it
+        (:func:`~probdet.detectors.background_motion.fill_bands`). The band models are interpolated
+        linearly in bearing between band centres. Without texture: zero.
         """
         p = self.params
         ok = textured[self._fit_row, self._fit_col]

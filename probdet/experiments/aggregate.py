@@ -82,7 +82,9 @@ def pooled_ratios(task: str, counts: dict[str, int]) -> dict[str, float]:
         return {"R": R, "P": P, "F": F}
     lab, out = counts.get("T_lab", 0), counts.get("T_out", 0)
     return {"E1": counts.get("T_rob", 0) / lab if lab else math.nan,
-            "E2": counts.get("T_exist", 0) / out if out else math.nan}
+            "E2": counts.get("T_exist", 0) / out if out else math.nan,
+            "E1_cell": counts.get("T_rob_cell", 0) / lab if lab else math.nan,
+            "E2_cell": counts.get("T_exist_cell", 0) / out if out else math.nan}
 
 
 def aggregate(exp: Experiment, outcomes: Sequence[CellOutcome]) -> Comparison:

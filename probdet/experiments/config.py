@@ -25,8 +25,10 @@ __all__ = ["FORMAT", "ScenarioSpec", "MethodSpec", "SweepAxis", "Scoring", "Over
            "load_experiment", "parse_experiment", "METRICS", "COUNTS"]
 
 FORMAT = "probdet-experiment/1"
-METRICS = {"detection": ("R", "P", "F"), "partner": ("E1", "E2")}
-COUNTS = {"detection": ("N_A", "N_O", "N_C"), "partner": ("T_lab", "T_rob", "T_out", "T_exist")}
+# partner: person-level E1, E2 (FORMATS.md's primary score), and the cell-level scores beside them
+METRICS = {"detection": ("R", "P", "F"), "partner": ("E1", "E2", "E1_cell", "E2_cell")}
+COUNTS = {"detection": ("N_A", "N_O", "N_C"),
+          "partner": ("T_lab", "T_rob", "T_out", "T_exist", "T_rob_cell", "T_exist_cell")}
 _LABEL = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.+-]*$")
 
 

@@ -46,7 +46,8 @@ def pooled_entry(g: Group | None, metric: str) -> str:
     if g is None or g.n_ok == 0:
         return "" if g is None else ("failed" if g.n_failed else "pending")
     v = g.pooled[metric]
-    frac = {"R": ("N_C", "N_A"), "P": ("N_C", "N_O"), "E1": ("T_rob", "T_lab"), "E2": ("T_exist", "T_out")}
+    frac = {"R": ("N_C", "N_A"), "P": ("N_C", "N_O"), "E1": ("T_rob", "T_lab"), "E2": ("T_exist", "T_out"),
+            "E1_cell": ("T_rob_cell", "T_lab"), "E2_cell": ("T_exist_cell", "T_out")}
     if metric in frac:
         a, b = frac[metric]
         return f"{_f(v)} ({g.counts[a]}/{g.counts[b]})"

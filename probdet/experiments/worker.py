@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from probdet.experiments.cells import Cell, DataSpec
-from probdet.experiments.config import Scoring
+from probdet.experiments.config import COUNTS, METRICS, Scoring
 from probdet.io.atomic import atomic_write_text
 
 __all__ = ["CellJob", "simulate_data", "run_cell", "range_bin_edges", "range_binned_counts", "data_ready",
@@ -196,8 +196,9 @@ def _partner(job: CellJob, cell_dir: Path) -> dict[str, Any]:
     path = cell_dir / "partners.csv"
     write_partners(path, track, run.meta.cells)
     s = evaluate_files(job.data_dir, path)  # score what was written, as `probdet evaluate-partner` would
-    return {"counts": {"T_lab": s.T_lab, "T_rob": s.T_rob, "T_out": s.T_out, "T_exist": s.T_exist},
-            "metrics": {"E1": s.E1, "E2": s.E2}, "steps": s.n_steps}
+    scores = s.as_dict()
+    return {"counts": {k: scores[k] for k in COUNTS["partner"]},
+            "metrics": {k: getattr(s, k) for k in METRICS["partner"]}, "steps": s.n_steps}
 
 
 def _json_safe(obj: Any) -> Any:

@@ -11,9 +11,10 @@ from probdet.io.interaction import Interaction, read_interaction
 from probdet.io.interaction_truth import label_matrix, people_positions
 from probdet.io.partners_file import read_partners
 from probdet.metrics.partner import PartnerScore, score_partners
+from probdet.partner.map_cells import Cells
 from probdet.partner.model import PartnerTrack
 
-__all__ = ["evaluate_files", "score_track"]
+__all__ = ["estimated_position_m", "evaluate_files", "score_track"]
 
 
 def score_track(run: Interaction, track: PartnerTrack) -> PartnerScore:
@@ -38,14 +39,34 @@ def score_track(run: Interaction, track: PartnerTrack) -> PartnerScore:
     lab = np.array(
         [[-2 if m is None else (-1 if m == "" else index[m]) for m in row] for row in M], dtype=int
     )
+    P = len(ids)
     return score_partners(
         robot_band=track.band,
         robot_sector=track.sector,
+        robot_xy_m=estimated_position_m(track, run.meta.cells),
         label_partner=lab,
-        person_band=pb.reshape(len(ids), -1),
-        person_sector=ps.reshape(len(ids), -1),
+        person_band=pb.reshape(P, -1),
+        person_sector=ps.reshape(P, -1),
+        person_xy_m=np.stack([range_m * np.cos(bearing), range_m * np.sin(bearing)], axis=-1).reshape(P, -1, 2),
         step_s=run.meta.step_s,
     )
+
+
+def estimated_position_m(track: PartnerTrack, cells: Cells) -> np.ndarray:
+    """(K, 2) robot-frame floor position [m] of the robot's partner per step (FORMATS.md).
+
+    The reported bearing and range; where either is blank (NaN), the selected cell's centre (its
+    sector's centre bearing, its band's middle range); NaN where the robot selects nobody.
+    """
+    band, sector = np.asarray(track.band, dtype=int), np.asarray(track.sector, dtype=int)
+    selected = (band >= 0) & (sector >= 0)
+    edges = np.asarray(cells.band_edges_m, dtype=float)
+    b_c = np.where(selected, cells.sector_centres_rad[np.maximum(sector, 0)], np.nan)
+    r_c = np.where(selected, 0.5 * (edges[np.maximum(band, 0)] + edges[np.maximum(band, 0) + 1]), np.nan)
+    b, r = np.asarray(track.bearing_rad, dtype=float), np.asarray(track.range_m, dtype=float)
+    reported = selected & np.isfinite(b) & np.isfinite(r)
+    b, r = np.where(reported, b, b_c), np.where(reported, r, r_c)
+    return np.stack([r * np.cos(b), r * np.sin(b)], axis=-1)
 
 
 def evaluate_files(run_dir: str | Path, partners_path: str | Path) -> PartnerScore:

@@ -156,9 +156,11 @@ def test_a_partner_experiment_scores_e1_e2_as_evaluate_partner_does(tmp_path, ca
         partners = result.out_dir / "cells" / o.cell.cell_id / "partners.csv"
         assert main(["evaluate-partner", str(run_dir), str(partners), "--json"]) == 0
         got = json.loads(capsys.readouterr().out)
-        assert {k: got[k] for k in ("T_lab", "T_rob", "T_out", "T_exist")} == o.result["counts"]
+        counts = ("T_lab", "T_rob", "T_out", "T_exist", "T_rob_cell", "T_exist_cell")
+        assert {k: got[k] for k in counts} == o.result["counts"]
     header = (result.out_dir / "cells.csv").read_text().splitlines()[0]
-    assert header == "cell,scenario,method,method_name,seed,status,T_lab,T_rob,T_out,T_exist,E1,E2,steps,error"
+    assert header == ("cell,scenario,method,method_name,seed,status,T_lab,T_rob,T_out,T_exist,T_rob_cell,"
+                      "T_exist_cell,E1,E2,E1_cell,E2_cell,steps,error")
 
 
 def test_without_dask_the_scheduler_option_says_how_to_install_it(monkeypatch):

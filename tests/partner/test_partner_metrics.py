@@ -11,15 +11,20 @@ import pytest
 
 from probdet.cli import main
 from probdet.errors import InputError
-from probdet.metrics.partner import score_partners
+from probdet.metrics.partner import chosen_person, score_partners
 
 NOBODY, MISSING = -1, -2
 
 
+NAN2 = [np.nan, np.nan]
+
+
 def test_hand_made_labels():
-    # 8 steps, people p0 (at cell (1, 14)) and p1 (at (0, 3), absent at steps 6-7)
+    # 8 steps, people p0 (at cell (1, 14), floor point (0.5, 0.6)) and p1 (at (0, 3), (-0.3, -0.1),
+    # absent at steps 6-7)
     pb = np.array([[1] * 8, [0] * 6 + [-1, -1]])
     ps = np.array([[14] * 8, [3] * 6 + [-1, -1]])
+    pxy = np.array([[[0.5, 0.6]] * 8, [[-0.3, -0.1]] * 6 + [NAN2, NAN2]])
     lab = np.array(
         [
             [0, 0, 0, 1, 1, NOBODY, 0, 0],
@@ -28,44 +33,68 @@ def test_hand_made_labels():
     )
     rb = np.array([1, 1, 1, 0, -1, 0, 2, 1])
     rs = np.array([14, 13, 14, 3, -1, 3, 0, 14])
-    s = score_partners(robot_band=rb, robot_sector=rs, label_partner=lab, person_band=pb, person_sector=ps)
+    # the robot's estimated positions: step 1 is in the neighbouring sector but 0.2 m from p0;
+    # step 3 is 0.7 m from p1 (nobody at person level); step 6 is 0.4 m from p0
+    rxy = np.array([[0.5, 0.5], [0.6, 0.75], [0.5, 0.6], [0.4, -0.1], NAN2, [-0.3, 0.0], [0.5, 1.0], [0.5, 0.6]])
+    s = score_partners(robot_band=rb, robot_sector=rs, robot_xy_m=rxy, label_partner=lab, person_band=pb,
+                       person_sector=ps, person_xy_m=pxy)
     # T_lab: steps 0, 1, 3, 4, 6 agree on a partner (2 disagrees, 5 is nobody, 7 has a missing label)
     assert s.T_lab == 5
-    # T_rob: step 0 (p0 in (1, 14)) and 3 (p1 in (0, 3)); 1 is the neighbouring sector, 4 selects nobody,
-    # 6 selects an empty cell
-    assert s.T_rob == 2
-    # T_out: every step but 4; T_exist: 0, 2, 3, 5, 7 hold somebody
-    assert (s.T_out, s.T_exist) == (7, 5)
-    assert s.E1 == pytest.approx(2 / 5) and s.E2 == pytest.approx(5 / 7)
-    assert s.as_dict()["E1"] == 0.4
+    # person level: step 0 (p0 0.1 m away), 1 (p0 0.18 m away) and 6 (p0 0.4 m away); 3 chooses nobody
+    # (0.7 m), 4 selects nobody
+    assert s.T_rob == 3
+    # T_out: every step but 4; T_exist: 0, 1, 2, 5, 6, 7 choose somebody (3 nobody within 0.5 m)
+    assert (s.T_out, s.T_exist) == (7, 6)
+    assert s.E1 == pytest.approx(3 / 5) and s.E2 == pytest.approx(6 / 7)
+    # cell level: step 0 (p0 in (1, 14)) and 3 (p1 in (0, 3)); 1 is the neighbouring sector, 6 an empty cell
+    assert (s.T_rob_cell, s.T_exist_cell) == (2, 5)
+    assert s.E1_cell == pytest.approx(2 / 5) and s.E2_cell == pytest.approx(5 / 7)
+    assert s.as_dict()["E1"] == 0.6 and s.as_dict()["E1_cell"] == 0.4
+
+
+def test_the_chosen_person_is_the_nearest_within_half_a_metre():
+    people = np.array([[[1.0, 0.0]] * 3, [[1.3, 0.0]] * 3])  # two people 0.3 m apart
+    robot = np.array([[1.2, 0.0], [1.0, 0.49], [1.0, 0.51]])
+    assert chosen_person(robot, people).tolist() == [1, 0, -1]
+    assert chosen_person(robot, np.zeros((0, 3, 2))).tolist() == [-1, -1, -1]
+    assert chosen_person(robot, people, match_m=0.15).tolist() == [1, -1, -1]
+    with pytest.raises(InputError, match="person_xy_m"):
+        chosen_person(robot, people[:, :2])
 
 
 def test_three_labelers_must_all_agree_and_empty_ratios_are_nan():
     lab = np.array([[0, 0], [0, 0], [0, NOBODY]])
-    pb, ps = np.array([[1, 1]]), np.array([[5, 5]])
+    pb, ps, pxy = np.array([[1, 1]]), np.array([[5, 5]]), np.array([[[0.3, 0.8], [0.3, 0.8]]])
     s = score_partners(
         robot_band=np.array([1, 1]),
         robot_sector=np.array([5, 5]),
+        robot_xy_m=np.array([[0.3, 0.8], [0.3, 0.8]]),
         label_partner=lab,
         person_band=pb,
         person_sector=ps,
+        person_xy_m=pxy,
     )
-    assert (s.T_lab, s.T_rob) == (1, 1)
+    assert (s.T_lab, s.T_rob, s.T_rob_cell) == (1, 1, 1)
     s = score_partners(
         robot_band=np.array([-1, -1]),
         robot_sector=np.array([-1, -1]),
+        robot_xy_m=np.full((2, 2), np.nan),
         label_partner=np.full((2, 2), NOBODY),
         person_band=pb,
         person_sector=ps,
+        person_xy_m=pxy,
     )
     assert math.isnan(s.E1) and math.isnan(s.E2) and s.as_dict()["E2"] is None
+    assert math.isnan(s.E1_cell) and s.as_dict()["E2_cell"] is None
     with pytest.raises(InputError, match="two or more labelers"):
         score_partners(
             robot_band=np.array([1]),
             robot_sector=np.array([5]),
+            robot_xy_m=np.array([[0.3, 0.8]]),
             label_partner=np.array([[0]]),
             person_band=pb[:, :1],
             person_sector=ps[:, :1],
+            person_xy_m=pxy[:, :1],
         )
 
 
@@ -92,18 +121,25 @@ def test_evaluate_partner_command(tmp_path: Path, capsys):
     )  # step 1 missing: nobody
     assert main(["evaluate-partner", str(run), str(partners), "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
+    # person level: step 0 chooses p1 (the reported position is p1's), step 2 p2 (not the agreed
+    # partner), step 3 p1 again (reported at 20 deg, 0.15 m from p1, though its sector, 15 deg,
+    # does not hold p1); cell level: only step 0 holds the partner, steps 0 and 2 hold somebody
     assert out == {
         "T_lab": 3,
-        "T_rob": 1,
+        "T_rob": 2,
         "T_out": 3,
-        "T_exist": 2,
-        "E1": round(1 / 3, 6),
-        "E2": round(2 / 3, 6),
+        "T_exist": 3,
+        "E1": round(2 / 3, 6),
+        "E2": 1.0,
+        "T_rob_cell": 1,
+        "T_exist_cell": 2,
+        "E1_cell": round(1 / 3, 6),
+        "E2_cell": round(2 / 3, 6),
         "step_s": 1.0,
         "n_steps": 4,
     }
     assert main(["evaluate-partner", str(run), str(partners)]) == 0
-    assert "E1=0.333 E2=0.667" in capsys.readouterr().out
+    assert "E1=0.667 E2=1.000" in (text := capsys.readouterr().out) and "E1_cell=0.333 E2_cell=0.667" in text
     (run / "labels.csv").unlink()
     assert main(["evaluate-partner", str(run), str(partners)]) == 2
     assert "no labels.csv" in capsys.readouterr().err
