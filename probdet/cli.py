@@ -1,7 +1,12 @@
 """The ``probdet`` command line: one sub-command per module in :mod:`probdet.commands`.
 
-Each command module defines ``NAME``, ``HELP``, ``add_arguments(parser)`` and ``run(args) -> int``.
-Bad input (:class:`~probdet.errors.InputError`) prints one line and exits with status 2.
+Each command module defines ``NAME``, ``HELP``, ``add_arguments(parser)``, ``run(args) -> int``,
+and the registry of its paths: ``INPUTS`` (argument names of the paths it reads) and ``OUTPUTS``
+(:class:`~probdet.io.outputs.Output`, the paths it writes; empty for a command that writes
+nothing). Every output is checked by :func:`~probdet.io.outputs.guard_outputs` before the command
+runs. Bad input (:class:`~probdet.errors.InputError`) and a failed file operation (``OSError``)
+print one line and exit with status 2. Ctrl-C exits with status 130 and writes nothing more, even
+when the interrupt was swallowed by a ctypes callback (:mod:`probdet.io.interrupt`).
 """
 
 from __future__ import annotations
@@ -13,6 +18,8 @@ from collections.abc import Sequence
 
 from probdet import __version__
 from probdet.errors import InputError
+from probdet.io import interrupt
+from probdet.io.outputs import guard_outputs
 
 __all__ = ["main", "COMMANDS"]
 
@@ -48,7 +55,7 @@ def build_parser() -> argparse.ArgumentParser:
         p = sub.add_parser(mod.NAME, help=mod.HELP, description=getattr(mod, "DESCRIPTION", mod.HELP),
                            formatter_class=argparse.RawDescriptionHelpFormatter)
         mod.add_arguments(p)
-        p.set_defaults(_run=mod.run)
+        p.set_defaults(_run=mod.run, _module=mod)
     return parser
 
 
@@ -59,14 +66,29 @@ def main(argv: Sequence[str] | None = None) -> int:
     if getattr(args, "_run", None) is None:
         parser.print_help()
         return 0
-    try:
-        return int(args._run(args) or 0)
-    except InputError as exc:
-        print(f"probdet {args.command}: error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print(f"probdet {args.command}: interrupted", file=sys.stderr)
-        return 130
+    mod = args._module
+    with interrupt.handling():
+        try:
+            guard_outputs(args, command=mod.NAME, inputs=mod.INPUTS, outputs=mod.OUTPUTS)
+            status = int(args._run(args) or 0)
+            interrupt.check()  # a Ctrl-C swallowed after the last write still ends in 130
+            return status
+        except InputError as exc:
+            print(f"probdet {args.command}: error: {exc}", file=sys.stderr)
+            return 2
+        except KeyboardInterrupt:
+            print(f"probdet {args.command}: interrupted", file=sys.stderr)
+            return 130
+        except OSError as exc:
+            print(f"probdet {args.command}: error: {_os_error_line(exc)}", file=sys.stderr)
+            return 2
+
+
+def _os_error_line(exc: OSError) -> str:
+    """``path: problem`` of a failed file operation, on one line."""
+    problem = exc.strerror or str(exc) or type(exc).__name__
+    names = [str(n) for n in (exc.filename, exc.filename2) if n is not None]
+    return ": ".join([*names, problem]).replace("\n", " ")
 
 
 if __name__ == "__main__":  # pragma: no cover

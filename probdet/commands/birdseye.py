@@ -8,6 +8,7 @@ from probdet.birdseye import birdseye_map, render_birdseye
 from probdet.errors import InputError
 from probdet.io.camera_file import load_camera
 from probdet.io.images import read_image, write_image
+from probdet.io.outputs import IMAGE, Output
 
 NAME = "birdseye"
 HELP = "render the bird's-eye view of the floor from a camera image (paper Fig. 3b)"
@@ -23,6 +24,9 @@ example:
   probdet birdseye models/calibration/sample_grid.png --camera models/cameras/default.yaml \\
       --scale 0.05 --output birdseye.png
 """
+
+INPUTS = ("image", "camera")
+OUTPUTS = (Output("output", "file", "image", IMAGE),)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

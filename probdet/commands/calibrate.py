@@ -11,6 +11,7 @@ import numpy as np
 from probdet.calibration import METHODS, PARAMETER_NAMES, calibrate
 from probdet.errors import InputError
 from probdet.io.camera_file import check_rim, load_camera, save_camera
+from probdet.io.outputs import Output, contains_line
 from probdet.io.tables import Column, read_csv_table
 
 NAME = "calibrate"
@@ -37,6 +38,8 @@ example:
       --method gtsam --fix beta --output calibrated.yaml
 """
 
+INPUTS = ("points", "initial")
+OUTPUTS = (Output("output", "file", "camera file", contains_line("format: probdet-camera/")),)
 POINT_COLUMNS = (Column("X"), Column("Y"), Column("u"), Column("v"))
 _POORLY_DETERMINED = 0.05  # relative std of beta above which the command suggests --fix beta
 

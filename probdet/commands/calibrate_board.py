@@ -12,6 +12,7 @@ from probdet.errors import InputError
 from probdet.io.board_points import read_board_points, save_board_unified, write_board_csv
 from probdet.io.camera_file import check_annulus_in_image, check_rim, load_camera, save_camera
 from probdet.io.images import read_image
+from probdet.io.outputs import Output, contains_line, csv_header
 
 NAME = "calibrate-board"
 HELP = "calibrate an omnidirectional camera (unified model) from checkerboard images or corners"
@@ -41,6 +42,10 @@ examples:
 """
 
 _DEFAULTS = BoardOptions()
+INPUTS = ("images", "points", "mirror")
+OUTPUTS = (Output("output", "file", "unified-model file", contains_line("format: probdet-unified/")),
+           Output("save_points", "file", "corner CSV", csv_header("image", "corner", "u", "v", "X", "Y", "Z")),
+           Output("camera_output", "file", "camera file", contains_line("format: probdet-camera/")))
 
 
 def _size(text: str) -> tuple[int, int]:

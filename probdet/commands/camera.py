@@ -7,6 +7,7 @@ import argparse
 import numpy as np
 
 from probdet.io.camera_file import load_camera, save_camera, save_unified
+from probdet.io.outputs import Output, contains_line
 
 NAME = "camera"
 HELP = "show a camera model: derived constants, floor ring, resolution against range"
@@ -26,6 +27,10 @@ examples:
   probdet camera models/cameras/default.yaml --export-unified default_unified.yaml
   probdet camera default_unified.yaml --output default_again.yaml
 """
+
+INPUTS = ("camera",)
+OUTPUTS = (Output("export_unified", "file", "unified-model file", contains_line("format: probdet-unified/")),
+           Output("output", "file", "camera file", contains_line("format: probdet-camera/")))
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

@@ -7,10 +7,17 @@ import shlex
 import sys
 from pathlib import Path
 
-from probdet.commands.run import add_execution_arguments, describe, options_from, report_failures
-from probdet.experiments.compare import compare_experiment, write_results_markdown
-from probdet.experiments.config import load_experiment
+from probdet.commands.run import (
+    INPUTS,
+    add_execution_arguments,
+    describe,
+    load_experiments,
+    options_from,
+    report_failures,
+)
+from probdet.experiments.compare import compare_experiment, markdown_assets, write_results_markdown
 from probdet.experiments.report import comparison_text, shown_path, write_report
+from probdet.io.outputs import Output, check_dir, contains_line, input_paths
 
 NAME = "compare"
 HELP = "compare methods on an experiment: table of R/P/F (or E1/E2) over seeds, plots, report"
@@ -33,6 +40,9 @@ examples:
   probdet compare --markdown docs/results.md experiments/paper_table2.yaml experiments/paper_table3.yaml
 """
 
+OUTPUTS = (Output("results", "root", "results folder"),
+           Output("markdown", "file", "results page", contains_line("Regenerate with `probdet compare")))
+
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     add_execution_arguments(p)
@@ -45,7 +55,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    experiments = [load_experiment(c) for c in args.configs]  # all validated before anything runs
+    if args.markdown is not None:  # the figures' folder beside FILE, checked before anything runs
+        check_dir(markdown_assets(args.markdown), owner=NAME, inputs=input_paths(args, INPUTS), force=args.force)
+    experiments = load_experiments(args)  # all validated, their folders claimed, before anything runs
     opts = options_from(args)
     status = 0
     done = []
@@ -64,6 +76,6 @@ def run(args: argparse.Namespace) -> int:
     if args.markdown is not None:
         command = "probdet compare --markdown " + " ".join(shlex.quote(shown_path(x)) for x in (args.markdown,
                                                                                                   *args.configs))
-        path = write_results_markdown(args.markdown, done, command=command)
+        path = write_results_markdown(args.markdown, done, command=command, force=args.force)
         print(f"wrote {path}")
     return status

@@ -13,10 +13,13 @@ from probdet.errors import InputError
 from probdet.floor import FreeSpace
 from probdet.io.camera_file import load_camera
 from probdet.io.open_input import DEFAULT_FREE_SPACE, DEFAULT_MAX_GAP_S, input_kind, open_source
+from probdet.io.outputs import Output, staged_dir
 from probdet.io.sequence import write_sequence_frames
 from probdet.io.sources import FrameSource
 
 NAME = "convert"
+INPUTS = ("input", "odometry", "camera")
+OUTPUTS = (Output("output", "dir", "sequence directory"),)
 HELP = "convert a ROS bag or a video plus odometry CSV into a sequence directory"
 DESCRIPTION = f"""Convert a recording into a sequence directory (FORMATS.md probdet-sequence/1).
 
@@ -32,7 +35,8 @@ than --max-odom-gap ({DEFAULT_MAX_GAP_S:g} s), is dropped and counted. Stamps th
 backwards are refused. The camera model comes from --camera; --free-space gives the floor
 rectangle known to be free in the first frame (default x {list(DEFAULT_FREE_SPACE.x)},
 y {list(DEFAULT_FREE_SPACE.y)} m). The output directory is written atomically: a refused
-input leaves nothing behind.
+input leaves nothing behind. It must be new, or one probdet convert wrote (--force adds the
+sequence's files to another non-empty directory, never replacing a file it did not write).
 
 examples:
   probdet convert run.bag --list-topics
@@ -85,18 +89,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("input", help="ROS bag (.bag file, ROS 2 bag directory) or video file")
     p.add_argument("--output", "-o", metavar="SEQ", help="sequence directory to write")
     p.add_argument("--list-topics", action="store_true", help="bag: list its topics and exit")
+    p.add_argument("--force", action="store_true",
+                   help="write into a non-empty directory probdet convert did not write (its files only)")
     add_input_arguments(p)
-
-
-def _check_output(out: Path, inp: Path) -> None:
-    if out.exists():
-        if not out.is_dir():
-            raise InputError("exists and is not a directory", source=out)
-        if any(out.iterdir()) and not (out / "sequence.yaml").is_file():
-            raise InputError("exists and is not a sequence directory: refusing to replace it",
-                             source=out)
-    if out.resolve() == inp.resolve() or inp.resolve() in out.resolve().parents:
-        raise InputError("the output must not be the input or lie inside it", source=out)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -119,13 +114,12 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("is not a bag or a video (a sequence directory needs no conversion)", source=inp)
     if not args.output:
         raise InputError("--output SEQ is required")
-    out = Path(args.output)
-    _check_output(out, inp)
     source = open_input(args, inp)
     frames = ((t, image, pose) for _, t, image, pose in source.frames())
-    root, n = write_sequence_frames(out, name=source.name, fps=source.fps, camera=source.camera,
-                                    free_space=source.free_space, frames=frames)
+    with staged_dir(args.output, owner=NAME, force=args.force) as work:
+        _, n = write_sequence_frames(work, name=source.name, fps=source.fps, camera=source.camera,
+                                     free_space=source.free_space, frames=frames)
     counts = getattr(source, "counts", None)
     summary = counts.summary(args.max_odom_gap) if counts is not None else f"{n} frames"
-    print(f"wrote {root}: {summary}")
+    print(f"wrote {args.output}: {summary}")
     return 0

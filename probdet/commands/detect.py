@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import argparse
-import os
-import shutil
 import sys
+from contextlib import ExitStack
 from pathlib import Path
 
 import cv2
@@ -14,7 +13,9 @@ from probdet.commands.convert import add_input_arguments, open_input
 from probdet.detectors.base import detector_names
 from probdet.detectors.run_on_source import run_sequence
 from probdet.io.atomic import atomic_write_bytes
-from probdet.io.detections import detection_rows, write_detections
+from probdet.io import interrupt
+from probdet.io.detections import DETECTION_HEADER, detection_rows, write_detections
+from probdet.io.outputs import Output, csv_header, staged_dir
 from probdet.io.yamlio import load_yaml
 from probdet.overlay import draw_overlay
 
@@ -42,6 +43,10 @@ examples:
       --camera models/cameras/default.yaml --output det.csv
 """
 
+INPUTS = ("sequence", "config", "camera", "odometry")
+OUTPUTS = (Output("output", "file", "detections CSV", csv_header(*DETECTION_HEADER)),
+           Output("overlay", "dir", "overlay directory"))
+
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("sequence", help="sequence directory, ROS bag or video")
@@ -51,6 +56,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--config", help="YAML file of parameter overrides")
     p.add_argument("--overlay", metavar="DIR", help="write Fig. 7-style overlay frames to DIR")
     p.add_argument("--mp4", action="store_true", help="with --overlay, also write DIR/overlay.mp4")
+    p.add_argument("--force", action="store_true",
+                   help="write the overlay into a non-empty DIR probdet detect did not write (its files only)")
     p.add_argument("--progress", choices=["auto", "on", "off"], default="auto",
                    help="progress bar on stderr (auto: when stderr is a terminal)")
     add_input_arguments(p)
@@ -59,49 +66,39 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     seq = open_input(args, args.sequence)
     config = load_yaml(args.config) if args.config else {}
-    overlay_dir = Path(args.overlay) if args.overlay else None
-    # overlays are staged in DIR.partial and moved into DIR only when the whole input was read;
-    # the mp4 is encoded frame by frame (constant memory on long bags and videos)
-    staging = None if overlay_dir is None else overlay_dir.with_name(overlay_dir.name + ".partial")
+    # overlays are built in a staging folder beside DIR and committed into DIR only when the whole
+    # input was read (probdet.io.outputs); the mp4 is encoded frame by frame (constant memory)
     video: list[cv2.VideoWriter] = []
-
-    def on_frame(frame, dets, det):
-        if staging is None:
-            return
-        last = getattr(det, "last", None)
-        img = draw_overlay(frame.image, seq.camera, pixels_uv=getattr(last, "pixels_uv", None),
-                           label=getattr(last, "label", None), detections=dets)
-        ok, enc = cv2.imencode(".png", img)
-        atomic_write_bytes(staging / f"{frame.index:06d}.png", enc.tobytes())
-        if args.mp4:
-            if not video:
-                h, w = img.shape[:2]
-                video.append(cv2.VideoWriter(str(staging / "overlay.mp4"), cv2.VideoWriter_fourcc(*"mp4v"),
-                                             seq.fps, (w, h)))
-            video[0].write(img)
-
     show = args.progress == "on" or (args.progress == "auto" and sys.stderr.isatty())
-    if staging is not None:
-        shutil.rmtree(staging, ignore_errors=True)
-        staging.mkdir(parents=True)
-    try:
+    with ExitStack() as stack:
+        staging = None
+        if args.overlay:
+            staging = stack.enter_context(staged_dir(args.overlay, owner=NAME, force=args.force))
+            staging.mkdir()
+        stack.callback(lambda: [vw.release() for vw in video])
+
+        def on_frame(frame, dets, det):
+            interrupt.check()  # a Ctrl-C swallowed by a compiled kernel's callback stops here
+            if staging is None:
+                return
+            last = getattr(det, "last", None)
+            img = draw_overlay(frame.image, seq.camera, pixels_uv=getattr(last, "pixels_uv", None),
+                               label=getattr(last, "label", None), detections=dets)
+            ok, enc = cv2.imencode(".png", img)
+            atomic_write_bytes(staging / f"{frame.index:06d}.png", enc.tobytes())
+            if args.mp4:
+                if not video:
+                    h, w = img.shape[:2]
+                    video.append(cv2.VideoWriter(str(staging / "overlay.mp4"), cv2.VideoWriter_fourcc(*"mp4v"),
+                                                 seq.fps, (w, h)))
+                video[0].write(img)
+
         results = run_sequence(seq, args.method, config, on_frame=on_frame, progress=show,
                                config_source=args.config)
+        for vw in video:
+            vw.release()
         rows = [r for frame, t, dets in results for r in detection_rows(frame, t, dets)]
         write_detections(args.output, rows)
-    except BaseException:
-        for vw in video:
-            vw.release()
-        if staging is not None:
-            shutil.rmtree(staging, ignore_errors=True)
-        raise
-    if staging is not None and overlay_dir is not None:
-        for vw in video:
-            vw.release()
-        overlay_dir.mkdir(parents=True, exist_ok=True)
-        for f in sorted(staging.iterdir()):
-            os.replace(f, overlay_dir / f.name)
-        staging.rmdir()
     n_det = len(rows)
     counts = getattr(seq, "counts", None)
     dropped = f" ({counts.dropped} dropped without odometry)" if counts is not None else ""

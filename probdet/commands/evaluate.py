@@ -22,6 +22,9 @@ example:
 """
 
 
+INPUTS = ("sequence", "detections")
+OUTPUTS = ()  # prints only
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("sequence", help="sequence directory with groundtruth.csv")
     p.add_argument("detections", help="detections.csv")

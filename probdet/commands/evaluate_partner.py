@@ -28,6 +28,9 @@ example:
 """
 
 
+INPUTS = ("run", "partners")
+OUTPUTS = ()  # prints only
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("run", help="interaction directory with people.csv and labels.csv")
     p.add_argument("partners", help="partners.csv (what probdet partner writes)")

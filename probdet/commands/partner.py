@@ -3,14 +3,18 @@
 from __future__ import annotations
 
 import argparse
+import os
+import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from probdet.errors import InputError
+from probdet.io import interrupt
 from probdet.io.interaction import Interaction, read_interaction
 from probdet.io.interaction_truth import people_positions
-from probdet.io.partners_file import write_partners
+from probdet.io.outputs import Output, csv_header, text_prefix
+from probdet.io.partners_file import PARTNER_HEADER, write_partners
 from probdet.io.sensor_file import load_sensor_model
 from probdet.partner import METHODS, run_method
 from probdet.partner.model import PartnerTrack, SensorModel
@@ -35,6 +39,10 @@ models/sensors/default.yaml.
 example:
   probdet partner runs/int_s0 --method evidence --output runs/int_s0/partners.csv --explain
 """
+
+INPUTS = ("run", "sensors")
+OUTPUTS = (Output("output", "file", "partners CSV", csv_header(*PARTNER_HEADER)),
+           Output("animate", "file", "GIF animation", text_prefix(b"GIF87a", b"GIF89a")))
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -138,10 +146,20 @@ def animate(
 
     anim = FuncAnimation(fig, draw, frames=len(track.t), blit=False)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.stem}.partial.gif")
+    fd, name = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".partial.gif", dir=path.parent)
+    os.close(fd)
+    tmp = Path(name)
     try:
         anim.save(tmp, writer=PillowWriter(fps=fps))
+        interrupt.check()
+        os.chmod(tmp, 0o666 & ~_umask())
         tmp.replace(path)
     finally:
         tmp.unlink(missing_ok=True)
         plt.close(fig)
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask

@@ -6,10 +6,12 @@ import argparse
 import sys
 from pathlib import Path
 
-from probdet.experiments.config import load_experiment
+from probdet.errors import InputError
+from probdet.experiments.config import Experiment, load_experiment
 from probdet.experiments.report import write_report
 from probdet.experiments.results import RunResult
-from probdet.experiments.runner import RunOptions, run_experiment
+from probdet.experiments.runner import RunOptions, experiment_dir, run_experiment
+from probdet.io.outputs import Output, claim_workspace, input_paths, mark_workspace
 
 NAME = "run"
 HELP = "run an experiment config: every (scenario, method, seed, sweep point) cell, into results/"
@@ -29,10 +31,18 @@ Cells run in --jobs local processes (default: all cores), or on Dask with --sche
 --scheduler local (pip install 'probdet[distributed]'; on a cluster the results folder must be
 on a file system every worker sees). The numbers are the same whichever way they run.
 
+An experiment's name is its folder: two configs of one name are refused, in one invocation and
+in one results folder (DIR/<name>/.probdet-output records the config file that owns the name;
+--force hands it to another config file).
+
 example:
   probdet run experiments/headline.yaml --jobs 2
   probdet run experiments/pr_curves.yaml --scheduler tcp://10.0.0.5:8786
 """
+
+INPUTS = ("configs",)
+OUTPUTS = (Output("results", "root", "results folder"),)
+WORKSPACE_OWNER = "run"  # compare writes the same experiment folders
 
 
 def add_execution_arguments(p: argparse.ArgumentParser) -> None:
@@ -50,6 +60,35 @@ def add_execution_arguments(p: argparse.ArgumentParser) -> None:
                    help="also simulate every sequence again (after changing the simulator)")
     p.add_argument("--progress", choices=["auto", "on", "off"], default="auto",
                    help="progress bar on stderr (auto: when stderr is a terminal)")
+    p.add_argument("--force", action="store_true",
+                   help="hand an experiment name over to this config when DIR/<name> holds another config's results")
+
+
+def load_experiments(args: argparse.Namespace) -> list[Experiment]:
+    """Load and validate every config, claim each experiment's folder, before anything runs.
+
+    An experiment name is a folder of the results: two different config files of one name are
+    refused (naming both), and so is a results folder that another config file's run wrote (its
+    marker names that file) unless --force. The same file given twice runs once.
+    """
+    experiments: list[Experiment] = []
+    seen: dict[str, Experiment] = {}
+    for c in args.configs:
+        exp = load_experiment(c)
+        first = seen.get(exp.name)
+        if first is None:
+            seen[exp.name] = exp
+            experiments.append(exp)
+        elif Path(str(first.source)).resolve() != Path(str(exp.source)).resolve():
+            raise InputError(f"has the experiment name {exp.name!r}, as {first.source} does: each experiment "
+                             "writes results/<name>/, so the names must differ", source=c)
+    inputs = input_paths(args, INPUTS)
+    for exp in experiments:
+        claim_workspace(experiment_dir(exp, args.results), owner=WORKSPACE_OWNER, source=str(exp.source),
+                        inputs=inputs, force=args.force, legacy="summary.json")
+    for exp in experiments:
+        mark_workspace(experiment_dir(exp, args.results), owner=WORKSPACE_OWNER, source=str(exp.source))
+    return experiments
 
 
 def options_from(args: argparse.Namespace) -> RunOptions:
@@ -91,7 +130,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    experiments = [load_experiment(c) for c in args.configs]  # all validated before anything runs
+    experiments = load_experiments(args)  # all validated, their folders claimed, before anything runs
     opts = options_from(args)
     status = 0
     for exp in experiments:

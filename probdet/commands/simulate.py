@@ -11,6 +11,7 @@ import numpy as np
 
 from probdet.errors import InputError
 from probdet.io.atomic import atomic_write_bytes
+from probdet.io.outputs import IMAGE, Output, staged_dir
 from probdet.sim import all_scenarios
 
 NAME = "simulate"
@@ -30,13 +31,17 @@ examples:
 """
 
 CALIBRATION = "calibration"
+INPUTS: tuple[str, ...] = ()
+OUTPUTS = (Output("output", "dir", "scenario directory"), Output("preview", "file", "PNG image", IMAGE))
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("name", nargs="?", help="scenario name (see --list)")
     p.add_argument("--list", action="store_true", help="list the scenarios and exit")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    p.add_argument("--output", type=Path, help="directory to write")
+    p.add_argument("--output", type=Path, help="directory to write (a new one, or one probdet simulate wrote)")
+    p.add_argument("--force", action="store_true",
+                   help="write into a non-empty directory probdet simulate did not write (its files only)")
     p.add_argument("--preview", type=Path, metavar="OUT.png",
                    help="write a contact sheet of a few frames instead of the whole sequence")
     p.add_argument("--frames", type=int, default=8, help="frames on the contact sheet (default 8)")
@@ -73,8 +78,9 @@ def run(args: argparse.Namespace) -> int:
 
         if args.output is None:
             raise InputError("needs --output DIR", where="option '--output'")
-        out = write_calibration_scene(args.seed, args.output)
-        print(f"wrote {out}")
+        with staged_dir(args.output, owner=NAME, force=args.force) as work:
+            write_calibration_scene(args.seed, work)
+        print(f"wrote {args.output}")
         return 0
     if args.name not in scenarios:
         raise InputError(f"unknown scenario {args.name!r}; known: {', '.join([*scenarios, CALIBRATION])}")
@@ -97,11 +103,12 @@ def run(args: argparse.Namespace) -> int:
             return 0
     if args.output is None:
         raise InputError("needs --output DIR (or --preview OUT.png)", where="option '--output'")
-    if args.duration is not None:
-        if getattr(fn, "build", None) is None:
-            raise InputError(f"{args.name} does not take --duration", where="option '--duration'")
-        out = fn(args.seed, args.output, duration_s=args.duration)
-    else:
-        out = fn(args.seed, args.output)
-    print(f"wrote {out}")
+    if args.duration is not None and getattr(fn, "build", None) is None:
+        raise InputError(f"{args.name} does not take --duration", where="option '--duration'")
+    with staged_dir(args.output, owner=NAME, force=args.force) as work:
+        if args.duration is not None:
+            fn(args.seed, work, duration_s=args.duration)
+        else:
+            fn(args.seed, work)
+    print(f"wrote {args.output}")
     return 0

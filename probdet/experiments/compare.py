@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import shutil
 from collections.abc import Sequence
+from contextlib import ExitStack
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -13,8 +14,9 @@ from probdet.experiments.report import Figure, markdown_section
 from probdet.experiments.results import RunResult
 from probdet.experiments.runner import RunOptions, run_experiment
 from probdet.io.atomic import atomic_write_text
+from probdet.io.outputs import staged_dir
 
-__all__ = ["Compared", "compare_experiment", "write_results_markdown"]
+__all__ = ["Compared", "compare_experiment", "markdown_assets", "write_results_markdown"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -65,31 +67,43 @@ def compare_experiment(exp: Experiment, options: RunOptions | None = None, *, pl
     return Compared(run=run, comparison=cmp, figures=tuple(figures))
 
 
+def markdown_assets(path: str | Path) -> Path:
+    """The folder of a results page's figures: ``<folder of path>/<stem of path>``."""
+    path = Path(path)
+    return path.parent / path.stem
+
+
 def write_results_markdown(path: Path, compared: Sequence[Compared], *, title: str = "Measured results",
-                           command: str | None = None) -> Path:
+                           command: str | None = None, force: bool = False) -> Path:
     """One Markdown file of several experiments (``docs/results.md``), figures copied beside it.
 
     The figures go to ``<folder of path>/<stem of path>/<experiment>/`` and are linked relatively,
-    so the file and its pictures can be committed together (``results/`` is not).
+    so the file and its pictures can be committed together (``results/`` is not). That folder is
+    staged and committed as one output of ``probdet compare`` (:func:`probdet.io.outputs.staged_dir`):
+    the figures it wrote before are replaced, other files in it are kept (``force``: the folder
+    need not be one compare wrote).
     """
     path = Path(path)
-    assets = path.parent / path.stem
+    assets = markdown_assets(path)
     lines = [f"# {title}", ""]
     if command:
         lines += [f"Regenerate with `{command}`. Every number below is measured by that command on the "
                   "built-in simulated suite; nothing is typed in by hand.", ""]
     lines += ["Entries are the mean over seeds with the 95 % interval in brackets; `paper` gives the value "
               "the paper published for that scenario and method, where there is one.", ""]
-    for c in compared:
-        exp_assets = assets / c.run.experiment.name
-        if exp_assets.exists():
-            shutil.rmtree(exp_assets)
-        figs = []
-        for caption, fig_path in c.figures:
-            dest = exp_assets / Path(fig_path).name
-            dest.parent.mkdir(parents=True, exist_ok=True)
-            shutil.copyfile(fig_path, dest)
-            figs.append((caption, dest))
-        lines.append(markdown_section(c.comparison, figures=figs, relative_to=path.parent, level=2))
+    with ExitStack() as stack:
+        work = None
+        if assets.exists() or any(c.figures for c in compared):
+            work = stack.enter_context(staged_dir(assets, owner="compare", force=force))
+            work.mkdir()
+        for c in compared:
+            figs = []
+            for caption, fig_path in c.figures:
+                name = Path(c.run.experiment.name) / Path(fig_path).name
+                assert work is not None
+                (work / name).parent.mkdir(parents=True, exist_ok=True)
+                shutil.copyfile(fig_path, work / name)
+                figs.append((caption, assets / name))
+            lines.append(markdown_section(c.comparison, figures=figs, relative_to=path.parent, level=2))
     atomic_write_text(path, "\n".join(lines))
     return path

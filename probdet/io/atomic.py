@@ -1,10 +1,16 @@
-"""Atomic file writes: a result is either complete or absent, never half-written."""
+"""Atomic file writes: a result is either complete or absent, never half-written.
+
+A Ctrl-C recorded by :mod:`probdet.io.interrupt` (even one a ctypes callback swallowed) stops the
+write before the file is moved into place: an interrupted command leaves the previous file.
+"""
 
 from __future__ import annotations
 
 import os
 import tempfile
 from pathlib import Path
+
+from probdet.io import interrupt
 
 __all__ = ["atomic_write_bytes", "atomic_write_text"]
 
@@ -22,6 +28,7 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
             fh.write(data)
             fh.flush()
             os.fsync(fh.fileno())
+        interrupt.check()
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

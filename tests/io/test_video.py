@@ -120,9 +120,12 @@ def test_detect_overlays_from_a_video(sim, tmp_path, capsys):
     overlay = tmp_path / "overlay"
     overlay.mkdir()
     (overlay / "keep.txt").write_text("not ours")
-    assert main(["detect", str(video), "--odometry", str(sim.odo), "--camera", str(sim.camera),
-                 "--output", str(tmp_path / "det.csv"), "--overlay", str(overlay), "--mp4",
-                 "--progress", "off"]) == 0
+    argv = ["detect", str(video), "--odometry", str(sim.odo), "--camera", str(sim.camera),
+            "--output", str(tmp_path / "det.csv"), "--overlay", str(overlay), "--mp4", "--progress", "off"]
+    assert main(argv) == 2  # a directory probdet did not write: refused without --force
+    assert "not written by probdet detect" in capsys.readouterr().err
+    assert sorted(p.name for p in overlay.iterdir()) == ["keep.txt"] and not (tmp_path / "det.csv").exists()
+    assert main([*argv, "--force"]) == 0
     pngs = sorted(p.name for p in overlay.glob("*.png"))
     assert pngs == [f"{i:06d}.png" for i in range(7)]  # frames 1..7 kept, numbered from 0
     cap = cv2.VideoCapture(str(overlay / "overlay.mp4"))
