@@ -130,14 +130,17 @@ def input_paths(args: argparse.Namespace, dests: Iterable[str]) -> list[Path]:
     return out
 
 
-def check_parent(path: str | Path) -> None:
+def check_parent(path: str | Path, *, shown: str | Path | None = None) -> None:
     """Refuse ``path`` when the folder it goes into cannot be created or written.
+
+    ``shown`` is the path the message names (default: ``path``).
 
     The nearest existing ancestor must be a directory that ``os.access`` says is writable and in
     which a probe file can be created and removed (this also catches read-only file systems and
     permissions ``os.access`` cannot see).
     """
     p = Path(os.path.abspath(os.path.expanduser(str(path))))
+    path = path if shown is None else shown
     anc = p.parent
     while not os.path.lexists(anc) and anc != anc.parent:
         anc = anc.parent
@@ -177,7 +180,7 @@ def check_file(path: str | Path, *, inputs: Sequence[Path] = (), what: str = "re
     _check_not_input(path, out, inputs, is_dir=False)
     if os.path.lexists(out) or os.path.lexists(path):
         if out.is_dir():
-            raise InputError(f"is a directory; give the {what} file to write", source=path)
+            raise InputError(f"is a directory; give the name of the {what} to write", source=path)
         if not out.is_file():
             raise InputError(f"exists and is not a regular file: refusing to replace it with the {what}",
                              source=path)
@@ -189,7 +192,7 @@ def check_file(path: str | Path, *, inputs: Sequence[Path] = (), what: str = "re
         if signature is None or not signature(head):
             raise InputError(f"exists and is not a {what} written by probdet: refusing to replace it "
                              "(remove it or choose another name)", source=path)
-    check_parent(out)
+    check_parent(out, shown=path)
     return out
 
 
@@ -244,7 +247,7 @@ def check_dir(path: str | Path, *, owner: str, inputs: Sequence[Path] = (), forc
             raise InputError(f"is not empty and was not written by probdet {owner}: refusing to write into it "
                              "(choose a new directory, or --force to add this command's files beside what "
                              "is there)", source=path)
-    check_parent(out)
+    check_parent(out, shown=path)
     return out
 
 
@@ -254,7 +257,7 @@ def check_root(path: str | Path, *, inputs: Sequence[Path] = ()) -> Path:
     _check_not_input(path, out, inputs, is_dir=False)
     if os.path.lexists(out) and not out.is_dir():
         raise InputError("exists and is not a directory", source=path)
-    check_parent(out / MARKER)
+    check_parent(out / MARKER, shown=path)
     return out
 
 
@@ -286,7 +289,7 @@ def claim_workspace(folder: str | Path, *, owner: str, source: str | Path, input
         elif _nonempty(out) and not (legacy is not None and (out / legacy).is_file()):
             raise InputError(f"is not empty and was not written by probdet {owner}: refusing to write into it "
                              "(move it away or choose another --results)", source=folder)
-    check_parent(out / MARKER)
+    check_parent(out / MARKER, shown=folder)
     return out
 
 
