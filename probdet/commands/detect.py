@@ -5,15 +5,14 @@ from __future__ import annotations
 import argparse
 import sys
 from contextlib import ExitStack
-from pathlib import Path
 
 import cv2
 
 from probdet.commands.convert import add_input_arguments, open_input
 from probdet.detectors.base import detector_names
 from probdet.detectors.run_on_source import run_sequence
-from probdet.io.atomic import atomic_write_bytes
 from probdet.io import interrupt
+from probdet.io.atomic import atomic_write_bytes
 from probdet.io.detections import DETECTION_HEADER, detection_rows, write_detections
 from probdet.io.outputs import Output, csv_header, staged_dir
 from probdet.io.yamlio import load_yaml

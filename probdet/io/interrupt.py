@@ -71,8 +71,11 @@ def interrupted() -> bool:
 
 
 def check() -> None:
-    """Raise ``KeyboardInterrupt`` if a SIGINT was recorded; call before committing any output."""
-    if _STATE.pending:
+    """Raise ``KeyboardInterrupt`` if a SIGINT was recorded; call before committing any output.
+
+    Inside :func:`deferred` it does nothing: the block raises the interrupt when it ends.
+    """
+    if _STATE.pending and _STATE.defer == 0:
         raise KeyboardInterrupt
 
 

@@ -149,9 +149,10 @@ def check_parent(path: str | Path, *, shown: str | Path | None = None) -> None:
     if not os.access(anc, os.W_OK | os.X_OK):
         raise InputError(f"cannot write here: the folder {anc} is not writable", source=path)
     try:
-        fd, probe = tempfile.mkstemp(prefix=".probdet-probe-", dir=anc)
-        os.close(fd)
-        os.unlink(probe)
+        with interrupt.deferred():  # never leave the probe behind
+            fd, probe = tempfile.mkstemp(prefix=".probdet-probe-", dir=anc)
+            os.close(fd)
+            os.unlink(probe)
     except OSError as exc:
         raise InputError(f"cannot write here: {exc.strerror or exc} in the folder {anc}", source=path) from None
 
@@ -379,9 +380,11 @@ def staged_dir(target: str | Path, *, owner: str, force: bool = False) -> Iterat
     shown = str(target)
     target = _abs(target)
     target.parent.mkdir(parents=True, exist_ok=True)
-    stage = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".partial", dir=target.parent))
-    work = stage / target.name
+    stage = None
     try:
+        with interrupt.deferred():  # a Ctrl-C here is raised once ``stage`` is known, so it is removed
+            stage = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".partial", dir=target.parent))
+        work = stage / target.name
         yield work
         interrupt.check()
         if not work.is_dir():
@@ -392,7 +395,9 @@ def staged_dir(target: str | Path, *, owner: str, force: bool = False) -> Iterat
             raise InputError(exc.problem, source=shown + exc.source[len(str(work)):], where=exc.where) from None
         raise
     finally:
-        shutil.rmtree(stage, ignore_errors=True)  # the private mkdtemp folder only
+        if stage is not None:
+            with interrupt.deferred():
+                shutil.rmtree(stage, ignore_errors=True)  # the private mkdtemp folder only
 
 
 def guard_outputs(args: argparse.Namespace, *, command: str, inputs: Sequence[str],

@@ -81,7 +81,7 @@ def test_every_path_option_is_declared():
             pathlike = a.type is Path or metavar.upper() in {"DIR", "FILE", "SEQ", "CONFIG", "IMAGE"} or \
                 any(metavar.lower().endswith(ext) for ext in (".csv", ".yaml", ".png", ".gif", ".md", ".mp4"))
             if pathlike or not a.option_strings and a.dest != "help" and a.dest in ("sequence", "run", "input"):
-                assert a.dest in known, f"{mod.NAME}: option {a.dest!r} takes a path but is in neither INPUTS nor OUTPUTS"
+                assert a.dest in known, f"{mod.NAME}: {a.dest!r} takes a path but is in neither INPUTS nor OUTPUTS"
         for dest in known:
             assert any(a.dest == dest for a in parser._actions), f"{mod.NAME}: declared {dest!r} is not an option"
 
