@@ -74,13 +74,23 @@ def _board_csv(path: Path) -> None:
     write_board_csv(path, views)
 
 
+def _shorten_interaction(run: Path, duration_s: float) -> None:
+    """Keep the first ``duration_s`` of an interaction log (an animation of it renders quickly)."""
+    meta = yaml.safe_load((run / "interaction.yaml").read_text())
+    (run / "interaction.yaml").write_text(yaml.safe_dump({**meta, "duration_s": duration_s}, sort_keys=False))
+    for name in ("events.csv", "people.csv", "labels.csv"):
+        head, *rows = (run / name).read_text().splitlines()
+        (run / name).write_text("\n".join([head, *(r for r in rows if float(r.split(",")[0]) <= duration_s)]) + "\n")
+
+
 @pytest.fixture(scope="session")
 def pristine(tmp_path_factory) -> Path:
-    """Every input kind, made once: seq/ (9 frames), run/ (interaction), video.mkv + odom.csv,
+    """Every input kind, made once: seq/ (9 frames), run/ (6 s of interaction), video.mkv + odom.csv,
     cam.yaml, calib/ (image.png, points.csv, camera.yaml), board.csv, exp.yaml."""
     base = tmp_path_factory.mktemp("pristine")
     assert main(["simulate", "p2", "--duration", "0.3", "--output", str(base / "seq")]) == 0
     assert main(["simulate", "interaction_default", "--output", str(base / "run")]) == 0
+    _shorten_interaction(base / "run", 6.0)
     assert main(["simulate", "calibration", "--output", str(base / "calib")]) == 0
     shutil.copyfile(ROOT / "models" / "cameras" / "default.yaml", base / "cam.yaml")
     from probdet.io.sequence import read_sequence

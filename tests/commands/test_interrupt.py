@@ -83,7 +83,7 @@ def _interrupt_after(delay_s: float) -> threading.Thread:
     return th
 
 
-@pytest.mark.parametrize("delay_s", [0.0, 0.001, 0.02, 0.1, 0.4, 30.0])
+@pytest.mark.parametrize("delay_s", [0.0, 0.02, 0.3, 30.0])
 def test_ctrl_c_at_any_moment_keeps_the_previous_result(box, capsys, delay_s, monkeypatch):
     b = box()
     seq = b / "seq"

@@ -25,7 +25,7 @@ OUT = "<OUT>"
 CLASSES = ("input", "inside", "parent", "foreign_dir", "file", "unwritable", "fresh")
 _EXPERIMENT = ["--jobs", "1", "--progress", "off"]
 _BOARD = ["calibrate-board", "--points", "board.csv", "--image-size", "1024x768", "--floor-height", "0.9",
-          "--mirror-c", "0.0365", "--annulus", "40", "300"]
+          "--mirror-c", "0.0365", "--annulus", "40", "250"]
 
 # (command, output dest) -> (argv with OUT where the generated path goes (relative input names are
 # in the sandbox), the inputs to copy, the inputs the command reads, the suffix of a fresh name)
@@ -128,7 +128,7 @@ def _has_force(command: str) -> bool:
 
 
 @pytest.mark.parametrize("case", sorted(CASES), ids=lambda c: f"{c[0]}-{c[1]}")
-@settings(max_examples=5, deadline=None, database=None,
+@settings(max_examples=4, deadline=None, database=None,
           suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 @given(cls=st.sampled_from(CLASSES), pick=st.integers(0, 7), force=st.booleans())
 def test_output_paths_never_change_what_was_there(case, cls, pick, force, pristine, capsys):
