@@ -32,8 +32,8 @@ Cells run in --jobs local processes (default: all cores), or on Dask with --sche
 on a file system every worker sees). The numbers are the same whichever way they run.
 
 An experiment's name is its folder: two configs of one name are refused, in one invocation and
-in one results folder (DIR/<name>/.probdet-output records the config file that owns the name;
---force hands it to another config file).
+in one results folder (DIR/<name>/.probdet-output records the config file that owns the name and
+its hash; a copy of the same config is the same experiment; --force hands the name to another).
 
 example:
   probdet run experiments/headline.yaml --jobs 2
@@ -69,7 +69,8 @@ def load_experiments(args: argparse.Namespace) -> list[Experiment]:
 
     An experiment name is a folder of the results: two different config files of one name are
     refused (naming both), and so is a results folder that another config file's run wrote (its
-    marker names that file) unless --force. The same file given twice runs once.
+    marker names that file and its config hash; a copy of the same config is the same experiment)
+    unless --force. The same config given twice runs once.
     """
     experiments: list[Experiment] = []
     seen: dict[str, Experiment] = {}
@@ -79,15 +80,16 @@ def load_experiments(args: argparse.Namespace) -> list[Experiment]:
         if first is None:
             seen[exp.name] = exp
             experiments.append(exp)
-        elif Path(str(first.source)).resolve() != Path(str(exp.source)).resolve():
+        elif Path(str(first.source)).resolve() != Path(str(exp.source)).resolve() and first.digest() != exp.digest():
             raise InputError(f"has the experiment name {exp.name!r}, as {first.source} does: each experiment "
                              "writes results/<name>/, so the names must differ", source=c)
     inputs = input_paths(args, INPUTS)
     for exp in experiments:
         claim_workspace(experiment_dir(exp, args.results), owner=WORKSPACE_OWNER, source=str(exp.source),
-                        inputs=inputs, force=args.force, legacy="summary.json")
+                        digest=exp.digest(), inputs=inputs, force=args.force, legacy="summary.json")
     for exp in experiments:
-        mark_workspace(experiment_dir(exp, args.results), owner=WORKSPACE_OWNER, source=str(exp.source))
+        mark_workspace(experiment_dir(exp, args.results), owner=WORKSPACE_OWNER, source=str(exp.source),
+                       digest=exp.digest())
     return experiments
 
 

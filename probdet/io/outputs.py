@@ -262,12 +262,13 @@ def check_root(path: str | Path, *, inputs: Sequence[Path] = ()) -> Path:
     return out
 
 
-def claim_workspace(folder: str | Path, *, owner: str, source: str | Path, inputs: Sequence[Path] = (),
-                    force: bool = False, legacy: str | None = None) -> Path:
+def claim_workspace(folder: str | Path, *, owner: str, source: str | Path, digest: str | None = None,
+                    inputs: Sequence[Path] = (), force: bool = False, legacy: str | None = None) -> Path:
     """Check that ``folder`` may be the workspace of ``source`` (an experiment config); return it resolved.
 
-    Accepted: a new or empty folder, or one whose marker names ``owner`` and ``source``. A marker
-    naming another source is refused, naming both files, unless ``force``. A folder without a
+    Accepted: a new or empty folder, or one whose marker names ``owner`` and either ``source`` or
+    the same ``digest`` (the same config, copied or moved). A marker naming another source of
+    another digest is refused, naming both files, unless ``force``. A folder without a
     marker is accepted when it holds the file ``legacy`` (written by earlier versions); any other
     non-empty folder is refused, ``force`` or not (a workspace's files are rewritten as it runs).
     """
@@ -283,7 +284,8 @@ def claim_workspace(folder: str | Path, *, owner: str, source: str | Path, input
                              "write into it", source=folder)
         if marker is not None:
             prev = marker.get("source")
-            if isinstance(prev, str) and Path(prev) != src and not force:
+            same = Path(str(prev)) == src or (digest is not None and marker.get("digest") == digest)
+            if isinstance(prev, str) and not same and not force:
                 raise InputError(f"holds the results of {prev}, and {source} has the same experiment name: "
                                  "rename one, choose another --results, or --force to hand the name to "
                                  f"{source}", source=folder)
@@ -294,11 +296,12 @@ def claim_workspace(folder: str | Path, *, owner: str, source: str | Path, input
     return out
 
 
-def mark_workspace(folder: str | Path, *, owner: str, source: str | Path) -> None:
-    """Create ``folder`` if needed and write its marker naming ``owner`` and the ``source`` file."""
+def mark_workspace(folder: str | Path, *, owner: str, source: str | Path, digest: str | None = None) -> None:
+    """Create ``folder`` if needed and write its marker naming ``owner``, the ``source`` file and its digest."""
     out = Path(folder)
     out.mkdir(parents=True, exist_ok=True)
-    doc = {"format": MARKER_FORMAT, "command": owner, "complete": True, "source": str(_abs(source)), "files": []}
+    doc = {"format": MARKER_FORMAT, "command": owner, "complete": True, "source": str(_abs(source)),
+           "digest": digest, "files": []}
     atomic_write_text(out / MARKER, json.dumps(doc, indent=1) + "\n")
 
 

@@ -100,6 +100,10 @@ def test_run_experiment_names_are_unique(box, capsys, tmp_path):
     err = refused(capsys, ["run", b, *exe], "holds the results of")
     assert "a.yaml" in err and "b.yaml" in err and tree_digest(res) == before
     refused(capsys, ["compare", b, "--no-plots", *exe], "holds the results of")
+    copy = tmp_path / "copy.yaml"
+    copy.write_bytes(a.read_bytes())  # the same config under another name is the same experiment
+    assert run_cli(capsys, ["run", copy, *exe])[0] == 0 and tree_digest(res / "tiny" / "cells") == {
+        k[len("tiny/cells/"):]: v for k, v in before.items() if k.startswith("tiny/cells/")}
     assert run_cli(capsys, ["run", b, *exe, "--force"])[0] == 0
     assert json.loads((res / "tiny" / MARKER).read_text())["source"] == str(b.resolve())
     (tmp_path / "afile").write_text("x")
