@@ -21,7 +21,8 @@ from typing import Any
 
 import numpy as np
 
-from probdet import _compiled
+from probdet import _camera_compiled
+from probdet._jit import twin
 from probdet.errors import InputError, check_format, check_shape
 
 __all__ = ["HyperbolicMirror", "UnifiedCamera", "FORMAT", "FloorPoints"]
@@ -212,19 +213,10 @@ class HyperbolicMirror:
         ----------
         Paper eq. 10.
         """
-        if _compiled.AVAILABLE and np.ndim(points) == 2 and np.shape(points)[1] == 2:  # floor points
-            out = np.empty((np.shape(points)[0], 2))
-            _compiled.project_floor_into(np.ascontiguousarray(points, dtype=float), self.mount_x, self.mount_y,
-                                         self.Z, self.b, self.c, self.f, self.cx, self.cy, out)
-            return out
+        if np.ndim(points) == 2 and np.shape(points)[1] == 2:  # floor points: one kernel
+            return _project_floor(self, np.asarray(points, dtype=float))
         p = self._to_mirror(points)
-        X, Y, Zm = p[:, 0], p[:, 1], p[:, 2]
-        b, c, f = self.b, self.c, self.f
-        dz = Zm - c
-        den = (b * b + c * c) * dz - 2.0 * b * c * np.sqrt(X * X + Y * Y + dz * dz)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            scale = np.where(den < 0.0, f * (b * b - c * c) / den, np.nan)
-        return np.stack([self.cx + X * scale, self.cy + Y * scale], axis=1)
+        return _project_mirror(p, self.b, self.c, self.f, self.cx, self.cy)
 
     def radius_px(self, range_m: np.ndarray) -> np.ndarray:
         """Image radius [px] of floor points at distance ``range_m`` [m] from the mirror axis (any shape)."""
@@ -265,30 +257,9 @@ class HyperbolicMirror:
         """
         uv = np.asarray(pixels_uv, dtype=float)
         check_shape(uv, "(N, 2)", name="pixels_uv")
-        uc = self.unified()
-        if _compiled.AVAILABLE:
-            pts = np.empty(uv.shape)
-            valid = np.empty(uv.shape[0], dtype=bool)
-            _compiled.floor_point_into(np.ascontiguousarray(uv), self.cx, self.cy, uc.gamma, uc.xi, self.h,
-                                       self.mount_x, self.mount_y, self.r_min_px, self.r_max_px, pts, valid)
-            if strict and not np.all(valid):
-                self._refuse_outside(uv, valid)
-            return FloorPoints(points_robot_m=pts, valid=valid)
-        x = uv[:, 0] - self.cx
-        y = uv[:, 1] - self.cy
-        r2 = x * x + y * y
-        # range_m's closed form with R / r folded in: R / r = h lam / (gamma (lam - xi)), finite at r = 0
-        m2 = r2 * (1.0 / (uc.gamma * uc.gamma))
-        lam = (uc.xi + np.sqrt(1.0 + (1.0 - uc.xi * uc.xi) * m2)) / (1.0 + m2)
-        s_down = lam - uc.xi
-        with np.errstate(invalid="ignore"):
-            valid = (r2 >= self.r_min_px * self.r_min_px) & (r2 <= self.r_max_px * self.r_max_px) & (s_down > 0.0)
+        pts, valid = _floor_point(self, uv)
         if strict and not np.all(valid):
             self._refuse_outside(uv, valid)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            k = (self.h / uc.gamma) * lam / s_down
-        pts = np.stack([x * k + self.mount_x, y * k + self.mount_y], axis=1)
-        pts[~valid] = np.nan
         return FloorPoints(points_robot_m=pts, valid=valid)
 
     def _refuse_outside(self, uv: np.ndarray, valid: np.ndarray) -> None:
@@ -316,23 +287,7 @@ class HyperbolicMirror:
         """
         p = np.asarray(points_robot_m, dtype=float)
         check_shape(p, "(N, 2)", name="points_robot_m")
-        if _compiled.AVAILABLE:
-            J = np.empty((p.shape[0], 2, 2))
-            _compiled.mirror_jacobian_into(np.ascontiguousarray(p), self.mount_x, self.mount_y, self.b, self.c,
-                                           self.f, self.h, J)
-            return J
-        q = p - self.mount
-        b, c, h = self.b, self.c, self.h
-        qx, qy = q[:, 0], q[:, 1]
-        D = np.sqrt(qx * qx + qy * qy + h * h)
-        den = (b * b + c * c) * h + 2.0 * b * c * D
-        g = self.f * (c * c - b * b) / den
-        gk = g * (2.0 * b * c) / (D * den)
-        J = np.empty((q.shape[0], 2, 2))
-        J[:, 0, 0] = g - gk * qx * qx
-        J[:, 1, 1] = g - gk * qy * qy
-        J[:, 0, 1] = J[:, 1, 0] = -gk * qx * qy
-        return J
+        return _jacobian(self, p)
 
     def metres_per_pixel(self, range_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Floor resolution at distance ``range_m`` [m] from the mirror axis (any shape).
@@ -423,3 +378,61 @@ def _number(v: Any, name: str) -> float:
     if not ok:
         raise InputError(f"must be a finite number, got {str(v)[:40]}", where=f"field '{name}'")
     return float(v)
+
+
+# ---------------------------------------------------------------- per-point kernels: numpy forms and dispatch
+def _project_mirror(p: np.ndarray, b: float, c: float, f: float, cx: float, cy: float) -> np.ndarray:
+    """Pixels (N, 2) of points (N, 3) in mirror coordinates [m] by eq. 10; NaN where not imaged."""
+    X, Y, Zm = p[:, 0], p[:, 1], p[:, 2]
+    dz = Zm - c
+    den = (b * b + c * c) * dz - 2.0 * b * c * np.sqrt(X * X + Y * Y + dz * dz)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        scale = np.where(den < 0.0, f * (b * b - c * c) / den, np.nan)
+    return np.stack([cx + X * scale, cy + Y * scale], axis=1)
+
+
+def _project_floor_numpy(camera: HyperbolicMirror, points: np.ndarray) -> np.ndarray:
+    """Pixels (N, 2) [px] of floor points (N, 2) in the robot frame [m]: :meth:`HyperbolicMirror.project`."""
+    return _project_mirror(camera._to_mirror(points), camera.b, camera.c, camera.f, camera.cx, camera.cy)
+
+
+def _floor_point_numpy(camera: HyperbolicMirror, uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Floor points (N, 2) [m] (NaN where not valid) and valid (N,) of pixels (N, 2) [px]:
+    :meth:`HyperbolicMirror.floor_point`."""
+    uc = camera.unified()
+    x = uv[:, 0] - camera.cx
+    y = uv[:, 1] - camera.cy
+    r2 = x * x + y * y
+    # range_m's closed form with R / r folded in: R / r = h lam / (gamma (lam - xi)), finite at r = 0
+    m2 = r2 * (1.0 / (uc.gamma * uc.gamma))
+    lam = (uc.xi + np.sqrt(1.0 + (1.0 - uc.xi * uc.xi) * m2)) / (1.0 + m2)
+    s_down = lam - uc.xi
+    with np.errstate(invalid="ignore"):
+        valid = (r2 >= camera.r_min_px * camera.r_min_px) & (r2 <= camera.r_max_px * camera.r_max_px) & (s_down > 0.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        k = (camera.h / uc.gamma) * lam / s_down
+    pts = np.stack([x * k + camera.mount_x, y * k + camera.mount_y], axis=1)
+    pts[~valid] = np.nan
+    return pts, valid
+
+
+def _jacobian_numpy(camera: HyperbolicMirror, p: np.ndarray) -> np.ndarray:
+    """``d(u, v)/d(X, Y)`` (N, 2, 2) [px/m] at floor points (N, 2) [m]: :meth:`HyperbolicMirror.jacobian`."""
+    q = p - camera.mount
+    b, c, h = camera.b, camera.c, camera.h
+    qx, qy = q[:, 0], q[:, 1]
+    D = np.sqrt(qx * qx + qy * qy + h * h)
+    den = (b * b + c * c) * h + 2.0 * b * c * D
+    g = camera.f * (c * c - b * b) / den
+    gk = g * (2.0 * b * c) / (D * den)
+    J = np.empty((q.shape[0], 2, 2))
+    J[:, 0, 0] = g - gk * qx * qx
+    J[:, 1, 1] = g - gk * qy * qy
+    J[:, 0, 1] = J[:, 1, 0] = -gk * qx * qy
+    return J
+
+
+# each kernel's one dispatch point (probdet._jit): the compiled twin with Numba, else the numpy form
+_project_floor = twin(_camera_compiled.project_floor, _project_floor_numpy)
+_floor_point = twin(_camera_compiled.floor_point, _floor_point_numpy)
+_jacobian = twin(_camera_compiled.jacobian, _jacobian_numpy)

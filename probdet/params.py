@@ -81,5 +81,10 @@ def _coerce(value: Any, hint: Any, path: str) -> Any:
 
 
 def params_to_mapping(params: Any) -> dict[str, Any]:
-    """Plain nested mapping of a parameter dataclass (for writing resolved configs)."""
-    return dataclasses.asdict(params)
+    """Plain nested mapping of a parameter dataclass (for writing resolved configs).
+
+    A class whose config keys are not its fields (its fields are groups of flat keys) says so with a
+    ``to_mapping()`` method, which gives the mapping its config takes back.
+    """
+    to_mapping = getattr(params, "to_mapping", None)
+    return to_mapping() if callable(to_mapping) else dataclasses.asdict(params)

@@ -12,13 +12,14 @@ import cv2
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
-from probdet import _compiled
+from probdet import _tracking_compiled
+from probdet._jit import twin
 from probdet.errors import InputError, check_shape
 from probdet.mat2 import eigh2, outer2
 
 __all__ = ["LKParams", "Track", "track_points", "to_gray", "window_tensor", "lk_covariance", "aperture"]
 
-_MAX_INFLATION = _compiled.MAX_INFLATION  # largest variance inflation of lk_covariance's weak direction
+_MAX_INFLATION = 1e6  # largest variance inflation of lk_covariance's weak direction
 
 
 @dataclass(frozen=True, slots=True)
@@ -190,18 +191,18 @@ def window_tensor(gray: np.ndarray, pixels_uv: np.ndarray, window_px: int | np.n
         y is v (rows). Central differences inside each (window + 2)-pixel patch, the image's
         edges replicated.
     """
+    return _window_tensor(gray, pixels_uv, window_px)
+
+
+def _window_tensor_numpy(gray: np.ndarray, pixels_uv: np.ndarray, window_px: int | np.ndarray) -> np.ndarray:
+    """:func:`window_tensor` in numpy: patches gathered by a strided view, one window size at a time."""
     n = pixels_uv.shape[0]
-    u, v = _compiled.as_pixels(pixels_uv, gray.shape)
-    if _compiled.AVAILABLE:  # one compiled loop over the points (numpy's per-call overhead dominates)
-        out = np.empty((n, 3))
-        _compiled.window_tensor_into(np.ascontiguousarray(gray, dtype=np.uint8), u, v,
-                                     np.ascontiguousarray(np.broadcast_to(np.intp(window_px), (n,))), out)
-        return out
-    if np.ndim(window_px):  # the numpy form, one window size at a time
+    u, v = _as_pixels_numpy(pixels_uv, gray.shape)
+    if np.ndim(window_px):
         sizes = np.asarray(window_px, dtype=np.intp)
         out = np.empty((n, 3))
         for size in np.unique(sizes):
-            out[sizes == size] = window_tensor(gray, pixels_uv[sizes == size], int(size))
+            out[sizes == size] = _window_tensor_numpy(gray, pixels_uv[sizes == size], int(size))
         return out
     side = window_px + 2
     pad = window_px // 2 + 1
@@ -213,6 +214,19 @@ def window_tensor(gray: np.ndarray, pixels_uv: np.ndarray, window_px: int | np.n
     iy = (patch[:, 2:, 1:-1] - patch[:, :-2, 1:-1]).reshape(n, area).astype(np.float32)
     return 0.25 * np.stack([np.einsum("ni,ni->n", ix, ix), np.einsum("ni,ni->n", ix, iy),
                             np.einsum("ni,ni->n", iy, iy)], axis=1)
+
+
+def _as_pixels_numpy(pixels_uv: np.ndarray, shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+    """Rounded (half to even), clamped integer window centres (u, v), each (N,) intp, of pixels (N, 2)
+    in an image of ``shape`` (H, W) (NaN rows give the window at (0, 0))."""
+    h, w = shape
+    u = np.clip(np.rint(np.nan_to_num(pixels_uv[:, 0])), 0, w - 1).astype(np.intp)
+    v = np.clip(np.rint(np.nan_to_num(pixels_uv[:, 1])), 0, h - 1).astype(np.intp)
+    return u, v
+
+
+# the kernel's one dispatch point (probdet._jit): the compiled twin with Numba, else the numpy form
+_window_tensor = twin(_tracking_compiled.window_tensor, _window_tensor_numpy)
 
 
 def _tensor_at(tensor: np.ndarray) -> np.ndarray:

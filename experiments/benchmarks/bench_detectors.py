@@ -29,7 +29,7 @@ from probdet.sim.scenarios import SCENARIOS
 def timed_lk():
     """Wrap track_points in the detector modules to accumulate its time."""
     import probdet.detectors.paper as paper_mod
-    import probdet.detectors.probabilistic as prob_mod
+    import probdet.detectors.probabilistic.tracks as prob_mod
 
     spent = [0.0]
     orig = tracking.track_points

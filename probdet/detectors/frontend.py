@@ -11,8 +11,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from probdet import _compiled
+from probdet._jit import twin
 from probdet.camera import HyperbolicMirror
+from probdet.detectors import _frontend_compiled
 from probdet.detectors.base import Frame
 from probdet.errors import InputError
 from probdet.floor import (
@@ -204,21 +205,7 @@ class FrontEnd:
         flagged when a ray within the window's angular half-width has a boundary more than
         ``jump_px`` nearer the centre.
         """
-        if _compiled.AVAILABLE:
-            out = np.empty(found.shape[0], dtype=bool)
-            _compiled.beside_nearer_into(np.ascontiguousarray(boundary_uv, dtype=float), np.ascontiguousarray(found),
-                                         self.camera.cx, self.camera.cy, self.camera.r_max_px, float(window_px),
-                                         float(jump_px), out)
-            return out
-        r = np.hypot(boundary_uv[:, 0] - self.camera.cx, boundary_uv[:, 1] - self.camera.cy)
-        r = np.where(found, r, self.camera.r_max_px)  # no boundary: free to the rim
-        n = r.size
-        half = np.ceil(np.degrees((window_px / 2.0) / np.maximum(r, 1.0)) * n / 360.0).astype(np.intp)
-        half = np.clip(half, 1, n - 1)
-        i = np.arange(n)
-        both = circular_range_min(r, np.concatenate([i + 1, i - half]), np.concatenate([half, half]))
-        near = np.minimum(both[:n], both[n:])  # the rays after and before each ray
-        return found & (r - near > jump_px)
+        return _beside_nearer(self.camera, boundary_uv, found, window_px, jump_px)
 
     def before(self, t_s: float) -> FrameRecord | None:
         """The newest stored record, other than the latest, with ``t <= t_s``; None if there is none."""
@@ -226,3 +213,21 @@ class FrontEnd:
             if rec.t <= t_s + 1e-9:
                 return rec
         return None
+
+
+def _beside_nearer_numpy(camera: HyperbolicMirror, boundary_uv: np.ndarray, found: np.ndarray, window_px: float,
+                         jump_px: float) -> np.ndarray:
+    """:meth:`FrontEnd.beside_nearer` in numpy: the nearest boundary beside each ray by circular range minima."""
+    r = np.hypot(boundary_uv[:, 0] - camera.cx, boundary_uv[:, 1] - camera.cy)
+    r = np.where(found, r, camera.r_max_px)  # no boundary: free to the rim
+    n = r.size
+    half = np.ceil(np.degrees((window_px / 2.0) / np.maximum(r, 1.0)) * n / 360.0).astype(np.intp)
+    half = np.clip(half, 1, n - 1)
+    i = np.arange(n)
+    both = circular_range_min(r, np.concatenate([i + 1, i - half]), np.concatenate([half, half]))
+    near = np.minimum(both[:n], both[n:])  # the rays after and before each ray
+    return found & (r - near > jump_px)
+
+
+# the kernel's one dispatch point (probdet._jit): the compiled twin with Numba, else the numpy form
+_beside_nearer = twin(_frontend_compiled.beside_nearer, _beside_nearer_numpy)

@@ -1,0 +1,194 @@
+"""The probabilistic detector (DESIGN.md "The probabilistic method"), ours: the stages composed per frame.
+
+Every ray holds one point track (``tracks.py``), a two-model IMM (static, moving) over its floor
+position and velocity, followed by Lucas-Kanade; its noise comes from the mirror (``noise.py``).
+The CE becomes a chi-square gate on the static model's innovation at the configured confidence; a
+point failing it may be re-detected with ``sigma - dsigma`` on its ray and re-gated (the paper's
+dynamic threshold, ``redetect.py``). A point is called moving when the IMM's posterior probability
+of the moving model reaches the same confidence; that probability is its score.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from scipy.stats import chi2
+
+from probdet.camera import HyperbolicMirror
+from probdet.detectors.base import Detection, Frame
+from probdet.detectors.frontend import FrameRecord, FrontEnd
+from probdet.detectors.grouping import group_points
+from probdet.detectors.paper import MOVING, STATIC, UNKNOWN, ClassifiedPoints
+from probdet.detectors.probabilistic.gain import gain_matched, gain_sample
+from probdet.detectors.probabilistic.noise import (
+    H_POSITION,
+    filter_noise,
+    mean_position,
+    model_transition,
+    odometry_covariance,
+    pixel_scale,
+    transitions,
+    update_pixel_sigma,
+)
+from probdet.detectors.probabilistic.params import ProbParams
+from probdet.detectors.probabilistic.redetect import redetect
+from probdet.detectors.probabilistic.tracks import (
+    PointTracks,
+    at_rim,
+    empty_bank,
+    ray_of,
+    renew,
+    seed,
+    track,
+    window_tensors,
+    with_rows,
+)
+from probdet.filters import imm_step, take
+from probdet.odometry import apply_eq12, relative_motion
+
+__all__ = ["ProbabilisticDetector", "make_probabilistic"]
+
+
+class ProbabilisticDetector:
+    """Kalman/IMM point tracks with mirror-Jacobian noise; ``step(frame)`` per frame.
+
+    Attributes
+    ----------
+    bank : probdet.filters.TrackBank of tracks.PointTracks
+        The point tracks, two slots per ray.
+    sigma : ndarray, shape (R,)
+        Each ray's eq. 9 threshold [1].
+    pixel_sigma : float
+        The tracked-pixel noise [px] (estimated online unless configured).
+    last : ClassifiedPoints or None
+        The last frame's classification per slot, for overlays.
+    """
+
+    def __init__(self, camera: HyperbolicMirror, params: ProbParams, *, free_space: Any):
+        self.camera = camera
+        self.params = params
+        # the rim margin of the boundary scan follows the smallest window that tracks there
+        self.front = FrontEnd(camera, params.floor, free_space, history=params.tracks.history,
+                              window_px=params.tracks.rim_window_px or params.lk.window_px,
+                              max_sigma=params.threshold.sigma_start)
+        self.gate = float(chi2.ppf(params.evidence.confidence, df=2))
+        self.bank = empty_bank(params)
+        self.sigma = np.full(params.floor.n_rays, params.threshold.sigma_start)
+        self.pixel_sigma = params.measurement.pixel_sigma or camera.pixel_sigma
+        self.last: ClassifiedPoints | None = None
+        self._gain_sample: np.ndarray | None = None  # flat pixel indices for the global gain
+
+    def step(self, frame: Frame) -> list[Detection]:
+        """One frame: track, predict, gate, fuse, re-detect, re-seed, group."""
+        p, camera = self.params, self.camera
+        prev = self.front.records[-1] if self.front.records else None
+        rec = self.front.observe(frame, self.sigma)
+        if prev is None:
+            self.bank = seed(self.bank, camera, p, rec.boundary_uv[rec.found], rec.points_m[rec.found],
+                             pixel_sigma=self.pixel_sigma, gate=self.gate)
+            cap = self.bank.capacity
+            self.last = ClassifiedPoints(np.full(cap, UNKNOWN), self.bank.state.pixels_uv.copy(),
+                                         np.full((cap, 2), np.nan), np.full(cap, np.nan))
+            return []
+        cap = self.bank.capacity
+        dt = rec.t - prev.t
+        motion = relative_motion(prev.pose, rec.pose)
+        live = np.flatnonzero(self.bank.alive)
+        prev_gray = self._gain_matched(prev, rec)
+        rows = take(self.bank.state, live)
+        sub = rows.imm
+        pos = mean_position(sub.mu, sub.x)
+        rim = at_rim(camera, rows.pixels_uv, p)
+        guess = None
+        if rim.any():  # the rim points' search starts at their static prediction (tracks.rim_tracker)
+            guess = np.full((live.size, 2), np.nan)
+            guess[rim] = camera.project(apply_eq12(pos[rim], motion))
+        tr = track(prev_gray, rec.gray, rows.pixels_uv, p.lk, rim, p, guess)
+        fp = camera.floor_point(np.where(tr.valid[:, None], tr.pixels_uv, -1.0))
+        ok = tr.valid & fp.valid
+        # in units of the main window's noise: the rim window's errors are larger by the side ratio
+        self.pixel_sigma = update_pixel_sigma(self.pixel_sigma, tr.fb_error_px[ok] / pixel_scale(rim[ok], p),
+                                              p.measurement)
+        z = np.where(ok[:, None], fp.points_robot_m, 0.0)
+        tensor = window_tensors(prev.gray, rows.pixels_uv, rim, p)  # (n_live, 3)
+        S_odo = odometry_covariance(motion, p)
+        R, Q = filter_noise(camera, p, sub, z, ok, tr.pixels_uv, tr.fb_error_px, rim, tensor, motion, S_odo, dt,
+                            self.pixel_sigma)
+        F, B = transitions(motion, dt)
+        post, res = imm_step(sub, F, Q, model_transition(dt, p), z, H_POSITION, R, B=B, u=motion[:2], mask=ok)
+        ev = p.evidence
+        mu = np.clip(post.mu, ev.min_model_probability, 1.0 - ev.min_model_probability)
+        mu /= mu.sum(1, keepdims=True)
+        uv_next = tr.pixels_uv
+        if p.tracks.recentre and ok.any():
+            # the next window is centred on the filtered point: along an edge the tracker slides, and
+            # chained windows would accumulate that slide
+            uv_est = camera.project(mean_position(mu[ok], post.x[ok]))
+            inside = np.isfinite(uv_est[:, 0])
+            uv_next = tr.pixels_uv.copy()
+            uv_next[np.flatnonzero(ok)[inside]] = uv_est[inside]
+        bank = with_rows(self.bank, live, PointTracks(post.x, post.P, mu, np.where(ok[:, None], uv_next, np.nan),
+                                                      rows.age_s + dt))
+        new = np.zeros(cap, dtype=bool)
+        new[live] = rows.age_s == 0.0  # seeded at the end of the previous frame
+        meas = np.zeros(cap, dtype=bool)
+        meas[live[ok]] = True
+        d2 = np.full(cap, np.nan)  # the static model's squared Mahalanobis distance
+        d2[live] = res.d2[:, 0]
+        with np.errstate(invalid="ignore"):
+            fails_gate = meas & (d2 > self.gate)
+        if ev.temporal:
+            p_moving = np.where(meas, bank.state.mu[:, 1], 0.0)
+            candidate = meas & (p_moving >= ev.confidence)
+        else:  # the gate alone on this frame pair: the Mahalanobis form of the paper's CE
+            p_moving = np.where(meas, chi2.cdf(np.nan_to_num(d2), df=2), 0.0)
+            candidate = fails_gate
+        # the paper's dynamic threshold: a point failing the gate is re-detected with sigma - dsigma,
+        # by default only where the boundary scan gave its position (seeded in the previous frame)
+        again = candidate & fails_gate
+        if p.threshold.redetect == "new":
+            again &= new
+        elif p.threshold.redetect == "off":
+            again[:] = False
+        red = redetect(np.flatnonzero(again), bank, self.sigma, prev=prev, rec=rec, motion=motion,
+                       prev_gray=prev_gray, S_odo=S_odo, camera=camera, front=self.front, params=p,
+                       pixel_sigma=self.pixel_sigma, gate=self.gate)
+        bank, sigma = red.bank, red.sigma.copy()
+        moving = candidate.copy()
+        moving[red.rescued] = False
+        label = np.full(cap, UNKNOWN)
+        label[meas] = STATIC
+        label[moving] = MOVING
+        th = p.threshold
+        if th.sigma_recover > 0:
+            rays_ok = ray_of(camera, bank.state.pixels_uv[meas & ~fails_gate], p.floor.n_rays)
+            sigma[rays_ok] = np.minimum(sigma[rays_ok] + th.sigma_recover, th.sigma_start)
+        points = mean_position(bank.state.mu, bank.state.x)
+        points[~meas] = np.nan
+        self.last = ClassifiedPoints(label, bank.state.pixels_uv.copy(), points, np.sqrt(d2))
+        g = p.grouping
+        dets = group_points(points[moving], p_moving[moving], max_gap_rad=np.radians(g.group_deg),
+                            min_points=g.min_points, max_gap_m=g.group_m)
+        usable = red.found.copy()
+        if p.tracks.occlusion_jump_px > 0:
+            usable &= ~self.front.beside_nearer(red.boundary_uv, red.found, window_px=p.lk.window_px,
+                                                jump_px=p.tracks.occlusion_jump_px)
+        self.bank = renew(bank, camera, p, measured=meas, rescued=red.rescued, boundary_uv=red.boundary_uv,
+                          usable=usable, points_m=red.points_m, pixel_sigma=self.pixel_sigma, gate=self.gate)
+        self.sigma = sigma
+        return dets
+
+    def _gain_matched(self, prev: FrameRecord, rec: FrameRecord) -> np.ndarray:
+        """The previous tracking image, times the global gain to the current one (``gain.py``)."""
+        if not self.params.tracks.gain_compensation:
+            return prev.gray
+        if self._gain_sample is None:
+            self._gain_sample = gain_sample(self.camera, rec.gray.shape)
+        return gain_matched(prev.gray, rec.gray, self._gain_sample)
+
+
+def make_probabilistic(camera: HyperbolicMirror, config: dict[str, Any], *,
+                       free_space: Any) -> ProbabilisticDetector:
+    """The probabilistic detector with ``config``'s flat overrides of :class:`ProbParams`."""
+    return ProbabilisticDetector(camera, ProbParams.from_mapping(config), free_space=free_space)

@@ -1,0 +1,206 @@
+"""Parameters of the probabilistic detector: one frozen dataclass per concern, each field one quantity.
+
+Config files and ``make_detector("probabilistic", camera, config)`` name the parameters flat, by
+field name (``confidence: 0.99``, ``max_age_s: 5``); ``floor``, ``lk`` and ``odometry`` take nested
+mappings. :meth:`ProbParams.from_mapping` puts each flat key into its group and refuses an unknown
+one with the valid ones listed; :meth:`ProbParams.to_mapping` gives the same flat mapping back.
+Defaults come from the physics of the camera and the tracker, not from a data set.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+from probdet.floor import FloorParams
+from probdet.errors import InputError
+from probdet.odometry import OdometryNoise
+from probdet.params import build_params
+from probdet.tracking import LKParams
+
+__all__ = ["MeasurementNoise", "ProcessNoise", "Evidence", "TrackRules", "Threshold", "Grouping", "ProbParams",
+           "FLAT_KEYS", "V_STATIC_VAR"]
+
+V_STATIC_VAR = 1e-6  # the static model's velocity noise [m^2/s^2 per step]: its v stays 0
+
+
+def _positive(obj: Any, *names: str) -> None:
+    for name in names:
+        if not getattr(obj, name) > 0:
+            raise InputError(f"{name}={getattr(obj, name)} must be > 0")
+
+
+def _non_negative(obj: Any, *names: str) -> None:
+    for name in names:
+        if not getattr(obj, name) >= 0:
+            raise InputError(f"{name}={getattr(obj, name)} must be >= 0")
+
+
+@dataclass(frozen=True, slots=True)
+class MeasurementNoise:
+    """Noise of a tracked pixel and how it maps to the floor (``R = J^-1 S_px J^-T``, noise.py)."""
+
+    pixel_sigma: float = 0.0  # 1-sigma tracked-pixel noise [px]; 0: estimated online, from the camera file's value
+    pixel_sigma_min: float = 0.03  # lower bound of the online estimate [px]
+    pixel_sigma_rate: float = 0.1  # weight of each frame in the online estimate [1]
+    radial_sigma_px: float = 1.0  # extra 1-sigma along the ray of a new point, where the scan found it [px]
+    aperture_power: float = 2.0  # along-edge error growth with the window's eigenvalue ratio [1]; 0: isotropic
+    jacobian_noise: bool = True  # ablation: False gives every point the isotropic iso_sigma_m
+    iso_sigma_m: float = 0.05  # 1-sigma isotropic, range-independent floor noise of that ablation [m]
+
+    def __post_init__(self) -> None:
+        _positive(self, "radial_sigma_px", "iso_sigma_m")
+        _non_negative(self, "pixel_sigma")
+
+
+@dataclass(frozen=True, slots=True)
+class ProcessNoise:
+    """Process noise of the two models over one step (noise.py)."""
+
+    edge_slide: float = 1.0  # slide along an edge per frame, as a fraction of the predicted image motion [1]
+    static_jitter_px: float = 0.1  # random walk of a static point's image position [px / sqrt(s)]
+    motion_jitter: float = 0.05  # 1-sigma error of a static point's predicted image motion, fraction of it [1]
+    accel_sigma: float = 1.0  # white-noise acceleration of a moving person [m / s^1.5]
+    odometry_noise: bool = True  # ablation: False ignores odometry errors
+
+    def __post_init__(self) -> None:
+        if not self.motion_jitter >= 0:
+            raise InputError(f"motion_jitter={self.motion_jitter} must be >= 0")
+        _positive(self, "static_jitter_px", "accel_sigma")
+
+
+@dataclass(frozen=True, slots=True)
+class Evidence:
+    """The two-model IMM's evidence and the decision that a point moves."""
+
+    confidence: float = 0.95  # chi-square gate of the CE and posterior needed to call a point moving [1]
+    temporal: bool = True  # ablation: False restarts every track each frame (no evidence over time)
+    birth_speed_sigma: float = 1.5  # prior 1-sigma speed of a new track's moving model [m/s]
+    start_rate: float = 0.0  # static -> moving switching rate: floor and furniture do not start to move [1/s]
+    stop_rate: float = 0.2  # moving -> static switching rate: a person moves for ~1/stop_rate s at a time [1/s]
+    min_model_probability: float = 1e-3  # floor of each model's probability: evidence can always turn [1]
+    prior_moving: float = 0.05  # probability that a newly seen point moves [1]
+
+    def __post_init__(self) -> None:
+        if not 0.5 <= self.confidence < 1.0:
+            raise InputError(f"confidence={self.confidence} must be in [0.5, 1)")
+        _positive(self, "birth_speed_sigma")
+        _non_negative(self, "start_rate", "stop_rate")
+        if not 0 <= self.min_model_probability < 0.5:
+            raise InputError(f"min_model_probability={self.min_model_probability} must be in [0, 0.5)")
+        if not 0 < self.prior_moving < 1:
+            raise InputError(f"prior_moving={self.prior_moving} must be in (0, 1)")
+
+
+@dataclass(frozen=True, slots=True)
+class TrackRules:
+    """Births, deaths and the tracking windows of the point tracks (tracks.py)."""
+
+    match_px: float = 3.0  # a track this close to its ray's boundary, along the ray, follows it [px]
+    occlusion_jump_px: float = 6.0  # no track where the boundary is this much farther than a neighbour's [px]; 0: off
+    max_age_s: float = 10.0  # tracks are re-seeded at least this often [s]
+    rim_window_px: int = 7  # odd Lucas-Kanade window of points whose main window would cross the rim [px]; 0: none
+    recentre: bool = True  # centre the next tracking window on the filtered point, not the raw tracker output
+    gain_compensation: bool = True  # track on the previous image times the global gain between frames
+    history: int = 4  # frames the front end keeps (only the previous one is used)
+
+    def __post_init__(self) -> None:
+        _positive(self, "match_px", "max_age_s")
+
+
+@dataclass(frozen=True, slots=True)
+class Threshold:
+    """The paper's dynamic threshold of eq. 9 per ray, and which gate failures re-detect (redetect.py)."""
+
+    redetect: str = "new"  # re-detected with sigma - dsigma: "new" (seeded last frame), "all" or "off"
+    sigma_start: float = 8.0  # eq. 9 threshold of each ray at the start and its ceiling [1]
+    sigma_min: float = 3.0  # lowest threshold a re-detection may use [1]
+    dsigma: float = 0.5  # step of the threshold on a re-detection [1]
+    sigma_recover: float = 0.01  # rise of a ray's threshold per frame its point passes the gate [1]
+
+    def __post_init__(self) -> None:
+        _positive(self, "dsigma")
+        _non_negative(self, "sigma_recover")
+        if not 0 < self.sigma_min <= self.sigma_start:
+            raise InputError("need 0 < sigma_min <= sigma_start")
+        if self.redetect not in ("new", "all", "off"):
+            raise InputError(f"redetect={self.redetect!r} must be 'new', 'all' or 'off'")
+
+
+@dataclass(frozen=True, slots=True)
+class Grouping:
+    """Grouping of moving points into detections (paper Section 4.1)."""
+
+    group_deg: float = 10.0  # moving points this close in bearing group [deg]
+    group_m: float = 0.8  # moving points this close on the floor also group: one person's legs [m]
+    min_points: int = 1  # points a group needs to be a detection
+
+
+_GROUPS: dict[str, type] = {"measurement": MeasurementNoise, "process": ProcessNoise, "evidence": Evidence,
+                            "tracks": TrackRules, "threshold": Threshold, "grouping": Grouping}
+_NESTED: dict[str, type] = {"floor": FloorParams, "lk": LKParams, "odometry": OdometryNoise}
+_GROUP_OF = {f.name: group for group, cls in _GROUPS.items() for f in dataclasses.fields(cls)}
+FLAT_KEYS: tuple[str, ...] = tuple(_NESTED) + tuple(_GROUP_OF)  # the keys a config may set
+
+
+@dataclass(frozen=True, slots=True)
+class ProbParams:
+    """Parameters of the probabilistic detector, by concern; build them from flat keys with :meth:`from_mapping`."""
+
+    floor: FloorParams = field(default_factory=FloorParams)  # floor learning and the ray scan (front end)
+    # Lucas-Kanade; the forward-backward check is local, back from the original point with one level
+    lk: LKParams = field(default_factory=lambda: LKParams(fb_levels=1))
+    odometry: OdometryNoise = field(default_factory=OdometryNoise)  # the wheel odometry's assumed noise
+    measurement: MeasurementNoise = field(default_factory=MeasurementNoise)
+    process: ProcessNoise = field(default_factory=ProcessNoise)
+    evidence: Evidence = field(default_factory=Evidence)
+    tracks: TrackRules = field(default_factory=TrackRules)
+    threshold: Threshold = field(default_factory=Threshold)
+    grouping: Grouping = field(default_factory=Grouping)
+
+    def __post_init__(self) -> None:
+        rim = self.tracks.rim_window_px
+        if rim != 0 and not (3 <= rim < self.lk.window_px and rim % 2 == 1):
+            raise InputError(f"rim_window_px={rim} must be 0 or an odd integer in [3, lk.window_px={self.lk.window_px})")
+
+    @property
+    def rim_noise_scale(self) -> float:
+        """Factor [1] on the tracking noise of a point followed with the rim window: the main window's
+        side over the rim window's (Lucas-Kanade's error falls as the square root of the pixel count)."""
+        return self.lk.window_px / max(self.tracks.rim_window_px, 1)
+
+    @classmethod
+    def from_mapping(cls, config: Mapping[str, Any] | None) -> ProbParams:
+        """The parameters with ``config``'s flat overrides (keys: :data:`FLAT_KEYS`), checked.
+
+        Examples
+        --------
+        >>> ProbParams.from_mapping({"confidence": 0.99, "lk": {"levels": 2}}).evidence.confidence
+        0.99
+        >>> ProbParams.from_mapping({"confidense": 0.99})  # doctest: +ELLIPSIS
+        Traceback (most recent call last):
+        ...
+        probdet.errors.InputError: unknown parameter 'confidense'; valid: accel_sigma, ... stop_rate, temporal
+        """
+        by_group: dict[str, dict[str, Any]] = {name: {} for name in _GROUPS}
+        nested: dict[str, Any] = {}
+        for key, value in dict(config or {}).items():
+            if key in _NESTED:
+                if not isinstance(value, Mapping):
+                    raise InputError(f"parameter '{key}' must be a mapping")
+                nested[key] = build_params(_NESTED[key], value, where=key)
+            elif key in _GROUP_OF:
+                by_group[_GROUP_OF[key]][key] = value
+            else:
+                raise InputError(f"unknown parameter '{key}'; valid: {', '.join(sorted(FLAT_KEYS))}")
+        groups = {name: build_params(_GROUPS[name], by_group[name]) for name in _GROUPS}
+        return cls(**nested, **groups)
+
+    def to_mapping(self) -> dict[str, Any]:
+        """The flat mapping of every parameter (what :meth:`from_mapping` takes back; for resolved configs)."""
+        out: dict[str, Any] = {name: dataclasses.asdict(getattr(self, name)) for name in _NESTED}
+        for name in _GROUPS:
+            out.update(dataclasses.asdict(getattr(self, name)))
+        return out
