@@ -1,18 +1,28 @@
-"""The compiled per-point kernels against the numpy forms they replace (probdet._compiled)."""
+"""The compiled kernels against the numpy forms they replace, each form called by name.
+
+Every kernel has one dispatch point beside its numpy form (probdet._jit.twin); these tests call the
+compiled twin and the numpy form directly and compare them, without switching anything.
+"""
 
 import numpy as np
 import pytest
 
-from probdet import _compiled
-from probdet.detectors import make_detector
-from probdet.detectors.frontend import circular_range_min
-from probdet.detectors.probabilistic import floor_covariance
+from probdet import _camera_compiled, _tracking_compiled
+from probdet._jit import NUMBA
+from probdet.camera import _floor_point_numpy, _jacobian_numpy, _project_floor_numpy
+from probdet.detectors import _frontend_compiled, make_detector
+from probdet.detectors.frontend import _beside_nearer_numpy, circular_range_min
+from probdet.detectors.probabilistic import _gain_compiled, _noise_compiled, _tracks_compiled, noise
+from probdet.detectors.probabilistic.gain import MIN_COUNT, MIN_LEVEL, _median_gain_numpy
+from probdet.detectors.probabilistic.noise import floor_covariance
+from probdet.detectors.probabilistic.tracks import _nearest_donor_numpy
 from probdet.errors import InputError
+from probdet.filters import IMMState
 from probdet.floor import FreeSpace
 from probdet.odometry import apply_eq12, eq12_jacobians
-from probdet.tracking import lk_covariance, window_tensor
+from probdet.tracking import _as_pixels_numpy, _window_tensor_numpy, lk_covariance, window_tensor
 
-pytestmark = pytest.mark.skipif(not _compiled.AVAILABLE, reason="numba is not installed")
+pytestmark = pytest.mark.skipif(not NUMBA, reason="numba is not installed: only the numpy forms run")
 
 
 def _points_and_tensors(camera, rng, n=300):
@@ -28,21 +38,38 @@ def _points_and_tensors(camera, rng, n=300):
     return pts, uv, tensor
 
 
-def test_window_tensor_equals_the_numpy_form_inside_and_at_the_edges(rng, monkeypatch):
+def test_each_dispatch_point_runs_the_compiled_twin():
+    """With Numba, every kernel's dispatch point (chosen once, at import) is the compiled twin."""
+    import probdet.camera as camera_mod
+    import probdet.detectors.frontend as frontend_mod
+    import probdet.detectors.probabilistic.gain as gain_mod
+    import probdet.detectors.probabilistic.tracks as tracks_mod
+    import probdet.tracking as tracking_mod
+
+    assert camera_mod._project_floor is _camera_compiled.project_floor
+    assert camera_mod._floor_point is _camera_compiled.floor_point
+    assert camera_mod._jacobian is _camera_compiled.jacobian
+    assert tracking_mod._window_tensor is _tracking_compiled.window_tensor
+    assert frontend_mod._beside_nearer is _frontend_compiled.beside_nearer
+    assert noise._measurement_cov is _noise_compiled.measurement_cov
+    assert noise._filter_noise is _noise_compiled.filter_noise
+    assert noise._finite_median is _noise_compiled.finite_median
+    assert tracks_mod._nearest_donor is _tracks_compiled.nearest_donor
+    assert gain_mod._median_gain is _gain_compiled.median_gain
+
+
+def test_window_tensor_equals_the_numpy_form_inside_and_at_the_edges(rng):
     gray = rng.integers(0, 256, size=(60, 80)).astype(np.uint8)
     uv = np.concatenate([rng.uniform(-5, 85, (200, 2)) * [1, 0.75], [[40.0, 30.0], [np.nan, 3.0]]])
     for window in (3, 7, 15, 21):
-        fast = window_tensor(gray, uv, window)
-        monkeypatch.setattr(_compiled, "AVAILABLE", False)
-        slow = window_tensor(gray, uv, window)
-        monkeypatch.setattr(_compiled, "AVAILABLE", True)
+        fast = _tracking_compiled.window_tensor(gray, uv, window)
+        slow = _window_tensor_numpy(gray, uv, window)
         np.testing.assert_allclose(fast, slow, rtol=1e-12, atol=1e-9)
     sizes = np.where(np.arange(uv.shape[0]) % 3 == 0, 7, 15)  # a window per point
     mixed = window_tensor(gray, uv, sizes)
     for size in (7, 15):
         np.testing.assert_array_equal(mixed[sizes == size], window_tensor(gray, uv[sizes == size], size))
-    monkeypatch.setattr(_compiled, "AVAILABLE", False)
-    np.testing.assert_allclose(window_tensor(gray, uv, sizes), mixed, rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(_window_tensor_numpy(gray, uv, sizes), mixed, rtol=1e-12, atol=1e-9)
 
 
 def test_measurement_covariance_equals_floor_and_lk_covariance(camera, rng):
@@ -51,41 +78,40 @@ def test_measurement_covariance_equals_floor_and_lk_covariance(camera, rng):
     fb[::7] = np.nan  # not computed: no inflation
     for power in (0.0, 1.0, 2.0):
         for with_tensor, with_fb in ((True, True), (True, False), (False, True), (False, False)):
-            out = np.empty((pts.shape[0], 2, 2))
-            _compiled.measurement_cov_into(camera.jacobian(pts), uv - (camera.cx, camera.cy),
-                                           tensor if with_tensor else np.zeros((0, 3)),
-                                           fb if with_fb else np.zeros(0), np.zeros(0), 0.3, 0.7, power, out)
+            args = (camera, pts, uv, tensor if with_tensor else None, fb if with_fb else None, None, 0.3, 0.7, power)
+            out = _noise_compiled.measurement_cov(*args)
             pix = (lk_covariance(tensor, pixel_sigma=0.3, aperture_power=power)
                    if with_tensor and power > 0 else 0.09 * np.eye(2)[None].repeat(pts.shape[0], 0))
             if with_fb:
                 pix = pix + (np.nan_to_num(fb / 1.488) ** 2)[:, None, None] * np.eye(2)
             want = floor_covariance(camera, pts, uv, pixel_sigma=0.3, radial_sigma_px=0.7, pixel_cov=pix)
             np.testing.assert_allclose(out, want, rtol=1e-9, atol=1e-15)
+            np.testing.assert_allclose(noise._measurement_cov_numpy(*args), want, rtol=1e-12, atol=1e-18)
 
 
-def _static_noise_compiled(det, J, du, tensor, dt, G, S_odo, rim):
+def _static_noise_compiled(params, J, du, tensor, dt, G, S_odo, scale):
     """static_noise_into with the detector's parameters (an empty scale when no point is at the rim)."""
-    p = det.params
+    p = params.process
     out = np.empty(J.shape)
-    scale = np.zeros(0) if rim is None or not rim.any() else det._pixel_scale(rim)
-    _compiled.static_noise_into(J, np.ascontiguousarray(du), tensor, scale, p.static_jitter_px ** 2 * dt,
-                                float(p.motion_jitter), float(p.edge_slide), np.ascontiguousarray(G[:, :, 2]),
-                                S_odo, out)
+    _noise_compiled.static_noise_into(J, np.ascontiguousarray(du), tensor, np.zeros(0) if scale is None else scale,
+                                      p.static_jitter_px ** 2 * dt, float(p.motion_jitter), float(p.edge_slide),
+                                      np.ascontiguousarray(G[:, :, 2]), S_odo, out)
     return out
 
 
 @pytest.mark.parametrize("config", [{}, {"edge_slide": 0.0}, {"odometry_noise": False}, {"motion_jitter": 0.0}])
 def test_static_noise_equals_the_numpy_form(camera, rng, config):
-    det = make_detector("probabilistic", camera, config, free_space=FreeSpace((-1, 1), (-1, 1)))
+    params = make_detector("probabilistic", camera, config, free_space=FreeSpace((-1, 1), (-1, 1))).params
     pts, _, tensor = _points_and_tensors(camera, rng)
     motion = np.array([0.03, -0.004, 0.02])
     _, G = eq12_jacobians(pts, motion)
-    S_odo = det.params.odometry.motion_covariance(motion) if det.params.odometry_noise else np.zeros((3, 3))
+    S_odo = noise.odometry_covariance(motion, params)
     J = camera.jacobian(pts)
     du = (J @ (apply_eq12(pts, motion) - pts)[:, :, None])[:, :, 0]
     rim = np.arange(pts.shape[0]) % 3 == 0
-    fast = [_static_noise_compiled(det, J, du, tensor, 0.1, G, S_odo, r) for r in (None, rim)]
-    slow = [det._static_noise(J, du, tensor, 0.1, G, S_odo, r) for r in (None, rim)]
+    scales = (None, noise.pixel_scale(rim, params))
+    fast = [_static_noise_compiled(params, J, du, tensor, 0.1, G, S_odo, s) for s in scales]
+    slow = [noise.static_noise(J, du, tensor, 0.1, G, S_odo, params.process, s) for s in scales]
     for f, s in zip(fast, slow, strict=True):
         np.testing.assert_allclose(f, s, rtol=1e-9, atol=1e-15)
         assert np.all(np.linalg.eigvalsh(f) > 0)
@@ -98,9 +124,12 @@ def test_median_gain_and_its_too_dark_case(rng):
     sample = rng.choice(prev.size, 1200, replace=False).astype(np.intp)
     g0, g1 = prev.reshape(-1)[sample].astype(float), cur.reshape(-1)[sample].astype(float)
     lit = g0 >= 16
-    assert _compiled.median_gain(prev, cur, sample, 16.0, 100) == pytest.approx(np.median(g1[lit] / g0[lit]), abs=0)
-    assert abs(_compiled.median_gain(prev, cur, sample, 16.0, 100) - 1.07) < 0.01
-    assert np.isnan(_compiled.median_gain(prev, cur, sample, 16.0, 5000))
+    fast = _gain_compiled.median_gain(prev, cur, sample, MIN_LEVEL, MIN_COUNT)
+    assert fast == pytest.approx(np.median(g1[lit] / g0[lit]), abs=0)
+    assert fast == _median_gain_numpy(prev, cur, sample, MIN_LEVEL, MIN_COUNT)
+    assert abs(fast - 1.07) < 0.01
+    assert np.isnan(_gain_compiled.median_gain(prev, cur, sample, MIN_LEVEL, 5000))
+    assert np.isnan(_median_gain_numpy(prev, cur, sample, MIN_LEVEL, 5000))
 
 
 def test_nearest_beside_equals_circular_range_min(rng):
@@ -108,7 +137,7 @@ def test_nearest_beside_equals_circular_range_min(rng):
     half = rng.integers(1, 359, 360).astype(np.intp)
     half[:40] = rng.integers(1, 5, 40)
     out = np.empty(360)
-    _compiled.nearest_beside_into(r, half, out)
+    _frontend_compiled.nearest_beside_into(r, half, out)
     i = np.arange(360)
     both = circular_range_min(r, np.concatenate([i + 1, i - half]), np.concatenate([half, half]))
     np.testing.assert_array_equal(out, np.minimum(both[:360], both[360:]))
@@ -117,12 +146,12 @@ def test_nearest_beside_equals_circular_range_min(rng):
 def test_measurement_covariance_scales_the_tracking_term_only(camera, rng):
     pts, uv, tensor = _points_and_tensors(camera, rng, n=50)
     scale = np.where(np.arange(50) % 2 == 0, 15 / 7, 1.0)
-    out = np.empty((50, 2, 2))
-    _compiled.measurement_cov_into(camera.jacobian(pts), uv - (camera.cx, camera.cy), tensor, np.zeros(0), scale,
-                                   0.3, 0.7, 2.0, out)
+    out = _noise_compiled.measurement_cov(camera, pts, uv, tensor, None, scale, 0.3, 0.7, 2.0)
     pix = lk_covariance(tensor, pixel_sigma=0.3, aperture_power=2.0) * scale[:, None, None] ** 2
     want = floor_covariance(camera, pts, uv, pixel_sigma=0.3, radial_sigma_px=0.7, pixel_cov=pix)
     np.testing.assert_allclose(out, want, rtol=1e-9, atol=1e-15)
+    np.testing.assert_allclose(noise._measurement_cov_numpy(camera, pts, uv, tensor, None, scale, 0.3, 0.7, 2.0),
+                               want, rtol=1e-12, atol=1e-18)
 
 
 def test_nearest_donor_equals_the_numpy_argmin(rng):
@@ -135,8 +164,7 @@ def test_nearest_donor_equals_the_numpy_argmin(rng):
     P = B @ B.transpose(0, 1, 3, 2)
     mu = rng.dirichlet([1.0, 1.0], S)
     donors = np.flatnonzero(rng.random(S) < 0.7)
-    j, d2 = np.empty(n, dtype=np.intp), np.empty(n)
-    _compiled.nearest_donor_into(z, Rz, x, P, mu, donors, j, d2)
+    j, d2 = _tracks_compiled.nearest_donor(z, Rz, x, P, mu, donors)
     dpos = np.einsum("nj,njk->nk", mu[donors], x[donors, :, :2])
     dcov = np.einsum("nj,njkl->nkl", mu[donors], P[donors, :, :2, :2])
     S2 = Rz[:, None] + dcov[None]
@@ -144,15 +172,14 @@ def test_nearest_donor_equals_the_numpy_argmin(rng):
     full = np.einsum("ndi,ndij,ndj->nd", diff, np.linalg.inv(S2), diff)
     np.testing.assert_array_equal(j, np.argmin(full, axis=1))
     np.testing.assert_allclose(d2, full.min(axis=1), rtol=1e-9)
-    _compiled.nearest_donor_into(z, Rz, x, P, mu, donors[:0], j, d2)
+    j_np, d2_np = _nearest_donor_numpy(z, Rz, x, P, mu, donors)
+    np.testing.assert_array_equal(j_np, j)
+    np.testing.assert_allclose(d2_np, d2, rtol=1e-9)
+    j, d2 = _tracks_compiled.nearest_donor(z, Rz, x, P, mu, donors[:0])
     assert np.all(j == -1) and np.all(np.isinf(d2))
 
 
-def test_beside_nearer_equals_the_numpy_form(camera, rng, monkeypatch):
-    from probdet.detectors.frontend import FrontEnd
-    from probdet.floor import FloorParams
-
-    front = FrontEnd(camera, FloorParams(), FreeSpace((-1, 1), (-1, 1)), history=2)
+def test_beside_nearer_equals_the_numpy_form(camera, rng):
     n = 360
     r = rng.uniform(camera.r_min_px, camera.r_max_px, n)
     r[100:110] -= 30.0  # a near silhouette
@@ -161,15 +188,13 @@ def test_beside_nearer_equals_the_numpy_form(camera, rng, monkeypatch):
     found = rng.random(n) < 0.9
     uv[~found] = np.nan
     for window, jump in ((15, 6.0), (7, 3.0), (41, 1.0)):
-        fast = front.beside_nearer(uv, found, window_px=window, jump_px=jump)
-        monkeypatch.setattr(_compiled, "AVAILABLE", False)
-        slow = front.beside_nearer(uv, found, window_px=window, jump_px=jump)
-        monkeypatch.setattr(_compiled, "AVAILABLE", True)
+        fast = _frontend_compiled.beside_nearer(camera, uv, found, window, jump)
+        slow = _beside_nearer_numpy(camera, uv, found, window, jump)
         np.testing.assert_array_equal(fast, slow)
         assert 0 < fast.sum() < found.sum()
 
 
-def test_camera_kernels_equal_the_numpy_forms(camera, rng, monkeypatch):
+def test_camera_kernels_equal_the_numpy_forms(camera, rng):
     """project, floor_point and jacobian of eq. 10 compiled against their numpy forms, with a mount
     offset, pixels outside the annulus, beyond the horizon and NaN."""
     cam = camera.with_params(mount_x=0.03, mount_y=-0.02)
@@ -177,25 +202,23 @@ def test_camera_kernels_equal_the_numpy_forms(camera, rng, monkeypatch):
     ang = rng.uniform(-np.pi, np.pi, rng_m.size)
     pts = np.stack([rng_m * np.cos(ang), rng_m * np.sin(ang)], axis=1)
     uv = np.concatenate([rng.uniform(-20, 340, (300, 2)) * [1, 0.75], [[cam.cx, cam.cy], [np.nan, 1.0]]])
-    fast = cam.project(pts), cam.floor_point(uv), cam.jacobian(pts[:-1])
-    monkeypatch.setattr(_compiled, "AVAILABLE", False)
-    slow = cam.project(pts), cam.floor_point(uv), cam.jacobian(pts[:-1])
+    fast = (_camera_compiled.project_floor(cam, pts), _camera_compiled.floor_point(cam, uv),
+            _camera_compiled.jacobian(cam, pts[:-1]))
+    slow = _project_floor_numpy(cam, pts), _floor_point_numpy(cam, uv), _jacobian_numpy(cam, pts[:-1])
     np.testing.assert_allclose(fast[0], slow[0], rtol=1e-12, atol=1e-9)  # NaN where NaN
-    np.testing.assert_array_equal(fast[1].valid, slow[1].valid)
-    assert 0 < fast[1].valid.sum() < uv.shape[0]
-    np.testing.assert_allclose(fast[1].points_robot_m, slow[1].points_robot_m, rtol=1e-12, atol=1e-12)
+    np.testing.assert_array_equal(fast[1][1], slow[1][1])
+    assert 0 < fast[1][1].sum() < uv.shape[0]
+    np.testing.assert_allclose(fast[1][0], slow[1][0], rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(fast[2], slow[2], rtol=1e-12, atol=1e-9)
-    monkeypatch.setattr(_compiled, "AVAILABLE", True)
     with pytest.raises(InputError, match="outside the usable annulus"):
         cam.floor_point(uv, strict=True)
 
 
-def test_as_pixels_rounds_half_to_even_and_clamps_like_numpy(rng, monkeypatch):
+def test_as_pixels_rounds_half_to_even_and_clamps_like_numpy(rng):
     uv = np.concatenate([rng.uniform(-10, 90, (100, 2)), [[0.5, 1.5], [2.5, -0.5], [np.nan, 79.5],
                                                            [np.inf, -np.inf], [1e30, 59.49]]])
-    fast = _compiled.as_pixels(uv, (60, 80))
-    monkeypatch.setattr(_compiled, "AVAILABLE", False)
-    slow = _compiled.as_pixels(uv, (60, 80))
+    fast = _tracking_compiled.as_pixels(uv, (60, 80))
+    slow = _as_pixels_numpy(uv, (60, 80))
     for a, b in zip(fast, slow, strict=True):
         assert a.dtype == b.dtype == np.intp
         np.testing.assert_array_equal(a, b)
@@ -207,50 +230,25 @@ def test_finite_median_skips_nan_and_inf(rng):
     values[::5] = np.nan
     values[3] = np.inf
     finite = values[np.isfinite(values)]
-    median, count = _compiled.finite_median(values)
-    assert count == finite.size and median == np.median(finite)
-    median, count = _compiled.finite_median(np.full(4, np.nan))
-    assert count == 0 and np.isnan(median)
-
-
-def test_probabilistic_detector_is_the_same_with_and_without_the_compiled_kernels(tmp_path, monkeypatch):
-    """The whole per-frame filter (noise models, IMM cycle) and every other kernel against the numpy
-    forms: the same detections, scores and track states over 60 frames of a pass-by."""
-    from probdet.detectors import Frame
-    from probdet.filters import _compiled as filters_compiled
-    from probdet.io.sequence import read_sequence
-    from probdet.sim.scenarios import SCENARIOS
-
-    seq = read_sequence(SCENARIOS["table2_pass_robot"](0, tmp_path / "s"))
-    frames = [Frame(int(seq.odometry.frame[i]), float(seq.odometry.t[i]), seq.image(i), seq.odometry.pose[i])
-              for i in range(60, 120)]
-    runs = []
-    for available in (True, False):
-        monkeypatch.setattr(_compiled, "AVAILABLE", available)
-        monkeypatch.setattr(filters_compiled, "AVAILABLE", available)
-        det = make_detector("probabilistic", seq.camera, {}, free_space=seq.free_space)
-        dets = [[(d.score, d.x_m, d.y_m) for d in det.step(f)] for f in frames]
-        runs.append((dets, det.state.x.copy(), det.state.mu.copy(), det.alive.copy()))
-    (fast, x_fast, mu_fast, alive_fast), (slow, x_slow, mu_slow, alive_slow) = runs
-    assert sum(map(len, fast)) > 5  # the other robot is detected
-    assert [len(d) for d in fast] == [len(d) for d in slow]
-    np.testing.assert_allclose(np.array(sum(fast, [])), np.array(sum(slow, [])), rtol=1e-9, atol=1e-12)
-    assert np.array_equal(alive_fast, alive_slow)
-    np.testing.assert_allclose(x_fast[alive_fast], x_slow[alive_fast], rtol=1e-9, atol=1e-12)
-    np.testing.assert_allclose(mu_fast[alive_fast], mu_slow[alive_fast], rtol=1e-9, atol=1e-12)
+    for kernel in (_noise_compiled.finite_median, noise._finite_median_numpy):
+        median, count = kernel(values)
+        assert count == finite.size and median == np.median(finite)
+        median, count = kernel(np.full(4, np.nan))
+        assert count == 0 and np.isnan(median)
 
 
 @pytest.mark.parametrize("config", [{}, {"edge_slide": 0.0, "aperture_power": 0.0}, {"odometry_noise": False}])
-def test_filter_inputs_equal_the_numpy_noise_models(camera, rng, config):
-    """filter_inputs_into's R and Q against _meas_cov and _models on random tracks: rim and main
-    windows, lost tracks (NaN pixels, R = I), unchecked forward-backward errors (NaN)."""
-    det = make_detector("probabilistic", camera, config, free_space=FreeSpace((-1, 1), (-1, 1)))
+def test_filter_noise_equals_the_numpy_noise_models(camera, rng, config):
+    """The compiled R and Q of one IMM cycle against measurement_covariance and process_noise on random
+    tracks: rim and main windows, lost tracks (NaN pixels, R = I), unchecked forward-backward errors (NaN)."""
+    params = make_detector("probabilistic", camera, config, free_space=FreeSpace((-1, 1), (-1, 1))).params
     pts, uv, tensor = _points_and_tensors(camera, rng, n=80)
     n = pts.shape[0]
     x = np.zeros((n, 2, 4))
     x[:, :, :2] = pts[:, None] + rng.normal(0, 0.01, (n, 2, 2))
     x[:, 1, 2:] = rng.normal(0, 0.5, (n, 2))
     mu = rng.dirichlet([1.0, 1.0], n)
+    state = IMMState(x, np.tile(np.eye(4), (n, 2, 1, 1)), mu)
     ok = rng.random(n) < 0.8
     z = np.where(ok[:, None], pts + rng.normal(0, 0.02, (n, 2)), 0.0)
     tracked = camera.project(z)
@@ -259,17 +257,11 @@ def test_filter_inputs_equal_the_numpy_noise_models(camera, rng, config):
     fb[::5] = np.nan
     rim = np.arange(n) % 4 == 0
     motion, dt = np.array([0.02, -0.003, 0.015]), 1 / 30
-    S_odo = det._odometry_cov(motion)
-    R, Q = np.empty((n, 2, 2)), np.empty((n, 2, 4, 4))
-    p = det.params
-    _compiled.filter_inputs_into(x, mu, z, ok, tracked, fb, det._pixel_scale(rim), tensor, det._camera_constants,
-                                 motion, S_odo, float(det.pixel_sigma), float(p.aperture_power),
-                                 p.static_jitter_px ** 2 * dt, float(p.motion_jitter), float(p.edge_slide),
-                                 p.accel_sigma ** 2, dt, 1e-6, R, Q)
-    want_R = np.tile(np.eye(2), (n, 1, 1))
-    want_R[ok] = det._meas_cov(z[ok], tracked[ok], tensor=tensor[ok], fb_error_px=fb[ok], rim=rim[ok])
-    pos = mu[:, 0, None] * x[:, 0, :2] + mu[:, 1, None] * x[:, 1, :2]
-    _, _, want_Q = det._models(motion, dt, pos, tensor, rim, S_odo)
+    args = (camera, params, state, z, ok, tracked, fb, rim, tensor, motion, noise.odometry_covariance(motion, params),
+            dt, 0.4)
+    R, Q = _noise_compiled.filter_noise(*args)
+    want_R, want_Q = noise._filter_noise_numpy(*args)
+    assert np.array_equal(want_R[~ok], np.tile(np.eye(2), ((~ok).sum(), 1, 1)))
     np.testing.assert_allclose(R, want_R, rtol=1e-9, atol=1e-15)
     np.testing.assert_allclose(Q, want_Q, rtol=1e-9, atol=1e-15)
     assert np.all(np.linalg.eigvalsh(R[ok]) > 0) and np.all(np.linalg.eigvalsh(Q[:, 1]) > 0)

@@ -1,14 +1,17 @@
-from types import SimpleNamespace
-
 import numpy as np
 import pytest
 
 from probdet.detectors import Frame, make_detector
+import probdet.detectors.probabilistic.detector as detector_mod
 from probdet.detectors.probabilistic import ProbParams, floor_covariance
+from probdet.detectors.probabilistic.gain import gain_matched, gain_sample
+from probdet.detectors.probabilistic.noise import odometry_covariance, process_noise
+from probdet.detectors.probabilistic.params import FLAT_KEYS
+from probdet.detectors.probabilistic.tracks import at_rim, rim_tracker
 from probdet.errors import InputError
 from probdet.floor import FreeSpace
 from probdet.odometry import apply_eq12
-from probdet.params import build_params
+from probdet.params import params_to_mapping
 
 
 def test_floor_covariance_matches_monte_carlo_through_the_mirror(camera):
@@ -65,10 +68,10 @@ def test_time_must_increase_and_pose_be_finite(camera):
 
 def test_parameters_are_validated():
     with pytest.raises(InputError, match="confidence"):
-        build_params(ProbParams, {"confidence": 1.5})
+        ProbParams.from_mapping({"confidence": 1.5})
     with pytest.raises(InputError, match="unknown parameter 'odometry.trans'"):
-        build_params(ProbParams, {"odometry": {"trans": 0.1}})
-    assert build_params(ProbParams, {"lk": {"levels": 2}}).lk.levels == 2
+        ProbParams.from_mapping({"odometry": {"trans": 0.1}})
+    assert ProbParams.from_mapping({"lk": {"levels": 2}}).lk.levels == 2
 
 
 def test_static_process_noise_is_drift_in_time_plus_a_fraction_of_the_image_motion(camera):
@@ -84,21 +87,22 @@ def test_static_process_noise_is_drift_in_time_plus_a_fraction_of_the_image_moti
     JJ = np.linalg.inv(J) @ np.linalg.inv(J).transpose(0, 2, 1)
     # small steps, so that the finite difference equals the linearisation to well under 1 %
     for motion in (np.zeros(3), np.array([0.003, 0.001, 0.0]), np.array([0.0, 0.0, 0.003])):
-        _, _, Q = det._models(motion, dt, pts, tensor)
+        Q = process_noise(camera, det.params, motion, dt, pts, tensor, S_odo=odometry_covariance(motion, det.params))
         du = camera.project(apply_eq12(pts, motion)) - camera.project(pts)
         want = (0.2 ** 2 * dt + 0.1 ** 2 * (du ** 2).sum(1))[:, None, None] * JJ
         for model in (0, 1):
             extra = 0.0 if model == 0 else 1.0 ** 2 * dt ** 3 / 3.0 * np.eye(2)  # the walker's own noise
             np.testing.assert_allclose(Q[:, model, :2, :2], want + extra, rtol=2e-3)
     # a turn moves far points more in the image than the drift does: the motion term dominates
-    _, _, Q_turn = det._models(np.array([0.0, 0.0, 0.02]), dt, pts, tensor)
-    _, _, Q_still = det._models(np.zeros(3), dt, pts, tensor)
+    turn, still = np.array([0.0, 0.0, 0.02]), np.zeros(3)
+    Q_turn = process_noise(camera, det.params, turn, dt, pts, tensor, S_odo=odometry_covariance(turn, det.params))
+    Q_still = process_noise(camera, det.params, still, dt, pts, tensor, S_odo=odometry_covariance(still, det.params))
     assert np.all(Q_turn[:, 0, 0, 0] + Q_turn[:, 0, 1, 1] > 2 * (Q_still[:, 0, 0, 0] + Q_still[:, 0, 1, 1]))
 
 
 def test_motion_jitter_is_validated():
     with pytest.raises(InputError, match="motion_jitter"):
-        build_params(ProbParams, {"motion_jitter": -0.1})
+        ProbParams.from_mapping({"motion_jitter": -0.1})
 
 
 def test_global_gain_is_estimated_robustly_and_matched(camera):
@@ -109,12 +113,12 @@ def test_global_gain_is_estimated_robustly_and_matched(camera):
     g0 = det.front.tracking_image(_textured_scene(camera, rng))
     g1 = np.clip(np.rint(0.85 * g0.astype(float)), 0, 255).astype(np.uint8)
     g1[:24] = rng.integers(0, 255, (24, g1.shape[1]))  # something else changes too
-    matched = det._gain_matched(SimpleNamespace(gray=g0), SimpleNamespace(gray=g1))
-    sample = det._gain_sample
+    sample = gain_sample(camera, g0.shape)
+    matched = gain_matched(g0, g1, sample)
     ratio = matched.reshape(-1)[sample].astype(float).sum() / g0.reshape(-1)[sample].astype(float).sum()
     assert abs(ratio - 0.85) < 0.01
     # no change: the previous image itself
-    assert det._gain_matched(SimpleNamespace(gray=g0), SimpleNamespace(gray=g0.copy())) is g0
+    assert gain_matched(g0, g0.copy(), sample) is g0
 
 
 def test_a_light_change_at_standstill_gives_no_moving_points(camera):
@@ -130,8 +134,8 @@ def test_a_light_change_at_standstill_gives_no_moving_points(camera):
 def test_rim_window_must_be_odd_and_smaller_than_the_main_window():
     for bad in (2, 8, 15, 17):
         with pytest.raises(InputError, match="rim_window_px"):
-            build_params(ProbParams, {"rim_window_px": bad})
-    assert build_params(ProbParams, {"rim_window_px": 0}).rim_window_px == 0
+            ProbParams.from_mapping({"rim_window_px": bad})
+    assert ProbParams.from_mapping({"rim_window_px": 0}).tracks.rim_window_px == 0
 
 
 def test_rim_points_are_those_whose_main_window_would_cross_the_rim(camera):
@@ -140,21 +144,22 @@ def test_rim_points_are_those_whose_main_window_would_cross_the_rim(camera):
     half = (det.params.lk.window_px + 1) / 2
     ring = np.array([camera.r_max_px - half - 0.5, camera.r_max_px - half + 0.5])
     uv = np.stack([camera.cx + ring, np.full(2, camera.cy)], axis=1)
-    assert det._at_rim(uv).tolist() == [False, True]  # the main window would reach past the rim
+    assert at_rim(camera, uv, det.params).tolist() == [False, True]  # the main window would reach past the rim
     # the scan stops where the rim window, not the main one, would reach the rim
-    assert det.front.rim_margin_px == (det.params.rim_window_px + 1) / 2
+    assert det.front.rim_margin_px == (det.params.tracks.rim_window_px + 1) / 2
     # the rim window tracks without a pyramid, from the static prediction: a point there is far away
-    assert det.rim_lk.window_px == det.params.rim_window_px and det.rim_lk.levels == 0
+    rim_lk = rim_tracker(det.params)
+    assert rim_lk.window_px == det.params.tracks.rim_window_px and rim_lk.levels == 0
     off = make_detector("probabilistic", camera, {"rim_window_px": 0}, free_space=free)
-    assert not off._at_rim(uv).any() and off.front.rim_margin_px == half
+    assert not at_rim(camera, uv, off.params).any() and off.front.rim_margin_px == half
 
 
 def test_redetect_rule_is_validated():
     with pytest.raises(InputError, match="redetect"):
-        build_params(ProbParams, {"redetect": "sometimes"})
+        ProbParams.from_mapping({"redetect": "sometimes"})
 
 
-def test_only_points_seeded_in_the_previous_frame_are_re_detected(tmp_path):
+def test_only_points_seeded_in_the_previous_frame_are_re_detected(tmp_path, monkeypatch):
     """With ``redetect: new`` the dynamic threshold acts on points whose position the boundary scan
     gave one frame ago; with ``all`` also on tracked ones (the check is not vacuous); ``off`` never."""
     from probdet.io.sequence import read_sequence
@@ -164,19 +169,62 @@ def test_only_points_seeded_in_the_previous_frame_are_re_detected(tmp_path):
     frames = [Frame(int(seq.odometry.frame[i]), float(seq.odometry.t[i]), seq.image(i), seq.odometry.pose[i])
               for i in range(len(seq))]
     ages = {}
+    original = detector_mod.redetect
     for rule in ("new", "all", "off"):
         det = make_detector("probabilistic", seq.camera, {"redetect": rule}, free_space=seq.free_space)
         seen = ages.setdefault(rule, [])
-        orig = det._redetect
 
-        def record(slots, *args, _det=det, _orig=orig, _seen=seen):
-            _seen.extend(_det.age_s[slots])  # after this frame's step was added
-            return _orig(slots, *args)
+        def record(slots, bank, *args, _seen=seen, _orig=original, **kwargs):
+            _seen.extend(bank.state.age_s[slots])  # after this frame's step was added
+            return _orig(slots, bank, *args, **kwargs)
 
-        det._redetect = record
+        monkeypatch.setattr(detector_mod, "redetect", record)
         for f in frames:
             det.step(f)
     dt = float(np.median(np.diff(seq.odometry.t)))
     assert len(ages["new"]) > 0 and np.allclose(ages["new"], dt, rtol=0.2)
     assert np.max(ages["all"]) > 3 * dt
     assert ages["off"] == []
+
+
+def test_flat_keys_go_to_their_groups_and_come_back():
+    params = ProbParams.from_mapping({"confidence": 0.99, "max_age_s": 5.0, "redetect": "all", "group_m": 0.5,
+                                      "pixel_sigma": 0.4, "edge_slide": 0.0, "odometry": {"trans_frac": 0.05}})
+    assert params.evidence.confidence == 0.99 and params.tracks.max_age_s == 5.0
+    assert params.threshold.redetect == "all" and params.grouping.group_m == 0.5
+    assert params.measurement.pixel_sigma == 0.4 and params.process.edge_slide == 0.0
+    assert params.odometry.trans_frac == 0.05
+    flat = params_to_mapping(params)  # what a resolved config records: the keys a config takes
+    assert set(flat) == set(FLAT_KEYS) and flat["confidence"] == 0.99 and flat["odometry"]["trans_frac"] == 0.05
+    assert ProbParams.from_mapping(flat) == params
+    assert ProbParams.from_mapping({}) == ProbParams()
+    assert len(FLAT_KEYS) == len(set(FLAT_KEYS)) == 37  # every parameter has one flat key, as before the groups
+
+
+def test_unknown_and_grouped_keys_are_refused_with_the_valid_ones():
+    with pytest.raises(InputError, match=r"unknown parameter 'confidense'; valid: .*confidence.*max_age_s"):
+        ProbParams.from_mapping({"confidense": 0.9})
+    with pytest.raises(InputError, match="unknown parameter 'evidence'"):  # groups are not config keys
+        ProbParams.from_mapping({"evidence": {"confidence": 0.9}})
+    with pytest.raises(InputError, match="parameter 'lk' must be a mapping"):
+        ProbParams.from_mapping({"lk": 3})
+    with pytest.raises(InputError, match="parameter 'max_age_s' must be a number"):
+        ProbParams.from_mapping({"max_age_s": "long"})
+
+
+def test_a_step_leaves_the_previous_bank_untouched(camera):
+    """Track states are values: each frame makes a new bank, and the old one's arrays keep their numbers."""
+    img = _textured_scene(camera, np.random.default_rng(5))
+    det = make_detector("probabilistic", camera, {}, free_space=FreeSpace((-0.5, 0.5), (-0.5, 0.5)))
+    det.step(Frame(0, 0.0, img, np.zeros(3)))
+    shifted = np.roll(img, 1, axis=1)  # the image moves a pixel: every track is updated
+    for i in range(1, 4):
+        before = det.bank
+        copies = {k: getattr(before.state, k).copy() for k in ("x", "P", "mu", "pixels_uv", "age_s")}
+        alive = before.alive.copy()
+        det.step(Frame(i, i / 30.0, shifted if i % 2 else img, np.zeros(3)))
+        assert det.bank is not before and det.bank.n_alive > 200
+        for k, v in copies.items():
+            np.testing.assert_array_equal(getattr(before.state, k), v)
+        np.testing.assert_array_equal(before.alive, alive)
+        assert not np.array_equal(det.bank.state.x[alive], copies["x"][alive])
