@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from probdet.detectors import Frame, make_detector
 import probdet.detectors.probabilistic.detector as detector_mod
+from probdet.detectors import Frame, make_detector
 from probdet.detectors.probabilistic import ProbParams, floor_covariance
 from probdet.detectors.probabilistic.gain import gain_matched, gain_sample
 from probdet.detectors.probabilistic.noise import odometry_covariance, process_noise

@@ -219,10 +219,11 @@ def measurement_cov(camera, points, pixels, tensor, fb_error_px, scale, pixel_si
     """Floor covariances (N, 2, 2) [m^2]: ``noise._measurement_cov_numpy`` compiled."""
     out = np.empty((points.shape[0], 2, 2))
     rel = np.ascontiguousarray(pixels - (camera.cx, camera.cy))
-    measurement_cov_into(camera.jacobian(points), rel, _EMPTY_TENSOR if tensor is None else np.ascontiguousarray(tensor),
-                         _EMPTY if fb_error_px is None else np.ascontiguousarray(fb_error_px),
-                         _EMPTY if scale is None else np.ascontiguousarray(scale), pixel_sigma, radial_sigma_px,
-                         aperture_power, out)
+    tensor = _EMPTY_TENSOR if tensor is None else np.ascontiguousarray(tensor)
+    fb = _EMPTY if fb_error_px is None else np.ascontiguousarray(fb_error_px)
+    scale = _EMPTY if scale is None else np.ascontiguousarray(scale)
+    measurement_cov_into(camera.jacobian(points), rel, tensor, fb, scale, pixel_sigma, radial_sigma_px, aperture_power,
+                         out)
     return out
 
 

@@ -163,7 +163,8 @@ class ProbParams:
     def __post_init__(self) -> None:
         rim = self.tracks.rim_window_px
         if rim != 0 and not (3 <= rim < self.lk.window_px and rim % 2 == 1):
-            raise InputError(f"rim_window_px={rim} must be 0 or an odd integer in [3, lk.window_px={self.lk.window_px})")
+            raise InputError(f"rim_window_px={rim} must be 0 or an odd integer in "
+                             f"[3, lk.window_px={self.lk.window_px})")
 
     @property
     def rim_noise_scale(self) -> float:
