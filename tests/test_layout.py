@@ -13,13 +13,6 @@ from pathlib import Path
 PACKAGE = Path(__file__).resolve().parents[1] / "probdet"
 MAX_LINES = 450
 
-# Modules over the limit that another line of work is splitting; empty this when that work lands.
-KNOWN_LONG_MODULES = {
-    "probdet._compiled",
-    "probdet.detectors.probabilistic",
-}
-# Basenames that may repeat across the library while their rework is under way elsewhere.
-KNOWN_SHARED_BASENAMES = {"_compiled.py"}
 
 
 def _module_name(path: Path) -> str:
@@ -156,7 +149,7 @@ def test_no_module_over_450_lines():
     too_long = {}
     for name, path in _modules().items():
         n = len(path.read_text(encoding="utf-8").splitlines())
-        if n > MAX_LINES and name not in KNOWN_LONG_MODULES:
+        if n > MAX_LINES:
             too_long[name] = n
     assert not too_long, f"modules over {MAX_LINES} lines: {too_long}"
 
@@ -174,5 +167,4 @@ def test_library_does_not_import_the_cli():
 def test_library_module_names_are_unique():
     library = [p for p in PACKAGE.rglob("*.py") if p.name != "__init__.py" and "commands" not in p.parts]
     repeated = {base: n for base, n in Counter(p.name for p in library).items() if n > 1}
-    repeated = {base: n for base, n in repeated.items() if base not in KNOWN_SHARED_BASENAMES}
     assert not repeated, f"module names used more than once in the library: {repeated}"

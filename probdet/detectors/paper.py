@@ -29,7 +29,7 @@ from probdet.detectors.grouping import group_points
 from probdet.errors import InputError
 from probdet.floor import FloorParams, FreeSpace
 from probdet.odometry import apply_eq12, relative_motion
-from probdet.params import build_params
+from probdet.params_from_mapping import build_params
 from probdet.tracking import LKParams, track_points
 
 __all__ = ["PaperParams", "PaperDetector", "ClassifiedPoints", "classify_ce", "make_paper", "make_simple"]

@@ -39,7 +39,7 @@ from probdet.detectors.grouping import group_points
 from probdet.detectors.panorama import PanoramaMap, panorama_map
 from probdet.detectors.previous_params import PreviousParams
 from probdet.errors import InputError
-from probdet.params import build_params
+from probdet.params_from_mapping import build_params
 
 __all__ = ["PreviousParams", "PanoramaMap", "panorama_map", "PreviousDetector", "make_previous"]
 

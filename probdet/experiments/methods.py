@@ -65,7 +65,7 @@ def resolved_params(task: str, method: str, params: Mapping[str, Any]) -> dict[s
     if task == "detection":
         from probdet.detectors.base import make_detector
         from probdet.floor import FreeSpace
-        from probdet.params import params_to_mapping
+        from probdet.params_from_mapping import params_to_mapping
 
         det = make_detector(method, _probe_camera(), dict(params), free_space=FreeSpace(x=(-0.5, 0.5), y=(-1.0, 1.0)))
         p = getattr(det, "params", None)

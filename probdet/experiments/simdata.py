@@ -101,7 +101,7 @@ def parse_sim_change(mapping: Any, *, where: str = "sim") -> SimChange:
     probdet.errors.InputError: key 'sim.pixel_noise': unknown key; valid keys are pixel_noise_sigma, ...
     """
     from probdet.odometry import OdometryNoise
-    from probdet.params import build_params
+    from probdet.params_from_mapping import build_params
 
     if not isinstance(mapping, Mapping):
         raise InputError(f"must be a mapping, got {mapping!r}", where=f"key '{where}'")

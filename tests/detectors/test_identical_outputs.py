@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from probdet.detectors.run import run_sequence
+from probdet.detectors.run_on_source import run_sequence
 from probdet.io.detections import detection_rows, write_detections
 from probdet.io.sequence import read_sequence
 from probdet.sim.scenarios import SCENARIOS
@@ -57,7 +57,7 @@ def test_detections_are_byte_identical_to_the_recorded_ones(sequences, tmp_path,
 _WITHOUT_NUMBA = textwrap.dedent("""
     import json, sys
     sys.modules["numba"] = None  # import numba raises ImportError: every kernel takes its numpy form
-    from probdet.detectors.run import run_sequence
+    from probdet.detectors.run_on_source import run_sequence
     from probdet.io.sequence import read_sequence
     res = run_sequence(read_sequence(sys.argv[1]), "probabilistic")
     assert "numba" not in sys.modules or sys.modules["numba"] is None

@@ -11,7 +11,7 @@ from probdet.detectors.probabilistic.tracks import at_rim, rim_tracker
 from probdet.errors import InputError
 from probdet.floor import FreeSpace
 from probdet.odometry import apply_eq12
-from probdet.params import params_to_mapping
+from probdet.params_from_mapping import params_to_mapping
 
 
 def test_floor_covariance_matches_monte_carlo_through_the_mirror(camera):

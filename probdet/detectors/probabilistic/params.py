@@ -17,7 +17,7 @@ from typing import Any
 from probdet.floor import FloorParams
 from probdet.errors import InputError
 from probdet.odometry import OdometryNoise
-from probdet.params import build_params
+from probdet.params_from_mapping import build_params
 from probdet.tracking import LKParams
 
 __all__ = ["MeasurementNoise", "ProcessNoise", "Evidence", "TrackRules", "Threshold", "Grouping", "ProbParams",
