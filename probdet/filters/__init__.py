@@ -2,10 +2,13 @@
 
 Everything here works on ``N`` independent filters at once, held as stacked arrays (``x`` of
 shape ``(N, n)``, ``P`` of shape ``(N, n, n)``), with filterpy's names where they overlap.
+Every kernel is a plain numpy reference with a compiled twin (Numba, ``pip install probdet[fast]``);
+:func:`backend` says which one runs by default, and each function takes ``backend=`` to choose.
 See ``docs/filters.md`` for a tour with runnable examples.
 """
 
-from probdet.filters._kernels import NotPositiveDefiniteError
+from probdet.filters._dispatch import backend
+from probdet.filters._reference import NotPositiveDefiniteError
 from probdet.filters.bank import TrackBank, assign, concatenate, num_rows, take
 from probdet.filters.consistency import (
     ConsistencyResult,
@@ -30,6 +33,7 @@ from probdet.filters.kalman import GaussianState, UpdateResult, predict, update
 from probdet.filters.stateful import BatchIMMEstimator, BatchKalmanFilter
 
 __all__ = [
+    "backend",
     "GaussianState",
     "UpdateResult",
     "predict",

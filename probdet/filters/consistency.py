@@ -5,7 +5,7 @@ Kirubarajan 2001, Sec. 5.4). With ``e = x_true - x`` the normalised estimation e
 ``NEES = e^T P^-1 e`` is chi-square with ``n`` degrees of freedom, and the normalised innovation
 squared ``NIS = y^T S^-1 y`` is chi-square with ``m``. Averaged over ``K`` independent Monte Carlo
 runs, ``K * mean`` is chi-square with ``K n`` dof, so at confidence ``1 - a`` the average lies in
-``chi2.ppf([a/2, 1 - a/2], K n) / K``. Averages above the interval mean an overconfident filter
+``chi2.ppf([a/2, 1 - a/2], K n) / K`` (``scipy.special.chdtri``, imported on first use). Averages above the interval mean an overconfident filter
 (covariance too small), below it an underconfident one.
 
 These functions take plain arrays, so they check any filter's outputs (this package's, filterpy's,
@@ -17,7 +17,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.stats import chi2
 
 from probdet.errors import InputError
 
@@ -94,10 +93,12 @@ def chi2_interval(dof: int, runs: np.ndarray | int,
     a = 1.0 - _check_confidence(confidence)
     if int(dof) != dof or dof < 1:
         raise InputError(f"dof={dof} must be a positive integer")
+    from scipy.special import chdtri  # chi2.ppf(p, k) = chdtri(k, 1 - p); SciPy loads on first use
+
     K = np.asarray(runs, dtype=float)
     with np.errstate(divide="ignore", invalid="ignore"):
-        lo = np.where(K > 0, chi2.ppf(a / 2.0, np.maximum(K, 1) * dof) / K, np.nan)
-        hi = np.where(K > 0, chi2.ppf(1.0 - a / 2.0, np.maximum(K, 1) * dof) / K, np.nan)
+        lo = np.where(K > 0, chdtri(np.maximum(K, 1) * dof, 1.0 - a / 2.0) / K, np.nan)
+        hi = np.where(K > 0, chdtri(np.maximum(K, 1) * dof, a / 2.0) / K, np.nan)
     return lo, hi
 
 

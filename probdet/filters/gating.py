@@ -1,9 +1,14 @@
-"""Chi-square gates on squared Mahalanobis distances, from a confidence (never a bare 9.21)."""
+"""Chi-square gates on squared Mahalanobis distances, from a confidence (never a bare 9.21).
+
+The quantiles come from ``scipy.special.chdtri``, imported at the first call (importing the filters
+loads no SciPy), and each (confidence, dof) is computed once per process.
+"""
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
-from scipy.stats import chi2
 
 from probdet.errors import InputError
 
@@ -11,7 +16,7 @@ __all__ = ["chi2_threshold", "chi2_gate"]
 
 
 def chi2_threshold(confidence: float, dof: int) -> float:
-    """The gate ``chi2.ppf(confidence, dof)`` on a squared Mahalanobis distance.
+    """The gate ``chi2.ppf(confidence, dof)`` on a squared Mahalanobis distance (computed on first use).
 
     Examples
     --------
@@ -22,7 +27,15 @@ def chi2_threshold(confidence: float, dof: int) -> float:
         raise InputError(f"confidence={confidence} must be in (0, 1)")
     if int(dof) != dof or dof < 1:
         raise InputError(f"dof={dof} must be a positive integer")
-    return float(chi2.ppf(confidence, int(dof)))
+    return _quantile(float(confidence), int(dof))
+
+
+@lru_cache(maxsize=256)
+def _quantile(confidence: float, dof: int) -> float:
+    """``chi2.ppf(confidence, dof)``, as the inverse of the upper tail ``chdtri(dof, 1 - confidence)``."""
+    from scipy.special import chdtri
+
+    return float(chdtri(dof, 1.0 - confidence))
 
 
 def chi2_gate(d2: np.ndarray, confidence: float, dof: int) -> np.ndarray:

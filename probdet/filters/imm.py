@@ -25,9 +25,17 @@ from typing import Literal
 import numpy as np
 
 from probdet.errors import InputError
-from probdet.filters import _compiled
-from probdet.filters._kernels import _is_identity, _periodic, predict_arrays, symmetrise, update_arrays
-from probdet.filters.kalman import GaussianState, as_mask, as_measurements, check_measured_finite
+from probdet.filters._dispatch import predict_arrays, resolve, update_arrays
+from probdet.filters._reference import symmetrise
+from probdet.filters.kalman import (
+    GaussianState,
+    MeasurementFunction,
+    Residual,
+    as_mask,
+    as_measurements,
+    check_measured_finite,
+    innovation,
+)
 
 __all__ = ["IMMState", "IMMUpdateResult", "mixing_probabilities", "imm_predict", "imm_update", "imm_step",
            "combine"]
@@ -207,7 +215,7 @@ def mixing_probabilities(mu: np.ndarray, transition: np.ndarray) -> tuple[np.nda
 
 def imm_predict(state: IMMState, F: np.ndarray, Q: np.ndarray, transition: np.ndarray,
                 B: np.ndarray | None = None, u: np.ndarray | None = None, *,
-                mask: np.ndarray | None = None) -> IMMState:
+                mask: np.ndarray | None = None, backend: str | None = None) -> IMMState:
     """IMM mixing and model-conditioned prediction of every track.
 
     Parameters
@@ -225,6 +233,8 @@ def imm_predict(state: IMMState, F: np.ndarray, Q: np.ndarray, transition: np.nd
         Control input, the same for every model.
     mask : ndarray, shape (N,), bool, optional
         Tracks to predict (others keep their state; free slots of a TrackBank).
+    backend : {"numpy", "numba"}, optional
+        The prediction kernel, as in :func:`probdet.filters.predict` (None: the fastest available).
 
     Returns
     -------
@@ -250,7 +260,7 @@ def imm_predict(state: IMMState, F: np.ndarray, Q: np.ndarray, transition: np.nd
     if T.shape == (M, M) and np.array_equal(T, np.eye(M)):
         # no switching: cbar = mu and omega = I, so mixing leaves every model's estimate as it is
         cbar = np.array(state.mu, dtype=float)
-        x, P = predict_arrays(state.x, state.P, F, Q, Bu)
+        x, P = predict_arrays(state.x, state.P, F, Q, Bu, backend)
     else:
         cbar, omega = mixing_probabilities(state.mu, transition)
         omega_t = np.ascontiguousarray(np.swapaxes(omega, 1, 2))  # (N, M_to, M_from)
@@ -258,7 +268,7 @@ def imm_predict(state: IMMState, F: np.ndarray, Q: np.ndarray, transition: np.nd
         dx = state.x[:, None, :, :] - x0[:, :, None, :]  # (N, M_to, M_from, n)
         wdx = np.ascontiguousarray(np.swapaxes(omega_t[..., None] * dx, -1, -2))  # (N, M_to, n, M_from)
         P0 = np.matmul(omega_t, state.P.reshape(N, M, n * n)).reshape(N, M, n, n) + np.matmul(wdx, dx)
-        x, P = predict_arrays(x0, symmetrise(P0), F, Q, Bu)  # every array is already (N, M, ...)
+        x, P = predict_arrays(x0, symmetrise(P0), F, Q, Bu, backend)  # every array is already (N, M, ...)
     if mask is not None:
         keep = ~as_mask(mask, N)
         x = np.where(keep[:, None, None], state.x, x)
@@ -267,8 +277,9 @@ def imm_predict(state: IMMState, F: np.ndarray, Q: np.ndarray, transition: np.nd
     return IMMState(x, P, cbar)
 
 
-def imm_update(state: IMMState, z: np.ndarray, H: np.ndarray, R: np.ndarray, *,
-               mask: np.ndarray | None = None) -> tuple[IMMState, IMMUpdateResult]:
+def imm_update(state: IMMState, z: np.ndarray, H: np.ndarray | MeasurementFunction, R: np.ndarray, *,
+               mask: np.ndarray | None = None, h: MeasurementFunction | None = None,
+               residual_z: Residual | None = None, backend: str | None = None) -> tuple[IMMState, IMMUpdateResult]:
     """Model-conditioned Joseph-form updates and the model-probability update of every track.
 
     Parameters
@@ -279,10 +290,17 @@ def imm_update(state: IMMState, z: np.ndarray, H: np.ndarray, R: np.ndarray, *,
         One measurement per track; rows where ``mask`` is False are ignored and may hold NaN.
     H, R : ndarray
         Measurement matrix and noise: ``(m, n)`` / ``(m, m)`` shared, ``(N, m, n)`` / ``(N, m, m)``
-        per track, or ``(N|1, M|1, m, n)`` / ``(N|1, M|1, m, m)`` per model.
+        per track, or ``(N|1, M|1, m, n)`` / ``(N|1, M|1, m, m)`` per model. ``H`` may be a function
+        ``H(x)`` of the (N M, n) model-conditioned means (track-major) returning the Jacobian,
+        ``(m, n)`` or ``(N M, m, n)`` (an extended filter).
     mask : ndarray, shape (N,), bool, optional
         **True where track i receives** ``z[i]``; False rows keep their priors and their
         predicted ``mu``. All True when None.
+    h, residual_z : callable, optional
+        Measurement function ``h(x)`` of the (N M, n) means returning (N M, m), and the residual
+        ``residual_z(a, b)`` of (N M, m) measurements, as in :func:`probdet.filters.update`.
+    backend : {"numpy", "numba"}, optional
+        The update kernel (None: the fastest available).
 
     Returns
     -------
@@ -292,8 +310,22 @@ def imm_update(state: IMMState, z: np.ndarray, H: np.ndarray, R: np.ndarray, *,
         Per-model innovations, covariances, gains, distances and log-likelihoods.
     """
     N, M, n = state.N, state.M, state.n
+    xf = state.x.reshape(N * M, n)
+    if callable(H):
+        H = np.asarray(H(xf), dtype=float)
+        if H.ndim == 3 and H.shape[0] != N * M:
+            raise InputError(f"H(x) must return a (m, n) or (N M, m, n) = ({N * M}, m, n) Jacobian, got {H.shape}")
+        H = H.reshape((N, M) + H.shape[1:]) if H.ndim == 3 else H
     z, H, R, meas = _measurement_inputs(z, H, R, mask, N, M, n)
-    out = update_arrays(state.x, state.P, z[:, None, :], H, R, None if mask is None else meas[:, None])
+    extended = h is not None or residual_z is not None
+    if extended:
+        m = z.shape[1]
+        Hf = np.broadcast_to(H, (N, M) + H.shape[-2:]).reshape(N * M, m, n)
+        zf = np.repeat(z, M, axis=0)
+        z = innovation(xf, zf, Hf, np.repeat(meas, M), h, residual_z).reshape(N, M, m)
+    else:
+        z = z[:, None, :]
+    out = update_arrays(state.x, state.P, z, H, R, None if mask is None else meas[:, None], extended, backend)
     ll = out["log_likelihood"]
     with np.errstate(divide="ignore"):  # a model of probability 0 stays at 0
         log_joint = np.log(state.mu) + (ll if mask is None else np.where(meas[:, None], ll, 0.0))
@@ -310,15 +342,19 @@ def imm_update(state: IMMState, z: np.ndarray, H: np.ndarray, R: np.ndarray, *,
 
 
 def imm_step(state: IMMState, F: np.ndarray, Q: np.ndarray, transition: np.ndarray, z: np.ndarray,
-             H: np.ndarray, R: np.ndarray, *, B: np.ndarray | None = None, u: np.ndarray | None = None,
-             mask: np.ndarray | None = None) -> tuple[IMMState, IMMUpdateResult]:
+             H: np.ndarray | MeasurementFunction, R: np.ndarray, *, B: np.ndarray | None = None,
+             u: np.ndarray | None = None, mask: np.ndarray | None = None, h: MeasurementFunction | None = None,
+             residual_z: Residual | None = None, backend: str | None = None) -> tuple[IMMState, IMMUpdateResult]:
     """One whole IMM cycle: :func:`imm_predict` then :func:`imm_update`, with their arguments.
 
-    ``mask`` (N,) here marks the tracks that get a measurement; every track is predicted. With
-    Numba the cycle is one compiled call over the tracks (mixing, the model-conditioned
-    prediction and Joseph-form update, the model probabilities), for batches of a few hundred
-    tracks, where the two calls' per-call overhead is most of the cost; the results equal the
-    two calls' (tests hold them to 1e-9).
+    ``mask`` (N,) here marks the tracks that get a measurement; every track is predicted. This is
+    the dispatch point of the IMM cycle: its numpy form *is* ``imm_update(imm_predict(...))``;
+    its compiled twin (backend ``"numba"``, the default when Numba is installed) is one compiled
+    call over the tracks (mixing, the model-conditioned prediction and Joseph-form update, the
+    model probabilities), for batches of a few hundred tracks, where the two calls' per-call
+    overhead is most of the cost; the results equal the two calls' (tests hold them to 1e-9). An
+    extended update (``h``, ``residual_z`` or a callable ``H``) and a per-track transition matrix
+    take the two calls.
 
     Parameters
     ----------
@@ -337,6 +373,10 @@ def imm_step(state: IMMState, F: np.ndarray, Q: np.ndarray, transition: np.ndarr
         Control matrix and input, as in :func:`imm_predict`.
     mask : ndarray, shape (N,), bool, optional
         True where track i receives ``z[i]``.
+    h, residual_z : callable, optional
+        As in :func:`imm_update`.
+    backend : {"numpy", "numba"}, optional
+        The numpy composition or the compiled cycle (None: the fastest available).
 
     Returns
     -------
@@ -356,27 +396,22 @@ def imm_step(state: IMMState, F: np.ndarray, Q: np.ndarray, transition: np.ndarr
     """
     N, M, n = state.N, state.M, state.n
     T = _transition(transition, N, M)
-    if not _compiled.AVAILABLE or T.ndim == 3:
-        return imm_update(imm_predict(state, F, Q, T, B, u), z, H, R, mask=mask)
+    hooks = {"h": h, "residual_z": residual_z}
+    if resolve(backend) == "numpy" or T.ndim == 3 or callable(H) or h is not None or residual_z is not None:
+        prior = imm_predict(state, F, Q, T, B, u, backend=backend)
+        return imm_update(prior, z, H, R, mask=mask, backend=backend, **hooks)
+    from probdet.filters import _compiled
+
     F = _model_matrix(F, "F", N, M, n, n, "model")
     Q = _model_matrix(Q, "Q", N, M, n, n, "model")
     Bu = _control(B, u, N, M, n)
     z, H, R, meas = _measurement_inputs(z, H, R, mask, N, M, n)
-    m = z.shape[1]
-    batch = (N, M)
-    identity = F.ndim == 2 and _is_identity(F)
-    c = np.ascontiguousarray
-    out, bad = _compiled.imm_cycle_flat(
-        c(state.x), c(state.P), c(state.mu), c(T), _periodic(F, batch, 2), _periodic(Q, batch, 2),
-        np.zeros((1, n)) if Bu is None else _periodic(Bu, batch, 1), c(z),
-        _periodic(H, batch, 2), _periodic(R, batch, 2), c(meas), identity, not _is_identity(T))
-    if bad >= 0:  # the numpy path names the filter and raises
-        return imm_update(imm_predict(state, F, Q, T, B, u), z, H, R, mask=mask)
-    shapes = {"x": (n,), "P": (n, n), "y": (m,), "S": (m, m), "K": (n, m), "d2": (), "log_likelihood": ()}
-    o = {k: out[k].reshape(batch + shapes[k]) for k in shapes}
-    result = IMMUpdateResult(o["y"], o["S"], o["K"], o["d2"], o["log_likelihood"], out["log_likelihood_mixture"],
-                             meas)
-    return IMMState(o["x"], o["P"], out["mu"]), result
+    out = _compiled.imm_cycle(state.x, state.P, state.mu, T, F, Q, Bu, z, H, R, meas)
+    if out is None:  # some S is not positive definite: the reference names the filter and raises
+        return imm_update(imm_predict(state, F, Q, T, B, u, backend="numpy"), z, H, R, mask=mask, backend="numpy")
+    result = IMMUpdateResult(out["y"], out["S"], out["K"], out["d2"], out["log_likelihood"],
+                             out["log_likelihood_mixture"], meas)
+    return IMMState(out["x"], out["P"], out["mu"]), result
 
 
 def combine(state: IMMState) -> GaussianState:

@@ -16,14 +16,20 @@ factor, and every covariance leaves exactly symmetric. ``P`` is assumed symmetri
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from probdet.errors import InputError
-from probdet.filters._kernels import predict_arrays, update_arrays
+from probdet.filters._dispatch import predict_arrays, update_arrays
 
-__all__ = ["GaussianState", "UpdateResult", "predict", "update", "as_matrix"]
+__all__ = ["GaussianState", "UpdateResult", "predict", "update", "as_matrix", "MeasurementFunction", "Residual"]
+
+#: ``h(x)``: predicted measurements (K, m) of states (K, n), vectorised over the K rows
+MeasurementFunction = Callable[[np.ndarray], np.ndarray]
+#: ``residual_z(a, b)``: the difference ``a - b`` of measurements (K, m), e.g. with angles wrapped
+Residual = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 
 @dataclass(frozen=True, slots=True)
@@ -194,7 +200,8 @@ def control_term(B: np.ndarray | None, u: np.ndarray | None, N: int, n: int) -> 
 
 
 def predict(state: GaussianState, F: np.ndarray, Q: np.ndarray, B: np.ndarray | None = None,
-            u: np.ndarray | None = None, *, mask: np.ndarray | None = None) -> GaussianState:
+            u: np.ndarray | None = None, *, mask: np.ndarray | None = None,
+            backend: str | None = None) -> GaussianState:
     """Kalman prediction of every filter: ``x' = F x + B u``, ``P' = F P F^T + Q``.
 
     Parameters
@@ -212,6 +219,9 @@ def predict(state: GaussianState, F: np.ndarray, Q: np.ndarray, B: np.ndarray | 
     mask : ndarray, shape (N,), bool, optional
         Filters to predict; the others keep their state unchanged (free slots of a
         :class:`probdet.filters.TrackBank`). All when None.
+    backend : {"numpy", "numba"}, optional
+        The kernel to run: the numpy reference or its compiled twin (which needs Numba); None
+        takes :func:`probdet.filters.backend`, the compiled one when Numba can be imported.
 
     Returns
     -------
@@ -235,7 +245,7 @@ def predict(state: GaussianState, F: np.ndarray, Q: np.ndarray, B: np.ndarray | 
     N, n = state.x.shape
     F = as_matrix(F, "F", N, n, n)
     Q = as_matrix(Q, "Q", N, n, n)
-    x, P = predict_arrays(state.x, state.P, F, Q, None if u is None else control_term(B, u, N, n))
+    x, P = predict_arrays(state.x, state.P, F, Q, None if u is None else control_term(B, u, N, n), backend)
     if mask is not None:
         keep = ~as_mask(mask, N)
         x = np.where(keep[:, None], state.x, x)
@@ -243,9 +253,39 @@ def predict(state: GaussianState, F: np.ndarray, Q: np.ndarray, B: np.ndarray | 
     return GaussianState._of(x, P)
 
 
-def update(state: GaussianState, z: np.ndarray, H: np.ndarray, R: np.ndarray, *,
-           mask: np.ndarray | None = None) -> tuple[GaussianState, UpdateResult]:
-    """Joseph-form Kalman update of every filter with its own measurement.
+def innovation(x: np.ndarray, z: np.ndarray, H: np.ndarray, measured: np.ndarray,
+               h: MeasurementFunction | None, residual_z: Residual | None) -> np.ndarray:
+    """``residual_z(z, h(x))`` of (K, n) states and (K, m) measurements (``h(x) = H x`` and
+    ``residual_z = np.subtract`` by default); unmeasured rows compare ``h(x)`` with itself."""
+    K, m = z.shape
+    if h is None:
+        hx = (H @ x[..., None])[..., 0] if H.ndim == 3 else x @ H.T
+    else:
+        hx = np.asarray(h(x), dtype=float)
+        if hx.shape != (K, m) and not (K == 1 and hx.shape == (m,)):
+            raise InputError(f"h(x) must return the predicted measurements of shape ({K}, {m}), got {hx.shape}")
+        hx = hx.reshape(K, m)
+    z = np.where(measured[:, None], z, hx)
+    if residual_z is None:
+        return z - hx
+    y = np.asarray(residual_z(z, hx), dtype=float)
+    if y.shape != (K, m):
+        raise InputError(f"residual_z(a, b) must return the innovations of shape ({K}, {m}), got {y.shape}")
+    return y
+
+
+def jacobian(H: np.ndarray | Callable[[np.ndarray], np.ndarray], x: np.ndarray, N: int, m: int,
+             n: int) -> np.ndarray:
+    """``H`` checked as shared (m, n) or per filter (N, m, n), or ``H(x)`` for a callable (a Jacobian)."""
+    if callable(H):
+        return as_matrix(H(x), "H(x)", N, m, n)
+    return as_matrix(H, "H", N, m, n)
+
+
+def update(state: GaussianState, z: np.ndarray, H: np.ndarray | Callable[[np.ndarray], np.ndarray], R: np.ndarray,
+           *, mask: np.ndarray | None = None, h: MeasurementFunction | None = None,
+           residual_z: Residual | None = None, backend: str | None = None) -> tuple[GaussianState, UpdateResult]:
+    """Joseph-form Kalman update of every filter with its own measurement; extended with ``h`` and ``H(x)``.
 
     Parameters
     ----------
@@ -254,13 +294,22 @@ def update(state: GaussianState, z: np.ndarray, H: np.ndarray, R: np.ndarray, *,
     z : ndarray, shape (N, m) (or (N,) when m = 1)
         One measurement per filter, in the units of ``H x``. Rows where ``mask`` is False are
         ignored and may hold NaN.
-    H : ndarray, shape (m, n) or (N, m, n)
-        Measurement matrix, shared or per filter.
+    H : ndarray, shape (m, n) or (N, m, n), or callable
+        Measurement matrix, shared or per filter; or ``H(x)``, a function of the prior means
+        ``x`` (N, n) returning the Jacobian of ``h`` there, (m, n) or (N, m, n) (an extended filter).
     R : ndarray, shape (m, m) or (N, m, m)
         Measurement noise covariance, shared or per filter.
     mask : ndarray, shape (N,), bool, optional
         **True where filter i receives** ``z[i]`` this step; False rows keep their prior
         unchanged. All True when None.
+    h : callable, optional
+        Measurement function ``h(x)``: (N, n) prior means to (N, m) predicted measurements,
+        vectorised over the rows (default ``H x``). The innovation is ``residual_z(z, h(x))``.
+    residual_z : callable, optional
+        ``residual_z(a, b)`` of (N, m) measurements, ``a - b`` by default; e.g. with a bearing
+        wrapped into [-pi, pi).
+    backend : {"numpy", "numba"}, optional
+        As in :func:`predict`.
 
     Returns
     -------
@@ -292,10 +341,13 @@ def update(state: GaussianState, z: np.ndarray, H: np.ndarray, R: np.ndarray, *,
     N, n = state.x.shape
     z = as_measurements(z, N)
     m = z.shape[1]
-    H = as_matrix(H, "H", N, m, n)
+    H = jacobian(H, state.x, N, m, n)
     R = as_matrix(R, "R", N, m, m)
     meas = as_mask(mask, N)
     check_measured_finite(z, meas)
-    out = update_arrays(state.x, state.P, z, H, R, None if mask is None else meas)
+    extended = h is not None or residual_z is not None
+    if extended:
+        z = innovation(state.x, z, H, meas, h, residual_z)
+    out = update_arrays(state.x, state.P, z, H, R, None if mask is None else meas, extended, backend)
     result = UpdateResult(out["y"], out["S"], out["K"], out["d2"], out["log_likelihood"], meas)
     return GaussianState._of(out["x"], out["P"]), result

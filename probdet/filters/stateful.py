@@ -16,7 +16,7 @@ from probdet.filters.imm import (
     imm_update,
     mixing_probabilities,
 )
-from probdet.filters.kalman import GaussianState, UpdateResult, predict, update
+from probdet.filters.kalman import GaussianState, MeasurementFunction, Residual, UpdateResult, predict, update
 
 __all__ = ["BatchKalmanFilter", "BatchIMMEstimator"]
 
@@ -32,14 +32,25 @@ class BatchKalmanFilter:
     measurement per filter and leaves filters whose ``mask`` is False at their prior, with NaN
     ``y``, ``log_likelihood`` and ``mahalanobis`` (filterpy's ``update(None)`` reports ``y = 0``).
 
+    One filter (``N = 1``, the default) takes filterpy's single-track shapes: ``x`` may be assigned
+    as ``(dim_x,)`` or ``(dim_x, 1)`` (with any ``N``: the same state for every filter), ``P`` as
+    ``(dim_x, dim_x)``, ``z`` given as ``(dim_z,)``, ``(dim_z, 1)`` or, for ``dim_z = 1``, a scalar;
+    ``Q`` and ``R`` may be scalars (times the identity). ``x`` always reads back as ``(N, dim_x)``.
+
+    Extended filters: ``update(z, H=HJacobian, h=Hx, residual_z=...)`` with vectorised hooks,
+    ``H(x)`` and ``h(x)`` of the (N, dim_x) prior means (filterpy's ``ExtendedKalmanFilter.update``
+    with ``HJacobian``, ``Hx`` and ``residual``); see :func:`probdet.filters.update`.
+
     Parameters
     ----------
     dim_x, dim_z : int
         State and measurement dimensions.
-    N : int
-        Number of filters.
+    N : int, optional
+        Number of filters (1: one filter, as filterpy's ``KalmanFilter``).
     dim_u : int, optional
         Control dimension (``B`` starts as None, as in filterpy).
+    backend : {"numpy", "numba"}, optional
+        The kernels to run (None: the fastest available), as in :func:`probdet.filters.predict`.
 
     Examples
     --------
@@ -51,15 +62,26 @@ class BatchKalmanFilter:
     >>> kf.update(np.array([[1.0], [2.0], [3.0]]))
     >>> kf.x.shape, kf.y.ravel(), kf.mahalanobis.round(3)  # |y| / sqrt(P_prior[0, 0] + R) = |y| / sqrt(3.01)
     ((3, 2), array([1., 2., 3.]), array([0.576, 1.153, 1.729]))
+
+    One track, as in filterpy:
+
+    >>> one = BatchKalmanFilter(dim_x=2, dim_z=1)
+    >>> one.x = np.array([[0.0], [1.0]])
+    >>> one.F, one.H, one.R = np.array([[1.0, 1.0], [0.0, 1.0]]), np.array([[1.0, 0.0]]), 0.5
+    >>> one.predict()
+    >>> one.update(1.2)
+    >>> one.x.shape, one.y.shape
+    ((1, 2), (1, 1))
     """
 
-    def __init__(self, dim_x: int, dim_z: int, N: int, dim_u: int = 0) -> None:
+    def __init__(self, dim_x: int, dim_z: int, N: int = 1, dim_u: int = 0, *, backend: str | None = None) -> None:
         if dim_x < 1 or dim_z < 1 or N < 0 or dim_u < 0:
             raise InputError(f"need dim_x >= 1, dim_z >= 1, N >= 0, dim_u >= 0; got dim_x={dim_x}, "
                              f"dim_z={dim_z}, N={N}, dim_u={dim_u}")
         self.dim_x, self.dim_z, self.dim_u, self.N = dim_x, dim_z, dim_u, N
-        self.x = np.zeros((N, dim_x))
-        self.P = np.tile(np.eye(dim_x), (N, 1, 1))
+        self.backend = backend
+        self._x = np.zeros((N, dim_x))
+        self._P = np.tile(np.eye(dim_x), (N, 1, 1))
         self.F = np.eye(dim_x)
         self.Q = np.eye(dim_x)
         self.B: np.ndarray | None = None
@@ -74,30 +96,88 @@ class BatchKalmanFilter:
         self.x_post, self.P_post = self.x.copy(), self.P.copy()
 
     @property
+    def x(self) -> np.ndarray:
+        """State means, (N, dim_x); assign (N, dim_x), or (dim_x,) / (dim_x, 1) for every filter."""
+        return self._x
+
+    @x.setter
+    def x(self, value: np.ndarray) -> None:
+        v = np.asarray(value, dtype=float)
+        if v.shape != (self.N, self.dim_x):
+            if v.shape not in ((self.dim_x,), (self.dim_x, 1)):
+                raise InputError(f"x must have shape (N, dim_x) = ({self.N}, {self.dim_x}), ({self.dim_x},) "
+                                 f"or ({self.dim_x}, 1), got {v.shape}")
+            v = np.tile(v.reshape(self.dim_x), (self.N, 1))
+        self._x = v
+
+    @property
+    def P(self) -> np.ndarray:
+        """State covariances, (N, dim_x, dim_x); assign that, or (dim_x, dim_x) for every filter."""
+        return self._P
+
+    @P.setter
+    def P(self, value: np.ndarray) -> None:
+        v = np.asarray(value, dtype=float)
+        n = self.dim_x
+        if v.shape != (self.N, n, n):
+            if v.shape != (n, n):
+                raise InputError(f"P must have shape (N, dim_x, dim_x) = ({self.N}, {n}, {n}) or ({n}, {n}), "
+                                 f"got {v.shape}")
+            v = np.tile(v, (self.N, 1, 1))
+        self._P = v
+
+    @property
     def state(self) -> GaussianState:
         """The current ``x``, ``P`` as a :class:`GaussianState` value."""
         return GaussianState(self.x, self.P)
 
     def _store(self, state: GaussianState) -> None:
-        self.x, self.P = state.x, state.P
+        self._x, self._P = state.x, state.P
+
+    def _square(self, A: np.ndarray, dim: int) -> np.ndarray:
+        """``A``, a scalar taken as ``A`` times the (dim, dim) identity (filterpy accepts ``R = 5``)."""
+        A = np.asarray(A, dtype=float)
+        return A * np.eye(dim) if A.ndim == 0 else A
+
+    def _measurements(self, z: np.ndarray | float | None) -> tuple[np.ndarray, np.ndarray | None]:
+        """``z`` as (N, dim_z) and the mask it implies (None: one of filterpy's ``update(None)``)."""
+        N, m = self.N, self.dim_z
+        if z is None:
+            return np.full((N, m), np.nan), np.zeros(N, dtype=bool)
+        v = np.asarray(z, dtype=float)
+        if v.shape == (N, m) or (v.shape == (N,) and m == 1):
+            return v.reshape(N, m), None
+        if N == 1 and v.shape in ((m,), (m, 1), () if m == 1 else (m,)):
+            return v.reshape(1, m), None
+        raise InputError(f"z must have shape (N, dim_z) = ({N}, {m})" + (f", ({m},) or ({m}, 1)" if N == 1 else "")
+                         + f" or None, got {v.shape}")
 
     def predict(self, u: np.ndarray | None = None, B: np.ndarray | None = None,
                 F: np.ndarray | None = None, Q: np.ndarray | None = None, *,
                 mask: np.ndarray | None = None) -> None:
         """Predict every filter (filterpy's ``predict(u, B, F, Q)``); ``mask`` as in :func:`predict`."""
-        s = predict(self.state, self.F if F is None else F, self.Q if Q is None else Q,
-                    self.B if B is None else B, u, mask=mask)
+        s = predict(self.state, self.F if F is None else F, self._square(self.Q if Q is None else Q, self.dim_x),
+                    self.B if B is None else B, u, mask=mask, backend=self.backend)
         self._store(s)
         self.x_prior, self.P_prior = s.x.copy(), s.P.copy()
 
-    def update(self, z: np.ndarray, R: np.ndarray | None = None, H: np.ndarray | None = None, *,
-               mask: np.ndarray | None = None) -> None:
-        """Update every filter with its row of ``z`` (N, dim_z); ``mask`` False rows are skipped."""
-        s, res = update(self.state, z, self.H if H is None else H, self.R if R is None else R, mask=mask)
+    def update(self, z: np.ndarray | float | None, R: np.ndarray | None = None,
+               H: np.ndarray | MeasurementFunction | None = None, *, mask: np.ndarray | None = None,
+               h: MeasurementFunction | None = None, residual_z: Residual | None = None) -> None:
+        """Update every filter with its row of ``z`` (N, dim_z); ``mask`` False rows are skipped.
+
+        ``z`` None skips every filter (filterpy's ``update(None)``). ``H`` may be a Jacobian
+        function ``H(x)``, ``h(x)`` the measurement function and ``residual_z(a, b)`` the residual,
+        all vectorised over the (N, dim_x) prior means (:func:`probdet.filters.update`).
+        """
+        zz, none_mask = self._measurements(z)
+        if none_mask is not None:
+            mask = none_mask
+        s, res = update(self.state, zz, self.H if H is None else H, self._square(self.R if R is None else R, self.dim_z),
+                        mask=mask, h=h, residual_z=residual_z, backend=self.backend)
         self._store(s)
         self.result = res
         self.y, self.S, self.K = res.y, res.S, res.K
-        zz = np.asarray(z, dtype=float).reshape(self.N, -1)
         self.z = np.where(res.mask[:, None], zz, np.nan)
         self.x_post, self.P_post = s.x.copy(), s.P.copy()
 
@@ -211,7 +291,8 @@ class BatchIMMEstimator:
         """Mix, then predict every model with its own ``F, Q`` (and ``B`` with ``u``)."""
         B = None if u is None else _stack_models([f.B for f in self.filters], self.N)
         s = imm_predict(self._gather(self.mu), _stack_models([f.F for f in self.filters], self.N),
-                        _stack_models([f.Q for f in self.filters], self.N), self.M, B, u, mask=mask)
+                        _stack_models([f._square(f.Q, f.dim_x) for f in self.filters], self.N), self.M, B, u,
+                        mask=mask, backend=self.filters[0].backend)
         self._scatter(s)
         for f in self.filters:
             f.x_prior, f.P_prior = f.x.copy(), f.P.copy()
@@ -219,11 +300,24 @@ class BatchIMMEstimator:
         self._combine(s.mu)
         self.x_prior, self.P_prior = self.x.copy(), self.P.copy()
 
-    def update(self, z: np.ndarray, *, mask: np.ndarray | None = None) -> None:
-        """Update every model with ``z`` (N, dim_z) and the model probabilities ``mu``."""
+    def update(self, z: np.ndarray | float | None, *, mask: np.ndarray | None = None,
+               H: MeasurementFunction | None = None, h: MeasurementFunction | None = None,
+               residual_z: Residual | None = None) -> None:
+        """Update every model with ``z`` (N, dim_z) and the model probabilities ``mu``.
+
+        ``z`` takes the shapes :meth:`BatchKalmanFilter.update` takes. An extended update passes
+        ``H(x)`` (the Jacobian), ``h(x)`` and ``residual_z(a, b)``, vectorised over the (N M, dim_x)
+        model-conditioned means (track-major), as :func:`probdet.filters.imm_update`; each model's
+        ``R`` stays its own.
+        """
+        f0 = self.filters[0]
+        z, none_mask = f0._measurements(z)
+        if none_mask is not None:
+            mask = none_mask
+        R = _stack_models([f._square(f.R, f.dim_z) for f in self.filters], self.N)
         s, res = imm_update(self._gather(self.cbar), z,
-                            _stack_models([f.H for f in self.filters], self.N),
-                            _stack_models([f.R for f in self.filters], self.N), mask=mask)
+                            _stack_models([f.H for f in self.filters], self.N) if H is None else H,
+                            R, mask=mask, h=h, residual_z=residual_z, backend=f0.backend)
         self._scatter(s)
         for j, f in enumerate(self.filters):
             f.result = UpdateResult(res.y[:, j], res.S[:, j], res.K[:, j], res.d2[:, j],

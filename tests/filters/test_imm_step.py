@@ -27,7 +27,8 @@ def _layout(rng: np.random.Generator, kind: str, N: int, M: int, make) -> np.nda
 
 
 def _two_calls(s, F, Q, T, z, H, R, B, u, mask):
-    return imm_update(imm_predict(s, F, Q, T, B, u), z, H, R, mask=mask)
+    """The numpy form of the cycle: the reference imm_predict, then imm_update."""
+    return imm_update(imm_predict(s, F, Q, T, B, u, backend="numpy"), z, H, R, mask=mask, backend="numpy")
 
 
 def _assert_same(fast, ref) -> None:

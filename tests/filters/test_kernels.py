@@ -1,10 +1,10 @@
-"""The fast paths the public functions take, against the numpy reference kernels and filterpy.
+"""The compiled kernels against their numpy reference, and the reference against filterpy.
 
-The compiled update and prediction (probdet.filters._compiled, what ``update_arrays`` and
-``predict_arrays`` run when Numba is installed) and numpy's shared-F prediction are each held to
-the general row-major path (Cholesky solve, stacked products) on random inputs: shared and
-per-filter F, Q, H and R, selecting and dense H, masks, a batch of two axes (as the IMM uses), and
-a non-positive-definite S.
+The compiled update and prediction (probdet.filters._compiled, what the filters run by default
+when Numba is installed) are each held to the plain numpy reference (probdet.filters._reference)
+on random inputs: shared and per-filter F, Q, H and R, selecting and dense H, masks, a batch of two
+axes (as the IMM uses), a given innovation (an extended filter), and a non-positive-definite S.
+The compiled comparisons are skipped when Numba is not installed; the rest run on both paths.
 """
 
 from __future__ import annotations
@@ -14,13 +14,22 @@ import pytest
 from filterpy.kalman import KalmanFilter
 from numpy.testing import assert_allclose
 
-from probdet.filters import GaussianState, NotPositiveDefiniteError, predict, update
-from probdet.filters import _compiled as co
-from probdet.filters import _kernels as kr
+from probdet.errors import InputError
+from probdet.filters import GaussianState, NotPositiveDefiniteError, backend, predict, update
+from probdet.filters import _reference as ref
 
 TOL = {"rtol": 1e-9, "atol": 1e-12}
 OUTPUTS = ("x", "P", "y", "S", "K", "d2", "log_likelihood")
-compiled = pytest.mark.skipif(not co.AVAILABLE, reason="numba is not installed: update_arrays is the reference")
+compiled = pytest.mark.skipif(backend() != "numba", reason="numba is not installed: the numpy reference runs alone")
+BACKENDS = ["numpy", pytest.param("numba", marks=compiled)]
+
+
+@pytest.fixture(scope="module")
+def co():
+    """The compiled twins (imported only where Numba is installed)."""
+    from probdet.filters import _compiled
+
+    return _compiled
 
 
 def _spd(rng: np.random.Generator, shape: tuple[int, ...], d: int, scale: float) -> np.ndarray:
@@ -50,7 +59,7 @@ def _assert_same(fast: dict, ref: dict) -> None:
 
 @compiled
 @pytest.mark.parametrize("seed", range(40))
-def test_fast_update_equals_general_path(seed: int) -> None:
+def test_fast_update_equals_general_path(seed: int, co) -> None:
     rng = np.random.default_rng(9100 + seed)
     n, m = int(rng.integers(1, 7)), int(rng.integers(1, 4))
     m = min(m, n)
@@ -64,8 +73,8 @@ def test_fast_update_equals_general_path(seed: int) -> None:
     measured = None if seed % 3 == 0 else rng.random(N) < 0.6
     if measured is not None:
         z[~measured] = np.nan  # unmeasured rows may hold anything
-    fast = kr.update_arrays(x, P, z, H, R, measured)
-    _assert_same(fast, kr._update_general(x, P, z, H, R, measured))
+    fast = co.update_arrays(x, P, z, H, R, measured)
+    _assert_same(fast, ref.update_arrays(x, P, z, H, R, measured))
     if measured is not None:
         keep = ~measured
         assert np.array_equal(fast["x"][keep], x[keep]) and np.array_equal(fast["P"][keep], P[keep])
@@ -74,7 +83,7 @@ def test_fast_update_equals_general_path(seed: int) -> None:
 
 @compiled
 @pytest.mark.parametrize("seed", range(12))
-def test_fast_update_over_two_batch_axes(seed: int) -> None:
+def test_fast_update_over_two_batch_axes(seed: int, co) -> None:
     """(N, M) filters with z, mask and per-track H, R broadcast over the model axis (the IMM's shapes)."""
     rng = np.random.default_rng(9200 + seed)
     N, M, n, m = 6, 3, int(rng.integers(2, 7)), int(rng.integers(1, 3))
@@ -88,12 +97,28 @@ def test_fast_update_over_two_batch_axes(seed: int) -> None:
     z = rng.normal(size=(N, 1, m))
     measured = (rng.random(N) < 0.7)[:, None]
     z[~measured[:, 0]] = np.inf
-    fast = kr.update_arrays(x, P, z, H, R, measured)
-    _assert_same(fast, kr._update_general(x, P, z, H, R, measured))
+    fast = co.update_arrays(x, P, z, H, R, measured)
+    _assert_same(fast, ref.update_arrays(x, P, z, H, R, measured))
 
 
 @compiled
-def test_fast_update_inputs_untouched_and_layout_free() -> None:
+@pytest.mark.parametrize("seed", range(6))
+def test_fast_update_with_a_given_innovation(seed: int, co) -> None:
+    """``innovation=True`` (an extended filter's residual): the same as the update whose z is y + H x."""
+    rng = np.random.default_rng(9250 + seed)
+    N, n, m = 11, int(rng.integers(2, 6)), 2
+    H = rng.normal(size=(N, m, n))
+    R = _spd(rng, (), m, 0.5)
+    x, P = rng.normal(size=(N, n)), _spd(rng, (N,), n, 2.0)
+    y = rng.normal(size=(N, m))
+    measured = None if seed % 2 else rng.random(N) < 0.6
+    fast = co.update_arrays(x, P, y, H, R, measured, True)
+    _assert_same(fast, ref.update_arrays(x, P, y, H, R, measured, True))
+    _assert_same(fast, ref.update_arrays(x, P, y + (H @ x[..., None])[..., 0], H, R, measured))
+
+
+@compiled
+def test_fast_update_inputs_untouched_and_layout_free(co) -> None:
     rng = np.random.default_rng(31)
     N, n = 9, 4
     P = _spd(rng, (N,), n, 1.0)
@@ -101,20 +126,20 @@ def test_fast_update_inputs_untouched_and_layout_free() -> None:
     z = rng.normal(size=(N, 2))
     H, R = np.eye(2, n), _spd(rng, (), 2, 0.3)
     copies = [a.copy() for a in (x, P, z, H, R)]
-    ref = kr.update_arrays(x, P, z, H, R, None)
+    first = co.update_arrays(x, P, z, H, R, None)
     for a, c in zip((x, P, z, H, R), copies, strict=True):
         assert np.array_equal(a, c)
     # the same values in other memory layouts give the same bits
     P_f = np.asfortranarray(P)
     x_f = np.asfortranarray(x)
-    other = kr.update_arrays(x_f, P_f, np.asfortranarray(z), H, R, None)
+    other = co.update_arrays(x_f, P_f, np.asfortranarray(z), H, R, None)
     for key in OUTPUTS:
-        assert np.array_equal(other[key], ref[key]), key
+        assert np.array_equal(other[key], first[key]), key
         assert other[key].flags.c_contiguous, key
 
 
-@compiled
-def test_fast_unmeasured_rows_keep_the_prior_bit_for_bit() -> None:
+@pytest.mark.parametrize("path", BACKENDS)
+def test_unmeasured_rows_keep_the_prior_bit_for_bit(path: str) -> None:
     """Even a P that is symmetric only to rounding (as a user may pass it) comes back unchanged."""
     rng = np.random.default_rng(44)
     N, n = 8, 4
@@ -124,16 +149,17 @@ def test_fast_unmeasured_rows_keep_the_prior_bit_for_bit() -> None:
     x = rng.normal(size=(N, n))
     z = rng.normal(size=(N, 2))
     measured = np.arange(N) % 2 == 0
-    out = kr.update_arrays(x, P, z, np.eye(2, n), 0.1 * np.eye(2), measured)
+    s, _ = update(GaussianState(x, P), z, np.eye(2, n), 0.1 * np.eye(2), mask=measured, backend=path)
+    out = {"x": s.x, "P": s.P}
     assert np.array_equal(out["P"][~measured], P[~measured])
     assert np.array_equal(out["x"][~measured], x[~measured])
     assert np.array_equal(out["P"][measured], np.swapaxes(out["P"][measured], 1, 2))
 
 
-@compiled
+@pytest.mark.parametrize("path", BACKENDS)
 @pytest.mark.parametrize("m", [1, 2])
 @pytest.mark.parametrize("H_kind", ["rows of I", "dense", "per filter"])
-def test_fast_not_positive_definite_names_the_filter(m: int, H_kind: str) -> None:
+def test_not_positive_definite_names_the_filter(m: int, H_kind: str, path: str) -> None:
     rng = np.random.default_rng(7)
     N, n = 4, 3
     H = _H(rng, H_kind, N, m, n)
@@ -145,40 +171,17 @@ def test_fast_not_positive_definite_names_the_filter(m: int, H_kind: str) -> Non
     if m == 2:
         bad[1][2] = np.array([[1.0, 2.0], [2.0, 1.0]])  # first pivot fine, determinant negative
     for R in bad[: m]:
-        with pytest.raises(NotPositiveDefiniteError, match=r"filter \(2,\)") as fast:
-            kr.update_arrays(x, P, z, H, R, None)
-        with pytest.raises(NotPositiveDefiniteError) as general:
-            kr._update_general(x, P, z, H, R, None)
-        assert str(fast.value) == str(general.value)
+        with pytest.raises(NotPositiveDefiniteError, match=r"filter \(2,\)"):
+            update(GaussianState(x, P), z, H, R, backend=path)
     P_nan = P.copy()
     P_nan[1] = np.nan  # a NaN in S fails the check too, with no floating-point warning
     with pytest.raises(NotPositiveDefiniteError, match=r"filter \(1,\)"):
-        kr.update_arrays(x, P_nan, z, H, np.eye(m), None)
-
-
-@pytest.mark.parametrize("seed", range(16))
-def test_shared_F_prediction_equals_general_path(seed: int) -> None:
-    rng = np.random.default_rng(9300 + seed)
-    n = int(rng.integers(1, 7))
-    batch = [(1,), (23,), (5, 3)][seed % 3]
-    F = np.eye(n) if seed % 4 == 0 else np.eye(n) + 0.3 * rng.normal(size=(n, n))
-    Q = _spd(rng, batch if seed % 2 else (), n, 0.1)
-    x = rng.normal(size=batch + (n,))
-    P = _spd(rng, batch, n, 1.0)
-    Bu = rng.normal(size=batch + (n,)) if seed % 5 == 1 else None
-    x_new, P_new = kr._predict_numpy(x, P, F, Q, Bu)
-    F_each = np.broadcast_to(F, batch + (n, n))  # per filter: the stacked-product path
-    x_ref, P_ref = kr._predict_numpy(x, P, F_each, Q, Bu)
-    assert_allclose(x_new, x_ref, **TOL)
-    assert_allclose(P_new, P_ref, **TOL)
-    assert np.array_equal(P_new, np.swapaxes(P_new, -1, -2))
-    assert P_new.flags.c_contiguous and x_new.flags.c_contiguous
-    assert not np.shares_memory(x_new, x) and not np.shares_memory(P_new, P)
+        update(GaussianState(x, P_nan), z, H, np.eye(m), backend=path)
 
 
 @compiled
 @pytest.mark.parametrize("seed", range(24))
-def test_compiled_prediction_equals_numpy(seed: int) -> None:
+def test_compiled_prediction_equals_numpy(seed: int, co) -> None:
     """Every layout the public functions pass: F, Q and Bu shared, per filter, per model of an
     (N, M) batch (the IMM) and per track of it; an identity F (the static model)."""
     rng = np.random.default_rng(9500 + seed)
@@ -195,8 +198,8 @@ def test_compiled_prediction_equals_numpy(seed: int) -> None:
     Bu = None if seed % 5 == 0 else draw((seed // 2) % 4, lambda b: rng.normal(size=b + (n,)))
     x = rng.normal(size=batch + (n,))
     P = _spd(rng, batch, n, 1.0)
-    x_new, P_new = kr._predict_compiled(x, P, F, Q, Bu)
-    x_ref, P_ref = kr._predict_numpy(x, P, F, Q, Bu)
+    x_new, P_new = co.predict_arrays(x, P, F, Q, Bu)
+    x_ref, P_ref = ref.predict_arrays(x, P, F, Q, Bu)
     assert x_new.shape == x_ref.shape and P_new.shape == P_ref.shape
     assert_allclose(x_new, x_ref, **TOL)
     assert_allclose(P_new, P_ref, **TOL)
@@ -205,12 +208,12 @@ def test_compiled_prediction_equals_numpy(seed: int) -> None:
 
 
 @compiled
-def test_compiled_prediction_of_the_identity_is_exact() -> None:
+def test_compiled_prediction_of_the_identity_is_exact(co) -> None:
     """F = I (the static hypothesis): P' = P + Q bit for bit, no products."""
     rng = np.random.default_rng(9600)
     P, Q = _spd(rng, (11,), 3, 1.0), _spd(rng, (), 3, 0.1)
     x = rng.normal(size=(11, 3))
-    x_new, P_new = kr._predict_compiled(x, P, np.eye(3), Q, None)
+    x_new, P_new = co.predict_arrays(x, P, np.eye(3), Q, None)
     assert np.array_equal(x_new, x)
     assert np.array_equal(P_new, P + Q)
 
@@ -246,8 +249,8 @@ def test_joseph_accuracy_with_a_vague_prior_and_a_precise_measurement() -> None:
     def err(P_new: np.ndarray) -> float:
         return float((np.abs(P_new.astype(ld) - P_ref) / scale).max())
 
-    general = kr._update_general(x, P, z, H, R, None)
-    assert err(kr.update_arrays(x, P, z, H, R, None)["P"]) < 1e-12
+    general = ref.update_arrays(x, P, z, H, R, None)
+    assert err(update(GaussianState(x, P), z, H, R)[0].P) < 1e-12  # the default path
     assert err(general["P"]) < 1e-12
     Kf = general["K"]
     AP = P - Kf @ (H @ P)
@@ -255,8 +258,9 @@ def test_joseph_accuracy_with_a_vague_prior_and_a_precise_measurement() -> None:
     assert err((np.eye(n) - Kf @ H) @ P) > 1e-6
 
 
+@pytest.mark.parametrize("path", BACKENDS)
 @pytest.mark.parametrize(("n", "H"), [(2, np.eye(2)), (4, np.eye(2, 4)), (4, np.eye(4)[[1]]), (3, np.eye(3)[[2, 0]])])
-def test_selecting_H_equals_filterpy(n: int, H: np.ndarray) -> None:
+def test_selecting_H_equals_filterpy(n: int, H: np.ndarray, path: str) -> None:
     """Selecting H through the public functions, filter by filter, with masks."""
     rng = np.random.default_rng(n * 10 + H.shape[0])
     N, m = 6, H.shape[0]
@@ -271,11 +275,11 @@ def test_selecting_H_equals_filterpy(n: int, H: np.ndarray) -> None:
         f.F, f.Q, f.H, f.R = F.copy(), Q.copy(), H.copy(), R[i].copy()
         refs.append(f)
     for _ in range(30):
-        state = predict(state, F, Q)
+        state = predict(state, F, Q, backend=path)
         mask = rng.random(N) < 0.7
         z = rng.normal(size=(N, m))
         z[~mask] = np.nan
-        state, res = update(state, z, H, R, mask=mask)
+        state, res = update(state, z, H, R, mask=mask, backend=path)
         for i, f in enumerate(refs):
             f.predict()
             if mask[i]:
@@ -288,3 +292,17 @@ def test_selecting_H_equals_filterpy(n: int, H: np.ndarray) -> None:
                 f.update(None)
             assert_allclose(state.x[i], f.x.ravel(), **TOL)
             assert_allclose(state.P[i], 0.5 * (f.P + f.P.T), **TOL)
+
+
+def test_the_path_is_an_argument() -> None:
+    """``backend`` chooses the kernel per call; a misspelt one is refused in one line; the default
+    is what :func:`backend` says (numba exactly when it can be imported)."""
+    import importlib.util
+
+    assert backend() == ("numba" if importlib.util.find_spec("numba") else "numpy")
+    s = GaussianState(np.zeros((2, 2)), np.tile(np.eye(2), (2, 1, 1)))
+    with pytest.raises(InputError, match="backend must be 'numpy', 'numba' or None"):
+        predict(s, np.eye(2), np.eye(2), backend="fortran")
+    a, _ = update(s, np.ones((2, 2)), np.eye(2), np.eye(2), backend="numpy")
+    b, _ = update(s, np.ones((2, 2)), np.eye(2), np.eye(2))
+    assert_allclose(a.P, b.P, **TOL)
