@@ -46,7 +46,8 @@ def _jit(fn):
 
 
 @_jit
-def _update_loop(dims_n, dims_m, x, P, z, H, R, measured, given, xo, Po, yo, So, Ko, d2o, llo):  # pragma: no cover - compiled
+def _update_loop(dims_n, dims_m, x, P, z, H, R, measured, given,  # pragma: no cover - compiled
+                 xo, Po, yo, So, Ko, d2o, llo):
     """Fill the outputs for every filter (``given``: ``z`` is the innovation); returns the index of the
     first filter whose ``S`` is not positive definite, or -1."""
     n, m = len(dims_n), len(dims_m)

@@ -5,8 +5,9 @@ Kirubarajan 2001, Sec. 5.4). With ``e = x_true - x`` the normalised estimation e
 ``NEES = e^T P^-1 e`` is chi-square with ``n`` degrees of freedom, and the normalised innovation
 squared ``NIS = y^T S^-1 y`` is chi-square with ``m``. Averaged over ``K`` independent Monte Carlo
 runs, ``K * mean`` is chi-square with ``K n`` dof, so at confidence ``1 - a`` the average lies in
-``chi2.ppf([a/2, 1 - a/2], K n) / K`` (``scipy.special.chdtri``, imported on first use). Averages above the interval mean an overconfident filter
-(covariance too small), below it an underconfident one.
+``chi2.ppf([a/2, 1 - a/2], K n) / K`` (``scipy.special.chdtri``, imported on first use). Averages
+above the interval mean an overconfident filter (covariance too small), below it an underconfident
+one.
 
 These functions take plain arrays, so they check any filter's outputs (this package's, filterpy's,
 GTSAM marginals).

@@ -173,8 +173,9 @@ class BatchKalmanFilter:
         zz, none_mask = self._measurements(z)
         if none_mask is not None:
             mask = none_mask
-        s, res = update(self.state, zz, self.H if H is None else H, self._square(self.R if R is None else R, self.dim_z),
-                        mask=mask, h=h, residual_z=residual_z, backend=self.backend)
+        R = self._square(self.R if R is None else R, self.dim_z)
+        s, res = update(self.state, zz, self.H if H is None else H, R, mask=mask, h=h, residual_z=residual_z,
+                        backend=self.backend)
         self._store(s)
         self.result = res
         self.y, self.S, self.K = res.y, res.S, res.K

@@ -22,7 +22,10 @@ track is conditioned on that inequality (a moment-matched truncated-Gaussian upd
 feet range), which also tells the filter about the person's face size. Tracks whose position
 becomes too uncertain are dropped.
 
-All tracks share one time; arrays run over tracks and modes at once.
+All tracks share one time; arrays run over tracks and modes at once. The IMM itself (mixing,
+prediction, the extended Kalman update with the face model as measurement hook, the mode
+probabilities) is :mod:`probdet.filters`'s; this module supplies the motion and face models and
+the association of reports to tracks.
 """
 
 from __future__ import annotations
@@ -33,6 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.special import ndtr
 
+from probdet.filters import IMMState, imm_predict, imm_update
 from probdet.partner.association import bearing_pairs, match
 from probdet.partner.model import SensorModel
 
@@ -187,26 +191,32 @@ def predict(tracks: Tracks, t_s: float, model: SensorModel) -> Tracks:
         return tracks
     if len(tracks) == 0:
         return tracks._with(t_s=float(t_s))
-    T = mode_transition(dt, model)
-    c = tracks.mu @ T  # (N, M) predicted mode probabilities
-    w = tracks.mu[:, :, None] * T[None] / np.maximum(c[:, None, :], 1e-300)  # (N, i, j): P(i | j)
-    x0 = np.einsum("nij,nik->njk", w, tracks.x)
-    d = tracks.x[:, :, None, :] - x0[:, None, :, :]  # (N, i, j, 7)
-    P0 = np.einsum("nij,nikl->njkl", w, tracks.P) + np.einsum("nij,nijkl->njkl", w, d[..., :, None] * d[..., None, :])
-    # a standing person has no walking velocity: the standing mode does not inherit one
-    tp = model.evidence.tracking
+    F, Q = _mode_motion(dt, model)
+    s = imm_predict(IMMState(tracks.x, tracks.P, tracks.mu), F, Q, mode_transition(dt, model))
+    return tracks._with(t_s=float(t_s), x=s.x, P=s.P, mu=s.mu)
+
+
+def _mode_motion(dt_s: float, model: SensorModel) -> tuple[np.ndarray, np.ndarray]:
+    """(M, 7, 7) ``F`` and ``Q`` of the IMM prediction: :func:`motion_model`, with the standing mode
+    not inheriting a walking velocity from the mixing.
+
+    The standing mode's mixed estimate has its velocity replaced by a fresh ``N(0,
+    stand_speed_sigma^2)``: with ``Z`` the identity without the velocity entries and ``D`` their
+    variance, that is ``x0 <- Z x0``, ``P0 <- Z P0 Z + D``, so its motion becomes ``F Z`` with process
+    noise ``Q + F D F^T``.
+    """
+    F, Q = motion_model(dt_s, model)
     v = [_VX, _VY]
-    x0[:, 0, v] = 0.0
-    P0[:, 0, v, :] = 0.0
-    P0[:, 0, :, v] = 0.0
-    P0[:, 0, v, v] = tp.stand_speed_sigma_m_s**2
-    F, Q = motion_model(dt, model)
-    x = np.einsum("mij,nmj->nmi", F, x0)
-    P = F[None] @ P0 @ np.swapaxes(F, 1, 2)[None] + Q[None]
-    return tracks._with(t_s=float(t_s), x=x, P=P, mu=c / c.sum(axis=1, keepdims=True))
+    Z = np.eye(N_STATE)
+    Z[v, v] = 0.0
+    D = np.zeros((N_STATE, N_STATE))
+    D[v, v] = model.evidence.tracking.stand_speed_sigma_m_s**2
+    Q[0] = Q[0] + F[0] @ D @ F[0].T
+    F[0] = F[0] @ Z
+    return F, Q
 
 
-def _face_model(x: np.ndarray, model: SensorModel) -> tuple[np.ndarray, np.ndarray]:
+def _face_model(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Predicted face report ``(N, 2)`` = (bearing [rad], range [m]) and its Jacobian ``(N, 2, 7)``."""
     X, Y = x[:, _PX] + x[:, _HX], x[:, _PY] + x[:, _HY]
     r2 = np.maximum(X * X + Y * Y, 1e-6)
@@ -224,34 +234,21 @@ def _face_model(x: np.ndarray, model: SensorModel) -> tuple[np.ndarray, np.ndarr
     return z, H
 
 
-def _kalman(
-    x: np.ndarray, P: np.ndarray, nu: np.ndarray, H: np.ndarray, R: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Kalman update of each mode: ``x`` (M, 7), ``P`` (M, 7, 7), innovations ``nu`` (M, k),
-    Jacobians ``H`` (M, k, 7), noise ``R`` (k, k) or (M, k, k). Returns the states, covariances (Joseph form)
-    and the log-likelihood (M,) of the innovations."""
-    Ht = np.swapaxes(H, 1, 2)
-    S = H @ P @ Ht + R
-    PHt = P @ Ht
-    K = np.linalg.solve(S, np.swapaxes(PHt, 1, 2)).swapaxes(1, 2)  # (M, 7, k)
-    x = x + np.einsum("mik,mk->mi", K, nu)
-    IKH = np.eye(N_STATE)[None] - np.einsum("mik,mkj->mij", K, H)
-    P = IKH @ P @ np.swapaxes(IKH, 1, 2) + K @ R @ np.swapaxes(K, 1, 2)
-    d2 = np.einsum("mi,mi->m", nu, np.linalg.solve(S, nu[..., None])[..., 0])
-    loglik = -0.5 * d2 - 0.5 * np.log(np.linalg.det(S)) - 0.5 * nu.shape[1] * math.log(2 * math.pi)
-    return x, 0.5 * (P + np.swapaxes(P, 1, 2)), loglik
+def _face_h(x: np.ndarray) -> np.ndarray:
+    """The face report (bearing [rad], range [m]) predicted from states ``x`` (K, 7): ``h(x)``, (K, 2)."""
+    return _face_model(x)[0]
 
 
-def _innovations(x: np.ndarray, P: np.ndarray, zm: np.ndarray, R: np.ndarray, model: SensorModel):
-    """Face-report innovations of states ``x`` (K, 7) for reports ``zm`` (2,) or (K, 2) with noise ``R`` (2, 2) or
-    (K, 2, 2): ``nu`` (K, 2), ``H`` (K, 2, 7), Mahalanobis ``d2`` (K,) and log-likelihoods (K,)."""
-    z, H = _face_model(x, model)
-    nu = zm - z
-    nu[:, 0] = np.remainder(nu[:, 0] + math.pi, 2 * math.pi) - math.pi
-    S = np.einsum("nij,njk,nlk->nil", H, P, H) + R
-    d2 = np.einsum("ni,ni->n", nu, np.linalg.solve(S, nu[:, :, None])[:, :, 0])
-    loglik = -0.5 * d2 - 0.5 * np.log(np.linalg.det(S)) - math.log(2 * math.pi)
-    return nu, H, d2, loglik
+def _face_jacobian(x: np.ndarray) -> np.ndarray:
+    """``dh/dx`` of :func:`_face_h` at ``x`` (K, 7): (K, 2, 7)."""
+    return _face_model(x)[1]
+
+
+def _face_residual(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a - b`` of face reports (K, 2), the bearing wrapped into [-pi, pi)."""
+    d = a - b
+    d[:, 0] = np.remainder(d[:, 0] + math.pi, 2 * math.pi) - math.pi
+    return d
 
 
 def update_faces(
@@ -283,13 +280,12 @@ def update_faces(
     take = np.full(M, -1)
     if N and M:
         T = N * N_MODES
-        z, H = _face_model(tracks.x.reshape(T, N_STATE), model)
+        z, H = _face_model(tracks.x.reshape(T, N_STATE))
         HPH = H @ tracks.P.reshape(T, N_STATE, N_STATE) @ np.swapaxes(H, 1, 2)
         # d2 >= nu_b^2 / S_bb: only reports within a track-mode's bearing window can pass its gate
         half = np.sqrt(tp.gate_chi2 * (HPH[:, 0, 0] + f.bearing_sigma_rad**2)) * (1.0 + 1e-9)
         pr, pt = bearing_pairs(zb, z[:, 0], half)
-        nu = zm[pr] - z[pt]
-        nu[:, 0] = np.remainder(nu[:, 0] + math.pi, 2 * math.pi) - math.pi
+        nu = _face_residual(zm[pr], z[pt])
         S = HPH[pt] + R[pr]
         det = S[:, 0, 0] * S[:, 1, 1] - S[:, 0, 1] * S[:, 1, 0]
         d2 = (S[:, 1, 1] * nu[:, 0] ** 2 - (S[:, 0, 1] + S[:, 1, 0]) * nu[:, 0] * nu[:, 1]
@@ -324,16 +320,12 @@ def update_faces(
         take[new] = N + np.arange(new.size)
     if M == 0:
         return tracks, take
-    xj = tracks.x[take].reshape(M * N_MODES, N_STATE)
-    Pj = tracks.P[take].reshape(M * N_MODES, N_STATE, N_STATE)
-    zj, Rj = np.repeat(zm, N_MODES, axis=0), np.repeat(R, N_MODES, axis=0)
-    nu, H, _, _ = _innovations(xj, Pj, zj, Rj, model)
-    xj, Pj, ll = _kalman(xj, Pj, nu, H, Rj)
-    lw = np.log(np.maximum(tracks.mu[take], 1e-300)) + ll.reshape(M, N_MODES)
-    mu_j = np.exp(lw - lw.max(axis=1, keepdims=True))
+    post, _ = imm_update(  # every report with its track (each track takes at most one): an extended IMM update
+        IMMState(tracks.x[take], tracks.P[take], tracks.mu[take]), zm, _face_jacobian, R,
+        h=_face_h, residual_z=_face_residual,
+    )
     x, P, mu, last, n = tracks.x.copy(), tracks.P.copy(), tracks.mu.copy(), tracks.last_s.copy(), tracks.n.copy()
-    x[take], P[take] = xj.reshape(M, N_MODES, N_STATE), Pj.reshape(M, N_MODES, N_STATE, N_STATE)
-    mu[take], last[take], n[take] = mu_j / mu_j.sum(axis=1, keepdims=True), tracks.t_s, n[take] + 1
+    x[take], P[take], mu[take], last[take], n[take] = post.x, post.P, post.mu, tracks.t_s, n[take] + 1
     return tracks._with(x=x, P=P, mu=mu, last_s=last, n=n), take
 
 

@@ -95,6 +95,61 @@ def test_a_standing_persons_reports_are_averaged():
     assert tr.mu[0, 0] > 0.9  # standing
 
 
+def _mixed_then_moved(tr: tk.Tracks, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The IMM prediction written out: mixing, the standing mode's velocity reset, each mode's motion."""
+    T = tk.mode_transition(dt, MODEL)
+    c = tr.mu @ T
+    w = tr.mu[:, :, None] * T[None] / c[:, None, :]
+    x0 = np.einsum("nij,nik->njk", w, tr.x)
+    d = tr.x[:, :, None, :] - x0[:, None, :, :]
+    P0 = np.einsum("nij,nikl->njkl", w, tr.P) + np.einsum("nij,nijk,nijl->njkl", w, d, d)
+    x0[:, 0, 2:4] = 0.0
+    P0[:, 0, 2:4, :] = 0.0
+    P0[:, 0, :, 2:4] = 0.0
+    P0[:, 0, [2, 3], [2, 3]] = MODEL.evidence.tracking.stand_speed_sigma_m_s**2
+    F, Q = tk.motion_model(dt, MODEL)
+    return (np.einsum("mij,nmj->nmi", F, x0), np.einsum("mij,nmjk,mlk->nmil", F, P0, F) + Q, c)
+
+
+def test_prediction_and_face_update_are_the_written_out_extended_imm():
+    """Predict: mixing, a standing mode without inherited velocity, each mode's motion. Face update:
+    each mode's extended Kalman filter (Jacobian of the face model, bearing residual wrapped,
+    Joseph form, gain by an explicit inverse here) and the modes weighted by their likelihoods."""
+    rng = np.random.default_rng(4)
+    tr = tk.empty_tracks()
+    for k in range(6):
+        tr = tk.predict(tr, 0.3 * k, MODEL)
+        tr, _ = tk.update_face(tr, math.radians(178.0 + rng.normal(0, 2.0)), 0.9 + rng.normal(0, 0.03), MODEL)
+    x_ref, P_ref, c = _mixed_then_moved(tr, 0.4)
+    pred = tk.predict(tr, tr.t_s + 0.4, MODEL)
+    assert_allclose(pred.x, x_ref, rtol=1e-9, atol=1e-12)
+    assert_allclose(pred.P, P_ref, rtol=1e-9, atol=1e-12)
+    assert_allclose(pred.mu, c, rtol=1e-12)
+    bearing, rng_m = math.radians(-179.0), 0.93  # across the +-pi seam from the track's bearing
+    out, j = tk.update_face(pred, bearing, rng_m, MODEL)
+    assert j == 0 and len(out) == 1
+    f = MODEL.functions.face
+    R = np.diag([f.bearing_sigma_rad**2, float(f.range_sigma(rng_m)) ** 2])
+    x, P = pred.x[0], pred.P[0]
+    X, Y = x[:, 0] + x[:, 4], x[:, 1] + x[:, 5]
+    r, g = np.hypot(X, Y), np.exp(x[:, 6])
+    H = np.zeros((2, 2, 7))
+    H[:, 0, [0, 4]] = (-Y / r**2)[:, None]
+    H[:, 0, [1, 5]] = (X / r**2)[:, None]
+    H[:, 1, [0, 4]] = (g * X / r)[:, None]
+    H[:, 1, [1, 5]] = (g * Y / r)[:, None]
+    H[:, 1, 6] = g * r
+    nu = np.stack([np.angle(np.exp(1j * (bearing - np.arctan2(Y, X)))), rng_m - g * r], axis=1)
+    assert np.all(np.abs(nu[:, 0]) < 0.2)  # wrapped
+    S = H @ P @ H.transpose(0, 2, 1) + R
+    K = P @ H.transpose(0, 2, 1) @ np.linalg.inv(S)
+    A = np.eye(7) - K @ H
+    assert_allclose(out.x[0], x + (K @ nu[..., None])[..., 0], rtol=1e-9, atol=1e-12)
+    assert_allclose(out.P[0], A @ P @ A.transpose(0, 2, 1) + K @ R @ K.transpose(0, 2, 1), rtol=1e-9, atol=1e-12)
+    like = np.exp(-0.5 * np.einsum("mi,mij,mj->m", nu, np.linalg.inv(S), nu)) / np.sqrt(np.linalg.det(S))
+    assert_allclose(out.mu[0], pred.mu[0] * like / (pred.mu[0] @ like), rtol=1e-9)
+
+
 def test_touch_constraint_is_the_truncated_gaussian():
     # one track straddling the reach: its feet range after the touch has the truncated moments
     x = np.zeros((1, 2, 7))
