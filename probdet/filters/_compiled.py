@@ -13,11 +13,13 @@ reference's arguments, flatten the batch, and pass every matrix as a flat C-cont
 stack of K entries, K dividing the batch, filter b taking entry ``b % K`` (K = 1: shared; K = B:
 one each; K = M: per model of an (N, M) batch), so shared matrices are never copied out.
 
-Sizes: the state and measurement dimensions reach the loops as the lengths of tuples (``dims_n``,
-``dims_m``), which are part of a kernel's type, so each size gets its own machine code with
-constant loop bounds (the small loops unroll), and the cache on disk (``cache=True``) keys every
-size by its own signature. Only :mod:`probdet.filters._dispatch` imports this module, at the first
-call that takes the compiled path; ``import probdet.filters`` never imports Numba.
+Sizes and switches: the state and measurement dimensions, the number of models, and the switches
+(``F`` is the identity, ``T`` mixes, ``z`` is the innovation) reach the loops as the lengths of
+tuples (``dims_n``, ``flag_mix``, ...), which are part of a kernel's type, so each combination
+gets its own machine code with constant loop bounds (the small loops unroll, the switches cost
+nothing), and the cache on disk (``cache=True``) keys each by its own signature. Only
+:mod:`probdet.filters._dispatch` imports this module, at the first call that takes the compiled
+path; ``import probdet.filters`` never imports Numba.
 """
 
 from __future__ import annotations
@@ -46,11 +48,11 @@ def _jit(fn):
 
 
 @_jit
-def _update_loop(dims_n, dims_m, x, P, z, H, R, measured, given,  # pragma: no cover - compiled
+def _update_loop(dims_n, dims_m, x, P, z, H, R, measured, flag_given,  # pragma: no cover - compiled
                  xo, Po, yo, So, Ko, d2o, llo):
     """Fill the outputs for every filter (``given``: ``z`` is the innovation); returns the index of the
     first filter whose ``S`` is not positive definite, or -1."""
-    n, m = len(dims_n), len(dims_m)
+    n, m, given = len(dims_n), len(dims_m), len(flag_given) == 1
     B = x.shape[0]
     kh, kr = H.shape[0], R.shape[0]
     HP = np.empty((m, n + 1))  # rows of [H P | y]
@@ -165,10 +167,10 @@ def _update_loop(dims_n, dims_m, x, P, z, H, R, measured, given,  # pragma: no c
 
 
 @_jit
-def _predict_loop(dims_n, x, P, F, Q, Bu, identity, xo, Po):  # pragma: no cover - compiled
+def _predict_loop(dims_n, x, P, F, Q, Bu, flag_identity, xo, Po):  # pragma: no cover - compiled
     """``F``, ``Q`` and ``Bu`` are (K, ...) with K dividing B: filter b uses entry ``b % K``;
     ``identity``: ``F`` is exactly I (a static model), no products."""
-    n = len(dims_n)
+    n, identity = len(dims_n), len(flag_identity) == 1
     B = x.shape[0]
     kf, kq, ku = F.shape[0], Q.shape[0], Bu.shape[0]
     FP = np.empty((n, n))
@@ -202,13 +204,14 @@ def _predict_loop(dims_n, x, P, F, Q, Bu, identity, xo, Po):  # pragma: no cover
 
 
 @_jit
-def _cycle_loop(dims_n, dims_m, x, P, mu, T, F, Q, Bu, z, H, R, measured, identity, mix):  # pragma: no cover - compiled
+def _cycle_loop(dims_n, dims_m, dims_M, x, P, mu, T, F, Q, Bu, z, H, R,  # pragma: no cover - compiled
+                measured, flag_identity, flag_mix):
     """x (N, M, n), P (N, M, n, n), mu (N, M), T (M, M), z (N, m), measured (N,); F, Q, Bu, H, R flat
     (K, ...) over the N M filters (entry b % K); ``mix`` False: T is the identity. Returns the flat
     index (track * M + model) of the first filter whose S is not positive definite (-1: none) and the
     outputs."""
-    n, m = len(dims_n), len(dims_m)
-    N, M = mu.shape
+    n, m, M, mix = len(dims_n), len(dims_m), len(dims_M), len(flag_mix) == 1
+    N = mu.shape[0]
     B = N * M
     cbar, x0, P0 = np.empty((N, M)), np.empty((N, M, n)), np.empty((N, M, n, n))
     xp, Pp, zz, mm = np.empty((B, n)), np.empty((B, n, n)), np.empty((B, m)), np.empty(B, dtype=np.bool_)
@@ -247,8 +250,8 @@ def _cycle_loop(dims_n, dims_m, x, P, mu, T, F, Q, Bu, z, H, R, measured, identi
             mm[t * M + j] = measured[t]
             for i in range(m):
                 zz[t * M + j, i] = z[t, i]
-    _predict_loop(dims_n, x0.reshape((B, n)), P0.reshape((B, n, n)), F, Q, Bu, identity, xp, Pp)
-    bad = _update_loop(dims_n, dims_m, xp, Pp, zz, H, R, mm, False, xo, Po, yo, So, Ko, d2o, llo)
+    _predict_loop(dims_n, x0.reshape((B, n)), P0.reshape((B, n, n)), F, Q, Bu, flag_identity, xp, Pp)
+    bad = _update_loop(dims_n, dims_m, xp, Pp, zz, H, R, mm, (), xo, Po, yo, So, Ko, d2o, llo)
     if bad >= 0:
         return bad, xo, Po, yo, So, Ko, d2o, llo, muo, cbar, llmix
     for t in range(N):
@@ -336,16 +339,14 @@ def predict_arrays(x: np.ndarray, P: np.ndarray, F: np.ndarray, Q: np.ndarray,
     xo, Po = np.empty((B, n)), np.empty((B, n, n))
     _predict_loop(_dims(n), _flat(x, batch, B, 1), _flat(P, batch, B, 2), _periodic(F, batch, 2),
                   _periodic(Q, batch, 2), _no_control(n) if Bu is None else _periodic(Bu, batch, 1),
-                  is_identity(F), xo, Po)
+                  _dims(int(is_identity(F))), xo, Po)
     return xo.reshape(batch + (n,)), Po.reshape(batch + (n, n))
 
 
-_SHAPES = {"x": "n", "P": "nn", "y": "m", "S": "mm", "K": "nm", "d2": "", "log_likelihood": ""}
-
-
-def _outputs(B: int, n: int, m: int) -> dict[str, np.ndarray]:
-    sizes = {"n": n, "m": m}
-    return {k: np.empty((B,) + tuple(sizes[c] for c in v)) for k, v in _SHAPES.items()}
+@cache
+def _shapes(n: int, m: int) -> dict[str, tuple[int, ...]]:
+    """Each output's shape per filter."""
+    return {"x": (n,), "P": (n, n), "y": (m,), "S": (m, m), "K": (n, m), "d2": (), "log_likelihood": ()}
 
 
 def update_arrays(x: np.ndarray, P: np.ndarray, z: np.ndarray, H: np.ndarray, R: np.ndarray,
@@ -358,13 +359,13 @@ def update_arrays(x: np.ndarray, P: np.ndarray, z: np.ndarray, H: np.ndarray, R:
     B = math.prod(batch)
     mf = (np.ones(B, dtype=bool) if measured is None
           else np.ascontiguousarray(np.broadcast_to(measured, batch), dtype=bool).reshape(B))
-    out = _outputs(B, n, m)
+    shapes = _shapes(n, m)
+    out = {k: np.empty((B,) + v) for k, v in shapes.items()}
     bad = _update_loop(_dims(n), _dims(m), _flat(x, batch, B, 1), _flat(P, batch, B, 2), _flat(z, batch, B, 1),
-                       _periodic(H, batch, 2), _periodic(R, batch, 2), mf, innovation, *out.values())
+                       _periodic(H, batch, 2), _periodic(R, batch, 2), mf, _dims(int(innovation)), *out.values())
     if bad >= 0:
         return _reference.update_arrays(x, P, z, H, R, measured, innovation)
-    sizes = {"n": n, "m": m}
-    return {k: v.reshape(batch + tuple(sizes[c] for c in _SHAPES[k])) for k, v in out.items()}
+    return {k: v.reshape(batch + shapes[k]) for k, v in out.items()}
 
 
 def imm_cycle(x: np.ndarray, P: np.ndarray, mu: np.ndarray, T: np.ndarray, F: np.ndarray, Q: np.ndarray,
@@ -383,16 +384,15 @@ def imm_cycle(x: np.ndarray, P: np.ndarray, mu: np.ndarray, T: np.ndarray, F: np
     batch = (N, M)
     c = np.ascontiguousarray
     bad, *arrays = _cycle_loop(
-        _dims(n), _dims(m), c(x, dtype=np.float64), c(P, dtype=np.float64), c(mu, dtype=np.float64),
+        _dims(n), _dims(m), _dims(M), c(x, dtype=np.float64), c(P, dtype=np.float64), c(mu, dtype=np.float64),
         c(T, dtype=np.float64), _periodic(F, batch, 2), _periodic(Q, batch, 2),
         _no_control(n) if Bu is None else _periodic(Bu, batch, 1), c(z, dtype=np.float64),
-        _periodic(H, batch, 2), _periodic(R, batch, 2), c(measured, dtype=bool), is_identity(F),
-        not is_identity(T))
+        _periodic(H, batch, 2), _periodic(R, batch, 2), c(measured, dtype=bool), _dims(int(is_identity(F))),
+        _dims(int(not is_identity(T))))
     if bad >= 0:
         return None
     names = ("x", "P", "y", "S", "K", "d2", "log_likelihood", "mu", "cbar", "log_likelihood_mixture")
     out = dict(zip(names, arrays, strict=True))
-    sizes = {"n": n, "m": m}
-    for k, v in _SHAPES.items():
-        out[k] = out[k].reshape(batch + tuple(sizes[ch] for ch in v))
+    for k, v in _shapes(n, m).items():
+        out[k] = out[k].reshape(batch + v)
     return out
