@@ -6,7 +6,9 @@ Prints the median wall time of one step over repeats, and the ratio, for:
 - a two-model IMM (static and constant velocity in the 4-D state), as imm_predict + imm_update and
   as one imm_step call.
 
-Run:  python experiments/benchmarks/bench_filters.py [--n 360 [3600 ...]] [--repeats 30]
+Run:  python experiments/benchmarks/bench_filters.py [--n 360 [3600 ...]] [--repeats 30] [--backend numpy]
+
+``--backend`` chooses the filters' kernels (default: the compiled ones when Numba is installed).
 """
 
 from __future__ import annotations
@@ -18,7 +20,9 @@ from collections.abc import Callable
 import numpy as np
 from filterpy.kalman import IMMEstimator, KalmanFilter
 
-from probdet.filters import GaussianState, IMMState, imm_predict, imm_step, imm_update, predict, update
+from probdet.filters import GaussianState, IMMState, backend, imm_predict, imm_step, imm_update, predict, update
+
+BACKEND: dict[str, str | None] = {"backend": None}  # set once from the command line
 
 
 def median_ms(batched: Callable[[], None], loop: Callable[[], None], repeats: int) -> tuple[float, float]:
@@ -53,8 +57,8 @@ def bench_kalman(name: str, m: dict[str, np.ndarray], N: int, repeats: int, rng:
     state = [GaussianState(rng.normal(size=(N, n)), np.tile(np.eye(n), (N, 1, 1)))]
 
     def batched() -> None:
-        s = predict(state[0], m["F"], m["Q"])
-        state[0], _ = update(s, z, m["H"], m["R"])
+        s = predict(state[0], m["F"], m["Q"], **BACKEND)
+        state[0], _ = update(s, z, m["H"], m["R"], **BACKEND)
 
     filters = []
     for i in range(N):
@@ -81,11 +85,11 @@ def bench_imm(N: int, repeats: int, rng: np.random.Generator) -> None:
     state = [IMMState.broadcast(np.zeros(4), np.eye(4), np.array([0.5, 0.5]), N=N)]
 
     def batched() -> None:
-        s = imm_predict(state[0], F, Q, T)
-        state[0], _ = imm_update(s, z, cv["H"], cv["R"])
+        s = imm_predict(state[0], F, Q, T, **BACKEND)
+        state[0], _ = imm_update(s, z, cv["H"], cv["R"], **BACKEND)
 
     def one_call() -> None:
-        state[0], _ = imm_step(state[0], F, Q, T, z, cv["H"], cv["R"])
+        state[0], _ = imm_step(state[0], F, Q, T, z, cv["H"], cv["R"], **BACKEND)
 
     imms = []
     for _ in range(N):
@@ -115,9 +119,13 @@ def main() -> None:
     ap.add_argument("--n", type=int, nargs="+", default=[360],
                     help="numbers of tracks (default 360, one per ray)")
     ap.add_argument("--repeats", type=int, default=30, help="timed steps per measurement (median)")
+    ap.add_argument("--backend", choices=["numpy", "numba"], default=None,
+                    help="the filters' kernels (default: compiled when Numba is installed)")
     args = ap.parse_args()
+    BACKEND["backend"] = args.backend
     rng = np.random.default_rng(20240)
-    print("median wall time of one predict + update of all tracks (batched and loop timed alternately)")
+    print("median wall time of one predict + update of all tracks (batched and loop timed alternately), "
+          f"kernels: {args.backend or backend()}")
     for N in args.n:
         for name, m in systems().items():
             bench_kalman(name, m, N, args.repeats, rng)

@@ -281,6 +281,9 @@ def _dims(k: int) -> tuple[int, ...]:
     return (0,) * k
 
 
+_ON, _OFF = (0,), ()  # a switch: its length (1 or 0) is part of the kernel's type
+
+
 def _batch_shape(*shapes: tuple[int, ...]) -> tuple[int, ...]:
     """Broadcast of batch shapes; the common case (all equal or empty) without numpy."""
     full = max(shapes, key=len)
@@ -339,7 +342,7 @@ def predict_arrays(x: np.ndarray, P: np.ndarray, F: np.ndarray, Q: np.ndarray,
     xo, Po = np.empty((B, n)), np.empty((B, n, n))
     _predict_loop(_dims(n), _flat(x, batch, B, 1), _flat(P, batch, B, 2), _periodic(F, batch, 2),
                   _periodic(Q, batch, 2), _no_control(n) if Bu is None else _periodic(Bu, batch, 1),
-                  _dims(int(is_identity(F))), xo, Po)
+                  _ON if is_identity(F) else _OFF, xo, Po)
     return xo.reshape(batch + (n,)), Po.reshape(batch + (n, n))
 
 
@@ -359,12 +362,16 @@ def update_arrays(x: np.ndarray, P: np.ndarray, z: np.ndarray, H: np.ndarray, R:
     B = math.prod(batch)
     mf = (np.ones(B, dtype=bool) if measured is None
           else np.ascontiguousarray(np.broadcast_to(measured, batch), dtype=bool).reshape(B))
-    shapes = _shapes(n, m)
-    out = {k: np.empty((B,) + v) for k, v in shapes.items()}
+    out = {"x": np.empty((B, n)), "P": np.empty((B, n, n)), "y": np.empty((B, m)), "S": np.empty((B, m, m)),
+           "K": np.empty((B, n, m)), "d2": np.empty(B), "log_likelihood": np.empty(B)}
     bad = _update_loop(_dims(n), _dims(m), _flat(x, batch, B, 1), _flat(P, batch, B, 2), _flat(z, batch, B, 1),
-                       _periodic(H, batch, 2), _periodic(R, batch, 2), mf, _dims(int(innovation)), *out.values())
+                       _periodic(H, batch, 2), _periodic(R, batch, 2), mf, _ON if innovation else _OFF,
+                       *out.values())
     if bad >= 0:
         return _reference.update_arrays(x, P, z, H, R, measured, innovation)
+    if len(batch) == 1:  # already (N, ...)
+        return out
+    shapes = _shapes(n, m)
     return {k: v.reshape(batch + shapes[k]) for k, v in out.items()}
 
 
@@ -387,8 +394,8 @@ def imm_cycle(x: np.ndarray, P: np.ndarray, mu: np.ndarray, T: np.ndarray, F: np
         _dims(n), _dims(m), _dims(M), c(x, dtype=np.float64), c(P, dtype=np.float64), c(mu, dtype=np.float64),
         c(T, dtype=np.float64), _periodic(F, batch, 2), _periodic(Q, batch, 2),
         _no_control(n) if Bu is None else _periodic(Bu, batch, 1), c(z, dtype=np.float64),
-        _periodic(H, batch, 2), _periodic(R, batch, 2), c(measured, dtype=bool), _dims(int(is_identity(F))),
-        _dims(int(not is_identity(T))))
+        _periodic(H, batch, 2), _periodic(R, batch, 2), c(measured, dtype=bool), _ON if is_identity(F) else _OFF,
+        _OFF if is_identity(T) else _ON)
     if bad >= 0:
         return None
     names = ("x", "P", "y", "S", "K", "d2", "log_likelihood", "mu", "cbar", "log_likelihood_mixture")
