@@ -58,3 +58,25 @@ def test_the_chi2_quantiles_equal_scipy_stats() -> None:
     lo, hi = chi2_interval(3, runs, 0.9)
     np.testing.assert_allclose(lo, chi2.ppf(0.05, 3 * runs) / runs, rtol=1e-12)
     np.testing.assert_allclose(hi, chi2.ppf(0.95, 3 * runs) / runs, rtol=1e-12)
+
+
+def test_without_numba_the_filters_run_on_the_numpy_reference() -> None:
+    """numba made unimportable (as without the ``fast`` extra): the default path is numpy, imm_step
+    runs, and asking for the compiled path says how to install it."""
+    loaded = set(_loaded_after(
+        "sys.modules['numba'] = None  # import numba now raises ImportError\n"
+        "import numpy as np\n"
+        "from probdet.errors import InputError\n"
+        "from probdet.filters import IMMState, backend, imm_step\n"
+        "assert backend() == 'numpy'\n"
+        "s = IMMState.broadcast(np.zeros(2), np.eye(2), np.array([0.5, 0.5]), N=4)\n"
+        "s, r = imm_step(s, np.eye(2), np.stack([1e-4 * np.eye(2), np.eye(2)]), np.array([[0.9, 0.1], [0.1, 0.9]]),"
+        " np.ones((4, 1)), np.eye(1, 2), np.eye(1))\n"
+        "assert np.isfinite(r.d2).all() and np.allclose(s.mu.sum(1), 1.0)\n"
+        "try:\n"
+        "    imm_step(s, np.eye(2), np.eye(2), np.eye(2), np.ones((4, 1)), np.eye(1, 2), np.eye(1), backend='numba')\n"
+        "except InputError as e:\n"
+        "    assert 'pip install probdet[fast]' in str(e)\n"
+        "else:\n"
+        "    raise AssertionError('backend=numba without numba was accepted')"))
+    assert "probdet.filters._compiled" not in loaded
