@@ -1,7 +1,10 @@
 """The detectors on other cameras: nothing in them assumes the default camera's size or mirror.
 
 The shipped camera models (``models/cameras/*.yaml``) differ in resolution, lens, mirror, height and
-mount; the same simulated scene seen through each must be detected as well as through the default.
+mount. Here each is checked on geometry and synthetic images: its floor ring and annulus, and a
+synthetic room seen through it, where the boundary scan must find the wall base at its true range
+and identical frames must give no detection. How well people are detected through each camera on
+simulated sequences is pinned by the regression suite (experiments/regression.yaml), not here.
 """
 
 from __future__ import annotations
@@ -9,13 +12,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from probdet.detectors.run_on_source import run_sequence
+from probdet.detectors import Frame, make_detector
 from probdet.experiments.simdata import apply_sim_change, parse_sim_change
+from probdet.floor import FreeSpace
 from probdet.io.models import camera_model_names, load_camera_model
-from probdet.io.sequence import read_sequence
-from probdet.metrics.detection import prf, score_detections
 from probdet.sim.scenarios import SCENARIOS
-from probdet.sim.simulation import write_simulation
+
+WALL_M = 2.0  # distance of the synthetic room's wall base from the mirror axis [m]
 
 
 @pytest.mark.parametrize("name", camera_model_names())
@@ -31,17 +34,45 @@ def test_every_shipped_camera_sees_the_floor_around_the_robot(name):
 
 
 @pytest.mark.parametrize("name", ["vga", "wide", "low", "steep", "offset"])
-def test_a_crossing_person_is_detected_through_each_camera(tmp_path, name):
+def test_a_scenario_seen_through_another_camera_takes_that_cameras_image_and_annulus(name):
+    model = load_camera_model(name)
     sim = apply_sim_change(SCENARIOS["p2"].build(0), parse_sim_change({"camera": name}), duration_s=2.0)
-    seq = read_sequence(write_simulation(sim, tmp_path / name))
-    assert seq.camera.r_max_px == load_camera_model(name).r_max_px
-    res = run_sequence(seq, "probabilistic")
-    frames = np.array([f for f, _, ds in res for _ in ds], dtype=int)
-    bearings = np.array([d.bearing_rad for _, _, ds in res for d in ds])
-    gt = seq.groundtruth
-    s = score_detections(gt_frame=gt.frame, gt_moving=gt.moving, gt_x_m=gt.x, gt_y_m=gt.y, det_frame=frames,
-                         det_bearing_rad=bearings, ring_m=seq.camera.floor_ring_m())
-    R, P, _ = prf(s.N_A, s.N_O, s.N_C)
-    assert s.N_A >= 30  # the person is in view for most of the two seconds
-    # the default camera gets R 0.95, P 1.0 on these two seconds
-    assert R >= 0.7 and P >= 0.9, (name, s.N_A, s.N_O, s.N_C)
+    cam = sim.camera
+    assert (cam.width, cam.height, cam.r_min_px, cam.r_max_px) == (model.width, model.height, model.r_min_px,
+                                                                   model.r_max_px)
+    assert cam.mount == pytest.approx(model.mount) and (cam.b, cam.c) == (model.b, model.c)
+    # the scenario's per-seed jitter: the mirror centre within 3 px, the focal length within 10 %
+    assert abs(cam.cx - model.cx) <= 3.0 and abs(cam.cy - model.cy) <= 3.0
+    assert abs(cam.f / model.f - 1.0) <= 0.1
+    assert sim.n_frames == round(2.0 * sim.fps)
+
+
+def _room(cam, rng) -> np.ndarray:
+    """A textured grey floor inside a blue wall whose base lies ``WALL_M`` from the mirror axis, as
+    ``cam`` sees it (the wall is everything beyond the base's image radius, eq. 10)."""
+    v, u = np.mgrid[0:cam.height, 0:cam.width]
+    base_px = np.hypot(*(cam.project(np.array([[WALL_M, 0.0]]) + cam.mount)[0] - [cam.cx, cam.cy]))
+    tex = np.kron(rng.normal(0, 6, (cam.height // 4 + 1, cam.width // 4 + 1)), np.ones((4, 4)))
+    tex = tex[:cam.height, :cam.width]
+    img = np.clip(np.array([120.0, 130.0, 140.0]) + tex[..., None], 0, 255)
+    wall = np.hypot(u - cam.cx, v - cam.cy) > base_px
+    img[wall] = np.array([40.0, 60.0, 160.0]) + 2 * tex[wall][:, None]
+    return img.astype(np.uint8)
+
+
+@pytest.mark.parametrize("name", ["default", "vga", "wide", "low", "steep", "offset"])
+@pytest.mark.parametrize("method", ["paper", "probabilistic"])
+def test_the_wall_base_is_found_at_its_range_and_still_frames_give_no_detection(name, method):
+    cam = load_camera_model(name)
+    img = _room(cam, np.random.default_rng(5))
+    mx, my = cam.mount
+    det = make_detector(method, cam, {}, free_space=FreeSpace((mx - 0.4, mx + 0.4), (my - 0.4, my + 0.4)))
+    for i in range(12):
+        assert det.step(Frame(i, i / 30.0, img, np.zeros(3))) == []
+    last = det.last
+    static = last.label == 0
+    assert (last.label == 1).sum() == 0
+    assert static.sum() > 300  # the boundary is found and tracked all round (360 rays)
+    # its floor points lie on the wall base, WALL_M from the mirror axis (robot frame: minus the mount)
+    r_m = np.hypot(last.points_robot_m[static, 0] - mx, last.points_robot_m[static, 1] - my)
+    assert np.median(np.abs(r_m - WALL_M)) < 0.05, (name, np.median(r_m))

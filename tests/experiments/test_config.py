@@ -193,8 +193,10 @@ def test_the_noise_scale_covers_every_random_odometry_term():
     assert set(ODOMETRY_SIGMA_FIELDS) == names - {"scale_error", "heading_drift_rad_per_m"}
 
 
-@pytest.mark.parametrize("path", sorted((ROOT / "experiments").glob("*.yaml")), ids=lambda p: p.name)
-def test_every_shipped_config_loads(path):
+@pytest.mark.parametrize("path", sorted(p for p in (ROOT / "experiments").glob("*.yaml")
+                                         if "format: probdet-regression/" not in p.read_text(encoding="utf-8")),
+                         ids=lambda p: p.name)
+def test_every_shipped_config_loads(path):  # the regression suite has its own test (test_regression_baseline.py)
     exp = load_experiment(path)
     assert exp.name == path.stem
     assert expand_cells(exp)
