@@ -267,7 +267,11 @@ def implausible_motion(t_s: np.ndarray, pose: np.ndarray, limits: OdometryLimits
     """
     t = np.asarray(t_s, dtype=float)
     p = np.asarray(pose, dtype=float)
-    check_shape(p, "(N, 3)", name="pose")
+    check_shape(p, f"({len(t)}, 3)", name="pose")
+    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(p))):
+        raise ValueError("t_s and pose must be finite")
+    if np.any(np.diff(t) <= 0):
+        raise ValueError("t_s must be strictly increasing")
     if len(t) < 2:
         return None
     xy = p[:, :2]

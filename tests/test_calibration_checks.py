@@ -148,3 +148,18 @@ def test_a_board_fit_reports_its_condition_number():
     res = calibrate_board(views, model=BoardModel(focal="single"), image_size=(1024, 768))
     assert 1.0 < res.condition < 1e12 and "condition number of J^T J" in res.summary()
     assert res.intrinsics.xi == pytest.approx(TRUE.xi, abs=0.05)
+
+
+def test_copies_of_enough_distinct_points_are_refused_and_repeated_observations_are_not(initial):
+    # four points each copied 36 times pass the distinct-points check, but the copies are not
+    # observations: they would shrink the standard deviations six times
+    grid = floor_grid_points(initial)
+    pts = grid[np.linspace(0, len(grid) - 1, 12).astype(int)]
+    uv = initial.project(pts)
+    copies = np.repeat(pts, 36, axis=0), np.repeat(uv, 36, axis=0)
+    with pytest.raises(InputError, match="repeat another exactly"):
+        calibrate(*copies, initial)
+    # the same floor points observed twice, with different pixel noise, are two observations
+    rng = np.random.default_rng(8)
+    twice = np.vstack([pts, pts]), np.vstack([uv, uv]) + rng.normal(0.0, 0.5, (2 * len(pts), 2))
+    assert calibrate(*twice, initial, fixed=("beta",)).rms_px < 1.0

@@ -75,3 +75,17 @@ def test_wrap_angle():
     w = wrap_angle_rad(a)
     assert np.all((w >= -np.pi) & (w < np.pi))
     np.testing.assert_allclose(np.cos(w), np.cos(a), atol=1e-12)
+
+
+def test_implausible_motion_refuses_what_its_contract_excludes():
+    from probdet.odometry import OdometryLimits, implausible_motion
+
+    t = np.arange(5) / 30.0
+    pose = np.zeros((5, 3))
+    assert implausible_motion(t, pose, OdometryLimits()) is None
+    with pytest.raises(ValueError, match="finite"):
+        implausible_motion(t, np.where(np.arange(15).reshape(5, 3) == 7, np.nan, pose), OdometryLimits())
+    with pytest.raises(ValueError, match="strictly increasing"):
+        implausible_motion(t[[0, 2, 1, 3, 4]], pose, OdometryLimits())
+    with pytest.raises(ValueError, match="shape"):
+        implausible_motion(t, pose[:4], OdometryLimits())

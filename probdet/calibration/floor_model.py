@@ -149,6 +149,10 @@ def _check_data(points_robot_m: np.ndarray, pixels_uv: np.ndarray) -> tuple[np.n
     if len(distinct) < MIN_POINTS:
         raise InputError(f"calibration needs at least {MIN_POINTS} distinct floor points, got {len(distinct)} "
                          f"among {n} correspondences (the rest repeat them)")
+    copies = n - len(np.unique(np.round(np.hstack([pts, uv]), 9), axis=0))
+    if copies:  # an exact copy is no second observation: it would shrink every standard deviation
+        raise InputError(f"{copies} of the {n} correspondences repeat another exactly (same X, Y, u, v): copies "
+                         "are not independent observations and would understate the uncertainty; remove them")
     sv = np.linalg.svd(distinct - distinct.mean(axis=0), compute_uv=False)
     if sv[1] <= 1e-6 * sv[0]:
         raise InputError(f"the {len(distinct)} distinct floor points lie on one line: they do not determine "

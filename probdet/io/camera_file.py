@@ -91,7 +91,8 @@ def check_annulus_in_image(camera: HyperbolicMirror, width: int, height: int, *,
     image : str, optional
         The frame the size comes from, named in the error.
     """
-    inner = min(camera.cx, camera.cy, width - camera.cx, height - camera.cy)
+    # pixel centres run from 0 to width - 1 (height - 1): the circle must stay between them
+    inner = min(camera.cx, camera.cy, width - 1 - camera.cx, height - 1 - camera.cy)
     if camera.r_max_px > inner:
         of = f" ({image})" if image else ""
         raise InputError(f"the usable annulus leaves the {width}x{height} image{of}: r_max_px {camera.r_max_px:g} "

@@ -24,12 +24,14 @@ def check_odometry(t_s: np.ndarray, pose: np.ndarray, *, source: str | Path, whe
                    limits: OdometryLimits | None = None) -> None:
     """Raise :class:`InputError` naming ``source`` and the sample when the odometry is implausible.
 
+    Time that repeats or goes backwards is refused first, then motion beyond ``limits``.
+
     Parameters
     ----------
     t_s : ndarray, shape (N,)
-        Sample times [s], increasing.
+        Sample times [s].
     pose : ndarray, shape (N, 3)
-        (x [m], y [m], theta [rad]).
+        (x [m], y [m], theta [rad]), finite.
     source : str or Path
         The file the samples come from.
     where : callable
@@ -37,8 +39,14 @@ def check_odometry(t_s: np.ndarray, pose: np.ndarray, *, source: str | Path, whe
     limits : OdometryLimits, optional
         Default: the limits of the shipped ``default`` odometry model.
     """
+    t = np.asarray(t_s, dtype=float)
+    dt = np.diff(t)
+    if np.any(dt <= 0):
+        i = int(np.flatnonzero(dt <= 0)[0]) + 1
+        what = "repeats" if dt[i - 1] == 0 else "goes backwards"
+        raise InputError(f"time {what} ({t[i - 1]:g} then {t[i]:g})", source=source, where=f"{where(i)}, column 't'")
     if limits is None:
         limits = load_odometry_limits("default")
-    found = implausible_motion(t_s, pose, limits)
+    found = implausible_motion(t, pose, limits)
     if found is not None:
         raise InputError(found.problem, source=source, where=where(found.index))

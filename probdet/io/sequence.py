@@ -150,12 +150,6 @@ def read_odometry(path: Path) -> Odometry:
         raise InputError(f"frame numbers must run 0, 1, 2, ... one row per frame; expected {i}, "
                          f"got {int(frame[i])}", source=path, where=f"row {i + 2}, column 'frame'")
     t = cols["t"]
-    dt = np.diff(t)
-    if np.any(dt <= 0):
-        i = int(np.flatnonzero(dt <= 0)[0]) + 1
-        what = "repeats" if dt[i - 1] == 0 else "goes backwards"
-        raise InputError(f"time {what} ({t[i - 1]} then {t[i]})", source=path,
-                         where=f"row {i + 2}, column 't'")
     pose = np.stack([cols["x"], cols["y"], cols["theta"]], axis=1)
     check_odometry(t, pose, source=path, where=lambda i: f"row {i + 2}")
     return Odometry(frame=frame, t=t, pose=pose)

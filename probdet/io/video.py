@@ -59,12 +59,6 @@ def read_video_odometry(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     path = Path(path)
     cols = read_csv_table(path, [Column(c) for c in VIDEO_ODOMETRY_HEADER])
     t = cols["t"]
-    dt = np.diff(t)
-    if np.any(dt <= 0):
-        i = int(np.flatnonzero(dt <= 0)[0]) + 1
-        what = "repeats" if dt[i - 1] == 0 else "goes backwards"
-        raise InputError(f"time {what} ({t[i - 1]:g} then {t[i]:g})", source=path,
-                         where=f"row {i + 2}, column 't'")
     if t.size < 2:
         raise InputError("has one odometry row; interpolation needs at least 2", source=path)
     pose = np.column_stack([cols["x"], cols["y"], cols["theta"]])

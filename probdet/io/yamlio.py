@@ -140,6 +140,8 @@ def load_yaml(path: str | Path, *, mapping: bool = True, max_bytes: int = MAX_BY
                          where=where) from None
     except RecursionError:
         raise InputError("nested too deeply to be a probdet file", source=path) from None
+    except (ValueError, OverflowError, TypeError) as exc:  # a scalar YAML types but Python cannot build
+        raise InputError(f"a value cannot be read: {str(exc)[:120]}", source=path) from None
     finally:
         if loader is not None:
             loader.dispose()

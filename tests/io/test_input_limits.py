@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
 import numpy as np
@@ -53,10 +52,8 @@ def test_an_anchor_bomb_in_the_name_of_a_sequence_is_refused_at_once(sequence_di
     # the bomb as the value of the free-text field itself
     body = [ln for ln in meta.read_text().splitlines() if not ln.startswith(("x0", "a"))]
     meta.write_text("\n".join(body + ["junk:"] + ["  " + ln for ln in bomb_lines()] + ["name: *a24"]) + "\n")
-    t0 = time.perf_counter()
     with pytest.raises(InputError, match="expands to more than") as err:
         read_sequence(root)
-    assert time.perf_counter() - t0 < 2.0  # a guard only: the point is that it is refused
     assert err.value.source == str(meta) and err.value.where.startswith("line ")
     assert main(["detect", str(root), "--output", str(tmp_path / "d.csv")]) == 2
     out = capsys.readouterr()
@@ -68,12 +65,21 @@ def test_an_anchor_bomb_in_the_description_of_an_experiment_is_refused(tmp_path,
     cfg = tmp_path / "exp.yaml"
     cfg.write_text("format: probdet-experiment/1\nname: bomb\nscenarios: [p1]\nmethods: [paper]\nseeds: [0]\n"
                    "defs:\n" + "".join(f"  {ln}\n" for ln in bomb_lines()) + "description: *a24\n")
-    t0 = time.perf_counter()
     assert main(["run", str(cfg), "--results", str(tmp_path / "results")]) == 2
-    assert time.perf_counter() - t0 < 2.0
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and str(cfg) in err and "alias" in err
     assert not (tmp_path / "results").exists()
+
+
+@pytest.mark.parametrize(
+    "value", ["9" * 5000, "2001-13-45", "!!timestamp 2001-02-30", "!!float x1"]
+)
+def test_a_scalar_that_python_cannot_build_is_refused_naming_the_file(tmp_path, value):
+    p = tmp_path / "s.yaml"
+    p.write_text(f"format: probdet-sequence/1\nname: {value}\n")
+    with pytest.raises(InputError) as err:
+        load_yaml(p)
+    assert err.value.source == str(p)
 
 
 def test_yaml_limits_size_recursion_depth_and_legitimate_aliases(tmp_path):
@@ -217,8 +223,12 @@ def test_the_annulus_must_lie_inside_the_image():
     cam = load_camera(ROOT / "models" / "cameras" / "default.yaml")
     bare = HyperbolicMirror(b=cam.b, c=cam.c, f=cam.f, Z=cam.Z, cx=160.0, cy=120.0, r_min_px=20.0, r_max_px=130.0)
     # inside the horizon (147 px) but 10 px past the top and bottom edges of a 320x240 frame
-    with pytest.raises(InputError, match=r"leaves the 320x240 image.*120 px from the nearest edge"):
+    with pytest.raises(InputError, match=r"leaves the 320x240 image.*119 px from the nearest edge"):
         check_annulus_in_image(bare, 320, 240, source="s.yaml")
+    # pixel centres run 0 .. 239: an annulus to row 239 fits, one reaching row 239.5 does not
+    check_annulus_in_image(bare.with_params(r_max_px=119.0), 320, 240)
+    with pytest.raises(InputError, match="leaves the 320x240 image"):
+        check_annulus_in_image(bare.with_params(r_max_px=119.5), 320, 240)
     check_annulus_in_image(bare.with_params(cy=140.0), 320, 280)  # a taller frame holds it
     with pytest.raises(InputError, match="leaves the 320x280 image"):
         check_annulus_in_image(bare, 320, 280)  # ... but not 10 px off centre

@@ -197,8 +197,10 @@ def test_camera_file(base, data):
             return
         uc = cam.unified()
         assert 0 < cam.b < cam.c and cam.r_min_px < cam.r_max_px < uc.gamma / uc.xi
-        if cam.width is not None:
-            assert cam.r_max_px <= min(cam.cx, cam.cy, cam.width - cam.cx, cam.height - cam.cy)
+        if cam.width is not None:  # every annulus pixel (cx + r cos a, cy + r sin a) indexes the image
+            a = np.linspace(-np.pi, np.pi, 3601)
+            u, v = cam.cx + cam.r_max_px * np.cos(a), cam.cy + cam.r_max_px * np.sin(a)
+            assert u.min() >= 0 and v.min() >= 0 and u.max() <= cam.width - 1 and v.max() <= cam.height - 1
 
 
 INTERACTION_TARGETS = {"interaction.yaml": "yaml", "events.csv": "csv", "people.csv": "csv", "labels.csv": "csv"}

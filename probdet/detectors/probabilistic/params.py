@@ -14,8 +14,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from probdet.floor import FloorParams
 from probdet.errors import InputError
+from probdet.floor import FloorParams
 from probdet.odometry import OdometryNoise
 from probdet.params_from_mapping import build_params
 from probdet.tracking import LKParams
