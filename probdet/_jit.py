@@ -16,23 +16,44 @@ compiling again.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import TypeVar
+from functools import cache
+from typing import Literal, TypeVar
 
-try:
-    import numba
-except ImportError:  # numba is optional: every kernel then runs its numpy form
-    numba = None
-
-__all__ = ["NUMBA", "jit", "twin"]
+__all__ = ["numba_available", "jit", "twin"]
 
 F = TypeVar("F", bound=Callable)
 
-NUMBA: bool = numba is not None  # a constant of the process: read it, never patch it
+
+@cache
+def numba_available() -> bool:
+    """Whether Numba can be imported; asked once per process, at the first call (importing this
+    module imports nothing). The one place in the package that looks for Numba.
+
+    Examples
+    --------
+    >>> numba_available() in (True, False)
+    True
+    """
+    try:
+        import numba  # noqa: F401
+    except ImportError:  # numba is optional: every kernel then runs its numpy form
+        return False
+    return True
 
 
-def jit(fn: F) -> F:
-    """``fn`` compiled by Numba (nopython, cached on disk, no GIL) when Numba is installed, else ``fn``."""
-    return numba.njit(cache=True, nogil=True)(fn) if NUMBA else fn
+def jit(fn: F | None = None, *, error_model: Literal["python", "numpy"] = "python") -> F | Callable[[F], F]:
+    """``fn`` compiled by Numba (nopython, cached on disk, no GIL) when Numba is installed, else ``fn``.
+
+    Use as ``@jit`` or ``@jit(error_model="numpy")`` (floating-point errors give inf/NaN as in
+    numpy instead of raising, for kernels whose numpy reference lets them through).
+    """
+    if fn is None:
+        return lambda f: jit(f, error_model=error_model)
+    if not numba_available():
+        return fn
+    import numba
+
+    return numba.njit(cache=True, nogil=True, error_model=error_model)(fn)
 
 
 def twin(compiled: F, numpy_form: F) -> F:
@@ -40,4 +61,4 @@ def twin(compiled: F, numpy_form: F) -> F:
 
     Both take the same arguments and return the same values (to rounding).
     """
-    return compiled if NUMBA else numpy_form
+    return compiled if numba_available() else numpy_form

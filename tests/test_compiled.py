@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from probdet import _camera_compiled, _tracking_compiled
-from probdet._jit import NUMBA
+from probdet._jit import numba_available
 from probdet.camera import _floor_point_numpy, _jacobian_numpy, _project_floor_numpy
 from probdet.detectors import _frontend_compiled, make_detector
 from probdet.detectors.frontend import _beside_nearer_numpy, circular_range_min
@@ -22,7 +22,7 @@ from probdet.floor import FreeSpace
 from probdet.odometry import apply_eq12, eq12_jacobians
 from probdet.tracking import _as_pixels_numpy, _window_tensor_numpy, lk_covariance, window_tensor
 
-pytestmark = pytest.mark.skipif(not NUMBA, reason="numba is not installed: only the numpy forms run")
+pytestmark = pytest.mark.skipif(not numba_available(), reason="numba is not installed: only the numpy forms run")
 
 
 def _points_and_tensors(camera, rng, n=300):

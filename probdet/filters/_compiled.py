@@ -29,22 +29,15 @@ from functools import cache
 
 import numpy as np
 
+from probdet._jit import jit
 from probdet.filters import _reference
 
-try:
-    import numba
-except ImportError:  # pragma: no cover - without numba the dispatch never comes here
-    numba = None
+__all__ = ["predict_arrays", "update_arrays", "imm_cycle"]
 
-__all__ = ["AVAILABLE", "predict_arrays", "update_arrays", "imm_cycle"]
-
-#: whether Numba could be imported (informational: the dispatch resolves its path itself)
-AVAILABLE = numba is not None
 _LOG_2PI = _reference.LOG_2PI
 
 
-def _jit(fn):
-    return numba.njit(cache=True, nogil=True, error_model="numpy")(fn) if AVAILABLE else fn
+_jit = jit(error_model="numpy")
 
 
 @_jit

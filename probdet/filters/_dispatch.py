@@ -17,6 +17,7 @@ from typing import Literal
 
 import numpy as np
 
+from probdet._jit import numba_available
 from probdet.errors import InputError
 
 __all__ = ["Backend", "backend", "resolve", "kernels", "predict_arrays", "update_arrays"]
@@ -34,11 +35,7 @@ def backend() -> Backend:
     >>> backend() in ("numba", "numpy")
     True
     """
-    try:
-        import numba  # noqa: F401
-    except ImportError:
-        return "numpy"
-    return "numba"
+    return "numba" if numba_available() else "numpy"
 
 
 def resolve(name: str | None) -> Backend:
