@@ -262,3 +262,13 @@ SCENARIOS: dict[str, Scenario] = {s.name: s for s in (
     Scenario("static_drive", "the robot drives, turns and drives on among static clutter; nothing moves "
              "(false-alarm test)", _static_drive),
 )}
+
+
+def _random(seed: int) -> Simulation:
+    from probdet.sim.random_build import build_random
+
+    return build_random(seed)
+
+
+SCENARIOS["random"] = Scenario("random", "a randomised room, camera, clutter, people, ego-motion, odometry errors "
+                               "and light per seed (docs/simulator.md; writes scenario.yaml)", _random)

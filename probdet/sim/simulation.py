@@ -21,17 +21,21 @@ import numpy as np
 from probdet.camera import HyperbolicMirror
 from probdet.errors import InputError
 from probdet.floor import FreeSpace
+from probdet.io.atomic import atomic_write_text
 from probdet.io.sequence import write_sequence
+from probdet.io.yamlio import dump_yaml
 from probdet.odometry import OdometryNoise
 from probdet.sim.motion import RobotRoute, simulate_odometry
 from probdet.sim.render import RayTable, make_rays, render_frame
 from probdet.sim.scene import Scene
+from probdet.sim.wheel_odometry import WheelErrors, simulate_wheel_odometry
 
 __all__ = ["IlluminationChange", "SensorSpec", "Simulation", "streams", "true_poses",
            "groundtruth_rows", "render_frames", "write_simulation", "contact_sheet", "preview_sheet", "preview_frames",
-           "MOVING_SPEED_M_S"]
+           "MOVING_SPEED_M_S", "SCENARIO_FILE"]
 
 MOVING_SPEED_M_S = 0.05  # FORMATS.md: moving while the speed over the floor exceeds this
+SCENARIO_FILE = "scenario.yaml"  # a randomised scene's factors, beside sequence.yaml
 
 
 @dataclass(frozen=True, slots=True)
@@ -60,6 +64,7 @@ class SensorSpec:
     gain_bgr: tuple[float, float, float] = (1.0, 1.0, 1.0)
     noise_sigma: float = 2.0  # [grey levels]
     change: IlluminationChange | None = None
+    flicker: tuple[float, float, float] = (0.0, 0.0, 0.0)  # relative amplitude [1], frequency [Hz], phase [rad]
 
     def __post_init__(self) -> None:
         if not self.noise_sigma >= 0:
@@ -68,6 +73,8 @@ class SensorSpec:
     def gain(self, t_s: float) -> np.ndarray:
         """Exposure gain (3,) at ``t_s`` [s]."""
         g = np.asarray(self.gain_bgr, dtype=float)
+        if self.flicker[0] != 0.0:
+            g = g * (1.0 + self.flicker[0] * np.sin(2.0 * np.pi * self.flicker[1] * t_s + self.flicker[2]))
         return g * self.change.factor(t_s) if self.change is not None else g
 
 
@@ -86,6 +93,8 @@ class Simulation:
     odometry: OdometryNoise
     sensor: SensorSpec
     free_space: FreeSpace
+    wheels: WheelErrors | None = None  # wheel calibration errors: odometry through simulate_wheel_odometry
+    factors: dict[str, Any] | None = None  # a randomised scene's draw, written as scenario.yaml
 
     def times(self) -> np.ndarray:
         """Frame times (N,) [s]."""
@@ -161,11 +170,17 @@ def write_simulation(sim: Simulation, output: str | Path) -> Path:
     """Render ``sim`` and write its sequence directory at ``output``; returns the directory."""
     rs = streams(sim.name, sim.seed)
     poses = true_poses(sim)
-    odo = simulate_odometry(poses, sim.odometry, rs["odometry"])
+    if sim.wheels is None:
+        odo = simulate_odometry(poses, sim.odometry, rs["odometry"])
+    else:
+        odo = simulate_wheel_odometry(poses, sim.times(), sim.wheels, sim.odometry, rs["odometry"])
     images = render_frames(sim, poses, rng=rs["pixels"])
-    return write_sequence(output, name=sim.name, fps=sim.fps, camera=sim.camera,
+    root = write_sequence(output, name=sim.name, fps=sim.fps, camera=sim.camera,
                           free_space=sim.free_space, images=images, t=sim.times(), pose=odo,
                           groundtruth=groundtruth_rows(sim, poses))
+    if sim.factors is not None:
+        atomic_write_text(root / SCENARIO_FILE, dump_yaml(sim.factors))
+    return root
 
 
 def contact_sheet(images: list[np.ndarray], labels: list[str] | None = None, *, columns: int = 4) -> np.ndarray:

@@ -1,0 +1,360 @@
+"""The draw of a randomised scene: every factor's value for one seed, as plain data.
+
+:func:`draw_factors` turns (seed, ranges) into a nested mapping of numbers, strings and lists:
+the camera, the room, the robot's route, the static objects, the movers, the odometry errors and
+the light. Nothing is rendered here; :mod:`probdet.sim.random_build` makes the simulation from the
+mapping, and the mapping is what ``scenario.yaml`` holds, so results can be binned by factor. The
+ranges are those of :mod:`probdet.sim.random_ranges` (docs/simulator.md has them as tables).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from probdet.sim.motion import Arc, Drive, RobotRoute, Rotate, Route, Wait, Waypoint
+from probdet.sim.random_ranges import merged_ranges
+from probdet.sim.simulation import streams
+from probdet.sim.world import polyline_samples
+
+__all__ = ["draw_factors", "MIRRORS", "DURATION_S", "FPS", "route_segments", "mover_route", "occlusions", "grey",
+           "FORMAT"]
+
+FORMAT = "probdet-random-scene/1"
+DURATION_S = 6.0
+FPS = 30.0
+# mirror designs (b, c) [m]: the default camera's, the `steep` camera's, and a more compact one
+MIRRORS = {"default": (0.0234, 0.0365), "steep": (0.030, 0.040), "compact": (0.0200, 0.0360)}
+_FLOORS = ((150, 158, 165), (150, 178, 195), (95, 125, 160), (140, 120, 105), (125, 150, 135), (110, 110, 112))
+_WALLS = ((205, 215, 220), (170, 200, 225), (200, 185, 150), (150, 190, 165), (120, 140, 190), (215, 205, 235))
+_COLOURS = ((40, 40, 160), (150, 60, 40), (40, 120, 40), (30, 30, 30), (210, 210, 210), (60, 160, 200),
+            (120, 50, 120), (90, 90, 90), (160, 130, 60), (30, 60, 110), (60, 110, 160), (180, 80, 40))
+_TROUSERS = ((60, 40, 30), (30, 30, 30), (110, 80, 50), (80, 80, 80), (60, 90, 120), (140, 140, 140))
+_FREE = ((-0.5, 0.5), (-1.0, 1.0))  # the free-space rectangle, robot frame at frame 0 [m]
+
+
+def grey(bgr: Any) -> float:
+    """Grey level (BT.601 luma) of a BGR colour."""
+    b, g, r = (float(v) for v in bgr)
+    return 0.114 * b + 0.587 * g + 0.299 * r
+
+
+def _r(v: float, nd: int = 4) -> float:
+    return float(round(float(v), nd))
+
+
+def _u(rng: np.random.Generator, lohi: tuple) -> float:
+    return float(rng.uniform(lohi[0], lohi[1])) if lohi[1] > lohi[0] else float(lohi[0])
+
+
+def _i(rng: np.random.Generator, lohi: tuple) -> int:
+    return int(rng.integers(int(lohi[0]), int(lohi[1]) + 1))
+
+
+def _pick(rng: np.random.Generator, choices: tuple) -> Any:
+    return choices[int(rng.integers(len(choices)))]
+
+
+def _col(rng: np.random.Generator, base: Any, amount: float) -> list[float]:
+    c = np.clip(np.asarray(base, dtype=float) + rng.uniform(-amount, amount, 3), 0, 255)
+    return [float(round(v)) for v in c]
+
+
+def _floor_like(rng: np.random.Generator, floor_bgr: list[float], lohi: tuple) -> list[float]:
+    """A colour ``lohi`` grey levels brighter or darker than the floor (same hue, 3 levels of jitter)."""
+    d = _u(rng, lohi) * (1.0 if rng.random() < 0.5 else -1.0)
+    if not 0 <= grey(floor_bgr) + d <= 255:
+        d = -d
+    return [float(round(np.clip(v + d + rng.uniform(-3, 3), 0, 255))) for v in floor_bgr]
+
+
+def _camera(rng: np.random.Generator, rc: dict) -> dict[str, Any]:
+    vga = bool(rng.random() < rc["p_vga"])
+    s = 2.0 if vga else 1.0
+    w, h = (640, 480) if vga else (320, 240)
+    mirror = str(_pick(rng, rc["mirrors"]))
+    b, c = MIRRORS[mirror]
+    f = _u(rng, rc["focal_px"]) * s
+    off = _u(rng, rc["centre_offset_px"]) * s
+    a = float(rng.uniform(-math.pi, math.pi))
+    cx, cy = w / 2 + off * math.cos(a), h / 2 + off * math.sin(a)
+    horizon = f * (c * c - b * b) / (2 * b * c)
+    image_limit = min(cx, w - cx, cy, h - cy) - 2.0
+    frac = _u(rng, rc["horizon_fraction"])
+    r_max = math.floor(min(frac * horizon, image_limit))
+    return {"mirror": mirror, "b": b, "c": c, "focal_px": _r(f, 2),
+            "focus_height_m": _r(_u(rng, rc["focus_height_m"]), 3),
+            "cx": _r(cx, 2), "cy": _r(cy, 2), "width": w, "height": h, "r_max_px": float(r_max),
+            "horizon_px": _r(horizon, 2), "horizon_fraction": _r(r_max / horizon, 3)}
+
+
+def _ego(rng: np.random.Generator, re: dict) -> dict[str, Any]:
+    pattern = str(_pick(rng, re["patterns"]))
+    v = _u(rng, re["speed_m_s"])
+    w = _u(rng, re["turn_rate_rad_s"])
+    sign = 1.0 if rng.random() < 0.5 else -1.0
+    T = DURATION_S + 1.0
+    t1 = float(rng.uniform(1.0, 2.5))
+    if pattern == "straight":
+        segs = [("drive", v * T, v)]
+    elif pattern == "arc":
+        radius = max(v / w, 0.3)
+        segs = [("drive", v * t1, v), ("arc", sign * (T - t1) * v / radius, radius, v)]
+    elif pattern == "turn_in_place":
+        segs = [("rotate", sign * w * T, w)]
+    elif pattern == "stop_and_go":
+        segs = [("drive", v * t1, v), ("wait", float(rng.uniform(0.8, 2.0))), ("drive", v * T, v)]
+    else:  # reverse
+        segs = [("drive", v * t1, v), ("wait", float(rng.uniform(0.3, 0.8))), ("drive", -0.8 * v * T, 0.8 * v)]
+    segs = [tuple([s[0], *(_r(x) for x in s[1:])]) for s in segs]
+    turn = {"straight": 0.0, "stop_and_go": 0.0, "reverse": 0.0, "turn_in_place": w}.get(pattern)
+    if turn is None:
+        turn = v / max(v / w, 0.3)
+    return {"pattern": pattern, "speed_m_s": _r(v), "turn_rate_rad_s": _r(turn),
+            "segments": [list(s) for s in segs]}
+
+
+def route_segments(segments: list) -> RobotRoute:
+    """The :class:`RobotRoute` of an ``ego.segments`` list of the draw."""
+    out = []
+    make = {"drive": Drive, "arc": Arc, "rotate": Rotate, "wait": Wait}
+    for kind, *a in segments:
+        out.append(make[kind](*a))
+    return RobotRoute(tuple(out))
+
+
+def _room(rng: np.random.Generator, rr: dict, poses: np.ndarray) -> dict[str, Any]:
+    lo, hi = poses[:, :2].min(axis=0), poses[:, :2].max(axis=0)
+    m = [_u(rng, rr["margin_m"]) for _ in range(4)]
+    kind = str(_pick(rng, rr["floor_kinds"]))
+    floor = _col(rng, _pick(rng, _FLOORS), 12)
+    like = bool(rng.random() < rr["p_floor_like_wall"])
+    walls = [_floor_like(rng, floor, rr["floor_like_grey"]) if like else _col(rng, _pick(rng, _WALLS), 10)
+             for _ in range(4)]
+    skirting = _floor_like(rng, floor, rr["floor_like_grey"]) if like else None
+    pools = [{"x": _r(rng.uniform(lo[0] - m[0] / 2, hi[0] + m[1] / 2)),
+              "y": _r(rng.uniform(lo[1] - m[2] / 2, hi[1] + m[3] / 2)),
+              "sigma_m": _r(rng.uniform(0.4, 1.0)), "gain": _r(_u(rng, rr["pool_gain"]))}
+             for _ in range(_i(rng, rr["light_pools"]))]
+    return {"x0": _r(lo[0] - m[0]), "x1": _r(hi[0] + m[1]), "y0": _r(lo[1] - m[2]), "y1": _r(hi[1] + m[3]),
+            "wall_height_m": _r(rng.uniform(2.4, 3.0)), "floor_kind": kind, "floor_bgr": floor,
+            "tile_m": _r(rng.uniform(0.3, 0.6)), "speckle": _r(rng.uniform(8.0, 12.0) if kind == "carpet" else
+                                                              rng.uniform(3.0, 7.0)),
+            "gradient": _r(_u(rng, rr["gradient"])), "gradient_dir_rad": _r(rng.uniform(-math.pi, math.pi)),
+            "pools": pools, "floor_like_walls": like, "wall_bgr": walls, "skirting_bgr": skirting}
+
+
+def _clip_room(room: dict, x: float, y: float, margin: float = 0.4) -> tuple[float, float]:
+    return (_r(min(max(x, room["x0"] + margin), room["x1"] - margin)),
+            _r(min(max(y, room["y0"] + margin), room["y1"] - margin)))
+
+
+def _mover(rng: np.random.Generator, rm: dict, room: dict, poses: np.ndarray, t: np.ndarray, robot: bool,
+           floor: list[float], floor_like_grey: tuple) -> dict[str, Any]:
+    pattern = str(_pick(rng, rm["patterns"]))
+    run = (not robot) and bool(rng.random() < rm["p_run"])
+    v = float(rng.uniform(0.3, 0.8)) if robot else _u(rng, rm["run_speed_m_s" if run else "walk_speed_m_s"])
+    side = 1.0 if rng.random() < 0.5 else -1.0
+    start = float(rng.uniform(0.0, 1.5))
+    if pattern == "crossing":
+        tc = float(rng.uniform(1.5, DURATION_S - 1.0))
+        k = int(min(len(t) - 1, round(tc * FPS)))
+        x, y, th = poses[k]
+        d = float(rng.uniform(1.2, 3.0))
+        px, py = x + d * math.cos(th), y + d * math.sin(th)
+        lx, ly = -math.sin(th) * side * 2.5, math.cos(th) * side * 2.5
+        pts = [(px - lx, py - ly), (px + lx, py + ly)]
+        start = max(0.0, tc - 2.5 / v)
+    elif pattern == "approaching":
+        lat = side * float(rng.uniform(0.6, 1.5))
+        pts = [(float(rng.uniform(4.5, 6.5)), lat), (-3.0, lat)]
+    elif pattern == "following":
+        lat = side * float(rng.uniform(0.7, 1.5))
+        pts = [(-float(rng.uniform(1.5, 3.0)), lat), (8.0, lat)]
+    else:  # parallel, either way
+        lat = side * float(rng.uniform(1.5, 3.0))
+        pts = [(-3.0, lat), (7.0, lat)][:: 1 if rng.random() < 0.5 else -1]
+    pts = [_clip_room(room, px, py) for px, py in pts]
+    pause = 0.0
+    if rng.random() < rm["p_stop_and_go"]:
+        a = float(rng.uniform(0.35, 0.65))
+        mid = (_r(pts[0][0] + a * (pts[1][0] - pts[0][0])), _r(pts[0][1] + a * (pts[1][1] - pts[0][1])))
+        pts = [pts[0], mid, pts[1]]
+        pause = _r(rng.uniform(0.5, 1.5))
+    out: dict[str, Any] = {"kind": "robot" if robot else "person", "pattern": pattern, "running": run,
+                           "speed_m_s": _r(v), "start_s": _r(start), "pause_s": pause,
+                           "waypoints": [list(p) for p in pts]}
+    if robot:
+        out.update(body_radius_m=_r(rng.uniform(0.2, 0.3)), body_height_m=_r(rng.uniform(0.5, 0.8)))
+        return out
+    like = bool(rng.random() < rm["p_floor_like_clothes"])
+    out.update(height_m=_r(rng.uniform(1.55, 1.9)), floor_like_clothes=like,
+               shirt_bgr=_col(rng, _pick(rng, _COLOURS), 20),
+               trousers_bgr=_floor_like(rng, floor, floor_like_grey) if like else _col(rng, _pick(rng, _TROUSERS), 15),
+               shoes_bgr=_floor_like(rng, floor, floor_like_grey) if like else _col(rng, (30, 30, 35), 20))
+    return out
+
+
+def _static(rng: np.random.Generator, kind: str, x: float, y: float, floor: list[float], rs: dict,
+            floor_like_grey: tuple) -> dict[str, Any]:
+    like = bool(rng.random() < rs["p_floor_coloured"])
+    col = _floor_like(rng, floor, floor_like_grey) if like else _col(rng, _pick(rng, _COLOURS), 15)
+    d: dict[str, Any] = {"kind": kind, "x": _r(x), "y": _r(y), "yaw": _r(rng.uniform(-math.pi, math.pi)),
+                         "colour_bgr": col, "floor_coloured": like}
+    if kind == "box":
+        d.update(half_x=_r(rng.uniform(0.15, 0.35)), half_y=_r(rng.uniform(0.15, 0.35)),
+                 height_m=_r(rng.uniform(0.3, 0.9)))
+    elif kind == "cylinder":
+        r = _r(rng.uniform(0.12, 0.3))
+        d.update(half_x=r, half_y=r, height_m=_r(rng.uniform(0.4, 1.2)))
+    elif kind == "table":
+        d.update(half_x=_r(rng.uniform(0.3, 0.5)), half_y=_r(rng.uniform(0.3, 0.5)), height_m=0.72)
+    else:  # chair
+        hw = _r(rng.uniform(0.2, 0.25))
+        d.update(half_x=hw, half_y=hw, height_m=_r(rng.uniform(0.85, 0.95)))
+    d["radius_m"] = _r(math.hypot(d["half_x"], d["half_y"]) if kind != "cylinder" else d["half_x"])
+    return d
+
+
+def _statics(rng: np.random.Generator, rs: dict, room: dict, keep_out: list[tuple[np.ndarray, float]],
+             floor: list[float], floor_like_grey: tuple) -> list[dict[str, Any]]:
+    n = _i(rng, rs["count"])
+    placed: list[dict[str, Any]] = []
+    for _ in range(60 * n):
+        if len(placed) >= n:
+            break
+        kind = str(_pick(rng, rs["kinds"]))
+        if placed and rng.random() < rs["p_behind"]:  # right behind an earlier object, seen from the start
+            o = placed[int(rng.integers(len(placed)))]
+            d0 = math.hypot(o["x"], o["y"])
+            half = math.asin(min(1.0, o["radius_m"] / d0))
+            bearing = math.atan2(o["y"], o["x"]) + float(rng.uniform(-0.8, 0.8)) * half
+            d = d0 + o["radius_m"] + float(rng.uniform(0.5, 1.5))
+            x, y = d * math.cos(bearing), d * math.sin(bearing)
+        else:
+            x = float(rng.uniform(room["x0"] + 0.5, room["x1"] - 0.5))
+            y = float(rng.uniform(room["y0"] + 0.5, room["y1"] - 0.5))
+        ob = _static(rng, kind, x, y, floor, rs, floor_like_grey)
+        r = ob["radius_m"]
+        e = r + 0.05
+        if not (room["x0"] + e < x < room["x1"] - e and room["y0"] + e < y < room["y1"] - e):
+            continue
+        if any(np.min(np.hypot(pts[:, 0] - x, pts[:, 1] - y)) <= clear + r for pts, clear in keep_out):
+            continue
+        if all(math.hypot(p["x"] - x, p["y"] - y) > p["radius_m"] + r + 0.15 for p in placed):
+            placed.append(ob)
+    return placed
+
+
+def occlusions(statics: list[dict[str, Any]]) -> int:
+    """Static objects partly or wholly hidden by a nearer one, seen from the robot's start (the origin)."""
+    if len(statics) < 2:
+        return 0
+    xy = np.array([[s["x"], s["y"]] for s in statics])
+    r = np.array([s["radius_m"] for s in statics])
+    d = np.hypot(xy[:, 0], xy[:, 1])
+    phi = np.arctan2(xy[:, 1], xy[:, 0])
+    half = np.arcsin(np.clip(r / d, 0.0, 1.0))
+    gap = np.abs((phi[:, None] - phi[None, :] + np.pi) % (2 * np.pi) - np.pi)
+    hides = (gap < half[:, None] + half[None, :]) & (d[:, None] < d[None, :])  # [i, j]: i hides j
+    return int(hides.any(axis=0).sum())
+
+
+def draw_factors(seed: int, overrides: tuple[tuple[str, Any], ...] = ()) -> dict[str, Any]:
+    """Every factor of the randomised scene for ``seed`` (plain data, ``scenario.yaml``).
+
+    Parameters
+    ----------
+    seed : int
+        Non-negative; the same seed and ``overrides`` give the same mapping.
+    overrides : tuple of (str, value)
+        From :func:`probdet.sim.random_ranges.parse_random_ranges` (a ``sim.random:`` block).
+    """
+    R = merged_ranges(overrides)
+    rng = streams("random", seed)["layout"]
+    camera = _camera(rng, R["camera"])
+    ego = _ego(rng, R["ego"])
+    t = np.arange(int(DURATION_S * FPS)) / FPS
+    poses = route_segments(ego["segments"]).poses(t)
+    room = _room(rng, R["room"], poses)
+    floor, flg = room["floor_bgr"], R["room"]["floor_like_grey"]
+    rm = R["movers"]
+    movers = []
+    n_people = _i(rng, rm["people"])
+    kinds = [False] * n_people + ([True] if rng.random() < rm["p_other_robot"] else [])
+    for robot in kinds:
+        for _ in range(10):  # redraw a route that would run into the robot
+            m = _mover(rng, rm, room, poses, t, robot, floor, flg)
+            if _closest_m(m, poses, t) > (0.55 if robot else 0.6) and not _in_free_space(m):
+                movers.append(m)
+                break
+    free = np.stack(np.meshgrid(np.linspace(*_FREE[0], 11), np.linspace(*_FREE[1], 21)), -1).reshape(-1, 2)
+    keep = [(poses[:, :2], 0.6), (free, 0.1)]
+    keep += [(polyline_samples(np.array(m["waypoints"])), 0.8) for m in movers]
+    statics = _statics(rng, R["statics"], room, keep, floor, flg)
+    ro = R["odometry"]
+    slip = None
+    if rng.random() < ro["p_slip"]:
+        slip = {"t_start_s": _r(rng.uniform(1.0, DURATION_S - 2.0)), "duration_s": _r(rng.uniform(0.5, 1.5)),
+                "extra": _r(_u(rng, ro["slip_extra"]))}
+    odometry = {"wheel_radius_error": _r(_u(rng, ro["wheel_radius_error"]), 5),
+                "wheel_base_error": _r(_u(rng, ro["wheel_base_error"]), 5),
+                "left_right_difference": _r(_u(rng, ro["left_right_difference"]), 5),
+                "noise_scale": _r(_u(rng, ro["noise_scale"]), 3), "slip": slip}
+    rl = R["light"]
+    ramp = None
+    if rng.random() < rl["p_gain_ramp"]:
+        ramp = {"t_start_s": _r(rng.uniform(0.5, DURATION_S - 2.0)), "duration_s": _r(rng.uniform(0.5, 3.0)),
+                "factor": _r(1.0 + _u(rng, rl["gain_ramp"]))}
+    light = {"white_balance": [_r(v) for v in rng.uniform(0.97, 1.03, 3) * rng.uniform(0.9, 1.1)],
+             "gain_ramp": ramp, "flicker_amplitude": _r(_u(rng, rl["flicker_amplitude"])),
+             "flicker_hz": _r(_u(rng, rl["flicker_hz"])), "flicker_phase_rad": _r(rng.uniform(0, 2 * math.pi)),
+             "noise_sigma": _r(_u(rng, rl["noise_sigma"]), 3)}
+    out = {"format": FORMAT, "seed": int(seed), "duration_s": DURATION_S, "fps": FPS, "camera": camera, "ego": ego,
+           "room": room, "statics": statics, "movers": movers, "odometry": odometry, "light": light}
+    out["bins"] = _bins(out, poses, t)
+    return out
+
+
+def mover_route(mover: dict[str, Any]) -> Route:
+    """The :class:`Route` of a mover of the draw (a pause at the middle waypoint when it has three)."""
+    wps = mover["waypoints"]
+    out = [Waypoint(wps[0][0], wps[0][1])]
+    for k, (x, y) in enumerate(wps[1:], start=1):
+        out.append(Waypoint(x, y, speed_m_s=mover["speed_m_s"],
+                            pause_s=mover["pause_s"] if 0 < k < len(wps) - 1 else 0.0))
+    return Route(tuple(out), start_s=mover["start_s"])
+
+
+def _closest_m(mover: dict[str, Any], poses: np.ndarray, t: np.ndarray) -> float:
+    """Closest approach [m] of the mover's centre to the robot over the sequence."""
+    xy = mover_route(mover).state(t).xy
+    return float(np.min(np.hypot(*(xy - poses[:, :2]).T)))
+
+
+def _in_free_space(mover: dict[str, Any], margin: float = 0.45) -> bool:
+    x, y = mover["waypoints"][0]
+    return _FREE[0][0] - margin < x < _FREE[0][1] + margin and _FREE[1][0] - margin < y < _FREE[1][1] + margin
+
+
+def _bins(f: dict[str, Any], poses: np.ndarray, t: np.ndarray) -> dict[str, Any]:
+    """The summary factors results are binned by (docs/simulator.md, 'Factors for binning')."""
+    floor = grey(f["room"]["floor_bgr"])
+    low = [s["colour_bgr"] for s in f["statics"]]
+    low += [m["shoes_bgr"] for m in f["movers"] if m["kind"] == "person"]
+    low += [m["trousers_bgr"] for m in f["movers"] if m["kind"] == "person"]
+    if f["room"]["skirting_bgr"] is not None:
+        low.append(f["room"]["skirting_bgr"])
+    dist = min((abs(grey(c) - floor) for c in low), default=None)
+    o = f["odometry"]
+    ranges = [_closest_m(m, poses, t) for m in f["movers"]]
+    return {"focal_px": _r(f["camera"]["focal_px"] * 320.0 / f["camera"]["width"], 1),
+            "colour_distance": None if dist is None else _r(dist, 1),
+            "turn_rate_rad_s": f["ego"]["turn_rate_rad_s"],
+            "odometry_error_pct": _r(100 * max(abs(o["wheel_radius_error"]), abs(o["wheel_base_error"]),
+                                               (o["slip"] or {}).get("extra", 0.0)), 2),
+            "occlusions": occlusions(f["statics"]),
+            "mover_speed_m_s": max((m["speed_m_s"] for m in f["movers"]), default=0.0),
+            "mover_range_m": _r(min(ranges), 2) if ranges else None}
