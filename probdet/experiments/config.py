@@ -268,6 +268,8 @@ def parse_experiment(data: Any, *, base_dir: Path, default_name: str = "experime
             kind = "sequence" if sname in SCENARIOS else "interaction"
             if kind == "interaction" and "sim" in s:
                 raise _err(f"{w}.sim", "applies to simulated sequences, not to interaction scenarios")
+            if sim.random and sname != "random":
+                raise _err(f"{w}.sim.random", f"sets the factor ranges of the 'random' scenario, not of {sname!r}")
             spec = ScenarioSpec(label=_label(s.get("label", sname), f"{w}.label"), kind=kind, name=sname, sim=sim)
         else:
             p = Path(_str(s["path"], f"{w}.path"))

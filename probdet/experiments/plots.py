@@ -20,7 +20,8 @@ from probdet.experiments.config import COUNTS, METRICS, SweepAxis
 from probdet.experiments.stats import INTERVAL_NAMES
 from probdet.io.atomic import atomic_write_bytes
 
-__all__ = ["write_plots", "plot_bars", "pr_points", "plot_pr_curves", "plot_f_vs_range", "plot_metric_vs_parameter"]
+__all__ = ["write_plots", "plot_bars", "pr_points", "plot_pr_curves", "plot_f_vs_range", "plot_metric_vs_parameter",
+           "plot_factor_bins"]
 
 Figure = tuple[str, Path]
 
@@ -260,6 +261,37 @@ def plot_metric_vs_parameter(cmp: Comparison, axis: SweepAxis, metric: str, path
             "; dashed lines are methods the parameter does not change", _save(fig, path))
 
 
+def plot_factor_bins(cmp: Comparison, path: Path) -> Figure | None:
+    """One panel per factor: F per bin for each method column (bars); None without factors."""
+    from probdet.experiments.factor_bins import factor_bins
+
+    bins = factor_bins(cmp)
+    if not bins:
+        return None
+    n = len(bins)
+    cols = 4
+    fig = _figure(3.2 * cols, 2.6 * math.ceil(n / cols))
+    axes = np.atleast_1d(fig.subplots(math.ceil(n / cols), cols)).ravel()
+    colours = _colours(len(cmp.columns))
+    for ax, (name, rows) in zip(axes, bins.items(), strict=False):
+        x = np.arange(len(rows))
+        w = 0.8 / max(len(cmp.columns), 1)
+        for j, (col, colour) in enumerate(zip(cmp.columns, colours, strict=True)):
+            F = [b.metrics(col)["F"] for b in rows]
+            ax.bar(x + (j - (len(cmp.columns) - 1) / 2) * w, np.nan_to_num(F, nan=0.0), w, color=colour, label=col)
+        ax.set_xticks(x, [f"{b.label}\n({b.n_sequences})" for b in rows], fontsize=6)
+        ax.set_title(name, fontsize=8)
+        ax.set_ylim(0, 1.02)
+        ax.axhline(0.8, color="grey", lw=0.6, ls=":")
+        ax.grid(alpha=0.3, axis="y")
+    for ax in axes[n:]:
+        ax.set_visible(False)
+    axes[0].set_ylabel("F")
+    axes[0].legend(fontsize=6)
+    return ("F against each factor of the randomised scenes, pooled counts per bin (number of sequences in "
+            "brackets); the dotted line is F = 0.8", _save(fig, path))
+
+
 def write_plots(cmp: Comparison, plot_dir: Path) -> list[Figure]:
     """Every plot that applies to the experiment, into ``plot_dir``; returns (caption, path) pairs."""
     exp = cmp.experiment
@@ -267,7 +299,8 @@ def write_plots(cmp: Comparison, plot_dir: Path) -> list[Figure]:
     main = METRICS[exp.task]
     for m in (("F",) if exp.task == "detection" else main):
         figs.append(plot_bars(cmp, m, plot_dir / f"bars_{m}.png"))
-    for maker, name in ((plot_pr_curves, "pr_curves.png"), (plot_f_vs_range, "f_vs_range.png")):
+    for maker, name in ((plot_pr_curves, "pr_curves.png"), (plot_f_vs_range, "f_vs_range.png"),
+                        (plot_factor_bins, "F_vs_factors.png")):
         fig = maker(cmp, plot_dir / name)
         if fig is not None:
             figs.append(fig)

@@ -8,6 +8,7 @@ from typing import Any
 
 from probdet import __version__
 from probdet.experiments.aggregate import Comparison, aggregate
+from probdet.experiments.factor_bins import factor_markdown
 from probdet.experiments.result_tables import metric_table, pooled_table, render, table_caption
 from probdet.experiments.results import RunResult
 from probdet.io.atomic import atomic_write_text
@@ -36,6 +37,9 @@ def comparison_text(cmp: Comparison) -> str:
     for m in exp.metrics:
         if m in cmp.groups[next(iter(cmp.groups))].stats:
             parts += ["", table_caption(cmp, m), render(metric_table(cmp, m), markdown=False)]
+    factors = factor_markdown(cmp)
+    if factors:  # randomised scenes: the pooled table and F against each factor
+        parts += ["", "Pooled over seeds:", render(pooled_table(cmp), markdown=False), factors.rstrip("\n")]
     return "\n".join(parts)
 
 
@@ -67,6 +71,9 @@ def markdown_section(cmp: Comparison, *, figures: Sequence[Figure] = (), relativ
             lines += ["", f"{table_caption(cmp, m)}.", "", render(metric_table(cmp, m), markdown=True)]
     lines += ["", "Pooled over seeds (ratios of the summed counts, as the paper reports one sequence):", "",
               render(pooled_table(cmp), markdown=True)]
+    factors = factor_markdown(cmp)
+    if factors:
+        lines += [factors.rstrip("\n")]
     failed = [o for g in cmp.groups.values() for o in g.outcomes if o.status == "failed"]
     pending = [o for g in cmp.groups.values() for o in g.outcomes if o.status == "pending"]
     if failed or pending:

@@ -51,6 +51,7 @@ class SimChange:
     odometry: tuple[tuple[str, float], ...] = ()  # OdometryNoise fields set to these values
     illumination: IlluminationSpec | None = None  # replaces the scenario's light change, if any
     camera: str | None = None  # a shipped camera model (models/cameras/NAME.yaml) replaces the default
+    random: tuple[tuple[str, Any], ...] = ()  # factor ranges of the 'random' scenario ("group.key", value)
 
     def __post_init__(self) -> None:
         if self.pixel_noise_sigma is not None and not (math.isfinite(self.pixel_noise_sigma)
@@ -77,6 +78,10 @@ class SimChange:
             out["illumination"] = {k: v for k, v in dataclasses.asdict(self.illumination).items() if v is not None}
         if self.camera is not None:
             out["camera"] = self.camera
+        if self.random:
+            from probdet.sim.random_ranges import ranges_to_mapping
+
+            out["random"] = ranges_to_mapping(self.random)
         return out
 
 
@@ -142,6 +147,10 @@ def parse_sim_change(mapping: Any, *, where: str = "sim") -> SimChange:
             raise InputError(exc.problem, where=_nest(ill_where, exc.where)) from None
     if "camera" in mapping:
         kwargs["camera"] = _camera_name(mapping["camera"], f"{where}.camera")
+    if "random" in mapping:
+        from probdet.sim.random_ranges import parse_random_ranges
+
+        kwargs["random"] = parse_random_ranges(mapping["random"], where=f"{where}.random")
     try:
         return SimChange(**kwargs)
     except InputError as exc:

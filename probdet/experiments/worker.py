@@ -74,6 +74,8 @@ def data_ready(spec: DataSpec, data_dir: str | Path) -> bool:
     if spec.path is not None:
         return True
     marker = "sequence.yaml" if spec.kind == "sequence" else "interaction.yaml"
+    if spec.name == "random":  # written after the sequence: both or it is simulated again
+        return (Path(data_dir) / marker).is_file() and (Path(data_dir) / "scenario.yaml").is_file()
     return (Path(data_dir) / marker).is_file()
 
 
@@ -93,7 +95,13 @@ def simulate_data(spec: DataSpec, data_dir: str) -> dict[str, Any]:
                 from probdet.sim.scenarios import SCENARIOS
                 from probdet.sim.simulation import write_simulation
 
-                sim = apply_sim_change(SCENARIOS[spec.name].build(spec.seed), spec.sim, duration_s=spec.duration_s)
+                if spec.name == "random":
+                    from probdet.sim.random_build import build_random
+
+                    base = build_random(spec.seed, spec.sim.random)
+                else:
+                    base = SCENARIOS[spec.name].build(spec.seed)
+                sim = apply_sim_change(base, spec.sim, duration_s=spec.duration_s)
                 write_simulation(sim, data_dir)
             else:
                 from probdet.sim import all_scenarios
@@ -178,9 +186,15 @@ def _detect(job: CellJob, cell_dir: Path) -> dict[str, Any]:
     s = score_detections(gt_frame=gt.frame, gt_moving=gt.moving, gt_x_m=gt.x, gt_y_m=gt.y, det_frame=det.frame,
                          det_bearing_rad=det.bearing_rad, ring_m=cam.floor_ring_m(), mount_m=tuple(cam.mount),
                          max_range_m=job.scoring.max_range_m, match_deg=job.scoring.match_deg)
-    return {"counts": {"N_A": s.N_A, "N_O": s.N_O, "N_C": s.N_C},
-            "metrics": {"R": s.R, "P": s.P, "F": s.F}, "frames": len(seq),
-            "range_bins": range_binned_counts(seq, det, job.scoring)}
+    out = {"counts": {"N_A": s.N_A, "N_O": s.N_O, "N_C": s.N_C},
+           "metrics": {"R": s.R, "P": s.P, "F": s.F}, "frames": len(seq),
+           "range_bins": range_binned_counts(seq, det, job.scoring)}
+    scenario = Path(seq.root) / "scenario.yaml"
+    if scenario.is_file():  # a randomised scene: its factors, for binning the results
+        from probdet.io.yamlio import load_yaml
+
+        out["factors"] = dict(load_yaml(scenario).get("bins") or {})
+    return out
 
 
 def _partner(job: CellJob, cell_dir: Path) -> dict[str, Any]:
