@@ -146,7 +146,7 @@ def _room(rng: np.random.Generator, rr: dict, poses: np.ndarray) -> dict[str, An
             "pools": pools, "floor_like_walls": like, "wall_bgr": walls, "skirting_bgr": skirting}
 
 
-def _clip_room(room: dict, x: float, y: float, margin: float = 0.4) -> tuple[float, float]:
+def _clip_room(room: dict, x: float, y: float, margin: float = 0.55) -> tuple[float, float]:
     return (_r(min(max(x, room["x0"] + margin), room["x1"] - margin)),
             _r(min(max(y, room["y0"] + margin), room["y1"] - margin)))
 
@@ -287,7 +287,7 @@ def draw_factors(seed: int, overrides: tuple[tuple[str, Any], ...] = ()) -> dict
     for robot in kinds:
         for _ in range(10):  # redraw a route that would run into the robot
             m = _mover(rng, rm, room, poses, t, robot, floor, flg)
-            if _closest_m(m, poses, t) > (0.55 if robot else 0.6) and not _in_free_space(m):
+            if _closest_m(m, poses, t) > (m.get("body_radius_m", 0.45) + 0.35) and not _in_free_space(m):
                 movers.append(m)
                 break
     free = np.stack(np.meshgrid(np.linspace(*_FREE[0], 11), np.linspace(*_FREE[1], 21)), -1).reshape(-1, 2)

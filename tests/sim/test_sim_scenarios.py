@@ -87,6 +87,8 @@ def test_moving_flags_follow_the_story(built):
             assert moving == {"r1"} and kinds["r1"] == "robot"
         elif name == "two_people_crossing":
             assert moving == {"p1", "p2"}
+        elif name == "random":  # every drawn mover moves at some time, nothing else does
+            assert moving == {a.object_id for a in sim.scene.actors}
         else:
             assert moving == {"p1"} and kinds["p1"] == "person", name
         assert {r["kind"] for r in rows} <= {"person", "robot", "box", "other"}
@@ -98,6 +100,8 @@ def test_robot_speeds_and_the_3pct_odometry(built):
         v = np.hypot(*np.diff(P[:, :2], axis=0).T) * sim.fps
         if name == "p5":
             assert v.max() < 1e-9 and 0.3 < np.abs(np.diff(np.unwrap(P[:, 2]))).max() * sim.fps <= 0.6 + 1e-9
+        elif name == "random":
+            assert v.max() <= 0.5 + 1e-9 and np.abs(np.diff(np.unwrap(P[:, 2]))).max() * sim.fps <= 1.0 + 1e-9
         else:
             assert 0.3 - 1e-9 <= v.max() <= 0.5 + 1e-9, name
     sim = built["odometry_scale_3pct"]
