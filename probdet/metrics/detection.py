@@ -104,7 +104,8 @@ def score_detections(*, gt_frame: np.ndarray, gt_moving: np.ndarray, gt_x_m: np.
             det_used[d] = obj_used[o] = True
             det_match[d] = vis_idx[o]
     matched = det_match >= 0
-    ignored = matched & ~projected[np.maximum(det_match, 0)]
+    ignored = np.zeros(len(det_frame), dtype=bool)  # (no ground truth at all: nothing to index)
+    ignored[matched] = ~projected[det_match[matched]]
     N_A = int(projected.sum())
     N_O = int(len(det_frame) - ignored.sum())
     N_C = int((matched & ~ignored).sum())

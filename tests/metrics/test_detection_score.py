@@ -51,3 +51,11 @@ def test_greedy_one_to_one_smallest_error_first():
                          ring_m=(0.3, 4.52))
     assert (s.N_A, s.N_O, s.N_C) == (2, 3, 2)
     np.testing.assert_array_equal(s.projected_hit, [True, True])
+
+
+def test_detections_in_a_scene_without_any_object_are_all_false_alarms():
+    empty = np.zeros(0)
+    s = score_detections(gt_frame=empty, gt_moving=empty, gt_x_m=empty, gt_y_m=empty,
+                         det_frame=np.array([0, 1, 1]), det_bearing_rad=np.array([0.1, 0.2, -1.0]),
+                         ring_m=(0.3, 4.5), mount_m=(0.0, 0.0), max_range_m=4.0, match_deg=10.0)
+    assert (s.N_A, s.N_O, s.N_C) == (0, 3, 0) and s.P == 0.0
