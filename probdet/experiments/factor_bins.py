@@ -94,6 +94,13 @@ def _f(v: float) -> str:
     return "-" if not math.isfinite(v) else f"{v:.2f}"
 
 
+def _cell(b: FactorBin, column: str) -> str:
+    """F, or where nothing moved in view the number of detections (all false alarms)."""
+    F = b.metrics(column)["F"]
+    n_o = b.counts.get(column, {}).get("N_O", 0)
+    return _f(F) if math.isfinite(F) or not n_o else f"- ({n_o} false)"
+
+
 def factor_markdown(cmp: Comparison) -> str:
     """Markdown tables of F per factor bin and method column ('' without factor-recording cells)."""
     bins = factor_bins(cmp)
@@ -101,13 +108,14 @@ def factor_markdown(cmp: Comparison) -> str:
         return ""
     total = sum(b.n_sequences for b in next(iter(bins.values())))
     lines = ["", "F (eq. 15, pooled counts) against each factor of the randomised scenes (`scenario.yaml`); "
-             "`share` is the bin's share of the sequences (all equally long, so of the frames too):"]
+             "`share` is the bin's share of the sequences (all equally long, so of the frames too); where nothing "
+             "moved in view, `- (n false)` counts the detections, all false alarms:"]
     for name, rows in bins.items():
         lines += ["", f"*{name}*: {FACTORS[name][0]}", "",
                   "| bin | sequences | share | " + " | ".join(cmp.columns) + " |",
                   "|---|---:|---:|" + "---:|" * len(cmp.columns)]
         for b in rows:
-            cells = [_f(b.metrics(c)["F"]) for c in cmp.columns]
+            cells = [_cell(b, c) for c in cmp.columns]
             lines.append(f"| {b.label} | {b.n_sequences} | {100 * b.n_sequences / total:.0f} % | "
                          + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import pytest
 
 from probdet.errors import InputError
@@ -47,7 +49,7 @@ def test_cells_are_pooled_per_factor_bin(tmp_path):
     factors = {0: {"focal_px": 210.0, "occlusions": 0, "mover_speed_m_s": None},
                1: {"focal_px": 230.0, "occlusions": 4, "mover_speed_m_s": 3.0},
                2: {"focal_px": 300.0, "occlusions": 5, "mover_speed_m_s": 1.2}}
-    counts = {(0, "paper"): (10, 20, 5), (1, "paper"): (10, 10, 10), (2, "paper"): (4, 4, 0),
+    counts = {(0, "paper"): (0, 20, 0), (1, "paper"): (10, 10, 10), (2, "paper"): (4, 4, 0),
               (0, "probabilistic"): (10, 10, 8), (1, "probabilistic"): (6, 6, 6), (2, "probabilistic"): (8, 8, 4)}
     outcomes = []
     for cell in expand_cells(exp):
@@ -57,11 +59,14 @@ def test_cells_are_pooled_per_factor_bin(tmp_path):
     bins = factor_bins(aggregate(exp, outcomes))
     focal = {b.label: b for b in bins["focal_px"]}
     assert set(focal) == {"200-240", "280-341"} and focal["200-240"].n_sequences == 2
-    # seeds 0 and 1 pooled for paper: N_A 20, N_O 30, N_C 15 -> F = 2 * 15 / (20 + 30)
-    assert focal["200-240"].metrics("paper")["F"] == pytest.approx(0.6)
+    # seeds 0 and 1 pooled for paper: N_A 10, N_O 30, N_C 10 -> F = 2 * 10 / (10 + 30)
+    assert focal["200-240"].metrics("paper")["F"] == pytest.approx(0.5)
     assert focal["280-341"].metrics("probabilistic")["F"] == pytest.approx(0.5)
     speed = {b.label: b.n_sequences for b in bins["mover_speed_m_s"]}
     assert speed == {"none": 1, "1-1.6": 1, "2.5-4.6": 1}
     occl = {b.label: b.n_sequences for b in bins["occlusions"]}
     assert occl == {"0": 1, "3-6": 2}
-    assert "*focal_px*" in factor_markdown(aggregate(exp, outcomes))
+    text = factor_markdown(aggregate(exp, outcomes))
+    assert "*focal_px*" in text
+    empty = next(b for b in bins["mover_speed_m_s"] if b.label == "none")  # seed 0: nothing to find
+    assert math.isnan(empty.metrics("paper")["F"]) and "| none | 1 | 33 % | - (20 false) | 0.80 |" in text
