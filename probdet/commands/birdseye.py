@@ -4,11 +4,15 @@ from __future__ import annotations
 
 import argparse
 
+import cv2
+
 from probdet.birdseye import birdseye_map, render_birdseye
 from probdet.errors import InputError
+from probdet.io.atomic import atomic_write_bytes
 from probdet.io.camera_file import load_camera
 from probdet.io.images import read_image, write_image
-from probdet.io.outputs import IMAGE, Output
+from probdet.io.marks import mark_image
+from probdet.io.outputs import IMAGE, Output, target
 
 NAME = "birdseye"
 HELP = "render the bird's-eye view of the floor from a camera image (paper Fig. 3b)"
@@ -48,7 +52,15 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"image is {w}x{h} but the camera {args.camera} is "
                          f"{camera.width}x{camera.height}", source=args.image)
     bmap = birdseye_map(camera, scale_m=args.scale, range_m=args.range_m)
-    write_image(args.output, render_birdseye(image, bmap))
+    out = target(args, "output")
+    picture = render_birdseye(image, bmap)
+    if out.suffix.lower() in (".png", ".jpg", ".jpeg"):  # formats that carry probdet's mark
+        ok, enc = cv2.imencode(out.suffix.lower(), picture)
+        if not ok:
+            raise InputError("image encoding failed", source=args.output)
+        atomic_write_bytes(out, mark_image(enc.tobytes()))
+    else:
+        write_image(out, picture)
     H, W = bmap.shape
     print(f"wrote {args.output}: {W}x{H} px, {bmap.scale_m:g} m/px, floor "
           f"[-{bmap.range_m:.2f}, {bmap.range_m:.2f}] m around the mirror axis")

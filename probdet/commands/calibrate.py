@@ -11,7 +11,8 @@ import numpy as np
 from probdet.calibration import METHODS, PARAMETER_NAMES, calibrate
 from probdet.errors import InputError
 from probdet.io.camera_file import check_rim, load_camera, save_camera
-from probdet.io.outputs import Output, contains_line
+from probdet.io.marks import yaml_mark
+from probdet.io.outputs import Output, marked_yaml, target
 from probdet.io.tables import Column, read_csv_table
 
 NAME = "calibrate"
@@ -39,7 +40,7 @@ example:
 """
 
 INPUTS = ("points", "initial")
-OUTPUTS = (Output("output", "file", "camera file", contains_line("format: probdet-camera/")),)
+OUTPUTS = (Output("output", "file", "camera file", marked_yaml("probdet-camera/")),)
 POINT_COLUMNS = (Column("X"), Column("Y"), Column("u"), Column("v"))
 _POORLY_DETERMINED = 0.05  # relative std of beta above which the command suggests --fix beta
 
@@ -82,8 +83,8 @@ def run(args: argparse.Namespace) -> int:
             check_rim(result.camera)
         except InputError as exc:
             raise InputError(f"the fitted camera: {exc.problem}", source=args.initial) from None
-        save_camera(result.camera, args.output,
-                    comment=f"calibrated by probdet calibrate --method {result.method} from "
+        save_camera(result.camera, target(args, "output"),
+                    comment=yaml_mark(NAME) + f"\ncalibrated by probdet calibrate --method {result.method} from "
                             f"{Path(args.points).name}: {result.n_points} points, RMS "
                             f"{result.rms_px:.3f} px, condition number of J^T J {result.condition:.3g}")
         print(f"wrote {args.output}")

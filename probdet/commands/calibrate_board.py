@@ -12,7 +12,8 @@ from probdet.errors import InputError
 from probdet.io.board_points import read_board_points, save_board_unified, write_board_csv
 from probdet.io.camera_file import check_annulus_in_image, check_rim, load_camera, save_camera
 from probdet.io.images import read_image
-from probdet.io.outputs import Output, contains_line, csv_header
+from probdet.io.marks import yaml_mark
+from probdet.io.outputs import Output, csv_header, marked_yaml, target
 
 NAME = "calibrate-board"
 HELP = "calibrate an omnidirectional camera (unified model) from checkerboard images or corners"
@@ -43,9 +44,9 @@ examples:
 
 _DEFAULTS = BoardOptions()
 INPUTS = ("images", "points", "mirror")
-OUTPUTS = (Output("output", "file", "unified-model file", contains_line("format: probdet-unified/")),
+OUTPUTS = (Output("output", "file", "unified-model file", marked_yaml("probdet-unified/")),
            Output("save_points", "file", "corner CSV", csv_header("image", "corner", "u", "v", "X", "Y", "Z")),
-           Output("camera_output", "file", "camera file", contains_line("format: probdet-camera/")))
+           Output("camera_output", "file", "camera file", marked_yaml("probdet-camera/")))
 
 
 def _size(text: str) -> tuple[int, int]:
@@ -126,7 +127,7 @@ def run(args: argparse.Namespace) -> int:
         for name, why in failed:
             print(f"  {name}: {why}")
         if args.save_points:
-            write_board_csv(args.save_points, views)
+            write_board_csv(target(args, "save_points"), views)
             print(f"wrote {args.save_points} ({len(views)} views)")
     try:
         result = calibrate_board(views, model=model, options=options, image_size=size)
@@ -136,16 +137,17 @@ def run(args: argparse.Namespace) -> int:
     camera, fit = _camera(args, result, views, options, size)
     note = f"{len(failed)} image(s) without a board" if failed else None
     # the floor fields belong to the intrinsics they were built from: the pure-mirror fit
-    save_board_unified(result, args.output, image_size=size, comment=note,
+    mark = yaml_mark(NAME) + (f": {note}" if note else "")  # one line: the writer prefixes it with "# "
+    save_board_unified(result, target(args, "output"), image_size=size, comment=mark,
                        floor=camera if fit is result else None)
     print(f"wrote {args.output} (probdet-unified/1)")
     if camera is not None:
         if fit is not result:
             print(f"camera file: refitted with one focal length and no distortion: RMS {fit.rms_px:.4f} px")
-        save_camera(camera, args.camera_output,
-                    comment=f"from probdet calibrate-board: {len(fit.views)} views, RMS {fit.rms_px:.3f} px "
-                            f"per point, condition number of J^T J {fit.condition:.3g}, mirror focus "
-                            f"{args.floor_height} m above the floor")
+        save_camera(camera, target(args, "camera_output"),
+                    comment=yaml_mark(NAME, f"{len(fit.views)} views, RMS {fit.rms_px:.3f} px per point, "
+                                            f"condition number of J^T J {fit.condition:.3g}, mirror focus "
+                                            f"{args.floor_height} m above the floor"))
         print(f"wrote {args.camera_output} (probdet-camera/1)")
     return 0
 

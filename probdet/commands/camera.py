@@ -7,7 +7,8 @@ import argparse
 import numpy as np
 
 from probdet.io.camera_file import load_camera, save_camera, save_unified
-from probdet.io.outputs import Output, contains_line
+from probdet.io.marks import yaml_mark
+from probdet.io.outputs import Output, marked_yaml, target
 
 NAME = "camera"
 HELP = "show a camera model: derived constants, floor ring, resolution against range"
@@ -29,8 +30,8 @@ examples:
 """
 
 INPUTS = ("camera",)
-OUTPUTS = (Output("export_unified", "file", "unified-model file", contains_line("format: probdet-unified/")),
-           Output("output", "file", "camera file", contains_line("format: probdet-camera/")))
+OUTPUTS = (Output("export_unified", "file", "unified-model file", marked_yaml("probdet-unified/")),
+           Output("output", "file", "camera file", marked_yaml("probdet-camera/")))
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -70,9 +71,9 @@ def run(args: argparse.Namespace) -> int:
         else:
             print("  " + "  ".join(f"{c:>19}" for c in cells))
     if args.export_unified:
-        save_unified(cam, args.export_unified)
+        save_unified(cam, target(args, "export_unified"), comment=yaml_mark(NAME))
         print(f"wrote {args.export_unified} (unified model)")
     if args.output:
-        save_camera(cam, args.output)
+        save_camera(cam, target(args, "output"), comment=yaml_mark(NAME))
         print(f"wrote {args.output} (probdet camera)")
     return 0

@@ -17,7 +17,7 @@ from probdet.commands.run import (
 )
 from probdet.experiments.compare import compare_experiment, markdown_assets, write_results_markdown
 from probdet.experiments.report import comparison_text, shown_path, write_report
-from probdet.io.outputs import Output, check_dir, contains_line, input_paths
+from probdet.io.outputs import Output, check_dir, contains_line, input_paths, target
 
 NAME = "compare"
 HELP = "compare methods on an experiment: table of R/P/F (or E1/E2) over seeds, plots, report"
@@ -55,8 +55,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.markdown is not None:  # the figures' folder beside FILE, checked before anything runs
-        check_dir(markdown_assets(args.markdown), owner=NAME, inputs=input_paths(args, INPUTS), force=args.force)
+    markdown = target(args, "markdown")
+    if markdown is not None:  # the figures' folder beside FILE, checked before anything runs
+        check_dir(markdown_assets(markdown), owner=NAME, inputs=input_paths(args, INPUTS), force=args.force,
+                  names=("*/*",))
     experiments = load_experiments(args)  # all validated, their folders claimed, before anything runs
     opts = options_from(args)
     status = 0
@@ -76,6 +78,6 @@ def run(args: argparse.Namespace) -> int:
     if args.markdown is not None:
         command = "probdet compare --markdown " + " ".join(shlex.quote(shown_path(x)) for x in (args.markdown,
                                                                                                   *args.configs))
-        path = write_results_markdown(args.markdown, done, command=command, force=args.force)
-        print(f"wrote {path}")
+        path = write_results_markdown(markdown, done, command=command, force=args.force)
+        print(f"wrote {args.markdown if path == markdown else path}")
     return status

@@ -13,13 +13,14 @@ from probdet.errors import InputError
 from probdet.floor import FreeSpace
 from probdet.io.camera_file import load_camera
 from probdet.io.open_input import DEFAULT_FREE_SPACE, DEFAULT_MAX_GAP_S, input_kind, open_source
-from probdet.io.outputs import Output, staged_dir
+from probdet.io.outputs import Output, staged_dir, target
 from probdet.io.sequence import write_sequence_frames
 from probdet.io.sources import FrameSource
 
 NAME = "convert"
 INPUTS = ("input", "odometry", "camera")
-OUTPUTS = (Output("output", "dir", "sequence directory"),)
+OUTPUTS = (Output("output", "dir", "sequence directory",
+                  names=("sequence.yaml", "odometry.csv", "groundtruth.csv", "frames/*")),)
 HELP = "convert a ROS bag or a video plus odometry CSV into a sequence directory"
 DESCRIPTION = f"""Convert a recording into a sequence directory (FORMATS.md probdet-sequence/1).
 
@@ -116,7 +117,7 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("--output SEQ is required")
     source = open_input(args, inp)
     frames = ((t, image, pose) for _, t, image, pose in source.frames())
-    with staged_dir(args.output, owner=NAME, force=args.force) as work:
+    with staged_dir(target(args, "output"), owner=NAME, force=args.force) as work:
         _, n = write_sequence_frames(work, name=source.name, fps=source.fps, camera=source.camera,
                                      free_space=source.free_space, frames=frames)
     counts = getattr(source, "counts", None)

@@ -14,7 +14,7 @@ from probdet.detectors.run_on_source import run_sequence
 from probdet.io import interrupt
 from probdet.io.atomic import atomic_write_bytes
 from probdet.io.detections import DETECTION_HEADER, detection_rows, write_detections
-from probdet.io.outputs import Output, csv_header, staged_dir
+from probdet.io.outputs import Output, csv_header, staged_dir, target
 from probdet.io.yamlio import load_yaml
 from probdet.overlay import draw_overlay
 
@@ -44,7 +44,7 @@ examples:
 
 INPUTS = ("sequence", "config", "camera", "odometry")
 OUTPUTS = (Output("output", "file", "detections CSV", csv_header(*DETECTION_HEADER)),
-           Output("overlay", "dir", "overlay directory"))
+           Output("overlay", "dir", "overlay directory", names=("[0-9]*.png", "overlay.mp4")))
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -63,16 +63,19 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    output, overlay = target(args, "output"), target(args, "overlay")
     seq = open_input(args, args.sequence)
     config = load_yaml(args.config) if args.config else {}
     # overlays are built in a staging folder beside DIR and committed into DIR only when the whole
-    # input was read (probdet.io.outputs); the mp4 is encoded frame by frame (constant memory)
+    # input was read (probdet.io.outputs); the mp4 is encoded frame by frame (constant memory).
+    # The CSV is written after the overlay is committed, with Ctrl-C held back over both: a refused
+    # or interrupted commit leaves the previous CSV and overlay.
     video: list[cv2.VideoWriter] = []
     show = args.progress == "on" or (args.progress == "auto" and sys.stderr.isatty())
     with ExitStack() as stack:
         staging = None
-        if args.overlay:
-            staging = stack.enter_context(staged_dir(args.overlay, owner=NAME, force=args.force))
+        if overlay is not None:
+            staging = stack.enter_context(staged_dir(overlay, owner=NAME, force=args.force))
             staging.mkdir()
         stack.callback(lambda: [vw.release() for vw in video])
 
@@ -97,7 +100,10 @@ def run(args: argparse.Namespace) -> int:
         for vw in video:
             vw.release()
         rows = [r for frame, t, dets in results for r in detection_rows(frame, t, dets)]
-        write_detections(args.output, rows)
+        interrupt.check()
+        with interrupt.deferred():
+            stack.close()  # commits the overlay (or raises, and the CSV is not touched)
+            write_detections(output, rows)
     n_det = len(rows)
     counts = getattr(seq, "counts", None)
     dropped = f" ({counts.dropped} dropped without odometry)" if counts is not None else ""

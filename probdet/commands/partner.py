@@ -3,17 +3,18 @@
 from __future__ import annotations
 
 import argparse
-import os
-import tempfile
+from contextlib import ExitStack
 from pathlib import Path
 
 import numpy as np
 
 from probdet.errors import InputError
 from probdet.io import interrupt
+from probdet.io.atomic import atomic_path
 from probdet.io.interaction import Interaction, read_interaction
 from probdet.io.interaction_truth import people_positions
-from probdet.io.outputs import Output, csv_header, text_prefix
+from probdet.io.marks import mark_image
+from probdet.io.outputs import IMAGE, Output, csv_header, target
 from probdet.io.partners_file import PARTNER_HEADER, write_partners
 from probdet.io.sensor_file import load_sensor_model
 from probdet.partner import METHODS, run_method
@@ -42,7 +43,7 @@ example:
 
 INPUTS = ("run", "sensors")
 OUTPUTS = (Output("output", "file", "partners CSV", csv_header(*PARTNER_HEADER)),
-           Output("animate", "file", "GIF animation", text_prefix(b"GIF87a", b"GIF89a")))
+           Output("animate", "file", "GIF animation", IMAGE))
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -57,6 +58,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     if args.animate is not None and args.animate.suffix.lower() != ".gif":
         raise InputError(f"can only write a .gif, got {args.animate.name!r}", where="option '--animate'")
+    output, animation = target(args, "output"), target(args, "animate")
     model = load_sensor_model(args.sensors) if args.sensors is not None else SensorModel()
     interaction = read_interaction(args.run)
     track = run_method(
@@ -68,14 +70,20 @@ def run(args: argparse.Namespace) -> int:
         explain=args.explain,
         maps=args.animate is not None,
     )
-    write_partners(args.output, track, interaction.meta.cells)
+    with ExitStack() as stack:  # the GIF is rendered beside its name; both outputs move into place together
+        if animation is not None:
+            gif = stack.enter_context(atomic_path(animation, suffix=".partial.gif"))
+            animate(interaction, track, gif, title=f"{interaction.meta.name}: {args.method}")
+        interrupt.check()
+        with interrupt.deferred():
+            stack.close()
+            write_partners(output, track, interaction.meta.cells)
     if args.explain and track.explanations is not None:
         for line in track.explanations:
             print(line)
     chosen = int(np.sum(track.band >= 0))
     print(f"wrote {args.output}: {len(track.t)} steps, a partner in {chosen}")
     if args.animate is not None:
-        animate(interaction, track, args.animate, title=f"{interaction.meta.name}: {args.method}")
         print(f"wrote {args.animate}")
     return 0
 
@@ -83,7 +91,10 @@ def run(args: argparse.Namespace) -> int:
 def animate(
     interaction: Interaction, track: PartnerTrack, path: Path, *, title: str = "", fps: float = 2.0
 ) -> None:
-    """Draw the friendliness map of every step as a GIF: cells coloured, the choice outlined, people dotted.
+    """Draw the friendliness map of every step as a GIF into ``path`` (a ``.gif`` name; not atomic:
+    give a temporary file of :func:`probdet.io.atomic.atomic_path`), with probdet's mark.
+
+    Cells coloured, the choice outlined, people dotted.
 
     Forward (+X) points up and left (+Y) to the left, so the picture reads like the robot's
     view from above. Needs ``track.maps`` and Pillow (a matplotlib dependency).
@@ -145,21 +156,8 @@ def animate(
         return (mesh, dots, box, head, *names)
 
     anim = FuncAnimation(fig, draw, frames=len(track.t), blit=False)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, name = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".partial.gif", dir=path.parent)
-    os.close(fd)
-    tmp = Path(name)
     try:
-        anim.save(tmp, writer=PillowWriter(fps=fps))
-        interrupt.check()
-        os.chmod(tmp, 0o666 & ~_umask())
-        tmp.replace(path)
+        anim.save(path, writer=PillowWriter(fps=fps))
+        path.write_bytes(mark_image(path.read_bytes()))  # probdet's mark: a rerun may replace it
     finally:
-        tmp.unlink(missing_ok=True)
         plt.close(fig)
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 
@@ -86,11 +87,29 @@ def load_experiments(args: argparse.Namespace) -> list[Experiment]:
     inputs = input_paths(args, INPUTS)
     for exp in experiments:
         claim_workspace(experiment_dir(exp, args.results), owner=WORKSPACE_OWNER, source=str(exp.source),
-                        digest=exp.digest(), inputs=inputs, force=args.force, legacy="summary.json")
+                        digest=exp.digest(), inputs=inputs, force=args.force, legacy=is_unmarked_workspace)
     for exp in experiments:
         mark_workspace(experiment_dir(exp, args.results), owner=WORKSPACE_OWNER, source=str(exp.source),
                        digest=exp.digest())
     return experiments
+
+
+def is_unmarked_workspace(folder: Path) -> bool:
+    """Whether ``folder`` is an experiment workspace written before workspaces had a marker.
+
+    Both files must be probdet's: ``summary.json`` of format ``probdet-experiment-summary/1`` naming
+    this folder's experiment, and ``cells.csv`` with the cell table's header. A folder that merely
+    holds a file named ``summary.json`` is not one.
+    """
+    try:
+        summary = json.loads((folder / "summary.json").read_text(encoding="utf-8"))
+        with open(folder / "cells.csv", encoding="utf-8") as fh:
+            header = fh.readline().rstrip("\r\n")
+    except (OSError, ValueError):
+        return False
+    return (isinstance(summary, dict) and summary.get("format") == "probdet-experiment-summary/1"
+            and summary.get("experiment") == folder.name and isinstance(summary.get("config_hash"), str)
+            and header.startswith("cell,scenario,method,method_name,seed,"))
 
 
 def options_from(args: argparse.Namespace) -> RunOptions:

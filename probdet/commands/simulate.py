@@ -11,7 +11,8 @@ import numpy as np
 
 from probdet.errors import InputError
 from probdet.io.atomic import atomic_write_bytes
-from probdet.io.outputs import IMAGE, Output, staged_dir
+from probdet.io.marks import mark_image
+from probdet.io.outputs import IMAGE, Output, staged_dir, target
 from probdet.sim import all_scenarios
 
 NAME = "simulate"
@@ -32,7 +33,9 @@ examples:
 
 CALIBRATION = "calibration"
 INPUTS: tuple[str, ...] = ()
-OUTPUTS = (Output("output", "dir", "scenario directory"), Output("preview", "file", "PNG image", IMAGE))
+WRITES = ("sequence.yaml", "odometry.csv", "groundtruth.csv", "frames/*", "scenario.yaml", "interaction.yaml",
+          "events.csv", "people.csv", "labels.csv", "image.png", "points.csv", "camera.yaml")
+OUTPUTS = (Output("output", "dir", "scenario directory", names=WRITES), Output("preview", "file", "PNG image", IMAGE))
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -73,12 +76,13 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("give a scenario name, or --list to see them")
     if args.seed < 0:
         raise InputError(f"must be >= 0, got {args.seed}", where="option '--seed'")
+    output, preview = target(args, "output"), target(args, "preview")
     if args.name == CALIBRATION:
         from probdet.sim.calibration import write_calibration_scene
 
         if args.output is None:
             raise InputError("needs --output DIR", where="option '--output'")
-        with staged_dir(args.output, owner=NAME, force=args.force) as work:
+        with staged_dir(output, owner=NAME, force=args.force) as work:
             write_calibration_scene(args.seed, work)
         print(f"wrote {args.output}")
         return 0
@@ -97,7 +101,7 @@ def run(args: argparse.Namespace) -> int:
         ok, enc = cv2.imencode(".png", sheet, [cv2.IMWRITE_PNG_COMPRESSION, 9])
         if not ok:
             raise RuntimeError("PNG encoding failed")
-        atomic_write_bytes(args.preview, np.asarray(enc).tobytes())
+        atomic_write_bytes(preview, mark_image(np.asarray(enc).tobytes()))
         print(f"wrote {args.preview}")
         if args.output is None:
             return 0
@@ -105,7 +109,7 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("needs --output DIR (or --preview OUT.png)", where="option '--output'")
     if args.duration is not None and getattr(fn, "build", None) is None:
         raise InputError(f"{args.name} does not take --duration", where="option '--duration'")
-    with staged_dir(args.output, owner=NAME, force=args.force) as work:
+    with staged_dir(output, owner=NAME, force=args.force) as work:
         if args.duration is not None:
             fn(args.seed, work, duration_s=args.duration)
         else:

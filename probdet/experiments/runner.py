@@ -20,6 +20,7 @@ from __future__ import annotations
 import json
 import shutil
 import sys
+import tempfile
 import time
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, Future, wait
@@ -111,12 +112,12 @@ def run_experiment(exp: Experiment, options: RunOptions | None = None) -> RunRes
     t0 = time.perf_counter()
     options = options or RunOptions()
     out = experiment_dir(exp, options.results_dir)
-    if options.fresh or options.resimulate:
-        shutil.rmtree(out / "cells", ignore_errors=True)
-    if options.resimulate:
-        shutil.rmtree(out / "sequences", ignore_errors=True)
-    out.mkdir(parents=True, exist_ok=True)
     cells = expand_cells(exp)
+    if options.fresh or options.resimulate:
+        _forget_cells(out, cells)
+    if options.resimulate:
+        _forget_sequences(out, cells)
+    out.mkdir(parents=True, exist_ok=True)
     state: dict[int, CellOutcome] = {}
     todo: dict[str, list[Cell]] = {}  # data key -> cells to run on it
     specs: dict[str, DataSpec] = {}
@@ -150,6 +151,41 @@ def run_experiment(exp: Experiment, options: RunOptions | None = None) -> RunRes
             bar.close()
     return replace(_write_outputs(exp, out, cells, state, options, t0, n_reused, n_sim, sim_cpu),
                    recomputed=tuple(rechecked))
+
+
+_CELL_FILES = (RESULT_FILE, ERROR_FILE, "detections.csv", "partners.csv")
+_DATA_META = ("sequence.yaml", "interaction.yaml")
+
+
+def _forget_cells(out: Path, cells: list[Cell]) -> None:
+    """--fresh: remove the files this runner wrote for ``cells`` (nothing else, and no folder a user filled)."""
+    for cell in cells:
+        cdir = out / "cells" / cell.cell_id
+        for name in _CELL_FILES:
+            p = cdir / name
+            if p.is_file() and not p.is_symlink():
+                p.unlink()
+        try:
+            cdir.rmdir()  # only when now empty
+        except OSError:
+            pass
+
+
+def _forget_sequences(out: Path, cells: list[Cell]) -> None:
+    """--resimulate: remove the simulated data of ``cells``: only folders the simulator wrote.
+
+    A folder of ``sequences/`` is removed whole only when it holds a sequence or an interaction
+    log's metadata file (the simulator's output); it is first renamed to a private hidden name, so
+    a crash never leaves half a sequence that would count as present.
+    """
+    seqs = out / "sequences"
+    for key in sorted({_data_key(c.data) for c in cells if c.data.path is None}):
+        d = seqs / key
+        if d.is_symlink() or not d.is_dir() or not any((d / m).is_file() for m in _DATA_META):
+            continue
+        trash = Path(tempfile.mkdtemp(prefix=f".{key}.", suffix=".old", dir=seqs))
+        d.rename(trash / key)
+        shutil.rmtree(trash)
 
 
 def _data_key(ds: DataSpec) -> str:

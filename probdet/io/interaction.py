@@ -7,8 +7,6 @@ Each file's reader sits with its format: :mod:`probdet.io.interaction_meta`, :mo
 
 from __future__ import annotations
 
-import os
-import shutil
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -16,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from probdet.errors import InputError
-from probdet.io.atomic import atomic_write_text
+from probdet.io.atomic import atomic_write_text, building_dir
 from probdet.io.events_file import read_events
 from probdet.io.interaction_meta import FORMAT, InteractionMeta, read_meta, step_times
 from probdet.io.interaction_truth import Labels, People, read_labels, read_people
@@ -79,12 +77,20 @@ def write_interaction(
     people: People | None = None,
     labels: Labels | None = None,
 ) -> Path:
-    """Write an interaction directory atomically (built in ``ROOT.partial``, then renamed)."""
+    """Write an interaction directory atomically (:func:`probdet.io.atomic.building_dir`).
+
+    Built in a private folder beside ``ROOT`` and swapped in by renames; an existing ``ROOT`` is
+    replaced only when it is empty or an interaction directory (holds ``interaction.yaml``).
+    """
     root = Path(root)
-    tmp = root.with_name(root.name + ".partial")
-    if tmp.exists():
-        shutil.rmtree(tmp)
-    tmp.mkdir(parents=True)
+    with building_dir(root, own="interaction.yaml") as tmp:
+        tmp.mkdir()
+        _write_files(tmp, meta, events, people, labels)
+    return root
+
+
+def _write_files(tmp: Path, meta: InteractionMeta, events: Events, people: People | None,
+                 labels: Labels | None) -> None:
     doc: dict[str, Any] = {
         "format": FORMAT,
         "name": meta.name,
@@ -131,7 +137,4 @@ def write_interaction(
                 for i in range(len(labels.t))
             ),
         )
-    if root.exists():
-        shutil.rmtree(root)
-    os.replace(tmp, root)
-    return root
+

@@ -10,9 +10,11 @@ still stops the run before it writes anything. Inside :func:`deferred` (the few 
 that move a finished result into place) the handler only records, and the interrupt is raised
 when the block ends: a commit is never cut in half.
 
-The flag is process state by nature (a signal is); it is set only while :func:`handling` is
-active, which the command line does around one command. Library callers that never install the
-handler see plain Python behaviour.
+The state is one module-level object on purpose: a signal handler is process-wide (there is one
+SIGINT disposition per process, delivered to the main thread), so the flag it sets must be too.
+It is set only while :func:`handling` is active, which the command line does around one command;
+read it through :func:`active` and :func:`interrupted`, never directly. Library callers that
+never install the handler see plain Python behaviour.
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from types import FrameType
 
-__all__ = ["handling", "check", "deferred", "interrupted"]
+__all__ = ["handling", "check", "deferred", "interrupted", "active"]
 
 
 class _State:
@@ -37,7 +39,7 @@ class _State:
         self.active = False
 
 
-_STATE = _State()
+_STATE = _State()  # process-wide by nature: see the module docstring
 
 
 def _handler(signum: int, frame: FrameType | None) -> None:
@@ -63,6 +65,11 @@ def handling() -> Iterator[None]:
     finally:
         signal.signal(signal.SIGINT, previous)
         _STATE.pending, _STATE.defer, _STATE.active = False, 0, False
+
+
+def active() -> bool:
+    """Whether the recording handler of :func:`handling` is installed now."""
+    return _STATE.active
 
 
 def interrupted() -> bool:

@@ -3,36 +3,49 @@
 Each command module declares its ``INPUTS`` (the argument names that hold paths it reads) and its
 ``OUTPUTS`` (:class:`Output`: the argument names of the paths it writes, a file or a directory).
 :func:`guard_outputs` checks them all before the command runs; the command line calls it for every
-command, so a command cannot forget it. The rules:
+command, so a command cannot forget it. The principle: no command ever deletes or overwrites
+anything the user had, and a refused case is one line naming the path and the problem, exit
+status 2, before any work. The rules:
 
-- An output is never one of the command's inputs, and never lies inside an input directory
-  (paths compared after resolving symlinks). An output directory never contains an input either.
+- **One path.** Every path is resolved as the OS will open it: ``~`` expanded, then symlinks
+  followed *before* ``..`` is applied (``realpath``), so ``L/../x.csv`` with ``L`` a symlink is
+  the file in the folder above ``L``'s target. The guard returns the resolved paths and the
+  command writes to them (:func:`target`), never to its raw argument, so the file checked is the
+  file written.
+- An output is never one of the command's inputs, and never lies inside an input directory. An
+  output directory never contains an input either. An input whose folder's marker says a commit
+  was cut short (``complete: false``) is refused as half-written.
 - The folder an output goes into must be writable: the nearest existing folder on the way is
   checked with ``os.access`` and by creating and removing a probe file in it (a read-only file
-  system, a missing permission, or a file where a folder should be are refused here, before any
-  work).
-- An output **file** that exists is replaced only when it is a previous result of the same kind:
-  its first bytes match what the output writes (the CSV header of ``detections.csv`` or
-  ``partners.csv``, the ``format: probdet-camera/`` line of a camera file, the PNG or GIF
-  signature of an image, the "Regenerate with `probdet compare" line of a results page). Any
-  other existing file, a directory, or anything that is not a regular file is refused. (Inputs
-  are refused first, whatever their kind.)
+  system, a missing permission, or a file where a folder should be are refused here).
+- An output **file** that exists is replaced only when it is a previous result of the same kind,
+  known by a mark only probdet writes: the exact CSV header of ``detections.csv``,
+  ``partners.csv`` or a corner CSV; the first line ``# written by probdet`` of a camera or
+  unified-model file (:func:`marked_yaml`); the probdet mark inside a PNG, JPEG or GIF
+  (:mod:`probdet.io.marks`); the "Regenerate with `probdet compare" line of a results page. A
+  look-alike (a photo, a hand-made camera file), any other file, a directory, or anything that
+  is not a regular file is refused. (Inputs are refused first, whatever their kind.)
 - An output **directory** is recognised by the marker file ``.probdet-output`` the command writes
-  into it: a JSON object naming the command and listing the files it wrote. A directory with the
-  same command's marker is a previous result: its listed files are replaced (and those the new
-  result no longer has are removed); any other file in it is left alone. A non-empty directory
-  without that marker is refused, unless ``--force`` is given; then only the command's own files
-  are written beside what is there, and a foreign file of the same name is refused, never
-  replaced. Nothing is ever removed that the marker does not list (no ``rmtree`` of a user's
-  folder).
+  into it (:mod:`probdet.io.output_dirs`): a JSON object naming the command and listing the files
+  it wrote. A directory with the same command's marker is a previous result: its listed files are
+  replaced (and those the new result no longer has are removed); any other file in it is left
+  alone. A non-empty directory without that marker is refused, unless ``--force`` is given; then
+  only the command's own files are written beside what is there. A foreign file of a name the
+  command writes (:attr:`Output.names`) is refused before any work, with or without ``--force``,
+  and checked again before anything is moved. Nothing is ever removed that the marker does not
+  list, and a listed entry that is a directory now is ignored (no ``rmtree`` of a user's folder).
 - A **root** folder (``probdet run --results``) holds one workspace per experiment and may hold
   anything else; it must be a directory (or new) and writable. Each experiment's folder in it is a
   workspace (:func:`claim_workspace`): its marker names the config file that owns the experiment
   name, and another config file of the same name is refused, naming both files (``--force`` hands
-  the name over). Its files are written one by one, atomically, so a run can resume.
-- Files are written through :mod:`probdet.io.atomic`; a directory is built in a hidden staging
-  folder beside it and committed by renames (:func:`staged_dir`) while Ctrl-C is held back, so an
-  interrupted or failed run leaves the previous result, never a partial file or a half directory.
+  the name over). A folder without a marker is refused unless it is, by its files' formats, a
+  workspace an earlier version wrote.
+- **Atomic and interruptible.** Files are written through :func:`probdet.io.atomic.atomic_path`;
+  a directory is built in a private ``mkdtemp`` folder beside it and committed by renames
+  (:func:`staged_dir`) while Ctrl-C is held back. A commit into an existing directory marks it
+  incomplete first and complete last, so a crash half-way is seen (and refused as an input, and
+  re-committed whole by the next run). An interrupted or failed run exits 130 (or 2) and leaves
+  the previous result, never a partial file or a staging folder.
 """
 
 from __future__ import annotations
@@ -40,10 +53,8 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import shutil
 import tempfile
-from collections.abc import Callable, Iterable, Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
@@ -51,13 +62,25 @@ from typing import Literal
 from probdet.errors import InputError
 from probdet.io import interrupt
 from probdet.io.atomic import atomic_write_text
+from probdet.io.marks import MARK, is_marked_image
+from probdet.io.output_dirs import (
+    MARKER,
+    MARKER_FORMAT,
+    check_complete,
+    commit_dir,
+    find_clash,
+    inside,
+    nonempty,
+    owned_files,
+    read_marker,
+    resolve_path,
+    staged_dir,
+)
 
-__all__ = ["MARKER", "Output", "Signature", "csv_header", "text_prefix", "contains_line", "IMAGE",
-           "guard_outputs", "check_file", "check_dir", "check_root", "check_parent", "staged_dir",
+__all__ = ["MARKER", "Output", "Signature", "csv_header", "text_prefix", "contains_line", "marked_yaml", "IMAGE",
+           "guard_outputs", "target", "check_file", "check_dir", "check_root", "check_parent", "staged_dir",
            "commit_dir", "read_marker", "input_paths", "claim_workspace", "mark_workspace"]
 
-MARKER = ".probdet-output"
-MARKER_FORMAT = "probdet-output/1"
 _HEAD_BYTES = 4096
 
 Signature = Callable[[bytes], bool]
@@ -84,7 +107,21 @@ def contains_line(start: str) -> Signature:
     return lambda head: any(ln.lstrip().startswith(key) for ln in head.splitlines())
 
 
-IMAGE = text_prefix(b"\x89PNG\r\n\x1a\n", b"\xff\xd8\xff", b"BM", b"II*\x00", b"MM\x00*")
+def marked_yaml(fmt: str) -> Signature:
+    """A YAML file of format ``fmt`` (a ``format: FMT`` line) whose first line is probdet's mark.
+
+    See :func:`probdet.io.marks.yaml_mark`: a hand-made file of the same format is never replaced.
+    """
+    has_format = contains_line(f"format: {fmt}")
+    mark = b"# " + MARK
+
+    def sig(head: bytes) -> bool:
+        return head.lstrip().startswith(mark) and has_format(head)
+    return sig
+
+
+IMAGE: Signature = is_marked_image
+"""A PNG, JPEG or GIF carrying probdet's mark (:func:`probdet.io.marks.mark_image`); no other picture."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -102,21 +139,20 @@ class Output:
         What the file is, for messages ("detections CSV").
     signature : Signature, optional
         Files: how an earlier result of this output is recognised (see :func:`check_file`).
+    names : tuple of str
+        Directories: glob patterns of every file the command may write into it (``"frames/*"``),
+        so a foreign file of such a name is refused before any work (see :func:`check_dir`).
     """
 
     dest: str
     kind: Literal["file", "dir", "root"]
     what: str
     signature: Signature | None = None
+    names: tuple[str, ...] = ()
 
 
-def _abs(path: str | Path) -> Path:
-    """Absolute path with every existing symlink resolved."""
-    return Path(os.path.abspath(os.path.expanduser(str(path)))).resolve()
-
-
-def _inside(path: Path, folder: Path) -> bool:
-    return path == folder or folder in path.parents
+_abs = resolve_path
+_inside = inside
 
 
 def input_paths(args: argparse.Namespace, dests: Iterable[str]) -> list[Path]:
@@ -139,7 +175,7 @@ def check_parent(path: str | Path, *, shown: str | Path | None = None) -> None:
     which a probe file can be created and removed (this also catches read-only file systems and
     permissions ``os.access`` cannot see).
     """
-    p = Path(os.path.abspath(os.path.expanduser(str(path))))
+    p = _abs(path)
     path = path if shown is None else shown
     anc = p.parent
     while not os.path.lexists(anc) and anc != anc.parent:
@@ -197,31 +233,8 @@ def check_file(path: str | Path, *, inputs: Sequence[Path] = (), what: str = "re
     return out
 
 
-def read_marker(folder: str | Path) -> dict | None:
-    """The parsed :data:`MARKER` of ``folder``, or None when it has none (or an unreadable one)."""
-    try:
-        data = json.loads((Path(folder) / MARKER).read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return None
-    if not isinstance(data, dict) or data.get("format") != MARKER_FORMAT or not isinstance(data.get("command"), str):
-        return None
-    return data
-
-
-def _owned(folder: Path, marker: dict | None, owner: str) -> set[str]:
-    """The files of ``folder`` the marker says ``owner`` wrote (entries outside the folder ignored)."""
-    if marker is None or marker.get("command") != owner or not isinstance(marker.get("files"), list):
-        return set()
-    root = folder.resolve()
-    owned = set()
-    for f in marker["files"]:
-        if isinstance(f, str) and f and not os.path.isabs(f) and _inside((root / f).resolve(), root) \
-                and (root / f).resolve() != root:
-            owned.add(f)
-    return owned
-
-
-def check_dir(path: str | Path, *, owner: str, inputs: Sequence[Path] = (), force: bool = False) -> Path:
+def check_dir(path: str | Path, *, owner: str, inputs: Sequence[Path] = (), force: bool = False,
+              names: Sequence[str] = ()) -> Path:
     """Check an output directory before any work; return its resolved path. See the module docstring.
 
     Parameters
@@ -231,6 +244,9 @@ def check_dir(path: str | Path, *, owner: str, inputs: Sequence[Path] = (), forc
     force : bool
         Accept a non-empty directory without ``owner``'s marker (only the command's files are
         written into it).
+    names : sequence of str
+        Glob patterns of the files the command writes there: a file of such a name that the
+        marker does not list (a foreign file) is refused now, not when the result is committed.
     """
     out = _abs(path)
     _check_not_input(path, out, inputs, is_dir=True)
@@ -244,10 +260,14 @@ def check_dir(path: str | Path, *, owner: str, inputs: Sequence[Path] = (), forc
             raise InputError(f"was written by probdet {marker['command']}, not probdet {owner}: refusing to "
                              "write into it (--force writes only this command's files beside what is there)",
                              source=path)
-        elif not force and _nonempty(out):
+        elif not force and nonempty(out):
             raise InputError(f"is not empty and was not written by probdet {owner}: refusing to write into it "
                              "(choose a new directory, or --force to add this command's files beside what "
                              "is there)", source=path)
+        clash = find_clash(out, owned_files(out, marker, owner), names)
+        if clash is not None:
+            raise InputError(f"holds {clash}, which probdet {owner} did not write but would write: refusing to "
+                             "replace it (move it away or choose another directory)", source=path)
     check_parent(out, shown=path)
     return out
 
@@ -263,14 +283,16 @@ def check_root(path: str | Path, *, inputs: Sequence[Path] = ()) -> Path:
 
 
 def claim_workspace(folder: str | Path, *, owner: str, source: str | Path, digest: str | None = None,
-                    inputs: Sequence[Path] = (), force: bool = False, legacy: str | None = None) -> Path:
+                    inputs: Sequence[Path] = (), force: bool = False,
+                    legacy: Callable[[Path], bool] | None = None) -> Path:
     """Check that ``folder`` may be the workspace of ``source`` (an experiment config); return it resolved.
 
     Accepted: a new or empty folder, or one whose marker names ``owner`` and either ``source`` or
     the same ``digest`` (the same config, copied or moved). A marker naming another source of
     another digest is refused, naming both files, unless ``force``. A folder without a
-    marker is accepted when it holds the file ``legacy`` (written by earlier versions); any other
-    non-empty folder is refused, ``force`` or not (a workspace's files are rewritten as it runs).
+    marker is accepted only when ``legacy(folder)`` says it is a workspace written by an earlier
+    version (which wrote no marker); any other non-empty folder is refused, ``force`` or not (a
+    workspace's files are rewritten as it runs).
     """
     out = _abs(folder)
     src = _abs(source)
@@ -289,7 +311,7 @@ def claim_workspace(folder: str | Path, *, owner: str, source: str | Path, diges
                 raise InputError(f"holds the results of {prev}, and {source} has the same experiment name: "
                                  "rename one, choose another --results, or --force to hand the name to "
                                  f"{source}", source=folder)
-        elif _nonempty(out) and not (legacy is not None and (out / legacy).is_file()):
+        elif nonempty(out) and not (legacy is not None and legacy(out)):
             raise InputError(f"is not empty and was not written by probdet {owner}: refusing to write into it "
                              "(move it away or choose another --results)", source=folder)
     check_parent(out / MARKER, shown=folder)
@@ -305,116 +327,25 @@ def mark_workspace(folder: str | Path, *, owner: str, source: str | Path, digest
     atomic_write_text(out / MARKER, json.dumps(doc, indent=1) + "\n")
 
 
-def _nonempty(folder: Path) -> bool:
-    try:
-        with os.scandir(folder) as it:
-            return any(True for _ in it)
-    except OSError as exc:
-        raise InputError(f"cannot list the directory: {exc.strerror or exc}", source=folder) from None
-
-
-def _files(root: Path) -> list[str]:
-    return sorted(str(p.relative_to(root)) for p in root.rglob("*") if p.is_file() or p.is_symlink())
-
-
-def _write_marker(folder: Path, owner: str, files: Iterable[str], *, complete: bool) -> None:
-    doc = {"format": MARKER_FORMAT, "command": owner, "complete": complete, "files": sorted(files)}
-    atomic_write_text(folder / MARKER, json.dumps(doc, indent=1) + "\n")
-
-
-def commit_dir(work: Path, target: Path, *, owner: str, force: bool = False) -> None:
-    """Move the finished directory ``work`` to ``target`` (see the module docstring).
-
-    A new target is one rename. Into an existing target, the marker is first rewritten as
-    incomplete (listing the old and the new files, so a later run knows them as its own), each
-    file is renamed into place, the old files the new result lacks are removed, and the marker is
-    written complete. Ctrl-C is held back meanwhile.
-    """
-    files = [f for f in _files(work) if f != MARKER]
-    with interrupt.deferred():
-        if not os.path.lexists(target):
-            _write_marker(work, owner, files, complete=True)
-            target.parent.mkdir(parents=True, exist_ok=True)
-            os.rename(work, target)
-            return
-        marker = read_marker(target)
-        if not (marker is not None and marker["command"] == owner) and not force and \
-                (marker is not None or _nonempty(target)):
-            raise InputError(f"is not empty and was not written by probdet {owner}: refusing to write into it",
-                             source=target)
-        owned = _owned(target, marker, owner)
-        for f in files:
-            dest = target / f
-            clash = (os.path.lexists(dest) and (f not in owned or dest.is_dir())) or any(
-                os.path.lexists(a) and not a.is_dir() for a in dest.parents if _inside(a, target) and a != target)
-            if clash:
-                raise InputError(f"holds {f}, which probdet {owner} did not write: refusing to replace it",
-                                 source=target)
-        _write_marker(target, owner, owned | set(files), complete=False)
-        for f in files:
-            (target / f).parent.mkdir(parents=True, exist_ok=True)
-            os.replace(work / f, target / f)
-        for f in sorted(owned - set(files)):
-            (target / f).unlink(missing_ok=True)
-            _prune(target / f, target)
-        _write_marker(target, owner, files, complete=True)
-
-
-def _prune(path: Path, root: Path) -> None:
-    """Remove the now-empty folders between ``path`` and ``root`` (rmdir: never a non-empty one)."""
-    for d in path.parents:
-        if d == root or not _inside(d, root):
-            return
-        try:
-            d.rmdir()
-        except OSError:
-            return
-
-
-@contextmanager
-def staged_dir(target: str | Path, *, owner: str, force: bool = False) -> Iterator[Path]:
-    """Build an output directory in a hidden staging folder beside ``target``; commit it on success.
-
-    Yields a path that does not exist yet, inside a private folder made by ``mkdtemp`` next to
-    ``target``: the writer creates it and fills it. When the block ends normally (and no Ctrl-C
-    was recorded) the result is committed by :func:`commit_dir`; in every case the staging folder,
-    which holds only what this block wrote, is removed.
-    """
-    shown = str(target)
-    target = _abs(target)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    stage = None
-    try:
-        with interrupt.deferred():  # a Ctrl-C here is raised once ``stage`` is known, so it is removed
-            stage = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".partial", dir=target.parent))
-        work = stage / target.name
-        yield work
-        interrupt.check()
-        if not work.is_dir():
-            work.mkdir()
-        commit_dir(work, target, owner=owner, force=force)
-    except InputError as exc:  # a writer's message names the staging folder: name the output instead
-        if exc.source is not None and exc.source.startswith(str(work)):
-            raise InputError(exc.problem, source=shown + exc.source[len(str(work)):], where=exc.where) from None
-        raise
-    finally:
-        if stage is not None:
-            with interrupt.deferred():
-                shutil.rmtree(stage, ignore_errors=True)  # the private mkdtemp folder only
-
-
 def guard_outputs(args: argparse.Namespace, *, command: str, inputs: Sequence[str],
                   outputs: Sequence[Output]) -> dict[str, Path]:
     """Check every output of a command before it runs; the resolved paths, by destination.
 
     The result is cached on ``args`` (``args._guarded``), so the command line's check and the
     command's own call agree and run once. ``args.force`` (when the command has ``--force``) is
-    passed to directory checks. Two outputs of one command may not be the same path.
+    passed to directory checks. Two outputs of one command may not be the same path. An input
+    left half-written by an interrupted commit is refused. A command writes to the path returned
+    here (:func:`target`), never to its raw argument.
     """
     cached = getattr(args, "_guarded", None)
     if cached is not None:
         return cached
     ins = input_paths(args, inputs)
+    for dest in inputs:
+        value = getattr(args, dest, None)
+        for v in value if isinstance(value, list | tuple) else [value]:
+            if v is not None and str(v) != "":
+                check_complete(_abs(v), shown=v)
     force = bool(getattr(args, "force", False))
     done: dict[str, Path] = {}
     for o in outputs:
@@ -426,7 +357,7 @@ def guard_outputs(args: argparse.Namespace, *, command: str, inputs: Sequence[st
         elif o.kind == "root":
             p = check_root(value, inputs=ins)
         else:
-            p = check_dir(value, owner=command, inputs=ins, force=force)
+            p = check_dir(value, owner=command, inputs=ins, force=force, names=o.names)
         for other, q in done.items():
             if p == q:
                 raise InputError(f"is given for both --{o.dest.replace('_', '-')} and "
@@ -434,3 +365,16 @@ def guard_outputs(args: argparse.Namespace, *, command: str, inputs: Sequence[st
         done[o.dest] = p
     args._guarded = done
     return done
+
+
+def target(args: argparse.Namespace, dest: str) -> Path | None:
+    """The resolved path of the output ``dest`` that :func:`guard_outputs` checked (None when not given).
+
+    Commands write here, not to the raw argument: ``L/../x.csv`` through a symlink ``L`` is the
+    file the OS would open, and that is the file the guard checked.
+    """
+    guarded = getattr(args, "_guarded", None)
+    if guarded is None:
+        mod = args._module
+        guarded = guard_outputs(args, command=mod.NAME, inputs=mod.INPUTS, outputs=mod.OUTPUTS)
+    return guarded.get(dest)

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import os
-import shutil
 import struct
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
@@ -16,7 +14,7 @@ import numpy as np
 from probdet.camera import HyperbolicMirror
 from probdet.errors import InputError, check_format
 from probdet.floor import FreeSpace
-from probdet.io.atomic import atomic_write_text
+from probdet.io.atomic import atomic_write_text, building_dir
 from probdet.io.camera_file import camera_from_spec, check_annulus_in_image
 from probdet.io.plausibility import check_odometry
 from probdet.io.tables import Column, format_float, read_csv_table, write_csv_rows
@@ -285,9 +283,11 @@ def write_sequence_frames(root: str | Path, *, name: str, fps: float, camera: Hy
                           check_frames: bool = True) -> tuple[Path, int]:
     """Write a sequence directory from a stream of frames, atomically; return it and its length.
 
-    Frames are encoded as they arrive (constant memory); the directory is built in
-    ``ROOT.partial`` and renamed to ``ROOT`` only when every frame has been written, so an input
-    refused half-way (an :class:`InputError` raised by ``frames``) leaves nothing behind.
+    Frames are encoded as they arrive (constant memory); the directory is built in a private
+    folder beside ``ROOT`` and swapped in by renames only when every frame has been written
+    (:func:`probdet.io.atomic.building_dir`), so an input refused half-way (an :class:`InputError`
+    raised by ``frames``) or a Ctrl-C leaves the previous ``ROOT``. An existing ``ROOT`` is
+    replaced only when it is empty or a sequence directory (holds ``sequence.yaml``).
 
     Parameters
     ----------
@@ -297,12 +297,7 @@ def write_sequence_frames(root: str | Path, *, name: str, fps: float, camera: Hy
         Refuse frames of differing sizes, non-increasing or non-finite times and poses.
     """
     root = Path(root)
-    if root.exists() and not root.is_dir():
-        raise InputError("exists and is not a directory", source=root)
-    tmp = root.with_name(root.name + ".partial")
-    if tmp.exists():
-        shutil.rmtree(tmp)
-    try:
+    with building_dir(root, own="sequence.yaml") as tmp:
         (tmp / "frames").mkdir(parents=True)
         cam_spec: Any = camera if isinstance(camera, str) else dict(camera.to_mapping())
         meta = {"format": FORMAT, "name": name, "fps": float(fps), "camera": cam_spec,
@@ -335,12 +330,6 @@ def write_sequence_frames(root: str | Path, *, name: str, fps: float, camera: Hy
                            ([r["frame"], r["object_id"], r["kind"], int(bool(r["moving"])),
                              format_float(float(r["x"])), format_float(float(r["y"])),
                              format_float(float(r["radius"]))] for r in groundtruth))
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    if root.exists():
-        shutil.rmtree(root)
-    os.replace(tmp, root)
     return root, n
 
 

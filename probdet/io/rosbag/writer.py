@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
-import shutil
 from collections.abc import Iterator
+from contextlib import ExitStack
 from pathlib import Path
 from typing import Any, Literal
 
 import cv2
 import numpy as np
 
+from probdet.errors import InputError
+from probdet.io.atomic import atomic_path, building_dir
 from probdet.io.rosbag.messages import encode_raw
 from probdet.io.rosbag.reader import rosbags_module
 
@@ -30,7 +32,9 @@ def write_bag(path: str | Path, *, images: Iterator[tuple[int, np.ndarray]] | li
     Parameters
     ----------
     path : str or Path
-        ``X.bag`` (ROS 1) or a directory to create (ROS 2); replaced when it exists.
+        ``X.bag`` (ROS 1) or a directory to create (ROS 2). Written beside its name and moved into
+        place when complete (:mod:`probdet.io.atomic`); an existing one is replaced only when it
+        is a bag (a ROS 1 bag file, or a folder with ``metadata.yaml``).
     images : iterable of (stamp [ns], image (H, W, 3) uint8 BGR)
     odometry : iterable of (stamp [ns], pose (3,) (x [m], y [m], yaw [rad]))
     ros : {1, 2}
@@ -50,12 +54,8 @@ def write_bag(path: str | Path, *, images: Iterator[tuple[int, np.ndarray]] | li
     path = Path(path)
     ts = get_typestore(Stores.ROS1_NOETIC if ros == 1 else Stores.LATEST)
     T = ts.types
-    tmp = path.with_name(path.name + ".partial")
-    for p in (tmp,):
-        if p.is_dir():
-            shutil.rmtree(p)
-        elif p.exists():
-            p.unlink()
+    if ros == 1 and path.exists() and not (path.is_file() and _is_bag1(path)):
+        raise InputError("exists and is not a ROS 1 bag: refusing to replace it", source=path)
 
     def header(stamp: int, frame_id: str) -> Any:
         t = T["builtin_interfaces/msg/Time"](sec=stamp // 1_000_000_000, nanosec=stamp % 1_000_000_000)
@@ -95,13 +95,16 @@ def write_bag(path: str | Path, *, images: Iterator[tuple[int, np.ndarray]] | li
                     + [(int(s), 0, "image", img) for s, img in images], key=lambda e: (e[0], e[1]))
     itype = "sensor_msgs/msg/Image" if image_format == "raw" else "sensor_msgs/msg/CompressedImage"
     writer: Any
-    if ros == 1:
-        writer = Writer1(tmp)
-    else:
-        plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
-        writer = Writer2(tmp, version=9, storage_plugin=plugin)
     serialize = ts.serialize_ros1 if ros == 1 else ts.serialize_cdr
-    try:
+    with ExitStack() as stack:
+        if ros == 1:
+            tmp = stack.enter_context(atomic_path(path, suffix=".bag"))
+            tmp.unlink()  # the bag writer creates its file
+            writer = Writer1(tmp)
+        else:  # built under its own name in a private folder: the storage file is named after it
+            tmp = stack.enter_context(building_dir(path, own="metadata.yaml"))
+            plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
+            writer = Writer2(tmp, version=9, storage_plugin=plugin)
         with writer:
             c_img = writer.add_connection(image_topic, itype, typestore=ts)
             c_odo = writer.add_connection(odom_topic, "nav_msgs/msg/Odometry", typestore=ts)
@@ -112,21 +115,9 @@ def write_bag(path: str | Path, *, images: Iterator[tuple[int, np.ndarray]] | li
                 else:
                     writer.write(c_odo, stamp, serialize(odom_msg(stamp, payload),
                                                          "nav_msgs/msg/Odometry"))
-    except BaseException:
-        if tmp.is_dir():
-            shutil.rmtree(tmp, ignore_errors=True)
-        else:
-            tmp.unlink(missing_ok=True)
-        raise
-    if path.is_dir():
-        shutil.rmtree(path)
-    elif path.exists():
-        path.unlink()
-    if ros == 2:  # the storage file is named after the directory it was written in
-        for f in tmp.iterdir():
-            if f.name.startswith(tmp.name):
-                f.rename(tmp / (path.name + f.name[len(tmp.name):]))
-        meta = tmp / "metadata.yaml"
-        meta.write_text(meta.read_text().replace(tmp.name, path.name))
-    tmp.rename(path)
     return path
+
+
+def _is_bag1(path: Path) -> bool:
+    with open(path, "rb") as fh:
+        return fh.read(13) == b"#ROSBAG V2.0\n"
