@@ -6,10 +6,10 @@ from __future__ import annotations
 import ctypes
 import ctypes.util
 import os
+import shutil
 import signal
 import sys
-import threading
-import time
+import tempfile
 
 import pytest
 
@@ -68,43 +68,63 @@ def test_interrupt_deferred_during_a_commit_is_raised_after_it():
     assert not interrupt.interrupted()  # the flag lives only while the handler is installed
 
 
-def _interrupt_after(delay_s: float) -> threading.Thread:
-    """A thread that sends SIGINT ``delay_s`` after the command line installed its handler."""
-    def go():
-        while not interrupt._STATE.active:
-            time.sleep(0.001)
-        end = time.monotonic() + delay_s
-        while interrupt._STATE.active and time.monotonic() < end:
-            time.sleep(0.001)
-        if interrupt._STATE.active:
-            os.kill(os.getpid(), signal.SIGINT)
-    th = threading.Thread(target=go)
-    th.start()
-    return th
+_PATCHED = ((os, "replace"), (os, "rename"), (tempfile, "mkstemp"), (tempfile, "mkdtemp"))
 
 
-@pytest.mark.parametrize("delay_s", [0.0, 0.02, 0.3, 30.0])
-def test_ctrl_c_at_any_moment_keeps_the_previous_result(box, capsys, delay_s, monkeypatch):
+def _count_calls(monkeypatch, on_call) -> None:
+    """Patch the calls that create or move results; ``on_call(name)`` runs before each real one."""
+    for mod, name in _PATCHED:
+        real = getattr(mod, name)
+
+        def patched(*a, _real=real, _name=name, **k):
+            on_call(_name)
+            return _real(*a, **k)
+
+        monkeypatch.setattr(mod, name, patched)
+
+
+_RUNS = {
+    "simulate": lambda b: ["simulate", "p2", "--duration", "0.1", "--output", b / "seq"],
+    "detect": lambda b: ["detect", b / "seq", "--output", b / "det.csv", "--overlay", b / "ov", "--progress", "off"],
+}
+
+
+@pytest.mark.parametrize("command", sorted(_RUNS))
+def test_ctrl_c_at_every_write_keeps_the_previous_result_or_the_whole_new_one(box, capsys, monkeypatch, command):
+    """SIGINT delivered just before the k-th file creation or rename of a run, for every k in turn."""
     b = box()
-    seq = b / "seq"
-    argv = ["simulate", "p2", "--duration", "0.2", "--output", seq]
-    assert run_cli(capsys, argv)[0] == 0
-    before = tree_digest(b)
-    argv[3] = "0.3"  # a different result: 9 frames instead of 6
-    previous = signal.signal(signal.SIGINT, lambda *a: None)  # a late signal must not stop pytest
-    try:
-        th = _interrupt_after(delay_s)
-        code, err = run_cli(capsys, argv)
-        th.join()
-    finally:
-        signal.signal(signal.SIGINT, previous)
-    assert code in (0, 130), err
-    after = tree_digest(b)
-    if code == 130:
-        assert after == before
-    else:
-        assert len([p for p in after if p.startswith("seq/frames/")]) == 9
-    assert sorted(p.name for p in b.iterdir()) == ["seq"]  # no staging folder left behind
+    assert run_cli(capsys, ["simulate", "p2", "--duration", "0.1", "--output", b / "short"])[0] == 0
+    assert run_cli(capsys, ["detect", b / "short", "--output", b / "det.csv", "--overlay", b / "ov",
+                            "--progress", "off"])[0] == 0
+    assert run_cli(capsys, ["simulate", "p2", "--duration", "0.2", "--output", b / "seq"])[0] == 0
+    saved = tree_digest(b)
+    snapshot = b.parent / f"{b.name}.saved"
+    shutil.copytree(b, snapshot, symlinks=True)
+    argv = _RUNS[command](b)
+    calls: list[str] = []
+    with monkeypatch.context() as m:
+        _count_calls(m, calls.append)
+        assert run_cli(capsys, argv)[0] == 0
+    new = tree_digest(b)
+    assert new != saved and len(calls) > 5
+    for k in range(len(calls)):
+        shutil.rmtree(b)
+        shutil.copytree(snapshot, b, symlinks=True)
+        seen: list[str] = []
+
+        def on_call(name, _k=k, _seen=seen):
+            _seen.append(name)
+            if len(_seen) == _k + 1:
+                assert interrupt.active()
+                os.kill(os.getpid(), signal.SIGINT)
+
+        with monkeypatch.context() as m:
+            _count_calls(m, on_call)
+            code, err = run_cli(capsys, argv)
+        assert code == 130, (k, calls[k], err)
+        after = tree_digest(b)
+        assert after in (saved, new), (k, calls[k], sorted(set(after.items()) ^ set(saved.items()))[:4])
+        assert sorted(p.name for p in b.iterdir()) == sorted(p.name for p in snapshot.iterdir()), (k, calls[k])
 
 
 def test_an_unwritable_output_is_refused_before_any_work(box, capsys, monkeypatch, tmp_path):
