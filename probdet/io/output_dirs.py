@@ -94,13 +94,17 @@ def owned_files(folder: Path, marker: dict | None, owner: str) -> set[str]:
 def find_clash(folder: Path, owned: set[str], names: Iterable[str]) -> str | None:
     """The first entry of ``folder`` the command would write over but does not own, or None.
 
-    ``names`` are glob patterns (relative, ``/``-separated) of every file the command may write
-    there; a foreign file matching one, a foreign folder where a file goes, or a foreign file
-    where a folder goes is a clash.
+    ``names`` are the relative (``/``-separated) paths of every file the command may write there,
+    or glob patterns of them; a foreign file matching one, a foreign folder where a file goes, or
+    a foreign file where a folder goes is a clash. Plain names are looked up in a set, so a commit
+    of many files costs one pass over the folder.
     """
-    pats = tuple(names)
-    if not pats:
+    literal = {n for n in names if not any(c in n for c in "*?[")}
+    pats = tuple(n for n in names if n not in literal)
+    if not literal and not pats:
         return None
+    folders = {str(Path(n).parent.as_posix()) for n in literal} | {p.split("/", 1)[0] for p in pats if "/" in p}
+    folders = {f for d in folders for f in _ancestors(d)}
     for dirpath, dirs, files in os.walk(folder):
         base = Path(dirpath).relative_to(folder)
         for name in sorted(dirs) + sorted(files):
@@ -108,12 +112,19 @@ def find_clash(folder: Path, owned: set[str], names: Iterable[str]) -> str | Non
             if rel == MARKER or rel in owned:
                 continue
             p = Path(dirpath) / name
+            hit = rel in literal or any(fnmatchcase(rel, pat) for pat in pats)
             if p.is_dir() and not p.is_symlink():
-                if any(fnmatchcase(rel, pat) for pat in pats):
+                if hit:
                     return rel
-            elif any(fnmatchcase(rel, pat) or pat.startswith(rel + "/") for pat in pats):
+            elif hit or rel in folders:
                 return rel
     return None
+
+
+def _ancestors(folder: str) -> list[str]:
+    """``"a/b/c"`` -> ``["a", "a/b", "a/b/c"]`` (nothing for ``"."``)."""
+    parts = [] if folder in ("", ".") else folder.split("/")
+    return ["/".join(parts[:i + 1]) for i in range(len(parts))]
 
 
 def _files(root: Path) -> list[str]:
