@@ -319,3 +319,28 @@ def test_ctrl_c_while_the_gif_file_is_made_leaves_no_partial_file(box, capsys, m
     code, err = run_cli(capsys, argv)
     assert code == 130, err
     assert tree_digest(b) == before and sorted(p.name for p in b.iterdir()) == ["a.gif", "p.csv", "run"]
+
+
+@pytest.mark.parametrize("ros", [1, 2])
+def test_the_bag_writer_replaces_only_a_bag(tmp_path, ros):
+    pytest.importorskip("rosbags")
+    from probdet.io.rosbag import write_bag
+
+    img = np.zeros((8, 8, 3), np.uint8)
+    data = {"images": [(10**9, img), (2 * 10**9, img)], "odometry": [(10**9, np.zeros(3)), (2 * 10**9, np.zeros(3))]}
+    name = "run.bag" if ros == 1 else "run"
+    (tmp_path / f"{name}.partial").mkdir()  # a sibling of the old staging name, the user's
+    (tmp_path / f"{name}.partial" / "mine.txt").write_text("the user's")
+    if ros == 1:
+        (tmp_path / "mine.bag").write_text("not a bag")
+    else:
+        (tmp_path / "mine.bag").mkdir()
+        (tmp_path / "mine.bag" / "notes.txt").write_text("the user's")
+    before = tree_digest(tmp_path)
+    with pytest.raises(InputError, match="refusing to replace it"):
+        write_bag(tmp_path / "mine.bag", ros=ros, **data)
+    assert tree_digest(tmp_path) == before
+    first = write_bag(tmp_path / name, ros=ros, **data)
+    assert write_bag(tmp_path / name, ros=ros, **data) == first  # its own earlier bag: replaced
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["mine.bag", name, f"{name}.partial"])
+    assert tree_digest(tmp_path / f"{name}.partial") == {"mine.txt": before[f"{name}.partial/mine.txt"]}
