@@ -8,8 +8,8 @@ Per frame ``t`` (every frame, compared with the newest stored frame at least ``d
    from the odometry step, and call m static when the prediction error is below ``epsilon_m``;
 4. (paper only) a point failing the CE is re-detected in frame t with ``sigma - dsigma`` on its ray,
    the new point m' is tracked back to t - dt and checked again: if it passes, m was a misplaced
-   boundary of a static obstacle (relocated to m', and the ray keeps the lower sigma); otherwise m
-   is moving;
+   boundary of a static obstacle (relocated to m'); otherwise m is moving; either way the ray keeps
+   the lower sigma (:func:`next_sigma`);
 5. moving points within 10 degrees are grouped into detections.
 
 "simple" is the same pipeline with a constant sigma and no re-detection.
@@ -32,7 +32,7 @@ from probdet.odometry import apply_eq12, relative_motion
 from probdet.params_from_mapping import build_params
 from probdet.tracking import LKParams, track_points
 
-__all__ = ["PaperParams", "PaperDetector", "ClassifiedPoints", "classify_ce", "make_paper", "make_simple"]
+__all__ = ["PaperParams", "PaperDetector", "ClassifiedPoints", "classify_ce", "next_sigma", "make_paper", "make_simple"]
 
 STATIC, MOVING, UNKNOWN = 0, 1, -1
 
@@ -48,6 +48,8 @@ class PaperParams:
     dsigma: float = 0.5  # decrement of the re-detection (Section 3.2.2) [1]
     sigma_recover: float = 0.01  # per-frame return of sigma toward sigma_start on rays that pass [1]
     dynamic: bool = True  # False: the "simple" method (constant sigma, no re-detection)
+    lower_moving: bool = True  # a ray whose point is classified moving keeps sigma - dsigma too
+    # (Section 3.2.2, see next_sigma); False: only relocated rays keep it (the rule before issue 20)
     epsilon_m: float = 0.10  # CE tolerance on the floor [m] (eq. 12's "small error")
     epsilon_px: float = 0.0  # the tolerance is at least this many pixels' footprint on the floor
     # at the point (eq. 12's error "depending on an image resolution"); 0: a constant epsilon_m
@@ -138,6 +140,42 @@ def classify_ce(camera: HyperbolicMirror, uv_old: np.ndarray, uv_new: np.ndarray
     return static, valid, err, points_new_m
 
 
+def next_sigma(sigma: np.ndarray, failed: np.ndarray, passed: np.ndarray, params: PaperParams, *,
+               relocated: np.ndarray | None = None) -> np.ndarray:
+    """Every ray's eq. 9 threshold for the next frame (Section 3.2.2), a new array.
+
+    "Moving and confirming the CE refine the threshold of each direction where the floor boundary
+    point classified as a moving obstacle is located": a ray whose point failed the CE (``failed``)
+    keeps ``sigma - dsigma`` (not below ``sigma_min``) whether its re-detected point m' then passed
+    (m relocated, static) or not (m moving), so that thresholds that start several ``dsigma`` too
+    high step down frame by frame to the true boundary. A ray whose point passed the CE at once
+    (``passed``) moves back toward ``sigma_start`` by ``sigma_recover`` (the paper's "adapts the
+    threshold again" when light or floor change; how is not given, so this is our choice). Other
+    rays (no point, tracking failed) keep their threshold.
+
+    Parameters
+    ----------
+    sigma : ndarray, shape (R,)
+        Current thresholds [1].
+    failed, passed : ndarray of bool, shape (R,)
+        Rays whose tracked point failed / satisfied the CE at the first check.
+    params : PaperParams
+    relocated : ndarray of bool, shape (R,), optional
+        With ``params.lower_moving`` False, only these rays (m' passed) are lowered, and they
+        recover like ``passed`` in the same step (the rule before issue 20, kept for comparison).
+
+    Returns
+    -------
+    ndarray, shape (R,)
+    """
+    out = np.asarray(sigma, dtype=float).copy()
+    lower = failed if relocated is None else relocated
+    out[lower] = np.maximum(out[lower] - params.dsigma, params.sigma_min)
+    ok = passed & ~failed if relocated is None else passed | relocated  # (the earlier rule recovered both)
+    out[ok] = np.minimum(out[ok] + params.sigma_recover, params.sigma_start)
+    return out
+
+
 class PaperDetector:
     """The paper's detector (``dynamic=True``) or the simple one (``dynamic=False``).
 
@@ -184,6 +222,7 @@ class PaperDetector:
         failing = valid & ~static
         label[failing] = MOVING
         uv_new = tr.pixels_uv.copy()
+        passed_first = valid & static
         if p.dynamic and failing.any():
             rays = np.flatnonzero(failing)
             lowered = np.maximum(self.sigma[rays] - p.dsigma, p.sigma_min)
@@ -198,14 +237,17 @@ class PaperDetector:
             label[r_ok] = STATIC
             uv_new[r_ok] = b_uv[relocated]
             pts[r_ok] = pts2[relocated]
-            self.sigma[r_ok] = lowered[relocated]
             # the relocated boundary is where this ray's point is in frame t from now on
             rec.boundary_uv[r_ok] = b_uv[relocated]
             rec.points_m[r_ok] = pts2[relocated]
             rec.found[r_ok] = True
-        if p.dynamic and p.sigma_recover > 0:
-            passing = label == STATIC
-            self.sigma[passing] = np.minimum(self.sigma[passing] + p.sigma_recover, p.sigma_start)
+        if p.dynamic:
+            only = None
+            if not p.lower_moving:
+                only = np.zeros(n, dtype=bool)
+                if failing.any():
+                    only[r_ok] = True
+            self.sigma = next_sigma(self.sigma, failing, passed_first, p, relocated=only)
         label[np.isnan(pts[:, 0]) & (label != UNKNOWN)] = UNKNOWN
         return label, uv_new, pts, err
 

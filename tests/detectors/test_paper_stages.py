@@ -154,3 +154,59 @@ def test_ce_resolution_aware_tolerance(camera):
     np.testing.assert_array_equal(static1, [True, True])
     static2, *_ = classify_ce(camera, uv_old, uv_new, zero, 0.10, epsilon_px=1.0)
     assert not static2[0]  # 1.2 px is more than one pixel's footprint
+
+
+def _settle(camera, params, frames):
+    """One synthetic ray, scanned and classified over ``frames``: floor (eq. 9 distance 2) up to
+    radius 60 px, then a floor-like base band (distance 5.8, inside sigma_start) to 64 px, then the
+    obstacle (distance 20). A boundary at the band's foot is the true one and satisfies the CE; one
+    farther out lies on the obstacle above the floor and fails it (its parallax is not eq. 12's).
+    Returns the ray's sigma and boundary radius after every frame."""
+    from probdet.detectors.paper import next_sigma
+    from probdet.floor import RayGrid, scan_boundary
+
+    grid = RayGrid.build(camera, n_rays=1)
+    dist = np.full((1, grid.radius_px.size), 2.0)
+    dist[0, grid.radius_px >= 60] = 5.8
+    dist[0, grid.radius_px >= 64] = 20.0
+    true_r = grid.radius_px[grid.radius_px >= 60][0]
+    sigma, out = np.array([params.sigma_start]), []
+    for _ in range(frames):
+        r = scan_boundary(dist, sigma, grid, p=3).radius_px[0]
+        failed = np.array([r != true_r])
+        relocated = None
+        if failed[0]:  # re-detection with sigma - dsigma on the ray, checked with the CE again
+            r2 = scan_boundary(dist, np.maximum(sigma - params.dsigma, params.sigma_min), grid, p=3).radius_px[0]
+            if r2 == true_r:
+                r = r2
+            relocated = np.array([r2 == true_r]) if not params.lower_moving else None
+        sigma = next_sigma(sigma, failed, ~failed, params, relocated=relocated)
+        out.append((float(sigma[0]), float(r)))
+    return out, float(true_r)
+
+
+def test_high_starting_thresholds_settle_to_the_true_boundary(camera):
+    """Section 3.2.2: "first uses high thresholds and detects the boundary that is a little larger
+    than the true boundary. Moving and confirming the CE refine the threshold of each direction
+    where the floor boundary point classified as a moving obstacle is located"."""
+    from probdet.detectors.paper import PaperParams
+
+    p = PaperParams(sigma_start=8.0, dsigma=0.5, sigma_recover=0.01)
+    hist, true_r = _settle(camera, p, 12)
+    # sigma 8 .. 6 sees past the band (distance 5.8 < sigma): m and m' fail four times, sigma steps down
+    assert [h for h in hist[:4]] == [(s, hist[0][1]) for s in (7.5, 7.0, 6.5, 6.0)] and hist[0][1] != true_r
+    assert hist[4] == (5.5, true_r)  # fifth frame: m' at sigma 5.5 passes, m relocated there
+    assert all(h[1] == true_r for h in hist[5:])  # settled: every later point is at the boundary
+    assert all(5.5 < h[0] <= 5.6 for h in hist[5:])  # and sigma only creeps back (sigma_recover)
+    # the earlier rule (only relocated rays keep the lower sigma) never gets there from 2 dsigma away
+    old, _ = _settle(camera, PaperParams(sigma_start=8.0, dsigma=0.5, lower_moving=False), 12)
+    assert all(h == (8.0, old[0][1]) for h in old) and old[0][1] != true_r
+
+
+def test_next_sigma_floor_and_recovery():
+    from probdet.detectors.paper import PaperParams, next_sigma
+
+    p = PaperParams(sigma_start=8.0, sigma_min=3.0, dsigma=0.5, sigma_recover=0.25)
+    s = next_sigma(np.array([3.2, 7.9, 5.0, 4.0]), np.array([True, False, False, False]),
+                   np.array([False, True, False, True]), p)
+    np.testing.assert_allclose(s, [3.0, 8.0, 5.0, 4.25])  # floor, cap, untouched, recovery
