@@ -20,6 +20,13 @@ import numpy as np
 from probdet.errors import InputError
 from probdet.floor import FreeSpace
 from probdet.sim.actors import OtherRobot
+from probdet.sim.floorlike import (
+    add_base_band,
+    colour_at_distance,
+    floor_mean_bgr,
+    paint_skirting,
+    slow_light_drift,
+)
 from probdet.sim.motion import Arc, Drive, RobotRoute, Rotate, Route, Waypoint
 from probdet.sim.simulation import IlluminationChange, SensorSpec, Simulation, streams, write_simulation
 from probdet.sim.world import (
@@ -72,7 +79,7 @@ def _assemble(name: str, seed: int, rng: np.random.Generator, robot: RobotRoute,
               odometry: str = "default", jitter_odometry: bool = True,
               change: IlluminationChange | None = None,
               room_x: tuple[float, float] = (-3.5, 8.0),
-              room_y: tuple[float, float] = (-3.1, 3.1)) -> Simulation:
+              room_y: tuple[float, float] = (-3.1, 3.1), plain_floor: list | None = None) -> Simulation:
     rs = streams(name, seed)
     camera = random_camera(rs["camera"])
     room = random_room(rng, x=room_x, y=room_y)
@@ -81,7 +88,11 @@ def _assemble(name: str, seed: int, rng: np.random.Generator, robot: RobotRoute,
     for a in actors:
         keep.append((polyline_samples(np.array([[w.x, w.y] for w in a.route.waypoints])), a.radius + 0.35))
     obstacles = place_clutter(rng, room, n_clutter, keep)
-    scene = make_scene(rng, room, random_floor(rng, pattern=floor), obstacles, actors)
+    spec = random_floor(rng, pattern=floor)
+    if plain_floor is not None:  # one base colour ("the color of the floor is not complex"); the spec is handed back
+        spec = replace(spec, colours_bgr=spec.colours_bgr[:1])
+        plain_floor.append(spec)
+    scene = make_scene(rng, room, spec, obstacles, actors)
     wb = rng.uniform(0.97, 1.03, 3) * rng.uniform(0.88, 1.12)
     sensor = SensorSpec(gain_bgr=(float(wb[0]), float(wb[1]), float(wb[2])),
                         noise_sigma=float(rng.uniform(1.5, 3.0)), change=change)
@@ -226,6 +237,43 @@ def _odometry_scale_3pct(seed: int) -> Simulation:
                      jitter_odometry=False)
 
 
+PAPER_CONTRAST = (14.0, 24.0)  # obstacle-base / skirting to floor colour distance drawn per seed [grey levels]
+
+
+def paper_conditions(seed: int, *, contrast: float | None = None) -> Simulation:
+    """``table2_paper_conditions`` for ``seed``, its base-to-floor colour distance set to ``contrast``
+    [grey levels] (None: the seed's own draw from :data:`PAPER_CONTRAST`).
+
+    Table 2 (another robot passes 0.8-1.2 m away while the robot drives straight) in a lab-sized
+    room with a plain one-colour floor ("the color of the floor is not complex"), skirting boards and
+    furniture bases whose colour lies ``contrast`` from the floor's, the usual contact shadows, and a
+    light drifting by up to 6 % over the run. Every draw is made whatever ``contrast`` is, so a
+    contrast sweep keeps the layout, routes and pixel noise of the seed.
+    """
+    name = "table2_paper_conditions"
+    rng = streams(name, seed)["layout"]
+    robot, v = _drive(rng)
+    y = float(rng.choice([-1.0, 1.0]) * rng.uniform(0.8, 1.2))
+    other = OtherRobot("r1", Route((Waypoint(float(rng.uniform(4.2, 4.8)), y),
+                                    Waypoint(-2.0, y, speed_m_s=float(rng.uniform(0.3, 0.5))))),
+                       body_radius_m=float(rng.uniform(0.2, 0.3)), body_height_m=float(rng.uniform(0.5, 0.8)))
+    drawn = float(rng.uniform(*PAPER_CONTRAST))
+    c = drawn if contrast is None else float(contrast)
+    drift = slow_light_drift(DURATION_S, float(rng.choice([-1.0, 1.0]) * rng.uniform(0.03, 0.06) + 1.0))
+    floors: list = []
+    sim = _assemble(name, seed, rng, robot, (other,), n_clutter=6, change=drift, room_x=(-2.5, 5.0),
+                    room_y=(-2.2, 2.2), plain_floor=floors)
+    sim_floor = floors[0]
+    scene = sim.scene
+    floor_bgr = floor_mean_bgr(sim_floor)
+    skirting = colour_at_distance(floor_bgr, c, rng)
+    h_skirt = float(rng.uniform(0.06, 0.1))
+    walls = tuple(paint_skirting(w, skirting, h_skirt, rng=rng) for w in scene.walls)
+    obstacles = tuple(add_base_band(o, colour_at_distance(floor_bgr, c, rng), float(rng.uniform(0.04, 0.08)))
+                      for o in scene.obstacles)
+    return replace(sim, scene=replace(scene, walls=walls, obstacles=obstacles))
+
+
 def _static_drive(seed: int) -> Simulation:
     rng = streams("static_drive", seed)["layout"]
     v = float(rng.uniform(0.3, 0.5))
@@ -259,6 +307,9 @@ SCENARIOS: dict[str, Scenario] = {s.name: s for s in (
              _two_colour_floor),
     Scenario("odometry_scale_3pct", "wheels report 3 percent too far (models/odometry/scale3pct.yaml); "
              "a person crosses the robot's path", _odometry_scale_3pct),
+    Scenario("table2_paper_conditions", "Table 2 under the paper's conditions: another robot passes 0.8-1.2 m "
+             "away in a lab-sized room with a plain floor, skirting boards and furniture bases 14-24 grey levels "
+             "from the floor colour, and a slowly drifting light (issue 20)", paper_conditions),
     Scenario("static_drive", "the robot drives, turns and drives on among static clutter; nothing moves "
              "(false-alarm test)", _static_drive),
 )}

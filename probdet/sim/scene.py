@@ -40,6 +40,7 @@ class Cylinder:
     colour_bgr: BGR
     lower_bgr: BGR | None = None  # colour below z_split (shoes, skirting, bumper)
     z_split: float = 0.0  # [m]
+    lower_floor_lit: bool = False  # the part below z_split is lit as the floor (a base band's foot)
 
     def __post_init__(self) -> None:
         if not self.radius > 0.0:
@@ -60,6 +61,7 @@ class Box:
     z0: float  # bottom height [m]
     z1: float  # top height [m]
     colour_bgr: BGR
+    floor_lit: bool = False  # lit as the floor, whatever the face (a base band at the floor)
 
     def __post_init__(self) -> None:
         if not (self.half_x > 0.0 and self.half_y > 0.0):

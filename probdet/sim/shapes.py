@@ -71,6 +71,8 @@ def draw_cylinder(rays: RayTable, cyl: Cylinder, c_rel: tuple[float, float], lig
     if cyl.lower_bgr is not None:
         zz = h + tt * dz[closer]
         albedo = np.where((zz < cyl.z_split)[:, None], np.asarray(cyl.lower_bgr, dtype=np.float32), albedo)
+        if cyl.lower_floor_lit:  # the band is lit as the floor beside it (factor 1)
+            factor = np.where(zz < cyl.z_split, 1.0, factor)
     colour[j0:j1, i0:i1][closer] = _shade(albedo, factor.astype(np.float32))
 
 
@@ -122,6 +124,8 @@ def draw_box(rays: RayTable, bx: Box, c_rel: tuple[float, float], yaw_rel: float
     nz = np.where(fx | fy, 0.0, 1.0)
     ambient, diffuse = light
     factor = ambient + diffuse * np.maximum(nx * light_rel[0] + ny * light_rel[1] + nz * light_rel[2], 0.0)
+    if bx.floor_lit:  # lit as the floor beside it (factor 1)
+        factor = np.ones_like(factor)
     albedo = np.broadcast_to(np.asarray(bx.colour_bgr, dtype=np.float32), (len(tn), 3))
     colour[j0:j1, i0:i1][closer] = _shade(albedo, factor.astype(np.float32))
 
@@ -145,11 +149,14 @@ def _footprint_gap(prim: Cylinder | Box, qx: np.ndarray, qy: np.ndarray, yaw: fl
     return np.hypot(np.maximum(bx_, 0.0), np.maximum(by_, 0.0))
 
 
-def bake_contact_shadows(floor: FloorTexture, prims: list[Cylinder | Box]) -> FloorTexture:
+def bake_contact_shadows(floor: FloorTexture, prims: list[Cylinder | Box], *,
+                         strength: float = SHADOW_STRENGTH) -> FloorTexture:
     """The floor texture with soft contact shadows of static shapes painted in (world frame).
 
     Static obstacles never move, so their shadows belong to the floor; :func:`render_frame` draws
-    only the moving actors' shadows per frame. Shapes not touching the floor cast none.
+    only the moving actors' shadows per frame. Shapes not touching the floor cast none. At the
+    footprint's edge the floor is darkened by the fraction ``strength`` [1], falling off
+    exponentially over about half the shape's size.
     """
     fine = floor.fine.astype(np.float32)
     res = floor.resolution_m
@@ -166,7 +173,7 @@ def bake_contact_shadows(floor: FloorTexture, prims: list[Cylinder | Box]) -> Fl
         qx = x0 + (np.arange(i0, i1) + 0.5) * res - prim.x
         qy = y0 + (np.arange(j0, j1) + 0.5) * res - prim.y
         gap = _footprint_gap(prim, qx[None, :], qy[:, None], getattr(prim, "yaw", 0.0))
-        fine[j0:j1, i0:i1] *= (1.0 - SHADOW_STRENGTH * np.exp(-gap / _shadow_width_m(prim)))[..., None]
+        fine[j0:j1, i0:i1] *= (1.0 - strength * np.exp(-gap / _shadow_width_m(prim)))[..., None]
     fine_u8 = np.clip(fine + 0.5, 0, 255).astype(np.uint8)
     coarse = cv2.GaussianBlur(fine_u8, (0, 0), sigmaX=2.5, borderType=cv2.BORDER_REFLECT)
     return FloorTexture(fine=fine_u8, coarse=coarse, origin_m=floor.origin_m, resolution_m=res)
@@ -250,8 +257,9 @@ def draw_walls(rays: RayTable, scene: Scene, pose: np.ndarray, focus_w: np.ndarr
         sel = wall == k
         wt = scene.walls[k]
         img = wt.image
+        f = factors[k] if wt.floor_lit_m <= 0 else np.where(z[sel] < wt.floor_lit_m, 1.0, factors[k])[:, None]
         out[sel] = np.clip(_bilinear_texel(img, along[sel] / wt.resolution_m, z[sel] / wt.resolution_m)
-                           * factors[k] + 0.5, 0, 255).astype(np.uint8)
+                           * f + 0.5, 0, 255).astype(np.uint8)
     ceiling = z > room.wall_height_m
     if ceiling.any():
         out[ceiling] = np.asarray(scene.ceiling_bgr, dtype=np.uint8)

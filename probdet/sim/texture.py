@@ -163,10 +163,12 @@ def make_floor_texture(spec: FloorSpec, bounds_m: tuple[float, float, float, flo
 
 @dataclass(frozen=True, slots=True, eq=False)
 class WallTexture:
-    """A wall's face: ``image`` (H, W, 3) uint8 BGR, row 0 at the floor, ``resolution_m`` per cell."""
+    """A wall's face: ``image`` (H, W, 3) uint8 BGR, row 0 at the floor, ``resolution_m`` per cell;
+    its lowest ``floor_lit_m`` [m] (a skirting board) is lit as the floor, the rest as a wall."""
 
     image: np.ndarray
     resolution_m: float
+    floor_lit_m: float = 0.0
 
 
 def make_wall_texture(length_m: float, height_m: float, colour_bgr: tuple[float, float, float],
