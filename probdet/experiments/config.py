@@ -381,6 +381,11 @@ def _parse_sweep(raw: Any, task: str, scenarios: list[ScenarioSpec],
             on_disk = [sc.label for sc in scenarios if sc.name is None]
             if on_disk:
                 raise _err(pw, f"sim.* sweeps need simulated scenarios; {on_disk[0]!r} is a directory on disk")
+            if parts[1] == "contrast":
+                from probdet.sim.scenarios import CONTRAST_SCENARIOS
+                plain = [sc.label for sc in scenarios if sc.name not in CONTRAST_SCENARIOS]
+                if plain:
+                    raise _err(pw, f"{plain[0]!r} has no floor-like bases to set a contrast on")
         vals = _list(values, w)
         for j, v in enumerate(vals):
             if isinstance(v, dict | list) or v is None:

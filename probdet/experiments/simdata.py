@@ -52,6 +52,8 @@ class SimChange:
     illumination: IlluminationSpec | None = None  # replaces the scenario's light change, if any
     camera: str | None = None  # a shipped camera model (models/cameras/NAME.yaml) replaces the default
     random: tuple[tuple[str, Any], ...] = ()  # factor ranges of the 'random' scenario ("group.key", value)
+    contrast: float | None = None  # obstacle-base / skirting to floor colour distance [grey levels]
+    # (scenarios with floor-like bases only: probdet.sim.scenarios.CONTRAST_SCENARIOS)
 
     def __post_init__(self) -> None:
         if self.pixel_noise_sigma is not None and not (math.isfinite(self.pixel_noise_sigma)
@@ -60,6 +62,8 @@ class SimChange:
         if self.odometry_noise_scale is not None and not (math.isfinite(self.odometry_noise_scale)
                                                           and self.odometry_noise_scale >= 0):
             raise InputError(f"must be >= 0, got {self.odometry_noise_scale}", where="key 'odometry_noise_scale'")
+        if self.contrast is not None and not (math.isfinite(self.contrast) and 0 <= self.contrast <= 120):
+            raise InputError(f"must be in [0, 120] grey levels, got {self.contrast}", where="key 'contrast'")
 
     def is_empty(self) -> bool:
         """True when nothing is changed."""
@@ -82,6 +86,8 @@ class SimChange:
             from probdet.sim.random_ranges import ranges_to_mapping
 
             out["random"] = ranges_to_mapping(self.random)
+        if self.contrast is not None:
+            out["contrast"] = self.contrast
         return out
 
 
@@ -115,7 +121,7 @@ def parse_sim_change(mapping: Any, *, where: str = "sim") -> SimChange:
         if key not in valid:
             raise InputError(f"unknown key; valid keys are {', '.join(valid)}", where=f"key '{where}.{key}'")
     kwargs: dict[str, Any] = {}
-    for key in ("pixel_noise_sigma", "odometry_noise_scale"):
+    for key in ("pixel_noise_sigma", "odometry_noise_scale", "contrast"):
         if key in mapping:
             kwargs[key] = _number(mapping[key], f"{where}.{key}")
     if "odometry" in mapping:
@@ -202,6 +208,13 @@ def apply_sim_change(sim: Any, change: SimChange, *, duration_s: float | None = 
     """
     from probdet.sim.simulation import IlluminationChange
 
+    if change.contrast is not None:  # the scene itself changes: rebuilt from the same seed and draws
+        from probdet.sim.scenarios import CONTRAST_SCENARIOS
+
+        if sim.name not in CONTRAST_SCENARIOS:
+            raise InputError(f"scenario {sim.name!r} has no floor-like bases; contrast applies to "
+                             f"{', '.join(sorted(CONTRAST_SCENARIOS))}", where="key 'sim.contrast'")
+        sim = CONTRAST_SCENARIOS[sim.name](sim.seed, contrast=change.contrast)
     if change.camera is not None:
         sim = dataclasses.replace(sim, camera=changed_camera(sim, change.camera))
     if duration_s is not None:

@@ -40,7 +40,7 @@ from probdet.sim.world import (
     random_room,
 )
 
-__all__ = ["Scenario", "SCENARIOS", "FREE_SPACE", "FPS", "DURATION_S"]
+__all__ = ["Scenario", "SCENARIOS", "CONTRAST_SCENARIOS", "FREE_SPACE", "FPS", "DURATION_S", "paper_conditions"]
 
 FREE_SPACE = FreeSpace(x=(-0.5, 0.5), y=(-1.0, 1.0))
 FPS = 30.0
@@ -323,3 +323,6 @@ def _random(seed: int) -> Simulation:
 
 SCENARIOS["random"] = Scenario("random", "a randomised room, camera, clutter, people, ego-motion, odometry errors "
                                "and light per seed (docs/simulator.md; writes scenario.yaml)", _random)
+
+# scenarios whose obstacle bases take a colour distance to the floor (the experiments' sim.contrast)
+CONTRAST_SCENARIOS: dict[str, Callable[..., Simulation]] = {"table2_paper_conditions": paper_conditions}
