@@ -5,11 +5,15 @@ description: >
   Where the dynamic threshold helps: simple and paper on table2_paper_conditions with the colour
   distance of skirting boards and furniture bases to the floor set to 8-40 grey levels (the
   scenario draws 14-24), and the starting threshold sigma_start (both methods) and the paper's
-  decrement dsigma swept around their defaults (8 and 0.5). The fraction of boundary points placed
-  beyond the true boundary comes from experiments/paper_boundary.py on the same sequences.
+  decrement dsigma swept around their defaults (8 and 0.5); paper_prev_rule is the paper method with
+  the threshold rule before issue 20 (only relocated rays keep sigma - dsigma). The fraction of
+  boundary points placed beyond the true boundary comes from experiments/paper_boundary.py.
 scenarios: [table2_paper_conditions]
-methods: [simple, paper]
-seeds: [0, 1, 2, 3, 4]
+methods:
+  - simple
+  - {method: paper, params: {lower_moving: true}}
+  - {method: paper, label: paper_prev_rule, params: {lower_moving: false}}
+seeds: [0, 1, 2]
 sweep:
   grid:
     sim.contrast: [8, 14, 20, 28, 40]
