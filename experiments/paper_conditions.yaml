@@ -9,5 +9,9 @@ description: >
   0.63 / 0.13 / 0.21, the paper's method 0.94 / 0.77 / 0.85. Every method with the parameters fixed
   in docs/paper-method.md before this scenario's results existed.
 scenarios: [table2_paper_conditions]
-methods: [previous, simple, paper, probabilistic]
+methods:
+  - previous
+  - simple
+  - {method: paper, params: {lower_moving: true}}
+  - probabilistic
 seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]

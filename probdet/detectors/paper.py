@@ -48,8 +48,9 @@ class PaperParams:
     dsigma: float = 0.5  # decrement of the re-detection (Section 3.2.2) [1]
     sigma_recover: float = 0.01  # per-frame return of sigma toward sigma_start on rays that pass [1]
     dynamic: bool = True  # False: the "simple" method (constant sigma, no re-detection)
-    lower_moving: bool = True  # a ray whose point is classified moving keeps sigma - dsigma too
-    # (Section 3.2.2, see next_sigma); False: only relocated rays keep it (the rule before issue 20)
+    lower_moving: bool = False  # True: a ray whose point is classified moving keeps sigma - dsigma
+    # too (Section 3.2.2's text, see next_sigma); False: only relocated rays keep it. The default
+    # stays False: the text's rule costs F on table2_pass_robot (docs/paper-method.md, step 5)
     epsilon_m: float = 0.10  # CE tolerance on the floor [m] (eq. 12's "small error")
     epsilon_px: float = 0.0  # the tolerance is at least this many pixels' footprint on the floor
     # at the point (eq. 12's error "depending on an image resolution"); 0: a constant epsilon_m

@@ -191,7 +191,7 @@ def test_high_starting_thresholds_settle_to_the_true_boundary(camera):
     where the floor boundary point classified as a moving obstacle is located"."""
     from probdet.detectors.paper import PaperParams
 
-    p = PaperParams(sigma_start=8.0, dsigma=0.5, sigma_recover=0.01)
+    p = PaperParams(sigma_start=8.0, dsigma=0.5, sigma_recover=0.01, lower_moving=True)
     hist, true_r = _settle(camera, p, 12)
     # sigma 8 .. 6 sees past the band (distance 5.8 < sigma): m and m' fail four times, sigma steps down
     assert [h for h in hist[:4]] == [(s, hist[0][1]) for s in (7.5, 7.0, 6.5, 6.0)] and hist[0][1] != true_r
@@ -206,7 +206,7 @@ def test_high_starting_thresholds_settle_to_the_true_boundary(camera):
 def test_next_sigma_floor_and_recovery():
     from probdet.detectors.paper import PaperParams, next_sigma
 
-    p = PaperParams(sigma_start=8.0, sigma_min=3.0, dsigma=0.5, sigma_recover=0.25)
+    p = PaperParams(sigma_start=8.0, sigma_min=3.0, dsigma=0.5, sigma_recover=0.25, lower_moving=True)
     s = next_sigma(np.array([3.2, 7.9, 5.0, 4.0]), np.array([True, False, False, False]),
                    np.array([False, True, False, True]), p)
     np.testing.assert_allclose(s, [3.0, 8.0, 5.0, 4.25])  # floor, cap, untouched, recovery
