@@ -26,8 +26,8 @@ from probdet.experiments.report import comparison_text, shown_path, write_report
 from probdet.experiments.runner import RunOptions
 
 HERE = Path(__file__).resolve().parent
-CONFIGS = ["headline", "paper_table2", "paper_table3", "partner", "ablations", "pr_curves", "noise_odometry",
-           "noise_odometry_model", "noise_pixel", "noise_illumination", "cameras", "generalization"]
+CONFIGS = ["headline", "paper_table2", "paper_conditions", "paper_table3", "partner", "ablations", "pr_curves",
+           "noise_odometry", "noise_odometry_model", "noise_pixel", "noise_illumination", "cameras", "generalization"]
 
 
 def main(argv: list[str] | None = None) -> int:

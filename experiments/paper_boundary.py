@@ -23,6 +23,10 @@ from probdet.sim.scenarios import paper_conditions
 from probdet.sim.simulation import streams, true_poses
 from probdet.sim.truth_boundary import floor_seen, true_boundary_radius
 
+# the methods as experiments/paper_conditions.yaml and paper_mechanism.yaml run them
+METHODS = {"simple": ("simple", {}), "paper": ("paper", {"lower_moving": True}),
+           "paper_prev_rule": ("paper", {"lower_moving": False})}
+
 
 def placement(seed: int, contrast: float | None, methods: list[str], beyond_px: float,
               duration_s: float | None) -> dict[str, np.ndarray]:
@@ -33,7 +37,7 @@ def placement(seed: int, contrast: float | None, methods: list[str], beyond_px: 
     poses = true_poses(sim)
     odo = simulate_odometry(poses, sim.odometry, rs["odometry"])
     rays = make_rays(sim.camera)
-    dets = {m: make_detector(m, sim.camera, {}, free_space=sim.free_space) for m in methods}
+    dets = {m: make_detector(METHODS[m][0], sim.camera, METHODS[m][1], free_space=sim.free_space) for m in methods}
     counts = {m: np.zeros(3, dtype=np.int64) for m in methods}
     t = sim.times()
     cx, cy = sim.camera.cx, sim.camera.cy
@@ -60,11 +64,11 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     ap.add_argument("--contrast", type=float, nargs="*", default=[],
                     help="base-to-floor colour distances [grey levels]; none: each seed's own draw")
-    ap.add_argument("--methods", nargs="+", default=["simple", "paper"])
+    ap.add_argument("--methods", nargs="+", default=["simple", "paper", "paper_prev_rule"], choices=sorted(METHODS))
     ap.add_argument("--beyond-px", type=float, default=2.0)
     ap.add_argument("--duration", type=float, default=None, help="seconds of each sequence (default all)")
     a = ap.parse_args()
-    print(f"contrast  method  points  beyond(>{a.beyond_px:.0f}px)  short(<-{a.beyond_px:.0f}px)")
+    print(f"contrast  {'method':>15}  points  beyond(>{a.beyond_px:.0f}px)  short(<-{a.beyond_px:.0f}px)")
     for c in (a.contrast or [None]):
         total = {m: np.zeros(3, dtype=np.int64) for m in a.methods}
         for s in a.seeds:
@@ -72,7 +76,7 @@ def main() -> None:
                 total[m] += v
         for m, (n, b, sh) in total.items():
             label = "own" if c is None else f"{c:g}"
-            print(f"{label:>8}  {m:>6}  {n:7d}  {b / max(n, 1):.3f} ({b})  {sh / max(n, 1):.3f} ({sh})", flush=True)
+            print(f"{label:>8}  {m:>15}  {n:7d}  {b / max(n, 1):.3f} ({b})  {sh / max(n, 1):.3f} ({sh})", flush=True)
 
 
 if __name__ == "__main__":

@@ -3,7 +3,7 @@
 format: probdet-experiment/1
 description: >
   Where the dynamic threshold helps: simple and paper on table2_paper_conditions with the colour
-  distance of skirting boards and furniture bases to the floor set to 8-40 grey levels (the
+  distance of skirting boards and furniture bases to the floor set to 8, 20 and 40 grey levels (the
   scenario draws 14-24), and the starting threshold sigma_start (both methods) and the paper's
   decrement dsigma swept around their defaults (8 and 0.5); paper_prev_rule is the paper method with
   the threshold rule before issue 20 (only relocated rays keep sigma - dsigma). The fraction of
@@ -16,7 +16,7 @@ methods:
 seeds: [0, 1, 2]
 sweep:
   grid:
-    sim.contrast: [8, 14, 20, 28, 40]
+    sim.contrast: [8, 20, 40]
     simple.sigma_start: [6, 8, 10]
     paper.sigma_start: [6, 8, 10]
     paper.dsigma: [0.25, 0.5, 1.0]
