@@ -218,3 +218,21 @@ def test_relative_paths_are_read_from_the_config_folder(tmp_path):
     exp = load_experiment(path)
     assert Path(exp.scenarios[0].path) == (tmp_path / "data" / "seq").resolve()
     assert [c.data.seed for c in expand_cells(exp)] == [None, None]  # a directory runs once per method
+
+
+def test_a_contrast_change_rebuilds_floor_like_bases_and_is_refused_elsewhere(tmp_path):
+    from probdet.sim.scenarios import SCENARIOS, paper_conditions
+
+    sim = SCENARIOS["table2_paper_conditions"].build(2)
+    new = apply_sim_change(sim, parse_sim_change({"contrast": 33, "pixel_noise_sigma": 1.0}), duration_s=1.0)
+    ref = paper_conditions(2, contrast=33.0)
+    assert [o.primitives[0] for o in new.scene.obstacles] == [o.primitives[0] for o in ref.scene.obstacles]
+    assert new.n_frames == 30 and new.sensor.noise_sigma == 1.0
+    assert parse_sim_change({"contrast": 33}).to_mapping() == {"contrast": 33.0}
+    with pytest.raises(InputError, match="no floor-like bases"):
+        apply_sim_change(SCENARIOS["p1"].build(0), parse_sim_change({"contrast": 10}))
+    with pytest.raises(InputError, match="grey levels"):
+        parse_sim_change({"contrast": -1})
+    doc = {**BASE, "scenarios": ["p1"], "sweep": {"parameter": "sim.contrast", "values": [10, 20]}}
+    with pytest.raises(InputError, match="no floor-like bases"):
+        load_experiment(write_config(tmp_path, doc))

@@ -19,7 +19,7 @@ from probdet.sim.simulation import groundtruth_rows, streams, true_poses, write_
 
 REQUIRED = {"table2_pass_robot", "p1", "p2", "p3", "p4", "p5", "two_people_crossing",
             "illumination_change", "dense_clutter", "two_colour_floor", "odometry_scale_3pct",
-            "static_drive"}
+            "static_drive", "table2_paper_conditions"}
 
 
 @pytest.fixture(scope="module")
@@ -83,7 +83,7 @@ def test_moving_flags_follow_the_story(built):
         kinds = {r["object_id"]: r["kind"] for r in rows}
         if name == "static_drive":
             assert moving == set(), "nothing moves in static_drive"
-        elif name == "table2_pass_robot":
+        elif name in ("table2_pass_robot", "table2_paper_conditions"):
             assert moving == {"r1"} and kinds["r1"] == "robot"
         elif name == "two_people_crossing":
             assert moving == {"p1", "p2"}
