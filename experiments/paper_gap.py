@@ -17,9 +17,28 @@ from pathlib import Path
 
 from probdet.commands.evaluate import evaluate_files
 
-DETECT = {"baseline": {}, "dt 0.1 s": {"dt_s": 0.1}, "dt 0.2 s": {"dt_s": 0.2}, "dt 0.5 s": {"dt_s": 0.5}}
-SCORE = {"baseline": {}, "range 3 m": {"max_range_m": 3.0}, "range 2 m": {"max_range_m": 2.0},
-         "match 20 deg": {"match_deg": 20.0}, "match 30 deg": {"match_deg": 30.0}}
+# (label, detector parameter overrides, scoring overrides); the first is the baseline
+VARIANTS = [
+    ("baseline", {}, {}),
+    ("range 3 m", {}, {"max_range_m": 3.0}),
+    ("range 2 m", {}, {"max_range_m": 2.0}),
+    ("match 20 deg", {}, {"match_deg": 20.0}),
+    ("match 30 deg", {}, {"match_deg": 30.0}),
+    ("dt 0.1 s", {"dt_s": 0.1}, {}),
+    ("dt 0.2 s", {"dt_s": 0.2}, {}),
+    ("dt 0.5 s", {"dt_s": 0.5}, {}),
+    ("rim 15 px", {"floor": {"rim_margin_px": 15}}, {}),  # boundaries within 2.8 m (default camera)
+    ("rim 15 px + range 2.8 m", {"floor": {"rim_margin_px": 15}}, {"max_range_m": 2.8}),
+    ("rim 25 px + range 2.2 m", {"floor": {"rim_margin_px": 25}}, {"max_range_m": 2.2}),
+    ("body 8 px", {"floor": {"edge_margin_px": 8}}, {}),
+]
+
+
+def _yaml(params: dict, indent: str = "") -> str:
+    out = ""
+    for k, v in params.items():
+        out += f"{indent}{k}:\n" + _yaml(v, indent + "  ") if isinstance(v, dict) else f"{indent}{k}: {v}\n"
+    return out
 
 
 def _f(na: int, no: int, nc: int) -> tuple[float, float, float]:
@@ -32,31 +51,31 @@ def main() -> None:
     ap.add_argument("sequences", nargs="+", type=Path)
     ap.add_argument("--method", default="paper")
     ap.add_argument("--work", type=Path, required=True, help="directory for the detections files (new)")
+    ap.add_argument("--variants", nargs="+", help="labels of the variants to run (default all; the baseline always)")
     a = ap.parse_args()
     a.work.mkdir(parents=True, exist_ok=True)
     rows = []
-    for dname, params in DETECT.items():
-        scorings = SCORE if dname == "baseline" else {"baseline": {}}
-        pooled = {s: [0, 0, 0] for s in scorings}
+    for label, params, score in VARIANTS:
+        if a.variants and label != "baseline" and label not in a.variants:
+            continue
+        tag = _yaml(params).replace("\n", " ").replace(":", "").replace(" ", "_").strip("_") or "defaults"
+        pooled = [0, 0, 0]
         for seq in a.sequences:
-            out = a.work / f"{seq.name}-{a.method}-{dname.replace(' ', '_')}.csv"
+            out = a.work / f"{seq.name}-{a.method}-{tag}.csv"
             if not out.exists():
-                cfg = a.work / f"{dname.replace(' ', '_')}.yaml"
-                cfg.write_text("".join(f"{k}: {v}\n" for k, v in params.items()) or "{}\n")
+                cfg = a.work / f"{tag}.yaml"
+                cfg.write_text(_yaml(params) or "{}\n")
                 subprocess.run([sys.executable, "-m", "probdet.cli", "detect", str(seq), "--method", a.method,
                                 "--config", str(cfg), "--output", str(out), "--progress", "off"], check=True,
                                stdout=subprocess.DEVNULL)
-            for sname, kw in scorings.items():
-                sc = evaluate_files(str(seq), str(out), **kw)
-                for i, v in enumerate((sc.N_A, sc.N_O, sc.N_C)):
-                    pooled[sname][i] += int(v)
-        for sname, counts in pooled.items():
-            label = dname if sname == "baseline" else sname
-            rows.append((label, *counts, *_f(*counts)))
+            sc = evaluate_files(str(seq), str(out), **score)
+            for k, v in enumerate((sc.N_A, sc.N_O, sc.N_C)):
+                pooled[k] += int(v)
+        rows.append((label, *pooled, *_f(*pooled)))
     base_f = rows[0][-1]
-    print(f"{'variant':14} {'N_A':>6} {'N_O':>6} {'N_C':>6}  {'R':>5} {'P':>5} {'F':>5}  dF")
+    print(f"{'variant':24} {'N_A':>6} {'N_O':>6} {'N_C':>6}  {'R':>5} {'P':>5} {'F':>5}  dF")
     for label, na, no, nc, r, p, f in rows:
-        print(f"{label:14} {na:6d} {no:6d} {nc:6d}  {r:5.2f} {p:5.2f} {f:5.2f}  {f - base_f:+.2f}")
+        print(f"{label:24} {na:6d} {no:6d} {nc:6d}  {r:5.2f} {p:5.2f} {f:5.2f}  {f - base_f:+.2f}")
 
 
 if __name__ == "__main__":
