@@ -37,6 +37,10 @@ PUBLISHED: dict[tuple[str, str, str], Published] = {
     ("detection", "table2_pass_robot", "previous"): _table(0.18, 0.25, 0.21, (3, 17), (3, 12), "Table 2"),
     ("detection", "table2_pass_robot", "simple"): _table(0.63, 0.13, 0.21, (10, 16), (10, 79), "Table 2"),
     ("detection", "table2_pass_robot", "paper"): _table(0.94, 0.77, 0.85, (17, 18), (17, 22), "Table 2"),
+    # the same Table 2 beside the pass-by under the paper's conditions (issue 20)
+    ("detection", "table2_paper_conditions", "previous"): _table(0.18, 0.25, 0.21, (3, 17), (3, 12), "Table 2"),
+    ("detection", "table2_paper_conditions", "simple"): _table(0.63, 0.13, 0.21, (10, 16), (10, 79), "Table 2"),
+    ("detection", "table2_paper_conditions", "paper"): _table(0.94, 0.77, 0.85, (17, 18), (17, 22), "Table 2"),
     ("detection", "p1", "paper"): _table(1.00, 0.64, 0.79, (21, 21), (21, 33), "Table 3, pattern 1"),
     ("detection", "p2", "paper"): _table(0.98, 0.64, 0.77, (42, 43), (42, 67), "Table 3, pattern 2"),
     ("detection", "p3", "paper"): _table(0.80, 0.64, 0.71, (16, 20), (17, 29), "Table 3, pattern 3"),
