@@ -38,9 +38,17 @@ class SensedEvent:
 
 
 def sense(
-    rng: np.random.Generator, people: list[SimPerson], tg: np.ndarray, duration: float, model: SensorModel
+    rng: np.random.Generator,
+    people: list[SimPerson],
+    tg: np.ndarray,
+    duration: float,
+    model: SensorModel,
+    poster_prob: float = 0.5,
 ) -> list[SensedEvent]:
-    """The events the four functions report about ``people``, and the false alarms (one :class:`SensedEvent` each)."""
+    """The events the four functions report about ``people``, and the false alarms (one :class:`SensedEvent` each).
+
+    A poster with a printed face hangs in the scene with probability ``poster_prob`` (one draw either way).
+    """
     F = model.functions
     X = np.stack([p.x for p in people])
     Y = np.stack([p.y for p in people])
@@ -72,7 +80,7 @@ def sense(
         SensedEvent(float(tg[idx[s_]]), FACE, float(bm_), max(0.2, float(rm_)), 0, int(p_))
         for s_, bm_, rm_, p_ in zip(sis, bm, rm, pis, strict=True)
     ]
-    if rng.random() < 0.5:  # a poster with a printed face
+    if rng.random() < poster_prob:  # a poster with a printed face
         pb, pr = rng.uniform(-math.pi, math.pi), rng.uniform(2.0, 4.4)
         for t in tg[idx][rng.random(idx.size) < 0.04]:
             ev.append(

@@ -18,7 +18,7 @@ from numpy.testing import assert_allclose, assert_array_equal
 
 from probdet.partner import run_method
 from probdet.partner.model import SensorModel
-from probdet.sim.interaction_generator import INTERACTION_SCENARIOS, generate_interaction
+from probdet.sim.interaction_generator import FIXED_SCENARIOS, generate_interaction
 
 DATA = Path(__file__).parent / "data" / "partners_pinned.csv"
 
@@ -39,12 +39,12 @@ PINNED = _pinned()
 
 
 def test_the_pinned_file_covers_every_scenario_and_method():
-    assert set(PINNED) == {(n, s, m) for n in INTERACTION_SCENARIOS for s in (0, 1) for m in ("paper", "evidence")}
+    assert set(PINNED) == {(n, s, m) for n in FIXED_SCENARIOS for s in (0, 1) for m in ("paper", "evidence")}
     for key, d in PINNED.items():
         assert (d["band"] >= 0).sum() > 0, key  # somebody is chosen somewhere: the pin is not vacuous
 
 
-@pytest.mark.parametrize("name", list(INTERACTION_SCENARIOS))
+@pytest.mark.parametrize("name", list(FIXED_SCENARIOS))
 @pytest.mark.parametrize("seed", [0, 1])
 def test_outputs_are_the_pinned_ones(name, seed):
     run = generate_interaction(name, seed).as_run()

@@ -11,7 +11,7 @@ import pytest
 from probdet.cli import main
 from probdet.io.interaction import read_interaction
 from probdet.partner.model import FACE, FUNCTIONS, SOUND, SPEECH, TACTILE, SensorModel
-from probdet.sim.interaction_generator import DT_S, INTERACTION_SCENARIOS, generate_interaction
+from probdet.sim.interaction_generator import DT_S, FIXED_SCENARIOS, INTERACTION_SCENARIOS, generate_interaction
 
 RANGE = {k: getattr(SensorModel().functions, FUNCTIONS[k]).range_m for k in range(4)}
 
@@ -54,10 +54,10 @@ def test_the_simulated_logs_are_pinned(tmp_path: Path, name: str):
 
 
 def test_every_scenario_is_pinned():
-    assert sorted(PINNED_SEED0) == sorted(INTERACTION_SCENARIOS)
+    assert sorted(PINNED_SEED0) == sorted(FIXED_SCENARIOS)
 
 
-@pytest.mark.parametrize("name", sorted(INTERACTION_SCENARIOS))
+@pytest.mark.parametrize("name", sorted(FIXED_SCENARIOS))
 def test_functions_fire_only_inside_their_effective_areas(name):
     for seed in (0, 1):
         sim = generate_interaction(name, seed)
