@@ -83,16 +83,21 @@ evidence:                       # our decaying evidence grid (docs/partner.md)
   prior_prob: 0.05              # a few people among 96 cells
   log_odds_min: -6.0
   log_odds_max: 6.0
-  W_L: 1.0                      # friendliness = p (W_L (proximity + engagement) + W_C comfort)
+  W_L: 1.0                      # friendliness = p (W_L (proximity + attention + engagement) + W_C comfort)
   W_C: 2.0
-  proximity_gain: 0.7           # proximity = 0.7 exp(-band middle / 1.5 m) (proxemics)
+  proximity_gain: 0.0           # no band is preferred: a call counts wherever it comes from
   proximity_scale_m: 1.5
+  gaze_gain: 0.6                # attention: a face turned to the robot more than ...
+  gaze_threshold: 0.5           # ... half the time (share of the expected face reports received)
+  sound_engagement_gain: 0.25   # engagement per second of localised voice, shared by responsibility
+  rate_tau_s: 10.0              # the face and sound report rates are estimated from the log ...
+  min_rate_hz: 0.3              # ... and never below this
   engagement_gain: 0.5          # per recognised utterance, shared by responsibility
   engagement_tau_s: 10.0
   speech_sound_window_s: 2.0    # sound bearings this recent tell who spoke
   comfort_gain: 0.6             # per touch stimulus, +-, shared by responsibility
   comfort_tau_s: 20.0
-  comfort_reach_m: 1.2          # attitudes belong to whoever stands in the sector within 1.2 m
+  comfort_reach_m: 1.2          # who touched or spoke: the likeliest person of the sector within 1.2 m
   nobody_threshold: 0.25        # a new partner needs this friendliness ...
   release_threshold: 0.2        # ... and keeps it down to this (hysteresis)
   switch_margin: 0.15           # another cell must beat the partner by this

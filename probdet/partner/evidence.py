@@ -29,6 +29,7 @@ from probdet.partner.grid import (
     smooth_sectors,
     update,
     update_frame,
+    update_rates,
 )
 from probdet.partner.map_cells import Cells
 from probdet.partner.model import (
@@ -136,7 +137,8 @@ def _explain(
     comps = ", ".join(f"{FUNCTIONS[k]} {C[k, b, s]:+.2f}" for k in range(len(FUNCTIONS)))
     head = (
         f"t={t:g}: {ctx.cells.label(b, s)} F={F[b, s]:.3f} p={terms['p'][b, s]:.2f} "
-        f"(log-odds {comps}) proximity {ctx.proximity[b]:.2f} engagement {terms['engagement'][b, s]:.2f} "
+        f"(log-odds {comps}) proximity {ctx.proximity[b]:.2f} attention {terms['attention'][b, s]:.2f} "
+        f"engagement {terms['engagement'][b, s]:.2f} "
         f"comfort {terms['comfort'][b, s]:+.2f}"
     )
     horizon_s = 3.0 * max(float(ctx.tau_s.max()), ev.comfort_tau_s, ev.engagement_tau_s)
@@ -307,6 +309,7 @@ def run_evidence(
             if explain:
                 log.append(_Frame(float(frame_t[f - 1]), a, e, {k: v.astype(np.float32) for k, v in dep.items()}))
         state = advance(state, float(t), ctx)
+        state = update_rates(state, float(t) - (float(steps[s_i - 1]) if s_i else 0.0), ctx)
         tracks = prune(predict(tracks, float(t), model), model)
         F, terms = friendliness_map(state, ctx)
         if all_maps is not None:

@@ -61,8 +61,10 @@ class EvidenceFunction:
         check_field(0 < self.reset_mass <= 1, "reset_mass", "must be in (0, 1]")
         check_field(self.clamp_min <= 0 <= self.clamp_max, "clamp_min", "need clamp_min <= 0 <= clamp_max")
 
-    def silence(self, dt_s: np.ndarray) -> np.ndarray:
+    def silence(self, dt_s: np.ndarray, rate_hz: float | None = None) -> np.ndarray:
         """Log-odds lost after ``dt_s`` [s] (>= 0, any shape) without a report; 0 when off.
+
+        ``rate_hz`` replaces ``report_rate_hz`` (the grid's running estimate of the report rate) unless None.
 
         Examples
         --------
@@ -74,9 +76,10 @@ class EvidenceFunction:
         dt = np.maximum(np.asarray(dt_s, dtype=float) - self.silence_grace_s, 0.0)
         if self.report_rate_hz == 0:
             return np.zeros_like(dt)
+        lam = self.report_rate_hz if rate_hz is None else float(rate_hz)
         q = self.unseen_prob
         a = -dt / self.unseen_mean_s + math.log(q) if q > 0 else np.full_like(dt, -np.inf)
-        b = -self.report_rate_hz * dt + math.log1p(-q) if q < 1 else np.full_like(dt, -np.inf)
+        b = -lam * dt + math.log1p(-q) if q < 1 else np.full_like(dt, -np.inf)
         return np.maximum(-np.logaddexp(a, b), 0.0)
 
 
@@ -114,10 +117,16 @@ class EvidenceFunctions:
 class EvidenceParams:
     """Our decaying evidence grid (DESIGN.md "The evidence grid"; docs/partner.md).
 
-    Friendliness of a cell is ``p * (W_L * (proximity + engagement) + W_C * comfort)`` with
+    Friendliness of a cell is ``p * (W_L * (proximity + attention + engagement) + W_C * comfort)`` with
     ``p`` the occupancy probability, ``proximity = proximity_gain * exp(-band middle /
-    proximity_scale_m)``, ``engagement`` in [0, 1] raised by recognised speech and ``comfort``
-    in [-1, 1] raised or lowered by touch stimuli. The reported cell is the one holding the
+    proximity_scale_m)`` (0 by default: no band is preferred), ``attention = gaze_gain * clip((a -
+    gaze_threshold) / (1 - gaze_threshold), 0, 1)`` where ``a`` is the share of the expected face reports
+    received around the cell over ``settle_tau_s`` (the face turned to the robot), ``engagement`` in [0, 1]
+    raised by recognised speech and by localised sound (``sound_engagement_gain`` per second of voice) and
+    ``comfort`` in [-1, 1] raised or lowered by touch stimuli. The face and sound report rates are estimated
+    from the log (the densest person's reports over the last seconds, relaxing over ``rate_tau_s``, at least
+    ``min_rate_hz``) and replace the nominal ``report_rate_hz`` in silence, attention and the face's hit.
+    The reported cell is the one holding the
     partner's position estimate: the mean of the face reports around the chosen cell over the
     last ``settle_tau_s``, or over the last ``position_tau_s`` once that has moved by more than
     ``move_gate_m``.
@@ -130,8 +139,13 @@ class EvidenceParams:
     log_odds_max: float = 6.0
     W_L: float = 1.0
     W_C: float = 2.0
-    proximity_gain: float = 0.7
+    proximity_gain: float = 0.0
     proximity_scale_m: float = 1.5
+    gaze_gain: float = 0.6
+    gaze_threshold: float = 0.5
+    sound_engagement_gain: float = 0.25
+    rate_tau_s: float = 10.0
+    min_rate_hz: float = 0.3
     engagement_gain: float = 0.5
     engagement_tau_s: float = 10.0
     speech_sound_window_s: float = 2.0
@@ -168,6 +182,8 @@ class EvidenceParams:
             "engagement_tau_s",
             "comfort_tau_s",
             "speech_sound_window_s",
+            "rate_tau_s",
+            "min_rate_hz",
             "position_tau_s",
             "settle_tau_s",
         ):
@@ -177,11 +193,14 @@ class EvidenceParams:
             "engagement_gain",
             "comfort_gain",
             "comfort_reach_m",
+            "gaze_gain",
+            "sound_engagement_gain",
             "switch_margin",
             "move_gate_m",
         ):
             check_field(getattr(self, n) >= 0, n, "must be >= 0")
         check_field(0 <= self.min_occupancy < 1, "min_occupancy", "must be in [0, 1)")
+        check_field(0 <= self.gaze_threshold < 1, "gaze_threshold", "must be in [0, 1)")
         check_field(
             self.release_threshold <= self.nobody_threshold,
             "release_threshold",

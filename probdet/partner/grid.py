@@ -24,7 +24,10 @@ or the bearings sound localisation heard during the last seconds, against an unl
 source at the prior odds). That is a soft eq. 3. Attitudes belong to a person, who may step
 back after a pat: they are credited to every band within ``comfort_reach_m`` of the sector,
 and smoothed over neighbouring sectors when read. Friendliness is
-``F = p (W_L (proximity + engagement) + W_C comfort)``.
+``F = p (W_L (proximity + attention + engagement) + W_C comfort)``; no band is preferred (proximity 0 by
+default): attention is the share of the expected face reports received around a cell, engagement grows with
+recognised speech and localised voice, comfort with touches, wherever the person stands in the sensors' range.
+The face and sound report rates are estimated from the log (:mod:`probdet.partner.rates`).
 
 The grid is a value: :func:`advance` and :func:`update` return new states.
 """
@@ -39,6 +42,7 @@ from scipy.special import ndtr
 
 from probdet.partner.map_cells import Cells
 from probdet.partner.model import FACE, FUNCTIONS, SOUND, SPEECH, TACTILE, Events, EvidenceParams, SensorModel
+from probdet.partner.rates import near_sum, observed_rate, relax_rate
 
 __all__ = [
     "GridContext",
@@ -53,6 +57,8 @@ __all__ = [
     "update_frame",
     "occupancy",
     "friendliness_map",
+    "attention",
+    "update_rates",
     "smooth_sectors",
 ]
 
@@ -71,7 +77,11 @@ class GridContext:
     proximity : ndarray, shape (B,)
         ``proximity_gain * exp(-band middle / proximity_scale_m)``.
     comfort_bands : ndarray of bool, shape (B,)
-        Bands starting within ``comfort_reach_m``.
+        Bands starting within ``comfort_reach_m``: where a toucher or speaker may stand.
+    speech_bands, sound_bands : ndarray of bool, shape (B,)
+        Bands the speech and sound functions cover: where engagement from them is credited.
+    nominal_rate : ndarray, shape (4,)
+        Each function's ``report_rate_hz`` (the starting estimate of its report rate).
     sound_band_weight : ndarray, shape (B,)
         How a bearing-only sound report spreads over the bands (radial length heard; sums to 1).
     """
@@ -88,6 +98,9 @@ class GridContext:
     prior_log_odds: float
     proximity: np.ndarray
     comfort_bands: np.ndarray
+    speech_bands: np.ndarray
+    sound_bands: np.ndarray
+    nominal_rate: np.ndarray
     sound_band_weight: np.ndarray
 
 
@@ -109,7 +122,9 @@ class GridState:
     face_sums : ndarray, shape (2, 4, B, S)
         Decaying sums of the face reports' mass, mass x cos(bearing), mass x sin(bearing) and
         mass x range per cell, over ``position_tau_s`` ([0], fast) and ``settle_tau_s`` ([1],
-        slow): the partner's position estimate.
+        slow): the partner's position estimate, and the attention.
+    rate_hz : ndarray, shape (4,)
+        The running estimate of each function's report rate for a present person [Hz] (face, sound).
     """
 
     t_s: float
@@ -119,6 +134,7 @@ class GridState:
     comfort: np.ndarray
     sound_memory: np.ndarray
     face_sums: np.ndarray
+    rate_hz: np.ndarray
 
 
 def make_context(cells: Cells, model: SensorModel) -> GridContext:
@@ -144,6 +160,9 @@ def make_context(cells: Cells, model: SensorModel) -> GridContext:
         prior_log_odds=math.log(ev.prior_prob / (1.0 - ev.prior_prob)),
         proximity=ev.proximity_gain * np.exp(-cells.band_mid_m / ev.proximity_scale_m),
         comfort_bands=e[:-1] < ev.comfort_reach_m,
+        speech_bands=cov[SPEECH, :, 0] > 0,
+        sound_bands=cov[SOUND, :, 0] > 0,
+        nominal_rate=np.array([f.report_rate_hz for f in per]),
         sound_band_weight=radial / radial.sum(),
     )
 
@@ -160,6 +179,7 @@ def initial_state(ctx: GridContext) -> GridState:
         comfort=z,
         sound_memory=np.zeros(S),
         face_sums=np.zeros((2, 4, B, S)),
+        rate_hz=ctx.nominal_rate.copy(),
     )
 
 
@@ -202,7 +222,7 @@ def components(state: GridState, ctx: GridContext) -> np.ndarray:
     """(4, B, S) each function's log-odds contribution now: reports minus silence, clamped."""
     fs = ctx.model.evidence.functions
     dt = state.t_s - state.last_report_s
-    sil = np.stack([fs.by_index(k).silence(dt[k]) for k in range(len(FUNCTIONS))])
+    sil = np.stack([fs.by_index(k).silence(dt[k], state.rate_hz[k]) for k in range(len(FUNCTIONS))])
     return np.clip(state.L - ctx.coverage * sil, ctx.clamp_min[:, None, None], ctx.clamp_max[:, None, None])
 
 
@@ -252,7 +272,8 @@ def report_mass(k: int, bearing_rad: float, range_m: float, ctx: GridContext) ->
     return report_masses(np.array([k]), np.array([bearing_rad]), np.array([range_m]), ctx)[0]
 
 
-def _responsibility(state: GridState, likelihood_s: np.ndarray, ctx: GridContext) -> np.ndarray:
+def _responsibility(state: GridState, likelihood_s: np.ndarray, ctx: GridContext,
+                    bands: np.ndarray | None = None) -> np.ndarray:
     """(..., S) posterior share of a stimulus per sector: who, in reach, touched or spoke.
 
     Each sector's odds are those of its most likely occupied cell within ``comfort_reach_m``
@@ -261,7 +282,7 @@ def _responsibility(state: GridState, likelihood_s: np.ndarray, ctx: GridContext
     person we have not located) at the prior odds takes the rest, so a stimulus near nobody we
     know credits nobody in particular.
     """
-    odds = np.exp(_total_log_odds(state, ctx))[ctx.comfort_bands].max(axis=0)
+    odds = np.exp(_total_log_odds(state, ctx))[ctx.comfort_bands if bands is None else bands].max(axis=0)
     w = odds * likelihood_s
     return w / (w.sum(axis=-1, keepdims=True) + math.exp(ctx.prior_log_odds))
 
@@ -307,7 +328,10 @@ def update_frame(
     r = np.asarray(events.range_m[start:stop], dtype=float)
     stim = np.asarray(events.stimulus[start:stop])
     w = report_masses(k, b, r, ctx)
-    dL = np.log1p(np.expm1(ctx.hit[k])[:, None, None] * w)
+    hit = ctx.hit.copy()  # a face's weight: one nominal second of faces, whatever the estimated rate
+    if ctx.nominal_rate[FACE] > 0:
+        hit[FACE] *= float(np.clip(ctx.nominal_rate[FACE] / state.rate_hz[FACE], 0.5, 3.0))
+    dL = np.log1p(np.expm1(hit[k])[:, None, None] * w)
     face = k == FACE
     if ctx.free[FACE] > 0 and face.any():
         dL[face] = dL[face] - ctx.free[FACE] * _free_spaces(b[face], r[face], ctx)
@@ -331,22 +355,30 @@ def update_frame(
             sums = np.stack([wf, wf * c, wf * s, wf * r[sel][:, None, None]], axis=1).sum(axis=0)
             new = replace(new, face_sums=state.face_sums + sums[None])
         elif f == SOUND:
-            new = replace(new, sound_memory=state.sound_memory + wf.sum(axis=1).sum(axis=0))
+            heard = wf.sum(axis=1)  # (M, S) the reports' sector masses
+            new = replace(new, sound_memory=state.sound_memory + heard.sum(axis=0))
+            if ev.sound_engagement_gain > 0:  # a voice: engagement of whoever stands in its sector
+                share = _responsibility(new, heard.sum(axis=0) / max(heard.sum(), 1e-12), ctx, ctx.sound_bands)
+                g = ev.sound_engagement_gain * sel.sum() / max(float(state.rate_hz[SOUND]), 1e-6)
+                d = g * (ctx.sound_bands[:, None] * share[None, :])
+                idx = np.flatnonzero(sel)
+                dep_engagement[idx] = d / idx.size
+                new = replace(new, engagement=np.clip(new.engagement + d, 0.0, 1.0))
         elif f == SPEECH:
             lik = 0.05 + state.sound_memory  # the voice's direction, from sound localisation
-            share = _responsibility(new, lik / lik.sum(), ctx)
-            d = ev.engagement_gain * (ctx.comfort_bands[:, None] * share[None, :])
+            share = _responsibility(new, lik / lik.sum(), ctx, ctx.speech_bands)
+            d = ev.engagement_gain * (ctx.speech_bands[:, None] * share[None, :])
             idx = np.flatnonzero(sel)
             dep_engagement[idx] = d
-            new = replace(new, engagement=np.clip(state.engagement + dep_engagement[idx].sum(axis=0), 0.0, 1.0))
+            new = replace(new, engagement=np.clip(new.engagement + dep_engagement[idx].sum(axis=0), 0.0, 1.0))
         elif f == TACTILE:
             idx = np.flatnonzero(sel & (stim != 0))
             if idx.size:
                 share = _responsibility(new, w[idx].sum(axis=1), ctx)  # the touched side
                 gain = (stim[idx] * ev.comfort_gain)[:, None, None]
-                d = gain * (ctx.comfort_bands[None, :, None] * share[:, None, :])
+                d = np.broadcast_to(gain * share[:, None, :], (idx.size, *ctx.cells.shape))  # every band
                 dep_comfort[idx] = d
-                new = replace(new, comfort=np.clip(state.comfort + d.sum(axis=0), -1.0, 1.0))
+                new = replace(new, comfort=np.clip(new.comfort + d.sum(axis=0), -1.0, 1.0))
     return new, {"L": dL, "comfort": dep_comfort, "engagement": dep_engagement}
 
 
@@ -377,11 +409,32 @@ def smooth_sectors(x: np.ndarray) -> np.ndarray:
     return x + 0.5 * (np.roll(x, 1, axis=-1) + np.roll(x, -1, axis=-1))
 
 
+def attention(state: GridState, ctx: GridContext) -> np.ndarray:
+    """(B, S) share of the expected face reports received around each cell over ``settle_tau_s``: about 1 for a
+    person who faces the robot all the time, the estimated face rate setting what "expected" is."""
+    ev = ctx.model.evidence
+    return near_sum(state.face_sums[1, 0]) / (max(float(state.rate_hz[FACE]), 1e-6) * ev.settle_tau_s)
+
+
+def update_rates(state: GridState, dt_s: float, ctx: GridContext) -> GridState:
+    """The face and sound report-rate estimates after ``dt_s`` [s] more of the log (:mod:`probdet.partner.rates`)."""
+    ev = ctx.model.evidence
+    r = state.rate_hz.copy()
+    seen = {FACE: observed_rate(state.face_sums[1, 0], ev.settle_tau_s),
+            SOUND: observed_rate(state.sound_memory, ev.speech_sound_window_s, sectors_only=True)}
+    for k, v in seen.items():
+        if ctx.nominal_rate[k] > 0:
+            r[k] = relax_rate(float(r[k]), v, dt_s, ev.rate_tau_s, ev.min_rate_hz)
+    return replace(state, rate_hz=r)
+
+
 def friendliness_map(state: GridState, ctx: GridContext) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-    """(B, S) expected friendliness ``p (W_L (proximity + engagement) + W_C comfort)`` and its terms."""
+    """(B, S) expected friendliness ``p (W_L (proximity + attention + engagement) + W_C comfort)`` and its terms."""
     ev = ctx.model.evidence
     p = occupancy(state, ctx)
     eng = np.clip(smooth_sectors(state.engagement), 0.0, 1.0)
     com = np.clip(smooth_sectors(state.comfort), -1.0, 1.0)
-    F = p * (ev.W_L * (ctx.proximity[:, None] + eng) + ev.W_C * com)
-    return F, {"p": p, "engagement": eng, "comfort": com}
+    a = attention(state, ctx)
+    att = ev.gaze_gain * np.clip((a - ev.gaze_threshold) / (1.0 - ev.gaze_threshold), 0.0, 1.0)
+    F = p * (ev.W_L * (ctx.proximity[:, None] + att + eng) + ev.W_C * com)
+    return F, {"p": p, "engagement": eng, "comfort": com, "attention": att}
