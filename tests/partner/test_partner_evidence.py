@@ -145,12 +145,12 @@ def test_touch_stimuli_are_signed_and_credited_to_the_toucher():
     hit = feed(events(sorted([*base, (2.0, "tactile", 45.0, math.nan, -1)], key=lambda r: r[0])))
     assert pat.comfort[0, J[2]] > 0.4 and hit.comfort[0, J[2]] < -0.4
     assert pat.comfort[1, J[2]] == pat.comfort[0, J[2]]  # within reach: the toucher may step back
-    assert pat.comfort[2].max() == 0.0  # not beyond comfort_reach_m
+    assert_allclose(pat.comfort[2:, J[2]], pat.comfort[0, J[2]])  # every band: the toucher may step back anywhere
     assert abs(pat.comfort[0, J[-6]]) < 1e-3  # not the other person
     F_pat, _ = ev.friendliness_map(pat, CTX)
     F_hit, _ = ev.friendliness_map(hit, CTX)
     assert F_pat.argmax() == np.ravel_multi_index((0, J[2]), CELLS.shape)
-    assert F_hit[0, J[2]] < 0 < F_hit[1, J[-6]]  # the teaser is the least friendly
+    assert F_hit[0, J[2]] < -0.5 < F_hit[1, J[-6]]  # the teaser is the least friendly
 
 
 def test_a_stimulus_near_nobody_credits_nobody():
