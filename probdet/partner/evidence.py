@@ -29,12 +29,12 @@ from probdet.partner.grid import (
     smooth_sectors,
     update,
     update_frame,
-    update_rates,
 )
 from probdet.partner.map_cells import Cells
 from probdet.partner.model import (
     FACE,
     FUNCTIONS,
+    SOUND,
     TACTILE,
     Events,
     EvidenceParams,
@@ -42,6 +42,7 @@ from probdet.partner.model import (
     SensorModel,
     frames,
 )
+from probdet.partner.rates import FaceRate, observed_rate, relax_rate
 from probdet.partner.track import Tracks, constrain_reaches, empty_tracks, predict, prune, update_faces
 
 __all__ = [
@@ -57,6 +58,7 @@ __all__ = [
     "occupancy",
     "friendliness_map",
     "choose",
+    "update_rates",
     "run_evidence",
     "FRAME_S",
 ]
@@ -240,6 +242,19 @@ def _locate_track(
     return (int(tb[j]), int(ts[j])), float(b[j]), float(r[j])
 
 
+def update_rates(state: GridState, dt_s: float, ctx: GridContext, face_hz: float | None = None) -> GridState:
+    """The report-rate estimates after ``dt_s`` [s] more of the log (:mod:`probdet.partner.rates`): sound's from
+    the grid's sound memory, the face's ``face_hz`` (from :class:`~probdet.partner.rates.FaceRate`) unless None."""
+    ev = ctx.model.evidence
+    r = state.rate_hz.copy()
+    seen = observed_rate(state.sound_memory, ev.speech_sound_window_s, sectors_only=True)
+    if ctx.nominal_rate[SOUND] > 0:
+        r[SOUND] = relax_rate(float(r[SOUND]), seen, dt_s, ev.rate_tau_s, ev.min_rate_hz)
+    if face_hz is not None:
+        r[FACE] = max(float(face_hz), ev.min_rate_hz)
+    return replace(state, rate_hz=r)
+
+
 def run_evidence(
     events: Events,
     cells: Cells,
@@ -287,6 +302,7 @@ def run_evidence(
     horizon_s = 3.0 * max(float(ctx.tau_s.max()), model.evidence.comfort_tau_s, model.evidence.engagement_tau_s)
     current = (-1, -1)
     tracks = empty_tracks()
+    face_rate = FaceRate(float(ctx.nominal_rate[FACE]))
     steps = np.asarray(steps_t, dtype=float)
     starts, stops = frames(events, window_s=frame_s, steps_t=steps)
     frame_t = events.t[stops - 1] if len(stops) else np.zeros(0)  # a frame's time: its last report's
@@ -305,11 +321,14 @@ def run_evidence(
                 if touch.any():
                     tracks, _ = constrain_reaches(tracks, events.bearing_rad[a:e][touch], model)
                 if face.any():
-                    tracks, _ = update_faces(tracks, events.bearing_rad[a:e][face], events.range_m[a:e][face], model)
+                    before, n_old = tracks.last_s, len(tracks)
+                    tracks, take = update_faces(tracks, events.bearing_rad[a:e][face], events.range_m[a:e][face], model)
+                    old = take[take < n_old]
+                    face_rate.add_frame(state.t_s, state.t_s - before[old])
             if explain:
                 log.append(_Frame(float(frame_t[f - 1]), a, e, {k: v.astype(np.float32) for k, v in dep.items()}))
         state = advance(state, float(t), ctx)
-        state = update_rates(state, float(t) - (float(steps[s_i - 1]) if s_i else 0.0), ctx)
+        state = update_rates(state, float(t) - (float(steps[s_i - 1]) if s_i else 0.0), ctx, face_rate.rate_hz())
         tracks = prune(predict(tracks, float(t), model), model)
         F, terms = friendliness_map(state, ctx)
         if all_maps is not None:

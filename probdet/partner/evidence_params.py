@@ -118,14 +118,16 @@ class EvidenceParams:
     """Our decaying evidence grid (DESIGN.md "The evidence grid"; docs/partner.md).
 
     Friendliness of a cell is ``p * (W_L * (proximity + attention + engagement) + W_C * comfort)`` with
-    ``p`` the occupancy probability, ``proximity = proximity_gain * exp(-band middle /
-    proximity_scale_m)`` (0 by default: no band is preferred), ``attention = gaze_gain * clip((a -
-    gaze_threshold) / (1 - gaze_threshold), 0, 1)`` where ``a`` is the share of the expected face reports
-    received around the cell over ``settle_tau_s`` (the face turned to the robot), ``engagement`` in [0, 1]
-    raised by recognised speech and by localised sound (``sound_engagement_gain`` per second of voice) and
-    ``comfort`` in [-1, 1] raised or lowered by touch stimuli. The face and sound report rates are estimated
-    from the log (the densest person's reports over the last seconds, relaxing over ``rate_tau_s``, at least
-    ``min_rate_hz``) and replace the nominal ``report_rate_hz`` in silence, attention and the face's hit.
+    ``p`` the occupancy probability, ``proximity = proximity_gain * exp(-band middle / proximity_scale_m)``
+    (0 by default: no band is preferred), ``attention = gaze_gain * clip((a - gaze_threshold) / (1 -
+    gaze_threshold), 0, 1)`` where ``a`` is the share of the expected face reports received around the cell over
+    the attention window (``attention_reports`` faces at the estimated face rate, kept within
+    ``attention_window_min_s`` and ``attention_window_max_s``): the face turned to the robot; ``engagement`` in
+    [0, 1] raised by recognised speech and by localised sound (``sound_engagement_gain`` per second of voice);
+    ``comfort`` in [-1, 1] raised or lowered by touch stimuli. The face report rate is estimated from the log
+    (:class:`~probdet.partner.rates.FaceRate`), the sound one from the densest voice of the last seconds
+    (relaxing over ``rate_tau_s``, at least ``min_rate_hz``); they replace the nominal ``report_rate_hz`` in
+    silence, attention and the face's hit.
     The reported cell is the one holding the
     partner's position estimate: the mean of the face reports around the chosen cell over the
     last ``settle_tau_s``, or over the last ``position_tau_s`` once that has moved by more than
@@ -144,6 +146,9 @@ class EvidenceParams:
     gaze_gain: float = 0.6
     gaze_threshold: float = 0.5
     sound_engagement_gain: float = 0.25
+    attention_reports: float = 8.0
+    attention_window_min_s: float = 2.0
+    attention_window_max_s: float = 10.0
     rate_tau_s: float = 10.0
     min_rate_hz: float = 0.3
     engagement_gain: float = 0.5
@@ -184,6 +189,9 @@ class EvidenceParams:
             "speech_sound_window_s",
             "rate_tau_s",
             "min_rate_hz",
+            "attention_reports",
+            "attention_window_min_s",
+            "attention_window_max_s",
             "position_tau_s",
             "settle_tau_s",
         ):

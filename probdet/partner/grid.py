@@ -42,7 +42,7 @@ from scipy.special import ndtr
 
 from probdet.partner.map_cells import Cells
 from probdet.partner.model import FACE, FUNCTIONS, SOUND, SPEECH, TACTILE, Events, EvidenceParams, SensorModel
-from probdet.partner.rates import near_sum, observed_rate, relax_rate
+from probdet.partner.rates import attention_window_s, near_sum
 
 __all__ = [
     "GridContext",
@@ -58,7 +58,6 @@ __all__ = [
     "occupancy",
     "friendliness_map",
     "attention",
-    "update_rates",
     "smooth_sectors",
 ]
 
@@ -123,6 +122,9 @@ class GridState:
         Decaying sums of the face reports' mass, mass x cos(bearing), mass x sin(bearing) and
         mass x range per cell, over ``position_tau_s`` ([0], fast) and ``settle_tau_s`` ([1],
         slow): the partner's position estimate, and the attention.
+    gaze : ndarray, shape (B, S)
+        Decaying sum of the face reports' mass per cell over the attention window (``attention_reports``
+        expected faces of a person facing the robot at the estimated rate): the attention.
     rate_hz : ndarray, shape (4,)
         The running estimate of each function's report rate for a present person [Hz] (face, sound).
     """
@@ -134,6 +136,7 @@ class GridState:
     comfort: np.ndarray
     sound_memory: np.ndarray
     face_sums: np.ndarray
+    gaze: np.ndarray
     rate_hz: np.ndarray
 
 
@@ -179,6 +182,7 @@ def initial_state(ctx: GridContext) -> GridState:
         comfort=z,
         sound_memory=np.zeros(S),
         face_sums=np.zeros((2, 4, B, S)),
+        gaze=z,
         rate_hz=ctx.nominal_rate.copy(),
     )
 
@@ -215,6 +219,7 @@ def advance(state: GridState, t_s: float, ctx: GridContext) -> GridState:
         comfort=state.comfort * dc,
         sound_memory=state.sound_memory * ds,
         face_sums=state.face_sums * dp,
+        gaze=state.gaze * math.exp(-dt / _window_s(state, ctx)),
     )
 
 
@@ -353,7 +358,7 @@ def update_frame(
         if f == FACE:
             c, s = np.cos(b[sel])[:, None, None], np.sin(b[sel])[:, None, None]
             sums = np.stack([wf, wf * c, wf * s, wf * r[sel][:, None, None]], axis=1).sum(axis=0)
-            new = replace(new, face_sums=state.face_sums + sums[None])
+            new = replace(new, face_sums=state.face_sums + sums[None], gaze=state.gaze + wf.sum(axis=0))
         elif f == SOUND:
             heard = wf.sum(axis=1)  # (M, S) the reports' sector masses
             new = replace(new, sound_memory=state.sound_memory + heard.sum(axis=0))
@@ -410,22 +415,15 @@ def smooth_sectors(x: np.ndarray) -> np.ndarray:
 
 
 def attention(state: GridState, ctx: GridContext) -> np.ndarray:
-    """(B, S) share of the expected face reports received around each cell over ``settle_tau_s``: about 1 for a
-    person who faces the robot all the time, the estimated face rate setting what "expected" is."""
-    ev = ctx.model.evidence
-    return near_sum(state.face_sums[1, 0]) / (max(float(state.rate_hz[FACE]), 1e-6) * ev.settle_tau_s)
+    """(B, S) share of the expected face reports received around each cell over the attention window: about 1
+    for a person who faces the robot all the time, the estimated face rate setting what "expected" is."""
+    return near_sum(state.gaze) / (max(float(state.rate_hz[FACE]), 1e-6) * _window_s(state, ctx))
 
 
-def update_rates(state: GridState, dt_s: float, ctx: GridContext) -> GridState:
-    """The face and sound report-rate estimates after ``dt_s`` [s] more of the log (:mod:`probdet.partner.rates`)."""
+def _window_s(state: GridState, ctx: GridContext) -> float:
     ev = ctx.model.evidence
-    r = state.rate_hz.copy()
-    seen = {FACE: observed_rate(state.face_sums[1, 0], ev.settle_tau_s),
-            SOUND: observed_rate(state.sound_memory, ev.speech_sound_window_s, sectors_only=True)}
-    for k, v in seen.items():
-        if ctx.nominal_rate[k] > 0:
-            r[k] = relax_rate(float(r[k]), v, dt_s, ev.rate_tau_s, ev.min_rate_hz)
-    return replace(state, rate_hz=r)
+    return attention_window_s(float(state.rate_hz[FACE]), ev.attention_reports, ev.attention_window_min_s,
+                              ev.attention_window_max_s)
 
 
 def friendliness_map(state: GridState, ctx: GridContext) -> tuple[np.ndarray, dict[str, np.ndarray]]:

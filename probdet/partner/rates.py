@@ -5,16 +5,19 @@ function's frames per second times the share of faces it finds, the sound functi
 the share of voices it localises. Neither is known for a new robot, so both are estimated while the log runs:
 the densest person's reports over the last seconds (the decaying sums the grid keeps for the partner's
 position and for who spoke) give a rate the sensors reach at least; the estimate follows it up at once and
-relaxes down toward it over ``rate_tau_s`` while somebody is reported, and holds when nobody is.
+relaxes down toward it over ``rate_tau_s`` while somebody is reported, and holds when nobody is (sound).
+The face function's rate is estimated as its frame period times its detection probability (:class:`FaceRate`),
+from the gaps between the frames that hold faces and between the faces of each tracked person.
 """
 
 from __future__ import annotations
 
 import math
+from collections import deque
 
 import numpy as np
 
-__all__ = ["near_sum", "observed_rate", "relax_rate"]
+__all__ = ["near_sum", "observed_rate", "relax_rate", "attention_window_s", "FaceRate"]
 
 
 def near_sum(x: np.ndarray) -> np.ndarray:
@@ -45,6 +48,11 @@ def observed_rate(mass_sum: np.ndarray, tau_s: float, sectors_only: bool = False
     return float(near_sum(mass_sum).max()) / tau_s
 
 
+def attention_window_s(rate_hz: float, reports: float, lo_s: float, hi_s: float) -> float:
+    """The attention window [s]: ``reports`` faces at ``rate_hz`` [Hz], kept within ``[lo_s, hi_s]``."""
+    return float(np.clip(reports / max(rate_hz, 1e-6), lo_s, hi_s))
+
+
 def relax_rate(old_hz: float, seen_hz: float, dt_s: float, tau_s: float, min_hz: float) -> float:
     """The new estimate: ``seen_hz`` when higher, else ``old_hz`` relaxed toward it over ``tau_s`` while
     anybody is reported (``seen_hz`` > ``min_hz``); at least ``min_hz``.
@@ -63,3 +71,58 @@ def relax_rate(old_hz: float, seen_hz: float, dt_s: float, tau_s: float, min_hz:
     if seen_hz <= min_hz:
         return max(old_hz, min_hz)
     return max(seen_hz + (old_hz - seen_hz) * math.exp(-dt_s / tau_s), min_hz)
+
+
+class FaceRate:
+    """Running estimate of the face function's frame period and detection probability from the log's faces.
+
+    The face function reports at frame times: the gaps between consecutive frames that hold a face cluster at
+    the frame period (and its multiples, where nobody was found); the period is the most frequent gap (5 ms
+    bins), refined by the median of the gaps within 10 % of it. A tracked person who faces the robot is found in
+    each frame with probability ``pd``: the gaps, in frames, between a track's consecutive faces are geometric;
+    gaps longer than ``max_gap_s`` (look-aways) are left out and the truncated geometric's maximum-likelihood
+    ``pd`` is taken. The report rate of a person facing the robot is ``pd / period``.
+    """
+
+    def __init__(self, nominal_hz: float, max_gap_s: float = 1.0, min_gaps: int = 20, keep: int = 600):
+        self.nominal_hz = float(nominal_hz)
+        self.max_gap_s = float(max_gap_s)
+        self.min_gaps = int(min_gaps)
+        self._frames: deque[float] = deque(maxlen=keep)
+        self._tracks: deque[float] = deque(maxlen=keep)
+        self._last_frame = math.nan
+
+    def add_frame(self, t_s: float, track_gaps_s: np.ndarray) -> None:
+        """One frame of faces at ``t_s`` [s]; ``track_gaps_s`` (n,) the time since each reported track's last face."""
+        if math.isfinite(self._last_frame) and t_s > self._last_frame:
+            self._frames.append(t_s - self._last_frame)
+        self._last_frame = t_s
+        self._tracks.extend(float(g) for g in track_gaps_s if g > 0)
+
+    def period_s(self) -> float | None:
+        """The frame period [s], or None before ``min_gaps`` frame gaps."""
+        if len(self._frames) < self.min_gaps:
+            return None
+        g = np.asarray(self._frames)
+        bins, counts = np.unique(np.round(g / 0.005).astype(int), return_counts=True)
+        mode = bins[int(np.argmax(counts))] * 0.005
+        near = g[np.abs(g - mode) <= 0.1 * mode + 0.0025]
+        return float(np.median(near)) if near.size else float(mode)
+
+    def detection_prob(self, period_s: float) -> float | None:
+        """Maximum-likelihood per-frame detection probability of a facing person, or None before ``min_gaps``."""
+        G = max(2, int(round(self.max_gap_s / period_s)))
+        k = np.round(np.asarray(self._tracks) / period_s)
+        k = k[(k >= 1) & (k <= G)]
+        if k.size < self.min_gaps:
+            return None
+        n, extra = float(k.size), float((k - 1).sum())
+        p = np.linspace(0.02, 0.999, 400)
+        ll = n * np.log(p) + extra * np.log1p(-p) - n * np.log1p(-((1 - p) ** G))
+        return float(p[int(np.argmax(ll))])
+
+    def rate_hz(self) -> float:
+        """Faces per second of a person facing the robot: ``pd / period``, the nominal rate until both are known."""
+        period = self.period_s()
+        pd = self.detection_prob(period) if period else None
+        return self.nominal_hz if pd is None or period is None else pd / period

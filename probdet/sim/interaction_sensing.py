@@ -37,6 +37,15 @@ class SensedEvent:
     source: int  # index of the person, -1 a false alarm, -2 the poster
 
 
+def _frames(scan_hz: float, tg: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A function's frame times [s] at ``scan_hz`` over the motion grid ``tg``, and the motion sample of each.
+
+    At rates whose period is a multiple of the motion step these are the motion samples themselves.
+    """
+    tf = np.round(np.arange(0.0, tg[-1] + 1e-9, 1.0 / scan_hz), 6)
+    return tf, np.minimum(np.round(tf / DT_S).astype(int), tg.size - 1)
+
+
 def sense(
     rng: np.random.Generator,
     people: list[SimPerson],
@@ -59,8 +68,7 @@ def sense(
     present = np.isfinite(R)
     ev: list[SensedEvent] = []
     # face: turned toward the robot, not hidden behind a nearer person, inside the range
-    stride = max(1, int(round(1.0 / (F.face.scan_hz * DT_S))))
-    idx = np.arange(0, tg.size, stride)
+    tf, idx = _frames(F.face.scan_hz, tg)
     r, b = R[:, idx], Bear[:, idx]
     gaze = np.stack([p.gaze_rad for p in people])[:, idx]
     facing = np.abs(wrap_angle_rad(gaze - np.arctan2(-Y[:, idx], -X[:, idx]))) < F.face.facing_half_angle_rad
@@ -77,12 +85,12 @@ def sense(
     rm = rt * face_scale[pis] + rng.normal(0.0, F.face.range_sigma(rt))
     bm = HB[:, idx][pis, sis] + rng.normal(0.0, F.face.bearing_sigma_rad, pis.size)
     ev += [
-        SensedEvent(float(tg[idx[s_]]), FACE, float(bm_), max(0.2, float(rm_)), 0, int(p_))
+        SensedEvent(float(tf[s_]), FACE, float(bm_), max(0.2, float(rm_)), 0, int(p_))
         for s_, bm_, rm_, p_ in zip(sis, bm, rm, pis, strict=True)
     ]
     if rng.random() < poster_prob:  # a poster with a printed face
         pb, pr = rng.uniform(-math.pi, math.pi), rng.uniform(2.0, 4.4)
-        for t in tg[idx][rng.random(idx.size) < 0.04]:
+        for t in tf[rng.random(idx.size) < 0.04]:
             ev.append(
                 SensedEvent(
                     t,
@@ -94,8 +102,7 @@ def sense(
                 )
             )
     # sound: the loudest sounding person within range (1 / r^2), bearing only
-    stride = max(1, int(round(1.0 / (F.sound.scan_hz * DT_S))))
-    idx = np.arange(0, tg.size, stride)
+    tf, idx = _frames(F.sound.scan_hz, tg)
     loud = np.where(
         np.stack([p.sounding for p in people])[:, idx] & (R[:, idx] <= F.sound.range_m),
         1.0 / np.maximum(R[:, idx], 0.3) ** 2,
@@ -108,7 +115,7 @@ def sense(
         pi = int(pick[si])
         ev.append(
             SensedEvent(
-                tg[idx[si]],
+                float(tf[si]),
                 SOUND,
                 HB[pi, idx[si]] + rng.normal(0.0, F.sound.bearing_sigma_rad),
                 math.nan,
