@@ -143,10 +143,10 @@ class EvidenceParams:
     W_C: float = 2.0
     proximity_gain: float = 0.0
     proximity_scale_m: float = 1.5
-    gaze_gain: float = 0.6
-    gaze_threshold: float = 0.5
+    gaze_gain: float = 1.0
+    gaze_threshold: float = 0.35
     sound_engagement_gain: float = 0.25
-    attention_reports: float = 8.0
+    attention_reports: float = 16.0
     attention_window_min_s: float = 2.0
     attention_window_max_s: float = 10.0
     rate_tau_s: float = 10.0

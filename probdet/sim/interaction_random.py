@@ -4,7 +4,8 @@ Each seed draws a :class:`RandomDraw` (written beside the log as ``scenario.yaml
 factor) from its own generator, then plays it:
 
 - a *caller* who stops anywhere from 0.4 to 2 m and calls by speech only, by touch only (stepping in to pat the
-  head and back), by face only (turned to the robot the whole call, waving), or by several of these;
+  head and back), by face only (turned to the robot the whole call, waving: a wave every 1-3 s is a call act for
+  the labelers, as an utterance or a pat is), or by several of these;
 - maybe a second caller at the same time, a teaser, a *watcher* who stands close (0.4-2 m) without calling (silent,
   looking around the room, glancing at the robot now and then), passers-by who talk, a poster with a printed face;
 - *sensors* with per-seed rates and detection probabilities: faces at 2-15 frames/s, 40-95 % found; speech
@@ -204,10 +205,14 @@ def random_caller(
     plan.wait_until(t_end).go(SPAWN_M, b + math.radians(rng.uniform(-70, 70)), rng.uniform(0.9, 1.3))
     utter = _utterances(rng, t_call, t_end - 0.5, gap=(1.5, 5.0), length=(0.8, 2.5)) if "speech" in ways else []
     p = person_from_plan(rng, tg, pid, "caller", plan, utter, [], touches, (t_call, t_end), attentive=True)
-    if "face" in ways:
+    extra = [t_call] if not utter else []  # a silent call starts when the caller has stopped
+    if "face" in ways:  # turned to the robot and waving: a wave every 1-3 s is a call act as a word is
         _steady_gaze(p, tg, t_call, t_end)
-    if not utter:  # a silent call: its acts are the moment it starts calling and its pats
-        p.acts = np.sort(np.array([t_call] + [tt for tt, _ in touches]))
+        t = t_call + rng.uniform(1.0, 3.0)
+        while t < t_end:
+            extra.append(t)
+            t += rng.uniform(1.0, 3.0)
+    p.acts = np.unique(np.concatenate([p.acts, np.asarray(extra, dtype=float)]))
     return p
 
 
