@@ -103,7 +103,7 @@ evidence:                       # our decaying evidence grid (docs/partner.md)
   comfort_reach_m: 1.2          # who touched or spoke: the likeliest person of the sector within 1.2 m
   nobody_threshold: 0.25        # a new partner needs this friendliness ...
   release_threshold: 0.2        # ... and keeps it down to this (hysteresis)
-  switch_margin: 0.15           # another cell must beat the partner by this
+  switch_margin: 0.4            # another cell must beat the partner by this (0.4 of a call)
   min_occupancy: 0.5            # and the cell must probably hold somebody
   position_tau_s: 0.5           # the partner's range: faces of the last half second
   settle_tau_s: 4.0             # the partner's bearing: faces of the last 4 s (a head sways) ...

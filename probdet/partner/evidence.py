@@ -90,7 +90,7 @@ def choose(F: np.ndarray, p: np.ndarray, current: tuple[int, int], params: Evide
     --------
     >>> F = np.zeros((4, 24)); F[1, 5] = 0.6; F[1, 6] = 0.7
     >>> p = np.ones((4, 24))
-    >>> choose(F, p, (1, 5), EvidenceParams())      # 0.7 does not beat 0.6 by the 0.15 margin
+    >>> choose(F, p, (1, 5), EvidenceParams())      # 0.7 does not beat 0.6 by the 0.4 margin
     (1, 5)
     >>> choose(F, p, (-1, -1), EvidenceParams())
     (1, 6)

@@ -159,7 +159,7 @@ class EvidenceParams:
     comfort_reach_m: float = 1.2
     nobody_threshold: float = 0.25
     release_threshold: float = 0.2
-    switch_margin: float = 0.15
+    switch_margin: float = 0.4
     min_occupancy: float = 0.5
     position_tau_s: float = 0.5
     settle_tau_s: float = 4.0
