@@ -81,11 +81,14 @@ class FaceRate:
     bins), refined by the median of the gaps within 10 % of it. A tracked person who faces the robot is found in
     each frame with probability ``pd``: the gaps, in frames, between a track's consecutive faces are geometric;
     gaps longer than ``max_gap_s`` (look-aways) are left out and the truncated geometric's maximum-likelihood
-    ``pd`` is taken. The report rate of a person facing the robot is ``pd / period``.
+    ``pd`` is taken. The report rate of a person facing the robot is ``pd / period``; until ``pd`` is known,
+    ``nominal_pd / period``, and the nominal rate ``nominal_hz`` until the period is known too.
     """
 
-    def __init__(self, nominal_hz: float, max_gap_s: float = 1.0, min_gaps: int = 20, keep: int = 600):
+    def __init__(self, nominal_hz: float, nominal_pd: float, max_gap_s: float = 1.0, min_gaps: int = 10,
+                 keep: int = 600):
         self.nominal_hz = float(nominal_hz)
+        self.nominal_pd = float(nominal_pd)
         self.max_gap_s = float(max_gap_s)
         self.min_gaps = int(min_gaps)
         self._frames: deque[float] = deque(maxlen=keep)
@@ -122,7 +125,9 @@ class FaceRate:
         return float(p[int(np.argmax(ll))])
 
     def rate_hz(self) -> float:
-        """Faces per second of a person facing the robot: ``pd / period``, the nominal rate until both are known."""
+        """Faces per second of a person facing the robot: ``pd / period`` (see the class)."""
         period = self.period_s()
-        pd = self.detection_prob(period) if period else None
-        return self.nominal_hz if pd is None or period is None else pd / period
+        if period is None:
+            return self.nominal_hz
+        pd = self.detection_prob(period)
+        return (self.nominal_pd if pd is None else pd) / period
