@@ -94,12 +94,14 @@ class FaceRate:
         self._frames: deque[float] = deque(maxlen=keep)
         self._tracks: deque[float] = deque(maxlen=keep)
         self._last_frame = math.nan
+        self._cached: float | None = None
 
     def add_frame(self, t_s: float, track_gaps_s: np.ndarray) -> None:
         """One frame of faces at ``t_s`` [s]; ``track_gaps_s`` (n,) the time since each reported track's last face."""
         if math.isfinite(self._last_frame) and t_s > self._last_frame:
             self._frames.append(t_s - self._last_frame)
         self._last_frame = t_s
+        self._cached = None
         self._tracks.extend(float(g) for g in track_gaps_s if g > 0)
 
     def period_s(self) -> float | None:
@@ -126,6 +128,11 @@ class FaceRate:
 
     def rate_hz(self) -> float:
         """Faces per second of a person facing the robot: ``pd / period`` (see the class)."""
+        if self._cached is None:
+            self._cached = self._rate_hz()
+        return self._cached
+
+    def _rate_hz(self) -> float:
         period = self.period_s()
         if period is None:
             return self.nominal_hz
