@@ -25,6 +25,9 @@ sometimes detected. People look away now and then. Two labelers with different r
 and patience pick, each second, the person who is calling (nobody otherwise); with two callers
 each keeps the current one until the other calls more recently for long enough or pats.
 
+``interaction_random`` (:mod:`probdet.sim.interaction_random`) draws people, behaviour, sensors and labelers per
+seed and writes its draw beside the log as ``scenario.yaml``; :data:`FIXED_SCENARIOS` are the other four.
+
 Each scenario is ``function(seed, output_dir) -> Path`` in :data:`INTERACTION_SCENARIOS`; the
 same name and seed give byte-identical directories.
 """
