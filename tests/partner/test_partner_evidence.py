@@ -164,7 +164,9 @@ def test_choice_needs_occupancy_and_keeps_the_partner_with_hysteresis():
     F[1, 5], F[1, 6] = 0.6, 0.7
     params = EvidenceParams()
     assert ev.choose(F, p, (1, 5), params) == (1, 5)
-    F[1, 6] = 0.8
+    F[1, 6] = 0.6 + params.switch_margin - 0.01
+    assert ev.choose(F, p, (1, 5), params) == (1, 5)  # not beaten by the margin
+    F[1, 6] = 0.6 + params.switch_margin + 0.01
     assert ev.choose(F, p, (1, 5), params) == (1, 6)  # beaten by more than the margin
     p[1, 6] = 0.3
     assert ev.choose(F, p, (-1, -1), params) == (1, 5)  # (1, 6) is probably empty
