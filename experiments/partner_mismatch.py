@@ -20,7 +20,8 @@ import numpy as np
 from probdet.metrics.partner_files import score_track
 from probdet.partner import run_method
 from probdet.partner.model import SensorModel
-from probdet.sim.interaction_generator import FIXED_SCENARIOS as INTERACTION_SCENARIOS, generate_interaction
+from probdet.sim.interaction_generator import FIXED_SCENARIOS as INTERACTION_SCENARIOS
+from probdet.sim.interaction_generator import generate_interaction
 
 #: name -> (what changes, the changed model)
 VARIANTS = ("default", "face 10 Hz", "face 2.5 Hz", "face found 60 %", "sound 10 Hz")

@@ -23,7 +23,8 @@ from probdet.io.interaction_truth import label_matrix, people_positions
 from probdet.metrics.partner_files import score_track
 from probdet.partner import METHODS, run_method
 from probdet.partner.model import FACE, SensorModel
-from probdet.sim.interaction_generator import FIXED_SCENARIOS as INTERACTION_SCENARIOS, generate_interaction
+from probdet.sim.interaction_generator import FIXED_SCENARIOS as INTERACTION_SCENARIOS
+from probdet.sim.interaction_generator import generate_interaction
 
 PAPER = {"E1": 0.95, "E2": 0.87}
 

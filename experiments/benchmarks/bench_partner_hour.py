@@ -54,7 +54,8 @@ def main(argv: list[str] | None = None) -> int:
             wall.append(time.perf_counter() - t0)
             cpu.append(time.process_time() - c0)
         w, c = float(np.median(wall)), float(np.median(cpu))
-        print(f"{method:9s} wall {w:6.2f} s  cpu {c:6.2f} s  (target {TARGET_S:g} s: {'met' if c < TARGET_S else 'MISSED'})")
+        verdict = "met" if c < TARGET_S else "MISSED"
+        print(f"{method:9s} wall {w:6.2f} s  cpu {c:6.2f} s  (target {TARGET_S:g} s: {verdict})")
     return 0
 
 
