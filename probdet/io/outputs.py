@@ -24,7 +24,8 @@ status 2, before any work. The rules:
   unified-model file (:func:`marked_yaml`); the probdet mark inside a PNG, JPEG or GIF
   (:mod:`probdet.io.marks`); the "Regenerate with `probdet compare" line of a results page. A
   look-alike (a photo, a hand-made camera file), any other file, a directory, or anything that
-  is not a regular file is refused. (Inputs are refused first, whatever their kind.)
+  is not a regular file is refused. An empty file (0 bytes, as ``mktemp`` leaves one) holds
+  nothing to lose and is replaced. (Inputs are refused first, whatever their kind.)
 - An output **directory** is recognised by the marker file ``.probdet-output`` the command writes
   into it (:mod:`probdet.io.output_dirs`): a JSON object naming the command and listing the files
   it wrote. A directory with the same command's marker is a previous result: its listed files are
@@ -226,7 +227,7 @@ def check_file(path: str | Path, *, inputs: Sequence[Path] = (), what: str = "re
                 head = fh.read(_HEAD_BYTES)
         except OSError as exc:
             raise InputError(f"cannot read the existing file: {exc.strerror or exc}", source=path) from None
-        if signature is None or not signature(head):
+        if head and (signature is None or not signature(head)):  # an empty file holds nothing to lose
             raise InputError(f"exists and is not a {what} written by probdet: refusing to replace it "
                              "(remove it or choose another name)", source=path)
     check_parent(out, shown=path)

@@ -70,3 +70,19 @@ def test_symlinks_to_inputs_are_seen_through(tmp_path):
         check_file(tmp_path / "det.csv", inputs=[seq.resolve()], signature=csv_header("frame"))
     with pytest.raises(InputError, match="is an input"):
         check_dir(tmp_path / "link", owner="t", inputs=[seq.resolve()])
+
+
+def test_an_empty_file_is_replaced_and_a_foreign_one_is_not(tmp_path):
+    def header(head: bytes) -> bool:
+        return head.startswith(b"frame,t,")
+
+    empty = tmp_path / "det.csv"
+    empty.touch()  # what mktemp leaves: nothing to lose
+    assert check_file(empty, signature=header) == empty.resolve()
+    foreign = tmp_path / "notes.csv"
+    foreign.write_text("my notes\n")
+    with pytest.raises(InputError, match="not a result written by probdet"):
+        check_file(foreign, signature=header)
+    previous = tmp_path / "old.csv"
+    previous.write_text("frame,t,bearing_deg\n")
+    assert check_file(previous, signature=header) == previous.resolve()
