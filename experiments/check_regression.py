@@ -46,11 +46,20 @@ OWNER = "run"  # the groups' folders are experiment workspaces, as probdet run w
 
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("suite", nargs="?", type=Path, default=HERE / "regression.yaml",
-                   help="regression suite (default: experiments/regression.yaml)")
+    p.add_argument(
+        "suite",
+        nargs="?",
+        type=Path,
+        default=HERE / "regression.yaml",
+        help="regression suite (default: experiments/regression.yaml)",
+    )
     p.add_argument("--baseline", type=Path, help="baseline file (default: the suite's 'baseline:')")
-    p.add_argument("--results", type=Path, default=Path("results"),
-                   help="results folder (default: results); group G writes DIR/<suite name>/G/")
+    p.add_argument(
+        "--results",
+        type=Path,
+        default=Path("results"),
+        help="results folder (default: results); group G writes DIR/<suite name>/G/",
+    )
     p.add_argument("--short", action="store_true", help="only the groups of the short form (short: true)")
     p.add_argument("--no-run", action="store_true", help="check the results on disk, run nothing")
     p.add_argument("--update", action="store_true", help="re-record the baseline from this run (keeps its tolerances)")
@@ -67,8 +76,12 @@ def run(args: argparse.Namespace) -> int:
     baseline_path = args.baseline or suite.baseline
     previous = None
     if args.update:
-        check_file(baseline_path, inputs=[args.suite.resolve()], what="regression baseline",
-                   signature=contains_line(f'"format": "{FORMAT}"'))
+        check_file(
+            baseline_path,
+            inputs=[args.suite.resolve()],
+            what="regression baseline",
+            signature=contains_line(f'"format": "{FORMAT}"'),
+        )
         if baseline_path.exists():
             previous = read_baseline(baseline_path)
     else:
@@ -79,13 +92,18 @@ def run(args: argparse.Namespace) -> int:
     check_root(root, inputs=inputs)
     if not args.no_run:
         for g in groups:
-            claim_workspace(root / g.name, owner=OWNER, source=suite.source, digest=g.experiment.digest(),
-                            inputs=inputs, legacy="summary.json")
+            claim_workspace(
+                root / g.name,
+                owner=OWNER,
+                source=suite.source,
+                digest=g.experiment.digest(),
+                inputs=inputs,
+                legacy="summary.json",
+            )
         for g in groups:
             mark_workspace(root / g.name, owner=OWNER, source=suite.source, digest=g.experiment.digest())
         show = args.progress == "on" or (args.progress == "auto" and sys.stderr.isatty())
-        opts = RunOptions(results_dir=root, jobs=args.jobs, fresh=args.fresh, resimulate=args.resimulate,
-                          progress=show)
+        opts = RunOptions(results_dir=root, jobs=args.jobs, fresh=args.fresh, resimulate=args.resimulate, progress=show)
         records = []
         for g, result in zip(groups, run_suite(suite, opts, short=args.short), strict=True):
             write_report(result)
@@ -102,8 +120,9 @@ def run(args: argparse.Namespace) -> int:
         return 1 if check.failed else 0
     tolerances = previous["tolerances"] if previous is not None else Tolerances()
     provenance = {"revision": code_revision(), "version": __version__, "source_hash": code_hash()}
-    doc = baseline_document(suite, records, groups=names, tolerances=tolerances, previous=previous,
-                            provenance=provenance)
+    doc = baseline_document(
+        suite, records, groups=names, tolerances=tolerances, previous=previous, provenance=provenance
+    )
     write_baseline(baseline_path, doc)
     n = sum(len(doc["groups"][g]["cells"]) for g in names)
     print(f"wrote {baseline_path}: {n} cells of {len(names)} group(s) recorded at revision {provenance['revision']}")

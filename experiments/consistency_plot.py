@@ -1,6 +1,6 @@
 """NEES and NIS of static point tracks with and without the mirror-Jacobian noise (docs/img/consistency.png).
 
-    python experiments/consistency_plot.py [--runs 100] [--seed 1] [--output docs/img/consistency.png]
+python experiments/consistency_plot.py [--runs 100] [--seed 1] [--output docs/img/consistency.png]
 """
 
 from __future__ import annotations
@@ -28,25 +28,28 @@ def main() -> None:
     args = ap.parse_args()
     cam = load_camera(ROOT / "models" / "cameras" / "default.yaml")
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
-    for jac, colour, label in ((True, "tab:blue", "mirror-Jacobian noise"),
-                               (False, "tab:red", "isotropic 5 cm noise")):
-        r = static_track_consistency(cam, rng=np.random.default_rng(args.seed), runs=args.runs, points=1,
-                                     jacobian_noise=jac)
+    for jac, colour, label in ((True, "tab:blue", "mirror-Jacobian noise"), (False, "tab:red", "isotropic 5 cm noise")):
+        r = static_track_consistency(
+            cam, rng=np.random.default_rng(args.seed), runs=args.runs, points=1, jacobian_noise=jac
+        )
         t = np.arange(1, len(r.nees.mean) + 1) / 30.0
         axes[0].plot(t, r.nees.mean, color=colour, label=label)
         ranges = sorted(r.nees_by_range)
-        axes[1].plot([x + 0.5 for x in ranges], [r.nees_by_range[x] for x in ranges], "o-", color=colour,
-                     label=label)
-        print(f"{label:24s} NEES mean {np.nanmean(r.nees.mean):.2f}, steps inside {r.nees.fraction_inside:.2f};"
-              f" NIS {float(r.nis.mean):.3f} in [{float(r.nis.lower):.3f}, {float(r.nis.upper):.3f}]:"
-              f" {'inside' if bool(r.nis.inside) else 'outside'};"
-              f" NEES by range {', '.join(f'{k:.0f}-{k + 1:.0f} m: {v:.2f}' for k, v in r.nees_by_range.items())}")
+        axes[1].plot([x + 0.5 for x in ranges], [r.nees_by_range[x] for x in ranges], "o-", color=colour, label=label)
+        print(
+            f"{label:24s} NEES mean {np.nanmean(r.nees.mean):.2f}, steps inside {r.nees.fraction_inside:.2f};"
+            f" NIS {float(r.nis.mean):.3f} in [{float(r.nis.lower):.3f}, {float(r.nis.upper):.3f}]:"
+            f" {'inside' if bool(r.nis.inside) else 'outside'};"
+            f" NEES by range {', '.join(f'{k:.0f}-{k + 1:.0f} m: {v:.2f}' for k, v in r.nees_by_range.items())}"
+        )
     axes[0].fill_between(t, r.nees.lower, r.nees.upper, color="0.85", label="95% interval")
-    axes[0].set(xlabel="time since the track started [s]", ylabel=f"average NEES over {args.runs} runs",
-                title="static point tracks, 2 dof")
+    axes[0].set(
+        xlabel="time since the track started [s]",
+        ylabel=f"average NEES over {args.runs} runs",
+        title="static point tracks, 2 dof",
+    )
     axes[1].axhline(2.0, color="0.5", ls="--", label="consistent (2)")
-    axes[1].set(xlabel="range of the point [m]", ylabel="average NEES", title="NEES against range",
-                yscale="log")
+    axes[1].set(xlabel="range of the point [m]", ylabel="average NEES", title="NEES against range", yscale="log")
     for a in axes:
         a.legend(fontsize=8)
     fig.tight_layout()

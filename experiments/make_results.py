@@ -26,8 +26,21 @@ from probdet.experiments.report import comparison_text, shown_path, write_report
 from probdet.experiments.runner import RunOptions
 
 HERE = Path(__file__).resolve().parent
-CONFIGS = ["headline", "paper_table2", "paper_conditions", "paper_table3", "partner", "ablations", "pr_curves",
-           "noise_odometry", "noise_odometry_model", "noise_pixel", "noise_illumination", "cameras", "generalization"]
+CONFIGS = [
+    "headline",
+    "paper_table2",
+    "paper_conditions",
+    "paper_table3",
+    "partner",
+    "ablations",
+    "pr_curves",
+    "noise_odometry",
+    "noise_odometry_model",
+    "noise_pixel",
+    "noise_illumination",
+    "cameras",
+    "generalization",
+]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -37,16 +50,22 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--results", type=Path, default=Path("results"), help="results folder (default: results)")
     p.add_argument("--jobs", "-j", type=int, help="local processes (default: all cores)")
     p.add_argument("--scheduler", help="Dask scheduler address, or 'local'")
-    p.add_argument("--fresh", action="store_true",
-                   help="recompute every cell (the simulated sequences are kept)")
-    p.add_argument("--resimulate", action="store_true",
-                   help="also simulate every sequence again (after a change of the simulator)")
+    p.add_argument("--fresh", action="store_true", help="recompute every cell (the simulated sequences are kept)")
+    p.add_argument(
+        "--resimulate", action="store_true", help="also simulate every sequence again (after a change of the simulator)"
+    )
     args = p.parse_args(argv)
     configs = args.configs or [HERE / f"{name}.yaml" for name in CONFIGS]
     try:
         experiments = [load_experiment(c) for c in configs]  # all validated before anything runs
-        opts = RunOptions(results_dir=args.results, jobs=args.jobs, scheduler=args.scheduler,
-                          fresh=args.fresh, resimulate=args.resimulate, progress=sys.stderr.isatty())
+        opts = RunOptions(
+            results_dir=args.results,
+            jobs=args.jobs,
+            scheduler=args.scheduler,
+            fresh=args.fresh,
+            resimulate=args.resimulate,
+            progress=sys.stderr.isatty(),
+        )
         done = []
         for exp in experiments:
             c = compare_experiment(exp, opts)
@@ -59,7 +78,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"make_results: error: {exc}", file=sys.stderr)
         return 2
     command = "python experiments/make_results.py" + (
-        "" if args.configs is None else " --configs " + " ".join(shown_path(c) for c in configs))
+        "" if args.configs is None else " --configs " + " ".join(shown_path(c) for c in configs)
+    )
     path = write_results_markdown(args.output, done, command=command)
     print(f"wrote {shown_path(path)}")
     return 1 if any(c.run.failed for c in done) else 0

@@ -70,9 +70,14 @@ def main() -> None:
     rng = np.random.default_rng(SEED)
     pts = grid_points(cam)
     uv = cam.project(pts) + rng.normal(0.0, NOISE_PX, pts.shape)
-    write_csv_rows(OUT / "sample_points.csv", ["X", "Y", "u", "v"],
-                   ([format_float(p[0], 3), format_float(p[1], 3), format_float(q[0], 4),
-                     format_float(q[1], 4)] for p, q in zip(pts, uv, strict=True)))
+    write_csv_rows(
+        OUT / "sample_points.csv",
+        ["X", "Y", "u", "v"],
+        (
+            [format_float(p[0], 3), format_float(p[1], 3), format_float(q[0], 4), format_float(q[1], 4)]
+            for p, q in zip(pts, uv, strict=True)
+        ),
+    )
     write_image(OUT / "sample_grid.png", render_grid(cam))
     print(f"wrote {len(pts)} correspondences and the grid image to {OUT.relative_to(ROOT)}")
     print(f"true camera: beta {cam.beta:.6f}, h {cam.h:.4f} m, f {cam.f} px, centre ({cam.cx}, {cam.cy})")

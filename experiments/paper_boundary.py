@@ -24,12 +24,16 @@ from probdet.sim.simulation import streams, true_poses
 from probdet.sim.truth_boundary import floor_seen, true_boundary_radius
 
 # the methods as experiments/paper_conditions.yaml and paper_mechanism.yaml run them
-METHODS = {"simple": ("simple", {}), "paper": ("paper", {"lower_moving": True}),
-           "paper_prev_rule": ("paper", {"lower_moving": False})}
+METHODS = {
+    "simple": ("simple", {}),
+    "paper": ("paper", {"lower_moving": True}),
+    "paper_prev_rule": ("paper", {"lower_moving": False}),
+}
 
 
-def placement(seed: int, contrast: float | None, methods: list[str], beyond_px: float,
-              duration_s: float | None) -> dict[str, np.ndarray]:
+def placement(
+    seed: int, contrast: float | None, methods: list[str], beyond_px: float, duration_s: float | None
+) -> dict[str, np.ndarray]:
     """Per method: counts (points compared, beyond, short) over the frames that have a t - dt."""
     sim = paper_conditions(seed, contrast=contrast)
     n = sim.n_frames if duration_s is None else min(sim.n_frames, int(round(duration_s * sim.fps)))
@@ -42,8 +46,15 @@ def placement(seed: int, contrast: float | None, methods: list[str], beyond_px: 
     t = sim.times()
     cx, cy = sim.camera.cx, sim.camera.cy
     for k in range(n):
-        img = render_frame(rays, sim.scene, poses[k], float(t[k]), gain_bgr=sim.sensor.gain(t[k]),
-                           noise_sigma=sim.sensor.noise_sigma, rng=rs["pixels"])
+        img = render_frame(
+            rays,
+            sim.scene,
+            poses[k],
+            float(t[k]),
+            gain_bgr=sim.sensor.gain(t[k]),
+            noise_sigma=sim.sensor.noise_sigma,
+            rng=rs["pixels"],
+        )
         truth = None
         for m, det in dets.items():
             det.step(Frame(index=k, t=float(t[k]), image=img, pose=odo[k]))
@@ -54,22 +65,30 @@ def placement(seed: int, contrast: float | None, methods: list[str], beyond_px: 
             rec = det.front.records[-1]
             r = np.hypot(rec.boundary_uv[:, 0] - cx, rec.boundary_uv[:, 1] - cy)
             ok = rec.found & np.isfinite(truth)
-            counts[m] += [int(ok.sum()), int((ok & (r > truth + beyond_px)).sum()),
-                          int((ok & (r < truth - beyond_px)).sum())]
+            counts[m] += [
+                int(ok.sum()),
+                int((ok & (r > truth + beyond_px)).sum()),
+                int((ok & (r < truth - beyond_px)).sum()),
+            ]
     return counts
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
-    ap.add_argument("--contrast", type=float, nargs="*", default=[],
-                    help="base-to-floor colour distances [grey levels]; none: each seed's own draw")
+    ap.add_argument(
+        "--contrast",
+        type=float,
+        nargs="*",
+        default=[],
+        help="base-to-floor colour distances [grey levels]; none: each seed's own draw",
+    )
     ap.add_argument("--methods", nargs="+", default=["simple", "paper", "paper_prev_rule"], choices=sorted(METHODS))
     ap.add_argument("--beyond-px", type=float, default=2.0)
     ap.add_argument("--duration", type=float, default=None, help="seconds of each sequence (default all)")
     a = ap.parse_args()
     print(f"contrast  {'method':>15}  points  beyond(>{a.beyond_px:.0f}px)  short(<-{a.beyond_px:.0f}px)")
-    for c in (a.contrast or [None]):
+    for c in a.contrast or [None]:
         total = {m: np.zeros(3, dtype=np.int64) for m in a.methods}
         for s in a.seeds:
             for m, v in placement(s, c, a.methods, a.beyond_px, a.duration).items():

@@ -65,9 +65,25 @@ def main() -> None:
             if not out.exists():
                 cfg = a.work / f"{tag}.yaml"
                 cfg.write_text(_yaml(params) or "{}\n")
-                subprocess.run([sys.executable, "-m", "probdet.cli", "detect", str(seq), "--method", a.method,
-                                "--config", str(cfg), "--output", str(out), "--progress", "off"], check=True,
-                               stdout=subprocess.DEVNULL)
+                subprocess.run(
+                    [
+                        sys.executable,
+                        "-m",
+                        "probdet.cli",
+                        "detect",
+                        str(seq),
+                        "--method",
+                        a.method,
+                        "--config",
+                        str(cfg),
+                        "--output",
+                        str(out),
+                        "--progress",
+                        "off",
+                    ],
+                    check=True,
+                    stdout=subprocess.DEVNULL,
+                )
             sc = evaluate_files(str(seq), str(out), **score)
             for k, v in enumerate((sc.N_A, sc.N_O, sc.N_C)):
                 pooled[k] += int(v)

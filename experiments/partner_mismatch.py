@@ -35,21 +35,42 @@ def variant(name: str) -> SensorModel:
         return m
     if name.startswith("face") and name.endswith("Hz"):
         hz = float(name.split()[1])
-        return replace(m, functions=replace(F, face=replace(F.face, scan_hz=hz)),
-                       evidence=replace(m.evidence, functions=replace(E, face=replace(
-                           E.face, report_rate_hz=hz * F.face.detection_prob, silence_grace_s=1.0 / hz))))
+        return replace(
+            m,
+            functions=replace(F, face=replace(F.face, scan_hz=hz)),
+            evidence=replace(
+                m.evidence,
+                functions=replace(
+                    E, face=replace(E.face, report_rate_hz=hz * F.face.detection_prob, silence_grace_s=1.0 / hz)
+                ),
+            ),
+        )
     if name == "face found 60 %":
         p = 0.6
-        return replace(m, functions=replace(F, face=replace(F.face, detection_prob=p,
-                                                            detection_prob_at_range=F.face.detection_prob_at_range
-                                                            * p / F.face.detection_prob)),
-                       evidence=replace(m.evidence, functions=replace(E, face=replace(
-                           E.face, report_rate_hz=F.face.scan_hz * p))))
+        return replace(
+            m,
+            functions=replace(
+                F,
+                face=replace(
+                    F.face,
+                    detection_prob=p,
+                    detection_prob_at_range=F.face.detection_prob_at_range * p / F.face.detection_prob,
+                ),
+            ),
+            evidence=replace(m.evidence, functions=replace(E, face=replace(E.face, report_rate_hz=F.face.scan_hz * p))),
+        )
     if name == "sound 10 Hz":
         hz = 10.0
-        return replace(m, functions=replace(F, sound=replace(F.sound, scan_hz=hz)),
-                       evidence=replace(m.evidence, functions=replace(E, sound=replace(
-                           E.sound, report_rate_hz=hz * F.sound.detection_prob, silence_grace_s=1.0 / hz))))
+        return replace(
+            m,
+            functions=replace(F, sound=replace(F.sound, scan_hz=hz)),
+            evidence=replace(
+                m.evidence,
+                functions=replace(
+                    E, sound=replace(E.sound, report_rate_hz=hz * F.sound.detection_prob, silence_grace_s=1.0 / hz)
+                ),
+            ),
+        )
     raise ValueError(name)
 
 

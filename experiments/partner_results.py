@@ -29,9 +29,7 @@ from probdet.sim.interaction_generator import generate_interaction
 PAPER = {"E1": 0.95, "E2": 0.87}
 
 
-def failures(
-    run: Interaction, roles: tuple[str, ...], track
-) -> tuple[collections.Counter, collections.Counter]:
+def failures(run: Interaction, roles: tuple[str, ...], track) -> tuple[collections.Counter, collections.Counter]:
     """Why the robot missed a labelled partner (E1) and why a chosen cell was empty (E2)."""
     cells = run.meta.cells
     steps = run.steps_t
@@ -64,9 +62,7 @@ def failures(
             near = [
                 q
                 for q in range(len(ids))
-                if ps[q, k] >= 0
-                and abs(int(pb[q, k]) - b) <= 1
-                and min((ps[q, k] - s) % S, (s - ps[q, k]) % S) <= 1
+                if ps[q, k] >= 0 and abs(int(pb[q, k]) - b) <= 1 and min((ps[q, k] - s) % S, (s - ps[q, k]) % S) <= 1
             ]
             e2[f"next to a {role[near[0]]}" if near else "nobody near (left, or a false alarm)"] += 1
     return e1, e2
@@ -121,9 +117,7 @@ def report_average(run: Interaction, source: np.ndarray, *, window_s: float) -> 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=10, help="N seeds per scenario (default 10)")
-    ap.add_argument(
-        "--first-seed", type=int, default=0, help="seeds F .. F+N-1 (default 0; e.g. 10 for held-out runs)"
-    )
+    ap.add_argument("--first-seed", type=int, default=0, help="seeds F .. F+N-1 (default 0; e.g. 10 for held-out runs)")
     args = ap.parse_args(argv)
     if args.seeds < 1 or args.first_seed < 0:
         ap.error("--seeds must be >= 1 and --first-seed >= 0")
@@ -134,10 +128,7 @@ def main(argv: list[str] | None = None) -> int:
     averaged = {w: [0, 0] for w in (1.0, 2.0, 4.0)}
     rng = np.random.default_rng(2024)
     why = {
-        m: {
-            "E1": collections.defaultdict(collections.Counter),
-            "E2": collections.defaultdict(collections.Counter),
-        }
+        m: {"E1": collections.defaultdict(collections.Counter), "E2": collections.defaultdict(collections.Counter)}
         for m in METHODS
     }
     for name in INTERACTION_SCENARIOS:
@@ -181,15 +172,7 @@ def main(argv: list[str] | None = None) -> int:
         all_row += [f"**{s[1] / s[0]:.3f}**", f"**{s[3] / s[2]:.3f}**"]
     rows.append(all_row)
     rows.append(
-        [
-            "paper, real robot (Sec. 4.2.2)",
-            "1 (4 people)",
-            "",
-            f"{PAPER['E1']:.2f}",
-            f"{PAPER['E2']:.2f}",
-            "",
-            "",
-        ]
+        ["paper, real robot (Sec. 4.2.2)", "1 (4 people)", "", f"{PAPER['E1']:.2f}", f"{PAPER['E2']:.2f}", "", ""]
     )
     head = ["scenario", "runs", "T_lab", "E1 paper", "E2 paper", "E1 evidence", "E2 evidence"]
     print("| " + " | ".join(head) + " |")
@@ -213,11 +196,7 @@ def main(argv: list[str] | None = None) -> int:
             print("| situation | " + " | ".join(INTERACTION_SCENARIOS) + " |")
             print("|" + "---|" * (len(INTERACTION_SCENARIOS) + 1))
             for kind in kinds:
-                print(
-                    f"| {kind} | "
-                    + " | ".join(str(why[m][metric][n][kind]) for n in INTERACTION_SCENARIOS)
-                    + " |"
-                )
+                print(f"| {kind} | " + " | ".join(str(why[m][metric][n][kind]) for n in INTERACTION_SCENARIOS) + " |")
     return 0
 
 

@@ -39,8 +39,9 @@ def project_floor_into(points, mount_x, mount_y, Z, b, c, f, cx, cy, out):  # pr
 
 
 @jit
-def floor_point_into(uv, cx, cy, gamma, xi, h, mount_x, mount_y, r_min_px, r_max_px, out,
-                     valid):  # pragma: no cover - compiled
+def floor_point_into(
+    uv, cx, cy, gamma, xi, h, mount_x, mount_y, r_min_px, r_max_px, out, valid
+):  # pragma: no cover - compiled
     """Floor points (N, 2) [m] of pixels (N, 2) (the exact inverse of eq. 10 through the unified
     model ``gamma``, ``xi``) and ``valid`` (N,): inside ``[r_min_px, r_max_px]`` and seeing the floor
     (NaN points elsewhere). The numpy form is :func:`probdet.camera._floor_point_numpy`.
@@ -89,8 +90,18 @@ def mirror_jacobian_into(points, mount_x, mount_y, b, c, f, h, out):  # pragma: 
 def project_floor(camera, points: np.ndarray) -> np.ndarray:
     """Pixels (N, 2) of floor points (N, 2) [m]: :func:`probdet.camera._project_floor_numpy` compiled."""
     out = np.empty((points.shape[0], 2))
-    project_floor_into(np.ascontiguousarray(points, dtype=float), camera.mount_x, camera.mount_y, camera.Z,
-                       camera.b, camera.c, camera.f, camera.cx, camera.cy, out)
+    project_floor_into(
+        np.ascontiguousarray(points, dtype=float),
+        camera.mount_x,
+        camera.mount_y,
+        camera.Z,
+        camera.b,
+        camera.c,
+        camera.f,
+        camera.cx,
+        camera.cy,
+        out,
+    )
     return out
 
 
@@ -100,8 +111,20 @@ def floor_point(camera, uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     uc = camera.unified()
     pts = np.empty(uv.shape)
     valid = np.empty(uv.shape[0], dtype=bool)
-    floor_point_into(np.ascontiguousarray(uv, dtype=float), camera.cx, camera.cy, uc.gamma, uc.xi, camera.h,
-                     camera.mount_x, camera.mount_y, camera.r_min_px, camera.r_max_px, pts, valid)
+    floor_point_into(
+        np.ascontiguousarray(uv, dtype=float),
+        camera.cx,
+        camera.cy,
+        uc.gamma,
+        uc.xi,
+        camera.h,
+        camera.mount_x,
+        camera.mount_y,
+        camera.r_min_px,
+        camera.r_max_px,
+        pts,
+        valid,
+    )
     return pts, valid
 
 
@@ -109,6 +132,14 @@ def jacobian(camera, points: np.ndarray) -> np.ndarray:
     """``d(u, v)/d(X, Y)`` (N, 2, 2) [px/m] at floor points (N, 2) [m]: :func:`probdet.camera._jacobian_numpy`
     compiled."""
     J = np.empty((points.shape[0], 2, 2))
-    mirror_jacobian_into(np.ascontiguousarray(points, dtype=float), camera.mount_x, camera.mount_y, camera.b,
-                         camera.c, camera.f, camera.h, J)
+    mirror_jacobian_into(
+        np.ascontiguousarray(points, dtype=float),
+        camera.mount_x,
+        camera.mount_y,
+        camera.b,
+        camera.c,
+        camera.f,
+        camera.h,
+        J,
+    )
     return J

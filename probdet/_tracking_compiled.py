@@ -81,6 +81,11 @@ def window_tensor(gray: np.ndarray, pixels_uv: np.ndarray, window_px: int | np.n
     n = pixels_uv.shape[0]
     u, v = as_pixels(pixels_uv, gray.shape)
     out = np.empty((n, 3))
-    window_tensor_into(np.ascontiguousarray(gray, dtype=np.uint8), u, v,
-                       np.ascontiguousarray(np.broadcast_to(np.intp(window_px), (n,))), out)
+    window_tensor_into(
+        np.ascontiguousarray(gray, dtype=np.uint8),
+        u,
+        v,
+        np.ascontiguousarray(np.broadcast_to(np.intp(window_px), (n,))),
+        out,
+    )
     return out

@@ -68,8 +68,7 @@ class BirdseyeMap:
         return np.stack([X, Y], axis=-1)
 
 
-def birdseye_map(camera: HyperbolicMirror, *, scale_m: float,
-                 range_m: float | None = None) -> BirdseyeMap:
+def birdseye_map(camera: HyperbolicMirror, *, scale_m: float, range_m: float | None = None) -> BirdseyeMap:
     """Build the remap of the floor square ``[-range_m, range_m]^2`` around the mirror axis.
 
     Parameters
@@ -103,8 +102,9 @@ def birdseye_map(camera: HyperbolicMirror, *, scale_m: float,
         raise InputError(f"range must be a positive number of metres, got {range_m!r}")
     half = int(math.ceil(range_m / scale_m))
     if 2 * half > MAX_SIDE_PX:
-        raise InputError(f"the output would be {2 * half} px wide (over {MAX_SIDE_PX}): use a larger "
-                         "scale or a smaller range")
+        raise InputError(
+            f"the output would be {2 * half} px wide (over {MAX_SIDE_PX}): use a larger scale or a smaller range"
+        )
     side = 2 * half
     offs = (np.arange(side) - (side - 1) / 2.0) * scale_m
     X, Y = np.meshgrid(offs, offs)
@@ -114,10 +114,13 @@ def birdseye_map(camera: HyperbolicMirror, *, scale_m: float,
     with np.errstate(invalid="ignore"):
         valid = (r >= camera.r_min_px) & (r <= camera.r_max_px)
     uv[~valid] = -1.0
-    return BirdseyeMap(map_u=uv[:, 0].reshape(side, side).astype(np.float32),
-                       map_v=uv[:, 1].reshape(side, side).astype(np.float32),
-                       valid=valid.reshape(side, side), scale_m=float(scale_m),
-                       range_m=float(range_m))
+    return BirdseyeMap(
+        map_u=uv[:, 0].reshape(side, side).astype(np.float32),
+        map_v=uv[:, 1].reshape(side, side).astype(np.float32),
+        valid=valid.reshape(side, side),
+        scale_m=float(scale_m),
+        range_m=float(range_m),
+    )
 
 
 def render_birdseye(image: np.ndarray, bmap: BirdseyeMap, *, fill: int = 0) -> np.ndarray:
@@ -139,7 +142,8 @@ def render_birdseye(image: np.ndarray, bmap: BirdseyeMap, *, fill: int = 0) -> n
     img = np.asarray(image)
     if img.ndim not in (2, 3) or img.size == 0:
         raise InputError(f"image must have shape (h, w) or (h, w, C), got {img.shape}")
-    out = cv2.remap(img, bmap.map_u, bmap.map_v, interpolation=cv2.INTER_LINEAR,
-                    borderMode=cv2.BORDER_CONSTANT, borderValue=fill)
+    out = cv2.remap(
+        img, bmap.map_u, bmap.map_v, interpolation=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=fill
+    )
     out[~bmap.valid] = fill
     return out

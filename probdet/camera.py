@@ -103,41 +103,60 @@ class HyperbolicMirror:
     height: int | None = None  # image height [px], when known
 
     def __post_init__(self) -> None:
-        for name in ("b", "c", "f", "Z", "cx", "cy", "r_min_px", "r_max_px", "mount_x", "mount_y",
-                     "pixel_sigma"):
+        for name in ("b", "c", "f", "Z", "cx", "cy", "r_min_px", "r_max_px", "mount_x", "mount_y", "pixel_sigma"):
             v = getattr(self, name)
-            _require(isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v),
-                     name, f"must be a finite number, got {v!r}")
+            _require(
+                isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v),
+                name,
+                f"must be a finite number, got {v!r}",
+            )
         _require(self.b > 0.0, "b", f"mirror constant b must be > 0 m, got {self.b}")
         _require(self.c > self.b, "c", f"mirror constant c must be > b = {self.b} m, got {self.c}")
         _require(self.f > 0.0, "f", f"focal length must be > 0 px, got {self.f}")
-        _require(self.Z < -self.c, "Z",
-                 f"floor height must be below the camera pinhole (Z < -c = {-self.c} m), got {self.Z}")
+        _require(
+            self.Z < -self.c, "Z", f"floor height must be below the camera pinhole (Z < -c = {-self.c} m), got {self.Z}"
+        )
         _require(self.r_min_px >= 0.0, "r_min_px", f"must be >= 0 px, got {self.r_min_px}")
-        _require(self.r_max_px > self.r_min_px, "r_max_px",
-                 f"must be > r_min_px = {self.r_min_px}, got {self.r_max_px}")
+        _require(
+            self.r_max_px > self.r_min_px, "r_max_px", f"must be > r_min_px = {self.r_min_px}, got {self.r_max_px}"
+        )
         _require(self.pixel_sigma > 0.0, "pixel_sigma", f"must be > 0 px, got {self.pixel_sigma}")
         for name in ("width", "height"):
             v = getattr(self, name)
-            _require(v is None or (isinstance(v, int) and not isinstance(v, bool) and v > 0), name,
-                     f"must be a positive integer, got {v!r}")
+            _require(
+                v is None or (isinstance(v, int) and not isinstance(v, bool) and v > 0),
+                name,
+                f"must be a positive integer, got {v!r}",
+            )
         if self.width is not None:
-            _require(0.0 <= self.cx < self.width, "cx", f"mirror axis column {self.cx} is outside the "
-                     f"image (width {self.width})")
+            _require(
+                0.0 <= self.cx < self.width,
+                "cx",
+                f"mirror axis column {self.cx} is outside the image (width {self.width})",
+            )
         if self.height is not None:
-            _require(0.0 <= self.cy < self.height, "cy", f"mirror axis row {self.cy} is outside the "
-                     f"image (height {self.height})")
+            _require(
+                0.0 <= self.cy < self.height,
+                "cy",
+                f"mirror axis row {self.cy} is outside the image (height {self.height})",
+            )
         if self.width is not None and self.height is not None:
             inner = min(self.cx, self.cy, self.width - self.cx, self.height - self.cy)
-            _require(self.r_min_px < inner, "r_min_px",
-                     f"the annulus lies outside the {self.width}x{self.height} image "
-                     f"(r_min_px {self.r_min_px} >= {inner:.1f} px to the nearest edge)")
+            _require(
+                self.r_min_px < inner,
+                "r_min_px",
+                f"the annulus lies outside the {self.width}x{self.height} image "
+                f"(r_min_px {self.r_min_px} >= {inner:.1f} px to the nearest edge)",
+            )
         _require(self.unified().xi < 1.0, "b", "b/c gives a degenerate mirror")
         # the annulus must see the floor: its outer radius below the horizon radius gamma / xi
         horizon_px = self.unified().gamma / self.unified().xi
-        _require(self.r_min_px < horizon_px, "r_min_px",
-                 f"the annulus starts at {self.r_min_px} px, beyond the floor horizon at "
-                 f"{horizon_px:.1f} px: it sees no floor")
+        _require(
+            self.r_min_px < horizon_px,
+            "r_min_px",
+            f"the annulus starts at {self.r_min_px} px, beyond the floor horizon at "
+            f"{horizon_px:.1f} px: it sees no floor",
+        )
 
     # ---------------------------------------------------------------- derived constants
     @property
@@ -158,13 +177,14 @@ class HyperbolicMirror:
     def unified(self) -> UnifiedCamera:
         """The equivalent unified camera (xi, gamma, cx, cy); exact for every point, floor or not."""
         s = self.b * self.b + self.c * self.c
-        return UnifiedCamera(xi=2.0 * self.b * self.c / s,
-                             gamma=self.f * (self.c * self.c - self.b * self.b) / s,
-                             cx=self.cx, cy=self.cy)
+        return UnifiedCamera(
+            xi=2.0 * self.b * self.c / s, gamma=self.f * (self.c * self.c - self.b * self.b) / s, cx=self.cx, cy=self.cy
+        )
 
     @classmethod
-    def from_unified(cls, unified: UnifiedCamera, *, c: float, Z: float, r_min_px: float,
-                     r_max_px: float, **kwargs: Any) -> HyperbolicMirror:
+    def from_unified(
+        cls, unified: UnifiedCamera, *, c: float, Z: float, r_min_px: float, r_max_px: float, **kwargs: Any
+    ) -> HyperbolicMirror:
         """Camera whose eq. 10 equals ``unified``, with ``c`` (data sheet) and floor height ``Z`` given.
 
         ``xi = 2 beta / (1 + beta^2)`` is inverted as ``beta = (1 - sqrt(1 - xi^2)) / xi``, and
@@ -175,8 +195,9 @@ class HyperbolicMirror:
             raise InputError(f"a hyperbolic mirror needs 0 < xi < 1, got xi={xi}", where="field 'xi'")
         beta = (1.0 - math.sqrt(1.0 - xi * xi)) / xi
         f = unified.gamma * (1.0 + beta * beta) / (1.0 - beta * beta)
-        return cls(b=beta * c, c=c, f=f, Z=Z, cx=unified.cx, cy=unified.cy, r_min_px=r_min_px,
-                   r_max_px=r_max_px, **kwargs)
+        return cls(
+            b=beta * c, c=c, f=f, Z=Z, cx=unified.cx, cy=unified.cy, r_min_px=r_min_px, r_max_px=r_max_px, **kwargs
+        )
 
     def with_params(self, **changes: Any) -> HyperbolicMirror:
         """A copy with some fields changed (validated again)."""
@@ -265,8 +286,10 @@ class HyperbolicMirror:
     def _refuse_outside(self, uv: np.ndarray, valid: np.ndarray) -> None:
         """Raise InputError naming the first pixel (N, 2) of ``uv`` that is not ``valid`` (N,)."""
         i = int(np.flatnonzero(~valid)[0])
-        raise InputError(f"pixel {i} at ({uv[i, 0]:.2f}, {uv[i, 1]:.2f}) is outside the usable "
-                         f"annulus [{self.r_min_px}, {self.r_max_px}] px")
+        raise InputError(
+            f"pixel {i} at ({uv[i, 0]:.2f}, {uv[i, 1]:.2f}) is outside the usable "
+            f"annulus [{self.r_min_px}, {self.r_max_px}] px"
+        )
 
     def jacobian(self, points_robot_m: np.ndarray) -> np.ndarray:
         """Analytic d(u, v)/d(X, Y) of eq. 10 on the floor.
@@ -342,8 +365,9 @@ class HyperbolicMirror:
             check_format(fmt, FORMAT)
         model = data.get("model", "hyperbolic")
         if model != "hyperbolic":
-            raise InputError(f"unknown camera model {model!r}; the only model in v1 is 'hyperbolic'",
-                             where="field 'model'")
+            raise InputError(
+                f"unknown camera model {model!r}; the only model in v1 is 'hyperbolic'", where="field 'model'"
+            )
         required = ("b", "c", "f", "Z", "cx", "cy", "r_min_px", "r_max_px")
         known = {"format", "model", "mount", "pixel_sigma", "width", "height", *required}
         for k in data:

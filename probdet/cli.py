@@ -45,15 +45,19 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="probdet",
         description="Probabilistic people detection for mobile robots with a hyperbolic-mirror "
-                    "omnidirectional camera: the paper's deterministic baseline and a Kalman / "
-                    "evidence-grid extension, with simulator, scoring and experiments.",
+        "omnidirectional camera: the paper's deterministic baseline and a Kalman / "
+        "evidence-grid extension, with simulator, scoring and experiments.",
     )
     parser.add_argument("--version", action="version", version=f"probdet {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for mod_name in COMMANDS:
         mod = importlib.import_module(f"probdet.commands.{mod_name}")
-        p = sub.add_parser(mod.NAME, help=mod.HELP, description=getattr(mod, "DESCRIPTION", mod.HELP),
-                           formatter_class=argparse.RawDescriptionHelpFormatter)
+        p = sub.add_parser(
+            mod.NAME,
+            help=mod.HELP,
+            description=getattr(mod, "DESCRIPTION", mod.HELP),
+            formatter_class=argparse.RawDescriptionHelpFormatter,
+        )
         mod.add_arguments(p)
         p.set_defaults(_run=mod.run, _module=mod)
     return parser

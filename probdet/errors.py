@@ -127,5 +127,4 @@ def check_format(fmt: object, expected: str) -> None:
     if got_name != name:
         raise InputError(f"expected a '{name}' file, got format {fmt!r}", where="field 'format'")
     if got_ver.split(".")[0] != major:
-        raise InputError(f"unsupported version {fmt!r}; this probdet reads {expected}",
-                         where="field 'format'")
+        raise InputError(f"unsupported version {fmt!r}; this probdet reads {expected}", where="field 'format'")

@@ -17,8 +17,16 @@ import numpy as np
 from probdet.errors import InputError, check_format, check_shape
 from probdet.geometry import rot2, wrap_angle_rad
 
-__all__ = ["relative_motion", "apply_eq12", "eq12_jacobians", "OdometryNoise", "ODOMETRY_FORMAT", "OdometryLimits",
-           "MotionViolation", "implausible_motion"]
+__all__ = [
+    "relative_motion",
+    "apply_eq12",
+    "eq12_jacobians",
+    "OdometryNoise",
+    "ODOMETRY_FORMAT",
+    "OdometryLimits",
+    "MotionViolation",
+    "implausible_motion",
+]
 
 ODOMETRY_FORMAT = "probdet-odometry/1"
 
@@ -120,8 +128,10 @@ class OdometryNoise:
     def step_sigmas(self, step: np.ndarray) -> tuple[float, float]:
         """(sigma_xy [m], sigma_theta [rad]) for one robot step (forward, left, turn) of shape (3,)."""
         d = float(np.hypot(step[0], step[1]))
-        return (self.trans_frac * d + self.trans_floor_m,
-                self.rot_frac * abs(float(step[2])) + self.rot_per_m * d + self.rot_floor_rad)
+        return (
+            self.trans_frac * d + self.trans_floor_m,
+            self.rot_frac * abs(float(step[2])) + self.rot_per_m * d + self.rot_floor_rad,
+        )
 
     def motion_covariance(self, motion: np.ndarray) -> np.ndarray:
         """Covariance (3, 3) of (dX, dY, dTheta) of eq. 12 for one step ``motion``.
@@ -150,8 +160,7 @@ class OdometryNoise:
         fields = set(cls.__dataclass_fields__)
         for k in data:
             if k not in fields and k not in ("format", "limits"):
-                raise InputError(f"unknown field; known fields are {sorted(fields | {'limits'})}",
-                                 where=f"field '{k}'")
+                raise InputError(f"unknown field; known fields are {sorted(fields | {'limits'})}", where=f"field '{k}'")
         return cls(**{k: v for k, v in data.items() if k not in ("format", "limits")})
 
     def to_mapping(self) -> dict[str, Any]:
@@ -219,8 +228,7 @@ def _span_end(t_s: np.ndarray, min_s: float) -> np.ndarray:
     return np.searchsorted(t_s, t_s + min_s * (1.0 - 1e-9), side="left")
 
 
-def _rates(t_s: np.ndarray, xy: np.ndarray,
-           theta: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def _rates(t_s: np.ndarray, xy: np.ndarray, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Speed [m/s] and |yaw rate| [rad/s] over spans >= RATE_WINDOW_S, each span's start and end sample."""
     n = len(t_s)
     j = _span_end(t_s, RATE_WINDOW_S)
@@ -287,9 +295,11 @@ def implausible_motion(t_s: np.ndarray, pose: np.ndarray, limits: OdometryLimits
         if quantity == "yaw rate":
             value, limit = float(yaw[k]), limits.yaw_rate_rad_s
             deg_yaw = _rates(t, xy, np.unwrap(np.deg2rad(p[:, 2])))[1]
-            cause = ("theta looks like degrees (read as degrees every turn rate is plausible; theta must be in "
-                     "radians)" if len(bad_yaw) >= _SUSTAINED and np.all(deg_yaw <= limits.yaw_rate_rad_s)
-                     else "theta jumps (a reset of the odometry, or a glitch)")
+            cause = (
+                "theta looks like degrees (read as degrees every turn rate is plausible; theta must be in radians)"
+                if len(bad_yaw) >= _SUSTAINED and np.all(deg_yaw <= limits.yaw_rate_rad_s)
+                else "theta jumps (a reset of the odometry, or a glitch)"
+            )
             what = f"yaw rate {value:.3g} rad/s {span} exceeds the limit of {limit:g} rad/s"
         else:
             value, limit = float(speed[k]), limits.speed_m_s
@@ -299,8 +309,7 @@ def implausible_motion(t_s: np.ndarray, pose: np.ndarray, limits: OdometryLimits
                     cause = f"x and y look like {unit} (they must be in metres)"
                     break
             what = f"speed {value:.3g} m/s {span} exceeds the limit of {limit:g} m/s"
-        return MotionViolation(index=index, quantity=quantity, value=value, limit=limit,
-                               problem=f"{what}: {cause}")
+        return MotionViolation(index=index, quantity=quantity, value=value, limit=limit, problem=f"{what}: {cause}")
     j = _span_end(t, ACCEL_WINDOW_S)
     i = np.flatnonzero(j < len(t))
     j = j[i]
@@ -322,8 +331,9 @@ def implausible_motion(t_s: np.ndarray, pose: np.ndarray, limits: OdometryLimits
     a, b = int(a_idx[bad[0]]), int(b_idx[bad[0]])
     value = float(accel[bad[0]])
     index = int(j[a])
-    problem = (f"acceleration {value:.3g} m/s^2 around t = {t[index]:g} s (mean speed {np.hypot(*vel[a]):.3g} then "
-               f"{np.hypot(*vel[b]):.3g} m/s) exceeds the limit of {limits.accel_m_s2:g} m/s^2: the pose jumps "
-               "or the time stamps are wrong")
-    return MotionViolation(index=index, quantity="acceleration", value=value, limit=limits.accel_m_s2,
-                           problem=problem)
+    problem = (
+        f"acceleration {value:.3g} m/s^2 around t = {t[index]:g} s (mean speed {np.hypot(*vel[a]):.3g} then "
+        f"{np.hypot(*vel[b]):.3g} m/s) exceeds the limit of {limits.accel_m_s2:g} m/s^2: the pose jumps "
+        "or the time stamps are wrong"
+    )
+    return MotionViolation(index=index, quantity="acceleration", value=value, limit=limits.accel_m_s2, problem=problem)

@@ -13,8 +13,15 @@ __all__ = ["draw_overlay"]
 _BLUE, _RED, _GREY, _GREEN = (255, 80, 0), (0, 0, 255), (140, 140, 140), (0, 200, 0)
 
 
-def draw_overlay(image: np.ndarray, camera: HyperbolicMirror, *, pixels_uv: np.ndarray | None,
-                 label: np.ndarray | None, detections: list[Detection], scale: int = 2) -> np.ndarray:
+def draw_overlay(
+    image: np.ndarray,
+    camera: HyperbolicMirror,
+    *,
+    pixels_uv: np.ndarray | None,
+    label: np.ndarray | None,
+    detections: list[Detection],
+    scale: int = 2,
+) -> np.ndarray:
     """A BGR picture (H*scale, W*scale, 3) of ``image`` with points and detections drawn.
 
     ``pixels_uv`` (R, 2) and ``label`` (R,) (0 static, 1 moving, -1 unknown) as in
@@ -34,6 +41,13 @@ def draw_overlay(image: np.ndarray, camera: HyperbolicMirror, *, pixels_uv: np.n
         for d, (u, v) in zip(detections, feet, strict=True):
             if np.all(np.isfinite((u, v))):
                 cv2.line(out, c, (int(u * scale), int(v * scale)), _RED, 2)
-                cv2.putText(out, f"{d.score:.2f}", (int(u * scale) + 4, int(v * scale)),
-                            cv2.FONT_HERSHEY_SIMPLEX, 0.4, _GREEN, 1)
+                cv2.putText(
+                    out,
+                    f"{d.score:.2f}",
+                    (int(u * scale) + 4, int(v * scale)),
+                    cv2.FONT_HERSHEY_SIMPLEX,
+                    0.4,
+                    _GREEN,
+                    1,
+                )
     return out

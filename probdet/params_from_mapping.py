@@ -70,8 +70,7 @@ def _coerce(value: Any, hint: Any, path: str) -> Any:
     if typing.get_origin(hint) is typing.Literal:
         choices = typing.get_args(hint)
         if value not in choices:
-            raise InputError(f"parameter '{path}' must be one of {', '.join(map(str, choices))}, "
-                             f"got {value!r}")
+            raise InputError(f"parameter '{path}' must be one of {', '.join(map(str, choices))}, got {value!r}")
         return value
     if hint is str:
         if not isinstance(value, str):

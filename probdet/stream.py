@@ -54,8 +54,9 @@ class StreamingDetector:
     ([], [], 2)
     """
 
-    def __init__(self, method: str, camera: HyperbolicMirror, config: Mapping[str, Any] | None = None,
-                 *, free_space: FreeSpace):
+    def __init__(
+        self, method: str, camera: HyperbolicMirror, config: Mapping[str, Any] | None = None, *, free_space: FreeSpace
+    ):
         self.method = method
         self.camera = camera
         self.detector: Detector = make_detector(method, camera, config, free_space=free_space)
@@ -91,8 +92,7 @@ class StreamingDetector:
         self._checker.check(img, float(t), where)
         p = np.asarray(pose, dtype=float)
         if p.shape != (3,) or not np.all(np.isfinite(p)):
-            raise InputError(f"pose must be 3 finite numbers (x, y, theta), got {pose!r}",
-                             source="stream", where=where)
+            raise InputError(f"pose must be 3 finite numbers (x, y, theta), got {pose!r}", source="stream", where=where)
         dets = self.detector.step(Frame(index=self.frames_seen, t=float(t), image=img, pose=p))
         self.frames_seen += 1
         return dets
@@ -138,8 +138,7 @@ class OdometryBuffer:
         """Append a sample (t [s], (x [m], y [m], theta [rad])); time must increase."""
         p = np.asarray(pose, dtype=float)
         if p.shape != (3,) or not np.all(np.isfinite(p)) or not np.isfinite(t):
-            raise InputError(f"odometry sample must be a finite time and 3 finite numbers, got "
-                             f"t={t!r}, pose={pose!r}")
+            raise InputError(f"odometry sample must be a finite time and 3 finite numbers, got t={t!r}, pose={pose!r}")
         if self._t and t <= self._t[-1]:
             raise InputError(f"odometry time {t} s does not increase (previous {self._t[-1]} s)")
         self._t.append(float(t))
@@ -153,7 +152,10 @@ class OdometryBuffer:
         """
         if not self._t:
             return np.full(3, np.nan), SyncStatus.AFTER
-        pose, status = interpolate_poses(np.fromiter(self._t, float, len(self._t)),
-                                         np.stack(self._pose), np.array([float(t)]),
-                                         max_gap_s=self.max_gap_s)
+        pose, status = interpolate_poses(
+            np.fromiter(self._t, float, len(self._t)),
+            np.stack(self._pose),
+            np.array([float(t)]),
+            max_gap_s=self.max_gap_s,
+        )
         return pose[0], int(status[0])

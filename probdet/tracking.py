@@ -72,8 +72,9 @@ def to_gray(image: np.ndarray) -> np.ndarray:
     return image if image.ndim == 2 else cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
 
 
-def track_points(gray0: np.ndarray, gray1: np.ndarray, pixels_uv: np.ndarray, params: LKParams,
-                 guess_uv: np.ndarray | None = None) -> Track:
+def track_points(
+    gray0: np.ndarray, gray1: np.ndarray, pixels_uv: np.ndarray, params: LKParams, guess_uv: np.ndarray | None = None
+) -> Track:
     """Track (N, 2) pixels from grey image ``gray0`` to ``gray1`` with pyramidal LK.
 
     Points with NaN coordinates are skipped (invalid on output). Each call builds both
@@ -109,20 +110,21 @@ def track_points(gray0: np.ndarray, gray1: np.ndarray, pixels_uv: np.ndarray, pa
         g = np.asarray(guess_uv, dtype=float)
         check_shape(g, f"({n}, 2)", name="guess_uv")
         shift = np.nan_to_num(g[ok_in] - p[ok_in]).astype(np.float32).reshape(-1, 1, 2)
-        p1, st, _ = cv2.calcOpticalFlowPyrLK(gray0, gray1, p0, p0 + shift, flags=cv2.OPTFLOW_USE_INITIAL_FLOW,
-                                             **kw)
+        p1, st, _ = cv2.calcOpticalFlowPyrLK(gray0, gray1, p0, p0 + shift, flags=cv2.OPTFLOW_USE_INITIAL_FLOW, **kw)
     p1f = p1.reshape(-1, 2).astype(float)
     good = st.ravel().astype(bool) & np.all(np.isfinite(p1f), axis=1)
     if params.fb_max_px > 0:
         if params.fb_levels >= 0:  # a local check: start back at the original point, a shallow pyramid
             kb = dict(kw, maxLevel=min(params.fb_levels, params.levels))
-            p0r, st_r, _ = cv2.calcOpticalFlowPyrLK(gray1, gray0, p1, p0.copy(), flags=cv2.OPTFLOW_USE_INITIAL_FLOW,
-                                                    **kb)
+            p0r, st_r, _ = cv2.calcOpticalFlowPyrLK(
+                gray1, gray0, p1, p0.copy(), flags=cv2.OPTFLOW_USE_INITIAL_FLOW, **kb
+            )
         elif shift is None:
             p0r, st_r, _ = cv2.calcOpticalFlowPyrLK(gray1, gray0, p1, None, **kw)
         else:
-            p0r, st_r, _ = cv2.calcOpticalFlowPyrLK(gray1, gray0, p1, p1 - shift,
-                                                    flags=cv2.OPTFLOW_USE_INITIAL_FLOW, **kw)
+            p0r, st_r, _ = cv2.calcOpticalFlowPyrLK(
+                gray1, gray0, p1, p1 - shift, flags=cv2.OPTFLOW_USE_INITIAL_FLOW, **kw
+            )
         err = np.abs(p0r.reshape(-1, 2).astype(float) - p[ok_in]).max(axis=1)
         good &= st_r.ravel().astype(bool) & (err <= params.fb_max_px)
         fb[ok_in] = err
@@ -134,8 +136,7 @@ def track_points(gray0: np.ndarray, gray1: np.ndarray, pixels_uv: np.ndarray, pa
     return Track(out, valid, fb)
 
 
-def lk_covariance(tensor: np.ndarray, *, pixel_sigma: float,
-                  aperture_power: float = 2.0) -> np.ndarray:
+def lk_covariance(tensor: np.ndarray, *, pixel_sigma: float, aperture_power: float = 2.0) -> np.ndarray:
     """Pixel covariance of Lucas-Kanade estimates from the window's gradient matrix G.
 
     Along G's strong eigenvector the error is ``pixel_sigma``; along the weak one it grows as
@@ -169,7 +170,7 @@ def lk_covariance(tensor: np.ndarray, *, pixel_sigma: float,
     out = outer2(w * np.sqrt(np.maximum(scale[:, 0] - 1.0, 0.0))[:, None])
     out[:, 0, 0] += 1.0
     out[:, 1, 1] += 1.0
-    return pixel_sigma ** 2 * out
+    return pixel_sigma**2 * out
 
 
 def window_tensor(gray: np.ndarray, pixels_uv: np.ndarray, window_px: int | np.ndarray) -> np.ndarray:
@@ -212,8 +213,9 @@ def _window_tensor_numpy(gray: np.ndarray, pixels_uv: np.ndarray, window_px: int
     area = window_px * window_px
     ix = (patch[:, 1:-1, 2:] - patch[:, 1:-1, :-2]).reshape(n, area).astype(np.float32)  # 2 x dI/du
     iy = (patch[:, 2:, 1:-1] - patch[:, :-2, 1:-1]).reshape(n, area).astype(np.float32)
-    return 0.25 * np.stack([np.einsum("ni,ni->n", ix, ix), np.einsum("ni,ni->n", ix, iy),
-                            np.einsum("ni,ni->n", iy, iy)], axis=1)
+    return 0.25 * np.stack(
+        [np.einsum("ni,ni->n", ix, ix), np.einsum("ni,ni->n", ix, iy), np.einsum("ni,ni->n", iy, iy)], axis=1
+    )
 
 
 def _as_pixels_numpy(pixels_uv: np.ndarray, shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:

@@ -134,8 +134,11 @@ def test_read_write_image(tmp_path: Path) -> None:
     assert not list(tmp_path.glob(".*part"))  # no temporary left behind
     (tmp_path / "bad.png").write_bytes(b"\x89PNG\r\n\x1a\n not really")
     (tmp_path / "empty.png").write_bytes(b"")
-    for name, problem in (("bad.png", "not a readable image"), ("empty.png", "not a readable image"),
-                          ("missing.png", "not found")):
+    for name, problem in (
+        ("bad.png", "not a readable image"),
+        ("empty.png", "not a readable image"),
+        ("missing.png", "not found"),
+    ):
         with pytest.raises(InputError, match=problem) as info:
             read_image(tmp_path / name)
         assert name in str(info.value)
@@ -150,8 +153,12 @@ def test_birdseye_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) ->
     picture = (255 * np.nan_to_num(_floor_grid_image(cam, supersample=2))).astype(np.uint8)
     write_image(tmp_path / "omni.png", picture)
     out = tmp_path / "bird.png"
-    assert main(["birdseye", str(tmp_path / "omni.png"), "--camera", str(DEFAULT), "--scale", "0.05",
-                 "--output", str(out)]) == 0
+    assert (
+        main(
+            ["birdseye", str(tmp_path / "omni.png"), "--camera", str(DEFAULT), "--scale", "0.05", "--output", str(out)]
+        )
+        == 0
+    )
     bird = read_image(out)
     side = 2 * int(np.ceil(cam.floor_ring_m()[1] / 0.05))
     assert bird.shape == (side, side, 3)
@@ -160,11 +167,14 @@ def test_birdseye_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) ->
     write_image(tmp_path / "small.png", picture[:100])
     (tmp_path / "junk.png").write_bytes(b"junk")
     for name in ("small.png", "junk.png"):
-        assert main(["birdseye", str(tmp_path / name), "--camera", str(DEFAULT),
-                     "--output", str(tmp_path / "x.png")]) == 2
+        assert (
+            main(["birdseye", str(tmp_path / name), "--camera", str(DEFAULT), "--output", str(tmp_path / "x.png")]) == 2
+        )
         err = capsys.readouterr().err.strip()
         assert name in err and len(err.splitlines()) == 1
     # a camera file with a mount is honoured
     save_camera(cam.with_params(mount_x=0.2), tmp_path / "moved.yaml")
-    assert main(["birdseye", str(tmp_path / "omni.png"), "--camera", str(tmp_path / "moved.yaml"),
-                 "--output", str(out)]) == 0
+    assert (
+        main(["birdseye", str(tmp_path / "omni.png"), "--camera", str(tmp_path / "moved.yaml"), "--output", str(out)])
+        == 0
+    )

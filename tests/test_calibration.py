@@ -31,8 +31,9 @@ def initial() -> HyperbolicMirror:
 
 def _true_camera(initial: HyperbolicMirror, beta: float | None = None) -> HyperbolicMirror:
     """The camera the data come from: the data-sheet mirror mounted 4 cm higher, other lens."""
-    return FloorParameters(beta=initial.beta if beta is None else beta, h=1.08, f=315.0, cx=161.2,
-                           cy=118.7).camera(initial)
+    return FloorParameters(beta=initial.beta if beta is None else beta, h=1.08, f=315.0, cx=161.2, cy=118.7).camera(
+        initial
+    )
 
 
 def _data(camera: HyperbolicMirror, rng: np.random.Generator, n: int) -> tuple[np.ndarray, ...]:
@@ -45,8 +46,9 @@ def _data(camera: HyperbolicMirror, rng: np.random.Generator, n: int) -> tuple[n
 # ------------------------------------------------------------------ the model
 def test_floor_model_is_eq10_and_its_jacobian_is_right() -> None:
     rng = np.random.default_rng(41)
-    cam = HyperbolicMirror(b=0.03, c=0.042, f=350.0, Z=-0.9, cx=170.0, cy=130.0, r_min_px=10.0,
-                           r_max_px=140.0, mount_x=0.05, mount_y=-0.1)
+    cam = HyperbolicMirror(
+        b=0.03, c=0.042, f=350.0, Z=-0.9, cx=170.0, cy=130.0, r_min_px=10.0, r_max_px=140.0, mount_x=0.05, mount_y=-0.1
+    )
     pts = rng.uniform(-4, 4, (60, 2))
     theta = FloorParameters.of_camera(cam).to_array()
     q = pts - cam.mount
@@ -59,8 +61,10 @@ def test_floor_model_is_eq10_and_its_jacobian_is_right() -> None:
     phi = cmodel._to_unified(theta)
     uv_phi, J_phi = cmodel._model_unified(phi, q)
     assert_allclose(uv_phi, cam.project(pts), rtol=0, atol=1e-10)
-    for x, model, Jx in ((theta, lambda t: cmodel._model(t, q, False)[0], J),
-                         (phi, lambda p: cmodel._model_unified(p, q)[0], J_phi)):
+    for x, model, Jx in (
+        (theta, lambda t: cmodel._model(t, q, False)[0], J),
+        (phi, lambda p: cmodel._model_unified(p, q)[0], J_phi),
+    ):
         for k in range(5):
             eps = 1e-6 * max(1.0, abs(x[k]))
             d = np.zeros(5)
@@ -73,8 +77,9 @@ def test_floor_model_is_eq10_and_its_jacobian_is_right() -> None:
     for k in range(5):
         d = np.zeros(5)
         d[k] = 1e-7 * max(1.0, abs(theta[k]))
-        assert_allclose(T[:, k], (cmodel._to_unified(theta + d) - cmodel._to_unified(theta - d))
-                        / (2 * d[k]), rtol=1e-6, atol=1e-9)
+        assert_allclose(
+            T[:, k], (cmodel._to_unified(theta + d) - cmodel._to_unified(theta - d)) / (2 * d[k]), rtol=1e-6, atol=1e-9
+        )
 
 
 def test_beta_is_barely_determined_by_floor_points(initial: HyperbolicMirror) -> None:
@@ -124,8 +129,7 @@ def test_recovers_the_camera(initial: HyperbolicMirror, method: str, options: di
     err0 = np.sqrt(np.mean((initial.project(grid) - true.project(grid)) ** 2))
     assert err < 0.5 * NOISE_PX and err < 0.1 * err0
     # c, the annulus and the image size are the initial camera's
-    assert (res.camera.c, res.camera.r_max_px, res.camera.width) == (
-        initial.c, initial.r_max_px, initial.width)
+    assert (res.camera.c, res.camera.r_max_px, res.camera.width) == (initial.c, initial.r_max_px, initial.width)
     assert res.iterations > 0 and res.time_s > 0 and res.n_points == n
     assert res.sigma_px == pytest.approx(NOISE_PX, rel=0.25)
     # each method reaches its own optimum: no worse than the true camera on its own cost
@@ -204,18 +208,20 @@ def test_result_is_frozen(initial: HyperbolicMirror) -> None:
     assert "(fixed)" in text and "RMS" in text
 
 
-@pytest.mark.parametrize("call, match", [
-    (lambda p, u, c: calibrate(p[:3], u[:3], c), "at least"),
-    (lambda p, u, c: calibrate(p, u[:-1], c), "shape"),
-    (lambda p, u, c: calibrate(p, np.where(np.arange(len(u))[:, None] == 2, np.nan, u), c),
-     "non-finite"),
-    (lambda p, u, c: calibrate(p, u, c, method="simplex"), "valid methods"),  # type: ignore[arg-type]
-    (lambda p, u, c: calibrate(p, u, c, fixed=("b",)), "valid names"),
-    (lambda p, u, c: calibrate(p, u, c, fixed=calib.PARAMETER_NAMES), "nothing to calibrate"),
-    (lambda p, u, c: calibrate(p, u, c, method="nelder-mead", beta_sigma=0.01), "gtsam"),
-    (lambda p, u, c: calibrate(p, u, c, fixed=("beta",), beta_sigma=0.01), "fixed"),
-    (lambda p, u, c: calibrate(p, u, c, pixel_sigma=-1.0), "pixel_sigma"),
-])
+@pytest.mark.parametrize(
+    "call, match",
+    [
+        (lambda p, u, c: calibrate(p[:3], u[:3], c), "at least"),
+        (lambda p, u, c: calibrate(p, u[:-1], c), "shape"),
+        (lambda p, u, c: calibrate(p, np.where(np.arange(len(u))[:, None] == 2, np.nan, u), c), "non-finite"),
+        (lambda p, u, c: calibrate(p, u, c, method="simplex"), "valid methods"),  # type: ignore[arg-type]
+        (lambda p, u, c: calibrate(p, u, c, fixed=("b",)), "valid names"),
+        (lambda p, u, c: calibrate(p, u, c, fixed=calib.PARAMETER_NAMES), "nothing to calibrate"),
+        (lambda p, u, c: calibrate(p, u, c, method="nelder-mead", beta_sigma=0.01), "gtsam"),
+        (lambda p, u, c: calibrate(p, u, c, fixed=("beta",), beta_sigma=0.01), "fixed"),
+        (lambda p, u, c: calibrate(p, u, c, pixel_sigma=-1.0), "pixel_sigma"),
+    ],
+)
 def test_bad_input_is_refused(initial: HyperbolicMirror, call, match: str) -> None:
     true = _true_camera(initial)
     pts, uv, _ = _data(true, np.random.default_rng(7), 30)
@@ -233,8 +239,23 @@ def test_sample_points_file() -> None:
 @pytest.mark.parametrize("method", ["gtsam", "nelder-mead"])
 def test_calibrate_command(tmp_path: Path, capsys: pytest.CaptureFixture[str], method: str) -> None:
     out = tmp_path / "cal.yaml"
-    assert main(["calibrate", str(SAMPLE), "--initial", str(DEFAULT), "--method", method,
-                 "--fix", "beta", "--output", str(out)]) == 0
+    assert (
+        main(
+            [
+                "calibrate",
+                str(SAMPLE),
+                "--initial",
+                str(DEFAULT),
+                "--method",
+                method,
+                "--fix",
+                "beta",
+                "--output",
+                str(out),
+            ]
+        )
+        == 0
+    )
     text = capsys.readouterr().out
     assert "RMS" in text and "+-" in text and "h = " in text
     cam = load_camera(out)
@@ -243,8 +264,7 @@ def test_calibrate_command(tmp_path: Path, capsys: pytest.CaptureFixture[str], m
     assert (cam.cx, cam.cy) == pytest.approx((161.2, 118.7), abs=0.2)
 
 
-def test_calibrate_command_refuses_bad_points(tmp_path: Path,
-                                              capsys: pytest.CaptureFixture[str]) -> None:
+def test_calibrate_command_refuses_bad_points(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     bad = tmp_path / "points.csv"
     bad.write_text("X,Y,u,v\n1.0,0.0,200.0,120.0\n1.5,0.0,oops,120.0\n")
     assert main(["calibrate", str(bad), "--initial", str(DEFAULT)]) == 2

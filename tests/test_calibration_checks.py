@@ -52,8 +52,23 @@ def test_three_distinct_points_among_many_and_collinear_points_are_refused(initi
 @pytest.mark.parametrize("method", ["gtsam", "nelder-mead"])
 def test_every_fit_reports_the_condition_number_of_its_normal_equations(initial, tmp_path, capsys, method):
     out = tmp_path / "cam.yaml"
-    assert main(["calibrate", str(SAMPLE), "--initial", str(DEFAULT), "--method", method, "--fix", "beta",
-                 "--output", str(out)]) == 0
+    assert (
+        main(
+            [
+                "calibrate",
+                str(SAMPLE),
+                "--initial",
+                str(DEFAULT),
+                "--method",
+                method,
+                "--fix",
+                "beta",
+                "--output",
+                str(out),
+            ]
+        )
+        == 0
+    )
     text = capsys.readouterr().out
     assert "condition number of J^T J" in text and "condition number of J^T J" in out.read_text()
     cols = np.loadtxt(SAMPLE, delimiter=",", skiprows=1)
@@ -68,8 +83,10 @@ def test_every_fit_reports_the_condition_number_of_its_normal_equations(initial,
         hi, lo = theta.copy(), theta.copy()
         hi[k] += step
         lo[k] -= step
-        d = (FloorParameters.from_array(hi).camera(initial).project(cols[:, :2])
-             - FloorParameters.from_array(lo).camera(initial).project(cols[:, :2])) / (2 * step)
+        d = (
+            FloorParameters.from_array(hi).camera(initial).project(cols[:, :2])
+            - FloorParameters.from_array(lo).camera(initial).project(cols[:, :2])
+        ) / (2 * step)
         cols_j.append(d.reshape(-1))
     J = np.column_stack(cols_j)
     Js = J / np.linalg.norm(J, axis=0)
@@ -102,8 +119,9 @@ def _views(rng: np.random.Generator, n: int, noise_px: float = 0.2) -> list[Boar
     for i in range(n):
         az = 2 * math.pi * i / n + rng.uniform(-0.2, 0.2)
         elev = rng.uniform(0.0, 0.9)
-        pos = rng.uniform(0.35, 0.6) * np.array([math.cos(az) * math.cos(elev), math.sin(az) * math.cos(elev),
-                                                 math.sin(elev)])
+        pos = rng.uniform(0.35, 0.6) * np.array(
+            [math.cos(az) * math.cos(elev), math.sin(az) * math.cos(elev), math.sin(elev)]
+        )
         nrm = -pos / np.linalg.norm(pos)
         x = np.cross([0.0, 0.0, 1.0], nrm)
         x /= np.linalg.norm(x)
@@ -137,8 +155,9 @@ def test_views_that_cannot_fix_a_pose_are_refused():
     row = BoardView("row", views[0].points_board[:7], views[0].pixels_uv[:7])  # one board row: collinear
     with pytest.raises(InputError, match="view row: its 7 corners lie on one board line"):
         calibrate_board(views + [row])
-    few = BoardView("few", np.repeat(views[1].points_board[:3], 4, axis=0),
-                    np.repeat(views[1].pixels_uv[:3], 4, axis=0))
+    few = BoardView(
+        "few", np.repeat(views[1].points_board[:3], 4, axis=0), np.repeat(views[1].pixels_uv[:3], 4, axis=0)
+    )
     with pytest.raises(InputError, match="view few: 3 distinct corners"):
         calibrate_board(views + [few])
 

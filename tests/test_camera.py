@@ -88,15 +88,17 @@ def test_project_matches_reflection_trace_on_the_floor(cam: HyperbolicMirror) ->
 
 
 def test_project_matches_reflection_trace_off_the_floor() -> None:
-    cam = HyperbolicMirror(b=0.028, c=0.04, f=410.0, Z=-0.8, cx=300.5, cy=241.0, r_min_px=30.0,
-                           r_max_px=230.0, mount_x=0.1, mount_y=-0.05)
+    cam = HyperbolicMirror(
+        b=0.028, c=0.04, f=410.0, Z=-0.8, cx=300.5, cy=241.0, r_min_px=30.0, r_max_px=230.0, mount_x=0.1, mount_y=-0.05
+    )
     rng = np.random.default_rng(77)
     n = 30
     elev = rng.uniform(math.radians(-80), math.radians(20), n)  # seen from the mirror focus
     dist = rng.uniform(0.3, 6.0, n)
     az = rng.uniform(-math.pi, math.pi, n)
-    rel = np.stack([dist * np.cos(elev) * np.cos(az), dist * np.cos(elev) * np.sin(az),
-                    cam.c + dist * np.sin(elev)], axis=1)
+    rel = np.stack(
+        [dist * np.cos(elev) * np.cos(az), dist * np.cos(elev) * np.sin(az), cam.c + dist * np.sin(elev)], axis=1
+    )
     pts = np.column_stack([rel[:, :2] + cam.mount, rel[:, 2]])
     ref = np.array([_trace_pixel(cam, p) for p in rel])
     assert_allclose(cam.project(pts), ref, rtol=0, atol=1e-6)
@@ -117,18 +119,25 @@ def test_points_beyond_the_asymptote_are_nan(cam: HyperbolicMirror) -> None:
 
 # ------------------------------------------------------------------ inverse
 @settings(max_examples=60, deadline=None)
-@given(b=st.floats(0.01, 0.05), ratio=st.floats(1.1, 3.0), f=st.floats(150.0, 900.0),
-       height=st.floats(0.3, 2.5), cx=st.floats(100.0, 400.0), cy=st.floats(100.0, 400.0),
-       mx=st.floats(-0.3, 0.3), my=st.floats(-0.3, 0.3),
-       u_r=st.floats(1e-9, 1.0 - 1e-9), u_t=st.floats(-math.pi, math.pi))
-def test_floor_point_inverts_project(b: float, ratio: float, f: float, height: float, cx: float,
-                                     cy: float, mx: float, my: float, u_r: float, u_t: float) -> None:
+@given(
+    b=st.floats(0.01, 0.05),
+    ratio=st.floats(1.1, 3.0),
+    f=st.floats(150.0, 900.0),
+    height=st.floats(0.3, 2.5),
+    cx=st.floats(100.0, 400.0),
+    cy=st.floats(100.0, 400.0),
+    mx=st.floats(-0.3, 0.3),
+    my=st.floats(-0.3, 0.3),
+    u_r=st.floats(1e-9, 1.0 - 1e-9),
+    u_t=st.floats(-math.pi, math.pi),
+)
+def test_floor_point_inverts_project(
+    b: float, ratio: float, f: float, height: float, cx: float, cy: float, mx: float, my: float, u_r: float, u_t: float
+) -> None:
     c = b * ratio
-    probe = HyperbolicMirror(b=b, c=c, f=f, Z=-c - height, cx=cx, cy=cy, r_min_px=1.0,
-                             r_max_px=2.0)
+    probe = HyperbolicMirror(b=b, c=c, f=f, Z=-c - height, cx=cx, cy=cy, r_min_px=1.0, r_max_px=2.0)
     horizon = probe.unified().gamma / probe.unified().xi
-    cam = probe.with_params(r_min_px=0.05 * horizon, r_max_px=0.95 * horizon, mount_x=mx,
-                            mount_y=my)
+    cam = probe.with_params(r_min_px=0.05 * horizon, r_max_px=0.95 * horizon, mount_x=mx, mount_y=my)
     lo, hi = cam.floor_ring_m()
     R = lo + u_r * (hi - lo)
     p = np.array([[R * math.cos(u_t) + mx, R * math.sin(u_t) + my]])
@@ -145,10 +154,14 @@ def test_floor_point_inverts_project_default_ring(cam: HyperbolicMirror) -> None
 
 
 def test_floor_point_reports_pixels_outside_the_annulus(cam: HyperbolicMirror) -> None:
-    uv = np.array([[cam.cx + 0.5 * cam.r_min_px, cam.cy],  # the robot's body
-                   [cam.cx, cam.cy + 0.5 * (cam.r_min_px + cam.r_max_px)],  # usable
-                   [cam.cx + cam.r_max_px + 1.0, cam.cy],  # the rim
-                   [np.nan, 3.0]])
+    uv = np.array(
+        [
+            [cam.cx + 0.5 * cam.r_min_px, cam.cy],  # the robot's body
+            [cam.cx, cam.cy + 0.5 * (cam.r_min_px + cam.r_max_px)],  # usable
+            [cam.cx + cam.r_max_px + 1.0, cam.cy],  # the rim
+            [np.nan, 3.0],
+        ]
+    )
     out = cam.floor_point(uv)
     assert out.valid.tolist() == [False, True, False, False]
     assert np.isnan(out.points_robot_m[~out.valid]).all()
@@ -209,9 +222,15 @@ def test_shapes(cam: HyperbolicMirror, n: int) -> None:
     assert radial.shape == tangential.shape == (n, 3)
 
 
-@pytest.mark.parametrize("call, arg", [("project", np.zeros((3, 4))), ("project", np.zeros(2)),
-                                       ("floor_point", np.zeros((3, 3))),
-                                       ("jacobian", np.zeros((2, 3)))])
+@pytest.mark.parametrize(
+    "call, arg",
+    [
+        ("project", np.zeros((3, 4))),
+        ("project", np.zeros(2)),
+        ("floor_point", np.zeros((3, 3))),
+        ("jacobian", np.zeros((2, 3))),
+    ],
+)
 def test_wrong_shapes_are_refused(cam: HyperbolicMirror, call: str, arg: np.ndarray) -> None:
     with pytest.raises(InputError, match="shape"):
         getattr(cam, call)(arg)
@@ -230,24 +249,27 @@ def _write(tmp_path: Path, **changes: object) -> Path:
     return path
 
 
-@pytest.mark.parametrize("changes, field", [
-    ({"c": 0.0234}, "c"),  # c == b
-    ({"c": 0.02}, "c"),  # c < b
-    ({"b": -0.01}, "b"),
-    ({"f": 0.0}, "f"),
-    ({"f": -320.0}, "f"),
-    ({"Z": 0.5}, "Z"),  # floor above the mirror
-    ({"Z": -0.02}, "Z"),  # floor between the mirror and the camera
-    ({"r_min_px": 125.0, "r_max_px": 200.0}, "r_min_px"),  # annulus outside the 320x240 image
-    ({"cx": 400.0}, "cx"),  # mirror axis outside the image
-    ({"r_max_px": 10.0}, "r_max_px"),  # r_max <= r_min
-    ({"f": "wide"}, "f"),
-    ({"lens": "fisheye"}, "lens"),  # unknown field
-    ({"format": "probdet-camera/2"}, "format"),  # unknown major version
-    ({"format": None}, "format"),
-    ({"model": "parabolic"}, "model"),
-    ({"r_max_px": None}, "r_max_px"),  # missing
-])
+@pytest.mark.parametrize(
+    "changes, field",
+    [
+        ({"c": 0.0234}, "c"),  # c == b
+        ({"c": 0.02}, "c"),  # c < b
+        ({"b": -0.01}, "b"),
+        ({"f": 0.0}, "f"),
+        ({"f": -320.0}, "f"),
+        ({"Z": 0.5}, "Z"),  # floor above the mirror
+        ({"Z": -0.02}, "Z"),  # floor between the mirror and the camera
+        ({"r_min_px": 125.0, "r_max_px": 200.0}, "r_min_px"),  # annulus outside the 320x240 image
+        ({"cx": 400.0}, "cx"),  # mirror axis outside the image
+        ({"r_max_px": 10.0}, "r_max_px"),  # r_max <= r_min
+        ({"f": "wide"}, "f"),
+        ({"lens": "fisheye"}, "lens"),  # unknown field
+        ({"format": "probdet-camera/2"}, "format"),  # unknown major version
+        ({"format": None}, "format"),
+        ({"model": "parabolic"}, "model"),
+        ({"r_max_px": None}, "r_max_px"),  # missing
+    ],
+)
 def test_impossible_cameras_are_refused(tmp_path: Path, changes: dict, field: str) -> None:
     path = _write(tmp_path, **changes)
     with pytest.raises(InputError) as info:
@@ -275,8 +297,9 @@ def test_unified_model_equals_eq10_for_every_point(cam: HyperbolicMirror) -> Non
     pts = np.column_stack([rng.uniform(-5, 5, (200, 2)), rng.uniform(-1.5, 0.0, 200)])
     rel = np.column_stack([pts[:, :2] - cam.mount, cam.c - pts[:, 2]])  # unified frame, z down
     s = rel / np.linalg.norm(rel, axis=1, keepdims=True)
-    uv = np.column_stack([uc.cx + uc.gamma * s[:, 0] / (s[:, 2] + uc.xi),
-                          uc.cy + uc.gamma * s[:, 1] / (s[:, 2] + uc.xi)])
+    uv = np.column_stack(
+        [uc.cx + uc.gamma * s[:, 0] / (s[:, 2] + uc.xi), uc.cy + uc.gamma * s[:, 1] / (s[:, 2] + uc.xi)]
+    )
     assert_allclose(cam.project(pts), uv, rtol=0, atol=1e-9)
 
 
@@ -291,13 +314,21 @@ def test_unified_model_matches_gtsam_cal3unified(cam: HyperbolicMirror) -> None:
 
 
 def test_from_unified_round_trip(cam: HyperbolicMirror) -> None:
-    back = HyperbolicMirror.from_unified(cam.unified(), c=cam.c, Z=cam.Z, r_min_px=cam.r_min_px,
-                                         r_max_px=cam.r_max_px, width=cam.width, height=cam.height)
+    back = HyperbolicMirror.from_unified(
+        cam.unified(),
+        c=cam.c,
+        Z=cam.Z,
+        r_min_px=cam.r_min_px,
+        r_max_px=cam.r_max_px,
+        width=cam.width,
+        height=cam.height,
+    )
     for name in ("b", "c", "f", "Z", "cx", "cy"):
         assert getattr(back, name) == pytest.approx(getattr(cam, name), rel=1e-13)
     with pytest.raises(InputError, match="xi"):
-        HyperbolicMirror.from_unified(UnifiedCamera(xi=1.2, gamma=100.0, cx=1.0, cy=1.0), c=0.03,
-                                      Z=-1.0, r_min_px=1.0, r_max_px=50.0)
+        HyperbolicMirror.from_unified(
+            UnifiedCamera(xi=1.2, gamma=100.0, cx=1.0, cy=1.0), c=0.03, Z=-1.0, r_min_px=1.0, r_max_px=50.0
+        )
 
 
 def test_unified_file_round_trip(tmp_path: Path, cam: HyperbolicMirror) -> None:
@@ -317,17 +348,19 @@ def test_unified_file_round_trip(tmp_path: Path, cam: HyperbolicMirror) -> None:
     assert load_camera(path, allow_unified=True) == back
 
 
-@pytest.mark.parametrize("changes, field", [
-    ({"fy": 100.0}, "fy"),  # fx != fy: not one focal length
-    ({"xi": 1.0}, "xi"),  # parabolic, not hyperbolic
-    ({"skew": 0.5}, "skew"),
-    ({"distortion": [0.1, 0.0, 0.0, 0.0]}, "distortion"),
-    ({"format": "probdet-unified/3"}, "format"),
-    ({"colour": "red"}, "colour"),
-    ({"c": None}, "c"),
-])
-def test_bad_unified_files_are_refused(tmp_path: Path, cam: HyperbolicMirror, changes: dict,
-                                       field: str) -> None:
+@pytest.mark.parametrize(
+    "changes, field",
+    [
+        ({"fy": 100.0}, "fy"),  # fx != fy: not one focal length
+        ({"xi": 1.0}, "xi"),  # parabolic, not hyperbolic
+        ({"skew": 0.5}, "skew"),
+        ({"distortion": [0.1, 0.0, 0.0, 0.0]}, "distortion"),
+        ({"format": "probdet-unified/3"}, "format"),
+        ({"colour": "red"}, "colour"),
+        ({"c": None}, "c"),
+    ],
+)
+def test_bad_unified_files_are_refused(tmp_path: Path, cam: HyperbolicMirror, changes: dict, field: str) -> None:
     path = tmp_path / "unified.yaml"
     save_unified(cam, path)
     data = yaml.safe_load(path.read_text())
@@ -343,16 +376,15 @@ def test_bad_unified_files_are_refused(tmp_path: Path, cam: HyperbolicMirror, ch
 
 
 # ------------------------------------------------------------------ command line
-def test_camera_command_converts_both_ways(tmp_path: Path, cam: HyperbolicMirror,
-                                           capsys: pytest.CaptureFixture[str]) -> None:
+def test_camera_command_converts_both_ways(
+    tmp_path: Path, cam: HyperbolicMirror, capsys: pytest.CaptureFixture[str]
+) -> None:
     from probdet.cli import main
 
     other = cam.with_params(b=0.0251, Z=-1.0432, f=317.25)
     save_camera(other, tmp_path / "cam.yaml")
-    assert main(["camera", str(tmp_path / "cam.yaml"), "--export-unified",
-                 str(tmp_path / "u.yaml")]) == 0
-    assert main(["camera", str(tmp_path / "u.yaml"), "--output", str(tmp_path / "back.yaml"),
-                 "--markdown"]) == 0
+    assert main(["camera", str(tmp_path / "cam.yaml"), "--export-unified", str(tmp_path / "u.yaml")]) == 0
+    assert main(["camera", str(tmp_path / "u.yaml"), "--output", str(tmp_path / "back.yaml"), "--markdown"]) == 0
     out = capsys.readouterr().out
     assert f"xi = {other.unified().xi:.6f}" in out and "| range_m |" in out
     back = load_camera(tmp_path / "back.yaml")

@@ -80,8 +80,11 @@ def test_measurement_covariance_equals_floor_and_lk_covariance(camera, rng):
         for with_tensor, with_fb in ((True, True), (True, False), (False, True), (False, False)):
             args = (camera, pts, uv, tensor if with_tensor else None, fb if with_fb else None, None, 0.3, 0.7, power)
             out = _noise_compiled.measurement_cov(*args)
-            pix = (lk_covariance(tensor, pixel_sigma=0.3, aperture_power=power)
-                   if with_tensor and power > 0 else 0.09 * np.eye(2)[None].repeat(pts.shape[0], 0))
+            pix = (
+                lk_covariance(tensor, pixel_sigma=0.3, aperture_power=power)
+                if with_tensor and power > 0
+                else 0.09 * np.eye(2)[None].repeat(pts.shape[0], 0)
+            )
             if with_fb:
                 pix = pix + (np.nan_to_num(fb / 1.488) ** 2)[:, None, None] * np.eye(2)
             want = floor_covariance(camera, pts, uv, pixel_sigma=0.3, radial_sigma_px=0.7, pixel_cov=pix)
@@ -93,9 +96,18 @@ def _static_noise_compiled(params, J, du, tensor, dt, G, S_odo, scale):
     """static_noise_into with the detector's parameters (an empty scale when no point is at the rim)."""
     p = params.process
     out = np.empty(J.shape)
-    _noise_compiled.static_noise_into(J, np.ascontiguousarray(du), tensor, np.zeros(0) if scale is None else scale,
-                                      p.static_jitter_px ** 2 * dt, float(p.motion_jitter), float(p.edge_slide),
-                                      np.ascontiguousarray(G[:, :, 2]), S_odo, out)
+    _noise_compiled.static_noise_into(
+        J,
+        np.ascontiguousarray(du),
+        tensor,
+        np.zeros(0) if scale is None else scale,
+        p.static_jitter_px**2 * dt,
+        float(p.motion_jitter),
+        float(p.edge_slide),
+        np.ascontiguousarray(G[:, :, 2]),
+        S_odo,
+        out,
+    )
     return out
 
 
@@ -150,8 +162,9 @@ def test_measurement_covariance_scales_the_tracking_term_only(camera, rng):
     pix = lk_covariance(tensor, pixel_sigma=0.3, aperture_power=2.0) * scale[:, None, None] ** 2
     want = floor_covariance(camera, pts, uv, pixel_sigma=0.3, radial_sigma_px=0.7, pixel_cov=pix)
     np.testing.assert_allclose(out, want, rtol=1e-9, atol=1e-15)
-    np.testing.assert_allclose(noise._measurement_cov_numpy(camera, pts, uv, tensor, None, scale, 0.3, 0.7, 2.0),
-                               want, rtol=1e-12, atol=1e-18)
+    np.testing.assert_allclose(
+        noise._measurement_cov_numpy(camera, pts, uv, tensor, None, scale, 0.3, 0.7, 2.0), want, rtol=1e-12, atol=1e-18
+    )
 
 
 def test_nearest_donor_equals_the_numpy_argmin(rng):
@@ -202,8 +215,11 @@ def test_camera_kernels_equal_the_numpy_forms(camera, rng):
     ang = rng.uniform(-np.pi, np.pi, rng_m.size)
     pts = np.stack([rng_m * np.cos(ang), rng_m * np.sin(ang)], axis=1)
     uv = np.concatenate([rng.uniform(-20, 340, (300, 2)) * [1, 0.75], [[cam.cx, cam.cy], [np.nan, 1.0]]])
-    fast = (_camera_compiled.project_floor(cam, pts), _camera_compiled.floor_point(cam, uv),
-            _camera_compiled.jacobian(cam, pts[:-1]))
+    fast = (
+        _camera_compiled.project_floor(cam, pts),
+        _camera_compiled.floor_point(cam, uv),
+        _camera_compiled.jacobian(cam, pts[:-1]),
+    )
     slow = _project_floor_numpy(cam, pts), _floor_point_numpy(cam, uv), _jacobian_numpy(cam, pts[:-1])
     np.testing.assert_allclose(fast[0], slow[0], rtol=1e-12, atol=1e-9)  # NaN where NaN
     np.testing.assert_array_equal(fast[1][1], slow[1][1])
@@ -215,8 +231,9 @@ def test_camera_kernels_equal_the_numpy_forms(camera, rng):
 
 
 def test_as_pixels_rounds_half_to_even_and_clamps_like_numpy(rng):
-    uv = np.concatenate([rng.uniform(-10, 90, (100, 2)), [[0.5, 1.5], [2.5, -0.5], [np.nan, 79.5],
-                                                           [np.inf, -np.inf], [1e30, 59.49]]])
+    uv = np.concatenate(
+        [rng.uniform(-10, 90, (100, 2)), [[0.5, 1.5], [2.5, -0.5], [np.nan, 79.5], [np.inf, -np.inf], [1e30, 59.49]]]
+    )
     fast = _tracking_compiled.as_pixels(uv, (60, 80))
     slow = _as_pixels_numpy(uv, (60, 80))
     for a, b in zip(fast, slow, strict=True):
@@ -257,8 +274,21 @@ def test_filter_noise_equals_the_numpy_noise_models(camera, rng, config):
     fb[::5] = np.nan
     rim = np.arange(n) % 4 == 0
     motion, dt = np.array([0.02, -0.003, 0.015]), 1 / 30
-    args = (camera, params, state, z, ok, tracked, fb, rim, tensor, motion, noise.odometry_covariance(motion, params),
-            dt, 0.4)
+    args = (
+        camera,
+        params,
+        state,
+        z,
+        ok,
+        tracked,
+        fb,
+        rim,
+        tensor,
+        motion,
+        noise.odometry_covariance(motion, params),
+        dt,
+        0.4,
+    )
     R, Q = _noise_compiled.filter_noise(*args)
     want_R, want_Q = noise._filter_noise_numpy(*args)
     assert np.array_equal(want_R[~ok], np.tile(np.eye(2), ((~ok).sum(), 1, 1)))

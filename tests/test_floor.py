@@ -2,14 +2,7 @@ import numpy as np
 import pytest
 
 from probdet.errors import InputError
-from probdet.floor import (
-    FloorColours,
-    RayGrid,
-    floor_distance,
-    free_space_pixels,
-    scan_boundary,
-    ward_floor_colours,
-)
+from probdet.floor import FloorColours, RayGrid, floor_distance, free_space_pixels, scan_boundary, ward_floor_colours
 
 
 def _exact_paper_clustering(x, T_D, T_N):
@@ -137,8 +130,11 @@ def test_free_space_pixels_project_inside_rectangle(camera):
 
 def _two_colour_floor():
     cov = np.array([[36.0, 5, 0], [5, 25, 3], [0, 3, 49]])
-    return FloorColours(mean=np.array([[90.0, 100, 110], [40, 60, 30]]),
-                        cov_inv=np.stack([np.linalg.inv(cov), np.linalg.inv(2 * cov)]), size=np.array([60, 40]))
+    return FloorColours(
+        mean=np.array([[90.0, 100, 110], [40, 60, 30]]),
+        cov_inv=np.stack([np.linalg.inv(cov), np.linalg.inv(2 * cov)]),
+        size=np.array([60, 40]),
+    )
 
 
 def test_distance_codes_agree_with_eq9_to_one_step(rng):

@@ -14,7 +14,6 @@ PACKAGE = Path(__file__).resolve().parents[1] / "probdet"
 MAX_LINES = 450
 
 
-
 def _module_name(path: Path) -> str:
     parts = list(path.relative_to(PACKAGE.parent).with_suffix("").parts)
     if parts[-1] == "__init__":

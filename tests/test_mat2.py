@@ -21,8 +21,9 @@ def test_closed_forms_match_numpy(rng):
     want = np.einsum("ni,ni->n", x, np.linalg.solve(S, x[..., None])[..., 0])
     np.testing.assert_allclose(mahalanobis2(S, x), want, rtol=1e-10)
     # broadcast over a grid of (point, donor) pairs
-    np.testing.assert_allclose(mahalanobis2(S[:, None], x[:, None].repeat(3, 1)), want[:, None].repeat(3, 1),
-                               rtol=1e-10)
+    np.testing.assert_allclose(
+        mahalanobis2(S[:, None], x[:, None].repeat(3, 1)), want[:, None].repeat(3, 1), rtol=1e-10
+    )
 
 
 def test_eigh2_matches_numpy_up_to_sign(rng):

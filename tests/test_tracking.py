@@ -17,8 +17,10 @@ def _reference_tensor(gray, uv, window_px):
         G = np.zeros(3)
         for dv in range(-half, half + 1):
             for du in range(-half, half + 1):
+
                 def at(a, b):
                     return g[min(max(b, 0), h - 1), min(max(a, 0), w - 1)]
+
                 ix = 0.5 * (at(u + du + 1, v + dv) - at(u + du - 1, v + dv))
                 iy = 0.5 * (at(u + du, v + dv + 1) - at(u + du, v + dv - 1))
                 G += (ix * ix, ix * iy, iy * iy)
@@ -60,7 +62,6 @@ def test_lk_covariance_inflation_is_capped():
     cov = lk_covariance(np.array([[5.0, 0.0, 0.0]]), pixel_sigma=1.0, aperture_power=2.0)
     np.testing.assert_allclose(cov[0], np.diag([1.0, 1e6]), rtol=1e-9)
     assert np.linalg.cond(cov[0]) <= 1e6 * (1 + 1e-9)
-
 
 
 def _blobs(rng):

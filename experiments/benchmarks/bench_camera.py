@@ -62,20 +62,25 @@ def bench_camera(cam: HyperbolicMirror, n: int, repeats: int, rng: np.random.Gen
 
 
 def bench_calibration(initial: HyperbolicMirror, trials: int, n: int, beta_offset: float) -> None:
-    true = FloorParameters(beta=initial.beta + beta_offset, h=1.08, f=315.0, cx=161.2,
-                           cy=118.7).camera(initial)
+    true = FloorParameters(beta=initial.beta + beta_offset, h=1.08, f=315.0, cx=161.2, cy=118.7).camera(initial)
     pool = floor_grid_points(true)
     dense = floor_grid_points(true, 0.1)
     truth = FloorParameters.of_camera(true).to_array()
-    print(f"\ncalibration, {trials} seeded problems of {n} points, 0.5 px noise, true beta = "
-          f"start {beta_offset:+g} (medians; map = RMS of fitted minus true pixels over the ring):")
-    print(f"  {'method':<12} {'fitted':<26} {'time ms':>8} {'iters':>6} {'RMS px':>7} {'map px':>7} "
-          f"{'|h err| mm':>10} {'|f err| px':>10} {'refused':>7}")
-    setups = [("nelder-mead", "all five", {}),
-              ("gtsam", "all five", {}),
-              ("nelder-mead", "beta fixed", {"fixed": ("beta",)}),
-              ("gtsam", "beta fixed", {"fixed": ("beta",)}),
-              ("gtsam", "five, beta prior 0.01", {"beta_sigma": 0.01})]
+    print(
+        f"\ncalibration, {trials} seeded problems of {n} points, 0.5 px noise, true beta = "
+        f"start {beta_offset:+g} (medians; map = RMS of fitted minus true pixels over the ring):"
+    )
+    print(
+        f"  {'method':<12} {'fitted':<26} {'time ms':>8} {'iters':>6} {'RMS px':>7} {'map px':>7} "
+        f"{'|h err| mm':>10} {'|f err| px':>10} {'refused':>7}"
+    )
+    setups = [
+        ("nelder-mead", "all five", {}),
+        ("gtsam", "all five", {}),
+        ("nelder-mead", "beta fixed", {"fixed": ("beta",)}),
+        ("gtsam", "beta fixed", {"fixed": ("beta",)}),
+        ("gtsam", "five, beta prior 0.01", {"beta_sigma": 0.01}),
+    ]
     for method, label, options in setups:
         rng = np.random.default_rng(99)
         rows = []
@@ -90,11 +95,12 @@ def bench_calibration(initial: HyperbolicMirror, trials: int, n: int, beta_offse
                 continue
             err = res.params.to_array() - truth
             mapping = float(np.sqrt(np.mean((res.camera.project(dense) - true.project(dense)) ** 2)))
-            rows.append((1e3 * res.time_s, res.iterations, res.rms_px, mapping, 1e3 * abs(err[1]),
-                         abs(err[2])))
+            rows.append((1e3 * res.time_s, res.iterations, res.rms_px, mapping, 1e3 * abs(err[1]), abs(err[2])))
         med = np.median(np.array(rows), axis=0) if rows else np.full(6, np.nan)
-        print(f"  {method:<12} {label:<26} {med[0]:8.2f} {med[1]:6.0f} {med[2]:7.3f} {med[3]:7.3f} "
-              f"{med[4]:10.1f} {med[5]:10.2f} {refused:>7}")
+        print(
+            f"  {method:<12} {label:<26} {med[0]:8.2f} {med[1]:6.0f} {med[2]:7.3f} {med[3]:7.3f} "
+            f"{med[4]:10.1f} {med[5]:10.2f} {refused:>7}"
+        )
 
 
 def bench_coverage(initial: HyperbolicMirror, trials: int) -> None:
@@ -102,10 +108,11 @@ def bench_coverage(initial: HyperbolicMirror, trials: int) -> None:
     fitted parameter, and the mean squared normalised error (1 when the sigmas are right)."""
     print(f"\nGTSAM standard deviations, {trials} seeded problems of 30-100 points, 0.5 px noise:")
     print(f"  {'fitted':<36} {'within 3 sigma':>14} {'mean z^2':>9} {'refused':>8}")
-    for label, options, beta_sigma in (("all five", {}, 0.0),
-                                       ("beta fixed (truth = data sheet)", {"fixed": ("beta",)}, 0.0),
-                                       ("five, beta prior 0.01 (truth drawn)", {"beta_sigma": 0.01},
-                                        0.01)):
+    for label, options, beta_sigma in (
+        ("all five", {}, 0.0),
+        ("beta fixed (truth = data sheet)", {"fixed": ("beta",)}, 0.0),
+        ("five, beta prior 0.01 (truth drawn)", {"beta_sigma": 0.01}, 0.01),
+    ):
         rng = np.random.default_rng(2718)
         inside, z2, refused = [], [], 0
         for _ in range(trials):
@@ -135,8 +142,12 @@ def main() -> None:
     ap.add_argument("--trials", type=int, default=20)
     ap.add_argument("--points", type=int, default=60, help="correspondences per calibration")
     ap.add_argument("--coverage-trials", type=int, default=200)
-    ap.add_argument("--beta-offset", type=float, default=0.0,
-                    help="true beta minus the initial camera's (0: the data sheet is right)")
+    ap.add_argument(
+        "--beta-offset",
+        type=float,
+        default=0.0,
+        help="true beta minus the initial camera's (0: the data sheet is right)",
+    )
     args = ap.parse_args()
     cam = load_camera(ROOT / "models" / "cameras" / "default.yaml")
     bench_camera(cam, args.n, args.repeats, np.random.default_rng(0))

@@ -51,14 +51,17 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--methods", default="paper,simple,probabilistic,previous")
-    ap.add_argument("--threads", default="1,0",
-                    help="OpenCV thread counts to measure, comma-separated (0: OpenCV's default)")
+    ap.add_argument(
+        "--threads", default="1,0", help="OpenCV thread counts to measure, comma-separated (0: OpenCV's default)"
+    )
     args = ap.parse_args()
     default_threads = cv2.getNumThreads()
     with tempfile.TemporaryDirectory() as tmp:
         seq = read_sequence(SCENARIOS[args.scenario](args.seed, Path(tmp) / "seq"))
-        frames = [Frame(int(seq.odometry.frame[i]), float(seq.odometry.t[i]), seq.image(i),
-                        seq.odometry.pose[i]) for i in range(len(seq))]
+        frames = [
+            Frame(int(seq.odometry.frame[i]), float(seq.odometry.t[i]), seq.image(i), seq.odometry.pose[i])
+            for i in range(len(seq))
+        ]
     print(f"{args.scenario} seed {args.seed}: {len(frames)} frames of {seq.width}x{seq.height}")
     for threads in (int(t) for t in args.threads.split(",")):
         cv2.setNumThreads(threads if threads > 0 else default_threads)
@@ -86,8 +89,7 @@ def measure(args: argparse.Namespace, seq, frames: list[Frame]) -> None:
         lk_ref.append((time.perf_counter() - t0) / (len(grays) - 1))
     lk360 = 1e3 * float(np.median(lk_ref))
     spent = timed_lk()
-    print(f"  Lucas-Kanade of 360 points, forward-backward: {lk360:.2f} ms (budget for the rest: "
-          f"{lk360 / 4:.2f} ms)")
+    print(f"  Lucas-Kanade of 360 points, forward-backward: {lk360:.2f} ms (budget for the rest: {lk360 / 4:.2f} ms)")
     methods = args.methods.split(",")
     for method in methods:  # compile and load what each method compiles before anything is timed
         det = make_detector(method, seq.camera, {}, free_space=seq.free_space)
@@ -112,14 +114,17 @@ def measure(args: argparse.Namespace, seq, frames: list[Frame]) -> None:
         per_frame[method] = ms
         line = f"  {method:14s} {ms:6.2f} ms/frame  {1e3 / ms:6.1f} frames/s"
         if method != "previous":
-            line += (f"   Lucas-Kanade {lk:5.2f} ms, the rest {ms - lk:5.2f} ms "
-                     f"({(ms - lk) / lk360:.2f} x LK of 360 points)")
+            line += (
+                f"   Lucas-Kanade {lk:5.2f} ms, the rest {ms - lk:5.2f} ms ({(ms - lk) / lk360:.2f} x LK of 360 points)"
+            )
         print(line)
     if "paper" in per_frame and "probabilistic" in per_frame:
         ratios = np.array(runs["probabilistic"]) / np.array(runs["paper"])  # within each turn
-        print(f"  probabilistic / paper per-frame time: {per_frame['probabilistic'] / per_frame['paper']:.2f} "
-              f"(the ratio within each turn: median {np.median(ratios):.2f}, range {ratios.min():.2f}-"
-              f"{ratios.max():.2f})")
+        print(
+            f"  probabilistic / paper per-frame time: {per_frame['probabilistic'] / per_frame['paper']:.2f} "
+            f"(the ratio within each turn: median {np.median(ratios):.2f}, range {ratios.min():.2f}-"
+            f"{ratios.max():.2f})"
+        )
     if "paper" in per_frame:
         stage_split(args, seq, frames, lk360)
 
@@ -164,8 +169,12 @@ def stage_split(args: argparse.Namespace, seq, frames: list[Frame], lk360: float
             t0 = time.perf_counter()
             for f in frames[1:]:
                 det.step(f)
-            runs.append(({k: 1e3 * v / (len(frames) - 1) for k, v in spent.items()},
-                         1e3 * (time.perf_counter() - t0) / (len(frames) - 1)))
+            runs.append(
+                (
+                    {k: 1e3 * v / (len(frames) - 1) for k, v in spent.items()},
+                    1e3 * (time.perf_counter() - t0) / (len(frames) - 1),
+                )
+            )
     finally:
         for holder, attr, orig in undo:
             setattr(holder, attr, orig)

@@ -46,8 +46,12 @@ def systems(dt: float = 1 / 30) -> dict[str, dict[str, np.ndarray]]:
     cv[0, 2] = cv[1, 3] = dt
     return {
         "static point, 2-D": {"F": np.eye(2), "Q": 1e-4 * np.eye(2), "H": np.eye(2), "R": 0.01 * np.eye(2)},
-        "constant velocity, 4-D": {"F": cv, "Q": np.diag([1e-4, 1e-4, 1e-2, 1e-2]), "H": np.eye(2, 4),
-                                   "R": 0.01 * np.eye(2)},
+        "constant velocity, 4-D": {
+            "F": cv,
+            "Q": np.diag([1e-4, 1e-4, 1e-2, 1e-2]),
+            "H": np.eye(2, 4),
+            "R": 0.01 * np.eye(2),
+        },
     }
 
 
@@ -110,22 +114,29 @@ def bench_imm(N: int, repeats: int, rng: np.random.Generator) -> None:
 
 
 def report(what: str, N: int, batched_ms: float, loop_ms: float) -> None:
-    print(f"{what:42s} N={N}: batched {batched_ms:8.3f} ms   filterpy loop {loop_ms:8.2f} ms   "
-          f"ratio {loop_ms / batched_ms:6.1f}x")
+    print(
+        f"{what:42s} N={N}: batched {batched_ms:8.3f} ms   filterpy loop {loop_ms:8.2f} ms   "
+        f"ratio {loop_ms / batched_ms:6.1f}x"
+    )
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--n", type=int, nargs="+", default=[360],
-                    help="numbers of tracks (default 360, one per ray)")
+    ap.add_argument("--n", type=int, nargs="+", default=[360], help="numbers of tracks (default 360, one per ray)")
     ap.add_argument("--repeats", type=int, default=30, help="timed steps per measurement (median)")
-    ap.add_argument("--backend", choices=["numpy", "numba"], default=None,
-                    help="the filters' kernels (default: compiled when Numba is installed)")
+    ap.add_argument(
+        "--backend",
+        choices=["numpy", "numba"],
+        default=None,
+        help="the filters' kernels (default: compiled when Numba is installed)",
+    )
     args = ap.parse_args()
     BACKEND["backend"] = args.backend
     rng = np.random.default_rng(20240)
-    print("median wall time of one predict + update of all tracks (batched and loop timed alternately), "
-          f"kernels: {args.backend or backend()}")
+    print(
+        "median wall time of one predict + update of all tracks (batched and loop timed alternately), "
+        f"kernels: {args.backend or backend()}"
+    )
     for N in args.n:
         for name, m in systems().items():
             bench_kalman(name, m, N, args.repeats, rng)

@@ -81,32 +81,43 @@ def time_run(method: str, events: Events, repeats: int) -> tuple[float, float]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--per-minute", type=int, nargs="+", default=[1000, 10000, 100000],
-                    help="event densities [events per minute] (default 1k, 10k, 100k)")
+    ap.add_argument(
+        "--per-minute",
+        type=int,
+        nargs="+",
+        default=[1000, 10000, 100000],
+        help="event densities [events per minute] (default 1k, 10k, 100k)",
+    )
     ap.add_argument("--repeats", type=int, default=3, help="runs per measurement (median)")
     ap.add_argument("--big", type=int, default=200000, help="events of the target case (0: skip)")
     ap.add_argument("--jitter", action="store_true", help="every event its own time stamp (no batching)")
     args = ap.parse_args()
     rng = np.random.default_rng(2222)
     logs = {n: dense_log(n, rng, jitter=args.jitter) for n in args.per_minute}
-    print(f"{DURATION_S:g} s logs, medians of {args.repeats} runs" + (", one time stamp per event" if args.jitter
-                                                                       else ", clutter on a 0.1 s frame grid"))
+    print(
+        f"{DURATION_S:g} s logs, medians of {args.repeats} runs"
+        + (", one time stamp per event" if args.jitter else ", clutter on a 0.1 s frame grid")
+    )
     for method in ("paper", "evidence"):
         ref = None
         for n, events in logs.items():
             wall, cpu = time_run(method, events, args.repeats)
             us = 1e6 * cpu / len(events)
             ref = us if ref is None else ref
-            print(f"{method:8s} {n:>7d} events/min ({len(events):>7d} events): wall {wall:7.2f} s  cpu {cpu:7.2f} s  "
-                  f"{len(events) / cpu:9.0f} events/s  {us:7.1f} us/event  per-event ratio to "
-                  f"{args.per_minute[0]}/min {us / ref:5.2f}")
+            print(
+                f"{method:8s} {n:>7d} events/min ({len(events):>7d} events): wall {wall:7.2f} s  cpu {cpu:7.2f} s  "
+                f"{len(events) / cpu:9.0f} events/s  {us:7.1f} us/event  per-event ratio to "
+                f"{args.per_minute[0]}/min {us / ref:5.2f}"
+            )
     if args.big:
         events = dense_log(args.big, rng, jitter=args.jitter)
         for method in ("paper", "evidence"):
             wall, cpu = time_run(method, events, args.repeats)
             verdict = "PASS" if cpu < TARGET_S else "FAIL"
-            print(f"{method:8s} {args.big} events in {DURATION_S:g} s: wall {wall:.2f} s  cpu {cpu:.2f} s  "
-                  f"(target < {TARGET_S:g} s: {verdict})")
+            print(
+                f"{method:8s} {args.big} events in {DURATION_S:g} s: wall {wall:.2f} s  cpu {cpu:.2f} s  "
+                f"(target < {TARGET_S:g} s: {verdict})"
+            )
 
 
 if __name__ == "__main__":

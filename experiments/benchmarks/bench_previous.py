@@ -27,8 +27,9 @@ from probdet.detectors.previous import PreviousDetector, PreviousParams
 from probdet.sim.texture import grey_texture
 
 
-def synthetic_frames(camera: HyperbolicMirror, n: int, *, deg_per_frame: float,
-                     rng: np.random.Generator) -> list[np.ndarray]:
+def synthetic_frames(
+    camera: HyperbolicMirror, n: int, *, deg_per_frame: float, rng: np.random.Generator
+) -> list[np.ndarray]:
     """``n`` BGR frames (240, 320, 3): rotating background, one patch moving 2 px/frame outward."""
     h, w = camera.height or 240, camera.width or 320
     background = grey_texture(rng, h, w, 4.0)
@@ -41,7 +42,7 @@ def synthetic_frames(camera: HyperbolicMirror, n: int, *, deg_per_frame: float,
         r = 35.0 + 2.0 * (k % 30)
         u0 = int(round(camera.cx + r * math.cos(bearing0))) - 10
         v0 = int(round(camera.cy + r * math.sin(bearing0))) - 10
-        img[v0:v0 + 20, u0:u0 + 20] = patch
+        img[v0 : v0 + 20, u0 : u0 + 20] = patch
         noisy = np.clip(img + rng.normal(0.0, 2.0, img.shape), 0, 255).astype(np.uint8)
         frames.append(cv2.cvtColor(noisy, cv2.COLOR_GRAY2BGR))
     return frames
@@ -53,10 +54,12 @@ def main() -> None:
     ap.add_argument("--flow", choices=["dis", "farneback"], default="dis")
     ap.add_argument("--deg-per-frame", type=float, default=0.5)
     args = ap.parse_args()
-    camera = HyperbolicMirror(b=0.0234, c=0.0365, f=320.0, Z=-1.0, cx=160.0, cy=120.0, r_min_px=20.0,
-                              r_max_px=115.0, width=320, height=240)
-    frames = synthetic_frames(camera, args.frames, deg_per_frame=args.deg_per_frame,
-                              rng=np.random.default_rng(20111108))
+    camera = HyperbolicMirror(
+        b=0.0234, c=0.0365, f=320.0, Z=-1.0, cx=160.0, cy=120.0, r_min_px=20.0, r_max_px=115.0, width=320, height=240
+    )
+    frames = synthetic_frames(
+        camera, args.frames, deg_per_frame=args.deg_per_frame, rng=np.random.default_rng(20111108)
+    )
     fps = 30.0
     det = PreviousDetector(camera, PreviousParams(flow_method=args.flow))
     total, n_det = [], 0
@@ -68,8 +71,13 @@ def main() -> None:
             total.append(dt)
         n_det += len(dets)
     gap = max(1, round(det.params.interval_s * fps))
-    stages: dict[str, list[float]] = {"panorama": [], "flow": [], "texture": [], "background": [],
-                                      "whole comparison": []}
+    stages: dict[str, list[float]] = {
+        "panorama": [],
+        "flow": [],
+        "texture": [],
+        "background": [],
+        "whole comparison": [],
+    }
     for k in range(gap, len(frames)):
         t0 = time.perf_counter()
         pano = det.panorama(frames[k])
@@ -88,8 +96,10 @@ def main() -> None:
             stages[key].append(dt)
     med = {key: float(np.median(v)) * 1e3 for key, v in stages.items()}
     step = float(np.median(total)) * 1e3
-    print(f"previous ({args.flow}), 320x240, {args.frames} frames: median step {step:.2f} ms/frame "
-          f"({1e3 / step:.0f} fps); {n_det} detections (one moving patch)")
+    print(
+        f"previous ({args.flow}), 320x240, {args.frames} frames: median step {step:.2f} ms/frame "
+        f"({1e3 / step:.0f} fps); {n_det} detections (one moving patch)"
+    )
     for key, v in med.items():
         print(f"  {key:18s} {v:6.2f} ms")
     rest = med["whole comparison"] - med["flow"] - med["texture"] - med["background"]

@@ -41,18 +41,26 @@ def main() -> None:
     render_ms, png_ms = [], []
     for k in range(n):
         t0 = time.perf_counter()
-        img = render_frame(rays, sim.scene, poses[k], float(times[k]), gain_bgr=sim.sensor.gain(times[k]),
-                           noise_sigma=sim.sensor.noise_sigma, rng=rng)
+        img = render_frame(
+            rays,
+            sim.scene,
+            poses[k],
+            float(times[k]),
+            gain_bgr=sim.sensor.gain(times[k]),
+            noise_sigma=sim.sensor.noise_sigma,
+            rng=rng,
+        )
         t1 = time.perf_counter()
         cv2.imencode(".png", img)
         t2 = time.perf_counter()
         render_ms.append(1e3 * (t1 - t0))
         png_ms.append(1e3 * (t2 - t1))
     med = float(np.median(render_ms))
-    print(f"scenario {args.scenario} seed {args.seed}: {sim.camera.width}x{sim.camera.height}, "
-          f"supersample {rays.supersample}, {n} frames, ray table {1e3 * t_rays:.1f} ms")
-    print(f"render: median {med:.2f} ms/frame = {1e3 / med:.1f} frames/s "
-          f"(p90 {np.percentile(render_ms, 90):.2f} ms)")
+    print(
+        f"scenario {args.scenario} seed {args.seed}: {sim.camera.width}x{sim.camera.height}, "
+        f"supersample {rays.supersample}, {n} frames, ray table {1e3 * t_rays:.1f} ms"
+    )
+    print(f"render: median {med:.2f} ms/frame = {1e3 / med:.1f} frames/s (p90 {np.percentile(render_ms, 90):.2f} ms)")
     print(f"png encode: median {np.median(png_ms):.2f} ms/frame")
 
 

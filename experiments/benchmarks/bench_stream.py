@@ -77,9 +77,11 @@ def main() -> int:
     rel = lap_relative(np.asarray(seq.odometry.pose, dtype=float))
     # the next lap starts one frame step beyond the end of this one
     step_rel = lap_relative(np.asarray(seq.odometry.pose[-2:], dtype=float))[1]
-    print(f"{args.method}: {args.frames} frames ({args.frames / seq.fps / 60:.1f} min of stream) from "
-          f"{args.scenario} seed {args.seed}, {n} frames a lap ({n / seq.fps:.1f} s), "
-          f"{images[0].shape[1]}x{images[0].shape[0]} px")
+    print(
+        f"{args.method}: {args.frames} frames ({args.frames / seq.fps / 60:.1f} min of stream) from "
+        f"{args.scenario} seed {args.seed}, {n} frames a lap ({n / seq.fps:.1f} s), "
+        f"{images[0].shape[1]}x{images[0].shape[0]} px"
+    )
 
     det = StreamingDetector(args.method, seq.camera, free_space=seq.free_space)
     base = np.zeros(3)
@@ -103,15 +105,20 @@ def main() -> int:
             print(f"  after the first minute: RSS {baseline[0]:.1f} MB, peak {baseline[1]:.1f} MB")
         if (k + 1) % args.report_every == 0 or k + 1 == args.frames:
             rss, peak = memory_mb()
-            print(f"  frame {k + 1:>6} ({(k + 1) / seq.fps / 60:5.1f} min): RSS {rss:7.1f} MB, peak "
-                  f"{peak:7.1f} MB, median {1e3 * float(np.median(times[max(0, k - 999):k + 1])):.1f} ms/frame, "
-                  f"{time.perf_counter() - t_start:.0f} s elapsed", flush=True)
+            print(
+                f"  frame {k + 1:>6} ({(k + 1) / seq.fps / 60:5.1f} min): RSS {rss:7.1f} MB, peak "
+                f"{peak:7.1f} MB, median {1e3 * float(np.median(times[max(0, k - 999) : k + 1])):.1f} ms/frame, "
+                f"{time.perf_counter() - t_start:.0f} s elapsed",
+                flush=True,
+            )
     assert baseline is not None
     rss, peak = memory_mb()
     growth = peak - baseline[1]
-    print(f"{args.method}: {n_det} detections; median {1e3 * float(np.median(times)):.2f} ms/frame; "
-          f"peak RSS growth after the first minute {growth:.1f} MB (limit {LIMIT_MB:g} MB): "
-          f"{'PASS' if growth < LIMIT_MB else 'FAIL'}")
+    print(
+        f"{args.method}: {n_det} detections; median {1e3 * float(np.median(times)):.2f} ms/frame; "
+        f"peak RSS growth after the first minute {growth:.1f} MB (limit {LIMIT_MB:g} MB): "
+        f"{'PASS' if growth < LIMIT_MB else 'FAIL'}"
+    )
     return 0 if growth < LIMIT_MB else 1
 
 

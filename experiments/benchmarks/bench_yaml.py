@@ -63,8 +63,10 @@ def main() -> None:
         t_safe = median_s(lambda: yaml.safe_load(text), args.repeats)
         camera = Path(__file__).resolve().parents[2] / "models" / "cameras" / "default.yaml"
         t_camera = median_s(lambda: load_yaml(camera), args.repeats)
-    print(f"bomb: {args.levels} levels x {args.width} aliases ({len(text)} bytes, expands to "
-          f"{args.width}^{args.levels} values), medians of {args.repeats} runs")
+    print(
+        f"bomb: {args.levels} levels x {args.width} aliases ({len(text)} bytes, expands to "
+        f"{args.width}^{args.levels} values), medians of {args.repeats} runs"
+    )
     print(f"  load_yaml refuses it in      {t_refuse * 1e3:8.2f} ms")
     print(f"  yaml.safe_load builds it in  {t_safe * 1e3:8.2f} ms (unexpanded; walking it does not end)")
     print(f"  load_yaml of a camera file   {t_camera * 1e3:8.2f} ms")

@@ -35,12 +35,7 @@ from collections.abc import Collection
 
 import numpy as np
 
-from probdet.calibration.floor_model import (
-    PARAMETER_NAMES,
-    FloorParameters,
-    project_floor,
-    reprojection_residuals,
-)
+from probdet.calibration.floor_model import PARAMETER_NAMES, FloorParameters, project_floor, reprojection_residuals
 from probdet.calibration.lm import calibrate_gtsam
 from probdet.calibration.result import METHODS, CalibrationResult, Method
 from probdet.calibration.simplex import calibrate_nelder_mead
@@ -77,9 +72,16 @@ def floor_grid_points(camera: HyperbolicMirror, spacing_m: float = 0.5, half_cou
     return pts[(r > camera.r_min_px) & (r < camera.r_max_px)]
 
 
-def calibrate(points_robot_m: np.ndarray, pixels_uv: np.ndarray, initial: HyperbolicMirror, *,
-              method: Method = "gtsam", pixel_sigma: float | None = None,
-              fixed: Collection[str] = (), beta_sigma: float | None = None) -> CalibrationResult:
+def calibrate(
+    points_robot_m: np.ndarray,
+    pixels_uv: np.ndarray,
+    initial: HyperbolicMirror,
+    *,
+    method: Method = "gtsam",
+    pixel_sigma: float | None = None,
+    fixed: Collection[str] = (),
+    beta_sigma: float | None = None,
+) -> CalibrationResult:
     """Fit (beta, h, f, cx, cy) to floor cross-point correspondences.
 
     Parameters
@@ -112,13 +114,12 @@ def calibrate(points_robot_m: np.ndarray, pixels_uv: np.ndarray, initial: Hyperb
     """
     if method == "nelder-mead":
         if beta_sigma is not None:
-            raise InputError("a prior on beta (beta_sigma) needs the gtsam method; the paper's "
-                             "simplex minimises F_v alone")
-        return calibrate_nelder_mead(points_robot_m, pixels_uv, initial, pixel_sigma=pixel_sigma,
-                                     fixed=fixed)
+            raise InputError(
+                "a prior on beta (beta_sigma) needs the gtsam method; the paper's simplex minimises F_v alone"
+            )
+        return calibrate_nelder_mead(points_robot_m, pixels_uv, initial, pixel_sigma=pixel_sigma, fixed=fixed)
     if method == "gtsam":
-        return calibrate_gtsam(points_robot_m, pixels_uv, initial, pixel_sigma=pixel_sigma,
-                               fixed=fixed, beta_sigma=beta_sigma)
+        return calibrate_gtsam(
+            points_robot_m, pixels_uv, initial, pixel_sigma=pixel_sigma, fixed=fixed, beta_sigma=beta_sigma
+        )
     raise InputError(f"unknown calibration method {method!r}; valid methods: {', '.join(METHODS)}")
-
-

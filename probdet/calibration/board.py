@@ -40,8 +40,17 @@ from probdet.calibration.omni import INTRINSIC_NAMES, OmniIntrinsics
 from probdet.calibration.result import MAX_CONDITION
 from probdet.errors import InputError
 
-__all__ = ["BoardView", "BoardModel", "BoardOptions", "ViewFit", "RejectedView", "BoardCalibration",
-           "calibrate_board", "Distortion", "Focal"]
+__all__ = [
+    "BoardView",
+    "BoardModel",
+    "BoardOptions",
+    "ViewFit",
+    "RejectedView",
+    "BoardCalibration",
+    "calibrate_board",
+    "Distortion",
+    "Focal",
+]
 
 _DEFAULT_MODEL = BoardModel()
 _DEFAULT_OPTIONS = BoardOptions()
@@ -124,12 +133,17 @@ class BoardCalibration:
     def summary(self) -> str:
         """A few lines: RMS, views, each intrinsic with its standard deviation, rejections."""
         k, s = self.intrinsics, self.std
-        lines = [f"{len(self.views)} views, {self.n_points} corners: RMS {self.rms_px:.4f} px per "
-                 f"point (max {self.max_error_px:.3f} px), sigma {self.sigma_px:.4f} px per axis, "
-                 f"{self.iterations} LM iterations in {self.rounds} round(s), {self.time_s:.2f} s, "
-                 f"condition number of J^T J {self.condition:.3g}"]
-        free = {INTRINSIC_NAMES.index(n) for n in INTRINSIC_NAMES if self.covariance[
-            INTRINSIC_NAMES.index(n), INTRINSIC_NAMES.index(n)] > 0.0}
+        lines = [
+            f"{len(self.views)} views, {self.n_points} corners: RMS {self.rms_px:.4f} px per "
+            f"point (max {self.max_error_px:.3f} px), sigma {self.sigma_px:.4f} px per axis, "
+            f"{self.iterations} LM iterations in {self.rounds} round(s), {self.time_s:.2f} s, "
+            f"condition number of J^T J {self.condition:.3g}"
+        ]
+        free = {
+            INTRINSIC_NAMES.index(n)
+            for n in INTRINSIC_NAMES
+            if self.covariance[INTRINSIC_NAMES.index(n), INTRINSIC_NAMES.index(n)] > 0.0
+        }
         for i, name in enumerate(INTRINSIC_NAMES):
             spread = f"+- {getattr(s, name):.6g}" if i in free else "(fixed)"
             lines.append(f"  {name:>7} = {getattr(k, name):.6f} {spread}")
@@ -152,8 +166,9 @@ def _lines_of_grid(view: BoardView) -> list[np.ndarray]:
     return out
 
 
-def _initialise(views: list[BoardView], model: BoardModel, centre: tuple[float, float],
-                options: BoardOptions) -> tuple[OmniIntrinsics, list[PoseGuess | None], list[str]]:
+def _initialise(
+    views: list[BoardView], model: BoardModel, centre: tuple[float, float], options: BoardOptions
+) -> tuple[OmniIntrinsics, list[PoseGuess | None], list[str]]:
     """Initial intrinsics, per-view poses (None where initialisation failed) and failure reasons."""
     xi0 = 1.0 if model.xi is None else float(model.xi)
     estimates = np.concatenate([gamma_from_lines(_lines_of_grid(v), centre) for v in views] + [[]])
@@ -169,8 +184,10 @@ def _initialise(views: list[BoardView], model: BoardModel, centre: tuple[float, 
         for g in candidates:  # loop over a few candidates, each vectorised over points
             k = OmniIntrinsics(xi=xi0, gamma_x=float(g), gamma_y=float(g), cx=centre[0], cy=centre[1])
             poses = initial_poses(k, [v.points_board for v in sub], [v.pixels_uv for v in sub])
-            errs = [refine_pose(p, k, v.points_board, v.pixels_uv, iterations=3)[1] if p.ok else math.inf
-                    for p, v in zip(poses, sub, strict=True)]
+            errs = [
+                refine_pose(p, k, v.points_board, v.pixels_uv, iterations=3)[1] if p.ok else math.inf
+                for p, v in zip(poses, sub, strict=True)
+            ]
             # the 25th percentile of a sample of views: robust to a majority of bad views
             score = float(np.percentile(np.nan_to_num(np.array(errs), nan=math.inf), 25))
             if best is None or score < best[0]:
@@ -196,13 +213,17 @@ def _initialise(views: list[BoardView], model: BoardModel, centre: tuple[float, 
     reasons = []
     for i, v in enumerate(views):
         if refined[i] is None:
-            reasons.append(f"initialisation failed: the planar DLT on the lifted corners of {v.name} "
-                           "is degenerate (fewer than 4 usable corners, or they are collinear)")
+            reasons.append(
+                f"initialisation failed: the planar DLT on the lifted corners of {v.name} "
+                "is degenerate (fewer than 4 usable corners, or they are collinear)"
+            )
         elif not math.isfinite(rms_arr[i]):
             reasons.append("initialisation failed: corners fall outside the initial model's image")
         elif rms_arr[i] > max(options.init_reject_px, 10.0 * best_rms):
-            reasons.append(f"initialisation failed: its best pose misses by {rms_arr[i]:.1f} px RMS "
-                           f"(best view {best_rms:.1f} px); wrong corner order or another board?")
+            reasons.append(
+                f"initialisation failed: its best pose misses by {rms_arr[i]:.1f} px RMS "
+                f"(best view {best_rms:.1f} px); wrong corner order or another board?"
+            )
         else:
             reasons.append("")
     return k, [r if not why else None for r, why in zip(refined, reasons, strict=True)], reasons
@@ -212,9 +233,13 @@ def _view_rms(res: np.ndarray) -> float:
     return float(np.sqrt(np.mean(np.einsum("ni,ni->n", res, res))))
 
 
-def calibrate_board(views: list[BoardView], *, model: BoardModel = _DEFAULT_MODEL,
-                    options: BoardOptions = _DEFAULT_OPTIONS,
-                    image_size: tuple[int, int] | None = None) -> BoardCalibration:
+def calibrate_board(
+    views: list[BoardView],
+    *,
+    model: BoardModel = _DEFAULT_MODEL,
+    options: BoardOptions = _DEFAULT_OPTIONS,
+    image_size: tuple[int, int] | None = None,
+) -> BoardCalibration:
     """Calibrate the unified model and every view's board pose from checkerboard corners.
 
     Parameters
@@ -258,8 +283,7 @@ def calibrate_board(views: list[BoardView], *, model: BoardModel = _DEFAULT_MODE
     while True:
         if len(keep) < options.min_views:
             listed = "; ".join(f"{r.name}: {r.reason}" for r in rejected) or "none rejected"
-            raise InputError(f"only {len(keep)} usable view(s), need {options.min_views} "
-                             f"(rejected: {listed})")
+            raise InputError(f"only {len(keep)} usable view(s), need {options.min_views} (rejected: {listed})")
         kv = [views[i] for i in keep]
         theta, fitted, residuals, cov, its = _solve(kv, [poses[i] for i in keep], k0, model, options)
         rounds += 1
@@ -270,9 +294,15 @@ def calibrate_board(views: list[BoardView], *, model: BoardModel = _DEFAULT_MODE
         if bad.size == 0 or rounds >= options.max_rounds:
             break
         worst = int(bad[np.argmax(rms[bad])])  # set aside the worst only: it distorts the others
-        rejected.append(RejectedView(kv[worst].name, f"reprojection RMS {rms[worst]:.2f} px is more "
-                                     f"than {options.reject_factor:g} x the median view's "
-                                     f"{med:.3f} px", float(rms[worst])))
+        rejected.append(
+            RejectedView(
+                kv[worst].name,
+                f"reprojection RMS {rms[worst]:.2f} px is more "
+                f"than {options.reject_factor:g} x the median view's "
+                f"{med:.3f} px",
+                float(rms[worst]),
+            )
+        )
         # refit the rest from this fit's poses and intrinsics
         for j, i in enumerate(keep):
             poses[i] = fitted[j]
@@ -280,8 +310,10 @@ def calibrate_board(views: list[BoardView], *, model: BoardModel = _DEFAULT_MODE
         keep = [i for j, i in enumerate(keep) if j != worst]
     condition = board_condition(theta, kv, fitted, model)
     if not condition < MAX_CONDITION:
-        raise InputError(f"the views do not constrain the parameters: the normal equations J^T J are singular "
-                         f"(condition number {condition:.3g}); add views that tilt the board and fill the image")
+        raise InputError(
+            f"the views do not constrain the parameters: the normal equations J^T J are singular "
+            f"(condition number {condition:.3g}); add views that tilt the board and fill the image"
+        )
     allres = np.vstack(residuals)
     d2 = np.einsum("ni,ni->n", allres, allres)
     n_obs = allres.size
@@ -289,15 +321,31 @@ def calibrate_board(views: list[BoardView], *, model: BoardModel = _DEFAULT_MODE
     sigma = float(np.sqrt(np.sum(d2) / dof)) if dof > 0 else math.nan
     cov = 0.5 * (cov + cov.T) * (sigma * sigma if math.isfinite(sigma) else 1.0)
     std = OmniIntrinsics.from_array(np.sqrt(np.clip(np.diag(cov), 0.0, None)))
-    fits = tuple(ViewFit(name=v.name, board2camera=_homogeneous(p), rms_px=_view_rms(r),
-                         max_error_px=float(np.sqrt(np.max(np.einsum("ni,ni->n", r, r)))),
-                         residuals_px=r)
-                 for v, p, r in zip(kv, fitted, residuals, strict=True))
-    return BoardCalibration(intrinsics=OmniIntrinsics.from_array(theta), std=std, covariance=cov,
-                            model=model, rms_px=float(np.sqrt(np.mean(d2))),
-                            max_error_px=float(np.sqrt(d2.max())), sigma_px=sigma, views=fits,
-                            rejected=tuple(rejected), rounds=rounds, iterations=iterations,
-                            condition=condition, time_s=time.perf_counter() - t0)
+    fits = tuple(
+        ViewFit(
+            name=v.name,
+            board2camera=_homogeneous(p),
+            rms_px=_view_rms(r),
+            max_error_px=float(np.sqrt(np.max(np.einsum("ni,ni->n", r, r)))),
+            residuals_px=r,
+        )
+        for v, p, r in zip(kv, fitted, residuals, strict=True)
+    )
+    return BoardCalibration(
+        intrinsics=OmniIntrinsics.from_array(theta),
+        std=std,
+        covariance=cov,
+        model=model,
+        rms_px=float(np.sqrt(np.mean(d2))),
+        max_error_px=float(np.sqrt(d2.max())),
+        sigma_px=sigma,
+        views=fits,
+        rejected=tuple(rejected),
+        rounds=rounds,
+        iterations=iterations,
+        condition=condition,
+        time_s=time.perf_counter() - t0,
+    )
 
 
 def _homogeneous(p: PoseGuess) -> np.ndarray:

@@ -18,11 +18,18 @@ __all__ = ["PURE_MIRROR", "mirror_from_board"]
 PURE_MIRROR = BoardModel(xi=None, focal="single", distortion="none")  # eq. 10's freedoms
 
 
-def mirror_from_board(result: BoardCalibration, views: list[BoardView], *, c: float,
-                      floor_height_m: float, r_min_px: float, r_max_px: float,
-                      options: BoardOptions | None = None,
-                      image_size: tuple[int, int] | None = None,
-                      **kwargs: Any) -> tuple[HyperbolicMirror, BoardCalibration]:
+def mirror_from_board(
+    result: BoardCalibration,
+    views: list[BoardView],
+    *,
+    c: float,
+    floor_height_m: float,
+    r_min_px: float,
+    r_max_px: float,
+    options: BoardOptions | None = None,
+    image_size: tuple[int, int] | None = None,
+    **kwargs: Any,
+) -> tuple[HyperbolicMirror, BoardCalibration]:
     """The hyperbolic-mirror camera of a board calibration, given ``c`` and the focus height.
 
     When ``result`` was fitted with more freedom than the mirror has (two focal lengths, lens
@@ -53,19 +60,27 @@ def mirror_from_board(result: BoardCalibration, views: list[BoardView], *, c: fl
     if not floor_height_m > 0.0:
         raise InputError(f"the mirror focus height above the floor must be > 0 m, got {floor_height_m}")
     if result.model.xi is not None and not 0.0 < result.model.xi < 1.0:
-        raise InputError(f"xi was held at {result.model.xi:g}: no hyperbolic mirror (0 < xi < 1); "
-                         "probdet's camera model v1 is hyperbolic (a parabolic mirror has xi = 1)")
+        raise InputError(
+            f"xi was held at {result.model.xi:g}: no hyperbolic mirror (0 < xi < 1); "
+            "probdet's camera model v1 is hyperbolic (a parabolic mirror has xi = 1)"
+        )
     fit = result
     if result.model.focal != "single" or result.model.distortion != "none":
         kept = {v.name for v in result.views}
-        fit = calibrate_board([v for v in views if v.name in kept], options=options or BoardOptions(),
-                              model=BoardModel(xi=result.model.xi, focal="single", distortion="none"),
-                              image_size=image_size)
+        fit = calibrate_board(
+            [v for v in views if v.name in kept],
+            options=options or BoardOptions(),
+            model=BoardModel(xi=result.model.xi, focal="single", distortion="none"),
+            image_size=image_size,
+        )
     uc = fit.intrinsics.to_unified()
     if not 0.0 < uc.xi < 1.0:
-        raise InputError(f"the fitted xi = {uc.xi:.4f} is no hyperbolic mirror (0 < xi < 1); probdet's "
-                         "camera model v1 is hyperbolic (a parabolic mirror has xi = 1)")
+        raise InputError(
+            f"the fitted xi = {uc.xi:.4f} is no hyperbolic mirror (0 < xi < 1); probdet's "
+            "camera model v1 is hyperbolic (a parabolic mirror has xi = 1)"
+        )
     size = {} if image_size is None else {"width": int(image_size[0]), "height": int(image_size[1])}
-    camera = HyperbolicMirror.from_unified(uc, c=c, Z=c - floor_height_m, r_min_px=r_min_px,
-                                           r_max_px=r_max_px, **size, **kwargs)
+    camera = HyperbolicMirror.from_unified(
+        uc, c=c, Z=c - floor_height_m, r_min_px=r_min_px, r_max_px=r_max_px, **size, **kwargs
+    )
     return camera, fit

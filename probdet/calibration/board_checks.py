@@ -38,13 +38,16 @@ def check_views(views: list[BoardView]) -> None:
         board = np.unique(np.round(v.points_board[:, :2], 9), axis=0)
         pixels = np.unique(np.round(v.pixels_uv, 6), axis=0)
         if len(board) < 4 or len(pixels) < 4:
-            raise InputError(f"view {v.name}: {min(len(board), len(pixels))} distinct corners "
-                             f"({'on the board' if len(board) < 4 else 'in the image'}); a view needs at least 4 "
-                             "to determine the board's pose")
+            raise InputError(
+                f"view {v.name}: {min(len(board), len(pixels))} distinct corners "
+                f"({'on the board' if len(board) < 4 else 'in the image'}); a view needs at least 4 "
+                "to determine the board's pose"
+            )
         sv = np.linalg.svd(board - board.mean(axis=0), compute_uv=False)
         if sv[1] <= 1e-6 * sv[0]:
-            raise InputError(f"view {v.name}: its {len(board)} corners lie on one board line; they do not "
-                             "determine the board's pose")
+            raise InputError(
+                f"view {v.name}: its {len(board)} corners lie on one board line; they do not determine the board's pose"
+            )
         keyed.append(_sorted_corners(v))
     for j in range(1, len(views)):  # pairs of views: a loop over views, not over corners
         bj, pj = keyed[j]
@@ -53,9 +56,11 @@ def check_views(views: list[BoardView]) -> None:
             if bi.shape == bj.shape and np.array_equal(bi, bj):
                 d = float(np.max(np.hypot(*(pi - pj).T)))
                 if d < REPEAT_PX:
-                    raise InputError(f"view {views[j].name} repeats view {views[i].name} (every corner within "
-                                     f"{d:.3g} px): a repeated view adds no information but counts twice, "
-                                     "biasing the fit and understating its uncertainty; remove the repeats")
+                    raise InputError(
+                        f"view {views[j].name} repeats view {views[i].name} (every corner within "
+                        f"{d:.3g} px): a repeated view adds no information but counts twice, "
+                        "biasing the fit and understating its uncertainty; remove the repeats"
+                    )
 
 
 def board_condition(theta: np.ndarray, views: list[BoardView], poses: list[PoseGuess], model: BoardModel) -> float:
@@ -70,7 +75,7 @@ def board_condition(theta: np.ndarray, views: list[BoardView], poses: list[PoseG
     for k, (view, pose) in enumerate(zip(views, poses, strict=True)):
         _, Hp, Hk = _residuals(theta, pose.R, pose.t, view, E)
         Jv = np.zeros((Hp.shape[0], 6 * nv + Hk.shape[1]))
-        Jv[:, 6 * k:6 * k + 6] = Hp
-        Jv[:, 6 * nv:] = Hk
+        Jv[:, 6 * k : 6 * k + 6] = Hp
+        Jv[:, 6 * nv :] = Hk
         blocks.append(Jv)
     return normal_condition(np.vstack(blocks))

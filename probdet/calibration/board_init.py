@@ -143,8 +143,14 @@ def _rodrigues(w: np.ndarray) -> np.ndarray:
     return np.eye(3) + np.sin(th) / th * K + (1.0 - np.cos(th)) / (th * th) * (K @ K)
 
 
-def refine_pose(guess: PoseGuess, intrinsics: OmniIntrinsics, points_board: np.ndarray,
-                pixels_uv: np.ndarray, *, iterations: int = 10) -> tuple[PoseGuess, float]:
+def refine_pose(
+    guess: PoseGuess,
+    intrinsics: OmniIntrinsics,
+    points_board: np.ndarray,
+    pixels_uv: np.ndarray,
+    *,
+    iterations: int = 10,
+) -> tuple[PoseGuess, float]:
     """Gauss-Newton on one view's pose with the intrinsics held; returns it and its RMS [px].
 
     The RMS is per point (Euclidean), NaN when a point falls outside the model's image.
@@ -157,8 +163,9 @@ def refine_pose(guess: PoseGuess, intrinsics: OmniIntrinsics, points_board: np.n
     def residual(R: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         p = points_board @ R.T + t
         uv, d_dp, _ = project_with_jacobians(th, p)
-        dp = np.concatenate([-np.einsum("ij,njk->nik", R, _skew(points_board)),
-                             np.broadcast_to(R, (len(p), 3, 3))], axis=2)
+        dp = np.concatenate(
+            [-np.einsum("ij,njk->nik", R, _skew(points_board)), np.broadcast_to(R, (len(p), 3, 3))], axis=2
+        )
         return pixels_uv - uv, np.einsum("nij,njk->nik", d_dp, dp).reshape(-1, 6)
 
     r, J = residual(R, t)
@@ -185,8 +192,8 @@ def refine_pose(guess: PoseGuess, intrinsics: OmniIntrinsics, points_board: np.n
     return PoseGuess(R, t, guess.ok), rms
 
 
-def initial_poses(intrinsics: OmniIntrinsics, views_board: list[np.ndarray],
-                  views_uv: list[np.ndarray]) -> list[PoseGuess]:
+def initial_poses(
+    intrinsics: OmniIntrinsics, views_board: list[np.ndarray], views_uv: list[np.ndarray]
+) -> list[PoseGuess]:
     """DLT pose of every view through ``intrinsics`` (loop over views, vectorised over points)."""
-    return [pose_from_bearings(P, lift_to_sphere(intrinsics, uv))
-            for P, uv in zip(views_board, views_uv, strict=True)]
+    return [pose_from_bearings(P, lift_to_sphere(intrinsics, uv)) for P, uv in zip(views_board, views_uv, strict=True)]

@@ -16,12 +16,12 @@ _NOT_IMAGED_PX = 1.0e4  # residual of a point the model cannot image (an LM step
 
 def _pose_jacobian(R: np.ndarray, P: np.ndarray) -> np.ndarray:
     """d p_camera / d (omega, v) of GTSAM's Pose3 retract, (N, 3, 6): ``[-R [p]_x | R]``."""
-    return np.concatenate([-np.einsum("ij,njk->nik", R, _skew(P)),
-                           np.broadcast_to(R, (P.shape[0], 3, 3))], axis=2)
+    return np.concatenate([-np.einsum("ij,njk->nik", R, _skew(P)), np.broadcast_to(R, (P.shape[0], 3, 3))], axis=2)
 
 
-def _residuals(theta: np.ndarray, R: np.ndarray, t: np.ndarray, view: BoardView,
-               E: np.ndarray | None) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
+def _residuals(
+    theta: np.ndarray, R: np.ndarray, t: np.ndarray, view: BoardView, E: np.ndarray | None
+) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
     """Observed minus projected (N, 2); with E, d residual / d pose (2N, 6) and / d z (2N, k)."""
     p = view.points_board @ R.T + t
     uv, d_dp, J = project_with_jacobians(theta, p)
@@ -37,8 +37,9 @@ def _residuals(theta: np.ndarray, R: np.ndarray, t: np.ndarray, view: BoardView,
     return res, Hp.reshape(-1, 6), Hk.reshape(-1, E.shape[1])
 
 
-def _solve(views: list[BoardView], poses: list[PoseGuess], k0: OmniIntrinsics, model: BoardModel,
-           options: BoardOptions):
+def _solve(
+    views: list[BoardView], poses: list[PoseGuess], k0: OmniIntrinsics, model: BoardModel, options: BoardOptions
+):
     """Joint Levenberg-Marquardt; returns theta (9,), poses, residuals, free covariance, iterations."""
     import gtsam  # a heavy import, needed only here
 
@@ -50,15 +51,16 @@ def _solve(views: list[BoardView], poses: list[PoseGuess], k0: OmniIntrinsics, m
     pkeys = [gtsam.symbol("x", i) for i in range(len(views))]
 
     def make_error(view: BoardView, pkey: int):
-        def error(this: gtsam.CustomFactor, values: gtsam.Values,
-                  H: list[np.ndarray] | None) -> np.ndarray:
+        def error(this: gtsam.CustomFactor, values: gtsam.Values, H: list[np.ndarray] | None) -> np.ndarray:
             pose = values.atPose3(pkey)
             theta = base + E @ values.atVector(kkey)
-            res, Hp, Hk = _residuals(theta, pose.rotation().matrix(), pose.translation(), view,
-                                     None if H is None else E)
+            res, Hp, Hk = _residuals(
+                theta, pose.rotation().matrix(), pose.translation(), view, None if H is None else E
+            )
             if H is not None:
                 H[0], H[1] = Hp, Hk
             return res.reshape(-1)
+
         return error
 
     graph = gtsam.NonlinearFactorGraph()
@@ -79,8 +81,9 @@ def _solve(views: list[BoardView], poses: list[PoseGuess], k0: OmniIntrinsics, m
         marginals = gtsam.Marginals(graph, solution)
         cov_z = np.asarray(marginals.marginalCovariance(kkey), dtype=float)
     except RuntimeError as exc:  # indeterminant system: too few views, or a degenerate set
-        raise InputError(f"the views do not determine the camera ({exc}); add views that tilt "
-                         "the board and fill the image") from None
+        raise InputError(
+            f"the views do not determine the camera ({exc}); add views that tilt the board and fill the image"
+        ) from None
     theta = base + E @ solution.atVector(kkey)
     fitted, residuals = [], []
     for view, pkey in zip(views, pkeys, strict=True):

@@ -79,7 +79,7 @@ class BoardModel:
         names = self.free_names()
         E = np.zeros((9, len(names)))
         for j, name in enumerate(names):
-            for target in (("gamma_x", "gamma_y") if name == "gamma" else (name,)):
+            for target in ("gamma_x", "gamma_y") if name == "gamma" else (name,):
                 E[INTRINSIC_NAMES.index(target), j] = 1.0
         return E
 

@@ -52,8 +52,9 @@ def board_points(pattern: BoardPattern) -> np.ndarray:
     [[0.0, 0.0], [0.5, 0.0], [1.0, 0.0], [0.0, 0.5], [0.5, 0.5], [1.0, 0.5]]
     """
     k = np.arange(pattern.cols * pattern.rows)
-    return np.column_stack([(k % pattern.cols) * pattern.square_m, (k // pattern.cols) * pattern.square_m,
-                            np.zeros(k.size)])
+    return np.column_stack(
+        [(k % pattern.cols) * pattern.square_m, (k // pattern.cols) * pattern.square_m, np.zeros(k.size)]
+    )
 
 
 @dataclass(frozen=True, slots=True)
@@ -66,8 +67,7 @@ class CornerResult:
     method: str  # "sb", "classic" or "" when nothing was found
 
 
-def detect_corners(gray: np.ndarray, pattern: BoardPattern, *, name: str,
-                   subpix_window_px: int = 5) -> CornerResult:
+def detect_corners(gray: np.ndarray, pattern: BoardPattern, *, name: str, subpix_window_px: int = 5) -> CornerResult:
     """Find the board's inner corners in one grey image.
 
     Parameters
@@ -91,18 +91,25 @@ def detect_corners(gray: np.ndarray, pattern: BoardPattern, *, name: str,
     ok, c = cv2.findChessboardCornersSB(gray, size, flags=cv2.CALIB_CB_EXHAUSTIVE | cv2.CALIB_CB_ACCURACY)
     method = "sb"
     if not ok:
-        ok, c = cv2.findChessboardCorners(gray, size, flags=cv2.CALIB_CB_ADAPTIVE_THRESH
-                                          | cv2.CALIB_CB_NORMALIZE_IMAGE)
+        ok, c = cv2.findChessboardCorners(gray, size, flags=cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE)
         method = "classic"
         if ok:
             crit = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 100, 1e-4)
             c = cv2.cornerSubPix(gray, c, (subpix_window_px, subpix_window_px), (-1, -1), crit)
     if not ok:
         contrast = float(np.percentile(gray, 95) - np.percentile(gray, 5))
-        hint = (f"the image has little contrast ({contrast:.0f} grey levels between its 5th and 95th "
-                "percentiles)" if contrast < 40 else "the board may be cut by the image or the mirror "
-                "rim, too small, blurred, or too distorted for OpenCV's detectors")
-        return CornerResult(name, None, f"no {pattern.cols}x{pattern.rows} inner-corner board found "
-                            f"(findChessboardCornersSB and findChessboardCorners both failed): {hint}", "")
+        hint = (
+            f"the image has little contrast ({contrast:.0f} grey levels between its 5th and 95th percentiles)"
+            if contrast < 40
+            else "the board may be cut by the image or the mirror "
+            "rim, too small, blurred, or too distorted for OpenCV's detectors"
+        )
+        return CornerResult(
+            name,
+            None,
+            f"no {pattern.cols}x{pattern.rows} inner-corner board found "
+            f"(findChessboardCornersSB and findChessboardCorners both failed): {hint}",
+            "",
+        )
     uv = c.reshape(-1, 2).astype(np.float64)
     return CornerResult(name, BoardView(name, board_points(pattern), uv), "", method)

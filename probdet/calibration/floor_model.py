@@ -129,8 +129,7 @@ def _model(theta: np.ndarray, q: np.ndarray, with_jac: bool) -> tuple[np.ndarray
     return uv, J
 
 
-def reprojection_residuals(camera: HyperbolicMirror, points_robot_m: np.ndarray,
-                           pixels_uv: np.ndarray) -> np.ndarray:
+def reprojection_residuals(camera: HyperbolicMirror, points_robot_m: np.ndarray, pixels_uv: np.ndarray) -> np.ndarray:
     """Observed minus projected pixels, shape (N, 2) [px], of floor correspondences."""
     pts, uv = _check_data(points_robot_m, pixels_uv)
     return uv - camera.project(pts)
@@ -147,16 +146,22 @@ def _check_data(points_robot_m: np.ndarray, pixels_uv: np.ndarray) -> tuple[np.n
         raise InputError(f"calibration needs at least {MIN_POINTS} correspondences, got {n}")
     distinct = np.unique(np.round(pts, 9), axis=0)
     if len(distinct) < MIN_POINTS:
-        raise InputError(f"calibration needs at least {MIN_POINTS} distinct floor points, got {len(distinct)} "
-                         f"among {n} correspondences (the rest repeat them)")
+        raise InputError(
+            f"calibration needs at least {MIN_POINTS} distinct floor points, got {len(distinct)} "
+            f"among {n} correspondences (the rest repeat them)"
+        )
     copies = n - len(np.unique(np.round(np.hstack([pts, uv]), 9), axis=0))
     if copies:  # an exact copy is no second observation: it would shrink every standard deviation
-        raise InputError(f"{copies} of the {n} correspondences repeat another exactly (same X, Y, u, v): copies "
-                         "are not independent observations and would understate the uncertainty; remove them")
+        raise InputError(
+            f"{copies} of the {n} correspondences repeat another exactly (same X, Y, u, v): copies "
+            "are not independent observations and would understate the uncertainty; remove them"
+        )
     sv = np.linalg.svd(distinct - distinct.mean(axis=0), compute_uv=False)
     if sv[1] <= 1e-6 * sv[0]:
-        raise InputError(f"the {len(distinct)} distinct floor points lie on one line: they do not determine "
-                         "the camera; use points spread over the floor")
+        raise InputError(
+            f"the {len(distinct)} distinct floor points lie on one line: they do not determine "
+            "the camera; use points spread over the floor"
+        )
     return pts, uv
 
 
@@ -168,8 +173,7 @@ def _to_unified(theta: np.ndarray) -> np.ndarray:
     so Levenberg-Marquardt converges in a few steps where (beta, h, f) needs hundreds.
     """
     beta, h, f, cx, cy = theta
-    return np.array([f * (1.0 - beta * beta) / (2.0 * beta), h * (1.0 + beta * beta) / (2.0 * beta),
-                     h, cx, cy])
+    return np.array([f * (1.0 - beta * beta) / (2.0 * beta), h * (1.0 + beta * beta) / (2.0 * beta), h, cx, cy])
 
 
 def _from_unified(phi: np.ndarray) -> np.ndarray:

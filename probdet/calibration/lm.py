@@ -8,29 +8,24 @@ from collections.abc import Collection
 
 import numpy as np
 
-from probdet.calibration.floor_model import (
-    _d_unified,
-    _from_unified,
-    _model,
-    _model_unified,
-    _to_unified,
-)
-from probdet.calibration.result import (
-    CalibrationResult,
-    _noise_sigma,
-    _positive,
-    _problem,
-    _result,
-)
+from probdet.calibration.floor_model import _d_unified, _from_unified, _model, _model_unified, _to_unified
+from probdet.calibration.result import CalibrationResult, _noise_sigma, _positive, _problem, _result
 from probdet.camera import HyperbolicMirror
 from probdet.errors import InputError
 
 __all__ = ["calibrate_gtsam"]
 
 
-def calibrate_gtsam(points_robot_m: np.ndarray, pixels_uv: np.ndarray, initial: HyperbolicMirror,
-                    *, pixel_sigma: float | None = None, fixed: Collection[str] = (),
-                    beta_sigma: float | None = None, max_iterations: int = 100) -> CalibrationResult:
+def calibrate_gtsam(
+    points_robot_m: np.ndarray,
+    pixels_uv: np.ndarray,
+    initial: HyperbolicMirror,
+    *,
+    pixel_sigma: float | None = None,
+    fixed: Collection[str] = (),
+    beta_sigma: float | None = None,
+    max_iterations: int = 100,
+) -> CalibrationResult:
     """Ours: Levenberg-Marquardt in GTSAM on squared reprojection errors, with marginal covariance.
 
     One ``gtsam.CustomFactor`` holds all 2n residuals (vectorised, analytic 2n x k Jacobian) on
@@ -64,8 +59,7 @@ def calibrate_gtsam(points_robot_m: np.ndarray, pixels_uv: np.ndarray, initial: 
         x[free] = values.atVector(key)
         return x
 
-    def reprojection(this: gtsam.CustomFactor, values: gtsam.Values,
-                     H: list[np.ndarray] | None) -> np.ndarray:
+    def reprojection(this: gtsam.CustomFactor, values: gtsam.Values, H: list[np.ndarray] | None) -> np.ndarray:
         nonlocal linearisations
         x = coords(values)
         pred, J = _model_unified(x, pb.q) if unified else _model(x, pb.q, True)
@@ -74,27 +68,22 @@ def calibrate_gtsam(points_robot_m: np.ndarray, pixels_uv: np.ndarray, initial: 
             H[0] = -J[:, :, free].reshape(obs.size, -1)
         return obs - pred.reshape(-1)
 
-    def prior(this: gtsam.CustomFactor, values: gtsam.Values,
-              H: list[np.ndarray] | None) -> np.ndarray:
+    def prior(this: gtsam.CustomFactor, values: gtsam.Values, H: list[np.ndarray] | None) -> np.ndarray:
         x = coords(values)
         if unified:
             theta = _from_unified(x)
-            dbeta = np.linalg.solve(_d_unified(theta), np.eye(5))[0] if math.isfinite(theta[0]) \
-                else np.zeros(5)
+            dbeta = np.linalg.solve(_d_unified(theta), np.eye(5))[0] if math.isfinite(theta[0]) else np.zeros(5)
         else:
             theta, dbeta = x, np.eye(5)[0]
         if H is not None:
             H[0] = dbeta[free].reshape(1, -1)
         return np.array([theta[0] - pb.theta0[0]])
 
-    def solve(sigma_px: float, initial_values: gtsam.Values) -> tuple[gtsam.Values, gtsam.Marginals,
-                                                                      int]:
+    def solve(sigma_px: float, initial_values: gtsam.Values) -> tuple[gtsam.Values, gtsam.Marginals, int]:
         graph = gtsam.NonlinearFactorGraph()
-        graph.add(gtsam.CustomFactor(gtsam.noiseModel.Isotropic.Sigma(obs.size, sigma_px), [key],
-                                     reprojection))
+        graph.add(gtsam.CustomFactor(gtsam.noiseModel.Isotropic.Sigma(obs.size, sigma_px), [key], reprojection))
         if beta_prior is not None:
-            graph.add(gtsam.CustomFactor(gtsam.noiseModel.Isotropic.Sigma(1, beta_prior), [key],
-                                         prior))
+            graph.add(gtsam.CustomFactor(gtsam.noiseModel.Isotropic.Sigma(1, beta_prior), [key], prior))
         params = gtsam.LevenbergMarquardtParams()
         params.setMaxIterations(max_iterations)
         params.setRelativeErrorTol(1e-10)
@@ -130,9 +119,11 @@ def calibrate_gtsam(points_robot_m: np.ndarray, pixels_uv: np.ndarray, initial: 
     if unified:
         theta = _from_unified(x)
         if not math.isfinite(theta[0]):
-            raise InputError("the least-squares optimum is no hyperbolic mirror (xi >= 1): these "
-                             "points do not determine beta = b/c; hold it at the data sheet's value "
-                             "(--fix beta) or give its tolerance (--beta-sigma)")
+            raise InputError(
+                "the least-squares optimum is no hyperbolic mirror (xi >= 1): these "
+                "points do not determine beta = b/c; hold it at the data sheet's value "
+                "(--fix beta) or give its tolerance (--beta-sigma)"
+            )
         T = np.linalg.solve(_d_unified(theta), np.eye(5))[np.ix_(free, free)]  # d theta / d phi
         cov_free = T @ cov_x @ T.T
     else:

@@ -77,11 +77,15 @@ class OmniIntrinsics:
     def to_unified(self) -> UnifiedCamera:
         """The distortion-free, one-focal-length model probdet's mirror is; refused otherwise."""
         if any(self.distortion):
-            raise InputError(f"the intrinsics have lens distortion {self.distortion}: the unified "
-                             "mirror model has none (calibrate with distortion 'none')")
+            raise InputError(
+                f"the intrinsics have lens distortion {self.distortion}: the unified "
+                "mirror model has none (calibrate with distortion 'none')"
+            )
         if abs(self.gamma_x - self.gamma_y) > 1e-6 * abs(self.gamma_x):
-            raise InputError(f"gamma_x = {self.gamma_x} and gamma_y = {self.gamma_y} differ: the "
-                             "mirror model has one focal length (calibrate with focal 'single')")
+            raise InputError(
+                f"gamma_x = {self.gamma_x} and gamma_y = {self.gamma_y} differ: the "
+                "mirror model has one focal length (calibrate with focal 'single')"
+            )
         return UnifiedCamera(xi=self.xi, gamma=self.gamma_x, cx=self.cx, cy=self.cy)
 
 
@@ -99,8 +103,13 @@ def _distort(m: np.ndarray, k: np.ndarray) -> np.ndarray:
     x, y = m[:, 0], m[:, 1]
     r2 = x * x + y * y
     radial = 1.0 + k1 * r2 + k2 * r2 * r2
-    return np.stack([x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x),
-                     y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y], axis=1)
+    return np.stack(
+        [
+            x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x),
+            y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y,
+        ],
+        axis=1,
+    )
 
 
 def project_omni(intrinsics: OmniIntrinsics, points_camera_m: np.ndarray) -> np.ndarray:
@@ -125,8 +134,7 @@ def project_omni(intrinsics: OmniIntrinsics, points_camera_m: np.ndarray) -> np.
     return np.stack([th[1] * md[:, 0] + th[3], th[2] * md[:, 1] + th[4]], axis=1)
 
 
-def project_with_jacobians(theta: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray,
-                                                                       np.ndarray]:
+def project_with_jacobians(theta: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Pixels (N, 2), d pixel / d p (N, 2, 3) and d pixel / d theta (N, 2, 9) of points p (N, 3).
 
     ``theta`` is the (9,) array of :data:`INTRINSIC_NAMES`. Points not imaged give NaN rows.
@@ -171,8 +179,7 @@ def project_with_jacobians(theta: np.ndarray, p: np.ndarray) -> tuple[np.ndarray
     return uv, d_dp, J
 
 
-def lift_to_sphere(intrinsics: OmniIntrinsics, pixels_uv: np.ndarray, *,
-                   iterations: int = 20) -> np.ndarray:
+def lift_to_sphere(intrinsics: OmniIntrinsics, pixels_uv: np.ndarray, *, iterations: int = 20) -> np.ndarray:
     """Unit bearing vectors (N, 3) in the camera frame of pixels (N, 2): the model's inverse.
 
     The distortion is undone by fixed-point iteration on the normalised plane (exact when it is
@@ -198,8 +205,10 @@ def lift_to_sphere(intrinsics: OmniIntrinsics, pixels_uv: np.ndarray, *,
             x, y = m[:, 0], m[:, 1]
             r2 = x * x + y * y
             radial = 1.0 + th[5] * r2 + th[6] * r2 * r2
-            tang = np.stack([2.0 * th[7] * x * y + th[8] * (r2 + 2.0 * x * x),
-                             th[7] * (r2 + 2.0 * y * y) + 2.0 * th[8] * x * y], axis=1)
+            tang = np.stack(
+                [2.0 * th[7] * x * y + th[8] * (r2 + 2.0 * x * x), th[7] * (r2 + 2.0 * y * y) + 2.0 * th[8] * x * y],
+                axis=1,
+            )
             m = (md - tang) / radial[:, None]
     xi = th[0]
     r2 = np.einsum("ni,ni->n", m, m)

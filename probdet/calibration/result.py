@@ -10,13 +10,7 @@ from typing import Literal
 
 import numpy as np
 
-from probdet.calibration.floor_model import (
-    PARAMETER_NAMES,
-    UNITS,
-    FloorParameters,
-    _check_data,
-    _model,
-)
+from probdet.calibration.floor_model import PARAMETER_NAMES, UNITS, FloorParameters, _check_data, _model
 from probdet.camera import HyperbolicMirror
 from probdet.errors import InputError, check_shape
 
@@ -91,10 +85,12 @@ class CalibrationResult:
 
     def summary(self) -> str:
         """A few lines: RMS, iterations, time and each parameter with its standard deviation."""
-        lines = [f"method {self.method}: {self.n_points} points, RMS {self.rms_px:.4f} px "
-                 f"(max {self.max_error_px:.3f} px), sigma {self.sigma_px:.4f} px, "
-                 f"{self.iterations} iterations, {self.time_s * 1e3:.1f} ms, condition number of "
-                 f"J^T J {self.condition:.3g}"]
+        lines = [
+            f"method {self.method}: {self.n_points} points, RMS {self.rms_px:.4f} px "
+            f"(max {self.max_error_px:.3f} px), sigma {self.sigma_px:.4f} px, "
+            f"{self.iterations} iterations, {self.time_s * 1e3:.1f} ms, condition number of "
+            f"J^T J {self.condition:.3g}"
+        ]
         for name in PARAMETER_NAMES:
             unit = UNITS[name]
             spread = "(fixed)" if name in self.fixed else f"+- {getattr(self.std, name):.6f} {unit}"
@@ -120,23 +116,25 @@ class _Problem:
         return theta
 
 
-def _problem(points_robot_m: np.ndarray, pixels_uv: np.ndarray, initial: HyperbolicMirror,
-             fixed: Collection[str]) -> _Problem:
+def _problem(
+    points_robot_m: np.ndarray, pixels_uv: np.ndarray, initial: HyperbolicMirror, fixed: Collection[str]
+) -> _Problem:
     pts, uv = _check_data(points_robot_m, pixels_uv)
     if isinstance(fixed, str):
         fixed = (fixed,)
     unknown = [name for name in fixed if name not in PARAMETER_NAMES]
     if unknown:
-        raise InputError(f"cannot fix unknown parameter(s) {', '.join(map(str, unknown))}; "
-                         f"valid names: {', '.join(PARAMETER_NAMES)}")
+        raise InputError(
+            f"cannot fix unknown parameter(s) {', '.join(map(str, unknown))}; valid names: {', '.join(PARAMETER_NAMES)}"
+        )
     free = np.array([name not in fixed for name in PARAMETER_NAMES])
     if not free.any():
         raise InputError("every parameter is fixed: nothing to calibrate")
     if 2 * pts.shape[0] <= int(free.sum()):
-        raise InputError(f"{pts.shape[0]} correspondences cannot determine {int(free.sum())} "
-                         "parameters")
-    return _Problem(pts=pts, q=pts - initial.mount, uv=uv,
-                    theta0=FloorParameters.of_camera(initial).to_array(), free=free)
+        raise InputError(f"{pts.shape[0]} correspondences cannot determine {int(free.sum())} parameters")
+    return _Problem(
+        pts=pts, q=pts - initial.mount, uv=uv, theta0=FloorParameters.of_camera(initial).to_array(), free=free
+    )
 
 
 def _positive(v: float, name: str) -> float:
@@ -152,9 +150,17 @@ def _noise_sigma(res_px: np.ndarray, pixel_sigma: float | None, k: int) -> float
     return float(math.sqrt(np.sum(res_px * res_px) / (res_px.size - k)))
 
 
-def _result(pb: _Problem, theta: np.ndarray, cov_free: np.ndarray, initial: HyperbolicMirror,
-            method: str, sigma: float, iterations: int, evaluations: int,
-            t0: float) -> CalibrationResult:
+def _result(
+    pb: _Problem,
+    theta: np.ndarray,
+    cov_free: np.ndarray,
+    initial: HyperbolicMirror,
+    method: str,
+    sigma: float,
+    iterations: int,
+    evaluations: int,
+    t0: float,
+) -> CalibrationResult:
     """Assemble the result from (5,) parameters and the (k, k) covariance of the free ones."""
     params = FloorParameters.from_array(theta)
     try:
@@ -165,18 +171,31 @@ def _result(pb: _Problem, theta: np.ndarray, cov_free: np.ndarray, initial: Hype
     res = pb.uv - pred
     condition = normal_condition(J[:, :, pb.free].reshape(-1, int(pb.free.sum())))
     if not condition < MAX_CONDITION:
-        raise InputError(f"the points do not constrain the parameters: the normal equations J^T J are singular "
-                         f"(condition number {condition:.3g}); use points spread over the floor ring")
+        raise InputError(
+            f"the points do not constrain the parameters: the normal equations J^T J are singular "
+            f"(condition number {condition:.3g}); use points spread over the floor ring"
+        )
     cov = np.zeros((5, 5))
     cov[np.ix_(pb.free, pb.free)] = cov_free
     cov = 0.5 * (cov + cov.T)
     std = FloorParameters.from_array(np.sqrt(np.clip(np.diag(cov), 0.0, None)))
     fixed = tuple(name for name, free in zip(PARAMETER_NAMES, pb.free, strict=True) if not free)
-    return CalibrationResult(camera=camera, method=method, params=params, std=std, covariance=cov,
-                             fixed=fixed, rms_px=float(np.sqrt(np.mean(res * res))),
-                             max_error_px=float(np.max(np.hypot(res[:, 0], res[:, 1]))),
-                             sigma_px=sigma, iterations=iterations, evaluations=evaluations,
-                             time_s=time.perf_counter() - t0, n_points=pb.pts.shape[0], condition=condition)
+    return CalibrationResult(
+        camera=camera,
+        method=method,
+        params=params,
+        std=std,
+        covariance=cov,
+        fixed=fixed,
+        rms_px=float(np.sqrt(np.mean(res * res))),
+        max_error_px=float(np.max(np.hypot(res[:, 0], res[:, 1]))),
+        sigma_px=sigma,
+        iterations=iterations,
+        evaluations=evaluations,
+        time_s=time.perf_counter() - t0,
+        n_points=pb.pts.shape[0],
+        condition=condition,
+    )
 
 
 MAX_CONDITION = 1e12  # beyond this J^T J is numerically singular: some parameter is not determined

@@ -17,9 +17,15 @@ from probdet.errors import InputError
 __all__ = ["calibrate_nelder_mead"]
 
 
-def calibrate_nelder_mead(points_robot_m: np.ndarray, pixels_uv: np.ndarray,
-                          initial: HyperbolicMirror, *, pixel_sigma: float | None = None,
-                          fixed: Collection[str] = (), max_restarts: int = 6) -> CalibrationResult:
+def calibrate_nelder_mead(
+    points_robot_m: np.ndarray,
+    pixels_uv: np.ndarray,
+    initial: HyperbolicMirror,
+    *,
+    pixel_sigma: float | None = None,
+    fixed: Collection[str] = (),
+    max_restarts: int = 6,
+) -> CalibrationResult:
     """The paper's method: minimise F_v (eq. 11) by the downhill simplex.
 
     ``F_v = sum_a |u_a - u(X_a, Y_a)| + |v_a - v(X_a, Y_a)|`` over the free parameters among
@@ -49,9 +55,19 @@ def calibrate_nelder_mead(points_robot_m: np.ndarray, pixels_uv: np.ndarray,
     nit = nfev = 0
     for _ in range(max_restarts):
         simplex = np.vstack([z, z + np.eye(k)])
-        res = minimize(cost, z, method="Nelder-Mead",
-                       options={"initial_simplex": simplex, "xatol": 1e-9, "fatol": 1e-11,
-                                "maxiter": 20000, "maxfev": 40000, "adaptive": True})
+        res = minimize(
+            cost,
+            z,
+            method="Nelder-Mead",
+            options={
+                "initial_simplex": simplex,
+                "xatol": 1e-9,
+                "fatol": 1e-11,
+                "maxiter": 20000,
+                "maxfev": 40000,
+                "adaptive": True,
+            },
+        )
         nit += int(res.nit)
         nfev += int(res.nfev)
         improved = res.fun < best - 1e-9 * max(1.0, best)
@@ -69,6 +85,5 @@ def calibrate_nelder_mead(points_robot_m: np.ndarray, pixels_uv: np.ndarray,
     try:
         cov_free = np.linalg.solve(Jm.T @ Jm, np.eye(k)) * (math.pi / 2.0) * sigma * sigma
     except np.linalg.LinAlgError:
-        raise InputError("the correspondences do not determine the camera (singular normal "
-                         "matrix)") from None
+        raise InputError("the correspondences do not determine the camera (singular normal matrix)") from None
     return _result(pb, theta, cov_free, initial, "nelder-mead", sigma, nit, nfev, t0)

@@ -36,10 +36,17 @@ OUTPUTS = (Output("output", "file", "image", IMAGE),)
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("image", metavar="IMAGE", help="omnidirectional camera image (PNG, JPEG, ...)")
     p.add_argument("--camera", required=True, metavar="CAMERA.yaml", help="camera model file")
-    p.add_argument("--scale", type=float, default=0.05, metavar="M",
-                   help="floor metres per output pixel (default: %(default)s)")
-    p.add_argument("--range", type=float, default=None, metavar="M", dest="range_m",
-                   help="half-width of the floor square shown [m] (default: the floor ring's edge)")
+    p.add_argument(
+        "--scale", type=float, default=0.05, metavar="M", help="floor metres per output pixel (default: %(default)s)"
+    )
+    p.add_argument(
+        "--range",
+        type=float,
+        default=None,
+        metavar="M",
+        dest="range_m",
+        help="half-width of the floor square shown [m] (default: the floor ring's edge)",
+    )
     p.add_argument("--output", required=True, metavar="OUT.png", help="output image file")
 
 
@@ -47,10 +54,10 @@ def run(args: argparse.Namespace) -> int:
     camera = load_camera(args.camera)
     image = read_image(args.image, mode="unchanged")
     h, w = image.shape[:2]
-    if camera.width is not None and camera.height is not None and (w, h) != (camera.width,
-                                                                           camera.height):
-        raise InputError(f"image is {w}x{h} but the camera {args.camera} is "
-                         f"{camera.width}x{camera.height}", source=args.image)
+    if camera.width is not None and camera.height is not None and (w, h) != (camera.width, camera.height):
+        raise InputError(
+            f"image is {w}x{h} but the camera {args.camera} is {camera.width}x{camera.height}", source=args.image
+        )
     bmap = birdseye_map(camera, scale_m=args.scale, range_m=args.range_m)
     out = target(args, "output")
     picture = render_birdseye(image, bmap)
@@ -62,6 +69,8 @@ def run(args: argparse.Namespace) -> int:
     else:
         write_image(out, picture)
     H, W = bmap.shape
-    print(f"wrote {args.output}: {W}x{H} px, {bmap.scale_m:g} m/px, floor "
-          f"[-{bmap.range_m:.2f}, {bmap.range_m:.2f}] m around the mirror axis")
+    print(
+        f"wrote {args.output}: {W}x{H} px, {bmap.scale_m:g} m/px, floor "
+        f"[-{bmap.range_m:.2f}, {bmap.range_m:.2f}] m around the mirror axis"
+    )
     return 0

@@ -47,16 +47,35 @@ _POORLY_DETERMINED = 0.05  # relative std of beta above which the command sugges
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("points", metavar="POINTS.csv", help="correspondences, header X,Y,u,v")
-    p.add_argument("--initial", required=True, metavar="CAMERA.yaml",
-                   help="starting camera file; its c, annulus, mount and image size are kept")
-    p.add_argument("--method", choices=METHODS, default="gtsam",
-                   help="estimator (default: %(default)s)")
-    p.add_argument("--fix", nargs="+", choices=PARAMETER_NAMES, default=[], metavar="NAME",
-                   help=f"hold parameters at the initial camera's values ({', '.join(PARAMETER_NAMES)})")
-    p.add_argument("--beta-sigma", type=float, default=None, metavar="S",
-                   help="gtsam: prior standard deviation of beta = b/c around the initial camera's")
-    p.add_argument("--pixel-sigma", type=float, default=None, metavar="PX",
-                   help="known per-axis pixel noise for the covariance (default: from the residuals)")
+    p.add_argument(
+        "--initial",
+        required=True,
+        metavar="CAMERA.yaml",
+        help="starting camera file; its c, annulus, mount and image size are kept",
+    )
+    p.add_argument("--method", choices=METHODS, default="gtsam", help="estimator (default: %(default)s)")
+    p.add_argument(
+        "--fix",
+        nargs="+",
+        choices=PARAMETER_NAMES,
+        default=[],
+        metavar="NAME",
+        help=f"hold parameters at the initial camera's values ({', '.join(PARAMETER_NAMES)})",
+    )
+    p.add_argument(
+        "--beta-sigma",
+        type=float,
+        default=None,
+        metavar="S",
+        help="gtsam: prior standard deviation of beta = b/c around the initial camera's",
+    )
+    p.add_argument(
+        "--pixel-sigma",
+        type=float,
+        default=None,
+        metavar="PX",
+        help="known per-axis pixel noise for the covariance (default: from the residuals)",
+    )
     p.add_argument("--output", metavar="CAMERA.yaml", help="write the fitted camera file here")
 
 
@@ -66,8 +85,15 @@ def run(args: argparse.Namespace) -> int:
     pts = np.column_stack([cols["X"], cols["Y"]])
     uv = np.column_stack([cols["u"], cols["v"]])
     try:
-        result = calibrate(pts, uv, initial, method=args.method, pixel_sigma=args.pixel_sigma,
-                           fixed=tuple(args.fix), beta_sigma=args.beta_sigma)
+        result = calibrate(
+            pts,
+            uv,
+            initial,
+            method=args.method,
+            pixel_sigma=args.pixel_sigma,
+            fixed=tuple(args.fix),
+            beta_sigma=args.beta_sigma,
+        )
     except InputError as exc:
         raise exc.with_source(args.points) from None
     print(f"calibrated {args.points} from {args.initial}")
@@ -75,17 +101,23 @@ def run(args: argparse.Namespace) -> int:
     if "beta" not in result.fixed and args.beta_sigma is None:
         rel = result.std.beta / result.params.beta
         if rel > _POORLY_DETERMINED:
-            print(f"note: beta = b/c is poorly determined by these points (+-{100 * rel:.0f}%); the "
-                  "floor mapping is still fitted, but if b and c come from the data sheet, "
-                  "--fix beta (or --beta-sigma) gives well-determined h and f", file=sys.stderr)
+            print(
+                f"note: beta = b/c is poorly determined by these points (+-{100 * rel:.0f}%); the "
+                "floor mapping is still fitted, but if b and c come from the data sheet, "
+                "--fix beta (or --beta-sigma) gives well-determined h and f",
+                file=sys.stderr,
+            )
     if args.output:
         try:  # the camera file must read back: the fit may move the horizon inside the initial annulus
             check_rim(result.camera)
         except InputError as exc:
             raise InputError(f"the fitted camera: {exc.problem}", source=args.initial) from None
-        save_camera(result.camera, target(args, "output"),
-                    comment=yaml_mark(NAME) + f"\ncalibrated by probdet calibrate --method {result.method} from "
-                            f"{Path(args.points).name}: {result.n_points} points, RMS "
-                            f"{result.rms_px:.3f} px, condition number of J^T J {result.condition:.3g}")
+        save_camera(
+            result.camera,
+            target(args, "output"),
+            comment=yaml_mark(NAME) + f"\ncalibrated by probdet calibrate --method {result.method} from "
+            f"{Path(args.points).name}: {result.n_points} points, RMS "
+            f"{result.rms_px:.3f} px, condition number of J^T J {result.condition:.3g}",
+        )
         print(f"wrote {args.output}")
     return 0

@@ -44,9 +44,11 @@ examples:
 
 _DEFAULTS = BoardOptions()
 INPUTS = ("images", "points", "mirror")
-OUTPUTS = (Output("output", "file", "unified-model file", marked_yaml("probdet-unified/")),
-           Output("save_points", "file", "corner CSV", csv_header("image", "corner", "u", "v", "X", "Y", "Z")),
-           Output("camera_output", "file", "camera file", marked_yaml("probdet-camera/")))
+OUTPUTS = (
+    Output("output", "file", "unified-model file", marked_yaml("probdet-unified/")),
+    Output("save_points", "file", "corner CSV", csv_header("image", "corner", "u", "v", "X", "Y", "Z")),
+    Output("camera_output", "file", "camera file", marked_yaml("probdet-camera/")),
+)
 
 
 def _size(text: str) -> tuple[int, int]:
@@ -59,36 +61,75 @@ def _size(text: str) -> tuple[int, int]:
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("images", nargs="*", metavar="IMAGE", help="board images (any format OpenCV reads)")
     p.add_argument("--pattern", metavar="COLSxROWS", help="inner corners of the board, e.g. 8x6")
-    p.add_argument("--square", type=float, metavar="METRES",
-                   help="side of a board square [m] (with --points: rescales the file's grid)")
+    p.add_argument(
+        "--square",
+        type=float,
+        metavar="METRES",
+        help="side of a board square [m] (with --points: rescales the file's grid)",
+    )
     p.add_argument("--points", metavar="FILE", help="read corners from a CSV or OpenCV FileStorage file")
-    p.add_argument("--image-size", type=_size, metavar="WxH",
-                   help="image size for --points files that do not state it (principal point guess)")
+    p.add_argument(
+        "--image-size",
+        type=_size,
+        metavar="WxH",
+        help="image size for --points files that do not state it (principal point guess)",
+    )
     p.add_argument("--parabolic", action="store_true", help="hold xi = 1 (a parabolic mirror)")
-    p.add_argument("--distortion", choices=("none", "radial", "full"), default="none",
-                   help="lens distortion terms: none, radial (k1, k2), full (k1, k2, p1, p2)")
-    p.add_argument("--focal", choices=("separate", "single"), default="separate",
-                   help="fit gamma_x and gamma_y, or one gamma (default: %(default)s)")
-    p.add_argument("--reject-factor", type=float, default=_DEFAULTS.reject_factor, metavar="F",
-                   help="reject a view whose RMS exceeds F x the median view's (default: %(default)s)")
-    p.add_argument("--reject-min-px", type=float, default=_DEFAULTS.reject_min_px, metavar="PX",
-                   help="... and PX pixels (default: %(default)s)")
-    p.add_argument("--output", required=True, metavar="UNIFIED.yaml",
-                   help="write the intrinsics here (probdet-unified/1)")
+    p.add_argument(
+        "--distortion",
+        choices=("none", "radial", "full"),
+        default="none",
+        help="lens distortion terms: none, radial (k1, k2), full (k1, k2, p1, p2)",
+    )
+    p.add_argument(
+        "--focal",
+        choices=("separate", "single"),
+        default="separate",
+        help="fit gamma_x and gamma_y, or one gamma (default: %(default)s)",
+    )
+    p.add_argument(
+        "--reject-factor",
+        type=float,
+        default=_DEFAULTS.reject_factor,
+        metavar="F",
+        help="reject a view whose RMS exceeds F x the median view's (default: %(default)s)",
+    )
+    p.add_argument(
+        "--reject-min-px",
+        type=float,
+        default=_DEFAULTS.reject_min_px,
+        metavar="PX",
+        help="... and PX pixels (default: %(default)s)",
+    )
+    p.add_argument(
+        "--output", required=True, metavar="UNIFIED.yaml", help="write the intrinsics here (probdet-unified/1)"
+    )
     p.add_argument("--save-points", metavar="POINTS.csv", help="write the detected corners (for --points)")
-    p.add_argument("--floor-height", type=float, metavar="METRES",
-                   help="height of the mirror focus above the floor [m], for --camera-output")
+    p.add_argument(
+        "--floor-height",
+        type=float,
+        metavar="METRES",
+        help="height of the mirror focus above the floor [m], for --camera-output",
+    )
     p.add_argument("--mirror-c", type=float, metavar="METRES", help="the mirror's constant c [m]")
-    p.add_argument("--mirror", metavar="CAMERA.yaml",
-                   help="probdet camera file giving c, the annulus, mount and pixel noise")
-    p.add_argument("--annulus", type=float, nargs=2, metavar=("R_MIN", "R_MAX"),
-                   help="usable image annulus [px] (default with --mirror: the file's)")
-    p.add_argument("--camera-output", metavar="CAMERA.yaml",
-                   help="write the probdet camera file (probdet-camera/1) the detectors use")
+    p.add_argument(
+        "--mirror", metavar="CAMERA.yaml", help="probdet camera file giving c, the annulus, mount and pixel noise"
+    )
+    p.add_argument(
+        "--annulus",
+        type=float,
+        nargs=2,
+        metavar=("R_MIN", "R_MAX"),
+        help="usable image annulus [px] (default with --mirror: the file's)",
+    )
+    p.add_argument(
+        "--camera-output",
+        metavar="CAMERA.yaml",
+        help="write the probdet camera file (probdet-camera/1) the detectors use",
+    )
 
 
-def _views_from_images(args: argparse.Namespace) -> tuple[list[BoardView], list[tuple[str, str]],
-                                                          tuple[int, int]]:
+def _views_from_images(args: argparse.Namespace) -> tuple[list[BoardView], list[tuple[str, str]], tuple[int, int]]:
     if not args.pattern or args.square is None:
         raise InputError("calibrating from images needs --pattern COLSxROWS and --square METRES")
     pattern = BoardPattern.parse(args.pattern, args.square)
@@ -99,8 +140,9 @@ def _views_from_images(args: argparse.Namespace) -> tuple[list[BoardView], list[
         if size is None:
             size = hw
         elif hw != size:
-            raise InputError(f"image is {hw[0]}x{hw[1]}, the first was {size[0]}x{size[1]}: one camera, "
-                             "one size", source=path)
+            raise InputError(
+                f"image is {hw[0]}x{hw[1]}, the first was {size[0]}x{size[1]}: one camera, one size", source=path
+            )
         res = detect_corners(gray, pattern, name=Path(path).name)
         if res.view is None:
             failed.append((res.name, res.reason))
@@ -138,22 +180,34 @@ def run(args: argparse.Namespace) -> int:
     note = f"{len(failed)} image(s) without a board" if failed else None
     # the floor fields belong to the intrinsics they were built from: the pure-mirror fit
     mark = yaml_mark(NAME) + (f": {note}" if note else "")  # one line: the writer prefixes it with "# "
-    save_board_unified(result, target(args, "output"), image_size=size, comment=mark,
-                       floor=camera if fit is result else None)
+    save_board_unified(
+        result, target(args, "output"), image_size=size, comment=mark, floor=camera if fit is result else None
+    )
     print(f"wrote {args.output} (probdet-unified/1)")
     if camera is not None:
         if fit is not result:
             print(f"camera file: refitted with one focal length and no distortion: RMS {fit.rms_px:.4f} px")
-        save_camera(camera, target(args, "camera_output"),
-                    comment=yaml_mark(NAME, f"{len(fit.views)} views, RMS {fit.rms_px:.3f} px per point, "
-                                            f"condition number of J^T J {fit.condition:.3g}, mirror focus "
-                                            f"{args.floor_height} m above the floor"))
+        save_camera(
+            camera,
+            target(args, "camera_output"),
+            comment=yaml_mark(
+                NAME,
+                f"{len(fit.views)} views, RMS {fit.rms_px:.3f} px per point, "
+                f"condition number of J^T J {fit.condition:.3g}, mirror focus "
+                f"{args.floor_height} m above the floor",
+            ),
+        )
         print(f"wrote {args.camera_output} (probdet-camera/1)")
     return 0
 
 
-def _camera(args: argparse.Namespace, result: BoardCalibration, views: list[BoardView],
-            options: BoardOptions, size: tuple[int, int] | None):
+def _camera(
+    args: argparse.Namespace,
+    result: BoardCalibration,
+    views: list[BoardView],
+    options: BoardOptions,
+    size: tuple[int, int] | None,
+):
     if not args.camera_output:
         return None, result
     if args.floor_height is None or (args.mirror_c is None and args.mirror is None):
@@ -168,8 +222,17 @@ def _camera(args: argparse.Namespace, result: BoardCalibration, views: list[Boar
         kwargs = {"mount_x": ref.mount_x, "mount_y": ref.mount_y, "pixel_sigma": ref.pixel_sigma}
     if annulus is None:
         raise InputError("--camera-output needs the usable annulus: --annulus R_MIN R_MAX [px] (or --mirror)")
-    camera, fit = mirror_from_board(result, views, c=c, floor_height_m=args.floor_height, r_min_px=annulus[0],
-                                    r_max_px=annulus[1], options=options, image_size=size, **kwargs)
+    camera, fit = mirror_from_board(
+        result,
+        views,
+        c=c,
+        floor_height_m=args.floor_height,
+        r_min_px=annulus[0],
+        r_max_px=annulus[1],
+        options=options,
+        image_size=size,
+        **kwargs,
+    )
     try:  # the camera file must read back: refuse before writing anything
         check_rim(camera)
         if size is not None:

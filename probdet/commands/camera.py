@@ -30,20 +30,29 @@ examples:
 """
 
 INPUTS = ("camera",)
-OUTPUTS = (Output("export_unified", "file", "unified-model file", marked_yaml("probdet-unified/")),
-           Output("output", "file", "camera file", marked_yaml("probdet-camera/")))
+OUTPUTS = (
+    Output("export_unified", "file", "unified-model file", marked_yaml("probdet-unified/")),
+    Output("output", "file", "camera file", marked_yaml("probdet-camera/")),
+)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("camera", help="camera file (YAML)")
-    p.add_argument("--ranges", type=float, nargs="+", metavar="M",
-                   default=[0.3, 0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 4.5],
-                   help="floor ranges [m] for the resolution table")
+    p.add_argument(
+        "--ranges",
+        type=float,
+        nargs="+",
+        metavar="M",
+        default=[0.3, 0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 4.5],
+        help="floor ranges [m] for the resolution table",
+    )
     p.add_argument("--markdown", action="store_true", help="print the table as Markdown")
-    p.add_argument("--export-unified", metavar="OUT.yaml",
-                   help="write the camera as a unified-model file (probdet-unified/1)")
-    p.add_argument("--output", metavar="CAMERA.yaml",
-                   help="write the camera as a probdet camera file (probdet-camera/1)")
+    p.add_argument(
+        "--export-unified", metavar="OUT.yaml", help="write the camera as a unified-model file (probdet-unified/1)"
+    )
+    p.add_argument(
+        "--output", metavar="CAMERA.yaml", help="write the camera as a probdet camera file (probdet-camera/1)"
+    )
 
 
 def run(args: argparse.Namespace) -> int:

@@ -40,16 +40,25 @@ examples:
   probdet compare --markdown docs/results.md experiments/paper_table2.yaml experiments/paper_table3.yaml
 """
 
-OUTPUTS = (Output("results", "root", "results folder"),
-           Output("markdown", "file", "results page", contains_line("Regenerate with `probdet compare")))
+OUTPUTS = (
+    Output("results", "root", "results folder"),
+    Output("markdown", "file", "results page", contains_line("Regenerate with `probdet compare")),
+)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     add_execution_arguments(p)
-    p.add_argument("--markdown", type=Path, metavar="FILE",
-                   help="also write one Markdown file of all the experiments (figures beside it)")
-    p.add_argument("--no-run", action="store_true",
-                   help="run nothing: tabulate the cells already done (e.g. while a cluster works)")
+    p.add_argument(
+        "--markdown",
+        type=Path,
+        metavar="FILE",
+        help="also write one Markdown file of all the experiments (figures beside it)",
+    )
+    p.add_argument(
+        "--no-run",
+        action="store_true",
+        help="run nothing: tabulate the cells already done (e.g. while a cluster works)",
+    )
     p.add_argument("--no-plots", action="store_true", help="tables and report only")
     p.add_argument("--no-overlay", action="store_true", help="skip the overlay strip")
 
@@ -57,15 +66,21 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     markdown = target(args, "markdown")
     if markdown is not None:  # the figures' folder beside FILE, checked before anything runs
-        check_dir(markdown_assets(markdown), owner=NAME, inputs=input_paths(args, INPUTS), force=args.force,
-                  names=("*/*",))
+        check_dir(
+            markdown_assets(markdown), owner=NAME, inputs=input_paths(args, INPUTS), force=args.force, names=("*/*",)
+        )
     experiments = load_experiments(args)  # all validated, their folders claimed, before anything runs
     opts = options_from(args)
     status = 0
     done = []
     for exp in experiments:
-        c = compare_experiment(exp, opts, plots=not args.no_plots, overlay=not (args.no_overlay or args.no_plots),
-                               run_missing=not args.no_run)
+        c = compare_experiment(
+            exp,
+            opts,
+            plots=not args.no_plots,
+            overlay=not (args.no_overlay or args.no_plots),
+            run_missing=not args.no_run,
+        )
         if not args.no_run or any(o.status == "ok" for o in c.run.outcomes):
             write_report(c.run, figures=c.figures)
         done.append(c)
@@ -76,8 +91,9 @@ def run(args: argparse.Namespace) -> int:
         status = max(status, 1 if c.run.failed else 0)
         sys.stdout.flush()
     if args.markdown is not None:
-        command = "probdet compare --markdown " + " ".join(shlex.quote(shown_path(x)) for x in (args.markdown,
-                                                                                                  *args.configs))
+        command = "probdet compare --markdown " + " ".join(
+            shlex.quote(shown_path(x)) for x in (args.markdown, *args.configs)
+        )
         path = write_results_markdown(markdown, done, command=command, force=args.force)
         print(f"wrote {args.markdown if path == markdown else path}")
     return status

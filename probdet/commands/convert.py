@@ -19,8 +19,11 @@ from probdet.io.sources import FrameSource
 
 NAME = "convert"
 INPUTS = ("input", "odometry", "camera")
-OUTPUTS = (Output("output", "dir", "sequence directory",
-                  names=("sequence.yaml", "odometry.csv", "groundtruth.csv", "frames/*")),)
+OUTPUTS = (
+    Output(
+        "output", "dir", "sequence directory", names=("sequence.yaml", "odometry.csv", "groundtruth.csv", "frames/*")
+    ),
+)
 HELP = "convert a ROS bag or a video plus odometry CSV into a sequence directory"
 DESCRIPTION = f"""Convert a recording into a sequence directory (FORMATS.md probdet-sequence/1).
 
@@ -53,20 +56,33 @@ def add_input_arguments(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("bag and video input")
     g.add_argument("--image-topic", metavar="TOPIC", help="bag: sensor_msgs/Image or CompressedImage topic")
     g.add_argument("--odom-topic", metavar="TOPIC", help="bag: nav_msgs/Odometry topic")
-    g.add_argument("--odometry", metavar="ODOM.csv", help="video: odometry CSV t,x,y,theta "
-                   "(t in seconds from the video start)")
+    g.add_argument(
+        "--odometry", metavar="ODOM.csv", help="video: odometry CSV t,x,y,theta (t in seconds from the video start)"
+    )
     g.add_argument("--camera", metavar="CAMERA.yaml", help="camera model file (bag and video)")
-    g.add_argument("--free-space", type=float, nargs=4, metavar=("X0", "X1", "Y0", "Y1"),
-                   help="floor rectangle free in the first frame, robot frame [m] "
-                        f"(default {DEFAULT_FREE_SPACE.x[0]:g} {DEFAULT_FREE_SPACE.x[1]:g} "
-                        f"{DEFAULT_FREE_SPACE.y[0]:g} {DEFAULT_FREE_SPACE.y[1]:g})")
-    g.add_argument("--fps", type=float, help="frame rate (default: the video's, or the bag's median "
-                   "image interval)")
-    g.add_argument("--max-odom-gap", type=float, default=DEFAULT_MAX_GAP_S, metavar="S",
-                   help=f"drop frames between odometry samples more than S apart (default "
-                        f"{DEFAULT_MAX_GAP_S:g})")
-    g.add_argument("--time-source", choices=["header", "bag"], default="header",
-                   help="bag: stamp messages by header.stamp (default) or by the bag's record time")
+    g.add_argument(
+        "--free-space",
+        type=float,
+        nargs=4,
+        metavar=("X0", "X1", "Y0", "Y1"),
+        help="floor rectangle free in the first frame, robot frame [m] "
+        f"(default {DEFAULT_FREE_SPACE.x[0]:g} {DEFAULT_FREE_SPACE.x[1]:g} "
+        f"{DEFAULT_FREE_SPACE.y[0]:g} {DEFAULT_FREE_SPACE.y[1]:g})",
+    )
+    g.add_argument("--fps", type=float, help="frame rate (default: the video's, or the bag's median image interval)")
+    g.add_argument(
+        "--max-odom-gap",
+        type=float,
+        default=DEFAULT_MAX_GAP_S,
+        metavar="S",
+        help=f"drop frames between odometry samples more than S apart (default {DEFAULT_MAX_GAP_S:g})",
+    )
+    g.add_argument(
+        "--time-source",
+        choices=["header", "bag"],
+        default="header",
+        help="bag: stamp messages by header.stamp (default) or by the bag's record time",
+    )
 
 
 def _free_space(values: list[float] | None) -> FreeSpace | None:
@@ -81,17 +97,28 @@ def _free_space(values: list[float] | None) -> FreeSpace | None:
 def open_input(args: argparse.Namespace, path: str | Path) -> FrameSource:
     """The frame source of ``path`` with the options of :func:`add_input_arguments`."""
     camera = load_camera(args.camera, allow_unified=True) if args.camera else None
-    return open_source(path, camera=camera, image_topic=args.image_topic, odom_topic=args.odom_topic,
-                       odometry=args.odometry, free_space=_free_space(args.free_space), fps=args.fps,
-                       max_gap_s=args.max_odom_gap, time_source=args.time_source)
+    return open_source(
+        path,
+        camera=camera,
+        image_topic=args.image_topic,
+        odom_topic=args.odom_topic,
+        odometry=args.odometry,
+        free_space=_free_space(args.free_space),
+        fps=args.fps,
+        max_gap_s=args.max_odom_gap,
+        time_source=args.time_source,
+    )
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("input", help="ROS bag (.bag file, ROS 2 bag directory) or video file")
     p.add_argument("--output", "-o", metavar="SEQ", help="sequence directory to write")
     p.add_argument("--list-topics", action="store_true", help="bag: list its topics and exit")
-    p.add_argument("--force", action="store_true",
-                   help="write into a non-empty directory probdet convert did not write (its files only)")
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="write into a non-empty directory probdet convert did not write (its files only)",
+    )
     add_input_arguments(p)
 
 
@@ -118,8 +145,9 @@ def run(args: argparse.Namespace) -> int:
     source = open_input(args, inp)
     frames = ((t, image, pose) for _, t, image, pose in source.frames())
     with staged_dir(target(args, "output"), owner=NAME, force=args.force) as work:
-        _, n = write_sequence_frames(work, name=source.name, fps=source.fps, camera=source.camera,
-                                     free_space=source.free_space, frames=frames)
+        _, n = write_sequence_frames(
+            work, name=source.name, fps=source.fps, camera=source.camera, free_space=source.free_space, frames=frames
+        )
     counts = getattr(source, "counts", None)
     summary = counts.summary(args.max_odom_gap) if counts is not None else f"{n} frames"
     print(f"wrote {args.output}: {summary}")

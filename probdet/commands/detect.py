@@ -43,22 +43,30 @@ examples:
 """
 
 INPUTS = ("sequence", "config", "camera", "odometry")
-OUTPUTS = (Output("output", "file", "detections CSV", csv_header(*DETECTION_HEADER)),
-           Output("overlay", "dir", "overlay directory", names=("[0-9]*.png", "overlay.mp4")))
+OUTPUTS = (
+    Output("output", "file", "detections CSV", csv_header(*DETECTION_HEADER)),
+    Output("overlay", "dir", "overlay directory", names=("[0-9]*.png", "overlay.mp4")),
+)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("sequence", help="sequence directory, ROS bag or video")
-    p.add_argument("--method", default="paper", help=f"detector: {', '.join(detector_names())} "
-                   "(default: paper)")
+    p.add_argument("--method", default="paper", help=f"detector: {', '.join(detector_names())} (default: paper)")
     p.add_argument("--output", "-o", required=True, help="detections.csv to write")
     p.add_argument("--config", help="YAML file of parameter overrides")
     p.add_argument("--overlay", metavar="DIR", help="write Fig. 7-style overlay frames to DIR")
     p.add_argument("--mp4", action="store_true", help="with --overlay, also write DIR/overlay.mp4")
-    p.add_argument("--force", action="store_true",
-                   help="write the overlay into a non-empty DIR probdet detect did not write (its files only)")
-    p.add_argument("--progress", choices=["auto", "on", "off"], default="auto",
-                   help="progress bar on stderr (auto: when stderr is a terminal)")
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="write the overlay into a non-empty DIR probdet detect did not write (its files only)",
+    )
+    p.add_argument(
+        "--progress",
+        choices=["auto", "on", "off"],
+        default="auto",
+        help="progress bar on stderr (auto: when stderr is a terminal)",
+    )
     add_input_arguments(p)
 
 
@@ -84,19 +92,24 @@ def run(args: argparse.Namespace) -> int:
             if staging is None:
                 return
             last = getattr(det, "last", None)
-            img = draw_overlay(frame.image, seq.camera, pixels_uv=getattr(last, "pixels_uv", None),
-                               label=getattr(last, "label", None), detections=dets)
+            img = draw_overlay(
+                frame.image,
+                seq.camera,
+                pixels_uv=getattr(last, "pixels_uv", None),
+                label=getattr(last, "label", None),
+                detections=dets,
+            )
             ok, enc = cv2.imencode(".png", img)
             atomic_write_bytes(staging / f"{frame.index:06d}.png", enc.tobytes())
             if args.mp4:
                 if not video:
                     h, w = img.shape[:2]
-                    video.append(cv2.VideoWriter(str(staging / "overlay.mp4"), cv2.VideoWriter_fourcc(*"mp4v"),
-                                                 seq.fps, (w, h)))
+                    video.append(
+                        cv2.VideoWriter(str(staging / "overlay.mp4"), cv2.VideoWriter_fourcc(*"mp4v"), seq.fps, (w, h))
+                    )
                 video[0].write(img)
 
-        results = run_sequence(seq, args.method, config, on_frame=on_frame, progress=show,
-                               config_source=args.config)
+        results = run_sequence(seq, args.method, config, on_frame=on_frame, progress=show, config_source=args.config)
         for vw in video:
             vw.release()
         rows = [r for frame, t, dets in results for r in detection_rows(frame, t, dets)]

@@ -25,6 +25,7 @@ example:
 INPUTS = ("sequence", "detections")
 OUTPUTS = ()  # prints only
 
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("sequence", help="sequence directory with groundtruth.csv")
     p.add_argument("detections", help="detections.csv")
@@ -40,13 +41,22 @@ def evaluate_files(seq_dir: str, det_path: str, *, max_range_m: float = 5.0, mat
         raise InputError("no groundtruth.csv: nothing to evaluate against", source=seq.root)
     det = read_detections(det_path)
     if len(det.frame) and det.frame.max() >= len(seq):
-        raise InputError(f"detection frame {int(det.frame.max())} is beyond the sequence's "
-                         f"{len(seq)} frames", source=det_path)
+        raise InputError(
+            f"detection frame {int(det.frame.max())} is beyond the sequence's {len(seq)} frames", source=det_path
+        )
     gt = seq.groundtruth
-    return score_detections(gt_frame=gt.frame, gt_moving=gt.moving, gt_x_m=gt.x, gt_y_m=gt.y,
-                            det_frame=det.frame, det_bearing_rad=det.bearing_rad,
-                            ring_m=seq.camera.floor_ring_m(), mount_m=tuple(seq.camera.mount),
-                            max_range_m=max_range_m, match_deg=match_deg)
+    return score_detections(
+        gt_frame=gt.frame,
+        gt_moving=gt.moving,
+        gt_x_m=gt.x,
+        gt_y_m=gt.y,
+        det_frame=det.frame,
+        det_bearing_rad=det.bearing_rad,
+        ring_m=seq.camera.floor_ring_m(),
+        mount_m=tuple(seq.camera.mount),
+        max_range_m=max_range_m,
+        match_deg=match_deg,
+    )
 
 
 def run(args: argparse.Namespace) -> int:

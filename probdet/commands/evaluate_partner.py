@@ -8,9 +8,7 @@ import json
 from probdet.metrics.partner_files import evaluate_files
 
 NAME = "evaluate-partner"
-HELP = (
-    "score partners.csv against an interaction run's labels and people: person- and cell-level E1, E2"
-)
+HELP = "score partners.csv against an interaction run's labels and people: person- and cell-level E1, E2"
 DESCRIPTION = """Score a partners file exactly as FORMATS.md ("Scoring partner detection") defines it.
 
 The robot's chosen person at a step is the person nearest its reported partner position (the
@@ -30,6 +28,7 @@ example:
 
 INPUTS = ("run", "partners")
 OUTPUTS = ()  # prints only
+
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("run", help="interaction directory with people.csv and labels.csv")

@@ -42,8 +42,10 @@ example:
 """
 
 INPUTS = ("run", "sensors")
-OUTPUTS = (Output("output", "file", "partners CSV", csv_header(*PARTNER_HEADER)),
-           Output("animate", "file", "GIF animation", IMAGE))
+OUTPUTS = (
+    Output("output", "file", "partners CSV", csv_header(*PARTNER_HEADER)),
+    Output("animate", "file", "GIF animation", IMAGE),
+)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -88,9 +90,7 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def animate(
-    interaction: Interaction, track: PartnerTrack, path: Path, *, title: str = "", fps: float = 2.0
-) -> None:
+def animate(interaction: Interaction, track: PartnerTrack, path: Path, *, title: str = "", fps: float = 2.0) -> None:
     """Draw the friendliness map of every step as a GIF into ``path`` (a ``.gif`` name; not atomic:
     give a temporary file of :func:`probdet.io.atomic.atomic_path`), with probdet's mark.
 
@@ -126,9 +126,7 @@ def animate(
     ax.set_ylim(0, r_edges[-1])
     ax.set_yticks(r_edges[1:])
     ax.set_xticks(np.deg2rad(np.arange(-180, 180, 45)))
-    mesh = ax.pcolormesh(
-        theta_edges, r_edges, track.maps[0], cmap="RdBu", vmin=-lim, vmax=lim, shading="flat"
-    )
+    mesh = ax.pcolormesh(theta_edges, r_edges, track.maps[0], cmap="RdBu", vmin=-lim, vmax=lim, shading="flat")
     fig.colorbar(mesh, ax=ax, shrink=0.7, label="friendliness")
     dots = ax.scatter(np.zeros(len(ids)), np.zeros(len(ids)), c="k", s=18, zorder=3)
     names = [ax.text(0.0, 0.0, pid, fontsize=7, zorder=4) for pid in ids]
@@ -147,8 +145,7 @@ def animate(
         if b >= 0:
             th = np.linspace(theta_edges[s], theta_edges[s + 1], 8)
             box.set_data(
-                np.r_[th, th[::-1], th[0]],
-                np.r_[np.full(8, r_edges[b]), np.full(8, r_edges[b + 1]), r_edges[b]],
+                np.r_[th, th[::-1], th[0]], np.r_[np.full(8, r_edges[b]), np.full(8, r_edges[b + 1]), r_edges[b]]
             )
         else:
             box.set_data([], [])

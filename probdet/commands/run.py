@@ -49,20 +49,42 @@ WORKSPACE_OWNER = "run"  # compare writes the same experiment folders
 def add_execution_arguments(p: argparse.ArgumentParser) -> None:
     """Options shared by ``run`` and ``compare``."""
     p.add_argument("configs", nargs="+", metavar="CONFIG", help="experiment file(s) (YAML)")
-    p.add_argument("--results", type=Path, default=Path("results"), metavar="DIR",
-                   help="results folder (default: results); the experiment writes DIR/<name>/")
-    p.add_argument("--jobs", "-j", type=int, metavar="N",
-                   help="parallel local processes, or local Dask workers (default: all cores)")
-    p.add_argument("--scheduler", metavar="ADDRESS",
-                   help="run on Dask: a scheduler address, or 'local' for a local cluster")
-    p.add_argument("--fresh", action="store_true",
-                   help="recompute every cell (after changing a detector); simulated sequences are kept")
-    p.add_argument("--resimulate", action="store_true",
-                   help="also simulate every sequence again (after changing the simulator)")
-    p.add_argument("--progress", choices=["auto", "on", "off"], default="auto",
-                   help="progress bar on stderr (auto: when stderr is a terminal)")
-    p.add_argument("--force", action="store_true",
-                   help="hand an experiment name over to this config when DIR/<name> holds another config's results")
+    p.add_argument(
+        "--results",
+        type=Path,
+        default=Path("results"),
+        metavar="DIR",
+        help="results folder (default: results); the experiment writes DIR/<name>/",
+    )
+    p.add_argument(
+        "--jobs",
+        "-j",
+        type=int,
+        metavar="N",
+        help="parallel local processes, or local Dask workers (default: all cores)",
+    )
+    p.add_argument(
+        "--scheduler", metavar="ADDRESS", help="run on Dask: a scheduler address, or 'local' for a local cluster"
+    )
+    p.add_argument(
+        "--fresh",
+        action="store_true",
+        help="recompute every cell (after changing a detector); simulated sequences are kept",
+    )
+    p.add_argument(
+        "--resimulate", action="store_true", help="also simulate every sequence again (after changing the simulator)"
+    )
+    p.add_argument(
+        "--progress",
+        choices=["auto", "on", "off"],
+        default="auto",
+        help="progress bar on stderr (auto: when stderr is a terminal)",
+    )
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="hand an experiment name over to this config when DIR/<name> holds another config's results",
+    )
 
 
 def load_experiments(args: argparse.Namespace) -> list[Experiment]:
@@ -82,15 +104,26 @@ def load_experiments(args: argparse.Namespace) -> list[Experiment]:
             seen[exp.name] = exp
             experiments.append(exp)
         elif Path(str(first.source)).resolve() != Path(str(exp.source)).resolve() and first.digest() != exp.digest():
-            raise InputError(f"has the experiment name {exp.name!r}, as {first.source} does: each experiment "
-                             "writes results/<name>/, so the names must differ", source=c)
+            raise InputError(
+                f"has the experiment name {exp.name!r}, as {first.source} does: each experiment "
+                "writes results/<name>/, so the names must differ",
+                source=c,
+            )
     inputs = input_paths(args, INPUTS)
     for exp in experiments:
-        claim_workspace(experiment_dir(exp, args.results), owner=WORKSPACE_OWNER, source=str(exp.source),
-                        digest=exp.digest(), inputs=inputs, force=args.force, legacy=is_unmarked_workspace)
+        claim_workspace(
+            experiment_dir(exp, args.results),
+            owner=WORKSPACE_OWNER,
+            source=str(exp.source),
+            digest=exp.digest(),
+            inputs=inputs,
+            force=args.force,
+            legacy=is_unmarked_workspace,
+        )
     for exp in experiments:
-        mark_workspace(experiment_dir(exp, args.results), owner=WORKSPACE_OWNER, source=str(exp.source),
-                       digest=exp.digest())
+        mark_workspace(
+            experiment_dir(exp, args.results), owner=WORKSPACE_OWNER, source=str(exp.source), digest=exp.digest()
+        )
     return experiments
 
 
@@ -107,17 +140,26 @@ def is_unmarked_workspace(folder: Path) -> bool:
             header = fh.readline().rstrip("\r\n")
     except (OSError, ValueError):
         return False
-    return (isinstance(summary, dict) and summary.get("format") == "probdet-experiment-summary/1"
-            and summary.get("experiment") == folder.name and isinstance(summary.get("config_hash"), str)
-            and header.startswith("cell,scenario,method,method_name,seed,"))
+    return (
+        isinstance(summary, dict)
+        and summary.get("format") == "probdet-experiment-summary/1"
+        and summary.get("experiment") == folder.name
+        and isinstance(summary.get("config_hash"), str)
+        and header.startswith("cell,scenario,method,method_name,seed,")
+    )
 
 
 def options_from(args: argparse.Namespace) -> RunOptions:
     """RunOptions from the parsed shared options."""
     show = args.progress == "on" or (args.progress == "auto" and sys.stderr.isatty())
-    return RunOptions(results_dir=args.results, jobs=args.jobs, scheduler=args.scheduler, fresh=args.fresh,
-                      resimulate=args.resimulate,
-                      progress=show)
+    return RunOptions(
+        results_dir=args.results,
+        jobs=args.jobs,
+        scheduler=args.scheduler,
+        fresh=args.fresh,
+        resimulate=args.resimulate,
+        progress=show,
+    )
 
 
 def describe(result: RunResult) -> str:
@@ -127,19 +169,26 @@ def describe(result: RunResult) -> str:
     if result.recomputed:
         cell, why = result.recomputed[0]
         more = f" and {len(result.recomputed) - 1} more" if len(result.recomputed) > 1 else ""
-        redo = (f", {len(result.recomputed)} finished cell(s) recomputed because their outputs failed the check "
-                f"({cell}: {why}{more})")
-    return (f"{result.experiment.name}: {len(result.outcomes)} cells ({result.computed} run now, "
-            f"{result.reused} reused{redo}, {failed} failed; {result.simulated} sequences simulated) in "
-            f"{result.wall_s:.0f} s ({result.cpu_s:.0f} CPU-s in the workers) -> {result.out_dir / 'report.md'}")
+        redo = (
+            f", {len(result.recomputed)} finished cell(s) recomputed because their outputs failed the check "
+            f"({cell}: {why}{more})"
+        )
+    return (
+        f"{result.experiment.name}: {len(result.outcomes)} cells ({result.computed} run now, "
+        f"{result.reused} reused{redo}, {failed} failed; {result.simulated} sequences simulated) in "
+        f"{result.wall_s:.0f} s ({result.cpu_s:.0f} CPU-s in the workers) -> {result.out_dir / 'report.md'}"
+    )
 
 
 def report_failures(result: RunResult, limit: int = 10) -> None:
     """Print the failed cells and their errors, and a warning about stale cells, to stderr."""
     stale = result.stale
     if stale:
-        print(f"  note: {len(stale)} cell(s) were computed by other probdet code than the installed one "
-              "(reused, or the code changed during the run); --fresh recomputes them", file=sys.stderr)
+        print(
+            f"  note: {len(stale)} cell(s) were computed by other probdet code than the installed one "
+            "(reused, or the code changed during the run); --fresh recomputes them",
+            file=sys.stderr,
+        )
     for o in result.failed[:limit]:
         print(f"  failed {o.cell.cell_id}: {o.error}", file=sys.stderr)
     if len(result.failed) > limit:

@@ -33,8 +33,20 @@ examples:
 
 CALIBRATION = "calibration"
 INPUTS: tuple[str, ...] = ()
-WRITES = ("sequence.yaml", "odometry.csv", "groundtruth.csv", "frames/*", "scenario.yaml", "interaction.yaml",
-          "events.csv", "people.csv", "labels.csv", "image.png", "points.csv", "camera.yaml")
+WRITES = (
+    "sequence.yaml",
+    "odometry.csv",
+    "groundtruth.csv",
+    "frames/*",
+    "scenario.yaml",
+    "interaction.yaml",
+    "events.csv",
+    "people.csv",
+    "labels.csv",
+    "image.png",
+    "points.csv",
+    "camera.yaml",
+)
 OUTPUTS = (Output("output", "dir", "scenario directory", names=WRITES), Output("preview", "file", "PNG image", IMAGE))
 
 
@@ -43,14 +55,22 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--list", action="store_true", help="list the scenarios and exit")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--output", type=Path, help="directory to write (a new one, or one probdet simulate wrote)")
-    p.add_argument("--force", action="store_true",
-                   help="write into a non-empty directory probdet simulate did not write (its files only)")
-    p.add_argument("--preview", type=Path, metavar="OUT.png",
-                   help="write a contact sheet of a few frames instead of the whole sequence")
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="write into a non-empty directory probdet simulate did not write (its files only)",
+    )
+    p.add_argument(
+        "--preview",
+        type=Path,
+        metavar="OUT.png",
+        help="write a contact sheet of a few frames instead of the whole sequence",
+    )
     p.add_argument("--frames", type=int, default=8, help="frames on the contact sheet (default 8)")
     p.add_argument("--scale", type=float, default=1.0, help="scale of the contact sheet's tiles (default 1)")
-    p.add_argument("--duration", type=float, metavar="S",
-                   help="cut a sequence scenario short: only its first S seconds")
+    p.add_argument(
+        "--duration", type=float, metavar="S", help="cut a sequence scenario short: only its first S seconds"
+    )
 
 
 def _describe(fn: object) -> str:

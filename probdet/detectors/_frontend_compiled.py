@@ -48,10 +48,17 @@ def beside_nearer_into(boundary_uv, found, cx, cy, r_max_px, window_px, jump_px,
         out[k] = found[k] and r[k] - near[k] > jump_px
 
 
-def beside_nearer(camera, boundary_uv: np.ndarray, found: np.ndarray, window_px: float,
-                  jump_px: float) -> np.ndarray:
+def beside_nearer(camera, boundary_uv: np.ndarray, found: np.ndarray, window_px: float, jump_px: float) -> np.ndarray:
     """Rays (R,) beside a much nearer boundary: :func:`probdet.detectors.frontend._beside_nearer_numpy` compiled."""
     out = np.empty(found.shape[0], dtype=bool)
-    beside_nearer_into(np.ascontiguousarray(boundary_uv, dtype=float), np.ascontiguousarray(found), camera.cx,
-                       camera.cy, camera.r_max_px, float(window_px), float(jump_px), out)
+    beside_nearer_into(
+        np.ascontiguousarray(boundary_uv, dtype=float),
+        np.ascontiguousarray(found),
+        camera.cx,
+        camera.cy,
+        camera.r_max_px,
+        float(window_px),
+        float(jump_px),
+        out,
+    )
     return out

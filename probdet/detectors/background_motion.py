@@ -47,9 +47,17 @@ def fill_bands(coef: np.ndarray, valid: np.ndarray) -> np.ndarray:
     return g
 
 
-def robust_band_fit(row: np.ndarray, band: np.ndarray, flow: np.ndarray, phi_rows: np.ndarray,
-                     n_bands: int, *, iterations: int, tukey: float,
-                     ridge: float) -> tuple[np.ndarray, np.ndarray]:
+def robust_band_fit(
+    row: np.ndarray,
+    band: np.ndarray,
+    flow: np.ndarray,
+    phi_rows: np.ndarray,
+    n_bands: int,
+    *,
+    iterations: int,
+    tukey: float,
+    ridge: float,
+) -> tuple[np.ndarray, np.ndarray]:
     """Per-band robust least squares ``flow ~ phi_rows[row] @ beta[band]`` by iteratively reweighted LS.
 
     Parameters
@@ -98,9 +106,9 @@ def robust_band_fit(row: np.ndarray, band: np.ndarray, flow: np.ndarray, phi_row
     for _ in range(iterations):  # IRLS passes, each vectorised over all samples and bands
         sums = np.add.reduceat(prod * w, starts, axis=1) * (count > 0)  # (S, bands); samples sorted
         A = np.zeros((n_bands, k, k))
-        A[:, iu, ju] = sums[:iu.size].T
+        A[:, iu, ju] = sums[: iu.size].T
         A[:, ju, iu] = A[:, iu, ju]
-        y = np.stack([sums[iu.size:iu.size + k].T, sums[iu.size + k:].T], axis=2)  # (bands, K, 2)
+        y = np.stack([sums[iu.size : iu.size + k].T, sums[iu.size + k :].T], axis=2)  # (bands, K, 2)
         beta = np.linalg.solve(A + reg[None], y)
         model = np.einsum("rk,bkc->brc", phi_rows, beta).reshape(-1, 2)  # each band's curve per row
         w = _tukey_weights(flow - np.take(model, flat, axis=0), tukey)

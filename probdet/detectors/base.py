@@ -74,8 +74,9 @@ def detector_names() -> list[str]:
     return sorted(REGISTRY)
 
 
-def make_detector(name: str, camera: HyperbolicMirror, config: Mapping[str, Any] | None = None, *,
-                  free_space: FreeSpace | None) -> Detector:
+def make_detector(
+    name: str, camera: HyperbolicMirror, config: Mapping[str, Any] | None = None, *, free_space: FreeSpace | None
+) -> Detector:
     """Build the detector ``name`` for ``camera`` with parameter overrides ``config``.
 
     Parameters

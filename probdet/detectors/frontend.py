@@ -90,8 +90,15 @@ class FrontEnd:
         finely up to twice it.
     """
 
-    def __init__(self, camera: HyperbolicMirror, params: FloorParams, free_space: FreeSpace, history: int,
-                 window_px: int = 15, max_sigma: float = 8.0):
+    def __init__(
+        self,
+        camera: HyperbolicMirror,
+        params: FloorParams,
+        free_space: FreeSpace,
+        history: int,
+        window_px: int = 15,
+        max_sigma: float = 8.0,
+    ):
         if not (np.isfinite(max_sigma) and max_sigma > 0):
             raise InputError(f"max_sigma={max_sigma} must be a positive number")
         self.max_sigma = float(max_sigma)
@@ -112,8 +119,10 @@ class FrontEnd:
         if data.shape[1] != 3:
             raise InputError("floor learning needs 3-channel colour images")
         if data.shape[0] < 2 * self.params.T_N:
-            raise InputError(f"the free_space rectangle covers only {data.shape[0]} pixels of the "
-                             "usable annulus: too few to learn the floor colour")
+            raise InputError(
+                f"the free_space rectangle covers only {data.shape[0]} pixels of the "
+                "usable annulus: too few to learn the floor colour"
+            )
         if data.shape[0] > self.params.max_colour_data:
             idx = np.linspace(0, data.shape[0] - 1, self.params.max_colour_data).astype(int)
             data = data[idx]
@@ -163,32 +172,39 @@ class FrontEnd:
     def observe(self, frame: Frame, sigma: np.ndarray) -> FrameRecord:
         """Scan ``frame`` with per-ray thresholds ``sigma`` (R,), store and return its record."""
         if frame.image.ndim != 3 or frame.image.shape[2] != 3:
-            raise InputError(f"frame {frame.index}: expected an (H, W, 3) colour image, got shape "
-                             f"{frame.image.shape}")
+            raise InputError(f"frame {frame.index}: expected an (H, W, 3) colour image, got shape {frame.image.shape}")
         if self.records and frame.t <= self.records[-1].t:
-            raise InputError(f"frame {frame.index}: time {frame.t} s does not increase "
-                             f"(previous {self.records[-1].t} s)")
+            raise InputError(
+                f"frame {frame.index}: time {frame.t} s does not increase (previous {self.records[-1].t} s)"
+            )
         if not np.all(np.isfinite(frame.pose)):
             raise InputError(f"frame {frame.index}: odometry pose is not finite: {frame.pose}")
         if frame.image.dtype != np.uint8:
             raise InputError(f"frame {frame.index}: expected 8-bit colour, got {frame.image.dtype}")
         dist = self.distance_codes(frame.image)
         uv, found = self.scan(dist, sigma)
-        rec = FrameRecord(index=frame.index, t=frame.t, pose=np.asarray(frame.pose, dtype=float),
-                          gray=self.tracking_image(frame.image), distance=dist, boundary_uv=uv,
-                          found=found, points_m=self.camera.floor_point(uv).points_robot_m)
+        rec = FrameRecord(
+            index=frame.index,
+            t=frame.t,
+            pose=np.asarray(frame.pose, dtype=float),
+            gray=self.tracking_image(frame.image),
+            distance=dist,
+            boundary_uv=uv,
+            found=found,
+            points_m=self.camera.floor_point(uv).points_robot_m,
+        )
         self.records.append(rec)
         return rec
 
-    def scan(self, distance: np.ndarray, sigma: np.ndarray,
-             rays: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def scan(
+        self, distance: np.ndarray, sigma: np.ndarray, rays: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Boundary pixels (K, 2) and found flags (K,) of ``rays`` (all when None), edges excluded.
 
         ``distance`` (R, S) holds the uint8 codes of :meth:`distance_codes` (a frame record's
         ``distance``) and ``sigma`` (R,) the per-ray thresholds [1].
         """
-        b = scan_boundary(distance, self.table.threshold_codes(sigma), self.grid, p=self.params.p,
-                          rays=rays)
+        b = scan_boundary(distance, self.table.threshold_codes(sigma), self.grid, p=self.params.p, rays=rays)
         lo = self.camera.r_min_px + self.params.edge_margin_px
         hi = self.camera.r_max_px - self.rim_margin_px
         with np.errstate(invalid="ignore"):
@@ -196,8 +212,9 @@ class FrontEnd:
         uv = np.where(found[:, None], b.pixels_uv, np.nan)
         return uv, found
 
-    def beside_nearer(self, boundary_uv: np.ndarray, found: np.ndarray, *, window_px: float,
-                      jump_px: float) -> np.ndarray:
+    def beside_nearer(
+        self, boundary_uv: np.ndarray, found: np.ndarray, *, window_px: float, jump_px: float
+    ) -> np.ndarray:
         """Rays (R,) whose boundary lies beside a much nearer boundary: occlusion edges.
 
         A tracking window at such a point straddles the silhouette of a nearer obstacle, whose
@@ -215,8 +232,9 @@ class FrontEnd:
         return None
 
 
-def _beside_nearer_numpy(camera: HyperbolicMirror, boundary_uv: np.ndarray, found: np.ndarray, window_px: float,
-                         jump_px: float) -> np.ndarray:
+def _beside_nearer_numpy(
+    camera: HyperbolicMirror, boundary_uv: np.ndarray, found: np.ndarray, window_px: float, jump_px: float
+) -> np.ndarray:
     """:meth:`FrontEnd.beside_nearer` in numpy: the nearest boundary beside each ray by circular range minima."""
     r = np.hypot(boundary_uv[:, 0] - camera.cx, boundary_uv[:, 1] - camera.cy)
     r = np.where(found, r, camera.r_max_px)  # no boundary: free to the rim

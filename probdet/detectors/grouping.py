@@ -10,8 +10,9 @@ from probdet.geometry import wrap_angle_rad
 __all__ = ["group_points"]
 
 
-def group_points(points_robot_m: np.ndarray, scores: np.ndarray, *, max_gap_rad: float,
-                 min_points: int = 1, max_gap_m: float = 0.0) -> list[Detection]:
+def group_points(
+    points_robot_m: np.ndarray, scores: np.ndarray, *, max_gap_rad: float, min_points: int = 1, max_gap_m: float = 0.0
+) -> list[Detection]:
     """Single-linkage grouping of moving points by bearing around the robot origin.
 
     Points whose bearings are within ``max_gap_rad`` of their neighbour in bearing join one
@@ -79,6 +80,9 @@ def group_points(points_robot_m: np.ndarray, scores: np.ndarray, *, max_gap_rad:
     near = np.minimum.reduceat(rng[order], at)
     best = np.maximum.reduceat(s[order], at)
     xs, ys = near * np.cos(mean_b), near * np.sin(mean_b)
-    dets = [Detection(bearing_rad=float(mb), range_m=float(r), x_m=float(x), y_m=float(y), score=float(sc))
-            for mb, r, x, y, sc, c in zip(mean_b, near, xs, ys, best, counts, strict=True) if c >= min_points]
+    dets = [
+        Detection(bearing_rad=float(mb), range_m=float(r), x_m=float(x), y_m=float(y), score=float(sc))
+        for mb, r, x, y, sc, c in zip(mean_b, near, xs, ys, best, counts, strict=True)
+        if c >= min_points
+    ]
     return sorted(dets, key=lambda d: d.bearing_rad)

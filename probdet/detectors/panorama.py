@@ -105,6 +105,14 @@ def panorama_map(camera: HyperbolicMirror, params: PreviousParams) -> PanoramaMa
     radius = camera.r_max_px - (np.arange(rows) + 0.5) * (camera.r_max_px - camera.r_min_px) / rows
     map_u = (camera.cx + radius[:, None] * np.cos(bearing_all)[None, :]).astype(np.float32)
     map_v = (camera.cy + radius[:, None] * np.sin(bearing_all)[None, :]).astype(np.float32)
-    return PanoramaMap(map_u=map_u, map_v=map_v, bearing_rad=bearing_all[pad:pad + width],
-                       radius_px=radius, pad=pad, cx=float(camera.cx), cy=float(camera.cy),
-                       r_min_px=float(camera.r_min_px), r_max_px=float(camera.r_max_px))
+    return PanoramaMap(
+        map_u=map_u,
+        map_v=map_v,
+        bearing_rad=bearing_all[pad : pad + width],
+        radius_px=radius,
+        pad=pad,
+        cx=float(camera.cx),
+        cy=float(camera.cy),
+        r_min_px=float(camera.r_min_px),
+        r_max_px=float(camera.r_max_px),
+    )

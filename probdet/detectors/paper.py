@@ -90,9 +90,16 @@ class ClassifiedPoints:
     error_m: np.ndarray
 
 
-def classify_ce(camera: HyperbolicMirror, uv_old: np.ndarray, uv_new: np.ndarray, motion: np.ndarray,
-                epsilon_m: float, *, points_old_m: np.ndarray | None = None, epsilon_px: float = 0.0
-                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def classify_ce(
+    camera: HyperbolicMirror,
+    uv_old: np.ndarray,
+    uv_new: np.ndarray,
+    motion: np.ndarray,
+    epsilon_m: float,
+    *,
+    points_old_m: np.ndarray | None = None,
+    epsilon_px: float = 0.0,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Paper eq. 12 as a classification equation, for all points at once.
 
     Parameters
@@ -141,8 +148,14 @@ def classify_ce(camera: HyperbolicMirror, uv_old: np.ndarray, uv_new: np.ndarray
     return static, valid, err, points_new_m
 
 
-def next_sigma(sigma: np.ndarray, failed: np.ndarray, passed: np.ndarray, params: PaperParams, *,
-               relocated: np.ndarray | None = None) -> np.ndarray:
+def next_sigma(
+    sigma: np.ndarray,
+    failed: np.ndarray,
+    passed: np.ndarray,
+    params: PaperParams,
+    *,
+    relocated: np.ndarray | None = None,
+) -> np.ndarray:
     """Every ray's eq. 9 threshold for the next frame (Section 3.2.2), a new array.
 
     "Moving and confirming the CE refine the threshold of each direction where the floor boundary
@@ -188,8 +201,14 @@ class PaperDetector:
     def __init__(self, camera: HyperbolicMirror, params: PaperParams, *, free_space: FreeSpace):
         self.camera = camera
         self.params = params
-        self.front = FrontEnd(camera, params.floor, free_space, history=params.history,
-                              window_px=params.lk.window_px, max_sigma=params.sigma_start)
+        self.front = FrontEnd(
+            camera,
+            params.floor,
+            free_space,
+            history=params.history,
+            window_px=params.lk.window_px,
+            max_sigma=params.sigma_start,
+        )
         self.sigma = np.full(params.floor.n_rays, params.sigma_start)
         self.last: ClassifiedPoints | None = None
 
@@ -200,23 +219,31 @@ class PaperDetector:
         old = self.front.before(frame.t - p.dt_s)
         n = p.floor.n_rays
         if old is None:
-            self.last = ClassifiedPoints(np.full(n, UNKNOWN), np.full((n, 2), np.nan),
-                                         np.full((n, 2), np.nan), np.full(n, np.nan))
+            self.last = ClassifiedPoints(
+                np.full(n, UNKNOWN), np.full((n, 2), np.nan), np.full((n, 2), np.nan), np.full(n, np.nan)
+            )
             return []
         label, uv_new, pts, err = self._classify(old, rec)
         self.last = ClassifiedPoints(label, uv_new, pts, err)
         moving = label == MOVING
-        return group_points(pts[moving], np.ones(int(moving.sum())), max_gap_rad=np.radians(p.group_deg),
-                            min_points=p.min_points)
+        return group_points(
+            pts[moving], np.ones(int(moving.sum())), max_gap_rad=np.radians(p.group_deg), min_points=p.min_points
+        )
 
     def _classify(self, old: FrameRecord, rec: FrameRecord):
         p = self.params
         n = p.floor.n_rays
         motion = relative_motion(old.pose, rec.pose)
         tr = track_points(old.gray, rec.gray, old.boundary_uv, p.lk)
-        static, valid, err, pts = classify_ce(self.camera, old.boundary_uv, tr.pixels_uv, motion,
-                                              p.epsilon_m, points_old_m=old.points_m,
-                                              epsilon_px=p.epsilon_px)
+        static, valid, err, pts = classify_ce(
+            self.camera,
+            old.boundary_uv,
+            tr.pixels_uv,
+            motion,
+            p.epsilon_m,
+            points_old_m=old.points_m,
+            epsilon_px=p.epsilon_px,
+        )
         valid &= tr.valid
         label = np.full(n, UNKNOWN)
         label[valid & static] = STATIC
@@ -231,8 +258,9 @@ class PaperDetector:
             sig[rays] = lowered
             b_uv, b_found = self.front.scan(rec.distance, sig, rays)
             back = track_points(rec.gray, old.gray, b_uv, p.lk)
-            ok2, valid2, _, pts2 = classify_ce(self.camera, back.pixels_uv, b_uv, motion, p.epsilon_m,
-                                               epsilon_px=p.epsilon_px)
+            ok2, valid2, _, pts2 = classify_ce(
+                self.camera, back.pixels_uv, b_uv, motion, p.epsilon_m, epsilon_px=p.epsilon_px
+            )
             relocated = b_found & back.valid & valid2 & ok2
             r_ok = rays[relocated]
             label[r_ok] = STATIC

@@ -62,9 +62,11 @@ class PreviousDetector:
         self.last_mask: np.ndarray | None = None
         p, pm = params, self.pmap
         if p.flow_method == "dis":
-            preset = {"ultrafast": cv2.DISOPTICAL_FLOW_PRESET_ULTRAFAST,
-                      "fast": cv2.DISOPTICAL_FLOW_PRESET_FAST,
-                      "medium": cv2.DISOPTICAL_FLOW_PRESET_MEDIUM}[p.dis_preset]
+            preset = {
+                "ultrafast": cv2.DISOPTICAL_FLOW_PRESET_ULTRAFAST,
+                "fast": cv2.DISOPTICAL_FLOW_PRESET_FAST,
+                "medium": cv2.DISOPTICAL_FLOW_PRESET_MEDIUM,
+            }[p.dis_preset]
             self._dis = cv2.DISOpticalFlow_create(preset)
         # background model: the fitted samples (sorted by band), the row basis, and the
         # interpolation in bearing from band centres back to every padded column
@@ -89,16 +91,18 @@ class PreviousDetector:
         if img.dtype != np.uint8 or img.ndim not in (2, 3) or (img.ndim == 3 and img.shape[2] != 3):
             raise InputError(f"frame image must be (H, W, 3) or (H, W) uint8, got {img.shape} {img.dtype}")
         grey = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY) if img.ndim == 3 else img
-        return cv2.remap(grey, self._maps[0], self._maps[1], cv2.INTER_LINEAR,
-                         borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+        return cv2.remap(
+            grey, self._maps[0], self._maps[1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0
+        )
 
     def flow(self, pano: np.ndarray, earlier: np.ndarray) -> np.ndarray:
         """Dense flow (rows, width + 2 pad, 2) [px] from ``pano`` to ``earlier``: (d_col, d_row)."""
         p = self.params
         if p.flow_method == "dis":
             return self._dis.calc(np.ascontiguousarray(pano), np.ascontiguousarray(earlier), None)
-        return cv2.calcOpticalFlowFarneback(pano, earlier, None, 0.5, p.farneback_levels,
-                                            p.farneback_winsize, p.farneback_iterations, 5, 1.1, 0)
+        return cv2.calcOpticalFlowFarneback(
+            pano, earlier, None, 0.5, p.farneback_levels, p.farneback_winsize, p.farneback_iterations, 5, 1.1, 0
+        )
 
     def texture(self, pano: np.ndarray) -> np.ndarray:
         """Smallest eigenvalue of the windowed structure tensor [(grey level/px)^2], pano's shape."""
@@ -126,9 +130,16 @@ class PreviousDetector:
         if row.size == 0:
             return np.zeros(flow.shape, dtype=np.float32)
         samples = flow[row, self._fit_col[ok]].astype(np.float64)  # (M, 2)
-        beta, count = robust_band_fit(row, band, samples, self._phi_rows, p.background_bands,
-                                       iterations=p.background_iterations, tukey=p.background_tukey,
-                                       ridge=RIDGE)
+        beta, count = robust_band_fit(
+            row,
+            band,
+            samples,
+            self._phi_rows,
+            p.background_bands,
+            iterations=p.background_iterations,
+            tukey=p.background_tukey,
+            ridge=RIDGE,
+        )
         out = np.empty(flow.shape, dtype=np.float32)
         good = count >= p.background_min_px
         for comp in range(2):  # two flow components, not a loop over pixels
@@ -147,8 +158,9 @@ class PreviousDetector:
         if self._image_shape is None:
             self._image_shape = img.shape
         elif img.shape != self._image_shape:
-            raise InputError(f"frame {frame.index}: image shape {img.shape} differs from the first "
-                             f"frame's {self._image_shape}")
+            raise InputError(
+                f"frame {frame.index}: image shape {img.shape} differs from the first frame's {self._image_shape}"
+            )
         t = float(frame.t)
         if not math.isfinite(t) or (self._history and t < self._history[-1][0]):
             raise InputError(f"frame {frame.index}: time stamp {t} is not finite or goes backwards")
@@ -158,7 +170,7 @@ class PreviousDetector:
         if not old:
             return []
         earlier = self._history[old[-1]][1]
-        del self._history[:old[-1]]  # older ones will never be the newest old-enough frame again
+        del self._history[: old[-1]]  # older ones will never be the newest old-enough frame again
         return self._detect(pano, earlier)
 
     def _detect(self, pano: np.ndarray, earlier: np.ndarray) -> list[Detection]:
@@ -171,7 +183,7 @@ class PreviousDetector:
         mask = ((residual > limit) & textured & self._tested_rows[:, None]).astype(np.uint8)
         if p.close_px > 1:
             mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, self._kernel)
-        core = mask[:, pm.pad:pm.pad + pm.width]
+        core = mask[:, pm.pad : pm.pad + pm.width]
         self.last_mask = core.astype(bool)
         # label with the seam moved to an empty column, so that no blob is cut at +-180 deg
         empty = np.flatnonzero(~self.last_mask.any(axis=0))

@@ -10,11 +10,30 @@ from probdet.errors import InputError
 
 __all__ = ["PreviousParams"]
 
-_INT_FIELDS = ("panorama_width", "seam_pad_cols", "farneback_levels", "farneback_winsize",
-               "farneback_iterations", "background_bands", "background_degree", "background_iterations",
-               "background_stride", "background_min_px", "texture_block", "close_px", "min_blob_px")
-_FLOAT_FIELDS = ("inner_margin_px", "interval_s", "background_tukey", "min_texture", "residual_px",
-                 "residual_rel", "group_deg")
+_INT_FIELDS = (
+    "panorama_width",
+    "seam_pad_cols",
+    "farneback_levels",
+    "farneback_winsize",
+    "farneback_iterations",
+    "background_bands",
+    "background_degree",
+    "background_iterations",
+    "background_stride",
+    "background_min_px",
+    "texture_block",
+    "close_px",
+    "min_blob_px",
+)
+_FLOAT_FIELDS = (
+    "inner_margin_px",
+    "interval_s",
+    "background_tukey",
+    "min_texture",
+    "residual_px",
+    "residual_rel",
+    "group_deg",
+)
 _CHOICES = {"flow_method": ("dis", "farneback"), "dis_preset": ("ultrafast", "fast", "medium")}
 
 
@@ -62,27 +81,36 @@ class PreviousParams:
             object.__setattr__(self, name, float(v))
         for name, choices in _CHOICES.items():
             if getattr(self, name) not in choices:
-                raise InputError(f"must be one of {', '.join(choices)}, got {getattr(self, name)!r}",
-                                 where=f"field '{name}'")
+                raise InputError(
+                    f"must be one of {', '.join(choices)}, got {getattr(self, name)!r}", where=f"field '{name}'"
+                )
         _need(self.panorama_width >= 36, "panorama_width", "must be >= 36 columns")
-        _need(self.panorama_rows is None or self.panorama_rows >= 8, "panorama_rows",
-              "must be >= 8 rows (or null for one per pixel of radius)")
-        _need(0 <= self.seam_pad_cols <= self.panorama_width // 2, "seam_pad_cols",
-              f"must be in [0, panorama_width / 2 = {self.panorama_width // 2}]")
+        _need(
+            self.panorama_rows is None or self.panorama_rows >= 8,
+            "panorama_rows",
+            "must be >= 8 rows (or null for one per pixel of radius)",
+        )
+        _need(
+            0 <= self.seam_pad_cols <= self.panorama_width // 2,
+            "seam_pad_cols",
+            f"must be in [0, panorama_width / 2 = {self.panorama_width // 2}]",
+        )
         _need(self.inner_margin_px >= 0.0, "inner_margin_px", "must be >= 0 px")
         _need(0.0 <= self.interval_s <= 10.0, "interval_s", "must be in [0, 10] s")
         _need(self.farneback_levels >= 1, "farneback_levels", "must be >= 1")
         _need(self.farneback_winsize >= 3, "farneback_winsize", "must be >= 3 px")
         _need(self.farneback_iterations >= 1, "farneback_iterations", "must be >= 1")
-        _need(3 <= self.background_bands <= self.panorama_width, "background_bands",
-              f"must be in [3, panorama_width = {self.panorama_width}]")
+        _need(
+            3 <= self.background_bands <= self.panorama_width,
+            "background_bands",
+            f"must be in [3, panorama_width = {self.panorama_width}]",
+        )
         _need(0 <= self.background_degree <= 4, "background_degree", "must be in [0, 4]")
         _need(self.background_iterations >= 1, "background_iterations", "must be >= 1")
         _need(self.background_tukey > 0.0, "background_tukey", "must be > 0")
         _need(self.background_stride >= 1, "background_stride", "must be >= 1 px")
         _need(self.background_min_px >= 1, "background_min_px", "must be >= 1 sample")
-        _need(self.texture_block >= 3 and self.texture_block % 2 == 1, "texture_block",
-              "must be an odd number >= 3 px")
+        _need(self.texture_block >= 3 and self.texture_block % 2 == 1, "texture_block", "must be an odd number >= 3 px")
         _need(self.min_texture >= 0.0, "min_texture", "must be >= 0")
         _need(self.residual_px > 0.0, "residual_px", "must be > 0 px")
         _need(self.residual_rel >= 0.0, "residual_rel", "must be >= 0")

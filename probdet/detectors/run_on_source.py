@@ -34,8 +34,7 @@ def method_config(config: Mapping[str, Any] | None, method: str) -> dict[str, An
     if any(k in names for k in cfg):
         section = cfg.get(method) or {}
         if not isinstance(section, Mapping):
-            raise InputError(f"must be a mapping of parameter overrides, got {section!r}",
-                             where=f"section '{method}'")
+            raise InputError(f"must be a mapping of parameter overrides, got {section!r}", where=f"section '{method}'")
         cfg = dict(section)
     _check_finite_numbers(cfg, "")
     return cfg
@@ -50,10 +49,15 @@ def _check_finite_numbers(mapping: Mapping[str, Any], where: str) -> None:
             raise InputError(f"parameter '{path}' must be a finite number, got {value}")
 
 
-def run_sequence(seq: FrameSource, method: str, config: Mapping[str, Any] | None = None, *,
-                 on_frame: Callable[[Frame, list[Detection], Any], None] | None = None,
-                 progress: bool = False,
-                 config_source: str | Path | None = None) -> list[tuple[int, float, list[Detection]]]:
+def run_sequence(
+    seq: FrameSource,
+    method: str,
+    config: Mapping[str, Any] | None = None,
+    *,
+    on_frame: Callable[[Frame, list[Detection], Any], None] | None = None,
+    progress: bool = False,
+    config_source: str | Path | None = None,
+) -> list[tuple[int, float, list[Detection]]]:
     """Run ``method`` on every frame of ``seq``; returns ``(frame, t, detections)`` per frame.
 
     ``seq`` is any :class:`~probdet.io.sources.FrameSource` (a sequence directory, a bag, a video).

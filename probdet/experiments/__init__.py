@@ -14,5 +14,12 @@ from probdet.experiments.report import write_report
 from probdet.experiments.results import RunResult
 from probdet.experiments.runner import RunOptions, run_experiment
 
-__all__ = ["Experiment", "load_experiment", "parse_experiment", "RunOptions", "RunResult", "run_experiment",
-           "write_report"]
+__all__ = [
+    "Experiment",
+    "load_experiment",
+    "parse_experiment",
+    "RunOptions",
+    "RunResult",
+    "run_experiment",
+    "write_report",
+]

@@ -81,10 +81,12 @@ def pooled_ratios(task: str, counts: dict[str, int]) -> dict[str, float]:
         R, P, F = prf(counts.get("N_A", 0), counts.get("N_O", 0), counts.get("N_C", 0))
         return {"R": R, "P": P, "F": F}
     lab, out = counts.get("T_lab", 0), counts.get("T_out", 0)
-    return {"E1": counts.get("T_rob", 0) / lab if lab else math.nan,
-            "E2": counts.get("T_exist", 0) / out if out else math.nan,
-            "E1_cell": counts.get("T_rob_cell", 0) / lab if lab else math.nan,
-            "E2_cell": counts.get("T_exist_cell", 0) / out if out else math.nan}
+    return {
+        "E1": counts.get("T_rob", 0) / lab if lab else math.nan,
+        "E2": counts.get("T_exist", 0) / out if out else math.nan,
+        "E1_cell": counts.get("T_rob_cell", 0) / lab if lab else math.nan,
+        "E2_cell": counts.get("T_exist_cell", 0) / out if out else math.nan,
+    }
 
 
 def aggregate(exp: Experiment, outcomes: Sequence[CellOutcome]) -> Comparison:
@@ -116,10 +118,18 @@ def aggregate(exp: Experiment, outcomes: Sequence[CellOutcome]) -> Comparison:
         paper = None
         if sc.sim.is_empty() and not first.data.sim_point and not first.variant.point:  # the paper's setting
             paper = published(exp.task, sc.name, first.variant.method)
-        groups[(r, c)] = Group(row=r, column=c, scenario=sc.label, sim_point=first.data.sim_point,
-                               variant=first.variant, outcomes=tuple(os_), stats=stats, counts=counts,
-                               pooled=pooled_ratios(exp.task, counts) if ok else {m: math.nan for m in stats},
-                               paper=paper)
+        groups[(r, c)] = Group(
+            row=r,
+            column=c,
+            scenario=sc.label,
+            sim_point=first.data.sim_point,
+            variant=first.variant,
+            outcomes=tuple(os_),
+            stats=stats,
+            counts=counts,
+            pooled=pooled_ratios(exp.task, counts) if ok else {m: math.nan for m in stats},
+            paper=paper,
+        )
     return Comparison(experiment=exp, rows=tuple(rows), columns=tuple(columns), groups=groups)
 
 

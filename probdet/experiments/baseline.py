@@ -36,8 +36,19 @@ from probdet.errors import InputError, check_format
 from probdet.experiments.regression import CellRecord, Suite
 from probdet.io.atomic import atomic_write_text
 
-__all__ = ["FORMAT", "Tolerances", "Finding", "PooledRow", "Check", "read_baseline", "check_records",
-           "baseline_document", "write_baseline", "format_check", "scores"]
+__all__ = [
+    "FORMAT",
+    "Tolerances",
+    "Finding",
+    "PooledRow",
+    "Check",
+    "read_baseline",
+    "check_records",
+    "baseline_document",
+    "write_baseline",
+    "format_check",
+    "scores",
+]
 
 FORMAT = "probdet-regression-baseline/1"
 _CELL_KEYS = ("N_A", "N_C_drop", "false_alarms_rise")
@@ -66,9 +77,13 @@ class Tolerances:
     """How far a run may move from the baseline (see the module docstring)."""
 
     pooled_drop: dict[str, float] = field(default_factory=lambda: {"R": 0.05, "P": 0.05, "F": 0.03})
-    cell: dict[str, dict[str, float]] = field(default_factory=lambda: {
-        "N_A": {"abs": 2, "rel": 0.02}, "N_C_drop": {"abs": 3, "rel": 0.10},
-        "false_alarms_rise": {"abs": 3, "rel": 0.25}})
+    cell: dict[str, dict[str, float]] = field(
+        default_factory=lambda: {
+            "N_A": {"abs": 2, "rel": 0.02},
+            "N_C_drop": {"abs": 3, "rel": 0.10},
+            "false_alarms_rise": {"abs": 3, "rel": 0.25},
+        }
+    )
 
     def allowed(self, key: str, base: float) -> float:
         """The largest change of ``key`` allowed from the baseline value ``base``."""
@@ -86,8 +101,9 @@ class Tolerances:
             raise InputError("must be a mapping with 'pooled_drop' and 'cell'", where="key 'tolerances'")
         pooled = data["pooled_drop"]
         if not isinstance(pooled, dict) or set(pooled) != {"R", "P", "F"}:
-            raise InputError("must map each of R, P, F to the largest drop allowed",
-                             where="key 'tolerances.pooled_drop'")
+            raise InputError(
+                "must map each of R, P, F to the largest drop allowed", where="key 'tolerances.pooled_drop'"
+            )
         cell = data["cell"]
         if not isinstance(cell, dict) or set(cell) != set(_CELL_KEYS):
             raise InputError(f"must have exactly {', '.join(_CELL_KEYS)}", where="key 'tolerances.cell'")
@@ -98,8 +114,10 @@ class Tolerances:
                 raise InputError("must be a mapping {abs: COUNT, rel: FRACTION}", where=f"key 'tolerances.cell.{k}'")
             for kk, vv in v.items():
                 _bound(vv, f"tolerances.cell.{k}.{kk}")
-        return cls(pooled_drop={k: float(v) for k, v in pooled.items()},
-                   cell={k: {kk: float(vv) for kk, vv in v.items()} for k, v in cell.items()})
+        return cls(
+            pooled_drop={k: float(v) for k, v in pooled.items()},
+            cell={k: {kk: float(vv) for kk, vv in v.items()} for k, v in cell.items()},
+        )
 
 
 def _bound(v: Any, where: str) -> None:
@@ -170,11 +188,15 @@ def read_baseline(path: str | Path) -> dict[str, Any]:
             if not isinstance(g, dict) or not isinstance(g.get("cells"), dict):
                 raise InputError("must be a mapping with 'cells'", where=f"key 'groups.{name}'")
             for cid, c in g["cells"].items():
-                ok = isinstance(c, dict) and all(isinstance(c.get(k), int) and not isinstance(c.get(k), bool)
-                                                 and c[k] >= 0 for k in ("N_A", "N_O", "N_C"))
+                ok = isinstance(c, dict) and all(
+                    isinstance(c.get(k), int) and not isinstance(c.get(k), bool) and c[k] >= 0
+                    for k in ("N_A", "N_O", "N_C")
+                )
                 if not ok or not isinstance(c.get("digest"), str):
-                    raise InputError("needs a digest and counts N_A, N_O, N_C (integers >= 0)",
-                                     where=f"key 'groups.{name}.cells.{cid}'")
+                    raise InputError(
+                        "needs a digest and counts N_A, N_O, N_C (integers >= 0)",
+                        where=f"key 'groups.{name}.cells.{cid}'",
+                    )
     except InputError as exc:
         raise exc.with_source(path) from None
     return {**data, "tolerances": tolerances}
@@ -188,23 +210,43 @@ def _cell_findings(group: str, cid: str, base: dict[str, int], now: dict[str, in
     out = []
     d_a = now["N_A"] - base["N_A"]
     if abs(d_a) > tol.allowed("N_A", base["N_A"]):
-        out.append(Finding("regression", group, cid, f"N_A {base['N_A']} -> {now['N_A']}: the ground truth changed "
-                           "(simulator or scoring), the scores are not comparable"))
+        out.append(
+            Finding(
+                "regression",
+                group,
+                cid,
+                f"N_A {base['N_A']} -> {now['N_A']}: the ground truth changed "
+                "(simulator or scoring), the scores are not comparable",
+            )
+        )
     d_c = base["N_C"] - now["N_C"]
     if abs(d_c) > tol.allowed("N_C_drop", base["N_C"]):
         kind = "regression" if d_c > 0 else "better"
-        out.append(Finding(kind, group, cid, f"N_C {base['N_C']} -> {now['N_C']} "
-                           f"(allowed drop {tol.allowed('N_C_drop', base['N_C']):g})"))
+        out.append(
+            Finding(
+                kind,
+                group,
+                cid,
+                f"N_C {base['N_C']} -> {now['N_C']} (allowed drop {tol.allowed('N_C_drop', base['N_C']):g})",
+            )
+        )
     fa_b, fa_n = base["N_O"] - base["N_C"], now["N_O"] - now["N_C"]
     if abs(fa_n - fa_b) > tol.allowed("false_alarms_rise", fa_b):
         kind = "regression" if fa_n > fa_b else "better"
-        out.append(Finding(kind, group, cid, f"false alarms N_O - N_C {fa_b} -> {fa_n} "
-                           f"(allowed rise {tol.allowed('false_alarms_rise', fa_b):g})"))
+        out.append(
+            Finding(
+                kind,
+                group,
+                cid,
+                f"false alarms N_O - N_C {fa_b} -> {fa_n} (allowed rise {tol.allowed('false_alarms_rise', fa_b):g})",
+            )
+        )
     return out
 
 
-def check_records(baseline: dict[str, Any], records: Sequence[CellRecord], *, groups: Sequence[str],
-                  stale_groups: bool = False) -> Check:
+def check_records(
+    baseline: dict[str, Any], records: Sequence[CellRecord], *, groups: Sequence[str], stale_groups: bool = False
+) -> Check:
     """Compare the records of ``groups`` with the baseline (see the module docstring).
 
     Parameters
@@ -237,8 +279,15 @@ def check_records(baseline: dict[str, Any], records: Sequence[CellRecord], *, gr
                 findings.append(Finding("missing", g, cid, "in the baseline but not in the suite"))
                 continue
             if r.digest != b["digest"]:
-                findings.append(Finding("redefined", g, cid, "the cell's data, method parameters or scoring changed "
-                                        "since the baseline: record it with --update"))
+                findings.append(
+                    Finding(
+                        "redefined",
+                        g,
+                        cid,
+                        "the cell's data, method parameters or scoring changed "
+                        "since the baseline: record it with --update",
+                    )
+                )
                 continue
             if r.status != "ok" or r.counts is None:
                 why = f": {r.error}" if r.error else ""
@@ -259,8 +308,9 @@ def check_records(baseline: dict[str, Any], records: Sequence[CellRecord], *, gr
     if stale_groups:
         for g in baseline["groups"]:
             if g not in groups:
-                findings.append(Finding("missing", g, "*", "the group is in the baseline but not in the suite "
-                                        "(--update drops it)"))
+                findings.append(
+                    Finding("missing", g, "*", "the group is in the baseline but not in the suite (--update drops it)")
+                )
     rows = []
     for (g, row, col), (n, base, now) in pooled.items():
         status = "ok"
@@ -271,12 +321,25 @@ def check_records(baseline: dict[str, Any], records: Sequence[CellRecord], *, gr
             drop = sb[m] - sn[m]
             if drop > tol.pooled_drop[m] + 1e-12:
                 status = "REGRESSION"
-                findings.append(Finding("regression", g, f"{row} / {col}", f"pooled {m} {sb[m]:.3f} -> {sn[m]:.3f} "
-                                        f"over {n} cell(s) (allowed drop {tol.pooled_drop[m]:g})"))
+                findings.append(
+                    Finding(
+                        "regression",
+                        g,
+                        f"{row} / {col}",
+                        f"pooled {m} {sb[m]:.3f} -> {sn[m]:.3f} over {n} cell(s) (allowed drop {tol.pooled_drop[m]:g})",
+                    )
+                )
             elif -drop > tol.pooled_drop[m] + 1e-12:
                 status = "better" if status == "ok" else status
-                findings.append(Finding("better", g, f"{row} / {col}", f"pooled {m} {sb[m]:.3f} -> {sn[m]:.3f}: "
-                                        "better than the baseline beyond the tolerance (--update records it)"))
+                findings.append(
+                    Finding(
+                        "better",
+                        g,
+                        f"{row} / {col}",
+                        f"pooled {m} {sb[m]:.3f} -> {sn[m]:.3f}: "
+                        "better than the baseline beyond the tolerance (--update records it)",
+                    )
+                )
         rows.append(PooledRow(group=g, row=row, column=col, n_cells=n, base=base, now=now, status=status))
     return Check(rows=tuple(rows), findings=tuple(findings), n_cells=compared)
 
@@ -288,24 +351,50 @@ def _score_text(counts: dict[str, int]) -> str:
 
 def format_check(check: Check) -> str:
     """The table of baseline against now per (group, scenario, method), then the findings and a verdict."""
-    head = ("group", "scenario", "method", "cells", "baseline N_A/N_O/N_C", "R P F", "now N_A/N_O/N_C", "R P F",
-            "status")
-    body = [(r.group, r.row, r.column, str(r.n_cells), "/".join(str(r.base[k]) for k in ("N_A", "N_O", "N_C")),
-             _score_text(r.base), "/".join(str(r.now[k]) for k in ("N_A", "N_O", "N_C")), _score_text(r.now),
-             r.status) for r in check.rows]
+    head = (
+        "group",
+        "scenario",
+        "method",
+        "cells",
+        "baseline N_A/N_O/N_C",
+        "R P F",
+        "now N_A/N_O/N_C",
+        "R P F",
+        "status",
+    )
+    body = [
+        (
+            r.group,
+            r.row,
+            r.column,
+            str(r.n_cells),
+            "/".join(str(r.base[k]) for k in ("N_A", "N_O", "N_C")),
+            _score_text(r.base),
+            "/".join(str(r.now[k]) for k in ("N_A", "N_O", "N_C")),
+            _score_text(r.now),
+            r.status,
+        )
+        for r in check.rows
+    ]
     width = [max(len(x[i]) for x in (head, *body)) for i in range(len(head))]
     lines = ["  ".join(x[i].ljust(width[i]) for i in range(len(head))).rstrip() for x in (head, *body)]
     for f in sorted(check.findings, key=lambda f: (not f.fails, f.group, f.where)):
         lines.append(f"{f.kind.upper() if f.fails else f.kind}: {f.group}: {f.where}: {f.text}")
     n_fail = sum(f.fails for f in check.findings)
-    verdict = (f"FAILED: {n_fail} finding(s) against the baseline" if check.failed else "passed")
+    verdict = f"FAILED: {n_fail} finding(s) against the baseline" if check.failed else "passed"
     lines.append(f"regression check {verdict} ({check.n_cells} cells compared in {len(check.rows)} rows)")
     return "\n".join(lines) + "\n"
 
 
-def baseline_document(suite: Suite, records: Sequence[CellRecord], *, groups: Sequence[str],
-                      tolerances: Tolerances, previous: dict[str, Any] | None = None,
-                      provenance: dict[str, Any]) -> dict[str, Any]:
+def baseline_document(
+    suite: Suite,
+    records: Sequence[CellRecord],
+    *,
+    groups: Sequence[str],
+    tolerances: Tolerances,
+    previous: dict[str, Any] | None = None,
+    provenance: dict[str, Any],
+) -> dict[str, Any]:
     """A new baseline: the cells of ``groups`` from ``records``, the other suite groups kept from ``previous``.
 
     Raises
@@ -316,20 +405,32 @@ def baseline_document(suite: Suite, records: Sequence[CellRecord], *, groups: Se
     unfinished = [r for r in records if r.group in groups and (r.status != "ok" or r.counts is None)]
     if unfinished:
         r = unfinished[0]
-        raise InputError(f"cannot record the baseline: {len(unfinished)} cell(s) have no result, e.g. "
-                         f"{r.group}/{r.cell} ({r.status}{': ' + r.error if r.error else ''})")
+        raise InputError(
+            f"cannot record the baseline: {len(unfinished)} cell(s) have no result, e.g. "
+            f"{r.group}/{r.cell} ({r.status}{': ' + r.error if r.error else ''})"
+        )
     old = (previous or {}).get("groups", {})
     out_groups: dict[str, Any] = {}
     for g in suite.groups:
         if g.name in groups:
             cells = {r.cell: r.to_mapping() for r in records if r.group == g.name}
-            out_groups[g.name] = {"config_hash": g.experiment.digest(), "short": g.short,
-                                  "seeds": list(g.experiment.seeds), "duration_s": g.experiment.duration_s,
-                                  "recorded": dict(provenance), "cells": cells}
+            out_groups[g.name] = {
+                "config_hash": g.experiment.digest(),
+                "short": g.short,
+                "seeds": list(g.experiment.seeds),
+                "duration_s": g.experiment.duration_s,
+                "recorded": dict(provenance),
+                "cells": cells,
+            }
         elif g.name in old:
             out_groups[g.name] = old[g.name]
-    return {"format": FORMAT, "suite": suite.source.name, "suite_hash": suite.digest(),
-            "tolerances": tolerances.to_mapping(), "groups": out_groups}
+    return {
+        "format": FORMAT,
+        "suite": suite.source.name,
+        "suite_hash": suite.digest(),
+        "tolerances": tolerances.to_mapping(),
+        "groups": out_groups,
+    }
 
 
 def write_baseline(path: str | Path, document: dict[str, Any]) -> None:

@@ -70,8 +70,13 @@ class DataSpec:
         """What the data depends on (hashed into the cache key and the cell digests)."""
         if self.path is not None:
             return {"kind": self.kind, "path": self.path}
-        return {"kind": self.kind, "scenario": self.name, "seed": self.seed, "duration_s": self.duration_s,
-                "sim": self.sim.to_mapping()}
+        return {
+            "kind": self.kind,
+            "scenario": self.name,
+            "seed": self.seed,
+            "duration_s": self.duration_s,
+            "sim": self.sim.to_mapping(),
+        }
 
     @property
     def key(self) -> str:
@@ -116,8 +121,9 @@ class Cell:
 def _points(axes: list[SweepAxis]) -> list[tuple[tuple[str, Any], ...]]:
     if not axes:
         return [()]
-    return [tuple(zip((a.path for a in axes), combo, strict=True))
-            for combo in itertools.product(*(a.values for a in axes))]
+    return [
+        tuple(zip((a.path for a in axes), combo, strict=True)) for combo in itertools.product(*(a.values for a in axes))
+    ]
 
 
 def variants(exp: Experiment) -> list[Variant]:
@@ -145,10 +151,19 @@ def data_specs(exp: Experiment) -> list[DataSpec]:
                 for path, v in point:
                     mapping = with_value(mapping, tuple(path.split(".")[1:]), v)
                 change = parse_sim_change(mapping)
-            for seed in (exp.seeds if sc.name is not None else (None,)):
-                out.append(DataSpec(scenario=sc.label, kind=sc.kind, name=sc.name, path=sc.path, seed=seed,
-                                    duration_s=exp.duration_s if sc.kind == "sequence" else None,
-                                    sim=change, sim_point=point))
+            for seed in exp.seeds if sc.name is not None else (None,):
+                out.append(
+                    DataSpec(
+                        scenario=sc.label,
+                        kind=sc.kind,
+                        name=sc.name,
+                        path=sc.path,
+                        seed=seed,
+                        duration_s=exp.duration_s if sc.kind == "sequence" else None,
+                        sim=change,
+                        sim_point=point,
+                    )
+                )
     return out
 
 
@@ -156,8 +171,15 @@ def expand_cells(exp: Experiment) -> list[Cell]:
     """All cells in table order: scenario, sim point, method variant, seed."""
     vs = variants(exp)
     specs = data_specs(exp)
-    scoring = ({"max_range_m": exp.scoring.max_range_m, "match_deg": exp.scoring.match_deg,
-                "range_bin_m": exp.scoring.range_bin_m} if exp.task == "detection" else None)
+    scoring = (
+        {
+            "max_range_m": exp.scoring.max_range_m,
+            "match_deg": exp.scoring.match_deg,
+            "range_bin_m": exp.scoring.range_bin_m,
+        }
+        if exp.task == "detection"
+        else None
+    )
     groups: dict[tuple[str, tuple], list[DataSpec]] = {}
     for ds in specs:
         groups.setdefault((ds.scenario, ds.sim_point), []).append(ds)
@@ -178,7 +200,8 @@ def expand_cells(exp: Experiment) -> list[Cell]:
                 if cid in seen:  # only if sanitising made two ids equal
                     cid = f"{cid}--{len(cells)}"
                 seen.add(cid)
-                digest = _digest({"task": exp.task, "data": ds.spec(), "method": v.method, "params": v.params,
-                                  "scoring": scoring})
+                digest = _digest(
+                    {"task": exp.task, "data": ds.spec(), "method": v.method, "params": v.params, "scoring": scoring}
+                )
                 cells.append(Cell(index=len(cells), cell_id=cid, data=ds, variant=v, digest=digest))
     return cells

@@ -28,8 +28,14 @@ class Compared:
     figures: tuple[Figure, ...]
 
 
-def compare_experiment(exp: Experiment, options: RunOptions | None = None, *, plots: bool = True,
-                       overlay: bool = True, run_missing: bool = True) -> Compared:
+def compare_experiment(
+    exp: Experiment,
+    options: RunOptions | None = None,
+    *,
+    plots: bool = True,
+    overlay: bool = True,
+    run_missing: bool = True,
+) -> Compared:
     """Run the missing cells of ``exp``, then write ``plots/``; the figures are for ``write_report``.
 
     Parameters
@@ -52,8 +58,15 @@ def compare_experiment(exp: Experiment, options: RunOptions | None = None, *, pl
 
         out = experiment_dir(exp, options.results_dir)
         outcomes = tuple(load_outcomes(exp, out))
-        run = RunResult(experiment=exp, out_dir=out, outcomes=outcomes, computed=0,
-                        reused=sum(o.status == "ok" for o in outcomes), simulated=0, wall_s=0.0)
+        run = RunResult(
+            experiment=exp,
+            out_dir=out,
+            outcomes=outcomes,
+            computed=0,
+            reused=sum(o.status == "ok" for o in outcomes),
+            simulated=0,
+            wall_s=0.0,
+        )
     cmp = aggregate(exp, run.outcomes)
     figures: list[Figure] = []
     if any(o.status == "ok" for o in run.outcomes):
@@ -73,8 +86,14 @@ def markdown_assets(path: str | Path) -> Path:
     return path.parent / path.stem
 
 
-def write_results_markdown(path: Path, compared: Sequence[Compared], *, title: str = "Measured results",
-                           command: str | None = None, force: bool = False) -> Path:
+def write_results_markdown(
+    path: Path,
+    compared: Sequence[Compared],
+    *,
+    title: str = "Measured results",
+    command: str | None = None,
+    force: bool = False,
+) -> Path:
     """One Markdown file of several experiments (``docs/results.md``), figures copied beside it.
 
     The figures go to ``<folder of path>/<stem of path>/<experiment>/`` and are linked relatively,
@@ -87,10 +106,16 @@ def write_results_markdown(path: Path, compared: Sequence[Compared], *, title: s
     assets = markdown_assets(path)
     lines = [f"# {title}", ""]
     if command:
-        lines += [f"Regenerate with `{command}`. Every number below is measured by that command on the "
-                  "built-in simulated suite; nothing is typed in by hand.", ""]
-    lines += ["Entries are the mean over seeds with the 95 % interval in brackets; `paper` gives the value "
-              "the paper published for that scenario and method, where there is one.", ""]
+        lines += [
+            f"Regenerate with `{command}`. Every number below is measured by that command on the "
+            "built-in simulated suite; nothing is typed in by hand.",
+            "",
+        ]
+    lines += [
+        "Entries are the mean over seeds with the 95 % interval in brackets; `paper` gives the value "
+        "the paper published for that scenario and method, where there is one.",
+        "",
+    ]
     with ExitStack() as stack:
         work = None
         if assets.exists() or any(c.figures for c in compared):

@@ -21,14 +21,27 @@ from probdet.experiments.methods import TASKS, check_params, method_names, with_
 from probdet.experiments.simdata import SimChange, parse_sim_change
 from probdet.io.yamlio import load_yaml
 
-__all__ = ["FORMAT", "ScenarioSpec", "MethodSpec", "SweepAxis", "Scoring", "OverlaySpec", "Experiment",
-           "load_experiment", "parse_experiment", "METRICS", "COUNTS"]
+__all__ = [
+    "FORMAT",
+    "ScenarioSpec",
+    "MethodSpec",
+    "SweepAxis",
+    "Scoring",
+    "OverlaySpec",
+    "Experiment",
+    "load_experiment",
+    "parse_experiment",
+    "METRICS",
+    "COUNTS",
+]
 
 FORMAT = "probdet-experiment/1"
 # partner: person-level E1, E2 (FORMATS.md's primary score), and the cell-level scores beside them
 METRICS = {"detection": ("R", "P", "F"), "partner": ("E1", "E2", "E1_cell", "E2_cell")}
-COUNTS = {"detection": ("N_A", "N_O", "N_C"),
-          "partner": ("T_lab", "T_rob", "T_out", "T_exist", "T_rob_cell", "T_exist_cell")}
+COUNTS = {
+    "detection": ("N_A", "N_O", "N_C"),
+    "partner": ("T_lab", "T_rob", "T_out", "T_exist", "T_rob_cell", "T_exist_cell"),
+}
 _LABEL = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.+-]*$")
 
 
@@ -96,8 +109,9 @@ class Scoring:
         if not 0 < self.match_deg <= 180:
             raise InputError(f"must be in (0, 180] deg, got {self.match_deg}", where="key 'scoring.match_deg'")
         if not 0 < self.range_bin_m <= self.max_range_m:
-            raise InputError(f"must be in (0, max_range_m] m, got {self.range_bin_m}",
-                             where="key 'scoring.range_bin_m'")
+            raise InputError(
+                f"must be in (0, max_range_m] m, got {self.range_bin_m}", where="key 'scoring.range_bin_m'"
+            )
 
 
 @dataclass(frozen=True, slots=True)
@@ -135,17 +149,32 @@ class Experiment:
     def to_mapping(self) -> dict[str, Any]:
         """The resolved config: every field explicit (what ``summary.json`` records)."""
         return {
-            "format": FORMAT, "name": self.name, "description": self.description, "task": self.task,
+            "format": FORMAT,
+            "name": self.name,
+            "description": self.description,
+            "task": self.task,
             "scenarios": [s.to_mapping() for s in self.scenarios],
             "methods": [m.to_mapping() for m in self.methods],
-            "seeds": list(self.seeds), "metrics": list(self.metrics),
+            "seeds": list(self.seeds),
+            "metrics": list(self.metrics),
             "sweep": {"grid": {a.path: list(a.values) for a in self.sweep}} if self.sweep else None,
             "duration_s": self.duration_s,
-            "scoring": {"max_range_m": self.scoring.max_range_m, "match_deg": self.scoring.match_deg,
-                        "range_bin_m": self.scoring.range_bin_m} if self.task == "detection" else None,
+            "scoring": {
+                "max_range_m": self.scoring.max_range_m,
+                "match_deg": self.scoring.match_deg,
+                "range_bin_m": self.scoring.range_bin_m,
+            }
+            if self.task == "detection"
+            else None,
             "interval": self.interval,
-            "report": {"overlay": {"scenario": self.overlay.scenario, "seed": self.overlay.seed,
-                                   "methods": list(self.overlay.methods), "frames": self.overlay.frames}},
+            "report": {
+                "overlay": {
+                    "scenario": self.overlay.scenario,
+                    "seed": self.overlay.seed,
+                    "methods": list(self.overlay.methods),
+                    "frames": self.overlay.frames,
+                }
+            },
         }
 
     def digest(self) -> str:
@@ -163,8 +192,21 @@ class Experiment:
 
 
 # ---- loading ----------------------------------------------------------------------------------
-_TOP = ("format", "name", "description", "task", "scenarios", "methods", "seeds", "metrics", "sweep",
-        "duration_s", "scoring", "interval", "report")
+_TOP = (
+    "format",
+    "name",
+    "description",
+    "task",
+    "scenarios",
+    "methods",
+    "seeds",
+    "metrics",
+    "sweep",
+    "duration_s",
+    "scoring",
+    "interval",
+    "report",
+)
 
 
 def load_experiment(path: str | Path) -> Experiment:
@@ -231,8 +273,9 @@ def _check_method(task: str, method: str, params: dict, where: str) -> None:
         raise _err(where, exc.problem + (f" ({exc.where})" if exc.where else "")) from None
 
 
-def parse_experiment(data: Any, *, base_dir: Path, default_name: str = "experiment",
-                     source: str | None = None) -> Experiment:
+def parse_experiment(
+    data: Any, *, base_dir: Path, default_name: str = "experiment", source: str | None = None
+) -> Experiment:
     """Validate a loaded experiment mapping; relative paths are taken from ``base_dir``."""
     from probdet.sim import all_scenarios
     from probdet.sim.scenarios import SCENARIOS
@@ -281,13 +324,18 @@ def parse_experiment(data: Any, *, base_dir: Path, default_name: str = "experime
             elif (p / "interaction.yaml").is_file():
                 kind = "interaction"
             else:
-                raise _err(f"{w}.path", f"{p} is not a sequence directory (sequence.yaml) nor an interaction "
-                           "directory (interaction.yaml)")
+                raise _err(
+                    f"{w}.path",
+                    f"{p} is not a sequence directory (sequence.yaml) nor an interaction directory (interaction.yaml)",
+                )
             spec = ScenarioSpec(label=_label(s.get("label", p.name), f"{w}.label"), kind=kind, path=str(p.resolve()))
         want = "sequence" if task == "detection" else "interaction"
         if spec.kind != want:
-            raise _err(w, f"{spec.label!r} is an {spec.kind} scenario but the task is {task} "
-                       f"(task: {'partner' if spec.kind == 'interaction' else 'detection'} runs those)")
+            raise _err(
+                w,
+                f"{spec.label!r} is an {spec.kind} scenario but the task is {task} "
+                f"(task: {'partner' if spec.kind == 'interaction' else 'detection'} runs those)",
+            )
         if any(o.label == spec.label for o in scenarios):
             raise _err(f"{w}.label", f"scenario label {spec.label!r} is used twice; give one a 'label'")
         scenarios.append(spec)
@@ -318,8 +366,9 @@ def parse_experiment(data: Any, *, base_dir: Path, default_name: str = "experime
         raise _err("seeds", f"repeats a seed: {list(seeds)}")
 
     metrics_ok = METRICS[task] + COUNTS[task]
-    metrics = tuple(_str(v, f"metrics[{i}]") for i, v in enumerate(_list(d.get("metrics", list(METRICS[task])),
-                                                                         "metrics")))
+    metrics = tuple(
+        _str(v, f"metrics[{i}]") for i, v in enumerate(_list(d.get("metrics", list(METRICS[task])), "metrics"))
+    )
     for i, mt in enumerate(metrics):
         if mt not in metrics_ok:
             raise _err(f"metrics[{i}]", f"unknown {task} metric {mt!r}; valid: {', '.join(metrics_ok)}")
@@ -345,13 +394,26 @@ def parse_experiment(data: Any, *, base_dir: Path, default_name: str = "experime
 
     sweep = _parse_sweep(d.get("sweep"), task, scenarios, methods)
     overlay = _parse_report(d.get("report"), scenarios, methods, seeds)
-    return Experiment(name=name, task=task, scenarios=tuple(scenarios), methods=tuple(methods), seeds=seeds,
-                      metrics=metrics, sweep=sweep, duration_s=duration_s, scoring=scoring, interval=interval,
-                      overlay=overlay, description=description.strip(), source=source)
+    return Experiment(
+        name=name,
+        task=task,
+        scenarios=tuple(scenarios),
+        methods=tuple(methods),
+        seeds=seeds,
+        metrics=metrics,
+        sweep=sweep,
+        duration_s=duration_s,
+        scoring=scoring,
+        interval=interval,
+        overlay=overlay,
+        description=description.strip(),
+        source=source,
+    )
 
 
-def _parse_sweep(raw: Any, task: str, scenarios: list[ScenarioSpec],
-                 methods: list[MethodSpec]) -> tuple[SweepAxis, ...]:
+def _parse_sweep(
+    raw: Any, task: str, scenarios: list[ScenarioSpec], methods: list[MethodSpec]
+) -> tuple[SweepAxis, ...]:
     if raw is None:
         return ()
     s = _keys(raw, ("parameter", "values", "grid"), "sweep")
@@ -383,6 +445,7 @@ def _parse_sweep(raw: Any, task: str, scenarios: list[ScenarioSpec],
                 raise _err(pw, f"sim.* sweeps need simulated scenarios; {on_disk[0]!r} is a directory on disk")
             if parts[1] == "contrast":
                 from probdet.sim.scenarios import CONTRAST_SCENARIOS
+
                 plain = [sc.label for sc in scenarios if sc.name not in CONTRAST_SCENARIOS]
                 if plain:
                     raise _err(pw, f"{plain[0]!r} has no floor-like bases to set a contrast on")
@@ -410,8 +473,9 @@ def _parse_sweep(raw: Any, task: str, scenarios: list[ScenarioSpec],
     return tuple(axes)
 
 
-def _parse_report(raw: Any, scenarios: list[ScenarioSpec], methods: list[MethodSpec],
-                  seeds: tuple[int, ...]) -> OverlaySpec:
+def _parse_report(
+    raw: Any, scenarios: list[ScenarioSpec], methods: list[MethodSpec], seeds: tuple[int, ...]
+) -> OverlaySpec:
     if raw is None:
         return OverlaySpec()
     r = _keys(raw, ("overlay",), "report")

@@ -38,11 +38,22 @@ class ConsistencyRun:
     nees_by_range: dict[float, float]
 
 
-def static_track_consistency(camera: HyperbolicMirror, *, rng: np.random.Generator, runs: int = 50,
-                             points: int = 20, steps: int = 45, fps: float = 30.0,
-                             speed_m_s: float = 0.4, turn_rad_s: float = 0.2, pixel_sigma: float = 0.5,
-                             odometry: OdometryNoise | None = None, jacobian_noise: bool = True,
-                             iso_sigma_m: float = 0.05, confidence: float = 0.95) -> ConsistencyRun:
+def static_track_consistency(
+    camera: HyperbolicMirror,
+    *,
+    rng: np.random.Generator,
+    runs: int = 50,
+    points: int = 20,
+    steps: int = 45,
+    fps: float = 30.0,
+    speed_m_s: float = 0.4,
+    turn_rad_s: float = 0.2,
+    pixel_sigma: float = 0.5,
+    odometry: OdometryNoise | None = None,
+    jacobian_noise: bool = True,
+    iso_sigma_m: float = 0.05,
+    confidence: float = 0.95,
+) -> ConsistencyRun:
     """Monte Carlo NEES / NIS of the static model on ``runs`` drives past ``points`` floor points.
 
     Parameters
@@ -84,7 +95,7 @@ def static_track_consistency(camera: HyperbolicMirror, *, rng: np.random.Generat
         if jacobian_noise:
             R = floor_covariance(camera, np.nan_to_num(z), uv, pixel_sigma=pixel_sigma, radial_sigma_px=0.0)
         else:
-            R = np.tile(iso_sigma_m ** 2 * np.eye(2), (n, 1, 1))
+            R = np.tile(iso_sigma_m**2 * np.eye(2), (n, 1, 1))
         return z, R, fp.valid
 
     truth = world.copy()
@@ -111,6 +122,9 @@ def static_track_consistency(camera: HyperbolicMirror, *, rng: np.random.Generat
     nees_res = average_test(E.T, dof=2, confidence=confidence, axis=0)  # per step, over runs x points
     nis_res = average_test(np.array(nis_all), dof=2, confidence=confidence, axis=(0, 1))
     edges = np.arange(0.0, 5.0, 1.0)
-    by_range = {float(e0): float(np.nanmean(E[:, (r >= e0) & (r < e0 + 1.0)]))
-                for e0 in edges if np.any((r >= e0) & (r < e0 + 1.0))}
+    by_range = {
+        float(e0): float(np.nanmean(E[:, (r >= e0) & (r < e0 + 1.0)]))
+        for e0 in edges
+        if np.any((r >= e0) & (r < e0 + 1.0))
+    }
     return ConsistencyRun(nees=nees_res, nis=nis_res, nees_by_range=by_range)

@@ -72,8 +72,10 @@ def open_backend(*, jobs: int | None = None, scheduler: str | None = None) -> It
     try:
         from dask.distributed import Client, LocalCluster
     except ImportError:
-        raise InputError("needs Dask: pip install 'probdet[distributed]' (or pip install 'dask[distributed]')",
-                         where="option '--scheduler'") from None
+        raise InputError(
+            "needs Dask: pip install 'probdet[distributed]' (or pip install 'dask[distributed]')",
+            where="option '--scheduler'",
+        ) from None
     cluster = None
     try:
         if scheduler == "local":
@@ -83,8 +85,9 @@ def open_backend(*, jobs: int | None = None, scheduler: str | None = None) -> It
             try:
                 client = Client(scheduler, timeout="20s")
             except OSError as exc:
-                raise InputError(f"cannot reach the Dask scheduler {scheduler!r}: {exc}",
-                                 where="option '--scheduler'") from None
+                raise InputError(
+                    f"cannot reach the Dask scheduler {scheduler!r}: {exc}", where="option '--scheduler'"
+                ) from None
         try:
             slots = max(1, sum(client.nthreads().values()))
             label = f"dask local ({n} workers)" if cluster is not None else f"dask {scheduler} ({slots} threads)"

@@ -107,15 +107,23 @@ def factor_markdown(cmp: Comparison) -> str:
     if not bins:
         return ""
     total = sum(b.n_sequences for b in next(iter(bins.values())))
-    lines = ["", "F (eq. 15, pooled counts) against each factor of the randomised scenes (`scenario.yaml`); "
-             "`share` is the bin's share of the sequences (all equally long, so of the frames too); where nothing "
-             "moved in view, `- (n false)` counts the detections, all false alarms:"]
+    lines = [
+        "",
+        "F (eq. 15, pooled counts) against each factor of the randomised scenes (`scenario.yaml`); "
+        "`share` is the bin's share of the sequences (all equally long, so of the frames too); where nothing "
+        "moved in view, `- (n false)` counts the detections, all false alarms:",
+    ]
     for name, rows in bins.items():
-        lines += ["", f"*{name}*: {FACTORS[name][0]}", "",
-                  "| bin | sequences | share | " + " | ".join(cmp.columns) + " |",
-                  "|---|---:|---:|" + "---:|" * len(cmp.columns)]
+        lines += [
+            "",
+            f"*{name}*: {FACTORS[name][0]}",
+            "",
+            "| bin | sequences | share | " + " | ".join(cmp.columns) + " |",
+            "|---|---:|---:|" + "---:|" * len(cmp.columns),
+        ]
         for b in rows:
             cells = [_cell(b, c) for c in cmp.columns]
-            lines.append(f"| {b.label} | {b.n_sequences} | {100 * b.n_sequences / total:.0f} % | "
-                         + " | ".join(cells) + " |")
+            lines.append(
+                f"| {b.label} | {b.n_sequences} | {100 * b.n_sequences / total:.0f} % | " + " | ".join(cells) + " |"
+            )
     return "\n".join(lines) + "\n"

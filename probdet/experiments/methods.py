@@ -34,8 +34,9 @@ def method_names(task: str) -> list[str]:
 def _probe_camera() -> Any:
     from probdet.camera import HyperbolicMirror
 
-    return HyperbolicMirror(b=0.0234, c=0.0365, f=320.0, Z=-1.0, cx=160.0, cy=120.0, r_min_px=20.0,
-                            r_max_px=115.0, width=320, height=240)
+    return HyperbolicMirror(
+        b=0.0234, c=0.0365, f=320.0, Z=-1.0, cx=160.0, cy=120.0, r_min_px=20.0, r_max_px=115.0, width=320, height=240
+    )
 
 
 def sensor_model(params: Mapping[str, Any] | None) -> Any:

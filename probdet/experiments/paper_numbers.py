@@ -46,8 +46,9 @@ PUBLISHED: dict[tuple[str, str, str], Published] = {
     ("detection", "p3", "paper"): _table(0.80, 0.64, 0.71, (16, 20), (17, 29), "Table 3, pattern 3"),
     ("detection", "p4", "paper"): _table(0.93, 0.59, 0.72, (42, 45), (42, 74), "Table 3, pattern 4"),
     ("detection", "p5", "paper"): _table(0.93, 0.57, 0.71, (13, 14), (13, 23), "Table 3, pattern 5"),
-    ("partner", "interaction_default", "paper"): Published(values={"E1": 0.95, "E2": 0.87}, counts={},
-                                                           source="Section 4.2.2"),
+    ("partner", "interaction_default", "paper"): Published(
+        values={"E1": 0.95, "E2": 0.87}, counts={}, source="Section 4.2.2"
+    ),
 }
 
 

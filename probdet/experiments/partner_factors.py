@@ -82,15 +82,23 @@ def binned_table(binned: Mapping[tuple[str, str, str], Mapping[str, int]], metho
     """Markdown: per factor bin, runs and the pooled E1, E2 of both ``methods``, and E1's lead of the second."""
     a, b = methods
     rows = [f"| factor | bin | runs | T_lab | E1 {a} | E2 {a} | E1 {b} | E2 {b} | E1 lead |", "|---" * 9 + "|"]
-    keys = sorted({(f, v) for f, v, _ in binned}, key=lambda fv: ([s.factor for s in PARTNER_FACTOR_BINS].index(fv[0])
-                                                                   if fv[0] in [s.factor for s in PARTNER_FACTOR_BINS]
-                                                                   else 99, fv[1]))
+    keys = sorted(
+        {(f, v) for f, v, _ in binned},
+        key=lambda fv: (
+            [s.factor for s in PARTNER_FACTOR_BINS].index(fv[0])
+            if fv[0] in [s.factor for s in PARTNER_FACTOR_BINS]
+            else 99,
+            fv[1],
+        ),
+    )
     for f, v in keys:
         ca, cb = binned.get((f, v, a)), binned.get((f, v, b))
         if ca is None or cb is None:
             continue
         e1a, e2a = _ratio(ca["T_rob"], ca["T_lab"]), _ratio(ca["T_exist"], ca["T_out"])
         e1b, e2b = _ratio(cb["T_rob"], cb["T_lab"]), _ratio(cb["T_exist"], cb["T_out"])
-        rows.append(f"| {f} | {v} | {ca['runs']} | {ca['T_lab']} | {e1a:.3f} | {e2a:.3f} | {e1b:.3f} | {e2b:.3f} "
-                    f"| {e1b - e1a:+.3f} |")
+        rows.append(
+            f"| {f} | {v} | {ca['runs']} | {ca['T_lab']} | {e1a:.3f} | {e2a:.3f} | {e1b:.3f} | {e2b:.3f} "
+            f"| {e1b - e1a:+.3f} |"
+        )
     return "\n".join(rows)

@@ -20,8 +20,15 @@ from probdet.experiments.config import COUNTS, METRICS, SweepAxis
 from probdet.experiments.stats import INTERVAL_NAMES
 from probdet.io.atomic import atomic_write_bytes
 
-__all__ = ["write_plots", "plot_bars", "pr_points", "plot_pr_curves", "plot_f_vs_range", "plot_metric_vs_parameter",
-           "plot_factor_bins"]
+__all__ = [
+    "write_plots",
+    "plot_bars",
+    "pr_points",
+    "plot_pr_curves",
+    "plot_f_vs_range",
+    "plot_metric_vs_parameter",
+    "plot_factor_bins",
+]
 
 Figure = tuple[str, Path]
 
@@ -68,16 +75,23 @@ def plot_bars(cmp: Comparison, metric: str, path: Path) -> Figure:
         ax.bar(xs, np.nan_to_num(mean), w * 0.9, yerr=err, capsize=2, color=colours[j], label=c)
         for xi, g in zip(xs, gs, strict=True):
             if g is not None and g.paper is not None and metric in g.paper.values:
-                ax.plot([xi - w * 0.45, xi + w * 0.45], [g.paper.values[metric]] * 2, color="k", lw=2,
-                        label=None if paper_drawn else "paper (published)")
+                ax.plot(
+                    [xi - w * 0.45, xi + w * 0.45],
+                    [g.paper.values[metric]] * 2,
+                    color="k",
+                    lw=2,
+                    label=None if paper_drawn else "paper (published)",
+                )
                 paper_drawn = True
     ax.set_xticks(x, rows, rotation=20 if len(rows) > 4 else 0, ha="right" if len(rows) > 4 else "center")
     ax.set_ylim(0, 1.05)
     ax.set_ylabel(metric)
     ax.legend(fontsize=7, ncols=min(4, len(cols) + 1), loc="upper center", bbox_to_anchor=(0.5, -0.18))
     ax.grid(axis="y", alpha=0.3)
-    caption = (f"{metric} per scenario and method: mean over seeds with the 95 % "
-               f"{INTERVAL_NAMES[cmp.experiment.interval]}; black marks are the paper's published values")
+    caption = (
+        f"{metric} per scenario and method: mean over seeds with the 95 % "
+        f"{INTERVAL_NAMES[cmp.experiment.interval]}; black marks are the paper's published values"
+    )
     return caption, _save(fig, path)
 
 
@@ -151,8 +165,11 @@ def plot_pr_curves(cmp: Comparison, path: Path) -> Figure | None:
     ax.set_ylabel("precision P")
     ax.legend(fontsize=7, loc="lower left")
     ax.grid(alpha=0.3)
-    return ("Precision against recall over the swept thresholds, pooled over scenarios and seeds "
-            "(sums of N_C, N_A, N_O); dotted lines are iso-F contours", _save(fig, path))
+    return (
+        "Precision against recall over the swept thresholds, pooled over scenarios and seeds "
+        "(sums of N_C, N_A, N_O); dotted lines are iso-F contours",
+        _save(fig, path),
+    )
 
 
 def _range_columns(cmp: Comparison) -> list[str]:
@@ -181,7 +198,7 @@ def plot_f_vs_range(cmp: Comparison, path: Path) -> Figure | None:
         edges, sums = None, None
         for r in cmp.rows:
             g = cmp.group(r, c)
-            for o in (g.outcomes if g else ()):
+            for o in g.outcomes if g else ():
                 rb = (o.result or {}).get("range_bins")
                 if o.status != "ok" or not rb:
                     continue
@@ -201,8 +218,11 @@ def plot_f_vs_range(cmp: Comparison, path: Path) -> Figure | None:
     ax.set_ylim(0, 1.02)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
-    return ("F against the moving object's range: eq. 15 over the frames where it is in each "
-            f"{cmp.experiment.scoring.range_bin_m:g} m bin, pooled over scenarios and seeds", _save(fig, path))
+    return (
+        "F against the moving object's range: eq. 15 over the frames where it is in each "
+        f"{cmp.experiment.scoring.range_bin_m:g} m bin, pooled over scenarios and seeds",
+        _save(fig, path),
+    )
 
 
 def _series_key(g: Group, axis: SweepAxis) -> tuple[str, tuple]:
@@ -244,8 +264,12 @@ def plot_metric_vs_parameter(cmp: Comparison, axis: SweepAxis, metric: str, path
             xs = [p[0] if numeric else order[format_value(p[0])] for p in pts]
             iv = [p[1].stats[metric] for p in pts]
             mean = np.array([i.mean for i in iv])
-            err = np.vstack([[i.mean - i.lo if math.isfinite(i.lo) else 0 for i in iv],
-                             [i.hi - i.mean if math.isfinite(i.hi) else 0 for i in iv]])
+            err = np.vstack(
+                [
+                    [i.mean - i.lo if math.isfinite(i.lo) else 0 for i in iv],
+                    [i.hi - i.mean if math.isfinite(i.hi) else 0 for i in iv],
+                ]
+            )
             ax.errorbar(xs, mean, yerr=err, fmt="-o", ms=3, capsize=2, color=colours[label], label=tag)
         ax.set_title(sc, fontsize=9)
         ax.set_xlabel(axis.path)
@@ -253,12 +277,15 @@ def plot_metric_vs_parameter(cmp: Comparison, axis: SweepAxis, metric: str, path
             ax.set_xticks(range(len(axis.values)), [format_value(v) for v in axis.values])
         ax.set_ylim(0, 1.02)
         ax.grid(alpha=0.3)
-    for ax in panels[len(scenarios):]:
+    for ax in panels[len(scenarios) :]:
         ax.set_visible(False)
     panels[0].set_ylabel(metric)
     panels[0].legend(fontsize=6)
-    return (f"{metric} against {axis.path}: mean over seeds with the 95 % {INTERVAL_NAMES[cmp.experiment.interval]}"
-            "; dashed lines are methods the parameter does not change", _save(fig, path))
+    return (
+        f"{metric} against {axis.path}: mean over seeds with the 95 % {INTERVAL_NAMES[cmp.experiment.interval]}"
+        "; dashed lines are methods the parameter does not change",
+        _save(fig, path),
+    )
 
 
 def plot_factor_bins(cmp: Comparison, path: Path) -> Figure | None:
@@ -288,8 +315,11 @@ def plot_factor_bins(cmp: Comparison, path: Path) -> Figure | None:
         ax.set_visible(False)
     axes[0].set_ylabel("F")
     axes[0].legend(fontsize=6)
-    return ("F against each factor of the randomised scenes, pooled counts per bin (number of sequences in "
-            "brackets); the dotted line is F = 0.8", _save(fig, path))
+    return (
+        "F against each factor of the randomised scenes, pooled counts per bin (number of sequences in "
+        "brackets); the dotted line is F = 0.8",
+        _save(fig, path),
+    )
 
 
 def write_plots(cmp: Comparison, plot_dir: Path) -> list[Figure]:
@@ -297,15 +327,18 @@ def write_plots(cmp: Comparison, plot_dir: Path) -> list[Figure]:
     exp = cmp.experiment
     figs: list[Figure] = []
     main = METRICS[exp.task]
-    for m in (("F",) if exp.task == "detection" else main):
+    for m in ("F",) if exp.task == "detection" else main:
         figs.append(plot_bars(cmp, m, plot_dir / f"bars_{m}.png"))
-    for maker, name in ((plot_pr_curves, "pr_curves.png"), (plot_f_vs_range, "f_vs_range.png"),
-                        (plot_factor_bins, "F_vs_factors.png")):
+    for maker, name in (
+        (plot_pr_curves, "pr_curves.png"),
+        (plot_f_vs_range, "f_vs_range.png"),
+        (plot_factor_bins, "F_vs_factors.png"),
+    ):
         fig = maker(cmp, plot_dir / name)
         if fig is not None:
             figs.append(fig)
     for axis in exp.sweep:
-        for m in (("F",) if exp.task == "detection" else main):
+        for m in ("F",) if exp.task == "detection" else main:
             safe = axis.path.replace(".", "_")
             figs.append(plot_metric_vs_parameter(cmp, axis, m, plot_dir / f"{m}_vs_{safe}.png"))
     return figs

@@ -17,8 +17,13 @@ def code_revision() -> str | None:
         head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, timeout=5)
         if head.returncode != 0:
             return None
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", "probdet"],
-                               cwd=root, capture_output=True, text=True, timeout=5)
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no", "--", "probdet"],
+            cwd=root,
+            capture_output=True,
+            text=True,
+            timeout=5,
+        )
         return head.stdout.strip() + ("+dirty" if dirty.stdout.strip() else "")
     except (OSError, subprocess.SubprocessError):
         return None
@@ -36,8 +41,9 @@ def code_hash() -> str:
     h = hashlib.sha256()
     for path in sorted(root.rglob("*.py")):
         rel = path.relative_to(root).as_posix()
-        if rel.startswith("commands/") or (rel.startswith("experiments/") and
-                                           rel not in ("experiments/worker.py", "experiments/simdata.py")):
+        if rel.startswith("commands/") or (
+            rel.startswith("experiments/") and rel not in ("experiments/worker.py", "experiments/simdata.py")
+        ):
             continue  # command line, tables and plots: they do not change a cell's numbers
         h.update(rel.encode())
         h.update(path.read_bytes())

@@ -34,8 +34,17 @@ from probdet.experiments.results import CellOutcome, RunResult
 from probdet.experiments.runner import RunOptions, load_outcomes, run_experiment
 from probdet.io.yamlio import load_yaml
 
-__all__ = ["FORMAT", "Group", "Suite", "CellRecord", "load_suite", "parse_suite", "run_suite", "suite_records",
-           "records_of"]
+__all__ = [
+    "FORMAT",
+    "Group",
+    "Suite",
+    "CellRecord",
+    "load_suite",
+    "parse_suite",
+    "run_suite",
+    "suite_records",
+    "records_of",
+]
 
 FORMAT = "probdet-regression/1"
 _TOP = ("format", "description", "baseline", "groups")
@@ -91,12 +100,18 @@ class CellRecord:
 
     def to_mapping(self) -> dict[str, Any]:
         """The baseline's entry of this cell (counts and R, P, F; NaN scores as null)."""
-        out: dict[str, Any] = {"scenario": self.row, "method": self.column, "seed": self.seed, "digest": self.digest,
-                               "frames": self.frames}
+        out: dict[str, Any] = {
+            "scenario": self.row,
+            "method": self.column,
+            "seed": self.seed,
+            "digest": self.digest,
+            "frames": self.frames,
+        }
         out.update(self.counts or {})
         if self.counts is not None:
-            out.update({k: (None if math.isnan(v) else round(v, 6)) for k, v in zip("RPF", _prf(self.counts),
-                                                                                strict=True)})
+            out.update(
+                {k: (None if math.isnan(v) else round(v, 6)) for k, v in zip("RPF", _prf(self.counts), strict=True)}
+            )
         return out
 
 
@@ -163,8 +178,7 @@ def parse_suite(data: Any, *, source: Path) -> Suite:
         groups.append(Group(name=exp.name, short=short, experiment=exp))
     if not any(g.short for g in groups):
         raise InputError("no group has 'short: true': the short form would run nothing", where="key 'groups'")
-    return Suite(source=source, description=description.strip(), baseline=(base_dir / baseline),
-                 groups=tuple(groups))
+    return Suite(source=source, description=description.strip(), baseline=(base_dir / baseline), groups=tuple(groups))
 
 
 def records_of(group: str, outcomes: Sequence[CellOutcome]) -> list[CellRecord]:
@@ -175,8 +189,20 @@ def records_of(group: str, outcomes: Sequence[CellOutcome]) -> list[CellRecord]:
         res = o.result or {}
         counts = {k: int(v) for k, v in res.get("counts", {}).items()} if o.status == "ok" else None
         frames = res.get("frames") if o.status == "ok" else None
-        out.append(CellRecord(group=group, cell=c.cell_id, row=c.data.row, column=c.variant.column, seed=c.data.seed,
-                              digest=c.digest, status=o.status, counts=counts, frames=frames, error=o.error))
+        out.append(
+            CellRecord(
+                group=group,
+                cell=c.cell_id,
+                row=c.data.row,
+                column=c.variant.column,
+                seed=c.data.seed,
+                digest=c.digest,
+                status=o.status,
+                counts=counts,
+                frames=frames,
+                error=o.error,
+            )
+        )
     return out
 
 

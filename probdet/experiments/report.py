@@ -32,8 +32,10 @@ def shown_path(path: str | Path) -> str:
 def comparison_text(cmp: Comparison) -> str:
     """The tables as aligned plain text (what ``probdet compare`` prints)."""
     exp = cmp.experiment
-    parts = [f"{exp.name}: {exp.task}, {len(exp.scenarios)} scenario(s) x {len(cmp.columns)} method "
-             f"variant(s) x {len(exp.seeds)} seed(s)"]
+    parts = [
+        f"{exp.name}: {exp.task}, {len(exp.scenarios)} scenario(s) x {len(cmp.columns)} method "
+        f"variant(s) x {len(exp.seeds)} seed(s)"
+    ]
     for m in exp.metrics:
         if m in cmp.groups[next(iter(cmp.groups))].stats:
             parts += ["", table_caption(cmp, m), render(metric_table(cmp, m), markdown=False)]
@@ -43,8 +45,14 @@ def comparison_text(cmp: Comparison) -> str:
     return "\n".join(parts)
 
 
-def markdown_section(cmp: Comparison, *, figures: Sequence[Figure] = (), relative_to: Path | None = None,
-                     level: int = 2, summary: dict[str, Any] | None = None) -> str:
+def markdown_section(
+    cmp: Comparison,
+    *,
+    figures: Sequence[Figure] = (),
+    relative_to: Path | None = None,
+    level: int = 2,
+    summary: dict[str, Any] | None = None,
+) -> str:
     """Markdown of one experiment: description, one table per metric, the pooled table, failures, figures.
 
     Figure paths are written relative to ``relative_to`` (the folder of the Markdown file).
@@ -56,21 +64,32 @@ def markdown_section(cmp: Comparison, *, figures: Sequence[Figure] = (), relativ
         lines += [exp.description, ""]
     methods = ", ".join(f"`{m.label}`" + (f" ({m.method})" if m.label != m.method else "") for m in exp.methods)
     scen = ", ".join(f"`{s.label}`" for s in exp.scenarios)
-    lines += [f"Task: {exp.task}. Scenarios: {scen}. Methods: {methods}. Seeds: {', '.join(map(str, exp.seeds))}"
-              + (f". Sequences cut to {exp.duration_s:g} s" if exp.duration_s else "") + "."]
+    lines += [
+        f"Task: {exp.task}. Scenarios: {scen}. Methods: {methods}. Seeds: {', '.join(map(str, exp.seeds))}"
+        + (f". Sequences cut to {exp.duration_s:g} s" if exp.duration_s else "")
+        + "."
+    ]
     if exp.sweep:
         lines += ["Sweep: " + "; ".join(f"`{a.path}` in {list(a.values)}" for a in exp.sweep) + "."]
     if exp.source:
         lines += ["", f"Reproduce: `probdet compare {shown_path(exp.source)}`"]
     if summary is not None:
         rev = summary.get("package", {}).get("revision")
-        lines += ["", f"probdet {__version__}" + (f" (revision {rev[:12]}{'+dirty' if rev.endswith('+dirty') else ''})"
-                                                 if rev else "") + f", config hash `{summary['config_hash'][:12]}`."]
+        lines += [
+            "",
+            f"probdet {__version__}"
+            + (f" (revision {rev[:12]}{'+dirty' if rev.endswith('+dirty') else ''})" if rev else "")
+            + f", config hash `{summary['config_hash'][:12]}`.",
+        ]
     for m in exp.metrics:
         if m in next(iter(cmp.groups.values())).stats:
             lines += ["", f"{table_caption(cmp, m)}.", "", render(metric_table(cmp, m), markdown=True)]
-    lines += ["", "Pooled over seeds (ratios of the summed counts, as the paper reports one sequence):", "",
-              render(pooled_table(cmp), markdown=True)]
+    lines += [
+        "",
+        "Pooled over seeds (ratios of the summed counts, as the paper reports one sequence):",
+        "",
+        render(pooled_table(cmp), markdown=True),
+    ]
     factors = factor_markdown(cmp)
     if factors:
         lines += [factors.rstrip("\n")]
@@ -106,8 +125,10 @@ def write_report(result: RunResult, *, figures: Sequence[Figure] = ()) -> Path:
     except (OSError, ValueError):
         summary = None
     text = markdown_section(cmp, figures=figures, relative_to=out, level=1, summary=summary)
-    text += "\nFiles: `cells.csv` (one row per cell), `summary.json` (config hash, version, resolved config), " \
-            "`cells/<cell>/` (detections or partners, result.json).\n"
+    text += (
+        "\nFiles: `cells.csv` (one row per cell), `summary.json` (config hash, version, resolved config), "
+        "`cells/<cell>/` (detections or partners, result.json).\n"
+    )
     path = out / "report.md"
     atomic_write_text(path, text)
     return path

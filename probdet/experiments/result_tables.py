@@ -46,8 +46,14 @@ def pooled_entry(g: Group | None, metric: str) -> str:
     if g is None or g.n_ok == 0:
         return "" if g is None else ("failed" if g.n_failed else "pending")
     v = g.pooled[metric]
-    frac = {"R": ("N_C", "N_A"), "P": ("N_C", "N_O"), "E1": ("T_rob", "T_lab"), "E2": ("T_exist", "T_out"),
-            "E1_cell": ("T_rob_cell", "T_lab"), "E2_cell": ("T_exist_cell", "T_out")}
+    frac = {
+        "R": ("N_C", "N_A"),
+        "P": ("N_C", "N_O"),
+        "E1": ("T_rob", "T_lab"),
+        "E2": ("T_exist", "T_out"),
+        "E1_cell": ("T_rob_cell", "T_lab"),
+        "E2_cell": ("T_exist_cell", "T_out"),
+    }
     if metric in frac:
         a, b = frac[metric]
         return f"{_f(v)} ({g.counts[a]}/{g.counts[b]})"
@@ -58,8 +64,9 @@ def table_caption(cmp: Comparison, metric: str) -> str:
     """One line saying what the entries of ``metric``'s table are."""
     exp = cmp.experiment
     n = len(exp.seeds)
-    return (f"{metric}: mean over {n} seed{'s' if n != 1 else ''} and 95 % {INTERVAL_NAMES[exp.interval]}"
-            + ("; 'paper' is the published value" if any(g.paper for g in cmp.groups.values()) else ""))
+    return f"{metric}: mean over {n} seed{'s' if n != 1 else ''} and 95 % {INTERVAL_NAMES[exp.interval]}" + (
+        "; 'paper' is the published value" if any(g.paper for g in cmp.groups.values()) else ""
+    )
 
 
 def metric_table(cmp: Comparison, metric: str) -> list[list[str]]:

@@ -138,8 +138,9 @@ def run_experiment(exp: Experiment, options: RunOptions | None = None) -> RunRes
     if options.progress and todo:
         from tqdm import tqdm
 
-        bar = tqdm(total=sum(len(v) for v in todo.values()), desc=exp.name, unit="cell", file=sys.stderr,
-                   dynamic_ncols=True)
+        bar = tqdm(
+            total=sum(len(v) for v in todo.values()), desc=exp.name, unit="cell", file=sys.stderr, dynamic_ncols=True
+        )
     try:
         if todo:
             n_sim, sim_cpu = _drive(exp, out, todo, specs, state, options, bar)
@@ -149,8 +150,9 @@ def run_experiment(exp: Experiment, options: RunOptions | None = None) -> RunRes
     finally:
         if bar is not None:
             bar.close()
-    return replace(_write_outputs(exp, out, cells, state, options, t0, n_reused, n_sim, sim_cpu),
-                   recomputed=tuple(rechecked))
+    return replace(
+        _write_outputs(exp, out, cells, state, options, t0, n_reused, n_sim, sim_cpu), recomputed=tuple(rechecked)
+    )
 
 
 _CELL_FILES = (RESULT_FILE, ERROR_FILE, "detections.csv", "partners.csv")
@@ -192,8 +194,15 @@ def _data_key(ds: DataSpec) -> str:
     return ds.path if ds.path is not None else ds.key
 
 
-def _drive(exp: Experiment, out: Path, todo: dict[str, list[Cell]], specs: dict[str, DataSpec],
-           state: dict[int, CellOutcome], options: RunOptions, bar: Any) -> tuple[int, float]:
+def _drive(
+    exp: Experiment,
+    out: Path,
+    todo: dict[str, list[Cell]],
+    specs: dict[str, DataSpec],
+    state: dict[int, CellOutcome],
+    options: RunOptions,
+    bar: Any,
+) -> tuple[int, float]:
     """Run the simulations and cells of ``todo`` on the backend; fill ``state``; return the number
     of sequences simulated and their CPU time [s].
 
@@ -209,9 +218,15 @@ def _drive(exp: Experiment, out: Path, todo: dict[str, list[Cell]], specs: dict[
     inflight: dict[Future, tuple[str, Any]] = {}
 
     def job(cell: Cell) -> CellJob:
-        return CellJob(cell=cell, task=exp.task, data_dir=data_dir[_data_key(cell.data)],
-                       cell_dir=str(out / "cells" / cell.cell_id), scoring=exp.scoring, code=__version__,
-                       code_hash=source_hash)
+        return CellJob(
+            cell=cell,
+            task=exp.task,
+            data_dir=data_dir[_data_key(cell.data)],
+            cell_dir=str(out / "cells" / cell.cell_id),
+            scoring=exp.scoring,
+            code=__version__,
+            code_hash=source_hash,
+        )
 
     def finish(cell: Cell, res: dict[str, Any]) -> None:
         if res.get("status") == "ok":
@@ -227,8 +242,9 @@ def _drive(exp: Experiment, out: Path, todo: dict[str, list[Cell]], specs: dict[
     def postfix() -> None:
         if bar is not None:
             n_failed = sum(o.status == "failed" for o in state.values())
-            bar.set_postfix_str((f"sim {done_sims}/{n_sims}" if n_sims else "")
-                                + (f", {n_failed} failed" if n_failed else ""))
+            bar.set_postfix_str(
+                (f"sim {done_sims}/{n_sims}" if n_sims else "") + (f", {n_failed} failed" if n_failed else "")
+            )
 
     source_hash = code_hash()
     interrupted: BaseException | None = None
@@ -284,15 +300,32 @@ def _order(entry: tuple[str, Any]) -> tuple[int, int]:
 def _columns(exp: Experiment) -> list[str]:
     axes = [a.path for a in exp.sweep]
     size = "frames" if exp.task == "detection" else "steps"
-    return (["cell", "scenario", "method", "method_name", "seed", *axes, "status", *COUNTS[exp.task],
-             *METRICS[exp.task], size, "error"])
+    return [
+        "cell",
+        "scenario",
+        "method",
+        "method_name",
+        "seed",
+        *axes,
+        "status",
+        *COUNTS[exp.task],
+        *METRICS[exp.task],
+        size,
+        "error",
+    ]
 
 
 def _row(exp: Experiment, o: CellOutcome) -> dict[str, Any]:
     c = o.cell
-    row: dict[str, Any] = {"cell": c.cell_id, "scenario": c.data.scenario, "method": c.variant.label,
-                           "method_name": c.variant.method, "seed": "" if c.data.seed is None else c.data.seed,
-                           "status": o.status, "error": (o.error or "").replace("\n", " ")}
+    row: dict[str, Any] = {
+        "cell": c.cell_id,
+        "scenario": c.data.scenario,
+        "method": c.variant.label,
+        "method_name": c.variant.method,
+        "seed": "" if c.data.seed is None else c.data.seed,
+        "status": o.status,
+        "error": (o.error or "").replace("\n", " "),
+    }
     for path, v in (*c.data.sim_point, *c.variant.point):
         row[path] = format_value(v)
     if o.result is not None:
@@ -301,12 +334,22 @@ def _row(exp: Experiment, o: CellOutcome) -> dict[str, Any]:
         for k, v in o.result.get("metrics", {}).items():
             row[k] = float("nan") if v is None else float(v)
         row["frames" if exp.task == "detection" else "steps"] = o.result.get(
-            "frames" if exp.task == "detection" else "steps", "")
+            "frames" if exp.task == "detection" else "steps", ""
+        )
     return row
 
 
-def _write_outputs(exp: Experiment, out: Path, cells: list[Cell], state: dict[int, CellOutcome],
-                   options: RunOptions, t0: float, n_reused: int, n_sim: int, sim_cpu: float) -> RunResult:
+def _write_outputs(
+    exp: Experiment,
+    out: Path,
+    cells: list[Cell],
+    state: dict[int, CellOutcome],
+    options: RunOptions,
+    t0: float,
+    n_reused: int,
+    n_sim: int,
+    sim_cpu: float,
+) -> RunResult:
     from probdet.experiments.methods import resolved_params
 
     outcomes = tuple(state.get(c.index, CellOutcome(c, "pending", None)) for c in cells)
@@ -318,23 +361,40 @@ def _write_outputs(exp: Experiment, out: Path, cells: list[Cell], state: dict[in
         "experiment": exp.name,
         "config_file": exp.source,
         "config_hash": exp.digest(),
-        "package": {"name": "probdet", "version": __version__, "revision": code_revision(),
-                    "source_hash": code_hash()},
+        "package": {"name": "probdet", "version": __version__, "revision": code_revision(), "source_hash": code_hash()},
         "python": sys.version.split()[0],
         "task": exp.task,
         "seeds": list(exp.seeds),
         "config": exp.to_mapping(),
         "method_parameters": {v.column: resolved_params(exp.task, v.method, v.params) for v in variants(exp)},
         "cells": {"total": len(outcomes), **counts},
-        "last_run": {"computed": sum(1 for o in outcomes if o.status != "pending" and not o.reused),
-                     "reused": n_reused, "simulated": n_sim, "wall_s": round(wall, 2),
-                     "cpu_s": {"simulation": round(sim_cpu, 1),
-                               "cells": round(sum(float((o.result or {}).get("cpu_s", 0.0)) for o in outcomes
-                                                  if o.status == "ok" and not o.reused), 1)},
-                     "backend": options.scheduler or f"{options.jobs or 'all'} local"},
+        "last_run": {
+            "computed": sum(1 for o in outcomes if o.status != "pending" and not o.reused),
+            "reused": n_reused,
+            "simulated": n_sim,
+            "wall_s": round(wall, 2),
+            "cpu_s": {
+                "simulation": round(sim_cpu, 1),
+                "cells": round(
+                    sum(
+                        float((o.result or {}).get("cpu_s", 0.0)) for o in outcomes if o.status == "ok" and not o.reused
+                    ),
+                    1,
+                ),
+            },
+            "backend": options.scheduler or f"{options.jobs or 'all'} local",
+        },
     }
     atomic_write_text(out / "summary.json", json.dumps(summary, indent=1, default=str) + "\n")
     cpu = summary["last_run"]["cpu_s"]
-    result = RunResult(experiment=exp, out_dir=out, outcomes=outcomes, computed=summary["last_run"]["computed"],
-                       reused=n_reused, simulated=n_sim, wall_s=wall, cpu_s=cpu["simulation"] + cpu["cells"])
+    result = RunResult(
+        experiment=exp,
+        out_dir=out,
+        outcomes=outcomes,
+        computed=summary["last_run"]["computed"],
+        reused=n_reused,
+        simulated=n_sim,
+        wall_s=wall,
+        cpu_s=cpu["simulation"] + cpu["cells"],
+    )
     return result

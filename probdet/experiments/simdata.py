@@ -17,8 +17,14 @@ from typing import Any
 
 from probdet.errors import InputError
 
-__all__ = ["IlluminationSpec", "SimChange", "parse_sim_change", "apply_sim_change", "changed_camera",
-           "ODOMETRY_SIGMA_FIELDS"]
+__all__ = [
+    "IlluminationSpec",
+    "SimChange",
+    "parse_sim_change",
+    "apply_sim_change",
+    "changed_camera",
+    "ODOMETRY_SIGMA_FIELDS",
+]
 
 # the random (per-step sigma) terms of probdet.odometry.OdometryNoise, which noise_scale multiplies;
 # its bias terms (scale_error, heading_drift_rad_per_m) are left alone
@@ -56,11 +62,13 @@ class SimChange:
     # (scenarios with floor-like bases only: probdet.sim.scenarios.CONTRAST_SCENARIOS)
 
     def __post_init__(self) -> None:
-        if self.pixel_noise_sigma is not None and not (math.isfinite(self.pixel_noise_sigma)
-                                                       and self.pixel_noise_sigma >= 0):
+        if self.pixel_noise_sigma is not None and not (
+            math.isfinite(self.pixel_noise_sigma) and self.pixel_noise_sigma >= 0
+        ):
             raise InputError(f"must be >= 0, got {self.pixel_noise_sigma}", where="key 'pixel_noise_sigma'")
-        if self.odometry_noise_scale is not None and not (math.isfinite(self.odometry_noise_scale)
-                                                          and self.odometry_noise_scale >= 0):
+        if self.odometry_noise_scale is not None and not (
+            math.isfinite(self.odometry_noise_scale) and self.odometry_noise_scale >= 0
+        ):
             raise InputError(f"must be >= 0, got {self.odometry_noise_scale}", where="key 'odometry_noise_scale'")
         if self.contrast is not None and not (math.isfinite(self.contrast) and 0 <= self.contrast <= 120):
             raise InputError(f"must be in [0, 120] grey levels, got {self.contrast}", where="key 'contrast'")
@@ -127,13 +135,15 @@ def parse_sim_change(mapping: Any, *, where: str = "sim") -> SimChange:
     if "odometry" in mapping:
         odo = mapping["odometry"]
         if not isinstance(odo, Mapping):
-            raise InputError(f"must be a mapping of odometry noise fields, got {odo!r}",
-                             where=f"key '{where}.odometry'")
+            raise InputError(
+                f"must be a mapping of odometry noise fields, got {odo!r}", where=f"key '{where}.odometry'"
+            )
         try:
             build_params(OdometryNoise, odo)  # names, types and values as the odometry model checks them
         except InputError as exc:
-            raise InputError(exc.problem, where=f"key '{where}.odometry'" + (f", {exc.where}" if exc.where else "")) \
-                from None
+            raise InputError(
+                exc.problem, where=f"key '{where}.odometry'" + (f", {exc.where}" if exc.where else "")
+            ) from None
         kwargs["odometry"] = tuple(sorted((str(k), float(v)) for k, v in odo.items()))
     if "illumination" in mapping:
         ill = mapping["illumination"]
@@ -169,8 +179,9 @@ def _camera_name(value: Any, where: str) -> str:
 
     names = camera_model_names()
     if not isinstance(value, str) or value not in names:
-        raise InputError(f"must name a camera model in models/cameras ({', '.join(names)}), got {value!r}",
-                         where=f"key '{where}'")
+        raise InputError(
+            f"must name a camera model in models/cameras ({', '.join(names)}), got {value!r}", where=f"key '{where}'"
+        )
     try:
         load_camera_model(value)
     except InputError as exc:
@@ -212,8 +223,11 @@ def apply_sim_change(sim: Any, change: SimChange, *, duration_s: float | None = 
         from probdet.sim.scenarios import CONTRAST_SCENARIOS
 
         if sim.name not in CONTRAST_SCENARIOS:
-            raise InputError(f"scenario {sim.name!r} has no floor-like bases; contrast applies to "
-                             f"{', '.join(sorted(CONTRAST_SCENARIOS))}", where="key 'sim.contrast'")
+            raise InputError(
+                f"scenario {sim.name!r} has no floor-like bases; contrast applies to "
+                f"{', '.join(sorted(CONTRAST_SCENARIOS))}",
+                where="key 'sim.contrast'",
+            )
         sim = CONTRAST_SCENARIOS[sim.name](sim.seed, contrast=change.contrast)
     if change.camera is not None:
         sim = dataclasses.replace(sim, camera=changed_camera(sim, change.camera))
@@ -225,8 +239,12 @@ def apply_sim_change(sim: Any, change: SimChange, *, duration_s: float | None = 
     if change.illumination is not None:
         ill = change.illumination
         t0 = ill.t_start_s if ill.t_start_s is not None else 0.4 * sim.n_frames / sim.fps
-        sensor = dataclasses.replace(sensor, change=IlluminationChange(
-            t_start_s=t0, duration_s=ill.duration_s, factor_bgr=(ill.factor, ill.factor, ill.factor)))
+        sensor = dataclasses.replace(
+            sensor,
+            change=IlluminationChange(
+                t_start_s=t0, duration_s=ill.duration_s, factor_bgr=(ill.factor, ill.factor, ill.factor)
+            ),
+        )
     if change.odometry:
         odometry = dataclasses.replace(odometry, **dict(change.odometry))
     if change.odometry_noise_scale is not None:

@@ -23,9 +23,15 @@ class Interval:
     n: int
 
 
-def mean_interval(values: np.ndarray, *, method: Literal["t", "bootstrap"] = "t", level: float = 0.95,
-                  bounds: tuple[float, float] | None = (0.0, 1.0), rng: np.random.Generator | None = None,
-                  n_boot: int = 4000) -> Interval:
+def mean_interval(
+    values: np.ndarray,
+    *,
+    method: Literal["t", "bootstrap"] = "t",
+    level: float = 0.95,
+    bounds: tuple[float, float] | None = (0.0, 1.0),
+    rng: np.random.Generator | None = None,
+    n_boot: int = 4000,
+) -> Interval:
     """Mean of ``values`` (K,) and its ``level`` interval; NaN values are left out.
 
     ``t``: mean +- t_{(1+level)/2, n-1} s / sqrt(n) with the sample standard deviation ``s``.

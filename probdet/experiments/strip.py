@@ -42,7 +42,7 @@ def _crop(img: np.ndarray, cx: float, cy: float, r: float) -> np.ndarray:
     h = int(np.ceil(r)) + 4
     pad = cv2.copyMakeBorder(img, h, h, h, h, cv2.BORDER_CONSTANT)
     u, v = int(round(cx)) + h, int(round(cy)) + h
-    return pad[v - h:v + h, u - h:u + h]
+    return pad[v - h : v + h, u - h : u + h]
 
 
 def overlay_strip(exp: Experiment, out_dir: Path, path: Path, *, tile_px: int = 200) -> tuple[str, Path] | None:
@@ -96,8 +96,14 @@ def _draw(exp: Experiment, ds, data_dir: str, path: Path, *, tile_px: int, label
             if frame.index not in frames:
                 return
             last = getattr(det, "last", None)
-            img = draw_overlay(frame.image, cam, pixels_uv=getattr(last, "pixels_uv", None),
-                               label=getattr(last, "label", None), detections=dets, scale=scale)
+            img = draw_overlay(
+                frame.image,
+                cam,
+                pixels_uv=getattr(last, "pixels_uv", None),
+                label=getattr(last, "label", None),
+                detections=dets,
+                scale=scale,
+            )
             if gt is not None:
                 sel = (gt.frame == frame.index) & gt.moving.astype(bool)
                 uv = cam.project(np.column_stack([gt.x[sel], gt.y[sel]]))
@@ -117,5 +123,8 @@ def _draw(exp: Experiment, ds, data_dir: str, path: Path, *, tile_px: int, label
     atomic_write_bytes(path, enc.tobytes())
     names = ", ".join(v.column for v in chosen)
     seed_text = f" seed {ds.seed}" if ds.seed is not None else ""
-    return (f"Overlay strip of {label}{seed_text} (rows: {names}): boundary points blue static, red moving, "
-            "grey unknown; red lines are detections; yellow rings mark the true moving object", path)
+    return (
+        f"Overlay strip of {label}{seed_text} (rows: {names}): boundary points blue static, red moving, "
+        "grey unknown; red lines are detections; yellow rings mark the true moving object",
+        path,
+    )

@@ -23,8 +23,19 @@ from probdet.experiments.cells import Cell, DataSpec
 from probdet.experiments.config import COUNTS, METRICS, Scoring
 from probdet.io.atomic import atomic_write_text
 
-__all__ = ["CellJob", "simulate_data", "run_cell", "range_bin_edges", "range_binned_counts", "data_ready",
-           "RESULT_FILE", "ERROR_FILE", "OUTPUT_FILES", "file_sha256", "check_outputs"]
+__all__ = [
+    "CellJob",
+    "simulate_data",
+    "run_cell",
+    "range_bin_edges",
+    "range_binned_counts",
+    "data_ready",
+    "RESULT_FILE",
+    "ERROR_FILE",
+    "OUTPUT_FILES",
+    "file_sha256",
+    "check_outputs",
+]
 
 RESULT_FILE = "result.json"  # written last and atomically: its presence marks the cell done
 ERROR_FILE = "error.json"
@@ -107,8 +118,12 @@ def simulate_data(spec: DataSpec, data_dir: str) -> dict[str, Any]:
                 from probdet.sim import all_scenarios
 
                 all_scenarios()[spec.name](spec.seed, Path(data_dir))
-        return {"ok": True, "path": spec.path or data_dir, "seconds": time.perf_counter() - t0,
-                "cpu_s": time.process_time() - c0}
+        return {
+            "ok": True,
+            "path": spec.path or data_dir,
+            "seconds": time.perf_counter() - t0,
+            "cpu_s": time.process_time() - c0,
+        }
     except Exception as exc:  # reported per cell, the run goes on
         return {"ok": False, "error": f"simulating {spec.name} seed {spec.seed} failed: {type(exc).__name__}: {exc}"}
 
@@ -158,10 +173,18 @@ def range_binned_counts(seq: Any, det: Any, scoring: Scoring) -> dict[str, list]
         frames = np.unique(gt.frame[moving & (dist >= edges[k]) & upper])
         g = np.isin(gt.frame, frames)
         d = np.isin(det.frame, frames)
-        s = score_detections(gt_frame=gt.frame[g], gt_moving=gt.moving[g], gt_x_m=gt.x[g], gt_y_m=gt.y[g],
-                             det_frame=det.frame[d], det_bearing_rad=det.bearing_rad[d],
-                             ring_m=cam.floor_ring_m(), mount_m=tuple(cam.mount),
-                             max_range_m=scoring.max_range_m, match_deg=scoring.match_deg)
+        s = score_detections(
+            gt_frame=gt.frame[g],
+            gt_moving=gt.moving[g],
+            gt_x_m=gt.x[g],
+            gt_y_m=gt.y[g],
+            det_frame=det.frame[d],
+            det_bearing_rad=det.bearing_rad[d],
+            ring_m=cam.floor_ring_m(),
+            mount_m=tuple(cam.mount),
+            max_range_m=scoring.max_range_m,
+            match_deg=scoring.match_deg,
+        )
         out["N_A"].append(s.N_A)
         out["N_O"].append(s.N_O)
         out["N_C"].append(s.N_C)
@@ -183,12 +206,24 @@ def _detect(job: CellJob, cell_dir: Path) -> dict[str, Any]:
     write_detections(path, [r for frame, t, dets in frames for r in detection_rows(frame, t, dets)])
     det = read_detections(path)  # score what was written, as `probdet evaluate` would
     gt, cam = seq.groundtruth, seq.camera
-    s = score_detections(gt_frame=gt.frame, gt_moving=gt.moving, gt_x_m=gt.x, gt_y_m=gt.y, det_frame=det.frame,
-                         det_bearing_rad=det.bearing_rad, ring_m=cam.floor_ring_m(), mount_m=tuple(cam.mount),
-                         max_range_m=job.scoring.max_range_m, match_deg=job.scoring.match_deg)
-    out = {"counts": {"N_A": s.N_A, "N_O": s.N_O, "N_C": s.N_C},
-           "metrics": {"R": s.R, "P": s.P, "F": s.F}, "frames": len(seq),
-           "range_bins": range_binned_counts(seq, det, job.scoring)}
+    s = score_detections(
+        gt_frame=gt.frame,
+        gt_moving=gt.moving,
+        gt_x_m=gt.x,
+        gt_y_m=gt.y,
+        det_frame=det.frame,
+        det_bearing_rad=det.bearing_rad,
+        ring_m=cam.floor_ring_m(),
+        mount_m=tuple(cam.mount),
+        max_range_m=job.scoring.max_range_m,
+        match_deg=job.scoring.match_deg,
+    )
+    out = {
+        "counts": {"N_A": s.N_A, "N_O": s.N_O, "N_C": s.N_C},
+        "metrics": {"R": s.R, "P": s.P, "F": s.F},
+        "frames": len(seq),
+        "range_bins": range_binned_counts(seq, det, job.scoring),
+    }
     scenario = Path(seq.root) / "scenario.yaml"
     if scenario.is_file():  # a randomised scene: its factors, for binning the results
         from probdet.io.yamlio import load_yaml
@@ -205,14 +240,18 @@ def _partner(job: CellJob, cell_dir: Path) -> dict[str, Any]:
     from probdet.partner import run_method
 
     run = read_interaction(job.data_dir)
-    track = run_method(job.cell.variant.method, run.events, run.meta.cells, sensor_model(job.cell.variant.params),
-                       run.steps_t)
+    track = run_method(
+        job.cell.variant.method, run.events, run.meta.cells, sensor_model(job.cell.variant.params), run.steps_t
+    )
     path = cell_dir / "partners.csv"
     write_partners(path, track, run.meta.cells)
     s = evaluate_files(job.data_dir, path)  # score what was written, as `probdet evaluate-partner` would
     scores = s.as_dict()
-    return {"counts": {k: scores[k] for k in COUNTS["partner"]},
-            "metrics": {k: getattr(s, k) for k in METRICS["partner"]}, "steps": s.n_steps}
+    return {
+        "counts": {k: scores[k] for k in COUNTS["partner"]},
+        "metrics": {k: getattr(s, k) for k in METRICS["partner"]},
+        "steps": s.n_steps,
+    }
 
 
 def _json_safe(obj: Any) -> Any:
@@ -237,20 +276,32 @@ def run_cell(job: CellJob) -> dict[str, Any]:
     cell_dir.mkdir(parents=True, exist_ok=True)
     (cell_dir / RESULT_FILE).unlink(missing_ok=True)  # a stale result (other digest) must not survive a failure
     t0, c0 = time.perf_counter(), time.process_time()
-    head = {"format": CELL_FORMAT, "cell": job.cell.cell_id, "digest": job.cell.digest, "code": job.code,
-            "code_hash": job.code_hash}
+    head = {
+        "format": CELL_FORMAT,
+        "cell": job.cell.cell_id,
+        "digest": job.cell.digest,
+        "code": job.code,
+        "code_hash": job.code_hash,
+    }
     try:
         _limit_threads()
         body = _detect(job, cell_dir) if job.task == "detection" else _partner(job, cell_dir)
     except Exception as exc:  # the cell fails, the experiment goes on
-        err = {**head, "status": "failed", "error": f"{type(exc).__name__}: {exc}",
-               "traceback": traceback.format_exc()}
+        err = {**head, "status": "failed", "error": f"{type(exc).__name__}: {exc}", "traceback": traceback.format_exc()}
         atomic_write_text(cell_dir / ERROR_FILE, json.dumps(err, indent=1) + "\n")
         return err
     name = OUTPUT_FILES[job.task]
     outputs = {name: file_sha256(cell_dir / name)}
-    result = _json_safe({**head, "status": "ok", **body, "outputs": outputs,
-                         "seconds": round(time.perf_counter() - t0, 3), "cpu_s": round(time.process_time() - c0, 3)})
+    result = _json_safe(
+        {
+            **head,
+            "status": "ok",
+            **body,
+            "outputs": outputs,
+            "seconds": round(time.perf_counter() - t0, 3),
+            "cpu_s": round(time.process_time() - c0, 3),
+        }
+    )
     atomic_write_text(cell_dir / RESULT_FILE, json.dumps(result, indent=1) + "\n")
     (cell_dir / ERROR_FILE).unlink(missing_ok=True)
     return result

@@ -10,15 +10,7 @@ See ``docs/filters.md`` for a tour with runnable examples.
 from probdet.filters._dispatch import backend
 from probdet.filters._reference import NotPositiveDefiniteError
 from probdet.filters.bank import TrackBank, assign, concatenate, num_rows, take
-from probdet.filters.consistency import (
-    ConsistencyResult,
-    average_test,
-    chi2_interval,
-    nees,
-    nees_test,
-    nis,
-    nis_test,
-)
+from probdet.filters.consistency import ConsistencyResult, average_test, chi2_interval, nees, nees_test, nis, nis_test
 from probdet.filters.gating import chi2_gate, chi2_threshold
 from probdet.filters.imm import (
     IMMState,

@@ -41,8 +41,24 @@ _jit = jit(error_model="numpy")
 
 
 @_jit
-def _update_loop(dims_n, dims_m, x, P, z, H, R, measured, flag_given,  # pragma: no cover - compiled
-                 xo, Po, yo, So, Ko, d2o, llo):
+def _update_loop(
+    dims_n,
+    dims_m,
+    x,
+    P,
+    z,
+    H,
+    R,
+    measured,
+    flag_given,  # pragma: no cover - compiled
+    xo,
+    Po,
+    yo,
+    So,
+    Ko,
+    d2o,
+    llo,
+):
     """Fill the outputs for every filter (``given``: ``z`` is the innovation); returns the index of the
     first filter whose ``S`` is not positive definite, or -1."""
     n, m, given = len(dims_n), len(dims_m), len(flag_given) == 1
@@ -197,8 +213,24 @@ def _predict_loop(dims_n, x, P, F, Q, Bu, flag_identity, xo, Po):  # pragma: no 
 
 
 @_jit
-def _cycle_loop(dims_n, dims_m, dims_M, x, P, mu, T, F, Q, Bu, z, H, R,  # pragma: no cover - compiled
-                measured, flag_identity, flag_mix):
+def _cycle_loop(
+    dims_n,
+    dims_m,
+    dims_M,
+    x,
+    P,
+    mu,
+    T,
+    F,
+    Q,
+    Bu,
+    z,
+    H,
+    R,  # pragma: no cover - compiled
+    measured,
+    flag_identity,
+    flag_mix,
+):
     """x (N, M, n), P (N, M, n, n), mu (N, M), T (M, M), z (N, m), measured (N,); F, Q, Bu, H, R flat
     (K, ...) over the N M filters (entry b % K); ``mix`` False: T is the identity. Returns the flat
     index (track * M + model) of the first filter whose S is not positive definite (-1: none) and the
@@ -208,8 +240,13 @@ def _cycle_loop(dims_n, dims_m, dims_M, x, P, mu, T, F, Q, Bu, z, H, R,  # pragm
     B = N * M
     cbar, x0, P0 = np.empty((N, M)), np.empty((N, M, n)), np.empty((N, M, n, n))
     xp, Pp, zz, mm = np.empty((B, n)), np.empty((B, n, n)), np.empty((B, m)), np.empty(B, dtype=np.bool_)
-    xo, Po, yo, So, Ko = np.empty((B, n)), np.empty((B, n, n)), np.empty((B, m)), np.empty((B, m, m)), \
-        np.empty((B, n, m))
+    xo, Po, yo, So, Ko = (
+        np.empty((B, n)),
+        np.empty((B, n, n)),
+        np.empty((B, m)),
+        np.empty((B, m, m)),
+        np.empty((B, n, m)),
+    )
     d2o, llo, muo, llmix = np.empty(B), np.empty(B), np.empty((N, M)), np.empty(N)
     for t in range(N):
         for j in range(M):
@@ -288,8 +325,8 @@ def _batch_shape(*shapes: tuple[int, ...]) -> tuple[int, ...]:
 def _flat(A: np.ndarray, batch: tuple[int, ...], B: int, tail: int) -> np.ndarray:
     """``A`` (..., *core) broadcast to ``batch`` as a flat C-contiguous float64 (B, *core); a view when
     it is one already."""
-    core = A.shape[A.ndim - tail:]
-    if A.shape[:A.ndim - tail] != batch:
+    core = A.shape[A.ndim - tail :]
+    if A.shape[: A.ndim - tail] != batch:
         A = np.broadcast_to(A, batch + core)
     return np.ascontiguousarray(A, dtype=np.float64).reshape((B,) + core)
 
@@ -298,14 +335,13 @@ def _periodic(A: np.ndarray, batch: tuple[int, ...], tail: int) -> np.ndarray:
     """``A`` (..., *core) broadcasting against ``batch`` as a flat stack (K, *core) whose entry ``b % K``
     belongs to flat filter b: K = 1 when shared, the product of the trailing batch axes ``A`` varies
     along when those are all it varies along, else the whole batch."""
-    core = A.shape[A.ndim - tail:]
-    lead = A.shape[:A.ndim - tail]
+    core = A.shape[A.ndim - tail :]
+    lead = A.shape[: A.ndim - tail]
     while lead and lead[0] == 1:
         lead = lead[1:]
-    if not lead or lead == batch[len(batch) - len(lead):]:
+    if not lead or lead == batch[len(batch) - len(lead) :]:
         return np.ascontiguousarray(A, dtype=np.float64).reshape((math.prod(lead),) + core)
-    return np.ascontiguousarray(np.broadcast_to(A, batch + core), dtype=np.float64).reshape(
-        (math.prod(batch),) + core)
+    return np.ascontiguousarray(np.broadcast_to(A, batch + core), dtype=np.float64).reshape((math.prod(batch),) + core)
 
 
 @cache
@@ -315,8 +351,7 @@ def _eye_bytes(n: int) -> bytes:
 
 def is_identity(F: np.ndarray) -> bool:
     """True if the 2-D float64 ``F`` is exactly the identity (a byte comparison: no arithmetic)."""
-    return (F.ndim == 2 and F.shape[0] == F.shape[1] and F.dtype == np.float64
-            and F.tobytes() == _eye_bytes(F.shape[0]))
+    return F.ndim == 2 and F.shape[0] == F.shape[1] and F.dtype == np.float64 and F.tobytes() == _eye_bytes(F.shape[0])
 
 
 @cache
@@ -325,17 +360,25 @@ def _no_control(n: int) -> np.ndarray:
     return np.zeros((1, n))
 
 
-def predict_arrays(x: np.ndarray, P: np.ndarray, F: np.ndarray, Q: np.ndarray,
-                   Bu: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+def predict_arrays(
+    x: np.ndarray, P: np.ndarray, F: np.ndarray, Q: np.ndarray, Bu: np.ndarray | None
+) -> tuple[np.ndarray, np.ndarray]:
     """:func:`probdet.filters._reference.predict_arrays`, compiled."""
     n = x.shape[-1]
-    batch = _batch_shape(x.shape[:-1], P.shape[:-2], F.shape[:-2], Q.shape[:-2],
-                         () if Bu is None else Bu.shape[:-1])
+    batch = _batch_shape(x.shape[:-1], P.shape[:-2], F.shape[:-2], Q.shape[:-2], () if Bu is None else Bu.shape[:-1])
     B = math.prod(batch)
     xo, Po = np.empty((B, n)), np.empty((B, n, n))
-    _predict_loop(_dims(n), _flat(x, batch, B, 1), _flat(P, batch, B, 2), _periodic(F, batch, 2),
-                  _periodic(Q, batch, 2), _no_control(n) if Bu is None else _periodic(Bu, batch, 1),
-                  _ON if is_identity(F) else _OFF, xo, Po)
+    _predict_loop(
+        _dims(n),
+        _flat(x, batch, B, 1),
+        _flat(P, batch, B, 2),
+        _periodic(F, batch, 2),
+        _periodic(Q, batch, 2),
+        _no_control(n) if Bu is None else _periodic(Bu, batch, 1),
+        _ON if is_identity(F) else _OFF,
+        xo,
+        Po,
+    )
     return xo.reshape(batch + (n,)), Po.reshape(batch + (n, n))
 
 
@@ -345,21 +388,48 @@ def _shapes(n: int, m: int) -> dict[str, tuple[int, ...]]:
     return {"x": (n,), "P": (n, n), "y": (m,), "S": (m, m), "K": (n, m), "d2": (), "log_likelihood": ()}
 
 
-def update_arrays(x: np.ndarray, P: np.ndarray, z: np.ndarray, H: np.ndarray, R: np.ndarray,
-                  measured: np.ndarray | None, innovation: bool = False) -> dict[str, np.ndarray]:
+def update_arrays(
+    x: np.ndarray,
+    P: np.ndarray,
+    z: np.ndarray,
+    H: np.ndarray,
+    R: np.ndarray,
+    measured: np.ndarray | None,
+    innovation: bool = False,
+) -> dict[str, np.ndarray]:
     """:func:`probdet.filters._reference.update_arrays`, compiled (an indefinite ``S`` is handed to the
     reference, which names the filter and raises)."""
     n, m = x.shape[-1], z.shape[-1]
-    batch = _batch_shape(x.shape[:-1], P.shape[:-2], z.shape[:-1], H.shape[:-2], R.shape[:-2],
-                         () if measured is None else measured.shape)
+    batch = _batch_shape(
+        x.shape[:-1], P.shape[:-2], z.shape[:-1], H.shape[:-2], R.shape[:-2], () if measured is None else measured.shape
+    )
     B = math.prod(batch)
-    mf = (np.ones(B, dtype=bool) if measured is None
-          else np.ascontiguousarray(np.broadcast_to(measured, batch), dtype=bool).reshape(B))
-    out = {"x": np.empty((B, n)), "P": np.empty((B, n, n)), "y": np.empty((B, m)), "S": np.empty((B, m, m)),
-           "K": np.empty((B, n, m)), "d2": np.empty(B), "log_likelihood": np.empty(B)}
-    bad = _update_loop(_dims(n), _dims(m), _flat(x, batch, B, 1), _flat(P, batch, B, 2), _flat(z, batch, B, 1),
-                       _periodic(H, batch, 2), _periodic(R, batch, 2), mf, _ON if innovation else _OFF,
-                       *out.values())
+    mf = (
+        np.ones(B, dtype=bool)
+        if measured is None
+        else np.ascontiguousarray(np.broadcast_to(measured, batch), dtype=bool).reshape(B)
+    )
+    out = {
+        "x": np.empty((B, n)),
+        "P": np.empty((B, n, n)),
+        "y": np.empty((B, m)),
+        "S": np.empty((B, m, m)),
+        "K": np.empty((B, n, m)),
+        "d2": np.empty(B),
+        "log_likelihood": np.empty(B),
+    }
+    bad = _update_loop(
+        _dims(n),
+        _dims(m),
+        _flat(x, batch, B, 1),
+        _flat(P, batch, B, 2),
+        _flat(z, batch, B, 1),
+        _periodic(H, batch, 2),
+        _periodic(R, batch, 2),
+        mf,
+        _ON if innovation else _OFF,
+        *out.values(),
+    )
     if bad >= 0:
         return _reference.update_arrays(x, P, z, H, R, measured, innovation)
     if len(batch) == 1:  # already (N, ...)
@@ -368,9 +438,19 @@ def update_arrays(x: np.ndarray, P: np.ndarray, z: np.ndarray, H: np.ndarray, R:
     return {k: v.reshape(batch + shapes[k]) for k, v in out.items()}
 
 
-def imm_cycle(x: np.ndarray, P: np.ndarray, mu: np.ndarray, T: np.ndarray, F: np.ndarray, Q: np.ndarray,
-              Bu: np.ndarray | None, z: np.ndarray, H: np.ndarray, R: np.ndarray,
-              measured: np.ndarray) -> dict[str, np.ndarray] | None:
+def imm_cycle(
+    x: np.ndarray,
+    P: np.ndarray,
+    mu: np.ndarray,
+    T: np.ndarray,
+    F: np.ndarray,
+    Q: np.ndarray,
+    Bu: np.ndarray | None,
+    z: np.ndarray,
+    H: np.ndarray,
+    R: np.ndarray,
+    measured: np.ndarray,
+) -> dict[str, np.ndarray] | None:
     """One IMM cycle of N tracks under M models, compiled: ``imm_update(imm_predict(...))``.
 
     ``x`` (N, M, n), ``P`` (N, M, n, n), ``mu`` (N, M) the last posterior, ``T`` (M, M), ``z`` (N, m),
@@ -384,11 +464,23 @@ def imm_cycle(x: np.ndarray, P: np.ndarray, mu: np.ndarray, T: np.ndarray, F: np
     batch = (N, M)
     c = np.ascontiguousarray
     bad, *arrays = _cycle_loop(
-        _dims(n), _dims(m), _dims(M), c(x, dtype=np.float64), c(P, dtype=np.float64), c(mu, dtype=np.float64),
-        c(T, dtype=np.float64), _periodic(F, batch, 2), _periodic(Q, batch, 2),
-        _no_control(n) if Bu is None else _periodic(Bu, batch, 1), c(z, dtype=np.float64),
-        _periodic(H, batch, 2), _periodic(R, batch, 2), c(measured, dtype=bool), _ON if is_identity(F) else _OFF,
-        _OFF if is_identity(T) else _ON)
+        _dims(n),
+        _dims(m),
+        _dims(M),
+        c(x, dtype=np.float64),
+        c(P, dtype=np.float64),
+        c(mu, dtype=np.float64),
+        c(T, dtype=np.float64),
+        _periodic(F, batch, 2),
+        _periodic(Q, batch, 2),
+        _no_control(n) if Bu is None else _periodic(Bu, batch, 1),
+        c(z, dtype=np.float64),
+        _periodic(H, batch, 2),
+        _periodic(R, batch, 2),
+        c(measured, dtype=bool),
+        _ON if is_identity(F) else _OFF,
+        _OFF if is_identity(T) else _ON,
+    )
     if bad >= 0:
         return None
     names = ("x", "P", "y", "S", "K", "d2", "log_likelihood", "mu", "cbar", "log_likelihood_mixture")

@@ -63,15 +63,23 @@ def kernels(name: str | None) -> ModuleType:
     return _reference
 
 
-def predict_arrays(x: np.ndarray, P: np.ndarray, F: np.ndarray, Q: np.ndarray, Bu: np.ndarray | None,
-                   backend: str | None = None) -> tuple[np.ndarray, np.ndarray]:
+def predict_arrays(
+    x: np.ndarray, P: np.ndarray, F: np.ndarray, Q: np.ndarray, Bu: np.ndarray | None, backend: str | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """``x' = F x + Bu``, ``P' = F P F^T + Q`` by :func:`probdet.filters._reference.predict_arrays` or
     its compiled twin."""
     return kernels(backend).predict_arrays(x, P, F, Q, Bu)
 
 
-def update_arrays(x: np.ndarray, P: np.ndarray, z: np.ndarray, H: np.ndarray, R: np.ndarray,
-                  measured: np.ndarray | None, innovation: bool = False,
-                  backend: str | None = None) -> dict[str, np.ndarray]:
+def update_arrays(
+    x: np.ndarray,
+    P: np.ndarray,
+    z: np.ndarray,
+    H: np.ndarray,
+    R: np.ndarray,
+    measured: np.ndarray | None,
+    innovation: bool = False,
+    backend: str | None = None,
+) -> dict[str, np.ndarray]:
     """The Joseph-form update by :func:`probdet.filters._reference.update_arrays` or its compiled twin."""
     return kernels(backend).update_arrays(x, P, z, H, R, measured, innovation)

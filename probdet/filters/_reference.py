@@ -44,11 +44,13 @@ def not_pd(S: np.ndarray) -> NotPositiveDefiniteError:
     return NotPositiveDefiniteError(
         f"innovation covariance S of filter {tuple(int(i) for i in bad)} is not positive definite "
         f"(smallest eigenvalue {float(eig_min[bad]):.3g}); check that R is positive definite "
-        f"and P is finite")
+        f"and P is finite"
+    )
 
 
-def predict_arrays(x: np.ndarray, P: np.ndarray, F: np.ndarray, Q: np.ndarray,
-                   Bu: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+def predict_arrays(
+    x: np.ndarray, P: np.ndarray, F: np.ndarray, Q: np.ndarray, Bu: np.ndarray | None
+) -> tuple[np.ndarray, np.ndarray]:
     """``x' = F x + Bu`` and ``P' = F P F^T + Q`` (symmetrised), batched; shapes in the module docstring."""
     x_new = (F @ x[..., None])[..., 0]
     if Bu is not None:
@@ -57,8 +59,15 @@ def predict_arrays(x: np.ndarray, P: np.ndarray, F: np.ndarray, Q: np.ndarray,
     return np.broadcast_to(x_new, P_new.shape[:-1]).copy(), P_new
 
 
-def update_arrays(x: np.ndarray, P: np.ndarray, z: np.ndarray, H: np.ndarray, R: np.ndarray,
-                  measured: np.ndarray | None, innovation: bool = False) -> dict[str, np.ndarray]:
+def update_arrays(
+    x: np.ndarray,
+    P: np.ndarray,
+    z: np.ndarray,
+    H: np.ndarray,
+    R: np.ndarray,
+    measured: np.ndarray | None,
+    innovation: bool = False,
+) -> dict[str, np.ndarray]:
     """Joseph-form update of every filter; ``measured`` (...) False rows keep ``x``, ``P`` (None: all).
 
     ``innovation`` True says ``z`` already is the innovation ``y`` (an extended filter's
@@ -67,8 +76,9 @@ def update_arrays(x: np.ndarray, P: np.ndarray, z: np.ndarray, H: np.ndarray, R:
     NotPositiveDefiniteError naming the first filter whose ``S`` is not positive definite.
     """
     n, m = x.shape[-1], z.shape[-1]
-    batch = np.broadcast_shapes(x.shape[:-1], P.shape[:-2], z.shape[:-1], H.shape[:-2], R.shape[:-2],
-                                () if measured is None else measured.shape)
+    batch = np.broadcast_shapes(
+        x.shape[:-1], P.shape[:-2], z.shape[:-1], H.shape[:-2], R.shape[:-2], () if measured is None else measured.shape
+    )
     x, z = np.broadcast_to(x, batch + (n,)), np.broadcast_to(z, batch + (m,))
     P, H = np.broadcast_to(P, batch + (n, n)), np.broadcast_to(H, batch + (m, n))
     y = z.copy() if innovation else z - (H @ x[..., None])[..., 0]
@@ -89,8 +99,15 @@ def update_arrays(x: np.ndarray, P: np.ndarray, z: np.ndarray, H: np.ndarray, R:
     log_det = 2.0 * np.log(np.diagonal(L, axis1=-2, axis2=-1)).sum(axis=-1)
     A = np.eye(n) - K @ H
     P_post = symmetrise(A @ P @ np.swapaxes(A, -1, -2) + K @ R @ np.swapaxes(K, -1, -2))
-    out = {"x": x + (K @ y[..., None])[..., 0], "P": P_post, "y": y, "S": S, "K": K, "d2": d2,
-           "log_likelihood": -0.5 * (d2 + log_det + m * LOG_2PI)}
+    out = {
+        "x": x + (K @ y[..., None])[..., 0],
+        "P": P_post,
+        "y": y,
+        "S": S,
+        "K": K,
+        "d2": d2,
+        "log_likelihood": -0.5 * (d2 + log_det + m * LOG_2PI),
+    }
     if measured is not None:
         out["x"] = np.where(measured[..., None], out["x"], x)
         out["P"] = np.where(measured[..., None, None], out["P"], P)

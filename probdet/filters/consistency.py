@@ -76,8 +76,7 @@ def _check_confidence(confidence: float) -> float:
     return float(confidence)
 
 
-def chi2_interval(dof: int, runs: np.ndarray | int,
-                  confidence: float = 0.95) -> tuple[np.ndarray, np.ndarray]:
+def chi2_interval(dof: int, runs: np.ndarray | int, confidence: float = 0.95) -> tuple[np.ndarray, np.ndarray]:
     """Two-sided interval of the average of ``runs`` chi-square(``dof``) values.
 
     Returns ``chi2.ppf([a/2, 1 - a/2], runs * dof) / runs`` with ``a = 1 - confidence``, as two
@@ -136,8 +135,9 @@ class ConsistencyResult:
         return float(np.mean(self.inside))
 
 
-def average_test(values: np.ndarray, dof: int, *, confidence: float = 0.95,
-                 axis: int | tuple[int, ...] = 0) -> ConsistencyResult:
+def average_test(
+    values: np.ndarray, dof: int, *, confidence: float = 0.95, axis: int | tuple[int, ...] = 0
+) -> ConsistencyResult:
     """Average chi-square values over ``axis`` and test the average against its interval.
 
     Parameters
@@ -171,13 +171,15 @@ def average_test(values: np.ndarray, dof: int, *, confidence: float = 0.95,
     return ConsistencyResult(mean, lo, hi, inside, runs, int(dof), float(confidence))
 
 
-def nees_test(x_true: np.ndarray, x: np.ndarray, P: np.ndarray, *, confidence: float = 0.95,
-              axis: int | tuple[int, ...] = 0) -> ConsistencyResult:
+def nees_test(
+    x_true: np.ndarray, x: np.ndarray, P: np.ndarray, *, confidence: float = 0.95, axis: int | tuple[int, ...] = 0
+) -> ConsistencyResult:
     """:func:`nees` of (K, ..., n) runs, averaged over ``axis`` and tested (dof = n)."""
     return average_test(nees(x_true, x, P), np.shape(x)[-1], confidence=confidence, axis=axis)
 
 
-def nis_test(y: np.ndarray, S: np.ndarray, *, confidence: float = 0.95,
-             axis: int | tuple[int, ...] = 0) -> ConsistencyResult:
+def nis_test(
+    y: np.ndarray, S: np.ndarray, *, confidence: float = 0.95, axis: int | tuple[int, ...] = 0
+) -> ConsistencyResult:
     """:func:`nis` of (K, ..., m) innovations, averaged over ``axis`` and tested (dof = m)."""
     return average_test(nis(y, S), np.shape(y)[-1], confidence=confidence, axis=axis)

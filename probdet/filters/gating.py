@@ -61,5 +61,4 @@ def chi2_gate(d2: np.ndarray, confidence: float, dof: int) -> np.ndarray:
     array([ True,  True, False, False])
     """
     d2 = np.asarray(d2, dtype=float)
-    return np.less_equal(d2, chi2_threshold(confidence, dof), where=~np.isnan(d2),
-                         out=np.zeros(d2.shape, dtype=bool))
+    return np.less_equal(d2, chi2_threshold(confidence, dof), where=~np.isnan(d2), out=np.zeros(d2.shape, dtype=bool))

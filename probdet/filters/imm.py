@@ -37,8 +37,7 @@ from probdet.filters.kalman import (
     innovation,
 )
 
-__all__ = ["IMMState", "IMMUpdateResult", "mixing_probabilities", "imm_predict", "imm_update", "imm_step",
-           "combine"]
+__all__ = ["IMMState", "IMMUpdateResult", "mixing_probabilities", "imm_predict", "imm_update", "imm_step", "combine"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -133,8 +132,9 @@ class IMMUpdateResult:
     mask: np.ndarray
 
 
-def _model_matrix(A: np.ndarray | None, name: str, N: int, M: int, rows: int, cols: int | None,
-                  three: Literal["model", "track"]) -> np.ndarray:
+def _model_matrix(
+    A: np.ndarray | None, name: str, N: int, M: int, rows: int, cols: int | None, three: Literal["model", "track"]
+) -> np.ndarray:
     """``A`` as an array broadcasting against (N, M, rows, cols); ``cols=None`` accepts any."""
     A = np.asarray(A, dtype=float)
     tail_ok = A.ndim >= 2 and A.shape[-2] == rows and (cols is None or A.shape[-1] == cols)
@@ -146,8 +146,10 @@ def _model_matrix(A: np.ndarray | None, name: str, N: int, M: int, rows: int, co
     if tail_ok and A.ndim == 4 and A.shape[0] in (1, N) and A.shape[1] in (1, M):
         return A
     lead = "(M" if three == "model" else "(N"
-    raise InputError(f"{name} must have shape ({rows}, {c}), {lead}, {rows}, {c}) or "
-                     f"(N|1, M|1, {rows}, {c}) with N={N}, M={M}, got {A.shape}")
+    raise InputError(
+        f"{name} must have shape ({rows}, {c}), {lead}, {rows}, {c}) or "
+        f"(N|1, M|1, {rows}, {c}) with N={N}, M={M}, got {A.shape}"
+    )
 
 
 def _transition(T: np.ndarray, N: int, M: int) -> np.ndarray:
@@ -155,8 +157,9 @@ def _transition(T: np.ndarray, N: int, M: int) -> np.ndarray:
     if T.shape not in ((M, M), (N, M, M)):
         raise InputError(f"transition must have shape ({M}, {M}) or (N, {M}, {M}) with N={N}, got {T.shape}")
     if not (T.min() >= 0.0 and np.abs(T.sum(-1) - 1.0).max() <= 1e-9):
-        raise InputError("transition must be non-negative with rows summing to 1 "
-                         "(T[i, j] = P(model j next | model i now))")
+        raise InputError(
+            "transition must be non-negative with rows summing to 1 (T[i, j] = P(model j next | model i now))"
+        )
     return T
 
 
@@ -169,14 +172,14 @@ def _control(B: np.ndarray | None, u: np.ndarray | None, N: int, M: int, n: int)
     B = _model_matrix(B, "B", N, M, n, None, "model")
     u = np.asarray(u, dtype=float)
     if u.shape not in ((B.shape[-1],), (N, B.shape[-1])):
-        raise InputError(f"u must have shape ({B.shape[-1]},) or (N, {B.shape[-1]}) with N={N}, "
-                         f"got {u.shape}")
+        raise InputError(f"u must have shape ({B.shape[-1]},) or (N, {B.shape[-1]}) with N={N}, got {u.shape}")
     u4 = u[None, None, :, None] if u.ndim == 1 else u[:, None, :, None]
     return (B @ u4)[..., 0]
 
 
-def _measurement_inputs(z: np.ndarray, H: np.ndarray, R: np.ndarray, mask: np.ndarray | None, N: int, M: int,
-                        n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def _measurement_inputs(
+    z: np.ndarray, H: np.ndarray, R: np.ndarray, mask: np.ndarray | None, N: int, M: int, n: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """``z`` (N, m), ``H`` and ``R`` broadcasting against (N, M, ...) and the (N,) mask, checked: the
     measured rows of ``z`` must be finite."""
     z = as_measurements(z, N)
@@ -213,9 +216,17 @@ def mixing_probabilities(mu: np.ndarray, transition: np.ndarray) -> tuple[np.nda
     return cbar, omega
 
 
-def imm_predict(state: IMMState, F: np.ndarray, Q: np.ndarray, transition: np.ndarray,
-                B: np.ndarray | None = None, u: np.ndarray | None = None, *,
-                mask: np.ndarray | None = None, backend: str | None = None) -> IMMState:
+def imm_predict(
+    state: IMMState,
+    F: np.ndarray,
+    Q: np.ndarray,
+    transition: np.ndarray,
+    B: np.ndarray | None = None,
+    u: np.ndarray | None = None,
+    *,
+    mask: np.ndarray | None = None,
+    backend: str | None = None,
+) -> IMMState:
     """IMM mixing and model-conditioned prediction of every track.
 
     Parameters
@@ -277,9 +288,17 @@ def imm_predict(state: IMMState, F: np.ndarray, Q: np.ndarray, transition: np.nd
     return IMMState(x, P, cbar)
 
 
-def imm_update(state: IMMState, z: np.ndarray, H: np.ndarray | MeasurementFunction, R: np.ndarray, *,
-               mask: np.ndarray | None = None, h: MeasurementFunction | None = None,
-               residual_z: Residual | None = None, backend: str | None = None) -> tuple[IMMState, IMMUpdateResult]:
+def imm_update(
+    state: IMMState,
+    z: np.ndarray,
+    H: np.ndarray | MeasurementFunction,
+    R: np.ndarray,
+    *,
+    mask: np.ndarray | None = None,
+    h: MeasurementFunction | None = None,
+    residual_z: Residual | None = None,
+    backend: str | None = None,
+) -> tuple[IMMState, IMMUpdateResult]:
     """Model-conditioned Joseph-form updates and the model-probability update of every track.
 
     Parameters
@@ -336,15 +355,26 @@ def imm_update(state: IMMState, z: np.ndarray, H: np.ndarray | MeasurementFuncti
     log_total = top[:, 0] + np.log(total[:, 0])
     if mask is not None:
         mu = np.where(meas[:, None], mu, state.mu)
-    result = IMMUpdateResult(out["y"], out["S"], out["K"], out["d2"], ll,
-                             np.where(meas, log_total, np.nan), meas)
+    result = IMMUpdateResult(out["y"], out["S"], out["K"], out["d2"], ll, np.where(meas, log_total, np.nan), meas)
     return IMMState(out["x"], out["P"], mu), result
 
 
-def imm_step(state: IMMState, F: np.ndarray, Q: np.ndarray, transition: np.ndarray, z: np.ndarray,
-             H: np.ndarray | MeasurementFunction, R: np.ndarray, *, B: np.ndarray | None = None,
-             u: np.ndarray | None = None, mask: np.ndarray | None = None, h: MeasurementFunction | None = None,
-             residual_z: Residual | None = None, backend: str | None = None) -> tuple[IMMState, IMMUpdateResult]:
+def imm_step(
+    state: IMMState,
+    F: np.ndarray,
+    Q: np.ndarray,
+    transition: np.ndarray,
+    z: np.ndarray,
+    H: np.ndarray | MeasurementFunction,
+    R: np.ndarray,
+    *,
+    B: np.ndarray | None = None,
+    u: np.ndarray | None = None,
+    mask: np.ndarray | None = None,
+    h: MeasurementFunction | None = None,
+    residual_z: Residual | None = None,
+    backend: str | None = None,
+) -> tuple[IMMState, IMMUpdateResult]:
     """One whole IMM cycle: :func:`imm_predict` then :func:`imm_update`, with their arguments.
 
     ``mask`` (N,) here marks the tracks that get a measurement; every track is predicted. This is
@@ -409,8 +439,9 @@ def imm_step(state: IMMState, F: np.ndarray, Q: np.ndarray, transition: np.ndarr
     out = _compiled.imm_cycle(state.x, state.P, state.mu, T, F, Q, Bu, z, H, R, meas)
     if out is None:  # some S is not positive definite: the reference names the filter and raises
         return imm_update(imm_predict(state, F, Q, T, B, u, backend="numpy"), z, H, R, mask=mask, backend="numpy")
-    result = IMMUpdateResult(out["y"], out["S"], out["K"], out["d2"], out["log_likelihood"],
-                             out["log_likelihood_mixture"], meas)
+    result = IMMUpdateResult(
+        out["y"], out["S"], out["K"], out["d2"], out["log_likelihood"], out["log_likelihood_mixture"], meas
+    )
     return IMMState(out["x"], out["P"], out["mu"]), result
 
 

@@ -147,8 +147,7 @@ def as_matrix(A: np.ndarray, name: str, N: int, rows: int, cols: int) -> np.ndar
     """
     A = np.asarray(A, dtype=float)
     if A.shape not in ((rows, cols), (N, rows, cols)):
-        raise InputError(f"{name} must have shape ({rows}, {cols}) or (N, {rows}, {cols}) with N={N}, "
-                         f"got {A.shape}")
+        raise InputError(f"{name} must have shape ({rows}, {cols}) or (N, {rows}, {cols}) with N={N}, got {A.shape}")
     return A
 
 
@@ -179,8 +178,10 @@ def check_measured_finite(z: np.ndarray, measured: np.ndarray) -> None:
     bad = measured & ~np.isfinite(z).all(axis=1)
     if bad.any():
         i = int(np.argmax(bad))
-        raise InputError(f"z holds a non-finite value in row {i}, which is to be applied; "
-                         f"set mask[{i}] = False for a filter without a measurement")
+        raise InputError(
+            f"z holds a non-finite value in row {i}, which is to be applied; "
+            f"set mask[{i}] = False for a filter without a measurement"
+        )
 
 
 def control_term(B: np.ndarray | None, u: np.ndarray | None, N: int, n: int) -> np.ndarray | None:
@@ -199,9 +200,16 @@ def control_term(B: np.ndarray | None, u: np.ndarray | None, N: int, n: int) -> 
     return (B @ u[..., None])[..., 0]
 
 
-def predict(state: GaussianState, F: np.ndarray, Q: np.ndarray, B: np.ndarray | None = None,
-            u: np.ndarray | None = None, *, mask: np.ndarray | None = None,
-            backend: str | None = None) -> GaussianState:
+def predict(
+    state: GaussianState,
+    F: np.ndarray,
+    Q: np.ndarray,
+    B: np.ndarray | None = None,
+    u: np.ndarray | None = None,
+    *,
+    mask: np.ndarray | None = None,
+    backend: str | None = None,
+) -> GaussianState:
     """Kalman prediction of every filter: ``x' = F x + B u``, ``P' = F P F^T + Q``.
 
     Parameters
@@ -253,8 +261,14 @@ def predict(state: GaussianState, F: np.ndarray, Q: np.ndarray, B: np.ndarray | 
     return GaussianState._of(x, P)
 
 
-def innovation(x: np.ndarray, z: np.ndarray, H: np.ndarray, measured: np.ndarray,
-               h: MeasurementFunction | None, residual_z: Residual | None) -> np.ndarray:
+def innovation(
+    x: np.ndarray,
+    z: np.ndarray,
+    H: np.ndarray,
+    measured: np.ndarray,
+    h: MeasurementFunction | None,
+    residual_z: Residual | None,
+) -> np.ndarray:
     """``residual_z(z, h(x))`` of (K, n) states and (K, m) measurements (``h(x) = H x`` and
     ``residual_z = np.subtract`` by default); unmeasured rows compare ``h(x)`` with itself."""
     K, m = z.shape
@@ -274,17 +288,24 @@ def innovation(x: np.ndarray, z: np.ndarray, H: np.ndarray, measured: np.ndarray
     return y
 
 
-def jacobian(H: np.ndarray | Callable[[np.ndarray], np.ndarray], x: np.ndarray, N: int, m: int,
-             n: int) -> np.ndarray:
+def jacobian(H: np.ndarray | Callable[[np.ndarray], np.ndarray], x: np.ndarray, N: int, m: int, n: int) -> np.ndarray:
     """``H`` checked as shared (m, n) or per filter (N, m, n), or ``H(x)`` for a callable (a Jacobian)."""
     if callable(H):
         return as_matrix(H(x), "H(x)", N, m, n)
     return as_matrix(H, "H", N, m, n)
 
 
-def update(state: GaussianState, z: np.ndarray, H: np.ndarray | Callable[[np.ndarray], np.ndarray], R: np.ndarray,
-           *, mask: np.ndarray | None = None, h: MeasurementFunction | None = None,
-           residual_z: Residual | None = None, backend: str | None = None) -> tuple[GaussianState, UpdateResult]:
+def update(
+    state: GaussianState,
+    z: np.ndarray,
+    H: np.ndarray | Callable[[np.ndarray], np.ndarray],
+    R: np.ndarray,
+    *,
+    mask: np.ndarray | None = None,
+    h: MeasurementFunction | None = None,
+    residual_z: Residual | None = None,
+    backend: str | None = None,
+) -> tuple[GaussianState, UpdateResult]:
     """Joseph-form Kalman update of every filter with its own measurement; extended with ``h`` and ``H(x)``.
 
     Parameters

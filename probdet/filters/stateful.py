@@ -8,14 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from probdet.errors import InputError
-from probdet.filters.imm import (
-    IMMState,
-    IMMUpdateResult,
-    combine,
-    imm_predict,
-    imm_update,
-    mixing_probabilities,
-)
+from probdet.filters.imm import IMMState, IMMUpdateResult, combine, imm_predict, imm_update, mixing_probabilities
 from probdet.filters.kalman import GaussianState, MeasurementFunction, Residual, UpdateResult, predict, update
 
 __all__ = ["BatchKalmanFilter", "BatchIMMEstimator"]
@@ -76,8 +69,10 @@ class BatchKalmanFilter:
 
     def __init__(self, dim_x: int, dim_z: int, N: int = 1, dim_u: int = 0, *, backend: str | None = None) -> None:
         if dim_x < 1 or dim_z < 1 or N < 0 or dim_u < 0:
-            raise InputError(f"need dim_x >= 1, dim_z >= 1, N >= 0, dim_u >= 0; got dim_x={dim_x}, "
-                             f"dim_z={dim_z}, N={N}, dim_u={dim_u}")
+            raise InputError(
+                f"need dim_x >= 1, dim_z >= 1, N >= 0, dim_u >= 0; got dim_x={dim_x}, "
+                f"dim_z={dim_z}, N={N}, dim_u={dim_u}"
+            )
         self.dim_x, self.dim_z, self.dim_u, self.N = dim_x, dim_z, dim_u, N
         self.backend = backend
         self._x = np.zeros((N, dim_x))
@@ -105,8 +100,10 @@ class BatchKalmanFilter:
         v = np.asarray(value, dtype=float)
         if v.shape != (self.N, self.dim_x):
             if v.shape not in ((self.dim_x,), (self.dim_x, 1)):
-                raise InputError(f"x must have shape (N, dim_x) = ({self.N}, {self.dim_x}), ({self.dim_x},) "
-                                 f"or ({self.dim_x}, 1), got {v.shape}")
+                raise InputError(
+                    f"x must have shape (N, dim_x) = ({self.N}, {self.dim_x}), ({self.dim_x},) "
+                    f"or ({self.dim_x}, 1), got {v.shape}"
+                )
             v = np.tile(v.reshape(self.dim_x), (self.N, 1))
         self._x = v
 
@@ -121,8 +118,9 @@ class BatchKalmanFilter:
         n = self.dim_x
         if v.shape != (self.N, n, n):
             if v.shape != (n, n):
-                raise InputError(f"P must have shape (N, dim_x, dim_x) = ({self.N}, {n}, {n}) or ({n}, {n}), "
-                                 f"got {v.shape}")
+                raise InputError(
+                    f"P must have shape (N, dim_x, dim_x) = ({self.N}, {n}, {n}) or ({n}, {n}), got {v.shape}"
+                )
             v = np.tile(v, (self.N, 1, 1))
         self._P = v
 
@@ -149,21 +147,44 @@ class BatchKalmanFilter:
             return v.reshape(N, m), None
         if N == 1 and v.shape in ((m,), (m, 1), () if m == 1 else (m,)):
             return v.reshape(1, m), None
-        raise InputError(f"z must have shape (N, dim_z) = ({N}, {m})" + (f", ({m},) or ({m}, 1)" if N == 1 else "")
-                         + f" or None, got {v.shape}")
+        raise InputError(
+            f"z must have shape (N, dim_z) = ({N}, {m})"
+            + (f", ({m},) or ({m}, 1)" if N == 1 else "")
+            + f" or None, got {v.shape}"
+        )
 
-    def predict(self, u: np.ndarray | None = None, B: np.ndarray | None = None,
-                F: np.ndarray | None = None, Q: np.ndarray | None = None, *,
-                mask: np.ndarray | None = None) -> None:
+    def predict(
+        self,
+        u: np.ndarray | None = None,
+        B: np.ndarray | None = None,
+        F: np.ndarray | None = None,
+        Q: np.ndarray | None = None,
+        *,
+        mask: np.ndarray | None = None,
+    ) -> None:
         """Predict every filter (filterpy's ``predict(u, B, F, Q)``); ``mask`` as in :func:`predict`."""
-        s = predict(self.state, self.F if F is None else F, self._square(self.Q if Q is None else Q, self.dim_x),
-                    self.B if B is None else B, u, mask=mask, backend=self.backend)
+        s = predict(
+            self.state,
+            self.F if F is None else F,
+            self._square(self.Q if Q is None else Q, self.dim_x),
+            self.B if B is None else B,
+            u,
+            mask=mask,
+            backend=self.backend,
+        )
         self._store(s)
         self.x_prior, self.P_prior = s.x.copy(), s.P.copy()
 
-    def update(self, z: np.ndarray | float | None, R: np.ndarray | None = None,
-               H: np.ndarray | MeasurementFunction | None = None, *, mask: np.ndarray | None = None,
-               h: MeasurementFunction | None = None, residual_z: Residual | None = None) -> None:
+    def update(
+        self,
+        z: np.ndarray | float | None,
+        R: np.ndarray | None = None,
+        H: np.ndarray | MeasurementFunction | None = None,
+        *,
+        mask: np.ndarray | None = None,
+        h: MeasurementFunction | None = None,
+        residual_z: Residual | None = None,
+    ) -> None:
         """Update every filter with its row of ``z`` (N, dim_z); ``mask`` False rows are skipped.
 
         ``z`` None skips every filter (filterpy's ``update(None)``). ``H`` may be a Jacobian
@@ -174,8 +195,9 @@ class BatchKalmanFilter:
         if none_mask is not None:
             mask = none_mask
         R = self._square(self.R if R is None else R, self.dim_z)
-        s, res = update(self.state, zz, self.H if H is None else H, R, mask=mask, h=h, residual_z=residual_z,
-                        backend=self.backend)
+        s, res = update(
+            self.state, zz, self.H if H is None else H, R, mask=mask, h=h, residual_z=residual_z, backend=self.backend
+        )
         self._store(s)
         self.result = res
         self.y, self.S, self.K = res.y, res.S, res.K
@@ -277,8 +299,9 @@ class BatchIMMEstimator:
         self.x_post, self.P_post = self.x.copy(), self.P.copy()
 
     def _gather(self, mu: np.ndarray) -> IMMState:
-        return IMMState(np.stack([f.x for f in self.filters], axis=1),
-                        np.stack([f.P for f in self.filters], axis=1), mu)
+        return IMMState(
+            np.stack([f.x for f in self.filters], axis=1), np.stack([f.P for f in self.filters], axis=1), mu
+        )
 
     def _scatter(self, s: IMMState) -> None:
         for j, f in enumerate(self.filters):
@@ -291,9 +314,16 @@ class BatchIMMEstimator:
     def predict(self, u: np.ndarray | None = None, *, mask: np.ndarray | None = None) -> None:
         """Mix, then predict every model with its own ``F, Q`` (and ``B`` with ``u``)."""
         B = None if u is None else _stack_models([f.B for f in self.filters], self.N)
-        s = imm_predict(self._gather(self.mu), _stack_models([f.F for f in self.filters], self.N),
-                        _stack_models([f._square(f.Q, f.dim_x) for f in self.filters], self.N), self.M, B, u,
-                        mask=mask, backend=self.filters[0].backend)
+        s = imm_predict(
+            self._gather(self.mu),
+            _stack_models([f.F for f in self.filters], self.N),
+            _stack_models([f._square(f.Q, f.dim_x) for f in self.filters], self.N),
+            self.M,
+            B,
+            u,
+            mask=mask,
+            backend=self.filters[0].backend,
+        )
         self._scatter(s)
         for f in self.filters:
             f.x_prior, f.P_prior = f.x.copy(), f.P.copy()
@@ -301,9 +331,15 @@ class BatchIMMEstimator:
         self._combine(s.mu)
         self.x_prior, self.P_prior = self.x.copy(), self.P.copy()
 
-    def update(self, z: np.ndarray | float | None, *, mask: np.ndarray | None = None,
-               H: MeasurementFunction | None = None, h: MeasurementFunction | None = None,
-               residual_z: Residual | None = None) -> None:
+    def update(
+        self,
+        z: np.ndarray | float | None,
+        *,
+        mask: np.ndarray | None = None,
+        H: MeasurementFunction | None = None,
+        h: MeasurementFunction | None = None,
+        residual_z: Residual | None = None,
+    ) -> None:
         """Update every model with ``z`` (N, dim_z) and the model probabilities ``mu``.
 
         ``z`` takes the shapes :meth:`BatchKalmanFilter.update` takes. An extended update passes
@@ -316,13 +352,21 @@ class BatchIMMEstimator:
         if none_mask is not None:
             mask = none_mask
         R = _stack_models([f._square(f.R, f.dim_z) for f in self.filters], self.N)
-        s, res = imm_update(self._gather(self.cbar), z,
-                            _stack_models([f.H for f in self.filters], self.N) if H is None else H,
-                            R, mask=mask, h=h, residual_z=residual_z, backend=f0.backend)
+        s, res = imm_update(
+            self._gather(self.cbar),
+            z,
+            _stack_models([f.H for f in self.filters], self.N) if H is None else H,
+            R,
+            mask=mask,
+            h=h,
+            residual_z=residual_z,
+            backend=f0.backend,
+        )
         self._scatter(s)
         for j, f in enumerate(self.filters):
-            f.result = UpdateResult(res.y[:, j], res.S[:, j], res.K[:, j], res.d2[:, j],
-                                    res.log_likelihood[:, j], res.mask)
+            f.result = UpdateResult(
+                res.y[:, j], res.S[:, j], res.K[:, j], res.d2[:, j], res.log_likelihood[:, j], res.mask
+            )
             f.y, f.S, f.K = f.result.y, f.result.S, f.result.K
             f.x_post, f.P_post = f.x.copy(), f.P.copy()
         self.result = res

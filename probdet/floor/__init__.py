@@ -14,5 +14,15 @@ from probdet.floor.colours import FloorColours, FloorDistanceTable, floor_distan
 from probdet.floor.floor_params import FloorParams
 from probdet.floor.free_space import FreeSpace, free_space_pixels
 
-__all__ = ["FloorColours", "ward_floor_colours", "floor_distance", "FloorDistanceTable", "RayGrid", "Boundary",
-           "scan_boundary", "FloorParams", "FreeSpace", "free_space_pixels"]
+__all__ = [
+    "FloorColours",
+    "ward_floor_colours",
+    "floor_distance",
+    "FloorDistanceTable",
+    "RayGrid",
+    "Boundary",
+    "scan_boundary",
+    "FloorParams",
+    "FreeSpace",
+    "free_space_pixels",
+]

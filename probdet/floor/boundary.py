@@ -53,14 +53,20 @@ class RayGrid:
         radius = np.arange(camera.r_min_px, camera.r_max_px + 1e-9, step_px)
         mu = (camera.cx + np.cos(angle)[:, None] * radius[None, :]).astype(np.float32)
         mv = (camera.cy + np.sin(angle)[:, None] * radius[None, :]).astype(np.float32)
-        return cls(angle_rad=angle, radius_px=radius, map_u=mu, map_v=mv,
-                   centre_uv=(float(camera.cx), float(camera.cy)),
-                   direction=np.stack([np.cos(angle), np.sin(angle)], axis=1))
+        return cls(
+            angle_rad=angle,
+            radius_px=radius,
+            map_u=mu,
+            map_v=mv,
+            centre_uv=(float(camera.cx), float(camera.cy)),
+            direction=np.stack([np.cos(angle), np.sin(angle)], axis=1),
+        )
 
     def sample(self, image: np.ndarray) -> np.ndarray:
         """Polar image (R, S, C) of ``image`` along the rays (bilinear, border black)."""
-        return cv2.remap(image, self.map_u, self.map_v, interpolation=cv2.INTER_LINEAR,
-                         borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+        return cv2.remap(
+            image, self.map_u, self.map_v, interpolation=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0
+        )
 
     def sample_packed(self, image: np.ndarray) -> np.ndarray:
         """Polar samples (R, S) of a uint8 (H, W, 3) image, each pixel's channels packed in a uint32.
@@ -69,8 +75,9 @@ class RayGrid:
         One 4-channel remap is cheaper than splitting the three channels afterwards.
         """
         four = cv2.cvtColor(image, cv2.COLOR_BGR2BGRA)  # appends a constant byte, keeps the order
-        polar = cv2.remap(four, self.map_u, self.map_v, interpolation=cv2.INTER_LINEAR,
-                          borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+        polar = cv2.remap(
+            four, self.map_u, self.map_v, interpolation=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0
+        )
         return polar.view("<u4")[..., 0]
 
     def pixel(self, ray: np.ndarray, radius_px: np.ndarray) -> np.ndarray:
@@ -100,8 +107,9 @@ class Boundary:
     pixels_uv: np.ndarray
 
 
-def scan_boundary(distance: np.ndarray, sigma: np.ndarray, grid: RayGrid, *, p: int,
-                  rays: np.ndarray | None = None) -> Boundary:
+def scan_boundary(
+    distance: np.ndarray, sigma: np.ndarray, grid: RayGrid, *, p: int, rays: np.ndarray | None = None
+) -> Boundary:
     """First run of ``p`` consecutive non-floor samples along each ray (paper Section 3.1.1).
 
     Parameters
@@ -140,9 +148,9 @@ def scan_boundary(distance: np.ndarray, sigma: np.ndarray, grid: RayGrid, *, p: 
         first = np.zeros(len(idx), dtype=np.intp)
         found = np.zeros(len(idx), dtype=bool)
     else:
-        run = nonfloor[:, : S - p + 1] & nonfloor[:, 1: S - p + 2] if p > 1 else nonfloor.copy()
+        run = nonfloor[:, : S - p + 1] & nonfloor[:, 1 : S - p + 2] if p > 1 else nonfloor.copy()
         for k in range(2, p):  # run[:, s]: samples s .. s+p-1 all non-floor (shifted ANDs)
-            run &= nonfloor[:, k: S - p + 1 + k]
+            run &= nonfloor[:, k : S - p + 1 + k]
         first = np.argmax(run, axis=1)
         found = run[np.arange(run.shape[0]), first]
     radius = np.where(found, grid.radius_px[np.minimum(first, S - 1)], np.nan)

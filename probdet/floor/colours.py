@@ -41,8 +41,9 @@ def _spread(points: np.ndarray, labels: np.ndarray, centres: np.ndarray) -> np.n
     return np.linalg.norm(points - centres[labels], axis=1)
 
 
-def ward_floor_colours(colours: np.ndarray, *, T_D: float, T_N: int, max_initial: int = 160,
-                       cov_floor: float = 4.0) -> FloorColours:
+def ward_floor_colours(
+    colours: np.ndarray, *, T_D: float, T_N: int, max_initial: int = 160, cov_floor: float = 4.0
+) -> FloorColours:
     """Representative floor colours by the paper's clustering (eqs. 6-8).
 
     ``D(C1, C2) = d(C1 u C2) - d(C1) - d(C2)`` with ``d(C) = sum_{x in C} ||x - c||``; the pair
@@ -117,9 +118,11 @@ def ward_floor_colours(colours: np.ndarray, *, T_D: float, T_N: int, max_initial
         pos = np.full(n_cl, -1)
         pos[others] = np.arange(len(others))
         member = pos[labels] >= 0
-        di = np.bincount(pos[labels[member]],
-                         weights=np.linalg.norm(x[member] - c_union[pos[labels[member]]], axis=1),
-                         minlength=len(others))
+        di = np.bincount(
+            pos[labels[member]],
+            weights=np.linalg.norm(x[member] - c_union[pos[labels[member]]], axis=1),
+            minlength=len(others),
+        )
         return dk + di - d_self[k] - d_self[others]
 
     # pairwise D for the initial clusters (symmetric; inf on the diagonal)
@@ -165,8 +168,10 @@ def ward_floor_colours(colours: np.ndarray, *, T_D: float, T_N: int, max_initial
         if cost.min() > T_D:  # eq. 7 holds for the merged cluster
             retire(i)
     if not reps:
-        raise InputError(f"floor learning found no representative colour (no cluster larger than "
-                         f"T_N={T_N}); the free-space region may be too small or T_D too low")
+        raise InputError(
+            f"floor learning found no representative colour (no cluster larger than "
+            f"T_N={T_N}); the free-space region may be too small or T_D too low"
+        )
     reps_arr = np.array(sorted(reps))
     means, cov_invs = [], []
     for k in reps_arr:  # loop over the few representative colours
@@ -175,8 +180,7 @@ def ward_floor_colours(colours: np.ndarray, *, T_D: float, T_N: int, max_initial
         cov = cov + cov_floor * np.eye(3)
         means.append(xs.mean(axis=0))
         cov_invs.append(np.linalg.inv(cov))
-    return FloorColours(mean=np.array(means), cov_inv=np.array(cov_invs),
-                        size=counts[reps_arr].astype(int))
+    return FloorColours(mean=np.array(means), cov_inv=np.array(cov_invs), size=counts[reps_arr].astype(int))
 
 
 def floor_distance(pixels: np.ndarray, colours: FloorColours) -> np.ndarray:
@@ -242,7 +246,7 @@ class FloorDistanceTable:
         if not (np.isfinite(d_max) and d_max > 0):
             raise InputError(f"d_max={d_max} must be a positive number")
         n = 256 >> shift
-        centres = (np.arange(n, dtype=np.float32) * (1 << shift) + 0.5 * ((1 << shift) - 1))
+        centres = np.arange(n, dtype=np.float32) * (1 << shift) + 0.5 * ((1 << shift) - 1)
         b, c = np.meshgrid(centres, centres, indexing="ij")
         plane = np.stack([b.ravel(), c.ravel()], axis=1)  # (n^2, 2): the last two channels
         table = np.empty((n, n * n), dtype=np.float16)

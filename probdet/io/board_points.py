@@ -39,8 +39,7 @@ from probdet.io.yamlio import dump_yaml
 
 __all__ = ["BoardPoints", "read_board_points", "write_board_csv", "save_board_unified", "grid_spacing"]
 
-_PIXEL_COLUMNS = (("u", "v", 0.0), ("u_col_0based", "v_row_0based", 0.0),
-                  ("u_col_1based", "v_row_1based", 1.0))
+_PIXEL_COLUMNS = (("u", "v", 0.0), ("u_col_0based", "v_row_0based", 0.0), ("u_col_1based", "v_row_1based", 1.0))
 _BOARD_COLUMNS = (("X_board", "Y_board", "Z_board"), ("X", "Y", "Z"))
 
 
@@ -87,8 +86,10 @@ def read_board_points(path: str | Path, *, square_m: float | None = None) -> Boa
     elif path.suffix.lower() in (".xml", ".yml", ".yaml"):
         views, size = _read_storage(path)
     else:
-        raise InputError(f"unknown correspondence file type {path.suffix!r}; use .csv or an OpenCV "
-                         "FileStorage .xml/.yml", source=path)
+        raise InputError(
+            f"unknown correspondence file type {path.suffix!r}; use .csv or an OpenCV FileStorage .xml/.yml",
+            source=path,
+        )
     if square_m is not None:
         if not (math.isfinite(square_m) and square_m > 0.0):
             raise InputError(f"the square size must be > 0 m, got {square_m}", source=path)
@@ -114,16 +115,20 @@ def _read_csv(path: Path) -> tuple[list[BoardView], None]:
     pix = next((p for p in _PIXEL_COLUMNS if p[0] in col and p[1] in col), None)
     board = next((b for b in _BOARD_COLUMNS if b[0] in col and b[1] in col), None)
     if view_col is None or pix is None or board is None:
-        raise InputError("the header needs a view column (image or view), pixel columns (u,v or "
-                         "u_col_0based,v_row_0based or u_col_1based,v_row_1based) and board columns "
-                         f"(X_board,Y_board or X,Y); got '{','.join(header)}'", source=path,
-                         where=f"row {hline}")
+        raise InputError(
+            "the header needs a view column (image or view), pixel columns (u,v or "
+            "u_col_0based,v_row_0based or u_col_1based,v_row_1based) and board columns "
+            f"(X_board,Y_board or X,Y); got '{','.join(header)}'",
+            source=path,
+            where=f"row {hline}",
+        )
     names: list[str] = []
     data: list[list[float]] = []
     for (line_no, _), row in zip(numbered[1:], rows[1:], strict=True):
         if len(row) != len(header):
-            raise InputError(f"has {len(row)} fields, the header has {len(header)}", source=path,
-                             where=f"row {line_no}")
+            raise InputError(
+                f"has {len(row)} fields, the header has {len(header)}", source=path, where=f"row {line_no}"
+            )
         vals = []
         for name in (pix[0], pix[1], board[0], board[1], board[2]):
             if name not in col:  # Z absent: a planar board
@@ -133,15 +138,16 @@ def _read_csv(path: Path) -> tuple[list[BoardView], None]:
             try:
                 v = float(cell)
             except ValueError:
-                raise InputError(f"expected a number, got {cell!r}", source=path,
-                                 where=f"row {line_no}, column '{name}'") from None
+                raise InputError(
+                    f"expected a number, got {cell!r}", source=path, where=f"row {line_no}, column '{name}'"
+                ) from None
             if not math.isfinite(v):
-                raise InputError(f"non-finite value {cell!r}", source=path,
-                                 where=f"row {line_no}, column '{name}'")
+                raise InputError(f"non-finite value {cell!r}", source=path, where=f"row {line_no}, column '{name}'")
             vals.append(v)
         if vals[4] != 0.0:
-            raise InputError("board points must be planar (Z = 0)", source=path,
-                             where=f"row {line_no}, column '{board[2]}'")
+            raise InputError(
+                "board points must be planar (Z = 0)", source=path, where=f"row {line_no}, column '{board[2]}'"
+            )
         name = row[col[view_col]].strip()
         if not name:
             raise InputError("blank view name", source=path, where=f"row {line_no}, column '{view_col}'")
@@ -153,8 +159,10 @@ def _read_csv(path: Path) -> tuple[list[BoardView], None]:
     arr[:, :2] -= pix[2]
     order = list(dict.fromkeys(names))
     labels = np.array(names, dtype=object)
-    views = [BoardView(n, np.column_stack([arr[labels == n, 2:4], np.zeros(int((labels == n).sum()))]),
-                       arr[labels == n, :2]) for n in order]  # loop over views
+    views = [
+        BoardView(n, np.column_stack([arr[labels == n, 2:4], np.zeros(int((labels == n).sum()))]), arr[labels == n, :2])
+        for n in order
+    ]  # loop over views
     return views, None
 
 
@@ -164,8 +172,9 @@ def _read_storage(path: Path) -> tuple[list[BoardView], tuple[int, int] | None]:
     try:
         fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ)
     except cv2.error as exc:
-        raise InputError(f"not a readable OpenCV FileStorage file ({str(exc).strip().splitlines()[-1]})",
-                         source=path) from None
+        raise InputError(
+            f"not a readable OpenCV FileStorage file ({str(exc).strip().splitlines()[-1]})", source=path
+        ) from None
     try:
         if not fs.isOpened():
             raise InputError("not a readable OpenCV FileStorage file", source=path)
@@ -175,8 +184,10 @@ def _read_storage(path: Path) -> tuple[list[BoardView], tuple[int, int] | None]:
                 raise InputError(f"missing node '{k}' (found {', '.join(keys) or 'none'})", source=path)
         ip, op = fs.getNode("imagePoints"), fs.getNode("objectPoints")
         if not (ip.isSeq() and op.isSeq()) or ip.size() != op.size() or ip.size() == 0:
-            raise InputError(f"imagePoints and objectPoints must be sequences of the same length, got "
-                             f"{ip.size()} and {op.size()}", source=path)
+            raise InputError(
+                f"imagePoints and objectPoints must be sequences of the same length, got {ip.size()} and {op.size()}",
+                source=path,
+            )
         views = []
         for i in range(ip.size()):  # loop over views
             uv, P = ip.at(i).mat(), op.at(i).mat()
@@ -185,8 +196,9 @@ def _read_storage(path: Path) -> tuple[list[BoardView], tuple[int, int] | None]:
             uv = np.asarray(uv, dtype=float).reshape(-1, 2)
             P = np.asarray(P, dtype=float).reshape(-1, 3)
             if uv.shape[0] != P.shape[0]:
-                raise InputError(f"{uv.shape[0]} image points but {P.shape[0]} object points",
-                                 source=path, where=f"view {i}")
+                raise InputError(
+                    f"{uv.shape[0]} image points but {P.shape[0]} object points", source=path, where=f"view {i}"
+                )
             if np.any(P[:, 2] != 0.0):
                 raise InputError("object points must be planar (Z = 0)", source=path, where=f"view {i}")
             try:
@@ -198,8 +210,7 @@ def _read_storage(path: Path) -> tuple[list[BoardView], tuple[int, int] | None]:
             node = fs.getNode("imageSize")
             vals = [node.at(j).real() for j in range(node.size())] if node.isSeq() else []
             if len(vals) != 2 or not all(v > 0 and float(v).is_integer() for v in vals):
-                raise InputError(f"imageSize must be two positive integers (width height), got {vals}",
-                                 source=path)
+                raise InputError(f"imageSize must be two positive integers (width height), got {vals}", source=path)
             size = (int(vals[0]), int(vals[1]))
         return views, size
     finally:
@@ -213,15 +224,26 @@ def write_board_csv(path: str | Path, views: list[BoardView]) -> None:
     w.writerow(["image", "corner", "u", "v", "X", "Y", "Z"])
     for v in views:  # loop over views; rows are written by the csv module
         for k in range(v.pixels_uv.shape[0]):
-            w.writerow([v.name, k, format_float(float(v.pixels_uv[k, 0]), 4),
-                        format_float(float(v.pixels_uv[k, 1]), 4),
-                        *(format_float(float(x), 6) for x in v.points_board[k])])
+            w.writerow(
+                [
+                    v.name,
+                    k,
+                    format_float(float(v.pixels_uv[k, 0]), 4),
+                    format_float(float(v.pixels_uv[k, 1]), 4),
+                    *(format_float(float(x), 6) for x in v.points_board[k]),
+                ]
+            )
     atomic_write_text(path, buf.getvalue())
 
 
-def save_board_unified(result: BoardCalibration, path: str | Path, *,
-                       image_size: tuple[int, int] | None = None,
-                       floor: HyperbolicMirror | None = None, comment: str | None = None) -> None:
+def save_board_unified(
+    result: BoardCalibration,
+    path: str | Path,
+    *,
+    image_size: tuple[int, int] | None = None,
+    floor: HyperbolicMirror | None = None,
+    comment: str | None = None,
+) -> None:
     """Write a board calibration as a ``probdet-unified/1`` file, atomically.
 
     ``xi``, ``fx = gamma_x``, ``fy = gamma_y``, ``cx``, ``cy`` and ``distortion = [k1, k2, p1, p2]``
@@ -231,27 +253,47 @@ def save_board_unified(result: BoardCalibration, path: str | Path, *,
     the header says how to add them. Standard deviations and the RMS go into the header comment.
     """
     k, s = result.intrinsics, result.std
-    data: dict[str, Any] = {"format": UNIFIED_FORMAT, "model": "unified", "xi": k.xi, "fx": k.gamma_x,
-                            "fy": k.gamma_y, "skew": 0.0, "cx": k.cx, "cy": k.cy,
-                            "distortion": [k.k1, k.k2, k.p1, k.p2]}
+    data: dict[str, Any] = {
+        "format": UNIFIED_FORMAT,
+        "model": "unified",
+        "xi": k.xi,
+        "fx": k.gamma_x,
+        "fy": k.gamma_y,
+        "skew": 0.0,
+        "cx": k.cx,
+        "cy": k.cy,
+        "distortion": [k.k1, k.k2, k.p1, k.p2],
+    }
     if image_size is not None:
         data["width"], data["height"] = int(image_size[0]), int(image_size[1])
     if floor is not None:
-        data.update({"c": float(floor.c), "Z": float(floor.Z), "r_min_px": float(floor.r_min_px),
-                     "r_max_px": float(floor.r_max_px),
-                     "mount": {"x": float(floor.mount_x), "y": float(floor.mount_y)},
-                     "pixel_sigma": float(floor.pixel_sigma)})
+        data.update(
+            {
+                "c": float(floor.c),
+                "Z": float(floor.Z),
+                "r_min_px": float(floor.r_min_px),
+                "r_max_px": float(floor.r_max_px),
+                "mount": {"x": float(floor.mount_x), "y": float(floor.mount_y)},
+                "pixel_sigma": float(floor.pixel_sigma),
+            }
+        )
     data = {key: (float(v) if isinstance(v, np.floating) else v) for key, v in data.items()}
-    head = [f"Checkerboard calibration (probdet calibrate-board): {len(result.views)} views, "
-            f"{result.n_points} corners, RMS {result.rms_px:.4f} px per point, condition number of J^T J "
-            f"{result.condition:.3g}",
-            f"free: {', '.join(result.model.free_names())}",
-            "1-sigma: " + ", ".join(f"{n} {getattr(s, n):.4g}" for n in ("xi", "gamma_x", "gamma_y",
-                                                                        "cx", "cy", "k1", "k2", "p1", "p2")),
-            "xi, fx, fy, cx, cy, distortion (k1, k2, p1, p2): OpenCV omnidir's xi, K and D."]
+    head = [
+        f"Checkerboard calibration (probdet calibrate-board): {len(result.views)} views, "
+        f"{result.n_points} corners, RMS {result.rms_px:.4f} px per point, condition number of J^T J "
+        f"{result.condition:.3g}",
+        f"free: {', '.join(result.model.free_names())}",
+        "1-sigma: "
+        + ", ".join(
+            f"{n} {getattr(s, n):.4g}" for n in ("xi", "gamma_x", "gamma_y", "cx", "cy", "k1", "k2", "p1", "p2")
+        ),
+        "xi, fx, fy, cx, cy, distortion (k1, k2, p1, p2): OpenCV omnidir's xi, K and D.",
+    ]
     if floor is None:
-        head.append("c, Z, r_min_px, r_max_px are absent: add them (or calibrate with --floor-height "
-                    "and --mirror-c) to use this file as a probdet camera.")
+        head.append(
+            "c, Z, r_min_px, r_max_px are absent: add them (or calibrate with --floor-height "
+            "and --mirror-c) to use this file as a probdet camera."
+        )
     if result.rejected:
         head.append("rejected views: " + "; ".join(f"{r.name} ({r.reason})" for r in result.rejected))
     if comment:

@@ -18,13 +18,20 @@ from probdet.errors import InputError, check_format
 from probdet.io.atomic import atomic_write_text
 from probdet.io.yamlio import dump_yaml, load_yaml
 
-__all__ = ["load_camera", "save_camera", "camera_from_spec", "load_unified", "save_unified",
-           "UNIFIED_FORMAT", "check_annulus_in_image", "check_rim"]
+__all__ = [
+    "load_camera",
+    "save_camera",
+    "camera_from_spec",
+    "load_unified",
+    "save_unified",
+    "UNIFIED_FORMAT",
+    "check_annulus_in_image",
+    "check_rim",
+]
 
 UNIFIED_FORMAT = "probdet-unified/1"
 _UNIFIED_REQUIRED = ("xi", "fx", "fy", "cx", "cy", "c", "Z", "r_min_px", "r_max_px")
-_UNIFIED_OPTIONAL = ("format", "model", "skew", "distortion", "width", "height", "mount",
-                     "pixel_sigma")
+_UNIFIED_OPTIONAL = ("format", "model", "skew", "distortion", "width", "height", "mount", "pixel_sigma")
 _FOCAL_RTOL = 1e-6  # fx and fy must agree this well: the mirror model has one focal length
 
 
@@ -57,8 +64,7 @@ def camera_from_spec(spec: Any, *, base: str | Path, source: str | Path) -> Hype
             raise InputError(exc.problem, source=source, where=where) from None
         except ArithmeticError as exc:
             raise _out_of_range(exc, spec, source, prefix="camera: ") from None
-    raise InputError("must be a path to a camera file or an inline mapping", source=source,
-                     where="field 'camera'")
+    raise InputError("must be a path to a camera file or an inline mapping", source=source, where="field 'camera'")
 
 
 def check_rim(camera: HyperbolicMirror) -> None:
@@ -72,13 +78,23 @@ def check_rim(camera: HyperbolicMirror) -> None:
     uc = camera.unified()
     horizon_px = uc.gamma / uc.xi
     if not camera.r_max_px < horizon_px:
-        raise InputError(f"{camera.r_max_px:g} px reaches the mirror's horizon at {horizon_px:.1f} px (where rays "
-                         "reach elevation 0; beyond it the mirror sees no floor): r_max_px must stay inside the "
-                         "mirror rim, below the horizon", where="field 'r_max_px'")
+        raise InputError(
+            f"{camera.r_max_px:g} px reaches the mirror's horizon at {horizon_px:.1f} px (where rays "
+            "reach elevation 0; beyond it the mirror sees no floor): r_max_px must stay inside the "
+            "mirror rim, below the horizon",
+            where="field 'r_max_px'",
+        )
 
 
-def check_annulus_in_image(camera: HyperbolicMirror, width: int, height: int, *, source: str | Path | None = None,
-                           where: str | None = None, image: str | None = None) -> None:
+def check_annulus_in_image(
+    camera: HyperbolicMirror,
+    width: int,
+    height: int,
+    *,
+    source: str | Path | None = None,
+    where: str | None = None,
+    image: str | None = None,
+) -> None:
     """Refuse a usable annulus (radius ``r_max_px`` around ``(cx, cy)``) that leaves a ``width`` x ``height`` image.
 
     Parameters
@@ -95,9 +111,13 @@ def check_annulus_in_image(camera: HyperbolicMirror, width: int, height: int, *,
     inner = min(camera.cx, camera.cy, width - 1 - camera.cx, height - 1 - camera.cy)
     if camera.r_max_px > inner:
         of = f" ({image})" if image else ""
-        raise InputError(f"the usable annulus leaves the {width}x{height} image{of}: r_max_px {camera.r_max_px:g} "
-                         f"but the mirror axis ({camera.cx:g}, {camera.cy:g}) is {inner:g} px from the nearest "
-                         "edge", source=source, where=where)
+        raise InputError(
+            f"the usable annulus leaves the {width}x{height} image{of}: r_max_px {camera.r_max_px:g} "
+            f"but the mirror axis ({camera.cx:g}, {camera.cy:g}) is {inner:g} px from the nearest "
+            "edge",
+            source=source,
+            where=where,
+        )
 
 
 def _physical(camera: HyperbolicMirror) -> HyperbolicMirror:
@@ -128,23 +148,38 @@ def save_unified(camera: HyperbolicMirror, path: str | Path, *, comment: str | N
     ``intrinsics: [xi, fx, fy, cx, cy]``; ``c``, ``Z``, the annulus and the mount bring it back.
     """
     uc = camera.unified()
-    data: dict[str, Any] = {"format": UNIFIED_FORMAT, "model": "unified", "xi": float(uc.xi),
-                            "fx": float(uc.gamma), "fy": float(uc.gamma), "skew": 0.0,
-                            "cx": float(uc.cx), "cy": float(uc.cy),
-                            "distortion": [0.0, 0.0, 0.0, 0.0]}
+    data: dict[str, Any] = {
+        "format": UNIFIED_FORMAT,
+        "model": "unified",
+        "xi": float(uc.xi),
+        "fx": float(uc.gamma),
+        "fy": float(uc.gamma),
+        "skew": 0.0,
+        "cx": float(uc.cx),
+        "cy": float(uc.cy),
+        "distortion": [0.0, 0.0, 0.0, 0.0],
+    }
     if camera.width is not None:
         data["width"] = camera.width
     if camera.height is not None:
         data["height"] = camera.height
-    data.update({"c": float(camera.c), "Z": float(camera.Z), "r_min_px": float(camera.r_min_px),
-                 "r_max_px": float(camera.r_max_px),
-                 "mount": {"x": float(camera.mount_x), "y": float(camera.mount_y)},
-                 "pixel_sigma": float(camera.pixel_sigma)})
-    head = ("Unified (Mei / Geyer-Daniilidis) model of a probdet hyperbolic-mirror camera.\n"
-            "xi, fx = fy = gamma, cx, cy: OpenCV omnidir (D = 0), GTSAM Cal3Unified, Kalibr omni.\n"
-            "Unified frame: origin at the mirror focus, (x, y, z) = (X, Y, c - Z) of mirror\n"
-            "coordinates, z toward the floor; left-handed (docs/camera.md).\n"
-            "c, Z, r_min_px, r_max_px, mount, pixel_sigma: what probdet needs to come back.")
+    data.update(
+        {
+            "c": float(camera.c),
+            "Z": float(camera.Z),
+            "r_min_px": float(camera.r_min_px),
+            "r_max_px": float(camera.r_max_px),
+            "mount": {"x": float(camera.mount_x), "y": float(camera.mount_y)},
+            "pixel_sigma": float(camera.pixel_sigma),
+        }
+    )
+    head = (
+        "Unified (Mei / Geyer-Daniilidis) model of a probdet hyperbolic-mirror camera.\n"
+        "xi, fx = fy = gamma, cx, cy: OpenCV omnidir (D = 0), GTSAM Cal3Unified, Kalibr omni.\n"
+        "Unified frame: origin at the mirror focus, (x, y, z) = (X, Y, c - Z) of mirror\n"
+        "coordinates, z toward the floor; left-handed (docs/camera.md).\n"
+        "c, Z, r_min_px, r_max_px, mount, pixel_sigma: what probdet needs to come back."
+    )
     if comment:
         head = comment + "\n" + head
     text = "".join(f"# {line}\n" for line in head.splitlines()) + dump_yaml(data)
@@ -169,20 +204,20 @@ def load_unified(path: str | Path) -> HyperbolicMirror:
         raise _out_of_range(exc, data, path) from None
 
 
-def _out_of_range(exc: ArithmeticError, data: dict[str, Any], source: str | Path, *,
-                  prefix: str = "") -> InputError:
+def _out_of_range(exc: ArithmeticError, data: dict[str, Any], source: str | Path, *, prefix: str = "") -> InputError:
     """The error for a camera whose numbers overflow or divide by zero, naming the odd field."""
-    odd = [k for k, v in data.items() if isinstance(v, int | float) and not isinstance(v, bool)
-           and v != 0 and not 1e-100 < abs(v) < 1e100]
+    odd = [
+        k
+        for k, v in data.items()
+        if isinstance(v, int | float) and not isinstance(v, bool) and v != 0 and not 1e-100 < abs(v) < 1e100
+    ]
     where = f"{prefix}field '{odd[0]}'" if odd else (prefix.rstrip(": ") or None)
-    return InputError(f"value out of range for a camera ({type(exc).__name__}: {exc})", source=source,
-                      where=where)
+    return InputError(f"value out of range for a camera ({type(exc).__name__}: {exc})", source=source, where=where)
 
 
 def _num(data: dict[str, Any], key: str) -> float:
     v = data[key]
-    if (isinstance(v, bool) or not isinstance(v, int | float) or abs(v) > 1e300
-            or not math.isfinite(float(v))):
+    if isinstance(v, bool) or not isinstance(v, int | float) or abs(v) > 1e300 or not math.isfinite(float(v)):
         raise InputError(f"must be a finite number, got {v!r}", where=f"field '{key}'")
     return float(v)
 
@@ -192,8 +227,9 @@ def _unified_from_mapping(data: dict[str, Any]) -> HyperbolicMirror:
         raise InputError(f"missing 'format: {UNIFIED_FORMAT}'", where="field 'format'")
     check_format(data["format"], UNIFIED_FORMAT)
     if data.get("model", "unified") != "unified":
-        raise InputError(f"unknown model {data['model']!r}; a {UNIFIED_FORMAT} file holds 'unified'",
-                         where="field 'model'")
+        raise InputError(
+            f"unknown model {data['model']!r}; a {UNIFIED_FORMAT} file holds 'unified'", where="field 'model'"
+        )
     known = set(_UNIFIED_REQUIRED) | set(_UNIFIED_OPTIONAL)
     for k in data:
         if k not in known:
@@ -205,16 +241,23 @@ def _unified_from_mapping(data: dict[str, Any]) -> HyperbolicMirror:
     if v["fx"] <= 0.0:
         raise InputError(f"must be > 0 px, got {v['fx']}", where="field 'fx'")
     if abs(v["fx"] - v["fy"]) > _FOCAL_RTOL * abs(v["fx"]):
-        raise InputError(f"fy = {v['fy']} differs from fx = {v['fx']}: the hyperbolic-mirror model "
-                         "has one focal length (set both to their mean to accept that)",
-                         where="field 'fy'")
+        raise InputError(
+            f"fy = {v['fy']} differs from fx = {v['fx']}: the hyperbolic-mirror model "
+            "has one focal length (set both to their mean to accept that)",
+            where="field 'fy'",
+        )
     if "skew" in data and _num(data, "skew") != 0.0:
         raise InputError("must be 0: the hyperbolic-mirror model has no skew", where="field 'skew'")
     dist = data.get("distortion", [0.0, 0.0, 0.0, 0.0])
-    if (not isinstance(dist, list) or len(dist) != 4
-            or any(isinstance(d, bool) or not isinstance(d, int | float) or d != 0 for d in dist)):
-        raise InputError(f"must be [0, 0, 0, 0] (k1, k2, p1, p2): the hyperbolic-mirror model has no "
-                         f"lens distortion, got {dist!r}", where="field 'distortion'")
+    if (
+        not isinstance(dist, list)
+        or len(dist) != 4
+        or any(isinstance(d, bool) or not isinstance(d, int | float) or d != 0 for d in dist)
+    ):
+        raise InputError(
+            f"must be [0, 0, 0, 0] (k1, k2, p1, p2): the hyperbolic-mirror model has no lens distortion, got {dist!r}",
+            where="field 'distortion'",
+        )
     kwargs: dict[str, Any] = {}
     if "pixel_sigma" in data:
         kwargs["pixel_sigma"] = _num(data, "pixel_sigma")
@@ -231,5 +274,6 @@ def _unified_from_mapping(data: dict[str, Any]) -> HyperbolicMirror:
                 raise InputError(f"must be a positive integer, got {w!r}", where=f"field '{k}'")
             kwargs[k] = w
     uc = UnifiedCamera(xi=v["xi"], gamma=v["fx"], cx=v["cx"], cy=v["cy"])
-    return HyperbolicMirror.from_unified(uc, c=v["c"], Z=v["Z"], r_min_px=v["r_min_px"],
-                                         r_max_px=v["r_max_px"], **kwargs)
+    return HyperbolicMirror.from_unified(
+        uc, c=v["c"], Z=v["Z"], r_min_px=v["r_min_px"], r_max_px=v["r_max_px"], **kwargs
+    )

@@ -36,8 +36,17 @@ def detection_rows(frame: int, t: float, detections: Iterable[Detection]) -> lis
     rows = []
     for d in detections:
         b = float(np.degrees(wrap_angle_rad(d.bearing_rad)))
-        rows.append([frame, format_float(t, 4), format_float(b, 3), format_float(d.range_m, 4),
-                     format_float(d.x_m, 4), format_float(d.y_m, 4), format_float(d.score, 4)])
+        rows.append(
+            [
+                frame,
+                format_float(t, 4),
+                format_float(b, 3),
+                format_float(d.range_m, 4),
+                format_float(d.x_m, 4),
+                format_float(d.y_m, 4),
+                format_float(d.score, 4),
+            ]
+        )
     return rows
 
 
@@ -48,9 +57,19 @@ def write_detections(path: str | Path, rows: Iterable[list[object]]) -> None:
 
 def read_detections(path: str | Path) -> DetectionTable:
     """Read and check a ``detections.csv`` (an empty table with only the header is valid)."""
-    cols = read_csv_table(path, [Column("frame", "int"), Column("t"), Column("bearing_deg"),
-                                 Column("range_m"), Column("x"), Column("y"), Column("score")],
-                          allow_empty=True)
+    cols = read_csv_table(
+        path,
+        [
+            Column("frame", "int"),
+            Column("t"),
+            Column("bearing_deg"),
+            Column("range_m"),
+            Column("x"),
+            Column("y"),
+            Column("score"),
+        ],
+        allow_empty=True,
+    )
     checks = [
         ("frame", cols["frame"] < 0, "frame must be >= 0"),
         ("bearing_deg", (cols["bearing_deg"] < -180) | (cols["bearing_deg"] > 180), "bearing must be in [-180, 180]"),
@@ -61,6 +80,12 @@ def read_detections(path: str | Path) -> DetectionTable:
         if np.any(bad):
             i = int(np.flatnonzero(bad)[0])
             raise InputError(problem, source=path, where=f"row {i + 2}, column '{name}'")
-    return DetectionTable(frame=cols["frame"], t=cols["t"],
-                          bearing_rad=wrap_angle_rad(np.radians(cols["bearing_deg"])),
-                          range_m=cols["range_m"], x=cols["x"], y=cols["y"], score=cols["score"])
+    return DetectionTable(
+        frame=cols["frame"],
+        t=cols["t"],
+        bearing_rad=wrap_angle_rad(np.radians(cols["bearing_deg"])),
+        range_m=cols["range_m"],
+        x=cols["x"],
+        y=cols["y"],
+        score=cols["score"],
+    )

@@ -37,9 +37,7 @@ def read_events(path: str | Path) -> Events:
     if np.any(t < 0):
         i = int(np.flatnonzero(t < 0)[0])
         raise InputError(
-            f"time {t[i]:g} is before the start (t must be >= 0)",
-            source=path,
-            where=f"row {i + 2}, column 't'",
+            f"time {t[i]:g} is before the start (t must be >= 0)", source=path, where=f"row {i + 2}, column 't'"
         )
     back = np.flatnonzero(np.diff(t) < 0)
     if back.size:
@@ -54,9 +52,7 @@ def read_events(path: str | Path) -> Events:
     check_bearing_deg(bearing_deg, path, "bearing_deg")
     if np.any(range_m < 0):
         i = int(np.flatnonzero(range_m < 0)[0])
-        raise InputError(
-            f"range {range_m[i]:g} m is negative", source=path, where=f"row {i + 2}, column 'range_m'"
-        )
+        raise InputError(f"range {range_m[i]:g} m is negative", source=path, where=f"row {i + 2}, column 'range_m'")
     given = {
         "bearing": np.isfinite(bearing_deg),
         "range": np.isfinite(range_m),

@@ -66,8 +66,7 @@ def write_image(path: str | Path, image: np.ndarray) -> None:
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix not in _WRITABLE:
-        raise InputError(f"unknown image extension {path.suffix!r}; use one of {', '.join(_WRITABLE)}",
-                         source=path)
+        raise InputError(f"unknown image extension {path.suffix!r}; use one of {', '.join(_WRITABLE)}", source=path)
     img = np.asarray(image)
     if img.ndim not in (2, 3) or (img.ndim == 3 and img.shape[2] not in (1, 3, 4)) or img.size == 0:
         raise InputError(f"image must have shape (H, W) or (H, W, 3), got {img.shape}", source=path)

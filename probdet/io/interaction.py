@@ -46,8 +46,7 @@ def read_interaction(root: str | Path) -> Interaction:
     root = Path(root)
     if not root.is_dir():
         raise InputError(
-            "not an interaction directory (does not exist)" if not root.exists() else "not a directory",
-            source=root,
+            "not an interaction directory (does not exist)" if not root.exists() else "not a directory", source=root
         )
     meta = read_meta(root / "interaction.yaml")
     events = read_events(root / "events.csv")
@@ -89,8 +88,9 @@ def write_interaction(
     return root
 
 
-def _write_files(tmp: Path, meta: InteractionMeta, events: Events, people: People | None,
-                 labels: Labels | None) -> None:
+def _write_files(
+    tmp: Path, meta: InteractionMeta, events: Events, people: People | None, labels: Labels | None
+) -> None:
     doc: dict[str, Any] = {
         "format": FORMAT,
         "name": meta.name,
@@ -132,9 +132,5 @@ def _write_files(tmp: Path, meta: InteractionMeta, events: Events, people: Peopl
         write_csv_rows(
             tmp / "labels.csv",
             ["t", "labeler", "partner_id"],
-            (
-                [format_float(float(labels.t[i])), labels.labeler[i], labels.partner_id[i]]
-                for i in range(len(labels.t))
-            ),
+            ([format_float(float(labels.t[i])), labels.labeler[i], labels.partner_id[i]] for i in range(len(labels.t))),
         )
-

@@ -37,8 +37,11 @@ class InteractionMeta:
             if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or v <= 0:
                 raise InputError(f"must be a positive number of seconds, got {v!r}", where=f"field '{n}'")
         if self.duration_s / self.step_s > MAX_STEPS:
-            raise InputError(f"duration_s / step_s = {self.duration_s / self.step_s:.3g} label steps; at most "
-                             f"{MAX_STEPS:.0e} are supported", where="field 'step_s'")
+            raise InputError(
+                f"duration_s / step_s = {self.duration_s / self.step_s:.3g} label steps; at most "
+                f"{MAX_STEPS:.0e} are supported",
+                where="field 'step_s'",
+            )
 
 
 def step_times(duration_s: float, step_s: float) -> np.ndarray:
@@ -71,9 +74,7 @@ def step_index(t: np.ndarray, duration_s: float, step_s: float, path: Path) -> n
     if np.any(out):
         i = int(np.flatnonzero(out)[0])
         raise InputError(
-            f"t={t[i]:g} is outside the run (0 .. {duration_s:g} s)",
-            source=path,
-            where=f"row {i + 2}, column 't'",
+            f"t={t[i]:g} is outside the run (0 .. {duration_s:g} s)", source=path, where=f"row {i + 2}, column 't'"
         )
     return k.astype(int)
 
@@ -89,9 +90,7 @@ def read_meta(path: Path) -> InteractionMeta:
     known = ("format", "name", "duration_s", "step_s", "bands_m", "sector_deg")
     for k in meta:
         if k not in known:
-            raise InputError(
-                f"unknown field; known fields are {', '.join(known)}", source=path, where=f"field '{k}'"
-            )
+            raise InputError(f"unknown field; known fields are {', '.join(known)}", source=path, where=f"field '{k}'")
     for k in ("name", "duration_s", "step_s"):
         if k not in meta:
             raise InputError("missing required field", source=path, where=f"field '{k}'")

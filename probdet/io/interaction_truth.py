@@ -37,9 +37,7 @@ def read_people(path: str | Path) -> People:
     """Read and check ``people.csv``: finite values, bearings in range, time increasing per person."""
     path = Path(path)
     cols = read_csv_table(
-        path,
-        [Column("t"), Column("person_id", "str"), Column("bearing_deg"), Column("range_m")],
-        allow_empty=True,
+        path, [Column("t"), Column("person_id", "str"), Column("bearing_deg"), Column("range_m")], allow_empty=True
     )
     check_bearing_deg(cols["bearing_deg"], path, "bearing_deg")
     if np.any(cols["range_m"] < 0):
@@ -52,14 +50,11 @@ def read_people(path: str | Path) -> People:
         if np.any(d <= 0):
             j = int(np.flatnonzero(d <= 0)[0]) + 1
             raise InputError(
-                f"time of person {pid!r} does not increase ({cols['t'][rows[j - 1]]:g} then "
-                f"{cols['t'][rows[j]]:g})",
+                f"time of person {pid!r} does not increase ({cols['t'][rows[j - 1]]:g} then {cols['t'][rows[j]]:g})",
                 source=path,
                 where=f"row {rows[j] + 2}, column 't'",
             )
-    return People(
-        t=cols["t"], person_id=ids, bearing_rad=np.deg2rad(cols["bearing_deg"]), range_m=cols["range_m"]
-    )
+    return People(t=cols["t"], person_id=ids, bearing_rad=np.deg2rad(cols["bearing_deg"]), range_m=cols["range_m"])
 
 
 def read_labels(path: str | Path, *, duration_s: float, step_s: float) -> Labels:
@@ -72,9 +67,7 @@ def read_labels(path: str | Path, *, duration_s: float, step_s: float) -> Labels
     seen: set[tuple[int, str]] = set()
     for i, (kk, lab) in enumerate(zip(k.tolist(), cols["labeler"].tolist(), strict=True)):
         if (kk, lab) in seen:
-            raise InputError(
-                f"labeler {lab!r} has two rows for t={cols['t'][i]:g}", source=path, where=f"row {i + 2}"
-            )
+            raise InputError(f"labeler {lab!r} has two rows for t={cols['t'][i]:g}", source=path, where=f"row {i + 2}")
         seen.add((kk, lab))
     return Labels(t=cols["t"], labeler=cols["labeler"], partner_id=cols["partner_id"])
 

@@ -14,8 +14,14 @@ from probdet.io.camera_file import load_camera
 from probdet.io.yamlio import load_yaml
 from probdet.odometry import OdometryLimits, OdometryNoise
 
-__all__ = ["models_dir", "load_odometry_model", "load_odometry_limits", "odometry_model_names", "load_camera_model",
-           "camera_model_names"]
+__all__ = [
+    "models_dir",
+    "load_odometry_model",
+    "load_odometry_limits",
+    "odometry_model_names",
+    "load_camera_model",
+    "camera_model_names",
+]
 
 
 def models_dir() -> Path:
@@ -40,8 +46,7 @@ def _existing(name_or_path: str | Path, kind: str, what: str) -> Path:
     """The file of a model named by path or shipped name; a missing one is refused with the names."""
     path = _resolve(name_or_path, kind)
     if not path.exists():
-        raise InputError(f"{what} not found (shipped models: {', '.join(_names(kind)) or 'none found'})",
-                         source=path)
+        raise InputError(f"{what} not found (shipped models: {', '.join(_names(kind)) or 'none found'})", source=path)
     return path
 
 

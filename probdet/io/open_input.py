@@ -15,8 +15,15 @@ from probdet.io.sequence import read_sequence
 from probdet.io.sources import FrameSource
 from probdet.io.video import VideoSource
 
-__all__ = ["open_source", "input_kind", "InputKind", "DEFAULT_FREE_SPACE", "DEFAULT_MAX_GAP_S", "VIDEO_SUFFIXES",
-           "BAG_SUFFIXES"]
+__all__ = [
+    "open_source",
+    "input_kind",
+    "InputKind",
+    "DEFAULT_FREE_SPACE",
+    "DEFAULT_MAX_GAP_S",
+    "VIDEO_SUFFIXES",
+    "BAG_SUFFIXES",
+]
 
 DEFAULT_FREE_SPACE = FreeSpace(x=(-0.5, 0.5), y=(-1.0, 1.0))
 DEFAULT_MAX_GAP_S = 0.5
@@ -49,17 +56,27 @@ def input_kind(path: str | Path) -> InputKind:
     if suffix in VIDEO_SUFFIXES:
         return "video"
     if p.is_file():
-        raise InputError(f"unknown input file type {p.suffix!r}: expected a sequence directory, a "
-                         f"ROS bag ({', '.join(BAG_SUFFIXES)} or a ROS 2 bag directory) or a video "
-                         f"({', '.join(VIDEO_SUFFIXES)})", source=p)
+        raise InputError(
+            f"unknown input file type {p.suffix!r}: expected a sequence directory, a "
+            f"ROS bag ({', '.join(BAG_SUFFIXES)} or a ROS 2 bag directory) or a video "
+            f"({', '.join(VIDEO_SUFFIXES)})",
+            source=p,
+        )
     return "sequence"
 
 
-def open_source(path: str | Path, *, camera: HyperbolicMirror | None = None,
-                image_topic: str | None = None, odom_topic: str | None = None,
-                odometry: str | Path | None = None, free_space: FreeSpace | None = None,
-                fps: float | None = None, max_gap_s: float = DEFAULT_MAX_GAP_S,
-                time_source: Literal["header", "bag"] = "header") -> FrameSource:
+def open_source(
+    path: str | Path,
+    *,
+    camera: HyperbolicMirror | None = None,
+    image_topic: str | None = None,
+    odom_topic: str | None = None,
+    odometry: str | Path | None = None,
+    free_space: FreeSpace | None = None,
+    fps: float | None = None,
+    max_gap_s: float = DEFAULT_MAX_GAP_S,
+    time_source: Literal["header", "bag"] = "header",
+) -> FrameSource:
     """Open a sequence directory, a ROS bag or a video as a :class:`FrameSource`.
 
     Parameters
@@ -89,11 +106,19 @@ def open_source(path: str | Path, *, camera: HyperbolicMirror | None = None,
         Unreadable input, or options that do not apply to its kind.
     """
     kind = input_kind(path)
-    given = {"--image-topic": image_topic, "--odom-topic": odom_topic, "--odometry": odometry,
-             "--camera": camera, "--free-space": free_space, "--fps": fps}
-    allowed = {"sequence": set(), "bag": {"--image-topic", "--odom-topic", "--camera", "--free-space",
-                                          "--fps"},
-               "video": {"--odometry", "--camera", "--free-space", "--fps"}}[kind]
+    given = {
+        "--image-topic": image_topic,
+        "--odom-topic": odom_topic,
+        "--odometry": odometry,
+        "--camera": camera,
+        "--free-space": free_space,
+        "--fps": fps,
+    }
+    allowed = {
+        "sequence": set(),
+        "bag": {"--image-topic", "--odom-topic", "--camera", "--free-space", "--fps"},
+        "video": {"--odometry", "--camera", "--free-space", "--fps"},
+    }[kind]
     extra = [k for k, v in given.items() if v is not None and k not in allowed]
     if extra:
         what = {"sequence": "a sequence directory", "bag": "a ROS bag", "video": "a video"}[kind]
@@ -108,15 +133,21 @@ def open_source(path: str | Path, *, camera: HyperbolicMirror | None = None,
         raise InputError(f"--max-odom-gap must be > 0 s, got {max_gap_s}")
     space = free_space if free_space is not None else DEFAULT_FREE_SPACE
     if kind == "bag":
-        missing = [k for k, v in (("--image-topic", image_topic), ("--odom-topic", odom_topic))
-                   if v is None]
+        missing = [k for k, v in (("--image-topic", image_topic), ("--odom-topic", odom_topic)) if v is None]
         if missing:
-            raise InputError(f"a bag needs {' and '.join(missing)} (list them with "
-                             "'probdet convert BAG --list-topics')", source=path)
-        return BagSource(path, image_topic=str(image_topic), odom_topic=str(odom_topic),
-                         camera=camera, free_space=space, fps=fps, max_gap_s=max_gap_s,
-                         time_source=time_source)
+            raise InputError(
+                f"a bag needs {' and '.join(missing)} (list them with 'probdet convert BAG --list-topics')", source=path
+            )
+        return BagSource(
+            path,
+            image_topic=str(image_topic),
+            odom_topic=str(odom_topic),
+            camera=camera,
+            free_space=space,
+            fps=fps,
+            max_gap_s=max_gap_s,
+            time_source=time_source,
+        )
     if odometry is None:
         raise InputError("a video needs --odometry ODOM.csv (t,x,y,theta)", source=path)
-    return VideoSource(path, odometry=odometry, camera=camera, free_space=space, fps=fps,
-                       max_gap_s=max_gap_s)
+    return VideoSource(path, odometry=odometry, camera=camera, free_space=space, fps=fps, max_gap_s=max_gap_s)

@@ -23,8 +23,19 @@ from probdet.errors import InputError
 from probdet.io import interrupt
 from probdet.io.atomic import atomic_write_text
 
-__all__ = ["MARKER", "MARKER_FORMAT", "resolve_path", "inside", "nonempty", "read_marker", "owned_files",
-           "check_complete", "find_clash", "commit_dir", "staged_dir"]
+__all__ = [
+    "MARKER",
+    "MARKER_FORMAT",
+    "resolve_path",
+    "inside",
+    "nonempty",
+    "read_marker",
+    "owned_files",
+    "check_complete",
+    "find_clash",
+    "commit_dir",
+    "staged_dir",
+]
 
 MARKER = ".probdet-output"
 MARKER_FORMAT = "probdet-output/1"
@@ -69,8 +80,11 @@ def check_complete(path: Path, *, shown: str | Path) -> None:
     for folder in (path, *path.parents[:2]):
         marker = read_marker(folder) if folder.is_dir() else None
         if marker is not None and not marker["complete"]:
-            raise InputError(f"was left half-written by an interrupted probdet {marker['command']} ({folder}): "
-                             f"run probdet {marker['command']} into it again to finish it", source=shown)
+            raise InputError(
+                f"was left half-written by an interrupted probdet {marker['command']} ({folder}): "
+                f"run probdet {marker['command']} into it again to finish it",
+                source=shown,
+            )
 
 
 def owned_files(folder: Path, marker: dict | None, owner: str) -> set[str]:
@@ -124,7 +138,7 @@ def find_clash(folder: Path, owned: set[str], names: Iterable[str]) -> str | Non
 def _ancestors(folder: str) -> list[str]:
     """``"a/b/c"`` -> ``["a", "a/b", "a/b/c"]`` (nothing for ``"."``)."""
     parts = [] if folder in ("", ".") else folder.split("/")
-    return ["/".join(parts[:i + 1]) for i in range(len(parts))]
+    return ["/".join(parts[: i + 1]) for i in range(len(parts))]
 
 
 def _files(root: Path) -> list[str]:
@@ -153,15 +167,20 @@ def commit_dir(work: Path, target: Path, *, owner: str, force: bool = False) -> 
             os.rename(work, target)
             return
         marker = read_marker(target)
-        if not (marker is not None and marker["command"] == owner) and not force and \
-                (marker is not None or nonempty(target)):
-            raise InputError(f"is not empty and was not written by probdet {owner}: refusing to write into it",
-                             source=target)
+        if (
+            not (marker is not None and marker["command"] == owner)
+            and not force
+            and (marker is not None or nonempty(target))
+        ):
+            raise InputError(
+                f"is not empty and was not written by probdet {owner}: refusing to write into it", source=target
+            )
         owned = owned_files(target, marker, owner)
         clash = find_clash(target, owned, files)
         if clash is not None:
-            raise InputError(f"holds {clash}, which probdet {owner} did not write: refusing to replace it",
-                             source=target)
+            raise InputError(
+                f"holds {clash}, which probdet {owner} did not write: refusing to replace it", source=target
+            )
         _write_marker(target, owner, owned | set(files), complete=False)
         for f in files:
             (target / f).parent.mkdir(parents=True, exist_ok=True)
@@ -208,7 +227,7 @@ def staged_dir(target: str | Path, *, owner: str, force: bool = False) -> Iterat
         commit_dir(work, target, owner=owner, force=force)
     except InputError as exc:  # a writer's message names the staging folder: name the output instead
         if work is not None and exc.source is not None and exc.source.startswith(str(work)):
-            raise InputError(exc.problem, source=shown + exc.source[len(str(work)):], where=exc.where) from None
+            raise InputError(exc.problem, source=shown + exc.source[len(str(work)) :], where=exc.where) from None
         raise
     finally:
         if stage is not None:

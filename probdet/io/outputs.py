@@ -78,9 +78,28 @@ from probdet.io.output_dirs import (
     staged_dir,
 )
 
-__all__ = ["MARKER", "Output", "Signature", "csv_header", "text_prefix", "contains_line", "marked_yaml", "IMAGE",
-           "guard_outputs", "target", "check_file", "check_dir", "check_root", "check_parent", "staged_dir",
-           "commit_dir", "read_marker", "input_paths", "claim_workspace", "mark_workspace"]
+__all__ = [
+    "MARKER",
+    "Output",
+    "Signature",
+    "csv_header",
+    "text_prefix",
+    "contains_line",
+    "marked_yaml",
+    "IMAGE",
+    "guard_outputs",
+    "target",
+    "check_file",
+    "check_dir",
+    "check_root",
+    "check_parent",
+    "staged_dir",
+    "commit_dir",
+    "read_marker",
+    "input_paths",
+    "claim_workspace",
+    "mark_workspace",
+]
 
 _HEAD_BYTES = 4096
 
@@ -94,6 +113,7 @@ def csv_header(*columns: str) -> Signature:
 
     def sig(head: bytes) -> bool:
         return head.split(b"\n", 1)[0].rstrip(b"\r") == line
+
     return sig
 
 
@@ -118,6 +138,7 @@ def marked_yaml(fmt: str) -> Signature:
 
     def sig(head: bytes) -> bool:
         return head.lstrip().startswith(mark) and has_format(head)
+
     return sig
 
 
@@ -200,12 +221,12 @@ def _check_not_input(path: str | Path, out: Path, inputs: Sequence[Path], *, is_
             what = "is an input" if out == inp else f"lies inside the input {inp}"
             raise InputError(f"the output {what}: refusing to overwrite it", source=path)
         if is_dir and _inside(inp, out):
-            raise InputError(f"the output directory contains the input {inp}: refusing to write into it",
-                             source=path)
+            raise InputError(f"the output directory contains the input {inp}: refusing to write into it", source=path)
 
 
-def check_file(path: str | Path, *, inputs: Sequence[Path] = (), what: str = "result",
-               signature: Signature | None = None) -> Path:
+def check_file(
+    path: str | Path, *, inputs: Sequence[Path] = (), what: str = "result", signature: Signature | None = None
+) -> Path:
     """Check an output file before any work; return its resolved path. See the module docstring.
 
     Raises
@@ -220,22 +241,25 @@ def check_file(path: str | Path, *, inputs: Sequence[Path] = (), what: str = "re
         if out.is_dir():
             raise InputError(f"is a directory; give the name of the {what} to write", source=path)
         if not out.is_file():
-            raise InputError(f"exists and is not a regular file: refusing to replace it with the {what}",
-                             source=path)
+            raise InputError(f"exists and is not a regular file: refusing to replace it with the {what}", source=path)
         try:
             with open(out, "rb") as fh:
                 head = fh.read(_HEAD_BYTES)
         except OSError as exc:
             raise InputError(f"cannot read the existing file: {exc.strerror or exc}", source=path) from None
         if head and (signature is None or not signature(head)):  # an empty file holds nothing to lose
-            raise InputError(f"exists and is not a {what} written by probdet: refusing to replace it "
-                             "(remove it or choose another name)", source=path)
+            raise InputError(
+                f"exists and is not a {what} written by probdet: refusing to replace it "
+                "(remove it or choose another name)",
+                source=path,
+            )
     check_parent(out, shown=path)
     return out
 
 
-def check_dir(path: str | Path, *, owner: str, inputs: Sequence[Path] = (), force: bool = False,
-              names: Sequence[str] = ()) -> Path:
+def check_dir(
+    path: str | Path, *, owner: str, inputs: Sequence[Path] = (), force: bool = False, names: Sequence[str] = ()
+) -> Path:
     """Check an output directory before any work; return its resolved path. See the module docstring.
 
     Parameters
@@ -258,17 +282,25 @@ def check_dir(path: str | Path, *, owner: str, inputs: Sequence[Path] = (), forc
         if marker is not None and marker["command"] == owner:
             pass
         elif not force and marker is not None:
-            raise InputError(f"was written by probdet {marker['command']}, not probdet {owner}: refusing to "
-                             "write into it (--force writes only this command's files beside what is there)",
-                             source=path)
+            raise InputError(
+                f"was written by probdet {marker['command']}, not probdet {owner}: refusing to "
+                "write into it (--force writes only this command's files beside what is there)",
+                source=path,
+            )
         elif not force and nonempty(out):
-            raise InputError(f"is not empty and was not written by probdet {owner}: refusing to write into it "
-                             "(choose a new directory, or --force to add this command's files beside what "
-                             "is there)", source=path)
+            raise InputError(
+                f"is not empty and was not written by probdet {owner}: refusing to write into it "
+                "(choose a new directory, or --force to add this command's files beside what "
+                "is there)",
+                source=path,
+            )
         clash = find_clash(out, owned_files(out, marker, owner), names)
         if clash is not None:
-            raise InputError(f"holds {clash}, which probdet {owner} did not write but would write: refusing to "
-                             "replace it (move it away or choose another directory)", source=path)
+            raise InputError(
+                f"holds {clash}, which probdet {owner} did not write but would write: refusing to "
+                "replace it (move it away or choose another directory)",
+                source=path,
+            )
     check_parent(out, shown=path)
     return out
 
@@ -283,9 +315,16 @@ def check_root(path: str | Path, *, inputs: Sequence[Path] = ()) -> Path:
     return out
 
 
-def claim_workspace(folder: str | Path, *, owner: str, source: str | Path, digest: str | None = None,
-                    inputs: Sequence[Path] = (), force: bool = False,
-                    legacy: Callable[[Path], bool] | None = None) -> Path:
+def claim_workspace(
+    folder: str | Path,
+    *,
+    owner: str,
+    source: str | Path,
+    digest: str | None = None,
+    inputs: Sequence[Path] = (),
+    force: bool = False,
+    legacy: Callable[[Path], bool] | None = None,
+) -> Path:
     """Check that ``folder`` may be the workspace of ``source`` (an experiment config); return it resolved.
 
     Accepted: a new or empty folder, or one whose marker names ``owner`` and either ``source`` or
@@ -303,18 +342,26 @@ def claim_workspace(folder: str | Path, *, owner: str, source: str | Path, diges
             raise InputError("exists and is not a directory", source=folder)
         marker = read_marker(out)
         if marker is not None and marker["command"] != owner:
-            raise InputError(f"was written by probdet {marker['command']}, not probdet {owner}: refusing to "
-                             "write into it", source=folder)
+            raise InputError(
+                f"was written by probdet {marker['command']}, not probdet {owner}: refusing to write into it",
+                source=folder,
+            )
         if marker is not None:
             prev = marker.get("source")
             same = Path(str(prev)) == src or (digest is not None and marker.get("digest") == digest)
             if isinstance(prev, str) and not same and not force:
-                raise InputError(f"holds the results of {prev}, and {source} has the same experiment name: "
-                                 "rename one, choose another --results, or --force to hand the name to "
-                                 f"{source}", source=folder)
+                raise InputError(
+                    f"holds the results of {prev}, and {source} has the same experiment name: "
+                    "rename one, choose another --results, or --force to hand the name to "
+                    f"{source}",
+                    source=folder,
+                )
         elif nonempty(out) and not (legacy is not None and legacy(out)):
-            raise InputError(f"is not empty and was not written by probdet {owner}: refusing to write into it "
-                             "(move it away or choose another --results)", source=folder)
+            raise InputError(
+                f"is not empty and was not written by probdet {owner}: refusing to write into it "
+                "(move it away or choose another --results)",
+                source=folder,
+            )
     check_parent(out / MARKER, shown=folder)
     return out
 
@@ -323,13 +370,20 @@ def mark_workspace(folder: str | Path, *, owner: str, source: str | Path, digest
     """Create ``folder`` if needed and write its marker naming ``owner``, the ``source`` file and its digest."""
     out = Path(folder)
     out.mkdir(parents=True, exist_ok=True)
-    doc = {"format": MARKER_FORMAT, "command": owner, "complete": True, "source": str(_abs(source)),
-           "digest": digest, "files": []}
+    doc = {
+        "format": MARKER_FORMAT,
+        "command": owner,
+        "complete": True,
+        "source": str(_abs(source)),
+        "digest": digest,
+        "files": [],
+    }
     atomic_write_text(out / MARKER, json.dumps(doc, indent=1) + "\n")
 
 
-def guard_outputs(args: argparse.Namespace, *, command: str, inputs: Sequence[str],
-                  outputs: Sequence[Output]) -> dict[str, Path]:
+def guard_outputs(
+    args: argparse.Namespace, *, command: str, inputs: Sequence[str], outputs: Sequence[Output]
+) -> dict[str, Path]:
     """Check every output of a command before it runs; the resolved paths, by destination.
 
     The result is cached on ``args`` (``args._guarded``), so the command line's check and the
@@ -361,8 +415,9 @@ def guard_outputs(args: argparse.Namespace, *, command: str, inputs: Sequence[st
             p = check_dir(value, owner=command, inputs=ins, force=force, names=o.names)
         for other, q in done.items():
             if p == q:
-                raise InputError(f"is given for both --{o.dest.replace('_', '-')} and "
-                                 f"--{other.replace('_', '-')}", source=value)
+                raise InputError(
+                    f"is given for both --{o.dest.replace('_', '-')} and --{other.replace('_', '-')}", source=value
+                )
         done[o.dest] = p
     args._guarded = done
     return done

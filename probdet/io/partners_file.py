@@ -64,9 +64,7 @@ def read_partners(path: str | Path, cells: Cells, *, duration_s: float, step_s: 
     if np.any(bad):
         i = int(np.flatnonzero(bad)[0])
         raise InputError(
-            "band and sector_deg must both be given or both be blank (nobody)",
-            source=path,
-            where=f"row {i + 2}",
+            "band and sector_deg must both be given or both be blank (nobody)", source=path, where=f"row {i + 2}"
         )
     sector = np.where(has_band, cells.sector_index_of_centre(sector_deg), -1)
     bad = has_band & (sector < 0)

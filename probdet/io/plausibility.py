@@ -20,8 +20,14 @@ from probdet.odometry import OdometryLimits, implausible_motion
 __all__ = ["check_odometry"]
 
 
-def check_odometry(t_s: np.ndarray, pose: np.ndarray, *, source: str | Path, where: Callable[[int], str],
-                   limits: OdometryLimits | None = None) -> None:
+def check_odometry(
+    t_s: np.ndarray,
+    pose: np.ndarray,
+    *,
+    source: str | Path,
+    where: Callable[[int], str],
+    limits: OdometryLimits | None = None,
+) -> None:
     """Raise :class:`InputError` naming ``source`` and the sample when the odometry is implausible.
 
     Time that repeats or goes backwards is refused first, then motion beyond ``limits``.

@@ -20,8 +20,17 @@ from probdet.io.plausibility import check_odometry
 from probdet.io.tables import Column, format_float, read_csv_table, write_csv_rows
 from probdet.io.yamlio import dump_yaml, load_yaml
 
-__all__ = ["FORMAT", "Odometry", "GroundTruth", "Sequence", "read_sequence",
-           "write_sequence", "write_sequence_frames", "read_groundtruth", "GT_KINDS"]
+__all__ = [
+    "FORMAT",
+    "Odometry",
+    "GroundTruth",
+    "Sequence",
+    "read_sequence",
+    "write_sequence",
+    "write_sequence_frames",
+    "read_groundtruth",
+    "GT_KINDS",
+]
 
 FORMAT = "probdet-sequence/1"
 GT_KINDS = ("person", "robot", "box", "other")
@@ -92,8 +101,9 @@ class Sequence:
         if img is None:
             raise InputError("cannot decode the image (corrupt or truncated PNG)", source=path)
         if img.shape[1] != self.width or img.shape[0] != self.height:
-            raise InputError(f"frame is {img.shape[1]}x{img.shape[0]}, the sequence is "
-                             f"{self.width}x{self.height}", source=path)
+            raise InputError(
+                f"frame is {img.shape[1]}x{img.shape[0]}, the sequence is {self.width}x{self.height}", source=path
+            )
         return img
 
     def frames(self) -> Iterator[tuple[int, float, np.ndarray, np.ndarray]]:
@@ -114,39 +124,45 @@ def _png_size(path: Path) -> tuple[int, int]:
     if w == 0 or h == 0:
         raise InputError(f"PNG header gives an empty image ({w}x{h})", source=path)
     if head[24] > 8:
-        raise InputError(f"{head[24]}-bit PNG: frames must be 8-bit colour (pixels are never "
-                         "rescaled)", source=path)
+        raise InputError(f"{head[24]}-bit PNG: frames must be 8-bit colour (pixels are never rescaled)", source=path)
     return int(w), int(h)
 
 
 def _free_space(spec: Any, source: Path) -> FreeSpace:
     def pair(key: str) -> tuple[float, float]:
         v = spec.get(key) if isinstance(spec, dict) else None
-        if (not isinstance(v, list | tuple) or len(v) != 2
-                or not all(isinstance(e, int | float) and not isinstance(e, bool)
-                           and abs(e) < 1e300 for e in v)
-                or not np.all(np.isfinite(np.asarray(v, dtype=float))) or not v[0] < v[1]):
-            raise InputError(f"must be [low, high] in metres with low < high, got {v!r}",
-                             source=source, where=f"field 'free_space.{key}'")
+        if (
+            not isinstance(v, list | tuple)
+            or len(v) != 2
+            or not all(isinstance(e, int | float) and not isinstance(e, bool) and abs(e) < 1e300 for e in v)
+            or not np.all(np.isfinite(np.asarray(v, dtype=float)))
+            or not v[0] < v[1]
+        ):
+            raise InputError(
+                f"must be [low, high] in metres with low < high, got {v!r}",
+                source=source,
+                where=f"field 'free_space.{key}'",
+            )
         return float(v[0]), float(v[1])
 
     if not isinstance(spec, dict):
-        raise InputError("must be a mapping {x: [lo, hi], y: [lo, hi]}", source=source,
-                         where="field 'free_space'")
+        raise InputError("must be a mapping {x: [lo, hi], y: [lo, hi]}", source=source, where="field 'free_space'")
     return FreeSpace(x=pair("x"), y=pair("y"))
 
 
 def read_odometry(path: Path) -> Odometry:
     """Read and check ``odometry.csv``: finite values, frames 0..N-1, time strictly increasing, motion
     that a ground robot can make (:func:`probdet.io.plausibility.check_odometry`)."""
-    cols = read_csv_table(path, [Column("frame", "int"), Column("t"), Column("x"), Column("y"),
-                                 Column("theta")])
+    cols = read_csv_table(path, [Column("frame", "int"), Column("t"), Column("x"), Column("y"), Column("theta")])
     frame = cols["frame"]
     expected = np.arange(len(frame))
     if not np.array_equal(frame, expected):
         i = int(np.flatnonzero(frame != expected)[0])
-        raise InputError(f"frame numbers must run 0, 1, 2, ... one row per frame; expected {i}, "
-                         f"got {int(frame[i])}", source=path, where=f"row {i + 2}, column 'frame'")
+        raise InputError(
+            f"frame numbers must run 0, 1, 2, ... one row per frame; expected {i}, got {int(frame[i])}",
+            source=path,
+            where=f"row {i + 2}, column 'frame'",
+        )
     t = cols["t"]
     pose = np.stack([cols["x"], cols["y"], cols["theta"]], axis=1)
     check_odometry(t, pose, source=path, where=lambda i: f"row {i + 2}")
@@ -155,23 +171,42 @@ def read_odometry(path: Path) -> Odometry:
 
 def read_groundtruth(path: Path, n_frames: int | None = None) -> GroundTruth:
     """Read ``groundtruth.csv`` (FORMATS.md)."""
-    cols = read_csv_table(path, [Column("frame", "int"), Column("object_id", "str"),
-                                 Column("kind", "str", choices=GT_KINDS), Column("moving", "int"),
-                                 Column("x"), Column("y"), Column("radius")], allow_empty=True)
+    cols = read_csv_table(
+        path,
+        [
+            Column("frame", "int"),
+            Column("object_id", "str"),
+            Column("kind", "str", choices=GT_KINDS),
+            Column("moving", "int"),
+            Column("x"),
+            Column("y"),
+            Column("radius"),
+        ],
+        allow_empty=True,
+    )
     bad = ~np.isin(cols["moving"], (0, 1))
     if np.any(bad):
         i = int(np.flatnonzero(bad)[0])
         raise InputError("moving must be 0 or 1", source=path, where=f"row {i + 2}, column 'moving'")
     if n_frames is not None and np.any((cols["frame"] < 0) | (cols["frame"] >= n_frames)):
         i = int(np.flatnonzero((cols["frame"] < 0) | (cols["frame"] >= n_frames))[0])
-        raise InputError(f"frame {int(cols['frame'][i])} is not in the sequence (0..{n_frames - 1})",
-                         source=path, where=f"row {i + 2}, column 'frame'")
+        raise InputError(
+            f"frame {int(cols['frame'][i])} is not in the sequence (0..{n_frames - 1})",
+            source=path,
+            where=f"row {i + 2}, column 'frame'",
+        )
     if np.any(cols["radius"] < 0):
         i = int(np.flatnonzero(cols["radius"] < 0)[0])
         raise InputError("radius must be >= 0", source=path, where=f"row {i + 2}, column 'radius'")
-    return GroundTruth(frame=cols["frame"], object_id=cols["object_id"], kind=cols["kind"],
-                       moving=cols["moving"].astype(bool), x=cols["x"], y=cols["y"],
-                       radius=cols["radius"])
+    return GroundTruth(
+        frame=cols["frame"],
+        object_id=cols["object_id"],
+        kind=cols["kind"],
+        moving=cols["moving"].astype(bool),
+        x=cols["x"],
+        y=cols["y"],
+        radius=cols["radius"],
+    )
 
 
 def read_sequence(root: str | Path) -> Sequence:
@@ -183,8 +218,9 @@ def read_sequence(root: str | Path) -> Sequence:
     """
     root = Path(root)
     if not root.is_dir():
-        raise InputError("not a sequence directory (does not exist)" if not root.exists()
-                         else "not a directory", source=root)
+        raise InputError(
+            "not a sequence directory (does not exist)" if not root.exists() else "not a directory", source=root
+        )
     meta_path = root / "sequence.yaml"
     if not meta_path.exists():
         raise InputError("not a sequence directory (no sequence.yaml)", source=root)
@@ -198,8 +234,7 @@ def read_sequence(root: str | Path) -> Sequence:
     known = {"format", "name", "fps", "camera", "free_space"}
     for k in meta:
         if k not in known:
-            raise InputError(f"unknown field; known fields are {sorted(known)}", source=meta_path,
-                             where=f"field '{k}'")
+            raise InputError(f"unknown field; known fields are {sorted(known)}", source=meta_path, where=f"field '{k}'")
     for k in ("fps", "camera", "free_space"):
         if k not in meta:
             raise InputError("missing required field", source=meta_path, where=f"field '{k}'")
@@ -236,24 +271,46 @@ def read_sequence(root: str | Path) -> Sequence:
             pw, ph = _png_size(p)
             raise InputError(f"frame is {pw}x{ph}, frame 000000.png is {w}x{h}", source=p)
     if camera.width is not None and (camera.width, camera.height) != (w, h):
-        raise InputError(f"frames are {w}x{h} but the camera is {camera.width}x{camera.height}",
-                         source=meta_path, where="field 'camera'")
+        raise InputError(
+            f"frames are {w}x{h} but the camera is {camera.width}x{camera.height}",
+            source=meta_path,
+            where="field 'camera'",
+        )
     check_annulus_in_image(camera, w, h, source=meta_path, where="field 'camera'", image=pngs[0].name)
     odo_path = root / "odometry.csv"
     odometry = read_odometry(odo_path)
     if len(odometry.frame) != len(pngs):
-        raise InputError(f"has {len(odometry.frame)} rows but there are {len(pngs)} frames "
-                         "(one row per frame)", source=odo_path)
+        raise InputError(
+            f"has {len(odometry.frame)} rows but there are {len(pngs)} frames (one row per frame)", source=odo_path
+        )
     gt_path = root / "groundtruth.csv"
     groundtruth = read_groundtruth(gt_path, len(pngs)) if gt_path.exists() else None
-    return Sequence(root=root, name=name, fps=float(fps), camera=camera, free_space=free_space,
-                    frame_paths=tuple(pngs), odometry=odometry, groundtruth=groundtruth,
-                    width=w, height=h)
+    return Sequence(
+        root=root,
+        name=name,
+        fps=float(fps),
+        camera=camera,
+        free_space=free_space,
+        frame_paths=tuple(pngs),
+        odometry=odometry,
+        groundtruth=groundtruth,
+        width=w,
+        height=h,
+    )
 
 
-def write_sequence(root: str | Path, *, name: str, fps: float, camera: HyperbolicMirror | str,
-                   free_space: FreeSpace, images: Iterable[np.ndarray], t: np.ndarray,
-                   pose: np.ndarray, groundtruth: Iterable[dict[str, Any]] | None = None) -> Path:
+def write_sequence(
+    root: str | Path,
+    *,
+    name: str,
+    fps: float,
+    camera: HyperbolicMirror | str,
+    free_space: FreeSpace,
+    images: Iterable[np.ndarray],
+    t: np.ndarray,
+    pose: np.ndarray,
+    groundtruth: Iterable[dict[str, Any]] | None = None,
+) -> Path:
     """Write a sequence directory atomically (built in ``ROOT.partial``, then renamed).
 
     Parameters
@@ -273,14 +330,29 @@ def write_sequence(root: str | Path, *, name: str, fps: float, camera: Hyperboli
     if pose.shape != (len(t), 3):
         raise ValueError(f"{len(t)} times but pose shape {pose.shape}")
     frames = ((float(ti), img, pi) for ti, img, pi in zip(t, images, pose, strict=True))
-    return write_sequence_frames(root, name=name, fps=fps, camera=camera, free_space=free_space,
-                                 frames=frames, groundtruth=groundtruth, check_frames=False)[0]
+    return write_sequence_frames(
+        root,
+        name=name,
+        fps=fps,
+        camera=camera,
+        free_space=free_space,
+        frames=frames,
+        groundtruth=groundtruth,
+        check_frames=False,
+    )[0]
 
 
-def write_sequence_frames(root: str | Path, *, name: str, fps: float, camera: HyperbolicMirror | str,
-                          free_space: FreeSpace, frames: Iterable[tuple[float, np.ndarray, np.ndarray]],
-                          groundtruth: Iterable[dict[str, Any]] | None = None,
-                          check_frames: bool = True) -> tuple[Path, int]:
+def write_sequence_frames(
+    root: str | Path,
+    *,
+    name: str,
+    fps: float,
+    camera: HyperbolicMirror | str,
+    free_space: FreeSpace,
+    frames: Iterable[tuple[float, np.ndarray, np.ndarray]],
+    groundtruth: Iterable[dict[str, Any]] | None = None,
+    check_frames: bool = True,
+) -> tuple[Path, int]:
     """Write a sequence directory from a stream of frames, atomically; return it and its length.
 
     Frames are encoded as they arrive (constant memory); the directory is built in a private
@@ -300,8 +372,13 @@ def write_sequence_frames(root: str | Path, *, name: str, fps: float, camera: Hy
     with building_dir(root, own="sequence.yaml") as tmp:
         (tmp / "frames").mkdir(parents=True)
         cam_spec: Any = camera if isinstance(camera, str) else dict(camera.to_mapping())
-        meta = {"format": FORMAT, "name": name, "fps": float(fps), "camera": cam_spec,
-                "free_space": {"x": list(free_space.x), "y": list(free_space.y)}}
+        meta = {
+            "format": FORMAT,
+            "name": name,
+            "fps": float(fps),
+            "camera": cam_spec,
+            "free_space": {"x": list(free_space.x), "y": list(free_space.y)},
+        }
         atomic_write_text(tmp / "sequence.yaml", dump_yaml(meta))
         ts: list[float] = []
         poses: list[np.ndarray] = []
@@ -321,30 +398,46 @@ def write_sequence_frames(root: str | Path, *, name: str, fps: float, camera: Hy
             raise InputError("no frames to write", source=root)
         t = np.asarray(ts, dtype=float)
         pose = np.asarray(poses, dtype=float).reshape(n, 3)
-        write_csv_rows(tmp / "odometry.csv", ["frame", "t", "x", "y", "theta"],
-                       ([i, format_float(t[i]), format_float(pose[i, 0]), format_float(pose[i, 1]),
-                         format_float(pose[i, 2], 8)] for i in range(n)))
+        write_csv_rows(
+            tmp / "odometry.csv",
+            ["frame", "t", "x", "y", "theta"],
+            (
+                [i, format_float(t[i]), format_float(pose[i, 0]), format_float(pose[i, 1]), format_float(pose[i, 2], 8)]
+                for i in range(n)
+            ),
+        )
         if groundtruth is not None:
             header = ["frame", "object_id", "kind", "moving", "x", "y", "radius"]
-            write_csv_rows(tmp / "groundtruth.csv", header,
-                           ([r["frame"], r["object_id"], r["kind"], int(bool(r["moving"])),
-                             format_float(float(r["x"])), format_float(float(r["y"])),
-                             format_float(float(r["radius"]))] for r in groundtruth))
+            write_csv_rows(
+                tmp / "groundtruth.csv",
+                header,
+                (
+                    [
+                        r["frame"],
+                        r["object_id"],
+                        r["kind"],
+                        int(bool(r["moving"])),
+                        format_float(float(r["x"])),
+                        format_float(float(r["y"])),
+                        format_float(float(r["radius"])),
+                    ]
+                    for r in groundtruth
+                ),
+            )
     return root, n
 
 
-def _check_frame(i: int, t: float, img: np.ndarray, pose: np.ndarray, size: tuple[int, ...] | None,
-                 t_prev: float | None) -> None:
+def _check_frame(
+    i: int, t: float, img: np.ndarray, pose: np.ndarray, size: tuple[int, ...] | None, t_prev: float | None
+) -> None:
     where = f"frame {i}"
     if not isinstance(img, np.ndarray) or img.dtype != np.uint8 or img.ndim != 3 or img.shape[2] != 3:
         got = (img.dtype, img.shape) if isinstance(img, np.ndarray) else type(img).__name__
         raise InputError(f"expected an (H, W, 3) uint8 image, got {got}", where=where)
     if size is not None and img.shape != size:
-        raise InputError(f"frame is {img.shape[1]}x{img.shape[0]}, frame 0 is {size[1]}x{size[0]}",
-                         where=where)
+        raise InputError(f"frame is {img.shape[1]}x{img.shape[0]}, frame 0 is {size[1]}x{size[0]}", where=where)
     if not np.isfinite(t) or (t_prev is not None and t <= t_prev):
-        raise InputError(f"time {t} s is not finite and greater than the previous {t_prev} s",
-                         where=where)
+        raise InputError(f"time {t} s is not finite and greater than the previous {t_prev} s", where=where)
     p = np.asarray(pose, dtype=float)
     if p.shape != (3,) or not np.all(np.isfinite(p)):
         raise InputError(f"pose must be 3 finite numbers (x, y, theta), got {p}", where=where)

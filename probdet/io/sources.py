@@ -29,6 +29,7 @@ from probdet.io.camera_file import check_annulus_in_image
 
 __all__ = ["FrameSource", "FrameCounts", "SyncStatus", "interpolate_poses", "FrameChecker"]
 
+
 @runtime_checkable
 class FrameSource(Protocol):
     """Anything that yields synchronised camera frames with odometry.
@@ -100,10 +101,15 @@ class FrameCounts:
 
     def summary(self, max_gap_s: float) -> str:
         """One line: ``"30 frames, 2 dropped (1 before the first odometry sample, ...)"``."""
-        parts = [f"{n} {why}" for n, why in (
-            (self.before, "before the first odometry sample"),
-            (self.after, "after the last odometry sample"),
-            (self.gap, f"in odometry gaps over {max_gap_s:g} s")) if n]
+        parts = [
+            f"{n} {why}"
+            for n, why in (
+                (self.before, "before the first odometry sample"),
+                (self.after, "after the last odometry sample"),
+                (self.gap, f"in odometry gaps over {max_gap_s:g} s"),
+            )
+            if n
+        ]
         tail = f" ({', '.join(parts)})" if parts else ""
         return f"{self.kept} frames, {self.dropped} dropped{tail}"
 
@@ -117,8 +123,9 @@ class SyncStatus:
     GAP = 3
 
 
-def interpolate_poses(t_odom_s: np.ndarray, pose_odom: np.ndarray, t_query_s: np.ndarray, *,
-                      max_gap_s: float = np.inf) -> tuple[np.ndarray, np.ndarray]:
+def interpolate_poses(
+    t_odom_s: np.ndarray, pose_odom: np.ndarray, t_query_s: np.ndarray, *, max_gap_s: float = np.inf
+) -> tuple[np.ndarray, np.ndarray]:
     """Odometry poses at the query times: linear in (x, y), shortest-arc linear in theta.
 
     For planar poses, linear interpolation of the yaw along the shorter arc is exactly the
@@ -199,24 +206,35 @@ class FrameChecker:
     def check(self, image: np.ndarray, t_s: float, where: str) -> None:
         """Raise :class:`InputError` naming ``where`` (e.g. ``"message 12"``) for a bad frame."""
         if image.dtype != np.uint8 or image.ndim != 3 or image.shape[2] != 3:
-            raise InputError(f"expected an 8-bit 3-channel image, got {image.dtype} {image.shape}",
-                             source=self.source, where=where)
+            raise InputError(
+                f"expected an 8-bit 3-channel image, got {image.dtype} {image.shape}", source=self.source, where=where
+            )
         h, w = image.shape[:2]
         if self.size is None:
             cam = self.camera
             if cam.width is not None and cam.height is not None and (cam.width, cam.height) != (w, h):
-                raise InputError(f"frames are {w}x{h} but the camera file says "
-                                 f"{cam.width}x{cam.height}", source=self.source, where=where)
+                raise InputError(
+                    f"frames are {w}x{h} but the camera file says {cam.width}x{cam.height}",
+                    source=self.source,
+                    where=where,
+                )
             check_annulus_in_image(cam, w, h, source=self.source, where=where)
             self.size = (w, h)
         elif self.size != (w, h):
-            raise InputError(f"frame is {w}x{h}, the first frame is {self.size[0]}x{self.size[1]} "
-                             "(all frames must be the same size)", source=self.source, where=where)
+            raise InputError(
+                f"frame is {w}x{h}, the first frame is {self.size[0]}x{self.size[1]} "
+                "(all frames must be the same size)",
+                source=self.source,
+                where=where,
+            )
         if not np.isfinite(t_s):
             raise InputError(f"time stamp {t_s} is not finite", source=self.source, where=where)
         if self.last_t is not None and t_s <= self.last_t:
             what = "repeats the previous one" if t_s == self.last_t else "goes backwards"
-            raise InputError(f"time stamp {t_s:.6f} s {what} ({self.last_t:.6f} s): the images "
-                             "must be in strictly increasing time order", source=self.source,
-                             where=where)
+            raise InputError(
+                f"time stamp {t_s:.6f} s {what} ({self.last_t:.6f} s): the images "
+                "must be in strictly increasing time order",
+                source=self.source,
+                where=where,
+            )
         self.last_t = t_s

@@ -36,8 +36,9 @@ class Column:
     choices: tuple[str, ...] | None = None
 
 
-def read_csv_table(path: str | Path, columns: Sequence[Column], *,
-                   allow_extra: bool = False, allow_empty: bool = False) -> dict[str, np.ndarray]:
+def read_csv_table(
+    path: str | Path, columns: Sequence[Column], *, allow_extra: bool = False, allow_empty: bool = False
+) -> dict[str, np.ndarray]:
     """Read a CSV file with a header into named columns.
 
     Parameters
@@ -72,32 +73,37 @@ def read_csv_table(path: str | Path, columns: Sequence[Column], *,
     while rows and not any(cell.strip() for cell in rows[-1]):
         rows.pop()
     if not rows:
-        raise InputError("empty file: expected a header line "
-                         f"'{','.join(c.name for c in columns if c.required)}'", source=path)
+        raise InputError(
+            f"empty file: expected a header line '{','.join(c.name for c in columns if c.required)}'", source=path
+        )
     header = [h.strip() for h in rows[0]]
     by_name = {c.name: c for c in columns}
     if "" in header:
-        raise InputError(f"column {header.index('') + 1} of the header has no name (header is "
-                         f"'{','.join(header)}')", source=path, where="row 1")
+        raise InputError(
+            f"column {header.index('') + 1} of the header has no name (header is '{','.join(header)}')",
+            source=path,
+            where="row 1",
+        )
     if len(set(header)) != len(header):
         dup = next(h for h in header if header.count(h) > 1)
         raise InputError(f"column '{dup}' appears twice in the header", source=path, where="row 1")
     missing = [c.name for c in columns if c.required and c.name not in header]
     if missing:
-        raise InputError(f"missing column(s) {', '.join(missing)} (header is '{','.join(header)}')",
-                         source=path, where="row 1")
+        raise InputError(
+            f"missing column(s) {', '.join(missing)} (header is '{','.join(header)}')", source=path, where="row 1"
+        )
     extra = [h for h in header if h not in by_name]
     if extra and not allow_extra:
-        raise InputError(f"unknown column(s) {', '.join(extra)}; expected "
-                         f"{', '.join(by_name)}", source=path, where="row 1")
+        raise InputError(
+            f"unknown column(s) {', '.join(extra)}; expected {', '.join(by_name)}", source=path, where="row 1"
+        )
     body = rows[1:]
     if not body and not allow_empty:
         raise InputError("no data rows after the header", source=path)
     width = len(header)
     for i, row in enumerate(body):
         if len(row) != width:
-            raise InputError(f"has {len(row)} fields, the header has {width}", source=path,
-                             where=f"row {i + 2}")
+            raise InputError(f"has {len(row)} fields, the header has {width}", source=path, where=f"row {i + 2}")
     out: dict[str, np.ndarray] = {}
     for j, name in enumerate(header):
         col = by_name.get(name)
@@ -155,8 +161,9 @@ def format_float(v: float, digits: int = 6) -> str:
     return "0" if s in ("-0", "") else s
 
 
-def write_csv_rows(path: str | Path, header: Sequence[str],
-                   rows: Iterable[Sequence[object] | Mapping[str, object]]) -> None:
+def write_csv_rows(
+    path: str | Path, header: Sequence[str], rows: Iterable[Sequence[object] | Mapping[str, object]]
+) -> None:
     """Write a CSV with ``header`` atomically; floats through :func:`format_float`."""
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
@@ -174,9 +181,7 @@ def check_bearing_deg(deg: np.ndarray, path: Path, col: str, rows: np.ndarray | 
         i = int(np.flatnonzero(bad)[0])
         row = int(rows[i]) if rows is not None else i + 2
         raise InputError(
-            f"bearing {deg[i]:g} deg is out of range [-180, 180)",
-            source=path,
-            where=f"row {row}, column '{col}'",
+            f"bearing {deg[i]:g} deg is out of range [-180, 180)", source=path, where=f"row {row}, column '{col}'"
         )
 
 

@@ -122,8 +122,16 @@ class VideoSource:
         Frame count in the container header (0 when it does not say).
     """
 
-    def __init__(self, path: str | Path, *, odometry: str | Path, camera: HyperbolicMirror,
-                 free_space: FreeSpace, fps: float | None = None, max_gap_s: float = 0.5):
+    def __init__(
+        self,
+        path: str | Path,
+        *,
+        odometry: str | Path,
+        camera: HyperbolicMirror,
+        free_space: FreeSpace,
+        fps: float | None = None,
+        max_gap_s: float = 0.5,
+    ):
         self.path = Path(path)
         self.name = self.path.stem
         self.camera = camera
@@ -140,8 +148,9 @@ class VideoSource:
         self.announced_frames = int(count) if np.isfinite(count) and count > 0 else 0
         if fps is None:
             if not (np.isfinite(container_fps) and 0 < container_fps < 10_000):
-                raise InputError(f"the video does not state a usable frame rate ({container_fps}); "
-                                 "give --fps", source=self.path)
+                raise InputError(
+                    f"the video does not state a usable frame rate ({container_fps}); give --fps", source=self.path
+                )
             fps = container_fps
         self.fps = float(fps)
         self.counts = FrameCounts()
@@ -165,14 +174,16 @@ class VideoSource:
                 t_video = i / self.fps
                 i += 1
                 counts.read += 1
-                pose, status = interpolate_poses(self.odom_t, self.odom_pose, np.array([t_video]),
-                                                 max_gap_s=self.max_gap_s)
+                pose, status = interpolate_poses(
+                    self.odom_t, self.odom_pose, np.array([t_video]), max_gap_s=self.max_gap_s
+                )
                 if counts.drop(int(status[0])):
                     continue
                 if image is None or image.ndim != 3 or image.shape[2] != 3:
                     shape = None if image is None else image.shape
-                    raise InputError(f"decoded frame has shape {shape}, expected (H, W, 3)",
-                                     source=self.path, where=where)
+                    raise InputError(
+                        f"decoded frame has shape {shape}, expected (H, W, 3)", source=self.path, where=where
+                    )
                 checker.check(image, t_video, where)
                 index = counts.kept
                 counts.kept += 1
@@ -182,10 +193,15 @@ class VideoSource:
         if counts.read == 0:
             raise InputError("no frame could be decoded (corrupt file or unknown codec)", source=self.path)
         if self.announced_frames and counts.read < self.announced_frames:
-            raise InputError(f"the video ends after {counts.read} frames but its header announces "
-                             f"{self.announced_frames} (truncated or corrupt file)", source=self.path)
+            raise InputError(
+                f"the video ends after {counts.read} frames but its header announces "
+                f"{self.announced_frames} (truncated or corrupt file)",
+                source=self.path,
+            )
         if counts.kept == 0:
-            raise InputError(f"no frame has odometry on both sides ({counts.summary(self.max_gap_s)}); "
-                             f"odometry covers t = {self.odom_t[0]:g} .. {self.odom_t[-1]:g} s of "
-                             f"the video, which lasts {counts.read / self.fps:g} s",
-                             source=self.odometry_path)
+            raise InputError(
+                f"no frame has odometry on both sides ({counts.summary(self.max_gap_s)}); "
+                f"odometry covers t = {self.odom_t[0]:g} .. {self.odom_t[-1]:g} s of "
+                f"the video, which lasts {counts.read / self.fps:g} s",
+                source=self.odometry_path,
+            )

@@ -55,8 +55,10 @@ class _LimitedLoader(yaml.SafeLoader):
             event = self.peek_event()
             node = self.anchors.get(event.anchor)
             if node is not None and id(node) not in self._expanded:
-                raise _Refused(f"alias *{event.anchor} refers to a node that contains it (a recursive "
-                               "document)", event.start_mark.line + 1)
+                raise _Refused(
+                    f"alias *{event.anchor} refers to a node that contains it (a recursive document)",
+                    event.start_mark.line + 1,
+                )
             return super().compose_node(parent, index)
         self._depth += 1
         if self._depth > self.max_depth:
@@ -73,15 +75,16 @@ class _LimitedLoader(yaml.SafeLoader):
         else:
             size = 1
         if size > self.max_nodes:
-            raise _Refused(f"the document expands to more than {self.max_nodes} values (aliases counted as "
-                           "copies): an alias bomb or a file that is not a probdet file",
-                           node.start_mark.line + 1)
+            raise _Refused(
+                f"the document expands to more than {self.max_nodes} values (aliases counted as "
+                "copies): an alias bomb or a file that is not a probdet file",
+                node.start_mark.line + 1,
+            )
         self._expanded[id(node)] = size
         return node
 
 
-def load_yaml(path: str | Path, *, mapping: bool = True, max_bytes: int = MAX_BYTES,
-              max_nodes: int = MAX_NODES) -> Any:
+def load_yaml(path: str | Path, *, mapping: bool = True, max_bytes: int = MAX_BYTES, max_nodes: int = MAX_NODES) -> Any:
     """Load a YAML file with limits (module docstring); :class:`InputError` names the file on any failure.
 
     Parameters
@@ -136,8 +139,9 @@ def load_yaml(path: str | Path, *, mapping: bool = True, max_bytes: int = MAX_BY
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}" if mark is not None else None
         problem = getattr(exc, "problem", None)
-        raise InputError(f"not valid YAML: {problem}" if problem else "not valid YAML", source=path,
-                         where=where) from None
+        raise InputError(
+            f"not valid YAML: {problem}" if problem else "not valid YAML", source=path, where=where
+        ) from None
     except RecursionError:
         raise InputError("nested too deeply to be a probdet file", source=path) from None
     except (ValueError, OverflowError, TypeError) as exc:  # a scalar YAML types but Python cannot build

@@ -32,10 +32,18 @@ class DetectionScore:
 
     def as_dict(self) -> dict[str, float | int | None]:
         """Plain mapping (NaN as None, for JSON)."""
+
         def clean(v: float) -> float | None:
             return None if math.isnan(v) else round(v, 6)
-        return {"N_A": self.N_A, "N_O": self.N_O, "N_C": self.N_C,
-                "R": clean(self.R), "P": clean(self.P), "F": clean(self.F)}
+
+        return {
+            "N_A": self.N_A,
+            "N_O": self.N_O,
+            "N_C": self.N_C,
+            "R": clean(self.R),
+            "P": clean(self.P),
+            "F": clean(self.F),
+        }
 
 
 def prf(N_A: int, N_O: int, N_C: int) -> tuple[float, float, float]:
@@ -52,10 +60,19 @@ def prf(N_A: int, N_O: int, N_C: int) -> tuple[float, float, float]:
     return R, P, F
 
 
-def score_detections(*, gt_frame: np.ndarray, gt_moving: np.ndarray, gt_x_m: np.ndarray,
-                     gt_y_m: np.ndarray, det_frame: np.ndarray, det_bearing_rad: np.ndarray,
-                     ring_m: tuple[float, float], mount_m: tuple[float, float] = (0.0, 0.0),
-                     max_range_m: float = 5.0, match_deg: float = 10.0) -> DetectionScore:
+def score_detections(
+    *,
+    gt_frame: np.ndarray,
+    gt_moving: np.ndarray,
+    gt_x_m: np.ndarray,
+    gt_y_m: np.ndarray,
+    det_frame: np.ndarray,
+    det_bearing_rad: np.ndarray,
+    ring_m: tuple[float, float],
+    mount_m: tuple[float, float] = (0.0, 0.0),
+    max_range_m: float = 5.0,
+    match_deg: float = 10.0,
+) -> DetectionScore:
     """Score detections against ground truth (FORMATS.md "Scoring moving-people detection").
 
     An object is *visible* in a frame when it is moving and its centre's distance from the mirror
@@ -89,8 +106,11 @@ def score_detections(*, gt_frame: np.ndarray, gt_moving: np.ndarray, gt_x_m: np.
     hi = np.searchsorted(fd, gt_frame[vis_idx], side="right")
     counts = hi - lo
     obj_rep = np.repeat(np.arange(len(vis_idx)), counts)
-    det_rep = order_d[np.concatenate([np.arange(a, b) for a, b in zip(lo, hi, strict=True)])
-                      if len(vis_idx) else np.zeros(0, dtype=np.int64)].astype(np.int64)
+    det_rep = order_d[
+        np.concatenate([np.arange(a, b) for a, b in zip(lo, hi, strict=True)])
+        if len(vis_idx)
+        else np.zeros(0, dtype=np.int64)
+    ].astype(np.int64)
     err = np.abs(wrap_angle_rad(np.asarray(det_bearing_rad)[det_rep] - gt_bearing[obj_rep]))
     close = err <= np.radians(match_deg)
     obj_rep, det_rep, err = obj_rep[close], det_rep[close], err[close]
@@ -112,5 +132,6 @@ def score_detections(*, gt_frame: np.ndarray, gt_moving: np.ndarray, gt_x_m: np.
     hit = np.zeros(len(gt_frame), dtype=bool)
     hit[det_match[matched & ~ignored]] = True
     R, P, F = prf(N_A, N_O, N_C)
-    return DetectionScore(N_A=N_A, N_O=N_O, N_C=N_C, R=R, P=P, F=F,
-                          projected_range_m=dist[projected], projected_hit=hit[projected])
+    return DetectionScore(
+        N_A=N_A, N_O=N_O, N_C=N_C, R=R, P=P, F=F, projected_range_m=dist[projected], projected_hit=hit[projected]
+    )

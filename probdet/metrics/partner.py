@@ -165,8 +165,7 @@ def score_partners(
     K = rb.shape[0]
     if rs.shape != (K,) or lab.shape[1] != K or pb.shape != ps.shape or pb.shape[1] != K:
         raise InputError(
-            f"shapes disagree: robot {rb.shape}, {rs.shape}; labels {lab.shape}; "
-            f"people {pb.shape}, {ps.shape}"
+            f"shapes disagree: robot {rb.shape}, {rs.shape}; labels {lab.shape}; people {pb.shape}, {ps.shape}"
         )
     rxy = np.asarray(robot_xy_m, dtype=float)
     pxy = np.asarray(person_xy_m, dtype=float)

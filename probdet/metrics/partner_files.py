@@ -27,18 +27,12 @@ def score_track(run: Interaction, track: PartnerTrack) -> PartnerScore:
     pb, ps = run.meta.cells.cell_of(bearing, range_m)
     labelers, M = label_matrix(run.labels, steps, run.meta.step_s)
     if len(labelers) < 2:
-        raise InputError(
-            f"scoring needs two or more labelers, found {len(labelers)}", source=run.root / "labels.csv"
-        )
+        raise InputError(f"scoring needs two or more labelers, found {len(labelers)}", source=run.root / "labels.csv")
     index = {pid: i for i, pid in enumerate(ids)}
     missing = sorted({m for m in M.ravel() if m and m not in index})
     if missing:
-        raise InputError(
-            f"partner(s) {', '.join(missing)} never appear in people.csv", source=run.root / "labels.csv"
-        )
-    lab = np.array(
-        [[-2 if m is None else (-1 if m == "" else index[m]) for m in row] for row in M], dtype=int
-    )
+        raise InputError(f"partner(s) {', '.join(missing)} never appear in people.csv", source=run.root / "labels.csv")
+    lab = np.array([[-2 if m is None else (-1 if m == "" else index[m]) for m in row] for row in M], dtype=int)
     P = len(ids)
     return score_partners(
         robot_band=track.band,
@@ -72,7 +66,5 @@ def estimated_position_m(track: PartnerTrack, cells: Cells) -> np.ndarray:
 def evaluate_files(run_dir: str | Path, partners_path: str | Path) -> PartnerScore:
     """Read an interaction directory and a partners file and score them."""
     run = read_interaction(run_dir)
-    track = read_partners(
-        partners_path, run.meta.cells, duration_s=run.meta.duration_s, step_s=run.meta.step_s
-    )
+    track = read_partners(partners_path, run.meta.cells, duration_s=run.meta.duration_s, step_s=run.meta.step_s)
     return score_track(run, track)

@@ -17,14 +17,31 @@ from probdet.partner.friendliness import run_paper
 from probdet.partner.map_cells import Cells
 from probdet.partner.model import FUNCTIONS, Events, PartnerTrack, SensorModel
 
-__all__ = ["Cells", "Events", "FUNCTIONS", "PartnerTrack", "SensorModel", "run_paper", "run_evidence",
-           "METHODS", "run_method"]
+__all__ = [
+    "Cells",
+    "Events",
+    "FUNCTIONS",
+    "PartnerTrack",
+    "SensorModel",
+    "run_paper",
+    "run_evidence",
+    "METHODS",
+    "run_method",
+]
 
 METHODS = ("paper", "evidence")
 
 
-def run_method(method: str, events: Events, cells: Cells, model: SensorModel, steps_t: np.ndarray, *,
-               explain: bool = False, maps: bool = False) -> PartnerTrack:
+def run_method(
+    method: str,
+    events: Events,
+    cells: Cells,
+    model: SensorModel,
+    steps_t: np.ndarray,
+    *,
+    explain: bool = False,
+    maps: bool = False,
+) -> PartnerTrack:
     """Run partner method ``method`` (one of :data:`METHODS`) over ``events`` at ``steps_t`` [s].
 
     Examples

@@ -150,7 +150,7 @@ def _explain(
         age = t - fr.t_s
         if age > horizon_s:
             continue
-        k = np.asarray(events.function[fr.start:fr.stop], dtype=int)
+        k = np.asarray(events.function[fr.start : fr.stop], dtype=int)
         occ = fr.dep["L"][:, b, s] * np.exp(-age / ctx.tau_s[k])
         com = smooth_sectors(fr.dep["comfort"][:, b, :])[:, s] * math.exp(-age / ev.comfort_tau_s)
         eng = smooth_sectors(fr.dep["engagement"][:, b, :])[:, s] * math.exp(-age / ev.engagement_tau_s)

@@ -132,9 +132,7 @@ def existence(L: np.ndarray) -> np.ndarray:
     return L.sum(axis=0)
 
 
-def touched_sector(
-    E_intimate: np.ndarray, sensor_bearing_rad: float, cells: Cells, half_width_rad: float
-) -> int:
+def touched_sector(E_intimate: np.ndarray, sensor_bearing_rad: float, cells: Cells, half_width_rad: float) -> int:
     """Eq. 3: the sector of the intimate cell with the highest HED on the touched side.
 
     Parameters
@@ -156,9 +154,7 @@ def touched_sector(
     return int(_touched_sectors(E_intimate, np.array([sensor_bearing_rad]), cells, half_width_rad)[0])
 
 
-def comfort_degree(
-    stimulus_t_s: np.ndarray, stimulus_nu: np.ndarray, t_s: float, damping_per_s: float
-) -> np.ndarray:
+def comfort_degree(stimulus_t_s: np.ndarray, stimulus_nu: np.ndarray, t_s: float, damping_per_s: float) -> np.ndarray:
     """(B, S) comfortable degree, eq. 4: ``nu exp(-d_C (t - t_C0))`` (0 where never stimulated).
 
     Examples
@@ -249,9 +245,7 @@ def mark_frame(
     return replace(new, last_mark_s=last)
 
 
-def mark(
-    state: PaperState, events: Events, i: int, cells: Cells, model: SensorModel, bands: np.ndarray
-) -> PaperState:
+def mark(state: PaperState, events: Events, i: int, cells: Cells, model: SensorModel, bands: np.ndarray) -> PaperState:
     """The map after event ``i`` of ``events`` alone (:func:`mark_frame` of a frame of one report).
 
     ``bands`` is :func:`function_bands` (4, B). Reports outside the map are ignored.
@@ -299,13 +293,7 @@ def _explain(
 
 
 def run_paper(
-    events: Events,
-    cells: Cells,
-    model: SensorModel,
-    steps_t: np.ndarray,
-    *,
-    explain: bool = False,
-    maps: bool = False,
+    events: Events, cells: Cells, model: SensorModel, steps_t: np.ndarray, *, explain: bool = False, maps: bool = False
 ) -> PartnerTrack:
     """Run the friendliness space map over an event log and choose a partner at each step.
 

@@ -144,9 +144,7 @@ def make_context(cells: Cells, model: SensorModel) -> GridContext:
     """Precompute the per-cell constants of a run."""
     ev: EvidenceParams = model.evidence
     B, S = cells.shape
-    cov = np.stack(
-        [np.broadcast_to(cells.band_coverage(f.range_m)[:, None], (B, S)) for f in model.functions]
-    )
+    cov = np.stack([np.broadcast_to(cells.band_coverage(f.range_m)[:, None], (B, S)) for f in model.functions])
     per = [ev.functions.by_index(k) for k in range(len(FUNCTIONS))]
     e = np.asarray(cells.band_edges_m)
     radial = np.clip(np.minimum(e[1:], model.functions.sound.range_m) - e[:-1], 0.0, None)
@@ -231,9 +229,7 @@ def components(state: GridState, ctx: GridContext) -> np.ndarray:
     return np.clip(state.L - ctx.coverage * sil, ctx.clamp_min[:, None, None], ctx.clamp_max[:, None, None])
 
 
-def report_masses(
-    function: np.ndarray, bearing_rad: np.ndarray, range_m: np.ndarray, ctx: GridContext
-) -> np.ndarray:
+def report_masses(function: np.ndarray, bearing_rad: np.ndarray, range_m: np.ndarray, ctx: GridContext) -> np.ndarray:
     """(M, B, S) probability mass of each report's position in each cell (the localisation error).
 
     face: bearing and range Gaussians (sigma_r grows with range); sound: the bearing Gaussian
@@ -277,8 +273,9 @@ def report_mass(k: int, bearing_rad: float, range_m: float, ctx: GridContext) ->
     return report_masses(np.array([k]), np.array([bearing_rad]), np.array([range_m]), ctx)[0]
 
 
-def _responsibility(state: GridState, likelihood_s: np.ndarray, ctx: GridContext,
-                    bands: np.ndarray | None = None) -> np.ndarray:
+def _responsibility(
+    state: GridState, likelihood_s: np.ndarray, ctx: GridContext, bands: np.ndarray | None = None
+) -> np.ndarray:
     """(..., S) posterior share of a stimulus per sector: who, in reach, touched or spoke.
 
     Each sector's odds are those of its most likely occupied cell within ``comfort_reach_m``
@@ -351,8 +348,7 @@ def update_frame(
         # negative evidence (free space) says a cell was empty; a report there says somebody has
         # stepped in since: the reports' share of the cell's past emptiness is forgotten first
         keep = np.prod(1.0 - wf, axis=0)
-        L[f] = np.clip(np.where(L[f] < 0, L[f] * keep, L[f]) + dL[sel].sum(axis=0), ctx.clamp_min[f],
-                       ctx.clamp_max[f])
+        L[f] = np.clip(np.where(L[f] < 0, L[f] * keep, L[f]) + dL[sel].sum(axis=0), ctx.clamp_min[f], ctx.clamp_max[f])
         last[f] = np.where((wf >= ctx.reset_mass[f]).any(axis=0), state.t_s, last[f])
         new = replace(new, L=L.copy(), last_report_s=last.copy())
         if f == FACE:
@@ -387,9 +383,7 @@ def update_frame(
     return new, {"L": dL, "comfort": dep_comfort, "engagement": dep_engagement}
 
 
-def update(
-    state: GridState, events: Events, i: int, ctx: GridContext
-) -> tuple[GridState, dict[str, np.ndarray]]:
+def update(state: GridState, events: Events, i: int, ctx: GridContext) -> tuple[GridState, dict[str, np.ndarray]]:
     """The grid after event ``i`` alone (call :func:`advance` to its time first): a frame of one report.
 
     Returns the new state and the deposits of the event, for ``explain``: ``"L"`` (B, S) the
@@ -422,8 +416,9 @@ def attention(state: GridState, ctx: GridContext) -> np.ndarray:
 
 def _window_s(state: GridState, ctx: GridContext) -> float:
     ev = ctx.model.evidence
-    return attention_window_s(float(state.rate_hz[FACE]), ev.attention_reports, ev.attention_window_min_s,
-                              ev.attention_window_max_s)
+    return attention_window_s(
+        float(state.rate_hz[FACE]), ev.attention_reports, ev.attention_window_min_s, ev.attention_window_max_s
+    )
 
 
 def friendliness_map(state: GridState, ctx: GridContext) -> tuple[np.ndarray, dict[str, np.ndarray]]:

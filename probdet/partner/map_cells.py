@@ -68,14 +68,12 @@ class Cells:
             )
         if len(set(self.band_names)) != len(self.band_names) or not all(self.band_names):
             raise InputError(
-                f"band names must be distinct and non-empty, got {list(self.band_names)}",
-                where="field 'bands_m'",
+                f"band names must be distinct and non-empty, got {list(self.band_names)}", where="field 'bands_m'"
             )
         e = np.asarray(self.band_edges_m, dtype=float)
         if not np.all(np.isfinite(e)) or e[0] < 0 or np.any(np.diff(e) <= 0):
             raise InputError(
-                f"band edges must be finite, >= 0 and strictly increasing, got {e.tolist()}",
-                where="field 'bands_m'",
+                f"band edges must be finite, >= 0 and strictly increasing, got {e.tolist()}", where="field 'bands_m'"
             )
         s = self.sector_deg
         if isinstance(s, bool) or not isinstance(s, int | float) or not 0 < s <= 180:
@@ -112,9 +110,7 @@ class Cells:
                     or len(pair) != 2
                     or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in pair)
                 ):
-                    raise InputError(
-                        f"must be [lo, hi] in metres, got {pair!r}", where=f"field 'bands_m.{name}'"
-                    )
+                    raise InputError(f"must be [lo, hi] in metres, got {pair!r}", where=f"field 'bands_m.{name}'")
                 bands.append((float(pair[0]), float(pair[1]), str(name)))
             bands.sort(key=lambda b: (b[0], b[1]))  # nearest first, whatever the file's order
             names_l: list[str] = []

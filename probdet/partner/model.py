@@ -80,9 +80,7 @@ class Events:
         n = np.shape(self.t)
         for f in ("function", "bearing_rad", "range_m", "stimulus"):
             if np.shape(getattr(self, f)) != n or len(n) != 1:
-                raise InputError(
-                    f"events.{f} must have shape {n} like events.t, got {np.shape(getattr(self, f))}"
-                )
+                raise InputError(f"events.{f} must have shape {n} like events.t, got {np.shape(getattr(self, f))}")
         if n[0] and np.any(np.diff(self.t) < 0):
             raise InputError("events must be in time order")
 

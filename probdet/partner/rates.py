@@ -85,8 +85,9 @@ class FaceRate:
     ``nominal_pd / period``, and the nominal rate ``nominal_hz`` until the period is known too.
     """
 
-    def __init__(self, nominal_hz: float, nominal_pd: float, max_gap_s: float = 1.0, min_gaps: int = 10,
-                 keep: int = 600):
+    def __init__(
+        self, nominal_hz: float, nominal_pd: float, max_gap_s: float = 1.0, min_gaps: int = 10, keep: int = 600
+    ):
         self.nominal_hz = float(nominal_hz)
         self.nominal_pd = float(nominal_pd)
         self.max_gap_s = float(max_gap_s)

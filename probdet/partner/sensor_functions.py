@@ -66,15 +66,8 @@ class FunctionSpec:
             )
             check_field(v >= 0, f.name, f"must be >= 0, got {v}")
         check_field(self.range_m > 0, "range_m", f"must be > 0, got {self.range_m}")
-        for name in (
-            "detection_prob",
-            "detection_prob_at_range",
-            "adjacent_touch_prob",
-            "stimulus_error_prob",
-        ):
-            check_field(
-                getattr(self, name) <= 1, name, f"must be a probability in [0, 1], got {getattr(self, name)}"
-            )
+        for name in ("detection_prob", "detection_prob_at_range", "adjacent_touch_prob", "stimulus_error_prob"):
+            check_field(getattr(self, name) <= 1, name, f"must be a probability in [0, 1], got {getattr(self, name)}")
 
     def range_sigma(self, range_m: np.ndarray | float) -> np.ndarray:
         """1-sigma random range error [m] of one report at distance ``range_m`` [m] (any shape)."""
@@ -115,11 +108,7 @@ class Functions:
     )
     sound: FunctionSpec = field(
         default_factory=lambda: FunctionSpec(
-            range_m=3.0,
-            bearing_sigma_rad=math.radians(3.0),
-            scan_hz=5.0,
-            detection_prob=0.8,
-            false_alarm_hz=0.2,
+            range_m=3.0, bearing_sigma_rad=math.radians(3.0), scan_hz=5.0, detection_prob=0.8, false_alarm_hz=0.2
         )
     )
     face: FunctionSpec = field(

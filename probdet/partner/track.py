@@ -288,8 +288,9 @@ def update_faces(
         nu = _face_residual(zm[pr], z[pt])
         S = HPH[pt] + R[pr]
         det = S[:, 0, 0] * S[:, 1, 1] - S[:, 0, 1] * S[:, 1, 0]
-        d2 = (S[:, 1, 1] * nu[:, 0] ** 2 - (S[:, 0, 1] + S[:, 1, 0]) * nu[:, 0] * nu[:, 1]
-              + S[:, 0, 0] * nu[:, 1] ** 2) / det
+        d2 = (
+            S[:, 1, 1] * nu[:, 0] ** 2 - (S[:, 0, 1] + S[:, 1, 0]) * nu[:, 0] * nu[:, 1] + S[:, 0, 0] * nu[:, 1] ** 2
+        ) / det
         D2, ll = np.full((M, T), np.inf), np.full((M, T), -np.inf)
         D2[pr, pt], ll[pr, pt] = d2, -0.5 * d2 - 0.5 * np.log(det) - math.log(2 * math.pi)
         gated = np.minimum(D2[:, 0::2], D2[:, 1::2]) <= tp.gate_chi2  # (M, N): some mode passes
@@ -321,8 +322,12 @@ def update_faces(
     if M == 0:
         return tracks, take
     post, _ = imm_update(  # every report with its track (each track takes at most one): an extended IMM update
-        IMMState(tracks.x[take], tracks.P[take], tracks.mu[take]), zm, _face_jacobian, R,
-        h=_face_h, residual_z=_face_residual,
+        IMMState(tracks.x[take], tracks.P[take], tracks.mu[take]),
+        zm,
+        _face_jacobian,
+        R,
+        h=_face_h,
+        residual_z=_face_residual,
     )
     x, P, mu, last, n = tracks.x.copy(), tracks.P.copy(), tracks.mu.copy(), tracks.last_s.copy(), tracks.n.copy()
     x[take], P[take], mu[take], last[take], n[take] = post.x, post.P, post.mu, tracks.t_s, n[take] + 1
@@ -370,9 +375,7 @@ def toucher_weights(tracks: Tracks, sensor_bearing_rad: np.ndarray | float, mode
     return inside * np.exp(-0.5 * (d / t.bearing_sigma_rad) ** 2)
 
 
-def constrain_reaches(
-    tracks: Tracks, sensor_bearing_rad: np.ndarray, model: SensorModel
-) -> tuple[Tracks, np.ndarray]:
+def constrain_reaches(tracks: Tracks, sensor_bearing_rad: np.ndarray, model: SensorModel) -> tuple[Tracks, np.ndarray]:
     """Tracks after the touches of one frame at the sensors ``sensor_bearing_rad`` (T,) [rad]: the
     touchers are within reach.
 

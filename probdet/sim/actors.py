@@ -86,9 +86,18 @@ class Person:
         for side in (1.0, -1.0):
             foot = c + 0.8 * amp * side * np.sin(phase) * fwd + side * 0.09 * left
             lift = lift_max * max(0.0, side * np.cos(phase))
-            out.append(Cylinder(x=float(foot[0]), y=float(foot[1]), radius=self.leg_radius_m,
-                                z0=lift, z1=hip + 0.02, colour_bgr=self.trousers_bgr,
-                                lower_bgr=self.shoes_bgr, z_split=lift + 0.08))
+            out.append(
+                Cylinder(
+                    x=float(foot[0]),
+                    y=float(foot[1]),
+                    radius=self.leg_radius_m,
+                    z0=lift,
+                    z1=hip + 0.02,
+                    colour_bgr=self.trousers_bgr,
+                    lower_bgr=self.shoes_bgr,
+                    z_split=lift + 0.08,
+                )
+            )
         return out[0], out[1]
 
     def primitives(self, t_s: float) -> tuple[Primitive, ...]:
@@ -99,16 +108,53 @@ class Person:
         out: list[Primitive] = list(self.legs(t_s))
         for side in (1.0, -1.0):
             arm = c - 0.6 * amp * side * np.sin(phase) * fwd + side * (self.torso_radius_m + 0.045) * left
-            out.append(Cylinder(x=float(arm[0]), y=float(arm[1]), radius=0.042, z0=0.44 * H,
-                                z1=0.8 * H, colour_bgr=self.shirt_bgr, lower_bgr=self.skin_bgr,
-                                z_split=0.5 * H))
-        out.append(Cylinder(x=x, y=y, radius=self.torso_radius_m, z0=0.47 * H, z1=0.82 * H,
-                            colour_bgr=self.shirt_bgr, lower_bgr=self.trousers_bgr, z_split=0.55 * H))
+            out.append(
+                Cylinder(
+                    x=float(arm[0]),
+                    y=float(arm[1]),
+                    radius=0.042,
+                    z0=0.44 * H,
+                    z1=0.8 * H,
+                    colour_bgr=self.shirt_bgr,
+                    lower_bgr=self.skin_bgr,
+                    z_split=0.5 * H,
+                )
+            )
+        out.append(
+            Cylinder(
+                x=x,
+                y=y,
+                radius=self.torso_radius_m,
+                z0=0.47 * H,
+                z1=0.82 * H,
+                colour_bgr=self.shirt_bgr,
+                lower_bgr=self.trousers_bgr,
+                z_split=0.55 * H,
+            )
+        )
         out.append(Cylinder(x=x, y=y, radius=0.06, z0=0.82 * H, z1=0.87 * H, colour_bgr=self.skin_bgr))
-        out.append(Cylinder(x=x, y=y, radius=0.095, z0=0.87 * H, z1=H, colour_bgr=self.hair_bgr,
-                            lower_bgr=self.skin_bgr, z_split=0.95 * H))
-        out.append(Cylinder(x=x, y=y, radius=self.torso_radius_m + 0.005, z0=0.55 * H - 0.03,
-                            z1=0.55 * H, colour_bgr=(40.0, 40.0, 40.0)))  # belt
+        out.append(
+            Cylinder(
+                x=x,
+                y=y,
+                radius=0.095,
+                z0=0.87 * H,
+                z1=H,
+                colour_bgr=self.hair_bgr,
+                lower_bgr=self.skin_bgr,
+                z_split=0.95 * H,
+            )
+        )
+        out.append(
+            Cylinder(
+                x=x,
+                y=y,
+                radius=self.torso_radius_m + 0.005,
+                z0=0.55 * H - 0.03,
+                z1=0.55 * H,
+                colour_bgr=(40.0, 40.0, 40.0),
+            )
+        )  # belt
         return tuple(out)
 
 
@@ -127,8 +173,9 @@ class OtherRobot:
 
     def __post_init__(self) -> None:
         if not 0.05 < self.body_radius_m < 1.0:
-            raise InputError(f"body radius must be in (0.05, 1.0) m, got {self.body_radius_m}",
-                             where="field 'body_radius_m'")
+            raise InputError(
+                f"body radius must be in (0.05, 1.0) m, got {self.body_radius_m}", where="field 'body_radius_m'"
+            )
 
     @property
     def radius(self) -> float:
@@ -148,7 +195,6 @@ class OtherRobot:
         h = self.body_height_m
         return (
             Cylinder(x=x, y=y, radius=r + 0.01, z0=0.0, z1=0.09, colour_bgr=self.bumper_bgr),
-            Cylinder(x=x, y=y, radius=r, z0=0.09, z1=h, colour_bgr=self.body_bgr,
-                     lower_bgr=self.head_bgr, z_split=0.2),
+            Cylinder(x=x, y=y, radius=r, z0=0.09, z1=h, colour_bgr=self.body_bgr, lower_bgr=self.head_bgr, z_split=0.2),
             Cylinder(x=x, y=y, radius=0.6 * r, z0=h, z1=h + 0.3, colour_bgr=self.head_bgr),
         )

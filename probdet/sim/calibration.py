@@ -68,11 +68,11 @@ def calibration_scene(rng: np.random.Generator, *, spacing_m: float = 0.5, strip
     fine = tex.fine.copy()
     fine[mask] = np.asarray((40, 40, 45), dtype=np.uint8)
     fine = cv2.GaussianBlur(fine, (0, 0), 0.7)
-    floor = FloorTexture(fine=fine, coarse=cv2.GaussianBlur(fine, (0, 0), 2.5), origin_m=tex.origin_m,
-                         resolution_m=res)
+    floor = FloorTexture(fine=fine, coarse=cv2.GaussianBlur(fine, (0, 0), 2.5), origin_m=tex.origin_m, resolution_m=res)
     walls = tuple(make_wall_texture(14.0, 2.6, (200.0, 205.0, 210.0), rng) for _ in range(4))
-    return Scene(room=room, floor=floor, walls=walls, light=Light(), ceiling_bgr=(230.0, 230.0, 230.0),
-                 obstacles=(), actors=())
+    return Scene(
+        room=room, floor=floor, walls=walls, light=Light(), ceiling_bgr=(230.0, 230.0, 230.0), obstacles=(), actors=()
+    )
 
 
 def render_calibration(seed: int) -> tuple[HyperbolicMirror, np.ndarray, np.ndarray]:
@@ -80,8 +80,9 @@ def render_calibration(seed: int) -> tuple[HyperbolicMirror, np.ndarray, np.ndar
     rs = streams("calibration", seed)
     camera = random_camera(rs["camera"])
     scene = calibration_scene(rs["layout"])
-    img = render_frame(make_rays(camera), scene, np.zeros(3), 0.0, gain_bgr=np.ones(3), noise_sigma=2.0,
-                       rng=rs["pixels"])
+    img = render_frame(
+        make_rays(camera), scene, np.zeros(3), 0.0, gain_bgr=np.ones(3), noise_sigma=2.0, rng=rs["pixels"]
+    )
     return camera, img, cross_points(camera)
 
 
@@ -94,6 +95,5 @@ def write_calibration_scene(seed: int, output: str | Path) -> Path:
         raise RuntimeError("PNG encoding failed")
     atomic_write_bytes(out / "image.png", np.asarray(enc).tobytes())
     write_csv_rows(out / "points.csv", ["X", "Y", "u", "v"], [[float(v) for v in row] for row in pts])
-    save_camera(camera, out / "camera.yaml",
-                comment=f"true camera of the simulated calibration scene (seed {seed})")
+    save_camera(camera, out / "camera.yaml", comment=f"true camera of the simulated calibration scene (seed {seed})")
     return out

@@ -51,12 +51,12 @@ def colour_at_distance(base_bgr: np.ndarray, contrast: float, rng: np.random.Gen
         c = base + contrast * d / max(float(np.linalg.norm(d)), 1e-12)
         if np.all((c >= 0.0) & (c <= 255.0)):
             return (float(c[0]), float(c[1]), float(c[2]))
-    raise InputError(f"no colour {contrast} grey levels from {tuple(base)} fits in [0, 255]",
-                     where="field 'contrast'")
+    raise InputError(f"no colour {contrast} grey levels from {tuple(base)} fits in [0, 255]", where="field 'contrast'")
 
 
-def paint_skirting(wall: WallTexture, colour_bgr: BGR, height_m: float, *, noise: float = 2.0,
-                   rng: np.random.Generator | None = None) -> WallTexture:
+def paint_skirting(
+    wall: WallTexture, colour_bgr: BGR, height_m: float, *, noise: float = 2.0, rng: np.random.Generator | None = None
+) -> WallTexture:
     """``wall`` with its lowest ``height_m`` [m] painted ``colour_bgr`` (plus ``noise`` 1-sigma grey
     levels of paint grain when ``rng`` is given): a skirting board along the wall's base.
 

@@ -48,8 +48,15 @@ from probdet.sim.interaction_people import DT_S
 from probdet.sim.interaction_random import RANDOM_NAME, RANDOM_SCENARIO, generate_random
 from probdet.sim.interaction_scenarios import SCENARIO_SPECS, cast
 
-__all__ = ["INTERACTION_SCENARIOS", "FIXED_SCENARIOS", "SimulatedInteraction", "generate_interaction",
-           "simulate_interaction", "DT_S", "PEOPLE_SAMPLE_S"]
+__all__ = [
+    "INTERACTION_SCENARIOS",
+    "FIXED_SCENARIOS",
+    "SimulatedInteraction",
+    "generate_interaction",
+    "simulate_interaction",
+    "DT_S",
+    "PEOPLE_SAMPLE_S",
+]
 
 _SPECS = {s.name: s for s in SCENARIO_SPECS}
 #: the four scenarios of fixed behaviour and sensors (the randomised one is ``interaction_random``)
@@ -75,9 +82,7 @@ def generate_interaction(name: str, seed: int, model: SensorModel | None = None)
     return assemble(name, seed, rng, duration, tg, people, model)
 
 
-def simulate_interaction(
-    name: str, seed: int, output_dir: str | Path, *, model: SensorModel | None = None
-) -> Path:
+def simulate_interaction(name: str, seed: int, output_dir: str | Path, *, model: SensorModel | None = None) -> Path:
     """Simulate scenario ``name`` with ``seed`` and write it as an interaction directory ``output_dir``."""
     sim = generate_interaction(name, seed, model)
     return write_interaction(output_dir, sim.meta, sim.events, people=sim.people, labels=sim.labels)

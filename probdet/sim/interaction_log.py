@@ -47,8 +47,7 @@ class SimulatedInteraction:
     def as_run(self, root: str | Path = ".") -> Interaction:
         """The log, people and labels as an :class:`~probdet.io.interaction.Interaction` named ``root``,
         unrounded: to run and score the partner methods without writing the directory."""
-        return Interaction(root=Path(root), meta=self.meta, events=self.events, people=self.people,
-                           labels=self.labels)
+        return Interaction(root=Path(root), meta=self.meta, events=self.events, people=self.people, labels=self.labels)
 
 
 @dataclass(frozen=True, slots=True)
@@ -76,8 +75,7 @@ def _label(
         k = int(np.clip(round(tp / DT_S), 0, tg.size - 1))
         cands = [i for i, p in enumerate(people) if tp >= 0 and p.calling[k]]
         last = {
-            i: (people[i].acts[people[i].acts <= tp].max() if np.any(people[i].acts <= tp) else -np.inf)
-            for i in cands
+            i: (people[i].acts[people[i].acts <= tp].max() if np.any(people[i].acts <= tp) else -np.inf) for i in cands
         }
         if current not in cands:
             current = max(cands, key=lambda i: last[i]) if cands else -1
@@ -85,9 +83,7 @@ def _label(
             for i in cands:
                 touched = [tt for tt, nu in people[i].touches if nu > 0 and tt <= tp]
                 fresh_touch = bool(touched) and max(touched) > last[current]
-                if i != current and (
-                    fresh_touch or (tp - last[current] > patience_s and last[i] > last[current])
-                ):
+                if i != current and (fresh_touch or (tp - last[current] > patience_s and last[i] > last[current])):
                     current = i
         out.append("" if current < 0 or rng.random() < lapse else people[current].pid)
     return out
@@ -132,8 +128,10 @@ def assemble(
         b = Labeler(float(rng.uniform(0.3, 1.5)), 8.0)
         labs["B"] = _label(rng, people, tg, steps, b.lag_s, b.patience_s, b.lapse)
     else:
-        labs = {n: _label(rng, people, tg, steps, lb.lag_s, lb.patience_s, lb.lapse)
-                for n, lb in zip(("A", "B"), labelers, strict=True)}
+        labs = {
+            n: _label(rng, people, tg, steps, lb.lag_s, lb.patience_s, lb.lapse)
+            for n, lb in zip(("A", "B"), labelers, strict=True)
+        }
     labels = Labels(
         t=np.repeat(steps, 2),
         labeler=np.array(["A", "B"] * steps.size, dtype=object),
@@ -152,5 +150,14 @@ def assemble(
         range_m=np.round(np.hypot(X[pi, ti][ok], Y[pi, ti][ok]), 3),
     )
     meta = InteractionMeta(name=f"{name} seed {seed}", duration_s=duration, step_s=step_s, cells=Cells.default())
-    return SimulatedInteraction(meta=meta, events=events, people=ppl, labels=labels, source=source,
-                                roles=tuple(p.role for p in people), t_grid=tg, x=X, y=Y)
+    return SimulatedInteraction(
+        meta=meta,
+        events=events,
+        people=ppl,
+        labels=labels,
+        source=source,
+        roles=tuple(p.role for p in people),
+        t_grid=tg,
+        x=X,
+        y=Y,
+    )

@@ -18,8 +18,18 @@ from scipy.signal import lfilter
 
 from probdet.geometry import wrap_angle_rad
 
-__all__ = ["DT_S", "SPAWN_M", "SimPerson", "Plan", "person_from_plan", "caller", "teaser", "passer", "watcher",
-           "free_bearing"]
+__all__ = [
+    "DT_S",
+    "SPAWN_M",
+    "SimPerson",
+    "Plan",
+    "person_from_plan",
+    "caller",
+    "teaser",
+    "passer",
+    "watcher",
+    "free_bearing",
+]
 
 DT_S = 0.1  # motion time step [s]
 SPAWN_M = 6.2  # people enter and leave beyond every function's range [m]
@@ -161,9 +171,7 @@ def person_from_plan(
     )
 
 
-def caller(
-    rng: np.random.Generator, tg: np.ndarray, pid: str, t0: float, b: float, t_leave_by: float
-) -> SimPerson:
+def caller(rng: np.random.Generator, tg: np.ndarray, pid: str, t0: float, b: float, t_leave_by: float) -> SimPerson:
     """Walks up to personal distance, talks, often steps in to pat the head, maybe steps back, leaves."""
     d_p = rng.uniform(0.6, 1.1)
     b_stand = b + math.radians(rng.uniform(-8, 8))
@@ -181,9 +189,7 @@ def caller(
             touches.append((t, 1))
             t += rng.uniform(0.6, 1.5)
         if rng.random() < 0.6:  # step back to talk
-            plan.wait_until(min(t + rng.uniform(1.0, 5.0), t_end - 1.5)).go(
-                rng.uniform(0.6, 1.0), b_stand, 0.5
-            )
+            plan.wait_until(min(t + rng.uniform(1.0, 5.0), t_end - 1.5)).go(rng.uniform(0.6, 1.0), b_stand, 0.5)
     plan.wait_until(t_end).go(SPAWN_M, b + math.radians(rng.uniform(-70, 70)), rng.uniform(0.9, 1.3))
     utter = _utterances(rng, t_call, t_end - 0.5, gap=(1.5, 5.0), length=(0.8, 2.5))
     return person_from_plan(rng, tg, pid, "caller", plan, utter, [], touches, (t_call, t_end), attentive=True)
@@ -217,17 +223,13 @@ def passer(
     xb, yb = cx + half * math.cos(heading), cy + half * math.sin(heading)
     plan = Plan(t0, math.hypot(xa, ya), math.atan2(ya, xa))
     plan.go(math.hypot(xb, yb), math.atan2(yb, xb), rng.uniform(1.0, 1.5))
-    talks = (
-        _utterances(rng, t0, plan.t, gap=(0.5, 3.0), length=(1.0, 4.0)) if rng.random() < talk_prob else []
-    )
+    talks = _utterances(rng, t0, plan.t, gap=(0.5, 3.0), length=(1.0, 4.0)) if rng.random() < talk_prob else []
     return person_from_plan(rng, tg, pid, "passer", plan, talks, [], [], None, attentive=False)
 
 
 def watcher(rng: np.random.Generator, tg: np.ndarray, pid: str, t0: float, b: float) -> SimPerson:
     """Stands at social distance looking at the robot for a while, silent but for a cough."""
-    plan = Plan(t0, SPAWN_M, b).go(
-        rng.uniform(1.6, 3.2), b + math.radians(rng.uniform(-10, 10)), rng.uniform(0.8, 1.2)
-    )
+    plan = Plan(t0, SPAWN_M, b).go(rng.uniform(1.6, 3.2), b + math.radians(rng.uniform(-10, 10)), rng.uniform(0.8, 1.2))
     plan.wait_until(plan.t + rng.uniform(10.0, 30.0)).go(SPAWN_M, b + math.radians(rng.uniform(-60, 60)), 1.1)
     coughs = [(t, t + 0.5) for t in rng.uniform(plan.kf[1][0], plan.kf[-2][0], size=int(rng.integers(0, 3)))]
     return person_from_plan(rng, tg, pid, "watcher", plan, [], coughs, [], None, attentive=True)

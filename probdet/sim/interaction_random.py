@@ -41,8 +41,19 @@ from probdet.sim.interaction_people import (
     teaser,
 )
 
-__all__ = ["RANDOM_NAME", "RANGES", "MODALITIES", "RandomDraw", "RandomInteraction", "draw_scenario",
-           "random_sensors", "generate_random", "simulate_random", "scenario_yaml", "RANDOM_SCENARIO"]
+__all__ = [
+    "RANDOM_NAME",
+    "RANGES",
+    "MODALITIES",
+    "RandomDraw",
+    "RandomInteraction",
+    "draw_scenario",
+    "random_sensors",
+    "generate_random",
+    "simulate_random",
+    "scenario_yaml",
+    "RANDOM_SCENARIO",
+]
 
 RANDOM_NAME = "interaction_random"
 SCENARIO_FILE = "scenario.yaml"
@@ -118,14 +129,28 @@ def draw_scenario(seed: int) -> RandomDraw:
     teases, watches = bool(rng.random() < 0.4), bool(rng.random() < 0.5)
     talkers, poster = int(rng.integers(0, 3)), bool(rng.random() < 0.5)
     return RandomDraw(
-        seed=int(seed), duration_s=float(round(u["duration_s"])), caller_distance_m=u["caller_distance_m"],
-        caller_modality=modality, second_caller=second,
-        second_distance_m=u["second_distance_m"] if second else math.nan, second_modality=second_mod if second else "",
-        teaser=teases, watcher=watches, watcher_distance_m=u["watcher_distance_m"] if watches else math.nan,
-        talking_passers=talkers, poster=poster, face_hz=u["face_hz"], face_found=u["face_found"],
-        speech_found=u["speech_found"], sound_sigma_deg=u["sound_sigma_deg"], sound_hz=u["sound_hz"],
-        false_alarm_scale=fa, labeler_a_lag_s=u["labeler_a_lag_s"], labeler_b_lag_s=u["labeler_b_lag_s"],
-        labeler_a_patience_s=u["labeler_a_patience_s"], labeler_b_patience_s=u["labeler_b_patience_s"],
+        seed=int(seed),
+        duration_s=float(round(u["duration_s"])),
+        caller_distance_m=u["caller_distance_m"],
+        caller_modality=modality,
+        second_caller=second,
+        second_distance_m=u["second_distance_m"] if second else math.nan,
+        second_modality=second_mod if second else "",
+        teaser=teases,
+        watcher=watches,
+        watcher_distance_m=u["watcher_distance_m"] if watches else math.nan,
+        talking_passers=talkers,
+        poster=poster,
+        face_hz=u["face_hz"],
+        face_found=u["face_found"],
+        speech_found=u["speech_found"],
+        sound_sigma_deg=u["sound_sigma_deg"],
+        sound_hz=u["sound_hz"],
+        false_alarm_scale=fa,
+        labeler_a_lag_s=u["labeler_a_lag_s"],
+        labeler_b_lag_s=u["labeler_b_lag_s"],
+        labeler_a_patience_s=u["labeler_a_patience_s"],
+        labeler_b_patience_s=u["labeler_b_patience_s"],
     )
 
 
@@ -135,11 +160,19 @@ def random_sensors(d: RandomDraw, base: SensorModel | None = None) -> SensorMode
     base = base or SensorModel()
     F = base.functions
     fa = d.false_alarm_scale
-    face = replace(F.face, scan_hz=d.face_hz, detection_prob=d.face_found,
-                   detection_prob_at_range=d.face_found * F.face.detection_prob_at_range / F.face.detection_prob,
-                   false_alarm_hz=F.face.false_alarm_hz * fa)
-    sound = replace(F.sound, scan_hz=d.sound_hz, bearing_sigma_rad=math.radians(d.sound_sigma_deg),
-                    false_alarm_hz=F.sound.false_alarm_hz * fa)
+    face = replace(
+        F.face,
+        scan_hz=d.face_hz,
+        detection_prob=d.face_found,
+        detection_prob_at_range=d.face_found * F.face.detection_prob_at_range / F.face.detection_prob,
+        false_alarm_hz=F.face.false_alarm_hz * fa,
+    )
+    sound = replace(
+        F.sound,
+        scan_hz=d.sound_hz,
+        bearing_sigma_rad=math.radians(d.sound_sigma_deg),
+        false_alarm_hz=F.sound.false_alarm_hz * fa,
+    )
     speech = replace(F.speech, detection_prob=d.speech_found, false_alarm_hz=F.speech.false_alarm_hz * fa)
     tactile = replace(F.tactile, false_alarm_hz=F.tactile.false_alarm_hz * fa)
     return replace(base, functions=replace(F, face=face, sound=sound, speech=speech, tactile=tactile))
@@ -172,7 +205,13 @@ def _glancing_gaze(rng: np.random.Generator, p: SimPerson, tg: np.ndarray, t0: f
 
 
 def random_caller(
-    rng: np.random.Generator, tg: np.ndarray, pid: str, t0: float, b: float, t_leave_by: float, d_stand: float,
+    rng: np.random.Generator,
+    tg: np.ndarray,
+    pid: str,
+    t0: float,
+    b: float,
+    t_leave_by: float,
+    d_stand: float,
     modality: str,
 ) -> SimPerson:
     """A caller who walks up to ``d_stand`` [m] at bearing ``b`` [rad] and calls by ``modality``, then leaves.
@@ -181,8 +220,11 @@ def random_caller(
     to pat the head and back to where it stood. The call starts when the caller has stopped (touch only: half
     a second before the first pat) and ends when it turns to leave.
     """
-    ways = {modality} if modality != "several" else set(
-        rng.choice(["speech", "touch", "face"], size=int(rng.integers(2, 4)), replace=False).tolist())
+    ways = (
+        {modality}
+        if modality != "several"
+        else set(rng.choice(["speech", "touch", "face"], size=int(rng.integers(2, 4)), replace=False).tolist())
+    )
     b_stand = b + math.radians(rng.uniform(-8, 8))
     plan = Plan(t0, SPAWN_M, b + math.radians(rng.uniform(-15, 15))).go(d_stand, b_stand, rng.uniform(0.8, 1.3))
     t_call = plan.t + rng.uniform(0.5, 2.0)
@@ -244,16 +286,28 @@ def _cast(d: RandomDraw, rng: np.random.Generator, tg: np.ndarray) -> list[SimPe
     call = tg[first.calling]
     c0, c1 = (float(call[0]), float(call[-1])) if call.size else (t0, t0 + 10.0)
     if d.second_caller:
-        people.append(random_caller(rng, tg, f"p{len(people) + 1}", max(0.0, c0 - 4.0 + rng.uniform(2.0, 10.0)),
-                                    bearing(), dur - 8.0, d.second_distance_m, d.second_modality))
+        people.append(
+            random_caller(
+                rng,
+                tg,
+                f"p{len(people) + 1}",
+                max(0.0, c0 - 4.0 + rng.uniform(2.0, 10.0)),
+                bearing(),
+                dur - 8.0,
+                d.second_distance_m,
+                d.second_modality,
+            )
+        )
     if d.teaser:
         people.append(teaser(rng, tg, f"p{len(people) + 1}", rng.uniform(0.0, dur - 20.0), bearing()))
     if d.watcher:
-        people.append(close_watcher(rng, tg, f"p{len(people) + 1}", rng.uniform(0.0, dur - 25.0), bearing(),
-                                    d.watcher_distance_m))
+        people.append(
+            close_watcher(rng, tg, f"p{len(people) + 1}", rng.uniform(0.0, dur - 25.0), bearing(), d.watcher_distance_m)
+        )
     for _ in range(d.talking_passers):
-        people.append(passer(rng, tg, f"p{len(people) + 1}", rng.uniform(-3.0, dur - 8.0), rng.uniform(0.8, 2.5),
-                             talk_prob=1.0))
+        people.append(
+            passer(rng, tg, f"p{len(people) + 1}", rng.uniform(-3.0, dur - 8.0), rng.uniform(0.8, 2.5), talk_prob=1.0)
+        )
     for _ in range(max(0, int(rng.integers(3, 6)) - len(people))):
         people.append(passer(rng, tg, f"p{len(people) + 1}", rng.uniform(-3.0, dur - 8.0), rng.uniform(1.4, 4.5)))
     return people
@@ -267,8 +321,9 @@ def generate_random(seed: int) -> RandomInteraction:
     tg = np.round(np.arange(0.0, d.duration_s + 1e-9, DT_S), 6)
     people = _cast(d, rng, tg)
     labelers = (Labeler(d.labeler_a_lag_s, d.labeler_a_patience_s), Labeler(d.labeler_b_lag_s, d.labeler_b_patience_s))
-    sim = assemble(RANDOM_NAME, seed, rng, d.duration_s, tg, people, model, labelers,
-                   poster_prob=1.0 if d.poster else 0.0)
+    sim = assemble(
+        RANDOM_NAME, seed, rng, d.duration_s, tg, people, model, labelers, poster_prob=1.0 if d.poster else 0.0
+    )
     return RandomInteraction(sim=sim, draw=d, model=model)
 
 
@@ -301,8 +356,10 @@ class _RandomScenario:
     """``interaction_random(seed, output_dir) -> Path``."""
 
     name: str = RANDOM_NAME
-    description: str = ("randomised: callers at 0.4-2 m by speech, touch, face or several; watchers, teasers, "
-                        "talking passers-by; per-seed sensor rates and labelers (scenario.yaml)")
+    description: str = (
+        "randomised: callers at 0.4-2 m by speech, touch, face or several; watchers, teasers, "
+        "talking passers-by; per-seed sensor rates and labelers (scenario.yaml)"
+    )
 
     def __call__(self, seed: int, output_dir: Path) -> Path:
         return simulate_random(seed, output_dir)

@@ -93,8 +93,9 @@ class NextCaller:
 
     def play(self, stage: _Stage) -> None:
         s1 = stage.call_s[1]
-        if stage.duration_s - s1 > self.min_rest_s and (self.probability >= 1.0 or
-                                                         stage.rng.random() < self.probability):
+        if stage.duration_s - s1 > self.min_rest_s and (
+            self.probability >= 1.0 or stage.rng.random() < self.probability
+        ):
             stage.add_caller(s1 + stage.rng.uniform(*self.gap_s), stage.duration_s - self.leave_margin_s)
 
 
@@ -121,8 +122,11 @@ class TeaserAfterCall:
 
     def play(self, stage: _Stage) -> None:
         s1, d = stage.call_s[1], stage.duration_s
-        t0 = (stage.rng.uniform(s1 + self.gap_s, d - self.end_margin_s) if s1 < d - self.min_left_s
-              else stage.rng.uniform(*self.early_s))
+        t0 = (
+            stage.rng.uniform(s1 + self.gap_s, d - self.end_margin_s)
+            if s1 < d - self.min_left_s
+            else stage.rng.uniform(*self.early_s)
+        )
         stage.add_teaser(t0)
 
 
@@ -160,34 +164,42 @@ class InteractionScenario:
 
 SCENARIO_SPECS: tuple[InteractionScenario, ...] = (
     InteractionScenario(
-        "interaction_default", "standing robot: one or two callers, maybe a teaser, passers-by",
+        "interaction_default",
+        "standing robot: one or two callers, maybe a teaser, passers-by",
         FirstCaller(start_s=(0.0, 12.0), leave_margin_s=10.0),
-        (NextCaller(gap_s=(0.0, 8.0), leave_margin_s=8.0, min_rest_s=40.0),
-         TeaserAnytime(probability=0.6, end_margin_s=20.0)),
+        (
+            NextCaller(gap_s=(0.0, 8.0), leave_margin_s=8.0, min_rest_s=40.0),
+            TeaserAnytime(probability=0.6, end_margin_s=20.0),
+        ),
     ),
     InteractionScenario(
-        "interaction_teasing", "standing robot: a caller, a teaser during the call, another after",
+        "interaction_teasing",
+        "standing robot: a caller, a teaser during the call, another after",
         FirstCaller(start_s=(0.0, 25.0), leave_margin_s=10.0),
-        (TeaserDuringCall(end_margin_s=8.0),
-         TeaserAfterCall(gap_s=2.0, end_margin_s=20.0, min_left_s=22.0, early_s=(0.0, 4.0))),
+        (
+            TeaserDuringCall(end_margin_s=8.0),
+            TeaserAfterCall(gap_s=2.0, end_margin_s=20.0, min_left_s=22.0, early_s=(0.0, 4.0)),
+        ),
         min_people=4,
     ),
     InteractionScenario(
-        "interaction_two_callers", "standing robot: two callers at once, passers-by",
+        "interaction_two_callers",
+        "standing robot: two callers at once, passers-by",
         FirstCaller(start_s=(0.0, 8.0), leave_margin_s=12.0),
         (OverlappingCaller(lead_s=4.0, delay_s=(3.0, 12.0), leave_margin_s=8.0),),
     ),
     InteractionScenario(
-        "interaction_passers_by", "standing robot: a caller, talking passers-by at social distance",
+        "interaction_passers_by",
+        "standing robot: a caller, talking passers-by at social distance",
         FirstCaller(start_s=(0.0, 12.0), leave_margin_s=10.0),
         (NextCaller(gap_s=(0.0, 8.0), leave_margin_s=8.0, min_rest_s=40.0, probability=0.5),),
-        min_people=4, close_passers=2,
+        min_people=4,
+        close_passers=2,
     ),
 )
 
 
-def cast(scenario: InteractionScenario, rng: np.random.Generator, tg: np.ndarray, duration_s: float
-         ) -> list[SimPerson]:
+def cast(scenario: InteractionScenario, rng: np.random.Generator, tg: np.ndarray, duration_s: float) -> list[SimPerson]:
     """The people of ``scenario`` on the motion grid ``tg`` (T,) [s]: 3 to 5 of them, drawn from ``rng``."""
     stage = _Stage(rng, tg, duration_s)
     n_total = int(rng.integers(3, 6))

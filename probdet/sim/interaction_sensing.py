@@ -115,23 +115,14 @@ def sense(
         pi = int(pick[si])
         ev.append(
             SensedEvent(
-                float(tf[si]),
-                SOUND,
-                HB[pi, idx[si]] + rng.normal(0.0, F.sound.bearing_sigma_rad),
-                math.nan,
-                0,
-                pi,
+                float(tf[si]), SOUND, HB[pi, idx[si]] + rng.normal(0.0, F.sound.bearing_sigma_rad), math.nan, 0, pi
             )
         )
     # speech: an utterance ending within range is recognised with detection_prob
     for pi, p in enumerate(people):
         for _, t1 in p.utterances:
             k = min(int(round(t1 / DT_S)), tg.size - 1)
-            if (
-                np.isfinite(R[pi, k])
-                and R[pi, k] <= F.speech.range_m
-                and rng.random() < F.speech.detection_prob
-            ):
+            if np.isfinite(R[pi, k]) and R[pi, k] <= F.speech.range_m and rng.random() < F.speech.detection_prob:
                 ev.append(SensedEvent(tg[k], SPEECH, math.nan, math.nan, 0, pi))
     # touch: on the body sensor nearest the person (sometimes its neighbour)
     sens = np.asarray(F.tactile.sensor_bearings_rad)

@@ -18,8 +18,7 @@ from probdet.errors import InputError
 from probdet.geometry import rot2, wrap_angle_rad
 from probdet.odometry import OdometryNoise
 
-__all__ = ["Drive", "Arc", "Rotate", "Wait", "RobotRoute", "Waypoint", "Route", "RouteState",
-           "simulate_odometry"]
+__all__ = ["Drive", "Arc", "Rotate", "Wait", "RobotRoute", "Waypoint", "Route", "RouteState", "simulate_odometry"]
 
 
 def _positive(v: float, name: str) -> None:
@@ -154,8 +153,7 @@ class RobotRoute:
         th_mid = th[:-1] + 0.5 * dth
         x = x0 + np.concatenate([[0.0], np.cumsum(v[:-1] * np.cos(th_mid) * self.dt_s)])
         y = y0 + np.concatenate([[0.0], np.cumsum(v[:-1] * np.sin(th_mid) * self.dt_s)])
-        out = np.stack([np.interp(t_s, grid, x), np.interp(t_s, grid, y), np.interp(t_s, grid, th)],
-                       axis=1)
+        out = np.stack([np.interp(t_s, grid, x), np.interp(t_s, grid, y), np.interp(t_s, grid, th)], axis=1)
         out[:, 2] = wrap_angle_rad(out[:, 2])
         return out
 
@@ -211,7 +209,7 @@ class Route:
         t = [self.start_s]
         xy = [(wp[0].x, wp[0].y)]
         dist = [0.0]
-        first = (np.arctan2(wp[1].y - wp[0].y, wp[1].x - wp[0].x) if len(wp) > 1 else 0.0)
+        first = np.arctan2(wp[1].y - wp[0].y, wp[1].x - wp[0].x) if len(wp) > 1 else 0.0
         head = [first]
         if wp[0].pause_s > 0:
             t.append(t[-1] + wp[0].pause_s)
@@ -243,8 +241,7 @@ class Route:
         xy = np.stack([np.interp(t_s, kt, kxy[:, 0]), np.interp(t_s, kt, kxy[:, 1])], axis=1)
         dist = np.interp(t_s, kt, kd)
         if len(kt) < 2:
-            return RouteState(xy=xy, heading=np.full(len(t_s), kh[0]), distance=dist,
-                              speed=np.zeros(len(t_s)))
+            return RouteState(xy=xy, heading=np.full(len(t_s), kh[0]), distance=dist, speed=np.zeros(len(t_s)))
         i = np.clip(np.searchsorted(kt, t_s, side="right") - 1, 0, len(kt) - 2)  # leg index
         dt = kt[i + 1] - kt[i]
         with np.errstate(divide="ignore", invalid="ignore"):

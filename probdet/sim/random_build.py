@@ -28,8 +28,10 @@ from probdet.sim.world import random_light
 
 __all__ = ["build_random", "random_camera_from", "DESCRIPTION"]
 
-DESCRIPTION = ("a randomised room, camera, clutter, people, ego-motion, odometry errors and light, drawn per seed "
-               "from the ranges of docs/simulator.md (writes scenario.yaml)")
+DESCRIPTION = (
+    "a randomised room, camera, clutter, people, ego-motion, odometry errors and light, drawn per seed "
+    "from the ranges of docs/simulator.md (writes scenario.yaml)"
+)
 FREE_SPACE = FreeSpace(x=(-0.5, 0.5), y=(-1.0, 1.0))
 _BODY_M = 0.32  # the robot's body: the annulus starts where the floor is this far from the axis
 
@@ -37,8 +39,18 @@ _BODY_M = 0.32  # the robot's body: the annulus starts where the floor is this f
 def random_camera_from(c: dict[str, Any]) -> HyperbolicMirror:
     """The camera of a draw's ``camera`` mapping (usable annulus from the robot's body to ``r_max_px``)."""
     Z = c["c"] - c["focus_height_m"]
-    cam = HyperbolicMirror(b=c["b"], c=c["c"], f=c["focal_px"], Z=Z, cx=c["cx"], cy=c["cy"], r_min_px=1.0,
-                           r_max_px=c["r_max_px"], width=c["width"], height=c["height"])
+    cam = HyperbolicMirror(
+        b=c["b"],
+        c=c["c"],
+        f=c["focal_px"],
+        Z=Z,
+        cx=c["cx"],
+        cy=c["cy"],
+        r_min_px=1.0,
+        r_max_px=c["r_max_px"],
+        width=c["width"],
+        height=c["height"],
+    )
     r_min = math.ceil(float(cam.radius_px(np.array([_BODY_M]))[0]))
     return cam.with_params(r_min_px=float(r_min))
 
@@ -71,8 +83,14 @@ def _actor(k: int, m: dict[str, Any]) -> Any:
     route = mover_route(m)
     if m["kind"] == "robot":
         return OtherRobot(f"r{k + 1}", route, body_radius_m=m["body_radius_m"], body_height_m=m["body_height_m"])
-    return Person(object_id=f"p{k + 1}", route=route, height_m=m["height_m"], shirt_bgr=tuple(m["shirt_bgr"]),
-                  trousers_bgr=tuple(m["trousers_bgr"]), shoes_bgr=tuple(m["shoes_bgr"]))
+    return Person(
+        object_id=f"p{k + 1}",
+        route=route,
+        height_m=m["height_m"],
+        shirt_bgr=tuple(m["shirt_bgr"]),
+        trousers_bgr=tuple(m["trousers_bgr"]),
+        shoes_bgr=tuple(m["shoes_bgr"]),
+    )
 
 
 def _lit_floor(tex: FloorTexture, room: dict[str, Any]) -> FloorTexture:
@@ -101,9 +119,16 @@ def _scene(rng: np.random.Generator, f: dict[str, Any], obstacles: tuple, actors
     room = Room(r["x0"], r["x1"], r["y0"], r["y1"], wall_height_m=r["wall_height_m"])
     base = tuple(float(v) for v in r["floor_bgr"])
     kind = r["floor_kind"]
-    spec = FloorSpec(pattern="carpet" if kind == "carpet" else "tiles", colours_bgr=(base,), tile_m=r["tile_m"],
-                     grout_bgr=tuple(float(v) * 0.82 for v in base), grout_m=0.0 if kind == "plain" else 0.012,
-                     tile_jitter=0.0 if kind == "plain" else 0.04, blotch=0.04, speckle=r["speckle"])
+    spec = FloorSpec(
+        pattern="carpet" if kind == "carpet" else "tiles",
+        colours_bgr=(base,),
+        tile_m=r["tile_m"],
+        grout_bgr=tuple(float(v) * 0.82 for v in base),
+        grout_m=0.0 if kind == "plain" else 0.012,
+        tile_jitter=0.0 if kind == "plain" else 0.04,
+        blotch=0.04,
+        speckle=r["speckle"],
+    )
     tex = make_floor_texture(spec, (room.x0 - 0.05, room.x1 + 0.05, room.y0 - 0.05, room.y1 + 0.05), rng)
     tex = _lit_floor(bake_contact_shadows(tex, [p for o in obstacles for p in o.primitives]), r)
     walls = []
@@ -116,8 +141,15 @@ def _scene(rng: np.random.Generator, f: dict[str, Any], obstacles: tuple, actors
             img[:n] = np.clip(np.asarray(r["skirting_bgr"], dtype=float) + noise + 0.5, 0, 255).astype(np.uint8)
             wt = WallTexture(image=img, resolution_m=wt.resolution_m)
         walls.append(wt)
-    return Scene(room=room, floor=tex, walls=tuple(walls), light=random_light(rng), ceiling_bgr=(225.0, 225.0, 225.0),
-                 obstacles=obstacles, actors=actors)
+    return Scene(
+        room=room,
+        floor=tex,
+        walls=tuple(walls),
+        light=random_light(rng),
+        ceiling_bgr=(225.0, 225.0, 225.0),
+        obstacles=obstacles,
+        actors=actors,
+    )
 
 
 def build_random(seed: int, overrides: tuple[tuple[str, Any], ...] = ()) -> Simulation:
@@ -136,19 +168,44 @@ def build_random(seed: int, overrides: tuple[tuple[str, Any], ...] = ()) -> Simu
     actors = tuple(_actor(k, m) for k, m in enumerate(f["movers"]))
     o, li = f["odometry"], f["light"]
     slip = o["slip"] or {}
-    wheels = WheelErrors(wheel_radius_error=o["wheel_radius_error"], wheel_base_error=o["wheel_base_error"],
-                         left_right_difference=o["left_right_difference"], slip_start_s=slip.get("t_start_s"),
-                         slip_duration_s=slip.get("duration_s", 0.0), slip_extra=slip.get("extra", 0.0))
+    wheels = WheelErrors(
+        wheel_radius_error=o["wheel_radius_error"],
+        wheel_base_error=o["wheel_base_error"],
+        left_right_difference=o["left_right_difference"],
+        slip_start_s=slip.get("t_start_s"),
+        slip_duration_s=slip.get("duration_s", 0.0),
+        slip_extra=slip.get("extra", 0.0),
+    )
     base = load_odometry_model("default")
     k = o["noise_scale"]
-    noise = type(base)(trans_frac=k * base.trans_frac, trans_floor_m=k * base.trans_floor_m,
-                       rot_frac=k * base.rot_frac, rot_per_m=k * base.rot_per_m, rot_floor_rad=k * base.rot_floor_rad)
+    noise = type(base)(
+        trans_frac=k * base.trans_frac,
+        trans_floor_m=k * base.trans_floor_m,
+        rot_frac=k * base.rot_frac,
+        rot_per_m=k * base.rot_per_m,
+        rot_floor_rad=k * base.rot_floor_rad,
+    )
     ramp = li["gain_ramp"]
     change = None if ramp is None else IlluminationChange(ramp["t_start_s"], ramp["duration_s"], (ramp["factor"],) * 3)
     wb = li["white_balance"]
-    sensor = SensorSpec(gain_bgr=(wb[0], wb[1], wb[2]), noise_sigma=li["noise_sigma"], change=change,
-                        flicker=(li["flicker_amplitude"], li["flicker_hz"], li["flicker_phase_rad"]))
-    return Simulation(name="random", seed=seed, description=DESCRIPTION, fps=FPS, n_frames=int(DURATION_S * FPS),
-                      camera=random_camera_from(f["camera"]), scene=_scene(rng, f, obstacles, actors),
-                      robot=route_segments(f["ego"]["segments"]), odometry=noise, sensor=sensor,
-                      free_space=FREE_SPACE, wheels=wheels, factors=f)
+    sensor = SensorSpec(
+        gain_bgr=(wb[0], wb[1], wb[2]),
+        noise_sigma=li["noise_sigma"],
+        change=change,
+        flicker=(li["flicker_amplitude"], li["flicker_hz"], li["flicker_phase_rad"]),
+    )
+    return Simulation(
+        name="random",
+        seed=seed,
+        description=DESCRIPTION,
+        fps=FPS,
+        n_frames=int(DURATION_S * FPS),
+        camera=random_camera_from(f["camera"]),
+        scene=_scene(rng, f, obstacles, actors),
+        robot=route_segments(f["ego"]["segments"]),
+        odometry=noise,
+        sensor=sensor,
+        free_space=FREE_SPACE,
+        wheels=wheels,
+        factors=f,
+    )

@@ -19,8 +19,17 @@ from probdet.sim.random_ranges import merged_ranges
 from probdet.sim.simulation import streams
 from probdet.sim.world import polyline_samples
 
-__all__ = ["draw_factors", "MIRRORS", "DURATION_S", "FPS", "route_segments", "mover_route", "occlusions", "grey",
-           "FORMAT"]
+__all__ = [
+    "draw_factors",
+    "MIRRORS",
+    "DURATION_S",
+    "FPS",
+    "route_segments",
+    "mover_route",
+    "occlusions",
+    "grey",
+    "FORMAT",
+]
 
 FORMAT = "probdet-random-scene/1"
 DURATION_S = 6.0
@@ -29,8 +38,20 @@ FPS = 30.0
 MIRRORS = {"default": (0.0234, 0.0365), "steep": (0.030, 0.040), "compact": (0.0200, 0.0360)}
 _FLOORS = ((150, 158, 165), (150, 178, 195), (95, 125, 160), (140, 120, 105), (125, 150, 135), (110, 110, 112))
 _WALLS = ((205, 215, 220), (170, 200, 225), (200, 185, 150), (150, 190, 165), (120, 140, 190), (215, 205, 235))
-_COLOURS = ((40, 40, 160), (150, 60, 40), (40, 120, 40), (30, 30, 30), (210, 210, 210), (60, 160, 200),
-            (120, 50, 120), (90, 90, 90), (160, 130, 60), (30, 60, 110), (60, 110, 160), (180, 80, 40))
+_COLOURS = (
+    (40, 40, 160),
+    (150, 60, 40),
+    (40, 120, 40),
+    (30, 30, 30),
+    (210, 210, 210),
+    (60, 160, 200),
+    (120, 50, 120),
+    (90, 90, 90),
+    (160, 130, 60),
+    (30, 60, 110),
+    (60, 110, 160),
+    (180, 80, 40),
+)
 _TROUSERS = ((60, 40, 30), (30, 30, 30), (110, 80, 50), (80, 80, 80), (60, 90, 120), (140, 140, 140))
 _FREE = ((-0.5, 0.5), (-1.0, 1.0))  # the free-space rectangle, robot frame at frame 0 [m]
 
@@ -84,10 +105,20 @@ def _camera(rng: np.random.Generator, rc: dict) -> dict[str, Any]:
     image_limit = min(cx, w - cx, cy, h - cy) - 2.0
     frac = _u(rng, rc["horizon_fraction"])
     r_max = math.floor(min(frac * horizon, image_limit))
-    return {"mirror": mirror, "b": b, "c": c, "focal_px": _r(f, 2),
-            "focus_height_m": _r(_u(rng, rc["focus_height_m"]), 3),
-            "cx": _r(cx, 2), "cy": _r(cy, 2), "width": w, "height": h, "r_max_px": float(r_max),
-            "horizon_px": _r(horizon, 2), "horizon_fraction": _r(r_max / horizon, 3)}
+    return {
+        "mirror": mirror,
+        "b": b,
+        "c": c,
+        "focal_px": _r(f, 2),
+        "focus_height_m": _r(_u(rng, rc["focus_height_m"]), 3),
+        "cx": _r(cx, 2),
+        "cy": _r(cy, 2),
+        "width": w,
+        "height": h,
+        "r_max_px": float(r_max),
+        "horizon_px": _r(horizon, 2),
+        "horizon_fraction": _r(r_max / horizon, 3),
+    }
 
 
 def _ego(rng: np.random.Generator, re: dict) -> dict[str, Any]:
@@ -112,8 +143,7 @@ def _ego(rng: np.random.Generator, re: dict) -> dict[str, Any]:
     turn = {"straight": 0.0, "stop_and_go": 0.0, "reverse": 0.0, "turn_in_place": w}.get(pattern)
     if turn is None:
         turn = v / max(v / w, 0.3)
-    return {"pattern": pattern, "speed_m_s": _r(v), "turn_rate_rad_s": _r(turn),
-            "segments": [list(s) for s in segs]}
+    return {"pattern": pattern, "speed_m_s": _r(v), "turn_rate_rad_s": _r(turn), "segments": [list(s) for s in segs]}
 
 
 def route_segments(segments: list) -> RobotRoute:
@@ -131,28 +161,55 @@ def _room(rng: np.random.Generator, rr: dict, poses: np.ndarray) -> dict[str, An
     kind = str(_pick(rng, rr["floor_kinds"]))
     floor = _col(rng, _pick(rng, _FLOORS), 12)
     like = bool(rng.random() < rr["p_floor_like_wall"])
-    walls = [_floor_like(rng, floor, rr["floor_like_grey"]) if like else _col(rng, _pick(rng, _WALLS), 10)
-             for _ in range(4)]
+    walls = [
+        _floor_like(rng, floor, rr["floor_like_grey"]) if like else _col(rng, _pick(rng, _WALLS), 10) for _ in range(4)
+    ]
     skirting = _floor_like(rng, floor, rr["floor_like_grey"]) if like else None
-    pools = [{"x": _r(rng.uniform(lo[0] - m[0] / 2, hi[0] + m[1] / 2)),
-              "y": _r(rng.uniform(lo[1] - m[2] / 2, hi[1] + m[3] / 2)),
-              "sigma_m": _r(rng.uniform(0.4, 1.0)), "gain": _r(_u(rng, rr["pool_gain"]))}
-             for _ in range(_i(rng, rr["light_pools"]))]
-    return {"x0": _r(lo[0] - m[0]), "x1": _r(hi[0] + m[1]), "y0": _r(lo[1] - m[2]), "y1": _r(hi[1] + m[3]),
-            "wall_height_m": _r(rng.uniform(2.4, 3.0)), "floor_kind": kind, "floor_bgr": floor,
-            "tile_m": _r(rng.uniform(0.3, 0.6)), "speckle": _r(rng.uniform(8.0, 12.0) if kind == "carpet" else
-                                                              rng.uniform(3.0, 7.0)),
-            "gradient": _r(_u(rng, rr["gradient"])), "gradient_dir_rad": _r(rng.uniform(-math.pi, math.pi)),
-            "pools": pools, "floor_like_walls": like, "wall_bgr": walls, "skirting_bgr": skirting}
+    pools = [
+        {
+            "x": _r(rng.uniform(lo[0] - m[0] / 2, hi[0] + m[1] / 2)),
+            "y": _r(rng.uniform(lo[1] - m[2] / 2, hi[1] + m[3] / 2)),
+            "sigma_m": _r(rng.uniform(0.4, 1.0)),
+            "gain": _r(_u(rng, rr["pool_gain"])),
+        }
+        for _ in range(_i(rng, rr["light_pools"]))
+    ]
+    return {
+        "x0": _r(lo[0] - m[0]),
+        "x1": _r(hi[0] + m[1]),
+        "y0": _r(lo[1] - m[2]),
+        "y1": _r(hi[1] + m[3]),
+        "wall_height_m": _r(rng.uniform(2.4, 3.0)),
+        "floor_kind": kind,
+        "floor_bgr": floor,
+        "tile_m": _r(rng.uniform(0.3, 0.6)),
+        "speckle": _r(rng.uniform(8.0, 12.0) if kind == "carpet" else rng.uniform(3.0, 7.0)),
+        "gradient": _r(_u(rng, rr["gradient"])),
+        "gradient_dir_rad": _r(rng.uniform(-math.pi, math.pi)),
+        "pools": pools,
+        "floor_like_walls": like,
+        "wall_bgr": walls,
+        "skirting_bgr": skirting,
+    }
 
 
 def _clip_room(room: dict, x: float, y: float, margin: float = 0.55) -> tuple[float, float]:
-    return (_r(min(max(x, room["x0"] + margin), room["x1"] - margin)),
-            _r(min(max(y, room["y0"] + margin), room["y1"] - margin)))
+    return (
+        _r(min(max(x, room["x0"] + margin), room["x1"] - margin)),
+        _r(min(max(y, room["y0"] + margin), room["y1"] - margin)),
+    )
 
 
-def _mover(rng: np.random.Generator, rm: dict, room: dict, poses: np.ndarray, t: np.ndarray, robot: bool,
-           floor: list[float], floor_like_grey: tuple) -> dict[str, Any]:
+def _mover(
+    rng: np.random.Generator,
+    rm: dict,
+    room: dict,
+    poses: np.ndarray,
+    t: np.ndarray,
+    robot: bool,
+    floor: list[float],
+    floor_like_grey: tuple,
+) -> dict[str, Any]:
     pattern = str(_pick(rng, rm["patterns"]))
     run = (not robot) and bool(rng.random() < rm["p_run"])
     v = float(rng.uniform(0.3, 0.8)) if robot else _u(rng, rm["run_speed_m_s" if run else "walk_speed_m_s"])
@@ -183,29 +240,46 @@ def _mover(rng: np.random.Generator, rm: dict, room: dict, poses: np.ndarray, t:
         mid = (_r(pts[0][0] + a * (pts[1][0] - pts[0][0])), _r(pts[0][1] + a * (pts[1][1] - pts[0][1])))
         pts = [pts[0], mid, pts[1]]
         pause = _r(rng.uniform(0.5, 1.5))
-    out: dict[str, Any] = {"kind": "robot" if robot else "person", "pattern": pattern, "running": run,
-                           "speed_m_s": _r(v), "start_s": _r(start), "pause_s": pause,
-                           "waypoints": [list(p) for p in pts]}
+    out: dict[str, Any] = {
+        "kind": "robot" if robot else "person",
+        "pattern": pattern,
+        "running": run,
+        "speed_m_s": _r(v),
+        "start_s": _r(start),
+        "pause_s": pause,
+        "waypoints": [list(p) for p in pts],
+    }
     if robot:
         out.update(body_radius_m=_r(rng.uniform(0.2, 0.3)), body_height_m=_r(rng.uniform(0.5, 0.8)))
         return out
     like = bool(rng.random() < rm["p_floor_like_clothes"])
-    out.update(height_m=_r(rng.uniform(1.55, 1.9)), floor_like_clothes=like,
-               shirt_bgr=_col(rng, _pick(rng, _COLOURS), 20),
-               trousers_bgr=_floor_like(rng, floor, floor_like_grey) if like else _col(rng, _pick(rng, _TROUSERS), 15),
-               shoes_bgr=_floor_like(rng, floor, floor_like_grey) if like else _col(rng, (30, 30, 35), 20))
+    out.update(
+        height_m=_r(rng.uniform(1.55, 1.9)),
+        floor_like_clothes=like,
+        shirt_bgr=_col(rng, _pick(rng, _COLOURS), 20),
+        trousers_bgr=_floor_like(rng, floor, floor_like_grey) if like else _col(rng, _pick(rng, _TROUSERS), 15),
+        shoes_bgr=_floor_like(rng, floor, floor_like_grey) if like else _col(rng, (30, 30, 35), 20),
+    )
     return out
 
 
-def _static(rng: np.random.Generator, kind: str, x: float, y: float, floor: list[float], rs: dict,
-            floor_like_grey: tuple) -> dict[str, Any]:
+def _static(
+    rng: np.random.Generator, kind: str, x: float, y: float, floor: list[float], rs: dict, floor_like_grey: tuple
+) -> dict[str, Any]:
     like = bool(rng.random() < rs["p_floor_coloured"])
     col = _floor_like(rng, floor, floor_like_grey) if like else _col(rng, _pick(rng, _COLOURS), 15)
-    d: dict[str, Any] = {"kind": kind, "x": _r(x), "y": _r(y), "yaw": _r(rng.uniform(-math.pi, math.pi)),
-                         "colour_bgr": col, "floor_coloured": like}
+    d: dict[str, Any] = {
+        "kind": kind,
+        "x": _r(x),
+        "y": _r(y),
+        "yaw": _r(rng.uniform(-math.pi, math.pi)),
+        "colour_bgr": col,
+        "floor_coloured": like,
+    }
     if kind == "box":
-        d.update(half_x=_r(rng.uniform(0.15, 0.35)), half_y=_r(rng.uniform(0.15, 0.35)),
-                 height_m=_r(rng.uniform(0.3, 0.9)))
+        d.update(
+            half_x=_r(rng.uniform(0.15, 0.35)), half_y=_r(rng.uniform(0.15, 0.35)), height_m=_r(rng.uniform(0.3, 0.9))
+        )
     elif kind == "cylinder":
         r = _r(rng.uniform(0.12, 0.3))
         d.update(half_x=r, half_y=r, height_m=_r(rng.uniform(0.4, 1.2)))
@@ -218,8 +292,14 @@ def _static(rng: np.random.Generator, kind: str, x: float, y: float, floor: list
     return d
 
 
-def _statics(rng: np.random.Generator, rs: dict, room: dict, keep_out: list[tuple[np.ndarray, float]],
-             floor: list[float], floor_like_grey: tuple) -> list[dict[str, Any]]:
+def _statics(
+    rng: np.random.Generator,
+    rs: dict,
+    room: dict,
+    keep_out: list[tuple[np.ndarray, float]],
+    floor: list[float],
+    floor_like_grey: tuple,
+) -> list[dict[str, Any]]:
     n = _i(rng, rs["count"])
     placed: list[dict[str, Any]] = []
     for _ in range(60 * n):
@@ -297,23 +377,47 @@ def draw_factors(seed: int, overrides: tuple[tuple[str, Any], ...] = ()) -> dict
     ro = R["odometry"]
     slip = None
     if rng.random() < ro["p_slip"]:
-        slip = {"t_start_s": _r(rng.uniform(1.0, DURATION_S - 2.0)), "duration_s": _r(rng.uniform(0.5, 1.5)),
-                "extra": _r(_u(rng, ro["slip_extra"]))}
-    odometry = {"wheel_radius_error": _r(_u(rng, ro["wheel_radius_error"]), 5),
-                "wheel_base_error": _r(_u(rng, ro["wheel_base_error"]), 5),
-                "left_right_difference": _r(_u(rng, ro["left_right_difference"]), 5),
-                "noise_scale": _r(_u(rng, ro["noise_scale"]), 3), "slip": slip}
+        slip = {
+            "t_start_s": _r(rng.uniform(1.0, DURATION_S - 2.0)),
+            "duration_s": _r(rng.uniform(0.5, 1.5)),
+            "extra": _r(_u(rng, ro["slip_extra"])),
+        }
+    odometry = {
+        "wheel_radius_error": _r(_u(rng, ro["wheel_radius_error"]), 5),
+        "wheel_base_error": _r(_u(rng, ro["wheel_base_error"]), 5),
+        "left_right_difference": _r(_u(rng, ro["left_right_difference"]), 5),
+        "noise_scale": _r(_u(rng, ro["noise_scale"]), 3),
+        "slip": slip,
+    }
     rl = R["light"]
     ramp = None
     if rng.random() < rl["p_gain_ramp"]:
-        ramp = {"t_start_s": _r(rng.uniform(0.5, DURATION_S - 2.0)), "duration_s": _r(rng.uniform(0.5, 3.0)),
-                "factor": _r(1.0 + _u(rng, rl["gain_ramp"]))}
-    light = {"white_balance": [_r(v) for v in rng.uniform(0.97, 1.03, 3) * rng.uniform(0.9, 1.1)],
-             "gain_ramp": ramp, "flicker_amplitude": _r(_u(rng, rl["flicker_amplitude"])),
-             "flicker_hz": _r(_u(rng, rl["flicker_hz"])), "flicker_phase_rad": _r(rng.uniform(0, 2 * math.pi)),
-             "noise_sigma": _r(_u(rng, rl["noise_sigma"]), 3)}
-    out = {"format": FORMAT, "seed": int(seed), "duration_s": DURATION_S, "fps": FPS, "camera": camera, "ego": ego,
-           "room": room, "statics": statics, "movers": movers, "odometry": odometry, "light": light}
+        ramp = {
+            "t_start_s": _r(rng.uniform(0.5, DURATION_S - 2.0)),
+            "duration_s": _r(rng.uniform(0.5, 3.0)),
+            "factor": _r(1.0 + _u(rng, rl["gain_ramp"])),
+        }
+    light = {
+        "white_balance": [_r(v) for v in rng.uniform(0.97, 1.03, 3) * rng.uniform(0.9, 1.1)],
+        "gain_ramp": ramp,
+        "flicker_amplitude": _r(_u(rng, rl["flicker_amplitude"])),
+        "flicker_hz": _r(_u(rng, rl["flicker_hz"])),
+        "flicker_phase_rad": _r(rng.uniform(0, 2 * math.pi)),
+        "noise_sigma": _r(_u(rng, rl["noise_sigma"]), 3),
+    }
+    out = {
+        "format": FORMAT,
+        "seed": int(seed),
+        "duration_s": DURATION_S,
+        "fps": FPS,
+        "camera": camera,
+        "ego": ego,
+        "room": room,
+        "statics": statics,
+        "movers": movers,
+        "odometry": odometry,
+        "light": light,
+    }
     out["bins"] = _bins(out, poses, t)
     return out
 
@@ -323,8 +427,9 @@ def mover_route(mover: dict[str, Any]) -> Route:
     wps = mover["waypoints"]
     out = [Waypoint(wps[0][0], wps[0][1])]
     for k, (x, y) in enumerate(wps[1:], start=1):
-        out.append(Waypoint(x, y, speed_m_s=mover["speed_m_s"],
-                            pause_s=mover["pause_s"] if 0 < k < len(wps) - 1 else 0.0))
+        out.append(
+            Waypoint(x, y, speed_m_s=mover["speed_m_s"], pause_s=mover["pause_s"] if 0 < k < len(wps) - 1 else 0.0)
+        )
     return Route(tuple(out), start_s=mover["start_s"])
 
 
@@ -350,11 +455,14 @@ def _bins(f: dict[str, Any], poses: np.ndarray, t: np.ndarray) -> dict[str, Any]
     dist = min((abs(grey(c) - floor) for c in low), default=None)
     o = f["odometry"]
     ranges = [_closest_m(m, poses, t) for m in f["movers"]]
-    return {"focal_px": _r(f["camera"]["focal_px"] * 320.0 / f["camera"]["width"], 1),
-            "colour_distance": None if dist is None else _r(dist, 1),
-            "turn_rate_rad_s": f["ego"]["turn_rate_rad_s"],
-            "odometry_error_pct": _r(100 * max(abs(o["wheel_radius_error"]), abs(o["wheel_base_error"]),
-                                               (o["slip"] or {}).get("extra", 0.0)), 2),
-            "occlusions": occlusions(f["statics"]),
-            "mover_speed_m_s": max((m["speed_m_s"] for m in f["movers"]), default=0.0),
-            "mover_range_m": _r(min(ranges), 2) if ranges else None}
+    return {
+        "focal_px": _r(f["camera"]["focal_px"] * 320.0 / f["camera"]["width"], 1),
+        "colour_distance": None if dist is None else _r(dist, 1),
+        "turn_rate_rad_s": f["ego"]["turn_rate_rad_s"],
+        "odometry_error_pct": _r(
+            100 * max(abs(o["wheel_radius_error"]), abs(o["wheel_base_error"]), (o["slip"] or {}).get("extra", 0.0)), 2
+        ),
+        "occlusions": occlusions(f["statics"]),
+        "mover_speed_m_s": max((m["speed_m_s"] for m in f["movers"]), default=0.0),
+        "mover_range_m": _r(min(ranges), 2) if ranges else None,
+    }

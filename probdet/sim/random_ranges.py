@@ -84,19 +84,30 @@ CHOICES: dict[tuple[str, str], tuple[str, ...]] = {
 
 # the widest range a sim.random override may ask for, per (group, key)
 LIMITS: dict[tuple[str, str], tuple[float, float]] = {
-    ("camera", "focal_px"): (150.0, 420.0), ("camera", "focus_height_m"): (0.6, 1.6),
-    ("camera", "centre_offset_px"): (0.0, 6.0), ("camera", "horizon_fraction"): (0.5, 0.99),
-    ("room", "gradient"): (0.0, 0.5), ("room", "light_pools"): (0, 6), ("room", "pool_gain"): (0.0, 0.6),
-    ("room", "floor_like_grey"): (0.0, 80.0), ("room", "margin_m"): (1.0, 8.0),
+    ("camera", "focal_px"): (150.0, 420.0),
+    ("camera", "focus_height_m"): (0.6, 1.6),
+    ("camera", "centre_offset_px"): (0.0, 6.0),
+    ("camera", "horizon_fraction"): (0.5, 0.99),
+    ("room", "gradient"): (0.0, 0.5),
+    ("room", "light_pools"): (0, 6),
+    ("room", "pool_gain"): (0.0, 0.6),
+    ("room", "floor_like_grey"): (0.0, 80.0),
+    ("room", "margin_m"): (1.0, 8.0),
     ("statics", "count"): (0, 25),
-    ("movers", "people"): (0, 4), ("movers", "walk_speed_m_s"): (0.3, 2.0),
+    ("movers", "people"): (0, 4),
+    ("movers", "walk_speed_m_s"): (0.3, 2.0),
     ("movers", "run_speed_m_s"): (1.5, 4.5),
-    ("ego", "speed_m_s"): (0.1, 0.8), ("ego", "turn_rate_rad_s"): (0.1, 1.2),
-    ("odometry", "wheel_radius_error"): (-0.1, 0.1), ("odometry", "wheel_base_error"): (-0.1, 0.1),
-    ("odometry", "left_right_difference"): (-0.03, 0.03), ("odometry", "noise_scale"): (0.0, 5.0),
+    ("ego", "speed_m_s"): (0.1, 0.8),
+    ("ego", "turn_rate_rad_s"): (0.1, 1.2),
+    ("odometry", "wheel_radius_error"): (-0.1, 0.1),
+    ("odometry", "wheel_base_error"): (-0.1, 0.1),
+    ("odometry", "left_right_difference"): (-0.03, 0.03),
+    ("odometry", "noise_scale"): (0.0, 5.0),
     ("odometry", "slip_extra"): (0.0, 0.3),
-    ("light", "gain_ramp"): (-0.5, 0.5), ("light", "flicker_amplitude"): (0.0, 0.15),
-    ("light", "flicker_hz"): (0.1, 10.0), ("light", "noise_sigma"): (0.0, 10.0),
+    ("light", "gain_ramp"): (-0.5, 0.5),
+    ("light", "flicker_amplitude"): (0.0, 0.15),
+    ("light", "flicker_hz"): (0.1, 10.0),
+    ("light", "noise_sigma"): (0.0, 10.0),
 }
 _INTEGER = {("room", "light_pools"), ("statics", "count"), ("movers", "people")}
 
@@ -132,8 +143,10 @@ def _value(group: str, key: str, raw: Any, where: str) -> Any:
     if not lo <= hi:
         raise InputError(f"needs low <= high, got [{lo}, {hi}]", where=f"key '{where}'")
     if lo < lim[0] or hi > lim[1]:
-        raise InputError(f"must lie within [{lim[0]:g}, {lim[1]:g}] (what the simulator renders plausibly), "
-                         f"got [{lo:g}, {hi:g}]", where=f"key '{where}'")
+        raise InputError(
+            f"must lie within [{lim[0]:g}, {lim[1]:g}] (what the simulator renders plausibly), got [{lo:g}, {hi:g}]",
+            where=f"key '{where}'",
+        )
     return (lo, hi)
 
 

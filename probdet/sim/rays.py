@@ -94,8 +94,14 @@ def lift_to_sphere(pixels_uv: np.ndarray, camera: HyperbolicMirror) -> np.ndarra
     return np.stack([lam * mx, lam * my, -(lam - uc.xi)], axis=1)
 
 
-def make_rays(camera: HyperbolicMirror, *, width: int | None = None, height: int | None = None,
-              supersample: int = 2, vignetting: float = 0.12) -> RayTable:
+def make_rays(
+    camera: HyperbolicMirror,
+    *,
+    width: int | None = None,
+    height: int | None = None,
+    supersample: int = 2,
+    vignetting: float = 0.12,
+) -> RayTable:
     """Precompute the rays of ``camera`` for images of ``width`` x ``height`` px.
 
     ``width`` and ``height`` default to the camera's; ``supersample`` samples per pixel and axis;
@@ -134,13 +140,21 @@ def make_rays(camera: HyperbolicMirror, *, width: int | None = None, height: int
     vig = 1.0 - vignetting * (np.hypot(pu - camera.cx, pv - camera.cy) / camera.r_max_px) ** 2
     f32 = np.float32
     return RayTable(
-        camera=camera, width=W, height=H, supersample=s,
-        dx=np.ascontiguousarray(d[..., 0], dtype=f32), dy=np.ascontiguousarray(d[..., 1], dtype=f32),
+        camera=camera,
+        width=W,
+        height=H,
+        supersample=s,
+        dx=np.ascontiguousarray(d[..., 0], dtype=f32),
+        dy=np.ascontiguousarray(d[..., 1], dtype=f32),
         dz=np.ascontiguousarray(d[..., 2], dtype=f32),
         axy2=np.ascontiguousarray(d[..., 0] ** 2 + d[..., 1] ** 2, dtype=f32),
-        t_floor=t_floor.astype(f32), floor_robot=np.ascontiguousarray(floor_robot, dtype=f32),
-        fine_w=(1.0 - coarse_w).astype(f32), coarse_w=coarse_w.astype(f32),
-        inside_ss=inside_ss.astype(np.uint8)[..., None], inside=((cover > 0) * vig).astype(f32)[..., None])
+        t_floor=t_floor.astype(f32),
+        floor_robot=np.ascontiguousarray(floor_robot, dtype=f32),
+        fine_w=(1.0 - coarse_w).astype(f32),
+        coarse_w=coarse_w.astype(f32),
+        inside_ss=inside_ss.astype(np.uint8)[..., None],
+        inside=((cover > 0) * vig).astype(f32)[..., None],
+    )
 
 
 def _image_radius(camera: HyperbolicMirror, rho_m: float, z_m: float) -> float:
@@ -152,8 +166,9 @@ def _image_radius(camera: HyperbolicMirror, rho_m: float, z_m: float) -> float:
     return uc.gamma * (rho_m / n) / den if den > 1e-9 else math.inf
 
 
-def image_bbox(rays: RayTable, c_rel: tuple[float, float], radius_m: float, z0: float,
-               z1: float) -> tuple[int, int, int, int] | None:
+def image_bbox(
+    rays: RayTable, c_rel: tuple[float, float], radius_m: float, z0: float, z1: float
+) -> tuple[int, int, int, int] | None:
     """Supersampled-grid bounding box (j0, j1, i0, i1) of a vertical solid, or None when unseen.
 
     The solid lies within ``radius_m`` of ``c_rel`` (robot frame relative to the mirror axis [m])

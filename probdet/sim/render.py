@@ -25,9 +25,18 @@ from probdet.sim.shapes import bake_contact_shadows, draw_box, draw_cylinder, dr
 __all__ = ["RayTable", "make_rays", "render_frame", "image_bbox", "lift_to_sphere", "bake_contact_shadows"]
 
 
-def render_frame(rays: RayTable, scene: Scene, pose_world: np.ndarray, t_s: float, *,
-                 gain_bgr: np.ndarray, noise_sigma: float, rng: np.random.Generator,
-                 blur_px: float = 0.5, shadows: bool = True) -> np.ndarray:
+def render_frame(
+    rays: RayTable,
+    scene: Scene,
+    pose_world: np.ndarray,
+    t_s: float,
+    *,
+    gain_bgr: np.ndarray,
+    noise_sigma: float,
+    rng: np.random.Generator,
+    blur_px: float = 0.5,
+    shadows: bool = True,
+) -> np.ndarray:
     """Render one frame seen by the robot at ``pose_world`` at time ``t_s``.
 
     Parameters
@@ -61,8 +70,13 @@ def render_frame(rays: RayTable, scene: Scene, pose_world: np.ndarray, t_s: floa
     focus_w = pose[:2] + np.array([c * cam.mount_x - s * cam.mount_y, s * cam.mount_x + c * cam.mount_y])
     tex = scene.floor
     res = tex.resolution_m
-    M = np.array([[c / res, -s / res, (pose[0] - tex.origin_m[0]) / res - 0.5],
-                  [s / res, c / res, (pose[1] - tex.origin_m[1]) / res - 0.5]], dtype=np.float64)
+    M = np.array(
+        [
+            [c / res, -s / res, (pose[0] - tex.origin_m[0]) / res - 0.5],
+            [s / res, c / res, (pose[1] - tex.origin_m[1]) / res - 0.5],
+        ],
+        dtype=np.float64,
+    )
     mapxy = cv2.transform(rays.floor_robot, M)
     fine = cv2.remap(tex.fine, mapxy, None, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
     coarse = cv2.remap(tex.coarse, mapxy, None, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)

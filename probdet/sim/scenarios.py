@@ -20,13 +20,7 @@ import numpy as np
 from probdet.errors import InputError
 from probdet.floor import FreeSpace
 from probdet.sim.actors import OtherRobot
-from probdet.sim.floorlike import (
-    add_base_band,
-    colour_at_distance,
-    floor_mean_bgr,
-    paint_skirting,
-    slow_light_drift,
-)
+from probdet.sim.floorlike import add_base_band, colour_at_distance, floor_mean_bgr, paint_skirting, slow_light_drift
 from probdet.sim.motion import Arc, Drive, RobotRoute, Rotate, Route, Waypoint
 from probdet.sim.simulation import IlluminationChange, SensorSpec, Simulation, streams, write_simulation
 from probdet.sim.world import (
@@ -74,12 +68,23 @@ def _free_space_points() -> np.ndarray:
     return np.stack(np.meshgrid(xs, ys), axis=-1).reshape(-1, 2)
 
 
-def _assemble(name: str, seed: int, rng: np.random.Generator, robot: RobotRoute, actors: tuple, *,
-              floor: str | None = None, n_clutter: int = 7, path_clearance: float = 0.7,
-              odometry: str = "default", jitter_odometry: bool = True,
-              change: IlluminationChange | None = None,
-              room_x: tuple[float, float] = (-3.5, 8.0),
-              room_y: tuple[float, float] = (-3.1, 3.1), plain_floor: list | None = None) -> Simulation:
+def _assemble(
+    name: str,
+    seed: int,
+    rng: np.random.Generator,
+    robot: RobotRoute,
+    actors: tuple,
+    *,
+    floor: str | None = None,
+    n_clutter: int = 7,
+    path_clearance: float = 0.7,
+    odometry: str = "default",
+    jitter_odometry: bool = True,
+    change: IlluminationChange | None = None,
+    room_x: tuple[float, float] = (-3.5, 8.0),
+    room_y: tuple[float, float] = (-3.1, 3.1),
+    plain_floor: list | None = None,
+) -> Simulation:
     rs = streams(name, seed)
     camera = random_camera(rs["camera"])
     room = random_room(rng, x=room_x, y=room_y)
@@ -94,12 +99,22 @@ def _assemble(name: str, seed: int, rng: np.random.Generator, robot: RobotRoute,
         plain_floor.append(spec)
     scene = make_scene(rng, room, spec, obstacles, actors)
     wb = rng.uniform(0.97, 1.03, 3) * rng.uniform(0.88, 1.12)
-    sensor = SensorSpec(gain_bgr=(float(wb[0]), float(wb[1]), float(wb[2])),
-                        noise_sigma=float(rng.uniform(1.5, 3.0)), change=change)
-    return Simulation(name=name, seed=seed, description=SCENARIOS[name].description, fps=FPS,
-                      n_frames=len(t), camera=camera, scene=scene, robot=robot,
-                      odometry=random_odometry(rng, odometry, jitter=jitter_odometry), sensor=sensor,
-                      free_space=FREE_SPACE)
+    sensor = SensorSpec(
+        gain_bgr=(float(wb[0]), float(wb[1]), float(wb[2])), noise_sigma=float(rng.uniform(1.5, 3.0)), change=change
+    )
+    return Simulation(
+        name=name,
+        seed=seed,
+        description=SCENARIOS[name].description,
+        fps=FPS,
+        n_frames=len(t),
+        camera=camera,
+        scene=scene,
+        robot=robot,
+        odometry=random_odometry(rng, odometry, jitter=jitter_odometry),
+        sensor=sensor,
+        free_space=FREE_SPACE,
+    )
 
 
 def _drive(rng: np.random.Generator) -> tuple[RobotRoute, float]:
@@ -117,8 +132,9 @@ def _route_a(rng: np.random.Generator, speed: float, *, back: bool = False) -> R
     return Route(tuple(wps), start_s=float(rng.uniform(0.3, 1.0)))
 
 
-def _route_b(rng: np.random.Generator, speed: float, crossings: int, robot_v: float,
-             half_width_m: float = 2.5) -> Route:
+def _route_b(
+    rng: np.random.Generator, speed: float, crossings: int, robot_v: float, half_width_m: float = 2.5
+) -> Route:
     """Across the robot's path (perpendicular to it), back and forth ``crossings`` times, each
     crossing 1.6-2.6 m ahead of where the robot (driving at ``robot_v``) is at that moment; between
     crossings the person walks along the side to the next crossing point."""
@@ -146,9 +162,12 @@ def _table2_pass_robot(seed: int) -> Simulation:
     rng = streams("table2_pass_robot", seed)["layout"]
     robot, v = _drive(rng)
     y = float(rng.choice([-1.0, 1.0]) * rng.uniform(0.8, 1.2))
-    other = OtherRobot("r1", Route((Waypoint(float(rng.uniform(5.0, 6.0)), y),
-                                    Waypoint(-3.0, y, speed_m_s=float(rng.uniform(0.3, 0.5))))),
-                       body_radius_m=float(rng.uniform(0.2, 0.3)), body_height_m=float(rng.uniform(0.5, 0.8)))
+    other = OtherRobot(
+        "r1",
+        Route((Waypoint(float(rng.uniform(5.0, 6.0)), y), Waypoint(-3.0, y, speed_m_s=float(rng.uniform(0.3, 0.5))))),
+        body_radius_m=float(rng.uniform(0.2, 0.3)),
+        body_height_m=float(rng.uniform(0.5, 0.8)),
+    )
     return _assemble("table2_pass_robot", seed, rng, robot, (other,))
 
 
@@ -185,8 +204,10 @@ def _p5(seed: int) -> Simulation:
     rate = float(rng.uniform(0.4, 0.6)) * float(rng.choice([-1.0, 1.0]))
     robot = RobotRoute((Rotate(abs(rate) * (DURATION_S + 1.0) * np.sign(rate), abs(rate)),))
     y = float(rng.choice([-1.0, 1.0]) * rng.uniform(0.8, 1.2))
-    route = Route((Waypoint(4.5, y), Waypoint(-3.0, y, speed_m_s=float(rng.uniform(1.1, 1.3)))),
-                  start_s=float(rng.uniform(0.3, 1.0)))
+    route = Route(
+        (Waypoint(4.5, y), Waypoint(-3.0, y, speed_m_s=float(rng.uniform(1.1, 1.3)))),
+        start_s=float(rng.uniform(0.3, 1.0)),
+    )
     person = random_person(rng, "p1", route)
     return _assemble("p5", seed, rng, robot, (person,), path_clearance=1.1, room_x=(-4.0, 6.0))
 
@@ -210,8 +231,11 @@ def _illumination_change(seed: int) -> Simulation:
     robot, v = _drive(rng)
     person = random_person(rng, "p1", _route_a(rng, float(rng.uniform(1.1, 1.3))))
     k = float(rng.choice([0.6, 1.25])) * rng.uniform(0.95, 1.05, 3)
-    change = IlluminationChange(t_start_s=float(rng.uniform(3.5, 4.5)), duration_s=float(rng.uniform(0.3, 0.8)),
-                                factor_bgr=(float(k[0]), float(k[1]), float(k[2])))
+    change = IlluminationChange(
+        t_start_s=float(rng.uniform(3.5, 4.5)),
+        duration_s=float(rng.uniform(0.3, 0.8)),
+        factor_bgr=(float(k[0]), float(k[1]), float(k[2])),
+    )
     return _assemble("illumination_change", seed, rng, robot, (person,), change=change)
 
 
@@ -233,8 +257,7 @@ def _odometry_scale_3pct(seed: int) -> Simulation:
     rng = streams("odometry_scale_3pct", seed)["layout"]
     robot, v = _drive(rng)
     person = random_person(rng, "p1", _route_b(rng, float(rng.uniform(1.1, 1.3)), 2, v))
-    return _assemble("odometry_scale_3pct", seed, rng, robot, (person,), odometry="scale3pct",
-                     jitter_odometry=False)
+    return _assemble("odometry_scale_3pct", seed, rng, robot, (person,), odometry="scale3pct", jitter_odometry=False)
 
 
 PAPER_CONTRAST = (14.0, 24.0)  # obstacle-base / skirting to floor colour distance drawn per seed [grey levels]
@@ -254,23 +277,37 @@ def paper_conditions(seed: int, *, contrast: float | None = None) -> Simulation:
     rng = streams(name, seed)["layout"]
     robot, v = _drive(rng)
     y = float(rng.choice([-1.0, 1.0]) * rng.uniform(0.8, 1.2))
-    other = OtherRobot("r1", Route((Waypoint(float(rng.uniform(4.2, 4.8)), y),
-                                    Waypoint(-2.0, y, speed_m_s=float(rng.uniform(0.3, 0.5))))),
-                       body_radius_m=float(rng.uniform(0.2, 0.3)), body_height_m=float(rng.uniform(0.5, 0.8)))
+    other = OtherRobot(
+        "r1",
+        Route((Waypoint(float(rng.uniform(4.2, 4.8)), y), Waypoint(-2.0, y, speed_m_s=float(rng.uniform(0.3, 0.5))))),
+        body_radius_m=float(rng.uniform(0.2, 0.3)),
+        body_height_m=float(rng.uniform(0.5, 0.8)),
+    )
     drawn = float(rng.uniform(*PAPER_CONTRAST))
     c = drawn if contrast is None else float(contrast)
     drift = slow_light_drift(DURATION_S, float(rng.choice([-1.0, 1.0]) * rng.uniform(0.03, 0.06) + 1.0))
     floors: list = []
-    sim = _assemble(name, seed, rng, robot, (other,), n_clutter=6, change=drift, room_x=(-2.5, 5.0),
-                    room_y=(-2.2, 2.2), plain_floor=floors)
+    sim = _assemble(
+        name,
+        seed,
+        rng,
+        robot,
+        (other,),
+        n_clutter=6,
+        change=drift,
+        room_x=(-2.5, 5.0),
+        room_y=(-2.2, 2.2),
+        plain_floor=floors,
+    )
     sim_floor = floors[0]
     scene = sim.scene
     floor_bgr = floor_mean_bgr(sim_floor)
     skirting = colour_at_distance(floor_bgr, c, rng)
     h_skirt = float(rng.uniform(0.06, 0.1))
     walls = tuple(paint_skirting(w, skirting, h_skirt, rng=rng) for w in scene.walls)
-    obstacles = tuple(add_base_band(o, colour_at_distance(floor_bgr, c, rng), float(rng.uniform(0.04, 0.08)))
-                      for o in scene.obstacles)
+    obstacles = tuple(
+        add_base_band(o, colour_at_distance(floor_bgr, c, rng), float(rng.uniform(0.04, 0.08))) for o in scene.obstacles
+    )
     return replace(sim, scene=replace(scene, walls=walls, obstacles=obstacles))
 
 
@@ -278,41 +315,68 @@ def _static_drive(seed: int) -> Simulation:
     rng = streams("static_drive", seed)["layout"]
     v = float(rng.uniform(0.3, 0.5))
     turn = float(rng.choice([-1.0, 1.0]) * np.pi / 2)
-    robot = RobotRoute((Drive(float(rng.uniform(1.2, 1.8)), v), Arc(turn, float(rng.uniform(0.8, 1.2)), v),
-                        Drive(3.0, v)))
-    return _assemble("static_drive", seed, rng, robot, (), n_clutter=10, room_x=(-3.0, 6.5),
-                     room_y=(-4.0, 4.0))
+    robot = RobotRoute(
+        (Drive(float(rng.uniform(1.2, 1.8)), v), Arc(turn, float(rng.uniform(0.8, 1.2)), v), Drive(3.0, v))
+    )
+    return _assemble("static_drive", seed, rng, robot, (), n_clutter=10, room_x=(-3.0, 6.5), room_y=(-4.0, 4.0))
 
 
-SCENARIOS: dict[str, Scenario] = {s.name: s for s in (
-    Scenario("table2_pass_robot", "the robot and another robot drive past each other, 0.8-1.2 m apart "
-             "(paper Section 4.3, Table 2)", _table2_pass_robot),
-    Scenario("p1", "pattern 1: a person walks on route A, straight toward and past the driving robot "
-             "(paper Table 3)", _p1),
-    Scenario("p2", "pattern 2: a person walks on route B, crossing the driving robot's path twice "
-             "(paper Table 3)", _p2),
-    Scenario("p3", "pattern 3: a person runs on route A, toward and past the robot and back "
-             "(paper Table 3)", _p3),
-    Scenario("p4", "pattern 4: a person runs on route B, crossing the robot's path four times "
-             "(paper Table 3)", _p4),
-    Scenario("p5", "pattern 5: the robot rotates in place while a person walks past "
-             "(paper Table 3)", _p5),
-    Scenario("two_people_crossing", "two people cross each other's path in front of the driving robot",
-             _two_people_crossing),
-    Scenario("illumination_change", "the light dims by 40 percent or brightens by 25 percent mid-run while a "
-             "person walks on route A", _illumination_change),
-    Scenario("dense_clutter", "eighteen static obstacles close to the robot's path; a person crosses it",
-             _dense_clutter),
-    Scenario("two_colour_floor", "a floor of two distinct tile colours; a person walks on route A",
-             _two_colour_floor),
-    Scenario("odometry_scale_3pct", "wheels report 3 percent too far (models/odometry/scale3pct.yaml); "
-             "a person crosses the robot's path", _odometry_scale_3pct),
-    Scenario("table2_paper_conditions", "Table 2 under the paper's conditions: another robot passes 0.8-1.2 m "
-             "away in a lab-sized room with a plain floor, skirting boards and furniture bases 14-24 grey levels "
-             "from the floor colour, and a slowly drifting light (issue 20)", paper_conditions),
-    Scenario("static_drive", "the robot drives, turns and drives on among static clutter; nothing moves "
-             "(false-alarm test)", _static_drive),
-)}
+SCENARIOS: dict[str, Scenario] = {
+    s.name: s
+    for s in (
+        Scenario(
+            "table2_pass_robot",
+            "the robot and another robot drive past each other, 0.8-1.2 m apart (paper Section 4.3, Table 2)",
+            _table2_pass_robot,
+        ),
+        Scenario(
+            "p1",
+            "pattern 1: a person walks on route A, straight toward and past the driving robot (paper Table 3)",
+            _p1,
+        ),
+        Scenario(
+            "p2", "pattern 2: a person walks on route B, crossing the driving robot's path twice (paper Table 3)", _p2
+        ),
+        Scenario("p3", "pattern 3: a person runs on route A, toward and past the robot and back (paper Table 3)", _p3),
+        Scenario(
+            "p4", "pattern 4: a person runs on route B, crossing the robot's path four times (paper Table 3)", _p4
+        ),
+        Scenario("p5", "pattern 5: the robot rotates in place while a person walks past (paper Table 3)", _p5),
+        Scenario(
+            "two_people_crossing",
+            "two people cross each other's path in front of the driving robot",
+            _two_people_crossing,
+        ),
+        Scenario(
+            "illumination_change",
+            "the light dims by 40 percent or brightens by 25 percent mid-run while a person walks on route A",
+            _illumination_change,
+        ),
+        Scenario(
+            "dense_clutter", "eighteen static obstacles close to the robot's path; a person crosses it", _dense_clutter
+        ),
+        Scenario(
+            "two_colour_floor", "a floor of two distinct tile colours; a person walks on route A", _two_colour_floor
+        ),
+        Scenario(
+            "odometry_scale_3pct",
+            "wheels report 3 percent too far (models/odometry/scale3pct.yaml); a person crosses the robot's path",
+            _odometry_scale_3pct,
+        ),
+        Scenario(
+            "table2_paper_conditions",
+            "Table 2 under the paper's conditions: another robot passes 0.8-1.2 m "
+            "away in a lab-sized room with a plain floor, skirting boards and furniture bases 14-24 grey levels "
+            "from the floor colour, and a slowly drifting light (issue 20)",
+            paper_conditions,
+        ),
+        Scenario(
+            "static_drive",
+            "the robot drives, turns and drives on among static clutter; nothing moves (false-alarm test)",
+            _static_drive,
+        ),
+    )
+}
 
 
 def _random(seed: int) -> Simulation:
@@ -321,8 +385,12 @@ def _random(seed: int) -> Simulation:
     return build_random(seed)
 
 
-SCENARIOS["random"] = Scenario("random", "a randomised room, camera, clutter, people, ego-motion, odometry errors "
-                               "and light per seed (docs/simulator.md; writes scenario.yaml)", _random)
+SCENARIOS["random"] = Scenario(
+    "random",
+    "a randomised room, camera, clutter, people, ego-motion, odometry errors "
+    "and light per seed (docs/simulator.md; writes scenario.yaml)",
+    _random,
+)
 
 # scenarios whose obstacle bases take a colour distance to the floor (the experiments' sim.contrast)
 CONTRAST_SCENARIOS: dict[str, Callable[..., Simulation]] = {"table2_paper_conditions": paper_conditions}

@@ -15,8 +15,7 @@ import numpy as np
 from probdet.errors import InputError
 from probdet.sim.texture import FloorTexture, WallTexture
 
-__all__ = ["Cylinder", "Box", "Primitive", "Room", "Light", "StaticObstacle", "Actor", "Scene",
-           "ObjectKind"]
+__all__ = ["Cylinder", "Box", "Primitive", "Room", "Light", "StaticObstacle", "Actor", "Scene", "ObjectKind"]
 
 ObjectKind = Literal["person", "robot", "box", "other"]
 BGR = tuple[float, float, float]
@@ -65,8 +64,7 @@ class Box:
 
     def __post_init__(self) -> None:
         if not (self.half_x > 0.0 and self.half_y > 0.0):
-            raise InputError(f"half extents must be > 0 m, got {self.half_x}, {self.half_y}",
-                             where="field 'half_x'")
+            raise InputError(f"half extents must be > 0 m, got {self.half_x}, {self.half_y}", where="field 'half_x'")
         if not self.z1 > self.z0 >= 0.0:
             raise InputError(f"need 0 <= z0 < z1, got z0={self.z0}, z1={self.z1}", where="field 'z1'")
 
@@ -91,14 +89,17 @@ class Room:
 
     def __post_init__(self) -> None:
         if not (self.x1 > self.x0 and self.y1 > self.y0 and self.wall_height_m > 0):
-            raise InputError(f"empty room x [{self.x0}, {self.x1}], y [{self.y0}, {self.y1}]",
-                             where="field 'room'")
+            raise InputError(f"empty room x [{self.x0}, {self.x1}], y [{self.y0}, {self.y1}]", where="field 'room'")
 
     def contains(self, xy_world_m: np.ndarray, margin_m: float = 0.0) -> np.ndarray:
         """(N,) bool: which of the (N, 2) world points lie inside, ``margin_m`` from the walls."""
         p = np.asarray(xy_world_m, dtype=float).reshape(-1, 2)
-        return ((p[:, 0] > self.x0 + margin_m) & (p[:, 0] < self.x1 - margin_m)
-                & (p[:, 1] > self.y0 + margin_m) & (p[:, 1] < self.y1 - margin_m))
+        return (
+            (p[:, 0] > self.x0 + margin_m)
+            & (p[:, 0] < self.x1 - margin_m)
+            & (p[:, 1] > self.y0 + margin_m)
+            & (p[:, 1] < self.y1 - margin_m)
+        )
 
 
 @dataclass(frozen=True, slots=True)

@@ -16,16 +16,22 @@ from probdet.sim.rays import RayTable, image_bbox
 from probdet.sim.scene import Box, Cylinder, Scene
 from probdet.sim.texture import FloorTexture
 
-__all__ = ["draw_cylinder", "draw_box", "draw_walls", "draw_shadow", "bake_contact_shadows",
-           "SHADOW_STRENGTH"]
+__all__ = ["draw_cylinder", "draw_box", "draw_walls", "draw_shadow", "bake_contact_shadows", "SHADOW_STRENGTH"]
 
 
 def _shade(albedo: np.ndarray, factor: np.ndarray) -> np.ndarray:
     return np.clip(albedo * factor[:, None] + 0.5, 0, 255).astype(np.uint8)
 
 
-def draw_cylinder(rays: RayTable, cyl: Cylinder, c_rel: tuple[float, float], light_rel: np.ndarray,
-                  light: tuple[float, float], depth: np.ndarray, colour: np.ndarray) -> None:
+def draw_cylinder(
+    rays: RayTable,
+    cyl: Cylinder,
+    c_rel: tuple[float, float],
+    light_rel: np.ndarray,
+    light: tuple[float, float],
+    depth: np.ndarray,
+    colour: np.ndarray,
+) -> None:
     """Draw a vertical cylinder (side and, when below the focus, top cap) into the block of its
     image bounding box; ``c_rel`` is its axis in the robot frame relative to the mirror axis [m],
     ``light_rel`` the unit light direction in the robot frame, ``light`` (ambient, diffuse)
@@ -76,9 +82,16 @@ def draw_cylinder(rays: RayTable, cyl: Cylinder, c_rel: tuple[float, float], lig
     colour[j0:j1, i0:i1][closer] = _shade(albedo, factor.astype(np.float32))
 
 
-def draw_box(rays: RayTable, bx: Box, c_rel: tuple[float, float], yaw_rel: float,
-             light_rel: np.ndarray, light: tuple[float, float], depth: np.ndarray,
-             colour: np.ndarray) -> None:
+def draw_box(
+    rays: RayTable,
+    bx: Box,
+    c_rel: tuple[float, float],
+    yaw_rel: float,
+    light_rel: np.ndarray,
+    light: tuple[float, float],
+    depth: np.ndarray,
+    colour: np.ndarray,
+) -> None:
     """Draw a yaw-rotated box (slab intersection) into the block of its image bounding box;
     ``yaw_rel`` is its yaw in the robot frame [rad]; other arguments as :func:`draw_cylinder`."""
     box = image_bbox(rays, c_rel, bx.radius, bx.z0, bx.z1)
@@ -149,8 +162,9 @@ def _footprint_gap(prim: Cylinder | Box, qx: np.ndarray, qy: np.ndarray, yaw: fl
     return np.hypot(np.maximum(bx_, 0.0), np.maximum(by_, 0.0))
 
 
-def bake_contact_shadows(floor: FloorTexture, prims: list[Cylinder | Box], *,
-                         strength: float = SHADOW_STRENGTH) -> FloorTexture:
+def bake_contact_shadows(
+    floor: FloorTexture, prims: list[Cylinder | Box], *, strength: float = SHADOW_STRENGTH
+) -> FloorTexture:
     """The floor texture with soft contact shadows of static shapes painted in (world frame).
 
     Static obstacles never move, so their shadows belong to the floor; :func:`render_frame` draws
@@ -179,8 +193,14 @@ def bake_contact_shadows(floor: FloorTexture, prims: list[Cylinder | Box], *,
     return FloorTexture(fine=fine_u8, coarse=coarse, origin_m=floor.origin_m, resolution_m=res)
 
 
-def draw_shadow(rays: RayTable, prim: Cylinder | Box, c_rel: tuple[float, float], yaw_rel: float,
-                depth: np.ndarray, colour: np.ndarray) -> None:
+def draw_shadow(
+    rays: RayTable,
+    prim: Cylinder | Box,
+    c_rel: tuple[float, float],
+    yaw_rel: float,
+    depth: np.ndarray,
+    colour: np.ndarray,
+) -> None:
     """Darken the floor around a moving footprint (soft contact shadow / ambient occlusion)."""
     width_m = _shadow_width_m(prim)
     box = image_bbox(rays, c_rel, prim.radius + 3.0 * width_m, 0.0, 0.0)
@@ -217,8 +237,16 @@ def _bilinear_texel(img: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray
     return top * (1 - fy) + bot * fy
 
 
-def draw_walls(rays: RayTable, scene: Scene, pose: np.ndarray, focus_w: np.ndarray, mapxy: np.ndarray,
-               depth: np.ndarray, colour: np.ndarray, light_w: np.ndarray) -> None:
+def draw_walls(
+    rays: RayTable,
+    scene: Scene,
+    pose: np.ndarray,
+    focus_w: np.ndarray,
+    mapxy: np.ndarray,
+    depth: np.ndarray,
+    colour: np.ndarray,
+    light_w: np.ndarray,
+) -> None:
     """Draw the room's walls (and ceiling) for the samples whose floor hit lies outside the room;
     ``mapxy`` (H2, W2, 2) holds the samples' floor hits in floor-texture cells."""
     room = scene.room
@@ -258,8 +286,9 @@ def draw_walls(rays: RayTable, scene: Scene, pose: np.ndarray, focus_w: np.ndarr
         wt = scene.walls[k]
         img = wt.image
         f = factors[k] if wt.floor_lit_m <= 0 else np.where(z[sel] < wt.floor_lit_m, 1.0, factors[k])[:, None]
-        out[sel] = np.clip(_bilinear_texel(img, along[sel] / wt.resolution_m, z[sel] / wt.resolution_m)
-                           * f + 0.5, 0, 255).astype(np.uint8)
+        out[sel] = np.clip(
+            _bilinear_texel(img, along[sel] / wt.resolution_m, z[sel] / wt.resolution_m) * f + 0.5, 0, 255
+        ).astype(np.uint8)
     ceiling = z > room.wall_height_m
     if ceiling.any():
         out[ceiling] = np.asarray(scene.ceiling_bgr, dtype=np.uint8)

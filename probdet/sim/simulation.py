@@ -30,9 +30,21 @@ from probdet.sim.render import RayTable, make_rays, render_frame
 from probdet.sim.scene import Scene
 from probdet.sim.wheel_odometry import WheelErrors, simulate_wheel_odometry
 
-__all__ = ["IlluminationChange", "SensorSpec", "Simulation", "streams", "true_poses",
-           "groundtruth_rows", "render_frames", "write_simulation", "contact_sheet", "preview_sheet", "preview_frames",
-           "MOVING_SPEED_M_S", "SCENARIO_FILE"]
+__all__ = [
+    "IlluminationChange",
+    "SensorSpec",
+    "Simulation",
+    "streams",
+    "true_poses",
+    "groundtruth_rows",
+    "render_frames",
+    "write_simulation",
+    "contact_sheet",
+    "preview_sheet",
+    "preview_frames",
+    "MOVING_SPEED_M_S",
+    "SCENARIO_FILE",
+]
 
 MOVING_SPEED_M_S = 0.05  # FORMATS.md: moving while the speed over the floor exceeds this
 SCENARIO_FILE = "scenario.yaml"  # a randomised scene's factors, beside sequence.yaml
@@ -150,20 +162,42 @@ def groundtruth_rows(sim: Simulation, poses_world: np.ndarray) -> list[dict[str,
         robot_xy.append((c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]))
     for k in range(len(t)):
         for (oid, kind, _, mv, r), (x, y) in zip(per_object, robot_xy, strict=True):
-            rows.append({"frame": k, "object_id": oid, "kind": kind, "moving": bool(mv[k]),
-                         "x": float(x[k]), "y": float(y[k]), "radius": r})
+            rows.append(
+                {
+                    "frame": k,
+                    "object_id": oid,
+                    "kind": kind,
+                    "moving": bool(mv[k]),
+                    "x": float(x[k]),
+                    "y": float(y[k]),
+                    "radius": r,
+                }
+            )
     return rows
 
 
-def render_frames(sim: Simulation, poses_world: np.ndarray, *, rng: np.random.Generator,
-                  rays: RayTable | None = None, frames: np.ndarray | None = None) -> Iterator[np.ndarray]:
+def render_frames(
+    sim: Simulation,
+    poses_world: np.ndarray,
+    *,
+    rng: np.random.Generator,
+    rays: RayTable | None = None,
+    frames: np.ndarray | None = None,
+) -> Iterator[np.ndarray]:
     """Yield the (H, W, 3) uint8 BGR images of ``frames`` (default: all), in order."""
     rays = rays if rays is not None else make_rays(sim.camera)
     t = sim.times()
     idx = np.arange(sim.n_frames) if frames is None else np.asarray(frames, dtype=int)
     for k in idx:
-        yield render_frame(rays, sim.scene, poses_world[k], float(t[k]), gain_bgr=sim.sensor.gain(t[k]),
-                           noise_sigma=sim.sensor.noise_sigma, rng=rng)
+        yield render_frame(
+            rays,
+            sim.scene,
+            poses_world[k],
+            float(t[k]),
+            gain_bgr=sim.sensor.gain(t[k]),
+            noise_sigma=sim.sensor.noise_sigma,
+            rng=rng,
+        )
 
 
 def write_simulation(sim: Simulation, output: str | Path) -> Path:
@@ -175,9 +209,17 @@ def write_simulation(sim: Simulation, output: str | Path) -> Path:
     else:
         odo = simulate_wheel_odometry(poses, sim.times(), sim.wheels, sim.odometry, rs["odometry"])
     images = render_frames(sim, poses, rng=rs["pixels"])
-    root = write_sequence(output, name=sim.name, fps=sim.fps, camera=sim.camera,
-                          free_space=sim.free_space, images=images, t=sim.times(), pose=odo,
-                          groundtruth=groundtruth_rows(sim, poses))
+    root = write_sequence(
+        output,
+        name=sim.name,
+        fps=sim.fps,
+        camera=sim.camera,
+        free_space=sim.free_space,
+        images=images,
+        t=sim.times(),
+        pose=odo,
+        groundtruth=groundtruth_rows(sim, poses),
+    )
     if sim.factors is not None:
         atomic_write_text(root / SCENARIO_FILE, dump_yaml(sim.factors))
     return root
@@ -199,9 +241,8 @@ def contact_sheet(images: list[np.ndarray], labels: list[str] | None = None, *, 
         r, c = divmod(i, cols)
         tile = img.copy()
         if labels is not None:
-            cv2.putText(tile, labels[i], (3, 11), cv2.FONT_HERSHEY_SIMPLEX, 0.35, (255, 255, 255), 1,
-                        cv2.LINE_AA)
-        sheet[r * h:(r + 1) * h, c * w:(c + 1) * w] = tile
+            cv2.putText(tile, labels[i], (3, 11), cv2.FONT_HERSHEY_SIMPLEX, 0.35, (255, 255, 255), 1, cv2.LINE_AA)
+        sheet[r * h : (r + 1) * h, c * w : (c + 1) * w] = tile
     return sheet
 
 
@@ -222,7 +263,7 @@ def _crop_annulus(img: np.ndarray, camera: HyperbolicMirror, scale: float) -> np
     h = int(np.ceil(camera.r_max_px)) + 2
     cx, cy = int(round(camera.cx)), int(round(camera.cy))
     pad = cv2.copyMakeBorder(img, h, h, h, h, cv2.BORDER_CONSTANT)
-    tile = pad[cy:cy + 2 * h, cx:cx + 2 * h]
+    tile = pad[cy : cy + 2 * h, cx : cx + 2 * h]
     return tile if scale == 1.0 else cv2.resize(tile, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
 
 
@@ -233,7 +274,9 @@ def preview_sheet(sim: Simulation, *, n_frames: int = 8, columns: int = 4, scale
         raise InputError(f"must be in [0.1, 4], got {scale}", where="field 'scale'")
     idx = preview_frames(sim, n_frames)
     poses = true_poses(sim)
-    images = [_crop_annulus(im, sim.camera, scale)
-              for im in render_frames(sim, poses, rng=streams(sim.name, sim.seed)["pixels"], frames=idx)]
+    images = [
+        _crop_annulus(im, sim.camera, scale)
+        for im in render_frames(sim, poses, rng=streams(sim.name, sim.seed)["pixels"], frames=idx)
+    ]
     labels = [f"t={k / sim.fps:.1f}s" for k in idx]
     return contact_sheet(images, labels, columns=columns)

@@ -50,8 +50,9 @@ class FloorSpec:
 
     def __post_init__(self) -> None:
         if self.pattern not in ("tiles", "carpet", "checker"):
-            raise InputError(f"unknown floor pattern {self.pattern!r}; expected tiles, carpet or checker",
-                             where="field 'pattern'")
+            raise InputError(
+                f"unknown floor pattern {self.pattern!r}; expected tiles, carpet or checker", where="field 'pattern'"
+            )
         if not 1 <= len(self.colours_bgr) <= 2:
             raise InputError("needs one or two colours", where="field 'colours_bgr'")
         if self.pattern == "checker" and len(self.colours_bgr) != 2:
@@ -100,8 +101,9 @@ def _value_noise(shape: tuple[int, int], cell_px: float, rng: np.random.Generato
     return (out - out.mean()) / max(float(out.std()), 1e-6)
 
 
-def make_floor_texture(spec: FloorSpec, bounds_m: tuple[float, float, float, float],
-                       rng: np.random.Generator) -> FloorTexture:
+def make_floor_texture(
+    spec: FloorSpec, bounds_m: tuple[float, float, float, float], rng: np.random.Generator
+) -> FloorTexture:
     """Build the floor texture over the world rectangle ``bounds_m = (x0, x1, y0, y1)`` [m].
 
     Examples
@@ -142,7 +144,7 @@ def make_floor_texture(spec: FloorSpec, bounds_m: tuple[float, float, float, flo
     if spec.pattern != "carpet":
         jitter = 1.0 + spec.tile_jitter * rng.standard_normal((n_tj, n_ti)).astype(np.float32)
         img *= jitter[tj_rel[:, None], ti_rel[None, :]][..., None]
-    blotch = (0.6 * _value_noise((h, w), 0.6 / res, rng) + 0.4 * _value_noise((h, w), 0.15 / res, rng))
+    blotch = 0.6 * _value_noise((h, w), 0.6 / res, rng) + 0.4 * _value_noise((h, w), 0.15 / res, rng)
     img *= (1.0 + spec.blotch * blotch)[..., None]
     if spec.pattern != "carpet" and spec.grout_m > 0:
         fx = xs / spec.tile_m - ti
@@ -171,8 +173,14 @@ class WallTexture:
     floor_lit_m: float = 0.0
 
 
-def make_wall_texture(length_m: float, height_m: float, colour_bgr: tuple[float, float, float],
-                      rng: np.random.Generator, *, resolution_m: float = 0.02) -> WallTexture:
+def make_wall_texture(
+    length_m: float,
+    height_m: float,
+    colour_bgr: tuple[float, float, float],
+    rng: np.random.Generator,
+    *,
+    resolution_m: float = 0.02,
+) -> WallTexture:
     """A painted wall with a dark skirting board, a few doors / posters and mild noise.
 
     Examples
@@ -199,7 +207,7 @@ def make_wall_texture(length_m: float, height_m: float, colour_bgr: tuple[float,
             continue
         i0 = int(rng.integers(0, w - iw))
         item_col = rng.uniform(40, 200, size=3).astype(np.float32)
-        img[z0:z1, i0:i0 + iw] = item_col
+        img[z0:z1, i0 : i0 + iw] = item_col
     img += 2.0 * rng.standard_normal((h, w, 1)).astype(np.float32)
     return WallTexture(image=np.clip(img + 0.5, 0, 255).astype(np.uint8), resolution_m=resolution_m)
 
@@ -208,7 +216,6 @@ def grey_texture(rng: np.random.Generator, h: int, w: int, cell_px: float) -> np
     """Smooth random grey texture (h, w) uint8 in [40, 215]: cubic-upsampled value noise with
     features of about ``cell_px`` pixels (synthetic panoramas of tests and benchmarks)."""
     a = rng.random((int(h / cell_px) + 3, int(w / cell_px) + 3)).astype(np.float32)
-    a = cv2.resize(a, (int(a.shape[1] * cell_px), int(a.shape[0] * cell_px)),
-                   interpolation=cv2.INTER_CUBIC)[:h, :w]
+    a = cv2.resize(a, (int(a.shape[1] * cell_px), int(a.shape[0] * cell_px)), interpolation=cv2.INTER_CUBIC)[:h, :w]
     a = (a - a.min()) / (a.max() - a.min())
     return (40.0 + 175.0 * a).astype(np.uint8)

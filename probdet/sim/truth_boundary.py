@@ -33,8 +33,13 @@ def floor_seen(rays: RayTable, scene: Scene, pose_world: np.ndarray, t_s: float)
     focus_w = pose[:2] + np.array([c * cam.mount_x - s * cam.mount_y, s * cam.mount_x + c * cam.mount_y])
     tex = scene.floor
     res = tex.resolution_m
-    M = np.array([[c / res, -s / res, (pose[0] - tex.origin_m[0]) / res - 0.5],
-                  [s / res, c / res, (pose[1] - tex.origin_m[1]) / res - 0.5]], dtype=np.float64)
+    M = np.array(
+        [
+            [c / res, -s / res, (pose[0] - tex.origin_m[0]) / res - 0.5],
+            [s / res, c / res, (pose[1] - tex.origin_m[1]) / res - 0.5],
+        ],
+        dtype=np.float64,
+    )
     mapxy = cv2.transform(rays.floor_robot, M)
     depth = rays.t_floor.copy()
     colour = np.zeros(depth.shape + (3,), dtype=np.uint8)  # not used: only depth matters

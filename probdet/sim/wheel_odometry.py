@@ -35,8 +35,9 @@ class WheelErrors:
     slip_extra: float = 0.0  # the wheels over-report their travel by this during the burst
 
 
-def simulate_wheel_odometry(true_poses: np.ndarray, t_s: np.ndarray, wheels: WheelErrors, noise: OdometryNoise,
-                            rng: np.random.Generator) -> np.ndarray:
+def simulate_wheel_odometry(
+    true_poses: np.ndarray, t_s: np.ndarray, wheels: WheelErrors, noise: OdometryNoise, rng: np.random.Generator
+) -> np.ndarray:
     """Odometry (N, 3) from true world poses (N, 3) at times ``t_s`` (N,) [s] through ``wheels``.
 
     Each frame step's true wheel travels ``s_l, s_r = d -+ B/2 a`` (forward ``d``, turn ``a``, base
@@ -64,8 +65,9 @@ def simulate_wheel_odometry(true_poses: np.ndarray, t_s: np.ndarray, wheels: Whe
     slip = np.zeros(len(steps))
     if wheels.slip_start_s is not None:
         tm = 0.5 * (t[:-1] + t[1:])
-        slip = np.where((tm >= wheels.slip_start_s) & (tm < wheels.slip_start_s + wheels.slip_duration_s),
-                        wheels.slip_extra, 0.0)
+        slip = np.where(
+            (tm >= wheels.slip_start_s) & (tm < wheels.slip_start_s + wheels.slip_duration_s), wheels.slip_extra, 0.0
+        )
     sl = (d - 0.5 * B * steps[:, 2]) * (1 + wheels.wheel_radius_error + 0.5 * wheels.left_right_difference) * (1 + slip)
     sr = (d + 0.5 * B * steps[:, 2]) * (1 + wheels.wheel_radius_error - 0.5 * wheels.left_right_difference) * (1 + slip)
     d_rep = 0.5 * (sl + sr)

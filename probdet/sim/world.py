@@ -22,19 +22,36 @@ from probdet.sim.render import bake_contact_shadows
 from probdet.sim.scene import Box, Cylinder, Light, Room, Scene, StaticObstacle
 from probdet.sim.texture import FloorSpec, make_floor_texture, make_wall_texture
 
-__all__ = ["random_camera", "random_floor", "random_room", "random_light", "make_scene",
-           "place_clutter", "random_person", "random_odometry", "polyline_samples"]
+__all__ = [
+    "random_camera",
+    "random_floor",
+    "random_room",
+    "random_light",
+    "make_scene",
+    "place_clutter",
+    "random_person",
+    "random_odometry",
+    "polyline_samples",
+]
 
 # floor base colours (BGR): grey, beige, warm wood, blue-grey carpet, green-grey linoleum
 _FLOORS = ((150, 158, 165), (150, 178, 195), (95, 125, 160), (140, 120, 105), (125, 150, 135))
-_WALLS = ((205, 215, 220), (170, 200, 225), (200, 185, 150), (150, 190, 165), (120, 140, 190),
-          (215, 205, 235))
-_CLOTHES = ((40, 40, 160), (150, 60, 40), (40, 120, 40), (30, 30, 30), (210, 210, 210),
-            (60, 160, 200), (120, 50, 120), (90, 90, 90), (160, 130, 60), (30, 60, 110))
+_WALLS = ((205, 215, 220), (170, 200, 225), (200, 185, 150), (150, 190, 165), (120, 140, 190), (215, 205, 235))
+_CLOTHES = (
+    (40, 40, 160),
+    (150, 60, 40),
+    (40, 120, 40),
+    (30, 30, 30),
+    (210, 210, 210),
+    (60, 160, 200),
+    (120, 50, 120),
+    (90, 90, 90),
+    (160, 130, 60),
+    (30, 60, 110),
+)
 _TROUSERS = ((60, 40, 30), (30, 30, 30), (110, 80, 50), (80, 80, 80), (60, 90, 120), (140, 140, 140))
 _SKIN = ((110, 140, 190), (90, 120, 170), (60, 85, 125), (140, 170, 215))
-_BOXES = ((60, 110, 160), (70, 130, 180), (50, 80, 120), (180, 80, 40), (40, 150, 190),
-          (150, 150, 150), (40, 60, 160))
+_BOXES = ((60, 110, 160), (70, 130, 180), (50, 80, 120), (180, 80, 40), (40, 150, 190), (150, 150, 150), (40, 60, 160))
 
 
 def _jitter(rng: np.random.Generator, colour: tuple[float, ...], amount: float) -> tuple[float, float, float]:
@@ -47,9 +64,11 @@ def random_camera(rng: np.random.Generator, base: HyperbolicMirror | None = None
     length within 10 %."""
     if base is None:
         base = load_camera(models_dir() / "cameras" / "default.yaml")
-    return base.with_params(cx=round(base.cx + rng.uniform(-3, 3), 2),
-                            cy=round(base.cy + rng.uniform(-3, 3), 2),
-                            f=round(base.f * rng.uniform(0.9, 1.1), 2))
+    return base.with_params(
+        cx=round(base.cx + rng.uniform(-3, 3), 2),
+        cy=round(base.cy + rng.uniform(-3, 3), 2),
+        f=round(base.f * rng.uniform(0.9, 1.1), 2),
+    )
 
 
 def random_floor(rng: np.random.Generator, *, pattern: str | None = None) -> FloorSpec:
@@ -66,17 +85,28 @@ def random_floor(rng: np.random.Generator, *, pattern: str | None = None) -> Flo
     else:
         colours = (base,)
     grout = tuple(float(v) for v in np.round(np.asarray(base) * rng.uniform(0.75, 0.88)))
-    return FloorSpec(pattern=pattern, colours_bgr=colours, tile_m=float(rng.uniform(0.3, 0.6)),
-                     grout_bgr=grout, tile_jitter=float(rng.uniform(0.02, 0.05)),
-                     blotch=float(rng.uniform(0.03, 0.07)), speckle=float(rng.uniform(4.0, 7.0)))
+    return FloorSpec(
+        pattern=pattern,
+        colours_bgr=colours,
+        tile_m=float(rng.uniform(0.3, 0.6)),
+        grout_bgr=grout,
+        tile_jitter=float(rng.uniform(0.02, 0.05)),
+        blotch=float(rng.uniform(0.03, 0.07)),
+        speckle=float(rng.uniform(4.0, 7.0)),
+    )
 
 
-def random_room(rng: np.random.Generator, *, x: tuple[float, float] = (-3.5, 8.0),
-                y: tuple[float, float] = (-3.5, 3.5)) -> Room:
+def random_room(
+    rng: np.random.Generator, *, x: tuple[float, float] = (-3.5, 8.0), y: tuple[float, float] = (-3.5, 3.5)
+) -> Room:
     """A room around the robot's start (world origin); each wall up to 0.5 m farther than given."""
-    return Room(x0=x[0] - float(rng.uniform(0, 0.5)), x1=x[1] + float(rng.uniform(0, 0.5)),
-                y0=y[0] - float(rng.uniform(0, 0.5)), y1=y[1] + float(rng.uniform(0, 0.5)),
-                wall_height_m=float(rng.uniform(2.4, 3.0)))
+    return Room(
+        x0=x[0] - float(rng.uniform(0, 0.5)),
+        x1=x[1] + float(rng.uniform(0, 0.5)),
+        y0=y[0] - float(rng.uniform(0, 0.5)),
+        y1=y[1] + float(rng.uniform(0, 0.5)),
+        wall_height_m=float(rng.uniform(2.4, 3.0)),
+    )
 
 
 def random_light(rng: np.random.Generator) -> Light:
@@ -92,8 +122,11 @@ def random_odometry(rng: np.random.Generator, model: str = "default", *, jitter:
     noise = load_odometry_model(model)
     if not jitter:
         return noise
-    return replace(noise, scale_error=float(noise.scale_error + rng.normal(0.0, 0.004)),
-                   heading_drift_rad_per_m=float(noise.heading_drift_rad_per_m + rng.normal(0.0, 0.004)))
+    return replace(
+        noise,
+        scale_error=float(noise.scale_error + rng.normal(0.0, 0.004)),
+        heading_drift_rad_per_m=float(noise.heading_drift_rad_per_m + rng.normal(0.0, 0.004)),
+    )
 
 
 def polyline_samples(points_m: np.ndarray, step_m: float = 0.05) -> np.ndarray:
@@ -111,12 +144,19 @@ def _obstacle(rng: np.random.Generator, oid: str, x: float, y: float, kind: str)
     yaw = float(rng.uniform(-np.pi, np.pi))
     if kind == "box":
         hx, hy = float(rng.uniform(0.15, 0.35)), float(rng.uniform(0.15, 0.35))
-        b = Box(x=x, y=y, yaw=yaw, half_x=hx, half_y=hy, z0=0.0, z1=float(rng.uniform(0.3, 0.9)),
-                colour_bgr=col)
+        b = Box(x=x, y=y, yaw=yaw, half_x=hx, half_y=hy, z0=0.0, z1=float(rng.uniform(0.3, 0.9)), colour_bgr=col)
         return StaticObstacle(oid, "box", x, y, b.radius, (b,))
     if kind == "shelf":
-        b = Box(x=x, y=y, yaw=yaw, half_x=0.2, half_y=float(rng.uniform(0.4, 0.7)), z0=0.0,
-                z1=float(rng.uniform(1.5, 2.0)), colour_bgr=col)
+        b = Box(
+            x=x,
+            y=y,
+            yaw=yaw,
+            half_x=0.2,
+            half_y=float(rng.uniform(0.4, 0.7)),
+            z0=0.0,
+            z1=float(rng.uniform(1.5, 2.0)),
+            colour_bgr=col,
+        )
         return StaticObstacle(oid, "box", x, y, b.radius, (b,))
     if kind == "pillar":
         r = float(rng.uniform(0.15, 0.3))
@@ -136,9 +176,16 @@ def _obstacle(rng: np.random.Generator, oid: str, x: float, y: float, kind: str)
     return StaticObstacle(oid, "other", x, y, top.radius, (*legs, top))
 
 
-def place_clutter(rng: np.random.Generator, room: Room, n: int, keep_out: list[tuple[np.ndarray, float]],
-                  *, kinds: tuple[str, ...] = ("box", "box", "shelf", "pillar", "bin", "table"),
-                  prefix: str = "o", max_tries: int = 4000) -> tuple[StaticObstacle, ...]:
+def place_clutter(
+    rng: np.random.Generator,
+    room: Room,
+    n: int,
+    keep_out: list[tuple[np.ndarray, float]],
+    *,
+    kinds: tuple[str, ...] = ("box", "box", "shelf", "pillar", "bin", "table"),
+    prefix: str = "o",
+    max_tries: int = 4000,
+) -> tuple[StaticObstacle, ...]:
     """Up to ``n`` static obstacles in ``room``, clear of each other and of ``keep_out``.
 
     ``keep_out`` holds (points (K, 2) world [m], clearance [m]) pairs: no obstacle footprint comes
@@ -163,24 +210,43 @@ def place_clutter(rng: np.random.Generator, room: Room, n: int, keep_out: list[t
 
 def random_person(rng: np.random.Generator, oid: str, route: Route) -> Person:
     """A person of random height and clothing on ``route``."""
-    return Person(object_id=oid, route=route, height_m=float(rng.uniform(1.55, 1.9)),
-                  shirt_bgr=_jitter(rng, _CLOTHES[int(rng.integers(len(_CLOTHES)))], 20),
-                  trousers_bgr=_jitter(rng, _TROUSERS[int(rng.integers(len(_TROUSERS)))], 15),
-                  shoes_bgr=_jitter(rng, (30.0, 30.0, 35.0), 20),
-                  skin_bgr=_jitter(rng, _SKIN[int(rng.integers(len(_SKIN)))], 10),
-                  torso_radius_m=float(rng.uniform(0.15, 0.2)), leg_radius_m=float(rng.uniform(0.055, 0.075)))
+    return Person(
+        object_id=oid,
+        route=route,
+        height_m=float(rng.uniform(1.55, 1.9)),
+        shirt_bgr=_jitter(rng, _CLOTHES[int(rng.integers(len(_CLOTHES)))], 20),
+        trousers_bgr=_jitter(rng, _TROUSERS[int(rng.integers(len(_TROUSERS)))], 15),
+        shoes_bgr=_jitter(rng, (30.0, 30.0, 35.0), 20),
+        skin_bgr=_jitter(rng, _SKIN[int(rng.integers(len(_SKIN)))], 10),
+        torso_radius_m=float(rng.uniform(0.15, 0.2)),
+        leg_radius_m=float(rng.uniform(0.055, 0.075)),
+    )
 
 
-def make_scene(rng: np.random.Generator, room: Room, floor: FloorSpec, obstacles: tuple[StaticObstacle, ...],
-               actors: tuple, *, light: Light | None = None) -> Scene:
+def make_scene(
+    rng: np.random.Generator,
+    room: Room,
+    floor: FloorSpec,
+    obstacles: tuple[StaticObstacle, ...],
+    actors: tuple,
+    *,
+    light: Light | None = None,
+) -> Scene:
     """Textures for ``room`` and ``floor`` (with the obstacles' contact shadows), random wall colours
     and light; the assembled scene."""
     tex = make_floor_texture(floor, (room.x0 - 0.05, room.x1 + 0.05, room.y0 - 0.05, room.y1 + 0.05), rng)
     tex = bake_contact_shadows(tex, [p for o in obstacles for p in o.primitives])
     order = rng.permutation(len(_WALLS))
-    walls = tuple(make_wall_texture(length, room.wall_height_m, _jitter(rng, _WALLS[order[k]], 10), rng)
-                  for k, length in enumerate((room.y1 - room.y0, room.y1 - room.y0,
-                                              room.x1 - room.x0, room.x1 - room.x0)))
-    return Scene(room=room, floor=tex, walls=walls, light=light or random_light(rng),
-                 ceiling_bgr=_jitter(rng, (225.0, 225.0, 225.0), 10), obstacles=obstacles,
-                 actors=actors)
+    walls = tuple(
+        make_wall_texture(length, room.wall_height_m, _jitter(rng, _WALLS[order[k]], 10), rng)
+        for k, length in enumerate((room.y1 - room.y0, room.y1 - room.y0, room.x1 - room.x0, room.x1 - room.x0))
+    )
+    return Scene(
+        room=room,
+        floor=tex,
+        walls=walls,
+        light=light or random_light(rng),
+        ceiling_bgr=_jitter(rng, (225.0, 225.0, 225.0), 10),
+        obstacles=obstacles,
+        actors=actors,
+    )

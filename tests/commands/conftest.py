@@ -20,8 +20,14 @@ import yaml
 from probdet.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]
-TINY_EXPERIMENT = {"format": "probdet-experiment/1", "name": "tiny", "scenarios": ["p2"], "methods": ["paper"],
-                   "seeds": [0], "duration_s": 0.2}
+TINY_EXPERIMENT = {
+    "format": "probdet-experiment/1",
+    "name": "tiny",
+    "scenarios": ["p2"],
+    "methods": ["paper"],
+    "seeds": [0],
+    "duration_s": 0.2,
+}
 
 
 def run_cli(capsys, argv: list[str]) -> tuple[int, str]:

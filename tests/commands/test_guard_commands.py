@@ -33,8 +33,11 @@ def test_simulate_never_empties_a_folder_and_replaces_only_its_own_files(box, ca
     assert (b / "sub" / "data.csv").read_text() == "1,2\n" and (b / "sub" / "sequence.yaml").is_file()
     (b / "other").mkdir()
     (b / "other" / "odometry.csv").write_text("theirs")
-    refused(capsys, ["simulate", "p2", "--duration", "0.1", "--output", b / "other", "--force"],
-            "holds odometry.csv, which probdet simulate did not write")
+    refused(
+        capsys,
+        ["simulate", "p2", "--duration", "0.1", "--output", b / "other", "--force"],
+        "holds odometry.csv, which probdet simulate did not write",
+    )
     assert sorted(p.name for p in (b / "other").iterdir()) == ["odometry.csv"]
     assert not [p for p in b.iterdir() if ".partial" in p.name]
 
@@ -44,16 +47,22 @@ def test_detect_never_writes_over_its_sequence(box, capsys, target):
     b = box("seq")
     before = tree_digest(b)
     refused(capsys, ["detect", b / "seq", "--output", b / "seq" / target], "lies inside the input")
-    refused(capsys, ["detect", b / "seq", "--output", b / "d.csv", "--overlay", b / "seq" / "frames"],
-            "lies inside the input")
+    refused(
+        capsys,
+        ["detect", b / "seq", "--output", b / "d.csv", "--overlay", b / "seq" / "frames"],
+        "lies inside the input",
+    )
     assert tree_digest(b) == before
 
 
 def test_detect_overlay_on_a_file_a_directory_and_an_earlier_overlay(box, capsys):
     b = box("seq")
     (b / "f.png").write_text("not an overlay directory")
-    refused(capsys, ["detect", b / "seq", "--output", b / "d.csv", "--overlay", b / "f.png"],
-            "exists and is not a directory")
+    refused(
+        capsys,
+        ["detect", b / "seq", "--output", b / "d.csv", "--overlay", b / "f.png"],
+        "exists and is not a directory",
+    )
     assert sorted(p.name for p in b.iterdir()) == ["f.png", "seq"]  # no FILE.partial, no d.csv
     (b / "dir").mkdir()
     refused(capsys, ["detect", b / "seq", "--output", b / "dir"], "is a directory")
@@ -74,8 +83,11 @@ def test_partner_outputs(box, capsys):
     (b / "dir").mkdir()
     refused(capsys, ["partner", b / "run", "--output", b / "dir"], "is a directory")
     (b / "a.gif").write_text("a text file")
-    refused(capsys, ["partner", b / "run", "--output", b / "p.csv", "--animate", b / "a.gif"],
-            "is not a GIF animation written by probdet")
+    refused(
+        capsys,
+        ["partner", b / "run", "--output", b / "p.csv", "--animate", b / "a.gif"],
+        "is not a GIF animation written by probdet",
+    )
     assert tree_digest(b / "run") == before and not (b / "p.csv").exists()
     for _ in range(2):  # the second run replaces the first's partners.csv
         assert run_cli(capsys, ["partner", b / "run", "--method", "paper", "--output", b / "p.csv"])[0] == 0
@@ -103,7 +115,8 @@ def test_run_experiment_names_are_unique(box, capsys, tmp_path):
     copy = tmp_path / "copy.yaml"
     copy.write_bytes(a.read_bytes())  # the same config under another name is the same experiment
     assert run_cli(capsys, ["run", copy, *exe])[0] == 0 and tree_digest(res / "tiny" / "cells") == {
-        k[len("tiny/cells/"):]: v for k, v in before.items() if k.startswith("tiny/cells/")}
+        k[len("tiny/cells/") :]: v for k, v in before.items() if k.startswith("tiny/cells/")
+    }
     assert run_cli(capsys, ["run", b, *exe, "--force"])[0] == 0
     assert json.loads((res / "tiny" / MARKER).read_text())["source"] == str(b.resolve())
     (tmp_path / "afile").write_text("x")
@@ -144,23 +157,64 @@ def test_calibration_and_camera_outputs(box, capsys):
     b = box("calib", "board.csv", "cam.yaml")
     before = tree_digest(b)
     c = b / "calib"
-    refused(capsys, ["calibrate", c / "points.csv", "--initial", c / "camera.yaml", "--output", c / "camera.yaml"],
-            "is an input")
-    refused(capsys, ["calibrate", c / "points.csv", "--initial", c / "camera.yaml", "--output", c / "points.csv"],
-            "is an input")
+    refused(
+        capsys,
+        ["calibrate", c / "points.csv", "--initial", c / "camera.yaml", "--output", c / "camera.yaml"],
+        "is an input",
+    )
+    refused(
+        capsys,
+        ["calibrate", c / "points.csv", "--initial", c / "camera.yaml", "--output", c / "points.csv"],
+        "is an input",
+    )
     refused(capsys, ["calibrate-board", "--points", b / "board.csv", "--output", b / "board.csv"], "is an input")
     refused(capsys, ["camera", b / "cam.yaml", "--output", b / "cam.yaml"], "is an input")
-    refused(capsys, ["birdseye", c / "image.png", "--camera", c / "camera.yaml", "--output", c / "image.png"],
-            "is an input")
-    refused(capsys, ["camera", b / "cam.yaml", "--export-unified", b / "u.yaml", "--output", b / "u.yaml"],
-            "is given for both")
+    refused(
+        capsys, ["birdseye", c / "image.png", "--camera", c / "camera.yaml", "--output", c / "image.png"], "is an input"
+    )
+    refused(
+        capsys,
+        ["camera", b / "cam.yaml", "--export-unified", b / "u.yaml", "--output", b / "u.yaml"],
+        "is given for both",
+    )
     assert tree_digest(b) == before
     for _ in range(2):  # a camera file written before is a previous result: replaced
-        assert run_cli(capsys, ["calibrate", c / "points.csv", "--initial", c / "camera.yaml", "--fix", "beta",
-                                "--output", b / "fitted.yaml"])[0] == 0
-        assert run_cli(capsys, ["birdseye", c / "image.png", "--camera", c / "camera.yaml", "--scale", "0.1",
-                                "--output", b / "top.png"])[0] == 0
+        assert (
+            run_cli(
+                capsys,
+                [
+                    "calibrate",
+                    c / "points.csv",
+                    "--initial",
+                    c / "camera.yaml",
+                    "--fix",
+                    "beta",
+                    "--output",
+                    b / "fitted.yaml",
+                ],
+            )[0]
+            == 0
+        )
+        assert (
+            run_cli(
+                capsys,
+                [
+                    "birdseye",
+                    c / "image.png",
+                    "--camera",
+                    c / "camera.yaml",
+                    "--scale",
+                    "0.1",
+                    "--output",
+                    b / "top.png",
+                ],
+            )[0]
+            == 0
+        )
     (b / "text.yaml").write_text("just: notes\n")
     refused(capsys, ["camera", b / "cam.yaml", "--output", b / "text.yaml"], "is not a camera file written by probdet")
-    refused(capsys, ["calibrate-board", "--points", b / "board.csv", "--output", b / "u.yaml",
-                     "--camera-output", b / "text.yaml"], "is not a camera file")
+    refused(
+        capsys,
+        ["calibrate-board", "--points", b / "board.csv", "--output", b / "u.yaml", "--camera-output", b / "text.yaml"],
+        "is not a camera file",
+    )

@@ -32,8 +32,9 @@ def test_a_symlink_is_followed_before_dotdot(box, capsys, monkeypatch):
     monkeypatch.chdir(work)
     before = tree_digest(b)
     refused(capsys, ["detect", "../seq", "--output", "L/../odometry.csv", "--progress", "off"], "lies inside the input")
-    refused(capsys, ["detect", "../seq", "--output", "L/../d.csv", "--overlay", "L/../frames", "--progress", "off"],
-            "input")
+    refused(
+        capsys, ["detect", "../seq", "--output", "L/../d.csv", "--overlay", "L/../frames", "--progress", "off"], "input"
+    )
     assert tree_digest(b) == before
 
 
@@ -58,14 +59,37 @@ def test_a_users_picture_is_never_taken_for_a_result(box, capsys, ext):
     b = box("calib")
     photo = _photo(b / "photo", ext)
     before = tree_digest(b)
-    refused(capsys, ["birdseye", b / "calib" / "image.png", "--camera", b / "calib" / "camera.yaml", "--scale", "0.1",
-                     "--output", photo], "is not a image written by probdet")
-    refused(capsys, ["simulate", "p2", "--preview", photo, "--frames", "1", "--scale", "0.2"],
-            "is not a PNG image written by probdet")
+    refused(
+        capsys,
+        [
+            "birdseye",
+            b / "calib" / "image.png",
+            "--camera",
+            b / "calib" / "camera.yaml",
+            "--scale",
+            "0.1",
+            "--output",
+            photo,
+        ],
+        "is not a image written by probdet",
+    )
+    refused(
+        capsys,
+        ["simulate", "p2", "--preview", photo, "--frames", "1", "--scale", "0.2"],
+        "is not a PNG image written by probdet",
+    )
     assert tree_digest(b) == before
     out = b / f"bird{ext}"
-    argv = ["birdseye", b / "calib" / "image.png", "--camera", b / "calib" / "camera.yaml", "--scale", "0.1",
-            "--output", out]
+    argv = [
+        "birdseye",
+        b / "calib" / "image.png",
+        "--camera",
+        b / "calib" / "camera.yaml",
+        "--scale",
+        "0.1",
+        "--output",
+        out,
+    ]
     assert run_cli(capsys, argv)[0] == 0
     assert cv2.imread(str(out)) is not None  # still a valid picture with the mark in it
     assert run_cli(capsys, argv)[0] == 0  # probdet's own picture is a previous result
@@ -76,13 +100,27 @@ def test_a_hand_made_camera_file_is_never_replaced(box, capsys):
     mine = b / "robot2.yaml"
     shutil.copyfile(b / "cam.yaml", mine)  # a camera file the user wrote (format: probdet-camera/1)
     before = tree_digest(b)
-    refused(capsys, ["calibrate", b / "calib" / "points.csv", "--initial", b / "calib" / "camera.yaml", "--fix", "beta",
-                     "--output", mine], "is not a camera file written by probdet")
+    refused(
+        capsys,
+        [
+            "calibrate",
+            b / "calib" / "points.csv",
+            "--initial",
+            b / "calib" / "camera.yaml",
+            "--fix",
+            "beta",
+            "--output",
+            mine,
+        ],
+        "is not a camera file written by probdet",
+    )
     refused(capsys, ["camera", b / "cam.yaml", "--output", mine], "is not a camera file written by probdet")
     refused(capsys, ["camera", b / "cam.yaml", "--export-unified", mine], "written by probdet")
     assert tree_digest(b) == before
-    for argv in (["camera", b / "cam.yaml", "--output", b / "again.yaml"],
-                 ["camera", b / "cam.yaml", "--export-unified", b / "uni.yaml"]):
+    for argv in (
+        ["camera", b / "cam.yaml", "--output", b / "again.yaml"],
+        ["camera", b / "cam.yaml", "--export-unified", b / "uni.yaml"],
+    ):
         assert run_cli(capsys, argv)[0] == 0
         assert run_cli(capsys, argv)[0] == 0  # written by probdet: replaced
     assert run_cli(capsys, ["camera", b / "uni.yaml"])[0] == 0  # and the marked files still read
@@ -94,8 +132,11 @@ def test_a_user_gif_is_never_replaced(box, capsys):
 
     Image.new("RGB", (4, 4)).save(b / "mine.gif")
     before = tree_digest(b)
-    refused(capsys, ["partner", b / "run", "--method", "paper", "--output", b / "p.csv", "--animate", b / "mine.gif"],
-            "is not a GIF animation written by probdet")
+    refused(
+        capsys,
+        ["partner", b / "run", "--method", "paper", "--output", b / "p.csv", "--animate", b / "mine.gif"],
+        "is not a GIF animation written by probdet",
+    )
     assert tree_digest(b) == before
 
 
@@ -128,8 +169,12 @@ def test_a_marker_naming_a_directory_never_breaks_a_commit(tmp_path):
         work.mkdir()
         (work / "b.txt").write_text("2")
     assert (out / "sub" / "user.txt").read_text() == "the user's" and (out / "b.txt").read_text() == "2"
-    assert json.loads((out / MARKER).read_text()) == {"format": "probdet-output/1", "command": "t",
-                                                       "complete": True, "files": ["b.txt"]}
+    assert json.loads((out / MARKER).read_text()) == {
+        "format": "probdet-output/1",
+        "command": "t",
+        "complete": True,
+        "files": ["b.txt"],
+    }
 
 
 def test_a_commit_that_cannot_finish_moves_nothing(tmp_path):
@@ -171,12 +216,16 @@ def test_the_csv_is_not_replaced_when_the_overlay_commit_fails(box, capsys, monk
 
     b = box("seq")
     (b / "d.csv").write_text(_DET_HEADER)
+
     def refusing(work, target, **kw):
         raise InputError("refused at commit", source=target)
 
     monkeypatch.setattr(output_dirs, "commit_dir", refusing)
-    refused(capsys, ["detect", b / "seq", "--output", b / "d.csv", "--overlay", b / "ov", "--progress", "off"],
-            "refused at commit")
+    refused(
+        capsys,
+        ["detect", b / "seq", "--output", b / "d.csv", "--overlay", b / "ov", "--progress", "off"],
+        "refused at commit",
+    )
     assert (b / "d.csv").read_text() == _DET_HEADER and not (b / "ov").exists()
 
 
@@ -190,8 +239,9 @@ def _sequence(root, n=2):
     cam = load_camera(ROOT / "models" / "cameras" / "default.yaml")
     img = np.zeros((cam.height, cam.width, 3), np.uint8)
     frames = ((0.1 * i, img, np.zeros(3)) for i in range(n))
-    return write_sequence_frames(root, name="s", fps=10.0, camera=cam, free_space=FreeSpace((0.0, 1.0), (-1.0, 1.0)),
-                                 frames=frames)
+    return write_sequence_frames(
+        root, name="s", fps=10.0, camera=cam, free_space=FreeSpace((0.0, 1.0), (-1.0, 1.0)), frames=frames
+    )
 
 
 def test_the_sequence_writer_never_touches_what_it_did_not_write(tmp_path):
@@ -265,8 +315,11 @@ def test_a_folder_holding_a_summary_json_is_not_a_workspace(box, capsys):
     (ws / "sequences" / "mine.txt").write_text("the user's")
     before = tree_digest(b)
     for extra in ([], ["--fresh"], ["--resimulate"]):
-        refused(capsys, ["run", b / "exp.yaml", "--results", b / "res", "--jobs", "1", "--progress", "off", *extra],
-                "was not written by probdet run")
+        refused(
+            capsys,
+            ["run", b / "exp.yaml", "--results", b / "res", "--jobs", "1", "--progress", "off", *extra],
+            "was not written by probdet run",
+        )
     assert tree_digest(b) == before
 
 

@@ -94,8 +94,12 @@ def test_ctrl_c_at_every_write_keeps_the_previous_result_or_the_whole_new_one(bo
     """SIGINT delivered just before the k-th file creation or rename of a run, for every k in turn."""
     b = box()
     assert run_cli(capsys, ["simulate", "p2", "--duration", "0.1", "--output", b / "short"])[0] == 0
-    assert run_cli(capsys, ["detect", b / "short", "--output", b / "det.csv", "--overlay", b / "ov",
-                            "--progress", "off"])[0] == 0
+    assert (
+        run_cli(capsys, ["detect", b / "short", "--output", b / "det.csv", "--overlay", b / "ov", "--progress", "off"])[
+            0
+        ]
+        == 0
+    )
     assert run_cli(capsys, ["simulate", "p2", "--duration", "0.2", "--output", b / "seq"])[0] == 0
     saved = tree_digest(b)
     snapshot = b.parent / f"{b.name}.saved"

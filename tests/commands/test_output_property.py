@@ -26,44 +26,105 @@ from probdet.cli import COMMANDS, build_parser
 from .conftest import run_cli, sandbox_copy, tree_digest
 
 OUT = "<OUT>"
-CLASSES = ("input", "inside_new", "inside_existing", "link", "lookalike", "parent", "foreign_dir", "file",
-           "unwritable", "fresh")
+CLASSES = (
+    "input",
+    "inside_new",
+    "inside_existing",
+    "link",
+    "lookalike",
+    "parent",
+    "foreign_dir",
+    "file",
+    "unwritable",
+    "fresh",
+)
 REFUSED = {"input", "inside_new", "inside_existing", "lookalike", "file", "unwritable"}
 _EXPERIMENT = ["--jobs", "1", "--progress", "off"]
-_BOARD = ["calibrate-board", "--points", "board.csv", "--image-size", "1024x768", "--floor-height", "0.9",
-          "--mirror-c", "0.0365", "--annulus", "40", "250"]
+_BOARD = [
+    "calibrate-board",
+    "--points",
+    "board.csv",
+    "--image-size",
+    "1024x768",
+    "--floor-height",
+    "0.9",
+    "--mirror-c",
+    "0.0365",
+    "--annulus",
+    "40",
+    "250",
+]
 
 # (command, output dest) -> (argv with OUT where the generated path goes (relative input names are
 # in the sandbox), the inputs to copy, the inputs the command reads, the suffix of a fresh name)
 CASES: dict[tuple[str, str], tuple[list[str], tuple[str, ...], tuple[str, ...], str]] = {
     ("simulate", "output"): (["simulate", "p2", "--duration", "0.1", "--output", OUT], (), (), ""),
-    ("simulate", "preview"): (["simulate", "p2", "--preview", OUT, "--frames", "2", "--scale", "0.3"], (), (),
-                              ".png"),
+    ("simulate", "preview"): (["simulate", "p2", "--preview", OUT, "--frames", "2", "--scale", "0.3"], (), (), ".png"),
     ("detect", "output"): (["detect", "seq", "--output", OUT, "--progress", "off"], ("seq",), ("seq",), ".csv"),
-    ("detect", "overlay"): (["detect", "seq", "--output", "det.csv", "--overlay", OUT, "--progress", "off"],
-                            ("seq",), ("seq",), ""),
+    ("detect", "overlay"): (
+        ["detect", "seq", "--output", "det.csv", "--overlay", OUT, "--progress", "off"],
+        ("seq",),
+        ("seq",),
+        "",
+    ),
     ("partner", "output"): (["partner", "run", "--method", "paper", "--output", OUT], ("run",), ("run",), ".csv"),
-    ("partner", "animate"): (["partner", "run", "--method", "paper", "--output", "p.csv", "--animate", OUT],
-                             ("run",), ("run",), ".gif"),
+    ("partner", "animate"): (
+        ["partner", "run", "--method", "paper", "--output", "p.csv", "--animate", OUT],
+        ("run",),
+        ("run",),
+        ".gif",
+    ),
     ("run", "results"): (["run", "exp.yaml", "--results", OUT, *_EXPERIMENT], ("exp.yaml",), ("exp.yaml",), ""),
-    ("compare", "results"): (["compare", "exp.yaml", "--results", OUT, "--no-plots", *_EXPERIMENT],
-                             ("exp.yaml",), ("exp.yaml",), ""),
-    ("compare", "markdown"): (["compare", "exp.yaml", "--results", "res", "--markdown", OUT, "--no-plots",
-                               *_EXPERIMENT], ("exp.yaml",), ("exp.yaml",), ".md"),
-    ("convert", "output"): (["convert", "video.mkv", "--odometry", "odom.csv", "--camera", "cam.yaml", "--output",
-                             OUT], ("video.mkv", "odom.csv", "cam.yaml"), ("video.mkv", "odom.csv", "cam.yaml"), ""),
-    ("calibrate", "output"): (["calibrate", "calib/points.csv", "--initial", "calib/camera.yaml", "--fix", "beta",
-                               "--output", OUT], ("calib",), ("calib/points.csv", "calib/camera.yaml"), ".yaml"),
+    ("compare", "results"): (
+        ["compare", "exp.yaml", "--results", OUT, "--no-plots", *_EXPERIMENT],
+        ("exp.yaml",),
+        ("exp.yaml",),
+        "",
+    ),
+    ("compare", "markdown"): (
+        ["compare", "exp.yaml", "--results", "res", "--markdown", OUT, "--no-plots", *_EXPERIMENT],
+        ("exp.yaml",),
+        ("exp.yaml",),
+        ".md",
+    ),
+    ("convert", "output"): (
+        ["convert", "video.mkv", "--odometry", "odom.csv", "--camera", "cam.yaml", "--output", OUT],
+        ("video.mkv", "odom.csv", "cam.yaml"),
+        ("video.mkv", "odom.csv", "cam.yaml"),
+        "",
+    ),
+    ("calibrate", "output"): (
+        ["calibrate", "calib/points.csv", "--initial", "calib/camera.yaml", "--fix", "beta", "--output", OUT],
+        ("calib",),
+        ("calib/points.csv", "calib/camera.yaml"),
+        ".yaml",
+    ),
     ("calibrate-board", "output"): ([*_BOARD, "--output", OUT], ("board.csv",), ("board.csv",), ".yaml"),
-    ("calibrate-board", "camera_output"): ([*_BOARD, "--output", "u.yaml", "--camera-output", OUT],
-                                           ("board.csv",), ("board.csv",), ".yaml"),
-    ("calibrate-board", "save_points"): ([*_BOARD, "--output", "u.yaml", "--save-points", OUT],
-                                         ("board.csv",), ("board.csv",), ".csv"),
-    ("birdseye", "output"): (["birdseye", "calib/image.png", "--camera", "calib/camera.yaml", "--scale", "0.1",
-                              "--output", OUT], ("calib",), ("calib/image.png", "calib/camera.yaml"), ".png"),
+    ("calibrate-board", "camera_output"): (
+        [*_BOARD, "--output", "u.yaml", "--camera-output", OUT],
+        ("board.csv",),
+        ("board.csv",),
+        ".yaml",
+    ),
+    ("calibrate-board", "save_points"): (
+        [*_BOARD, "--output", "u.yaml", "--save-points", OUT],
+        ("board.csv",),
+        ("board.csv",),
+        ".csv",
+    ),
+    ("birdseye", "output"): (
+        ["birdseye", "calib/image.png", "--camera", "calib/camera.yaml", "--scale", "0.1", "--output", OUT],
+        ("calib",),
+        ("calib/image.png", "calib/camera.yaml"),
+        ".png",
+    ),
     ("camera", "output"): (["camera", "cam.yaml", "--output", OUT], ("cam.yaml",), ("cam.yaml",), ".yaml"),
-    ("camera", "export_unified"): (["camera", "cam.yaml", "--export-unified", OUT], ("cam.yaml",), ("cam.yaml",),
-                                   ".yaml"),
+    ("camera", "export_unified"): (
+        ["camera", "cam.yaml", "--export-unified", OUT],
+        ("cam.yaml",),
+        ("cam.yaml",),
+        ".yaml",
+    ),
 }
 
 
@@ -84,8 +145,11 @@ def test_every_path_option_is_declared():
         known = set(mod.INPUTS) | {o.dest for o in mod.OUTPUTS}
         for a in parser._actions:
             metavar = a.metavar if isinstance(a.metavar, str) else ""
-            pathlike = a.type is Path or metavar.upper() in {"DIR", "FILE", "SEQ", "CONFIG", "IMAGE"} or \
-                any(metavar.lower().endswith(ext) for ext in (".csv", ".yaml", ".png", ".gif", ".md", ".mp4"))
+            pathlike = (
+                a.type is Path
+                or metavar.upper() in {"DIR", "FILE", "SEQ", "CONFIG", "IMAGE"}
+                or any(metavar.lower().endswith(ext) for ext in (".csv", ".yaml", ".png", ".gif", ".md", ".mp4"))
+            )
             if pathlike or not a.option_strings and a.dest != "help" and a.dest in ("sequence", "run", "input"):
                 assert a.dest in known, f"{mod.NAME}: {a.dest!r} takes a path but is in neither INPUTS nor OUTPUTS"
         for dest in known:
@@ -177,13 +241,19 @@ def _kind(case: tuple[str, str]) -> str:
 
 # --force changes what a directory (or root) output accepts, and only for paths that exist and are not inputs
 _FORCED = ("link", "lookalike", "parent", "foreign_dir")
-GRID = [(case, cls, force) for case in sorted(CASES) for cls in CLASSES
-        for force in ((False, True) if _has_force(case[0]) and _kind(case) != "file" and cls in _FORCED else (False,))]
+GRID = [
+    (case, cls, force)
+    for case in sorted(CASES)
+    for cls in CLASSES
+    for force in ((False, True) if _has_force(case[0]) and _kind(case) != "file" and cls in _FORCED else (False,))
+]
 
 
-@pytest.mark.parametrize(("case", "cls", "force"), GRID,
-                         ids=lambda v: f"{v[0]}-{v[1]}" if isinstance(v, tuple) else ("force" if v is True else
-                                                                                      "" if v is False else v))
+@pytest.mark.parametrize(
+    ("case", "cls", "force"),
+    GRID,
+    ids=lambda v: f"{v[0]}-{v[1]}" if isinstance(v, tuple) else ("force" if v is True else "" if v is False else v),
+)
 def test_output_paths_never_change_what_was_there(case, cls, force, pristine, capsys):
     argv_t, copy, reads, suffix = CASES[case]
     with tempfile.TemporaryDirectory() as tmp:
@@ -194,8 +264,10 @@ def test_output_paths_never_change_what_was_there(case, cls, force, pristine, ca
         if not reads and cls in ("input", "inside_new", "inside_existing"):
             cls = "parent"  # a command without inputs: the folder it would write into is the box
         out = _output_path(cls, box, [box / r for r in reads], _kind(case), suffix)
-        argv = [str(out) if a == OUT else (str(box / a) if (box / a.split("/")[0]).exists() and a in
-                                           {*copy, *reads} else a) for a in argv_t]
+        argv = [
+            str(out) if a == OUT else (str(box / a) if (box / a.split("/")[0]).exists() and a in {*copy, *reads} else a)
+            for a in argv_t
+        ]
         argv = [str(box / a) if a in ("det.csv", "p.csv", "u.yaml", "res") else a for a in argv]
         if force:
             argv.append("--force")

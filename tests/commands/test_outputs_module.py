@@ -51,8 +51,16 @@ def test_a_marker_never_makes_a_file_outside_the_folder_its_own(tmp_path):
     out = tmp_path / "out"
     out.mkdir()
     (tmp_path / "precious.txt").write_text("keep")
-    (out / MARKER).write_text(json.dumps({"format": "probdet-output/1", "command": "t", "complete": True,
-                                          "files": ["../precious.txt", str(tmp_path / "precious.txt")]}))
+    (out / MARKER).write_text(
+        json.dumps(
+            {
+                "format": "probdet-output/1",
+                "command": "t",
+                "complete": True,
+                "files": ["../precious.txt", str(tmp_path / "precious.txt")],
+            }
+        )
+    )
     with staged_dir(out, owner="t") as work:
         _write(work, {"a.txt": "1"})
     assert (tmp_path / "precious.txt").read_text() == "keep"

@@ -39,8 +39,7 @@ def _name(scenario: str, seed: int, duration_s: float) -> str:
 @pytest.fixture(scope="module")
 def sequences(tmp_path_factory):
     root = tmp_path_factory.mktemp("identical")
-    return {_name(*spec): SCENARIOS[spec[0]](spec[1], root / _name(*spec), duration_s=spec[2])
-            for spec in SEQUENCES}
+    return {_name(*spec): SCENARIOS[spec[0]](spec[1], root / _name(*spec), duration_s=spec[2]) for spec in SEQUENCES}
 
 
 @pytest.mark.parametrize("method", METHODS)
@@ -68,12 +67,23 @@ _WITHOUT_NUMBA = textwrap.dedent("""
 def test_the_numpy_forms_give_the_same_detections_without_numba(sequences):
     pytest.importorskip("numba")  # otherwise this process runs the numpy forms too
     path = sequences[_name(*SEQUENCES[1])]
-    proc = subprocess.run([sys.executable, "-c", _WITHOUT_NUMBA, str(path)], capture_output=True, text=True,
-                          cwd=ROOT, env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"}, timeout=300)
+    proc = subprocess.run(
+        [sys.executable, "-c", _WITHOUT_NUMBA, str(path)],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"},
+        timeout=300,
+    )
     assert proc.returncode == 0, proc.stderr
     numpy_path = np.array(json.loads(proc.stdout), dtype=float)
-    compiled = np.array([[f, d.bearing_rad, d.range_m, d.x_m, d.y_m, d.score]
-                         for f, _, ds in run_sequence(read_sequence(path), "probabilistic") for d in ds])
+    compiled = np.array(
+        [
+            [f, d.bearing_rad, d.range_m, d.x_m, d.y_m, d.score]
+            for f, _, ds in run_sequence(read_sequence(path), "probabilistic")
+            for d in ds
+        ]
+    )
     assert compiled.shape[0] > 20
     assert numpy_path.shape == compiled.shape
     np.testing.assert_allclose(numpy_path, compiled, rtol=1e-9, atol=1e-9)

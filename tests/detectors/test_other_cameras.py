@@ -38,8 +38,12 @@ def test_a_scenario_seen_through_another_camera_takes_that_cameras_image_and_ann
     model = load_camera_model(name)
     sim = apply_sim_change(SCENARIOS["p2"].build(0), parse_sim_change({"camera": name}), duration_s=2.0)
     cam = sim.camera
-    assert (cam.width, cam.height, cam.r_min_px, cam.r_max_px) == (model.width, model.height, model.r_min_px,
-                                                                   model.r_max_px)
+    assert (cam.width, cam.height, cam.r_min_px, cam.r_max_px) == (
+        model.width,
+        model.height,
+        model.r_min_px,
+        model.r_max_px,
+    )
     assert cam.mount == pytest.approx(model.mount) and (cam.b, cam.c) == (model.b, model.c)
     # the scenario's per-seed jitter: the mirror centre within 3 px, the focal length within 10 %
     assert abs(cam.cx - model.cx) <= 3.0 and abs(cam.cy - model.cy) <= 3.0
@@ -50,10 +54,10 @@ def test_a_scenario_seen_through_another_camera_takes_that_cameras_image_and_ann
 def _room(cam, rng) -> np.ndarray:
     """A textured grey floor inside a blue wall whose base lies ``WALL_M`` from the mirror axis, as
     ``cam`` sees it (the wall is everything beyond the base's image radius, eq. 10)."""
-    v, u = np.mgrid[0:cam.height, 0:cam.width]
+    v, u = np.mgrid[0 : cam.height, 0 : cam.width]
     base_px = np.hypot(*(cam.project(np.array([[WALL_M, 0.0]]) + cam.mount)[0] - [cam.cx, cam.cy]))
     tex = np.kron(rng.normal(0, 6, (cam.height // 4 + 1, cam.width // 4 + 1)), np.ones((4, 4)))
-    tex = tex[:cam.height, :cam.width]
+    tex = tex[: cam.height, : cam.width]
     img = np.clip(np.array([120.0, 130.0, 140.0]) + tex[..., None], 0, 255)
     wall = np.hypot(u - cam.cx, v - cam.cy) > base_px
     img[wall] = np.array([40.0, 60.0, 160.0]) + 2 * tex[wall][:, None]

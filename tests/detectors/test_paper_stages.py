@@ -207,6 +207,7 @@ def test_next_sigma_floor_and_recovery():
     from probdet.detectors.paper import PaperParams, next_sigma
 
     p = PaperParams(sigma_start=8.0, sigma_min=3.0, dsigma=0.5, sigma_recover=0.25, lower_moving=True)
-    s = next_sigma(np.array([3.2, 7.9, 5.0, 4.0]), np.array([True, False, False, False]),
-                   np.array([False, True, False, True]), p)
+    s = next_sigma(
+        np.array([3.2, 7.9, 5.0, 4.0]), np.array([True, False, False, False]), np.array([False, True, False, True]), p
+    )
     np.testing.assert_allclose(s, [3.0, 8.0, 5.0, 4.25])  # floor, cap, untouched, recovery

@@ -15,8 +15,9 @@ from probdet.errors import InputError
 from probdet.geometry import wrap_angle_rad
 from probdet.sim.texture import grey_texture
 
-CAM = HyperbolicMirror(b=0.0234, c=0.0365, f=320.0, Z=-1.0, cx=160.0, cy=120.0, r_min_px=20.0,
-                       r_max_px=115.0, width=320, height=240)
+CAM = HyperbolicMirror(
+    b=0.0234, c=0.0365, f=320.0, Z=-1.0, cx=160.0, cy=120.0, r_min_px=20.0, r_max_px=115.0, width=320, height=240
+)
 PATCH_PX = 24
 
 
@@ -30,7 +31,7 @@ def _paste(img: np.ndarray, patch: np.ndarray, u: float, v: float) -> np.ndarray
     out = img.copy()
     h, w = patch.shape
     u0, v0 = int(round(u - w / 2)), int(round(v - h / 2))
-    out[v0:v0 + h, u0:u0 + w] = patch
+    out[v0 : v0 + h, u0 : u0 + w] = patch
     return out
 
 
@@ -41,8 +42,7 @@ def _bgr(grey: np.ndarray) -> np.ndarray:
 def _run(images: list[np.ndarray], params: PreviousParams | None = None) -> tuple[PreviousDetector, list]:
     """Frames at 30 fps; by default each is compared with the one before (interval_s = 0)."""
     det = PreviousDetector(CAM, params or PreviousParams(interval_s=0.0))
-    out = [det.step(Frame(index=k, t=k / 30.0, image=_bgr(img), pose=np.zeros(3)))
-           for k, img in enumerate(images)]
+    out = [det.step(Frame(index=k, t=k / 30.0, image=_bgr(img), pose=np.zeros(3))) for k, img in enumerate(images)]
     return det, out
 
 
@@ -71,10 +71,10 @@ def test_panorama_map_shape_and_axes() -> None:
     np.testing.assert_allclose(pm.map_v[:, -32:], pm.map_v[:, 32:64], atol=1e-3)
 
 
-@pytest.mark.parametrize("bearing_deg, radius_px", [(0.0, 50.0), (90.0, 30.0), (-90.0, 100.0),
-                                                    (135.0, 70.0), (-179.0, 112.0)])
-def test_pixel_at_known_bearing_and_radius_lands_on_its_column_and_row(bearing_deg: float,
-                                                                       radius_px: float) -> None:
+@pytest.mark.parametrize(
+    "bearing_deg, radius_px", [(0.0, 50.0), (90.0, 30.0), (-90.0, 100.0), (135.0, 70.0), (-179.0, 112.0)]
+)
+def test_pixel_at_known_bearing_and_radius_lands_on_its_column_and_row(bearing_deg: float, radius_px: float) -> None:
     pm = panorama_map(CAM, PreviousParams())
     th = math.radians(bearing_deg)
     uv = np.array([[CAM.cx + radius_px * math.cos(th), CAM.cy + radius_px * math.sin(th)]])
@@ -84,8 +84,9 @@ def test_pixel_at_known_bearing_and_radius_lands_on_its_column_and_row(bearing_d
     np.testing.assert_allclose(pm.to_image(np.array([[col, row]])), uv, atol=1e-9)
     # the grid itself samples that pixel at that column and row (padded columns shift by pad)
     j, i = int(round(col)), int(round(row))
-    np.testing.assert_allclose([pm.map_u[i, j + pm.pad], pm.map_v[i, j + pm.pad]],
-                               pm.to_image(np.array([[j, i]]))[0], atol=1e-3)
+    np.testing.assert_allclose(
+        [pm.map_u[i, j + pm.pad], pm.map_v[i, j + pm.pad]], pm.to_image(np.array([[j, i]]))[0], atol=1e-3
+    )
 
 
 def test_panorama_of_a_bright_spot_follows_formats_bearing_convention() -> None:
@@ -93,7 +94,7 @@ def test_panorama_of_a_bright_spot_follows_formats_bearing_convention() -> None:
     img = np.zeros((240, 320), np.uint8)
     cv2.circle(img, (160, 120 + 60), 3, 255, -1)
     det = PreviousDetector(CAM, PreviousParams())
-    pano = det.panorama(_bgr(img))[:, 32:32 + 720]
+    pano = det.panorama(_bgr(img))[:, 32 : 32 + 720]
     i, j = np.unravel_index(np.argmax(cv2.GaussianBlur(pano.astype(np.float32), (0, 0), 2.0)), pano.shape)
     assert float(det.pmap.bearing_rad[j]) == pytest.approx(math.pi / 2, abs=math.radians(1.5))
     assert float(det.pmap.radius_px[i]) == pytest.approx(60.0, abs=1.5)
@@ -108,8 +109,7 @@ def test_panorama_rows_follow_the_parameter_and_the_annulus() -> None:
 
 # ---------------------------------------------------------------- detection
 @pytest.mark.parametrize("interval_s", [0.0, 0.1])
-def test_first_frame_and_identical_frames_give_no_detections(background: np.ndarray,
-                                                             interval_s: float) -> None:
+def test_first_frame_and_identical_frames_give_no_detections(background: np.ndarray, interval_s: float) -> None:
     det, out = _run([background] * 5, PreviousParams(interval_s=interval_s))
     assert out == [[]] * 5
     assert det.last_mask is not None and not det.last_mask.any()
@@ -142,13 +142,15 @@ def test_background_of_a_rotation_is_the_rotation_in_columns(background: np.ndar
 
 @pytest.mark.parametrize("bearing_deg, rot_deg", [(60.0, 0.0), (60.0, 2.0), (-120.0, -3.0), (179.0, 1.0)])
 def test_patch_moving_against_the_background_gives_one_detection_at_its_bearing(
-        background: np.ndarray, patch: np.ndarray, bearing_deg: float, rot_deg: float) -> None:
+    background: np.ndarray, patch: np.ndarray, bearing_deg: float, rot_deg: float
+) -> None:
     th = math.radians(bearing_deg)
     r0, step_px = 70.0, 3.0  # the patch moves 3 px outward while the background rotates
     u0, v0 = CAM.cx + r0 * math.cos(th), CAM.cy + r0 * math.sin(th)
-    frames = [_paste(background, patch, u0, v0),
-              _paste(_rotate(background, rot_deg), patch, u0 + step_px * math.cos(th),
-                     v0 + step_px * math.sin(th))]
+    frames = [
+        _paste(background, patch, u0, v0),
+        _paste(_rotate(background, rot_deg), patch, u0 + step_px * math.cos(th), v0 + step_px * math.sin(th)),
+    ]
     _, out = _run(frames)
     assert out[0] == []
     assert len(out[1]) == 1  # the patch may straddle the +-180 deg seam: still one detection
@@ -168,15 +170,16 @@ def test_patch_moving_against_the_background_gives_one_detection_at_its_bearing(
 def test_farneback_flow_finds_the_same_patch(background: np.ndarray, patch: np.ndarray) -> None:
     th = math.radians(-45.0)
     u0, v0 = CAM.cx + 70.0 * math.cos(th), CAM.cy + 70.0 * math.sin(th)
-    frames = [_paste(background, patch, u0, v0),
-              _paste(_rotate(background, 1.0), patch, u0 + 3.0 * math.cos(th), v0 + 3.0 * math.sin(th))]
+    frames = [
+        _paste(background, patch, u0, v0),
+        _paste(_rotate(background, 1.0), patch, u0 + 3.0 * math.cos(th), v0 + 3.0 * math.sin(th)),
+    ]
     _, out = _run(frames, PreviousParams(interval_s=0.0, flow_method="farneback"))
     assert len(out[1]) == 1
     assert abs(float(wrap_angle_rad(out[1][0].bearing_rad - th))) < math.radians(10.0)
 
 
-def test_interval_compares_with_the_newest_frame_old_enough(background: np.ndarray,
-                                                             patch: np.ndarray) -> None:
+def test_interval_compares_with_the_newest_frame_old_enough(background: np.ndarray, patch: np.ndarray) -> None:
     # the patch moves 1 px per frame at 30 fps: under a 1.5 px threshold frame to frame, but
     # 3 px against the frame 0.1 s earlier (three frames back)
     u0, v0 = 160.0 + 70.0, 120.0
@@ -258,8 +261,8 @@ def test_background_fills_bands_without_texture_from_their_neighbours() -> None:
     det = PreviousDetector(CAM, PreviousParams())
     flow = _flow_field(det, lambda t, b: 1.5 + 0.0 * t * b, 0.0)
     textured = np.ones(flow.shape[:2], bool)
-    textured[:, 32 + 200:32 + 320] = False  # three bands (60 deg) without texture
-    flow[:, 32 + 200:32 + 320] = 7.0  # their (unreliable) flow must not matter
+    textured[:, 32 + 200 : 32 + 320] = False  # three bands (60 deg) without texture
+    flow[:, 32 + 200 : 32 + 320] = 7.0  # their (unreliable) flow must not matter
     bg = det.background(flow, textured)
     np.testing.assert_allclose(bg[..., 0], 1.5, atol=1e-3)
     bg0 = det.background(flow, np.zeros(flow.shape[:2], bool))  # no texture anywhere: zero motion
@@ -294,24 +297,27 @@ def test_unknown_parameter_lists_the_valid_ones() -> None:
         make_previous(CAM, {"residual": 1.0}, free_space=None)
 
 
-@pytest.mark.parametrize("override, match", [
-    ({"residual_px": "one"}, "residual_px"),
-    ({"residual_px": 0.0}, "residual_px"),
-    ({"group_deg": -1.0}, "group_deg"),
-    ({"texture_block": 4}, "texture_block"),
-    ({"flow_method": "lk"}, "flow_method"),
-    ({"dis_preset": "slow"}, "dis_preset"),
-    ({"panorama_width": 20}, "panorama_width"),
-    ({"panorama_rows": 3}, "panorama_rows"),
-    ({"interval_s": -0.1}, "interval_s"),
-    ({"interval_s": "0.1"}, "interval_s"),
-    ({"seam_pad_cols": 400}, "seam_pad_cols"),
-    ({"background_bands": 2}, "background_bands"),
-    ({"background_degree": 5}, "background_degree"),
-    ({"background_tukey": 0}, "background_tukey"),
-    ({"inner_margin_px": -1}, "inner_margin_px"),
-    ({"min_blob_px": True}, "min_blob_px"),
-])
+@pytest.mark.parametrize(
+    "override, match",
+    [
+        ({"residual_px": "one"}, "residual_px"),
+        ({"residual_px": 0.0}, "residual_px"),
+        ({"group_deg": -1.0}, "group_deg"),
+        ({"texture_block": 4}, "texture_block"),
+        ({"flow_method": "lk"}, "flow_method"),
+        ({"dis_preset": "slow"}, "dis_preset"),
+        ({"panorama_width": 20}, "panorama_width"),
+        ({"panorama_rows": 3}, "panorama_rows"),
+        ({"interval_s": -0.1}, "interval_s"),
+        ({"interval_s": "0.1"}, "interval_s"),
+        ({"seam_pad_cols": 400}, "seam_pad_cols"),
+        ({"background_bands": 2}, "background_bands"),
+        ({"background_degree": 5}, "background_degree"),
+        ({"background_tukey": 0}, "background_tukey"),
+        ({"inner_margin_px": -1}, "inner_margin_px"),
+        ({"min_blob_px": True}, "min_blob_px"),
+    ],
+)
 def test_invalid_values_are_refused_naming_the_field(override: dict, match: str) -> None:
     with pytest.raises(InputError, match=match):
         make_previous(CAM, override, free_space=None)

@@ -10,8 +10,7 @@ import yaml
 ROOT = Path(__file__).resolve().parents[2]
 
 # route B: the person crosses in front of the robot within the first second
-TINY = {"name": "tiny", "scenarios": ["p2"], "methods": ["paper", "probabilistic"], "seeds": [0, 1],
-        "duration_s": 0.8}
+TINY = {"name": "tiny", "scenarios": ["p2"], "methods": ["paper", "probabilistic"], "seeds": [0, 1], "duration_s": 0.8}
 
 
 def write_config(folder: Path, doc: dict, name: str = "exp.yaml") -> Path:

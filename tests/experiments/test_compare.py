@@ -23,10 +23,14 @@ from probdet.metrics.detection import prf
 
 from .conftest import write_config
 
-SWEPT = {"name": "swept", "scenarios": ["p2", "p4"],
-         "methods": ["simple", "paper", {"method": "paper", "label": "paper_default"}, "probabilistic"],
-         "seeds": [0, 1, 2], "duration_s": 1.0,
-         "sweep": {"grid": {"probabilistic.confidence": [0.9, 0.99], "paper.epsilon_m": [0.05, 0.1, 0.2]}}}
+SWEPT = {
+    "name": "swept",
+    "scenarios": ["p2", "p4"],
+    "methods": ["simple", "paper", {"method": "paper", "label": "paper_default"}, "probabilistic"],
+    "seeds": [0, 1, 2],
+    "duration_s": 1.0,
+    "sweep": {"grid": {"probabilistic.confidence": [0.9, 0.99], "paper.epsilon_m": [0.05, 0.1, 0.2]}},
+}
 
 
 def _counts(cell) -> tuple[int, int, int]:
@@ -45,10 +49,24 @@ def synthetic(tmp_path):
     for cell in expand_cells(exp):
         n_a, n_o, n_c = _counts(cell)
         R, P, F = prf(n_a, n_o, n_c)
-        bins = {"edges_m": [0.0, 2.5, 5.0], "N_A": [n_a // 2, n_a - n_a // 2], "N_O": [n_o // 2, n_o - n_o // 2],
-                "N_C": [n_c // 2, n_c - n_c // 2]}
-        outcomes.append(CellOutcome(cell, "ok", {"status": "ok", "counts": {"N_A": n_a, "N_O": n_o, "N_C": n_c},
-                                                 "metrics": {"R": R, "P": P, "F": F}, "range_bins": bins}))
+        bins = {
+            "edges_m": [0.0, 2.5, 5.0],
+            "N_A": [n_a // 2, n_a - n_a // 2],
+            "N_O": [n_o // 2, n_o - n_o // 2],
+            "N_C": [n_c // 2, n_c - n_c // 2],
+        }
+        outcomes.append(
+            CellOutcome(
+                cell,
+                "ok",
+                {
+                    "status": "ok",
+                    "counts": {"N_A": n_a, "N_O": n_o, "N_C": n_c},
+                    "metrics": {"R": R, "P": P, "F": F},
+                    "range_bins": bins,
+                },
+            )
+        )
     return exp, outcomes
 
 
@@ -58,8 +76,15 @@ def test_groups_summarise_seeds_and_pool_counts(synthetic):
     exp, outcomes = synthetic
     cmp = aggregate(exp, outcomes)
     assert cmp.rows == ("p2", "p4")
-    assert cmp.columns == ("simple", "paper epsilon_m=0.05", "paper epsilon_m=0.1", "paper epsilon_m=0.2",
-                           "paper_default", "probabilistic confidence=0.9", "probabilistic confidence=0.99")
+    assert cmp.columns == (
+        "simple",
+        "paper epsilon_m=0.05",
+        "paper epsilon_m=0.1",
+        "paper epsilon_m=0.2",
+        "paper_default",
+        "probabilistic confidence=0.9",
+        "probabilistic confidence=0.99",
+    )
     g = cmp.group("p2", "paper epsilon_m=0.1")
     cells = [o.cell for o in outcomes if o.cell.data.scenario == "p2" and o.cell.variant.column == g.column]
     F = np.array([prf(*(_counts(c)[i] for i in (0, 1, 2)))[2] for c in cells])
@@ -97,31 +122,56 @@ def test_plots_and_the_results_markdown_are_written(synthetic, tmp_path):
     cmp = aggregate(exp, outcomes)
     figs = write_plots(cmp, tmp_path / "plots")
     names = [p.name for _, p in figs]
-    assert names == ["bars_F.png", "pr_curves.png", "f_vs_range.png", "F_vs_probabilistic_confidence.png",
-                     "F_vs_paper_epsilon_m.png"]
+    assert names == [
+        "bars_F.png",
+        "pr_curves.png",
+        "f_vs_range.png",
+        "F_vs_probabilistic_confidence.png",
+        "F_vs_paper_epsilon_m.png",
+    ]
     for _, p in figs:
         img = cv2.imread(str(p))
         assert img is not None and img.shape[0] > 200 and img.shape[1] > 300
-    run = RunResult(experiment=exp, out_dir=tmp_path, outcomes=tuple(outcomes), computed=0, reused=len(outcomes),
-                    simulated=0, wall_s=0.0)
+    run = RunResult(
+        experiment=exp,
+        out_dir=tmp_path,
+        outcomes=tuple(outcomes),
+        computed=0,
+        reused=len(outcomes),
+        simulated=0,
+        wall_s=0.0,
+    )
     md = write_results_markdown(tmp_path / "docs" / "results.md", [Compared(run, cmp, tuple(figs))], command="x")
     text = md.read_text()
     assert "## swept" in text and "Regenerate with `x`" in text
-    links = [line[line.index("](") + 2:-1] for line in text.splitlines() if line.startswith("![")]
+    links = [line[line.index("](") + 2 : -1] for line in text.splitlines() if line.startswith("![")]
     assert links == [f"results/swept/{n}" for n in names]
     assert all((md.parent / link).is_file() for link in links)
 
 
 def test_a_sim_sweep_plots_against_the_data_change(tmp_path):
-    doc = {"name": "noise", "scenarios": ["p2"], "methods": ["paper", "probabilistic"], "seeds": [0, 1],
-           "sweep": {"parameter": "sim.pixel_noise_sigma", "values": [0, 4, 8]}}
+    doc = {
+        "name": "noise",
+        "scenarios": ["p2"],
+        "methods": ["paper", "probabilistic"],
+        "seeds": [0, 1],
+        "sweep": {"parameter": "sim.pixel_noise_sigma", "values": [0, 4, 8]},
+    }
     exp = load_experiment(write_config(tmp_path, doc))
     outcomes = []
     for cell in expand_cells(exp):
         k = dict(cell.data.sim_point)["sim.pixel_noise_sigma"]
         n_a, n_c = 50, 50 - 5 * k - cell.data.seed
-        outcomes.append(CellOutcome(cell, "ok", {"counts": {"N_A": n_a, "N_O": n_c + 5, "N_C": n_c},
-                                                 "metrics": dict(zip("RPF", prf(n_a, n_c + 5, n_c), strict=True))}))
+        outcomes.append(
+            CellOutcome(
+                cell,
+                "ok",
+                {
+                    "counts": {"N_A": n_a, "N_O": n_c + 5, "N_C": n_c},
+                    "metrics": dict(zip("RPF", prf(n_a, n_c + 5, n_c), strict=True)),
+                },
+            )
+        )
     cmp = aggregate(exp, outcomes)
     assert cmp.rows == ("p2 · pixel_noise_sigma=0", "p2 · pixel_noise_sigma=4", "p2 · pixel_noise_sigma=8")
     assert cmp.columns == ("paper", "probabilistic")
@@ -146,8 +196,11 @@ def test_compare_runs_nothing_new_and_draws_the_overlay_strip(reference, capsys)
     assert main(["compare", str(exp.source), "--results", str(ref.out_dir.parent), "--jobs", "1", "--no-plots"]) == 0
     out = capsys.readouterr().out
     assert "F: mean over 2 seeds and 95 % Student-t interval" in out
-    f_row = next(line for line in out.splitlines()[out.splitlines().index(
-        next(x for x in out.splitlines() if x.startswith("F: "))):] if line.startswith("p2 "))
+    f_row = next(
+        line
+        for line in out.splitlines()[out.splitlines().index(next(x for x in out.splitlines() if x.startswith("F: "))) :]
+        if line.startswith("p2 ")
+    )
     assert "paper 0.77" in f_row
     assert "tiny: 4 cells (0 run now, 4 reused, 0 failed" in out
     # --no-run tabulates what is done, and runs nothing even where cells are missing
@@ -164,8 +217,11 @@ def test_compare_runs_nothing_new_and_draws_the_overlay_strip(reference, capsys)
 def test_nan_metrics_are_left_out_of_the_mean(synthetic):
     exp, outcomes = synthetic
     first = outcomes[0]
-    nothing = CellOutcome(first.cell, "ok", {**first.result, "counts": {"N_A": 0, "N_O": 0, "N_C": 0},
-                                              "metrics": {"R": None, "P": None, "F": None}})
+    nothing = CellOutcome(
+        first.cell,
+        "ok",
+        {**first.result, "counts": {"N_A": 0, "N_O": 0, "N_C": 0}, "metrics": {"R": None, "P": None, "F": None}},
+    )
     cmp = aggregate(exp, [nothing, *outcomes[1:]])
     g = cmp.group(first.cell.data.row, first.cell.variant.column)
     assert g.stats["F"].n == 2 and math.isfinite(g.stats["F"].mean)
@@ -176,8 +232,9 @@ def test_markdown_links_are_relative_to_the_file(tmp_path, synthetic):
     exp, outcomes = synthetic
     cmp = aggregate(exp, outcomes)
     figs = [plot_bars(cmp, "F", tmp_path / "elsewhere" / "plots" / "bars_F.png")]
-    run = RunResult(experiment=exp, out_dir=tmp_path, outcomes=tuple(outcomes), computed=0, reused=0, simulated=0,
-                    wall_s=0.0)
+    run = RunResult(
+        experiment=exp, out_dir=tmp_path, outcomes=tuple(outcomes), computed=0, reused=0, simulated=0, wall_s=0.0
+    )
     md = write_results_markdown(tmp_path / "a" / "b" / "res.md", [Compared(run, cmp, tuple(figs))])
     assert "](res/swept/bars_F.png)" in md.read_text()
     assert Path(tmp_path / "a" / "b" / "res" / "swept" / "bars_F.png").is_file()

@@ -16,8 +16,7 @@ from probdet.experiments.simdata import apply_sim_change, parse_sim_change
 
 from .conftest import ROOT, write_config
 
-BASE = {"name": "t", "scenarios": ["p2"], "methods": ["paper", "probabilistic"], "seeds": [0, 1],
-        "duration_s": 1.0}
+BASE = {"name": "t", "scenarios": ["p2"], "methods": ["paper", "probabilistic"], "seeds": [0, 1], "duration_s": 1.0}
 
 
 def _with(path: str, value, base: dict = BASE) -> dict:
@@ -37,57 +36,132 @@ def _with(path: str, value, base: dict = BASE) -> dict:
 CASES = [
     # unknown keys
     ("unknown top-level key", _with("seed", [0]), "key 'seed'", "unknown key; valid keys are format, name"),
-    ("unknown scenario key", _with("scenarios", [{"scenario": "p2", "duration": 2}]), "key 'scenarios[0].duration'",
-     "unknown key"),
-    ("unknown sim key", _with("scenarios", [{"scenario": "p2", "sim": {"pixel_noise": 3}}]),
-     "key 'scenarios[0].sim.pixel_noise'", "valid keys are pixel_noise_sigma"),
-    ("unknown method parameter", _with("methods", [{"method": "paper", "params": {"epsilon": 0.2}}]),
-     "key 'methods[0].params'", "unknown parameter 'epsilon'; valid: dsigma"),
-    ("unknown nested method parameter", _with("methods", [{"method": "probabilistic",
-                                                           "params": {"odometry": {"trans": 0.1}}}]),
-     "key 'methods[0].params'", "unknown parameter 'odometry.trans'"),
-    ("unknown scenario name", _with("scenarios", ["p9"]), "key 'scenarios[0].scenario'",
-     "unknown scenario 'p9'; valid:"),
-    ("unknown method name", _with("methods", ["ours"]), "key 'methods[0].method'",
-     "unknown detection method 'ours'; valid: paper, previous, probabilistic, simple"),
+    (
+        "unknown scenario key",
+        _with("scenarios", [{"scenario": "p2", "duration": 2}]),
+        "key 'scenarios[0].duration'",
+        "unknown key",
+    ),
+    (
+        "unknown sim key",
+        _with("scenarios", [{"scenario": "p2", "sim": {"pixel_noise": 3}}]),
+        "key 'scenarios[0].sim.pixel_noise'",
+        "valid keys are pixel_noise_sigma",
+    ),
+    (
+        "unknown method parameter",
+        _with("methods", [{"method": "paper", "params": {"epsilon": 0.2}}]),
+        "key 'methods[0].params'",
+        "unknown parameter 'epsilon'; valid: dsigma",
+    ),
+    (
+        "unknown nested method parameter",
+        _with("methods", [{"method": "probabilistic", "params": {"odometry": {"trans": 0.1}}}]),
+        "key 'methods[0].params'",
+        "unknown parameter 'odometry.trans'",
+    ),
+    (
+        "unknown scenario name",
+        _with("scenarios", ["p9"]),
+        "key 'scenarios[0].scenario'",
+        "unknown scenario 'p9'; valid:",
+    ),
+    (
+        "unknown method name",
+        _with("methods", ["ours"]),
+        "key 'methods[0].method'",
+        "unknown detection method 'ours'; valid: paper, previous, probabilistic, simple",
+    ),
     ("unknown metric", _with("metrics", ["F1"]), "key 'metrics[0]'", "unknown detection metric 'F1'"),
-    ("unknown sweep target", _with("sweep", {"parameter": "prob.confidence", "values": [0.9]}),
-     "key 'sweep.parameter'", "'prob' is neither a method label (paper, probabilistic) nor 'sim'"),
+    (
+        "unknown sweep target",
+        _with("sweep", {"parameter": "prob.confidence", "values": [0.9]}),
+        "key 'sweep.parameter'",
+        "'prob' is neither a method label (paper, probabilistic) nor 'sim'",
+    ),
     # wrong types
     ("seed not an integer", _with("seeds", [0, "1"]), "key 'seeds[1]'", "must be a non-negative integer, got '1'"),
     ("seeds not a list", _with("seeds", 3), "key 'seeds'", "must be a non-empty list"),
     ("duration not a number", _with("duration_s", "long"), "key 'duration_s'", "must be a number, got 'long'"),
     ("methods not a list", _with("methods", {"paper": {}}), "key 'methods'", "must be a non-empty list"),
-    ("parameter of the wrong type", _with("methods", [{"method": "paper", "params": {"dynamic": "yes"}}]),
-     "key 'methods[0].params'", "parameter 'dynamic' must be true or false"),
-    ("sweep value of the wrong type", _with("sweep", {"parameter": "paper.epsilon_m", "values": [0.1, [0.2]]}),
-     "key 'sweep.values[1]'", "must be a number, true/false or a string"),
+    (
+        "parameter of the wrong type",
+        _with("methods", [{"method": "paper", "params": {"dynamic": "yes"}}]),
+        "key 'methods[0].params'",
+        "parameter 'dynamic' must be true or false",
+    ),
+    (
+        "sweep value of the wrong type",
+        _with("sweep", {"parameter": "paper.epsilon_m", "values": [0.1, [0.2]]}),
+        "key 'sweep.values[1]'",
+        "must be a number, true/false or a string",
+    ),
     # impossible values
     ("negative seed", _with("seeds", [-1]), "key 'seeds[0]'", "must be a non-negative integer, got -1"),
     ("repeated seed", _with("seeds", [0, 0]), "key 'seeds'", "repeats a seed"),
     ("zero duration", _with("duration_s", 0), "key 'duration_s'", "must be > 0 s"),
     ("match window too wide", _with("scoring", {"match_deg": 400}), "key 'scoring.match_deg'", "must be in (0, 180]"),
-    ("impossible method value", _with("methods", [{"method": "probabilistic", "params": {"confidence": 1.5}}]),
-     "key 'methods[0].params'", "confidence=1.5 must be in [0.5, 1)"),
-    ("impossible sweep value", _with("sweep", {"parameter": "probabilistic.confidence", "values": [0.9, 1.5]}),
-     "key 'sweep.values[1]'", "probabilistic.confidence = 1.5: confidence=1.5 must be in [0.5, 1)"),
-    ("impossible sim value", _with("scenarios", [{"scenario": "p2", "sim": {"pixel_noise_sigma": -2}}]),
-     "key 'scenarios[0].sim.pixel_noise_sigma'", "must be >= 0"),
-    ("impossible illumination", _with("scenarios", [{"scenario": "p2", "sim": {"illumination": {"factor": 0}}}]),
-     "key 'scenarios[0].sim.illumination.factor'", "must be > 0"),
-    ("unknown camera", _with("scenarios", [{"scenario": "p2", "sim": {"camera": "fisheye"}}]),
-     "key 'scenarios[0].sim.camera'", "must name a camera model in models/cameras (default, "),
-    ("unknown camera in a sweep", _with("sweep", {"parameter": "sim.camera", "values": ["default", "fisheye"]}),
-     "key 'sweep.values[1]'", "sim.camera = 'fisheye': must name a camera model"),
-    ("label used twice", _with("methods", ["paper", {"method": "paper"}]), "key 'methods[1].label'",
-     "method label 'paper' is used twice"),
-    ("task and scenario disagree", _with("scenarios", ["interaction_default"]), "key 'scenarios[0]'",
-     "'interaction_default' is an interaction scenario but the task is detection"),
-    ("unsupported format version", _with("format", "probdet-experiment/2"), "key 'format'",
-     "unsupported version 'probdet-experiment/2'"),
+    (
+        "impossible method value",
+        _with("methods", [{"method": "probabilistic", "params": {"confidence": 1.5}}]),
+        "key 'methods[0].params'",
+        "confidence=1.5 must be in [0.5, 1)",
+    ),
+    (
+        "impossible sweep value",
+        _with("sweep", {"parameter": "probabilistic.confidence", "values": [0.9, 1.5]}),
+        "key 'sweep.values[1]'",
+        "probabilistic.confidence = 1.5: confidence=1.5 must be in [0.5, 1)",
+    ),
+    (
+        "impossible sim value",
+        _with("scenarios", [{"scenario": "p2", "sim": {"pixel_noise_sigma": -2}}]),
+        "key 'scenarios[0].sim.pixel_noise_sigma'",
+        "must be >= 0",
+    ),
+    (
+        "impossible illumination",
+        _with("scenarios", [{"scenario": "p2", "sim": {"illumination": {"factor": 0}}}]),
+        "key 'scenarios[0].sim.illumination.factor'",
+        "must be > 0",
+    ),
+    (
+        "unknown camera",
+        _with("scenarios", [{"scenario": "p2", "sim": {"camera": "fisheye"}}]),
+        "key 'scenarios[0].sim.camera'",
+        "must name a camera model in models/cameras (default, ",
+    ),
+    (
+        "unknown camera in a sweep",
+        _with("sweep", {"parameter": "sim.camera", "values": ["default", "fisheye"]}),
+        "key 'sweep.values[1]'",
+        "sim.camera = 'fisheye': must name a camera model",
+    ),
+    (
+        "label used twice",
+        _with("methods", ["paper", {"method": "paper"}]),
+        "key 'methods[1].label'",
+        "method label 'paper' is used twice",
+    ),
+    (
+        "task and scenario disagree",
+        _with("scenarios", ["interaction_default"]),
+        "key 'scenarios[0]'",
+        "'interaction_default' is an interaction scenario but the task is detection",
+    ),
+    (
+        "unsupported format version",
+        _with("format", "probdet-experiment/2"),
+        "key 'format'",
+        "unsupported version 'probdet-experiment/2'",
+    ),
     ("missing required key", _with("methods", ...), "key 'methods'", "missing (required)"),
-    ("overlay seed not run", _with("report", {"overlay": {"seed": 7}}), "key 'report.overlay.seed'",
-     "7 is not one of the seeds [0, 1]"),
+    (
+        "overlay seed not run",
+        _with("report", {"overlay": {"seed": 7}}),
+        "key 'report.overlay.seed'",
+        "7 is not one of the seeds [0, 1]",
+    ),
 ]
 
 
@@ -120,12 +194,22 @@ def test_the_cli_exits_2_with_one_line(tmp_path, capsys):
 
 
 def test_grid_sweeps_each_method_along_its_own_axes(tmp_path):
-    doc = {**BASE, "methods": ["paper", "probabilistic", "simple"], "scenarios": ["p2", "p1"],
-           "sweep": {"grid": {"probabilistic.confidence": [0.9, 0.99, 0.999], "paper.epsilon_m": [0.05, 0.2]}}}
+    doc = {
+        **BASE,
+        "methods": ["paper", "probabilistic", "simple"],
+        "scenarios": ["p2", "p1"],
+        "sweep": {"grid": {"probabilistic.confidence": [0.9, 0.99, 0.999], "paper.epsilon_m": [0.05, 0.2]}},
+    }
     exp = load_experiment(write_config(tmp_path, doc))
     vs = variants(exp)
-    assert [v.column for v in vs] == ["paper epsilon_m=0.05", "paper epsilon_m=0.2", "probabilistic confidence=0.9",
-                                      "probabilistic confidence=0.99", "probabilistic confidence=0.999", "simple"]
+    assert [v.column for v in vs] == [
+        "paper epsilon_m=0.05",
+        "paper epsilon_m=0.2",
+        "probabilistic confidence=0.9",
+        "probabilistic confidence=0.99",
+        "probabilistic confidence=0.999",
+        "simple",
+    ]
     assert vs[3].params == {"confidence": 0.99}
     cells = expand_cells(exp)
     assert len(cells) == 2 * len(vs) * 2  # scenarios x variants x seeds: the sweeps do not multiply each other
@@ -136,12 +220,19 @@ def test_grid_sweeps_each_method_along_its_own_axes(tmp_path):
 
 
 def test_sim_sweeps_multiply_the_data_and_keep_the_scenarios_changes(tmp_path):
-    doc = {**BASE, "scenarios": [{"scenario": "p2", "label": "p2_dim", "sim": {"illumination": {"factor": 0.6}}}],
-           "sweep": {"parameter": "sim.pixel_noise_sigma", "values": [0, 4]}}
+    doc = {
+        **BASE,
+        "scenarios": [{"scenario": "p2", "label": "p2_dim", "sim": {"illumination": {"factor": 0.6}}}],
+        "sweep": {"parameter": "sim.pixel_noise_sigma", "values": [0, 4]},
+    }
     exp = load_experiment(write_config(tmp_path, doc))
     specs = data_specs(exp)
     assert [(d.seed, d.sim.pixel_noise_sigma, d.sim.illumination.factor) for d in specs] == [
-        (0, 0.0, 0.6), (1, 0.0, 0.6), (0, 4.0, 0.6), (1, 4.0, 0.6)]
+        (0, 0.0, 0.6),
+        (1, 0.0, 0.6),
+        (0, 4.0, 0.6),
+        (1, 4.0, 0.6),
+    ]
     assert len({d.key for d in specs}) == 4
     assert specs[2].row == "p2_dim · pixel_noise_sigma=4"
     assert len(expand_cells(exp)) == 4 * 2
@@ -151,8 +242,14 @@ def test_sim_changes_reach_the_simulation():
     from probdet.sim.scenarios import SCENARIOS
 
     sim = SCENARIOS["p2"].build(3)
-    change = parse_sim_change({"pixel_noise_sigma": 7, "odometry_noise_scale": 2.0, "odometry": {"scale_error": 0.05},
-                               "illumination": {"factor": 0.5, "t_start_s": 1.0}})
+    change = parse_sim_change(
+        {
+            "pixel_noise_sigma": 7,
+            "odometry_noise_scale": 2.0,
+            "odometry": {"scale_error": 0.05},
+            "illumination": {"factor": 0.5, "t_start_s": 1.0},
+        }
+    )
     new = apply_sim_change(sim, change, duration_s=2.0)
     assert new.n_frames == 60 and new.sensor.noise_sigma == 7.0
     assert new.odometry.scale_error == 0.05
@@ -193,9 +290,15 @@ def test_the_noise_scale_covers_every_random_odometry_term():
     assert set(ODOMETRY_SIGMA_FIELDS) == names - {"scale_error", "heading_drift_rad_per_m"}
 
 
-@pytest.mark.parametrize("path", sorted(p for p in (ROOT / "experiments").glob("*.yaml")
-                                         if "format: probdet-regression/" not in p.read_text(encoding="utf-8")),
-                         ids=lambda p: p.name)
+@pytest.mark.parametrize(
+    "path",
+    sorted(
+        p
+        for p in (ROOT / "experiments").glob("*.yaml")
+        if "format: probdet-regression/" not in p.read_text(encoding="utf-8")
+    ),
+    ids=lambda p: p.name,
+)
 def test_every_shipped_config_loads(path):  # the regression suite has its own test (test_regression_baseline.py)
     exp = load_experiment(path)
     assert exp.name == path.stem

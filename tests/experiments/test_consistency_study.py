@@ -11,8 +11,7 @@ from probdet.filters.consistency import chi2_interval
 def test_nis_and_nees_consistent_only_with_the_mirror_jacobian(camera, seed):
     runs = 100
     good = static_track_consistency(camera, rng=np.random.default_rng(seed), runs=runs, points=1)
-    bad = static_track_consistency(camera, rng=np.random.default_rng(seed), runs=runs, points=1,
-                                   jacobian_noise=False)
+    bad = static_track_consistency(camera, rng=np.random.default_rng(seed), runs=runs, points=1, jacobian_noise=False)
     # NIS, white over steps: one test over all runs and steps
     assert bool(good.nis.inside) and not bool(bad.nis.inside)
     # NEES, per step over the runs: mostly inside with the Jacobian, (almost) never without

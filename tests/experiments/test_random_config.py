@@ -19,8 +19,11 @@ NARROW = {"camera": {"focal_px": [250, 300]}, "movers": {"people": [1, 2]}}
 
 
 def test_ranges_parse_round_trip_and_key_the_cache(tmp_path):
-    doc = {"scenarios": ["random", {"scenario": "random", "label": "narrow", "sim": {"random": NARROW}}],
-           "methods": ["paper"], "seeds": [0, 1]}
+    doc = {
+        "scenarios": ["random", {"scenario": "random", "label": "narrow", "sim": {"random": NARROW}}],
+        "methods": ["paper"],
+        "seeds": [0, 1],
+    }
     exp = load_experiment(write_config(tmp_path, doc))
     narrow = exp.scenario("narrow").sim
     assert narrow.to_mapping() == {"random": {"camera": {"focal_px": [250.0, 300.0]}, "movers": {"people": [1, 2]}}}
@@ -28,13 +31,22 @@ def test_ranges_parse_round_trip_and_key_the_cache(tmp_path):
     assert "random-s0" in keys and "random-s1" in keys and len(keys) == 4  # ranges give other sequences
 
 
-@pytest.mark.parametrize(("scenario", "where", "reason"), [
-    ({"scenario": "random", "sim": {"random": {"camera": {"focal": [250, 300]}}}},
-     "key 'scenarios[0].sim.random.camera.focal'", "unknown key; valid keys are focal_px"),
-    ({"scenario": "random", "sim": {"random": {"movers": {"people": [0, 9]}}}},
-     "key 'scenarios[0].sim.random.movers.people'", "must lie within"),
-    ({"scenario": "p1", "sim": {"random": NARROW}}, "key 'scenarios[0].sim.random'", "not of 'p1'"),
-])
+@pytest.mark.parametrize(
+    ("scenario", "where", "reason"),
+    [
+        (
+            {"scenario": "random", "sim": {"random": {"camera": {"focal": [250, 300]}}}},
+            "key 'scenarios[0].sim.random.camera.focal'",
+            "unknown key; valid keys are focal_px",
+        ),
+        (
+            {"scenario": "random", "sim": {"random": {"movers": {"people": [0, 9]}}}},
+            "key 'scenarios[0].sim.random.movers.people'",
+            "must lie within",
+        ),
+        ({"scenario": "p1", "sim": {"random": NARROW}}, "key 'scenarios[0].sim.random'", "not of 'p1'"),
+    ],
+)
 def test_bad_random_blocks_are_refused_naming_file_and_key(tmp_path, scenario, where, reason):
     path = write_config(tmp_path, {"scenarios": [scenario], "methods": ["paper"]}, name="bad.yaml")
     with pytest.raises(InputError) as info:
@@ -44,13 +56,22 @@ def test_bad_random_blocks_are_refused_naming_file_and_key(tmp_path, scenario, w
 
 
 def test_cells_are_pooled_per_factor_bin(tmp_path):
-    exp = load_experiment(write_config(tmp_path, {"scenarios": ["random"], "methods": ["paper", "probabilistic"],
-                                                  "seeds": [0, 1, 2]}))
-    factors = {0: {"focal_px": 210.0, "occlusions": 0, "mover_speed_m_s": None},
-               1: {"focal_px": 230.0, "occlusions": 4, "mover_speed_m_s": 3.0},
-               2: {"focal_px": 300.0, "occlusions": 5, "mover_speed_m_s": 1.2}}
-    counts = {(0, "paper"): (0, 20, 0), (1, "paper"): (10, 10, 10), (2, "paper"): (4, 4, 0),
-              (0, "probabilistic"): (10, 10, 8), (1, "probabilistic"): (6, 6, 6), (2, "probabilistic"): (8, 8, 4)}
+    exp = load_experiment(
+        write_config(tmp_path, {"scenarios": ["random"], "methods": ["paper", "probabilistic"], "seeds": [0, 1, 2]})
+    )
+    factors = {
+        0: {"focal_px": 210.0, "occlusions": 0, "mover_speed_m_s": None},
+        1: {"focal_px": 230.0, "occlusions": 4, "mover_speed_m_s": 3.0},
+        2: {"focal_px": 300.0, "occlusions": 5, "mover_speed_m_s": 1.2},
+    }
+    counts = {
+        (0, "paper"): (0, 20, 0),
+        (1, "paper"): (10, 10, 10),
+        (2, "paper"): (4, 4, 0),
+        (0, "probabilistic"): (10, 10, 8),
+        (1, "probabilistic"): (6, 6, 6),
+        (2, "probabilistic"): (8, 8, 4),
+    }
     outcomes = []
     for cell in expand_cells(exp):
         a, o, c = counts[(cell.data.seed, cell.variant.label)]

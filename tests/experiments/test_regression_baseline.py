@@ -25,8 +25,9 @@ BASELINE = ROOT / "experiments" / "regression_baseline.json"
 
 
 def _script():
-    spec = importlib.util.spec_from_file_location("probdet_check_regression", ROOT / "experiments" /
-                                                  "check_regression.py")
+    spec = importlib.util.spec_from_file_location(
+        "probdet_check_regression", ROOT / "experiments" / "check_regression.py"
+    )
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     return mod
@@ -52,8 +53,9 @@ def test_the_suite_and_its_baseline_describe_the_same_cells():
     for g in suite.groups:
         entry = stored["groups"][g.name]
         assert len(entry["config_hash"]) == 64  # recorded, for the record (the cells' digests decide)
-        assert {c.cell_id: c.digest for c in expand_cells(g.experiment)} == \
-            {cid: c["digest"] for cid, c in entry["cells"].items()}
+        assert {c.cell_id: c.digest for c in expand_cells(g.experiment)} == {
+            cid: c["digest"] for cid, c in entry["cells"].items()
+        }
         assert entry["recorded"]["revision"]
     assert any(g.short for g in suite.groups) and not all(g.short for g in suite.groups)
 
@@ -86,8 +88,12 @@ def test_update_re_records_the_same_numbers_and_refuses_a_foreign_file(short_run
     _, _, results = short_run
     copy = tmp_path / "baseline.json"
     shutil.copy(BASELINE, copy)
-    assert _script().main([str(SUITE), "--short", "--no-run", "--update", "--results", str(results),
-                           "--baseline", str(copy)]) == 0
+    assert (
+        _script().main(
+            [str(SUITE), "--short", "--no-run", "--update", "--results", str(results), "--baseline", str(copy)]
+        )
+        == 0
+    )
     new, old = json.loads(copy.read_text()), json.loads(BASELINE.read_text())
     assert new["groups"]["short"]["cells"] == old["groups"]["short"]["cells"]  # same config, same numbers
     assert new["groups"]["table2"] == old["groups"]["table2"]  # groups the run did not cover are kept
@@ -95,8 +101,12 @@ def test_update_re_records_the_same_numbers_and_refuses_a_foreign_file(short_run
     notes = tmp_path / "notes.json"
     notes.write_text("{}\n")
     capsys.readouterr()
-    assert _script().main([str(SUITE), "--short", "--no-run", "--update", "--results", str(results),
-                           "--baseline", str(notes)]) == 2
+    assert (
+        _script().main(
+            [str(SUITE), "--short", "--no-run", "--update", "--results", str(results), "--baseline", str(notes)]
+        )
+        == 2
+    )
     err = capsys.readouterr().err
     assert len(err.splitlines()) == 1 and "not a regression baseline written by probdet" in err
     assert notes.read_text() == "{}\n"
@@ -104,8 +114,9 @@ def test_update_re_records_the_same_numbers_and_refuses_a_foreign_file(short_run
 
 def test_a_bad_suite_is_one_line_naming_the_file_and_key(tmp_path, capsys):
     bad = tmp_path / "suite.yaml"
-    bad.write_text("format: probdet-regression/1\ngroups:\n  - {name: a, short: true, scenarios: [p2], "
-                   "methods: [paperr]}\n")
+    bad.write_text(
+        "format: probdet-regression/1\ngroups:\n  - {name: a, short: true, scenarios: [p2], methods: [paperr]}\n"
+    )
     assert _script().main([str(bad), "--short", "--no-run", "--results", str(tmp_path / "r")]) == 2
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and f"{bad}: key 'groups[0].methods[0].method': unknown detection method 'paperr'" in err

@@ -9,14 +9,7 @@ import math
 import pytest
 
 from probdet.errors import InputError
-from probdet.experiments.baseline import (
-    FORMAT,
-    Tolerances,
-    check_records,
-    format_check,
-    read_baseline,
-    scores,
-)
+from probdet.experiments.baseline import FORMAT, Tolerances, check_records, format_check, read_baseline, scores
 from probdet.experiments.regression import CellRecord
 
 # two seeds of one (scenario, method) row: pooled N_A 200, N_O 200, N_C 180 -> R = P = F = 0.9
@@ -24,16 +17,31 @@ BASE = {"a--s0": (100, 100, 90), "a--s1": (100, 100, 90)}
 
 
 def _baseline(cells=BASE, tolerances=None) -> dict:
-    return {"format": FORMAT, "tolerances": tolerances or Tolerances(),
-            "groups": {"g": {"cells": {cid: {"digest": f"d-{cid}", "N_A": a, "N_O": o, "N_C": c}
-                                       for cid, (a, o, c) in cells.items()}}}}
+    return {
+        "format": FORMAT,
+        "tolerances": tolerances or Tolerances(),
+        "groups": {
+            "g": {
+                "cells": {cid: {"digest": f"d-{cid}", "N_A": a, "N_O": o, "N_C": c} for cid, (a, o, c) in cells.items()}
+            }
+        },
+    }
 
 
 def _record(cid, counts, *, status="ok", digest=None, row="scn", column="meth") -> CellRecord:
     n_a, n_o, n_c = counts
-    return CellRecord(group="g", cell=cid, row=row, column=column, seed=int(cid[-1]), digest=digest or f"d-{cid}",
-                      status=status, counts={"N_A": n_a, "N_O": n_o, "N_C": n_c} if status == "ok" else None,
-                      frames=240, error=None if status == "ok" else "boom")
+    return CellRecord(
+        group="g",
+        cell=cid,
+        row=row,
+        column=column,
+        seed=int(cid[-1]),
+        digest=digest or f"d-{cid}",
+        status=status,
+        counts={"N_A": n_a, "N_O": n_o, "N_C": n_c} if status == "ok" else None,
+        frames=240,
+        error=None if status == "ok" else "boom",
+    )
 
 
 def _check(now: dict, **kw):
@@ -68,12 +76,15 @@ def test_per_cell_bounds_on_right_detections_false_alarms_and_ground_truth():
     # N_C may drop by max(3, 10 % of 90) = 9: 81 passes, 80 fails
     assert not _check({"a--s0": (100, 91, 81), "a--s1": (100, 100, 90)}, tolerances=tol).failed
     fails = _check({"a--s0": (100, 90, 80), "a--s1": (100, 100, 90)}, tolerances=tol)
-    assert [(f.kind, f.where) for f in fails.findings] == [("regression", "a--s0")] and "N_C 90 -> 80" in \
-        fails.findings[0].text
+    assert [(f.kind, f.where) for f in fails.findings] == [
+        ("regression", "a--s0")
+    ] and "N_C 90 -> 80" in fails.findings[0].text
     # false alarms (N_O - N_C) 10 may rise by max(3, 25 % of 10) = 3: 13 passes, 14 fails
     assert not _check({"a--s0": (100, 103, 90), "a--s1": (100, 100, 90)}, tolerances=tol).failed
-    assert "false alarms N_O - N_C 10 -> 14" in _check({"a--s0": (100, 104, 90), "a--s1": (100, 100, 90)},
-                                                       tolerances=tol).findings[0].text
+    assert (
+        "false alarms N_O - N_C 10 -> 14"
+        in _check({"a--s0": (100, 104, 90), "a--s1": (100, 100, 90)}, tolerances=tol).findings[0].text
+    )
     # the ground truth may move by max(2, 2 % of 100): 102 passes, 103 says the data changed
     assert not _check({"a--s0": (102, 100, 90), "a--s1": (100, 100, 90)}, tolerances=tol).failed
     moved = _check({"a--s0": (103, 100, 90), "a--s1": (100, 100, 90)}, tolerances=tol)
@@ -91,16 +102,17 @@ def test_missing_new_and_redefined_cells_are_reported_and_fail():
     base = _baseline()
     absent = check_records(base, [_record("a--s0", BASE["a--s0"])], groups=["g"])
     assert absent.failed and [(f.kind, f.where) for f in absent.findings] == [("missing", "a--s1")]
-    failed = check_records(base, [_record("a--s0", BASE["a--s0"]), _record("a--s1", (0, 0, 0), status="failed")],
-                           groups=["g"])
+    failed = check_records(
+        base, [_record("a--s0", BASE["a--s0"]), _record("a--s1", (0, 0, 0), status="failed")], groups=["g"]
+    )
     assert [(f.kind, f.where) for f in failed.findings] == [("missing", "a--s1")]
     assert "no result (failed: boom)" in failed.findings[0].text
     assert "MISSING: g: a--s1" in format_check(failed) and "FAILED: 1 finding(s)" in format_check(failed)
-    extra = check_records(base, [_record(c, n) for c, n in BASE.items()] + [_record("a--s2", (1, 1, 1))],
-                          groups=["g"])
+    extra = check_records(base, [_record(c, n) for c, n in BASE.items()] + [_record("a--s2", (1, 1, 1))], groups=["g"])
     assert [(f.kind, f.where) for f in extra.findings] == [("new", "a--s2")]
-    redefined = check_records(base, [_record("a--s0", BASE["a--s0"], digest="other"), _record("a--s1", BASE["a--s1"])],
-                              groups=["g"])
+    redefined = check_records(
+        base, [_record("a--s0", BASE["a--s0"], digest="other"), _record("a--s1", BASE["a--s1"])], groups=["g"]
+    )
     assert [(f.kind, f.where) for f in redefined.findings] == [("redefined", "a--s0")]
     assert redefined.n_cells == 1  # a redefined cell is not compared
 
@@ -129,8 +141,11 @@ def test_a_bad_baseline_file_is_one_clear_error(tmp_path):
     path = tmp_path / "b.json"
     with pytest.raises(InputError, match="no such baseline"):
         read_baseline(path)
-    doc = {"format": FORMAT, "tolerances": Tolerances().to_mapping(), "groups": {"g": {"cells": {
-        "c": {"digest": "d", "N_A": 1, "N_O": -1, "N_C": 0}}}}}
+    doc = {
+        "format": FORMAT,
+        "tolerances": Tolerances().to_mapping(),
+        "groups": {"g": {"cells": {"c": {"digest": "d", "N_A": 1, "N_O": -1, "N_C": 0}}}},
+    }
     path.write_text(json.dumps(doc))
     with pytest.raises(InputError, match=r"b\.json: key 'groups\.g\.cells\.c': needs a digest and counts"):
         read_baseline(path)

@@ -30,8 +30,9 @@ def test_missing_or_corrupt_outputs_are_recomputed_and_said_so(reference, tmp_pa
     assert "2 run now, 2 reused, 2 finished cell(s) recomputed because their outputs failed the check" in line
     assert f"{cells[0].name}: detections.csv is missing" in line
     assert (cells[1] / "detections.csv").read_bytes() == original
-    assert (cells[0] / "detections.csv").read_bytes() == (ref.out_dir / "cells" / cells[0].name
-                                                          / "detections.csv").read_bytes()
+    assert (cells[0] / "detections.csv").read_bytes() == (
+        ref.out_dir / "cells" / cells[0].name / "detections.csv"
+    ).read_bytes()
     assert {c.name: (c / "result.json").stat().st_mtime_ns for c in cells[2:]} == kept
     # a result.json from before output hashes counts as unverified
     res = json.loads((cells[2] / "result.json").read_text())

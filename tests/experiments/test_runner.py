@@ -127,8 +127,13 @@ def test_a_failing_cell_is_reported_and_does_not_stop_the_others(tmp_path, capsy
 
     bad = SCENARIOS["p2"](3, tmp_path / "nogt", duration_s=0.3)
     (bad / "groundtruth.csv").unlink()
-    doc = {"name": "fails", "scenarios": [{"path": str(bad), "label": "nogt"}, "p2"], "methods": ["paper"],
-           "seeds": [0], "duration_s": 1.0}
+    doc = {
+        "name": "fails",
+        "scenarios": [{"path": str(bad), "label": "nogt"}, "p2"],
+        "methods": ["paper"],
+        "seeds": [0],
+        "duration_s": 1.0,
+    }
     cfg = write_config(tmp_path, doc)
     assert main(["run", str(cfg), "--results", str(tmp_path / "r"), "--jobs", "1", "--progress", "off"]) == 1
     err = capsys.readouterr().err
@@ -146,8 +151,13 @@ def test_a_failing_cell_is_reported_and_does_not_stop_the_others(tmp_path, capsy
 
 
 def test_a_partner_experiment_scores_e1_e2_as_evaluate_partner_does(tmp_path, capsys):
-    doc = {"name": "partners", "task": "partner", "scenarios": ["interaction_default"],
-           "methods": ["paper", "evidence"], "seeds": [0, 1]}
+    doc = {
+        "name": "partners",
+        "task": "partner",
+        "scenarios": ["interaction_default"],
+        "methods": ["paper", "evidence"],
+        "seeds": [0, 1],
+    }
     exp = load_experiment(write_config(tmp_path, doc))
     result = run_experiment(exp, RunOptions(results_dir=tmp_path / "r", jobs=1))
     assert [o.status for o in result.outcomes] == ["ok"] * 4
@@ -159,8 +169,10 @@ def test_a_partner_experiment_scores_e1_e2_as_evaluate_partner_does(tmp_path, ca
         counts = ("T_lab", "T_rob", "T_out", "T_exist", "T_rob_cell", "T_exist_cell")
         assert {k: got[k] for k in counts} == o.result["counts"]
     header = (result.out_dir / "cells.csv").read_text().splitlines()[0]
-    assert header == ("cell,scenario,method,method_name,seed,status,T_lab,T_rob,T_out,T_exist,T_rob_cell,"
-                      "T_exist_cell,E1,E2,E1_cell,E2_cell,steps,error")
+    assert header == (
+        "cell,scenario,method,method_name,seed,status,T_lab,T_rob,T_out,T_exist,T_rob_cell,"
+        "T_exist_cell,E1,E2,E1_cell,E2_cell,steps,error"
+    )
 
 
 def test_without_dask_the_scheduler_option_says_how_to_install_it(monkeypatch):

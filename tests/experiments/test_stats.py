@@ -60,6 +60,9 @@ def test_published_counts_give_the_published_ratios():
         if pub.source == "Table 2":
             ratios = pooled_ratios("detection", {"N_A": ra, "N_O": po, "N_C": rc})
             assert {k: _half_up(v) for k, v in ratios.items()} == pub.values
-    mismatched = [s for (t, s, m), p in PUBLISHED.items() if t == "detection"
-                  and _half_up(p.counts["P"][0] / p.counts["P"][1]) != p.values["P"]]
+    mismatched = [
+        s
+        for (t, s, m), p in PUBLISHED.items()
+        if t == "detection" and _half_up(p.counts["P"][0] / p.counts["P"][1]) != p.values["P"]
+    ]
     assert mismatched == ["p2", "p3", "p4"]

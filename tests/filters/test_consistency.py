@@ -39,8 +39,7 @@ def test_nees_nis_against_explicit_inverse() -> None:
     assert_allclose(got[ok], np.einsum("...i,...ij,...j->...", y, np.linalg.inv(P), y)[ok], rtol=1e-10)
 
 
-@pytest.mark.parametrize(("dof", "runs", "confidence"), [(1, 1, 0.95), (2, 50, 0.95), (4, 100, 0.99),
-                                                          (3, 7, 0.5)])
+@pytest.mark.parametrize(("dof", "runs", "confidence"), [(1, 1, 0.95), (2, 50, 0.95), (4, 100, 0.99), (3, 7, 0.5)])
 def test_interval_against_inverse_incomplete_gamma(dof: int, runs: int, confidence: float) -> None:
     """chi2.ppf(q, k) = 2 P^-1(k/2, q), the inverse regularised lower incomplete gamma function."""
     a = 1 - confidence

@@ -204,8 +204,7 @@ def test_no_switching_predicts_each_model_on_its_own() -> None:
     rng = np.random.default_rng(7)
     N, M, n = 5, 2, 4
     A = rng.normal(size=(N, M, n, n))
-    state = IMMState(rng.normal(size=(N, M, n)), A @ np.swapaxes(A, -1, -2) + np.eye(n),
-                     np.array([[0.3, 0.7]] * N))
+    state = IMMState(rng.normal(size=(N, M, n)), A @ np.swapaxes(A, -1, -2) + np.eye(n), np.array([[0.3, 0.7]] * N))
     F = np.stack([np.eye(n), np.eye(n) + 0.1 * rng.normal(size=(n, n))])
     Q = np.stack([0.01 * np.eye(n), 0.1 * np.eye(n)])
     prior = imm_predict(state, F, Q, np.eye(M))

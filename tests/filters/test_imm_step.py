@@ -105,8 +105,7 @@ def test_step_keeps_an_impossible_model_at_zero_and_refuses_bad_input() -> None:
     post, res = imm_step(s, np.eye(2), np.eye(2), np.eye(2), np.ones((3, 1)), np.eye(1, 2), np.eye(1))
     assert np.array_equal(post.mu[:, 1], np.zeros(3)) and np.isfinite(res.log_likelihood_mixture).all()
     with pytest.raises(InputError, match="rows summing to 1"):
-        imm_step(s, np.eye(2), np.eye(2), np.array([[0.5, 0.6], [0.5, 0.5]]), np.ones((3, 1)), np.eye(1, 2),
-                 np.eye(1))
+        imm_step(s, np.eye(2), np.eye(2), np.array([[0.5, 0.6], [0.5, 0.5]]), np.ones((3, 1)), np.eye(1, 2), np.eye(1))
     with pytest.raises(InputError, match="H must have shape"):
         imm_step(s, np.eye(2), np.eye(2), np.eye(2), np.ones((3, 1)), np.zeros((2, 1, 2)), np.eye(1))
     with pytest.raises(InputError, match="row 1"):
@@ -114,5 +113,12 @@ def test_step_keeps_an_impossible_model_at_zero_and_refuses_bad_input() -> None:
     with pytest.raises(InputError, match="without B"):
         imm_step(s, np.eye(2), np.eye(2), np.eye(2), np.ones((3, 1)), np.eye(1, 2), np.eye(1), u=np.ones(1))
     with pytest.raises(NotPositiveDefiniteError):  # S = H P H^T + R is indefinite for filter 1
-        imm_step(s, np.eye(2), np.zeros((2, 2)), np.eye(2), np.ones((3, 1)), np.eye(1, 2),
-                 np.array([[[-2.0]], [[-2.0]], [[1.0]]])[:, None] * np.ones((1, 2, 1, 1)))
+        imm_step(
+            s,
+            np.eye(2),
+            np.zeros((2, 2)),
+            np.eye(2),
+            np.ones((3, 1)),
+            np.eye(1, 2),
+            np.array([[[-2.0]], [[-2.0]], [[1.0]]])[:, None] * np.ones((1, 2, 1, 1)),
+        )

@@ -20,6 +20,7 @@ def _spd(rng: np.random.Generator, shape: tuple[int, ...], d: int, scale: float)
 
 def _random_system(rng: np.random.Generator, N: int, n: int, m: int, k: int, per_filter: dict[str, bool]):
     """F near a rotation (bounded growth), SPD Q and R, random H and B; shared or per filter."""
+
     def lead(name: str) -> tuple[int, ...]:
         return (N,) if per_filter[name] else ()
 

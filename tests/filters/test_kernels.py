@@ -41,7 +41,7 @@ def _spd(rng: np.random.Generator, shape: tuple[int, ...], d: int, scale: float)
 def _H(rng: np.random.Generator, kind: str, N: int, m: int, n: int) -> np.ndarray:
     if kind == "rows of I":  # consecutive state entries, e.g. positions out of [position, velocity]
         c0 = int(rng.integers(0, n - m + 1))
-        return np.eye(n)[c0:c0 + m].copy()
+        return np.eye(n)[c0 : c0 + m].copy()
     if kind == "permuted rows of I":
         return np.eye(n)[rng.permutation(n)[:m]].copy()
     if kind == "dense":
@@ -170,7 +170,7 @@ def test_not_positive_definite_names_the_filter(m: int, H_kind: str, path: str) 
     bad[0][2] = -5.0 * np.eye(m)  # first pivot of filter 2 negative
     if m == 2:
         bad[1][2] = np.array([[1.0, 2.0], [2.0, 1.0]])  # first pivot fine, determinant negative
-    for R in bad[: m]:
+    for R in bad[:m]:
         with pytest.raises(NotPositiveDefiniteError, match=r"filter \(2,\)"):
             update(GaussianState(x, P), z, H, R, backend=path)
     P_nan = P.copy()
@@ -192,8 +192,14 @@ def test_compiled_prediction_equals_numpy(seed: int, co) -> None:
     def draw(kind: int, make):
         return make(layouts[kind])
 
-    F = draw(seed % 4, lambda b: np.broadcast_to(np.eye(n), b + (n, n)).copy() if seed % 3 == 0
-             else np.eye(n) + 0.3 * rng.normal(size=b + (n, n)))
+    F = draw(
+        seed % 4,
+        lambda b: (
+            np.broadcast_to(np.eye(n), b + (n, n)).copy()
+            if seed % 3 == 0
+            else np.eye(n) + 0.3 * rng.normal(size=b + (n, n))
+        ),
+    )
     Q = draw((seed // 4) % 4, lambda b: _spd(rng, b, n, 0.1))
     Bu = None if seed % 5 == 0 else draw((seed // 2) % 4, lambda b: rng.normal(size=b + (n,)))
     x = rng.normal(size=batch + (n,))
@@ -238,8 +244,9 @@ def test_joseph_accuracy_with_a_vague_prior_and_a_precise_measurement() -> None:
     ld = np.longdouble
     Pl, Rl, Hl = P.astype(ld), R.astype(ld), H.astype(ld)
     S = Hl @ Pl @ Hl.T + Rl
-    Sinv = np.stack([np.array([[s[1, 1], -s[0, 1]], [-s[1, 0], s[0, 0]]]) / (s[0, 0] * s[1, 1] - s[0, 1] * s[1, 0])
-                     for s in S])
+    Sinv = np.stack(
+        [np.array([[s[1, 1], -s[0, 1]], [-s[1, 0], s[0, 0]]]) / (s[0, 0] * s[1, 1] - s[0, 1] * s[1, 0]) for s in S]
+    )
     K = Pl @ Hl.T @ Sinv
     A = np.eye(n, dtype=ld) - K @ Hl
     P_ref = A @ Pl @ np.swapaxes(A, 1, 2) + K @ Rl @ np.swapaxes(K, 1, 2)

@@ -130,8 +130,12 @@ def test_extended_filter_equals_filterpy_ekf(path: str) -> None:
         crossed |= bool(np.any(np.abs(z[:, 1]) > 3.0))
         for i, e in enumerate(refs):
             e.predict()
-            e.update(z[i].reshape(2, 1), lambda x: range_bearing_jacobian(x.T)[0], lambda x: range_bearing(x.T).T,
-                     residual=residual_column)
+            e.update(
+                z[i].reshape(2, 1),
+                lambda x: range_bearing_jacobian(x.T)[0],
+                lambda x: range_bearing(x.T).T,
+                residual=residual_column,
+            )
             assert_allclose(kf.x[i], e.x.ravel(), **TOL)
             assert_allclose(kf.P[i], 0.5 * (e.P + e.P.T), **TOL)
             assert_allclose(kf.y[i], e.y.ravel(), **TOL)
@@ -174,15 +178,35 @@ def test_extended_imm_update_is_each_models_extended_update(path: str) -> None:
     z = range_bearing(x) + rng.normal(0.0, 0.05, (N, 2))
     R = np.diag([0.1**2, 0.05**2])
     mask = np.arange(N) != 2
-    post, res = imm_update(prior, z, range_bearing_jacobian, R, mask=mask, h=range_bearing, residual_z=residual,
-                           backend=path)
-    step, _ = imm_step(s, F, np.stack([1e-4 * np.eye(4), Q4]), T, z, range_bearing_jacobian, R, mask=mask,
-                       h=range_bearing, residual_z=residual, backend=path)
+    post, res = imm_update(
+        prior, z, range_bearing_jacobian, R, mask=mask, h=range_bearing, residual_z=residual, backend=path
+    )
+    step, _ = imm_step(
+        s,
+        F,
+        np.stack([1e-4 * np.eye(4), Q4]),
+        T,
+        z,
+        range_bearing_jacobian,
+        R,
+        mask=mask,
+        h=range_bearing,
+        residual_z=residual,
+        backend=path,
+    )
     assert_allclose(step.x, post.x, **TOL)
     ll = np.empty((N, M))
     for j in range(M):
-        one, r = update(GaussianState(prior.x[:, j], prior.P[:, j]), z, range_bearing_jacobian, R, mask=mask,
-                        h=range_bearing, residual_z=residual, backend="numpy")
+        one, r = update(
+            GaussianState(prior.x[:, j], prior.P[:, j]),
+            z,
+            range_bearing_jacobian,
+            R,
+            mask=mask,
+            h=range_bearing,
+            residual_z=residual,
+            backend="numpy",
+        )
         assert_allclose(post.x[:, j], one.x, **TOL)
         assert_allclose(post.P[:, j], one.P, **TOL)
         ll[:, j] = r.log_likelihood

@@ -37,16 +37,71 @@ N = 60  # examples per reader (see CASES below for the total)
 
 
 def fuzz(n: int = N):
-    return settings(max_examples=n, deadline=None, derandomize=True, database=None,
-                    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+    return settings(
+        max_examples=n,
+        deadline=None,
+        derandomize=True,
+        database=None,
+        suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+    )
 
 
-CSV_TOKENS = ["nan", "NaN", "inf", "-inf", "Infinity", "", " ", "abc", "1e400", "-1e999",
-              "99999999999999999999999", "0x1F", "1_0", "\x00", '"', "1,2", "-0", "1e-400", "\u0663",
-              "1.5.2", "+", "true", "-1", "0", "1e308"]
-YAML_TOKENS = [".nan", ".inf", "-.inf", "[1, 2]", "{a: 1}", "null", "'x'", "true", "1e400",
-               "1.0e+400", "99999999999999999999999999999", "-", "", "0", "-1", "1.0e-320", "'1.0'",
-               "[]", "{}", "!!binary aGVsbG8=", "*b", ": :", "\t", "[", "'", "1 # c", "~"]
+CSV_TOKENS = [
+    "nan",
+    "NaN",
+    "inf",
+    "-inf",
+    "Infinity",
+    "",
+    " ",
+    "abc",
+    "1e400",
+    "-1e999",
+    "99999999999999999999999",
+    "0x1F",
+    "1_0",
+    "\x00",
+    '"',
+    "1,2",
+    "-0",
+    "1e-400",
+    "\u0663",
+    "1.5.2",
+    "+",
+    "true",
+    "-1",
+    "0",
+    "1e308",
+]
+YAML_TOKENS = [
+    ".nan",
+    ".inf",
+    "-.inf",
+    "[1, 2]",
+    "{a: 1}",
+    "null",
+    "'x'",
+    "true",
+    "1e400",
+    "1.0e+400",
+    "99999999999999999999999999999",
+    "-",
+    "",
+    "0",
+    "-1",
+    "1.0e-320",
+    "'1.0'",
+    "[]",
+    "{}",
+    "!!binary aGVsbG8=",
+    "*b",
+    ": :",
+    "\t",
+    "[",
+    "'",
+    "1 # c",
+    "~",
+]
 SAFE_TEXT = st.text(alphabet=st.characters(blacklist_categories=("Cs",)), max_size=12)
 
 
@@ -54,8 +109,11 @@ SAFE_TEXT = st.text(alphabet=st.characters(blacklist_categories=("Cs",)), max_si
 def mutated_text(draw, text: str, *, csv: bool) -> bytes:
     """``text`` with one mutation, as bytes (some mutations are not valid UTF-8)."""
     lines = text.splitlines(keepends=True)
-    kind = draw(st.sampled_from(["truncate", "drop", "repeat", "shuffle", "swap", "value", "value",
-                                 "insert", "bytes", "extra_field"]))
+    kind = draw(
+        st.sampled_from(
+            ["truncate", "drop", "repeat", "shuffle", "swap", "value", "value", "insert", "bytes", "extra_field"]
+        )
+    )
     i = draw(st.integers(0, max(len(lines) - 1, 0)))
     if kind == "truncate":
         return text.encode()[: draw(st.integers(0, len(text.encode())))]
@@ -83,8 +141,7 @@ def mutated_text(draw, text: str, *, csv: bool) -> bytes:
             line = token
         lines[i] = line + "\n"
     elif kind == "extra_field":
-        lines[i] = lines[i].rstrip("\n") + ("," + draw(st.sampled_from(CSV_TOKENS)) if csv
-                                            else "\nextra_key: 1") + "\n"
+        lines[i] = lines[i].rstrip("\n") + ("," + draw(st.sampled_from(CSV_TOKENS)) if csv else "\nextra_key: 1") + "\n"
     elif kind == "insert":
         pos = draw(st.integers(0, len(text)))
         return (text[:pos] + draw(SAFE_TEXT) + text[pos:]).encode()
@@ -186,19 +243,30 @@ def test_unified_camera_file(base, data, camera):
 @pytest.fixture(scope="module")
 def sequence_dir(base, camera):
     v, u = np.mgrid[0:240, 0:320]
-    images = [np.dstack([(u + 7 * k) % 256, (v * 2) % 256, np.full_like(u, 40 * k)]).astype(np.uint8)
-              for k in range(4)]
-    gt = [dict(frame=i, object_id="p1", kind="person", moving=1, x=2.0, y=0.5 + 0.1 * i, radius=0.2)
-          for i in range(4)]
-    return write_sequence(base / "seq", name="fuzz", fps=30, camera=camera,
-                          free_space=FreeSpace((-0.5, 0.5), (-1.0, 1.0)), images=images,
-                          t=np.arange(4) / 30.0, pose=np.column_stack([0.01 * np.arange(4),
-                                                                        np.zeros(4), np.zeros(4)]),
-                          groundtruth=gt)
+    images = [np.dstack([(u + 7 * k) % 256, (v * 2) % 256, np.full_like(u, 40 * k)]).astype(np.uint8) for k in range(4)]
+    gt = [dict(frame=i, object_id="p1", kind="person", moving=1, x=2.0, y=0.5 + 0.1 * i, radius=0.2) for i in range(4)]
+    return write_sequence(
+        base / "seq",
+        name="fuzz",
+        fps=30,
+        camera=camera,
+        free_space=FreeSpace((-0.5, 0.5), (-1.0, 1.0)),
+        images=images,
+        t=np.arange(4) / 30.0,
+        pose=np.column_stack([0.01 * np.arange(4), np.zeros(4), np.zeros(4)]),
+        groundtruth=gt,
+    )
 
 
-SEQUENCE_TARGETS = ["sequence.yaml", "odometry.csv", "odometry.csv", "groundtruth.csv",
-                    "frames/000001.png", "frames/000003.png", "structure"]
+SEQUENCE_TARGETS = [
+    "sequence.yaml",
+    "odometry.csv",
+    "odometry.csv",
+    "groundtruth.csv",
+    "frames/000001.png",
+    "frames/000003.png",
+    "structure",
+]
 
 
 @fuzz(80)
@@ -214,8 +282,11 @@ def test_sequence_directory(base, sequence_dir, data):
             if op == "delete":
                 frame.unlink()
             elif op == "rename":
-                frame.rename(root / "frames" / data.draw(st.sampled_from(["7.png", "x.png", "000009.png",
-                                                                          "1.png", "000002.PNG"])))
+                frame.rename(
+                    root
+                    / "frames"
+                    / data.draw(st.sampled_from(["7.png", "x.png", "000009.png", "1.png", "000002.PNG"]))
+                )
             elif op == "extra":
                 shutil.copy(frame, root / "frames" / "000004.png")
             elif op == "empty_dir":
@@ -227,8 +298,11 @@ def test_sequence_directory(base, sequence_dir, data):
         else:
             path = root / target
             original = path.read_bytes()
-            path.write_bytes(data.draw(mutated_bytes(original)) if target.endswith(".png")
-                             else data.draw(mutated_text(original.decode(), csv=target.endswith(".csv"))))
+            path.write_bytes(
+                data.draw(mutated_bytes(original))
+                if target.endswith(".png")
+                else data.draw(mutated_text(original.decode(), csv=target.endswith(".csv")))
+            )
         try:
             seq = read_sequence(root)
             frames = list(seq.frames())
@@ -238,24 +312,30 @@ def test_sequence_directory(base, sequence_dir, data):
         # a correct read: one finite odometry row per frame, time increasing, frames decoded alike
         assert len(frames) == len(seq) == len(seq.odometry.t) >= 1
         assert np.all(np.diff(seq.odometry.t) > 0) and np.all(np.isfinite(seq.odometry.pose))
-        assert all(img.shape == (seq.height, seq.width, 3) and img.dtype == np.uint8
-                   for _, _, img, _ in frames)
+        assert all(img.shape == (seq.height, seq.width, 3) and img.dtype == np.uint8 for _, _, img, _ in frames)
         if seq.groundtruth is not None:
             assert np.all(seq.groundtruth.frame < len(seq)) and np.all(np.isfinite(seq.groundtruth.x))
 
 
 # ---------------------------------------------------------------- strict CSV tables
-TABLE = [Column("frame", "int"), Column("t"), Column("r", "opt_float"),
-         Column("kind", "str", choices=("a", "b")), Column("note", "opt_str", required=False)]
+TABLE = [
+    Column("frame", "int"),
+    Column("t"),
+    Column("r", "opt_float"),
+    Column("kind", "str", choices=("a", "b")),
+    Column("note", "opt_str", required=False),
+]
 CELLS = st.sampled_from(CSV_TOKENS + ["1", "2.5", "a", "b", "-3", "4e2", ".5"])
 
 
 @fuzz(80)
-@given(header=st.permutations(["frame", "t", "r", "kind", "note"]).map(list),
-       drop=st.one_of(st.just(-1), st.integers(0, 4)),
-       rows=st.lists(st.lists(CELLS, min_size=5, max_size=5), max_size=6),
-       ragged=st.one_of(st.just(None), st.tuples(st.integers(0, 5), st.integers(-1, 1))),
-       tail=st.sampled_from(["", "\n", "\n\n", "\r\n", ","]))
+@given(
+    header=st.permutations(["frame", "t", "r", "kind", "note"]).map(list),
+    drop=st.one_of(st.just(-1), st.integers(0, 4)),
+    rows=st.lists(st.lists(CELLS, min_size=5, max_size=5), max_size=6),
+    ragged=st.one_of(st.just(None), st.tuples(st.integers(0, 5), st.integers(-1, 1))),
+    tail=st.sampled_from(["", "\n", "\n\n", "\r\n", ","]),
+)
 def test_csv_table(base, header, drop, rows, tail, ragged):
     if drop >= 0:
         del header[drop]
@@ -289,8 +369,7 @@ def interaction_dir(base):
 def test_interaction_log(base, interaction_dir, data):
     from probdet.io.interaction import read_interaction
 
-    target = data.draw(st.sampled_from(["interaction.yaml", "events.csv", "events.csv", "people.csv",
-                                        "labels.csv"]))
+    target = data.draw(st.sampled_from(["interaction.yaml", "events.csv", "events.csv", "people.csv", "labels.csv"]))
     with _scratch(base) as d:
         root = Path(d) / "run"
         shutil.copytree(interaction_dir, root)
@@ -319,8 +398,9 @@ probabilistic:
 @fuzz(50)
 @given(data=st.data())
 def test_detector_config(base, camera, data):
-    empty = SimpleNamespace(name="none", camera=camera, free_space=DEFAULT_FREE_SPACE, fps=30.0,
-                            frames=lambda: iter(()))
+    empty = SimpleNamespace(
+        name="none", camera=camera, free_space=DEFAULT_FREE_SPACE, fps=30.0, frames=lambda: iter(())
+    )
     with _scratch(base) as d:
         path = Path(d) / "config.yaml"
         path.write_bytes(data.draw(mutated_text(CONFIG_TEXT, csv=False)))
@@ -343,8 +423,7 @@ def _numbers(mapping):
 
 
 # ---------------------------------------------------------------- bags
-SMALL_CAM = HyperbolicMirror(b=0.0234, c=0.0365, f=60.0, Z=-1.0, cx=32.0, cy=24.0, r_min_px=3.0,
-                             r_max_px=20.0)
+SMALL_CAM = HyperbolicMirror(b=0.0234, c=0.0365, f=60.0, Z=-1.0, cx=32.0, cy=24.0, r_min_px=3.0, r_max_px=20.0)
 
 
 def _small_frames(n: int = 4):
@@ -362,10 +441,10 @@ def bags(base):
     odometry = [(t0 - 10**7 + k * 5 * 10**7, np.array([0.01 * k, 0.0, 0.02 * k])) for k in range(9)]
     return {
         "ros1": write_bag(base / "fuzz.bag", images=images, odometry=odometry, ros=1),
-        "ros2-db3": write_bag(base / "fuzz_db3", images=images, odometry=odometry, ros=2,
-                              image_format="png"),
-        "ros2-mcap": write_bag(base / "fuzz_mcap", images=images, odometry=odometry, ros=2,
-                               storage="mcap", image_format="jpeg"),
+        "ros2-db3": write_bag(base / "fuzz_db3", images=images, odometry=odometry, ros=2, image_format="png"),
+        "ros2-mcap": write_bag(
+            base / "fuzz_mcap", images=images, odometry=odometry, ros=2, storage="mcap", image_format="jpeg"
+        ),
     }
 
 
@@ -373,8 +452,9 @@ def _check_bag(path: Path, inside: Path) -> None:
     from probdet.io.rosbag import BagSource
 
     try:
-        src = BagSource(path, image_topic="/camera/image", odom_topic="/odom", camera=SMALL_CAM,
-                        free_space=DEFAULT_FREE_SPACE)
+        src = BagSource(
+            path, image_topic="/camera/image", odom_topic="/odom", camera=SMALL_CAM, free_space=DEFAULT_FREE_SPACE
+        )
         frames = list(src.frames())
     except InputError as exc:
         refused_cleanly(exc, inside)
@@ -461,8 +541,9 @@ def _compressed_bag(path: Path, payloads: list[bytes]) -> Path:
     G = "geometry_msgs/msg/"
 
     def header(ns):
-        return T["std_msgs/msg/Header"](seq=0, stamp=T["builtin_interfaces/msg/Time"](
-            sec=ns // 10**9, nanosec=ns % 10**9), frame_id="c")
+        return T["std_msgs/msg/Header"](
+            seq=0, stamp=T["builtin_interfaces/msg/Time"](sec=ns // 10**9, nanosec=ns % 10**9), frame_id="c"
+        )
 
     zero = T[G + "Vector3"](x=0.0, y=0.0, z=0.0)
     with Writer(path) as w:
@@ -470,18 +551,24 @@ def _compressed_bag(path: Path, payloads: list[bytes]) -> Path:
         co = w.add_connection("/odom", "nav_msgs/msg/Odometry", typestore=ts)
         for k in range(len(payloads) * 2 + 3):
             ns = 10**9 + k * 5 * 10**7
-            pose = T[G + "Pose"](position=T[G + "Point"](x=0.01 * k, y=0.0, z=0.0),
-                                 orientation=T[G + "Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0))
+            pose = T[G + "Pose"](
+                position=T[G + "Point"](x=0.01 * k, y=0.0, z=0.0),
+                orientation=T[G + "Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0),
+            )
             msg = T["nav_msgs/msg/Odometry"](
-                header=header(ns), child_frame_id="b",
+                header=header(ns),
+                child_frame_id="b",
                 pose=T[G + "PoseWithCovariance"](pose=pose, covariance=np.zeros(36)),
-                twist=T[G + "TwistWithCovariance"](twist=T[G + "Twist"](linear=zero, angular=zero),
-                                                   covariance=np.zeros(36)))
+                twist=T[G + "TwistWithCovariance"](
+                    twist=T[G + "Twist"](linear=zero, angular=zero), covariance=np.zeros(36)
+                ),
+            )
             w.write(co, ns, ts.serialize_ros1(msg, "nav_msgs/msg/Odometry"))
         for k, data in enumerate(payloads):
             ns = 11 * 10**8 + k * 10**8
-            msg = T["sensor_msgs/msg/CompressedImage"](header=header(ns), format="jpeg",
-                                                       data=np.frombuffer(data, np.uint8))
+            msg = T["sensor_msgs/msg/CompressedImage"](
+                header=header(ns), format="jpeg", data=np.frombuffer(data, np.uint8)
+            )
             w.write(ci, ns, ts.serialize_ros1(msg, "sensor_msgs/msg/CompressedImage"))
     return path
 
@@ -506,26 +593,63 @@ def test_cli_bag_with_a_corrupt_image_midway(tmp_path, capsys):
     bag = _compressed_bag(tmp_path / "c.bag", [ok, ok, ok[: len(ok) // 3], ok])
     save_camera(SMALL_CAM, tmp_path / "cam.yaml")
     out = tmp_path / "seq"
-    _cli_refuses(capsys, ["convert", str(bag), "--image-topic", "/camera/image", "--odom-topic", "/odom",
-                          "--camera", str(tmp_path / "cam.yaml"), "--output", str(out)],
-                 "topic '/camera/image', message 3: cannot decode the compressed image", out)
+    _cli_refuses(
+        capsys,
+        [
+            "convert",
+            str(bag),
+            "--image-topic",
+            "/camera/image",
+            "--odom-topic",
+            "/odom",
+            "--camera",
+            str(tmp_path / "cam.yaml"),
+            "--output",
+            str(out),
+        ],
+        "topic '/camera/image', message 3: cannot decode the compressed image",
+        out,
+    )
     det, overlay = tmp_path / "det.csv", tmp_path / "overlay"
-    _cli_refuses(capsys, ["detect", str(bag), "--image-topic", "/camera/image", "--odom-topic", "/odom",
-                          "--camera", str(tmp_path / "cam.yaml"), "--output", str(det), "--progress", "off",
-                          "--overlay", str(overlay), "--mp4"],
-                 "message 3: cannot decode the compressed image", det)
+    _cli_refuses(
+        capsys,
+        [
+            "detect",
+            str(bag),
+            "--image-topic",
+            "/camera/image",
+            "--odom-topic",
+            "/odom",
+            "--camera",
+            str(tmp_path / "cam.yaml"),
+            "--output",
+            str(det),
+            "--progress",
+            "off",
+            "--overlay",
+            str(overlay),
+            "--mp4",
+        ],
+        "message 3: cannot decode the compressed image",
+        det,
+    )
     assert not overlay.exists() and not (tmp_path / "overlay.partial").exists()
 
 
-@pytest.mark.parametrize("mutate, expect", [
-    (lambda p: p.write_text(p.read_text().replace("probdet-camera/1", "probdet-camera/2")),
-     "field 'format': unsupported version 'probdet-camera/2'"),
-    (lambda p: p.write_text(""), "expected a mapping of fields, the file is empty"),
-    (lambda p: p.write_text(p.read_text().replace("f: 320.0", "f: .nan")), "field 'f': must be a finite"),
-    (lambda p: p.write_text(p.read_text().replace("f: 320.0", "f: [320]")), "field 'f': must be a finite"),
-    (lambda p: p.write_text(p.read_text() + "colour: red\n"), "field 'colour': unknown field"),
-    (lambda p: (p.unlink(), p.mkdir()), "is a directory"),
-])
+@pytest.mark.parametrize(
+    "mutate, expect",
+    [
+        (
+            lambda p: p.write_text(p.read_text().replace("probdet-camera/1", "probdet-camera/2")),
+            "field 'format': unsupported version 'probdet-camera/2'",
+        ),
+        (lambda p: p.write_text(""), "expected a mapping of fields, the file is empty"),
+        (lambda p: p.write_text(p.read_text().replace("f: 320.0", "f: .nan")), "field 'f': must be a finite"),
+        (lambda p: p.write_text(p.read_text().replace("f: 320.0", "f: [320]")), "field 'f': must be a finite"),
+        (lambda p: p.write_text(p.read_text() + "colour: red\n"), "field 'colour': unknown field"),
+        (lambda p: (p.unlink(), p.mkdir()), "is a directory"),
+    ],
+)
 def test_cli_bad_camera_file(tmp_path, capsys, mutate, expect):
     pytest.importorskip("rosbags")
     cam = tmp_path / "cam.yaml"
@@ -534,34 +658,47 @@ def test_cli_bad_camera_file(tmp_path, capsys, mutate, expect):
     bag = tmp_path / "b.bag"
     bag.write_bytes(b"#ROSBAG V2.0\n")
     out = tmp_path / "seq"
-    _cli_refuses(capsys, ["convert", str(bag), "--image-topic", "/c", "--odom-topic", "/o", "--camera",
-                          str(cam), "--output", str(out)], f"cam.yaml: {expect}" if "directory" not in expect
-                 else expect, out)
+    _cli_refuses(
+        capsys,
+        ["convert", str(bag), "--image-topic", "/c", "--odom-topic", "/o", "--camera", str(cam), "--output", str(out)],
+        f"cam.yaml: {expect}" if "directory" not in expect else expect,
+        out,
+    )
 
 
-@pytest.mark.parametrize("text, expect", [
-    ("paper: {epsilon_m: .nan}\n", "config.yaml: parameter 'epsilon_m' must be a finite number"),
-    ("paper: {epsilon_m: .inf}\n", "config.yaml: parameter 'epsilon_m' must be a finite number"),
-    ("paper: {epsilonm: 0.1}\n", "config.yaml: unknown parameter 'epsilonm'"),
-    ("paper: {epsilon_m: fast}\n", "config.yaml: parameter 'epsilon_m' must be a number"),
-    ("paper: [1, 2]\n", "config.yaml: section 'paper': must be a mapping"),
-    ("", "config.yaml: expected a mapping of fields, the file is empty"),
-])
+@pytest.mark.parametrize(
+    "text, expect",
+    [
+        ("paper: {epsilon_m: .nan}\n", "config.yaml: parameter 'epsilon_m' must be a finite number"),
+        ("paper: {epsilon_m: .inf}\n", "config.yaml: parameter 'epsilon_m' must be a finite number"),
+        ("paper: {epsilonm: 0.1}\n", "config.yaml: unknown parameter 'epsilonm'"),
+        ("paper: {epsilon_m: fast}\n", "config.yaml: parameter 'epsilon_m' must be a number"),
+        ("paper: [1, 2]\n", "config.yaml: section 'paper': must be a mapping"),
+        ("", "config.yaml: expected a mapping of fields, the file is empty"),
+    ],
+)
 def test_cli_bad_config(sequence_dir, tmp_path, capsys, text, expect):
     cfg = tmp_path / "config.yaml"
     cfg.write_text(text)
     out = tmp_path / "det.csv"
-    _cli_refuses(capsys, ["detect", str(sequence_dir), "--config", str(cfg), "--output", str(out),
-                          "--progress", "off"], expect, out)
+    _cli_refuses(
+        capsys,
+        ["detect", str(sequence_dir), "--config", str(cfg), "--output", str(out), "--progress", "off"],
+        expect,
+        out,
+    )
 
 
-@pytest.mark.parametrize("path, expect", [
-    ("missing.bag", "bag not found"),
-    ("file.txt/inside.bag", "bag not found"),
-    ("empty.bag", "empty file"),
-    ("nometa", "not a sequence directory"),
-    ("notes.txt", "unknown input file type '.txt'"),
-])
+@pytest.mark.parametrize(
+    "path, expect",
+    [
+        ("missing.bag", "bag not found"),
+        ("file.txt/inside.bag", "bag not found"),
+        ("empty.bag", "empty file"),
+        ("nometa", "not a sequence directory"),
+        ("notes.txt", "unknown input file type '.txt'"),
+    ],
+)
 def test_cli_unreadable_inputs(tmp_path, capsys, path, expect):
     (tmp_path / "file.txt").write_text("x")
     (tmp_path / "notes.txt").write_text("x")
@@ -569,7 +706,24 @@ def test_cli_unreadable_inputs(tmp_path, capsys, path, expect):
     (tmp_path / "nometa").mkdir()
     (tmp_path / "nometa" / "data.db3").write_bytes(b"x")
     out = tmp_path / "det.csv"
-    _cli_refuses(capsys, ["detect", str(tmp_path / path), "--image-topic", "/c", "--odom-topic", "/o",
-                          "--camera", str(ROOT / "models" / "cameras" / "default.yaml"), "--output", str(out),
-                          "--progress", "off"] if path.endswith(".bag") else
-                 ["detect", str(tmp_path / path), "--output", str(out), "--progress", "off"], expect, out)
+    _cli_refuses(
+        capsys,
+        [
+            "detect",
+            str(tmp_path / path),
+            "--image-topic",
+            "/c",
+            "--odom-topic",
+            "/o",
+            "--camera",
+            str(ROOT / "models" / "cameras" / "default.yaml"),
+            "--output",
+            str(out),
+            "--progress",
+            "off",
+        ]
+        if path.endswith(".bag")
+        else ["detect", str(tmp_path / path), "--output", str(out), "--progress", "off"],
+        expect,
+        out,
+    )

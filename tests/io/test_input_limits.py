@@ -37,8 +37,16 @@ def sequence_dir(tmp_path_factory):
     rng = np.random.default_rng(5)
     images = [rng.integers(0, 255, (240, 320, 3), dtype=np.uint8) for _ in range(5)]
     pose = np.column_stack([0.01 * np.arange(5), np.zeros(5), 0.005 * np.arange(5)])
-    return write_sequence(base / "seq", name="ok", fps=30, camera=cam, free_space=FreeSpace((-0.5, 0.5), (-1, 1)),
-                          images=images, t=np.arange(5) / 30.0, pose=pose)
+    return write_sequence(
+        base / "seq",
+        name="ok",
+        fps=30,
+        camera=cam,
+        free_space=FreeSpace((-0.5, 0.5), (-1, 1)),
+        images=images,
+        t=np.arange(5) / 30.0,
+        pose=pose,
+    )
 
 
 def test_an_anchor_bomb_in_the_name_of_a_sequence_is_refused_at_once(sequence_dir, tmp_path, capsys):
@@ -63,17 +71,17 @@ def test_an_anchor_bomb_in_the_name_of_a_sequence_is_refused_at_once(sequence_di
 
 def test_an_anchor_bomb_in_the_description_of_an_experiment_is_refused(tmp_path, capsys):
     cfg = tmp_path / "exp.yaml"
-    cfg.write_text("format: probdet-experiment/1\nname: bomb\nscenarios: [p1]\nmethods: [paper]\nseeds: [0]\n"
-                   "defs:\n" + "".join(f"  {ln}\n" for ln in bomb_lines()) + "description: *a24\n")
+    cfg.write_text(
+        "format: probdet-experiment/1\nname: bomb\nscenarios: [p1]\nmethods: [paper]\nseeds: [0]\n"
+        "defs:\n" + "".join(f"  {ln}\n" for ln in bomb_lines()) + "description: *a24\n"
+    )
     assert main(["run", str(cfg), "--results", str(tmp_path / "results")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and str(cfg) in err and "alias" in err
     assert not (tmp_path / "results").exists()
 
 
-@pytest.mark.parametrize(
-    "value", ["9" * 5000, "2001-13-45", "!!timestamp 2001-02-30", "!!float x1"]
-)
+@pytest.mark.parametrize("value", ["9" * 5000, "2001-13-45", "!!timestamp 2001-02-30", "!!float x1"])
 def test_a_scalar_that_python_cannot_build_is_refused_naming_the_file(tmp_path, value):
     p = tmp_path / "s.yaml"
     p.write_text(f"format: probdet-sequence/1\nname: {value}\n")

@@ -39,9 +39,13 @@ HUGE = ("1e308", "-1e308", "1e400", "99999999999999999999999999", "1.79769313486
 
 
 def fuzz(n: int):
-    return settings(max_examples=n, deadline=None, derandomize=True, database=None,
-                    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
-                                           HealthCheck.function_scoped_fixture])
+    return settings(
+        max_examples=n,
+        deadline=None,
+        derandomize=True,
+        database=None,
+        suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large, HealthCheck.function_scoped_fixture],
+    )
 
 
 @st.composite
@@ -71,10 +75,11 @@ def corrupted(draw, data: bytes, *, kind: str) -> bytes:
         i = draw(st.integers(0, max(len(rows) - 1, 0)))
         if cls == "missing_column":
             header.pop(j)
-            rows = [r[:j] + r[j + 1:] for r in rows]
+            rows = [r[:j] + r[j + 1 :] for r in rows]
         elif cls in ("nan", "inf", "huge", "version") and rows:
-            rows[i][j] = draw(st.sampled_from({"nan": ("nan", "NaN"), "inf": ("inf", "-inf", "Infinity")}
-                                              .get(cls, HUGE)))
+            rows[i][j] = draw(
+                st.sampled_from({"nan": ("nan", "NaN"), "inf": ("inf", "-inf", "Infinity")}.get(cls, HUGE))
+            )
         elif cls == "backwards" and len(rows) > 1:
             k = min(i, len(rows) - 2)
             rows[k], rows[k + 1] = rows[k + 1], rows[k]
@@ -85,8 +90,10 @@ def corrupted(draw, data: bytes, *, kind: str) -> bytes:
     i = draw(st.integers(0, len(lines) - 1))
     key = lines[i].partition(":")[0]
     if cls == "version":
-        return "\n".join(ln.replace("/1", f"/{draw(st.sampled_from(['2', '0', '99', '2.0']))}")
-                         if ln.startswith("format:") else ln for ln in lines).encode()
+        return "\n".join(
+            ln.replace("/1", f"/{draw(st.sampled_from(['2', '0', '99', '2.0']))}") if ln.startswith("format:") else ln
+            for ln in lines
+        ).encode()
     if cls == "missing_column":
         del lines[i]
     elif cls == "duplicate":
@@ -118,35 +125,55 @@ def base(tmp_path_factory):
 def sequence_dir(base):
     cam = load_camera(ROOT / "models" / "cameras" / "default.yaml")
     v, u = np.mgrid[0:240, 0:320]
-    images = [np.dstack([(u + 5 * k) % 256, (v * 3) % 256, np.full_like(u, 30 * k)]).astype(np.uint8)
-              for k in range(3)]
-    gt = [dict(frame=i, object_id=o, kind="person", moving=1, x=2.0, y=0.4 * j + 0.05 * i, radius=0.2)
-          for i in range(3) for j, o in enumerate(("p1", "p2"))]
+    images = [np.dstack([(u + 5 * k) % 256, (v * 3) % 256, np.full_like(u, 30 * k)]).astype(np.uint8) for k in range(3)]
+    gt = [
+        dict(frame=i, object_id=o, kind="person", moving=1, x=2.0, y=0.4 * j + 0.05 * i, radius=0.2)
+        for i in range(3)
+        for j, o in enumerate(("p1", "p2"))
+    ]
     pose = np.column_stack([0.012 * np.arange(3), 0.001 * np.arange(3), 0.004 * np.arange(3)])
-    return write_sequence(base / "seq", name="prop", fps=30, camera=cam, free_space=FreeSpace((-0.5, 0.5), (-1, 1)),
-                          images=images, t=np.arange(3) / 30.0, pose=pose, groundtruth=gt)
+    return write_sequence(
+        base / "seq",
+        name="prop",
+        fps=30,
+        camera=cam,
+        free_space=FreeSpace((-0.5, 0.5), (-1, 1)),
+        images=images,
+        t=np.arange(3) / 30.0,
+        pose=pose,
+        groundtruth=gt,
+    )
 
 
 @pytest.fixture(scope="module")
 def interaction_dir(base):
     root = base / "run"
     root.mkdir()
-    (root / "interaction.yaml").write_text("format: probdet-interaction/1\nname: prop\nduration_s: 4.0\n"
-                                           "step_s: 1.0\nsector_deg: 15\n")
-    (root / "events.csv").write_text("t,function,bearing_deg,range_m,stimulus\n0.50,face,35.0,2.10,\n"
-                                     "1.20,sound,40.0,,\n2.00,speech,,,\n3.10,tactile,90.0,,comfortable\n")
-    (root / "people.csv").write_text("t,person_id,bearing_deg,range_m\n0.0,a,30.0,2.0\n1.0,a,32.0,1.8\n"
-                                     "2.0,a,34.0,1.6\n3.0,a,36.0,1.4\n4.0,a,38.0,1.2\n")
-    (root / "labels.csv").write_text("t,labeler,partner_id\n0.0,l1,a\n0.0,l2,a\n1.0,l1,a\n1.0,l2,\n2.0,l1,a\n"
-                                     "2.0,l2,a\n")
+    (root / "interaction.yaml").write_text(
+        "format: probdet-interaction/1\nname: prop\nduration_s: 4.0\nstep_s: 1.0\nsector_deg: 15\n"
+    )
+    (root / "events.csv").write_text(
+        "t,function,bearing_deg,range_m,stimulus\n0.50,face,35.0,2.10,\n"
+        "1.20,sound,40.0,,\n2.00,speech,,,\n3.10,tactile,90.0,,comfortable\n"
+    )
+    (root / "people.csv").write_text(
+        "t,person_id,bearing_deg,range_m\n0.0,a,30.0,2.0\n1.0,a,32.0,1.8\n"
+        "2.0,a,34.0,1.6\n3.0,a,36.0,1.4\n4.0,a,38.0,1.2\n"
+    )
+    (root / "labels.csv").write_text(
+        "t,labeler,partner_id\n0.0,l1,a\n0.0,l2,a\n1.0,l1,a\n1.0,l2,\n2.0,l1,a\n2.0,l2,a\n"
+    )
     read_interaction(root)  # valid as written
     return root
 
 
-DETECTIONS = ("frame,t,bearing_deg,range_m,x,y,score\n0,0.000,19.5,2.31,2.18,0.77,0.93\n"
-              "1,0.033,20.0,2.30,2.16,0.79,0.90\n2,0.067,21.0,2.28,2.13,0.82,0.88\n")
-EXPERIMENT = ("format: probdet-experiment/1\nname: prop\nscenarios: [p1]\nmethods: [paper]\nseeds: [0, 1]\n"
-              "duration_s: 0.5\n")
+DETECTIONS = (
+    "frame,t,bearing_deg,range_m,x,y,score\n0,0.000,19.5,2.31,2.18,0.77,0.93\n"
+    "1,0.033,20.0,2.30,2.16,0.79,0.90\n2,0.067,21.0,2.28,2.13,0.82,0.88\n"
+)
+EXPERIMENT = (
+    "format: probdet-experiment/1\nname: prop\nscenarios: [p1]\nmethods: [paper]\nseeds: [0, 1]\nduration_s: 0.5\n"
+)
 
 
 @pytest.fixture(scope="module")

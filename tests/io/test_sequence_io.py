@@ -19,9 +19,17 @@ def seq_dir(tmp_path, camera):
     t = np.arange(n) / 30.0
     pose = np.column_stack([0.01 * np.arange(n), np.zeros(n), np.zeros(n)])
     gt = [dict(frame=i, object_id="p1", kind="person", moving=1, x=2.0, y=0.5, radius=0.2) for i in range(n)]
-    return write_sequence(tmp_path / "seq", name="tiny", fps=30, camera=camera,
-                          free_space=FreeSpace((-0.5, 0.5), (-1.0, 1.0)), images=images, t=t, pose=pose,
-                          groundtruth=gt)
+    return write_sequence(
+        tmp_path / "seq",
+        name="tiny",
+        fps=30,
+        camera=camera,
+        free_space=FreeSpace((-0.5, 0.5), (-1.0, 1.0)),
+        images=images,
+        t=t,
+        pose=pose,
+        groundtruth=gt,
+    )
 
 
 def test_round_trip(seq_dir, camera):
@@ -45,21 +53,29 @@ def _replace_line(path, old, new):
     path.write_text(path.read_text().replace(old, new))
 
 
-@pytest.mark.parametrize("mutate, expect", [
-    (lambda d: (d / "frames" / "000002.png").unlink(), "000002.png is missing"),
-    (lambda d: cv2.imwrite(str(d / "frames" / "000001.png"), np.zeros((100, 100, 3), np.uint8)), "100x100"),
-    (lambda d: _replace_line(d / "odometry.csv", "\n2,", "\n2,nan#"), "odometry.csv"),
-    (lambda d: _replace_line(d / "odometry.csv", "0.066667", "0.01"), "time goes backwards"),
-    (lambda d: _replace_line(d / "odometry.csv", "\n3,0.1,", "\n3,0.066667,"), "time repeats"),
-    (lambda d: _replace_line(d / "odometry.csv", "frame,t,x,y,theta", "frame,t,x,y"), "missing column"),
-    (lambda d: _replace_line(d / "sequence.yaml", "probdet-sequence/1", "probdet-sequence/2"), "unsupported version"),
-    (lambda d: (d / "odometry.csv").write_text(""), "empty file"),
-    (lambda d: (d / "frames" / "000000.png").write_bytes(b"\x89PNG\r\n\x1a\n" + bytes(20)), "PNG"),
-    (lambda d: (d / "frames" / "000003.png").write_bytes(
-        (d / "frames" / "000003.png").read_bytes()[:200]), "cannot decode"),
-    (lambda d: _replace_line(d / "sequence.yaml", "b: 0.0234", "b: 0.5"), "field 'c'"),
-    (lambda d: shutil.rmtree(d / "frames"), "frames"),
-])
+@pytest.mark.parametrize(
+    "mutate, expect",
+    [
+        (lambda d: (d / "frames" / "000002.png").unlink(), "000002.png is missing"),
+        (lambda d: cv2.imwrite(str(d / "frames" / "000001.png"), np.zeros((100, 100, 3), np.uint8)), "100x100"),
+        (lambda d: _replace_line(d / "odometry.csv", "\n2,", "\n2,nan#"), "odometry.csv"),
+        (lambda d: _replace_line(d / "odometry.csv", "0.066667", "0.01"), "time goes backwards"),
+        (lambda d: _replace_line(d / "odometry.csv", "\n3,0.1,", "\n3,0.066667,"), "time repeats"),
+        (lambda d: _replace_line(d / "odometry.csv", "frame,t,x,y,theta", "frame,t,x,y"), "missing column"),
+        (
+            lambda d: _replace_line(d / "sequence.yaml", "probdet-sequence/1", "probdet-sequence/2"),
+            "unsupported version",
+        ),
+        (lambda d: (d / "odometry.csv").write_text(""), "empty file"),
+        (lambda d: (d / "frames" / "000000.png").write_bytes(b"\x89PNG\r\n\x1a\n" + bytes(20)), "PNG"),
+        (
+            lambda d: (d / "frames" / "000003.png").write_bytes((d / "frames" / "000003.png").read_bytes()[:200]),
+            "cannot decode",
+        ),
+        (lambda d: _replace_line(d / "sequence.yaml", "b: 0.0234", "b: 0.5"), "field 'c'"),
+        (lambda d: shutil.rmtree(d / "frames"), "frames"),
+    ],
+)
 def test_bad_sequences_exit_2_with_one_line(seq_dir, tmp_path, capsys, mutate, expect):
     mutate(seq_dir)
     code, err, out = _detect(seq_dir, tmp_path, capsys)

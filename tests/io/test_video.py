@@ -32,8 +32,11 @@ def _write_video(path, images, fps, fourcc):
 
 
 def _odometry(path, t, pose):
-    write_csv_rows(path, ["t", "x", "y", "theta"],
-                   ([float(a), float(b), float(c), float(d)] for a, (b, c, d) in zip(t, pose, strict=True)))
+    write_csv_rows(
+        path,
+        ["t", "x", "y", "theta"],
+        ([float(a), float(b), float(c), float(d)] for a, (b, c, d) in zip(t, pose, strict=True)),
+    )
     return path
 
 
@@ -53,13 +56,23 @@ def sim(tmp_path_factory):
     t_odo = np.round(np.linspace(t_video[1] - 0.003, t_video[-2] + 0.003, 50), 6)
     odo = _odometry(base / "odom.csv", t_odo, trajectory(t_odo))
     t_odo, pose = read_video_odometry(odo)  # the values as the file holds them
-    return SimpleNamespace(base=base, seq=seq, images=images, camera=base / "camera.yaml", odo=odo,
-                           t_video=t_video, t_odo=t_odo, odo_pose=pose, kept=np.arange(1, n - 1))
+    return SimpleNamespace(
+        base=base,
+        seq=seq,
+        images=images,
+        camera=base / "camera.yaml",
+        odo=odo,
+        t_video=t_video,
+        t_odo=t_odo,
+        odo_pose=pose,
+        kept=np.arange(1, n - 1),
+    )
 
 
 def _convert(video, sim, out, *extra):
-    return main(["convert", str(video), "--odometry", str(sim.odo), "--camera", str(sim.camera),
-                 "--output", str(out), *extra])
+    return main(
+        ["convert", str(video), "--odometry", str(sim.odo), "--camera", str(sim.camera), "--output", str(out), *extra]
+    )
 
 
 @pytest.mark.parametrize("fourcc, ext, lossless", [("FFV1", ".mkv", True), ("MJPG", ".avi", False)])
@@ -80,9 +93,13 @@ def test_video_round_trip(sim, tmp_path, capsys, fourcc, ext, lossless):
             psnr = 10 * np.log10(255.0**2 / np.mean((got - want) ** 2))
             assert psnr > 28.0 and np.mean(np.abs(got - want)) < 4.0
     t_q = sim.t_video[sim.kept]
-    want = np.column_stack([np.interp(t_q, sim.t_odo, sim.odo_pose[:, 0]),
-                            np.interp(t_q, sim.t_odo, sim.odo_pose[:, 1]),
-                            wrap_angle_rad(np.interp(t_q, sim.t_odo, np.unwrap(sim.odo_pose[:, 2])))])
+    want = np.column_stack(
+        [
+            np.interp(t_q, sim.t_odo, sim.odo_pose[:, 0]),
+            np.interp(t_q, sim.t_odo, sim.odo_pose[:, 1]),
+            wrap_angle_rad(np.interp(t_q, sim.t_odo, np.unwrap(sim.odo_pose[:, 2]))),
+        ]
+    )
     got = seq.odometry.pose
     np.testing.assert_allclose(got[:, :2], want[:, :2], atol=2e-6)  # the CSV's 6 decimals
     np.testing.assert_allclose(wrap_angle_rad(got[:, 2] - want[:, 2]), 0.0, atol=2e-8)
@@ -94,15 +111,35 @@ def test_detect_reads_a_video_like_the_sequence(sim, tmp_path, capsys):
     """The simulated frames as a lossless video with the simulator's odometry: the same detector state."""
     video = _write_video(tmp_path / "walk.mkv", sim.images, sim.seq.fps, "FFV1")
     odo = _odometry(tmp_path / "true.csv", sim.seq.odometry.t, sim.seq.odometry.pose)
-    assert main(["detect", str(video), "--odometry", str(odo), "--camera", str(sim.camera),
-                 "--method", "paper", "--output", str(tmp_path / "video.csv"), "--progress", "off"]) == 0
+    assert (
+        main(
+            [
+                "detect",
+                str(video),
+                "--odometry",
+                str(odo),
+                "--camera",
+                str(sim.camera),
+                "--method",
+                "paper",
+                "--output",
+                str(tmp_path / "video.csv"),
+                "--progress",
+                "off",
+            ]
+        )
+        == 0
+    )
     assert f"{len(sim.images)} frames (0 dropped without odometry)" in capsys.readouterr().out
     assert (tmp_path / "video.csv").read_text().startswith("frame,t,bearing_deg")
 
     def states(source):
         out = []
-        run_sequence(source, "paper", on_frame=lambda f, d, det: out.append(
-            (f.t, f.pose, det.last.label.copy(), det.last.error_m.copy())))
+        run_sequence(
+            source,
+            "paper",
+            on_frame=lambda f, d, det: out.append((f.t, f.pose, det.last.label.copy(), det.last.error_m.copy())),
+        )
         return out
 
     a = states(open_source(video, odometry=odo, camera=sim.seq.camera))
@@ -120,8 +157,21 @@ def test_detect_overlays_from_a_video(sim, tmp_path, capsys):
     overlay = tmp_path / "overlay"
     overlay.mkdir()
     (overlay / "keep.txt").write_text("not ours")
-    argv = ["detect", str(video), "--odometry", str(sim.odo), "--camera", str(sim.camera),
-            "--output", str(tmp_path / "det.csv"), "--overlay", str(overlay), "--mp4", "--progress", "off"]
+    argv = [
+        "detect",
+        str(video),
+        "--odometry",
+        str(sim.odo),
+        "--camera",
+        str(sim.camera),
+        "--output",
+        str(tmp_path / "det.csv"),
+        "--overlay",
+        str(overlay),
+        "--mp4",
+        "--progress",
+        "off",
+    ]
     assert main(argv) == 2  # a directory probdet did not write: refused without --force
     assert "not written by probdet detect" in capsys.readouterr().err
     assert sorted(p.name for p in overlay.iterdir()) == ["keep.txt"] and not (tmp_path / "det.csv").exists()
@@ -157,42 +207,60 @@ def test_truncated_video_refused(sim, tmp_path, capsys):
     data = video.read_bytes()
     video.write_bytes(data[: int(len(data) * 0.8)])
     out = tmp_path / "seq"
-    _one_line_refusal(capsys, ["convert", str(video), "--odometry", str(sim.odo), "--camera",
-                               str(sim.camera), "--output", str(out)], out, "truncated")
+    _one_line_refusal(
+        capsys,
+        ["convert", str(video), "--odometry", str(sim.odo), "--camera", str(sim.camera), "--output", str(out)],
+        out,
+        "truncated",
+    )
 
 
-@pytest.mark.parametrize("text, expect", [
-    ("t,x,y,theta,z\n0,0,0,0,0\n1,0,0,0,0\n", "unknown column(s) z"),
-    ("t,x,y\n0,0,0\n1,0,0\n", "missing column(s) theta"),
-    ("t,x,y,theta\n0,0,0,0\n1,nan,0,0\n", "row 3, column 'x': non-finite"),
-    ("t,x,y,theta\n0,0,0,0\n1,0,0,inf\n", "row 3, column 'theta': non-finite"),
-    ("t,x,y,theta\n0,0,0,0\n0.5,0,0,0\n0.4,0,0,0\n", "row 4, column 't': time goes backwards"),
-    ("t,x,y,theta\n0,0,0,0\n0,0,0,0\n", "row 3, column 't': time repeats"),
-    ("t,x,y,theta\n0,0,0,0\n1,0,abc,0\n", "expected a number, got 'abc'"),
-    ("", "empty file"),
-    ("t,x,y,theta\n0,0,0,0\n", "at least 2"),
-])
+@pytest.mark.parametrize(
+    "text, expect",
+    [
+        ("t,x,y,theta,z\n0,0,0,0,0\n1,0,0,0,0\n", "unknown column(s) z"),
+        ("t,x,y\n0,0,0\n1,0,0\n", "missing column(s) theta"),
+        ("t,x,y,theta\n0,0,0,0\n1,nan,0,0\n", "row 3, column 'x': non-finite"),
+        ("t,x,y,theta\n0,0,0,0\n1,0,0,inf\n", "row 3, column 'theta': non-finite"),
+        ("t,x,y,theta\n0,0,0,0\n0.5,0,0,0\n0.4,0,0,0\n", "row 4, column 't': time goes backwards"),
+        ("t,x,y,theta\n0,0,0,0\n0,0,0,0\n", "row 3, column 't': time repeats"),
+        ("t,x,y,theta\n0,0,0,0\n1,0,abc,0\n", "expected a number, got 'abc'"),
+        ("", "empty file"),
+        ("t,x,y,theta\n0,0,0,0\n", "at least 2"),
+    ],
+)
 def test_bad_odometry_csv_refused(sim, tmp_path, capsys, text, expect):
     video = _write_video(tmp_path / "walk.mkv", sim.images[:5], sim.seq.fps, "FFV1")
     odo = tmp_path / "odom.csv"
     odo.write_text(text)
     out = tmp_path / "seq"
-    _one_line_refusal(capsys, ["convert", str(video), "--odometry", str(odo), "--camera", str(sim.camera),
-                               "--output", str(out)], out, expect)
+    _one_line_refusal(
+        capsys,
+        ["convert", str(video), "--odometry", str(odo), "--camera", str(sim.camera), "--output", str(out)],
+        out,
+        expect,
+    )
 
 
-@pytest.mark.parametrize("make, expect", [
-    (lambda p: p.write_bytes(b""), "empty file"),
-    (lambda p: p.write_bytes(b"RIFF" + bytes(200)), "cannot open the video"),
-    (lambda p: None, "video file not found"),
-    (lambda p: p.mkdir(), "is not a bag or a video"),
-])
+@pytest.mark.parametrize(
+    "make, expect",
+    [
+        (lambda p: p.write_bytes(b""), "empty file"),
+        (lambda p: p.write_bytes(b"RIFF" + bytes(200)), "cannot open the video"),
+        (lambda p: None, "video file not found"),
+        (lambda p: p.mkdir(), "is not a bag or a video"),
+    ],
+)
 def test_unreadable_videos_refused(sim, tmp_path, capsys, make, expect):
     video = tmp_path / "walk.avi"
     make(video)
     out = tmp_path / "seq"
-    _one_line_refusal(capsys, ["convert", str(video), "--odometry", str(sim.odo), "--camera",
-                               str(sim.camera), "--output", str(out)], out, expect)
+    _one_line_refusal(
+        capsys,
+        ["convert", str(video), "--odometry", str(sim.odo), "--camera", str(sim.camera), "--output", str(out)],
+        out,
+        expect,
+    )
 
 
 def test_odometry_outside_the_video_refused(sim, tmp_path):
@@ -206,7 +274,6 @@ def test_odometry_outside_the_video_refused(sim, tmp_path):
 def test_video_of_the_wrong_size_for_the_camera(sim, tmp_path):
     small = [cv2.resize(img, (160, 120)) for img in sim.images[:3]]
     video = _write_video(tmp_path / "small.mkv", small, sim.seq.fps, "FFV1")
-    src = VideoSource(video, odometry=sim.odo, camera=sim.seq.camera, free_space=DEFAULT_FREE_SPACE,
-                      fps=10.0)
+    src = VideoSource(video, odometry=sim.odo, camera=sim.seq.camera, free_space=DEFAULT_FREE_SPACE, fps=10.0)
     with pytest.raises(InputError, match="frames are 160x120 but the camera file says 320x240"):
         list(src.frames())

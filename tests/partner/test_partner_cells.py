@@ -67,9 +67,7 @@ def test_band_edges_are_half_open_except_the_outermost(r, band):
 
 
 def test_cell_of_shapes_and_outside():
-    b, s = CELLS.cell_of(
-        np.deg2rad(np.array([[30.0, 0.0], [np.nan, 10.0]])), np.array([[0.8, 6.0], [1.0, 2.0]])
-    )
+    b, s = CELLS.cell_of(np.deg2rad(np.array([[30.0, 0.0], [np.nan, 10.0]])), np.array([[0.8, 6.0], [1.0, 2.0]]))
     assert b.shape == s.shape == (2, 2)
     assert (b[0, 0], s[0, 0]) == (1, 14)
     assert (b[0, 1], s[0, 1]) == (-1, -1)  # beyond 5 m

@@ -112,9 +112,7 @@ def test_silence_lowers_covered_cells_only():
     expected = np.clip(st.L[FACE, 1, J[2]] - f.silence(3.0), f.clamp_min, f.clamp_max)
     assert_allclose(C[FACE, 1, J[2]], expected, rtol=1e-12)
     q, T, lam, d = 0.25, 1.5, 4.25, 3.0 - 0.2  # the closed form of the model's silence
-    assert_allclose(
-        f.silence(3.0), -math.log(q * math.exp(-d / T) + (1 - q) * math.exp(-lam * d)), rtol=1e-12
-    )
+    assert_allclose(f.silence(3.0), -math.log(q * math.exp(-d / T) + (1 - q) * math.exp(-lam * d)), rtol=1e-12)
     # face covers 61 % of the public band's area (4.5 of 5 m), sound none of it
     assert_allclose(C[FACE, 3, J[-6]], -min(0.605 * f.silence(3.0), 2.0), rtol=2e-3)
     assert C[SOUND, 3, J[-6]] == 0.0
@@ -138,9 +136,7 @@ def test_clamping():
 
 
 def test_touch_stimuli_are_signed_and_credited_to_the_toucher():
-    base = [(0.2 * i, "face", 30.0, 0.45, 0) for i in range(10)] + [
-        (0.2 * i, "face", -90.0, 0.8, 0) for i in range(10)
-    ]
+    base = [(0.2 * i, "face", 30.0, 0.45, 0) for i in range(10)] + [(0.2 * i, "face", -90.0, 0.8, 0) for i in range(10)]
     pat = feed(events(sorted([*base, (2.0, "tactile", 45.0, math.nan, 1)], key=lambda r: r[0])))
     hit = feed(events(sorted([*base, (2.0, "tactile", 45.0, math.nan, -1)], key=lambda r: r[0])))
     assert pat.comfort[0, J[2]] > 0.4 and hit.comfort[0, J[2]] < -0.4

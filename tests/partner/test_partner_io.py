@@ -32,11 +32,7 @@ YAML = "format: probdet-interaction/1\nname: hand\nduration_s: 6\nstep_s: 1.0\n"
 
 
 def make_run(
-    tmp_path: Path,
-    events: str = GOOD_EVENTS,
-    yaml: str = YAML,
-    people: str | None = None,
-    labels: str | None = None,
+    tmp_path: Path, events: str = GOOD_EVENTS, yaml: str = YAML, people: str | None = None, labels: str | None = None
 ) -> Path:
     run = tmp_path / "run"
     run.mkdir()
@@ -139,9 +135,7 @@ def test_missing_columns_and_unknown_format_are_refused(tmp_path, capsys):
 
 def test_truth_files_are_checked(tmp_path):
     people = "t,person_id,bearing_deg,range_m\n0,p1,10,1.0\n0,p1,11,1.0\n"
-    with pytest.raises(
-        InputError, match=r"people.csv: row 3, column 't': time of person 'p1' does not increase"
-    ):
+    with pytest.raises(InputError, match=r"people.csv: row 3, column 't': time of person 'p1' does not increase"):
         read_interaction(make_run(tmp_path, people=people))
     run = tmp_path / "run"
     (run / "people.csv").write_text("t,person_id,bearing_deg,range_m\n0,p1,10,1.0\n")
@@ -170,11 +164,7 @@ def test_partners_round_trip_and_refusals(tmp_path):
     write_partners(path, track, cells)
     lines = path.read_text().splitlines()
     assert lines[0] == "t,band,sector_deg,bearing_deg,range_m,friendliness"
-    assert (
-        lines[1] == "0,,,,,"
-        and lines[2] == "1,personal,30,31,0.8,1.5"
-        and lines[3].startswith("2,intimate,-180,")
-    )
+    assert lines[1] == "0,,,,," and lines[2] == "1,personal,30,31,0.8,1.5" and lines[3].startswith("2,intimate,-180,")
     back = read_partners(path, cells, duration_s=4.0, step_s=1.0)  # step 4 is missing: nobody
     assert back.band.tolist() == [-1, 1, 0, -1, -1] and back.sector.tolist() == [-1, 14, 0, -1, -1]
     for text, match in [

@@ -47,8 +47,9 @@ def _count(monkeypatch, module, name):
     return calls
 
 
-@pytest.mark.parametrize(("method", "module", "name"), [("evidence", evidence, "update_frame"),
-                                                        ("paper", friendliness, "mark_frame")])
+@pytest.mark.parametrize(
+    ("method", "module", "name"), [("evidence", evidence, "update_frame"), ("paper", friendliness, "mark_frame")]
+)
 def test_the_log_is_visited_frame_by_frame_on_fixed_size_state(monkeypatch, method, module, name):
     rng = np.random.default_rng(22)
     for per_frame in (1, 40):
@@ -82,8 +83,13 @@ def test_person_filters_do_not_accumulate():
 
 def _log(rows):
     t, k, b, r, s = zip(*rows, strict=True)
-    return Events(t=np.array(t, float), function=np.array(k), bearing_rad=np.array(b, float),
-                  range_m=np.array(r, float), stimulus=np.array(s))
+    return Events(
+        t=np.array(t, float),
+        function=np.array(k),
+        bearing_rad=np.array(b, float),
+        range_m=np.array(r, float),
+        stimulus=np.array(s),
+    )
 
 
 def test_a_frame_of_reports_in_disjoint_cells_is_the_reports_one_after_the_other():
@@ -93,8 +99,15 @@ def test_a_frame_of_reports_in_disjoint_cells_is_the_reports_one_after_the_other
     for i in range(2):
         s0, _ = grid.update(s0, warm, i, ctx)
     s0 = grid.advance(s0, 0.5, ctx)
-    frame = _log([(0.5, TACTILE, math.radians(-90.0), math.nan, 1), (0.5, SPEECH, math.nan, math.nan, 0),
-                  (0.5, SOUND, 2.0, math.nan, 0), (0.5, FACE, 0.31, 1.05, 0), (0.5, FACE, -2.5, 3.0, 0)])
+    frame = _log(
+        [
+            (0.5, TACTILE, math.radians(-90.0), math.nan, 1),
+            (0.5, SPEECH, math.nan, math.nan, 0),
+            (0.5, SOUND, 2.0, math.nan, 0),
+            (0.5, FACE, 0.31, 1.05, 0),
+            (0.5, FACE, -2.5, 3.0, 0),
+        ]
+    )
     batched, dep = grid.update_frame(s0, frame, 0, 5, ctx)
     one_by_one = s0
     for i in range(5):
@@ -133,8 +146,13 @@ def test_a_log_of_distinct_time_stamps_is_taken_in_frames_of_the_grid(monkeypatc
     rng = np.random.default_rng(31)
     for n in (3000, 30000):
         t = np.sort(rng.uniform(0.0, 10.0, n))
-        ev = Events(t=t, function=rng.choice([FACE, SOUND], n), bearing_rad=rng.uniform(-3, 3, n),
-                    range_m=rng.uniform(0.5, 4.0, n), stimulus=np.zeros(n, int))
+        ev = Events(
+            t=t,
+            function=rng.choice([FACE, SOUND], n),
+            bearing_rad=rng.uniform(-3, 3, n),
+            range_m=rng.uniform(0.5, 4.0, n),
+            stimulus=np.zeros(n, int),
+        )
         calls = _count(monkeypatch, evidence, "update_frame")
         steps = np.arange(11.0)
         evidence.run_evidence(ev, CELLS, MODEL, steps)

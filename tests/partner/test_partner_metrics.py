@@ -25,19 +25,21 @@ def test_hand_made_labels():
     pb = np.array([[1] * 8, [0] * 6 + [-1, -1]])
     ps = np.array([[14] * 8, [3] * 6 + [-1, -1]])
     pxy = np.array([[[0.5, 0.6]] * 8, [[-0.3, -0.1]] * 6 + [NAN2, NAN2]])
-    lab = np.array(
-        [
-            [0, 0, 0, 1, 1, NOBODY, 0, 0],
-            [0, 0, 1, 1, 1, NOBODY, 0, MISSING],
-        ]
-    )
+    lab = np.array([[0, 0, 0, 1, 1, NOBODY, 0, 0], [0, 0, 1, 1, 1, NOBODY, 0, MISSING]])
     rb = np.array([1, 1, 1, 0, -1, 0, 2, 1])
     rs = np.array([14, 13, 14, 3, -1, 3, 0, 14])
     # the robot's estimated positions: step 1 is in the neighbouring sector but 0.2 m from p0;
     # step 3 is 0.7 m from p1 (nobody at person level); step 6 is 0.4 m from p0
     rxy = np.array([[0.5, 0.5], [0.6, 0.75], [0.5, 0.6], [0.4, -0.1], NAN2, [-0.3, 0.0], [0.5, 1.0], [0.5, 0.6]])
-    s = score_partners(robot_band=rb, robot_sector=rs, robot_xy_m=rxy, label_partner=lab, person_band=pb,
-                       person_sector=ps, person_xy_m=pxy)
+    s = score_partners(
+        robot_band=rb,
+        robot_sector=rs,
+        robot_xy_m=rxy,
+        label_partner=lab,
+        person_band=pb,
+        person_sector=ps,
+        person_xy_m=pxy,
+    )
     # T_lab: steps 0, 1, 3, 4, 6 agree on a partner (2 disagrees, 5 is nobody, 7 has a missing label)
     assert s.T_lab == 5
     # person level: step 0 (p0 0.1 m away), 1 (p0 0.18 m away) and 6 (p0 0.4 m away); 3 chooses nobody
@@ -101,9 +103,7 @@ def test_three_labelers_must_all_agree_and_empty_ratios_are_nan():
 def test_evaluate_partner_command(tmp_path: Path, capsys):
     run = tmp_path / "run"
     run.mkdir()
-    (run / "interaction.yaml").write_text(
-        "format: probdet-interaction/1\nname: m\nduration_s: 3\nstep_s: 1\n"
-    )
+    (run / "interaction.yaml").write_text("format: probdet-interaction/1\nname: m\nduration_s: 3\nstep_s: 1\n")
     (run / "events.csv").write_text("t,function,bearing_deg,range_m,stimulus\n")
     # p1 stands at 30 deg, 0.8 m (personal, sector centre 30); p2 walks in at -90 deg
     (run / "people.csv").write_text(

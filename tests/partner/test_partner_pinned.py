@@ -28,8 +28,9 @@ def _pinned() -> dict[tuple[str, int, str], dict[str, np.ndarray]]:
         rows = list(csv.DictReader(fh))
     out: dict[tuple[str, int, str], dict[str, list]] = {}
     for r in rows:
-        d = out.setdefault((r["scenario"], int(r["seed"]), r["method"]), {k: [] for k in r if k not in
-                                                                           ("scenario", "seed", "method")})
+        d = out.setdefault(
+            (r["scenario"], int(r["seed"]), r["method"]), {k: [] for k in r if k not in ("scenario", "seed", "method")}
+        )
         for k in d:
             d[k].append(float(r[k]) if r[k] != "" else np.nan)
     return {key: {k: np.array(v) for k, v in d.items()} for key, d in out.items()}

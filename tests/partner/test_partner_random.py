@@ -82,8 +82,13 @@ def test_the_log_is_deterministic_and_its_draw_is_written_beside_it(tmp_path):
 def _log(rows: list[tuple[float, int, float, float]]) -> Events:
     rows.sort(key=lambda r: (r[0], r[1]))
     t, f, b, r = (np.array(x) for x in zip(*rows, strict=True))
-    return Events(t=np.round(t, 3), function=f.astype(int), bearing_rad=np.deg2rad(b), range_m=r,
-                  stimulus=np.zeros(t.size, dtype=int))
+    return Events(
+        t=np.round(t, 3),
+        function=f.astype(int),
+        bearing_rad=np.deg2rad(b),
+        range_m=r,
+        stimulus=np.zeros(t.size, dtype=int),
+    )
 
 
 def _faces(rng, t0, t1, hz, found, bearing_deg, range_m, on=None):

@@ -127,20 +127,14 @@ def test_animation(tmp_path, capsys):
     pytest.importorskip("PIL")
     run = tmp_path / "run"
     run.mkdir()
-    (run / "interaction.yaml").write_text(
-        "format: probdet-interaction/1\nname: a\nduration_s: 3\nstep_s: 1\n"
-    )
+    (run / "interaction.yaml").write_text("format: probdet-interaction/1\nname: a\nduration_s: 3\nstep_s: 1\n")
     (run / "events.csv").write_text(
-        "t,function,bearing_deg,range_m,stimulus\n0.5,face,30,0.8,\n"
-        "1.0,face,30,0.8,\n1.5,tactile,45,,comfortable\n"
+        "t,function,bearing_deg,range_m,stimulus\n0.5,face,30,0.8,\n1.0,face,30,0.8,\n1.5,tactile,45,,comfortable\n"
     )
     (run / "people.csv").write_text("t,person_id,bearing_deg,range_m\n0,p1,30,0.8\n3,p1,31,0.8\n")
     gif = tmp_path / "map.gif"
     assert main(["partner", str(run), "--output", str(tmp_path / "p.csv"), "--animate", str(gif)]) == 0
     assert gif.read_bytes()[:6] in (b"GIF89a", b"GIF87a")
     assert not any(p.name.startswith(".") for p in tmp_path.iterdir())
-    assert (
-        main(["partner", str(run), "--output", str(tmp_path / "p.csv"), "--animate", str(tmp_path / "m.mp4")])
-        == 2
-    )
+    assert main(["partner", str(run), "--output", str(tmp_path / "p.csv"), "--animate", str(tmp_path / "m.mp4")]) == 2
     assert "can only write a .gif" in capsys.readouterr().err

@@ -27,16 +27,83 @@ NUBOT = REAL / "nubot-msl-omni"
 
 # The outer edge of the green carpet in pic_save1.bmp, traced by eye in a polar view (every 5 deg
 # around (249, 235)); image points (u, v) [px], a closed polygon. Reference data for the tests.
-CARPET_EDGE_PIC1 = np.array([
-    (61, 235), (70, 219), (72, 204), (70, 187), (73, 171), (77, 155), (84, 140), (95, 127), (115, 123),
-    (136, 122), (151, 119), (162, 110), (169, 96), (182, 92), (195, 87), (209, 85), (223, 85), (236, 86),
-    (249, 83), (263, 81), (276, 84), (289, 87), (302, 89), (315, 93), (328, 98), (341, 104), (353, 111),
-    (368, 116), (381, 124), (392, 135), (401, 147), (409, 161), (416, 174), (421, 189), (426, 204),
-    (428, 219), (427, 235), (426, 251), (426, 266), (423, 282), (420, 297), (415, 312), (409, 328),
-    (403, 343), (396, 358), (381, 367), (366, 374), (349, 378), (334, 382), (320, 386), (306, 391),
-    (291, 392), (277, 396), (263, 397), (249, 400), (235, 400), (220, 400), (205, 399), (190, 397),
-    (175, 394), (160, 389), (145, 384), (129, 378), (113, 371), (98, 362), (85, 350), (77, 334),
-    (70, 318), (68, 301), (65, 284), (64, 268), (62, 251)], dtype=float)
+CARPET_EDGE_PIC1 = np.array(
+    [
+        (61, 235),
+        (70, 219),
+        (72, 204),
+        (70, 187),
+        (73, 171),
+        (77, 155),
+        (84, 140),
+        (95, 127),
+        (115, 123),
+        (136, 122),
+        (151, 119),
+        (162, 110),
+        (169, 96),
+        (182, 92),
+        (195, 87),
+        (209, 85),
+        (223, 85),
+        (236, 86),
+        (249, 83),
+        (263, 81),
+        (276, 84),
+        (289, 87),
+        (302, 89),
+        (315, 93),
+        (328, 98),
+        (341, 104),
+        (353, 111),
+        (368, 116),
+        (381, 124),
+        (392, 135),
+        (401, 147),
+        (409, 161),
+        (416, 174),
+        (421, 189),
+        (426, 204),
+        (428, 219),
+        (427, 235),
+        (426, 251),
+        (426, 266),
+        (423, 282),
+        (420, 297),
+        (415, 312),
+        (409, 328),
+        (403, 343),
+        (396, 358),
+        (381, 367),
+        (366, 374),
+        (349, 378),
+        (334, 382),
+        (320, 386),
+        (306, 391),
+        (291, 392),
+        (277, 396),
+        (263, 397),
+        (249, 400),
+        (235, 400),
+        (220, 400),
+        (205, 399),
+        (190, 397),
+        (175, 394),
+        (160, 389),
+        (145, 384),
+        (129, 378),
+        (113, 371),
+        (98, 362),
+        (85, 350),
+        (77, 334),
+        (70, 318),
+        (68, 301),
+        (65, 284),
+        (64, 268),
+        (62, 251),
+    ],
+    dtype=float,
+)
 
 # The board lying beside the robot in pic_save1.bmp (a white rectangle and its stick), traced by
 # eye: bounding boxes (u0, v0, u1, v1) [px].
@@ -65,8 +132,9 @@ def read_storage(path: Path) -> dict[str, float]:
 def roi() -> Roi:
     """ROI.xml: centre (column, row), outer radius minus the 3 px the team's code takes off, inner radius."""
     d = read_storage(NUBOT / "ROI.xml")
-    return Roi(cx=d["center_point_column"], cy=d["center_point_row"], r_inner=d["small_radius"],
-               r_outer=d["big_radius"] - 3.0)
+    return Roi(
+        cx=d["center_point_column"], cy=d["center_point_row"], r_inner=d["small_radius"], r_outer=d["big_radius"] - 3.0
+    )
 
 
 def radial_law() -> tuple[float, float]:
@@ -91,8 +159,9 @@ def disc_centre(image: np.ndarray) -> tuple[float, float, float]:
     return float(s[0]), float(s[1]), float(np.sqrt(s[2] + s[0] ** 2 + s[1] ** 2))
 
 
-def plausible_camera(cx: float, cy: float, *, xi: float = 0.95, c: float = 0.0365,
-                     width: int = 482, height: int = 464) -> tuple[HyperbolicMirror, float]:
+def plausible_camera(
+    cx: float, cy: float, *, xi: float = 0.95, c: float = 0.0365, width: int = 482, height: int = 464
+) -> tuple[HyperbolicMirror, float]:
     """A hyperbolic camera for the NuBot pictures, and its largest deviation from the team's law [px].
 
     Centre (cx, cy) and annulus from ROI.xml; with xi held at a typical hyperbolic mirror's 0.95,
@@ -111,8 +180,15 @@ def plausible_camera(cx: float, cy: float, *, xi: float = 0.95, c: float = 0.036
 
     fit = least_squares(residual, x0=[250.0, 1.0], bounds=([1.0, 0.05], [5000.0, 20.0]))
     gamma, h = (float(v) for v in fit.x)
-    cam = HyperbolicMirror.from_unified(UnifiedCamera(xi=xi, gamma=gamma, cx=cx, cy=cy), c=c, Z=c - h,
-                                        r_min_px=r.r_inner, r_max_px=r.r_outer, width=width, height=height)
+    cam = HyperbolicMirror.from_unified(
+        UnifiedCamera(xi=xi, gamma=gamma, cx=cx, cy=cy),
+        c=c,
+        Z=c - h,
+        r_min_px=r.r_inner,
+        r_max_px=r.r_outer,
+        width=width,
+        height=height,
+    )
     return cam, float(np.max(np.abs(fit.fun)))
 
 
@@ -140,16 +216,16 @@ def prepare(image: np.ndarray, setup: ScanSetup) -> np.ndarray:
     return cv2.medianBlur(image, setup.median_px) if setup.median_px > 1 else image
 
 
-def boundary_radii(image: np.ndarray, camera: HyperbolicMirror,
-                   setup: ScanSetup) -> tuple[np.ndarray, np.ndarray, FloorColours]:
+def boundary_radii(
+    image: np.ndarray, camera: HyperbolicMirror, setup: ScanSetup
+) -> tuple[np.ndarray, np.ndarray, FloorColours]:
     """Floor learning (eqs. 6-8) and the 360-ray scan (eq. 9, p-run) of one picture.
 
     Returns the boundary radius of every ray (360,) [px] (r_max where a ray meets no obstacle),
     whether one was found (360,), and the learned colours.
     """
     img = prepare(image, setup)
-    front = FrontEnd(camera, FloorParams(T_D=setup.T_D, T_N=setup.T_N, p=setup.p), setup.free_space,
-                     history=2)
+    front = FrontEnd(camera, FloorParams(T_D=setup.T_D, T_N=setup.T_N, p=setup.p), setup.free_space, history=2)
     colours = front.learn(img)
     bd = scan_boundary(front.distance(img), setup.sigma, front.grid, p=setup.p)
     return np.where(bd.found, bd.radius_px, camera.r_max_px), bd.found, colours
@@ -173,15 +249,16 @@ def ray_polygon_radius(centre: tuple[float, float], polygon: np.ndarray, n_rays:
 def coloured_blob(image: np.ndarray, inside: np.ndarray) -> np.ndarray:
     """Pixels (K, 2) (u, v) of the largest saturated orange-red region within the mask ``inside`` (H, W)."""
     hsv = cv2.cvtColor(cv2.medianBlur(image, 5), cv2.COLOR_BGR2HSV).astype(int)
-    m = (((hsv[..., 0] <= 15) | (hsv[..., 0] >= 170)) & (hsv[..., 1] > 110) & (hsv[..., 2] > 120) & inside)
+    m = ((hsv[..., 0] <= 15) | (hsv[..., 0] >= 170)) & (hsv[..., 1] > 110) & (hsv[..., 2] > 120) & inside
     n, lab, stats, _ = cv2.connectedComponentsWithStats(m.astype(np.uint8))
     k = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
     v, u = np.nonzero(lab == k)
     return np.column_stack([u, v]).astype(float)
 
 
-def extent_on_rays(pixels_uv: np.ndarray, centre: tuple[float, float], *, r_min: float = 0.0,
-                   n_rays: int = 360) -> tuple[np.ndarray, np.ndarray]:
+def extent_on_rays(
+    pixels_uv: np.ndarray, centre: tuple[float, float], *, r_min: float = 0.0, n_rays: int = 360
+) -> tuple[np.ndarray, np.ndarray]:
     """Nearest and farthest radius [px] of a set of pixels on each ray (within half a ray spacing),
     counting only pixels at ``r >= r_min``; (inf, -inf) on rays that miss them. Shapes (n_rays,)."""
     du, dv = pixels_uv[:, 0] - centre[0], pixels_uv[:, 1] - centre[1]
@@ -204,10 +281,16 @@ def board_pixels_pic1() -> np.ndarray:
     return np.vstack(pts)
 
 
-def rotation_sequence(image: np.ndarray, centre: tuple[float, float], *, rate_deg_s: float, fps: float,
-                      n_frames: int, setup: ScanSetup,
-                      blob: tuple[np.ndarray, tuple[float, float], tuple[float, float]] | None = None
-                      ) -> tuple[list[Frame], np.ndarray]:
+def rotation_sequence(
+    image: np.ndarray,
+    centre: tuple[float, float],
+    *,
+    rate_deg_s: float,
+    fps: float,
+    n_frames: int,
+    setup: ScanSetup,
+    blob: tuple[np.ndarray, tuple[float, float], tuple[float, float]] | None = None,
+) -> tuple[list[Frame], np.ndarray]:
     """Frames of a robot turning in place (counter-clockwise, ``rate_deg_s``) built from one picture.
 
     Frame k is ``image`` rotated about the mirror centre by ``a_k = rate k / fps`` with
@@ -232,10 +315,11 @@ def rotation_sequence(image: np.ndarray, centre: tuple[float, float], *, rate_de
             alpha = (xx - half) ** 2 + (yy - half) ** 2 <= half * half
             cu, cv_ = start[0] + vel[0] * k, start[1] + vel[1] * k
             u0, v0 = int(round(cu - half)), int(round(cv_ - half))
-            img[v0:v0 + s, u0:u0 + s][alpha] = tex[alpha]
+            img[v0 : v0 + s, u0 : u0 + s][alpha] = tex[alpha]
             centres[k] = (u0 + half, v0 + half)
-        frames.append(Frame(index=k, t=k / fps, image=prepare(img, setup),
-                            pose=np.array([0.0, 0.0, np.radians(a_deg)])))
+        frames.append(
+            Frame(index=k, t=k / fps, image=prepare(img, setup), pose=np.array([0.0, 0.0, np.radians(a_deg)]))
+        )
     return frames, centres
 
 
@@ -254,7 +338,7 @@ def write_boundary_figure(path: str | Path, *, scale: float = 0.75) -> None:
     img0 = cv2.imread(str(NUBOT / "pic_save0.bmp"))
     cam0, _ = plausible_camera(r.cx, r.cy)
     rad0, _, _ = boundary_radii(img0, cam0, setup)
-    v, u = np.mgrid[0:img0.shape[0], 0:img0.shape[1]]
+    v, u = np.mgrid[0 : img0.shape[0], 0 : img0.shape[1]]
     near, _ = extent_on_rays(coloured_blob(img0, np.hypot(u - r.cx, v - r.cy) < 170.0), (r.cx, r.cy))
     colours0 = np.tile(np.array([255, 255, 0]), (360, 1))
     colours0[np.isfinite(near)] = (0, 0, 255)
@@ -271,24 +355,43 @@ def write_boundary_figure(path: str | Path, *, scale: float = 0.75) -> None:
     write_image(path, np.hstack(tiles))
 
 
-def classify_pic1(image: np.ndarray, centre: tuple[float, float], radius: np.ndarray,
-                  edge: np.ndarray, *, r_min: float, tol_px: float = 12.0) -> list[str]:
+def classify_pic1(
+    image: np.ndarray,
+    centre: tuple[float, float],
+    radius: np.ndarray,
+    edge: np.ndarray,
+    *,
+    r_min: float,
+    tol_px: float = 12.0,
+) -> list[str]:
     """Each ray of pic_save1: "edge" (its boundary within ``tol_px`` of the carpet edge), "object"
     (on the ball or the board, within 3 px of their extent on the ray), "beyond" or "short" (of the edge)."""
     field = np.zeros(image.shape[:2], np.uint8)
     cv2.fillPoly(field, [CARPET_EDGE_PIC1.astype(np.int32)], 1)
-    spans = [extent_on_rays(coloured_blob(image, field.astype(bool)), centre, r_min=r_min),
-             extent_on_rays(board_pixels_pic1(), centre, r_min=r_min)]
+    spans = [
+        extent_on_rays(coloured_blob(image, field.astype(bool)), centre, r_min=r_min),
+        extent_on_rays(board_pixels_pic1(), centre, r_min=r_min),
+    ]
     on_object = np.zeros(radius.size, dtype=bool)
     for near, far in spans:
         on_object |= (radius >= near - 3.0) & (radius <= far + 3.0)
     d = radius - edge
-    return ["edge" if abs(d[k]) <= tol_px else "object" if on_object[k] else ("beyond" if d[k] > 0 else "short")
-            for k in range(radius.size)]
+    return [
+        "edge" if abs(d[k]) <= tol_px else "object" if on_object[k] else ("beyond" if d[k] > 0 else "short")
+        for k in range(radius.size)
+    ]
 
 
-def _draw(image: np.ndarray, centre: tuple[float, float], radius: np.ndarray, colours: np.ndarray,
-          polygon: np.ndarray | None, *, scale: float, every: int = 2) -> np.ndarray:
+def _draw(
+    image: np.ndarray,
+    centre: tuple[float, float],
+    radius: np.ndarray,
+    colours: np.ndarray,
+    polygon: np.ndarray | None,
+    *,
+    scale: float,
+    every: int = 2,
+) -> np.ndarray:
     """Every ``every``-th ray on the picture, median-filtered, scaled and posterised (a small PNG)."""
     base = cv2.resize(cv2.medianBlur(image, 5), None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
     out = (base // 32 * 32 + 16).astype(np.uint8)
@@ -313,18 +416,24 @@ def report() -> None:
     img0 = cv2.imread(str(NUBOT / "pic_save0.bmp"))
     img1 = cv2.imread(str(NUBOT / "pic_save1.bmp"))
     c1 = disc_centre(img1)
-    print(f"pic_save1 mirror disc: centre ({c1[0]:.1f}, {c1[1]:.1f}), radius {c1[2]:.1f} px; "
-          f"ROI.xml centre ({r.cx:g}, {r.cy:g}), {np.hypot(c1[0] - r.cx, c1[1] - r.cy):.1f} px away")
+    print(
+        f"pic_save1 mirror disc: centre ({c1[0]:.1f}, {c1[1]:.1f}), radius {c1[2]:.1f} px; "
+        f"ROI.xml centre ({r.cx:g}, {r.cy:g}), {np.hypot(c1[0] - r.cx, c1[1] - r.cy):.1f} px away"
+    )
     cam0, dev = plausible_camera(r.cx, r.cy)
-    print(f"camera: xi 0.95, gamma {cam0.unified().gamma:.1f} px, h {cam0.h:.3f} m; largest deviation from "
-          f"the team's law {dev:.2f} px")
+    print(
+        f"camera: xi 0.95, gamma {cam0.unified().gamma:.1f} px, h {cam0.h:.3f} m; largest deviation from "
+        f"the team's law {dev:.2f} px"
+    )
     for name, centre in (("ROI.xml centre", (r.cx, r.cy)), ("disc centre", c1[:2])):
         cam, _ = plausible_camera(*centre)
         rad, _, col = boundary_radii(img1, cam, setup)
         edge = ray_polygon_radius(centre, CARPET_EDGE_PIC1)
         cls = collections.Counter(classify_pic1(img1, centre, rad, edge, r_min=cam.r_min_px))
-        print(f"pic_save1 with the {name}: {len(col.size)} floor colours; rays " +
-              ", ".join(f"{k} {v} ({100 * v / 360:.1f}%)" for k, v in sorted(cls.items())))
+        print(
+            f"pic_save1 with the {name}: {len(col.size)} floor colours; rays "
+            + ", ".join(f"{k} {v} ({100 * v / 360:.1f}%)" for k, v in sorted(cls.items()))
+        )
     tex = img0[420:452, 300:332].copy()
     scenes = {"pic_save0": (img0, (r.cx, r.cy)), "pic_save1": (img1, c1[:2])}
     for rate in (20.0, 30.0, 45.0):
@@ -341,14 +450,22 @@ def report() -> None:
                     m += int(np.sum(det.last.label == 1))
                 line.append(f"{method} {s}/{s + m} static ({100 * s / max(s + m, 1):.2f}%)")
             print(f"turning {rate:g} deg/s, {name}: " + "; ".join(line))
-    paths = [((380.0, 150.0), (-4.0, 0.0)), ((360.0, 330.0), (-3.0, -3.0)), ((120.0, 330.0), (5.0, 0.0)),
-             ((330.0, 120.0), (0.0, 4.0)), ((150.0, 150.0), (3.0, 3.0)), ((250.0, 120.0), (4.0, 1.0)),
-             ((120.0, 240.0), (0.0, -4.0)), ((380.0, 300.0), (0.0, -5.0))]
+    paths = [
+        ((380.0, 150.0), (-4.0, 0.0)),
+        ((360.0, 330.0), (-3.0, -3.0)),
+        ((120.0, 330.0), (5.0, 0.0)),
+        ((330.0, 120.0), (0.0, 4.0)),
+        ((150.0, 150.0), (3.0, 3.0)),
+        ((250.0, 120.0), (4.0, 1.0)),
+        ((120.0, 240.0), (0.0, -4.0)),
+        ((380.0, 300.0), (0.0, -5.0)),
+    ]
     img, centre = scenes["pic_save1"]
     cam, _ = plausible_camera(*centre)
     for start, vel in paths:
-        frames, uv = rotation_sequence(img, centre, rate_deg_s=20.0, fps=10.0, n_frames=24, setup=setup,
-                                       blob=(tex, start, vel))
+        frames, uv = rotation_sequence(
+            img, centre, rate_deg_s=20.0, fps=10.0, n_frames=24, setup=setup, blob=(tex, start, vel)
+        )
         line = []
         for method in ("paper", "probabilistic"):
             det = make_detector(method, cam, setup.detector_config(), free_space=setup.free_space)

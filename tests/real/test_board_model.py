@@ -23,8 +23,9 @@ from probdet.errors import InputError
 from probdet.io.board_points import read_board_points, save_board_unified, write_board_csv
 from probdet.io.camera_file import load_camera, load_unified
 
-TRUE = OmniIntrinsics(xi=0.93, gamma_x=262.0, gamma_y=259.5, cx=515.2, cy=381.7, k1=-0.04, k2=0.01,
-                      p1=0.0008, p2=-0.0005)
+TRUE = OmniIntrinsics(
+    xi=0.93, gamma_x=262.0, gamma_y=259.5, cx=515.2, cy=381.7, k1=-0.04, k2=0.01, p1=0.0008, p2=-0.0005
+)
 
 
 def _rot(axis: np.ndarray, angle: float) -> np.ndarray:
@@ -77,8 +78,9 @@ def test_xi_one_is_the_stereographic_projection():
     theta = np.arccos(s[:, 2])
     r = 300.0 * np.tan(theta / 2.0)  # stereographic radius
     phi = np.arctan2(s[:, 1], s[:, 0])
-    np.testing.assert_allclose(project_omni(k, p), np.column_stack([10 + r * np.cos(phi), -5 + r * np.sin(phi)]),
-                               atol=1e-8)
+    np.testing.assert_allclose(
+        project_omni(k, p), np.column_stack([10 + r * np.cos(phi), -5 + r * np.sin(phi)]), atol=1e-8
+    )
 
 
 def test_jacobians_against_central_differences_also_behind_the_camera():
@@ -126,8 +128,10 @@ def test_pose_jacobian_follows_gtsam_retract():
         d = np.zeros(6)
         d[i] = 1e-6
         plus, minus = pose.retract(d), pose.retract(-d)
-        num = ((P @ plus.rotation().matrix().T + plus.translation())
-               - (P @ minus.rotation().matrix().T + minus.translation())) / 2e-6
+        num = (
+            (P @ plus.rotation().matrix().T + plus.translation())
+            - (P @ minus.rotation().matrix().T + minus.translation())
+        ) / 2e-6
         np.testing.assert_allclose(H[:, :, i], num, atol=1e-6)
 
 
@@ -205,8 +209,7 @@ def test_a_bad_view_is_rejected_with_its_reason_and_the_rest_refitted(synthetic)
     clean = calibrate_board(synthetic, model=BoardModel(distortion="full"), image_size=(1024, 768))
     shuffled = BoardView("shuffled", synthetic[0].points_board, synthetic[0].pixels_uv[rng.permutation(42)])
     noisy = BoardView("noisy", synthetic[1].points_board, synthetic[1].pixels_uv + rng.normal(0.0, 2.5, (42, 2)))
-    res = calibrate_board(synthetic + [shuffled, noisy], model=BoardModel(distortion="full"),
-                          image_size=(1024, 768))
+    res = calibrate_board(synthetic + [shuffled, noisy], model=BoardModel(distortion="full"), image_size=(1024, 768))
     reasons = {r.name: r.reason for r in res.rejected}
     assert set(reasons) == {"shuffled", "noisy"}
     assert "initialisation" in reasons["shuffled"]
@@ -216,8 +219,9 @@ def test_a_bad_view_is_rejected_with_its_reason_and_the_rest_refitted(synthetic)
 
 def test_too_few_views_refuse_naming_the_rejections(synthetic):
     rng = np.random.default_rng(21)
-    junk = [BoardView(f"junk{i}", synthetic[i].points_board, synthetic[i].pixels_uv[rng.permutation(42)])
-            for i in range(3)]
+    junk = [
+        BoardView(f"junk{i}", synthetic[i].points_board, synthetic[i].pixels_uv[rng.permutation(42)]) for i in range(3)
+    ]
     with pytest.raises(InputError, match="usable view"):
         calibrate_board(synthetic[:2] + junk, options=BoardOptions(min_views=3))
 
@@ -279,8 +283,9 @@ def test_unified_file_round_trip_and_camera_file(tmp_path):
     k = OmniIntrinsics(xi=0.9, gamma_x=250.0, gamma_y=250.0, cx=512.0, cy=384.0)
     views = _views(rng, k, 8, 0.2)
     res = calibrate_board(views, model=BoardModel(focal="single"), image_size=(1024, 768))
-    cam, fit = mirror_from_board(res, views, c=0.0365, floor_height_m=1.0, r_min_px=40.0, r_max_px=260.0,
-                                 image_size=(1024, 768))
+    cam, fit = mirror_from_board(
+        res, views, c=0.0365, floor_height_m=1.0, r_min_px=40.0, r_max_px=260.0, image_size=(1024, 768)
+    )
     assert fit is res
     uc = cam.unified()
     assert uc.xi == pytest.approx(res.intrinsics.xi, rel=1e-12) and uc.gamma == pytest.approx(res.intrinsics.gamma_x)
@@ -299,8 +304,14 @@ def test_unified_file_round_trip_and_camera_file(tmp_path):
     assert fit2.model.focal == "single" and fit2.model.distortion == "none"
     assert cam2.unified().xi == pytest.approx(fit2.intrinsics.xi)
     with pytest.raises(InputError, match="no hyperbolic mirror"):
-        mirror_from_board(calibrate_board(views, model=BoardModel(xi=1.0)), views, c=0.0365,
-                          floor_height_m=1.0, r_min_px=40.0, r_max_px=260.0)
+        mirror_from_board(
+            calibrate_board(views, model=BoardModel(xi=1.0)),
+            views,
+            c=0.0365,
+            floor_height_m=1.0,
+            r_min_px=40.0,
+            r_max_px=260.0,
+        )
 
 
 def test_command_from_points(tmp_path, capsys):
@@ -309,9 +320,26 @@ def test_command_from_points(tmp_path, capsys):
     views = _views(rng, k, 8, 0.2)
     write_board_csv(tmp_path / "pts.csv", views)
     out, cam = tmp_path / "u.yaml", tmp_path / "cam.yaml"
-    rc = main(["calibrate-board", "--points", str(tmp_path / "pts.csv"), "--image-size", "1024x768",
-               "--output", str(out), "--floor-height", "0.9", "--mirror-c", "0.0365",
-               "--annulus", "40", "260", "--camera-output", str(cam)])
+    rc = main(
+        [
+            "calibrate-board",
+            "--points",
+            str(tmp_path / "pts.csv"),
+            "--image-size",
+            "1024x768",
+            "--output",
+            str(out),
+            "--floor-height",
+            "0.9",
+            "--mirror-c",
+            "0.0365",
+            "--annulus",
+            "40",
+            "260",
+            "--camera-output",
+            str(cam),
+        ]
+    )
     assert rc == 0
     text = capsys.readouterr().out
     assert "RMS" in text and "per view RMS" in text and "refitted with one focal length" in text
@@ -320,8 +348,9 @@ def test_command_from_points(tmp_path, capsys):
     assert camera.unified().xi == pytest.approx(0.92, abs=0.01)
     # the unified file holds the two-focal fit, so no floor fields: the camera file has them
     assert "fy:" in out.read_text() and "\nZ:" not in out.read_text()
-    rc = main(["calibrate-board", "--points", str(tmp_path / "pts.csv"), "--output", str(out),
-               "--camera-output", str(cam)])
+    rc = main(
+        ["calibrate-board", "--points", str(tmp_path / "pts.csv"), "--output", str(out), "--camera-output", str(cam)]
+    )
     assert rc == 2
     assert "--camera-output needs --floor-height" in capsys.readouterr().err
     rc = main(["calibrate-board", "--output", str(out)])

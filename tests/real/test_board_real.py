@@ -88,8 +88,9 @@ def test_bad_views_are_rejected_not_fatal(vmr):
 def mei_views(real):
     folder = real / "ocamcalib-samples" / "mei_parabolic"
     pattern = BoardPattern(8, 6, 0.042)
-    found = [detect_corners(read_image(p, mode="gray"), pattern, name=p.name)
-             for p in sorted(folder.glob("imgMei_*.jpg"))]
+    found = [
+        detect_corners(read_image(p, mode="gray"), pattern, name=p.name) for p in sorted(folder.glob("imgMei_*.jpg"))
+    ]
     return found
 
 
@@ -114,9 +115,28 @@ def test_parabolic_images_after_automatic_detection(mei_views):
 
 def test_command_writes_the_detectors_camera(real, tmp_path, capsys):
     out, cam = tmp_path / "vmr_unified.yaml", tmp_path / "vmr_camera.yaml"
-    rc = main(["calibrate-board", "--points", str(real / "ocamcalib-samples" / "vmr" / "VMRImagePts_corners.csv"),
-               "--square", "0.03", "--image-size", "1024x768", "--output", str(out), "--floor-height", "0.8",
-               "--mirror-c", "0.0365", "--annulus", "60", "250", "--camera-output", str(cam)])
+    rc = main(
+        [
+            "calibrate-board",
+            "--points",
+            str(real / "ocamcalib-samples" / "vmr" / "VMRImagePts_corners.csv"),
+            "--square",
+            "0.03",
+            "--image-size",
+            "1024x768",
+            "--output",
+            str(out),
+            "--floor-height",
+            "0.8",
+            "--mirror-c",
+            "0.0365",
+            "--annulus",
+            "60",
+            "250",
+            "--camera-output",
+            str(cam),
+        ]
+    )
     assert rc == 0
     text = capsys.readouterr().out
     assert "RMS 0.357" in text

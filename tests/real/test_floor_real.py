@@ -48,7 +48,7 @@ def test_rays_at_the_crouching_person_end_at_the_person(nubot, pictures):
     r = nubot.roi()
     cam, _ = nubot.plausible_camera(r.cx, r.cy)
     radius, found, _ = nubot.boundary_radii(img, cam, nubot.ScanSetup())
-    v, u = np.mgrid[0:img.shape[0], 0:img.shape[1]]
+    v, u = np.mgrid[0 : img.shape[0], 0 : img.shape[1]]
     shirt = nubot.coloured_blob(img, np.hypot(u - r.cx, v - r.cy) < 170.0)
     near, _ = nubot.extent_on_rays(shirt, (r.cx, r.cy))
     rays = np.flatnonzero(np.isfinite(near))

@@ -77,8 +77,9 @@ def test_the_wrong_odometry_sign_is_caught(nubot, scenes):
     assert n >= 300 and frac < 0.5
 
 
-@pytest.mark.parametrize("path", [((380.0, 150.0), (-4.0, 0.0)), ((360.0, 330.0), (-3.0, -3.0))],
-                         ids=["across", "towards"])
+@pytest.mark.parametrize(
+    "path", [((380.0, 150.0), (-4.0, 0.0)), ((360.0, 330.0), (-3.0, -3.0))], ids=["across", "towards"]
+)
 @pytest.mark.parametrize("method", ["paper", "probabilistic"])
 def test_a_pasted_moving_patch_is_found(nubot, scenes, method, path):
     """A 32 px patch of real texture (lab furniture from pic_save0's rim) moves across pic_save1's
@@ -89,8 +90,9 @@ def test_a_pasted_moving_patch_is_found(nubot, scenes, method, path):
     src = scenes["pic_save0"][0]
     texture = src[420:452, 300:332].copy()
     setup = nubot.ScanSetup()
-    frames, blob_uv = nubot.rotation_sequence(img, centre, rate_deg_s=RATE_DEG_S, fps=FPS, n_frames=24,
-                                              setup=setup, blob=(texture, path[0], path[1]))
+    frames, blob_uv = nubot.rotation_sequence(
+        img, centre, rate_deg_s=RATE_DEG_S, fps=FPS, n_frames=24, setup=setup, blob=(texture, path[0], path[1])
+    )
     det = make_detector(method, cam, setup.detector_config(), free_space=setup.free_space)
     counted = found = 0
     for f in frames:

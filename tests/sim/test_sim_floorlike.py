@@ -9,12 +9,7 @@ import pytest
 
 from probdet.errors import InputError
 from probdet.io.sequence import read_sequence
-from probdet.sim.floorlike import (
-    add_base_band,
-    colour_at_distance,
-    paint_skirting,
-    slow_light_drift,
-)
+from probdet.sim.floorlike import add_base_band, colour_at_distance, paint_skirting, slow_light_drift
 from probdet.sim.render import make_rays, render_frame
 from probdet.sim.scenarios import SCENARIOS, paper_conditions
 from probdet.sim.scene import Box, Cylinder, Light, Room, Scene, StaticObstacle
@@ -26,17 +21,26 @@ WALL = (60.0, 200.0, 90.0)
 
 def _scene(room: Room, walls, obstacles=()) -> Scene:
     spec = FloorSpec(pattern="carpet", colours_bgr=(FLOOR,), tile_jitter=0.0, blotch=0.0, speckle=0.0)
-    tex = make_floor_texture(spec, (room.x0 - 0.05, room.x1 + 0.05, room.y0 - 0.05, room.y1 + 0.05),
-                             np.random.default_rng(0))
+    tex = make_floor_texture(
+        spec, (room.x0 - 0.05, room.x1 + 0.05, room.y0 - 0.05, room.y1 + 0.05), np.random.default_rng(0)
+    )
     light = Light(direction=(0.5, 0.2, 0.84), ambient=0.6, diffuse=0.45)
-    return Scene(room=room, floor=tex, walls=walls, light=light, ceiling_bgr=(220.0, 220.0, 220.0),
-                 obstacles=tuple(obstacles), actors=())
+    return Scene(
+        room=room,
+        floor=tex,
+        walls=walls,
+        light=light,
+        ceiling_bgr=(220.0, 220.0, 220.0),
+        obstacles=tuple(obstacles),
+        actors=(),
+    )
 
 
 def _render(camera, scene):
     rays = make_rays(camera)
-    img = render_frame(rays, scene, np.zeros(3), 0.0, gain_bgr=np.ones(3), noise_sigma=0.0,
-                       rng=np.random.default_rng(1), blur_px=0.0).astype(float)
+    img = render_frame(
+        rays, scene, np.zeros(3), 0.0, gain_bgr=np.ones(3), noise_sigma=0.0, rng=np.random.default_rng(1), blur_px=0.0
+    ).astype(float)
     return img, rays.inside[..., 0]
 
 
@@ -80,8 +84,10 @@ def test_base_band_renders_at_its_contrast_on_every_face(camera, contrast):
     plain = WallTexture(np.broadcast_to(np.asarray(WALL, np.uint8), (125, 200, 3)).copy(), 0.02)
     box = Box(x=1.2, y=0.3, yaw=0.4, half_x=0.25, half_y=0.2, z0=0.0, z1=0.8, colour_bgr=(40.0, 70.0, 160.0))
     pillar = Cylinder(x=-0.9, y=-1.0, radius=0.2, z0=0.0, z1=2.4, colour_bgr=(160.0, 80.0, 40.0))
-    obs = (StaticObstacle("o1", "box", 1.2, 0.3, box.radius, (box,)),
-           StaticObstacle("o2", "other", -0.9, -1.0, 0.2, (pillar,)))
+    obs = (
+        StaticObstacle("o1", "box", 1.2, 0.3, box.radius, (box,)),
+        StaticObstacle("o2", "other", -0.9, -1.0, 0.2, (pillar,)),
+    )
     colour = colour_at_distance(np.asarray(FLOOR), contrast, np.random.default_rng(3))
     banded = tuple(add_base_band(o, colour, 0.2) for o in obs)
     assert len(banded[0].primitives) == 2 and banded[0].primitives[0].z1 == pytest.approx(0.2)

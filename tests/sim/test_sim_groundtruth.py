@@ -20,8 +20,17 @@ from probdet.sim.simulation import groundtruth_rows, true_poses
 
 
 def _render(sim, rays, pose, t, scene=None):
-    return render_frame(rays, scene or sim.scene, pose, t, gain_bgr=np.ones(3), noise_sigma=0.0,
-                        rng=np.random.default_rng(0), blur_px=0.0, shadows=False).astype(int)
+    return render_frame(
+        rays,
+        scene or sim.scene,
+        pose,
+        t,
+        gain_bgr=np.ones(3),
+        noise_sigma=0.0,
+        rng=np.random.default_rng(0),
+        blur_px=0.0,
+        shadows=False,
+    ).astype(int)
 
 
 def _object(sim, oid, t):
@@ -32,8 +41,9 @@ def _object(sim, oid, t):
         return np.array([[leg.x, leg.y] for leg in legs]), np.array([leg.z0 for leg in legs]), actor.primitives(t)
     prims = actor.primitives(t) if actor else next(o for o in sim.scene.obstacles if o.object_id == oid).primitives
     # solid parts standing on the floor (a table's 5 cm legs are too thin to probe at 320x240)
-    body = [p for p in prims if p.z0 < 0.05 and min(p.radius, getattr(p, "half_x", 1.0),
-                                                      getattr(p, "half_y", 1.0)) >= 0.04]
+    body = [
+        p for p in prims if p.z0 < 0.05 and min(p.radius, getattr(p, "half_x", 1.0), getattr(p, "half_y", 1.0)) >= 0.04
+    ]
     return np.array([[p.x, p.y] for p in body]).reshape(-1, 2), np.array([p.z0 for p in body]), prims
 
 
@@ -96,8 +106,9 @@ def test_groundtruth_objects_are_where_the_pictures_show_them(camera):
                 rel = (xy_w - P[k, :2]) @ rot2(P[k, 2])  # world -> robot frame (true pose)
                 albedos = [p.colour_bgr for p in prims] + [c for p in prims if (c := getattr(p, "lower_bgr", None))]
                 probes = _probe_pixels(cam, rel, z0)
-                hits = sum(_colour_residual(img[int(round(v)), int(round(u))].astype(float), albedos) < 12.0
-                           for u, v in probes)
+                hits = sum(
+                    _colour_residual(img[int(round(v)), int(round(u))].astype(float), albedos) < 12.0 for u, v in probes
+                )
                 assert hits >= 1 or not len(xy_w), (name, k, oid)
                 colour_checked += hits >= 1
                 # 2. removing the object changes the picture around its ground-truth bearing
@@ -133,10 +144,22 @@ def test_lucas_kanade_tracks_the_floor_as_the_true_poses_predict():
     errors, flows = [], []
     for k in (15, 40):  # the robot drives straight at full speed
         assert abs(P[k + 1, 2] - P[k, 2]) < 1e-9 and abs(P[k + 1, 0] - P[k, 0]) > 0.009
-        g0, g1 = (cv2.cvtColor(render_frame(rays, sim.scene, P[j], j / sim.fps, gain_bgr=sim.sensor.gain(0.0),
-                                            noise_sigma=sim.sensor.noise_sigma, rng=rng), cv2.COLOR_BGR2GRAY)
-                  for j in (k, k + 1))
-        vv, uu = np.mgrid[0:cam.height, 0:cam.width]
+        g0, g1 = (
+            cv2.cvtColor(
+                render_frame(
+                    rays,
+                    sim.scene,
+                    P[j],
+                    j / sim.fps,
+                    gain_bgr=sim.sensor.gain(0.0),
+                    noise_sigma=sim.sensor.noise_sigma,
+                    rng=rng,
+                ),
+                cv2.COLOR_BGR2GRAY,
+            )
+            for j in (k, k + 1)
+        )
+        vv, uu = np.mgrid[0 : cam.height, 0 : cam.width]
         lo, hi = cam.radius_px(np.array([0.4, 3.0]))  # floor seen at 0.4-3 m, clear of the walls
         r = np.hypot(uu - cam.cx, vv - cam.cy)
         mask = ((r > lo) & (r < hi)).astype(np.uint8)

@@ -29,8 +29,9 @@ def test_arc_ends_on_its_circle(smoothing_s):
 
 
 def test_drive_rotate_wait_compose():
-    route = RobotRoute((Drive(1.0, 0.5), Rotate(-math.pi / 2, 0.5), Wait(1.0), Drive(0.6, 0.3)),
-                       start_pose=(0.5, 0.2, 0.0))
+    route = RobotRoute(
+        (Drive(1.0, 0.5), Rotate(-math.pi / 2, 0.5), Wait(1.0), Drive(0.6, 0.3)), start_pose=(0.5, 0.2, 0.0)
+    )
     end = route.poses(np.array([30.0]))[0]
     np.testing.assert_allclose(end, [1.5, 0.2 - 0.6, -math.pi / 2], atol=1e-6)
     t = np.arange(0, route.duration_s(), 1 / 30)
@@ -39,8 +40,10 @@ def test_drive_rotate_wait_compose():
 
 
 def test_route_speeds_pauses_and_heading():
-    r = Route((Waypoint(0.0, 0.0), Waypoint(3.0, 0.0, speed_m_s=1.5, pause_s=1.0),
-               Waypoint(3.0, 3.0, speed_m_s=3.0)), start_s=0.5)
+    r = Route(
+        (Waypoint(0.0, 0.0), Waypoint(3.0, 0.0, speed_m_s=1.5, pause_s=1.0), Waypoint(3.0, 3.0, speed_m_s=3.0)),
+        start_s=0.5,
+    )
     st = r.state(np.array([0.0, 1.0, 3.0, 4.0, 10.0]))  # walk 0.5-2.5 s, pause, run 3.5-4.5 s
     np.testing.assert_allclose(st.speed, [0.0, 1.5, 0.0, 3.0, 0.0])
     np.testing.assert_allclose(st.xy[1], [0.75, 0.0])
@@ -77,9 +80,14 @@ def test_odometry_step_errors_match_the_model_sigmas():
     odo = simulate_odometry(truth, noise, np.random.default_rng(3125))
     th = odo[:, 2]
     dth = np.diff(th)
-    steps = np.einsum("nij,nj->ni", np.stack([np.stack([np.cos(-th[:-1]), -np.sin(-th[:-1])], -1),
-                                              np.stack([np.sin(-th[:-1]), np.cos(-th[:-1])], -1)], -2),
-                      np.diff(odo[:, :2], axis=0))
+    steps = np.einsum(
+        "nij,nj->ni",
+        np.stack(
+            [np.stack([np.cos(-th[:-1]), -np.sin(-th[:-1])], -1), np.stack([np.sin(-th[:-1]), np.cos(-th[:-1])], -1)],
+            -2,
+        ),
+        np.diff(odo[:, :2], axis=0),
+    )
     sxy, sth = noise.step_sigmas(np.array([0.01, 0.0, 0.0]))
     assert math.isclose(np.std(steps[:, 0] - 0.01), sxy, rel_tol=0.05)
     assert math.isclose(np.std(steps[:, 1]), sxy, rel_tol=0.05)

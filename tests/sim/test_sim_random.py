@@ -60,11 +60,15 @@ def test_default_ranges_hold_and_every_camera_passes_the_input_checks(draws):
 
 
 def test_narrowed_ranges_are_honoured():
-    over = parse_random_ranges({"camera": {"focal_px": [250, 260], "mirrors": ["steep"], "p_vga": 0.0},
-                                "statics": {"count": [2, 4]}, "movers": {"people": [2, 2], "p_run": 1.0,
-                                                                        "p_other_robot": 0.0},
-                                "ego": {"patterns": ["turn_in_place"], "turn_rate_rad_s": [0.4, 0.5]},
-                                "odometry": {"wheel_radius_error": [0.01, 0.02], "p_slip": 0.0}})
+    over = parse_random_ranges(
+        {
+            "camera": {"focal_px": [250, 260], "mirrors": ["steep"], "p_vga": 0.0},
+            "statics": {"count": [2, 4]},
+            "movers": {"people": [2, 2], "p_run": 1.0, "p_other_robot": 0.0},
+            "ego": {"patterns": ["turn_in_place"], "turn_rate_rad_s": [0.4, 0.5]},
+            "odometry": {"wheel_radius_error": [0.01, 0.02], "p_slip": 0.0},
+        }
+    )
     for s in range(40):
         d = draw_factors(s, over)
         assert 250 <= d["camera"]["focal_px"] <= 260 and d["camera"]["mirror"] == "steep"
@@ -83,16 +87,19 @@ def test_scenario_yaml_round_trips(tmp_path, draws):
         assert load_yaml(path) == d
 
 
-@pytest.mark.parametrize(("block", "where", "reason"), [
-    ({"cam": {}}, "sim.random.cam", "unknown key; valid keys are camera, room"),
-    ({"camera": {"focal": [1, 2]}}, "sim.random.camera.focal", "unknown key; valid keys are focal_px"),
-    ({"camera": {"focal_px": [300, 250]}}, "sim.random.camera.focal_px", "low <= high"),
-    ({"camera": {"focal_px": [100, 250]}}, "sim.random.camera.focal_px", "must lie within [150, 420]"),
-    ({"camera": {"focal_px": 250}}, "sim.random.camera.focal_px", "must be a range"),
-    ({"camera": {"p_vga": 2}}, "sim.random.camera.p_vga", "probability"),
-    ({"ego": {"patterns": ["moonwalk"]}}, "sim.random.ego.patterns", "'moonwalk' is not one of"),
-    ({"statics": {"count": [0, 2.5]}}, "sim.random.statics.count", "whole number"),
-])
+@pytest.mark.parametrize(
+    ("block", "where", "reason"),
+    [
+        ({"cam": {}}, "sim.random.cam", "unknown key; valid keys are camera, room"),
+        ({"camera": {"focal": [1, 2]}}, "sim.random.camera.focal", "unknown key; valid keys are focal_px"),
+        ({"camera": {"focal_px": [300, 250]}}, "sim.random.camera.focal_px", "low <= high"),
+        ({"camera": {"focal_px": [100, 250]}}, "sim.random.camera.focal_px", "must lie within [150, 420]"),
+        ({"camera": {"focal_px": 250}}, "sim.random.camera.focal_px", "must be a range"),
+        ({"camera": {"p_vga": 2}}, "sim.random.camera.p_vga", "probability"),
+        ({"ego": {"patterns": ["moonwalk"]}}, "sim.random.ego.patterns", "'moonwalk' is not one of"),
+        ({"statics": {"count": [0, 2.5]}}, "sim.random.statics.count", "whole number"),
+    ],
+)
 def test_bad_ranges_are_refused_naming_the_key(block, where, reason):
     with pytest.raises(InputError) as info:
         parse_random_ranges(block)

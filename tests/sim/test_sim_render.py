@@ -24,15 +24,30 @@ def plain_scene(obstacles: tuple[StaticObstacle, ...] = ()) -> Scene:
     spec = FloorSpec(pattern="carpet", colours_bgr=(FLOOR,), blotch=0.0, speckle=0.0)
     tex = make_floor_texture(spec, (room.x0, room.x1, room.y0, room.y1), rng)
     walls = tuple(make_wall_texture(12.0, 2.5, (60.0, 60.0, 200.0), rng) for _ in range(4))
-    return Scene(room=room, floor=tex, walls=walls, light=Light(direction=(0.0, 0.0, 1.0)),
-                 ceiling_bgr=(230.0, 230.0, 230.0), obstacles=obstacles, actors=())
+    return Scene(
+        room=room,
+        floor=tex,
+        walls=walls,
+        light=Light(direction=(0.0, 0.0, 1.0)),
+        ceiling_bgr=(230.0, 230.0, 230.0),
+        obstacles=obstacles,
+        actors=(),
+    )
 
 
 def quiet(rays, scene, pose=(0.0, 0.0, 0.0), **kw):
     kw.setdefault("gain_bgr", np.ones(3))
-    return render_frame(rays, scene, np.asarray(pose, dtype=float), 0.0, noise_sigma=kw.pop("noise", 0.0),
-                        rng=np.random.default_rng(0), blur_px=kw.pop("blur", 0.0),
-                        shadows=kw.pop("shadows", False), **kw)
+    return render_frame(
+        rays,
+        scene,
+        np.asarray(pose, dtype=float),
+        0.0,
+        noise_sigma=kw.pop("noise", 0.0),
+        rng=np.random.default_rng(0),
+        blur_px=kw.pop("blur", 0.0),
+        shadows=kw.pop("shadows", False),
+        **kw,
+    )
 
 
 def annulus_pixels(camera, n, rng):
@@ -67,7 +82,7 @@ def test_floor_hits_equal_the_closed_form_inverse(camera):
 def test_black_outside_the_annulus_and_flat_floor_inside(camera):
     rays = make_rays(camera)
     img = quiet(rays, plain_scene(), noise=3.0)
-    vv, uu = np.mgrid[0:camera.height, 0:camera.width]
+    vv, uu = np.mgrid[0 : camera.height, 0 : camera.width]
     r = np.hypot(uu - camera.cx, vv - camera.cy)
     outside = (r > camera.r_max_px + 1.0) | (r < camera.r_min_px - 1.0)
     assert np.all(img[outside] == 0)
@@ -115,8 +130,17 @@ def test_the_nearest_surface_wins(camera):
     # the ray to (1.8, 0, 0) passes x = 1.2 at height 1.04 * (1 - 1.2 / 1.8) = 0.35 m < 0.4 m: blocked
     front = quiet(rays, plain_scene((green, _red_cylinder(2.0, 0.0))))[pix]
     assert front[1] > 80 and front[2] < 60
-    behind = quiet(rays, plain_scene((_red_cylinder(1.0, 0.0, r=0.25), StaticObstacle(
-        "b", "box", 2.0, 0.0, box.radius, (Box(2.0, 0.0, 0.3, 0.2, 0.2, 0.0, 0.4, (30.0, 200.0, 30.0)),)))))[pix]
+    behind = quiet(
+        rays,
+        plain_scene(
+            (
+                _red_cylinder(1.0, 0.0, r=0.25),
+                StaticObstacle(
+                    "b", "box", 2.0, 0.0, box.radius, (Box(2.0, 0.0, 0.3, 0.2, 0.2, 0.0, 0.4, (30.0, 200.0, 30.0)),)
+                ),
+            )
+        ),
+    )[pix]
     assert behind[2] > 80 and behind[1] < 60
 
 

@@ -17,9 +17,21 @@ from probdet.sim.motion import simulate_odometry
 from probdet.sim.scenarios import FREE_SPACE, SCENARIOS
 from probdet.sim.simulation import groundtruth_rows, streams, true_poses, write_simulation
 
-REQUIRED = {"table2_pass_robot", "p1", "p2", "p3", "p4", "p5", "two_people_crossing",
-            "illumination_change", "dense_clutter", "two_colour_floor", "odometry_scale_3pct",
-            "static_drive", "table2_paper_conditions"}
+REQUIRED = {
+    "table2_pass_robot",
+    "p1",
+    "p2",
+    "p3",
+    "p4",
+    "p5",
+    "two_people_crossing",
+    "illumination_change",
+    "dense_clutter",
+    "two_colour_floor",
+    "odometry_scale_3pct",
+    "static_drive",
+    "table2_paper_conditions",
+}
 
 
 @pytest.fixture(scope="module")

@@ -16,8 +16,15 @@ def test_true_boundary_at_a_box_face_and_a_wall_foot(camera):
     tex = make_floor_texture(FloorSpec(), (-5.05, 5.05, -5.05, 3.05), np.random.default_rng(0))
     wall = WallTexture(np.full((125, 200, 3), 90, np.uint8), 0.02)
     box = Box(x=1.5, y=0.0, yaw=0.0, half_x=0.2, half_y=0.6, z0=0.0, z1=0.8, colour_bgr=(40.0, 60.0, 160.0))
-    scene = Scene(room=room, floor=tex, walls=(wall,) * 4, light=Light(), ceiling_bgr=(200.0, 200.0, 200.0),
-                  obstacles=(StaticObstacle("o1", "box", 1.5, 0.0, box.radius, (box,)),), actors=())
+    scene = Scene(
+        room=room,
+        floor=tex,
+        walls=(wall,) * 4,
+        light=Light(),
+        ceiling_bgr=(200.0, 200.0, 200.0),
+        obstacles=(StaticObstacle("o1", "box", 1.5, 0.0, box.radius, (box,)),),
+        actors=(),
+    )
     rays = make_rays(camera)
     grid = RayGrid.build(camera)
     seen = floor_seen(rays, scene, np.zeros(3), 0.0)

@@ -20,5 +20,15 @@ from probdet.detectors.probabilistic.params import (
     TrackRules,
 )
 
-__all__ = ["ProbParams", "ProbabilisticDetector", "floor_covariance", "make_probabilistic", "MeasurementNoise",
-           "ProcessNoise", "Evidence", "TrackRules", "Threshold", "Grouping"]
+__all__ = [
+    "ProbParams",
+    "ProbabilisticDetector",
+    "floor_covariance",
+    "make_probabilistic",
+    "MeasurementNoise",
+    "ProcessNoise",
+    "Evidence",
+    "TrackRules",
+    "Threshold",
+    "Grouping",
+]

@@ -33,8 +33,9 @@ def _weak_direction(gxx, gxy, gyy):  # pragma: no cover - compiled
 
 
 @jit
-def measurement_cov_into(J, rel_uv, tensor, fb_px, scale, pixel_sigma, radial_sigma_px, aperture_power,
-                         out):  # pragma: no cover - compiled
+def measurement_cov_into(
+    J, rel_uv, tensor, fb_px, scale, pixel_sigma, radial_sigma_px, aperture_power, out
+):  # pragma: no cover - compiled
     """Floor covariances ``J^-1 S_px J^-T`` (N, 2, 2) [m^2] of tracked pixels.
 
     ``S_px = k^2 r r^T + C`` with ``r = rel_uv`` (N, 2) the pixel's offset from the image centre
@@ -82,8 +83,9 @@ def measurement_cov_into(J, rel_uv, tensor, fb_px, scale, pixel_sigma, radial_si
 
 
 @jit
-def static_noise_into(J, du_px, tensor, scale, jitter_time_px2, motion_jitter, edge_slide, g_turn, S_odo,
-                      out):  # pragma: no cover - compiled
+def static_noise_into(
+    J, du_px, tensor, scale, jitter_time_px2, motion_jitter, edge_slide, g_turn, S_odo, out
+):  # pragma: no cover - compiled
     """Position process noise (N, 2, 2) [m^2] of a static point over one step.
 
     * ``s^2 (jitter_time_px2 + motion_jitter^2 |du|^2) J^-1 J^-T``: the tracker's drift and its error
@@ -131,9 +133,29 @@ def static_noise_into(J, du_px, tensor, scale, jitter_time_px2, motion_jitter, e
 
 
 @jit
-def filter_inputs_into(x, mu, z, ok, tracked_uv, fb_px, scale, tensor, camera, motion, S_odo, pixel_sigma,
-                       aperture_power, jitter_time_px2, motion_jitter, edge_slide, q_accel, dt, v_static_var,
-                       R, Q):  # pragma: no cover - compiled
+def filter_inputs_into(
+    x,
+    mu,
+    z,
+    ok,
+    tracked_uv,
+    fb_px,
+    scale,
+    tensor,
+    camera,
+    motion,
+    S_odo,
+    pixel_sigma,
+    aperture_power,
+    jitter_time_px2,
+    motion_jitter,
+    edge_slide,
+    q_accel,
+    dt,
+    v_static_var,
+    R,
+    Q,
+):  # pragma: no cover - compiled
     """The noise of one frame of the probabilistic detector's two-model IMM, for L live tracks.
 
     ``x`` (L, 2, 4) and ``mu`` (L, 2) are the tracks' states (X, Y, vX, vY) [m, m/s] and model
@@ -151,8 +173,7 @@ def filter_inputs_into(x, mu, z, ok, tracked_uv, fb_px, scale, tensor, camera, m
     ``noise._filter_noise_numpy`` (``measurement_covariance`` and ``process_noise``).
     """
     n = x.shape[0]
-    cx, cy, h, mx, my, b, c, f = camera[0], camera[1], camera[2], camera[3], camera[4], camera[5], camera[6], \
-        camera[7]
+    cx, cy, h, mx, my, b, c, f = camera[0], camera[1], camera[2], camera[3], camera[4], camera[5], camera[6], camera[7]
     J = np.empty((n, 2, 2))
     rel = np.empty((n, 2))
     for i in range(n):
@@ -182,7 +203,7 @@ def filter_inputs_into(x, mu, z, ok, tracked_uv, fb_px, scale, tensor, camera, m
         du[i, 1] = J[i, 1, 0] * d0 + J[i, 1, 1] * d1
     noise = np.empty((n, 2, 2))
     static_noise_into(J, du, tensor, scale, jitter_time_px2, motion_jitter, edge_slide, g_turn, S_odo, noise)
-    q3, q2, q1 = q_accel * dt ** 3 / 3.0, q_accel * dt ** 2 / 2.0, q_accel * dt
+    q3, q2, q1 = q_accel * dt**3 / 3.0, q_accel * dt**2 / 2.0, q_accel * dt
     for i in range(n):
         for m in range(2):
             for a in range(4):
@@ -214,31 +235,52 @@ def finite_median(values):  # pragma: no cover - compiled
 _EMPTY, _EMPTY_TENSOR = np.zeros(0), np.zeros((0, 3))  # "not given" to the kernels
 
 
-def measurement_cov(camera, points, pixels, tensor, fb_error_px, scale, pixel_sigma, radial_sigma_px,
-                    aperture_power) -> np.ndarray:
+def measurement_cov(
+    camera, points, pixels, tensor, fb_error_px, scale, pixel_sigma, radial_sigma_px, aperture_power
+) -> np.ndarray:
     """Floor covariances (N, 2, 2) [m^2]: ``noise._measurement_cov_numpy`` compiled."""
     out = np.empty((points.shape[0], 2, 2))
     rel = np.ascontiguousarray(pixels - (camera.cx, camera.cy))
     tensor = _EMPTY_TENSOR if tensor is None else np.ascontiguousarray(tensor)
     fb = _EMPTY if fb_error_px is None else np.ascontiguousarray(fb_error_px)
     scale = _EMPTY if scale is None else np.ascontiguousarray(scale)
-    measurement_cov_into(camera.jacobian(points), rel, tensor, fb, scale, pixel_sigma, radial_sigma_px, aperture_power,
-                         out)
+    measurement_cov_into(
+        camera.jacobian(points), rel, tensor, fb, scale, pixel_sigma, radial_sigma_px, aperture_power, out
+    )
     return out
 
 
-def filter_noise(camera, params, state, z, ok, tracked_uv, fb_error_px, rim, tensor, motion, S_odo, dt,
-                 pixel_sigma) -> tuple[np.ndarray, np.ndarray]:
+def filter_noise(
+    camera, params, state, z, ok, tracked_uv, fb_error_px, rim, tensor, motion, S_odo, dt, pixel_sigma
+) -> tuple[np.ndarray, np.ndarray]:
     """R (L, 2, 2) and Q (L, 2, 4, 4) of one IMM cycle: ``noise._filter_noise_numpy`` compiled (the
     mirror-Jacobian noise only)."""
     n = z.shape[0]
     R, Q = np.empty((n, 2, 2)), np.empty((n, 2, 4, 4))
-    constants = np.array([camera.cx, camera.cy, camera.h, camera.mount_x, camera.mount_y, camera.b, camera.c,
-                          camera.f])
+    constants = np.array([camera.cx, camera.cy, camera.h, camera.mount_x, camera.mount_y, camera.b, camera.c, camera.f])
     scale = np.where(rim, params.rim_noise_scale, 1.0)
     proc = params.process
-    filter_inputs_into(state.x, state.mu, z, ok, np.ascontiguousarray(tracked_uv), np.ascontiguousarray(fb_error_px),
-                       scale, tensor, constants, motion, S_odo, pixel_sigma, float(params.measurement.aperture_power),
-                       proc.static_jitter_px ** 2 * dt, float(proc.motion_jitter), float(proc.edge_slide),
-                       proc.accel_sigma ** 2, dt, V_STATIC_VAR, R, Q)
+    filter_inputs_into(
+        state.x,
+        state.mu,
+        z,
+        ok,
+        np.ascontiguousarray(tracked_uv),
+        np.ascontiguousarray(fb_error_px),
+        scale,
+        tensor,
+        constants,
+        motion,
+        S_odo,
+        pixel_sigma,
+        float(params.measurement.aperture_power),
+        proc.static_jitter_px**2 * dt,
+        float(proc.motion_jitter),
+        float(proc.edge_slide),
+        proc.accel_sigma**2,
+        dt,
+        V_STATIC_VAR,
+        R,
+        Q,
+    )
     return R, Q

@@ -49,8 +49,9 @@ def nearest_donor_into(z, Rz, x, P, mu, donors, j_out, d2_out):  # pragma: no co
         d2_out[i] = best
 
 
-def nearest_donor(z: np.ndarray, Rz: np.ndarray, x: np.ndarray, P: np.ndarray, mu: np.ndarray,
-                  donors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def nearest_donor(
+    z: np.ndarray, Rz: np.ndarray, x: np.ndarray, P: np.ndarray, mu: np.ndarray, donors: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Index into ``donors`` (n,) of each point's nearest donor and its squared Mahalanobis distance (n,)."""
     n = z.shape[0]
     j, d2 = np.empty(n, dtype=np.intp), np.empty(n)

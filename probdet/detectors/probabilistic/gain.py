@@ -46,8 +46,9 @@ def gain_matched(prev_gray: np.ndarray, gray: np.ndarray, sample: np.ndarray) ->
     return cv2.convertScaleAbs(prev_gray, alpha=gain)
 
 
-def _median_gain_numpy(prev_gray: np.ndarray, gray: np.ndarray, sample: np.ndarray, min_level: float,
-                       min_count: int) -> float:
+def _median_gain_numpy(
+    prev_gray: np.ndarray, gray: np.ndarray, sample: np.ndarray, min_level: float, min_count: int
+) -> float:
     """:func:`median_gain` in numpy, with its thresholds as arguments."""
     g0 = prev_gray.reshape(-1)[sample].astype(float)
     g1 = gray.reshape(-1)[sample].astype(float)

@@ -25,9 +25,22 @@ from probdet.mat2 import inv2, outer2, sandwich2, sandwich2_t
 from probdet.odometry import apply_eq12, eq12_jacobians
 from probdet.tracking import aperture, lk_covariance
 
-__all__ = ["floor_covariance", "measurement_covariance", "process_noise", "static_noise", "slide_noise",
-           "filter_noise", "transitions", "model_transition", "odometry_covariance", "pixel_scale",
-           "update_pixel_sigma", "mean_position", "H_POSITION", "V_STATIC_VAR"]
+__all__ = [
+    "floor_covariance",
+    "measurement_covariance",
+    "process_noise",
+    "static_noise",
+    "slide_noise",
+    "filter_noise",
+    "transitions",
+    "model_transition",
+    "odometry_covariance",
+    "pixel_scale",
+    "update_pixel_sigma",
+    "mean_position",
+    "H_POSITION",
+    "V_STATIC_VAR",
+]
 
 _I2 = np.eye(2)
 H_POSITION = np.eye(2, 4)  # the tracker measures the position of the state (X, Y, vX, vY)
@@ -40,9 +53,15 @@ def mean_position(mu: np.ndarray, x: np.ndarray) -> np.ndarray:
     return mu[:, 0, None] * x[:, 0, :2] + mu[:, 1, None] * x[:, 1, :2]
 
 
-def floor_covariance(camera: HyperbolicMirror, points_robot_m: np.ndarray, pixels_uv: np.ndarray, *,
-                     pixel_sigma: float, radial_sigma_px: float,
-                     pixel_cov: np.ndarray | None = None) -> np.ndarray:
+def floor_covariance(
+    camera: HyperbolicMirror,
+    points_robot_m: np.ndarray,
+    pixels_uv: np.ndarray,
+    *,
+    pixel_sigma: float,
+    radial_sigma_px: float,
+    pixel_cov: np.ndarray | None = None,
+) -> np.ndarray:
     """Floor covariance ``R = J^-1 S_px J^-T`` of tracked pixels, (N, 2, 2) [m^2].
 
     Parameters
@@ -68,7 +87,7 @@ def floor_covariance(camera: HyperbolicMirror, points_robot_m: np.ndarray, pixel
     rv = pixels_uv[:, 1] - camera.cy
     k = radial_sigma_px / np.sqrt(np.maximum(ru * ru + rv * rv, 1e-24))  # radial sigma / r
     S_px = outer2(np.stack([k * ru, k * rv], axis=1))
-    S_px += pixel_sigma ** 2 * _I2 if pixel_cov is None else pixel_cov
+    S_px += pixel_sigma**2 * _I2 if pixel_cov is None else pixel_cov
     return sandwich2(Jinv, S_px)
 
 
@@ -111,10 +130,18 @@ def model_transition(dt: float, params: ProbParams) -> np.ndarray:
     return np.array([[1.0 - a, a], [b, 1.0 - b]])
 
 
-def measurement_covariance(camera: HyperbolicMirror, points: np.ndarray, pixels: np.ndarray, *,
-                           noise: MeasurementNoise, pixel_sigma: float, radial_sigma_px: float = 0.0,
-                           tensor: np.ndarray | None = None, fb_error_px: np.ndarray | None = None,
-                           scale: np.ndarray | None = None) -> np.ndarray:
+def measurement_covariance(
+    camera: HyperbolicMirror,
+    points: np.ndarray,
+    pixels: np.ndarray,
+    *,
+    noise: MeasurementNoise,
+    pixel_sigma: float,
+    radial_sigma_px: float = 0.0,
+    tensor: np.ndarray | None = None,
+    fb_error_px: np.ndarray | None = None,
+    scale: np.ndarray | None = None,
+) -> np.ndarray:
     """Floor covariance (N, 2, 2) [m^2] of tracked pixels (N, 2) [px] at floor points (N, 2) [m].
 
     With ``tensor`` (N, 3), Lucas-Kanade's aperture shape (:func:`probdet.tracking.lk_covariance`);
@@ -124,27 +151,45 @@ def measurement_covariance(camera: HyperbolicMirror, points: np.ndarray, pixels:
     point gets ``iso_sigma_m^2 I``.
     """
     if not noise.jacobian_noise:
-        return np.tile(noise.iso_sigma_m ** 2 * np.eye(2), (points.shape[0], 1, 1))
-    return _measurement_cov(camera, points, pixels, tensor, fb_error_px, scale, float(pixel_sigma),
-                            float(radial_sigma_px), float(noise.aperture_power))
+        return np.tile(noise.iso_sigma_m**2 * np.eye(2), (points.shape[0], 1, 1))
+    return _measurement_cov(
+        camera,
+        points,
+        pixels,
+        tensor,
+        fb_error_px,
+        scale,
+        float(pixel_sigma),
+        float(radial_sigma_px),
+        float(noise.aperture_power),
+    )
 
 
-def _measurement_cov_numpy(camera: HyperbolicMirror, points: np.ndarray, pixels: np.ndarray,
-                           tensor: np.ndarray | None, fb_error_px: np.ndarray | None, scale: np.ndarray | None,
-                           pixel_sigma: float, radial_sigma_px: float, aperture_power: float) -> np.ndarray:
+def _measurement_cov_numpy(
+    camera: HyperbolicMirror,
+    points: np.ndarray,
+    pixels: np.ndarray,
+    tensor: np.ndarray | None,
+    fb_error_px: np.ndarray | None,
+    scale: np.ndarray | None,
+    pixel_sigma: float,
+    radial_sigma_px: float,
+    aperture_power: float,
+) -> np.ndarray:
     """:func:`measurement_covariance` with the mirror-Jacobian noise, in numpy."""
     pixel_cov = None
     if tensor is not None and aperture_power > 0:
         pixel_cov = lk_covariance(tensor, pixel_sigma=pixel_sigma, aperture_power=aperture_power)
     if scale is not None:
-        base = pixel_cov if pixel_cov is not None else pixel_sigma ** 2 * _I2[None]
+        base = pixel_cov if pixel_cov is not None else pixel_sigma**2 * _I2[None]
         pixel_cov = base * scale[:, None, None] ** 2
     if fb_error_px is not None:
         own = np.nan_to_num(fb_error_px / FB_TO_SIGMA) ** 2
-        base = pixel_cov if pixel_cov is not None else pixel_sigma ** 2 * _I2[None]
+        base = pixel_cov if pixel_cov is not None else pixel_sigma**2 * _I2[None]
         pixel_cov = base + own[:, None, None] * _I2
-    return floor_covariance(camera, points, pixels, pixel_sigma=pixel_sigma, radial_sigma_px=radial_sigma_px,
-                            pixel_cov=pixel_cov)
+    return floor_covariance(
+        camera, points, pixels, pixel_sigma=pixel_sigma, radial_sigma_px=radial_sigma_px, pixel_cov=pixel_cov
+    )
 
 
 def slide_noise(du: np.ndarray, tensor: np.ndarray, Jinv: np.ndarray, edge_slide: float) -> np.ndarray:
@@ -161,8 +206,16 @@ def slide_noise(du: np.ndarray, tensor: np.ndarray, Jinv: np.ndarray, edge_slide
     return outer2(wf * a[:, None])
 
 
-def static_noise(J: np.ndarray, du: np.ndarray, tensor: np.ndarray, dt: float, G: np.ndarray, S_odo: np.ndarray,
-                 process: ProcessNoise, scale: np.ndarray | None = None) -> np.ndarray:
+def static_noise(
+    J: np.ndarray,
+    du: np.ndarray,
+    tensor: np.ndarray,
+    dt: float,
+    G: np.ndarray,
+    S_odo: np.ndarray,
+    process: ProcessNoise,
+    scale: np.ndarray | None = None,
+) -> np.ndarray:
     """Position process noise (N, 2, 2) [m^2] of static points over one step of ``dt`` [s].
 
     The tracker's drift in time and its error proportional to the predicted image motion ``du``
@@ -172,17 +225,26 @@ def static_noise(J: np.ndarray, du: np.ndarray, tensor: np.ndarray, dt: float, G
     eq. 12's Jacobian ``G`` (N, 2, 3).
     """
     Jinv = inv2(J)
-    jitter_px2 = process.static_jitter_px ** 2 * dt + process.motion_jitter ** 2 * (du[:, 0] ** 2 + du[:, 1] ** 2)
+    jitter_px2 = process.static_jitter_px**2 * dt + process.motion_jitter**2 * (du[:, 0] ** 2 + du[:, 1] ** 2)
     if scale is not None:
-        jitter_px2 = jitter_px2 * scale ** 2
+        jitter_px2 = jitter_px2 * scale**2
     pos = jitter_px2[:, None, None] * sandwich2_t(Jinv) + G @ S_odo @ G.transpose(0, 2, 1)
     if process.edge_slide > 0:
         pos += slide_noise(du, tensor, Jinv, process.edge_slide)
     return pos
 
 
-def process_noise(camera: HyperbolicMirror, params: ProbParams, motion: np.ndarray, dt: float, points: np.ndarray,
-                  tensor: np.ndarray, *, S_odo: np.ndarray, rim: np.ndarray | None = None) -> np.ndarray:
+def process_noise(
+    camera: HyperbolicMirror,
+    params: ProbParams,
+    motion: np.ndarray,
+    dt: float,
+    points: np.ndarray,
+    tensor: np.ndarray,
+    *,
+    S_odo: np.ndarray,
+    rim: np.ndarray | None = None,
+) -> np.ndarray:
     """Process noise Q (N, 2, 4, 4) of both models for one step of tracks at ``points`` (N, 2) [m].
 
     ``motion`` (3,) is the odometry step, ``S_odo`` (3, 3) its covariance, ``tensor`` (N, 3) each
@@ -192,11 +254,11 @@ def process_noise(camera: HyperbolicMirror, params: ProbParams, motion: np.ndarr
     """
     _, G = eq12_jacobians(points, motion)
     n = points.shape[0]
-    q = params.process.accel_sigma ** 2
+    q = params.process.accel_sigma**2
     base = np.zeros((2, 4, 4))  # what every track shares: the models' velocity noise
     base[0, 2:, 2:] = V_STATIC_VAR * _I2
-    base[1, :2, :2] = q * dt ** 3 / 3.0 * _I2
-    base[1, :2, 2:] = base[1, 2:, :2] = q * dt ** 2 / 2.0 * _I2
+    base[1, :2, :2] = q * dt**3 / 3.0 * _I2
+    base[1, :2, 2:] = base[1, 2:, :2] = q * dt**2 / 2.0 * _I2
     base[1, 2:, 2:] = q * dt * _I2
     if params.measurement.jacobian_noise:
         J = camera.jacobian(points)
@@ -204,15 +266,27 @@ def process_noise(camera: HyperbolicMirror, params: ProbParams, motion: np.ndarr
         pos = static_noise(J, du, tensor, dt, G, S_odo, params.process, _scale_or_none(rim, params))
     else:
         iso = params.measurement.iso_sigma_m
-        pos = np.broadcast_to((iso ** 2 * dt) * _I2, (n, 2, 2)) + G @ S_odo @ G.transpose(0, 2, 1)
+        pos = np.broadcast_to((iso**2 * dt) * _I2, (n, 2, 2)) + G @ S_odo @ G.transpose(0, 2, 1)
     Q = np.repeat(base[None], n, axis=0)
     Q[:, :, :2, :2] += pos[:, None]
     return Q
 
 
-def filter_noise(camera: HyperbolicMirror, params: ProbParams, state: IMMState, z: np.ndarray, ok: np.ndarray,
-                 tracked_uv: np.ndarray, fb_error_px: np.ndarray, rim: np.ndarray, tensor: np.ndarray,
-                 motion: np.ndarray, S_odo: np.ndarray, dt: float, pixel_sigma: float) -> tuple[np.ndarray, np.ndarray]:
+def filter_noise(
+    camera: HyperbolicMirror,
+    params: ProbParams,
+    state: IMMState,
+    z: np.ndarray,
+    ok: np.ndarray,
+    tracked_uv: np.ndarray,
+    fb_error_px: np.ndarray,
+    rim: np.ndarray,
+    tensor: np.ndarray,
+    motion: np.ndarray,
+    S_odo: np.ndarray,
+    dt: float,
+    pixel_sigma: float,
+) -> tuple[np.ndarray, np.ndarray]:
     """The noise of one IMM cycle of L tracks: measurement R (L, 2, 2) [m^2], process Q (L, 2, 4, 4).
 
     ``state`` holds the tracks (x (L, 2, 4), mu (L, 2)); ``z`` (L, 2) [m] are their floor
@@ -224,21 +298,40 @@ def filter_noise(camera: HyperbolicMirror, params: ProbParams, state: IMMState, 
     mirror-Jacobian noise only, so the ``jacobian_noise`` ablation always takes the numpy form.
     """
     kernel = _filter_noise if params.measurement.jacobian_noise else _filter_noise_numpy
-    return kernel(camera, params, state, z, ok, tracked_uv, fb_error_px, rim, tensor, motion, S_odo, dt,
-                  float(pixel_sigma))
+    return kernel(
+        camera, params, state, z, ok, tracked_uv, fb_error_px, rim, tensor, motion, S_odo, dt, float(pixel_sigma)
+    )
 
 
-def _filter_noise_numpy(camera: HyperbolicMirror, params: ProbParams, state: IMMState, z: np.ndarray,
-                        ok: np.ndarray, tracked_uv: np.ndarray, fb_error_px: np.ndarray, rim: np.ndarray,
-                        tensor: np.ndarray, motion: np.ndarray, S_odo: np.ndarray, dt: float,
-                        pixel_sigma: float) -> tuple[np.ndarray, np.ndarray]:
+def _filter_noise_numpy(
+    camera: HyperbolicMirror,
+    params: ProbParams,
+    state: IMMState,
+    z: np.ndarray,
+    ok: np.ndarray,
+    tracked_uv: np.ndarray,
+    fb_error_px: np.ndarray,
+    rim: np.ndarray,
+    tensor: np.ndarray,
+    motion: np.ndarray,
+    S_odo: np.ndarray,
+    dt: float,
+    pixel_sigma: float,
+) -> tuple[np.ndarray, np.ndarray]:
     """:func:`filter_noise` in numpy: :func:`measurement_covariance` and :func:`process_noise`."""
     R = np.empty((z.shape[0], 2, 2))
     R[:] = _I2
     if ok.any():
-        R[ok] = measurement_covariance(camera, z[ok], tracked_uv[ok], noise=params.measurement,
-                                       pixel_sigma=pixel_sigma, tensor=tensor[ok], fb_error_px=fb_error_px[ok],
-                                       scale=_scale_or_none(rim[ok], params))
+        R[ok] = measurement_covariance(
+            camera,
+            z[ok],
+            tracked_uv[ok],
+            noise=params.measurement,
+            pixel_sigma=pixel_sigma,
+            tensor=tensor[ok],
+            fb_error_px=fb_error_px[ok],
+            scale=_scale_or_none(rim[ok], params),
+        )
     pos = mean_position(state.mu, state.x)
     Q = process_noise(camera, params, motion, dt, pos, tensor, S_odo=S_odo, rim=rim)
     return R, Q

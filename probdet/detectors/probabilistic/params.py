@@ -20,8 +20,17 @@ from probdet.odometry import OdometryNoise
 from probdet.params_from_mapping import build_params
 from probdet.tracking import LKParams
 
-__all__ = ["MeasurementNoise", "ProcessNoise", "Evidence", "TrackRules", "Threshold", "Grouping", "ProbParams",
-           "FLAT_KEYS", "V_STATIC_VAR"]
+__all__ = [
+    "MeasurementNoise",
+    "ProcessNoise",
+    "Evidence",
+    "TrackRules",
+    "Threshold",
+    "Grouping",
+    "ProbParams",
+    "FLAT_KEYS",
+    "V_STATIC_VAR",
+]
 
 V_STATIC_VAR = 1e-6  # the static model's velocity noise [m^2/s^2 per step]: its v stays 0
 
@@ -138,8 +147,14 @@ class Grouping:
     min_points: int = 1  # points a group needs to be a detection
 
 
-_GROUPS: dict[str, type] = {"measurement": MeasurementNoise, "process": ProcessNoise, "evidence": Evidence,
-                            "tracks": TrackRules, "threshold": Threshold, "grouping": Grouping}
+_GROUPS: dict[str, type] = {
+    "measurement": MeasurementNoise,
+    "process": ProcessNoise,
+    "evidence": Evidence,
+    "tracks": TrackRules,
+    "threshold": Threshold,
+    "grouping": Grouping,
+}
 _NESTED: dict[str, type] = {"floor": FloorParams, "lk": LKParams, "odometry": OdometryNoise}
 _GROUP_OF = {f.name: group for group, cls in _GROUPS.items() for f in dataclasses.fields(cls)}
 FLAT_KEYS: tuple[str, ...] = tuple(_NESTED) + tuple(_GROUP_OF)  # the keys a config may set
@@ -163,8 +178,9 @@ class ProbParams:
     def __post_init__(self) -> None:
         rim = self.tracks.rim_window_px
         if rim != 0 and not (3 <= rim < self.lk.window_px and rim % 2 == 1):
-            raise InputError(f"rim_window_px={rim} must be 0 or an odd integer in "
-                             f"[3, lk.window_px={self.lk.window_px})")
+            raise InputError(
+                f"rim_window_px={rim} must be 0 or an odd integer in [3, lk.window_px={self.lk.window_px})"
+            )
 
     @property
     def rim_noise_scale(self) -> float:

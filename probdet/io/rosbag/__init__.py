@@ -31,6 +31,16 @@ from probdet.io.rosbag.messages import (
 from probdet.io.rosbag.reader import BagSource, BagTopic, list_topics
 from probdet.io.rosbag.writer import write_bag
 
-__all__ = ["BagTopic", "BagSource", "list_topics", "write_bag", "image_from_ros", "image_from_compressed",
-           "yaw_from_quaternion", "pose_from_odometry", "RAW_ENCODINGS", "IMAGE_TYPES",
-           "ODOMETRY_TYPE"]
+__all__ = [
+    "BagTopic",
+    "BagSource",
+    "list_topics",
+    "write_bag",
+    "image_from_ros",
+    "image_from_compressed",
+    "yaw_from_quaternion",
+    "pose_from_odometry",
+    "RAW_ENCODINGS",
+    "IMAGE_TYPES",
+    "ODOMETRY_TYPE",
+]

@@ -14,8 +14,17 @@ import numpy as np
 
 from probdet.errors import InputError
 
-__all__ = ["image_from_ros", "image_from_compressed", "yaw_from_quaternion", "pose_from_odometry",
-           "stamp_ns", "encode_raw", "RAW_ENCODINGS", "IMAGE_TYPES", "ODOMETRY_TYPE"]
+__all__ = [
+    "image_from_ros",
+    "image_from_compressed",
+    "yaw_from_quaternion",
+    "pose_from_odometry",
+    "stamp_ns",
+    "encode_raw",
+    "RAW_ENCODINGS",
+    "IMAGE_TYPES",
+    "ODOMETRY_TYPE",
+]
 
 IMAGE_TYPES = ("sensor_msgs/msg/Image", "sensor_msgs/msg/CompressedImage")
 ODOMETRY_TYPE = "nav_msgs/msg/Odometry"
@@ -69,23 +78,30 @@ def image_from_ros(msg: Any, *, source: str | Path | None = None, where: str | N
     """
     enc = str(msg.encoding)
     if enc not in RAW_ENCODINGS:
-        raise InputError(f"image encoding {enc!r} is not supported; supported: "
-                         f"{', '.join(RAW_ENCODINGS)} (probdet reads 8-bit images and never "
-                         "rescales pixels)", source=source, where=where)
+        raise InputError(
+            f"image encoding {enc!r} is not supported; supported: "
+            f"{', '.join(RAW_ENCODINGS)} (probdet reads 8-bit images and never "
+            "rescales pixels)",
+            source=source,
+            where=where,
+        )
     bpp, code = RAW_ENCODINGS[enc]
     h, w, step = int(msg.height), int(msg.width), int(msg.step)
     if h <= 0 or w <= 0:
         raise InputError(f"image size {w}x{h} is empty", source=source, where=where)
     if step < w * bpp:
-        raise InputError(f"row stride step={step} is shorter than width x {bpp} bytes = {w * bpp}",
-                         source=source, where=where)
+        raise InputError(
+            f"row stride step={step} is shorter than width x {bpp} bytes = {w * bpp}", source=source, where=where
+        )
     buf = _buffer(msg.data)
     if buf.size != step * h:
-        raise InputError(f"image data has {buf.size} bytes, expected step x height = {step * h} "
-                         "(truncated or corrupt message)", source=source, where=where)
+        raise InputError(
+            f"image data has {buf.size} bytes, expected step x height = {step * h} (truncated or corrupt message)",
+            source=source,
+            where=where,
+        )
     if enc.startswith("bayer_") and (h < 2 or w < 2):
-        raise InputError(f"a Bayer image needs at least 2x2 pixels, got {w}x{h}", source=source,
-                         where=where)
+        raise InputError(f"a Bayer image needs at least 2x2 pixels, got {w}x{h}", source=source, where=where)
     if bpp == 2 and w % 2:
         raise InputError(f"a {enc} image needs an even width, got {w}", source=source, where=where)
     img = np.ascontiguousarray(buf.reshape(h, step)[:, : w * bpp]).reshape(h, w, bpp)
@@ -94,8 +110,7 @@ def image_from_ros(msg: Any, *, source: str | Path | None = None, where: str | N
     return img if code is None else cv2.cvtColor(img, code)
 
 
-def image_from_compressed(msg: Any, *, source: str | Path | None = None,
-                          where: str | None = None) -> np.ndarray:
+def image_from_compressed(msg: Any, *, source: str | Path | None = None, where: str | None = None) -> np.ndarray:
     """A ``sensor_msgs/CompressedImage`` (JPEG or PNG) as (H, W, 3) uint8 BGR.
 
     The stored channel order is ignored: OpenCV decodes JPEG and PNG into BGR. Grey images are
@@ -104,16 +119,19 @@ def image_from_compressed(msg: Any, *, source: str | Path | None = None,
     """
     fmt = str(getattr(msg, "format", ""))
     if "compresseddepth" in fmt.lower().replace(" ", ""):
-        raise InputError(f"compressed depth images are not camera frames (format {fmt!r})",
-                         source=source, where=where)
+        raise InputError(f"compressed depth images are not camera frames (format {fmt!r})", source=source, where=where)
     buf = _buffer(msg.data)
     img = cv2.imdecode(buf, cv2.IMREAD_UNCHANGED) if buf.size else None
     if img is None:
-        raise InputError(f"cannot decode the compressed image (format {fmt!r}: corrupt, truncated or "
-                         "not JPEG/PNG)", source=source, where=where)
+        raise InputError(
+            f"cannot decode the compressed image (format {fmt!r}: corrupt, truncated or not JPEG/PNG)",
+            source=source,
+            where=where,
+        )
     if img.dtype != np.uint8:
-        raise InputError(f"compressed image is {img.dtype}, expected 8-bit (format {fmt!r})",
-                         source=source, where=where)
+        raise InputError(
+            f"compressed image is {img.dtype}, expected 8-bit (format {fmt!r})", source=source, where=where
+        )
     if img.ndim == 2:
         return cv2.cvtColor(img, cv2.COLOR_GRAY2BGR)
     if img.shape[2] == 4:
@@ -161,14 +179,14 @@ def encode_raw(image_bgr: np.ndarray, encoding: str) -> tuple[np.ndarray, int]:
     elif encoding == "mono8":
         out = cv2.cvtColor(image_bgr, cv2.COLOR_BGR2GRAY)
     elif encoding.startswith("bayer_") and encoding in RAW_ENCODINGS:
-        pattern = encoding[len("bayer_"):-1]  # e.g. "rggb": colours at (0,0), (0,1), (1,0), (1,1)
+        pattern = encoding[len("bayer_") : -1]  # e.g. "rggb": colours at (0,0), (0,1), (1,0), (1,1)
         channel = {"b": 0, "g": 1, "r": 2}
         out = np.empty(image_bgr.shape[:2], dtype=np.uint8)
         for k, (dv, du) in enumerate(((0, 0), (0, 1), (1, 0), (1, 1))):
             out[dv::2, du::2] = image_bgr[dv::2, du::2, channel[pattern[k]]]
     else:
-        raise InputError(f"writing encoding {encoding!r} is not supported; use bgr8, rgb8, mono8 or "
-                         "a bayer_*8 encoding")
+        raise InputError(
+            f"writing encoding {encoding!r} is not supported; use bgr8, rgb8, mono8 or a bayer_*8 encoding"
+        )
     out = np.ascontiguousarray(out)
     return out.reshape(out.shape[0], -1), (out.shape[2] if out.ndim == 3 else 1)
-

@@ -45,8 +45,9 @@ def rosbags_module() -> Any:
     try:
         return importlib.import_module("rosbags.highlevel")
     except ImportError:
-        raise InputError("reading ROS bags needs the optional package 'rosbags': "
-                         "pip install 'probdet[ros]' (or pip install rosbags)") from None
+        raise InputError(
+            "reading ROS bags needs the optional package 'rosbags': pip install 'probdet[ros]' (or pip install rosbags)"
+        ) from None
 
 
 def _one_line(exc: BaseException) -> str:
@@ -55,8 +56,7 @@ def _one_line(exc: BaseException) -> str:
 
 
 def _bag_error(exc: BaseException, path: Path, where: str | None = None) -> InputError:
-    return InputError(f"cannot read the bag ({type(exc).__name__}: {_one_line(exc)})", source=path,
-                      where=where)
+    return InputError(f"cannot read the bag ({type(exc).__name__}: {_one_line(exc)})", source=path, where=where)
 
 
 def _reader_path(path: Path) -> Path:
@@ -73,11 +73,11 @@ def _reader_path(path: Path) -> Path:
         return path
     if suffix in (".db3", ".mcap"):
         if not (path.parent / "metadata.yaml").is_file():
-            raise InputError("a ROS 2 bag file needs its directory's metadata.yaml; give the bag "
-                             "directory", source=path)
+            raise InputError(
+                "a ROS 2 bag file needs its directory's metadata.yaml; give the bag directory", source=path
+            )
         return path.parent
-    raise InputError(f"not a bag: expected a .bag file or a ROS 2 bag directory, got {path.suffix!r}",
-                     source=path)
+    raise InputError(f"not a bag: expected a .bag file or a ROS 2 bag directory, got {path.suffix!r}", source=path)
 
 
 @contextmanager
@@ -102,8 +102,9 @@ def _open(path: Path) -> Iterator[Any]:
             pass
 
 
-def _messages(reader: Any, conns: list[Any], path: Path, topic: str,
-              time_source: Literal["header", "bag"]) -> Iterator[tuple[int, int, Any]]:
+def _messages(
+    reader: Any, conns: list[Any], path: Path, topic: str, time_source: Literal["header", "bag"]
+) -> Iterator[tuple[int, int, Any]]:
     """Yield ``(k, stamp_ns, message)`` of ``topic``, k counting from 1; bag errors -> InputError."""
     it = reader.messages(connections=conns)
     k = 0
@@ -123,8 +124,12 @@ def _messages(reader: Any, conns: list[Any], path: Path, topic: str,
         except Exception as exc:
             raise _bag_error(exc, path, where) from None
         if time_source == "header" and stamp == 0:
-            raise InputError("header stamp is zero (not set by the publisher); use the bag's record "
-                             "time instead (--time-source bag)", source=path, where=where)
+            raise InputError(
+                "header stamp is zero (not set by the publisher); use the bag's record "
+                "time instead (--time-source bag)",
+                source=path,
+                where=where,
+            )
         yield k, stamp, msg
 
 
@@ -140,8 +145,7 @@ def list_topics(path: str | Path) -> list[BagTopic]:
     with _open(path) as reader:
         try:
             topics = reader.topics
-            return [BagTopic(name, str(info.msgtype), int(info.msgcount))
-                    for name, info in sorted(topics.items())]
+            return [BagTopic(name, str(info.msgtype), int(info.msgcount)) for name, info in sorted(topics.items())]
         except Exception as exc:
             raise _bag_error(exc, path) from None
 
@@ -153,18 +157,21 @@ def _connections(reader: Any, path: Path, topic: str, types: tuple[str, ...]) ->
         raise InputError(f"no topic '{topic}' in the bag; its topics: {have}", source=path)
     msgtypes = {c.msgtype for c in conns}
     if len(msgtypes) != 1 or next(iter(msgtypes)) not in types:
-        raise InputError(f"topic '{topic}' holds {', '.join(sorted(msgtypes))}; expected "
-                         f"{' or '.join(types)}", source=path)
+        raise InputError(
+            f"topic '{topic}' holds {', '.join(sorted(msgtypes))}; expected {' or '.join(types)}", source=path
+        )
     return conns, next(iter(msgtypes))
 
 
 def _check_order(k: int, stamp: int, prev: int | None, path: Path, topic: str, what: str) -> None:
     if prev is not None and stamp <= prev:
         how = "repeats the previous one" if stamp == prev else "goes backwards"
-        raise InputError(f"time stamp {stamp / 1e9:.9f} s {how} ({prev / 1e9:.9f} s): {what} must be "
-                         "in strictly increasing time order", source=path,
-                         where=f"topic '{topic}', message {k}")
-
+        raise InputError(
+            f"time stamp {stamp / 1e9:.9f} s {how} ({prev / 1e9:.9f} s): {what} must be "
+            "in strictly increasing time order",
+            source=path,
+            where=f"topic '{topic}', message {k}",
+        )
 
 
 class BagSource:
@@ -201,9 +208,18 @@ class BagSource:
         The odometry samples: stamps [ns] and (x [m], y [m], yaw [rad]).
     """
 
-    def __init__(self, path: str | Path, *, image_topic: str, odom_topic: str,
-                 camera: HyperbolicMirror, free_space: FreeSpace, fps: float | None = None,
-                 max_gap_s: float = 0.5, time_source: Literal["header", "bag"] = "header"):
+    def __init__(
+        self,
+        path: str | Path,
+        *,
+        image_topic: str,
+        odom_topic: str,
+        camera: HyperbolicMirror,
+        free_space: FreeSpace,
+        fps: float | None = None,
+        max_gap_s: float = 0.5,
+        time_source: Literal["header", "bag"] = "header",
+    ):
         if time_source not in ("header", "bag"):
             raise InputError(f"time source must be 'header' or 'bag', got {time_source!r}")
         self.path = Path(path)
@@ -250,23 +266,31 @@ class BagSource:
             except Exception as exc:
                 raise _bag_error(exc, self.path, f"topic '{topic}', message {k}") from None
             if not all(np.isfinite(v)):
-                raise InputError(f"pose holds a non-finite value {v}", source=self.path,
-                                 where=f"topic '{topic}', message {k}, field 'pose.pose'")
+                raise InputError(
+                    f"pose holds a non-finite value {v}",
+                    source=self.path,
+                    where=f"topic '{topic}', message {k}, field 'pose.pose'",
+                )
             if not np.hypot(np.hypot(v[2], v[3]), np.hypot(v[4], v[5])) > 1e-6:
-                raise InputError("orientation quaternion is zero", source=self.path,
-                                 where=f"topic '{topic}', message {k}, field 'pose.pose.orientation'")
+                raise InputError(
+                    "orientation quaternion is zero",
+                    source=self.path,
+                    where=f"topic '{topic}', message {k}, field 'pose.pose.orientation'",
+                )
             t_ns.append(stamp)
             ks.append(k)
             vals.append(v)
             prev = stamp
         if len(t_ns) < 2:
-            raise InputError(f"topic '{topic}' has {len(t_ns)} message(s); interpolation needs at "
-                             "least 2", source=self.path)
+            raise InputError(
+                f"topic '{topic}' has {len(t_ns)} message(s); interpolation needs at least 2", source=self.path
+            )
         a = np.asarray(vals, dtype=float)
         pose = np.column_stack([a[:, 0], a[:, 1], yaw_from_quaternion(a[:, 2:6])])
         stamps = np.asarray(t_ns, dtype=np.int64)
-        check_odometry((stamps - stamps[0]) / 1e9, pose, source=self.path,
-                       where=lambda i: f"topic '{topic}', message {ks[i]}")
+        check_odometry(
+            (stamps - stamps[0]) / 1e9, pose, source=self.path, where=lambda i: f"topic '{topic}', message {ks[i]}"
+        )
         return stamps, pose
 
     def pose_at(self, stamp_ns: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -298,7 +322,7 @@ class BagSource:
                 counts.kept += 1
                 yield index, t, image, pose[0]
         if counts.kept == 0:
-            raise InputError(f"no image of topic '{topic}' has odometry on both sides "
-                             f"({counts.summary(self.max_gap_s)})", source=self.path)
-
-
+            raise InputError(
+                f"no image of topic '{topic}' has odometry on both sides ({counts.summary(self.max_gap_s)})",
+                source=self.path,
+            )

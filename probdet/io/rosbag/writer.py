@@ -18,12 +18,19 @@ from probdet.io.rosbag.reader import rosbags_module
 __all__ = ["write_bag"]
 
 
-def write_bag(path: str | Path, *, images: Iterator[tuple[int, np.ndarray]] | list[tuple[int, np.ndarray]],
-              odometry: Iterator[tuple[int, np.ndarray]] | list[tuple[int, np.ndarray]],
-              ros: Literal[1, 2] = 1, storage: Literal["sqlite3", "mcap"] = "sqlite3",
-              image_format: Literal["raw", "jpeg", "png"] = "raw", encoding: str = "bgr8",
-              jpeg_quality: int = 95, image_topic: str = "/camera/image",
-              odom_topic: str = "/odom") -> Path:
+def write_bag(
+    path: str | Path,
+    *,
+    images: Iterator[tuple[int, np.ndarray]] | list[tuple[int, np.ndarray]],
+    odometry: Iterator[tuple[int, np.ndarray]] | list[tuple[int, np.ndarray]],
+    ros: Literal[1, 2] = 1,
+    storage: Literal["sqlite3", "mcap"] = "sqlite3",
+    image_format: Literal["raw", "jpeg", "png"] = "raw",
+    encoding: str = "bgr8",
+    jpeg_quality: int = 95,
+    image_topic: str = "/camera/image",
+    odom_topic: str = "/odom",
+) -> Path:
     """Write images and odometry as a ROS 1 ``.bag`` or a ROS 2 bag directory.
 
     For tests and for replaying probdet sequences through ROS tools. Messages are written in
@@ -67,32 +74,46 @@ def write_bag(path: str | Path, *, images: Iterator[tuple[int, np.ndarray]] | li
         if image_format == "raw":
             rows, bpp = encode_raw(img, encoding)
             return "sensor_msgs/msg/Image", T["sensor_msgs/msg/Image"](
-                header=header(stamp, "camera"), height=rows.shape[0], width=rows.shape[1] // bpp,
-                encoding=encoding, is_bigendian=0, step=rows.shape[1], data=rows.reshape(-1))
-        ext, params = (".jpg", [cv2.IMWRITE_JPEG_QUALITY, int(jpeg_quality)]) if image_format == "jpeg" \
-            else (".png", [])
+                header=header(stamp, "camera"),
+                height=rows.shape[0],
+                width=rows.shape[1] // bpp,
+                encoding=encoding,
+                is_bigendian=0,
+                step=rows.shape[1],
+                data=rows.reshape(-1),
+            )
+        ext, params = (
+            (".jpg", [cv2.IMWRITE_JPEG_QUALITY, int(jpeg_quality)]) if image_format == "jpeg" else (".png", [])
+        )
         ok, enc = cv2.imencode(ext, img, params)
         if not ok:
             raise RuntimeError(f"{image_format} encoding failed")
         return "sensor_msgs/msg/CompressedImage", T["sensor_msgs/msg/CompressedImage"](
-            header=header(stamp, "camera"), format=f"bgr8; {image_format} compressed bgr8",
-            data=enc.reshape(-1))
+            header=header(stamp, "camera"), format=f"bgr8; {image_format} compressed bgr8", data=enc.reshape(-1)
+        )
 
     def odom_msg(stamp: int, pose: np.ndarray) -> Any:
         x, y, yaw = (float(v) for v in pose)
         G = "geometry_msgs/msg/"
-        p = T[G + "Pose"](position=T[G + "Point"](x=x, y=y, z=0.0),
-                          orientation=T[G + "Quaternion"](x=0.0, y=0.0, z=float(np.sin(yaw / 2)),
-                                                          w=float(np.cos(yaw / 2))))
+        p = T[G + "Pose"](
+            position=T[G + "Point"](x=x, y=y, z=0.0),
+            orientation=T[G + "Quaternion"](x=0.0, y=0.0, z=float(np.sin(yaw / 2)), w=float(np.cos(yaw / 2))),
+        )
         zero = T[G + "Vector3"](x=0.0, y=0.0, z=0.0)
         return T["nav_msgs/msg/Odometry"](
-            header=header(stamp, "odom"), child_frame_id="base_link",
+            header=header(stamp, "odom"),
+            child_frame_id="base_link",
             pose=T[G + "PoseWithCovariance"](pose=p, covariance=np.zeros(36)),
-            twist=T[G + "TwistWithCovariance"](twist=T[G + "Twist"](linear=zero, angular=zero),
-                                               covariance=np.zeros(36)))
+            twist=T[G + "TwistWithCovariance"](
+                twist=T[G + "Twist"](linear=zero, angular=zero), covariance=np.zeros(36)
+            ),
+        )
 
-    events = sorted([(int(s), 1, "odom", np.asarray(p, dtype=float)) for s, p in odometry]
-                    + [(int(s), 0, "image", img) for s, img in images], key=lambda e: (e[0], e[1]))
+    events = sorted(
+        [(int(s), 1, "odom", np.asarray(p, dtype=float)) for s, p in odometry]
+        + [(int(s), 0, "image", img) for s, img in images],
+        key=lambda e: (e[0], e[1]),
+    )
     itype = "sensor_msgs/msg/Image" if image_format == "raw" else "sensor_msgs/msg/CompressedImage"
     writer: Any
     serialize = ts.serialize_ros1 if ros == 1 else ts.serialize_cdr
@@ -113,8 +134,7 @@ def write_bag(path: str | Path, *, images: Iterator[tuple[int, np.ndarray]] | li
                     msgtype, msg = image_msg(stamp, payload)
                     writer.write(c_img, stamp, serialize(msg, msgtype))
                 else:
-                    writer.write(c_odo, stamp, serialize(odom_msg(stamp, payload),
-                                                         "nav_msgs/msg/Odometry"))
+                    writer.write(c_odo, stamp, serialize(odom_msg(stamp, payload), "nav_msgs/msg/Odometry"))
     return path
 
 
