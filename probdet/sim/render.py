@@ -22,7 +22,38 @@ from probdet.sim.rays import RayTable, image_bbox, lift_to_sphere, make_rays
 from probdet.sim.scene import Box, Cylinder, Scene
 from probdet.sim.shapes import bake_contact_shadows, draw_box, draw_cylinder, draw_shadow, draw_walls
 
-__all__ = ["RayTable", "make_rays", "render_frame", "image_bbox", "lift_to_sphere", "bake_contact_shadows"]
+__all__ = [
+    "RayTable",
+    "make_rays",
+    "render_frame",
+    "floor_lookup",
+    "image_bbox",
+    "lift_to_sphere",
+    "bake_contact_shadows",
+]
+
+
+def floor_lookup(rays: RayTable, scene: Scene, pose_world: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Where the robot at ``pose_world`` sees the floor texture: the first stage of every render.
+
+    Returns the pose (3,) as floats, the mirror focus in the world frame ``focus_w`` (2,) [m], and
+    ``mapxy`` (H*k, W*k, 2) float32: each supersample's floor point in texel coordinates of
+    ``scene.floor`` (for :func:`cv2.remap`).
+    """
+    pose = np.asarray(pose_world, dtype=float)
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    cam = rays.camera
+    focus_w = pose[:2] + np.array([c * cam.mount_x - s * cam.mount_y, s * cam.mount_x + c * cam.mount_y])
+    tex = scene.floor
+    res = tex.resolution_m
+    M = np.array(
+        [
+            [c / res, -s / res, (pose[0] - tex.origin_m[0]) / res - 0.5],
+            [s / res, c / res, (pose[1] - tex.origin_m[1]) / res - 0.5],
+        ],
+        dtype=np.float64,
+    )
+    return pose, focus_w, cv2.transform(rays.floor_robot, M)
 
 
 def render_frame(
@@ -64,20 +95,9 @@ def render_frame(
     ndarray, shape (H, W, 3), uint8
         BGR image; exactly 0 outside the usable annulus.
     """
-    pose = np.asarray(pose_world, dtype=float)
+    pose, focus_w, mapxy = floor_lookup(rays, scene, pose_world)
     c, s = math.cos(pose[2]), math.sin(pose[2])
-    cam = rays.camera
-    focus_w = pose[:2] + np.array([c * cam.mount_x - s * cam.mount_y, s * cam.mount_x + c * cam.mount_y])
     tex = scene.floor
-    res = tex.resolution_m
-    M = np.array(
-        [
-            [c / res, -s / res, (pose[0] - tex.origin_m[0]) / res - 0.5],
-            [s / res, c / res, (pose[1] - tex.origin_m[1]) / res - 0.5],
-        ],
-        dtype=np.float64,
-    )
-    mapxy = cv2.transform(rays.floor_robot, M)
     fine = cv2.remap(tex.fine, mapxy, None, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
     coarse = cv2.remap(tex.coarse, mapxy, None, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
     colour = cv2.blendLinear(fine, coarse, rays.fine_w, rays.coarse_w)

@@ -10,11 +10,11 @@ from __future__ import annotations
 
 import math
 
-import cv2
 import numpy as np
 
 from probdet.floor import RayGrid
 from probdet.sim.rays import RayTable
+from probdet.sim.render import floor_lookup
 from probdet.sim.scene import Cylinder, Scene
 from probdet.sim.shapes import draw_box, draw_cylinder, draw_walls
 
@@ -27,20 +27,8 @@ def floor_seen(rays: RayTable, scene: Scene, pose_world: np.ndarray, t_s: float)
 
     ``pose_world`` (3,) is the robot's true pose, ``t_s`` [s] the time at which actors are placed.
     """
-    pose = np.asarray(pose_world, dtype=float)
+    pose, focus_w, mapxy = floor_lookup(rays, scene, pose_world)
     c, s = math.cos(pose[2]), math.sin(pose[2])
-    cam = rays.camera
-    focus_w = pose[:2] + np.array([c * cam.mount_x - s * cam.mount_y, s * cam.mount_x + c * cam.mount_y])
-    tex = scene.floor
-    res = tex.resolution_m
-    M = np.array(
-        [
-            [c / res, -s / res, (pose[0] - tex.origin_m[0]) / res - 0.5],
-            [s / res, c / res, (pose[1] - tex.origin_m[1]) / res - 0.5],
-        ],
-        dtype=np.float64,
-    )
-    mapxy = cv2.transform(rays.floor_robot, M)
     depth = rays.t_floor.copy()
     colour = np.zeros(depth.shape + (3,), dtype=np.uint8)  # not used: only depth matters
     light_w = scene.light.unit()
