@@ -2,7 +2,9 @@
 
 A batched state (:class:`~probdet.filters.GaussianState`, :class:`~probdet.filters.IMMState`) is a
 frozen dataclass whose fields are arrays sharing a leading axis of filters. :func:`take`,
-:func:`concatenate` and :func:`assign` select, join and overwrite rows of any such state.
+:func:`concatenate` and :func:`assign` select, join and overwrite rows of any such state;
+:func:`assign_many` writes several sets of rows with one copy of the arrays (a step's updated rows
+and its births, say).
 
 :class:`TrackBank` keeps the tracks in a fixed number of slots (its capacity ``C``) with an
 ``alive`` mask and a stable integer id per track. Filters run over all ``C`` slots at once with
@@ -18,24 +20,31 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, fields
+from functools import cache
 from typing import Any, Generic, TypeVar
 
 import numpy as np
 
 from probdet.errors import InputError
 
-__all__ = ["take", "concatenate", "assign", "num_rows", "TrackBank"]
+__all__ = ["take", "concatenate", "assign", "assign_many", "num_rows", "TrackBank"]
 
 S = TypeVar("S")
 
 
+@cache
+def _names(kind: type) -> tuple[str, ...]:
+    """The field names of a batched state's class (looked up once per class)."""
+    return tuple(f.name for f in fields(kind))
+
+
 def _arrays(state: Any) -> dict[str, np.ndarray]:
-    return {f.name: getattr(state, f.name) for f in fields(state)}
+    return {k: getattr(state, k) for k in _names(type(state))}
 
 
 def num_rows(state: Any) -> int:
     """Number of filters (the leading axis shared by every field) of a batched state."""
-    return int(next(iter(_arrays(state).values())).shape[0])
+    return int(getattr(state, _names(type(state))[0]).shape[0])
 
 
 def take(state: S, index: np.ndarray | Sequence[int] | slice) -> S:
@@ -75,14 +84,35 @@ def assign(state: S, index: np.ndarray | Sequence[int], rows: S) -> S:
     >>> new.x.ravel(), s.x.ravel()
     (array([0., 0., 7.]), array([0., 0., 0.]))
     """
-    if type(rows) is not type(state):
-        raise InputError(f"rows must be a {type(state).__name__}, got {type(rows).__name__}")
+    return assign_many(state, [(index, rows)])
+
+
+def assign_many(state: S, updates: Sequence[tuple[np.ndarray | Sequence[int], S]]) -> S:
+    """A copy of ``state`` with the rows of each ``(index, rows)`` of ``updates`` written in turn.
+
+    Where two updates write the same row the later one wins, as a sequence of :func:`assign` calls
+    would give; the arrays are copied once, however many updates there are.
+
+    Examples
+    --------
+    >>> from probdet.filters import GaussianState
+    >>> s = GaussianState(np.zeros((4, 1)), np.ones((4, 1, 1)))
+    >>> new = assign_many(s, [([0, 1], GaussianState([[1.0], [2.0]], np.ones((2, 1, 1)))),
+    ...                       ([1, 3], GaussianState([[5.0], [6.0]], np.ones((2, 1, 1))))])
+    >>> new.x.ravel(), s.x.ravel()
+    (array([1., 5., 0., 6.]), array([0., 0., 0., 0.]))
+    """
+    kind = type(state)
+    for _, rows in updates:
+        if type(rows) is not kind:
+            raise InputError(f"rows must be a {kind.__name__}, got {type(rows).__name__}")
     out = {}
-    for k, v in _arrays(state).items():
-        a = v.copy()
-        a[index] = getattr(rows, k)
+    for k in _names(kind):
+        a = getattr(state, k).copy()
+        for index, rows in updates:
+            a[index] = getattr(rows, k)
         out[k] = a
-    return type(state)(**out)
+    return kind(**out)
 
 
 @dataclass(frozen=True, slots=True)

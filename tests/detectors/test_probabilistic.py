@@ -174,15 +174,15 @@ def test_only_points_seeded_in_the_previous_frame_are_re_detected(tmp_path, monk
         det = make_detector("probabilistic", seq.camera, {"redetect": rule}, free_space=seq.free_space)
         seen = ages.setdefault(rule, [])
 
-        def record(slots, bank, *args, _seen=seen, _orig=original, **kwargs):
-            _seen.extend(bank.state.age_s[slots])  # after this frame's step was added
-            return _orig(slots, bank, *args, **kwargs)
+        def record(slots, *args, _seen=seen, _orig=original, _det=det, **kwargs):
+            _seen.extend(_det.bank.state.age_s[slots])  # the bank as the frame found it
+            return _orig(slots, *args, **kwargs)
 
         monkeypatch.setattr(detector_mod, "redetect", record)
         for f in frames:
             det.step(f)
     dt = float(np.median(np.diff(seq.odometry.t)))
-    assert len(ages["new"]) > 0 and np.allclose(ages["new"], dt, rtol=0.2)
+    assert len(ages["new"]) > 0 and np.all(np.asarray(ages["new"]) == 0.0)  # seeded at the end of the last frame
     assert np.max(ages["all"]) > 3 * dt
     assert ages["off"] == []
 

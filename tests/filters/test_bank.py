@@ -19,6 +19,7 @@ from probdet.filters import (
     take,
     update,
 )
+from probdet.filters.bank import assign_many
 
 F = np.array([[1.0, 0.1], [0.0, 1.0]])
 Q = 0.01 * np.eye(2)
@@ -139,3 +140,21 @@ def test_bank_errors() -> None:
     with pytest.raises(InputError, match="one type"):
         concatenate([GaussianState([[1.0]], [[[1.0]]]), IMMState.broadcast(np.zeros(1), np.eye(1),
                                                                            np.array([1.0, 1.0]), N=1)])
+
+
+def test_assign_many_equals_assign_in_turn_and_leaves_the_state() -> None:
+    """Overlapping updates: the later one wins, as successive assign calls; the input keeps its numbers."""
+    rng = np.random.default_rng(7103)
+    state = _rows(rng, 10)
+    before = state.x.copy()
+    updates = [(np.array([1, 4, 7]), _rows(rng, 3)), (np.array([4, 9]), _rows(rng, 2)),
+               (np.array([0, 7]), _rows(rng, 2))]
+    one = assign_many(state, updates)
+    turn = state
+    for index, rows in updates:
+        turn = assign(turn, index, rows)
+    assert np.array_equal(one.x, turn.x) and np.array_equal(one.P, turn.P)
+    assert np.array_equal(one.x[4], updates[1][1].x[0]) and np.array_equal(one.x[7], updates[2][1].x[1])
+    assert np.array_equal(state.x, before) and one.x is not state.x
+    with pytest.raises(InputError, match="rows must be a GaussianState"):
+        assign_many(state, [(np.array([0]), IMMState.broadcast(np.zeros(2), np.eye(2), np.ones(1), N=1))])

@@ -36,13 +36,16 @@ from probdet.detectors.probabilistic.redetect import redetect
 from probdet.detectors.probabilistic.tracks import (
     PointTracks,
     at_rim,
+    begin_update,
+    current,
     empty_bank,
     ray_of,
     renew,
+    restart,
     seed,
     track,
+    trackers,
     window_tensors,
-    with_rows,
 )
 from probdet.filters import imm_step, take
 from probdet.odometry import apply_eq12, relative_motion
@@ -73,6 +76,7 @@ class ProbabilisticDetector:
                               window_px=params.tracks.rim_window_px or params.lk.window_px,
                               max_sigma=params.threshold.sigma_start)
         self.gate = float(chi2.ppf(params.evidence.confidence, df=2))
+        self.trackers = trackers(params)
         self.bank = empty_bank(params)
         self.sigma = np.full(params.floor.n_rays, params.threshold.sigma_start)
         self.pixel_sigma = params.measurement.pixel_sigma or camera.pixel_sigma
@@ -104,7 +108,7 @@ class ProbabilisticDetector:
         if rim.any():  # the rim points' search starts at their static prediction (tracks.rim_tracker)
             guess = np.full((live.size, 2), np.nan)
             guess[rim] = camera.project(apply_eq12(pos[rim], motion))
-        tr = track(prev_gray, rec.gray, rows.pixels_uv, p.lk, rim, p, guess)
+        tr = track(prev_gray, rec.gray, rows.pixels_uv, p.lk, rim, self.trackers.rim, guess)
         fp = camera.floor_point(np.where(tr.valid[:, None], tr.pixels_uv, -1.0))
         ok = tr.valid & fp.valid
         # in units of the main window's noise: the rim window's errors are larger by the side ratio
@@ -128,18 +132,21 @@ class ProbabilisticDetector:
             inside = np.isfinite(uv_est[:, 0])
             uv_next = tr.pixels_uv.copy()
             uv_next[np.flatnonzero(ok)[inside]] = uv_est[inside]
-        bank = with_rows(self.bank, live, PointTracks(post.x, post.P, mu, np.where(ok[:, None], uv_next, np.nan),
-                                                      rows.age_s + dt))
+        # the live rows after the filter; the bank itself is written once, at the end of the frame (renew)
+        update = begin_update(self.bank, live, PointTracks(post.x, post.P, mu, np.where(ok[:, None], uv_next, np.nan),
+                                                           rows.age_s + dt))
+        measured = live[ok]
         new = np.zeros(cap, dtype=bool)
         new[live] = rows.age_s == 0.0  # seeded at the end of the previous frame
         meas = np.zeros(cap, dtype=bool)
-        meas[live[ok]] = True
+        meas[measured] = True
         d2 = np.full(cap, np.nan)  # the static model's squared Mahalanobis distance
         d2[live] = res.d2[:, 0]
         with np.errstate(invalid="ignore"):
             fails_gate = meas & (d2 > self.gate)
         if ev.temporal:
-            p_moving = np.where(meas, bank.state.mu[:, 1], 0.0)
+            p_moving = np.zeros(cap)
+            p_moving[measured] = mu[ok, 1]
             candidate = meas & (p_moving >= ev.confidence)
         else:  # the gate alone on this frame pair: the Mahalanobis form of the paper's CE
             p_moving = np.where(meas, chi2.cdf(np.nan_to_num(d2), df=2), 0.0)
@@ -151,22 +158,27 @@ class ProbabilisticDetector:
             again &= new
         elif p.threshold.redetect == "off":
             again[:] = False
-        red = redetect(np.flatnonzero(again), bank, self.sigma, prev=prev, rec=rec, motion=motion,
-                       prev_gray=prev_gray, S_odo=S_odo, camera=camera, front=self.front, params=p,
-                       pixel_sigma=self.pixel_sigma, gate=self.gate)
-        bank, sigma = red.bank, red.sigma.copy()
+        again_live = np.flatnonzero(again[live])  # every candidate is live
+        red = redetect(live[again_live], update.rows.pixels_uv[again_live], self.sigma, prev=prev, rec=rec,
+                       motion=motion, prev_gray=prev_gray, S_odo=S_odo, camera=camera, front=self.front, params=p,
+                       trackers=self.trackers, pixel_sigma=self.pixel_sigma, gate=self.gate)
+        sigma = red.sigma.copy()
+        if red.rescued.size:  # their tracks restart, static, at the relocated points
+            update = restart(update, red.rescued, red.rescued_uv, red.rescued_m, camera, p,
+                             pixel_sigma=self.pixel_sigma, gate=self.gate)
         moving = candidate.copy()
         moving[red.rescued] = False
         label = np.full(cap, UNKNOWN)
         label[meas] = STATIC
         label[moving] = MOVING
+        pixels = current(update, "pixels_uv")
         th = p.threshold
         if th.sigma_recover > 0:
-            rays_ok = ray_of(camera, bank.state.pixels_uv[meas & ~fails_gate], p.floor.n_rays)
+            rays_ok = ray_of(camera, pixels[meas & ~fails_gate], p.floor.n_rays)
             sigma[rays_ok] = np.minimum(sigma[rays_ok] + th.sigma_recover, th.sigma_start)
-        points = mean_position(bank.state.mu, bank.state.x)
-        points[~meas] = np.nan
-        self.last = ClassifiedPoints(label, bank.state.pixels_uv.copy(), points, np.sqrt(d2))
+        points = np.full((cap, 2), np.nan)
+        points[measured] = mean_position(update.rows.mu[ok], update.rows.x[ok])
+        self.last = ClassifiedPoints(label, pixels, points, np.sqrt(d2))
         g = p.grouping
         dets = group_points(points[moving], p_moving[moving], max_gap_rad=np.radians(g.group_deg),
                             min_points=g.min_points, max_gap_m=g.group_m)
@@ -174,7 +186,7 @@ class ProbabilisticDetector:
         if p.tracks.occlusion_jump_px > 0:
             usable &= ~self.front.beside_nearer(red.boundary_uv, red.found, window_px=p.lk.window_px,
                                                 jump_px=p.tracks.occlusion_jump_px)
-        self.bank = renew(bank, camera, p, measured=meas, rescued=red.rescued, boundary_uv=red.boundary_uv,
+        self.bank = renew(update, camera, p, measured=meas, rescued=red.rescued, boundary_uv=red.boundary_uv,
                           usable=usable, points_m=red.points_m, pixel_sigma=self.pixel_sigma, gate=self.gate)
         self.sigma = sigma
         return dets

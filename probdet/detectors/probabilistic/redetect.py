@@ -5,12 +5,12 @@ rather than a mover. Its ray is scanned again at ``sigma - dsigma``; the re-dete
 tracked back into the previous frame from where a static floor point would have been (eq. 12
 backwards), and gated again, with both ends' measurement noise and the odometry noise. A point
 that passes is a static floor point: its track restarts there, static, and its ray keeps the
-lower threshold.
+lower threshold (the detector restarts its track there, ``tracks.restart``).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -18,7 +18,7 @@ from probdet.camera import HyperbolicMirror
 from probdet.detectors.frontend import FrameRecord, FrontEnd
 from probdet.detectors.probabilistic.noise import measurement_covariance, pixel_scale
 from probdet.detectors.probabilistic.params import ProbParams
-from probdet.detectors.probabilistic.tracks import Bank, at_rim, ray_of, seed, track
+from probdet.detectors.probabilistic.tracks import Trackers, at_rim, ray_of, track
 from probdet.mat2 import mahalanobis2
 from probdet.odometry import apply_eq12, eq12_jacobians, relative_motion
 
@@ -27,31 +27,35 @@ __all__ = ["Redetection", "redetect"]
 
 @dataclass(frozen=True, slots=True)
 class Redetection:
-    """What a re-detection changes: the bank, the per-ray thresholds and the rays' boundary points."""
+    """What a re-detection finds: the per-ray thresholds, the rescued tracks' new points and the rays'
+    boundary points."""
 
-    bank: Bank  # the rescued tracks restarted at their relocated points
     sigma: np.ndarray  # (R,) eq. 9 thresholds, lowered on the rescued rays [1]
     rescued: np.ndarray  # (K,) slots whose point was found consistent with a static floor point
+    rescued_uv: np.ndarray  # (K, 2) their relocated pixels [px], where their tracks restart, static
+    rescued_m: np.ndarray  # (K, 2) and those pixels' floor points [m]
     boundary_uv: np.ndarray  # (R, 2) each ray's boundary pixel [px], relocated on the rescued rays
     found: np.ndarray  # (R,) whether the ray has one
     points_m: np.ndarray  # (R, 2) their floor points [m]
 
 
-def redetect(slots: np.ndarray, bank: Bank, sigma: np.ndarray, *, prev: FrameRecord, rec: FrameRecord,
+def redetect(slots: np.ndarray, pixels_uv: np.ndarray, sigma: np.ndarray, *, prev: FrameRecord, rec: FrameRecord,
              motion: np.ndarray, prev_gray: np.ndarray, S_odo: np.ndarray, camera: HyperbolicMirror,
-             front: FrontEnd, params: ProbParams, pixel_sigma: float, gate: float) -> Redetection:
-    """Re-scan the rays of ``slots`` (K,) at ``sigma - dsigma``, track back, gate again.
+             front: FrontEnd, params: ProbParams, trackers: Trackers, pixel_sigma: float,
+             gate: float) -> Redetection:
+    """Re-scan the rays of the tracks in ``slots`` (K,), at pixels ``pixels_uv`` (K, 2) [px], at
+    ``sigma - dsigma``, track back, gate again.
 
     ``prev`` and ``rec`` are the front end's records of the previous and the current frame,
     ``motion`` (3,) the odometry step between them and ``S_odo`` (3, 3) its covariance,
-    ``prev_gray`` the previous tracking image (gain-matched), ``gate`` the chi-square threshold.
-    ``rec`` is not changed: the relocated boundary points come back in the result.
+    ``prev_gray`` the previous tracking image (gain-matched), ``trackers`` the detector's
+    Lucas-Kanade settings, ``gate`` the chi-square threshold. ``rec`` is not changed: the relocated
+    boundary points come back in the result.
     """
     p = params
-    kept = Redetection(bank, sigma, slots[:0], rec.boundary_uv, rec.found, rec.points_m)
     if slots.size == 0:
-        return replace(kept, rescued=slots)
-    rays = ray_of(camera, bank.state.pixels_uv[slots], p.floor.n_rays)
+        return Redetection(sigma, slots, pixels_uv, pixels_uv, rec.boundary_uv, rec.found, rec.points_m)
+    rays = ray_of(camera, pixels_uv, p.floor.n_rays)
     lowered = np.maximum(sigma[rays] - p.threshold.dsigma, p.threshold.sigma_min)
     sig = sigma.copy()
     sig[rays] = lowered
@@ -65,13 +69,12 @@ def redetect(slots: np.ndarray, bank: Bank, sigma: np.ndarray, *, prev: FrameRec
     # where that point was in the previous frame (eq. 12 backwards) and need only bridge the
     # prediction's error, a pixel or two (one pyramid level)
     before = apply_eq12(new_fp.points_robot_m, relative_motion(rec.pose, prev.pose))
-    back = track(rec.gray, prev_gray, b_uv, replace(p.lk, fb_max_px=0.0, levels=min(1, p.lk.levels)), back_rim, p,
-                 camera.project(before))
+    back = track(rec.gray, prev_gray, b_uv, trackers.back, back_rim, trackers.back_rim, camera.project(before))
     old_fp = camera.floor_point(np.where(back.valid[:, None], back.pixels_uv, -1.0))
     new_m, old_m = new_fp.points_robot_m, old_fp.points_robot_m
     ok = b_found & back.valid & new_fp.valid & old_fp.valid
     if not ok.any():
-        return kept
+        return Redetection(sigma, slots[:0], b_uv[:0], b_uv[:0], rec.boundary_uv, rec.found, rec.points_m)
     pred = apply_eq12(old_m[ok], motion)
     k = int(ok.sum())  # both ends' covariances in one call
     rim = np.concatenate([np.zeros(k, dtype=bool), back_rim[ok]])
@@ -88,13 +91,11 @@ def redetect(slots: np.ndarray, bank: Bank, sigma: np.ndarray, *, prev: FrameRec
     passed[np.flatnonzero(ok)[d2 <= gate]] = True
     s_ok, r_ok = slots[passed], rays[passed]
     if s_ok.size == 0:
-        return kept
+        return Redetection(sigma, s_ok, b_uv[:0], b_uv[:0], rec.boundary_uv, rec.found, rec.points_m)
     sigma = sigma.copy()
     sigma[r_ok] = lowered[passed]
     boundary_uv, found, points_m = rec.boundary_uv.copy(), rec.found.copy(), rec.points_m.copy()
     boundary_uv[r_ok] = b_uv[passed]
     points_m[r_ok] = new_m[passed]
     found[r_ok] = True
-    # restart the rescued tracks, static, at their relocated points
-    bank = seed(bank.kill_slots(s_ok), camera, p, b_uv[passed], new_m[passed], pixel_sigma=pixel_sigma, gate=gate)
-    return Redetection(bank, sigma, s_ok, boundary_uv, found, points_m)
+    return Redetection(sigma, s_ok, b_uv[passed], new_m[passed], boundary_uv, found, points_m)

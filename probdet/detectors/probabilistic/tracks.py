@@ -6,7 +6,10 @@ the boundary of its direction, when another track follows the same boundary poin
 older than ``max_age_s``; every ray whose boundary point no track follows gets a new one. A new
 track inherits the evidence of the nearest old track that is statistically the same point.
 
-Every function returns a new bank; none writes into a bank's arrays.
+A frame changes the bank three times: the filter updates the live rows, the re-detection restarts
+some tracks in free slots, and :func:`renew` kills and gives birth. The changes are collected in a
+:class:`FrameUpdate` (the bank it started from, untouched, and the rows to write) and written by
+:func:`renew` into a new bank with one copy of the arrays. No function writes into a bank's arrays.
 """
 
 from __future__ import annotations
@@ -20,12 +23,13 @@ from probdet.camera import HyperbolicMirror
 from probdet.detectors.probabilistic import _tracks_compiled
 from probdet.detectors.probabilistic.noise import mean_position, measurement_covariance
 from probdet.detectors.probabilistic.params import ProbParams
-from probdet.filters import IMMState, TrackBank, assign
+from probdet.filters import IMMState, TrackBank, assign, take
+from probdet.filters.bank import assign_many
 from probdet.mat2 import mahalanobis2
 from probdet.tracking import LKParams, Track, track_points, window_tensor
 
-__all__ = ["PointTracks", "empty_bank", "with_rows", "seed", "renew", "ray_of", "at_rim", "rim_tracker", "track",
-           "window_tensors"]
+__all__ = ["PointTracks", "FrameUpdate", "Trackers", "empty_bank", "begin_update", "current", "seed", "restart",
+           "renew", "ray_of", "at_rim", "rim_tracker", "trackers", "track", "window_tensors"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -47,6 +51,35 @@ class PointTracks:
 Bank = TrackBank[PointTracks]
 
 
+@dataclass(frozen=True, slots=True)
+class FrameUpdate:
+    """A bank and one frame's changes to it, not yet written.
+
+    ``bank`` is the bank at the start of the frame (its arrays are never written). The rows of its
+    live slots ``live`` (L,) are ``rows`` (L rows, their filtered values, restarted tracks already
+    replaced), then each ``(slots, rows)`` of ``born`` is written in turn (restarted tracks in
+    free slots). ``alive``, ``ids`` and ``next_id`` are the bank's after those changes.
+    """
+
+    bank: Bank
+    live: np.ndarray  # (L,) slots alive at the start of the frame, ascending
+    rows: PointTracks  # (L rows) their rows now
+    alive: np.ndarray  # (C,) bool
+    ids: np.ndarray  # (C,) int64, -1 in free slots
+    next_id: int
+    born: tuple[tuple[np.ndarray, PointTracks], ...] = ()
+
+
+@dataclass(frozen=True, slots=True)
+class Trackers:
+    """The Lucas-Kanade settings of a detector, built once from its parameters."""
+
+    main: LKParams  # frame to frame
+    rim: LKParams | None  # frame to frame, points near the rim (:func:`rim_tracker`); None: no rim window
+    back: LKParams  # re-detected points back into the previous frame: no forward-backward check, <= 1 level
+    back_rim: LKParams | None  # the same near the rim
+
+
 def empty_bank(params: ProbParams) -> Bank:
     """A bank of two free slots per ray (at most one track per ray survives :func:`renew`)."""
     prior = params.evidence.prior_moving
@@ -55,18 +88,18 @@ def empty_bank(params: ProbParams) -> Bank:
     return TrackBank.empty(filler, capacity=2 * params.floor.n_rays)
 
 
-def with_rows(bank: Bank, slots: np.ndarray, rows: PointTracks) -> Bank:
-    """``bank`` with the rows of ``slots`` (K,) replaced by ``rows`` (K rows); alive and ids kept."""
-    return bank.with_state(assign(bank.state, slots, rows))
+def begin_update(bank: Bank, live: np.ndarray, rows: PointTracks) -> FrameUpdate:
+    """The frame's first change to ``bank``: its live slots ``live`` (L,) (ascending) get ``rows`` (L rows)."""
+    return FrameUpdate(bank, live, rows, bank.alive, bank.ids, bank.next_id)
 
 
-def _with_alive(bank: Bank, alive: np.ndarray) -> Bank:
-    """``bank`` with the live slots ``alive`` (C,): slots that die free their id, slots that come
-    back to life (a rescued track's old slot) get a new one."""
-    revived = alive & (bank.ids < 0)
-    ids = np.where(alive, bank.ids, -1)
-    ids[revived] = np.arange(bank.next_id, bank.next_id + int(revived.sum()))
-    return TrackBank(bank.state, alive.copy(), ids, bank.next_id + int(revived.sum()))
+def current(update: FrameUpdate, name: str) -> np.ndarray:
+    """A new array of field ``name`` of :class:`PointTracks` over all C slots, as the bank stands after ``update``."""
+    a = getattr(update.bank.state, name).copy()
+    a[update.live] = getattr(update.rows, name)
+    for slots, rows in update.born:
+        a[slots] = getattr(rows, name)
+    return a
 
 
 def ray_of(camera: HyperbolicMirror, pixels_uv: np.ndarray, n_rays: int) -> np.ndarray:
@@ -87,6 +120,15 @@ def rim_tracker(params: ProbParams) -> LKParams | None:
     return replace(params.lk, window_px=rim, levels=0) if rim else None
 
 
+def trackers(params: ProbParams) -> Trackers:
+    """The detector's Lucas-Kanade settings (:class:`Trackers`), each rim tracker with its main
+    tracker's forward-backward threshold."""
+    lk, rim = params.lk, rim_tracker(params)
+    back = replace(lk, fb_max_px=0.0, levels=min(1, lk.levels))
+    return Trackers(lk, None if rim is None else replace(rim, fb_max_px=lk.fb_max_px), back,
+                    None if rim is None else replace(rim, fb_max_px=back.fb_max_px))
+
+
 def at_rim(camera: HyperbolicMirror, pixels_uv: np.ndarray, params: ProbParams) -> np.ndarray:
     """(K,) bool: pixels (K, 2) tracked with the rim window, those whose main window would reach past
     the mirror rim (False everywhere when there is no rim window)."""
@@ -98,18 +140,17 @@ def at_rim(camera: HyperbolicMirror, pixels_uv: np.ndarray, params: ProbParams) 
 
 
 def track(gray0: np.ndarray, gray1: np.ndarray, pixels_uv: np.ndarray, lk: LKParams, rim: np.ndarray,
-          params: ProbParams, guess: np.ndarray | None = None) -> Track:
-    """Lucas-Kanade of pixels (K, 2) from ``gray0`` to ``gray1`` with ``lk``; the ``rim`` (K,) ones with
-    :func:`rim_tracker` (and ``lk``'s forward-backward threshold); the search starts at ``guess`` (K, 2)
-    when given."""
+          rim_lk: LKParams | None, guess: np.ndarray | None = None) -> Track:
+    """Lucas-Kanade of pixels (K, 2) from ``gray0`` to ``gray1`` with ``lk``, the ``rim`` (K,) ones with
+    ``rim_lk`` (a :class:`Trackers` pair; None only when no pixel is at the rim); the search starts at
+    ``guess`` (K, 2) when given."""
     if not rim.any():
         return track_points(gray0, gray1, pixels_uv, lk, guess)
     main = track_points(gray0, gray1, np.where(rim[:, None], np.nan, pixels_uv), lk, guess)
-    edge_lk = replace(rim_tracker(params), fb_max_px=lk.fb_max_px)
-    edge = track_points(gray0, gray1, pixels_uv[rim], edge_lk, None if guess is None else guess[rim])
+    edge = track_points(gray0, gray1, pixels_uv[rim], rim_lk, None if guess is None else guess[rim])
     uv, valid, fb = main.pixels_uv.copy(), main.valid.copy(), main.fb_error_px.copy()
     uv[rim], valid[rim], fb[rim] = edge.pixels_uv, edge.valid, edge.fb_error_px
-    return replace(main, pixels_uv=uv, valid=valid, fb_error_px=fb)
+    return Track(uv, valid, fb)
 
 
 def window_tensors(gray: np.ndarray, pixels_uv: np.ndarray, rim: np.ndarray, params: ProbParams) -> np.ndarray:
@@ -119,23 +160,24 @@ def window_tensors(gray: np.ndarray, pixels_uv: np.ndarray, rim: np.ndarray, par
     return window_tensor(gray, pixels_uv, np.where(rim, params.tracks.rim_window_px, params.lk.window_px))
 
 
-def seed(bank: Bank, camera: HyperbolicMirror, params: ProbParams, uv: np.ndarray, points_m: np.ndarray, *,
-         pixel_sigma: float, gate: float, donors: np.ndarray | None = None) -> Bank:
-    """Start tracks at boundary pixels ``uv`` (K, 2) [px] with floor points ``points_m`` (K, 2) [m]
-    (NaN: off the floor, not seeded) in the lowest free slots, as many as there are free.
+def _on_floor(uv: np.ndarray, points_m: np.ndarray, free: int) -> tuple[np.ndarray, np.ndarray]:
+    """The first ``free`` of pixels ``uv`` (K, 2) whose floor points ``points_m`` (K, 2) are not NaN, and those."""
+    on_floor = ~np.isnan(points_m[:, 0])
+    return uv[on_floor][:free], points_m[on_floor][:free]
+
+
+def _new_rows(camera: HyperbolicMirror, params: ProbParams, uv: np.ndarray, z: np.ndarray, *, pixel_sigma: float,
+              gate: float, donors: PointTracks | None = None, donor_index: np.ndarray | None = None) -> PointTracks:
+    """Rows of new tracks at boundary pixels ``uv`` (n, 2) [px] with floor points ``z`` (n, 2) [m].
 
     The initial covariance carries the radial term (where along its ray the boundary was found).
-    With a ``donors`` mask (C,) over the slots, a new point inherits the model probabilities and the
-    moving model's velocity from the nearest donor track inside the chi-square ``gate``: the evidence
-    stays with the object when its boundary passes from one track to the next.
+    With ``donors`` (rows) and ``donor_index`` (D,) of those that may donate, a new point inherits the
+    model probabilities and the moving model's velocity from the nearest donor inside the
+    chi-square ``gate``: the evidence stays with the object when its boundary passes from one track
+    to the next.
     """
     p = params
-    on_floor = ~np.isnan(points_m[:, 0])
-    uv, z = uv[on_floor], points_m[on_floor]
-    n = min(bank.capacity - bank.n_alive, len(uv))
-    uv, z = uv[:n], z[:n]
-    if n == 0:
-        return bank
+    n = uv.shape[0]
     Rz = measurement_covariance(camera, z, uv, noise=p.measurement, pixel_sigma=pixel_sigma,
                                 radial_sigma_px=p.measurement.radial_sigma_px)
     x = np.zeros((n, 2, 4))
@@ -145,58 +187,110 @@ def seed(bank: Bank, camera: HyperbolicMirror, params: ProbParams, uv: np.ndarra
     P[:, 0, 2:, 2:] = 1e-6 * np.eye(2)
     P[:, 1, 2:, 2:] = p.evidence.birth_speed_sigma ** 2 * np.eye(2)
     mu = np.tile([1.0 - p.evidence.prior_moving, p.evidence.prior_moving], (n, 1))
-    if donors is not None and donors.any():
+    if donors is not None and donor_index.size:
         # the nearest donor, in the Mahalanobis sense of the donor's and the new point's
         # covariances, passes its evidence on when it is statistically the same point
-        s = bank.state
-        donor_slots = np.flatnonzero(donors)
-        j, d2_min = _nearest_donor(z, Rz, s.x, s.P, s.mu, donor_slots)
+        j, d2_min = _nearest_donor(z, Rz, donors.x, donors.P, donors.mu, donor_index)
         near = d2_min <= gate
-        donor = donor_slots[j[near]]
-        mu[near] = s.mu[donor]
-        x[near, 1, 2:] = s.x[donor, 1, 2:]
-        P[near, 1, 2:, 2:] = s.P[donor, 1, 2:, 2:]
-    bank, _ = bank.spawn(PointTracks(x, P, mu, uv, np.zeros(n)))
+        donor = donor_index[j[near]]
+        mu[near] = donors.mu[donor]
+        x[near, 1, 2:] = donors.x[donor, 1, 2:]
+        P[near, 1, 2:, 2:] = donors.P[donor, 1, 2:, 2:]
+    return PointTracks(x, P, mu, uv, np.zeros(n))
+
+
+def seed(bank: Bank, camera: HyperbolicMirror, params: ProbParams, uv: np.ndarray, points_m: np.ndarray, *,
+         pixel_sigma: float, gate: float) -> Bank:
+    """Start tracks at boundary pixels ``uv`` (K, 2) [px] with floor points ``points_m`` (K, 2) [m]
+    (NaN: off the floor, not seeded) in the lowest free slots, as many as there are free."""
+    uv, z = _on_floor(uv, points_m, bank.capacity - bank.n_alive)
+    if uv.shape[0] == 0:
+        return bank
+    bank, _ = bank.spawn(_new_rows(camera, params, uv, z, pixel_sigma=pixel_sigma, gate=gate))
     return bank
 
 
-def renew(bank: Bank, camera: HyperbolicMirror, params: ProbParams, *, measured: np.ndarray, rescued: np.ndarray,
-          boundary_uv: np.ndarray, usable: np.ndarray, points_m: np.ndarray, pixel_sigma: float,
-          gate: float) -> Bank:
-    """Deaths (lost, off the boundary, duplicate, too old) and births on the uncovered rays.
+def restart(update: FrameUpdate, slots: np.ndarray, uv: np.ndarray, points_m: np.ndarray, camera: HyperbolicMirror,
+            params: ProbParams, *, pixel_sigma: float, gate: float) -> FrameUpdate:
+    """The tracks of ``slots`` (K,) end; new ones start at pixels ``uv`` (K, 2) [px] with floor points
+    ``points_m`` (K, 2) [m] (NaN: not started) in the lowest free slots, as :func:`seed` would."""
+    alive = update.alive.copy()
+    alive[slots] = False
+    ids = np.where(alive, update.ids, -1)
+    uv, z = _on_floor(uv, points_m, alive.size - int(np.count_nonzero(alive)))
+    n = uv.shape[0]
+    if n == 0:
+        return replace(update, alive=alive, ids=ids)
+    rows = _new_rows(camera, params, uv, z, pixel_sigma=pixel_sigma, gate=gate)
+    new_slots = np.flatnonzero(~alive)[:n]
+    alive[new_slots] = True
+    ids[new_slots] = np.arange(update.next_id, update.next_id + n)
+    live, live_rows = update.live, update.rows
+    pos = np.minimum(np.searchsorted(live, new_slots), max(live.size - 1, 0))
+    in_live = live[pos] == new_slots if live.size else np.zeros(n, dtype=bool)
+    if in_live.any():  # a slot freed above: the live rows, as later reads see them
+        live_rows = assign(live_rows, pos[in_live], take(rows, in_live))
+    return FrameUpdate(update.bank, live, live_rows, alive, ids, update.next_id + n,
+                       update.born + ((new_slots, rows),))
 
-    ``measured`` (C,) marks the slots measured this frame, ``rescued`` (K,) the slots whose point the
-    re-detection relocated; ``boundary_uv`` (R, 2) [px] and ``points_m`` (R, 2) [m] are each ray's
-    boundary point, ``usable`` (R,) where a track may follow it.
+
+def renew(update: FrameUpdate, camera: HyperbolicMirror, params: ProbParams, *, measured: np.ndarray,
+          rescued: np.ndarray, boundary_uv: np.ndarray, usable: np.ndarray, points_m: np.ndarray,
+          pixel_sigma: float, gate: float) -> Bank:
+    """Deaths (lost, off the boundary, duplicate, too old) and births on the uncovered rays; the new bank.
+
+    ``measured`` (C,) marks the slots measured this frame (all of them live at its start), ``rescued``
+    (K,) the slots whose point the re-detection relocated; ``boundary_uv`` (R, 2) [px] and
+    ``points_m`` (R, 2) [m] are each ray's boundary point, ``usable`` (R,) where a track may follow it.
+    The frame's changes and the births are written with one copy of the bank's arrays.
     """
     p = params
-    donors = measured.copy() if p.evidence.temporal else None
+    live, rows = update.live, update.rows
     alive = measured.copy()
     alive[rescued] = True
-    alive &= bank.state.age_s <= p.tracks.max_age_s
+    age_s = current(update, "age_s")
+    alive &= age_s <= p.tracks.max_age_s
     if not p.evidence.temporal:
         alive[:] = False
     idx = np.flatnonzero(alive)
-    pixels = bank.state.pixels_uv[idx]
+    pixels = current(update, "pixels_uv")[idx]
     ray = ray_of(camera, pixels, p.floor.n_rays)
     r_track = np.hypot(pixels[:, 0] - camera.cx, pixels[:, 1] - camera.cy)
     r_bound = np.hypot(boundary_uv[ray, 0] - camera.cx, boundary_uv[ray, 1] - camera.cy)
     with np.errstate(invalid="ignore"):
         at_boundary = usable[ray] & (np.abs(r_track - r_bound) <= p.tracks.match_px)
     # one track per ray: the oldest at the boundary stays
-    order = np.lexsort((-bank.state.age_s[idx], ray))
+    order = np.lexsort((-age_s[idx], ray))
     first = np.ones(idx.size, dtype=bool)
     first[1:] = ray[order][1:] != ray[order][:-1]
     keep = np.zeros(idx.size, dtype=bool)
     keep[order] = first
     keep &= at_boundary
     alive[idx[~keep]] = False
-    bank = _with_alive(bank, alive)
+    # slots that come back to life (a rescued track's old slot) get a new id
+    revived = alive & (update.ids < 0)
+    ids = np.where(alive, update.ids, -1)
+    next_id = update.next_id + int(np.count_nonzero(revived))
+    ids[revived] = np.arange(update.next_id, next_id)
     covered = np.zeros(p.floor.n_rays, dtype=bool)
     covered[ray[keep]] = True
     new_rays = np.flatnonzero(usable & ~covered)
-    return seed(bank, camera, p, boundary_uv[new_rays], points_m[new_rays], pixel_sigma=pixel_sigma, gate=gate,
-                donors=donors)
+    writes = [(live, rows), *update.born]
+    uv, z = _on_floor(boundary_uv[new_rays], points_m[new_rays], alive.size - int(np.count_nonzero(alive)))
+    n = uv.shape[0]
+    if n:
+        donors, donor_index = None, None
+        if p.evidence.temporal:  # the live rows measured this frame may pass their evidence on
+            donors, donor_index = rows, np.flatnonzero(measured[live])
+            if donor_index.size != np.count_nonzero(measured):
+                raise ValueError("renew: every measured slot must be live at the start of the frame")
+        born = _new_rows(camera, p, uv, z, pixel_sigma=pixel_sigma, gate=gate, donors=donors, donor_index=donor_index)
+        new_slots = np.flatnonzero(~alive)[:n]
+        alive[new_slots] = True
+        ids[new_slots] = np.arange(next_id, next_id + n)
+        next_id += n
+        writes.append((new_slots, born))
+    return TrackBank(assign_many(update.bank.state, writes), alive, ids, next_id)
 
 
 def _nearest_donor_numpy(z: np.ndarray, Rz: np.ndarray, x: np.ndarray, P: np.ndarray, mu: np.ndarray,
