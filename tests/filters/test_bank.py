@@ -157,4 +157,4 @@ def test_assign_many_equals_assign_in_turn_and_leaves_the_state() -> None:
     assert np.array_equal(one.x[4], updates[1][1].x[0]) and np.array_equal(one.x[7], updates[2][1].x[1])
     assert np.array_equal(state.x, before) and one.x is not state.x
     with pytest.raises(InputError, match="rows must be a GaussianState"):
-        assign_many(state, [(np.array([0]), IMMState.broadcast(np.zeros(2), np.eye(2), np.ones(1), N=1))])
+        assign_many(state, [(np.array([0]), IMMState.broadcast(np.zeros(2), np.eye(2), np.array([0.5, 0.5]), N=1))])
