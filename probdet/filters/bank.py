@@ -58,6 +58,8 @@ def take(state: S, index: np.ndarray | Sequence[int] | slice) -> S:
     array([[0., 1.],
            [4., 5.]])
     """
+    if isinstance(index, np.ndarray) and index.dtype.kind in "iu":  # np.take: the same rows, faster
+        return type(state)(**{k: np.take(v, index, axis=0) for k, v in _arrays(state).items()})
     return type(state)(**{k: v[index] for k, v in _arrays(state).items()})
 
 
