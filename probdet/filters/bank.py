@@ -69,10 +69,8 @@ def concatenate(states: Sequence[S]) -> S:
         raise InputError("concatenate needs at least one state")
     first = states[0]
     if any(type(s) is not type(first) for s in states):
-        raise InputError("concatenate needs states of one type, got "
-                         f"{sorted({type(s).__name__ for s in states})}")
-    return type(first)(**{k: np.concatenate([getattr(s, k) for s in states])
-                          for k in _arrays(first)})
+        raise InputError(f"concatenate needs states of one type, got {sorted({type(s).__name__ for s in states})}")
+    return type(first)(**{k: np.concatenate([getattr(s, k) for s in states]) for k in _arrays(first)})
 
 
 def assign(state: S, index: np.ndarray | Sequence[int], rows: S) -> S:
@@ -189,8 +187,7 @@ class TrackBank(Generic[S]):
     def with_state(self, state: S) -> TrackBank[S]:
         """The same slots and ids with a new state, e.g. ``predict(bank.state, F, Q, mask=bank.alive)``."""
         if num_rows(state) != self.capacity:
-            raise InputError(f"state must have {self.capacity} rows (the bank's capacity), "
-                             f"got {num_rows(state)}")
+            raise InputError(f"state must have {self.capacity} rows (the bank's capacity), got {num_rows(state)}")
         return TrackBank(state, self.alive, self.ids, self.next_id)
 
     def spawn(self, rows: S) -> tuple[TrackBank[S], np.ndarray]:
@@ -205,9 +202,12 @@ class TrackBank(Generic[S]):
         if free.size < k:
             grow = max(bank.capacity, k - free.size)
             pad = take(rows, np.zeros(grow, dtype=np.intp))
-            bank = TrackBank(concatenate([bank.state, pad]),
-                             np.concatenate([bank.alive, np.zeros(grow, dtype=bool)]),
-                             np.concatenate([bank.ids, np.full(grow, -1, dtype=np.int64)]), bank.next_id)
+            bank = TrackBank(
+                concatenate([bank.state, pad]),
+                np.concatenate([bank.alive, np.zeros(grow, dtype=bool)]),
+                np.concatenate([bank.ids, np.full(grow, -1, dtype=np.int64)]),
+                bank.next_id,
+            )
             free = np.flatnonzero(~bank.alive)
         slots = free[:k]
         new_ids = np.arange(bank.next_id, bank.next_id + k, dtype=np.int64)

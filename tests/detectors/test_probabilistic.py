@@ -26,8 +26,12 @@ def test_floor_covariance_matches_monte_carlo_through_the_mirror(camera):
         emp = np.cov(samples, rowvar=False)
         np.testing.assert_allclose(cov, emp, rtol=0.08, atol=1e-7)
     # far points are much less certain than near ones (the paper's Section 4.3.2)
-    near, far = (floor_covariance(camera, np.array([[r, 0.0]]), camera.project(np.array([[r, 0.0]])),
-                                  pixel_sigma=0.5, radial_sigma_px=0.0)[0] for r in (0.6, 4.0))
+    near, far = (
+        floor_covariance(
+            camera, np.array([[r, 0.0]]), camera.project(np.array([[r, 0.0]])), pixel_sigma=0.5, radial_sigma_px=0.0
+        )[0]
+        for r in (0.6, 4.0)
+    )
     assert far[0, 0] > 30 * near[0, 0]
 
 
@@ -89,9 +93,9 @@ def test_static_process_noise_is_drift_in_time_plus_a_fraction_of_the_image_moti
     for motion in (np.zeros(3), np.array([0.003, 0.001, 0.0]), np.array([0.0, 0.0, 0.003])):
         Q = process_noise(camera, det.params, motion, dt, pts, tensor, S_odo=odometry_covariance(motion, det.params))
         du = camera.project(apply_eq12(pts, motion)) - camera.project(pts)
-        want = (0.2 ** 2 * dt + 0.1 ** 2 * (du ** 2).sum(1))[:, None, None] * JJ
+        want = (0.2**2 * dt + 0.1**2 * (du**2).sum(1))[:, None, None] * JJ
         for model in (0, 1):
-            extra = 0.0 if model == 0 else 1.0 ** 2 * dt ** 3 / 3.0 * np.eye(2)  # the walker's own noise
+            extra = 0.0 if model == 0 else 1.0**2 * dt**3 / 3.0 * np.eye(2)  # the walker's own noise
             np.testing.assert_allclose(Q[:, model, :2, :2], want + extra, rtol=2e-3)
     # a turn moves far points more in the image than the drift does: the motion term dominates
     turn, still = np.array([0.0, 0.0, 0.02]), np.zeros(3)
@@ -166,8 +170,10 @@ def test_only_points_seeded_in_the_previous_frame_are_re_detected(tmp_path, monk
     from probdet.sim.scenarios import SCENARIOS
 
     seq = read_sequence(SCENARIOS["table2_pass_robot"](0, tmp_path / "s"))
-    frames = [Frame(int(seq.odometry.frame[i]), float(seq.odometry.t[i]), seq.image(i), seq.odometry.pose[i])
-              for i in range(len(seq))]
+    frames = [
+        Frame(int(seq.odometry.frame[i]), float(seq.odometry.t[i]), seq.image(i), seq.odometry.pose[i])
+        for i in range(len(seq))
+    ]
     ages = {}
     original = detector_mod.redetect
     for rule in ("new", "all", "off"):
@@ -188,8 +194,17 @@ def test_only_points_seeded_in_the_previous_frame_are_re_detected(tmp_path, monk
 
 
 def test_flat_keys_go_to_their_groups_and_come_back():
-    params = ProbParams.from_mapping({"confidence": 0.99, "max_age_s": 5.0, "redetect": "all", "group_m": 0.5,
-                                      "pixel_sigma": 0.4, "edge_slide": 0.0, "odometry": {"trans_frac": 0.05}})
+    params = ProbParams.from_mapping(
+        {
+            "confidence": 0.99,
+            "max_age_s": 5.0,
+            "redetect": "all",
+            "group_m": 0.5,
+            "pixel_sigma": 0.4,
+            "edge_slide": 0.0,
+            "odometry": {"trans_frac": 0.05},
+        }
+    )
     assert params.evidence.confidence == 0.99 and params.tracks.max_age_s == 5.0
     assert params.threshold.redetect == "all" and params.grouping.group_m == 0.5
     assert params.measurement.pixel_sigma == 0.4 and params.process.edge_slide == 0.0

@@ -83,8 +83,7 @@ def test_growth_copies_survivors_and_matches_singleton_runs() -> None:
             before = bank
             bank, new = bank.spawn(_rows(rng, 2))  # no free slot: the capacity doubles
             assert bank.capacity == 6
-            assert np.array_equal(bank.state.x[:3], before.state.x) and np.array_equal(bank.state.P[:3],
-                                                                                       before.state.P)
+            assert np.array_equal(bank.state.x[:3], before.state.x) and np.array_equal(bank.state.P[:3], before.state.P)
             alone.update({int(i): take(bank.state, bank.slots([i])) for i in new})
 
 
@@ -138,8 +137,9 @@ def test_bank_errors() -> None:
     with pytest.raises(InputError, match="exactly one row"):
         TrackBank.empty(GaussianState(np.zeros((2, 1)), np.ones((2, 1, 1))), capacity=3)
     with pytest.raises(InputError, match="one type"):
-        concatenate([GaussianState([[1.0]], [[[1.0]]]), IMMState.broadcast(np.zeros(1), np.eye(1),
-                                                                           np.array([1.0, 1.0]), N=1)])
+        concatenate(
+            [GaussianState([[1.0]], [[[1.0]]]), IMMState.broadcast(np.zeros(1), np.eye(1), np.array([1.0, 1.0]), N=1)]
+        )
 
 
 def test_assign_many_equals_assign_in_turn_and_leaves_the_state() -> None:
@@ -147,8 +147,11 @@ def test_assign_many_equals_assign_in_turn_and_leaves_the_state() -> None:
     rng = np.random.default_rng(7103)
     state = _rows(rng, 10)
     before = state.x.copy()
-    updates = [(np.array([1, 4, 7]), _rows(rng, 3)), (np.array([4, 9]), _rows(rng, 2)),
-               (np.array([0, 7]), _rows(rng, 2))]
+    updates = [
+        (np.array([1, 4, 7]), _rows(rng, 3)),
+        (np.array([4, 9]), _rows(rng, 2)),
+        (np.array([0, 7]), _rows(rng, 2)),
+    ]
     one = assign_many(state, updates)
     turn = state
     for index, rows in updates:

@@ -72,9 +72,14 @@ class ProbabilisticDetector:
         self.camera = camera
         self.params = params
         # the rim margin of the boundary scan follows the smallest window that tracks there
-        self.front = FrontEnd(camera, params.floor, free_space, history=params.tracks.history,
-                              window_px=params.tracks.rim_window_px or params.lk.window_px,
-                              max_sigma=params.threshold.sigma_start)
+        self.front = FrontEnd(
+            camera,
+            params.floor,
+            free_space,
+            history=params.tracks.history,
+            window_px=params.tracks.rim_window_px or params.lk.window_px,
+            max_sigma=params.threshold.sigma_start,
+        )
         self.gate = float(chi2.ppf(params.evidence.confidence, df=2))
         self.trackers = trackers(params)
         self.bank = empty_bank(params)
@@ -89,11 +94,19 @@ class ProbabilisticDetector:
         prev = self.front.records[-1] if self.front.records else None
         rec = self.front.observe(frame, self.sigma)
         if prev is None:
-            self.bank = seed(self.bank, camera, p, rec.boundary_uv[rec.found], rec.points_m[rec.found],
-                             pixel_sigma=self.pixel_sigma, gate=self.gate)
+            self.bank = seed(
+                self.bank,
+                camera,
+                p,
+                rec.boundary_uv[rec.found],
+                rec.points_m[rec.found],
+                pixel_sigma=self.pixel_sigma,
+                gate=self.gate,
+            )
             cap = self.bank.capacity
-            self.last = ClassifiedPoints(np.full(cap, UNKNOWN), self.bank.state.pixels_uv.copy(),
-                                         np.full((cap, 2), np.nan), np.full(cap, np.nan))
+            self.last = ClassifiedPoints(
+                np.full(cap, UNKNOWN), self.bank.state.pixels_uv.copy(), np.full((cap, 2), np.nan), np.full(cap, np.nan)
+            )
             return []
         cap = self.bank.capacity
         dt = rec.t - prev.t
@@ -112,13 +125,15 @@ class ProbabilisticDetector:
         fp = camera.floor_point(np.where(tr.valid[:, None], tr.pixels_uv, -1.0))
         ok = tr.valid & fp.valid
         # in units of the main window's noise: the rim window's errors are larger by the side ratio
-        self.pixel_sigma = update_pixel_sigma(self.pixel_sigma, tr.fb_error_px[ok] / pixel_scale(rim[ok], p),
-                                              p.measurement)
+        self.pixel_sigma = update_pixel_sigma(
+            self.pixel_sigma, tr.fb_error_px[ok] / pixel_scale(rim[ok], p), p.measurement
+        )
         z = np.where(ok[:, None], fp.points_robot_m, 0.0)
         tensor = window_tensors(prev.gray, rows.pixels_uv, rim, p)  # (n_live, 3)
         S_odo = odometry_covariance(motion, p)
-        R, Q = filter_noise(camera, p, sub, z, ok, tr.pixels_uv, tr.fb_error_px, rim, tensor, motion, S_odo, dt,
-                            self.pixel_sigma)
+        R, Q = filter_noise(
+            camera, p, sub, z, ok, tr.pixels_uv, tr.fb_error_px, rim, tensor, motion, S_odo, dt, self.pixel_sigma
+        )
         F, B = transitions(motion, dt)
         post, res = imm_step(sub, F, Q, model_transition(dt, p), z, H_POSITION, R, B=B, u=motion[:2], mask=ok)
         ev = p.evidence
@@ -133,8 +148,9 @@ class ProbabilisticDetector:
             uv_next = tr.pixels_uv.copy()
             uv_next[np.flatnonzero(ok)[inside]] = uv_est[inside]
         # the live rows after the filter; the bank itself is written once, at the end of the frame (renew)
-        update = begin_update(self.bank, live, PointTracks(post.x, post.P, mu, np.where(ok[:, None], uv_next, np.nan),
-                                                           rows.age_s + dt))
+        update = begin_update(
+            self.bank, live, PointTracks(post.x, post.P, mu, np.where(ok[:, None], uv_next, np.nan), rows.age_s + dt)
+        )
         measured = live[ok]
         new = np.zeros(cap, dtype=bool)
         new[live] = rows.age_s == 0.0  # seeded at the end of the previous frame
@@ -159,13 +175,34 @@ class ProbabilisticDetector:
         elif p.threshold.redetect == "off":
             again[:] = False
         again_live = np.flatnonzero(again[live])  # every candidate is live
-        red = redetect(live[again_live], update.rows.pixels_uv[again_live], self.sigma, prev=prev, rec=rec,
-                       motion=motion, prev_gray=prev_gray, S_odo=S_odo, camera=camera, front=self.front, params=p,
-                       trackers=self.trackers, pixel_sigma=self.pixel_sigma, gate=self.gate)
+        red = redetect(
+            live[again_live],
+            update.rows.pixels_uv[again_live],
+            self.sigma,
+            prev=prev,
+            rec=rec,
+            motion=motion,
+            prev_gray=prev_gray,
+            S_odo=S_odo,
+            camera=camera,
+            front=self.front,
+            params=p,
+            trackers=self.trackers,
+            pixel_sigma=self.pixel_sigma,
+            gate=self.gate,
+        )
         sigma = red.sigma.copy()
         if red.rescued.size:  # their tracks restart, static, at the relocated points
-            update = restart(update, red.rescued, red.rescued_uv, red.rescued_m, camera, p,
-                             pixel_sigma=self.pixel_sigma, gate=self.gate)
+            update = restart(
+                update,
+                red.rescued,
+                red.rescued_uv,
+                red.rescued_m,
+                camera,
+                p,
+                pixel_sigma=self.pixel_sigma,
+                gate=self.gate,
+            )
         moving = candidate.copy()
         moving[red.rescued] = False
         label = np.full(cap, UNKNOWN)
@@ -180,14 +217,30 @@ class ProbabilisticDetector:
         points[measured] = mean_position(update.rows.mu[ok], update.rows.x[ok])
         self.last = ClassifiedPoints(label, pixels, points, np.sqrt(d2))
         g = p.grouping
-        dets = group_points(points[moving], p_moving[moving], max_gap_rad=np.radians(g.group_deg),
-                            min_points=g.min_points, max_gap_m=g.group_m)
+        dets = group_points(
+            points[moving],
+            p_moving[moving],
+            max_gap_rad=np.radians(g.group_deg),
+            min_points=g.min_points,
+            max_gap_m=g.group_m,
+        )
         usable = red.found.copy()
         if p.tracks.occlusion_jump_px > 0:
-            usable &= ~self.front.beside_nearer(red.boundary_uv, red.found, window_px=p.lk.window_px,
-                                                jump_px=p.tracks.occlusion_jump_px)
-        self.bank = renew(update, camera, p, measured=meas, rescued=red.rescued, boundary_uv=red.boundary_uv,
-                          usable=usable, points_m=red.points_m, pixel_sigma=self.pixel_sigma, gate=self.gate)
+            usable &= ~self.front.beside_nearer(
+                red.boundary_uv, red.found, window_px=p.lk.window_px, jump_px=p.tracks.occlusion_jump_px
+            )
+        self.bank = renew(
+            update,
+            camera,
+            p,
+            measured=meas,
+            rescued=red.rescued,
+            boundary_uv=red.boundary_uv,
+            usable=usable,
+            points_m=red.points_m,
+            pixel_sigma=self.pixel_sigma,
+            gate=self.gate,
+        )
         self.sigma = sigma
         return dets
 
@@ -200,7 +253,6 @@ class ProbabilisticDetector:
         return gain_matched(prev.gray, rec.gray, self._gain_sample)
 
 
-def make_probabilistic(camera: HyperbolicMirror, config: dict[str, Any], *,
-                       free_space: Any) -> ProbabilisticDetector:
+def make_probabilistic(camera: HyperbolicMirror, config: dict[str, Any], *, free_space: Any) -> ProbabilisticDetector:
     """The probabilistic detector with ``config``'s flat overrides of :class:`ProbParams`."""
     return ProbabilisticDetector(camera, ProbParams.from_mapping(config), free_space=free_space)

@@ -39,10 +39,23 @@ class Redetection:
     points_m: np.ndarray  # (R, 2) their floor points [m]
 
 
-def redetect(slots: np.ndarray, pixels_uv: np.ndarray, sigma: np.ndarray, *, prev: FrameRecord, rec: FrameRecord,
-             motion: np.ndarray, prev_gray: np.ndarray, S_odo: np.ndarray, camera: HyperbolicMirror,
-             front: FrontEnd, params: ProbParams, trackers: Trackers, pixel_sigma: float,
-             gate: float) -> Redetection:
+def redetect(
+    slots: np.ndarray,
+    pixels_uv: np.ndarray,
+    sigma: np.ndarray,
+    *,
+    prev: FrameRecord,
+    rec: FrameRecord,
+    motion: np.ndarray,
+    prev_gray: np.ndarray,
+    S_odo: np.ndarray,
+    camera: HyperbolicMirror,
+    front: FrontEnd,
+    params: ProbParams,
+    trackers: Trackers,
+    pixel_sigma: float,
+    gate: float,
+) -> Redetection:
     """Re-scan the rays of the tracks in ``slots`` (K,), at pixels ``pixels_uv`` (K, 2) [px], at
     ``sigma - dsigma``, track back, gate again.
 
@@ -78,10 +91,14 @@ def redetect(slots: np.ndarray, pixels_uv: np.ndarray, sigma: np.ndarray, *, pre
     pred = apply_eq12(old_m[ok], motion)
     k = int(ok.sum())  # both ends' covariances in one call
     rim = np.concatenate([np.zeros(k, dtype=bool), back_rim[ok]])
-    both = measurement_covariance(camera, np.concatenate([new_m[ok], old_m[ok]]),
-                                  np.concatenate([b_uv[ok], back.pixels_uv[ok]]), noise=p.measurement,
-                                  pixel_sigma=pixel_sigma,
-                                  scale=pixel_scale(rim, p) if rim.any() else None)
+    both = measurement_covariance(
+        camera,
+        np.concatenate([new_m[ok], old_m[ok]]),
+        np.concatenate([b_uv[ok], back.pixels_uv[ok]]),
+        noise=p.measurement,
+        pixel_sigma=pixel_sigma,
+        scale=pixel_scale(rim, p) if rim.any() else None,
+    )
     S = both[:k] + both[k:]
     if p.process.odometry_noise:
         _, G = eq12_jacobians(old_m[ok], motion)

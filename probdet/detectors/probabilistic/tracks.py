@@ -28,8 +28,23 @@ from probdet.filters.bank import assign_many
 from probdet.mat2 import mahalanobis2
 from probdet.tracking import LKParams, Track, track_points, window_tensor
 
-__all__ = ["PointTracks", "FrameUpdate", "Trackers", "empty_bank", "begin_update", "current", "seed", "restart",
-           "renew", "ray_of", "at_rim", "rim_tracker", "trackers", "track", "window_tensors"]
+__all__ = [
+    "PointTracks",
+    "FrameUpdate",
+    "Trackers",
+    "empty_bank",
+    "begin_update",
+    "current",
+    "seed",
+    "restart",
+    "renew",
+    "ray_of",
+    "at_rim",
+    "rim_tracker",
+    "trackers",
+    "track",
+    "window_tensors",
+]
 
 
 @dataclass(frozen=True, slots=True)
@@ -83,8 +98,13 @@ class Trackers:
 def empty_bank(params: ProbParams) -> Bank:
     """A bank of two free slots per ray (at most one track per ray survives :func:`renew`)."""
     prior = params.evidence.prior_moving
-    filler = PointTracks(np.zeros((1, 2, 4)), np.tile(np.eye(4), (1, 2, 1, 1)), np.array([[1.0 - prior, prior]]),
-                         np.full((1, 2), np.nan), np.zeros(1))
+    filler = PointTracks(
+        np.zeros((1, 2, 4)),
+        np.tile(np.eye(4), (1, 2, 1, 1)),
+        np.array([[1.0 - prior, prior]]),
+        np.full((1, 2), np.nan),
+        np.zeros(1),
+    )
     return TrackBank.empty(filler, capacity=2 * params.floor.n_rays)
 
 
@@ -125,8 +145,12 @@ def trackers(params: ProbParams) -> Trackers:
     tracker's forward-backward threshold."""
     lk, rim = params.lk, rim_tracker(params)
     back = replace(lk, fb_max_px=0.0, levels=min(1, lk.levels))
-    return Trackers(lk, None if rim is None else replace(rim, fb_max_px=lk.fb_max_px), back,
-                    None if rim is None else replace(rim, fb_max_px=back.fb_max_px))
+    return Trackers(
+        lk,
+        None if rim is None else replace(rim, fb_max_px=lk.fb_max_px),
+        back,
+        None if rim is None else replace(rim, fb_max_px=back.fb_max_px),
+    )
 
 
 def at_rim(camera: HyperbolicMirror, pixels_uv: np.ndarray, params: ProbParams) -> np.ndarray:
@@ -139,8 +163,15 @@ def at_rim(camera: HyperbolicMirror, pixels_uv: np.ndarray, params: ProbParams) 
         return np.hypot(pixels_uv[:, 0] - camera.cx, pixels_uv[:, 1] - camera.cy) > rim_radius_px
 
 
-def track(gray0: np.ndarray, gray1: np.ndarray, pixels_uv: np.ndarray, lk: LKParams, rim: np.ndarray,
-          rim_lk: LKParams | None, guess: np.ndarray | None = None) -> Track:
+def track(
+    gray0: np.ndarray,
+    gray1: np.ndarray,
+    pixels_uv: np.ndarray,
+    lk: LKParams,
+    rim: np.ndarray,
+    rim_lk: LKParams | None,
+    guess: np.ndarray | None = None,
+) -> Track:
     """Lucas-Kanade of pixels (K, 2) from ``gray0`` to ``gray1`` with ``lk``, the ``rim`` (K,) ones with
     ``rim_lk`` (a :class:`Trackers` pair; None only when no pixel is at the rim); the search starts at
     ``guess`` (K, 2) when given."""
@@ -166,8 +197,17 @@ def _on_floor(uv: np.ndarray, points_m: np.ndarray, free: int) -> tuple[np.ndarr
     return uv[on_floor][:free], points_m[on_floor][:free]
 
 
-def _new_rows(camera: HyperbolicMirror, params: ProbParams, uv: np.ndarray, z: np.ndarray, *, pixel_sigma: float,
-              gate: float, donors: PointTracks | None = None, donor_index: np.ndarray | None = None) -> PointTracks:
+def _new_rows(
+    camera: HyperbolicMirror,
+    params: ProbParams,
+    uv: np.ndarray,
+    z: np.ndarray,
+    *,
+    pixel_sigma: float,
+    gate: float,
+    donors: PointTracks | None = None,
+    donor_index: np.ndarray | None = None,
+) -> PointTracks:
     """Rows of new tracks at boundary pixels ``uv`` (n, 2) [px] with floor points ``z`` (n, 2) [m].
 
     The initial covariance carries the radial term (where along its ray the boundary was found).
@@ -178,14 +218,15 @@ def _new_rows(camera: HyperbolicMirror, params: ProbParams, uv: np.ndarray, z: n
     """
     p = params
     n = uv.shape[0]
-    Rz = measurement_covariance(camera, z, uv, noise=p.measurement, pixel_sigma=pixel_sigma,
-                                radial_sigma_px=p.measurement.radial_sigma_px)
+    Rz = measurement_covariance(
+        camera, z, uv, noise=p.measurement, pixel_sigma=pixel_sigma, radial_sigma_px=p.measurement.radial_sigma_px
+    )
     x = np.zeros((n, 2, 4))
     x[:, :, :2] = z[:, None, :]
     P = np.zeros((n, 2, 4, 4))
     P[:, :, :2, :2] = Rz[:, None]
     P[:, 0, 2:, 2:] = 1e-6 * np.eye(2)
-    P[:, 1, 2:, 2:] = p.evidence.birth_speed_sigma ** 2 * np.eye(2)
+    P[:, 1, 2:, 2:] = p.evidence.birth_speed_sigma**2 * np.eye(2)
     mu = np.tile([1.0 - p.evidence.prior_moving, p.evidence.prior_moving], (n, 1))
     if donors is not None and donor_index.size:
         # the nearest donor, in the Mahalanobis sense of the donor's and the new point's
@@ -199,8 +240,16 @@ def _new_rows(camera: HyperbolicMirror, params: ProbParams, uv: np.ndarray, z: n
     return PointTracks(x, P, mu, uv, np.zeros(n))
 
 
-def seed(bank: Bank, camera: HyperbolicMirror, params: ProbParams, uv: np.ndarray, points_m: np.ndarray, *,
-         pixel_sigma: float, gate: float) -> Bank:
+def seed(
+    bank: Bank,
+    camera: HyperbolicMirror,
+    params: ProbParams,
+    uv: np.ndarray,
+    points_m: np.ndarray,
+    *,
+    pixel_sigma: float,
+    gate: float,
+) -> Bank:
     """Start tracks at boundary pixels ``uv`` (K, 2) [px] with floor points ``points_m`` (K, 2) [m]
     (NaN: off the floor, not seeded) in the lowest free slots, as many as there are free."""
     uv, z = _on_floor(uv, points_m, bank.capacity - bank.n_alive)
@@ -210,8 +259,17 @@ def seed(bank: Bank, camera: HyperbolicMirror, params: ProbParams, uv: np.ndarra
     return bank
 
 
-def restart(update: FrameUpdate, slots: np.ndarray, uv: np.ndarray, points_m: np.ndarray, camera: HyperbolicMirror,
-            params: ProbParams, *, pixel_sigma: float, gate: float) -> FrameUpdate:
+def restart(
+    update: FrameUpdate,
+    slots: np.ndarray,
+    uv: np.ndarray,
+    points_m: np.ndarray,
+    camera: HyperbolicMirror,
+    params: ProbParams,
+    *,
+    pixel_sigma: float,
+    gate: float,
+) -> FrameUpdate:
     """The tracks of ``slots`` (K,) end; new ones start at pixels ``uv`` (K, 2) [px] with floor points
     ``points_m`` (K, 2) [m] (NaN: not started) in the lowest free slots, as :func:`seed` would."""
     alive = update.alive.copy()
@@ -230,13 +288,22 @@ def restart(update: FrameUpdate, slots: np.ndarray, uv: np.ndarray, points_m: np
     in_live = live[pos] == new_slots if live.size else np.zeros(n, dtype=bool)
     if in_live.any():  # a slot freed above: the live rows, as later reads see them
         live_rows = assign(live_rows, pos[in_live], take(rows, in_live))
-    return FrameUpdate(update.bank, live, live_rows, alive, ids, update.next_id + n,
-                       update.born + ((new_slots, rows),))
+    return FrameUpdate(update.bank, live, live_rows, alive, ids, update.next_id + n, update.born + ((new_slots, rows),))
 
 
-def renew(update: FrameUpdate, camera: HyperbolicMirror, params: ProbParams, *, measured: np.ndarray,
-          rescued: np.ndarray, boundary_uv: np.ndarray, usable: np.ndarray, points_m: np.ndarray,
-          pixel_sigma: float, gate: float) -> Bank:
+def renew(
+    update: FrameUpdate,
+    camera: HyperbolicMirror,
+    params: ProbParams,
+    *,
+    measured: np.ndarray,
+    rescued: np.ndarray,
+    boundary_uv: np.ndarray,
+    usable: np.ndarray,
+    points_m: np.ndarray,
+    pixel_sigma: float,
+    gate: float,
+) -> Bank:
     """Deaths (lost, off the boundary, duplicate, too old) and births on the uncovered rays; the new bank.
 
     ``measured`` (C,) marks the slots measured this frame (all of them live at its start), ``rescued``
@@ -293,8 +360,9 @@ def renew(update: FrameUpdate, camera: HyperbolicMirror, params: ProbParams, *, 
     return TrackBank(assign_many(update.bank.state, writes), alive, ids, next_id)
 
 
-def _nearest_donor_numpy(z: np.ndarray, Rz: np.ndarray, x: np.ndarray, P: np.ndarray, mu: np.ndarray,
-                         donors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _nearest_donor_numpy(
+    z: np.ndarray, Rz: np.ndarray, x: np.ndarray, P: np.ndarray, mu: np.ndarray, donors: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """For each point ``z`` (n, 2) [m] with covariance ``Rz`` (n, 2, 2), the donor of least
     ``(z - d)^T (Rz + C_d)^-1 (z - d)``, ``d`` and ``C_d`` the mixture position and position covariance
     of the tracks in slots ``donors`` (D,) of ``x`` (C, 2, 4), ``P`` (C, 2, 4, 4), ``mu`` (C, 2): its
