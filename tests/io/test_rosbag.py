@@ -23,13 +23,7 @@ from probdet.errors import InputError  # noqa: E402
 from probdet.geometry import wrap_angle_rad  # noqa: E402
 from probdet.io.camera_file import save_camera  # noqa: E402
 from probdet.io.open_input import DEFAULT_FREE_SPACE  # noqa: E402
-from probdet.io.rosbag import (  # noqa: E402
-    BagSource,
-    image_from_ros,
-    list_topics,
-    write_bag,
-    yaw_from_quaternion,
-)
+from probdet.io.rosbag import BagSource, image_from_ros, list_topics, write_bag, yaw_from_quaternion  # noqa: E402
 from probdet.io.sequence import read_sequence  # noqa: E402
 from probdet.sim.scenarios import SCENARIOS  # noqa: E402
 
