@@ -20,7 +20,7 @@ __all__ = ["project_floor", "floor_point", "jacobian"]
 def project_floor_into(points, mount_x, mount_y, Z, b, c, f, cx, cy, out):  # pragma: no cover - compiled
     """Pixels (N, 2) of floor points (N, 2) [m] by eq. 10; NaN where the denominator is not negative.
 
-    The numpy form is :func:`probdet.camera._project_floor_numpy`.
+    The numpy form is :func:`probdet._camera_numpy._project_floor_numpy`.
     """
     k = b * b + c * c
     num = f * (b * b - c * c)
@@ -44,7 +44,7 @@ def floor_point_into(
 ):  # pragma: no cover - compiled
     """Floor points (N, 2) [m] of pixels (N, 2) (the exact inverse of eq. 10 through the unified
     model ``gamma``, ``xi``) and ``valid`` (N,): inside ``[r_min_px, r_max_px]`` and seeing the floor
-    (NaN points elsewhere). The numpy form is :func:`probdet.camera._floor_point_numpy`.
+    (NaN points elsewhere). The numpy form is :func:`probdet._camera_numpy._floor_point_numpy`.
     """
     inv_g2 = 1.0 / (gamma * gamma)
     rmin2, rmax2 = r_min_px * r_min_px, r_max_px * r_max_px
@@ -70,7 +70,7 @@ def floor_point_into(
 def mirror_jacobian_into(points, mount_x, mount_y, b, c, f, h, out):  # pragma: no cover - compiled
     """``J = d(u, v)/d(X, Y)`` (N, 2, 2) [px/m] of eq. 10 at floor points (N, 2) [m].
 
-    The numpy form is :func:`probdet.camera._jacobian_numpy`.
+    The numpy form is :func:`probdet._camera_numpy._jacobian_numpy`.
     """
     k = b * b + c * c
     num = f * (c * c - b * b)
@@ -88,7 +88,7 @@ def mirror_jacobian_into(points, mount_x, mount_y, b, c, f, h, out):  # pragma: 
 
 
 def project_floor(camera, points: np.ndarray) -> np.ndarray:
-    """Pixels (N, 2) of floor points (N, 2) [m]: :func:`probdet.camera._project_floor_numpy` compiled."""
+    """Pixels (N, 2) of floor points (N, 2) [m]: :func:`probdet._camera_numpy._project_floor_numpy` compiled."""
     out = np.empty((points.shape[0], 2))
     project_floor_into(
         np.ascontiguousarray(points, dtype=float),
@@ -106,7 +106,7 @@ def project_floor(camera, points: np.ndarray) -> np.ndarray:
 
 
 def floor_point(camera, uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Floor points (N, 2) [m] and valid (N,) of pixels (N, 2): :func:`probdet.camera._floor_point_numpy`
+    """Floor points (N, 2) [m] and valid (N,) of pixels (N, 2): :func:`probdet._camera_numpy._floor_point_numpy`
     compiled."""
     uc = camera.unified()
     pts = np.empty(uv.shape)
@@ -129,7 +129,7 @@ def floor_point(camera, uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def jacobian(camera, points: np.ndarray) -> np.ndarray:
-    """``d(u, v)/d(X, Y)`` (N, 2, 2) [px/m] at floor points (N, 2) [m]: :func:`probdet.camera._jacobian_numpy`
+    """``d(u, v)/d(X, Y)`` (N, 2, 2) [px/m] at floor points (N, 2) [m]: :func:`probdet._camera_numpy._jacobian_numpy`
     compiled."""
     J = np.empty((points.shape[0], 2, 2))
     mirror_jacobian_into(

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from probdet import _camera_compiled, _tracking_compiled
+from probdet._camera_numpy import _floor_point_numpy, _jacobian_numpy, _project_floor_numpy
 from probdet._jit import numba_available
-from probdet.camera import _floor_point_numpy, _jacobian_numpy, _project_floor_numpy
 from probdet.detectors import _frontend_compiled, make_detector
 from probdet.detectors.frontend import _beside_nearer_numpy, circular_range_min
 from probdet.detectors.probabilistic import _gain_compiled, _noise_compiled, _tracks_compiled, noise
