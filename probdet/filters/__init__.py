@@ -11,7 +11,7 @@ from probdet.filters._dispatch import backend
 from probdet.filters._reference import NotPositiveDefiniteError
 from probdet.filters.bank import TrackBank, assign, concatenate, num_rows, take
 from probdet.filters.consistency import ConsistencyResult, average_test, chi2_interval, nees, nees_test, nis, nis_test
-from probdet.filters.gating import chi2_gate, chi2_threshold
+from probdet.filters.gating import chi2_cdf, chi2_gate, chi2_threshold
 from probdet.filters.imm import (
     IMMState,
     IMMUpdateResult,
@@ -53,5 +53,6 @@ __all__ = [
     "nees_test",
     "nis_test",
     "chi2_gate",
+    "chi2_cdf",
     "chi2_threshold",
 ]

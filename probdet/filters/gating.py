@@ -12,7 +12,7 @@ import numpy as np
 
 from probdet.errors import InputError
 
-__all__ = ["chi2_threshold", "chi2_gate"]
+__all__ = ["chi2_threshold", "chi2_gate", "chi2_cdf"]
 
 
 def chi2_threshold(confidence: float, dof: int) -> float:
@@ -62,3 +62,30 @@ def chi2_gate(d2: np.ndarray, confidence: float, dof: int) -> np.ndarray:
     """
     d2 = np.asarray(d2, dtype=float)
     return np.less_equal(d2, chi2_threshold(confidence, dof), where=~np.isnan(d2), out=np.zeros(d2.shape, dtype=bool))
+
+
+def chi2_cdf(d2: np.ndarray, dof: int) -> np.ndarray:
+    """``chi2.cdf(d2, dof)``: the probability that a correct measurement lies closer than ``d2``.
+
+    Parameters
+    ----------
+    d2 : ndarray, any shape
+        Squared Mahalanobis distances (>= 0; NaN stays NaN).
+    dof : int
+        Measurement dimension.
+
+    Returns
+    -------
+    ndarray, shape of ``d2``
+        In [0, 1] (``scipy.special.chdtr``, imported at the first call).
+
+    Examples
+    --------
+    >>> np.round(chi2_cdf(np.array([0.0, chi2_threshold(0.99, 2)]), 2), 6).tolist()
+    [0.0, 0.99]
+    """
+    if int(dof) != dof or dof < 1:
+        raise InputError(f"dof={dof} must be a positive integer")
+    from scipy.special import chdtr
+
+    return chdtr(int(dof), np.asarray(d2, dtype=float))

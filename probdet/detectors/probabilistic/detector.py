@@ -13,7 +13,6 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from scipy.stats import chi2
 
 from probdet.camera import HyperbolicMirror
 from probdet.detectors.base import Detection, Frame
@@ -47,7 +46,7 @@ from probdet.detectors.probabilistic.tracks import (
     trackers,
     window_tensors,
 )
-from probdet.filters import imm_step, take
+from probdet.filters import chi2_cdf, chi2_threshold, imm_step, take
 from probdet.odometry import apply_eq12, relative_motion
 
 __all__ = ["ProbabilisticDetector", "make_probabilistic"]
@@ -80,7 +79,7 @@ class ProbabilisticDetector:
             window_px=params.tracks.rim_window_px or params.lk.window_px,
             max_sigma=params.threshold.sigma_start,
         )
-        self.gate = float(chi2.ppf(params.evidence.confidence, df=2))
+        self.gate = chi2_threshold(params.evidence.confidence, 2)
         self.trackers = trackers(params)
         self.bank = empty_bank(params)
         self.sigma = np.full(params.floor.n_rays, params.threshold.sigma_start)
@@ -165,7 +164,7 @@ class ProbabilisticDetector:
             p_moving[measured] = mu[ok, 1]
             candidate = meas & (p_moving >= ev.confidence)
         else:  # the gate alone on this frame pair: the Mahalanobis form of the paper's CE
-            p_moving = np.where(meas, chi2.cdf(np.nan_to_num(d2), df=2), 0.0)
+            p_moving = np.where(meas, chi2_cdf(np.nan_to_num(d2), 2), 0.0)
             candidate = fails_gate
         # the paper's dynamic threshold: a point failing the gate is re-detected with sigma - dsigma,
         # by default only where the boundary scan gave its position (seeded in the previous frame)
