@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from probdet.sim.motion import Arc, Drive, RobotRoute, Rotate, Wait
+from probdet.sim.palettes import CLOTHES_BGR, FLOORS_BGR, TROUSERS_BGR, WALLS_BGR
 
 __all__ = ["MIRRORS", "DURATION_S", "FPS", "route_segments", "grey"]
 
@@ -21,23 +22,11 @@ DURATION_S = 6.0
 FPS = 30.0
 # mirror designs (b, c) [m]: the default camera's, the `steep` camera's, and a more compact one
 MIRRORS = {"default": (0.0234, 0.0365), "steep": (0.030, 0.040), "compact": (0.0200, 0.0360)}
-_FLOORS = ((150, 158, 165), (150, 178, 195), (95, 125, 160), (140, 120, 105), (125, 150, 135), (110, 110, 112))
-_WALLS = ((205, 215, 220), (170, 200, 225), (200, 185, 150), (150, 190, 165), (120, 140, 190), (215, 205, 235))
-_COLOURS = (
-    (40, 40, 160),
-    (150, 60, 40),
-    (40, 120, 40),
-    (30, 30, 30),
-    (210, 210, 210),
-    (60, 160, 200),
-    (120, 50, 120),
-    (90, 90, 90),
-    (160, 130, 60),
-    (30, 60, 110),
-    (60, 110, 160),
-    (180, 80, 40),
-)
-_TROUSERS = ((60, 40, 30), (30, 30, 30), (110, 80, 50), (80, 80, 80), (60, 90, 120), (140, 140, 140))
+# the fixed scenes' palettes, with a neutral grey floor and two more shirt colours
+_FLOORS = (*FLOORS_BGR, (110, 110, 112))
+_WALLS = WALLS_BGR
+_COLOURS = (*CLOTHES_BGR, (60, 110, 160), (180, 80, 40))
+_TROUSERS = TROUSERS_BGR
 _FREE = ((-0.5, 0.5), (-1.0, 1.0))  # the free-space rectangle, robot frame at frame 0 [m]
 
 

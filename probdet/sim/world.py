@@ -18,6 +18,7 @@ from probdet.io.models import load_odometry_model, models_dir
 from probdet.odometry import OdometryNoise
 from probdet.sim.actors import Person
 from probdet.sim.motion import Route
+from probdet.sim.palettes import CLOTHES_BGR, FLOORS_BGR, SKIN_BGR, TROUSERS_BGR, WALLS_BGR
 from probdet.sim.render import bake_contact_shadows
 from probdet.sim.scene import Box, Cylinder, Light, Room, Scene, StaticObstacle
 from probdet.sim.texture import FloorSpec, make_floor_texture, make_wall_texture
@@ -34,23 +35,6 @@ __all__ = [
     "polyline_samples",
 ]
 
-# floor base colours (BGR): grey, beige, warm wood, blue-grey carpet, green-grey linoleum
-_FLOORS = ((150, 158, 165), (150, 178, 195), (95, 125, 160), (140, 120, 105), (125, 150, 135))
-_WALLS = ((205, 215, 220), (170, 200, 225), (200, 185, 150), (150, 190, 165), (120, 140, 190), (215, 205, 235))
-_CLOTHES = (
-    (40, 40, 160),
-    (150, 60, 40),
-    (40, 120, 40),
-    (30, 30, 30),
-    (210, 210, 210),
-    (60, 160, 200),
-    (120, 50, 120),
-    (90, 90, 90),
-    (160, 130, 60),
-    (30, 60, 110),
-)
-_TROUSERS = ((60, 40, 30), (30, 30, 30), (110, 80, 50), (80, 80, 80), (60, 90, 120), (140, 140, 140))
-_SKIN = ((110, 140, 190), (90, 120, 170), (60, 85, 125), (140, 170, 215))
 _BOXES = ((60, 110, 160), (70, 130, 180), (50, 80, 120), (180, 80, 40), (40, 150, 190), (150, 150, 150), (40, 60, 160))
 
 
@@ -74,9 +58,9 @@ def random_camera(rng: np.random.Generator, base: HyperbolicMirror | None = None
 def random_floor(rng: np.random.Generator, *, pattern: str | None = None) -> FloorSpec:
     """A floor: one or two similar colours of tiles or carpet (``checker``: two distinct colours)."""
     pattern = pattern or str(rng.choice(["tiles", "tiles", "carpet"]))
-    base = _jitter(rng, _FLOORS[int(rng.integers(len(_FLOORS)))], 12)
+    base = _jitter(rng, FLOORS_BGR[int(rng.integers(len(FLOORS_BGR)))], 12)
     if pattern == "checker":
-        other = _FLOORS[int(rng.integers(len(_FLOORS)))]
+        other = FLOORS_BGR[int(rng.integers(len(FLOORS_BGR)))]
         dark = np.asarray(other, dtype=float) * rng.uniform(0.45, 0.6)
         colours: tuple = (base, _jitter(rng, tuple(dark), 6))
     elif rng.random() < 0.5:
@@ -214,10 +198,10 @@ def random_person(rng: np.random.Generator, oid: str, route: Route) -> Person:
         object_id=oid,
         route=route,
         height_m=float(rng.uniform(1.55, 1.9)),
-        shirt_bgr=_jitter(rng, _CLOTHES[int(rng.integers(len(_CLOTHES)))], 20),
-        trousers_bgr=_jitter(rng, _TROUSERS[int(rng.integers(len(_TROUSERS)))], 15),
+        shirt_bgr=_jitter(rng, CLOTHES_BGR[int(rng.integers(len(CLOTHES_BGR)))], 20),
+        trousers_bgr=_jitter(rng, TROUSERS_BGR[int(rng.integers(len(TROUSERS_BGR)))], 15),
         shoes_bgr=_jitter(rng, (30.0, 30.0, 35.0), 20),
-        skin_bgr=_jitter(rng, _SKIN[int(rng.integers(len(_SKIN)))], 10),
+        skin_bgr=_jitter(rng, SKIN_BGR[int(rng.integers(len(SKIN_BGR)))], 10),
         torso_radius_m=float(rng.uniform(0.15, 0.2)),
         leg_radius_m=float(rng.uniform(0.055, 0.075)),
     )
@@ -236,9 +220,9 @@ def make_scene(
     and light; the assembled scene."""
     tex = make_floor_texture(floor, (room.x0 - 0.05, room.x1 + 0.05, room.y0 - 0.05, room.y1 + 0.05), rng)
     tex = bake_contact_shadows(tex, [p for o in obstacles for p in o.primitives])
-    order = rng.permutation(len(_WALLS))
+    order = rng.permutation(len(WALLS_BGR))
     walls = tuple(
-        make_wall_texture(length, room.wall_height_m, _jitter(rng, _WALLS[order[k]], 10), rng)
+        make_wall_texture(length, room.wall_height_m, _jitter(rng, WALLS_BGR[order[k]], 10), rng)
         for k, length in enumerate((room.y1 - room.y0, room.y1 - room.y0, room.x1 - room.x0, room.x1 - room.x0))
     )
     return Scene(
