@@ -15,7 +15,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from probdet.commands.evaluate import evaluate_files
+from probdet.metrics.detection_files import evaluate_files
 
 # (label, detector parameter overrides, scoring overrides); the first is the baseline
 VARIANTS = [

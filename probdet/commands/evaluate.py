@@ -6,9 +6,7 @@ import argparse
 import json
 
 from probdet.errors import InputError
-from probdet.io.detections import read_detections
-from probdet.io.sequence import read_sequence
-from probdet.metrics.detection import score_detections
+from probdet.metrics.detection_files import evaluate_files
 
 NAME = "evaluate"
 HELP = "score detections.csv against groundtruth.csv: N_A, N_O, N_C, R, P, F (eq. 15)"
@@ -32,31 +30,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--max-range", type=float, default=5.0, help="evaluation range [m] (default 5)")
     p.add_argument("--match-deg", type=float, default=10.0, help="bearing match window [deg]")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-
-
-def evaluate_files(seq_dir: str, det_path: str, *, max_range_m: float = 5.0, match_deg: float = 10.0):
-    """Score ``det_path`` against the ground truth of ``seq_dir``; returns a DetectionScore."""
-    seq = read_sequence(seq_dir)
-    if seq.groundtruth is None:
-        raise InputError("no groundtruth.csv: nothing to evaluate against", source=seq.root)
-    det = read_detections(det_path)
-    if len(det.frame) and det.frame.max() >= len(seq):
-        raise InputError(
-            f"detection frame {int(det.frame.max())} is beyond the sequence's {len(seq)} frames", source=det_path
-        )
-    gt = seq.groundtruth
-    return score_detections(
-        gt_frame=gt.frame,
-        gt_moving=gt.moving,
-        gt_x_m=gt.x,
-        gt_y_m=gt.y,
-        det_frame=det.frame,
-        det_bearing_rad=det.bearing_rad,
-        ring_m=seq.camera.floor_ring_m(),
-        mount_m=tuple(seq.camera.mount),
-        max_range_m=max_range_m,
-        match_deg=match_deg,
-    )
 
 
 def run(args: argparse.Namespace) -> int:

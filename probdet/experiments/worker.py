@@ -161,7 +161,7 @@ def range_binned_counts(seq: Any, det: Any, scoring: Scoring) -> dict[str, list]
     is (:func:`probdet.metrics.detection.score_detections`), so a false alarm counts against the
     bins of the frame it occurs in, and frames where nothing moves are in no bin.
     """
-    from probdet.metrics.detection import score_detections
+    from probdet.metrics.detection_files import score_sequence
 
     gt, cam = seq.groundtruth, seq.camera
     edges = range_bin_edges(scoring)
@@ -171,20 +171,7 @@ def range_binned_counts(seq: Any, det: Any, scoring: Scoring) -> dict[str, list]
     for k in range(len(edges) - 1):  # a handful of bins, each scored whole
         upper = dist <= edges[k + 1] if k == len(edges) - 2 else dist < edges[k + 1]
         frames = np.unique(gt.frame[moving & (dist >= edges[k]) & upper])
-        g = np.isin(gt.frame, frames)
-        d = np.isin(det.frame, frames)
-        s = score_detections(
-            gt_frame=gt.frame[g],
-            gt_moving=gt.moving[g],
-            gt_x_m=gt.x[g],
-            gt_y_m=gt.y[g],
-            det_frame=det.frame[d],
-            det_bearing_rad=det.bearing_rad[d],
-            ring_m=cam.floor_ring_m(),
-            mount_m=tuple(cam.mount),
-            max_range_m=scoring.max_range_m,
-            match_deg=scoring.match_deg,
-        )
+        s = score_sequence(seq, det, max_range_m=scoring.max_range_m, match_deg=scoring.match_deg, frames=frames)
         out["N_A"].append(s.N_A)
         out["N_O"].append(s.N_O)
         out["N_C"].append(s.N_C)
@@ -196,7 +183,7 @@ def _detect(job: CellJob, cell_dir: Path) -> dict[str, Any]:
     from probdet.errors import InputError
     from probdet.io.detections import detection_rows, read_detections, write_detections
     from probdet.io.sequence import read_sequence
-    from probdet.metrics.detection import score_detections
+    from probdet.metrics.detection_files import score_sequence
 
     seq = read_sequence(job.data_dir)
     if seq.groundtruth is None:
@@ -205,19 +192,7 @@ def _detect(job: CellJob, cell_dir: Path) -> dict[str, Any]:
     path = cell_dir / "detections.csv"
     write_detections(path, [r for frame, t, dets in frames for r in detection_rows(frame, t, dets)])
     det = read_detections(path)  # score what was written, as `probdet evaluate` would
-    gt, cam = seq.groundtruth, seq.camera
-    s = score_detections(
-        gt_frame=gt.frame,
-        gt_moving=gt.moving,
-        gt_x_m=gt.x,
-        gt_y_m=gt.y,
-        det_frame=det.frame,
-        det_bearing_rad=det.bearing_rad,
-        ring_m=cam.floor_ring_m(),
-        mount_m=tuple(cam.mount),
-        max_range_m=job.scoring.max_range_m,
-        match_deg=job.scoring.match_deg,
-    )
+    s = score_sequence(seq, det, max_range_m=job.scoring.max_range_m, match_deg=job.scoring.match_deg)
     out = {
         "counts": {"N_A": s.N_A, "N_O": s.N_O, "N_C": s.N_C},
         "metrics": {"R": s.R, "P": s.P, "F": s.F},
