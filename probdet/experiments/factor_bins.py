@@ -25,6 +25,9 @@ FACTORS: dict[str, tuple[str, tuple[float, ...]]] = {
     "occlusions": ("static objects partly hidden by a nearer one", (0.0, 1.0, 3.0, 6.0, 26.0)),
     "mover_speed_m_s": ("fastest mover's speed [m/s]", (0.0, 0.01, 1.0, 1.6, 2.5, 4.6)),
     "mover_range_m": ("closest approach of a mover to the robot [m]", (0.0, 1.0, 1.5, 2.5, 100.0)),
+    "glossy_floor": ("a glossy floor reflecting the lamps (1) or not (0)", (0.0, 1.0, 2.0)),
+    "cast_shadows": ("strength of the shadows the light casts [1]", (0.0, 0.01, 0.7, 1.01)),
+    "exposure_ms": ("shutter time blurring motion [ms]", (0.0, 0.01, 10.0, 41.0)),
 }
 
 

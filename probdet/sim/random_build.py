@@ -18,6 +18,8 @@ from probdet.camera import HyperbolicMirror
 from probdet.floor import FreeSpace
 from probdet.io.models import load_odometry_model
 from probdet.sim.actors import OtherRobot, Person
+from probdet.sim.cast_shadows import bake_cast_shadows
+from probdet.sim.gloss import Gloss
 from probdet.sim.random_draw import DURATION_S, FPS, draw_factors, mover_route, route_segments
 from probdet.sim.render import bake_contact_shadows
 from probdet.sim.scene import Box, Cylinder, Room, Scene, StaticObstacle
@@ -119,18 +121,19 @@ def _scene(rng: np.random.Generator, f: dict[str, Any], obstacles: tuple, actors
     room = Room(r["x0"], r["x1"], r["y0"], r["y1"], wall_height_m=r["wall_height_m"])
     base = tuple(float(v) for v in r["floor_bgr"])
     kind = r["floor_kind"]
+    planks = kind == "planks"
     spec = FloorSpec(
-        pattern="carpet" if kind == "carpet" else "tiles",
+        pattern="carpet" if kind == "carpet" else "planks" if planks else "tiles",
         colours_bgr=(base,),
-        tile_m=r["tile_m"],
+        tile_m=r["tile_m"] / 3.0 if planks else r["tile_m"],  # boards 0.1-0.2 m wide
         grout_bgr=tuple(float(v) * 0.82 for v in base),
-        grout_m=0.0 if kind == "plain" else 0.012,
-        tile_jitter=0.0 if kind == "plain" else 0.04,
+        grout_m=0.0 if kind == "plain" else 0.004 if planks else 0.012,
+        tile_jitter=0.0 if kind == "plain" else 0.08 if planks else 0.04,
         blotch=0.04,
         speckle=r["speckle"],
     )
     tex = make_floor_texture(spec, (room.x0 - 0.05, room.x1 + 0.05, room.y0 - 0.05, room.y1 + 0.05), rng)
-    tex = _lit_floor(bake_contact_shadows(tex, [p for o in obstacles for p in o.primitives]), r)
+    g = r["gloss"]
     walls = []
     for k, length in enumerate((room.y1 - room.y0, room.y1 - room.y0, room.x1 - room.x0, room.x1 - room.x0)):
         wt = make_wall_texture(length, room.wall_height_m, tuple(float(v) for v in r["wall_bgr"][k]), rng)
@@ -141,14 +144,20 @@ def _scene(rng: np.random.Generator, f: dict[str, Any], obstacles: tuple, actors
             img[:n] = np.clip(np.asarray(r["skirting_bgr"], dtype=float) + noise + 0.5, 0, 255).astype(np.uint8)
             wt = WallTexture(image=img, resolution_m=wt.resolution_m)
         walls.append(wt)
+    light = random_light(rng)  # drawn after the walls, as before the cast shadows needed it
+    static = [p for o in obstacles for p in o.primitives]
+    tex = bake_cast_shadows(bake_contact_shadows(tex, static), static, light, f["light"]["cast_shadow_strength"])
+    tex = _lit_floor(tex, r)
     return Scene(
         room=room,
         floor=tex,
         walls=tuple(walls),
-        light=random_light(rng),
+        light=light,
         ceiling_bgr=(225.0, 225.0, 225.0),
         obstacles=obstacles,
         actors=actors,
+        gloss=None if g is None else Gloss(tuple(tuple(p) for p in g["lamps_m"]), g["strength"], g["spread_rad"]),
+        cast_shadow_strength=f["light"]["cast_shadow_strength"],
     )
 
 
@@ -193,6 +202,7 @@ def build_random(seed: int, overrides: tuple[tuple[str, Any], ...] = ()) -> Simu
         noise_sigma=li["noise_sigma"],
         change=change,
         flicker=(li["flicker_amplitude"], li["flicker_hz"], li["flicker_phase_rad"]),
+        exposure_s=li["exposure_ms"] / 1000.0,
     )
     return Simulation(
         name="random",

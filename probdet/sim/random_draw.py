@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from probdet.sim.motion import Route, Waypoint
+from probdet.sim.random_effects import draw_effects
 from probdet.sim.random_elements import (
     _FREE,
     DURATION_S,
@@ -127,6 +128,10 @@ def draw_factors(seed: int, overrides: tuple[tuple[str, Any], ...] = ()) -> dict
         "flicker_phase_rad": _r(rng.uniform(0, 2 * math.pi)),
         "noise_sigma": _r(_u(rng, rl["noise_sigma"]), 3),
     }
+    fx = draw_effects(seed, R, room)
+    room["gloss"] = fx["gloss"]
+    light["cast_shadow_strength"] = fx["cast_shadow_strength"]
+    light["exposure_ms"] = fx["exposure_ms"]
     out = {
         "format": FORMAT,
         "seed": int(seed),
@@ -187,4 +192,7 @@ def _bins(f: dict[str, Any], poses: np.ndarray, t: np.ndarray) -> dict[str, Any]
         "occlusions": occlusions(f["statics"]),
         "mover_speed_m_s": max((m["speed_m_s"] for m in f["movers"]), default=0.0),
         "mover_range_m": _r(min(ranges), 2) if ranges else None,
+        "glossy_floor": int(f["room"]["gloss"] is not None),
+        "cast_shadows": f["light"]["cast_shadow_strength"],
+        "exposure_ms": f["light"]["exposure_ms"],
     }

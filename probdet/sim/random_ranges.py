@@ -28,13 +28,17 @@ DEFAULT_RANGES: dict[str, dict[str, Any]] = {
         "horizon_fraction": (0.8, 0.985),  # r_max_px as a fraction of the horizon radius (or the image)
     },
     "room": {
-        "floor_kinds": ("plain", "tiles", "carpet"),
+        "floor_kinds": ("plain", "tiles", "carpet", "planks"),
         "gradient": (0.0, 0.25),  # brightness change across the room [1]
         "light_pools": (0, 3),  # number of pools of light on the floor
         "pool_gain": (0.1, 0.35),  # brightness added at a pool's centre [1]
         "p_floor_like_wall": 0.3,  # probability of walls and skirting close to the floor's grey
         "floor_like_grey": (15.0, 30.0),  # grey-level distance of a floor-like colour from the floor
         "margin_m": (1.8, 4.5),  # room walls beyond the robot's route, each side [m]
+        "p_glossy": 0.25,  # probability of a glossy floor that reflects the ceiling lamps
+        "lamps": (1, 3),  # ceiling lamps reflected by a glossy floor
+        "gloss_strength": (40.0, 140.0),  # a lamp's highlight at normal incidence [grey levels]
+        "gloss_spread_rad": (0.04, 0.15),  # angular width of the highlight (roughness) [rad]
     },
     "statics": {
         "count": (0, 15),
@@ -71,12 +75,16 @@ DEFAULT_RANGES: dict[str, dict[str, Any]] = {
         "flicker_amplitude": (0.0, 0.04),  # relative gain modulation [1]
         "flicker_hz": (0.5, 3.0),
         "noise_sigma": (1.0, 4.0),  # pixel noise [grey levels]
+        "p_cast_shadows": 0.6,  # probability that the light casts shadows on the floor
+        "shadow_strength": (0.4, 1.0),  # 1: one sharp light; less: several or diffuse lights [1]
+        "p_motion_blur": 0.3,  # probability of an exposure long enough to blur motion
+        "exposure_ms": (4.0, 20.0),  # the shutter time then [ms]
     },
 }
 
 CHOICES: dict[tuple[str, str], tuple[str, ...]] = {
     ("camera", "mirrors"): ("default", "steep", "compact"),
-    ("room", "floor_kinds"): ("plain", "tiles", "carpet"),
+    ("room", "floor_kinds"): ("plain", "tiles", "carpet", "planks"),
     ("statics", "kinds"): ("box", "cylinder", "table", "chair"),
     ("movers", "patterns"): ("crossing", "approaching", "following", "parallel"),
     ("ego", "patterns"): ("straight", "arc", "turn_in_place", "stop_and_go", "reverse"),
@@ -93,6 +101,9 @@ LIMITS: dict[tuple[str, str], tuple[float, float]] = {
     ("room", "pool_gain"): (0.0, 0.6),
     ("room", "floor_like_grey"): (0.0, 80.0),
     ("room", "margin_m"): (1.0, 8.0),
+    ("room", "lamps"): (1, 6),
+    ("room", "gloss_strength"): (0.0, 255.0),
+    ("room", "gloss_spread_rad"): (0.01, 0.5),
     ("statics", "count"): (0, 25),
     ("movers", "people"): (0, 4),
     ("movers", "walk_speed_m_s"): (0.3, 2.0),
@@ -108,8 +119,10 @@ LIMITS: dict[tuple[str, str], tuple[float, float]] = {
     ("light", "flicker_amplitude"): (0.0, 0.15),
     ("light", "flicker_hz"): (0.1, 10.0),
     ("light", "noise_sigma"): (0.0, 10.0),
+    ("light", "shadow_strength"): (0.0, 1.0),
+    ("light", "exposure_ms"): (0.0, 40.0),
 }
-_INTEGER = {("room", "light_pools"), ("statics", "count"), ("movers", "people")}
+_INTEGER = {("room", "light_pools"), ("room", "lamps"), ("statics", "count"), ("movers", "people")}
 
 
 def _number(v: Any, where: str, *, integer: bool) -> float | int:

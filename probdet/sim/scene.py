@@ -13,6 +13,7 @@ from typing import Literal, Protocol
 import numpy as np
 
 from probdet.errors import InputError
+from probdet.sim.gloss import Gloss
 from probdet.sim.texture import FloorTexture, WallTexture
 
 __all__ = ["Cylinder", "Box", "Primitive", "Room", "Light", "StaticObstacle", "Actor", "Scene", "ObjectKind"]
@@ -165,6 +166,8 @@ class Scene:
     ceiling_bgr: BGR
     obstacles: tuple[StaticObstacle, ...]
     actors: tuple[Actor, ...]
+    gloss: Gloss | None = None  # a glossy floor's lamp reflections (probdet.sim.gloss)
+    cast_shadow_strength: float = 0.0  # shadows cast by the light, 0 (none) to 1 (one sharp light) [1]
 
     def primitives(self, t_s: float) -> list[Primitive]:
         """All shapes to draw at time ``t_s`` [s], world frame."""

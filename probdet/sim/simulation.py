@@ -77,10 +77,13 @@ class SensorSpec:
     noise_sigma: float = 2.0  # [grey levels]
     change: IlluminationChange | None = None
     flicker: tuple[float, float, float] = (0.0, 0.0, 0.0)  # relative amplitude [1], frequency [Hz], phase [rad]
+    exposure_s: float = 0.0  # shutter time; > 0 blurs what moves during it (motion blur) [s]
 
     def __post_init__(self) -> None:
         if not self.noise_sigma >= 0:
             raise InputError(f"must be >= 0, got {self.noise_sigma}", where="field 'noise_sigma'")
+        if not 0.0 <= self.exposure_s <= 0.1:
+            raise InputError(f"must be in [0, 0.1] s, got {self.exposure_s}", where="field 'exposure_s'")
 
     def gain(self, t_s: float) -> np.ndarray:
         """Exposure gain (3,) at ``t_s`` [s]."""
@@ -111,6 +114,9 @@ class Simulation:
     def times(self) -> np.ndarray:
         """Frame times (N,) [s]."""
         return np.arange(self.n_frames) / self.fps
+
+
+EXPOSURE_SAMPLES = 3  # instants averaged over a frame's exposure (motion blur)
 
 
 def streams(name: str, seed: int) -> dict[str, np.random.Generator]:
@@ -184,11 +190,20 @@ def render_frames(
     rays: RayTable | None = None,
     frames: np.ndarray | None = None,
 ) -> Iterator[np.ndarray]:
-    """Yield the (H, W, 3) uint8 BGR images of ``frames`` (default: all), in order."""
+    """Yield the (H, W, 3) uint8 BGR images of ``frames`` (default: all), in order.
+
+    With a sensor exposure (``sim.sensor.exposure_s``), each frame averages the scene at
+    :data:`EXPOSURE_SAMPLES` instants spread over the exposure that ends at the frame time.
+    """
     rays = rays if rays is not None else make_rays(sim.camera)
     t = sim.times()
     idx = np.arange(sim.n_frames) if frames is None else np.asarray(frames, dtype=int)
+    spread = sim.sensor.exposure_s * np.linspace(-1.0, 0.0, EXPOSURE_SAMPLES)
     for k in idx:
+        exposure = None
+        if sim.sensor.exposure_s > 0:
+            times = np.maximum(t[k] + spread, 0.0)
+            exposure = (sim.robot.poses(times), times)
         yield render_frame(
             rays,
             sim.scene,
@@ -197,6 +212,7 @@ def render_frames(
             gain_bgr=sim.sensor.gain(t[k]),
             noise_sigma=sim.sensor.noise_sigma,
             rng=rng,
+            exposure=exposure,
         )
 
 

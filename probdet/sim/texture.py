@@ -20,7 +20,7 @@ from probdet.errors import InputError
 
 __all__ = ["FloorSpec", "FloorTexture", "make_floor_texture", "WallTexture", "make_wall_texture", "grey_texture"]
 
-FloorPattern = Literal["tiles", "carpet", "checker"]
+FloorPattern = Literal["tiles", "carpet", "checker", "planks"]
 
 
 def _colour(value: tuple[float, float, float], name: str) -> None:
@@ -36,6 +36,8 @@ class FloorSpec:
     two similar colours) with a brightness jitter. ``carpet``: no grout, the colours mixed by
     low-frequency noise. ``checker``: tiles alternating between two distinct colours (the
     two-colour floor the paper's Ward clustering must learn as two representative colours).
+    ``planks``: boards ``tile_m`` wide running along world x, 4-8 widths long with staggered ends,
+    each with its own brightness and a wood grain streaked along the board, and dark seams.
     """
 
     pattern: FloorPattern = "tiles"
@@ -49,9 +51,10 @@ class FloorSpec:
     resolution_m: float = 0.01  # texture cell size [m]
 
     def __post_init__(self) -> None:
-        if self.pattern not in ("tiles", "carpet", "checker"):
+        if self.pattern not in ("tiles", "carpet", "checker", "planks"):
             raise InputError(
-                f"unknown floor pattern {self.pattern!r}; expected tiles, carpet or checker", where="field 'pattern'"
+                f"unknown floor pattern {self.pattern!r}; expected tiles, carpet, checker or planks",
+                where="field 'pattern'",
             )
         if not 1 <= len(self.colours_bgr) <= 2:
             raise InputError("needs one or two colours", where="field 'colours_bgr'")
@@ -124,6 +127,8 @@ def make_floor_texture(
     tj_rel = tj - tj.min()
     n_ti, n_tj = int(ti_rel.max()) + 1, int(tj_rel.max()) + 1
     cols = np.asarray(spec.colours_bgr, dtype=np.float32)
+    if spec.pattern == "planks":
+        return _finish(spec, _planks(spec, xs, ys, cols, rng), xs, ys, rng, (x0, y0))
 
     if spec.pattern == "checker":
         which = (ti[None, :] + tj[:, None]) % 2
@@ -154,13 +159,53 @@ def make_floor_texture(
         gy = (fy < g) | (fy > 1.0 - g)
         grout = gy[:, None] | gx[None, :]
         img[grout] = np.asarray(spec.grout_bgr, dtype=np.float32)
+    return _finish(spec, img, xs, ys, rng, (x0, y0))
+
+
+def _finish(
+    spec: FloorSpec, img: np.ndarray, xs: np.ndarray, ys: np.ndarray, rng: np.random.Generator, origin: tuple
+) -> FloorTexture:
+    """Add the fine speckle to the (h, w, 3) float texture and make its fine and coarse levels."""
+    h, w = len(ys), len(xs)
     # fine speckle: mostly luminance with a little chroma, a 2-3 cm grain plus cell noise
     grain = 0.6 * _value_noise((h, w), 2.5, rng) + 0.4 * rng.standard_normal((h, w)).astype(np.float32)
     img += (spec.speckle * grain)[..., None]
     img += (0.3 * spec.speckle) * rng.standard_normal((h, w, 3)).astype(np.float32)
     fine = np.clip(img + 0.5, 0, 255).astype(np.uint8)
     coarse = cv2.GaussianBlur(fine, (0, 0), sigmaX=2.5, borderType=cv2.BORDER_REFLECT)
-    return FloorTexture(fine=fine, coarse=coarse, origin_m=(float(x0), float(y0)), resolution_m=res)
+    return FloorTexture(
+        fine=fine, coarse=coarse, origin_m=(float(origin[0]), float(origin[1])), resolution_m=spec.resolution_m
+    )
+
+
+def _planks(spec: FloorSpec, xs: np.ndarray, ys: np.ndarray, cols: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Boards of width ``tile_m`` along x (float (h, w, 3)): per-board brightness, streaked grain, seams."""
+    h, w = len(ys), len(xs)
+    width = spec.tile_m
+    row = np.floor(ys / width).astype(np.int64)
+    row_rel = row - row.min()
+    n_rows = int(row_rel.max()) + 1
+    length = width * rng.uniform(4.0, 8.0, size=n_rows)  # each row's board length [m]
+    offset = rng.uniform(0.0, 1.0, size=n_rows) * length  # staggered board ends
+    along = (xs[None, :] + offset[row_rel][:, None]) / length[row_rel][:, None]  # (h, w) in board lengths
+    board = np.floor(along).astype(np.int64)
+    board_rel = board - board.min()
+    tone = 1.0 + spec.tile_jitter * rng.standard_normal((n_rows, int(board_rel.max()) + 1)).astype(np.float32)
+    which = rng.integers(0, len(cols), size=tone.shape)
+    r_idx = np.broadcast_to(row_rel[:, None], board_rel.shape)
+    img = cols[which[r_idx, board_rel]] * tone[r_idx, board_rel][..., None]
+    # wood grain: noise stretched about 12 times along the boards
+    streak = cv2.resize(_value_noise((h, max(2, w // 12)), 1.5, rng), (w, h), interpolation=cv2.INTER_CUBIC)
+    blotch = _value_noise((h, w), 0.6 / spec.resolution_m, rng)
+    img *= (1.0 + 0.06 * streak + spec.blotch * blotch)[..., None]
+    if spec.grout_m > 0:
+        g = spec.grout_m / 2.0
+        across = ys / width - row
+        seam = ((across < g / width) | (across > 1.0 - g / width))[:, None] | (
+            (along - board) * length[row_rel][:, None] < spec.grout_m
+        )
+        img[seam] = np.asarray(spec.grout_bgr, dtype=np.float32)
+    return img.astype(np.float32)
 
 
 @dataclass(frozen=True, slots=True, eq=False)
