@@ -56,6 +56,12 @@ class PaperParams:
     # at the point (eq. 12's error "depending on an image resolution"); 0: a constant epsilon_m
     dt_s: float = 0.33  # time between the compared frames [s]: the paper compares frames its
     # processing rate allows, with the robot some 10-20 cm further on (Fig. 4: 20 cm)
+    chained: bool = False  # True: the paper's processing loop. Frame t takes its thresholds from the
+    # frame t - dt it is compared with (the state after that frame's own classification) and its
+    # boundary points are re-scanned with the thresholds it hands on, so thresholds and relocated
+    # points advance once per dt along chains of frames dt apart (Section 3.2.1: "dt depends on a
+    # processing speed"; at 30 fps and dt 0.33 s, ten interleaved runs of the paper's system).
+    # False: one threshold array updated at every frame (the rule before issue 20's step 8)
     history: int = 64  # frames kept to find t - dt
     group_deg: float = 10.0  # grouping of moving points (Section 4.1) [deg]
     min_points: int = 1  # smallest group reported [points]
@@ -211,13 +217,30 @@ class PaperDetector:
         )
         self.sigma = np.full(params.floor.n_rays, params.sigma_start)
         self.last: ClassifiedPoints | None = None
+        self._chain_sigma: dict[int, np.ndarray] = {}  # chained: frame index -> thresholds it hands on
+
+    def _sigma_for(self, t_s: float) -> np.ndarray:
+        """Thresholds (R,) to scan frame ``t_s`` with: those handed on by the frame it is compared with
+        (chained; a chain starts at ``sigma_start``), else the detector's one array."""
+        if not self.params.chained:
+            return self.sigma
+        old = next((r for r in reversed(self.front.records) if r.t <= t_s - self.params.dt_s + 1e-9), None)
+        if old is None or old.index not in self._chain_sigma:
+            return np.full(self.params.floor.n_rays, self.params.sigma_start)
+        return self._chain_sigma[old.index]
 
     def step(self, frame: Frame) -> list[Detection]:
         """Classify the boundary points of ``frame`` and return the grouped moving obstacles."""
         p = self.params
+        if p.chained:
+            self.sigma = self._sigma_for(frame.t).copy()
         rec = self.front.observe(frame, self.sigma)
         old = self.front.before(frame.t - p.dt_s)
         n = p.floor.n_rays
+        if p.chained:
+            kept = {r.index for r in self.front.records}
+            self._chain_sigma = {k: v for k, v in self._chain_sigma.items() if k in kept}
+            self._chain_sigma[rec.index] = self.sigma  # replaced below when frame t is classified
         if old is None:
             self.last = ClassifiedPoints(
                 np.full(n, UNKNOWN), np.full((n, 2), np.nan), np.full((n, 2), np.nan), np.full(n, np.nan)
@@ -276,7 +299,18 @@ class PaperDetector:
                 only = np.zeros(n, dtype=bool)
                 if failing.any():
                     only[r_ok] = True
-            self.sigma = next_sigma(self.sigma, failing, passed_first, p, relocated=only)
+            new_sigma = next_sigma(self.sigma, failing, passed_first, p, relocated=only)
+            if p.chained:  # frame t's points for the comparison t -> t + dt: scanned with the new thresholds
+                redo = np.flatnonzero(new_sigma != self.sigma)
+                if failing.any():
+                    redo = np.setdiff1d(redo, r_ok)  # relocated rays keep m' (found with the new sigma)
+                if redo.size:
+                    r_uv, r_found = self.front.scan(rec.distance, new_sigma, redo)
+                    rec.boundary_uv[redo] = r_uv
+                    rec.found[redo] = r_found
+                    rec.points_m[redo] = self.camera.floor_point(r_uv).points_robot_m
+                self._chain_sigma[rec.index] = new_sigma
+            self.sigma = new_sigma
         label[np.isnan(pts[:, 0]) & (label != UNKNOWN)] = UNKNOWN
         return label, uv_new, pts, err
 

@@ -211,3 +211,52 @@ def test_next_sigma_floor_and_recovery():
         np.array([3.2, 7.9, 5.0, 4.0]), np.array([True, False, False, False]), np.array([False, True, False, True]), p
     )
     np.testing.assert_allclose(s, [3.0, 8.0, 5.0, 4.25])  # floor, cap, untouched, recovery
+
+
+def test_chained_thresholds_advance_along_frames_dt_apart():
+    """Step 8 of docs/paper-method.md: with ``chained`` a frame's thresholds and points come only from
+    the frames dt, 2 dt, ... before it (the paper's processing loop), so disturbing the frames between
+    leaves one chain's thresholds unchanged; the one-array rule lets every frame move them."""
+    from probdet.detectors.base import Frame, make_detector
+    from probdet.sim.motion import simulate_odometry
+    from probdet.sim.render import make_rays, render_frame
+    from probdet.sim.scenarios import paper_conditions
+    from probdet.sim.simulation import streams, true_poses
+
+    sim = paper_conditions(0)
+    n, step = 32, 10  # 30 fps, dt 0.33 s: chains of frames 10 apart
+    rs = streams(sim.name, sim.seed)
+    poses = true_poses(sim)[:n]
+    odo = simulate_odometry(poses, sim.odometry, rs["odometry"])
+    rays = make_rays(sim.camera)
+    t = sim.times()[:n]
+    images = [
+        render_frame(
+            rays, sim.scene, poses[k], float(t[k]), gain_bgr=sim.sensor.gain(t[k]), noise_sigma=2.0, rng=rs["pixels"]
+        )
+        for k in range(n)
+    ]
+    noise = np.random.default_rng(7)
+    disturbed = [
+        im if k % step == 0 else np.clip(im + noise.normal(0, 6, im.shape), 0, 255).astype(np.uint8)
+        for k, im in enumerate(images)
+    ]
+
+    def states(imgs, chained):
+        det = make_detector(
+            "paper", sim.camera, {"chained": chained, "lower_moving": True, "dt_s": 0.33}, free_space=sim.free_space
+        )
+        out = []
+        for k in range(n):
+            det.step(Frame(index=k, t=float(t[k]), image=imgs[k], pose=odo[k]))
+            out.append(det.sigma.copy())
+        return out
+
+    a, b = states(images, True), states(disturbed, True)
+    chain0 = [k for k in range(n) if k % step == 0]
+    assert any((a[k] < 8.0).any() for k in chain0)  # the chain's thresholds do move
+    for k in chain0:
+        np.testing.assert_array_equal(a[k], b[k])
+    assert any(not np.array_equal(a[k], b[k]) for k in range(n) if k % step)
+    flat_a, flat_b = states(images, False), states(disturbed, False)
+    assert any(not np.array_equal(flat_a[k], flat_b[k]) for k in chain0)
