@@ -83,6 +83,21 @@ def point_categories(r, truth_all, truth_static, truth_walls, beyond_px):
     return cat
 
 
+def _empty() -> dict:
+    keys = ("points", "fp", "fp_frames", "walls", "fp_range")
+    return {**{key: Counter() for key in keys}, "tp": 0, "na": 0}
+
+
+def _wall_side(room, pose: np.ndarray, pts_robot: np.ndarray) -> str:
+    """``side`` or ``end``: the wall nearest the mean of ``pts_robot`` (K, 2) [m], robot frame at ``pose``."""
+    x, y = pts_robot.mean(axis=0)
+    c, s = np.cos(pose[2]), np.sin(pose[2])
+    wx, wy = pose[0] + c * x - s * y, pose[1] + s * x + c * y
+    d_end = min(abs(wx - room.x0), abs(wx - room.x1))
+    d_side = min(abs(wy - room.y0), abs(wy - room.y1))
+    return "side" if d_side < d_end else "end"
+
+
 def run_seed(seed: int, beyond_px: float, duration_s: float | None, methods: list[str]) -> dict[str, dict]:
     sim = paper_conditions(seed)
     n = sim.n_frames if duration_s is None else min(sim.n_frames, int(round(duration_s * sim.fps)))
@@ -96,7 +111,7 @@ def run_seed(seed: int, beyond_px: float, duration_s: float | None, methods: lis
     ring = sim.camera.floor_ring_m()
     mount = sim.camera.mount
     dets = {m: make_detector(METHODS[m][0], sim.camera, METHODS[m][1], free_space=sim.free_space) for m in methods}
-    out = {m: {"points": Counter(), "fp": Counter(), "tp": 0, "na": 0, "fp_frames": Counter()} for m in methods}
+    out = {m: _empty() for m in methods}
     t = sim.times()
     cx, cy = sim.camera.cx, sim.camera.cy
     for k in range(n):
@@ -148,6 +163,9 @@ def run_seed(seed: int, beyond_px: float, duration_s: float | None, methods: lis
                 c = cat[lab == q]
                 name = "mover" if (c == 0).any() else CATS[int(np.bincount(c, minlength=len(CATS)).argmax())]
                 out[m]["fp"][name] += 1
+                if name.startswith("wall"):  # which wall: a side wall (parallel to the drive) or an end wall
+                    out[m]["walls"][_wall_side(sim.scene.room, poses[k], pts[lab == q])] += 1
+                out[m]["fp_range"][min(int(found[j].range_m), 4)] += 1
                 out[m]["fp_frames"]["<1 s" if t[k] < 1.0 else ">=1 s"] += 1
     return out
 
@@ -159,11 +177,11 @@ def main() -> None:
     ap.add_argument("--duration", type=float, default=None, help="seconds of each sequence (default all)")
     ap.add_argument("--methods", nargs="+", default=["simple", "paper"], choices=sorted(METHODS))
     a = ap.parse_args()
-    total = {m: {"points": Counter(), "fp": Counter(), "tp": 0, "na": 0, "fp_frames": Counter()} for m in a.methods}
+    total = {m: _empty() for m in a.methods}
     for s in a.seeds:
         res = run_seed(s, a.beyond_px, a.duration, a.methods)
         for m, v in res.items():
-            for key in ("points", "fp", "fp_frames"):
+            for key in ("points", "fp", "fp_frames", "walls", "fp_range"):
                 total[m][key].update(v[key])
             total[m]["tp"] += v["tp"]
             total[m]["na"] += v["na"]
@@ -177,6 +195,7 @@ def main() -> None:
             "  false detections by category: "
             + ", ".join(f"{c} {v['fp'][c]} ({v['fp'][c] / max(fp, 1):.2f})" for c in CATS)
         )
+        print(f"  false wall detections: {dict(v['walls'])}; by range [m]: {sorted(v['fp_range'].items())}")
         print(
             "  moving points by category:    "
             + ", ".join(f"{c} {v['points'][c]} ({v['points'][c] / max(npts, 1):.2f})" for c in CATS)
