@@ -40,8 +40,9 @@ from probdet.sim.truth_boundary import floor_seen, true_boundary_radius
 
 METHODS = {
     "simple": ("simple", {}),
-    "paper": ("paper", {"lower_moving": True}),
-    "paper_chained": ("paper", {"lower_moving": True, "chained": True}),
+    # as experiments/paper_conditions.yaml runs them
+    "paper": ("paper", {"lower_moving": True, "chained": True}),
+    "paper_every_frame": ("paper", {"lower_moving": True}),
 }
 CATS = ("mover", "floor", "far floor", "base beyond", "base at", "wall beyond", "wall at")
 
