@@ -28,6 +28,7 @@ METHODS = {
     "simple": ("simple", {}),
     "paper": ("paper", {"lower_moving": True}),
     "paper_prev_rule": ("paper", {"lower_moving": False}),
+    "paper_loop": ("paper", {"lower_moving": True, "chained": True}),  # the paper's processing loop
 }
 
 
