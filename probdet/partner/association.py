@@ -7,10 +7,11 @@ one frame, vectorised over reports and tracks.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
-__all__ = ["bearing_pairs", "match"]
+__all__ = ["bearing_pairs", "match", "associate"]
 
 
 def bearing_pairs(zb: np.ndarray, tb: np.ndarray, half: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -71,3 +72,44 @@ def match(gated: np.ndarray, score: np.ndarray, rank: np.ndarray) -> np.ndarray:
         take[win] = best[win]
         open_r[win] = False
         open_t[best[win]] = False
+
+
+def associate(
+    zm: np.ndarray,
+    R: np.ndarray,
+    z: np.ndarray,
+    HPH: np.ndarray,
+    mu: np.ndarray,
+    gate_chi2: float,
+    bearing_var: float,
+    residual: Callable[[np.ndarray, np.ndarray], np.ndarray],
+) -> np.ndarray:
+    """(R,) track taken by each of a frame's R reports, -1 for none: the gate, then the greedy :func:`match`.
+
+    ``zm`` (R, 2) the reports (bearing [rad], range [m]) and ``R`` (R, 2, 2) their noise, whose bearing
+    variance is ``bearing_var``; ``z`` (N M, 2) the reports predicted by each of N tracks' M modes (track-major)
+    and ``HPH`` (N M, 2, 2) their covariances; ``mu`` (N, M) the mode probabilities; ``residual(a, b)`` the
+    reports' difference (the bearing wrapped). A track is gated for a report when some mode's Mahalanobis
+    distance is within ``gate_chi2``; each report ranks its tracks by the mode mixture's likelihood. Only pairs
+    within a track-mode's bearing window are evaluated (:func:`bearing_pairs`; outside it the distance exceeds
+    the gate).
+    """
+    N, M = mu.shape
+    n_r = zm.shape[0]
+    # d2 >= nu_b^2 / S_bb: only reports within a track-mode's bearing window can pass its gate
+    half = np.sqrt(gate_chi2 * (HPH[:, 0, 0] + bearing_var)) * (1.0 + 1e-9)
+    pr, pt = bearing_pairs(zm[:, 0], z[:, 0], half)
+    nu = residual(zm[pr], z[pt])
+    S = HPH[pt] + R[pr]
+    det = S[:, 0, 0] * S[:, 1, 1] - S[:, 0, 1] * S[:, 1, 0]
+    d2 = (
+        S[:, 1, 1] * nu[:, 0] ** 2 - (S[:, 0, 1] + S[:, 1, 0]) * nu[:, 0] * nu[:, 1] + S[:, 0, 0] * nu[:, 1] ** 2
+    ) / det
+    D2, ll = np.full((n_r, N * M), np.inf), np.full((n_r, N * M), -np.inf)
+    D2[pr, pt], ll[pr, pt] = d2, -0.5 * d2 - 0.5 * np.log(det) - math.log(2 * math.pi)
+    gated = D2.reshape(n_r, N, M).min(axis=2) <= gate_chi2  # (R, N): some mode passes
+    top = ll.max(axis=1, keepdims=True)
+    top = np.where(np.isfinite(top), top, 0.0)
+    e = np.exp(ll - top).reshape(n_r, N, M)
+    score = np.log(np.maximum((e * mu[None]).sum(axis=2), 1e-300))
+    return match(gated, score, score + top)

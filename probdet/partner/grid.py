@@ -334,23 +334,24 @@ def update_frame(
     if ctx.nominal_rate[FACE] > 0:
         hit[FACE] *= float(np.clip(ctx.nominal_rate[FACE] / state.rate_hz[FACE], 0.5, 3.0))
     dL = np.log1p(np.expm1(hit[k])[:, None, None] * w)
+    present = np.unique(k)  # the frame's functions, in FUNCTIONS order
     face = k == FACE
-    if ctx.free[FACE] > 0 and face.any():
+    if ctx.free[FACE] > 0 and present.size and present[-1] == FACE:
         dL[face] = dL[face] - ctx.free[FACE] * _free_spaces(b[face], r[face], ctx)
     dep_comfort, dep_engagement = np.zeros_like(w), np.zeros_like(w)
+    # L and last are this frame's own copies, filled function by function; the state that credits an
+    # attitude sees the functions before it (and its own), as taking the functions one after another does
     L, last = state.L.copy(), state.last_report_s.copy()
-    new = state
-    for f in range(len(FUNCTIONS)):
-        sel = k == f
-        if not sel.any():
-            continue
-        wf = w[sel]
+    new = replace(state, L=L, last_report_s=last)
+    for f in present.tolist():
+        sel = face if f == FACE else k == f
+        one = sel.size == 1
+        wf = w if one else w[sel]
         # negative evidence (free space) says a cell was empty; a report there says somebody has
         # stepped in since: the reports' share of the cell's past emptiness is forgotten first
         keep = np.prod(1.0 - wf, axis=0)
         L[f] = np.clip(np.where(L[f] < 0, L[f] * keep, L[f]) + dL[sel].sum(axis=0), ctx.clamp_min[f], ctx.clamp_max[f])
         last[f] = np.where((wf >= ctx.reset_mass[f]).any(axis=0), state.t_s, last[f])
-        new = replace(new, L=L.copy(), last_report_s=last.copy())
         if f == FACE:
             c, s = np.cos(b[sel])[:, None, None], np.sin(b[sel])[:, None, None]
             sums = np.stack([wf, wf * c, wf * s, wf * r[sel][:, None, None]], axis=1).sum(axis=0)

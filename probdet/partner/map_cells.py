@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from scipy.special import ndtr
@@ -30,6 +31,20 @@ DEFAULT_BANDS_M: dict[str, tuple[float, float]] = {
 }
 DEFAULT_SECTOR_DEG = 15.0
 _ROUND_DEG = 9  # bearings are rounded to 1e-9 deg before binning, so 7.5 in a file lands in sector 1
+
+
+_TURNS = np.array([-2.0 * math.pi, 0.0, 2.0 * math.pi])
+
+
+@lru_cache(maxsize=16)
+def _sector_edges(sector_deg: float) -> tuple[np.ndarray, float]:
+    """(1, S) lower edge of each sector [rad] and the sector width [rad], as :meth:`Cells.sector_mass` uses them."""
+    n = int(round(360.0 / sector_deg))
+    half = 0.5 * math.radians(sector_deg)
+    centres = np.deg2rad((np.arange(n) - n // 2) * float(sector_deg))
+    lo = centres[None, :] - half
+    lo.setflags(write=False)
+    return lo, 2.0 * half
 
 
 @dataclass(frozen=True, slots=True)
@@ -256,13 +271,14 @@ class Cells:
         """
         mu = np.atleast_1d(np.asarray(bearing_rad, dtype=float))
         sig = np.broadcast_to(np.asarray(sigma_rad, dtype=float), mu.shape)[:, None]
-        half = 0.5 * math.radians(self.sector_deg)
-        lo = self.sector_centres_rad[None, :] - half
+        lo, width = _sector_edges(self.sector_deg)
         d = wrap_angle_rad(lo - mu[:, None])  # lower edge relative to the mean, in [-pi, pi)
-        width = 2.0 * half
-        mass = np.zeros((mu.size, self.n_sectors))
-        for turn in (-2.0 * math.pi, 0.0, 2.0 * math.pi):
-            mass += ndtr((d + turn + width) / sig) - ndtr((d + turn) / sig)
+        # the three windings at once: rows (lower edges, upper edges) x turns (-2 pi, 0, 2 pi)
+        start = d[None] + _TURNS[:, None, None]
+        edges = np.stack([start + width, start])
+        cdf = ndtr(edges / sig)
+        step = cdf[0] - cdf[1]
+        mass = np.zeros((mu.size, self.n_sectors)) + step[0] + step[1] + step[2]
         return mass / mass.sum(axis=1, keepdims=True)
 
     def band_mass(self, range_m: np.ndarray, sigma_m: np.ndarray | float) -> np.ndarray:

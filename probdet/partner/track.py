@@ -32,13 +32,19 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from scipy.special import ndtr
 
+from probdet._jit import twin
 from probdet.filters import IMMState, imm_predict, imm_update
-from probdet.partner.association import bearing_pairs, match
+from probdet.partner import _track_compiled
+from probdet.partner.association import associate
 from probdet.partner.model import SensorModel
+from probdet.partner.track_motion import N_MODES, N_STATE, mode_transition, motion_model, prediction
+from probdet.partner.track_motion import transition_of as mode_transition_of
+from probdet.partner.track_params import TrackingParams
 
 __all__ = [
     "Tracks",
@@ -54,8 +60,6 @@ __all__ = [
     "prune",
 ]
 
-N_STATE = 7
-N_MODES = 2  # standing, walking
 _PX, _PY, _VX, _VY, _HX, _HY, _U = range(N_STATE)
 
 
@@ -125,64 +129,6 @@ def empty_tracks(t_s: float = 0.0) -> Tracks:
     )
 
 
-def motion_model(dt_s: float, model: SensorModel) -> tuple[np.ndarray, np.ndarray]:
-    """(M, 7, 7) transitions ``F`` and process noises ``Q`` of the modes over ``dt_s`` [s] >= 0.
-
-    Exact discretisation. Per axis the velocity is an OU process with stationary spread ``s``
-    (``stand_speed_sigma_m_s`` or ``walk_speed_sigma_m_s``) and rate ``beta = 1 /
-    walk_speed_tau_s``, the position its integral: with ``a = exp(-beta dt)``,
-    ``F_pv = (1 - a) / beta``, ``F_vv = a``, ``Q_vv = s^2 (1 - a^2)``,
-    ``Q_pv = s^2 (1 - a)^2 / beta``, ``Q_pp = 2 s^2 / beta (dt - 2 (1 - a) / beta + (1 - a^2) / (2 beta))``.
-    The sway decays by ``a_h = exp(-dt / sway_tau_s)`` and gains ``sway_sigma^2 (1 - a_h^2)``;
-    the face-size term is constant.
-
-    Examples
-    --------
-    >>> F, Q = motion_model(0.0, SensorModel())
-    >>> bool(np.allclose(F, np.eye(7)) and np.allclose(Q, 0.0))
-    True
-    """
-    tp = model.evidence.tracking
-    dt = max(float(dt_s), 0.0)
-    beta = 1.0 / tp.walk_speed_tau_s
-    a = math.exp(-beta * dt)
-    ah = math.exp(-dt / tp.sway_tau_s)
-    F = np.tile(np.eye(N_STATE), (N_MODES, 1, 1))
-    Q = np.zeros((N_MODES, N_STATE, N_STATE))
-    for m, sv in enumerate((tp.stand_speed_sigma_m_s, tp.walk_speed_sigma_m_s)):
-        s2 = sv * sv
-        qpp = 2.0 * s2 / beta * (dt - 2.0 * (1.0 - a) / beta + (1.0 - a * a) / (2.0 * beta))
-        qpv = s2 * (1.0 - a) ** 2 / beta
-        qvv = s2 * (1.0 - a * a)
-        for p, v in ((_PX, _VX), (_PY, _VY)):
-            F[m, p, v] = (1.0 - a) / beta
-            F[m, v, v] = a
-            Q[m, p, p], Q[m, p, v], Q[m, v, p], Q[m, v, v] = max(qpp, 0.0), qpv, qpv, qvv
-        for h in (_HX, _HY):
-            F[m, h, h] = ah
-            Q[m, h, h] = tp.sway_sigma_m**2 * (1.0 - ah * ah)
-    return F, Q
-
-
-def mode_transition(dt_s: float, model: SensorModel) -> np.ndarray:
-    """(2, 2) probability of going from mode i (row: standing, walking) to mode j over ``dt_s`` [s].
-
-    The continuous-time two-state chain with rates ``start_walk_hz`` and ``stop_walk_hz``.
-
-    Examples
-    --------
-    >>> T = mode_transition(1e9, SensorModel())   # the stationary split: 0.1 / (0.1 + 0.3)
-    >>> [round(float(v), 6) for v in T[0]]
-    [0.75, 0.25]
-    """
-    tp = model.evidence.tracking
-    a, b = tp.start_walk_hz, tp.stop_walk_hz
-    e = math.exp(-(a + b) * max(float(dt_s), 0.0))
-    p_sw = a / (a + b) * (1.0 - e)
-    p_ws = b / (a + b) * (1.0 - e)
-    return np.array([[1.0 - p_sw, p_sw], [p_ws, 1.0 - p_ws]])
-
-
 def predict(tracks: Tracks, t_s: float, model: SensorModel) -> Tracks:
     """Every track moved to ``t_s`` [s] (no change when ``t_s <= tracks.t_s``): IMM mixing, then
     each mode's motion."""
@@ -191,29 +137,22 @@ def predict(tracks: Tracks, t_s: float, model: SensorModel) -> Tracks:
         return tracks
     if len(tracks) == 0:
         return tracks._with(t_s=float(t_s))
-    F, Q = _mode_motion(dt, model)
-    s = imm_predict(IMMState(tracks.x, tracks.P, tracks.mu), F, Q, mode_transition(dt, model))
-    return tracks._with(t_s=float(t_s), x=s.x, P=s.P, mu=s.mu)
+    x, P, mu = _predict(tracks.x, tracks.P, tracks.mu, *prediction(dt, model.evidence.tracking))
+    return tracks._with(t_s=float(t_s), x=x, P=P, mu=mu)
 
 
-def _mode_motion(dt_s: float, model: SensorModel) -> tuple[np.ndarray, np.ndarray]:
-    """(M, 7, 7) ``F`` and ``Q`` of the IMM prediction: :func:`motion_model`, with the standing mode
-    not inheriting a walking velocity from the mixing.
+def _predict_numpy(
+    x: np.ndarray, P: np.ndarray, mu: np.ndarray, F: np.ndarray, Q: np.ndarray, T: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(N, M, 7) states, (N, M, 7, 7) covariances and (N, M) mode probabilities after
+    :func:`probdet.filters.imm_predict` with the modes' motion ``F``, ``Q`` (M, 7, 7) and chain ``T`` (M, M)
+    (the numpy form of
+    :func:`probdet.partner._track_compiled.predict_loop`)."""
+    s = imm_predict(IMMState(x, P, mu), F, Q, T)
+    return s.x, s.P, s.mu
 
-    The standing mode's mixed estimate has its velocity replaced by a fresh ``N(0,
-    stand_speed_sigma^2)``: with ``Z`` the identity without the velocity entries and ``D`` their
-    variance, that is ``x0 <- Z x0``, ``P0 <- Z P0 Z + D``, so its motion becomes ``F Z`` with process
-    noise ``Q + F D F^T``.
-    """
-    F, Q = motion_model(dt_s, model)
-    v = [_VX, _VY]
-    Z = np.eye(N_STATE)
-    Z[v, v] = 0.0
-    D = np.zeros((N_STATE, N_STATE))
-    D[v, v] = model.evidence.tracking.stand_speed_sigma_m_s**2
-    Q[0] = Q[0] + F[0] @ D @ F[0].T
-    F[0] = F[0] @ Z
-    return F, Q
+
+_predict = twin(_track_compiled.predict_loop, _predict_numpy)
 
 
 def _face_model(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -244,6 +183,25 @@ def _face_jacobian(x: np.ndarray) -> np.ndarray:
     return _face_model(x)[1]
 
 
+class _FaceHooks:
+    """:func:`_face_jacobian` and :func:`_face_h` of one update, the face model evaluated once: the update asks
+    for the Jacobian and then for ``h`` at the same states."""
+
+    __slots__ = ("_x", "_z")
+
+    def __init__(self) -> None:
+        self._x: np.ndarray | None = None
+        self._z = np.zeros((0, 2))
+
+    def jacobian(self, x: np.ndarray) -> np.ndarray:
+        self._z, H = _face_model(x)
+        self._x = x
+        return H
+
+    def h(self, x: np.ndarray) -> np.ndarray:
+        return self._z if x is self._x else _face_h(x)
+
+
 def _face_residual(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``a - b`` of face reports (K, 2), the bearing wrapped into [-pi, pi)."""
     d = a - b
@@ -272,66 +230,93 @@ def update_faces(
     tp = model.evidence.tracking
     zb = np.atleast_1d(np.asarray(bearing_rad, dtype=float))
     zr = np.atleast_1d(np.asarray(range_m, dtype=float))
-    M, N = zb.size, len(tracks)
+    N = len(tracks)
+    if zb.size == 0:
+        return tracks, np.full(0, -1)
+    args = (
+        tracks.x,
+        tracks.P,
+        tracks.mu,
+        zb,
+        zr,
+        f.bearing_sigma_rad**2,
+        f.range_sigma_m,
+        f.range_sigma_per_m2,
+        tp.gate_chi2,
+        *_new_track(f.range_rel_sigma, tp),
+    )
+    take, x, P, mu, ok = _faces(*args)
+    if not ok:  # some innovation covariance is not positive definite: the numpy form names the filter
+        take, x, P, mu, ok = _faces_numpy(*args)
+    last, n = np.empty(len(x)), np.zeros(len(x), dtype=int)
+    last[:N], n[:N] = tracks.last_s, tracks.n
+    last[take], n[take] = tracks.t_s, n[take] + 1
+    return Tracks(t_s=tracks.t_s, x=x, P=P, mu=mu, last_s=last, n=n), take
+
+
+@lru_cache(maxsize=16)
+def _new_track(range_rel_sigma: float, tp: TrackingParams) -> tuple[np.ndarray, np.ndarray]:
+    """(7, 7) covariance and (M,) mode probabilities of a new person: feet within ``new_sigma_m``, the modes in their
+    long-run proportions."""
+    P0 = np.diag(
+        [tp.new_sigma_m**2] * 2
+        + [tp.walk_speed_sigma_m_s**2] * 2
+        + [tp.sway_sigma_m**2] * 2
+        + [math.log1p(range_rel_sigma) ** 2]
+    )
+    mu0 = np.array(mode_transition_of(math.inf, tp)[0])
+    for v in (P0, mu0):
+        v.setflags(write=False)
+    return P0, mu0
+
+
+def _faces_numpy(
+    x: np.ndarray,
+    P: np.ndarray,
+    mu: np.ndarray,
+    zb: np.ndarray,
+    zr: np.ndarray,
+    bearing_var: float,
+    range_sigma_m: float,
+    range_sigma_per_m2: float,
+    gate_chi2: float,
+    P0: np.ndarray,
+    mu0: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool]:
+    """The tracks ``x`` (N, M, 7), ``P`` (N, M, 7, 7), ``mu`` (N, M) after one frame's face reports ``zb``, ``zr``
+    (R,) [rad, m] (the numpy form of :func:`probdet.partner._track_compiled.faces_loop`; see :func:`update_faces`).
+
+    Returns ``take`` (R,), each report's track (new ones appended in report order, at the report's position with
+    covariance ``P0`` and mode probabilities ``mu0``), the new arrays, and True.
+    """
+    R_, N = zb.size, x.shape[0]
     zm = np.stack([zb, zr], axis=1)
-    R = np.zeros((M, 2, 2))
-    R[:, 0, 0] = f.bearing_sigma_rad**2
-    R[:, 1, 1] = np.asarray(f.range_sigma(zr), dtype=float) ** 2
-    take = np.full(M, -1)
-    if N and M:
-        T = N * N_MODES
-        z, H = _face_model(tracks.x.reshape(T, N_STATE))
-        HPH = H @ tracks.P.reshape(T, N_STATE, N_STATE) @ np.swapaxes(H, 1, 2)
-        # d2 >= nu_b^2 / S_bb: only reports within a track-mode's bearing window can pass its gate
-        half = np.sqrt(tp.gate_chi2 * (HPH[:, 0, 0] + f.bearing_sigma_rad**2)) * (1.0 + 1e-9)
-        pr, pt = bearing_pairs(zb, z[:, 0], half)
-        nu = _face_residual(zm[pr], z[pt])
-        S = HPH[pt] + R[pr]
-        det = S[:, 0, 0] * S[:, 1, 1] - S[:, 0, 1] * S[:, 1, 0]
-        d2 = (
-            S[:, 1, 1] * nu[:, 0] ** 2 - (S[:, 0, 1] + S[:, 1, 0]) * nu[:, 0] * nu[:, 1] + S[:, 0, 0] * nu[:, 1] ** 2
-        ) / det
-        D2, ll = np.full((M, T), np.inf), np.full((M, T), -np.inf)
-        D2[pr, pt], ll[pr, pt] = d2, -0.5 * d2 - 0.5 * np.log(det) - math.log(2 * math.pi)
-        gated = np.minimum(D2[:, 0::2], D2[:, 1::2]) <= tp.gate_chi2  # (M, N): some mode passes
-        top = ll.max(axis=1, keepdims=True)
-        top = np.where(np.isfinite(top), top, 0.0)
-        e = np.exp(ll - top)
-        score = np.log(np.maximum(e[:, 0::2] * tracks.mu[:, 0] + e[:, 1::2] * tracks.mu[:, 1], 1e-300))
-        take = match(gated, score, score + top)
+    R = np.zeros((R_, 2, 2))
+    R[:, 0, 0] = bearing_var
+    R[:, 1, 1] = (range_sigma_m + range_sigma_per_m2 * zr * zr) ** 2
+    take = np.full(R_, -1)
+    if N:
+        z, H = _face_model(x.reshape(N * N_MODES, N_STATE))
+        HPH = H @ P.reshape(N * N_MODES, N_STATE, N_STATE) @ np.swapaxes(H, 1, 2)
+        take = associate(zm, R, z, HPH, mu, gate_chi2, bearing_var, _face_residual)
     new = np.flatnonzero(take < 0)
     if new.size:  # new people
-        c, s = np.cos(zb[new]), np.sin(zb[new])
         x0 = np.zeros((new.size, N_MODES, N_STATE))
-        x0[:, :, _PX], x0[:, :, _PY] = (zr[new] * c)[:, None], (zr[new] * s)[:, None]
-        P0 = np.diag(
-            [tp.new_sigma_m**2] * 2
-            + [tp.walk_speed_sigma_m_s**2] * 2
-            + [tp.sway_sigma_m**2] * 2
-            + [math.log1p(f.range_rel_sigma) ** 2]
-        )
-        mu0 = mode_transition(math.inf, model)[0]
-        tracks = tracks._with(
-            x=np.concatenate([tracks.x, x0]),
-            P=np.concatenate([tracks.P, np.broadcast_to(P0, (new.size, N_MODES, N_STATE, N_STATE))]),
-            mu=np.vstack([tracks.mu, np.broadcast_to(mu0, (new.size, N_MODES))]),
-            last_s=np.append(tracks.last_s, np.full(new.size, tracks.t_s)),
-            n=np.append(tracks.n, np.zeros(new.size, dtype=int)),
-        )
+        x0[:, :, _PX], x0[:, :, _PY] = (zr[new] * np.cos(zb[new]))[:, None], (zr[new] * np.sin(zb[new]))[:, None]
+        x = np.concatenate([x, x0])
+        P = np.concatenate([P, np.broadcast_to(P0, (new.size, N_MODES, N_STATE, N_STATE))])
+        mu = np.vstack([mu, np.broadcast_to(mu0, (new.size, N_MODES))])
         take[new] = N + np.arange(new.size)
-    if M == 0:
-        return tracks, take
+    hooks = _FaceHooks()
     post, _ = imm_update(  # every report with its track (each track takes at most one): an extended IMM update
-        IMMState(tracks.x[take], tracks.P[take], tracks.mu[take]),
-        zm,
-        _face_jacobian,
-        R,
-        h=_face_h,
-        residual_z=_face_residual,
+        IMMState(x[take], P[take], mu[take]), zm, hooks.jacobian, R, h=hooks.h, residual_z=_face_residual
     )
-    x, P, mu, last, n = tracks.x.copy(), tracks.P.copy(), tracks.mu.copy(), tracks.last_s.copy(), tracks.n.copy()
-    x[take], P[take], mu[take], last[take], n[take] = post.x, post.P, post.mu, tracks.t_s, n[take] + 1
-    return tracks._with(x=x, P=P, mu=mu, last_s=last, n=n), take
+    x, P, mu = x.copy(), P.copy(), mu.copy()
+    x[take], P[take], mu[take] = post.x, post.P, post.mu
+    return take, x, P, mu, True
+
+
+_faces = twin(_track_compiled.faces_loop, _faces_numpy)
 
 
 def update_face(tracks: Tracks, bearing_rad: float, range_m: float, model: SensorModel) -> tuple[Tracks, int]:
