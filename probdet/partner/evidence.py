@@ -43,6 +43,7 @@ from probdet.partner.model import (
     frames,
 )
 from probdet.partner.rates import FaceRate, observed_rate, relax_rate
+from probdet.partner.report_geometry import ReportGeometry
 from probdet.partner.track import Tracks, constrain_reaches, empty_tracks, predict, prune, update_faces
 
 __all__ = [
@@ -307,13 +308,14 @@ def run_evidence(
     starts, stops = frames(events, window_s=frame_s, steps_t=steps)
     frame_t = events.t[stops - 1] if len(stops) else np.zeros(0)  # a frame's time: its last report's
     step_frames = np.searchsorted(frame_t, steps + 1e-9, side="right")  # frames seen by each step
+    geometry = ReportGeometry(events, ctx)  # report masses, a block of the log at a time
     f = 0
     for s_i, t in enumerate(steps):
         while f < step_frames[s_i]:
             a, e = int(starts[f]), int(stops[f])
             f += 1
             state = advance(state, max(float(frame_t[f - 1]), state.t_s), ctx)
-            state, dep = update_frame(state, events, a, e, ctx)
+            state, dep = update_frame(state, events, a, e, ctx, geometry.rows(a, e))
             kf = events.function[a:e]
             touch, face = kf == TACTILE, kf == FACE
             if touch.any() or face.any():

@@ -307,7 +307,12 @@ def _free_space(bearing_rad: float, range_m: float, ctx: GridContext) -> np.ndar
 
 
 def update_frame(
-    state: GridState, events: Events, start: int, stop: int, ctx: GridContext
+    state: GridState,
+    events: Events,
+    start: int,
+    stop: int,
+    ctx: GridContext,
+    masses: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[GridState, dict[str, np.ndarray]]:
     """The grid after the events ``start:stop``, one frame: reports of one time, ``state.t_s``.
 
@@ -321,6 +326,10 @@ def update_frame(
     the same result as one after the other unless the clamp binds in between. The work is
     vectorised over the frame's reports and the cells and does not depend on the history.
 
+    ``masses``, when given, holds the frame's :func:`report_masses` and face :func:`_free_spaces` (M, B, S) each
+    (zero rows for other functions), computed beforehand for many frames at once
+    (:class:`~probdet.partner.report_geometry.ReportGeometry`); they depend on the reports alone.
+
     Returns the new state and the deposits of each report, for ``explain``: ``"L"`` (M, B, S)
     the log-odds added to its function, ``"comfort"`` and ``"engagement"`` (M, B, S).
     """
@@ -329,7 +338,7 @@ def update_frame(
     b = np.asarray(events.bearing_rad[start:stop], dtype=float)
     r = np.asarray(events.range_m[start:stop], dtype=float)
     stim = np.asarray(events.stimulus[start:stop])
-    w = report_masses(k, b, r, ctx)
+    w = report_masses(k, b, r, ctx) if masses is None else masses[0]
     hit = ctx.hit.copy()  # a face's weight: one nominal second of faces, whatever the estimated rate
     if ctx.nominal_rate[FACE] > 0:
         hit[FACE] *= float(np.clip(ctx.nominal_rate[FACE] / state.rate_hz[FACE], 0.5, 3.0))
@@ -337,7 +346,8 @@ def update_frame(
     present = np.unique(k)  # the frame's functions, in FUNCTIONS order
     face = k == FACE
     if ctx.free[FACE] > 0 and present.size and present[-1] == FACE:
-        dL[face] = dL[face] - ctx.free[FACE] * _free_spaces(b[face], r[face], ctx)
+        free = _free_spaces(b[face], r[face], ctx) if masses is None else masses[1][face]
+        dL[face] = dL[face] - ctx.free[FACE] * free
     dep_comfort, dep_engagement = np.zeros_like(w), np.zeros_like(w)
     # L and last are this frame's own copies, filled function by function; the state that credits an
     # attitude sees the functions before it (and its own), as taking the functions one after another does
