@@ -42,7 +42,7 @@ from scipy.special import ndtr
 
 from probdet.partner.map_cells import Cells
 from probdet.partner.model import FACE, FUNCTIONS, SOUND, SPEECH, TACTILE, Events, EvidenceParams, SensorModel
-from probdet.partner.rates import attention_window_s, near_sum
+from probdet.partner.rates import attention_window_s, near_sum, roll_sectors
 
 __all__ = [
     "GridContext",
@@ -209,15 +209,16 @@ def advance(state: GridState, t_s: float, ctx: GridContext) -> GridState:
     dc = math.exp(-dt / ev.comfort_tau_s)
     ds = math.exp(-dt / ev.speech_sound_window_s)
     dp = np.exp(-dt / np.array([ev.position_tau_s, ev.settle_tau_s]))[:, None, None, None]
-    return replace(
-        state,
+    return GridState(
         t_s=float(t_s),
         L=L,
+        last_report_s=state.last_report_s,
         engagement=state.engagement * de,
         comfort=state.comfort * dc,
         sound_memory=state.sound_memory * ds,
         face_sums=state.face_sums * dp,
         gaze=state.gaze * math.exp(-dt / _window_s(state, ctx)),
+        rate_hz=state.rate_hz,
     )
 
 
@@ -343,7 +344,7 @@ def update_frame(
     if ctx.nominal_rate[FACE] > 0:
         hit[FACE] *= float(np.clip(ctx.nominal_rate[FACE] / state.rate_hz[FACE], 0.5, 3.0))
     dL = np.log1p(np.expm1(hit[k])[:, None, None] * w)
-    present = np.unique(k)  # the frame's functions, in FUNCTIONS order
+    present = k if k.size == 1 else np.unique(k)  # the frame's functions, in FUNCTIONS order
     face = k == FACE
     if ctx.free[FACE] > 0 and present.size and present[-1] == FACE:
         free = _free_spaces(b[face], r[face], ctx) if masses is None else masses[1][face]
@@ -352,7 +353,9 @@ def update_frame(
     # L and last are this frame's own copies, filled function by function; the state that credits an
     # attitude sees the functions before it (and its own), as taking the functions one after another does
     L, last = state.L.copy(), state.last_report_s.copy()
-    new = replace(state, L=L, last_report_s=last)
+    seen = replace(state, L=L, last_report_s=last)
+    face_sums, gaze, sound_memory = state.face_sums, state.gaze, state.sound_memory
+    engagement, comfort = state.engagement, state.comfort
     for f in present.tolist():
         sel = face if f == FACE else k == f
         one = sel.size == 1
@@ -365,32 +368,34 @@ def update_frame(
         if f == FACE:
             c, s = np.cos(b[sel])[:, None, None], np.sin(b[sel])[:, None, None]
             sums = np.stack([wf, wf * c, wf * s, wf * r[sel][:, None, None]], axis=1).sum(axis=0)
-            new = replace(new, face_sums=state.face_sums + sums[None], gaze=state.gaze + wf.sum(axis=0))
+            face_sums, gaze = state.face_sums + sums[None], state.gaze + wf.sum(axis=0)
         elif f == SOUND:
             heard = wf.sum(axis=1)  # (M, S) the reports' sector masses
-            new = replace(new, sound_memory=state.sound_memory + heard.sum(axis=0))
+            sound_memory = state.sound_memory + heard.sum(axis=0)
             if ev.sound_engagement_gain > 0:  # a voice: engagement of whoever stands in its sector
-                share = _responsibility(new, heard.sum(axis=0) / max(heard.sum(), 1e-12), ctx, ctx.sound_bands)
+                share = _responsibility(seen, heard.sum(axis=0) / max(heard.sum(), 1e-12), ctx, ctx.sound_bands)
                 g = ev.sound_engagement_gain * sel.sum() / max(float(state.rate_hz[SOUND]), 1e-6)
                 d = g * (ctx.sound_bands[:, None] * share[None, :])
                 idx = np.flatnonzero(sel)
                 dep_engagement[idx] = d / idx.size
-                new = replace(new, engagement=np.clip(new.engagement + d, 0.0, 1.0))
+                engagement = np.clip(engagement + d, 0.0, 1.0)
         elif f == SPEECH:
             lik = 0.05 + state.sound_memory  # the voice's direction, from sound localisation
-            share = _responsibility(new, lik / lik.sum(), ctx, ctx.speech_bands)
+            share = _responsibility(seen, lik / lik.sum(), ctx, ctx.speech_bands)
             d = ev.engagement_gain * (ctx.speech_bands[:, None] * share[None, :])
             idx = np.flatnonzero(sel)
             dep_engagement[idx] = d
-            new = replace(new, engagement=np.clip(new.engagement + dep_engagement[idx].sum(axis=0), 0.0, 1.0))
+            engagement = np.clip(engagement + dep_engagement[idx].sum(axis=0), 0.0, 1.0)
         elif f == TACTILE:
             idx = np.flatnonzero(sel & (stim != 0))
             if idx.size:
-                share = _responsibility(new, w[idx].sum(axis=1), ctx)  # the touched side
+                share = _responsibility(seen, w[idx].sum(axis=1), ctx)  # the touched side
                 gain = (stim[idx] * ev.comfort_gain)[:, None, None]
                 d = np.broadcast_to(gain * share[:, None, :], (idx.size, *ctx.cells.shape))  # every band
                 dep_comfort[idx] = d
-                new = replace(new, comfort=np.clip(new.comfort + d.sum(axis=0), -1.0, 1.0))
+                comfort = np.clip(comfort + d.sum(axis=0), -1.0, 1.0)
+    kw = {"engagement": engagement, "comfort": comfort, "sound_memory": sound_memory, "gaze": gaze}
+    new = replace(seen, face_sums=face_sums, **kw)
     return new, {"L": dL, "comfort": dep_comfort, "engagement": dep_engagement}
 
 
@@ -416,7 +421,7 @@ def occupancy(state: GridState, ctx: GridContext) -> np.ndarray:
 
 def smooth_sectors(x: np.ndarray) -> np.ndarray:
     """(..., S) ``x`` plus half of each sector's two neighbours (sectors wrap)."""
-    return x + 0.5 * (np.roll(x, 1, axis=-1) + np.roll(x, -1, axis=-1))
+    return x + 0.5 * (roll_sectors(x, 1) + roll_sectors(x, -1))
 
 
 def attention(state: GridState, ctx: GridContext) -> np.ndarray:

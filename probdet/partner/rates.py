@@ -17,7 +17,22 @@ from collections import deque
 
 import numpy as np
 
-__all__ = ["near_sum", "observed_rate", "relax_rate", "attention_window_s", "FaceRate"]
+__all__ = ["roll_sectors", "near_sum", "observed_rate", "relax_rate", "attention_window_s", "FaceRate"]
+
+
+def roll_sectors(x: np.ndarray, shift: int) -> np.ndarray:
+    """``np.roll(x, shift, axis=-1)`` for ``shift`` = 1 or -1 (sectors wrap), without its general machinery.
+
+    Examples
+    --------
+    >>> roll_sectors(np.arange(4.0), 1).tolist(), roll_sectors(np.arange(4.0), -1).tolist()
+    ([3.0, 0.0, 1.0, 2.0], [1.0, 2.0, 3.0, 0.0])
+    """
+    if shift == 1:
+        return np.concatenate([x[..., -1:], x[..., :-1]], axis=-1)
+    if shift == -1:
+        return np.concatenate([x[..., 1:], x[..., :1]], axis=-1)
+    return np.roll(x, shift, axis=-1)
 
 
 def near_sum(x: np.ndarray) -> np.ndarray:
@@ -29,7 +44,7 @@ def near_sum(x: np.ndarray) -> np.ndarray:
     >>> float(near_sum(x)[0, 23]), float(near_sum(x)[2, 1]), float(near_sum(x)[3, 0])
     (1.0, 1.0, 0.0)
     """
-    m = x + np.roll(x, 1, axis=-1) + np.roll(x, -1, axis=-1)
+    m = x + roll_sectors(x, 1) + roll_sectors(x, -1)
     out = m.copy()
     out[..., 1:, :] += m[..., :-1, :]
     out[..., :-1, :] += m[..., 1:, :]
@@ -43,14 +58,14 @@ def observed_rate(mass_sum: np.ndarray, tau_s: float, sectors_only: bool = False
     for a person reported at rate lambda it tends to lambda tau_s.
     """
     if sectors_only:
-        m = mass_sum + np.roll(mass_sum, 1) + np.roll(mass_sum, -1)
+        m = mass_sum + roll_sectors(mass_sum, 1) + roll_sectors(mass_sum, -1)
         return float(m.max()) / tau_s
     return float(near_sum(mass_sum).max()) / tau_s
 
 
 def attention_window_s(rate_hz: float, reports: float, lo_s: float, hi_s: float) -> float:
     """The attention window [s]: ``reports`` faces at ``rate_hz`` [Hz], kept within ``[lo_s, hi_s]``."""
-    return float(np.clip(reports / max(rate_hz, 1e-6), lo_s, hi_s))
+    return min(max(reports / max(rate_hz, 1e-6), lo_s), hi_s)
 
 
 def relax_rate(old_hz: float, seen_hz: float, dt_s: float, tau_s: float, min_hz: float) -> float:
@@ -71,6 +86,10 @@ def relax_rate(old_hz: float, seen_hz: float, dt_s: float, tau_s: float, min_hz:
     if seen_hz <= min_hz:
         return max(old_hz, min_hz)
     return max(seen_hz + (old_hz - seen_hz) * math.exp(-dt_s / tau_s), min_hz)
+
+
+#: the detection probabilities :meth:`FaceRate.detection_prob` chooses from, with log(p) and log(1 - p)
+_PD_GRID = (lambda p: (p, np.log(p), np.log1p(-p)))(np.linspace(0.02, 0.999, 400))
 
 
 class FaceRate:
@@ -110,8 +129,13 @@ class FaceRate:
         if len(self._frames) < self.min_gaps:
             return None
         g = np.asarray(self._frames)
-        bins, counts = np.unique(np.round(g / 0.005).astype(int), return_counts=True)
-        mode = bins[int(np.argmax(counts))] * 0.005
+        bins = np.round(g / 0.005).astype(int)
+        low = int(bins.min())
+        if int(bins.max()) - low <= 8192:  # the most frequent bin, the lowest of ties
+            mode = (low + int(np.argmax(np.bincount(bins - low)))) * 0.005
+        else:  # gaps of minutes: not a table of every bin in between
+            values, counts = np.unique(bins, return_counts=True)
+            mode = values[int(np.argmax(counts))] * 0.005
         near = g[np.abs(g - mode) <= 0.1 * mode + 0.0025]
         return float(np.median(near)) if near.size else float(mode)
 
@@ -123,8 +147,8 @@ class FaceRate:
         if k.size < self.min_gaps:
             return None
         n, extra = float(k.size), float((k - 1).sum())
-        p = np.linspace(0.02, 0.999, 400)
-        ll = n * np.log(p) + extra * np.log1p(-p) - n * np.log1p(-((1 - p) ** G))
+        p, log_p, log_q = _PD_GRID
+        ll = n * log_p + extra * log_q - n * np.log1p(-((1 - p) ** G))
         return float(p[int(np.argmax(ll))])
 
     def rate_hz(self) -> float:
