@@ -36,6 +36,11 @@ def _tracks(rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray, n
     return x, P, mu
 
 
+def test_with_numba_the_filters_run_their_compiled_twins():
+    assert tk._predict is tk._track_compiled.predict_loop
+    assert tk._faces is tk._track_compiled.faces_loop
+
+
 def test_the_compiled_prediction_is_the_numpy_one():
     rng = np.random.default_rng(1)
     x, P, mu = _tracks(rng, 6)
