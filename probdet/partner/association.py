@@ -53,6 +53,10 @@ def match(gated: np.ndarray, score: np.ndarray, rank: np.ndarray) -> np.ndarray:
     [0, 1]
     """
     M, N = gated.shape
+    if M == 1:  # one report (most frames): its best gated track
+        cand = np.where(gated[0], score[0], -np.inf)
+        best = int(np.argmax(cand)) if N else 0
+        return np.array([best if N and np.isfinite(cand[best]) else -1])
     take = np.full(M, -1)
     open_r, open_t = np.ones(M, dtype=bool), np.ones(N, dtype=bool)
     rows = np.arange(M)
@@ -98,7 +102,16 @@ def associate(
     n_r = zm.shape[0]
     # d2 >= nu_b^2 / S_bb: only reports within a track-mode's bearing window can pass its gate
     half = np.sqrt(gate_chi2 * (HPH[:, 0, 0] + bearing_var)) * (1.0 + 1e-9)
-    pr, pt = bearing_pairs(zm[:, 0], z[:, 0], half)
+    if n_r * N * M <= 256:  # a few people: every pair compared, the same pairs as bearing_pairs finds
+        wrap = np.remainder(zm[:, 0] + math.pi, 2 * math.pi) - math.pi
+        tb, h = z[:, 0], np.minimum(half, math.pi)
+        inside = np.zeros((n_r, N * M), dtype=bool)
+        for turn in (-2 * math.pi, 0.0, 2 * math.pi):
+            e = (wrap + turn)[:, None]
+            inside |= (tb - h <= e) & (e <= tb + h)
+        pr, pt = np.nonzero(inside)
+    else:
+        pr, pt = bearing_pairs(zm[:, 0], z[:, 0], half)
     nu = residual(zm[pr], z[pt])
     S = HPH[pt] + R[pr]
     det = S[:, 0, 0] * S[:, 1, 1] - S[:, 0, 1] * S[:, 1, 0]

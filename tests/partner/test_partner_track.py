@@ -12,6 +12,7 @@ from scipy import linalg, stats
 
 from probdet.errors import InputError
 from probdet.partner import track as tk
+from probdet.partner.association import match
 from probdet.partner.evidence import run_evidence
 from probdet.partner.map_cells import Cells
 from probdet.partner.model import FUNCTIONS, Events, SensorModel
@@ -208,3 +209,17 @@ def test_tracking_parameters_are_validated():
         with_tracking(gate_chi2=0.0)
     with pytest.raises(InputError):
         with_tracking(min_touch_weight=2.0)
+
+
+def test_one_report_is_matched_as_in_the_general_rounds():
+    """``match``'s one-report shortcut against its rounds (a second report gated nowhere leaves them unchanged)."""
+    rng = np.random.default_rng(5)
+    for _ in range(200):
+        n = int(rng.integers(1, 6))
+        gated = rng.random((1, n)) < 0.6
+        score = np.round(rng.normal(size=(1, n)), 1)  # ties too
+        rank = score + rng.normal()
+        two = match(np.vstack([gated, np.zeros((1, n), bool)]), np.vstack([score, score]), np.vstack([rank, rank]))
+        assert match(gated, score, rank).tolist() == two[:1].tolist()
+        if not gated.any():
+            assert match(gated, score, rank).tolist() == [-1]
