@@ -24,8 +24,12 @@ becomes too uncertain are dropped.
 
 All tracks share one time; arrays run over tracks and modes at once. The IMM itself (mixing,
 prediction, the extended Kalman update with the face model as measurement hook, the mode
-probabilities) is :mod:`probdet.filters`'s; this module supplies the motion and face models and
-the association of reports to tracks.
+probabilities) is :mod:`probdet.filters`'s; this module supplies the face model and the association
+of reports to tracks (:mod:`probdet.partner.association`), the motion is in :mod:`probdet.partner.track_motion`.
+A log of an hour has some 15,000 frames of one or two faces, so each frame's prediction and face update has a
+compiled twin (:mod:`probdet.partner._track_compiled`, one call per frame instead of a few dozen numpy calls),
+taken when Numba is installed (:mod:`probdet._jit`); the numpy forms (:func:`_predict_numpy`,
+:func:`_faces_numpy`) are the reference and give the same results to rounding.
 """
 
 from __future__ import annotations
@@ -146,8 +150,7 @@ def _predict_numpy(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(N, M, 7) states, (N, M, 7, 7) covariances and (N, M) mode probabilities after
     :func:`probdet.filters.imm_predict` with the modes' motion ``F``, ``Q`` (M, 7, 7) and chain ``T`` (M, M)
-    (the numpy form of
-    :func:`probdet.partner._track_compiled.predict_loop`)."""
+    (the numpy form of :func:`probdet.partner._track_compiled.predict_loop`)."""
     s = imm_predict(IMMState(x, P, mu), F, Q, T)
     return s.x, s.P, s.mu
 
@@ -178,13 +181,8 @@ def _face_h(x: np.ndarray) -> np.ndarray:
     return _face_model(x)[0]
 
 
-def _face_jacobian(x: np.ndarray) -> np.ndarray:
-    """``dh/dx`` of :func:`_face_h` at ``x`` (K, 7): (K, 2, 7)."""
-    return _face_model(x)[1]
-
-
 class _FaceHooks:
-    """:func:`_face_jacobian` and :func:`_face_h` of one update, the face model evaluated once: the update asks
+    """The Jacobian ``dh/dx`` and :func:`_face_h` of one update, the face model evaluated once: the update asks
     for the Jacobian and then for ``h`` at the same states."""
 
     __slots__ = ("_x", "_z")
