@@ -20,6 +20,7 @@ from probdet.detectors.frontend import FrameRecord, FrontEnd
 from probdet.detectors.grouping import group_points
 from probdet.detectors.paper import MOVING, STATIC, UNKNOWN, ClassifiedPoints
 from probdet.detectors.probabilistic.gain import gain_matched, gain_sample
+from probdet.detectors.probabilistic.junction import beside_nearer_surface
 from probdet.detectors.probabilistic.noise import (
     H_POSITION,
     filter_noise,
@@ -80,6 +81,7 @@ class ProbabilisticDetector:
             max_sigma=params.threshold.sigma_start,
         )
         self.gate = chi2_threshold(params.evidence.confidence, 2)
+        self.gate_1 = chi2_threshold(params.evidence.confidence, 1)  # one floor range against another
         self.trackers = trackers(params)
         self.bank = empty_bank(params)
         self.sigma = np.full(params.floor.n_rays, params.threshold.sigma_start)
@@ -224,7 +226,18 @@ class ProbabilisticDetector:
             max_gap_m=g.group_m,
         )
         usable = red.found.copy()
-        if p.tracks.occlusion_jump_px > 0:
+        if p.tracks.occlusion_jump_px > 0 and p.tracks.occlusion_gate:
+            usable &= ~beside_nearer_surface(
+                camera,
+                red.boundary_uv,
+                red.points_m,
+                red.found,
+                window_px=p.lk.window_px,
+                pixel_sigma=self.pixel_sigma,
+                radial_sigma_px=p.measurement.radial_sigma_px,
+                gate=self.gate_1,
+            )
+        elif p.tracks.occlusion_jump_px > 0:
             usable &= ~self.front.beside_nearer(
                 red.boundary_uv, red.found, window_px=p.lk.window_px, jump_px=p.tracks.occlusion_jump_px
             )

@@ -1,0 +1,114 @@
+"""Occlusion junctions: where the nearest surface along neighbouring rays changes depth.
+
+A boundary point is the floor contact of whatever is nearest along its ray. Where a nearer surface
+(a static object, a person's feet) stands beside a farther one (a wall base, an object behind), the
+rays on either side of its silhouette meet the floor at two very different depths, and a tracking
+window centred on the farther contact straddles the nearer surface's silhouette, whose image moves
+with another parallax (or with the person): its T-junction is no physical point, and following it
+reads as motion. Such a ray holds no track.
+
+Whether two contacts are at different depths is a statistical question of the mirror's resolution:
+at 3 m a pixel along the ray is a quarter of a metre of floor, at 1 m a few centimetres. The floor
+range of each contact has the 1-sigma ``sigma(rho)`` of the radial floor covariance
+``u^T J^-1 S_px J^-T u`` (``noise.floor_covariance``, ``u`` the bearing's unit vector). Between
+adjacent rays ``m`` and ``m + 1`` the contact steps in depth when
+``(rho_m - rho_(m+1))^2 / (sigma_m^2 + sigma_(m+1)^2)`` exceeds the chi-square (1 dof) gate; a
+contact without a ray beside it (free to the rim) is a step too. Ray ``k`` sits beside a nearer
+surface when, within the tracking window's angular half-width, such a step comes nearer going away
+from ``k`` and the nearest contact there is nearer than ``k``'s. A wall seen obliquely changes its
+range smoothly from ray to ray: no step, no junction, however much the range changes across the
+window.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from probdet.camera import HyperbolicMirror
+from probdet.detectors.frontend import circular_range_min
+from probdet.detectors.probabilistic.noise import floor_covariance
+
+__all__ = ["radial_variance", "beside_nearer_surface"]
+
+
+def radial_variance(
+    camera: HyperbolicMirror, points_robot_m: np.ndarray, *, pixel_sigma: float, radial_sigma_px: float
+) -> np.ndarray:
+    """Variance (N,) [m^2] of the floor range of boundary points ``points_robot_m`` (N, 2) [m] from
+    the mirror axis: the radial component of ``J^-1 S_px J^-T`` with ``S_px`` the isotropic
+    ``pixel_sigma`` plus the scan's ``radial_sigma_px`` along the ray [px]."""
+    rel = points_robot_m - np.asarray(camera.mount, dtype=float)
+    rho = np.hypot(rel[:, 0], rel[:, 1])
+    u = rel / np.maximum(rho, 1e-12)[:, None]
+    C = floor_covariance(
+        camera, points_robot_m, camera.project(points_robot_m), pixel_sigma=pixel_sigma, radial_sigma_px=radial_sigma_px
+    )
+    return np.einsum("ni,nij,nj->n", u, C, u)
+
+
+def beside_nearer_surface(
+    camera: HyperbolicMirror,
+    boundary_uv: np.ndarray,
+    points_m: np.ndarray,
+    found: np.ndarray,
+    *,
+    window_px: float,
+    pixel_sigma: float,
+    radial_sigma_px: float,
+    gate: float,
+) -> np.ndarray:
+    """Rays (R,) whose boundary contact lies beside a statistically nearer one: occlusion junctions.
+
+    Parameters
+    ----------
+    camera : HyperbolicMirror
+    boundary_uv : ndarray, shape (R, 2)
+        Each ray's boundary pixel [px] (NaN where none); rays are equally spaced in bearing.
+    points_m : ndarray, shape (R, 2)
+        Their floor points in the robot frame [m] (NaN where none or off the floor).
+    found : ndarray of bool, shape (R,)
+        Whether the ray has a boundary.
+    window_px : float
+        Side of the tracking window [px]: the neighbours within its half-width count.
+    pixel_sigma, radial_sigma_px : float
+        Isotropic and extra radial 1-sigma noise of a boundary pixel [px].
+    gate : float
+        Chi-square (1 dof) threshold on the squared normalised range difference.
+
+    Returns
+    -------
+    ndarray of bool, shape (R,)
+        True where a neighbour within the window's half-width is nearer beyond the gate.
+    """
+    n = found.size
+    ok = found & np.isfinite(points_m[:, 0])
+    out = np.zeros(n, dtype=bool)
+    if not ok.any():
+        return out
+    rel = points_m - np.asarray(camera.mount, dtype=float)
+    rho = np.where(ok, np.hypot(rel[:, 0], rel[:, 1]), np.inf)  # no contact: free to the rim
+    var = np.full(n, np.inf)
+    var[ok] = radial_variance(camera, points_m[ok], pixel_sigma=pixel_sigma, radial_sigma_px=radial_sigma_px)
+    # pair m is rays (m, m + 1): a significant step of the contact's range between them, and its direction
+    nxt = np.roll(rho, -1)
+    with np.errstate(invalid="ignore"):
+        step = nxt - rho
+        big = np.where(
+            np.isfinite(step), step * step > gate * (var + np.roll(var, -1)), np.isfinite(rho) != np.isfinite(nxt)
+        )
+    down_right = big & (nxt < rho)  # the contact comes nearer going to higher ray numbers
+    down_left = big & (rho < nxt)  # ... going to lower ray numbers
+    r_px = np.hypot(boundary_uv[:, 0] - camera.cx, boundary_uv[:, 1] - camera.cy)
+    r_px = np.where(ok, r_px, camera.r_max_px)
+    half = np.ceil(np.degrees((window_px / 2.0) / np.maximum(r_px, 1.0)) * n / 360.0).astype(np.intp)
+    half = np.clip(half, 1, n - 1)
+    i = np.arange(n)
+    # ray k sees the right-hand pairs k .. k + half - 1 and the left-hand pairs k - half .. k - 1 (circular sums)
+    c_right = np.concatenate([[0], np.cumsum(np.tile(down_right, 2))])
+    c_left = np.concatenate([[0], np.cumsum(np.tile(down_left, 2))])
+    right = c_right[i + half] - c_right[i] > 0
+    lo = (i - half) % n
+    left = c_left[lo + half] - c_left[lo] > 0
+    both = circular_range_min(rho, np.concatenate([i + 1, i - half]), np.concatenate([half, half]))
+    near = np.minimum(both[:n], both[n:])  # the nearest contact beside each ray
+    return ok & (right | left) & (near < rho)
