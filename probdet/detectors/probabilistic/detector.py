@@ -81,7 +81,7 @@ class ProbabilisticDetector:
             max_sigma=params.threshold.sigma_start,
         )
         self.gate = chi2_threshold(params.evidence.confidence, 2)
-        self.gate_1 = chi2_threshold(params.evidence.confidence, 1)  # one floor range against another
+        self.gate_1 = chi2_threshold(params.tracks.occlusion_confidence, 1)  # one floor range against another
         self.trackers = trackers(params)
         self.bank = empty_bank(params)
         self.sigma = np.full(params.floor.n_rays, params.threshold.sigma_start)

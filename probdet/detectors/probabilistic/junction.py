@@ -15,9 +15,9 @@ adjacent rays ``m`` and ``m + 1`` the contact steps in depth when
 ``(rho_m - rho_(m+1))^2 / (sigma_m^2 + sigma_(m+1)^2)`` exceeds the chi-square (1 dof) gate; a
 contact without a ray beside it (free to the rim) is a step too. Ray ``k`` sits beside a nearer
 surface when, within the tracking window's angular half-width, such a step comes nearer going away
-from ``k`` and the nearest contact there is nearer than ``k``'s. A wall seen obliquely changes its
+from ``k`` and the nearest contact there is nearer than ``k``'s by the same test. A wall seen obliquely changes its
 range smoothly from ray to ray: no step, no junction, however much the range changes across the
-window.
+window; a gap in the boundary (a ray without a contact between two at one depth) is none either.
 """
 
 from __future__ import annotations
@@ -111,4 +111,18 @@ def beside_nearer_surface(
     left = c_left[lo + half] - c_left[lo] > 0
     both = circular_range_min(rho, np.concatenate([i + 1, i - half]), np.concatenate([half, half]))
     near = np.minimum(both[:n], both[n:])  # the nearest contact beside each ray
-    return ok & (right | left) & (near < rho)
+    k = np.flatnonzero(ok & (right | left) & (near < rho))
+    if k.size == 0:
+        return out
+    # and that contact is nearer than k's beyond the gate too (its variance at its range on ray k's
+    # bearing: the mirror is symmetric about its axis); a gap in the boundary is no nearer surface
+    u = rel[k] / rho[k, None]
+    var_near = radial_variance(
+        camera,
+        np.asarray(camera.mount, dtype=float) + u * near[k, None],
+        pixel_sigma=pixel_sigma,
+        radial_sigma_px=radial_sigma_px,
+    )
+    d = rho[k] - near[k]
+    out[k] = d * d > gate * (var[k] + var_near)
+    return out

@@ -110,6 +110,7 @@ class TrackRules:
     match_px: float = 3.0  # a track this close to its ray's boundary, along the ray, follows it [px]
     occlusion_jump_px: float = 6.0  # no track where the boundary is this much farther than a neighbour's [px]; 0: off
     occlusion_gate: bool = True  # that test by the chi-square gate on the floor ranges (junction.py), not jump_px
+    occlusion_confidence: float = 0.95  # confidence of that gate (1 dof) [1]
     max_age_s: float = 10.0  # tracks are re-seeded at least this often [s]
     rim_window_px: int = 7  # odd Lucas-Kanade window of points whose main window would cross the rim [px]; 0: none
     recentre: bool = True  # centre the next tracking window on the filtered point, not the raw tracker output
@@ -118,6 +119,8 @@ class TrackRules:
 
     def __post_init__(self) -> None:
         _positive(self, "match_px", "max_age_s")
+        if not 0.5 <= self.occlusion_confidence < 1.0:
+            raise InputError(f"occlusion_confidence={self.occlusion_confidence} must be in [0.5, 1)")
 
 
 @dataclass(frozen=True, slots=True)
