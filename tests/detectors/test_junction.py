@@ -77,3 +77,47 @@ def test_rays_without_a_boundary_are_free_to_the_rim(camera):
     pts[50:60] = np.nan
     flags = beside_nearer_surface(camera, uv, pts, found, window_px=15, pixel_sigma=0.3, radial_sigma_px=1.0, gate=GATE)
     assert not flags.any()  # no contact is no nearer surface, and a ray without one is never flagged
+
+
+def test_a_gap_in_the_boundary_is_no_nearer_surface(camera):
+    # one wall base at 3 m, with rays 50..54 lost by the scan and the far side a fraction of a pixel nearer
+    rho = np.full(N_RAYS, 3.0)
+    rho[55:] = 2.99
+    uv, pts = _ring(camera, rho)
+    found = np.ones(N_RAYS, dtype=bool)
+    found[50:55] = False
+    uv[50:55] = np.nan
+    pts[50:55] = np.nan
+    flags = beside_nearer_surface(camera, uv, pts, found, window_px=15, pixel_sigma=0.3, radial_sigma_px=1.0, gate=GATE)
+    assert not flags.any()
+    # a person's feet at 2 m just beyond the gap, within the window: the ray before the gap is beside them
+    found[52:55] = True
+    pts[52:57] = np.asarray(camera.mount) + (2.0 / 3.0) * (_ring(camera, rho)[1][52:57] - np.asarray(camera.mount))
+    uv[52:57] = camera.project(pts[52:57])
+    flags = beside_nearer_surface(camera, uv, pts, found, window_px=15, pixel_sigma=0.3, radial_sigma_px=1.0, gate=GATE)
+    assert flags[49] and not flags[52:57].any()
+
+
+def test_a_contact_that_jumps_in_depth_is_a_new_surface_and_a_walking_foot_is_not(camera):
+    from probdet.detectors.probabilistic.junction import depth_jump
+
+    def jumped(track_rho, contact_rho):
+        track = np.array([[track_rho, 0.0]])
+        contact = np.array([[contact_rho, 0.0]])
+        # a track fused over some frames: half the boundary's radial variance
+        cov = 0.5 * radial_variance(camera, track, pixel_sigma=0.3, radial_sigma_px=1.0)[:, None, None] * np.eye(2)
+        return bool(depth_jump(camera, track, cov, contact, pixel_sigma=0.3, radial_sigma_px=1.0, gate=GATE)[0])
+
+    assert not jumped(2.0, 2.05)  # a person walking along the ray at 1.5 m/s, one frame at 30 fps
+    assert jumped(2.0, 2.5)  # the contact moved to the surface behind
+    assert jumped(1.0, 1.3)  # near the robot 0.3 m is many pixels ...
+    assert not jumped(4.0, 4.3)  # ... and at 4 m less than the boundary's noise
+    assert not depth_jump(
+        camera,
+        np.zeros((1, 2)) + 2.0,
+        np.eye(2)[None],
+        np.full((1, 2), np.nan),
+        pixel_sigma=0.3,
+        radial_sigma_px=1.0,
+        gate=GATE,
+    ).any()  # no contact on the ray: nothing to compare

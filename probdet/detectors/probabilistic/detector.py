@@ -252,6 +252,7 @@ class ProbabilisticDetector:
             points_m=red.points_m,
             pixel_sigma=self.pixel_sigma,
             gate=self.gate,
+            jump_gate=self.gate_1 if p.tracks.jump_gate else None,
         )
         self.sigma = sigma
         return dets

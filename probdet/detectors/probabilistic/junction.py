@@ -28,7 +28,7 @@ from probdet.camera import HyperbolicMirror
 from probdet.detectors.frontend import circular_range_min
 from probdet.detectors.probabilistic.noise import floor_covariance
 
-__all__ = ["radial_variance", "beside_nearer_surface"]
+__all__ = ["radial_variance", "beside_nearer_surface", "depth_jump"]
 
 
 def radial_variance(
@@ -125,4 +125,39 @@ def beside_nearer_surface(
     )
     d = rho[k] - near[k]
     out[k] = d * d > gate * (var[k] + var_near)
+    return out
+
+
+def depth_jump(
+    camera: HyperbolicMirror,
+    track_m: np.ndarray,
+    track_cov: np.ndarray,
+    contact_m: np.ndarray,
+    *,
+    pixel_sigma: float,
+    radial_sigma_px: float,
+    gate: float,
+) -> np.ndarray:
+    """(K,) bool: the contact on a track's ray is another surface than the track's, by its depth.
+
+    ``track_m`` (K, 2) [m] and ``track_cov`` (K, 2, 2) [m^2] are the tracks' filtered floor positions
+    and their covariances, ``contact_m`` (K, 2) [m] the boundary contacts on their rays this frame
+    (NaN: none, no jump). A jump is a difference of the floor ranges from the mirror axis beyond the
+    chi-square (1 dof) ``gate`` on the radial variances of both (the contact's from the mirror
+    Jacobian, :func:`radial_variance`). A person walking along the ray moves a few centimetres a
+    frame, inside it; an occlusion junction sliding, or a floor-coloured base lost to the surface
+    behind it, is a jump.
+    """
+    mount = np.asarray(camera.mount, dtype=float)
+    ok = np.isfinite(contact_m[:, 0]) & np.isfinite(track_m[:, 0])
+    out = np.zeros(ok.size, dtype=bool)
+    if not ok.any():
+        return out
+    c, t = contact_m[ok] - mount, track_m[ok] - mount
+    rho_c, rho_t = np.hypot(c[:, 0], c[:, 1]), np.hypot(t[:, 0], t[:, 1])
+    u = c / np.maximum(rho_c, 1e-12)[:, None]
+    var_t = np.einsum("ni,nij,nj->n", u, track_cov[ok], u)
+    var_c = radial_variance(camera, contact_m[ok], pixel_sigma=pixel_sigma, radial_sigma_px=radial_sigma_px)
+    d = rho_c - rho_t
+    out[ok] = d * d > gate * (var_t + var_c)
     return out

@@ -21,6 +21,7 @@ import numpy as np
 from probdet._jit import twin
 from probdet.camera import HyperbolicMirror
 from probdet.detectors.probabilistic import _tracks_compiled
+from probdet.detectors.probabilistic.junction import depth_jump
 from probdet.detectors.probabilistic.noise import mean_position, measurement_covariance
 from probdet.detectors.probabilistic.params import ProbParams
 from probdet.filters import IMMState, TrackBank, assign, take
@@ -303,12 +304,15 @@ def renew(
     points_m: np.ndarray,
     pixel_sigma: float,
     gate: float,
+    jump_gate: float | None = None,
 ) -> Bank:
     """Deaths (lost, off the boundary, duplicate, too old) and births on the uncovered rays; the new bank.
 
     ``measured`` (C,) marks the slots measured this frame (all of them live at its start), ``rescued``
     (K,) the slots whose point the re-detection relocated; ``boundary_uv`` (R, 2) [px] and
     ``points_m`` (R, 2) [m] are each ray's boundary point, ``usable`` (R,) where a track may follow it.
+    With ``jump_gate`` (chi-square, 1 dof) a track also ends where its ray's contact jumped in depth
+    (``junction.depth_jump``): a new surface, whose new track starts afresh.
     The frame's changes and the births are written with one copy of the bank's arrays.
     """
     p = params
@@ -326,6 +330,18 @@ def renew(
     r_bound = np.hypot(boundary_uv[ray, 0] - camera.cx, boundary_uv[ray, 1] - camera.cy)
     with np.errstate(invalid="ignore"):
         at_boundary = usable[ray] & (np.abs(r_track - r_bound) <= p.tracks.match_px)
+    if jump_gate is not None and idx.size:  # and the contact on its ray is still its surface
+        mu, x, P = current(update, "mu")[idx], current(update, "x")[idx], current(update, "P")[idx]
+        cov = mu[:, 0, None, None] * P[:, 0, :2, :2] + mu[:, 1, None, None] * P[:, 1, :2, :2]
+        at_boundary &= ~depth_jump(
+            camera,
+            mean_position(mu, x),
+            cov,
+            np.where(usable[ray, None], points_m[ray], np.nan),
+            pixel_sigma=pixel_sigma,
+            radial_sigma_px=p.measurement.radial_sigma_px,
+            gate=jump_gate,
+        )
     # one track per ray: the oldest at the boundary stays
     order = np.lexsort((-age_s[idx], ray))
     first = np.ones(idx.size, dtype=bool)
