@@ -236,6 +236,7 @@ class ProbabilisticDetector:
                 pixel_sigma=self.pixel_sigma,
                 radial_sigma_px=p.measurement.radial_sigma_px,
                 gate=self.gate_1,
+                moving=self._moving_rays(pixels[moving]) if p.tracks.occlusion_static_only else None,
             )
         elif p.tracks.occlusion_jump_px > 0:
             usable &= ~self.front.beside_nearer(
@@ -256,6 +257,13 @@ class ProbabilisticDetector:
         )
         self.sigma = sigma
         return dets
+
+    def _moving_rays(self, pixels_uv: np.ndarray) -> np.ndarray:
+        """(R,) bool: the rays of pixels (K, 2) [px] (those of the moving points)."""
+        out = np.zeros(self.params.floor.n_rays, dtype=bool)
+        k = ray_of(self.camera, pixels_uv, out.size)
+        out[k[k >= 0]] = True
+        return out
 
     def _gain_matched(self, prev: FrameRecord, rec: FrameRecord) -> np.ndarray:
         """The previous tracking image, times the global gain to the current one (``gain.py``)."""

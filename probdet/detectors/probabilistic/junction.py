@@ -56,6 +56,7 @@ def beside_nearer_surface(
     pixel_sigma: float,
     radial_sigma_px: float,
     gate: float,
+    moving: np.ndarray | None = None,
 ) -> np.ndarray:
     """Rays (R,) whose boundary contact lies beside a statistically nearer one: occlusion junctions.
 
@@ -74,6 +75,9 @@ def beside_nearer_surface(
         Isotropic and extra radial 1-sigma noise of a boundary pixel [px].
     gate : float
         Chi-square (1 dof) threshold on the squared normalised range difference.
+    moving : ndarray of bool, shape (R,), optional
+        Rays whose contact is a moving surface: no junction beside them. A static occluder's silhouette
+        slides by parallax, which reads as motion; a moving one's is the motion of what is there.
 
     Returns
     -------
@@ -89,6 +93,10 @@ def beside_nearer_surface(
     rho = np.where(ok, np.hypot(rel[:, 0], rel[:, 1]), np.inf)  # no contact: free to the rim
     var = np.full(n, np.inf)
     var[ok] = radial_variance(camera, points_m[ok], pixel_sigma=pixel_sigma, radial_sigma_px=radial_sigma_px)
+    if moving is not None:  # only static contacts make junctions (each ray's own contact is kept below)
+        rho_k, rho = rho, np.where(moving, np.inf, rho)
+    else:
+        rho_k = rho
     # pair m is rays (m, m + 1): a significant step of the contact's range between them, and its direction
     nxt = np.roll(rho, -1)
     with np.errstate(invalid="ignore"):
@@ -111,6 +119,7 @@ def beside_nearer_surface(
     left = c_left[lo + half] - c_left[lo] > 0
     both = circular_range_min(rho, np.concatenate([i + 1, i - half]), np.concatenate([half, half]))
     near = np.minimum(both[:n], both[n:])  # the nearest contact beside each ray
+    rho = rho_k
     k = np.flatnonzero(ok & (right | left) & (near < rho))
     if k.size == 0:
         return out

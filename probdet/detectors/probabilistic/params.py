@@ -111,6 +111,7 @@ class TrackRules:
     occlusion_jump_px: float = 6.0  # no track where the boundary is this much farther than a neighbour's [px]; 0: off
     occlusion_gate: bool = True  # that test by the chi-square gate on the floor ranges (junction.py), not jump_px
     occlusion_confidence: float = 0.95  # confidence of that gate (1 dof) [1]
+    occlusion_static_only: bool = False  # only static contacts (not the moving points' rays) make junctions
     jump_gate: bool = False  # a track ends where the contact on its ray jumps in depth by that gate (junction.py)
     max_age_s: float = 10.0  # tracks are re-seeded at least this often [s]
     rim_window_px: int = 7  # odd Lucas-Kanade window of points whose main window would cross the rim [px]; 0: none
