@@ -109,7 +109,7 @@ class TrackRules:
 
     match_px: float = 3.0  # a track this close to its ray's boundary, along the ray, follows it [px]
     occlusion_jump_px: float = 6.0  # no track where the boundary is this much farther than a neighbour's [px]; 0: off
-    occlusion_gate: bool = True  # that test by the chi-square gate on the floor ranges (junction.py), not jump_px
+    occlusion_gate: bool = False  # that test by the chi-square gate on the floor ranges (junction.py), not jump_px
     occlusion_confidence: float = 0.95  # confidence of that gate (1 dof) [1]
     occlusion_static_only: bool = False  # only static contacts (not the moving points' rays) make junctions
     jump_gate: bool = False  # a track ends where the contact on its ray jumps in depth by that gate (junction.py)
