@@ -213,7 +213,7 @@ def test_flat_keys_go_to_their_groups_and_come_back():
     assert set(flat) == set(FLAT_KEYS) and flat["confidence"] == 0.99 and flat["odometry"]["trans_frac"] == 0.05
     assert ProbParams.from_mapping(flat) == params
     assert ProbParams.from_mapping({}) == ProbParams()
-    assert len(FLAT_KEYS) == len(set(FLAT_KEYS)) == 37  # every parameter has one flat key, as before the groups
+    assert len(FLAT_KEYS) == len(set(FLAT_KEYS)) == 41  # every parameter has one flat key
 
 
 def test_unknown_and_grouped_keys_are_refused_with_the_valid_ones():
