@@ -5,6 +5,7 @@
 * ``tracks``: the point tracks on a :class:`probdet.filters.TrackBank`, births and deaths;
 * ``redetect``: the paper's dynamic threshold with a gate;
 * ``gain``: the global gain between frames, for Lucas-Kanade;
+* ``junction``: occlusion junctions and depth jumps along the rays, by the mirror's radial variance;
 * ``detector``: :class:`ProbabilisticDetector`, which composes them frame by frame.
 """
 
