@@ -19,6 +19,7 @@ from probdet.detectors.base import Detection, Frame
 from probdet.detectors.frontend import FrameRecord, FrontEnd
 from probdet.detectors.grouping import group_points
 from probdet.detectors.paper import MOVING, STATIC, UNKNOWN, ClassifiedPoints
+from probdet.detectors.probabilistic.ego_scale import corrected_motion, initial_factors, update_factors
 from probdet.detectors.probabilistic.gain import gain_matched, gain_sample
 from probdet.detectors.probabilistic.junction import beside_nearer_surface
 from probdet.detectors.probabilistic.noise import (
@@ -88,6 +89,7 @@ class ProbabilisticDetector:
         self.pixel_sigma = params.measurement.pixel_sigma or camera.pixel_sigma
         self.last: ClassifiedPoints | None = None
         self._gain_sample: np.ndarray | None = None  # flat pixel indices for the global gain
+        self.ego = initial_factors(params.ego)  # the odometry's factors, estimated online (ego_scale.py)
 
     def step(self, frame: Frame) -> list[Detection]:
         """One frame: track, predict, gate, fuse, re-detect, re-seed, group."""
@@ -111,7 +113,8 @@ class ProbabilisticDetector:
             return []
         cap = self.bank.capacity
         dt = rec.t - prev.t
-        motion = relative_motion(prev.pose, rec.pose)
+        odo = relative_motion(prev.pose, rec.pose)
+        motion = corrected_motion(self.ego, odo) if p.ego.ego_scale else odo
         live = np.flatnonzero(self.bank.alive)
         prev_gray = self._gain_matched(prev, rec)
         rows = take(self.bank.state, live)
@@ -137,6 +140,10 @@ class ProbabilisticDetector:
         )
         F, B = transitions(motion, dt)
         post, res = imm_step(sub, F, Q, model_transition(dt, p), z, H_POSITION, R, B=B, u=motion[:2], mask=ok)
+        if p.ego.ego_scale:  # the confidently static points calibrate the next frame's step
+            self.ego = update_factors(
+                self.ego, p.ego, odo, motion, dt, pos, sub.mu[:, 1], rows.age_s, ok, res, S_odo, camera, tensor
+            )
         ev = p.evidence
         mu = np.clip(post.mu, ev.min_model_probability, 1.0 - ev.min_model_probability)
         mu /= mu.sum(1, keepdims=True)

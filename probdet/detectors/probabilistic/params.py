@@ -27,6 +27,7 @@ __all__ = [
     "TrackRules",
     "Threshold",
     "Grouping",
+    "EgoScale",
     "ProbParams",
     "FLAT_KEYS",
     "V_STATIC_VAR",
@@ -153,6 +154,35 @@ class Grouping:
     min_points: int = 1  # points a group needs to be a detection
 
 
+@dataclass(frozen=True, slots=True)
+class EgoScale:
+    """Online factors of the odometry (translation, rotation, yaw per metre) from the static points (ego_scale.py)."""
+
+    ego_scale: bool = True  # estimate the factors online; False: the odometry as it reports
+    trans_scale_sigma: float = 0.05  # prior 1-sigma of the translation factor about 1 [1]; 0: not estimated
+    rot_scale_sigma: float = 0.05  # prior 1-sigma of the rotation factor about 1 [1]; 0: not estimated
+    yaw_bias_sigma: float = 0.05  # prior 1-sigma of the yaw per metre driven [rad/m]; 0: not estimated
+    scale_walk: float = 0.005  # random walk of the two scale factors [1/sqrt(s)]
+    yaw_bias_walk: float = 0.005  # random walk of the yaw per metre [rad/m/sqrt(s)]
+    scale_max_moving: float = 0.02  # largest probability of moving of a point that calibrates [1]
+    scale_min_points: int = 20  # fewest such points a frame needs to update the factors
+    scale_huber: float = 2.0  # Huber bound of a point's Mahalanobis residual, first passes [sigma]
+    scale_tukey: float = 4.685  # Tukey biweight bound of a point's Mahalanobis residual, last passes [sigma]
+    scale_frame_huber: float = 3.4  # Huber bound of a frame's innovation of the factors [sigma]
+    scale_edge_px: float = 10.0  # along-edge 1-sigma of a window on an edge, per unit of e/(1-e) [px]; 0: none
+    scale_min_speed: float = 0.1  # slowest step whose translation scale is observed [m/s]
+    scale_min_turn_rate: float = 0.1  # slowest turn whose rotation scale is observed [rad/s]
+
+    def __post_init__(self) -> None:
+        _positive(self, "scale_huber", "scale_tukey", "scale_frame_huber")
+        _non_negative(self, "trans_scale_sigma", "rot_scale_sigma", "yaw_bias_sigma", "scale_walk", "yaw_bias_walk")
+        _non_negative(self, "scale_edge_px", "scale_min_speed", "scale_min_turn_rate")
+        if not 0 < self.scale_max_moving < 1:
+            raise InputError(f"scale_max_moving={self.scale_max_moving} must be in (0, 1)")
+        if not self.scale_min_points >= 3:
+            raise InputError(f"scale_min_points={self.scale_min_points} must be >= 3")
+
+
 _GROUPS: dict[str, type] = {
     "measurement": MeasurementNoise,
     "process": ProcessNoise,
@@ -160,6 +190,7 @@ _GROUPS: dict[str, type] = {
     "tracks": TrackRules,
     "threshold": Threshold,
     "grouping": Grouping,
+    "ego": EgoScale,
 }
 _NESTED: dict[str, type] = {"floor": FloorParams, "lk": LKParams, "odometry": OdometryNoise}
 _GROUP_OF = {f.name: group for group, cls in _GROUPS.items() for f in dataclasses.fields(cls)}
@@ -180,6 +211,7 @@ class ProbParams:
     tracks: TrackRules = field(default_factory=TrackRules)
     threshold: Threshold = field(default_factory=Threshold)
     grouping: Grouping = field(default_factory=Grouping)
+    ego: EgoScale = field(default_factory=EgoScale)
 
     def __post_init__(self) -> None:
         rim = self.tracks.rim_window_px
@@ -205,7 +237,7 @@ class ProbParams:
         >>> ProbParams.from_mapping({"confidense": 0.99})  # doctest: +ELLIPSIS
         Traceback (most recent call last):
         ...
-        probdet.errors.InputError: unknown parameter 'confidense'; valid: accel_sigma, ... stop_rate, temporal
+        probdet.errors.InputError: unknown parameter 'confidense'; valid: accel_sigma, ... yaw_bias_walk
         """
         by_group: dict[str, dict[str, Any]] = {name: {} for name in _GROUPS}
         nested: dict[str, Any] = {}

@@ -1,0 +1,233 @@
+"""Online calibration of the wheel odometry from the static points: a small Kalman filter on its factors.
+
+A differential drive whose wheel radii or wheel base are off reports mis-scaled steps: distance by
+about ``1 + e_radius``, rotation by about ``(1 + e_radius) / (1 + e_base)``, and a left-right radius
+difference turns a straight drive by a yaw proportional to the distance (``probdet.sim.wheel_odometry``
+spells the physics out). With the eq. 12 step ``m = (dX, dY, dTheta)`` of the odometry, the true step is
+
+    ``m_true = (c_t dX, c_t dY, c_r dTheta + beta dX)``  (linear in the factors ``c = (c_t, c_r, beta)``),
+
+``c_t`` the translation factor [1], ``c_r`` the rotation factor [1] and ``beta`` a yaw per metre
+driven [rad/m] (``dX`` is minus the forward step). The factors are constant or drift slowly (a slip
+burst), so they are a random walk, estimated from the points that are confidently static:
+
+1. Each such point's static-model innovation ``y_i`` (floor displacement observed minus predicted
+   with the corrected step) is ``G_i dm + n_i``, ``G_i`` (2, 3) eq. 12's Jacobian with respect to the
+   step, ``dm`` the frame's step error and ``n_i`` the point's own noise (its innovation covariance
+   without the odometry term, which all points share).
+2. ``dm`` is their weighted least-squares fit, iteratively reweighted on each point's Mahalanobis
+   residual, Huber then Tukey (a mover or a mis-tracked point that slipped through the selection is
+   left out); its covariance is the fit's plus the odometry's per-step noise.
+3. ``m_used + dm = D(m) c + w`` is a linear measurement of the factors (``D`` (3, 3) from the
+   odometry step); a Kalman update with a Huber weight on the frame's innovation (a slip frame or a
+   frame dominated by one object moves the factors by a bounded amount).
+
+Only points with a small probability of moving, older than one frame, at least ``min_points`` of
+them, take part. The factors found up to frame ``t - 1`` correct the step of frame ``t`` before any
+track is predicted: the current frame's points never judge the motion they are judged by.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from probdet.camera import HyperbolicMirror
+from probdet.detectors.probabilistic.params import EgoScale
+from probdet.filters import IMMUpdateResult
+from probdet.mat2 import inv2, outer2
+from probdet.odometry import eq12_jacobians
+from probdet.tracking import aperture
+
+__all__ = [
+    "EgoFactors",
+    "initial_factors",
+    "corrected_motion",
+    "motion_design",
+    "frame_step_error",
+    "along_edge_covariance",
+    "update_factors",
+]
+
+_PRIOR = np.array([1.0, 1.0, 0.0])  # (c_t, c_r, beta): the odometry taken as it reports
+
+
+@dataclass(frozen=True, slots=True)
+class EgoFactors:
+    """The odometry factors' estimate ``c = (c_t [1], c_r [1], beta [rad/m])`` and its covariance (3, 3)."""
+
+    c: np.ndarray  # (3,)
+    C: np.ndarray  # (3, 3)
+    frames: int = 0  # frames whose static points updated the factors
+
+
+def _prior_sigmas(params: EgoScale) -> np.ndarray:
+    return np.array([params.trans_scale_sigma, params.rot_scale_sigma, params.yaw_bias_sigma])
+
+
+def initial_factors(params: EgoScale) -> EgoFactors:
+    """The prior: factors (1, 1, 0), 1-sigma ``trans_scale_sigma``, ``rot_scale_sigma``, ``yaw_bias_sigma``."""
+    s = _prior_sigmas(params)
+    return EgoFactors(_PRIOR.copy(), np.diag(s * s))
+
+
+def motion_design(motion: np.ndarray) -> np.ndarray:
+    """D (3, 3): the corrected step ``D c`` of the odometry step ``motion`` (3,) (dX, dY, dTheta) for factors c."""
+    dx, dy, dth = (float(v) for v in motion)
+    return np.array([[dx, 0.0, 0.0], [dy, 0.0, 0.0], [0.0, dth, dx]])
+
+
+def observed_design(motion: np.ndarray, dt: float, params: EgoScale) -> np.ndarray:
+    """D (3, 3) of :func:`motion_design` with the columns of the factors this step does not observe zeroed.
+
+    A scale is seen only on a step long enough to be told from the per-step noise: the translation
+    factor and the yaw per metre when the step is at least ``scale_min_speed * dt`` [m] long, the
+    rotation factor when the turn is at least ``scale_min_turn_rate * dt`` [rad]. Below that the
+    step's noise, not its scale, makes the static points' displacement (turning in place, the
+    odometry reports millimetres of translation that are noise). A factor of prior sigma 0 is
+    never estimated.
+    """
+    D = motion_design(motion)
+    D[:, _prior_sigmas(params) == 0] = 0.0
+    if np.hypot(motion[0], motion[1]) < params.scale_min_speed * dt:
+        D[:, 0] = 0.0
+        D[2, 2] = 0.0
+    if abs(float(motion[2])) < params.scale_min_turn_rate * dt:
+        D[2, 1] = 0.0
+    return D
+
+
+def corrected_motion(factors: EgoFactors, motion: np.ndarray) -> np.ndarray:
+    """The eq. 12 step (3,) of the odometry step ``motion`` (3,) [m, m, rad] corrected by ``factors``.
+
+    Examples
+    --------
+    >>> f = EgoFactors(np.array([0.97, 1.02, 0.0]), np.eye(3))
+    >>> corrected_motion(f, np.array([-0.01, 0.0, 0.02])).round(6).tolist()
+    [-0.0097, 0.0, 0.0204]
+    """
+    return motion_design(motion) @ factors.c
+
+
+def frame_step_error(
+    points_m: np.ndarray, y: np.ndarray, S: np.ndarray, motion: np.ndarray, huber: float, tukey: float
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """The frame's step error ``dm`` (3,) [m, m, rad] and its covariance (3, 3) from static points.
+
+    Iteratively reweighted least squares: two passes with Huber weights (bound ``huber``), which
+    never drop a point and so always converge, then three with Tukey's biweight (``tukey``), which
+    drops what lies beyond it: a group of points that moves together (a person not yet called
+    moving) bends a Huber fit by a fraction of a sigma, and is then left out altogether.
+
+    Parameters
+    ----------
+    points_m : ndarray, shape (N, 2)
+        The points at the previous frame [m] (where eq. 12's Jacobian is evaluated).
+    y : ndarray, shape (N, 2)
+        Their static-model innovations [m].
+    S : ndarray, shape (N, 2, 2)
+        Their innovation covariances without the shared odometry term [m^2].
+    motion : ndarray, shape (3,)
+        The step they were predicted with.
+    huber, tukey : float
+        Bounds on each point's Mahalanobis residual [sigma].
+
+    Returns
+    -------
+    (ndarray (3,), ndarray (3, 3)) or None
+        None when the weighted points do not determine the three components.
+    """
+    _, G = eq12_jacobians(points_m, motion)  # (N, 2, 3)
+    Sinv = inv2(S)
+    GtSi = np.einsum("nji,njk->nik", G, Sinv)  # (N, 3, 2)
+    A_i = GtSi @ G  # (N, 3, 3)
+    b_i = np.einsum("nij,nj->ni", GtSi, y)  # (N, 3)
+    w = np.ones(len(y))
+    dm = np.zeros(3)
+    for k in range(5):
+        r = y - G @ dm
+        d = np.sqrt(np.maximum(np.einsum("ni,nij,nj->n", r, Sinv, r), 0.0))
+        if k < 2:
+            w = np.where(d > huber, huber / np.maximum(d, 1e-12), 1.0)
+        else:
+            w = np.square(np.clip(1.0 - np.square(d / tukey), 0.0, None))
+        A = np.einsum("n,nij->ij", w, A_i)
+        if np.count_nonzero(w) < 3 or np.linalg.cond(A) > 1e12:
+            return None
+        dm = np.linalg.solve(A, w @ b_i)
+    return dm, np.linalg.inv(A)
+
+
+def along_edge_covariance(
+    camera: HyperbolicMirror, points_m: np.ndarray, tensor: np.ndarray, edge_px: float
+) -> np.ndarray:
+    """Floor covariance (N, 2, 2) [m^2] of what a tracking window on an edge does not see: its motion along the edge.
+
+    Lucas-Kanade on an edge measures the motion across it only; along it the window stays behind
+    (the aperture problem). That error is not noise but a bias shared by every point on a similar
+    edge (far wall bases all run round the image, along the direction a turn moves them), so the
+    calibration leaves the along-edge component out: 1-sigma ``edge_px * e / (1 - e + 0.05)`` [px]
+    along each window's weak direction (``e`` its edginess in [0, 1], ``tensor`` (N, 3) its gradient
+    matrix), mapped to the floor at ``points_m`` (N, 2) [m].
+    """
+    weak, e = aperture(tensor)
+    wf = (inv2(camera.jacobian(points_m)) @ weak[:, :, None])[:, :, 0]  # [m/px]
+    return outer2(wf * (edge_px * e / (1.0 - e + 0.05))[:, None])
+
+
+def update_factors(
+    factors: EgoFactors,
+    params: EgoScale,
+    motion: np.ndarray,
+    used: np.ndarray,
+    dt: float,
+    points_m: np.ndarray,
+    p_moving: np.ndarray,
+    age_s: np.ndarray,
+    measured: np.ndarray,
+    res: IMMUpdateResult,
+    S_odo: np.ndarray,
+    camera: HyperbolicMirror,
+    tensor: np.ndarray,
+) -> EgoFactors:
+    """The factors after one frame: random walk over ``dt`` [s], then the update from the static points.
+
+    ``motion`` (3,) is the odometry's step, ``used`` (3,) the corrected one the tracks were predicted
+    with; the L tracks' previous positions ``points_m`` (L, 2) [m], probabilities of moving
+    ``p_moving`` (L,) before the frame, ages ``age_s`` (L,) [s], ``measured`` (L,) bool and the IMM
+    cycle's result ``res`` (model 0 static) select and weigh the points, their windows' gradient
+    matrices ``tensor`` (L, 3) take the along-edge part out (:func:`along_edge_covariance`);
+    ``S_odo`` (3, 3) is the step's per-step noise.
+    """
+    walk = np.array([params.scale_walk, params.scale_walk, params.yaw_bias_walk]) * (_prior_sigmas(params) > 0)
+    C = factors.C + np.diag(walk * walk) * dt
+    c = factors.c
+    use = measured & (p_moving <= params.scale_max_moving) & (age_s > 0.0)
+    if np.count_nonzero(use) < params.scale_min_points:
+        return EgoFactors(c, C, factors.frames)
+    D = observed_design(motion, dt, params)
+    if not np.any(D):
+        return EgoFactors(c, C, factors.frames)
+    pts = points_m[use]
+    _, G = eq12_jacobians(pts, used)
+    S = res.S[use, 0] - G @ S_odo @ G.transpose(0, 2, 1)  # the point's own noise, without the shared step noise
+    if params.scale_edge_px > 0:
+        S = S + along_edge_covariance(camera, pts, tensor[use], params.scale_edge_px)
+    fit = frame_step_error(pts, res.y[use, 0], S, used, params.scale_huber, params.scale_tukey)
+    if fit is None:
+        return EgoFactors(c, C, factors.frames)
+    dm, Cdm = fit
+    z = used + dm  # the measured true step
+    N = Cdm + S_odo
+    nu = z - motion_design(motion) @ c  # the columns left out of D do not change the prediction
+    Sk = D @ C @ D.T + N
+    d = float(np.sqrt(max(nu @ np.linalg.solve(Sk, nu), 0.0)))
+    if d > params.scale_frame_huber:  # a frame far off the factors pulls by at most the Huber bound
+        N = N * (d / params.scale_frame_huber)
+        Sk = D @ C @ D.T + N
+    K = C @ D.T @ np.linalg.inv(Sk)
+    c_new = c + K @ nu
+    IKD = np.eye(3) - K @ D
+    C_new = IKD @ C @ IKD.T + K @ N @ K.T  # Joseph form
+    return EgoFactors(c_new, 0.5 * (C_new + C_new.T), factors.frames + 1)

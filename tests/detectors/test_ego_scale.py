@@ -1,0 +1,140 @@
+"""The online odometry factors (probdet.detectors.probabilistic.ego_scale) on synthetic static scenes.
+
+The robot's true route is stepped through the differential-drive simulator with known wheel errors;
+static floor points are observed each frame at their true eq. 12 positions plus noise, and compared
+with the prediction from the corrected odometry, as the detector does. The factors must converge to
+the wheel errors' physics, ``c_t = 1 / (1 + e_r)``, ``c_r = (1 + e_b) / (1 + e_r)``, and a mover
+among the points must not bias them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from probdet.detectors.probabilistic.ego_scale import corrected_motion, initial_factors, update_factors
+from probdet.detectors.probabilistic.params import EgoScale, ProbParams
+from probdet.filters import IMMUpdateResult
+from probdet.odometry import OdometryNoise, apply_eq12, eq12_jacobians, relative_motion
+from probdet.sim.wheel_odometry import WheelErrors, simulate_wheel_odometry
+
+FPS = 30.0
+E_R, E_B = 0.03, -0.02  # wheel radius and wheel base errors [1]
+TRUE_CT, TRUE_CR = 1.0 / (1.0 + E_R), (1.0 + E_B) / (1.0 + E_R)
+SIGMA_M = 0.004  # the observations' noise [m]
+
+
+def _route(seconds: float) -> np.ndarray:
+    """True world poses (N, 3): an arc (0.4 m/s, 0.5 rad/s), then turning in place (-0.9 rad/s)."""
+    n = int(seconds * FPS) + 1
+    t = np.arange(n) / FPS
+    w = np.where(t < seconds / 2, 0.5, -0.9)
+    v = np.where(t < seconds / 2, 0.4, 0.0)
+    th = np.concatenate([[0.0], np.cumsum(w[:-1] / FPS)])
+    x = np.concatenate([[0.0], np.cumsum(v[:-1] * np.cos(th[:-1]) / FPS)])
+    y = np.concatenate([[0.0], np.cumsum(v[:-1] * np.sin(th[:-1]) / FPS)])
+    return np.column_stack([x, y, th])
+
+
+def _result(y: np.ndarray, S: np.ndarray) -> IMMUpdateResult:
+    n = y.shape[0]
+    yy = np.stack([y, y], axis=1)
+    SS = np.stack([S, S], axis=1)
+    zeros = np.zeros((n, 2))
+    return IMMUpdateResult(yy, SS, np.zeros((n, 2, 4, 2)), zeros, zeros, np.zeros(n), np.ones(n, dtype=bool))
+
+
+def _run(camera, *, mover_points: int = 0, mover_p_moving: float = 0.9, seconds: float = 10.0, seed: int = 0):
+    """The factors after ``seconds`` of the route, and their history (frames, 3)."""
+    rng = np.random.default_rng(seed)
+    truth = _route(seconds)
+    quiet = OdometryNoise(trans_frac=0.005, trans_floor_m=0.0002, rot_frac=0.005, rot_per_m=0.0, rot_floor_rad=0.0002)
+    wheels = WheelErrors(wheel_radius_error=E_R, wheel_base_error=E_B)
+    odo_poses = simulate_wheel_odometry(truth, np.arange(len(truth)) / FPS, wheels, quiet, rng)
+    params = EgoScale()
+    noise = ProbParams().odometry
+    # static points around the robot, 1-5 m, in the first robot frame; a mover's points walk at 1 m/s
+    n_static = 150
+    r = rng.uniform(1.0, 5.0, n_static)
+    a = rng.uniform(-np.pi, np.pi, n_static)
+    pts = np.column_stack([r * np.cos(a), r * np.sin(a)])
+    mov = np.column_stack([rng.uniform(1.5, 2.0, mover_points), rng.uniform(-0.3, 0.3, mover_points)])
+    p_moving = np.concatenate([np.full(n_static, 0.001), np.full(mover_points, mover_p_moving)])
+    factors = initial_factors(params)
+    history = []
+    for k in range(1, len(truth)):
+        odo = relative_motion(odo_poses[k - 1], odo_poses[k])
+        true_motion = relative_motion(truth[k - 1], truth[k])
+        used = corrected_motion(factors, odo)
+        prev = np.vstack([pts, mov])
+        S_odo = noise.motion_covariance(used)
+        pred = apply_eq12(prev, used)
+        pts = apply_eq12(pts, true_motion)
+        mov = apply_eq12(mov + np.array([0.0, 1.0 / FPS]), true_motion)  # the mover walks left at 1 m/s
+        z = np.vstack([pts, mov]) + SIGMA_M * rng.standard_normal(prev.shape)
+        _, G = eq12_jacobians(prev, used)
+        S = 2 * SIGMA_M**2 * np.eye(2) + G @ S_odo @ G.transpose(0, 2, 1)
+        tensor = np.tile([1.0, 0.0, 1.0], (len(prev), 1))  # isotropic windows
+        n = len(prev)
+        factors = update_factors(
+            factors,
+            params,
+            odo,
+            used,
+            1.0 / FPS,
+            prev,
+            p_moving,
+            np.ones(n),
+            np.ones(n, dtype=bool),
+            _result(z - pred, S),
+            S_odo,
+            camera,
+            tensor,
+        )
+        history.append(factors.c.copy())
+    return factors, np.array(history)
+
+
+def test_the_factors_converge_to_the_wheel_errors_of_a_static_scene(camera):
+    factors, history = _run(camera)
+    # stated tolerance: 0.5 % on both scales after 10 s (2-5 % errors before), and within 2 sigma
+    # of the filter's own covariance
+    assert factors.c[0] == pytest.approx(TRUE_CT, abs=0.005)
+    assert factors.c[1] == pytest.approx(TRUE_CR, abs=0.005)
+    sigma = np.sqrt(np.diag(factors.C))
+    assert abs(factors.c[0] - TRUE_CT) < 2 * sigma[0] and abs(factors.c[1] - TRUE_CR) < 2 * sigma[1]
+    # the translation factor learned on the arc is kept while turning in place (its steps are noise)
+    half = len(history) // 2
+    assert np.all(np.abs(history[half:, 0] - history[half - 1, 0]) < 1e-3)
+
+
+def test_a_mover_does_not_bias_the_factors(camera):
+    # flagged as moving: left out; not yet flagged (a fifth of the points): bounded by the Huber weights
+    flagged, _ = _run(camera, mover_points=40, mover_p_moving=0.9)
+    unflagged, _ = _run(camera, mover_points=40, mover_p_moving=0.001)
+    for f in (flagged, unflagged):
+        assert f.c[0] == pytest.approx(TRUE_CT, abs=0.005)
+        assert f.c[1] == pytest.approx(TRUE_CR, abs=0.005)
+
+
+def test_without_steps_the_factors_stay_at_their_prior(camera):
+    params = EgoScale()
+    f0 = initial_factors(params)
+    n = 50
+    pts = np.random.default_rng(1).uniform(-3, 3, (n, 2))
+    res = _result(np.full((n, 2), 0.01), np.tile(1e-4 * np.eye(2), (n, 1, 1)))
+    still = np.zeros(3)
+    f1 = update_factors(
+        f0, params, still, still, 1 / FPS, pts, np.zeros(n), np.ones(n), np.ones(n, dtype=bool), res,
+        np.zeros((3, 3)), camera, np.tile([1.0, 0.0, 1.0], (n, 1)),
+    )  # fmt: skip
+    assert np.array_equal(f1.c, f0.c)
+    assert f1.frames == 0
+
+
+def test_ego_scale_parameters_are_checked():
+    from probdet.errors import InputError
+
+    with pytest.raises(InputError, match="scale_max_moving"):
+        ProbParams.from_mapping({"scale_max_moving": 1.5})
+    assert ProbParams.from_mapping({"ego_scale": False}).ego.ego_scale is False
