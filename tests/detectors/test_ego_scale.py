@@ -44,14 +44,25 @@ def _result(y: np.ndarray, S: np.ndarray) -> IMMUpdateResult:
     return IMMUpdateResult(yy, SS, np.zeros((n, 2, 4, 2)), zeros, zeros, np.zeros(n), np.ones(n, dtype=bool))
 
 
-def _run(camera, *, mover_points: int = 0, mover_p_moving: float = 0.9, seconds: float = 10.0, seed: int = 0):
+# all three factors (by default only the rotation factor is estimated)
+ALL = EgoScale(trans_scale_sigma=0.05, yaw_bias_sigma=0.05)
+
+
+def _run(
+    camera,
+    *,
+    params: EgoScale = ALL,
+    mover_points: int = 0,
+    mover_p_moving: float = 0.9,
+    seconds: float = 10.0,
+    seed: int = 0,
+):
     """The factors after ``seconds`` of the route, and their history (frames, 3)."""
     rng = np.random.default_rng(seed)
     truth = _route(seconds)
     quiet = OdometryNoise(trans_frac=0.005, trans_floor_m=0.0002, rot_frac=0.005, rot_per_m=0.0, rot_floor_rad=0.0002)
     wheels = WheelErrors(wheel_radius_error=E_R, wheel_base_error=E_B)
     odo_poses = simulate_wheel_odometry(truth, np.arange(len(truth)) / FPS, wheels, quiet, rng)
-    params = EgoScale()
     noise = ProbParams().odometry
     # static points around the robot, 1-5 m, in the first robot frame; a mover's points walk at 1 m/s
     n_static = 150
@@ -108,6 +119,12 @@ def test_the_factors_converge_to_the_wheel_errors_of_a_static_scene(camera):
     assert np.all(np.abs(history[half:, 0] - history[half - 1, 0]) < 1e-3)
 
 
+def test_by_default_only_the_rotation_factor_is_estimated(camera):
+    factors, _ = _run(camera, params=EgoScale())
+    assert factors.c[0] == 1.0 and factors.c[2] == 0.0
+    assert factors.c[1] == pytest.approx(TRUE_CR, abs=0.005)
+
+
 def test_a_mover_does_not_bias_the_factors(camera):
     # flagged as moving: left out; not yet flagged (a fifth of the points): bounded by the Huber weights
     flagged, _ = _run(camera, mover_points=40, mover_p_moving=0.9)
@@ -138,3 +155,57 @@ def test_ego_scale_parameters_are_checked():
     with pytest.raises(InputError, match="scale_max_moving"):
         ProbParams.from_mapping({"scale_max_moving": 1.5})
     assert ProbParams.from_mapping({"ego_scale": False}).ego.ego_scale is False
+
+
+def _scene(camera, rng):
+    """A floor texture inside a textured wall of four lobes round the robot (bgr uint8)."""
+    h, w = camera.height, camera.width
+    v, u = np.mgrid[0:h, 0:w]
+    tex = np.kron(rng.normal(0, 8, (h // 4 + 1, w // 4 + 1)), np.ones((4, 4)))[:h, :w]
+    img = np.clip(np.array([120.0, 130.0, 140.0]) + tex[..., None], 0, 255)
+    r = np.hypot(u - camera.cx, v - camera.cy)
+    wall = r > 85 + 10 * np.cos(4 * np.arctan2(v - camera.cy, u - camera.cx))
+    img[wall] = np.array([40.0, 60.0, 160.0]) + 3 * tex[wall][:, None]
+    return np.clip(img, 0, 255).astype(np.uint8)
+
+
+def _turned(camera, img, theta):
+    """``img`` as seen after the robot turned in place by ``theta`` [rad]: the image rotated about the
+    mirror axis by the angle the camera model gives a static floor point."""
+    import cv2
+
+    p = np.array([[2.0, 0.0]])
+    c, s = np.cos(-theta), np.sin(-theta)
+    q = p @ np.array([[c, s], [-s, c]])  # the point in the turned robot frame
+    a0, a1 = (np.arctan2(x[0, 1] - camera.cy, x[0, 0] - camera.cx) for x in (camera.project(p), camera.project(q)))
+    d = a1 - a0  # the image angle a static point moves by
+    v, u = np.mgrid[0 : img.shape[0], 0 : img.shape[1]].astype(np.float32)
+    du, dv = u - camera.cx, v - camera.cy
+    cs, sn = np.cos(-d), np.sin(-d)
+    map_u = (camera.cx + cs * du - sn * dv).astype(np.float32)
+    map_v = (camera.cy + sn * du + cs * dv).astype(np.float32)
+    return cv2.remap(img, map_u, map_v, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT)
+
+
+def _learned_rotation_factor(camera, over: float) -> float:
+    """The detector's rotation factor after 3 s turning in place at 0.6 rad/s, the odometry reporting ``over``
+    times the turn."""
+    from probdet.detectors import Frame, make_detector
+    from probdet.floor import FreeSpace
+
+    img = _scene(camera, np.random.default_rng(5))
+    rate = 0.6
+    det = make_detector("probabilistic", camera, {"ego_scale": True}, free_space=FreeSpace((-0.5, 0.5), (-0.5, 0.5)))
+    for i in range(90):
+        t = i / FPS
+        det.step(Frame(i, t, _turned(camera, img, rate * t), np.array([0.0, 0.0, over * rate * t])))
+    assert det.ego.frames > 60
+    return float(det.ego.c[1])
+
+
+def test_the_detector_learns_an_over_reported_turn_from_the_image(camera):
+    # the same images, the odometry once right and once 3 % over: the factors differ by the 3 %
+    # (the image chain's own reading of the rotation, about 1.5 % high here, is common to both)
+    right, over = _learned_rotation_factor(camera, 1.0), _learned_rotation_factor(camera, 1.03)
+    assert over / right == pytest.approx(1 / 1.03, abs=0.003)
+    assert abs(right - 1.0) < 0.03

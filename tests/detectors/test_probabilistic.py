@@ -1,3 +1,5 @@
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -6,7 +8,7 @@ from probdet.detectors import Frame, make_detector
 from probdet.detectors.probabilistic import ProbParams, floor_covariance
 from probdet.detectors.probabilistic.gain import gain_matched, gain_sample
 from probdet.detectors.probabilistic.noise import odometry_covariance, process_noise
-from probdet.detectors.probabilistic.params import FLAT_KEYS
+from probdet.detectors.probabilistic.params import FLAT_KEYS, EgoScale
 from probdet.detectors.probabilistic.tracks import at_rim, rim_tracker
 from probdet.errors import InputError
 from probdet.floor import FreeSpace
@@ -213,7 +215,8 @@ def test_flat_keys_go_to_their_groups_and_come_back():
     assert set(flat) == set(FLAT_KEYS) and flat["confidence"] == 0.99 and flat["odometry"]["trans_frac"] == 0.05
     assert ProbParams.from_mapping(flat) == params
     assert ProbParams.from_mapping({}) == ProbParams()
-    assert len(FLAT_KEYS) == len(set(FLAT_KEYS)) == 41  # every parameter has one flat key
+    # every parameter has one flat key (41), plus the odometry factors' group
+    assert len(FLAT_KEYS) == len(set(FLAT_KEYS)) == 41 + len(dataclasses.fields(EgoScale))
 
 
 def test_unknown_and_grouped_keys_are_refused_with_the_valid_ones():

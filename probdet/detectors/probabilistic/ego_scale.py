@@ -23,8 +23,13 @@ burst), so they are a random walk, estimated from the points that are confidentl
    frame dominated by one object moves the factors by a bounded amount).
 
 Only points with a small probability of moving, older than one frame, at least ``min_points`` of
-them, take part. The factors found up to frame ``t - 1`` correct the step of frame ``t`` before any
-track is predicted: the current frame's points never judge the motion they are judged by.
+them, take part. A factor of prior sigma 0 is not estimated; by default that is the translation
+factor and the yaw per metre (the rotation factor alone is estimated), because a static edge above
+the floor moves in the image like a floor point with its translation scaled up by ``H / (H - h)``
+(mirror focus at height ``H``, edge at ``h``): the static points' translation measures the heights
+of the tracked edges as much as the wheels, their rotation is the same at every height. The
+factors found up to frame ``t - 1`` correct the step of frame ``t`` before any track is predicted:
+the current frame's points never judge the motion they are judged by.
 """
 
 from __future__ import annotations

@@ -158,10 +158,10 @@ class Grouping:
 class EgoScale:
     """Online factors of the odometry (translation, rotation, yaw per metre) from the static points (ego_scale.py)."""
 
-    ego_scale: bool = True  # estimate the factors online; False: the odometry as it reports
-    trans_scale_sigma: float = 0.05  # prior 1-sigma of the translation factor about 1 [1]; 0: not estimated
+    ego_scale: bool = False  # estimate the factors online (docs/probabilistic.md); False: the odometry as it reports
+    trans_scale_sigma: float = 0.0  # prior 1-sigma of the translation factor about 1 [1]; 0: not estimated
     rot_scale_sigma: float = 0.05  # prior 1-sigma of the rotation factor about 1 [1]; 0: not estimated
-    yaw_bias_sigma: float = 0.05  # prior 1-sigma of the yaw per metre driven [rad/m]; 0: not estimated
+    yaw_bias_sigma: float = 0.0  # prior 1-sigma of the yaw per metre driven [rad/m]; 0: not estimated
     scale_walk: float = 0.005  # random walk of the two scale factors [1/sqrt(s)]
     yaw_bias_walk: float = 0.005  # random walk of the yaw per metre [rad/m/sqrt(s)]
     scale_max_moving: float = 0.02  # largest probability of moving of a point that calibrates [1]
