@@ -21,7 +21,6 @@ from probdet.partner.grid import (
     GridState,
     advance,
     components,
-    friendliness_map,
     initial_state,
     make_context,
     occupancy,
@@ -30,6 +29,7 @@ from probdet.partner.grid import (
     update,
     update_frame,
 )
+from probdet.partner.grid_readout import exposure, face_onset, friendliness_map, near_max
 from probdet.partner.map_cells import Cells
 from probdet.partner.model import (
     FACE,
@@ -70,15 +70,6 @@ __all__ = [
 FRAME_S = 0.02
 
 
-def _near_max(x: np.ndarray) -> np.ndarray:
-    """(B, S) maximum over each cell and its 8 neighbours (sectors wrap, bands do not)."""
-    m = np.maximum(x, np.maximum(np.roll(x, 1, axis=1), np.roll(x, -1, axis=1)))
-    out = m.copy()
-    out[1:] = np.maximum(out[1:], m[:-1])
-    out[:-1] = np.maximum(out[:-1], m[1:])
-    return out
-
-
 def choose(F: np.ndarray, p: np.ndarray, current: tuple[int, int], params: EvidenceParams) -> tuple[int, int]:
     """The partner cell with hysteresis; ``(-1, -1)`` for nobody.
 
@@ -104,7 +95,7 @@ def choose(F: np.ndarray, p: np.ndarray, current: tuple[int, int], params: Evide
     fb = float(Fq[best])
     if current[0] >= 0:
         fc = float(F[current])
-        here = _near_max(p)[current] >= params.min_occupancy
+        here = near_max(p)[current] >= params.min_occupancy
         if here and fc >= params.release_threshold and fb < fc + params.switch_margin:
             return current
     if fb >= params.nobody_threshold:
@@ -309,6 +300,8 @@ def run_evidence(
     frame_t = events.t[stops - 1] if len(stops) else np.zeros(0)  # a frame's time: its last report's
     step_frames = np.searchsorted(frame_t, steps + 1e-9, side="right")  # frames seen by each step
     geometry = ReportGeometry(events, ctx)  # report masses, a block of the log at a time
+    onset = np.full(cells.shape, np.inf)  # when the current spell of faces around each cell began
+    t_prev = 0.0
     f = 0
     for s_i, t in enumerate(steps):
         while f < step_frames[s_i]:
@@ -332,7 +325,9 @@ def run_evidence(
         state = advance(state, float(t), ctx)
         state = update_rates(state, float(t) - (float(steps[s_i - 1]) if s_i else 0.0), ctx, face_rate.rate_hz())
         tracks = prune(predict(tracks, float(t), model), model)
-        F, terms = friendliness_map(state, ctx)
+        onset = face_onset(state, ctx, onset, t_prev)
+        t_prev = float(t)
+        F, terms = friendliness_map(state, ctx, exposure(state, ctx, onset))
         if all_maps is not None:
             all_maps[s_i] = F
         current = choose(F, terms["p"], current, model.evidence)

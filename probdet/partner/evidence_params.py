@@ -149,6 +149,7 @@ class EvidenceParams:
     attention_reports: float = 16.0
     attention_window_min_s: float = 2.0
     attention_window_max_s: float = 10.0
+    attention_min_exposure_s: float = 2.0
     rate_tau_s: float = 10.0
     min_rate_hz: float = 0.3
     engagement_gain: float = 0.5
@@ -192,6 +193,7 @@ class EvidenceParams:
             "attention_reports",
             "attention_window_min_s",
             "attention_window_max_s",
+            "attention_min_exposure_s",
             "position_tau_s",
             "settle_tau_s",
         ):

@@ -42,7 +42,7 @@ from scipy.special import ndtr
 
 from probdet.partner.map_cells import Cells
 from probdet.partner.model import FACE, FUNCTIONS, SOUND, SPEECH, TACTILE, Events, EvidenceParams, SensorModel
-from probdet.partner.rates import attention_window_s, near_sum, roll_sectors
+from probdet.partner.rates import attention_window_s, roll_sectors
 
 __all__ = [
     "GridContext",
@@ -56,8 +56,7 @@ __all__ = [
     "update",
     "update_frame",
     "occupancy",
-    "friendliness_map",
-    "attention",
+    "window_s",
     "smooth_sectors",
 ]
 
@@ -217,7 +216,7 @@ def advance(state: GridState, t_s: float, ctx: GridContext) -> GridState:
         comfort=state.comfort * dc,
         sound_memory=state.sound_memory * ds,
         face_sums=state.face_sums * dp,
-        gaze=state.gaze * math.exp(-dt / _window_s(state, ctx)),
+        gaze=state.gaze * math.exp(-dt / window_s(state, ctx)),
         rate_hz=state.rate_hz,
     )
 
@@ -424,26 +423,9 @@ def smooth_sectors(x: np.ndarray) -> np.ndarray:
     return x + 0.5 * (roll_sectors(x, 1) + roll_sectors(x, -1))
 
 
-def attention(state: GridState, ctx: GridContext) -> np.ndarray:
-    """(B, S) share of the expected face reports received around each cell over the attention window: about 1
-    for a person who faces the robot all the time, the estimated face rate setting what "expected" is."""
-    return near_sum(state.gaze) / (max(float(state.rate_hz[FACE]), 1e-6) * _window_s(state, ctx))
-
-
-def _window_s(state: GridState, ctx: GridContext) -> float:
+def window_s(state: GridState, ctx: GridContext) -> float:
+    """The attention window [s]: ``attention_reports`` faces at the estimated face rate, within its bounds."""
     ev = ctx.model.evidence
     return attention_window_s(
         float(state.rate_hz[FACE]), ev.attention_reports, ev.attention_window_min_s, ev.attention_window_max_s
     )
-
-
-def friendliness_map(state: GridState, ctx: GridContext) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-    """(B, S) expected friendliness ``p (W_L (proximity + attention + engagement) + W_C comfort)`` and its terms."""
-    ev = ctx.model.evidence
-    p = occupancy(state, ctx)
-    eng = np.clip(smooth_sectors(state.engagement), 0.0, 1.0)
-    com = np.clip(smooth_sectors(state.comfort), -1.0, 1.0)
-    a = attention(state, ctx)
-    att = ev.gaze_gain * np.clip((a - ev.gaze_threshold) / (1.0 - ev.gaze_threshold), 0.0, 1.0)
-    F = p * (ev.W_L * (ctx.proximity[:, None] + att + eng) + ev.W_C * com)
-    return F, {"p": p, "engagement": eng, "comfort": com, "attention": att}
