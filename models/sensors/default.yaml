@@ -93,8 +93,9 @@ evidence:                       # our decaying evidence grid (docs/partner.md)
   attention_reports: 16.0       # attention window: this many faces at the estimated face rate ...
   attention_window_min_s: 2.0   # ... but at least ...
   attention_window_max_s: 10.0  # ... and at most this long
-  attention_min_exposure_s: 2.0 # a cell whose faces began a moment ago is judged on the faces expected since, at least this long
+  attention_min_exposure_s: 3.0 # a cell whose faces began a moment ago is judged on the faces expected since, at least this long
   rate_tau_s: 10.0              # the face and sound report rates are estimated from the log ...
+  face_found_prior: 0.6         # faces found per frame, assumed until the log tells (the file's detection_prob is the best case)
   min_rate_hz: 0.3              # ... and never below this
   engagement_gain: 0.5          # per recognised utterance, shared by responsibility
   engagement_tau_s: 10.0

@@ -294,7 +294,8 @@ def run_evidence(
     horizon_s = 3.0 * max(float(ctx.tau_s.max()), model.evidence.comfort_tau_s, model.evidence.engagement_tau_s)
     current = (-1, -1)
     tracks = empty_tracks()
-    face_rate = FaceRate(float(ctx.nominal_rate[FACE]), model.functions.face.detection_prob)
+    pd0 = model.evidence.face_found_prior  # until the log tells the detection probability
+    face_rate = FaceRate(float(ctx.nominal_rate[FACE]) * pd0 / model.functions.face.detection_prob, pd0)
     steps = np.asarray(steps_t, dtype=float)
     starts, stops = frames(events, window_s=frame_s, steps_t=steps)
     frame_t = events.t[stops - 1] if len(stops) else np.zeros(0)  # a frame's time: its last report's

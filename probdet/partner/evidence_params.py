@@ -149,8 +149,9 @@ class EvidenceParams:
     attention_reports: float = 16.0
     attention_window_min_s: float = 2.0
     attention_window_max_s: float = 10.0
-    attention_min_exposure_s: float = 2.0
+    attention_min_exposure_s: float = 3.0
     rate_tau_s: float = 10.0
+    face_found_prior: float = 0.6
     min_rate_hz: float = 0.3
     engagement_gain: float = 0.5
     engagement_tau_s: float = 10.0
@@ -211,6 +212,7 @@ class EvidenceParams:
             check_field(getattr(self, n) >= 0, n, "must be >= 0")
         check_field(0 <= self.min_occupancy < 1, "min_occupancy", "must be in [0, 1)")
         check_field(0 <= self.gaze_threshold < 1, "gaze_threshold", "must be in [0, 1)")
+        check_field(0 < self.face_found_prior <= 1, "face_found_prior", "must be a probability in (0, 1]")
         check_field(
             self.release_threshold <= self.nobody_threshold,
             "release_threshold",

@@ -22,14 +22,17 @@ CTX = make_context(CELLS, MODEL)
 def test_exposure_is_the_window_weight_since_the_onset():
     s = replace(initial_state(CTX), t_s=50.0)
     W = window_s(s, CTX)
+    floor = min(MODEL.evidence.attention_min_exposure_s, W)
+    ages = np.array([0.1, 1.0, 3.0, 10.0, 50.0])
     onset = np.full(CELLS.shape, np.inf)
-    onset[1, 3], onset[2, 7], onset[0, 0] = 47.0, 0.0, 49.9
+    onset[1, : ages.size] = 50.0 - ages
     e = exposure(s, CTX, onset)
-    assert math.isclose(e[1, 3], W * (1 - math.exp(-3.0 / W)))  # three seconds into a spell
-    assert math.isclose(e[2, 7], W * (1 - math.exp(-50.0 / W)))  # a long spell: nearly the window
-    assert math.isclose(e[0, 0], min(MODEL.evidence.attention_min_exposure_s, W))  # a face or two: the floor
+    assert np.allclose(e[1, : ages.size], np.clip(W * (1 - np.exp(-ages / W)), floor, W))
+    assert np.all(np.diff(e[1, : ages.size]) >= 0) and e[1, 0] == floor  # a face or two: the floor
     assert np.all(e[onset == np.inf] == W)  # no spell: the whole window, as without exposure
-    assert np.all((e > 0) & (e <= W))
+    # without the floor, three seconds into a spell weigh W (1 - exp(-3 / W)) of the window
+    low = make_context(CELLS, replace(MODEL, evidence=replace(MODEL.evidence, attention_min_exposure_s=0.5)))
+    assert math.isclose(exposure(s, low, onset)[1, 2], W * (1 - math.exp(-3.0 / W)))
 
 
 def test_a_spell_lasts_through_a_look_away_and_ends_after_a_long_absence():
@@ -78,7 +81,9 @@ def test_an_arriving_face_only_caller_is_selected_within_seconds_whatever_the_fa
         rows = _faces(rng, 0.0, 40.0, hz, found, -60.0, 1.0, on=lambda t: (t % 8.0) < 1.5)  # the watcher
         rows += _faces(rng, 20.0, 40.0, hz, found, 120.0, 1.6)
         t_first = _first_selected(list(rows), steps, 120.0)
-        assert 20.0 < t_first <= 23.0, (hz, found, t_first)
-        # judged over the whole window instead, the same caller waits for the window to fill
+        assert 20.0 < t_first <= 24.0, (hz, found, t_first)
+        # judged over the whole window instead, the same caller waits for the window to fill: the longer the
+        # window (16 expected faces: 10 s at 1.5 faces/s), the longer the wait
         whole = replace(MODEL, evidence=replace(MODEL.evidence, attention_min_exposure_s=1e3))
-        assert _first_selected(list(rows), steps, 120.0, whole) > t_first
+        t_whole = _first_selected(list(rows), steps, 120.0, whole)
+        assert t_whole >= t_first and (t_whole >= t_first + 5.0 or hz > 2.5), (hz, t_whole, t_first)
