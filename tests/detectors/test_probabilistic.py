@@ -179,7 +179,9 @@ def test_only_points_seeded_in_the_previous_frame_are_re_detected(tmp_path, monk
     ages = {}
     original = detector_mod.redetect
     for rule in ("new", "all", "off"):
-        det = make_detector("probabilistic", seq.camera, {"redetect": rule}, free_space=seq.free_space)
+        # without the depth-mixture noise, under which no new point of this pass-by fails the gate
+        cfg = {"redetect": rule, "depth_mixture": 0.0}
+        det = make_detector("probabilistic", seq.camera, cfg, free_space=seq.free_space)
         seen = ages.setdefault(rule, [])
 
         def record(slots, *args, _seen=seen, _orig=original, _det=det, **kwargs):
@@ -215,8 +217,8 @@ def test_flat_keys_go_to_their_groups_and_come_back():
     assert set(flat) == set(FLAT_KEYS) and flat["confidence"] == 0.99 and flat["odometry"]["trans_frac"] == 0.05
     assert ProbParams.from_mapping(flat) == params
     assert ProbParams.from_mapping({}) == ProbParams()
-    # every parameter has one flat key (41), plus the odometry factors' group
-    assert len(FLAT_KEYS) == len(set(FLAT_KEYS)) == 41 + len(dataclasses.fields(EgoScale))
+    # every parameter has one flat key (43), plus the odometry factors' group
+    assert len(FLAT_KEYS) == len(set(FLAT_KEYS)) == 43 + len(dataclasses.fields(EgoScale))
 
 
 def test_unknown_and_grouped_keys_are_refused_with_the_valid_ones():

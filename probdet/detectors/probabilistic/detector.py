@@ -22,6 +22,7 @@ from probdet.detectors.paper import MOVING, STATIC, UNKNOWN, ClassifiedPoints
 from probdet.detectors.probabilistic.ego_scale import corrected_motion, initial_factors, update_factors
 from probdet.detectors.probabilistic.gain import gain_matched, gain_sample
 from probdet.detectors.probabilistic.junction import beside_nearer_surface
+from probdet.detectors.probabilistic.mixture import depth_mixture_noise
 from probdet.detectors.probabilistic.noise import (
     H_POSITION,
     filter_noise,
@@ -139,6 +140,8 @@ class ProbabilisticDetector:
             camera, p, sub, z, ok, tr.pixels_uv, tr.fb_error_px, rim, tensor, motion, S_odo, dt, self.pixel_sigma
         )
         F, B = transitions(motion, dt)
+        if p.measurement.depth_mixture > 0 and p.measurement.jacobian_noise and ok.any():  # mixture.py
+            R = depth_mixture_noise(camera, p, R, pos, z, ok, rows.pixels_uv, tr.pixels_uv, rim, prev, motion)
         post, res = imm_step(sub, F, Q, model_transition(dt, p), z, H_POSITION, R, B=B, u=motion[:2], mask=ok)
         if p.ego.ego_scale:  # the confidently static points calibrate the next frame's step
             self.ego = update_factors(
