@@ -1,6 +1,7 @@
 """Depth mixtures (probdet.detectors.probabilistic.mixture): the noise of a window on two surfaces."""
 
 import numpy as np
+import pytest
 
 from probdet.detectors.probabilistic.mixture import (
     image_bearing_change,
@@ -147,3 +148,26 @@ def test_a_nearer_person_moves_as_its_track_measured(camera):
     np.testing.assert_allclose(seen[94:100], 0.4 / rho, rtol=1e-9)
     S = mixture_pixel_covariance(camera, uv, own, contacts, found, still, window_px=15, contact_bearing_change=seen)
     assert S[0, 0, 0] + S[0, 1, 1] > 0.01  # the wall contact's window holds the person's motion
+
+
+def test_the_compiled_mixture_variance_equals_the_numpy_form(rng):
+    pytest.importorskip("numba")
+    from probdet.detectors.probabilistic import _mixture_compiled, mixture
+
+    assert mixture._mixture_variance is _mixture_compiled.mixture_variance
+    n, n_rays = 400, 360
+    usable = rng.random(n) > 0.1
+    args = (
+        np.where(usable, rng.uniform(20, 115, n), 0.0),
+        rng.integers(0, n_rays, n),
+        rng.integers(0, 25, n),
+        np.where(usable, rng.uniform(0.5, 5, n), 0.0),
+        rng.normal(0, 0.02, n),
+        usable,
+        rng.random(n_rays) > 0.2,
+        rng.uniform(0.5, 5, n_rays),
+        rng.normal(0, 0.05, n_rays) + np.where(rng.random(n_rays) > 0.95, 6.0, 0.0),  # some wrap around
+    )
+    fast = _mixture_compiled.mixture_variance(*args)
+    np.testing.assert_allclose(fast, mixture._mixture_variance_numpy(*args), rtol=1e-12, atol=1e-15)
+    assert np.count_nonzero(fast) > n // 2 and np.all(fast[~usable] == 0.0)

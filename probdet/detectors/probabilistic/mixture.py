@@ -25,8 +25,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from probdet._jit import twin
 from probdet.camera import HyperbolicMirror
 from probdet.detectors.frontend import FrameRecord
+from probdet.detectors.probabilistic import _mixture_compiled
 from probdet.detectors.probabilistic.params import ProbParams
 from probdet.mat2 import inv2, outer2, sandwich2
 from probdet.odometry import apply_eq12
@@ -128,13 +130,9 @@ def mixture_pixel_covariance(
         return out
     step = 2.0 * np.pi / n_rays
     half = np.where(usable, np.arctan2(0.5 * np.asarray(window_px, dtype=float), np.where(usable, rho, 1.0)), 0.0)
-    reach = np.floor(half / step).astype(int)  # covered rays on each side of the centre's
-    K = int(min(reach.max(), n_rays // 2 - 1))
+    reach = np.minimum(np.floor(half / step), n_rays // 2 - 1).astype(np.int64)  # covered rays on each side
     k0 = np.round(np.arctan2(y, x) / step)
-    k0 = np.where(usable, k0, 0).astype(int) % n_rays
-    offsets = np.arange(-K, K + 1)
-    idx = (k0[:, None] + offsets[None]) % n_rays  # (N, 2K+1)
-    covered = usable[:, None] & (np.abs(offsets)[None] <= reach[:, None])
+    k0 = np.where(usable, k0, 0).astype(np.int64) % n_rays
     has = found & np.isfinite(contacts_m[:, 0])
     r_c = np.full(n_rays, np.inf)
     d_c = np.zeros(n_rays)
@@ -143,9 +141,11 @@ def mixture_pixel_covariance(
         d_c[has] = image_bearing_change(camera, contacts_m[has], motion)
     if contact_bearing_change is not None:
         d_c = np.where(np.isfinite(contact_bearing_change), contact_bearing_change, d_c)
-    nearer = covered & has[idx] & (r_c[idx] < r_own[:, None] * (1.0 - 1e-9)) & np.isfinite(d_c[idx])
-    e = np.where(nearer, rho[:, None] * _wrap(d_c[idx] - np.where(usable, d_own, 0.0)[:, None]), 0.0)
-    v = (e * e).sum(1) / np.maximum(covered.sum(1), 1)
+    has &= np.isfinite(d_c)
+    v = _mixture_variance(
+        np.where(usable, rho, 0.0), k0, reach, np.where(usable, r_own, 0.0), np.where(usable, d_own, 0.0), usable,
+        has, r_c, d_c,
+    )  # fmt: skip
     t = np.stack([-y, x], axis=1) / np.where(usable, rho, 1.0)[:, None]
     out[usable] = v[usable, None, None] * outer2(t[usable])
     return out
@@ -231,3 +231,31 @@ def depth_mixture_noise(
         contact_bearing_change=seen,
     )
     return out
+
+
+def _mixture_variance_numpy(
+    rho: np.ndarray,
+    k0: np.ndarray,
+    reach: np.ndarray,
+    r_own: np.ndarray,
+    d_own: np.ndarray,
+    usable: np.ndarray,
+    has: np.ndarray,
+    r_c: np.ndarray,
+    d_c: np.ndarray,
+) -> np.ndarray:
+    """Mean (N,) [px^2] over the rays ``k0 - reach .. k0 + reach`` of each window (N,) of the squared
+    across-ray parallax ``rho (d_c - d_own)`` of the contacts nearer than ``r_own`` (N,) [m], where
+    ``usable`` (N,); ``has``, ``r_c`` [m], ``d_c`` [rad] (R,) per ray (0 where not usable)."""
+    n_rays = r_c.shape[0]
+    K = int(reach.max()) if reach.size else 0
+    offsets = np.arange(-K, K + 1)
+    idx = (k0[:, None] + offsets[None]) % n_rays  # (N, 2K+1)
+    covered = usable[:, None] & (np.abs(offsets)[None] <= reach[:, None])
+    nearer = covered & has[idx] & (r_c[idx] < r_own[:, None] * (1.0 - 1e-9))
+    e = np.where(nearer, rho[:, None] * _wrap(d_c[idx] - d_own[:, None]), 0.0)
+    return np.where(usable, (e * e).sum(1) / (2 * reach + 1), 0.0)
+
+
+# the kernel's one dispatch point (probdet._jit): the compiled twin with Numba, else the numpy form
+_mixture_variance = twin(_mixture_compiled.mixture_variance, _mixture_variance_numpy)
