@@ -179,9 +179,7 @@ def test_only_points_seeded_in_the_previous_frame_are_re_detected(tmp_path, monk
     ages = {}
     original = detector_mod.redetect
     for rule in ("new", "all", "off"):
-        # without the depth-mixture noise, under which no new point of this pass-by fails the gate
-        cfg = {"redetect": rule, "depth_mixture": 0.0}
-        det = make_detector("probabilistic", seq.camera, cfg, free_space=seq.free_space)
+        det = make_detector("probabilistic", seq.camera, {"redetect": rule}, free_space=seq.free_space)
         seen = ages.setdefault(rule, [])
 
         def record(slots, *args, _seen=seen, _orig=original, _det=det, **kwargs):

@@ -6,6 +6,7 @@
 * ``redetect``: the paper's dynamic threshold with a gate;
 * ``gain``: the global gain between frames, for Lucas-Kanade;
 * ``junction``: occlusion junctions and depth jumps along the rays, by the mirror's radial variance;
+* ``mixture``: the measurement noise of a tracking window that straddles a nearer surface;
 * ``detector``: :class:`ProbabilisticDetector`, which composes them frame by frame.
 """
 

@@ -57,7 +57,7 @@ class MeasurementNoise:
     pixel_sigma_rate: float = 0.1  # weight of each frame in the online estimate [1]
     radial_sigma_px: float = 1.0  # extra 1-sigma along the ray of a new point, where the scan found it [px]
     aperture_power: float = 2.0  # along-edge error growth with the window's eigenvalue ratio [1]; 0: isotropic
-    depth_mixture: float = 1.0  # factor on the noise of a window straddling a nearer surface (mixture.py); 0: off
+    depth_mixture: float = 0.0  # factor on the noise of a window straddling a nearer surface (mixture.py); 0: off
     depth_mixture_measured: bool = True  # the nearer surface moves as its own track measured, not as a static one
     jacobian_noise: bool = True  # ablation: False gives every point the isotropic iso_sigma_m
     iso_sigma_m: float = 0.05  # 1-sigma isotropic, range-independent floor noise of that ablation [m]
