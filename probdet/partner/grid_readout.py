@@ -66,11 +66,13 @@ def exposure(state: GridState, ctx: GridContext, onset_s: np.ndarray) -> np.ndar
     >>> from probdet.partner.map_cells import Cells
     >>> from probdet.partner.model import SensorModel
     >>> ctx = make_context(Cells.default(), SensorModel())
-    >>> s = initial_state(ctx)                      # face rate 4.25/s: W = 16 / 4.25 s
     >>> from dataclasses import replace
-    >>> e = exposure(replace(s, t_s=30.0), ctx, np.full((4, 24), 27.0))
-    >>> W = 16 / 4.25
-    >>> bool(np.isclose(e[0, 0], W * (1 - np.exp(-3.0 / W))))
+    >>> s = replace(initial_state(ctx), t_s=30.0)
+    >>> W = window_s(s, ctx)                         # 16 expected faces at the prior's face rate
+    >>> e = exposure(s, ctx, np.full((4, 24), 22.0))  # a spell of faces began 8 s ago
+    >>> bool(np.isclose(e[0, 0], W * (1 - np.exp(-8.0 / W))))
+    True
+    >>> bool(np.isclose(exposure(s, ctx, np.full((4, 24), 29.9))[0, 0], ctx.model.evidence.attention_min_exposure_s))
     True
     """
     W = window_s(state, ctx)

@@ -52,7 +52,7 @@ CASES = [
         "unknown method parameter",
         _with("methods", [{"method": "paper", "params": {"epsilon": 0.2}}]),
         "key 'methods[0].params'",
-        "unknown parameter 'epsilon'; valid: dsigma",
+        "unknown parameter 'epsilon'; valid: chained, dsigma",
     ),
     (
         "unknown nested method parameter",
