@@ -19,10 +19,12 @@ from probdet.errors import InputError
 from probdet.floor import (
     FloorColours,
     FloorDistanceTable,
+    FloorLight,
     FloorParams,
     FreeSpace,
     RayGrid,
     free_space_pixels,
+    lit_floor_distance,
     scan_boundary,
     ward_floor_colours,
 )
@@ -88,6 +90,9 @@ class FrontEnd:
     max_sigma : float
         The largest eq. 9 threshold the detector will scan with [1]; distances are coded
         finely up to twice it.
+    light : FloorLight, optional
+        With ``light.lit_floor``, the scan measures the distance to the floor under shade and
+        highlights (:func:`probdet.floor.lit_floor_distance`) instead of eq. 9's.
     """
 
     def __init__(
@@ -98,10 +103,12 @@ class FrontEnd:
         history: int,
         window_px: int = 15,
         max_sigma: float = 8.0,
+        light: FloorLight | None = None,
     ):
         if not (np.isfinite(max_sigma) and max_sigma > 0):
             raise InputError(f"max_sigma={max_sigma} must be a positive number")
         self.max_sigma = float(max_sigma)
+        self.light = light if light is not None and light.lit_floor else None
         self.camera = camera
         self.params = params
         self.rim_margin_px = params.rim_margin_px if params.rim_margin_px >= 0 else (window_px + 1) / 2
@@ -127,7 +134,15 @@ class FrontEnd:
             idx = np.linspace(0, data.shape[0] - 1, self.params.max_colour_data).astype(int)
             data = data[idx]
         self.colours = ward_floor_colours(data, T_D=self.params.T_D, T_N=self.params.T_N)
-        self.table = FloorDistanceTable.build(self.colours, d_max=2.0 * self.max_sigma)
+        if self.light is None:
+            self.table = FloorDistanceTable.build(self.colours, d_max=2.0 * self.max_sigma)
+        else:
+            light = self.light
+            self.table = FloorDistanceTable.build(
+                self.colours,
+                d_max=2.0 * self.max_sigma,
+                distance=lambda c, fc: lit_floor_distance(c, fc, light, sigma_start=self.max_sigma),
+            )
         return self.colours
 
     def distance(self, image: np.ndarray) -> np.ndarray:

@@ -8,6 +8,7 @@ give eq. 9's Mahalanobis distance to the nearest representative colour.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -235,11 +236,20 @@ class FloorDistanceTable:
     code_scale: float  # codes per unit of eq. 9's distance
 
     @classmethod
-    def build(cls, colours: FloorColours, *, shift: int = 1, d_max: float = 16.0) -> FloorDistanceTable:
+    def build(
+        cls,
+        colours: FloorColours,
+        *,
+        shift: int = 1,
+        d_max: float = 16.0,
+        distance: Callable[[np.ndarray, FloorColours], np.ndarray] = floor_distance,
+    ) -> FloorDistanceTable:
         """Tabulate :func:`floor_distance` of ``colours`` at the cell centres.
 
         ``d_max`` is the distance of the largest code (255) [1]: make it at least the largest
-        threshold the scan will use.
+        threshold the scan will use. ``distance`` replaces eq. 9's distance (the same signature:
+        colours (N, 3) and the floor colours to distances (N,)), e.g. that of the floor under
+        other light (:func:`probdet.floor.lit_floor_distance`).
         """
         if not 0 <= shift <= 4:
             raise InputError(f"shift={shift} must be in 0..4")
@@ -254,7 +264,7 @@ class FloorDistanceTable:
         scale = 255.0 / d_max
         for i, a in enumerate(centres):  # one slab of the cube at a time (bounded memory)
             slab = np.concatenate([np.full((plane.shape[0], 1), a, dtype=np.float32), plane], axis=1)
-            d = floor_distance(slab, colours)
+            d = distance(slab, colours)
             table[i] = d
             codes[i] = np.minimum(np.floor(d * scale), 255.0)
         return cls(table=table.ravel(), shift=shift, codes=codes.ravel(), code_scale=scale)

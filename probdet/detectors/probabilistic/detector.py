@@ -81,6 +81,7 @@ class ProbabilisticDetector:
             history=params.tracks.history,
             window_px=params.tracks.rim_window_px or params.lk.window_px,
             max_sigma=params.threshold.sigma_start,
+            light=params.light,
         )
         self.gate = chi2_threshold(params.evidence.confidence, 2)
         self.gate_1 = chi2_threshold(params.tracks.occlusion_confidence, 1)  # one floor range against another

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from probdet.errors import InputError
-from probdet.floor import FloorParams
+from probdet.floor import FloorLight, FloorParams
 from probdet.odometry import OdometryNoise
 from probdet.params_from_mapping import build_params
 from probdet.tracking import LKParams
@@ -193,6 +193,7 @@ _GROUPS: dict[str, type] = {
     "threshold": Threshold,
     "grouping": Grouping,
     "ego": EgoScale,
+    "light": FloorLight,
 }
 _NESTED: dict[str, type] = {"floor": FloorParams, "lk": LKParams, "odometry": OdometryNoise}
 _GROUP_OF = {f.name: group for group, cls in _GROUPS.items() for f in dataclasses.fields(cls)}
@@ -214,6 +215,9 @@ class ProbParams:
     threshold: Threshold = field(default_factory=Threshold)
     grouping: Grouping = field(default_factory=Grouping)
     ego: EgoScale = field(default_factory=EgoScale)
+    light: FloorLight = field(
+        default_factory=FloorLight
+    )  # the floor test under shade and highlights (floor/lighting.py)
 
     def __post_init__(self) -> None:
         rim = self.tracks.rim_window_px

@@ -1,0 +1,143 @@
+"""The floor under other light (probdet/floor/lighting.py): synthetic shadows, highlights and object bases."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from probdet.errors import InputError
+from probdet.floor import (
+    FloorDistanceTable,
+    FloorLight,
+    floor_distance,
+    lit_floor_distance,
+    scan_boundary,
+    ward_floor_colours,
+)
+from probdet.floor.boundary import RayGrid
+
+SIGMA = 8.0  # the probabilistic detector's start threshold of eq. 9
+LIGHT = FloorLight(lit_floor=True)
+FLOOR_BGR = np.array([118.0, 132.0, 156.0])  # a warm beige floor
+
+
+def _floor(rng: np.random.Generator, n: int = 3000) -> np.ndarray:
+    """Lit floor pixels: a texture that scales with the light (3 %) plus sensor noise (2 grey levels)."""
+    texture = FLOOR_BGR * (1.0 + 0.03 * rng.standard_normal((n, 1)))
+    return texture + rng.normal(0.0, 2.0, (n, 3))
+
+
+def _shade(rng: np.random.Generator, pixels: np.ndarray, factor: float) -> np.ndarray:
+    """The same floor with its light scaled by ``factor``; the sensor adds its noise afresh."""
+    return pixels * factor + rng.normal(0.0, 2.0, pixels.shape)
+
+
+@pytest.fixture(scope="module")
+def learned():
+    rng = np.random.default_rng(19)
+    return ward_floor_colours(_floor(rng), T_D=18000.0, T_N=10)
+
+
+def _lit(pixels: np.ndarray, colours, light: FloorLight = LIGHT) -> np.ndarray:
+    return lit_floor_distance(pixels, colours, light, sigma_start=SIGMA)
+
+
+def test_shadow_of_ambient_light_only_stays_floor(learned):
+    rng = np.random.default_rng(1)
+    ambient, diffuse, lz = 0.45, 0.55, 0.9  # the floor in a full shadow keeps only the ambient light
+    factor = ambient / (ambient + diffuse * lz)
+    shadow = np.clip(_shade(rng, _floor(rng), factor), 0, 255)
+    assert np.mean(floor_distance(shadow, learned) >= SIGMA) > 0.95  # eq. 9 reads a boundary
+    assert np.mean(_lit(shadow, learned) < SIGMA) > 0.99
+
+
+def test_white_highlight_stays_floor(learned):
+    rng = np.random.default_rng(2)
+    for added in (25.0, 60.0, 90.0):  # grey levels of the lamp's white, below saturation
+        lit = np.clip(_floor(rng) + added, 0, 255)
+        assert np.mean(_lit(lit, learned) < SIGMA) > 0.99, added
+    assert np.mean(floor_distance(lit, learned) >= SIGMA) > 0.9  # eq. 9 reads the strongest as a boundary
+
+
+def test_darker_grey_base_of_another_chromaticity_is_not_floor(learned):
+    rng = np.random.default_rng(3)
+    for grey in (70.0, 85.0, 100.0):  # neutral grey, darker than the beige floor and within 60 levels of it
+        base = np.clip(grey + rng.normal(0.0, 2.0, (2000, 3)), 0, 255)
+        assert np.mean(_lit(base, learned) >= SIGMA) > 0.99, grey
+
+
+def test_floor_coloured_base_darker_than_any_shadow_is_not_floor(learned):
+    rng = np.random.default_rng(4)
+    base = np.clip(_shade(rng, _floor(rng), 0.6 * LIGHT.shade_min), 0, 255)
+    assert np.mean(_lit(base, learned) >= SIGMA) > 0.99
+
+
+def test_dark_pixel_is_no_highlight(learned):
+    # light is only added: a floor colour darkened in one channel is not the floor plus white
+    pixel = FLOOR_BGR + np.array([40.0, 40.0, -30.0])
+    no_shade = FloorLight(lit_floor=True, shade_min=0.95, light_max=1.05, highlight_shade_min=0.95)
+    assert _lit(pixel, learned, no_shade) >= SIGMA
+    assert _lit(FLOOR_BGR + 40.0, learned, no_shade) < 1.0
+
+
+def test_never_farther_than_eq9(learned):
+    rng = np.random.default_rng(5)
+    pixels = rng.uniform(0, 255, (20000, 3))
+    assert np.all(_lit(pixels, learned) <= floor_distance(pixels, learned) + 1e-3)
+
+
+def test_matches_an_independent_computation(learned):
+    # shade: Horprasert's alpha in Sigma's metric, clipped, the residual in the shaded covariance
+    # a^2 (Sigma - n^2 I) + n^2 I (inverted per pixel); highlight: a fine grid over (alpha, w)
+    rng = np.random.default_rng(6)
+    pixels = rng.uniform(0, 255, (300, 3))
+    light = LIGHT
+    mu, ci = learned.mean[0], learned.cov_inv[0]
+    n2 = light.noise_sigma**2
+    a = np.clip((pixels @ ci @ mu) / (mu @ ci @ mu), light.shade_min, light.light_max)
+    cov_a = a[:, None, None] ** 2 * (np.linalg.inv(ci) - n2 * np.eye(3)) + n2 * np.eye(3)
+    r = pixels - a[:, None] * mu
+    d2_shade = np.einsum("ni,nij,nj->n", r, np.linalg.inv(cov_a), r)
+    ah = np.linspace(light.highlight_shade_min, light.light_max, 111)
+    w = np.linspace(0.0, 300.0, 601)
+    pred = ah[:, None, None] * mu + w[None, :, None]  # (A, W, 3)
+    hl = (pixels[:, None, None, :] - pred[None]).reshape(len(pixels), -1, 3)
+    d2_hl = np.einsum("nai,ij,naj->na", hl, ci, hl).min(axis=1)
+    chroma = np.sqrt(np.minimum(d2_shade, d2_hl)) * SIGMA / light.chroma_sigma
+    expected = np.minimum(floor_distance(pixels, learned), chroma)
+    got = _lit(pixels, learned)
+    assert len(learned.mean) == 1
+    assert np.all(got <= expected + 1e-3)  # the closed-form highlight fit is the optimum: never worse than the grid
+    np.testing.assert_allclose(got, expected, rtol=0.03, atol=0.05)
+
+
+def test_scan_through_a_shadow_finds_the_object_behind_it(learned):
+    # one ray: floor, a shadow from sample 20, the object's base from sample 50
+    rng = np.random.default_rng(7)
+    ray = np.clip(_floor(rng, 80), 0, 255)
+    ray[20:50] = np.clip(_shade(rng, ray[20:50], 0.6), 0, 255)
+    ray[50:] = np.clip(80.0 + rng.normal(0.0, 2.0, (30, 3)), 0, 255)
+    grid = RayGrid(
+        angle_rad=np.zeros(1),
+        radius_px=np.arange(80.0),
+        map_u=np.zeros((1, 80), np.float32),
+        map_v=np.zeros((1, 80), np.float32),
+        centre_uv=(0.0, 0.0),
+        direction=np.array([[1.0, 0.0]]),
+    )
+    plain = FloorDistanceTable.build(learned, d_max=2 * SIGMA)
+    lit = FloorDistanceTable.build(learned, d_max=2 * SIGMA, distance=lambda c, fc: _lit(c, fc))
+    px = ray.astype(np.uint8)[None]
+    b_plain = scan_boundary(plain.lookup(px), SIGMA, grid, p=3)
+    b_lit = scan_boundary(lit.lookup(px), SIGMA, grid, p=3)
+    assert b_plain.radius_px[0] == 20.0
+    assert b_lit.radius_px[0] == 50.0
+
+
+def test_bad_bands_are_refused():
+    with pytest.raises(InputError):
+        FloorLight(shade_min=1.2)
+    with pytest.raises(InputError):
+        FloorLight(shade_min=0.5, highlight_shade_min=0.3)
+    with pytest.raises(InputError):
+        FloorLight(chroma_sigma=0.0)
