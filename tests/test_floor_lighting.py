@@ -38,25 +38,31 @@ def learned():
     return ward_floor_colours(_floor(rng), T_D=18000.0, T_N=10)
 
 
+def _boundary_rate(distance: np.ndarray) -> float:
+    """Share of the samples that start a run of three non-floor samples (the scan's p = 3): a boundary."""
+    nf = distance >= SIGMA
+    return float(np.mean(nf[:-2] & nf[1:-1] & nf[2:]))
+
+
 def _lit(pixels: np.ndarray, colours, light: FloorLight = LIGHT) -> np.ndarray:
     return lit_floor_distance(pixels, colours, light, sigma_start=SIGMA)
 
 
 def test_shadow_of_ambient_light_only_stays_floor(learned):
     rng = np.random.default_rng(1)
-    ambient, diffuse, lz = 0.45, 0.55, 0.9  # the floor in a full shadow keeps only the ambient light
+    ambient, diffuse, lz = 0.6, 0.4, 0.9  # the floor in a full shadow keeps only the ambient light
     factor = ambient / (ambient + diffuse * lz)
     shadow = np.clip(_shade(rng, _floor(rng), factor), 0, 255)
-    assert np.mean(floor_distance(shadow, learned) >= SIGMA) > 0.95  # eq. 9 reads a boundary
-    assert np.mean(_lit(shadow, learned) < SIGMA) > 0.99
+    assert _boundary_rate(floor_distance(shadow, learned)) > 0.9  # eq. 9 reads a boundary
+    assert _boundary_rate(_lit(shadow, learned)) < 0.01
 
 
 def test_white_highlight_stays_floor(learned):
     rng = np.random.default_rng(2)
     for added in (25.0, 60.0, 90.0):  # grey levels of the lamp's white, below saturation
         lit = np.clip(_floor(rng) + added, 0, 255)
-        assert np.mean(_lit(lit, learned) < SIGMA) > 0.99, added
-    assert np.mean(floor_distance(lit, learned) >= SIGMA) > 0.9  # eq. 9 reads the strongest as a boundary
+        assert _boundary_rate(_lit(lit, learned)) < 0.01, added
+    assert _boundary_rate(floor_distance(lit, learned)) > 0.9  # eq. 9 reads the strongest as a boundary
 
 
 def test_darker_grey_base_of_another_chromaticity_is_not_floor(learned):

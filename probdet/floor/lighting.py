@@ -43,11 +43,11 @@ class FloorLight:
     """How the floor may look under other light (:func:`lit_floor_distance`)."""
 
     lit_floor: bool = False  # test pixels against the floor in shadow and under highlights, not eq. 9 alone
-    shade_min: float = 0.4  # darkest floor in a shadow, as a factor of its learned brightness: the ambient share [1]
-    light_max: float = 1.4  # brightest floor without a highlight (pools of light, gain changes), as a factor [1]
+    shade_min: float = 0.55  # darkest floor in a shadow, as a factor of its learned brightness: the ambient share [1]
+    light_max: float = 1.0  # brightest floor without a highlight (pools of light, gain changes), as a factor [1]
     highlight: bool = True  # also the floor plus a white specular highlight (glossy floors)
     highlight_shade_min: float = 0.85  # darkest floor under a highlight, as a factor (highlights meet lit floor) [1]
-    chroma_sigma: float = 3.0  # largest chromaticity distortion of lit floor, Mahalanobis, at the start threshold [1]
+    chroma_sigma: float = 2.0  # largest chromaticity distortion of lit floor, Mahalanobis, at the start threshold [1]
     noise_sigma: float = 2.0  # the sensor's 1-sigma noise, which shade does not scale [grey levels]
 
     def __post_init__(self) -> None:
