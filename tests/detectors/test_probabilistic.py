@@ -11,7 +11,7 @@ from probdet.detectors.probabilistic.noise import odometry_covariance, process_n
 from probdet.detectors.probabilistic.params import FLAT_KEYS, EgoScale
 from probdet.detectors.probabilistic.tracks import at_rim, rim_tracker
 from probdet.errors import InputError
-from probdet.floor import FreeSpace
+from probdet.floor import FloorLight, FreeSpace
 from probdet.odometry import apply_eq12
 from probdet.params_from_mapping import params_to_mapping
 
@@ -215,8 +215,16 @@ def test_flat_keys_go_to_their_groups_and_come_back():
     assert set(flat) == set(FLAT_KEYS) and flat["confidence"] == 0.99 and flat["odometry"]["trans_frac"] == 0.05
     assert ProbParams.from_mapping(flat) == params
     assert ProbParams.from_mapping({}) == ProbParams()
-    # every parameter has one flat key (43), plus the odometry factors' group
-    assert len(FLAT_KEYS) == len(set(FLAT_KEYS)) == 43 + len(dataclasses.fields(EgoScale))
+    # every parameter has one flat key (43), plus the odometry factors' and the floor light's groups
+    assert (
+        len(FLAT_KEYS)
+        == len(set(FLAT_KEYS))
+        == 43 + len(dataclasses.fields(EgoScale)) + len(dataclasses.fields(FloorLight))
+    )
+    assert ProbParams.from_mapping({"lit_floor": True, "shade_min": 0.6}).light == FloorLight(
+        lit_floor=True, shade_min=0.6
+    )
+    assert not ProbParams().light.lit_floor  # eq. 9 alone by default
 
 
 def test_unknown_and_grouped_keys_are_refused_with_the_valid_ones():
