@@ -147,3 +147,23 @@ def test_bad_bands_are_refused():
         FloorLight(shade_min=0.5, highlight_shade_min=0.3)
     with pytest.raises(InputError):
         FloorLight(chroma_sigma=0.0)
+
+
+def test_front_end_keeps_eq9_unless_lit_floor_is_on(camera):
+    from probdet.detectors.frontend import FrontEnd
+    from probdet.floor import FloorParams
+
+    class Free:
+        x, y = (0.3, 0.8), (-0.3, 0.3)
+
+    rng = np.random.default_rng(8)
+    h, w = int(2 * camera.cy + 1), int(2 * camera.cx + 1)
+    image = np.clip(FLOOR_BGR + rng.normal(0.0, 2.0, (h, w, 3)), 0, 255).astype(np.uint8)
+    tables = {}
+    for name, light in (("none", None), ("off", FloorLight()), ("on", LIGHT)):
+        fe = FrontEnd(camera, FloorParams(), Free, history=2, max_sigma=SIGMA, light=light)
+        fe.learn(image)
+        tables[name] = fe.table
+    np.testing.assert_array_equal(tables["off"].codes, tables["none"].codes)  # the default is eq. 9 exactly
+    shadow = np.clip(FLOOR_BGR * 0.7, 0, 255).astype(np.uint8)[None]
+    assert tables["none"].lookup(shadow)[0] >= SIGMA > tables["on"].lookup(shadow)[0]
