@@ -8,7 +8,12 @@ description: >
   people, ego-motion, odometry errors and light drawn per seed, docs/simulator.md), design seeds 0-7;
   pooled R, P, F and F against each factor of the scenes.
 scenarios: [random]
-methods: [previous, simple, paper, probabilistic]
+methods:
+  - previous
+  - simple
+  - paper
+  - probabilistic
+  - {method: probabilistic, label: probabilistic_all_options, params: {ego_scale: true, trans_scale_sigma: 0.05, yaw_bias_sigma: 0.05, depth_mixture: 1.0, lit_floor: true}}
 seeds: [0, 1, 2, 3, 4, 5, 6, 7]
 metrics: [R, P, F]
 interval: t
