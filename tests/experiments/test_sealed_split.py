@@ -31,4 +31,6 @@ def test_the_generalisation_experiment_runs_only_test_seeds_and_its_design_twin_
     assert set(test.seeds) <= set(TEST) and len(test.seeds) >= 40
     assert all(0 <= s < 200 for s in design.seeds)
     assert [s.name for s in test.scenarios] == [s.name for s in design.scenarios] == ["random"]
-    assert [m.label for m in test.methods] == ["previous", "simple", "paper", "probabilistic"]
+    labels = ["previous", "simple", "paper", "probabilistic", "probabilistic_all_options"]
+    assert [m.label for m in test.methods] == [m.label for m in design.methods] == labels
+    assert [m.params for m in test.methods] == [m.params for m in design.methods]  # the same variants
