@@ -13,15 +13,9 @@ from typing import Any
 
 import numpy as np
 
+from probdet.sim.random_elements import _r, _u
+
 __all__ = ["draw_effects"]
-
-
-def _u(rng: np.random.Generator, lohi: tuple) -> float:
-    return float(rng.uniform(lohi[0], lohi[1])) if lohi[1] > lohi[0] else float(lohi[0])
-
-
-def _r(v: float, nd: int = 3) -> float:
-    return float(round(float(v), nd))
 
 
 def draw_effects(seed: int, R: dict[str, dict[str, Any]], room: dict[str, Any]) -> dict[str, Any]:
@@ -45,17 +39,17 @@ def draw_effects(seed: int, R: dict[str, dict[str, Any]], room: dict[str, Any]) 
         z = room["wall_height_m"] - 0.05
         lamps = [
             [
-                _r(rng.uniform(room["x0"] + 0.3, room["x1"] - 0.3)),
-                _r(rng.uniform(room["y0"] + 0.3, room["y1"] - 0.3)),
-                _r(z),
+                _r(rng.uniform(room["x0"] + 0.3, room["x1"] - 0.3), 3),
+                _r(rng.uniform(room["y0"] + 0.3, room["y1"] - 0.3), 3),
+                _r(z, 3),
             ]
             for _ in range(n)
         ]
         gloss = {
             "lamps_m": lamps,
             "strength": _r(_u(rng, rr["gloss_strength"]), 1),
-            "spread_rad": _r(_u(rng, rr["gloss_spread_rad"])),
+            "spread_rad": _r(_u(rng, rr["gloss_spread_rad"]), 3),
         }
-    shadows = _r(_u(rng, rl["shadow_strength"])) if rng.random() < rl["p_cast_shadows"] else 0.0
+    shadows = _r(_u(rng, rl["shadow_strength"]), 3) if rng.random() < rl["p_cast_shadows"] else 0.0
     exposure = _r(_u(rng, rl["exposure_ms"]), 2) if rng.random() < rl["p_motion_blur"] else 0.0
     return {"gloss": gloss, "cast_shadow_strength": shadows, "exposure_ms": exposure}
