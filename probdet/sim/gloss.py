@@ -117,8 +117,13 @@ def floor_view(
     Returns
     -------
     floor_xy_px : ndarray, shape (H, W, 2), float32
+        The mean floor point (X, Y) [m] of each pixel's supersamples that see the floor (any value
+        where none does: its share is then 0).
     floor_share : ndarray, shape (H, W), float32
+        The share of each pixel's supersamples that see the floor [1].
     """
     share = cv2.resize(on_floor_ss, size, interpolation=cv2.INTER_AREA)
-    xy = cv2.resize(floor_robot, size, interpolation=cv2.INTER_AREA)
+    # the mean floor point of the samples that see the floor (not of those an object or a wall hides)
+    xy = cv2.resize(floor_robot * on_floor_ss[..., None], size, interpolation=cv2.INTER_AREA)
+    xy /= np.maximum(share, np.float32(1e-6))[..., None]
     return xy, share
