@@ -345,7 +345,7 @@ def update_frame(
     dL = np.log1p(np.expm1(hit[k])[:, None, None] * w)
     present = k if k.size == 1 else np.unique(k)  # the frame's functions, in FUNCTIONS order
     face = k == FACE
-    if ctx.free[FACE] > 0 and present.size and present[-1] == FACE:
+    if ctx.free[FACE] > 0 and face.any():
         free = _free_spaces(b[face], r[face], ctx) if masses is None else masses[1][face]
         dL[face] = dL[face] - ctx.free[FACE] * free
     dep_comfort, dep_engagement = np.zeros_like(w), np.zeros_like(w)

@@ -63,7 +63,24 @@ def _occlusion(qx: np.ndarray, qy: np.ndarray, a: np.ndarray, b: np.ndarray, r: 
 
 
 def bake_cast_shadows(floor: FloorTexture, prims: list[Cylinder | Box], light: Light, strength: float) -> FloorTexture:
-    """The floor texture with the static shapes' cast shadows painted in (world frame)."""
+    """The floor texture with the static shapes' cast shadows painted in.
+
+    Parameters
+    ----------
+    floor : FloorTexture
+        The floor in world coordinates (texels of ``floor.resolution_m`` [m]).
+    prims : list of Cylinder or Box
+        The static shapes, world frame [m].
+    light : Light
+        The scene's directional light (world frame).
+    strength : float
+        Share of the direct light a full shadow removes, 0-1 [1] (:func:`shadow_darkening`).
+
+    Returns
+    -------
+    FloorTexture
+        A new texture (fine and coarse levels); ``floor`` itself when nothing casts a shadow.
+    """
     dark = shadow_darkening(light, strength)
     if dark <= 0.0 or not prims:
         return floor

@@ -1,8 +1,11 @@
 """Occlusion junctions (probdet.detectors.probabilistic.junction): the depth test between neighbouring rays."""
 
 import numpy as np
+import pytest
 
+from probdet.detectors.probabilistic import ProbParams
 from probdet.detectors.probabilistic.junction import beside_nearer_surface, radial_variance
+from probdet.errors import InputError
 from probdet.filters import chi2_threshold
 
 N_RAYS = 360
@@ -121,3 +124,10 @@ def test_a_contact_that_jumps_in_depth_is_a_new_surface_and_a_walking_foot_is_no
         radial_sigma_px=1.0,
         gate=GATE,
     ).any()  # no contact on the ray: nothing to compare
+
+
+def test_the_gate_refines_the_junction_test_and_cannot_run_without_it():
+    assert ProbParams.from_mapping({"occlusion_gate": True}).tracks.occlusion_gate
+    for key in ("occlusion_gate", "occlusion_static_only"):
+        with pytest.raises(InputError, match="occlusion_jump_px=0"):
+            ProbParams.from_mapping({key: True, "occlusion_jump_px": 0})

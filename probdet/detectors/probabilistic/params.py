@@ -126,6 +126,10 @@ class TrackRules:
         _positive(self, "match_px", "max_age_s")
         if not 0.5 <= self.occlusion_confidence < 1.0:
             raise InputError(f"occlusion_confidence={self.occlusion_confidence} must be in [0.5, 1)")
+        if (self.occlusion_gate or self.occlusion_static_only) and not self.occlusion_jump_px > 0:
+            raise InputError(
+                "occlusion_gate and occlusion_static_only refine the junction test, which occlusion_jump_px=0 turns off"
+            )
 
 
 @dataclass(frozen=True, slots=True)

@@ -332,10 +332,12 @@ def renew(
         at_boundary = usable[ray] & (np.abs(r_track - r_bound) <= p.tracks.match_px)
     if jump_gate is not None and idx.size:  # and the contact on its ray is still its surface
         mu, x, P = current(update, "mu")[idx], current(update, "x")[idx], current(update, "P")[idx]
-        cov = mu[:, 0, None, None] * P[:, 0, :2, :2] + mu[:, 1, None, None] * P[:, 1, :2, :2]
+        mean = mean_position(mu, x)
+        spread = x[:, :, :2] - mean[:, None, :]  # each model's mean about the mixture's (the IMM spread term)
+        cov = np.einsum("nm,nmij->nij", mu, P[:, :, :2, :2] + spread[..., :, None] * spread[..., None, :])
         at_boundary &= ~depth_jump(
             camera,
-            mean_position(mu, x),
+            mean,
             cov,
             np.where(usable[ray, None], points_m[ray], np.nan),
             pixel_sigma=pixel_sigma,
