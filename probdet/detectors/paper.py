@@ -224,7 +224,10 @@ class PaperDetector:
         (chained; a chain starts at ``sigma_start``), else the detector's one array."""
         if not self.params.chained:
             return self.sigma
-        old = next((r for r in reversed(self.front.records) if r.t <= t_s - self.params.dt_s + 1e-9), None)
+        recs = list(self.front.records)
+        if len(recs) == self.front.records.maxlen:  # the oldest is evicted when this frame is stored
+            recs = recs[1:]
+        old = next((r for r in reversed(recs) if r.t <= t_s - self.params.dt_s + 1e-9), None)
         if old is None or old.index not in self._chain_sigma:
             return np.full(self.params.floor.n_rays, self.params.sigma_start)
         return self._chain_sigma[old.index]
