@@ -15,7 +15,7 @@ import numpy as np
 
 from probdet.partner.grid import GridContext, GridState, occupancy, smooth_sectors, window_s
 from probdet.partner.model import FACE
-from probdet.partner.rates import near_sum
+from probdet.partner.rates import near_sum, roll_sectors
 
 __all__ = ["near_max", "face_onset", "exposure", "attention", "friendliness_map"]
 
@@ -29,7 +29,7 @@ def near_max(x: np.ndarray) -> np.ndarray:
     >>> float(near_max(x)[0, 23]), float(near_max(x)[2, 1]), float(near_max(x)[3, 0])
     (1.0, 1.0, 0.0)
     """
-    m = np.maximum(x, np.maximum(np.roll(x, 1, axis=1), np.roll(x, -1, axis=1)))
+    m = np.maximum(x, np.maximum(roll_sectors(x, 1), roll_sectors(x, -1)))
     out = m.copy()
     out[1:] = np.maximum(out[1:], m[:-1])
     out[:-1] = np.maximum(out[:-1], m[1:])
