@@ -30,6 +30,7 @@ from probdet.camera import HyperbolicMirror
 from probdet.detectors.frontend import FrameRecord
 from probdet.detectors.probabilistic import _mixture_compiled
 from probdet.detectors.probabilistic.params import ProbParams
+from probdet.detectors.probabilistic.tracks import ray_of
 from probdet.mat2 import inv2, outer2, sandwich2
 from probdet.odometry import apply_eq12
 
@@ -64,8 +65,7 @@ def ray_bearing_change(camera: HyperbolicMirror, from_uv: np.ndarray, to_uv: np.
     a1 = np.arctan2(to_uv[:, 1] - camera.cy, to_uv[:, 0] - camera.cx)
     d = _wrap(a1 - a0)
     fine = np.isfinite(d)
-    k = np.round(a0[fine] / (2.0 * np.pi / n_rays)).astype(int) % n_rays
-    out[k] = d[fine]
+    out[ray_of(camera, from_uv[fine], n_rays)] = d[fine]
     return out
 
 
