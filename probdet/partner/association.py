@@ -13,13 +13,15 @@ import numpy as np
 
 __all__ = ["bearing_pairs", "match", "associate"]
 
+_ALL_PAIRS = 256  # up to this many (report, track) pairs, bearing_pairs compares them all at once
+
 
 def bearing_pairs(zb: np.ndarray, tb: np.ndarray, half: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Pairs (report, track) whose bearings [rad], ``zb`` (M,) and ``tb`` (T,), differ by at most ``half`` (T,) [rad].
 
-    Bearings are compared on the circle. Returns the report and track indices, (P,) each, by
-    track; a pair may appear twice when ``half >= pi``. The cost is that of sorting the reports
-    plus the number of pairs.
+    Bearings are compared on the circle. Returns the report and track indices, (P,) each, in no
+    set order; a pair may appear twice when ``half >= pi``. A few pairs are all compared at once;
+    beyond that the cost is that of sorting the reports plus the number of pairs.
 
     Examples
     --------
@@ -28,10 +30,17 @@ def bearing_pairs(zb: np.ndarray, tb: np.ndarray, half: np.ndarray) -> tuple[np.
     [(0, 1), (1, 0), (2, 0)]
     """
     wrap = np.remainder(zb + math.pi, 2 * math.pi) - math.pi
+    h = np.minimum(half, math.pi)
+    if zb.size * tb.size <= _ALL_PAIRS:  # a few people: every pair compared
+        inside = np.zeros((zb.size, tb.size), dtype=bool)
+        for turn in (-2 * math.pi, 0.0, 2 * math.pi):
+            e = (wrap + turn)[:, None]
+            inside |= (tb - h <= e) & (e <= tb + h)
+        return np.nonzero(inside)
     order = np.argsort(wrap)
     ext = np.concatenate([wrap[order] - 2 * math.pi, wrap[order], wrap[order] + 2 * math.pi])
-    lo = np.searchsorted(ext, tb - np.minimum(half, math.pi), side="left")
-    n = np.searchsorted(ext, tb + np.minimum(half, math.pi), side="right") - lo
+    lo = np.searchsorted(ext, tb - h, side="left")
+    n = np.searchsorted(ext, tb + h, side="right") - lo
     pt = np.repeat(np.arange(tb.size), n)
     pos = np.arange(pt.size) - np.repeat(np.cumsum(n) - n - lo, n)
     return np.tile(order, 3)[pos], pt
@@ -102,16 +111,7 @@ def associate(
     n_r = zm.shape[0]
     # d2 >= nu_b^2 / S_bb: only reports within a track-mode's bearing window can pass its gate
     half = np.sqrt(gate_chi2 * (HPH[:, 0, 0] + bearing_var)) * (1.0 + 1e-9)
-    if n_r * N * M <= 256:  # a few people: every pair compared, the same pairs as bearing_pairs finds
-        wrap = np.remainder(zm[:, 0] + math.pi, 2 * math.pi) - math.pi
-        tb, h = z[:, 0], np.minimum(half, math.pi)
-        inside = np.zeros((n_r, N * M), dtype=bool)
-        for turn in (-2 * math.pi, 0.0, 2 * math.pi):
-            e = (wrap + turn)[:, None]
-            inside |= (tb - h <= e) & (e <= tb + h)
-        pr, pt = np.nonzero(inside)
-    else:
-        pr, pt = bearing_pairs(zm[:, 0], z[:, 0], half)
+    pr, pt = bearing_pairs(zm[:, 0], z[:, 0], half)
     nu = residual(zm[pr], z[pt])
     S = HPH[pt] + R[pr]
     det = S[:, 0, 0] * S[:, 1, 1] - S[:, 0, 1] * S[:, 1, 0]
