@@ -59,6 +59,7 @@ __all__ = [
     "occupancy",
     "friendliness_map",
     "choose",
+    "calls",
     "update_rates",
     "run_evidence",
     "FRAME_S",
@@ -70,13 +71,20 @@ __all__ = [
 FRAME_S = 0.02
 
 
-def choose(F: np.ndarray, p: np.ndarray, current: tuple[int, int], params: EvidenceParams) -> tuple[int, int]:
+def choose(
+    F: np.ndarray, p: np.ndarray, current: tuple[int, int], params: EvidenceParams, calling: np.ndarray | None = None
+) -> tuple[int, int]:
     """The partner cell with hysteresis; ``(-1, -1)`` for nobody.
 
     A cell qualifies when its occupancy ``p`` reaches ``min_occupancy``; the current partner
     keeps qualifying while some cell around it does (the person moved within the map's
     resolution) and its friendliness stays above ``release_threshold``, unless another cell
     beats it by ``switch_margin``; a new partner needs ``nobody_threshold``.
+
+    ``calling`` (B, S) bool, when given, marks the cells where somebody has called within ``call_hold_s``
+    (:func:`calls`). A partner who has just called is there: its silence since (turned away after a pat, between
+    two faces of a camera that finds it half the time) is what a partner's silence looks like, not evidence that it
+    left, so around such a cell the partner keeps qualifying down to ``call_occupancy``.
 
     Examples
     --------
@@ -88,6 +96,9 @@ def choose(F: np.ndarray, p: np.ndarray, current: tuple[int, int], params: Evide
     (1, 6)
     >>> choose(F, 0.1 * p, (-1, -1), EvidenceParams())   # nobody is likely there
     (-1, -1)
+    >>> called = np.zeros((4, 24), dtype=bool); called[1, 5] = True
+    >>> choose(F, 0.3 * p, (1, 5), EvidenceParams(), called)   # unseen for a moment after calling: kept
+    (1, 5)
     """
     Fq = np.where(p >= params.min_occupancy, F, -np.inf)
     flat = int(np.argmax(Fq))
@@ -95,12 +106,56 @@ def choose(F: np.ndarray, p: np.ndarray, current: tuple[int, int], params: Evide
     fb = float(Fq[best])
     if current[0] >= 0:
         fc = float(F[current])
-        here = near_max(p)[current] >= params.min_occupancy
+        still = calling is not None and bool(near_max(calling.astype(float))[current] > 0)
+        here = near_max(p)[current] >= (params.call_occupancy if still else params.min_occupancy)
         if here and fc >= params.release_threshold and fb < fc + params.switch_margin:
             return current
     if fb >= params.nobody_threshold:
         return int(best[0]), int(best[1])
     return -1, -1
+
+
+def calls(
+    terms: dict[str, np.ndarray],
+    prev: dict[str, np.ndarray] | None,
+    face_seen: np.ndarray,
+    last_call_s: np.ndarray,
+    t_s: float,
+    dt_s: float,
+    params: EvidenceParams,
+) -> np.ndarray:
+    """(B, S) [s] when somebody in each cell last made a call act, after the step at ``t_s`` [s].
+
+    A call act is what the labelers of any interaction would count as calling the robot, as far as the sensors show
+    it: words or a voice (the cell's engagement rising), a pat (its comfort rising), or a face turned steadily to
+    the robot (attention of at least ``call_attention``) seen since the previous step (a wave is seen now).
+
+    Parameters
+    ----------
+    terms, prev : dict of ndarray, shape (B, S)
+        :func:`friendliness_map`'s terms at this step and at the previous one (None at the first step).
+    face_seen : ndarray of bool, shape (B, S)
+        A face was reported around the cell since the previous step.
+    last_call_s : ndarray, shape (B, S) [s]
+        The previous answer (-inf: never).
+    dt_s : float [s]
+        Time since the previous step: a term is rising when it exceeds its previous value, relaxed over ``dt_s``,
+        by ``call_rise``.
+
+    Examples
+    --------
+    >>> z = np.zeros((4, 24)); prev = {"attention": z, "engagement": z, "comfort": z}
+    >>> e = np.zeros((4, 24)); e[1, 5] = 0.3          # words credited to cell (1, 5)
+    >>> last = calls(dict(prev, engagement=e), prev, z > 0, np.full((4, 24), -np.inf), 10.0, 1.0, EvidenceParams())
+    >>> float(last[1, 5]), float(last[1, 6])
+    (10.0, -inf)
+    """
+    act = (terms["attention"] >= params.call_attention) & face_seen
+    if prev is not None:
+        de, dc = math.exp(-dt_s / params.engagement_tau_s), math.exp(-dt_s / params.comfort_tau_s)
+        act = act | (terms["engagement"] > prev["engagement"] * de + params.call_rise)
+        act = act | (terms["comfort"] > prev["comfort"] * dc + params.call_rise)
+    return np.where(act, t_s, last_call_s)
 
 
 @dataclass(frozen=True, slots=True)
@@ -304,6 +359,8 @@ def run_evidence(
     onset = np.full(cells.shape, np.inf)  # when the current spell of faces around each cell began
     t_prev = 0.0
     f = 0
+    last_call = np.full(cells.shape, -np.inf)  # when somebody in each cell last called (a call act)
+    prev_terms, t_prev_call = None, 0.0
     for s_i, t in enumerate(steps):
         while f < step_frames[s_i]:
             a, e = int(starts[f]), int(stops[f])
@@ -331,7 +388,10 @@ def run_evidence(
         F, terms = friendliness_map(state, ctx, exposure(state, ctx, onset))
         if all_maps is not None:
             all_maps[s_i] = F
-        current = choose(F, terms["p"], current, model.evidence)
+        seen = near_max(state.last_report_s[FACE]) > t_prev_call
+        last_call = calls(terms, prev_terms, seen, last_call, float(t), float(t) - t_prev_call, model.evidence)
+        prev_terms, t_prev_call = terms, float(t)
+        current = choose(F, terms["p"], current, model.evidence, last_call >= float(t) - model.evidence.call_hold_s)
         if current[0] >= 0:
             found = _locate_track(tracks, current, ctx)
             if found is not None:

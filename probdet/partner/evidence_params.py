@@ -128,6 +128,8 @@ class EvidenceParams:
     (:class:`~probdet.partner.rates.FaceRate`), the sound one from the densest voice of the last seconds
     (relaxing over ``rate_tau_s``, at least ``min_rate_hz``); they replace the nominal ``report_rate_hz`` in
     silence, attention and the face's hit.
+    A current partner who has called within ``call_hold_s`` (its engagement or comfort rising by ``call_rise``, or
+    a face seen at attention ``call_attention``) keeps qualifying down to occupancy ``call_occupancy``.
     The reported cell is the one holding the
     partner's position estimate: the mean of the face reports around the chosen cell over the
     last ``settle_tau_s``, or over the last ``position_tau_s`` once that has moved by more than
@@ -162,6 +164,10 @@ class EvidenceParams:
     nobody_threshold: float = 0.25
     release_threshold: float = 0.2
     switch_margin: float = 0.4
+    call_attention: float = 0.9
+    call_occupancy: float = 0.2
+    call_hold_s: float = 3.0
+    call_rise: float = 0.02
     min_occupancy: float = 0.5
     position_tau_s: float = 0.5
     settle_tau_s: float = 4.0
@@ -211,6 +217,10 @@ class EvidenceParams:
         ):
             check_field(getattr(self, n) >= 0, n, "must be >= 0")
         check_field(0 <= self.min_occupancy < 1, "min_occupancy", "must be in [0, 1)")
+        check_field(0 <= self.call_occupancy <= self.min_occupancy, "call_occupancy", "must be in [0, min_occupancy]")
+        check_field(self.call_hold_s >= 0, "call_hold_s", "must be >= 0")
+        check_field(self.call_rise >= 0, "call_rise", "must be >= 0")
+        check_field(0 <= self.call_attention <= 1, "call_attention", "must be in [0, 1]")
         check_field(0 <= self.gaze_threshold < 1, "gaze_threshold", "must be in [0, 1)")
         check_field(0 < self.face_found_prior <= 1, "face_found_prior", "must be a probability in (0, 1]")
         check_field(

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 from numpy.testing import assert_allclose
@@ -188,3 +189,44 @@ def test_run_evidence_follows_a_caller_and_explains_why():
     # the face stops after 5.8 s: the partner is kept through a short silence (a look away),
     # released once the cell is probably empty
     assert track.band[6] == 1 and np.all(track.band[9:] == -1)
+
+
+def test_a_call_act_is_a_rise_of_engagement_or_comfort_or_a_steady_face_seen_now():
+    params = EvidenceParams()
+    z = np.zeros(CELLS.shape)
+    prev = {"attention": z, "engagement": z + 0.5, "comfort": z + 0.5}
+    # left to themselves, the attitudes relax over the step (1 s): no act
+    eng, com, att = (
+        z + 0.5 * math.exp(-1.0 / params.engagement_tau_s),
+        z + 0.5 * math.exp(-1.0 / params.comfort_tau_s),
+        z.copy(),
+    )
+    eng[1, 3] = 0.6  # words: engagement above its decayed value
+    com[0, 7] = 0.7  # a pat
+    att[2, 9] = att[2, 11] = 1.0  # faces turned steadily to the robot; only the first seen since the last step
+    seen = np.zeros(CELLS.shape, dtype=bool)
+    seen[2, 9] = True
+    last = ev.calls(
+        {"attention": att, "engagement": eng, "comfort": com}, prev, seen, np.full(CELLS.shape, 1.0), 5.0, 1.0, params
+    )
+    assert set(zip(*np.nonzero(last == 5.0), strict=True)) == {(1, 3), (0, 7), (2, 9)}
+    assert np.all(last[last != 5.0] == 1.0)
+
+
+def test_a_partner_who_has_just_called_stays_chosen_through_a_short_silence():
+    """A person at 1 m faces the robot steadily, at 2.5 faces a second, for 10 s, is unseen for 3.4 s, then seen
+    again: a partner who made a call act within call_hold_s keeps qualifying down to call_occupancy, so it is
+    kept further into the silence; once the hold is over it is dropped as before."""
+    rng = np.random.default_rng(1)
+    rows = [(0.4 * i, "face", 30.0 + rng.normal(0, 1), 1.0 + rng.normal(0, 0.03), 0) for i in range(1, 26)]
+    rows += [(13.0 + 0.4 * i, "face", 30.0 + rng.normal(0, 1), 1.0 + rng.normal(0, 0.03), 0) for i in range(15)]
+    steps = np.arange(0.0, 16.0, 0.25)
+    chosen = {}
+    for hold in (MODEL.evidence.call_hold_s, 0.0):
+        model = replace(MODEL, evidence=replace(MODEL.evidence, call_hold_s=hold))
+        band = ev.run_evidence(events(rows), CELLS, model, steps).band
+        silent = (steps > 10.0) & (steps < 13.0)
+        chosen[hold] = steps[silent & (band >= 0)]
+    held, plain = chosen[MODEL.evidence.call_hold_s], chosen[0.0]
+    assert plain.size and held.max() > plain.max()  # kept longer into the silence
+    assert held.max() < 10.0 + MODEL.evidence.call_hold_s  # but not past the hold
