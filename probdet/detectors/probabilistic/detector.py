@@ -21,6 +21,7 @@ from probdet.detectors.grouping import group_points
 from probdet.detectors.paper import MOVING, STATIC, UNKNOWN, ClassifiedPoints
 from probdet.detectors.probabilistic.ego_scale import corrected_motion, initial_factors, update_factors
 from probdet.detectors.probabilistic.gain import gain_matched, gain_sample
+from probdet.detectors.probabilistic.height import edge_step, empty_edges, m_prior
 from probdet.detectors.probabilistic.junction import beside_nearer_surface
 from probdet.detectors.probabilistic.mixture import depth_mixture_noise
 from probdet.detectors.probabilistic.noise import (
@@ -92,6 +93,8 @@ class ProbabilisticDetector:
         self.last: ClassifiedPoints | None = None
         self._gain_sample: np.ndarray | None = None  # flat pixel indices for the global gain
         self.ego = initial_factors(params.ego)  # the odometry's factors, estimated online (ego_scale.py)
+        self.edges = empty_edges(self.bank.capacity)  # the third hypothesis, an edge above the floor (height.py)
+        self.m_prior = m_prior(params.evidence.edge_max_height)
 
     def step(self, frame: Frame) -> list[Detection]:
         """One frame: track, predict, gate, fuse, re-detect, re-seed, group."""
@@ -151,6 +154,15 @@ class ProbabilisticDetector:
         ev = p.evidence
         mu = np.clip(post.mu, ev.min_model_probability, 1.0 - ev.min_model_probability)
         mu /= mu.sum(1, keepdims=True)
+        on_floor = np.ones(live.size)  # the probability that each point is on the floor, not an edge above it
+        if ev.edge_prior > 0:
+            self.edges, p_edge = edge_step(
+                self.edges, live, self.bank.ids[live], sub.x[:, 0, :2], sub.P[:, 0, :2, :2],
+                res.log_likelihood_mixture, motion=motion, mount=camera.mount, Q_static=Q[:, 0, :2, :2],
+                S_odo=S_odo, z=z, R=R, ok=ok, prior=self.m_prior, edge_prior=ev.edge_prior,
+                min_probability=ev.min_model_probability,
+            )  # fmt: skip
+            on_floor = 1.0 - p_edge
         uv_next = tr.pixels_uv
         if p.tracks.recentre and ok.any():
             # the next window is centred on the filtered point: along an edge the tracker slides, and
@@ -174,7 +186,7 @@ class ProbabilisticDetector:
             fails_gate = meas & (d2 > self.gate)
         if ev.temporal:
             p_moving = np.zeros(cap)
-            p_moving[measured] = mu[ok, 1]
+            p_moving[measured] = mu[ok, 1] * on_floor[ok]
             candidate = meas & (p_moving >= ev.confidence)
         else:  # the gate alone on this frame pair: the Mahalanobis form of the paper's CE
             p_moving = np.where(meas, chi2_cdf(np.nan_to_num(d2), 2), 0.0)

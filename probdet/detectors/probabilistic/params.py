@@ -94,6 +94,8 @@ class Evidence:
     stop_rate: float = 0.2  # moving -> static switching rate: a person moves for ~1/stop_rate s at a time [1/s]
     min_model_probability: float = 1e-3  # floor of each model's probability: evidence can always turn [1]
     prior_moving: float = 0.05  # probability that a newly seen point moves [1]
+    edge_prior: float = 0.0  # probability that a newly seen point is a static edge above the floor (height.py); 0: off
+    edge_max_height: float = 0.9  # edges' heights are uniform below this fraction of the mirror focus' height [1]
 
     def __post_init__(self) -> None:
         if not 0.5 <= self.confidence < 1.0:
@@ -104,6 +106,10 @@ class Evidence:
             raise InputError(f"min_model_probability={self.min_model_probability} must be in [0, 0.5)")
         if not 0 < self.prior_moving < 1:
             raise InputError(f"prior_moving={self.prior_moving} must be in (0, 1)")
+        if not 0 <= self.edge_prior < 1:
+            raise InputError(f"edge_prior={self.edge_prior} must be in [0, 1)")
+        if not 0 < self.edge_max_height < 1:
+            raise InputError(f"edge_max_height={self.edge_max_height} must be in (0, 1)")
 
 
 @dataclass(frozen=True, slots=True)
