@@ -191,7 +191,7 @@ def test_turning_in_place_tells_nothing_about_the_height(camera, rng):
 def test_an_estimate_below_the_floor_is_projected_onto_it():
     n = 2
     P = np.tile(np.diag([1e-4, 1e-4, 1.0]), (n, 1, 1))
-    edges = EdgeTracks(np.array([[1.0, 0.0, 0.5], [2.0, 0.0, 0.5]]), P, np.full(n, 0.1), np.arange(n))
+    edges = EdgeTracks(np.array([[1.0, 0.0, 0.5], [2.0, 0.0, 0.5]]), P, np.full(n, -2.0), np.arange(n))
     motion = np.array([0.1, 0.0, 0.0])  # a static floor point moves from X to X + 0.1, the edge's to X + 0.15
     # the first point moves less than the floor (m ~ -1.5 unconstrained), the second as the edge
     z = np.array([[0.95, 0.0], [2.15, 0.0]])

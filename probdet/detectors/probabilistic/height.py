@@ -50,7 +50,7 @@ class EdgeTracks:
 
     x: np.ndarray  # (C, 3) apparent floor position and m = h / (H - h) [m, m, 1]
     P: np.ndarray  # (C, 3, 3) its covariance
-    p_edge: np.ndarray  # (C,) probability that the slot's point is a static edge above the floor [1]
+    log_odds: np.ndarray  # (C,) log of the odds that the slot's point is a static edge above the floor [1]
     ids: np.ndarray  # (C,) int64: the track id the row belongs to (-1: none); another id restarts it
 
 
@@ -104,14 +104,26 @@ def edge_process_noise(
     positive semi-definite). ``S_odo`` (3, 3) is the odometry step's covariance, ``mount`` (2,) [m] the
     mirror axis in the robot frame.
     """
-    _, G = eq12_jacobians(points, motion)
-    _, G_axis = eq12_jacobians(np.asarray(mount, dtype=float)[None], motion)
-    Ge = G.copy()
+    th = float(motion[2])
+    c, sn = np.cos(th), np.sin(th)
+    gx = -sn * points[:, 0] - c * points[:, 1]  # eq. 12's rotation column R' p
+    gy = c * points[:, 0] - sn * points[:, 1]
+    mx, my = float(mount[0]), float(mount[1])
+    ax, ay = -sn * mx - c * my, c * mx - sn * my  # R' mount: G_e's rotation column is g + m a
     m = np.maximum(m, 0.0)
-    Ge[:, :, :2] *= (1.0 + m)[:, None, None]
-    Ge[:, :, 2] += m[:, None] * G_axis[0, :, 2]
+    k = 1.0 + m
+    wx, wy = gx + k * ax, gy + k * ay
+    sx, sy, s_th = S_odo[0, 2], S_odo[1, 2], S_odo[2, 2]
+    # G_e S G_e^T - G S G^T, G = [I | g], G_e = [k I | g + m a], S = [[St, s], [s^T, s_th]]:
+    # m (m + 2) St + m (s w^T + w s^T) + s_th m (a g^T + g a^T + m a a^T), w = g + k a
+    mm = m * (m + 2.0)
     Q = np.zeros((points.shape[0], 3, 3))
-    Q[:, :2, :2] = Q_static + Ge @ S_odo @ Ge.transpose(0, 2, 1) - G @ S_odo @ G.transpose(0, 2, 1)
+    Q[:, :2, :2] = Q_static
+    Q[:, 0, 0] += mm * S_odo[0, 0] + m * (2.0 * sx * wx + s_th * (2.0 * ax * gx + m * ax * ax))
+    Q[:, 1, 1] += mm * S_odo[1, 1] + m * (2.0 * sy * wy + s_th * (2.0 * ay * gy + m * ay * ay))
+    xy = mm * S_odo[0, 1] + m * (sx * wy + wx * sy + s_th * (ax * gy + gx * ay + m * ax * ay))
+    Q[:, 0, 1] += xy
+    Q[:, 1, 0] += xy
     Q[:, 2, 2] = M_WALK_VAR
     return Q
 
@@ -180,7 +192,7 @@ def edge_step(
     """
     x0 = edges.x[live]
     P0 = edges.P[live]
-    p0 = edges.p_edge[live]
+    odds = edges.log_odds[live]
     fresh = edges.ids[live] != ids
     if fresh.any():
         x0[fresh, :2] = start_x[fresh]
@@ -188,21 +200,19 @@ def edge_step(
         P0[fresh] = 0.0
         P0[fresh, :2, :2] = start_P[fresh]
         P0[fresh, 2, 2] = prior[1]
-        p0[fresh] = edge_prior
+        odds[fresh] = np.log(edge_prior) - np.log1p(-edge_prior)
     F = edge_transition(motion, mount)
     Q = edge_process_noise(x0[:, :2], x0[:, 2], Q_static, motion, S_odo, mount)
     prior_state = predict(GaussianState(x0, P0), F, Q, _B, np.asarray(motion[:2], dtype=float))
     post, res = update(prior_state, np.where(ok[:, None], z, 0.0), _H, R, mask=ok)
     x1 = _project_nonnegative(post.x, post.P)
-    # the two hypotheses' posterior odds: prior odds times the likelihood ratio of this frame
-    with np.errstate(invalid="ignore"):
-        log_ratio = np.where(ok, res.log_likelihood - log_floor, 0.0)
-    logit = np.log(p0) - np.log1p(-p0) + np.clip(np.nan_to_num(log_ratio), -700.0, 700.0)
-    floor = max(min_probability, 1e-12)
-    p1 = np.clip(1.0 / (1.0 + np.exp(-logit)), floor, 1.0 - floor)
+    # the two hypotheses' posterior odds: the prior odds times the likelihood ratio of each frame
+    bound = np.log(1.0 - min_probability) - np.log(min_probability) if min_probability > 0 else 700.0
+    odds = np.clip(odds + np.where(ok, res.log_likelihood - log_floor, 0.0), -bound, bound)
+    p1 = 1.0 / (1.0 + np.exp(-odds))
     x = edges.x.copy()
     P = edges.P.copy()
-    p_edge = edges.p_edge.copy()
+    log_odds = edges.log_odds.copy()
     own = edges.ids.copy()
-    x[live], P[live], p_edge[live], own[live] = x1, post.P, p1, ids
-    return EdgeTracks(x, P, p_edge, own), p1
+    x[live], P[live], log_odds[live], own[live] = x1, post.P, odds, ids
+    return EdgeTracks(x, P, log_odds, own), p1
