@@ -5,7 +5,9 @@ position and velocity, followed by Lucas-Kanade; its noise comes from the mirror
 The CE becomes a chi-square gate on the static model's innovation at the configured confidence; a
 point failing it may be re-detected with ``sigma - dsigma`` on its ray and re-gated (the paper's
 dynamic threshold, ``redetect.py``). A point is called moving when the IMM's posterior probability
-of the moving model reaches the same confidence; that probability is its score.
+of the moving model reaches the same confidence; that probability is its score. With ``edge_prior``
+> 0 a third hypothesis, a static edge above the floor (``height.py``), competes with the IMM, and the
+score is the IMM's moving probability times the probability that the point is on the floor.
 """
 
 from __future__ import annotations
