@@ -193,9 +193,7 @@ def test_turning_in_place_tells_nothing_about_the_height(camera, rng):
 def test_an_estimate_below_the_floor_is_projected_onto_it():
     n = 2
     P = np.tile(np.diag([1e-4, 1e-4, 1.0]), (n, 1, 1))
-    edges = EdgeTracks(
-        np.array([[1.0, 0.0, 0.5], [2.0, 0.0, 0.5]]), P, np.full(n, -2.0), np.arange(n), np.ones(n, bool)
-    )
+    edges = EdgeTracks(np.array([[1.0, 0.0, 0.5], [2.0, 0.0, 0.5]]), P, np.full(n, -2.0), np.arange(n))
     motion = np.array([0.1, 0.0, 0.0])  # a static floor point moves from X to X + 0.1, the edge's to X + 0.15
     # the first point moves less than the floor (m ~ -1.5 unconstrained), the second as the edge
     z = np.array([[0.95, 0.0], [2.15, 0.0]])
@@ -251,38 +249,3 @@ def test_the_detector_keeps_one_edge_row_per_live_track_and_learns_little_at_sta
     p_edge = 1.0 / (1.0 + np.exp(-det.edges.log_odds[measured]))
     assert np.all(p_edge <= 0.05) and np.all(p_edge > 0.02)
     assert live.size >= measured.size
-
-
-def test_a_new_track_inherits_the_odds_and_m_of_the_old_track_it_continues():
-    # slot 0 held a track found to be an edge (odds +5, m 2); slot 1 is free. Two new tracks start:
-    # one where the old one was (inside the gate), one 1 m away (outside)
-    P = np.tile(np.diag([1e-3, 1e-3, 0.01]), (2, 1, 1))
-    old = EdgeTracks(
-        np.array([[2.0, 0.5, 2.0], [0.0, 0.0, 0.0]]),
-        P,
-        np.array([5.0, 0.0]),
-        np.array([7, -1]),
-        np.array([True, False]),
-    )
-    common = dict(
-        motion=np.zeros(3),
-        mount=np.zeros(2),
-        Q_static=np.tile(1e-6 * np.eye(2), (2, 1, 1)),
-        S_odo=np.zeros((3, 3)),
-        z=np.zeros((2, 2)),
-        R=np.tile(np.eye(2), (2, 1, 1)),
-        ok=np.zeros(2, dtype=bool),
-        prior=(1.56, 3.45),
-        edge_prior=0.05,
-        min_probability=1e-3,
-    )
-    start = np.array([[2.01, 0.49], [3.0, 0.5]])
-    start_P = np.tile(1e-3 * np.eye(2), (2, 1, 1))
-    args = (np.arange(2), np.array([8, 9]), start, start_P, np.full(2, np.nan))
-    out, p = edge_step(old, *args, donor_gate=5.99, **common)
-    np.testing.assert_allclose(out.log_odds, [5.0, np.log(0.05 / 0.95)])
-    np.testing.assert_allclose(out.x[:, 2], [2.0, 1.56])
-    assert list(out.ids) == [8, 9] and out.updated.all()
-    # without the gate both start from the prior
-    out, _ = edge_step(old, *args, **common)
-    np.testing.assert_allclose(out.log_odds, np.log(0.05 / 0.95))

@@ -162,7 +162,7 @@ class ProbabilisticDetector:
                 self.edges, live, self.bank.ids[live], sub.x[:, 0, :2], sub.P[:, 0, :2, :2],
                 res.log_likelihood_mixture, motion=motion, mount=camera.mount, Q_static=Q[:, 0, :2, :2],
                 S_odo=S_odo, z=z, R=R, ok=ok, prior=self.m_prior, edge_prior=ev.edge_prior,
-                min_probability=ev.min_model_probability, donor_gate=self.gate if ev.temporal else None,
+                min_probability=ev.min_model_probability,
             )  # fmt: skip
             on_floor = 1.0 - p_edge
         uv_next = tr.pixels_uv

@@ -35,7 +35,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from probdet.filters import GaussianState, predict, update
-from probdet.mat2 import mahalanobis2
 from probdet.odometry import eq12_jacobians
 
 __all__ = ["EdgeTracks", "empty_edges", "m_prior", "edge_transition", "edge_process_noise", "edge_step"]
@@ -53,17 +52,12 @@ class EdgeTracks:
     P: np.ndarray  # (C, 3, 3) its covariance
     log_odds: np.ndarray  # (C,) log of the odds that the slot's point is a static edge above the floor [1]
     ids: np.ndarray  # (C,) int64: the track id the row belongs to (-1: none); another id restarts it
-    updated: np.ndarray  # (C,) bool: rows of the last frame's live tracks (they may pass their evidence on)
 
 
 def empty_edges(capacity: int) -> EdgeTracks:
     """Rows for ``capacity`` slots, none belonging to a track."""
     return EdgeTracks(
-        np.zeros((capacity, 3)),
-        np.tile(np.eye(3), (capacity, 1, 1)),
-        np.zeros(capacity),
-        np.full(capacity, -1),
-        np.zeros(capacity, dtype=bool),
+        np.zeros((capacity, 3)), np.tile(np.eye(3), (capacity, 1, 1)), np.zeros(capacity), np.full(capacity, -1)
     )
 
 
@@ -164,7 +158,6 @@ def edge_step(
     prior: tuple[float, float],
     edge_prior: float,
     min_probability: float,
-    donor_gate: float | None = None,
 ) -> tuple[EdgeTracks, np.ndarray]:
     """One frame of the edge hypothesis of the live slots; the new rows and their edge probabilities.
 
@@ -189,11 +182,6 @@ def edge_step(
         The floor measurements [m], their covariances [m^2], where measured.
     min_probability : float
         Floor on either hypothesis' probability, so that evidence can always turn.
-    donor_gate : float, optional
-        Chi-square gate (2 dof): a new row inherits the odds and ``m`` of the nearest row of the last
-        frame's tracks inside it (in the Mahalanobis sense of both position covariances), as the floor
-        IMM's evidence passes from track to track (``tracks._new_rows``); None: every new row starts
-        from the prior.
 
     Returns
     -------
@@ -213,17 +201,6 @@ def edge_step(
         P0[fresh, :2, :2] = start_P[fresh]
         P0[fresh, 2, 2] = prior[1]
         odds[fresh] = np.log(edge_prior) - np.log1p(-edge_prior)
-        donors = np.flatnonzero(edges.updated)
-        if donor_gate is not None and donors.size:
-            new = np.flatnonzero(fresh)
-            diff = start_x[new][:, None, :] - edges.x[donors, :2][None]
-            d2 = mahalanobis2(start_P[new][:, None] + edges.P[donors, :2, :2][None], diff)
-            j = np.argmin(d2, axis=1)
-            near = d2[np.arange(new.size), j] <= donor_gate
-            heir, donor = new[near], donors[j[near]]
-            odds[heir] = edges.log_odds[donor]
-            x0[heir, 2] = edges.x[donor, 2]
-            P0[heir, 2, 2] = edges.P[donor, 2, 2]
     F = edge_transition(motion, mount)
     Q = edge_process_noise(x0[:, :2], x0[:, 2], Q_static, motion, S_odo, mount)
     prior_state = predict(GaussianState(x0, P0), F, Q, _B, np.asarray(motion[:2], dtype=float))
@@ -238,6 +215,4 @@ def edge_step(
     log_odds = edges.log_odds.copy()
     own = edges.ids.copy()
     x[live], P[live], log_odds[live], own[live] = x1, post.P, odds, ids
-    updated = np.zeros(own.size, dtype=bool)
-    updated[live] = True
-    return EdgeTracks(x, P, log_odds, own, updated), p1
+    return EdgeTracks(x, P, log_odds, own), p1
