@@ -17,7 +17,17 @@ from probdet._jit import twin
 from probdet.errors import InputError, check_shape
 from probdet.mat2 import eigh2, outer2
 
-__all__ = ["LKParams", "Track", "track_points", "to_gray", "window_tensor", "lk_covariance", "aperture"]
+__all__ = [
+    "LKParams",
+    "Track",
+    "track_points",
+    "to_gray",
+    "window_tensor",
+    "window_moments",
+    "affine_bias",
+    "lk_covariance",
+    "aperture",
+]
 
 _MAX_INFLATION = 1e6  # largest variance inflation of lk_covariance's weak direction
 
@@ -216,6 +226,98 @@ def _window_tensor_numpy(gray: np.ndarray, pixels_uv: np.ndarray, window_px: int
     return 0.25 * np.stack(
         [np.einsum("ni,ni->n", ix, ix), np.einsum("ni,ni->n", ix, iy), np.einsum("ni,ni->n", iy, iy)], axis=1
     )
+
+
+def window_moments(gray: np.ndarray, pixels_uv: np.ndarray, window_px: int | np.ndarray) -> np.ndarray:
+    """First moments of Lucas-Kanade's gradient matrix over each window, about the window's centre.
+
+    ``M[n, k] = sum_window grad(I) grad(I)^T (x - x_n)_k``: where in the window the gradient energy
+    lies, per component. A window whose texture is stronger on one side (the object above a floor
+    boundary) has its moments there. The gradients are those of :func:`window_tensor` (central
+    differences over the same integer window); the offsets are from the sub-pixel centre.
+
+    Parameters
+    ----------
+    gray : ndarray, shape (H, W), uint8
+    pixels_uv : ndarray, shape (N, 2)
+        Window centres (u, v) [px] (NaN rows give the window at (0, 0)).
+    window_px : int or ndarray of int, shape (N,)
+        Side of the tracking window [px], shared or per point.
+
+    Returns
+    -------
+    ndarray, shape (N, 2, 3)
+        ``M[n, k] = (Gxx, Gxy, Gyy)`` weighted by the offset along u (k = 0) and v (k = 1)
+        [grey levels^2 / px, summed over the window].
+    """
+    n = pixels_uv.shape[0]
+    if np.ndim(window_px):
+        sizes = np.asarray(window_px, dtype=np.intp)
+        out = np.empty((n, 2, 3))
+        for size in np.unique(sizes):  # one or two window sizes
+            out[sizes == size] = window_moments(gray, pixels_uv[sizes == size], int(size))
+        return out
+    u, v = _as_pixels_numpy(pixels_uv, gray.shape)
+    side, pad = window_px + 2, window_px // 2 + 1
+    padded = cv2.copyMakeBorder(gray, pad, pad, pad, pad, cv2.BORDER_REPLICATE)
+    patch = sliding_window_view(padded, (side, side))[v, u].astype(np.int16)
+    area = window_px * window_px
+    ix = 0.5 * (patch[:, 1:-1, 2:] - patch[:, 1:-1, :-2]).reshape(n, area).astype(np.float64)
+    iy = 0.5 * (patch[:, 2:, 1:-1] - patch[:, :-2, 1:-1]).reshape(n, area).astype(np.float64)
+    g = np.stack([ix * ix, ix * iy, iy * iy], axis=1)  # (N, 3, A)
+    r = np.arange(window_px) - window_px // 2
+    dv, du = np.meshgrid(r, r, indexing="ij")
+    centre = np.nan_to_num(pixels_uv)
+    off_u = du.ravel()[None, :] + (u - centre[:, 0])[:, None]  # (N, A) [px]
+    off_v = dv.ravel()[None, :] + (v - centre[:, 1])[:, None]
+    return np.stack([np.einsum("nca,na->nc", g, off_u), np.einsum("nca,na->nc", g, off_v)], axis=1)
+
+
+def affine_bias(tensor: np.ndarray, moments: np.ndarray, field: np.ndarray, half_px: float | np.ndarray) -> np.ndarray:
+    """What translation-only Lucas-Kanade adds to a window centre's displacement in an affine motion field.
+
+    Lucas-Kanade fits one translation to the window. Where the image motion varies across it,
+    ``d(x) = d_c + A (x - x_c)`` (a turn rotates the whole image about the mirror axis: ``A = R - I``),
+    the least-squares translation is, to first order, ``d_c + G^-1 sum grad grad^T A (x - x_c)``: the
+    motion of the window's gradient-weighted centroid, not of its centre. At a floor boundary the
+    gradient energy is mostly on one side of the centre (the object's texture and the edge), so the
+    tracked point is read as displaced by that side's extra motion, along the motion: a turn is read
+    too large where the stronger texture lies outward. Subtracting this term gives the centre's motion.
+
+    Parameters
+    ----------
+    tensor : ndarray, shape (N, 3)
+        Gradient matrices from :func:`window_tensor`.
+    moments : ndarray, shape (N, 2, 3)
+        Their first moments from :func:`window_moments` (same windows).
+    field : ndarray, shape (N, 2, 2)
+        ``A = d(displacement)/d(u, v)`` of the expected motion at each centre [1].
+    half_px : float or ndarray, shape (N,)
+        Half the window's side [px]: the term is bounded by ``|A| sqrt(2) half_px``, the largest
+        motion difference inside the window (Frobenius norm; a near-singular ``G`` cannot amplify it further).
+
+    Returns
+    -------
+    ndarray, shape (N, 2)
+        The term [px] (zero where ``G`` is singular or anything is not finite).
+    """
+    M = np.empty((moments.shape[0], 2, 2, 2))  # M[n, k] as a symmetric 2 x 2
+    M[:, :, 0, 0] = moments[:, :, 0]
+    M[:, :, 0, 1] = M[:, :, 1, 0] = moments[:, :, 1]
+    M[:, :, 1, 1] = moments[:, :, 2]
+    rhs = np.einsum("nkij,njk->ni", M, field)  # sum_x gg^T A (x - x_c)
+    G = _tensor_at(tensor)
+    det = G[:, 0, 0] * G[:, 1, 1] - G[:, 0, 1] ** 2
+    with np.errstate(invalid="ignore", divide="ignore"):
+        bu = (G[:, 1, 1] * rhs[:, 0] - G[:, 0, 1] * rhs[:, 1]) / det
+        bv = (G[:, 0, 0] * rhs[:, 1] - G[:, 0, 1] * rhs[:, 0]) / det
+    b = np.column_stack([bu, bv])
+    b[~np.all(np.isfinite(b), axis=1) | ~(det > 0)] = 0.0
+    bound = np.sqrt(2.0) * np.asarray(half_px, dtype=float) * np.linalg.norm(np.nan_to_num(field), axis=(1, 2))
+    size = np.hypot(b[:, 0], b[:, 1])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        shrink = np.where(size > bound, bound / size, 1.0)
+    return b * np.nan_to_num(shrink)[:, None]
 
 
 def _as_pixels_numpy(pixels_uv: np.ndarray, shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:

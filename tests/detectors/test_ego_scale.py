@@ -187,7 +187,7 @@ def _turned(camera, img, theta):
     return cv2.remap(img, map_u, map_v, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT)
 
 
-def _learned_rotation_factor(camera, over: float) -> float:
+def _learned_rotation_factor(camera, over: float, centre_motion: bool = True) -> float:
     """The detector's rotation factor after 3 s turning in place at 0.6 rad/s, the odometry reporting ``over``
     times the turn."""
     from probdet.detectors import Frame, make_detector
@@ -195,7 +195,12 @@ def _learned_rotation_factor(camera, over: float) -> float:
 
     img = _scene(camera, np.random.default_rng(5))
     rate = 0.6
-    det = make_detector("probabilistic", camera, {"ego_scale": True}, free_space=FreeSpace((-0.5, 0.5), (-0.5, 0.5)))
+    det = make_detector(
+        "probabilistic",
+        camera,
+        {"ego_scale": True, "centre_motion": centre_motion},
+        free_space=FreeSpace((-0.5, 0.5), (-0.5, 0.5)),
+    )
     for i in range(90):
         t = i / FPS
         det.step(Frame(i, t, _turned(camera, img, rate * t), np.array([0.0, 0.0, over * rate * t])))
@@ -204,8 +209,14 @@ def _learned_rotation_factor(camera, over: float) -> float:
 
 
 def test_the_detector_learns_an_over_reported_turn_from_the_image(camera):
-    # the same images, the odometry once right and once 3 % over: the factors differ by the 3 %
-    # (the image chain's own reading of the rotation, about 1.5 % high here, is common to both)
+    # the same images, the odometry once right and once 3 % over: the factors differ by the 3 %,
+    # and with the right odometry the image chain reads the true turn
     right, over = _learned_rotation_factor(camera, 1.0), _learned_rotation_factor(camera, 1.03)
     assert over / right == pytest.approx(1 / 1.03, abs=0.003)
-    assert abs(right - 1.0) < 0.03
+    assert right == pytest.approx(1.0, abs=0.003)
+
+
+def test_without_the_centroid_term_the_image_reads_the_turn_high(camera):
+    # the wall lobes' windows have their stronger texture outward: Lucas-Kanade follows their
+    # centroids, which a turn moves faster than the centres (motion_field.py)
+    assert _learned_rotation_factor(camera, 1.0, centre_motion=False) > 1.008

@@ -26,6 +26,7 @@ from probdet.detectors.probabilistic.gain import gain_matched, gain_sample
 from probdet.detectors.probabilistic.height import edge_step, empty_edges, m_prior
 from probdet.detectors.probabilistic.junction import beside_nearer_surface
 from probdet.detectors.probabilistic.mixture import depth_mixture_noise
+from probdet.detectors.probabilistic.motion_field import centre_motion
 from probdet.detectors.probabilistic.noise import (
     H_POSITION,
     filter_noise,
@@ -133,6 +134,9 @@ class ProbabilisticDetector:
             guess = np.full((live.size, 2), np.nan)
             guess[rim] = camera.project(apply_eq12(pos[rim], motion))
         tr = track(prev_gray, rec.gray, rows.pixels_uv, p.lk, rim, self.trackers.rim, guess)
+        tensor = window_tensors(prev.gray, rows.pixels_uv, rim, p)  # (n_live, 3)
+        if p.tracks.centre_motion:  # Lucas-Kanade follows the window's centroid in a varying field
+            tr = centre_motion(tr, camera, prev_gray, rows.pixels_uv, pos, motion, rim, tensor, p)
         fp = camera.floor_point(np.where(tr.valid[:, None], tr.pixels_uv, -1.0))
         ok = tr.valid & fp.valid
         # in units of the main window's noise: the rim window's errors are larger by the side ratio
@@ -140,7 +144,6 @@ class ProbabilisticDetector:
             self.pixel_sigma, tr.fb_error_px[ok] / pixel_scale(rim[ok], p), p.measurement
         )
         z = np.where(ok[:, None], fp.points_robot_m, 0.0)
-        tensor = window_tensors(prev.gray, rows.pixels_uv, rim, p)  # (n_live, 3)
         S_odo = odometry_covariance(motion, p)
         R, Q = filter_noise(
             camera, p, sub, z, ok, tr.pixels_uv, tr.fb_error_px, rim, tensor, motion, S_odo, dt, self.pixel_sigma

@@ -125,6 +125,7 @@ class TrackRules:
     max_age_s: float = 10.0  # tracks are re-seeded at least this often [s]
     rim_window_px: int = 7  # odd Lucas-Kanade window of points whose main window would cross the rim [px]; 0: none
     recentre: bool = True  # centre the next tracking window on the filtered point, not the raw tracker output
+    centre_motion: bool = True  # take the static motion field's affine term out of the tracker output (motion_field.py)
     gain_compensation: bool = True  # track on the previous image times the global gain between frames
     history: int = 4  # frames the front end keeps (only the previous one is used)
 

@@ -1,0 +1,112 @@
+"""The static motion field and Lucas-Kanade's centroid term (probdet.detectors.probabilistic.motion_field).
+
+An image rotated exactly about the mirror axis is what the camera sees when the robot turns in
+place: every pixel moves along its circle by the turn's angle. Windows on a floor boundary whose
+outer side (the object) is more textured than the floor are followed by translation-only
+Lucas-Kanade at the speed of their gradient-weighted centroid, which lies outward: the turn reads too
+large. Taking out the first-order term must give the true angle back.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+
+from probdet.detectors.probabilistic.motion_field import static_field
+from probdet.odometry import apply_eq12
+from probdet.tracking import LKParams, affine_bias, track_points, window_moments, window_tensor
+
+WALL_PX = 85.0  # image radius of the floor boundary [px]
+
+
+def _scene(camera, rng):
+    """Grey floor texture (sd 8) inside a darker wall of three times its contrast, beyond ``WALL_PX``."""
+    h, w = camera.height, camera.width
+    v, u = np.mgrid[0:h, 0:w]
+    tex = np.kron(rng.normal(0, 8, (h // 4 + 1, w // 4 + 1)), np.ones((4, 4)))[:h, :w]
+    img = 130.0 + tex
+    wall = np.hypot(u - camera.cx, v - camera.cy) > WALL_PX
+    img[wall] = 60.0 + 3 * tex[wall]
+    return np.clip(img, 0, 255).astype(np.uint8)
+
+
+def _rotated(camera, img, angle):
+    """``img`` rotated by ``angle`` [rad] (image coordinates) about the mirror axis."""
+    v, u = np.mgrid[0 : img.shape[0], 0 : img.shape[1]].astype(np.float64)
+    du, dv = u - camera.cx, v - camera.cy
+    c, s = np.cos(-angle), np.sin(-angle)
+    map_u = (camera.cx + c * du - s * dv).astype(np.float32)
+    map_v = (camera.cy + s * du + c * dv).astype(np.float32)
+    return cv2.remap(img, map_u, map_v, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT)
+
+
+def _bearing(camera, uv):
+    return np.arctan2(uv[:, 1] - camera.cy, uv[:, 0] - camera.cx)
+
+
+def test_a_turn_in_place_is_a_rotation_of_the_image_everywhere(camera):
+    rng = np.random.default_rng(2)
+    pts = rng.uniform(-3.0, 3.0, (50, 2))
+    pts = pts[np.hypot(*pts.T) > 0.5]
+    A = static_field(camera, pts, np.array([0.0, 0.0, 0.03]))
+    # the image angle of a static point moves by the turn (the camera's sign), the same at every range
+    moved = camera.project(apply_eq12(pts, np.array([0.0, 0.0, 0.03])))
+    a = np.angle(np.exp(1j * (_bearing(camera, moved) - _bearing(camera, camera.project(pts)))))
+    np.testing.assert_allclose(a, a[0], atol=1e-9)
+    c, s = np.cos(a[0]), np.sin(a[0])
+    np.testing.assert_allclose(A, np.broadcast_to([[c - 1, -s], [s, c - 1]], A.shape), atol=1e-9)
+
+
+def test_the_field_is_the_derivative_of_the_static_displacement(camera):
+    rng = np.random.default_rng(4)
+    pts = rng.uniform(0.6, 2.5, (20, 2)) * rng.choice([-1.0, 1.0], (20, 2))
+    motion = np.array([-0.012, 0.004, 0.015])  # a drive forward, a little sideways, turning
+    A = static_field(camera, pts, motion)
+
+    def disp(uv):
+        return camera.project(apply_eq12(camera.floor_point(uv).points_robot_m, motion)) - uv
+
+    uv = camera.project(pts)
+    h = 1e-3
+    for k in range(2):
+        e = np.zeros(2)
+        e[k] = h
+        np.testing.assert_allclose(A[:, :, k], (disp(uv + e) - disp(uv - e)) / (2 * h), atol=1e-5)
+
+
+@pytest.mark.parametrize("angle", [0.02, -0.03])
+def test_the_centroid_term_gives_the_true_turn_back_at_a_boundary(camera, angle):
+    img = _scene(camera, np.random.default_rng(5))
+    g0, g1 = _rotated(camera, img, 0.3), _rotated(camera, img, 0.3 + angle)
+    b = np.linspace(-np.pi, np.pi, 240, endpoint=False)
+    uv = np.column_stack([camera.cx + WALL_PX * np.cos(b), camera.cy + WALL_PX * np.sin(b)])
+    lk = LKParams(fb_levels=1)
+    tr = track_points(g0, g1, uv, lk)
+    ok = tr.valid
+    assert ok.mean() > 0.9
+    c, s = np.cos(angle), np.sin(angle)
+    A = np.broadcast_to(np.array([[c - 1, -s], [s, c - 1]]), (int(ok.sum()), 2, 2))
+    term = affine_bias(window_tensor(g0, uv[ok], 15), window_moments(g0, uv[ok], 15), A, 7.5)
+    raw = np.angle(np.exp(1j * (_bearing(camera, tr.pixels_uv[ok]) - _bearing(camera, uv[ok])))) / angle
+    fixed = np.angle(np.exp(1j * (_bearing(camera, tr.pixels_uv[ok] - term) - _bearing(camera, uv[ok])))) / angle
+    # the wall's stronger texture lies outward: its centroid moves faster, the raw turn reads high
+    assert np.median(raw) > 1.012
+    assert np.median(fixed) == pytest.approx(1.0, abs=0.004)
+
+
+def test_the_centroid_term_is_zero_for_a_uniform_motion_and_bounded(camera):
+    img = _scene(camera, np.random.default_rng(6))
+    uv = np.array([[camera.cx + WALL_PX, camera.cy], [camera.cx, camera.cy + 40.0]])
+    T, M = window_tensor(img, uv, 15), window_moments(img, uv, 15)
+    np.testing.assert_array_equal(affine_bias(T, M, np.zeros((2, 2, 2)), 7.5), 0.0)
+    A = np.tile(np.array([[0.0, -0.05], [0.05, 0.0]]), (2, 1, 1))
+    term = affine_bias(T, M, A, 7.5)
+    assert np.all(np.hypot(*term.T) <= np.sqrt(2) * 7.5 * np.linalg.norm(A[0]) + 1e-12)
+    # a window whose gradients are symmetric about its centre has no centroid offset
+    flat = np.zeros_like(img)
+    flat[:, : int(camera.cx)] = 200
+    T0 = window_tensor(flat, np.array([[camera.cx - 0.5, camera.cy]]), 15)
+    M0 = window_moments(flat, np.array([[camera.cx - 0.5, camera.cy]]), 15)
+    assert T0[0, 0] > 0
+    np.testing.assert_allclose(M0, 0.0, atol=1e-9)
