@@ -10,7 +10,7 @@ import numpy as np
 
 from probdet._jit import jit
 
-__all__ = ["as_pixels", "window_tensor"]
+__all__ = ["as_pixels", "window_tensor", "window_moments"]
 
 
 @jit
@@ -61,6 +61,40 @@ def window_tensor_into(gray, u, v, windows, out):  # pragma: no cover - compiled
 
 
 @jit
+def window_moments_into(gray, u, v, cu, cv, windows, out):  # pragma: no cover - compiled
+    """First moments (N, 2, 3) of the gradient matrices of windows of side ``windows`` (N,) centred at
+    integer pixels ``u``, ``v`` (N,), about the sub-pixel centres ``cu``, ``cv`` (N,).
+
+    Central differences with the image's edges replicated (each coordinate clamped on its own), as
+    :func:`window_tensor_into`. The numpy form is :func:`probdet.tracking._window_moments_numpy`.
+    """
+    h, w = gray.shape
+    for k in range(u.shape[0]):
+        window = windows[k]
+        half = window // 2
+        for i in range(2):
+            for j in range(3):
+                out[k, i, j] = 0.0
+        for dy in range(-half, window - half):
+            y0 = v[k] + dy
+            y, ym, yp = min(max(y0, 0), h - 1), min(max(y0 - 1, 0), h - 1), min(max(y0 + 1, 0), h - 1)
+            ov = y0 - cv[k]
+            for dx in range(-half, window - half):
+                x0 = u[k] + dx
+                x, xm, xp = min(max(x0, 0), w - 1), min(max(x0 - 1, 0), w - 1), min(max(x0 + 1, 0), w - 1)
+                ou = x0 - cu[k]
+                ix = 0.5 * (float(gray[y, xp]) - float(gray[y, xm]))
+                iy = 0.5 * (float(gray[yp, x]) - float(gray[ym, x]))
+                gxx, gxy, gyy = ix * ix, ix * iy, iy * iy
+                out[k, 0, 0] += gxx * ou
+                out[k, 0, 1] += gxy * ou
+                out[k, 0, 2] += gyy * ou
+                out[k, 1, 0] += gxx * ov
+                out[k, 1, 1] += gxy * ov
+                out[k, 1, 2] += gyy * ov
+
+
+@jit
 def _as_pixels_into(uv, h, w, u, v):  # pragma: no cover - compiled
     for i in range(uv.shape[0]):
         x, y = uv[i, 0], uv[i, 1]
@@ -85,6 +119,24 @@ def window_tensor(gray: np.ndarray, pixels_uv: np.ndarray, window_px: int | np.n
         np.ascontiguousarray(gray, dtype=np.uint8),
         u,
         v,
+        np.ascontiguousarray(np.broadcast_to(np.intp(window_px), (n,))),
+        out,
+    )
+    return out
+
+
+def window_moments(gray: np.ndarray, pixels_uv: np.ndarray, window_px: int | np.ndarray) -> np.ndarray:
+    """First moments (N, 2, 3): :func:`probdet.tracking._window_moments_numpy` compiled."""
+    n = pixels_uv.shape[0]
+    u, v = as_pixels(pixels_uv, gray.shape)
+    centre = np.nan_to_num(np.ascontiguousarray(pixels_uv, dtype=np.float64))
+    out = np.empty((n, 2, 3))
+    window_moments_into(
+        np.ascontiguousarray(gray, dtype=np.uint8),
+        u,
+        v,
+        np.ascontiguousarray(centre[:, 0]),
+        np.ascontiguousarray(centre[:, 1]),
         np.ascontiguousarray(np.broadcast_to(np.intp(window_px), (n,))),
         out,
     )

@@ -250,12 +250,17 @@ def window_moments(gray: np.ndarray, pixels_uv: np.ndarray, window_px: int | np.
         ``M[n, k] = (Gxx, Gxy, Gyy)`` weighted by the offset along u (k = 0) and v (k = 1)
         [grey levels^2 / px, summed over the window].
     """
+    return _window_moments(gray, pixels_uv, window_px)
+
+
+def _window_moments_numpy(gray: np.ndarray, pixels_uv: np.ndarray, window_px: int | np.ndarray) -> np.ndarray:
+    """:func:`window_moments` in numpy: patches gathered by a strided view, one window size at a time."""
     n = pixels_uv.shape[0]
     if np.ndim(window_px):
         sizes = np.asarray(window_px, dtype=np.intp)
         out = np.empty((n, 2, 3))
         for size in np.unique(sizes):  # one or two window sizes
-            out[sizes == size] = window_moments(gray, pixels_uv[sizes == size], int(size))
+            out[sizes == size] = _window_moments_numpy(gray, pixels_uv[sizes == size], int(size))
         return out
     u, v = _as_pixels_numpy(pixels_uv, gray.shape)
     side, pad = window_px + 2, window_px // 2 + 1
@@ -331,6 +336,7 @@ def _as_pixels_numpy(pixels_uv: np.ndarray, shape: tuple[int, int]) -> tuple[np.
 
 # the kernel's one dispatch point (probdet._jit): the compiled twin with Numba, else the numpy form
 _window_tensor = twin(_tracking_compiled.window_tensor, _window_tensor_numpy)
+_window_moments = twin(_tracking_compiled.window_moments, _window_moments_numpy)
 
 
 def _tensor_at(tensor: np.ndarray) -> np.ndarray:

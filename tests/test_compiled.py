@@ -20,7 +20,14 @@ from probdet.errors import InputError
 from probdet.filters import IMMState
 from probdet.floor import FreeSpace
 from probdet.odometry import apply_eq12, eq12_jacobians
-from probdet.tracking import _as_pixels_numpy, _window_tensor_numpy, lk_covariance, window_tensor
+from probdet.tracking import (
+    _as_pixels_numpy,
+    _window_moments_numpy,
+    _window_tensor_numpy,
+    lk_covariance,
+    window_moments,
+    window_tensor,
+)
 
 pytestmark = pytest.mark.skipif(not numba_available(), reason="numba is not installed: only the numpy forms run")
 
@@ -50,6 +57,7 @@ def test_each_dispatch_point_runs_the_compiled_twin():
     assert camera_mod._floor_point is _camera_compiled.floor_point
     assert camera_mod._jacobian is _camera_compiled.jacobian
     assert tracking_mod._window_tensor is _tracking_compiled.window_tensor
+    assert tracking_mod._window_moments is _tracking_compiled.window_moments
     assert frontend_mod._beside_nearer is _frontend_compiled.beside_nearer
     assert noise._measurement_cov is _noise_compiled.measurement_cov
     assert noise._filter_noise is _noise_compiled.filter_noise
@@ -70,6 +78,18 @@ def test_window_tensor_equals_the_numpy_form_inside_and_at_the_edges(rng):
     for size in (7, 15):
         np.testing.assert_array_equal(mixed[sizes == size], window_tensor(gray, uv[sizes == size], size))
     np.testing.assert_allclose(_window_tensor_numpy(gray, uv, sizes), mixed, rtol=1e-12, atol=1e-9)
+
+
+def test_window_moments_equal_the_numpy_form_inside_and_at_the_edges(rng):
+    gray = rng.integers(0, 256, size=(60, 80)).astype(np.uint8)
+    uv = np.concatenate([rng.uniform(-5, 85, (200, 2)) * [1, 0.75], [[40.0, 30.0], [np.nan, 3.0]]])
+    for window in (3, 7, 15):
+        fast = _tracking_compiled.window_moments(gray, uv, window)
+        slow = _window_moments_numpy(gray, uv, window)
+        np.testing.assert_allclose(fast, slow, rtol=1e-9, atol=1e-6)
+    sizes = np.where(np.arange(uv.shape[0]) % 3 == 0, 7, 15)
+    mixed = window_moments(gray, uv, sizes)
+    np.testing.assert_allclose(_window_moments_numpy(gray, uv, sizes), mixed, rtol=1e-9, atol=1e-6)
 
 
 def test_measurement_covariance_equals_floor_and_lk_covariance(camera, rng):

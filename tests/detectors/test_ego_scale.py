@@ -187,7 +187,7 @@ def _turned(camera, img, theta):
     return cv2.remap(img, map_u, map_v, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT)
 
 
-def _learned_rotation_factor(camera, over: float, centre_motion: bool = True) -> float:
+def _learned_rotation_factor(camera, over: float, centre_motion: str = "turn") -> float:
     """The detector's rotation factor after 3 s turning in place at 0.6 rad/s, the odometry reporting ``over``
     times the turn."""
     from probdet.detectors import Frame, make_detector
@@ -219,4 +219,4 @@ def test_the_detector_learns_an_over_reported_turn_from_the_image(camera):
 def test_without_the_centroid_term_the_image_reads_the_turn_high(camera):
     # the wall lobes' windows have their stronger texture outward: Lucas-Kanade follows their
     # centroids, which a turn moves faster than the centres (motion_field.py)
-    assert _learned_rotation_factor(camera, 1.0, centre_motion=False) > 1.008
+    assert _learned_rotation_factor(camera, 1.0, centre_motion="off") > 1.008

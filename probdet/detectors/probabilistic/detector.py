@@ -135,7 +135,7 @@ class ProbabilisticDetector:
             guess[rim] = camera.project(apply_eq12(pos[rim], motion))
         tr = track(prev_gray, rec.gray, rows.pixels_uv, p.lk, rim, self.trackers.rim, guess)
         tensor = window_tensors(prev.gray, rows.pixels_uv, rim, p)  # (n_live, 3)
-        if p.tracks.centre_motion:  # Lucas-Kanade follows the window's centroid in a varying field
+        if p.tracks.centre_motion != "off":  # Lucas-Kanade follows the window's centroid in a varying field
             tr = centre_motion(tr, camera, prev_gray, rows.pixels_uv, pos, motion, rim, tensor, p)
         fp = camera.floor_point(np.where(tr.valid[:, None], tr.pixels_uv, -1.0))
         ok = tr.valid & fp.valid

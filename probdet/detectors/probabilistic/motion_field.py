@@ -20,6 +20,8 @@ from probdet.tracking import Track, affine_bias, window_moments
 
 __all__ = ["static_field", "centre_motion"]
 
+_NEGLIGIBLE_PX = 0.01  # a correction that can be no larger than this is not computed [px]
+
 
 def static_field(camera: HyperbolicMirror, points_m: np.ndarray, motion: np.ndarray) -> np.ndarray:
     """``A`` (N, 2, 2) [1]: the derivative of a static floor's image displacement at floor points (N, 2) [m].
@@ -56,6 +58,10 @@ def centre_motion(
 ) -> Track:
     """``tr`` with each tracked pixel moved by minus the affine term of its window in the static field.
 
+    ``params.tracks.centre_motion`` says of which step: ``"turn"`` the step's rotation alone (about the
+    mirror axis a rotation of the image, exact for points at any height), ``"floor"`` the whole step
+    with every pixel of the window on the floor.
+
     Parameters
     ----------
     tr : Track
@@ -74,12 +80,18 @@ def centre_motion(
     Track
         The same validity and forward-backward errors; pixels of the windows' centres [px].
     """
-    if not tr.valid.any():
+    turn_only = params.tracks.centre_motion != "floor"
+    # the term is at most |A| sqrt(2) half the window, |A| = 2 |sin(dTheta / 2)| sqrt(2) for a turn
+    largest_px = 2.0 * abs(np.sin(0.5 * float(motion[2]))) * params.lk.window_px
+    if not tr.valid.any() or (turn_only and largest_px < _NEGLIGIBLE_PX):
         return tr
     ok = tr.valid
     side = np.where(rim[ok], params.tracks.rim_window_px, params.lk.window_px)
     moments = window_moments(gray0, pixels_uv[ok], side)
-    field = static_field(camera, points_m[ok], motion)
+    # a turn's field is the same at every height; a translation's only on the floor, and the gradient
+    # energy of a boundary window is mostly on the object above it
+    step = np.array([0.0, 0.0, float(motion[2])]) if turn_only else motion
+    field = static_field(camera, points_m[ok], step)
     uv = tr.pixels_uv.copy()
     uv[ok] -= affine_bias(tensor[ok], moments, field, side / 2.0)
     return Track(uv, tr.valid, tr.fb_error_px)

@@ -125,12 +125,16 @@ class TrackRules:
     max_age_s: float = 10.0  # tracks are re-seeded at least this often [s]
     rim_window_px: int = 7  # odd Lucas-Kanade window of points whose main window would cross the rim [px]; 0: none
     recentre: bool = True  # centre the next tracking window on the filtered point, not the raw tracker output
-    centre_motion: bool = True  # take the static motion field's affine term out of the tracker output (motion_field.py)
+    # take the affine term of the static motion field out of the tracker output (motion_field.py): of the
+    # step's rotation, exact at every height ("turn"), of the whole step on a floor ("floor"), or not ("off")
+    centre_motion: str = "turn"
     gain_compensation: bool = True  # track on the previous image times the global gain between frames
     history: int = 4  # frames the front end keeps (only the previous one is used)
 
     def __post_init__(self) -> None:
         _positive(self, "match_px", "max_age_s")
+        if self.centre_motion not in ("turn", "floor", "off"):
+            raise InputError(f"centre_motion={self.centre_motion!r} must be 'turn', 'floor' or 'off'")
         if not 0.5 <= self.occlusion_confidence < 1.0:
             raise InputError(f"occlusion_confidence={self.occlusion_confidence} must be in [0.5, 1)")
         if (self.occlusion_gate or self.occlusion_static_only) and not self.occlusion_jump_px > 0:
