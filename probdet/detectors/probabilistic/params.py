@@ -126,8 +126,9 @@ class TrackRules:
     rim_window_px: int = 7  # odd Lucas-Kanade window of points whose main window would cross the rim [px]; 0: none
     recentre: bool = True  # centre the next tracking window on the filtered point, not the raw tracker output
     # take the affine term of the static motion field out of the tracker output (motion_field.py): of the
-    # step's rotation, exact at every height ("turn"), of the whole step on a floor ("floor"), or not ("off")
-    centre_motion: str = "turn"
+    # step's rotation, exact at every height ("turn"), of the whole step on a floor ("floor"), or not ("off",
+    # default: "turn" costs the headline's p5 0.008 F, docs/probabilistic.md "Turning")
+    centre_motion: str = "off"
     gain_compensation: bool = True  # track on the previous image times the global gain between frames
     history: int = 4  # frames the front end keeps (only the previous one is used)
 
