@@ -110,3 +110,11 @@ def test_the_centroid_term_is_zero_for_a_uniform_motion_and_bounded(camera):
     M0 = window_moments(flat, np.array([[camera.cx - 0.5, camera.cy]]), 15)
     assert T0[0, 0] > 0
     np.testing.assert_allclose(M0, 0.0, atol=1e-9)
+
+
+def test_centre_motion_is_checked():
+    from probdet.detectors.probabilistic.params import ProbParams
+    from probdet.errors import InputError
+
+    with pytest.raises(InputError, match="centre_motion"):
+        ProbParams.from_mapping({"centre_motion": True})
