@@ -47,8 +47,11 @@ METHODS = {
 CATS = ("mover", "floor", "far floor", "base beyond", "base at", "wall beyond", "wall at")
 
 
-def group_labels(bearing: np.ndarray, gap_rad: float) -> np.ndarray:
-    """Group index (N,) of each point, chained in bearing as :func:`probdet.detectors.grouping.group_points`."""
+def group_labels(
+    bearing: np.ndarray, gap_rad: float, points_m: np.ndarray | None = None, gap_m: float = 0.0
+) -> np.ndarray:
+    """Group index (N,) of each point, chained in bearing as :func:`probdet.detectors.grouping.group_points`
+    (and, with ``gap_m > 0``, by floor distance between bearing neighbours, its ``max_gap_m``)."""
     n = bearing.size
     if n == 0:
         return np.zeros(0, dtype=int)
@@ -56,6 +59,10 @@ def group_labels(bearing: np.ndarray, gap_rad: float) -> np.ndarray:
     b = bearing[order]
     gaps = np.append(b[1:] - b[:-1], b[0] + 2 * np.pi - b[-1])
     linked = gaps <= gap_rad
+    if gap_m > 0 and points_m is not None:
+        ps = points_m[order]
+        step = np.roll(ps, -1, axis=0) - ps
+        linked |= np.hypot(step[:, 0], step[:, 1]) <= gap_m
     brk = ~np.roll(linked, 1)  # a group starts where the link before a point is missing
     if not brk.any():
         brk[0] = True

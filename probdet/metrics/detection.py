@@ -18,7 +18,9 @@ class DetectionScore:
 
     ``projected_range_m`` (N_A,) and ``projected_hit`` (N_A,) give, for each (frame, projected
     object) pair, the object's distance from the mirror axis and whether a detection matched it,
-    for recall-against-range plots.
+    for recall-against-range plots. For loss accounting, ``projected_row`` (N_A,) gives those
+    pairs' ground-truth row indices and ``det_matched_row`` (K,), for each detection in the order
+    given, the ground-truth row it was matched to (-1: none; matched to an unprojected object: ignored).
     """
 
     N_A: int
@@ -29,6 +31,8 @@ class DetectionScore:
     F: float
     projected_range_m: np.ndarray
     projected_hit: np.ndarray
+    projected_row: np.ndarray | None = None
+    det_matched_row: np.ndarray | None = None
 
     def as_dict(self) -> dict[str, float | int | None]:
         """Plain mapping (NaN as None, for JSON)."""
@@ -133,5 +137,14 @@ def score_detections(
     hit[det_match[matched & ~ignored]] = True
     R, P, F = prf(N_A, N_O, N_C)
     return DetectionScore(
-        N_A=N_A, N_O=N_O, N_C=N_C, R=R, P=P, F=F, projected_range_m=dist[projected], projected_hit=hit[projected]
+        N_A=N_A,
+        N_O=N_O,
+        N_C=N_C,
+        R=R,
+        P=P,
+        F=F,
+        projected_range_m=dist[projected],
+        projected_hit=hit[projected],
+        projected_row=np.flatnonzero(projected),
+        det_matched_row=det_match,
     )

@@ -39,6 +39,9 @@ def test_scoring_rules_by_hand():
     # frame 1: 31 deg is 11 deg off: false; -90 deg: the robot is not visible: false
     # frame 2: nothing visible: false
     assert (s.N_A, s.N_C, s.N_O) == (2, 1, 6)
+    # the pairs (frame 0 person, frame 1 person) are rows 0 and 2; only the 4-degree detection matched
+    np.testing.assert_array_equal(s.projected_row, [0, 2])
+    np.testing.assert_array_equal(s.det_matched_row, [0, -1, -1, -1, -1, -1])
 
 
 def test_matches_beyond_evaluation_range_are_ignored():
@@ -50,6 +53,9 @@ def test_matches_beyond_evaluation_range_are_ignored():
     )
     assert (s.N_A, s.N_O, s.N_C) == (1, 1, 1)
     assert s.R == 1.0 and s.P == 1.0
+    # the 89-degree detection matched the unprojected object (row 1): ignored, but its row is given
+    np.testing.assert_array_equal(s.det_matched_row, [0, 1])
+    np.testing.assert_array_equal(s.projected_row, [0])
 
 
 def test_greedy_one_to_one_smallest_error_first():
@@ -63,6 +69,7 @@ def test_greedy_one_to_one_smallest_error_first():
     s = score_detections(**gt, det_frame=np.array([0, 0, 0]), det_bearing_rad=_deg([7, 1, 3]), ring_m=(0.3, 4.52))
     assert (s.N_A, s.N_O, s.N_C) == (2, 3, 2)
     np.testing.assert_array_equal(s.projected_hit, [True, True])
+    np.testing.assert_array_equal(s.det_matched_row, [1, 0, -1])
 
 
 def test_detections_in_a_scene_without_any_object_are_all_false_alarms():
