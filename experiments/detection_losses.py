@@ -47,7 +47,8 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from paper_false_alarms import group_labels, point_categories  # noqa: E402
+from detection_loss_tables import print_tables  # noqa: E402
+from paper_false_alarms import CATS, group_labels, point_categories  # noqa: E402
 
 from probdet.detectors.base import Detection, make_detector  # noqa: E402
 from probdet.detectors.paper import MOVING, UNKNOWN  # noqa: E402
@@ -110,12 +111,14 @@ class Truth:
 
 
 def _junction(truth: Truth, ray: np.ndarray, r_px: np.ndarray, rim_px: float, half_px: float, jump_px: float):
-    """Per point (K,): a mover's boundary within the tracking window; the true boundary jumping there
-    (between two neighbouring rays of the window, by more than ``jump_px``: an occlusion junction)."""
+    """Per point (K,): a mover's boundary within ``half_px`` of arc; the true boundary jumping there (by more
+    than ``jump_px`` between two neighbouring rays, one of them with its boundary within ``half_px`` of the
+    point's radius: inside a square window of side ``2 half_px`` about the point, an occlusion junction)."""
     idx, ok = _window_rays(ray, r_px, truth.all.size, half_px)
     beside = (truth.mover_ray[idx] & ok).any(axis=1)
     tr = np.where(np.isfinite(truth.all), truth.all, rim_px)[idx]
-    step = np.abs(np.diff(tr, axis=1)) * (ok[:, 1:] & ok[:, :-1])
+    inside = ok & (np.abs(tr - r_px[:, None]) <= half_px)
+    step = np.abs(np.diff(tr, axis=1)) * (ok[:, 1:] & ok[:, :-1] & (inside[:, 1:] | inside[:, :-1]))
     return beside, (step > jump_px).any(axis=1)
 
 
@@ -155,24 +158,34 @@ FALSE_NAMES = {
     "floor": "floor short of the boundary (shadow, highlight, texture)",
     "far floor": "floor reaching the rim",
 }
-CATS = ("mover", "floor", "far floor", "base beyond", "base at", "wall beyond", "wall at")
 
 
-def _false_class(k, truth, ray, r_px, angle, sim, pose, camera, rim_px, a) -> str:
-    """The class of one false detection from its points (ray, radius, angle: (K,))."""
+MOVER_ON = "on a mover (second detection, or > 10 deg off)"
+MOVER_BESIDE = "beside a mover (boundary jump at a mover)"
+
+
+def _point_classes(truth, ray, r_px, angle, sim, pose, camera, rim_px, a) -> tuple[np.ndarray, np.ndarray]:
+    """The class (K,) of points on rays ``ray`` at radii ``r_px`` [px], image angles ``angle`` [rad] (all (K,)),
+    and whether the true boundary jumps anywhere in the point's tracking window (K,)."""
     cat = point_categories(r_px, truth.all[ray], truth.static[ray], truth.walls[ray], a.beyond_px)
-    if (cat == 0).any():
-        return "on a mover (second detection, or > 10 deg off)"
-    beside, jump = _junction(truth, ray, r_px, rim_px, a.window_px / 2.0, a.jump_px)
-    if beside.any():
-        return "beside a mover (boundary jump at a mover)"
-    names = np.array([FALSE_NAMES[CATS[c]] for c in cat], dtype=object)
-    names[jump] = "occlusion junction (true boundary jumps in the window)"
-    beyond = cat == 3
-    if beyond.any():
-        kind = _base_kind(sim, pose, camera, angle[beyond])
-        names[np.flatnonzero(beyond)] = [f"above the floor, beyond a base: {q}" for q in kind]
-    val, cnt = np.unique(names.astype(str), return_counts=True)
+    beside, in_window = _junction(truth, ray, r_px, rim_px, a.window_px / 2.0, a.jump_px)
+    _, jump = _junction(truth, ray, r_px, rim_px, a.junction_px, a.jump_px)
+    names = np.array([FALSE_NAMES.get(c, MOVER_ON) for c in CATS], dtype=object)[cat]
+    beyond = np.flatnonzero(cat == 3)
+    if beyond.size:
+        names[beyond] = np.char.add("above the floor, beyond a base: ", _base_kind(sim, pose, camera, angle[beyond]))
+    names[jump] = "occlusion junction (true boundary jumps at the point)"
+    names[beside] = MOVER_BESIDE
+    names[cat == 0] = MOVER_ON
+    return names.astype(str), in_window
+
+
+def _false_class(names: np.ndarray) -> str:
+    """A false detection's class from its points' classes (K,): any on a mover, any beside one, else the commonest."""
+    for special in (MOVER_ON, MOVER_BESIDE):
+        if (names == special).any():
+            return special
+    val, cnt = np.unique(names, return_counts=True)
     return str(val[np.argmax(cnt)])
 
 
@@ -269,7 +282,7 @@ def account_seed(seq_dir: Path, cell_dir: Path, method: str, params: dict, seed:
     projected = np.zeros(len(gt.frame), dtype=bool)
     projected[score.projected_row] = True
     ignored = (m >= 0) & ~projected[np.maximum(m, 0)]
-    pairs, falses = [], []
+    pairs, falses, base_points = [], [], Counter()
     facts = sim.factors["bins"]
     for k in range(len(per_frame)):  # over frames (each frame's points batched)
         label, pix, pts, found = per_frame[k]
@@ -292,6 +305,13 @@ def account_seed(seq_dir: Path, cell_dir: Path, method: str, params: dict, seed:
         r_px = np.hypot(pix[:, 0] - camera.cx, pix[:, 1] - camera.cy)
         mv = np.flatnonzero(label == MOVING)
         groups_k = _groups(pts[mv], found, dparams) if mv.size else np.zeros(0, dtype=int)
+        tracked = np.flatnonzero((label != UNKNOWN) & (ray >= 0))
+        names, in_window = _point_classes(
+            truth, ray[tracked], r_px[tracked], ang[tracked], sim, poses[k], camera, rim_px, a
+        )
+        if false_k.size:
+            base_points.update(names.tolist())
+            base_points.update(np.char.add("window: ", names[in_window]).tolist())
         for r in miss_rows:
             g = {"x": gt.x[r], "y": gt.y[r], "radius": gt.radius[r]}
             cause = _miss_cause(
@@ -303,14 +323,15 @@ def account_seed(seq_dir: Path, cell_dir: Path, method: str, params: dict, seed:
         for j in false_k:
             q = j - start[k]
             sel = mv[groups_k == q]
-            cls = _false_class(k, truth, ray[sel], r_px[sel], ang[sel], sim, poses[k], camera, rim_px, a)
-            falses.append({**base, "range": float(table.range_m[j]), "cls": cls})
+            at = np.searchsorted(tracked, sel)
+            cls = _false_class(names[at])
+            falses.append({**base, "range": float(table.range_m[j]), "cls": cls, "window": bool(in_window[at].any())})
     n_a = len(pairs)
     n_o = len(falses)
     n_c = sum(p["cause"] == "hit" for p in pairs)
     if (n_a, n_o, n_c) != (score.N_A, score.N_O, score.N_C):
         raise RuntimeError(f"seed {seed}: accounted {(n_a, n_o, n_c)} != scored {(score.N_A, score.N_O, score.N_C)}")
-    return {"pairs": pairs, "false": falses, "N": (score.N_A, score.N_O, score.N_C)}
+    return {"pairs": pairs, "false": falses, "points": base_points, "N": (score.N_A, score.N_O, score.N_C)}
 
 
 def _speeds(gt, row: int, fps: float) -> dict:
@@ -326,94 +347,6 @@ def _speeds(gt, row: int, fps: float) -> dict:
     return {"rel_speed": float(np.hypot(*v)), "radial_speed": radial}
 
 
-MISS_GROUPS = (("hidden", "hidden"), ("beyond 1st", "seen, beyond"), ("no ray", "seen, but"),
-               ("segmentation", "segmentation"), ("static", "on the person"), ("grouping", "moving"))  # fmt: skip
-FALSE_GROUPS = (("mover", ("on a mover", "beside a mover")), ("junction", ("occlusion",)),
-                ("base/wall at", ("static base", "wall base")), ("above floor", ("above the floor",)),
-                ("floor", ("floor",)))  # fmt: skip
-FACTORS = (
-    ("turn rate [rad/s]", "turn", (0.0, 0.3, 0.7, np.inf)),
-    ("range [m]", "range", (0.0, 1.5, 2.5, 3.5, 5.0, np.inf)),
-    ("glossy floor", "glossy_floor", (0, 1, 2)),
-    ("cast shadows", "cast_shadows", (0.0, 1e-9, 0.5, np.inf)),
-)
-
-
-def _pct(n: int, d: int) -> str:
-    return f"{n / d:.2f}" if d else "-"
-
-
-def _bin_name(edges, i: int) -> str:
-    lo, hi = edges[i], edges[i + 1]
-    if edges == (0, 1, 2):
-        return ("no", "yes")[i]
-    if hi == 1e-9:
-        return "0"
-    return f">= {lo:g}" if not np.isfinite(hi) else f"{lo:g}-{hi:g}"
-
-
-def print_tables(total: dict, seeds: list[int], a) -> None:
-    """The Markdown tables: misses by cause, false detections by class and robot motion, both by factor."""
-    pairs, falses = total["pairs"], total["false"]
-    n_a, n_o, n_c = (int(v) for v in total["N"])
-    misses = Counter(p["cause"] for p in pairs if p["cause"] != "hit")
-    n_miss = n_a - n_c
-    print(f"Seeds {seeds[0]}-{seeds[-1]} ({len(seeds)}): N_A {n_a}, N_O {n_o}, N_C {n_c}; "
-          f"R {_pct(n_c, n_a)}, P {_pct(n_c, n_o)} (the experiment's counts, checked per seed).\n")  # fmt: skip
-    print(f"Misses by cause ({n_miss}):\n\n| cause | misses | share of misses | share of N_A |\n|---|---|---|---|")
-    for cause, n in sorted(misses.items(), key=lambda kv: -kv[1]):
-        print(f"| {cause} | {n} | {_pct(n, n_miss)} | {_pct(n, n_a)} |")
-    hidden = sum(n for c, n in misses.items() if c.startswith("hidden"))
-    beyond = misses["seen, beyond a nearer boundary (over a low object)"]
-    print(f"\nUpper bound on R for any detector of floor contacts: 1 - hidden / N_A = {_pct(n_a - hidden, n_a)}; "
-          f"for one that reads only the first boundary on each ray: {_pct(n_a - hidden - beyond, n_a)}.\n")  # fmt: skip
-    st = [p for p in pairs if p["cause"].startswith("on the person")]
-    if st:
-        print("Misses classified static, by range and speed relative to the robot (radial share of that speed):\n")
-        sp = (0.0, 0.5, 1.0, 2.0, np.inf)
-        rg = FACTORS[1][2]
-        print("| range [m] | " + " | ".join(f"{_bin_name(sp, i)} m/s" for i in range(len(sp) - 1)) + " | radial |")
-        print("|---" * (len(sp) + 1) + "|")
-        for i in range(len(rg) - 1):
-            sel = [p for p in st if rg[i] <= p["range"] < rg[i + 1]]
-            if not sel:
-                continue
-            cnt = [sum(sp[j] <= p["rel_speed"] < sp[j + 1] for p in sel) for j in range(len(sp) - 1)]
-            rad = np.median([p["radial_speed"] / max(p["rel_speed"], 1e-6) for p in sel])
-            print(f"| {_bin_name(rg, i)} | " + " | ".join(str(c) for c in cnt) + f" | {rad:.2f} |")
-        print()
-    fc = Counter(f["cls"] for f in falses if f["cls"] != "matched")
-    n_false = n_o - n_c
-    print(f"False detections by class ({n_false}) and robot motion:\n")
-    print("| class | false | share | turning | driving | stopped |\n|---|---|---|---|---|---|")
-    for cls, n in sorted(fc.items(), key=lambda kv: -kv[1]):
-        by = Counter(f["motion"] for f in falses if f["cls"] == cls)
-        print(f"| {cls} | {n} | {_pct(n, n_false)} | {by['turning']} | {by['driving']} | {by['stopped']} |")
-    by = Counter(f["motion"] for f in falses if f["cls"] != "matched")
-    print(f"| all | {n_false} | 1.00 | {by['turning']} | {by['driving']} | {by['stopped']} |\n")
-    mg = " | ".join(g for g, _ in MISS_GROUPS)
-    fg = " | ".join(g for g, _ in FALSE_GROUPS)
-    for name, key, edges in FACTORS:
-        print(f"By {name} (misses and false detections per group; R and P of the bin):\n")
-        print(
-            f"| {name} | N_A | R | {mg} | N_O | P | {fg} |\n"
-            + "|---" * (7 + len(MISS_GROUPS) + len(FALSE_GROUPS))
-            + "|"
-        )
-        for i in range(len(edges) - 1):
-            ps = [p for p in pairs if edges[i] <= p[key] < edges[i + 1]]
-            fs = [f for f in falses if edges[i] <= f[key] < edges[i + 1]]
-            if not ps and not fs:
-                continue
-            hits = sum(p["cause"] == "hit" for p in ps)
-            tp = sum(f["cls"] == "matched" for f in fs)
-            mcol = [sum(p["cause"].startswith(pre) for p in ps) for _, pre in MISS_GROUPS]
-            fcol = [sum(f["cls"].startswith(pre) for f in fs) for _, pre in FALSE_GROUPS]
-            print(f"| {_bin_name(edges, i)} | {len(ps)} | {_pct(hits, len(ps))} | " + " | ".join(map(str, mcol))
-                  + f" | {len(fs)} | {_pct(tp, len(fs))} | " + " | ".join(map(str, fcol)) + " |")  # fmt: skip
-        print()
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--results", required=True, type=Path, help="DIR/EXPERIMENT of a probdet compare run")
@@ -421,6 +354,7 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, nargs="+", default=None, help="default: every seed of the run")
     ap.add_argument("--beyond-px", type=float, default=2.0, help="a point within this of the true boundary is at it")
     ap.add_argument("--jump-px", type=float, default=3.0, help="a true boundary jump this large is a junction")
+    ap.add_argument("--junction-px", type=float, default=3.0, help="a point this near a jump is at the junction")
     ap.add_argument("--window-px", type=float, default=15.0, help="the tracking window's side [px]")
     ap.add_argument("--max-range", type=float, default=5.0)
     a = ap.parse_args()
@@ -432,7 +366,7 @@ def main() -> None:
     if a.method not in spec:
         raise SystemExit(f"{a.results / 'summary.json'}: no method '{a.method}' (has {', '.join(spec)})")
     seeds = a.seeds if a.seeds is not None else summary["seeds"]
-    total = {"pairs": [], "false": [], "N": np.zeros(3, dtype=int)}
+    total = {"pairs": [], "false": [], "points": Counter(), "N": np.zeros(3, dtype=int)}
     for s in seeds:
         cell = a.results / "cells" / f"random--{a.method}--s{s}"
         try:
@@ -442,6 +376,7 @@ def main() -> None:
             raise SystemExit(f"probdet: error: {exc}") from None
         total["pairs"] += res["pairs"]
         total["false"] += res["false"]
+        total["points"].update(res["points"])
         total["N"] += res["N"]
         c = Counter(p["cause"] for p in res["pairs"])
         print(f"seed {s}: N_A {res['N'][0]} N_O {res['N'][1]} N_C {res['N'][2]} misses {res['N'][0] - c['hit']}",
