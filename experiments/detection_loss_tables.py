@@ -24,6 +24,10 @@ def _pct(n: int, d: int) -> str:
     return f"{n / d:.2f}" if d else "-"
 
 
+def _f(n_a: int, n_o: int, n_c: int) -> str:
+    return f"{2 * n_c / (n_a + n_o):.2f}" if n_a + n_o else "-"
+
+
 def _bin_name(edges, i: int) -> str:
     lo, hi = edges[i], edges[i + 1]
     if edges == (0, 1, 2):
@@ -41,9 +45,11 @@ def print_tables(total: dict, seeds: list[int], a) -> None:
     n_miss = n_a - n_c
     print(f"Seeds {seeds[0]}-{seeds[-1]} ({len(seeds)}): N_A {n_a}, N_O {n_o}, N_C {n_c}; "
           f"R {_pct(n_c, n_a)}, P {_pct(n_c, n_o)} (the experiment's counts, checked per seed).\n")  # fmt: skip
-    print(f"Misses by cause ({n_miss}):\n\n| cause | misses | share of misses | share of N_A |\n|---|---|---|---|")
+    print(f"Misses by cause ({n_miss}); `F if found`: the pooled F were these misses found (each a correct detection):")
+    print("\n| cause | misses | share of misses | share of N_A | F if found |\n|---|---|---|---|---|")
     for cause, n in sorted(misses.items(), key=lambda kv: -kv[1]):
-        print(f"| {cause} | {n} | {_pct(n, n_miss)} | {_pct(n, n_a)} |")
+        print(f"| {cause} | {n} | {_pct(n, n_miss)} | {_pct(n, n_a)} | {_f(n_a, n_o + n, n_c + n)} |")
+    print(f"| all | {n_miss} | 1.00 | {_pct(n_miss, n_a)} | {_f(n_a, n_o + n_miss, n_a)} |")
     hidden = sum(n for c, n in misses.items() if c.startswith("hidden"))
     beyond = misses["seen, beyond a nearer boundary (over a low object)"]
     print(f"\nUpper bound on R for any detector of floor contacts: 1 - hidden / N_A = {_pct(n_a - hidden, n_a)}; "
@@ -69,22 +75,23 @@ def print_tables(total: dict, seeds: list[int], a) -> None:
     n_pts = sum(v for c, v in pts.items() if not c.startswith("window: "))
     print(f"False detections by class ({n_false}) and robot motion; `tracked` is the class's share of all tracked")
     print("points in the frames with a false detection (what a class would hold by chance); `window` the share of")
-    print("the class's detections (and of its tracked points) with a true boundary jump in the tracking window:\n")
-    print(
-        "| class | false | share | tracked | window | turning | driving | stopped |\n|---|---|---|---|---|---|---|---|"
-    )
+    print("the class's detections (and of its tracked points) with a true boundary jump in the tracking window;")
+    print("`F if gone`: the pooled F without the class's false detections.\n")
+    print("| class | false | share | F if gone | tracked | window | turning | driving | stopped |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for cls in sorted(set(fc) | {c for c in pts if not c.startswith("window: ")}, key=lambda c: (-fc[c], -pts[c])):
         sel = [f for f in falses if f["cls"] == cls]
         by = Counter(f["motion"] for f in sel)
         n = fc[cls]
         win = f"{_pct(sum(f['window'] for f in sel), n)} ({_pct(pts['window: ' + cls], pts[cls])})"
-        print(f"| {cls} | {n} | {_pct(n, n_false)} | {_pct(pts[cls], n_pts)} | {win} | {by['turning']} "
-              f"| {by['driving']} | {by['stopped']} |")  # fmt: skip
+        print(f"| {cls} | {n} | {_pct(n, n_false)} | {_f(n_a, n_o - n, n_c)} | {_pct(pts[cls], n_pts)} | {win} "
+              f"| {by['turning']} | {by['driving']} | {by['stopped']} |")  # fmt: skip
     sel = [f for f in falses if f["cls"] != "matched"]
     by = Counter(f["motion"] for f in sel)
     n_win = sum(v for c, v in pts.items() if c.startswith("window: "))
     win = f"{_pct(sum(f['window'] for f in sel), n_false)} ({_pct(n_win, n_pts)})"
-    print(f"| all | {n_false} | 1.00 | 1.00 | {win} | {by['turning']} | {by['driving']} | {by['stopped']} |\n")
+    print(f"| all | {n_false} | 1.00 | {_f(n_a, n_c, n_c)} | 1.00 | {win} | {by['turning']} | {by['driving']} "
+          f"| {by['stopped']} |\n")  # fmt: skip
     mg = " | ".join(g for g, _ in MISS_GROUPS)
     fg = " | ".join(g for g, _ in FALSE_GROUPS)
     for name, key, edges in FACTORS:

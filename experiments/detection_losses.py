@@ -357,6 +357,7 @@ def main() -> None:
     ap.add_argument("--junction-px", type=float, default=3.0, help="a point this near a jump is at the junction")
     ap.add_argument("--window-px", type=float, default=15.0, help="the tracking window's side [px]")
     ap.add_argument("--max-range", type=float, default=5.0)
+    ap.add_argument("--records", type=Path, default=None, help="also write every miss and false detection (JSON)")
     a = ap.parse_args()
     try:
         summary = json.loads((a.results / "summary.json").read_text())
@@ -381,6 +382,11 @@ def main() -> None:
         c = Counter(p["cause"] for p in res["pairs"])
         print(f"seed {s}: N_A {res['N'][0]} N_O {res['N'][1]} N_C {res['N'][2]} misses {res['N'][0] - c['hit']}",
               file=sys.stderr, flush=True)  # fmt: skip
+    if a.records is not None:
+        from probdet.io.atomic import atomic_write_text
+
+        doc = {**total, "N": [int(v) for v in total["N"]], "seeds": seeds}
+        atomic_write_text(a.records, json.dumps(doc) + "\n")
     print_tables(total, seeds, a)
 
 
