@@ -8,7 +8,8 @@ from collections import Counter
 import numpy as np
 
 MISS_GROUPS = (("hidden", "hidden"), ("beyond 1st", "seen, beyond"), ("no ray", "seen, but"),
-               ("segmentation", "segmentation"), ("static", "on the person"), ("grouping", "moving"))  # fmt: skip
+               ("segmentation", "segmentation"), ("tracking", "tracking"), ("static", "on the person"),
+               ("grouping", "moving"))  # fmt: skip
 FALSE_GROUPS = (("mover", ("on a mover", "beside a mover")), ("junction", ("occlusion",)),
                 ("base/wall at", ("static base", "wall base")), ("above floor", ("above the floor",)),
                 ("floor", ("floor",)))  # fmt: skip
@@ -56,18 +57,24 @@ def print_tables(total: dict, seeds: list[int], a) -> None:
           f"for one that reads only the first boundary on each ray: {_pct(n_a - hidden - beyond, n_a)}.\n")  # fmt: skip
     st = [p for p in pairs if p["cause"].startswith("on the person")]
     if st:
-        print("Misses classified static, by range and speed relative to the robot (radial share of that speed):\n")
+        print("Misses classified static, by range and the person's speed over the floor; `radial`: the median share")
+        print("of that speed along the line of sight; `relative`: the median speed relative to the robot [m/s]:\n")
         sp = (0.0, 0.5, 1.0, 2.0, np.inf)
         rg = FACTORS[1][2]
-        print("| range [m] | " + " | ".join(f"{_bin_name(sp, i)} m/s" for i in range(len(sp) - 1)) + " | radial |")
-        print("|---" * (len(sp) + 1) + "|")
+        print(
+            "| range [m] | "
+            + " | ".join(f"{_bin_name(sp, i)} m/s" for i in range(len(sp) - 1))
+            + " | radial | relative |"
+        )
+        print("|---" * (len(sp) + 2) + "|")
         for i in range(len(rg) - 1):
             sel = [p for p in st if rg[i] <= p["range"] < rg[i + 1]]
             if not sel:
                 continue
-            cnt = [sum(sp[j] <= p["rel_speed"] < sp[j + 1] for p in sel) for j in range(len(sp) - 1)]
-            rad = np.median([p["radial_speed"] / max(p["rel_speed"], 1e-6) for p in sel])
-            print(f"| {_bin_name(rg, i)} | " + " | ".join(str(c) for c in cnt) + f" | {rad:.2f} |")
+            cnt = [sum(sp[j] <= p["speed"] < sp[j + 1] for p in sel) for j in range(len(sp) - 1)]
+            rad = np.median([p["radial_speed"] / max(p["speed"], 1e-6) for p in sel])
+            rel = np.median([p["rel_speed"] for p in sel])
+            print(f"| {_bin_name(rg, i)} | " + " | ".join(str(c) for c in cnt) + f" | {rad:.2f} | {rel:.2f} |")
         print()
     fc = Counter(f["cls"] for f in falses if f["cls"] != "matched")
     n_false = n_o - n_c

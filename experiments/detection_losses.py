@@ -189,7 +189,7 @@ def _false_class(names: np.ndarray) -> str:
     return str(val[np.argmax(cnt)])
 
 
-def _miss_cause(k, a_idx, g, truth, slots, dets_k, groups_k, sim, pose, t_s, camera, a) -> str:
+def _miss_cause(k, a_idx, g, truth, slots, scan_px, dets_k, groups_k, sim, pose, t_s, camera, a) -> str:
     """The cause of one miss (frame ``k``, actor ``a_idx``, ground-truth row values ``g``)."""
     view = mover_contact_view(sim.scene, camera, pose, t_s, a_idx)
     if view.cause != "seen":
@@ -211,11 +211,15 @@ def _miss_cause(k, a_idx, g, truth, slots, dets_k, groups_k, sim, pose, t_s, cam
     dr = r_px - truth.all[np.maximum(ray, 0)]
     on_person = on_rays & (np.abs(dr) <= a.beyond_px)
     if not on_person.any():
-        if (on_rays & (dr > a.beyond_px)).any():
-            return "segmentation: boundary beyond the person"
-        if (on_rays & (dr < -a.beyond_px)).any():
-            return "segmentation: boundary short of the person"
-        return "segmentation: no tracked point on its rays"
+        scan = scan_px[rays] - truth.all[rays]  # this frame's boundary scan on the person's rays
+        if (np.abs(scan) <= a.beyond_px).any():
+            lost = np.isin(ray, rays) & (label == UNKNOWN)
+            return "tracking: scan finds the person, " + ("its track lost" if lost.any() else "no track on it yet")
+        if (scan > a.beyond_px).any():
+            return "segmentation: boundary beyond the person (floor-like clothes, shoes)"
+        if (scan < -a.beyond_px).any():
+            return "segmentation: boundary short of the person (shadow, highlight, texture)"
+        return "segmentation: no boundary found on its rays"
     moving = on_person & (label == MOVING)
     if not moving.any():
         return "on the person, all classified static"
@@ -255,7 +259,9 @@ def account_seed(seq_dir: Path, cell_dir: Path, method: str, params: dict, seed:
 
     def keep(frame, dets, det):
         last = det.last
-        per_frame.append((last.label.copy(), last.pixels_uv.copy(), last.points_robot_m.copy(), list(dets)))
+        b = det.front.records[-1].boundary_uv  # this frame's boundary scan, (R, 2), NaN where none
+        scan_px = np.hypot(b[:, 0] - camera.cx, b[:, 1] - camera.cy)
+        per_frame.append((last.label.copy(), last.pixels_uv.copy(), last.points_robot_m.copy(), list(dets), scan_px))
 
     out = run_sequence(seq, method, params, on_frame=keep)
     table = read_detections(cell_dir / "detections.csv")
@@ -285,7 +291,7 @@ def account_seed(seq_dir: Path, cell_dir: Path, method: str, params: dict, seed:
     pairs, falses, base_points = [], [], Counter()
     facts = sim.factors["bins"]
     for k in range(len(per_frame)):  # over frames (each frame's points batched)
-        label, pix, pts, found = per_frame[k]
+        label, pix, pts, found, scan_px = per_frame[k]
         rows = np.flatnonzero(projected & (gt.frame == k))
         dk = np.arange(start[k], start[k + 1])
         false_k = dk[(m[dk] < 0)]
@@ -315,10 +321,10 @@ def account_seed(seq_dir: Path, cell_dir: Path, method: str, params: dict, seed:
         for r in miss_rows:
             g = {"x": gt.x[r], "y": gt.y[r], "radius": gt.radius[r]}
             cause = _miss_cause(
-                k, actor_of[str(gt.object_id[r])], g, truth, (label, ray, r_px), found, groups_k, sim, poses[k],
-                float(k / fps), camera, a,
+                k, actor_of[str(gt.object_id[r])], g, truth, (label, ray, r_px), scan_px, found, groups_k, sim,
+                poses[k], float(k / fps), camera, a,
             )  # fmt: skip
-            speed = _speeds(gt, r, fps)
+            speed = _speeds(gt, r, fps, sim.scene.actors[actor_of[str(gt.object_id[r])]], poses[k], k / fps)
             pairs.append({**base, "range": float(np.hypot(g["x"], g["y"])), "cause": cause, **speed})
         for j in false_k:
             q = j - start[k]
@@ -334,17 +340,19 @@ def account_seed(seq_dir: Path, cell_dir: Path, method: str, params: dict, seed:
     return {"pairs": pairs, "false": falses, "points": base_points, "N": (score.N_A, score.N_O, score.N_C)}
 
 
-def _speeds(gt, row: int, fps: float) -> dict:
-    """The object's speed over the floor relative to the robot and its radial part [m/s] at ``row``."""
+def _speeds(gt, row: int, fps: float, actor, pose: np.ndarray, t_s: float) -> dict:
+    """The object's speed relative to the robot (its robot-frame position's rate) and over the floor, and the
+    part of the latter along the line of sight [m/s], at ground-truth ``row``."""
     same = np.flatnonzero(gt.object_id == gt.object_id[row])
-    f = gt.frame[same]
-    k = int(np.searchsorted(f, gt.frame[row]))
+    k = int(np.searchsorted(gt.frame[same], gt.frame[row]))
     lo, hi = same[max(k - 1, 0)], same[min(k + 1, len(same) - 1)]
     dt = max(int(gt.frame[hi] - gt.frame[lo]), 1) / fps
-    v = np.array([gt.x[hi] - gt.x[lo], gt.y[hi] - gt.y[lo]]) / dt
-    p = np.array([gt.x[row], gt.y[row]])
-    radial = float(abs(v @ p) / max(np.hypot(*p), 1e-6))
-    return {"rel_speed": float(np.hypot(*v)), "radial_speed": radial}
+    rel = np.hypot(gt.x[hi] - gt.x[lo], gt.y[hi] - gt.y[lo]) / dt
+    xy, _ = actor.footprint(np.array([t_s - 0.5 / fps, t_s, t_s + 0.5 / fps]))
+    v = (xy[2] - xy[0]) * fps
+    sight = xy[1] - pose[:2]
+    radial = abs(float(v @ sight)) / max(float(np.hypot(*sight)), 1e-6)
+    return {"rel_speed": float(rel), "speed": float(np.hypot(*v)), "radial_speed": radial}
 
 
 def main() -> None:
