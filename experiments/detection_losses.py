@@ -287,7 +287,7 @@ def account_seed(seq_dir: Path, cell_dir: Path, method: str, params: dict, seed:
     hit[m[m >= 0]] = True
     projected = np.zeros(len(gt.frame), dtype=bool)
     projected[score.projected_row] = True
-    ignored = (m >= 0) & ~projected[np.maximum(m, 0)]
+    ignored = (m >= 0) & ~projected[np.maximum(m, 0)] if projected.size else np.zeros(m.size, dtype=bool)
     pairs, falses, base_points = [], [], Counter()
     facts = sim.factors["bins"]
     for k in range(len(per_frame)):  # over frames (each frame's points batched)
