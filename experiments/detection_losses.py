@@ -18,7 +18,9 @@ Each miss (a projected (frame, object) pair no detection matched) goes to the fi
 * ``no ray``: the contact is seen but changes the true boundary on no ray of the 1-degree grid;
 * ``segmentation``: no tracked point lies within ``--beyond-px`` of the person's boundary on its rays
   (the boundary lies beyond it: floor-like clothing or shoes; short of it: shadow, highlight,
-  texture; or no tracked point there at all);
+  texture; nothing found, or the contact images so near the rim that the boundary scan, which stops
+  the tracking window's half-width short of it, cannot reach it); or the scan finds it but no
+  tracked point is on it (``tracking``);
 * ``static``: points lie on the person but none is called moving (range, speed and turn rate given);
 * ``grouping``: moving points lie on the person, but their detection is more than 10 degrees off
   its bearing, or was matched to another object.
@@ -189,7 +191,7 @@ def _false_class(names: np.ndarray) -> str:
     return str(val[np.argmax(cnt)])
 
 
-def _miss_cause(k, a_idx, g, truth, slots, scan_px, dets_k, groups_k, sim, pose, t_s, camera, a) -> str:
+def _miss_cause(k, a_idx, g, truth, slots, scan_px, scan_hi_px, dets_k, groups_k, sim, pose, t_s, camera, a) -> str:
     """The cause of one miss (frame ``k``, actor ``a_idx``, ground-truth row values ``g``)."""
     view = mover_contact_view(sim.scene, camera, pose, t_s, a_idx)
     if view.cause != "seen":
@@ -215,11 +217,13 @@ def _miss_cause(k, a_idx, g, truth, slots, scan_px, dets_k, groups_k, sim, pose,
         if (np.abs(scan) <= a.beyond_px).any():
             lost = np.isin(ray, rays) & (label == UNKNOWN)
             return "tracking: scan finds the person, " + ("its track lost" if lost.any() else "no track on it yet")
+        if np.nanmin(truth.all[rays]) > scan_hi_px - 3.0:  # the scan needs p = 3 samples past the boundary
+            return "segmentation: contact at the rim, beyond the scan's reach"
         if (scan > a.beyond_px).any():
             return "segmentation: boundary beyond the person (floor-like clothes, shoes)"
         if (scan < -a.beyond_px).any():
             return "segmentation: boundary short of the person (shadow, highlight, texture)"
-        return "segmentation: no boundary found on its rays"
+        return "segmentation: no boundary found on its rays (the person passes as floor)"
     moving = on_person & (label == MOVING)
     if not moving.any():
         return "on the person, all classified static"
@@ -280,6 +284,7 @@ def account_seed(seq_dir: Path, cell_dir: Path, method: str, params: dict, seed:
     grid, dparams = det.front.grid, det.params
     rays_table = make_rays(sim.camera)
     rim_px = float(grid.radius_px[-1]) + 1.0
+    scan_hi = camera.r_max_px - det.front.rim_margin_px  # the boundary scan's outer limit [px]
     actor_of = {a_.object_id: i for i, a_ in enumerate(sim.scene.actors)}
     start = np.concatenate([[0], np.cumsum([len(ds) for _, _, ds in out])])
     hit = np.zeros(len(gt.frame), dtype=bool)
@@ -321,7 +326,7 @@ def account_seed(seq_dir: Path, cell_dir: Path, method: str, params: dict, seed:
         for r in miss_rows:
             g = {"x": gt.x[r], "y": gt.y[r], "radius": gt.radius[r]}
             cause = _miss_cause(
-                k, actor_of[str(gt.object_id[r])], g, truth, (label, ray, r_px), scan_px, found, groups_k, sim,
+                k, actor_of[str(gt.object_id[r])], g, truth, (label, ray, r_px), scan_px, scan_hi, found, groups_k, sim,
                 poses[k], float(k / fps), camera, a,
             )  # fmt: skip
             speed = _speeds(gt, r, fps, sim.scene.actors[actor_of[str(gt.object_id[r])]], poses[k], k / fps)
