@@ -360,6 +360,12 @@ def _speeds(gt, row: int, fps: float, actor, pose: np.ndarray, t_s: float) -> di
     return {"rel_speed": float(rel), "speed": float(np.hypot(*v)), "radial_speed": radial}
 
 
+def _fail(message: str) -> None:
+    """One line on stderr and exit status 2 (bad input)."""
+    print(message, file=sys.stderr)
+    raise SystemExit(2)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--results", required=True, type=Path, help="DIR/EXPERIMENT of a probdet compare run")
@@ -375,10 +381,10 @@ def main() -> None:
     try:
         summary = json.loads((a.results / "summary.json").read_text())
     except (OSError, ValueError) as exc:
-        raise SystemExit(f"{a.results / 'summary.json'}: cannot read ({exc})") from None
+        _fail(f"{a.results / 'summary.json'}: cannot read ({exc})")
     spec = {m["label"]: m for m in summary["config"]["methods"]}
     if a.method not in spec:
-        raise SystemExit(f"{a.results / 'summary.json'}: no method '{a.method}' (has {', '.join(spec)})")
+        _fail(f"{a.results / 'summary.json'}: no method '{a.method}' (has {', '.join(spec)})")
     seeds = a.seeds if a.seeds is not None else summary["seeds"]
     total = {"pairs": [], "false": [], "points": Counter(), "N": np.zeros(3, dtype=int)}
     for s in seeds:
@@ -387,7 +393,7 @@ def main() -> None:
             res = account_seed(a.results / "sequences" / f"random-s{s}", cell, spec[a.method]["method"],
                                spec[a.method]["params"], s, a)  # fmt: skip
         except InputError as exc:
-            raise SystemExit(f"probdet: error: {exc}") from None
+            _fail(f"probdet: error: {exc}")
         total["pairs"] += res["pairs"]
         total["false"] += res["false"]
         total["points"].update(res["points"])
