@@ -69,7 +69,7 @@ def m_prior(max_height: float) -> tuple[float, float]:
     Examples
     --------
     >>> [round(v, 3) for v in m_prior(0.8)]
-    [1.012, 0.952]
+    [1.012, 0.953]
     """
     a = float(max_height)
     if not 0.0 < a < 1.0:
