@@ -187,3 +187,31 @@ def test_ray_pixels_lie_on_their_rays(camera):
     assert np.all(np.isnan(uv[2]))
     r = np.hypot(uv[[0, 1, 3], 0] - camera.cx, uv[[0, 1, 3], 1] - camera.cy)
     np.testing.assert_allclose(r, [30.0, 40.0, 50.0], atol=1e-12)
+
+
+def test_window_rays_is_the_first_gap_inside_the_half_width(rng):
+    from probdet.floor import window_rays
+
+    r = np.concatenate([rng.uniform(0.2, 400.0, 300), [np.inf, np.nan]])
+    for n_rays, window in ((360, 15.0), (720, 7.0), (90, 41.0)):
+        got = window_rays(r, window, n_rays)
+        step = 2 * np.pi / n_rays
+        # brute force: ray j is reached while the gap before it starts within (window / 2) / r [rad]
+        want = [max([1] + [j for j in range(1, n_rays) if (j - 1) * step < window / 2 / max(x, 1.0)]) for x in r]
+        np.testing.assert_array_equal(got, want)
+    windows = rng.choice([7.0, 15.0, 21.0], size=r.size)
+    each = [window_rays(x, w, 360) for x, w in zip(r, windows, strict=True)]
+    np.testing.assert_array_equal(window_rays(r, windows, 360), each)
+
+
+def test_a_windows_pixels_spread_over_its_half_width_over_the_radius():
+    # the physics window_rays uses: the bearings of a square window's pixels at image radius r spread as
+    # evenly as over (w / 2) / r (the uniform spread of the same standard deviation), not atan((w / 2) / r)
+    h = 7.5
+    a, b = np.meshgrid(np.linspace(-h, h, 301), np.linspace(-h, h, 301))
+    for r in (40.0, 80.0, 200.0):
+        for phi in (0.0, np.pi / 8, np.pi / 4):
+            d = np.arctan2(r * np.sin(phi) + b, r * np.cos(phi) + a) - phi
+            half = np.sqrt(3.0) * d.std()
+            assert abs(half - h / r) < 0.015 * h / r
+            assert abs(half - h / r) < abs(half - np.arctan(h / r))

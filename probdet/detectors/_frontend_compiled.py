@@ -6,11 +6,10 @@ The wrapper takes and returns what :func:`probdet.detectors.frontend._beside_nea
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from probdet._jit import jit
+from probdet.floor import window_rays
 
 __all__ = ["beside_nearer"]
 
@@ -30,18 +29,11 @@ def nearest_beside_into(r, half, out):  # pragma: no cover - compiled
 
 
 @jit
-def beside_nearer_into(boundary_uv, found, cx, cy, r_max_px, window_px, jump_px, out):  # pragma: no cover
-    """Rays (R,) whose boundary ``boundary_uv`` (R, 2) [px] lies more than ``jump_px`` farther from the
-    image centre (``cx``, ``cy``) than a boundary within the tracking window's angular half-width
-    (``window_px`` / 2 at the boundary's radius, at least one ray); rays not ``found`` count as free to
-    ``r_max_px``. The numpy form is :func:`probdet.detectors.frontend._beside_nearer_numpy`."""
-    n = boundary_uv.shape[0]
-    r = np.empty(n)
-    half = np.empty(n, dtype=np.intp)
-    for k in range(n):
-        r[k] = math.hypot(boundary_uv[k, 0] - cx, boundary_uv[k, 1] - cy) if found[k] else r_max_px
-        h = math.ceil(math.degrees((window_px / 2.0) / max(r[k], 1.0)) * n / 360.0)
-        half[k] = min(max(h, 1), n - 1)
+def beside_nearer_into(r, half, found, jump_px, out):  # pragma: no cover - compiled
+    """Rays (R,) ``found`` whose boundary radius ``r`` (R,) [px] exceeds by more than ``jump_px`` the
+    nearest of the ``half`` (R,) rays on either side (:func:`probdet.floor.window_rays`). The numpy
+    form is :func:`probdet.detectors.frontend._beside_nearer_numpy`."""
+    n = r.shape[0]
     near = np.empty(n)
     nearest_beside_into(r, half, near)
     for k in range(n):
@@ -49,16 +41,13 @@ def beside_nearer_into(boundary_uv, found, cx, cy, r_max_px, window_px, jump_px,
 
 
 def beside_nearer(camera, boundary_uv: np.ndarray, found: np.ndarray, window_px: float, jump_px: float) -> np.ndarray:
-    """Rays (R,) beside a much nearer boundary: :func:`probdet.detectors.frontend._beside_nearer_numpy` compiled."""
+    """Rays (R,) beside a much nearer boundary: :func:`probdet.detectors.frontend._beside_nearer_numpy` compiled.
+
+    The radii and the window's reach in rays come from their numpy forms (one pass over the rays);
+    the nearest boundary beside each ray is the compiled loop.
+    """
+    found = np.ascontiguousarray(found, dtype=bool)
+    r = np.where(found, np.hypot(boundary_uv[:, 0] - camera.cx, boundary_uv[:, 1] - camera.cy), camera.r_max_px)
     out = np.empty(found.shape[0], dtype=bool)
-    beside_nearer_into(
-        np.ascontiguousarray(boundary_uv, dtype=float),
-        np.ascontiguousarray(found),
-        camera.cx,
-        camera.cy,
-        camera.r_max_px,
-        float(window_px),
-        float(jump_px),
-        out,
-    )
+    beside_nearer_into(r, window_rays(r, window_px, r.size), found, float(jump_px), out)
     return out

@@ -27,6 +27,7 @@ from probdet.floor import (
     lit_floor_distance,
     scan_boundary,
     ward_floor_colours,
+    window_rays,
 )
 from probdet.tracking import to_gray
 
@@ -254,8 +255,7 @@ def _beside_nearer_numpy(
     r = np.hypot(boundary_uv[:, 0] - camera.cx, boundary_uv[:, 1] - camera.cy)
     r = np.where(found, r, camera.r_max_px)  # no boundary: free to the rim
     n = r.size
-    half = np.ceil(np.degrees((window_px / 2.0) / np.maximum(r, 1.0)) * n / 360.0).astype(np.intp)
-    half = np.clip(half, 1, n - 1)
+    half = window_rays(r, window_px, n)
     i = np.arange(n)
     both = circular_range_min(r, np.concatenate([i + 1, i - half]), np.concatenate([half, half]))
     near = np.minimum(both[:n], both[n:])  # the rays after and before each ray

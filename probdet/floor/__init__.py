@@ -6,12 +6,13 @@
 2. :func:`floor_distance` is eq. 9's Mahalanobis distance to the nearest representative colour.
 3. :class:`RayGrid` samples the usable annulus along 360 rays (one per degree) with one
    precomputed ``cv2.remap``; :func:`scan_boundary` finds, per ray, the first of ``p``
-   consecutive non-floor samples (eq. 9 failing at that ray's threshold sigma).
+   consecutive non-floor samples (eq. 9 failing at that ray's threshold sigma); :func:`window_rays` is how
+   many rays a tracking window reaches on that grid.
 4. :func:`lit_floor_distance` is eq. 9's distance to the floor colours as they look in shadow and
    under specular highlights (:class:`FloorLight`; an option of the probabilistic detector).
 """
 
-from probdet.floor.boundary import Boundary, RayGrid, scan_boundary
+from probdet.floor.boundary import Boundary, RayGrid, scan_boundary, window_rays
 from probdet.floor.colours import FloorColours, FloorDistanceTable, floor_distance, ward_floor_colours
 from probdet.floor.floor_params import FloorParams
 from probdet.floor.free_space import FreeSpace, free_space_pixels
@@ -25,6 +26,7 @@ __all__ = [
     "RayGrid",
     "Boundary",
     "scan_boundary",
+    "window_rays",
     "FloorParams",
     "FreeSpace",
     "free_space_pixels",

@@ -15,7 +15,7 @@ import numpy as np
 from probdet.camera import HyperbolicMirror
 from probdet.errors import InputError
 
-__all__ = ["RayGrid", "Boundary", "scan_boundary"]
+__all__ = ["RayGrid", "Boundary", "scan_boundary", "window_rays"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -83,6 +83,44 @@ class RayGrid:
     def pixel(self, ray: np.ndarray, radius_px: np.ndarray) -> np.ndarray:
         """Pixels (N, 2) (u, v) at ``radius_px`` (N,) along rays ``ray`` (N,) [px] (NaN radius: NaN pixel)."""
         return self.direction[ray] * np.asarray(radius_px, dtype=float)[:, None] + self.centre_uv
+
+
+def window_rays(radius_px: np.ndarray | float, window_px: np.ndarray | float, n_rays: int) -> np.ndarray:
+    """Rays (N,) on each side of its own ray that a tracking window at image radius ``radius_px`` reaches.
+
+    A square window of side ``window_px`` [px] centred at image radius ``r`` [px] (at least 1 px)
+    spans the image bearings within ``(window_px / 2) / r`` [rad] of its centre: its pixels fill the
+    annular sector of that half-width over the radii ``r -+ window_px / 2`` with the same area, and
+    their bearings spread as evenly over it (``atan((window_px / 2) / r)``, the bearing of the
+    window's side on its middle row alone, is smaller by ``(window_px / 2r)^3 / 3``). On the grid of
+    ``n_rays`` rays equally spaced in bearing (:class:`RayGrid`), the window reaches ray ``k + j``
+    when the gap between rays ``k + j - 1`` and ``k + j``, where a silhouette between them may lie,
+    starts inside that half-width: ``j`` up to ``ceil(half-width / ray step)``, clipped to
+    ``1 .. n_rays - 1``.
+
+    Parameters
+    ----------
+    radius_px : float or ndarray, shape (N,)
+        Image radius of each window's centre from the mirror centre [px].
+    window_px : float or ndarray, shape (N,)
+        Side of each tracking window [px].
+    n_rays : int
+        Rays of the grid, one every ``360 / n_rays`` degrees.
+
+    Returns
+    -------
+    ndarray of intp, shape (N,)
+        The reach on each side [rays], in ``1 .. n_rays - 1`` (a radius that is not finite: 1).
+
+    Examples
+    --------
+    >>> window_rays(np.array([100.0, 30.0]), 15.0, 360).tolist()  # 4.3 and 14.3 degrees
+    [5, 15]
+    """
+    r = np.maximum(np.asarray(radius_px, dtype=float), 1.0)
+    with np.errstate(invalid="ignore"):
+        half = np.ceil(np.degrees((np.asarray(window_px, dtype=float) / 2.0) / r) * n_rays / 360.0)
+    return np.clip(np.where(np.isfinite(half), half, 1.0), 1, n_rays - 1).astype(np.intp)
 
 
 @dataclass(frozen=True, slots=True)

@@ -66,7 +66,8 @@ def test_a_window_on_one_depth_or_under_rotation_has_no_mixture(camera):
 def _covered(camera, uv, width):
     """Independent: the rays the 15 px window at ``uv`` (1, 2) covers and which are on the object."""
     rho = np.hypot(uv[0, 0] - camera.cx, uv[0, 1] - camera.cy)
-    reach = int(np.floor(np.arctan2(7.5, rho) / (2 * np.pi / N_RAYS)))
+    # ray 100 + j is reached while the gap before it starts within the half-width 7.5 / rho [rad]
+    reach = max(j for j in range(1, N_RAYS // 2) if (j - 1) * 2 * np.pi / N_RAYS < 7.5 / rho)
     rays = 100 + np.arange(-reach, reach + 1)
     return rho, rays, (rays < 100) & (rays >= 100 - width)
 

@@ -27,6 +27,7 @@ import numpy as np
 from probdet.camera import HyperbolicMirror
 from probdet.detectors.frontend import circular_range_min
 from probdet.detectors.probabilistic.noise import floor_covariance
+from probdet.floor import window_rays
 
 __all__ = ["radial_variance", "beside_nearer_surface", "depth_jump"]
 
@@ -108,8 +109,7 @@ def beside_nearer_surface(
     down_left = big & (rho < nxt)  # ... going to lower ray numbers
     r_px = np.hypot(boundary_uv[:, 0] - camera.cx, boundary_uv[:, 1] - camera.cy)
     r_px = np.where(ok, r_px, camera.r_max_px)
-    half = np.ceil(np.degrees((window_px / 2.0) / np.maximum(r_px, 1.0)) * n / 360.0).astype(np.intp)
-    half = np.clip(half, 1, n - 1)
+    half = window_rays(r_px, window_px, n)
     i = np.arange(n)
     # ray k sees the right-hand pairs k .. k + half - 1 and the left-hand pairs k - half .. k - 1 (circular sums)
     c_right = np.concatenate([[0], np.cumsum(np.tile(down_right, 2))])

@@ -31,6 +31,7 @@ from probdet.detectors.frontend import FrameRecord
 from probdet.detectors.probabilistic import _mixture_compiled
 from probdet.detectors.probabilistic.params import ProbParams
 from probdet.detectors.probabilistic.tracks import ray_of
+from probdet.floor import window_rays
 from probdet.mat2 import inv2, outer2, sandwich2
 from probdet.odometry import apply_eq12
 
@@ -110,7 +111,8 @@ def mixture_pixel_covariance(
     -------
     ndarray, shape (N, 2, 2)
         ``v t t^T`` with ``t`` the image direction across the ray at each pixel and ``v`` the mean,
-        over the rays the window covers, of the squared parallax [px^2] of those whose contact is
+        over the rays the window covers (its own nearest ray and :func:`probdet.floor.window_rays` on
+        each side, at most ``R / 2 - 1``), of the squared parallax [px^2] of those whose contact is
         nearer than the track's (zero where a pixel or point is not finite).
     """
     n_rays = contacts_m.shape[0]
@@ -128,11 +130,9 @@ def mixture_pixel_covariance(
     usable = np.isfinite(rho) & (rho > 0) & np.isfinite(r_own) & np.isfinite(d_own)
     if not usable.any() or not found.any():
         return out
-    step = 2.0 * np.pi / n_rays
-    half = np.where(usable, np.arctan2(0.5 * np.asarray(window_px, dtype=float), np.where(usable, rho, 1.0)), 0.0)
-    reach = np.minimum(np.floor(half / step), n_rays // 2 - 1).astype(np.int64)  # covered rays on each side
-    k0 = np.round(np.arctan2(y, x) / step)
-    k0 = np.where(usable, k0, 0).astype(np.int64) % n_rays
+    reach = np.minimum(window_rays(rho, window_px, n_rays), n_rays // 2 - 1)  # covered rays on each side
+    reach = np.where(usable, reach, 0).astype(np.int64)
+    k0 = np.where(usable, ray_of(camera, pixels_uv, n_rays), 0).astype(np.int64)
     has = found & np.isfinite(contacts_m[:, 0])
     r_c = np.full(n_rays, np.inf)
     d_c = np.zeros(n_rays)
