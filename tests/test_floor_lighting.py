@@ -167,3 +167,15 @@ def test_front_end_keeps_eq9_unless_lit_floor_is_on(camera):
     np.testing.assert_array_equal(tables["off"].codes, tables["none"].codes)  # the default is eq. 9 exactly
     shadow = np.clip(FLOOR_BGR * 0.7, 0, 255).astype(np.uint8)[None]
     assert tables["none"].lookup(shadow)[0] >= SIGMA > tables["on"].lookup(shadow)[0]
+
+
+def test_eq9_part_is_the_floor_models_own_distance(learned):
+    # where no lit colour is near (a chromaticity band far below any colour's), the lit distance is
+    # eq. 9's, and it is floor_distance's own: one computation of eq. 9, to the last bit
+    rng = np.random.default_rng(7)
+    two = ward_floor_colours(np.vstack([_floor(rng), _floor(rng)[:, ::-1]]), T_D=18000.0, T_N=10)
+    assert len(two.mean) >= 2
+    no_light = FloorLight(lit_floor=True, chroma_sigma=1e-9)
+    for colours in (learned, two):
+        pixels = rng.uniform(0, 255, (4, 500, 3))
+        np.testing.assert_allclose(_lit(pixels, colours, no_light), floor_distance(pixels, colours), rtol=1e-12, atol=0)

@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from probdet.errors import InputError
-from probdet.floor.colours import FloorColours
+from probdet.floor.colours import FloorColours, floor_distance
 
 __all__ = ["FloorLight", "lit_floor_distance"]
 
@@ -140,6 +140,5 @@ def lit_floor_distance(
     if light.highlight:
         e = V.sum(axis=1) * s_lit  # white (1, 1, 1), whitened: (K, 3)
         d2 = np.minimum(d2, _fit_highlight(y, m, e, light.highlight_shade_min, light.light_max))
-    d2_eq9 = np.einsum("nkj,nkj->nk", y - m, y - m)
-    d2 = np.minimum(d2_eq9, d2 * (sigma_start / light.chroma_sigma) ** 2)
-    return np.sqrt(d2.min(axis=1)).astype(np.float32).reshape(I.shape[:-1])
+    d_lit = np.sqrt((d2 * (sigma_start / light.chroma_sigma) ** 2).min(axis=1)).astype(np.float32)
+    return np.minimum(floor_distance(I, colours), d_lit.reshape(I.shape[:-1]))  # eq. 9's own distance
