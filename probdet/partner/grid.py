@@ -53,6 +53,8 @@ __all__ = [
     "components",
     "report_mass",
     "report_masses",
+    "face_free_space",
+    "face_free_spaces",
     "update",
     "update_frame",
     "occupancy",
@@ -289,8 +291,21 @@ def _responsibility(
     return w / (w.sum(axis=-1, keepdims=True) + math.exp(ctx.prior_log_odds))
 
 
-def _free_spaces(bearing_rad: np.ndarray, range_m: np.ndarray, ctx: GridContext) -> np.ndarray:
-    """(M, B, S) probability that each cell lies on the line of sight in front of each face report."""
+def face_free_spaces(bearing_rad: np.ndarray, range_m: np.ndarray, ctx: GridContext) -> np.ndarray:
+    """(M, B, S) probability that each cell lies on the line of sight in front of each face report.
+
+    Parameters
+    ----------
+    bearing_rad, range_m : ndarray, shape (M,)
+        The face reports' bearings [rad] (robot frame) and ranges [m].
+    ctx : GridContext
+
+    Returns
+    -------
+    ndarray, shape (M, B, S)
+        The sector mass of the face's bearing times the probability that the band lies before the
+        body (its far edge nearer than the range less ``free_margin_m``) [1].
+    """
     cells, f = ctx.cells, ctx.model.functions.face
     b = np.asarray(bearing_rad, dtype=float)
     r = np.asarray(range_m, dtype=float)[:, None]
@@ -301,9 +316,9 @@ def _free_spaces(bearing_rad: np.ndarray, range_m: np.ndarray, ctx: GridContext)
     return front[:, :, None] * sec[:, None, :]
 
 
-def _free_space(bearing_rad: float, range_m: float, ctx: GridContext) -> np.ndarray:
-    """(B, S) :func:`_free_spaces` of one face report."""
-    return _free_spaces(np.array([bearing_rad]), np.array([range_m]), ctx)[0]
+def face_free_space(bearing_rad: float, range_m: float, ctx: GridContext) -> np.ndarray:
+    """(B, S) :func:`face_free_spaces` of one face report."""
+    return face_free_spaces(np.array([bearing_rad]), np.array([range_m]), ctx)[0]
 
 
 def update_frame(
@@ -326,7 +341,7 @@ def update_frame(
     the same result as one after the other unless the clamp binds in between. The work is
     vectorised over the frame's reports and the cells and does not depend on the history.
 
-    ``masses``, when given, holds the frame's :func:`report_masses` and face :func:`_free_spaces` (M, B, S) each
+    ``masses``, when given, holds the frame's :func:`report_masses` and face :func:`face_free_spaces` (M, B, S) each
     (zero rows for other functions), computed beforehand for many frames at once
     (:class:`~probdet.partner.report_geometry.ReportGeometry`); they depend on the reports alone.
 
@@ -346,7 +361,7 @@ def update_frame(
     present = k if k.size == 1 else np.unique(k)  # the frame's functions, in FUNCTIONS order
     face = k == FACE
     if ctx.free[FACE] > 0 and face.any():
-        free = _free_spaces(b[face], r[face], ctx) if masses is None else masses[1][face]
+        free = face_free_spaces(b[face], r[face], ctx) if masses is None else masses[1][face]
         dL[face] = dL[face] - ctx.free[FACE] * free
     dep_comfort, dep_engagement = np.zeros_like(w), np.zeros_like(w)
     # L and last are this frame's own copies, filled function by function; the state that credits an

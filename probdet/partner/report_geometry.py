@@ -1,7 +1,7 @@
 """Where a log's reports put their mass on the evidence grid's cells, computed many reports at a time.
 
 A report's localisation mass over the cells (:func:`~probdet.partner.grid.report_masses`) and a face's free
-space in front of it (:func:`~probdet.partner.grid._free_spaces`) depend on the report alone, not on the grid,
+space in front of it (:func:`~probdet.partner.grid.face_free_spaces`) depend on the report alone, not on the grid,
 so they are computed for a block of the log's events at once and handed to
 :func:`~probdet.partner.grid.update_frame` frame by frame: the same values (each row is computed as it would be
 alone), a few numpy calls per block instead of per frame. Blocks bound the memory whatever the log's length.
@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from probdet.partner.grid import GridContext, _free_spaces, report_masses
+from probdet.partner.grid import GridContext, face_free_spaces, report_masses
 from probdet.partner.model import FACE, Events
 
 __all__ = ["ReportGeometry"]
@@ -45,5 +45,5 @@ class ReportGeometry:
         self._free = np.zeros_like(self._w)
         face = k == FACE
         if face.any():
-            self._free[face] = _free_spaces(b[face], r[face], self.ctx)
+            self._free[face] = face_free_spaces(b[face], r[face], self.ctx)
         self._lo, self._hi = lo, hi

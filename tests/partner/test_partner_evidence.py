@@ -86,7 +86,7 @@ def test_a_face_in_a_cell_seen_free_first_forgets_that_share_of_its_emptiness():
     assert before < -1.5  # seen free twice
     after = feed(events([*seen, (0.4, "face", 0.0, 0.85, 0)])).L[FACE, 1, J[0]]
     w = ev.report_mass(FACE, 0.0, 0.85, CTX)[1, J[0]]
-    free = grid._free_space(0.0, 0.85, CTX)[1, J[0]]  # the report's own free space (~0 in its cell)
+    free = grid.face_free_space(0.0, 0.85, CTX)[1, J[0]]  # the report's own free space (~0 in its cell)
     expected = before * (1.0 - w) + math.log1p(math.expm1(1.0) * w) - free
     assert_allclose(after, expected, rtol=1e-9)
     assert after > 0.8  # without forgetting: before + 1 < -0.5, the person's cell still looks empty
