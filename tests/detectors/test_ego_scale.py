@@ -91,7 +91,6 @@ def _run(
             factors,
             params,
             odo,
-            used,
             1.0 / FPS,
             prev,
             p_moving,
@@ -142,7 +141,7 @@ def test_without_steps_the_factors_stay_at_their_prior(camera):
     res = _result(np.full((n, 2), 0.01), np.tile(1e-4 * np.eye(2), (n, 1, 1)))
     still = np.zeros(3)
     f1 = update_factors(
-        f0, params, still, still, 1 / FPS, pts, np.zeros(n), np.ones(n), np.ones(n, dtype=bool), res,
+        f0, params, still, 1 / FPS, pts, np.zeros(n), np.ones(n), np.ones(n, dtype=bool), res,
         np.zeros((3, 3)), camera, np.tile([1.0, 0.0, 1.0], (n, 1)),
     )  # fmt: skip
     assert np.array_equal(f1.c, f0.c)
@@ -220,3 +219,41 @@ def test_without_the_centroid_term_the_image_reads_the_turn_high(camera):
     # the wall lobes' windows have their stronger texture outward: Lucas-Kanade follows their
     # centroids, which a turn moves faster than the centres (motion_field.py)
     assert _learned_rotation_factor(camera, 1.0, centre_motion="off") > 1.008
+
+
+def test_the_update_is_the_kalman_update_on_the_measured_step(camera):
+    # independent: the true step measured by the static points, used + dm, against the factors'
+    # prediction D(motion) c of it, by the textbook Kalman update (frame Huber bound included)
+    from probdet.detectors.probabilistic.ego_scale import EgoFactors, frame_step_error, motion_design, observed_design
+
+    rng = np.random.default_rng(5021)
+    params = EgoScale(trans_scale_sigma=0.05, yaw_bias_sigma=0.05, scale_edge_px=0.0)
+    f0 = EgoFactors(np.array([0.98, 1.03, 0.01]), np.diag([2e-3, 2e-3, 1e-3]) ** 2)
+    odo, dt, n = np.array([-0.02, 0.002, 0.015]), 1.0 / FPS, 80
+    used = corrected_motion(f0, odo)
+    pts = np.column_stack([rng.uniform(-4, 4, n), rng.uniform(-4, 4, n)])
+    _, G = eq12_jacobians(pts, used)
+    S_odo = np.diag([1e-4, 1e-4, 2e-4]) ** 2
+    S_own = np.tile(SIGMA_M**2 * np.eye(2), (n, 1, 1))
+    S_total = S_own + G @ S_odo @ G.transpose(0, 2, 1)
+    noise = SIGMA_M * rng.standard_normal((n, 2))
+    for scale in (1.0, 30.0):  # a step error inside and beyond the frame's Huber bound
+        y = G @ (scale * np.array([4e-4, -2e-4, 6e-4])) + noise
+        f1 = update_factors(
+            f0, params, odo, dt, pts, np.zeros(n), np.ones(n), np.ones(n, dtype=bool), _result(y, S_total),
+            S_odo, camera, np.tile([1.0, 0.0, 1.0], (n, 1)),
+        )  # fmt: skip
+        dm, C_dm = frame_step_error(
+            pts, y, S_total - G @ S_odo @ G.transpose(0, 2, 1), used, params.scale_huber, params.scale_tukey
+        )
+        walk = np.array([params.scale_walk, params.scale_walk, params.yaw_bias_walk])
+        C = f0.C + np.diag(walk**2) * dt
+        D = observed_design(odo, dt, params)
+        nu = (used + dm) - motion_design(odo) @ f0.c
+        N = C_dm + S_odo
+        d = np.sqrt(nu @ np.linalg.solve(D @ C @ D.T + N, nu))
+        N = N * max(1.0, d / params.scale_frame_huber)
+        K = C @ D.T @ np.linalg.inv(D @ C @ D.T + N)
+        np.testing.assert_allclose(f1.c, f0.c + K @ nu, rtol=0, atol=1e-12)
+        assert (d > params.scale_frame_huber) == (scale > 1.0)
+        assert f1.frames == 1

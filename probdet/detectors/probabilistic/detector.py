@@ -154,7 +154,7 @@ class ProbabilisticDetector:
         post, res = imm_step(sub, F, Q, model_transition(dt, p), z, H_POSITION, R, B=B, u=motion[:2], mask=ok)
         if p.ego.ego_scale:  # the confidently static points calibrate the next frame's step
             self.ego = update_factors(
-                self.ego, p.ego, odo, motion, dt, pos, sub.mu[:, 1], rows.age_s, ok, res, S_odo, camera, tensor
+                self.ego, p.ego, odo, dt, pos, sub.mu[:, 1], rows.age_s, ok, res, S_odo, camera, tensor
             )
         ev = p.evidence
         mu = np.clip(post.mu, ev.min_model_probability, 1.0 - ev.min_model_probability)

@@ -20,7 +20,9 @@ burst), so they are a random walk, estimated from the points that are confidentl
    left out); its covariance is the fit's plus the odometry's per-step noise.
 3. ``m_used + dm = D(m) c + w`` is a linear measurement of the factors (``D`` (3, 3) from the
    odometry step); a Kalman update with a Huber weight on the frame's innovation (a slip frame or a
-   frame dominated by one object moves the factors by a bounded amount).
+   frame dominated by one object moves the factors by a bounded amount). The step used is the
+   factors' own prediction ``m_used = D(m) c``, so that innovation ``nu = m_used + dm - D(m) c`` is
+   the fitted step error ``dm`` itself.
 
 Only points with a small probability of moving, older than one frame, at least ``min_points`` of
 them, take part. A factor of prior sigma 0 is not estimated; by default that is the translation
@@ -185,7 +187,6 @@ def update_factors(
     factors: EgoFactors,
     params: EgoScale,
     motion: np.ndarray,
-    used: np.ndarray,
     dt: float,
     points_m: np.ndarray,
     p_moving: np.ndarray,
@@ -198,12 +199,12 @@ def update_factors(
 ) -> EgoFactors:
     """The factors after one frame: random walk over ``dt`` [s], then the update from the static points.
 
-    ``motion`` (3,) is the odometry's step, ``used`` (3,) the corrected one the tracks were predicted
-    with; the L tracks' previous positions ``points_m`` (L, 2) [m], probabilities of moving
-    ``p_moving`` (L,) before the frame, ages ``age_s`` (L,) [s], ``measured`` (L,) bool and the IMM
-    cycle's result ``res`` (model 0 static) select and weigh the points, their windows' gradient
-    matrices ``tensor`` (L, 3) take the along-edge part out (:func:`along_edge_covariance`);
-    ``S_odo`` (3, 3) is the step's per-step noise.
+    ``motion`` (3,) is the odometry's step; the tracks were predicted with the step ``factors``
+    correct it to (:func:`corrected_motion`). The L tracks' previous positions ``points_m`` (L, 2) [m],
+    probabilities of moving ``p_moving`` (L,) before the frame, ages ``age_s`` (L,) [s], ``measured``
+    (L,) bool and the IMM cycle's result ``res`` (model 0 static) select and weigh the points, their
+    windows' gradient matrices ``tensor`` (L, 3) take the along-edge part out
+    (:func:`along_edge_covariance`); ``S_odo`` (3, 3) is the step's per-step noise.
     """
     walk = np.array([params.scale_walk, params.scale_walk, params.yaw_bias_walk]) * (_prior_sigmas(params) > 0)
     C = factors.C + np.diag(walk * walk) * dt
@@ -215,6 +216,7 @@ def update_factors(
     if not np.any(D):
         return EgoFactors(c, C, factors.frames)
     pts = points_m[use]
+    used = corrected_motion(factors, motion)
     _, G = eq12_jacobians(pts, used)
     S = res.S[use, 0] - G @ S_odo @ G.transpose(0, 2, 1)  # the point's own noise, without the shared step noise
     if params.scale_edge_px > 0:
@@ -222,10 +224,10 @@ def update_factors(
     fit = frame_step_error(pts, res.y[use, 0], S, used, params.scale_huber, params.scale_tukey)
     if fit is None:
         return EgoFactors(c, C, factors.frames)
-    dm, Cdm = fit
-    z = used + dm  # the measured true step
+    # the measured true step used + dm less its prediction D(motion) c = used (the columns left out of D
+    # do not change the prediction): the innovation is the fitted step error
+    nu, Cdm = fit
     N = Cdm + S_odo
-    nu = z - motion_design(motion) @ c  # the columns left out of D do not change the prediction
     Sk = D @ C @ D.T + N
     d = float(np.sqrt(max(nu @ np.linalg.solve(Sk, nu), 0.0)))
     if d > params.scale_frame_huber:  # a frame far off the factors pulls by at most the Huber bound
