@@ -134,7 +134,14 @@ class FrontEnd:
         if data.shape[0] > self.params.max_colour_data:
             idx = np.linspace(0, data.shape[0] - 1, self.params.max_colour_data).astype(int)
             data = data[idx]
-        self.colours = ward_floor_colours(data, T_D=self.params.T_D, T_N=self.params.T_N)
+        self.colours = ward_floor_colours(
+            data,
+            T_D=self.params.T_D,
+            T_N=self.params.T_N,
+            robust_h=self.params.robust_h,
+            support=self.params.texture_support,
+            sigma_ref=self.max_sigma,
+        )
         if self.light is None:
             self.table = FloorDistanceTable.build(self.colours, d_max=2.0 * self.max_sigma)
         else:

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from probdet.errors import InputError, check_shape
+from probdet.floor.robust_stats import mcd_mean_cov, support_covariance
 
 __all__ = ["FloorColours", "ward_floor_colours", "floor_distance", "FloorDistanceTable"]
 
@@ -43,7 +44,16 @@ def _spread(points: np.ndarray, labels: np.ndarray, centres: np.ndarray) -> np.n
 
 
 def ward_floor_colours(
-    colours: np.ndarray, *, T_D: float, T_N: int, max_initial: int = 160, cov_floor: float = 4.0
+    colours: np.ndarray,
+    *,
+    T_D: float,
+    T_N: int,
+    max_initial: int = 160,
+    cov_floor: float = 4.0,
+    robust_h: float = 1.0,
+    support: float = 0.0,
+    sigma_ref: float = 8.0,
+    noise_var: float = 4.0,
 ) -> FloorColours:
     """Representative floor colours by the paper's clustering (eqs. 6-8).
 
@@ -70,6 +80,13 @@ def ward_floor_colours(
     cov_floor : float
         Added to the diagonal of every cluster covariance [8-bit units^2], so a uniform colour
         keeps a finite Mahalanobis distance (about one grey level of sensor noise, squared x 4).
+    robust_h : float
+        Share of each cluster's data its mean and covariance are estimated from (minimum covariance
+        determinant, :func:`probdet.floor.robust_stats.mcd_mean_cov`); 1 (default): the classical ones.
+    support : float
+        With ``support > 0``, each covariance becomes :func:`probdet.floor.robust_stats.support_covariance`'s
+        (the texture's support, of Mahalanobis radius ``support``, meets the threshold ``sigma_ref``,
+        the noise ``noise_var`` [8-bit units^2] keeps eq. 9's metric); 0 (default): eq. 9's covariance.
 
     Returns
     -------
@@ -177,9 +194,15 @@ def ward_floor_colours(
     means, cov_invs = [], []
     for k in reps_arr:  # loop over the few representative colours
         xs = x[labels == k]
-        cov = np.cov(xs, rowvar=False) if xs.shape[0] > 1 else np.zeros((3, 3))
+        if robust_h < 1.0 and xs.shape[0] >= 5:
+            mean, cov = mcd_mean_cov(xs, h=robust_h)
+        else:
+            mean = xs.mean(axis=0)
+            cov = np.cov(xs, rowvar=False) if xs.shape[0] > 1 else np.zeros((3, 3))
+        if support > 0:
+            cov = support_covariance(cov, support=support, sigma_ref=sigma_ref, noise_var=noise_var)
         cov = cov + cov_floor * np.eye(3)
-        means.append(xs.mean(axis=0))
+        means.append(mean)
         cov_invs.append(np.linalg.inv(cov))
     return FloorColours(mean=np.array(means), cov_inv=np.array(cov_invs), size=counts[reps_arr].astype(int))
 
