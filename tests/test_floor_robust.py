@@ -5,7 +5,7 @@ import pytest
 
 from probdet.errors import InputError
 from probdet.floor import FloorParams, floor_distance, ward_floor_colours
-from probdet.floor.robust_stats import mcd_mean_cov, support_covariance, support_radius
+from probdet.floor.robust_stats import mcd_mean_cov, support_covariance
 
 CLEAN_MU = np.array([150.0, 160.0, 155.0])
 CLEAN_COV = np.array([[30.0, 24.0, 20.0], [24.0, 32.0, 22.0], [20.0, 22.0, 28.0]])  # positive definite
@@ -78,21 +78,9 @@ def test_ward_learning_defaults_are_unchanged_and_options_tighten_the_floor():
     ref_cov = np.cov(x, rowvar=False) + 4.0 * np.eye(3)
     assert len(plain.mean) == 1
     assert np.allclose(plain.mean[0], x.mean(0)) and np.allclose(plain.cov_inv[0], np.linalg.inv(ref_cov))
-    # a quarter of this sample is highlight or shadow: the support holds 0.7 of it (the clean floor)
-    robust = ward_floor_colours(x, T_D=1e9, T_N=10, robust_h=0.75, support=0.7, sigma_ref=8.0)
+    robust = ward_floor_colours(x, T_D=1e9, T_N=10, robust_h=0.75, support=3.37, sigma_ref=8.0)
     dark = np.array([[75.0, 80.0, 78.0]])  # the floor at half its brightness: a floor-coloured trouser leg
     assert floor_distance(dark, plain)[0] < 8.0 < floor_distance(dark, robust)[0]
     assert np.median(floor_distance(x[:1500], robust)) < 3.0  # the clean floor stays floor
     with pytest.raises(InputError):
         FloorParams(robust_h=0.3)
-
-
-def test_support_radius_is_the_sample_quantile_and_near_the_chi_quantile_for_gaussian_texture():
-    rng = np.random.default_rng(4)
-    x = rng.multivariate_normal(CLEAN_MU, CLEAN_COV, 20000)
-    z = support_radius(x, CLEAN_MU, CLEAN_COV, share=0.99)
-    assert z == pytest.approx(3.368, rel=0.03)  # sqrt of chi2(3).ppf(0.99): the Gaussian texture's radius
-    d = np.sqrt(np.einsum("ni,ij,nj->n", x - CLEAN_MU, np.linalg.inv(CLEAN_COV), x - CLEAN_MU))
-    assert np.mean(d <= z) == pytest.approx(0.99, abs=0.001)
-    with pytest.raises(InputError):
-        support_radius(x, CLEAN_MU, CLEAN_COV, share=1.5)

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from probdet.errors import InputError, check_shape
-from probdet.floor.robust_stats import mcd_mean_cov, support_covariance, support_radius
+from probdet.floor.robust_stats import mcd_mean_cov, support_covariance
 
 __all__ = ["FloorColours", "ward_floor_colours", "floor_distance", "FloorDistanceTable"]
 
@@ -84,10 +84,9 @@ def ward_floor_colours(
         Share of each cluster's data its mean and covariance are estimated from (minimum covariance
         determinant, :func:`probdet.floor.robust_stats.mcd_mean_cov`); 1 (default): the classical ones.
     support : float
-        With ``support`` in (0, 1], each covariance becomes :func:`probdet.floor.robust_stats.support_covariance`'s:
-        the ellipsoid holding that share of the cluster's data (the texture's support) meets the
-        threshold ``sigma_ref``, the noise ``noise_var`` [8-bit units^2] keeps eq. 9's metric;
-        0 (default): eq. 9's covariance.
+        With ``support > 0``, each covariance becomes :func:`probdet.floor.robust_stats.support_covariance`'s
+        (the texture's support, of Mahalanobis radius ``support``, meets the threshold ``sigma_ref``,
+        the noise ``noise_var`` [8-bit units^2] keeps eq. 9's metric); 0 (default): eq. 9's covariance.
 
     Returns
     -------
@@ -201,8 +200,7 @@ def ward_floor_colours(
             mean = xs.mean(axis=0)
             cov = np.cov(xs, rowvar=False) if xs.shape[0] > 1 else np.zeros((3, 3))
         if support > 0:
-            z = support_radius(xs, mean, cov, share=support)
-            cov = support_covariance(cov, support=z, sigma_ref=sigma_ref, noise_var=noise_var)
+            cov = support_covariance(cov, support=support, sigma_ref=sigma_ref, noise_var=noise_var)
         cov = cov + cov_floor * np.eye(3)
         means.append(mean)
         cov_invs.append(np.linalg.inv(cov))

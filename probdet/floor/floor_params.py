@@ -24,13 +24,13 @@ class FloorParams:
     # tracking window, so that no tracked window reaches past the rim
     robust_h: float = 1.0  # share of the free-floor colours eq. 9's statistics come from (minimum covariance
     # determinant, floor/robust_stats.py) [1]; 1: the classical mean and covariance (the paper's)
-    texture_support: float = 0.0  # share of the free-floor colours in the floor texture's support, which is put
-    # at the scan's start threshold (floor/robust_stats.py) [1]; 0: eq. 9's covariance as learned (the paper's)
+    texture_support: float = 0.0  # Mahalanobis radius of the floor texture's support, put at the scan's start
+    # threshold (floor/robust_stats.py) [1]; 0: eq. 9's covariance as learned (the paper's)
 
     def __post_init__(self) -> None:
         if self.T_D <= 0 or self.T_N < 1 or self.p < 1 or self.n_rays < 8 or self.max_colour_data < 10:
             raise InputError("floor parameters need T_D > 0, T_N >= 1, p >= 1, n_rays >= 8, max_colour_data >= 10")
-        if not (0.5 < self.robust_h <= 1.0 and 0.0 <= self.texture_support <= 1.0):
-            raise InputError(f"need 0.5 < robust_h={self.robust_h} <= 1 and 0 <= texture_support={self.texture_support} <= 1")
+        if not 0.5 < self.robust_h <= 1.0 or self.texture_support < 0:
+            raise InputError(f"need 0.5 < robust_h={self.robust_h} <= 1 and texture_support={self.texture_support} >= 0")
         if self.edge_margin_px < 0:
             raise InputError(f"edge_margin_px={self.edge_margin_px} must be >= 0")

@@ -26,7 +26,7 @@ from scipy.stats import chi2
 
 from probdet.errors import InputError
 
-__all__ = ["mcd_mean_cov", "support_radius", "support_covariance"]
+__all__ = ["mcd_mean_cov", "support_covariance"]
 
 
 def _mean_cov(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -115,18 +115,6 @@ def mcd_mean_cov(
     return _mean_cov(x[inliers])
 
 
-def support_radius(data: np.ndarray, mean: np.ndarray, cov: np.ndarray, *, share: float) -> float:
-    """Mahalanobis radius [1] of the ellipsoid of (mean, cov) that holds ``share`` of ``data`` (N, p).
-
-    The support of the floor's texture as the sample shows it: heavy-tailed texture (speckle) or a
-    brightness gradient across the sample gets a wider radius than a Gaussian's quantile would give.
-    """
-    if not 0.0 < share <= 1.0:
-        raise InputError(f"support share={share} must be in (0, 1]")
-    d2 = _mahalanobis2(np.asarray(data, dtype=float), np.asarray(mean, dtype=float), np.asarray(cov, dtype=float), 1e-6)
-    return float(np.sqrt(np.quantile(d2, share)))
-
-
 def support_covariance(cov: np.ndarray, *, support: float, sigma_ref: float, noise_var: float) -> np.ndarray:
     """Eq. 9's covariance with the floor's texture support at distance ``sigma_ref`` (module docstring).
 
@@ -136,7 +124,7 @@ def support_covariance(cov: np.ndarray, *, support: float, sigma_ref: float, noi
         The floor's colour covariance (texture and noise) [8-bit units^2].
     support : float
         Mahalanobis radius z of the texture's support in its own spread [1], e.g. 3.37 (the 0.99
-        quantile of a 3-dof chi distribution), or :func:`support_radius` of the sample.
+        quantile of a 3-dof chi distribution).
     sigma_ref : float
         The eq. 9 threshold that the support edge is to meet: the scan's start threshold [1].
     noise_var : float
