@@ -60,9 +60,11 @@ def main() -> None:
         if frame.index == 0:
             mask = free_space_pixels(cam, fe.free_space.x, fe.free_space.y, frame.image.shape[:2])
             data = frame.image[mask].astype(float)
-            print(f"free-space sample: {data.shape[0]} px, mean {np.round(data.mean(0), 1)}, 1-sigma along the "
-                  f"eigenvectors {np.round(np.sqrt(np.linalg.eigvalsh(np.cov(data.T))), 1)}")
-            for mu, ci in zip(fe.colours.mean, fe.colours.cov_inv):
+            print(
+                f"free-space sample: {data.shape[0]} px, mean {np.round(data.mean(0), 1)}, 1-sigma along the "
+                f"eigenvectors {np.round(np.sqrt(np.linalg.eigvalsh(np.cov(data.T))), 1)}"
+            )
+            for mu, ci in zip(fe.colours.mean, fe.colours.cov_inv, strict=True):
                 sd = np.sqrt(np.linalg.eigvalsh(np.linalg.inv(ci)))
                 print(f"  learned floor colour {np.round(mu, 1)}, 1-sigma {np.round(sd, 1)}")
         if frame.index % a.every:
@@ -87,11 +89,15 @@ def main() -> None:
     run_sequence(seq, "probabilistic", params, on_frame=keep)
     x = np.concatenate(looks) if looks else np.zeros((0, 5))
     none = x[:, 1] > 0
-    print(f"person rays looked at: {len(x)}; boundary at the person {int(x[:, 0].sum())}, none on the ray "
-          f"{int(none.sum())}, short of the person {int(x[:, 2].sum())}")
+    print(
+        f"person rays looked at: {len(x)}; boundary at the person {int(x[:, 0].sum())}, none on the ray "
+        f"{int(none.sum())}, short of the person {int(x[:, 2].sum())}"
+    )
     if none.any():
-        print(f"  rays with none: median eq. 9 distance of the person's pixels {np.median(x[none, 3]):.2f}, "
-              f"median threshold {np.median(x[none, 4]):.2f}")
+        print(
+            f"  rays with none: median eq. 9 distance of the person's pixels {np.median(x[none, 3]):.2f}, "
+            f"median threshold {np.median(x[none, 4]):.2f}"
+        )
 
 
 if __name__ == "__main__":

@@ -31,6 +31,8 @@ class FloorParams:
         if self.T_D <= 0 or self.T_N < 1 or self.p < 1 or self.n_rays < 8 or self.max_colour_data < 10:
             raise InputError("floor parameters need T_D > 0, T_N >= 1, p >= 1, n_rays >= 8, max_colour_data >= 10")
         if not 0.5 < self.robust_h <= 1.0 or self.texture_support < 0:
-            raise InputError(f"need 0.5 < robust_h={self.robust_h} <= 1 and texture_support={self.texture_support} >= 0")
+            raise InputError(
+                f"need 0.5 < robust_h={self.robust_h} <= 1 and texture_support={self.texture_support} >= 0"
+            )
         if self.edge_margin_px < 0:
             raise InputError(f"edge_margin_px={self.edge_margin_px} must be >= 0")
