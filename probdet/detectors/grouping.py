@@ -11,7 +11,16 @@ __all__ = ["group_points"]
 
 
 def group_points(
-    points_robot_m: np.ndarray, scores: np.ndarray, *, max_gap_rad: float, min_points: int = 1, max_gap_m: float = 0.0
+    points_robot_m: np.ndarray,
+    scores: np.ndarray,
+    *,
+    max_gap_rad: float,
+    min_points: int = 1,
+    max_gap_m: float = 0.0,
+    max_link_m: float = 0.0,
+    contact_m: float = 0.0,
+    flank_rad: float = 0.0,
+    flank_m: float = 0.5,
 ) -> list[Detection]:
     """Single-linkage grouping of moving points by bearing around the robot origin.
 
@@ -21,6 +30,17 @@ def group_points(
     legs are more than ``max_gap_rad`` apart in bearing). A group's bearing is the circular mean of its
     points' bearings, its range that of its nearest point, its foot point ``range * (cos, sin)``
     of the bearing, and its score the largest point score.
+
+    A person's floor contact spans at most a few tenths of a metre: with ``max_link_m > 0`` two
+    neighbours in bearing join only when their floor points are also at most that far apart, so
+    that a person and the farther background on the next rays (which the person uncovers and
+    covers, or which its upper body hides), or two people side by side, are separate groups. With
+    ``contact_m > 0`` a group's bearing is the circular mean of its contact only: the points at
+    most ``contact_m`` farther than its nearest point (the background beside a person lies farther
+    along the rays and would pull a centroid off the person).
+    With ``flank_rad > 0`` a group is dropped when one of its points lies within ``flank_rad`` in
+    bearing of a point of another group whose contact is more than ``flank_m`` nearer: the
+    boundary beside a nearer moving person (what its silhouette sweeps over), not a mover itself.
 
     Parameters
     ----------
@@ -32,6 +52,16 @@ def group_points(
         Largest bearing gap inside a group [rad] (paper: 10 degrees).
     min_points : int
         Groups with fewer points are dropped.
+    max_gap_m : float
+        Neighbours in bearing this close on the floor also join [m]; 0: off.
+    max_link_m : float
+        Neighbours farther apart than this on the floor never join [m]; 0: off.
+    contact_m : float
+        Depth band behind a group's nearest point that gives its bearing [m]; 0: all its points.
+    flank_rad : float
+        Bearing reach of a nearer group over a farther one [rad]; 0: off.
+    flank_m : float
+        How much nearer that group's contact must be [m].
 
     Returns
     -------
@@ -57,12 +87,16 @@ def group_points(
     gaps[:-1] = b[1:] - b[:-1]
     gaps[-1] = b[0] + 2.0 * np.pi - b[-1]
     linked = gaps <= max_gap_rad
-    if max_gap_m > 0:
+    if max_gap_m > 0 or max_link_m > 0:
         ps = p[order]
         step = np.empty_like(ps)
         step[:-1] = ps[1:] - ps[:-1]
         step[-1] = ps[0] - ps[-1]
-        linked |= np.hypot(step[:, 0], step[:, 1]) <= max_gap_m
+        dist = np.hypot(step[:, 0], step[:, 1])  # floor distance to the next point in bearing [m]
+        if max_gap_m > 0:
+            linked |= dist <= max_gap_m
+        if max_link_m > 0:
+            linked &= dist <= max_link_m
     # a group starts where the link before a point is missing (for the first point: the seam);
     # rotate the sorted points so that a start comes first: groups are then contiguous runs
     starts = np.empty(n, dtype=bool)
@@ -76,13 +110,26 @@ def group_points(
     at = np.flatnonzero(starts)
     counts = np.diff(at, append=n)
     bo = bearing[order]
-    mean_b = wrap_angle_rad(np.arctan2(np.add.reduceat(np.sin(bo), at), np.add.reduceat(np.cos(bo), at)))
     near = np.minimum.reduceat(rng[order], at)
+    weight = np.ones(n)
+    if contact_m > 0:  # only the contact: the points within contact_m of the group's nearest one
+        weight = (rng[order] <= np.repeat(near, counts) + contact_m).astype(float)
+    mean_b = wrap_angle_rad(
+        np.arctan2(np.add.reduceat(weight * np.sin(bo), at), np.add.reduceat(weight * np.cos(bo), at))
+    )
     best = np.maximum.reduceat(s[order], at)
+    keep = counts >= min_points
+    if flank_rad > 0 and at.size > 1:
+        gid = np.repeat(np.arange(at.size), counts)  # group of each point, in the rotated order
+        apart = np.abs(wrap_angle_rad(bo[:, None] - bo[None, :])) <= flank_rad
+        nearer = near[gid][None, :] < near[gid][:, None] - flank_m  # (i, j): j's group is nearer than i's
+        behind = np.zeros(at.size, dtype=bool)
+        np.logical_or.at(behind, gid, (apart & nearer).any(1))
+        keep &= ~behind
     xs, ys = near * np.cos(mean_b), near * np.sin(mean_b)
     dets = [
         Detection(bearing_rad=float(mb), range_m=float(r), x_m=float(x), y_m=float(y), score=float(sc))
-        for mb, r, x, y, sc, c in zip(mean_b, near, xs, ys, best, counts, strict=True)
-        if c >= min_points
+        for mb, r, x, y, sc, k in zip(mean_b, near, xs, ys, best, keep, strict=True)
+        if k
     ]
     return sorted(dets, key=lambda d: d.bearing_rad)

@@ -252,6 +252,10 @@ class ProbabilisticDetector:
             max_gap_rad=np.radians(g.group_deg),
             min_points=g.min_points,
             max_gap_m=g.group_m,
+            max_link_m=g.link_max_m,
+            contact_m=g.contact_m,
+            flank_rad=np.radians(g.flank_deg),
+            flank_m=g.flank_m,
         )
         usable = red.found.copy()
         if p.tracks.occlusion_jump_px > 0 and p.tracks.occlusion_gate:

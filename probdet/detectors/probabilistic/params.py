@@ -170,6 +170,13 @@ class Grouping:
     group_deg: float = 10.0  # moving points this close in bearing group [deg]
     group_m: float = 0.8  # moving points this close on the floor also group: one person's legs [m]
     min_points: int = 1  # points a group needs to be a detection
+    link_max_m: float = 0.0  # neighbours farther apart on the floor never group: a person's footprint [m]; 0: off
+    contact_m: float = 0.0  # a group's bearing from its points this close behind its nearest one [m]; 0: all
+    flank_deg: float = 0.0  # a group this close in bearing to a nearer group's points is its background [deg]; 0: off
+    flank_m: float = 0.5  # how much nearer that group's contact must be [m]
+
+    def __post_init__(self) -> None:
+        _non_negative(self, "group_m", "link_max_m", "contact_m", "flank_deg", "flank_m")
 
 
 @dataclass(frozen=True, slots=True)
