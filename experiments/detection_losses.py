@@ -50,9 +50,10 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from detection_loss_tables import print_tables  # noqa: E402
-from paper_false_alarms import CATS, group_labels, point_categories  # noqa: E402
+from paper_false_alarms import CATS, point_categories  # noqa: E402
 
 from probdet.detectors.base import Detection, make_detector  # noqa: E402
+from probdet.detectors.grouping import group_points_labelled  # noqa: E402
 from probdet.detectors.paper import MOVING, UNKNOWN  # noqa: E402
 from probdet.detectors.run_on_source import method_config, run_sequence  # noqa: E402
 from probdet.errors import InputError  # noqa: E402
@@ -237,19 +238,15 @@ def _miss_cause(k, a_idx, g, truth, slots, scan_px, scan_hi_px, dets_k, groups_k
 
 def _groups(points_m: np.ndarray, found: list[Detection], params) -> np.ndarray:
     """Detection index (M,) of each moving point (-1: dropped with its group), as the detector grouped them."""
-    bearing = np.arctan2(points_m[:, 1], points_m[:, 0])
     g = params.grouping
-    lab = group_labels(bearing, np.radians(g.group_deg), points_m, g.group_m)
-    n = int(lab.max()) + 1 if lab.size else 0
-    counts = np.bincount(lab, minlength=n)
-    means = np.array([np.arctan2(np.sin(bearing[lab == q]).sum(), np.cos(bearing[lab == q]).sum()) for q in range(n)])
-    kept = np.flatnonzero(counts >= g.min_points)
-    order = kept[np.argsort(wrap_angle_rad(means[kept]))] if kept.size else kept
-    if len(order) != len(found) or not np.allclose([d.bearing_rad for d in found], wrap_angle_rad(means[order])):
+    dets, labels = group_points_labelled(
+        points_m, np.ones(points_m.shape[0]), max_gap_rad=np.radians(g.group_deg), min_points=g.min_points,
+        max_gap_m=g.group_m, max_link_m=g.link_max_m, contact_m=g.contact_m, flank_rad=np.radians(g.flank_deg),
+        flank_m=g.flank_m,
+    )  # fmt: skip
+    if len(dets) != len(found) or not np.allclose([d.bearing_rad for d in found], [d.bearing_rad for d in dets]):
         raise RuntimeError("the moving points do not regroup into the detector's detections")
-    to_det = np.full(n, -1)
-    to_det[order] = np.arange(len(order))
-    return to_det[lab]
+    return labels
 
 
 def account_seed(seq_dir: Path, cell_dir: Path, method: str, params: dict, seed: int, a) -> dict:

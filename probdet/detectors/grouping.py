@@ -2,15 +2,22 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from probdet.detectors.base import Detection
 from probdet.geometry import wrap_angle_rad
 
-__all__ = ["group_points"]
+__all__ = ["group_points", "group_points_labelled"]
 
 
-def group_points(
+def group_points(points_robot_m: np.ndarray, scores: np.ndarray, **kwargs: Any) -> list[Detection]:
+    """The detections of :func:`group_points_labelled` (the same keywords), without the point labels."""
+    return group_points_labelled(points_robot_m, scores, **kwargs)[0]
+
+
+def group_points_labelled(
     points_robot_m: np.ndarray,
     scores: np.ndarray,
     *,
@@ -21,7 +28,7 @@ def group_points(
     contact_m: float = 0.0,
     flank_rad: float = 0.0,
     flank_m: float = 0.5,
-) -> list[Detection]:
+) -> tuple[list[Detection], np.ndarray]:
     """Single-linkage grouping of moving points by bearing around the robot origin.
 
     Points whose bearings are within ``max_gap_rad`` of their neighbour in bearing join one
@@ -67,6 +74,8 @@ def group_points(
     -------
     list of Detection
         Sorted by bearing.
+    ndarray of int, shape (N,)
+        Each point's detection in that list, -1 where its group was dropped.
 
     Examples
     --------
@@ -78,7 +87,7 @@ def group_points(
     s = np.asarray(scores, dtype=float)
     n = p.shape[0]
     if n == 0:
-        return []
+        return [], np.zeros(0, dtype=int)
     bearing = np.arctan2(p[:, 1], p[:, 0])
     rng = np.hypot(p[:, 0], p[:, 1])
     order = np.argsort(bearing)
@@ -119,17 +128,24 @@ def group_points(
     )
     best = np.maximum.reduceat(s[order], at)
     keep = counts >= min_points
+    gid = np.repeat(np.arange(at.size), counts)  # group of each point, in the rotated order
     if flank_rad > 0 and at.size > 1:
-        gid = np.repeat(np.arange(at.size), counts)  # group of each point, in the rotated order
         apart = np.abs(wrap_angle_rad(bo[:, None] - bo[None, :])) <= flank_rad
         nearer = near[gid][None, :] < near[gid][:, None] - flank_m  # (i, j): j's group is nearer than i's
         behind = np.zeros(at.size, dtype=bool)
         np.logical_or.at(behind, gid, (apart & nearer).any(1))
         keep &= ~behind
     xs, ys = near * np.cos(mean_b), near * np.sin(mean_b)
+    kept = np.flatnonzero(keep)
+    kept = kept[np.argsort(mean_b[kept], kind="stable")]
     dets = [
-        Detection(bearing_rad=float(mb), range_m=float(r), x_m=float(x), y_m=float(y), score=float(sc))
-        for mb, r, x, y, sc, k in zip(mean_b, near, xs, ys, best, keep, strict=True)
-        if k
+        Detection(
+            bearing_rad=float(mean_b[q]), range_m=float(near[q]), x_m=float(xs[q]), y_m=float(ys[q]), score=float(best[q])
+        )
+        for q in kept
     ]
-    return sorted(dets, key=lambda d: d.bearing_rad)
+    to_det = np.full(at.size, -1)
+    to_det[kept] = np.arange(kept.size)
+    labels = np.empty(n, dtype=int)
+    labels[order] = to_det[gid]
+    return dets, labels
