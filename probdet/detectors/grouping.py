@@ -140,7 +140,11 @@ def group_points_labelled(
     kept = kept[np.argsort(mean_b[kept], kind="stable")]
     dets = [
         Detection(
-            bearing_rad=float(mean_b[q]), range_m=float(near[q]), x_m=float(xs[q]), y_m=float(ys[q]), score=float(best[q])
+            bearing_rad=float(mean_b[q]),
+            range_m=float(near[q]),
+            x_m=float(xs[q]),
+            y_m=float(ys[q]),
+            score=float(best[q]),
         )
         for q in kept
     ]
