@@ -241,8 +241,8 @@ def _groups(points_m: np.ndarray, found: list[Detection], params) -> np.ndarray:
     g = params.grouping
     dets, labels = group_points_labelled(
         points_m, np.ones(points_m.shape[0]), max_gap_rad=np.radians(g.group_deg), min_points=g.min_points,
-        max_gap_m=g.group_m, max_link_m=g.link_max_m, contact_m=g.contact_m, flank_rad=np.radians(g.flank_deg),
-        flank_m=g.flank_m,
+        max_gap_m=g.group_m, max_link_m=g.link_max_m, max_extent_m=g.extent_max_m, contact_m=g.contact_m,
+        flank_reach_m=g.flank_reach_m, flank_m=g.flank_m,
     )  # fmt: skip
     if len(dets) != len(found) or not np.allclose([d.bearing_rad for d in found], [d.bearing_rad for d in dets]):
         raise RuntimeError("the moving points do not regroup into the detector's detections")

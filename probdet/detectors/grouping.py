@@ -17,6 +17,40 @@ def group_points(points_robot_m: np.ndarray, scores: np.ndarray, **kwargs: Any) 
     return group_points_labelled(points_robot_m, scores, **kwargs)[0]
 
 
+def _group_ids(linked: np.ndarray) -> np.ndarray:
+    """Group (N,) of each point in bearing order from the links (N,) to the next (the last to the first)."""
+    starts = ~np.roll(linked, 1)  # a point starts a group when the link before it is missing
+    n_groups = max(int(np.count_nonzero(starts)), 1)
+    return (np.cumsum(starts) - 1) % n_groups  # points before the first start close the last group
+
+
+def _split_wide(ps: np.ndarray, dist: np.ndarray, linked: np.ndarray, max_extent_m: float) -> np.ndarray:
+    """``linked`` (N,) with the longest link of every group wider than ``max_extent_m`` cut, until none is.
+
+    ``ps`` (N, 2) are the points in bearing order [m], ``dist`` (N,) and ``linked`` (N,) the floor
+    distance and the link from each to the next (the last to the first). A pass cuts one link in
+    every wide group at once; a group wider than one person holds at least two people.
+    """
+    linked = linked.copy()
+    n = ps.shape[0]
+    span = np.hypot(ps[:, None, 0] - ps[None, :, 0], ps[:, None, 1] - ps[None, :, 1])  # (N, N) [m]
+    for _ in range(n):
+        gid = _group_ids(linked)
+        n_groups = int(gid.max()) + 1
+        row = np.where(gid[:, None] == gid[None, :], span, 0.0).max(axis=1)
+        extent = np.zeros(n_groups)
+        np.maximum.at(extent, gid, row)
+        cut = linked & (extent[gid] > max_extent_m)  # links inside a wide group
+        if not cut.any():
+            break
+        k = np.flatnonzero(cut)
+        k = k[np.lexsort((dist[k], gid[k]))]  # by group, the longest link last
+        last = np.ones(k.size, dtype=bool)
+        last[:-1] = gid[k][1:] != gid[k][:-1]
+        linked[k[last]] = False
+    return linked
+
+
 def group_points_labelled(
     points_robot_m: np.ndarray,
     scores: np.ndarray,
@@ -25,8 +59,9 @@ def group_points_labelled(
     min_points: int = 1,
     max_gap_m: float = 0.0,
     max_link_m: float = 0.0,
+    max_extent_m: float = 0.0,
     contact_m: float = 0.0,
-    flank_rad: float = 0.0,
+    flank_reach_m: float = 0.0,
     flank_m: float = 0.5,
 ) -> tuple[list[Detection], np.ndarray]:
     """Single-linkage grouping of moving points by bearing around the robot origin.
@@ -38,16 +73,18 @@ def group_points_labelled(
     points' bearings, its range that of its nearest point, its foot point ``range * (cos, sin)``
     of the bearing, and its score the largest point score.
 
-    A person's floor contact spans at most a few tenths of a metre: with ``max_link_m > 0`` two
-    neighbours in bearing join only when their floor points are also at most that far apart, so
-    that a person and the farther background on the next rays (which the person uncovers and
-    covers, or which its upper body hides), or two people side by side, are separate groups. With
-    ``contact_m > 0`` a group's bearing is the circular mean of its contact only: the points at
-    most ``contact_m`` farther than its nearest point (the background beside a person lies farther
-    along the rays and would pull a centroid off the person).
-    With ``flank_rad > 0`` a group is dropped when one of its points lies within ``flank_rad`` in
-    bearing of a point of another group whose contact is more than ``flank_m`` nearer: the
-    boundary beside a nearer moving person (what its silhouette sweeps over), not a mover itself.
+    Options for a person's footprint (measured on the randomised scenes: none helps, all off by
+    default; docs/probabilistic.md "Grouping at movers"). With ``max_link_m > 0`` two neighbours in
+    bearing join only when their floor points are also at most that far apart (a person and the
+    farther background on the next rays, or two people side by side, are then separate groups).
+    With ``max_extent_m > 0`` a group wider than that on the floor (more than one person's stride)
+    is cut at its longest link until none is. With ``contact_m > 0`` a group's bearing is the
+    circular mean of its contact only: the points at most ``contact_m`` farther than its nearest
+    point (the background beside a person lies farther along the rays). With ``flank_reach_m > 0``
+    a group is dropped when one of its points lies within ``flank_reach_m`` across the line of
+    sight (bearing difference times the nearer range) of a point of another group whose contact is
+    more than ``flank_m`` nearer: the boundary beside a nearer moving person (its arms and body,
+    wider than its legs, or the background they cover and uncover), not a mover itself.
 
     Parameters
     ----------
@@ -63,10 +100,12 @@ def group_points_labelled(
         Neighbours in bearing this close on the floor also join [m]; 0: off.
     max_link_m : float
         Neighbours farther apart than this on the floor never join [m]; 0: off.
+    max_extent_m : float
+        A group wider than this on the floor is split at its longest link, until none is [m]; 0: off.
     contact_m : float
         Depth band behind a group's nearest point that gives its bearing [m]; 0: all its points.
-    flank_rad : float
-        Bearing reach of a nearer group over a farther one [rad]; 0: off.
+    flank_reach_m : float
+        Reach of a nearer group's points across the line of sight over a farther group [m]; 0: off.
     flank_m : float
         How much nearer that group's contact must be [m].
 
@@ -96,7 +135,7 @@ def group_points_labelled(
     gaps[:-1] = b[1:] - b[:-1]
     gaps[-1] = b[0] + 2.0 * np.pi - b[-1]
     linked = gaps <= max_gap_rad
-    if max_gap_m > 0 or max_link_m > 0:
+    if max_gap_m > 0 or max_link_m > 0 or max_extent_m > 0:
         ps = p[order]
         step = np.empty_like(ps)
         step[:-1] = ps[1:] - ps[:-1]
@@ -106,6 +145,8 @@ def group_points_labelled(
             linked |= dist <= max_gap_m
         if max_link_m > 0:
             linked &= dist <= max_link_m
+        if max_extent_m > 0 and n > 1:
+            linked = _split_wide(ps, dist, linked, max_extent_m)
     # a group starts where the link before a point is missing (for the first point: the seam);
     # rotate the sorted points so that a start comes first: groups are then contiguous runs
     starts = np.empty(n, dtype=bool)
@@ -129,8 +170,8 @@ def group_points_labelled(
     best = np.maximum.reduceat(s[order], at)
     keep = counts >= min_points
     gid = np.repeat(np.arange(at.size), counts)  # group of each point, in the rotated order
-    if flank_rad > 0 and at.size > 1:
-        apart = np.abs(wrap_angle_rad(bo[:, None] - bo[None, :])) <= flank_rad
+    if flank_reach_m > 0 and at.size > 1:
+        apart = np.abs(wrap_angle_rad(bo[:, None] - bo[None, :])) * near[gid][None, :] <= flank_reach_m
         nearer = near[gid][None, :] < near[gid][:, None] - flank_m  # (i, j): j's group is nearer than i's
         behind = np.zeros(at.size, dtype=bool)
         np.logical_or.at(behind, gid, (apart & nearer).any(1))

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from probdet.detectors.grouping import group_points
+from probdet.detectors.grouping import group_points, group_points_labelled
 
 
 def _polar(deg, rng_m):
@@ -40,11 +40,11 @@ def test_the_bearing_comes_from_the_contact_not_the_background():
 
 def test_the_flank_behind_a_nearer_group_is_dropped_and_a_lone_far_group_kept():
     pts, s = _person_and_wall_base()
-    dets = group_points(pts, s, max_gap_rad=np.radians(10), max_link_m=0.6, flank_rad=np.radians(2.0), flank_m=0.5)
+    dets = group_points(pts, s, max_gap_rad=np.radians(10), max_link_m=0.6, flank_reach_m=0.07, flank_m=0.5)
     assert len(dets) == 1 and dets[0].range_m == pytest.approx(2.0)
     far = _polar(np.arange(40, 46), 3.5)  # the same wall base, away from any person: a group of its own
     both = np.concatenate([pts, far])
-    dets = group_points(both, np.ones(19), max_gap_rad=np.radians(10), max_link_m=0.6, flank_rad=np.radians(2.0))
+    dets = group_points(both, np.ones(19), max_gap_rad=np.radians(10), max_link_m=0.6, flank_reach_m=0.07)
     assert sorted(round(np.degrees(d.bearing_rad), 6) for d in dets) == [0.0, 42.5]
 
 
@@ -99,3 +99,23 @@ def test_capped_contact_grouping_matches_a_union_find_reference(rng):
         for d, (mean, near) in zip(got, ref, strict=True):
             assert abs(np.angle(np.exp(1j * (d.bearing_rad - mean)))) < 1e-9
             assert d.range_m == pytest.approx(near)
+
+
+def test_a_group_wider_than_a_person_is_cut_and_one_stride_is_not():
+    # two people at 1.2 m, 0.66 m apart at their nearest contacts: group_m joins them into a group 1.2 m wide
+    a, b = _polar(np.arange(-30, -15), 1.2), _polar(np.arange(16, 31), 1.2)
+    pts = np.concatenate([a, b])
+    assert len(group_points(pts, np.ones(30), max_gap_rad=np.radians(10), max_gap_m=0.8)) == 1
+    dets = group_points(pts, np.ones(30), max_gap_rad=np.radians(10), max_gap_m=0.8, max_extent_m=1.0)
+    assert sorted(round(np.degrees(d.bearing_rad), 6) for d in dets) == [-23.0, 23.0]
+    # one person's two feet at the ends of a 0.7 m stride across the line of sight at 1.5 m: one group
+    feet = np.concatenate([_polar([-14.0, -13.0], 1.5), _polar([13.0, 14.0], 1.5)])
+    dets = group_points(feet, np.ones(4), max_gap_rad=np.radians(10), max_gap_m=0.8, max_extent_m=1.0)
+    assert len(dets) == 1 and abs(dets[0].bearing_rad) < 1e-9
+
+
+def test_labels_name_each_points_detection():
+    pts, s = _person_and_wall_base()
+    dets, labels = group_points_labelled(pts, s, max_gap_rad=np.radians(10), max_link_m=0.6, flank_reach_m=0.07)
+    assert len(dets) == 1
+    np.testing.assert_array_equal(labels, [0] * 7 + [-1] * 6)

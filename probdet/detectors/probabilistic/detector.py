@@ -253,8 +253,9 @@ class ProbabilisticDetector:
             min_points=g.min_points,
             max_gap_m=g.group_m,
             max_link_m=g.link_max_m,
+            max_extent_m=g.extent_max_m,
             contact_m=g.contact_m,
-            flank_rad=np.radians(g.flank_deg),
+            flank_reach_m=g.flank_reach_m,
             flank_m=g.flank_m,
         )
         usable = red.found.copy()
@@ -274,6 +275,12 @@ class ProbabilisticDetector:
             usable &= ~self.front.beside_nearer(
                 red.boundary_uv, red.found, window_px=p.lk.window_px, jump_px=p.tracks.occlusion_jump_px
             )
+        if p.tracks.mover_occlusion:  # the background a moving person covers and uncovers is not a contact
+            usable &= ~beside_nearer_surface(
+                camera, red.boundary_uv, red.points_m, red.found, window_px=p.lk.window_px,
+                pixel_sigma=self.pixel_sigma, radial_sigma_px=p.measurement.radial_sigma_px, gate=self.gate_1,
+                moving=~self._moving_rays(pixels[moving]),
+            )  # fmt: skip
         self.bank = renew(
             update,
             camera,

@@ -121,6 +121,7 @@ class TrackRules:
     occlusion_gate: bool = False  # that test by the chi-square gate on the floor ranges (junction.py), not jump_px
     occlusion_confidence: float = 0.95  # confidence of that gate (1 dof) [1]
     occlusion_static_only: bool = False  # only static contacts (not the moving points' rays) make junctions
+    mover_occlusion: bool = False  # no track where the contact lies beside a nearer MOVING contact (by that gate)
     jump_gate: bool = False  # a track ends where the contact on its ray jumps in depth by that gate (junction.py)
     max_age_s: float = 10.0  # tracks are re-seeded at least this often [s]
     rim_window_px: int = 7  # odd Lucas-Kanade window of points whose main window would cross the rim [px]; 0: none
@@ -171,12 +172,13 @@ class Grouping:
     group_m: float = 0.8  # moving points this close on the floor also group: one person's legs [m]
     min_points: int = 1  # points a group needs to be a detection
     link_max_m: float = 0.0  # neighbours farther apart on the floor never group: a person's footprint [m]; 0: off
+    extent_max_m: float = 0.0  # a group wider than this on the floor is cut at its longest link [m]; 0: off
     contact_m: float = 0.0  # a group's bearing from its points this close behind its nearest one [m]; 0: all
-    flank_deg: float = 0.0  # a group this close in bearing to a nearer group's points is its background [deg]; 0: off
+    flank_reach_m: float = 0.0  # a group this near across the line of sight to a nearer one is its flank [m]; 0: off
     flank_m: float = 0.5  # how much nearer that group's contact must be [m]
 
     def __post_init__(self) -> None:
-        _non_negative(self, "group_m", "link_max_m", "contact_m", "flank_deg", "flank_m")
+        _non_negative(self, "group_m", "link_max_m", "extent_max_m", "contact_m", "flank_reach_m", "flank_m")
 
 
 @dataclass(frozen=True, slots=True)
