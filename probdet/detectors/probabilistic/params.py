@@ -12,7 +12,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 from probdet.errors import InputError
 from probdet.floor import FloorLight, FloorParams
@@ -129,7 +129,7 @@ class TrackRules:
     # take the affine term of the static motion field out of the tracker output (motion_field.py): of the
     # step's rotation, exact at every height ("turn"), of the whole step on a floor ("floor"), or not ("off",
     # default: "turn" costs the headline's p5 0.008 F, docs/probabilistic.md "Turning")
-    centre_motion: str = "off"
+    centre_motion: Literal["off", "turn", "floor"] = "off"
     gain_compensation: bool = True  # track on the previous image times the global gain between frames
     history: int = 4  # frames the front end keeps (only the previous one is used)
 
