@@ -104,12 +104,9 @@ def edge_process_noise(
     positive semi-definite). ``S_odo`` (3, 3) is the odometry step's covariance, ``mount`` (2,) [m] the
     mirror axis in the robot frame.
     """
-    th = float(motion[2])
-    c, sn = np.cos(th), np.sin(th)
-    gx = -sn * points[:, 0] - c * points[:, 1]  # eq. 12's rotation column R' p
-    gy = c * points[:, 0] - sn * points[:, 1]
-    mx, my = float(mount[0]), float(mount[1])
-    ax, ay = -sn * mx - c * my, c * mx - sn * my  # R' mount: G_e's rotation column is g + m a
+    _, G = eq12_jacobians(np.vstack([points, np.reshape(mount, (1, 2))]), motion)
+    gx, gy = G[:-1, 0, 2], G[:-1, 1, 2]  # eq. 12's rotation column R' p
+    ax, ay = G[-1, 0, 2], G[-1, 1, 2]  # R' mount: G_e's rotation column is g + m a
     m = np.maximum(m, 0.0)
     k = 1.0 + m
     wx, wy = gx + k * ax, gy + k * ay
