@@ -15,7 +15,7 @@ from numpy.lib.stride_tricks import sliding_window_view
 from probdet import _tracking_compiled
 from probdet._jit import twin
 from probdet.errors import InputError, check_shape
-from probdet.mat2 import eigh2, outer2
+from probdet.mat2 import det2, eigh2, inv2, outer2
 
 __all__ = [
     "LKParams",
@@ -312,12 +312,9 @@ def affine_bias(tensor: np.ndarray, moments: np.ndarray, field: np.ndarray, half
     M[:, :, 1, 1] = moments[:, :, 2]
     rhs = np.einsum("nkij,njk->ni", M, field)  # sum_x gg^T A (x - x_c)
     G = _tensor_at(tensor)
-    det = G[:, 0, 0] * G[:, 1, 1] - G[:, 0, 1] ** 2
-    with np.errstate(invalid="ignore", divide="ignore"):
-        bu = (G[:, 1, 1] * rhs[:, 0] - G[:, 0, 1] * rhs[:, 1]) / det
-        bv = (G[:, 0, 0] * rhs[:, 1] - G[:, 0, 1] * rhs[:, 0]) / det
-    b = np.column_stack([bu, bv])
-    b[~np.all(np.isfinite(b), axis=1) | ~(det > 0)] = 0.0
+    with np.errstate(invalid="ignore", over="ignore"):
+        b = np.einsum("nij,nj->ni", inv2(G), rhs)
+    b[~np.all(np.isfinite(b), axis=1) | ~(det2(G) > 0)] = 0.0
     bound = np.sqrt(2.0) * np.asarray(half_px, dtype=float) * np.linalg.norm(np.nan_to_num(field), axis=(1, 2))
     size = np.hypot(b[:, 0], b[:, 1])
     with np.errstate(invalid="ignore", divide="ignore"):
