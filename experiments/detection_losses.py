@@ -55,8 +55,10 @@ from paper_false_alarms import CATS, point_categories  # noqa: E402
 from probdet.detectors.base import Detection, make_detector  # noqa: E402
 from probdet.detectors.grouping import group_points_labelled  # noqa: E402
 from probdet.detectors.paper import MOVING, UNKNOWN  # noqa: E402
+from probdet.detectors.probabilistic.tracks import ray_of  # noqa: E402
 from probdet.detectors.run_on_source import method_config, run_sequence  # noqa: E402
 from probdet.errors import InputError  # noqa: E402
+from probdet.floor import window_rays  # noqa: E402
 from probdet.geometry import wrap_angle_rad  # noqa: E402
 from probdet.io.detections import read_detections  # noqa: E402
 from probdet.io.sequence import read_sequence  # noqa: E402
@@ -97,8 +99,7 @@ def _robot_motion(poses: np.ndarray, fps: float) -> tuple[np.ndarray, np.ndarray
 
 def _window_rays(ray: np.ndarray, r_px: np.ndarray, n_rays: int, half_px: float) -> tuple[np.ndarray, np.ndarray]:
     """Rays (K, W) within ``half_px`` of arc of each point (ray (K,), radius (K,) [px]) and their mask (K, W)."""
-    step = 2.0 * np.pi / n_rays
-    m = np.ceil(half_px / np.maximum(r_px, 1.0) / step).astype(int)
+    m = window_rays(r_px, 2.0 * half_px, n_rays)
     off = np.arange(-m.max(initial=0), m.max(initial=0) + 1)
     return (ray[:, None] + off[None, :]) % n_rays, np.abs(off)[None, :] <= m[:, None]
 
@@ -306,10 +307,8 @@ def account_seed(seq_dir: Path, cell_dir: Path, method: str, params: dict, seed:
         if not (miss_rows.size or false_k.size):
             continue
         truth = Truth(rays_table, sim, grid, poses[k], float(k / fps))
-        ray = np.full(label.size, -1)
-        fin = np.isfinite(pix[:, 0])
+        ray = ray_of(camera, pix, grid.angle_rad.size)
         ang = np.arctan2(pix[:, 1] - camera.cy, pix[:, 0] - camera.cx)
-        ray[fin] = np.round(ang[fin] / (2 * np.pi / grid.angle_rad.size)).astype(int) % grid.angle_rad.size
         r_px = np.hypot(pix[:, 0] - camera.cx, pix[:, 1] - camera.cy)
         mv = np.flatnonzero(label == MOVING)
         groups_k = _groups(pts[mv], found, dparams) if mv.size else np.zeros(0, dtype=int)
