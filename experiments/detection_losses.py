@@ -239,12 +239,7 @@ def _miss_cause(k, a_idx, g, truth, slots, scan_px, scan_hi_px, dets_k, groups_k
 
 def _groups(points_m: np.ndarray, found: list[Detection], params) -> np.ndarray:
     """Detection index (M,) of each moving point (-1: dropped with its group), as the detector grouped them."""
-    g = params.grouping
-    dets, labels = group_points_labelled(
-        points_m, np.ones(points_m.shape[0]), max_gap_rad=np.radians(g.group_deg), min_points=g.min_points,
-        max_gap_m=g.group_m, max_link_m=g.link_max_m, max_extent_m=g.extent_max_m, contact_m=g.contact_m,
-        flank_reach_m=g.flank_reach_m, flank_m=g.flank_m,
-    )  # fmt: skip
+    dets, labels = group_points_labelled(points_m, np.ones(points_m.shape[0]), **params.grouping.keywords())
     if len(dets) != len(found) or not np.allclose([d.bearing_rad for d in found], [d.bearing_rad for d in dets]):
         raise RuntimeError("the moving points do not regroup into the detector's detections")
     return labels

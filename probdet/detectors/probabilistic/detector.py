@@ -245,19 +245,7 @@ class ProbabilisticDetector:
         points = np.full((cap, 2), np.nan)
         points[measured] = mean_position(update.rows.mu[ok], update.rows.x[ok])
         self.last = ClassifiedPoints(label, pixels, points, np.sqrt(d2))
-        g = p.grouping
-        dets = group_points(
-            points[moving],
-            p_moving[moving],
-            max_gap_rad=np.radians(g.group_deg),
-            min_points=g.min_points,
-            max_gap_m=g.group_m,
-            max_link_m=g.link_max_m,
-            max_extent_m=g.extent_max_m,
-            contact_m=g.contact_m,
-            flank_reach_m=g.flank_reach_m,
-            flank_m=g.flank_m,
-        )
+        dets = group_points(points[moving], p_moving[moving], **p.grouping.keywords())
         usable = red.found.copy()
         if p.tracks.occlusion_jump_px > 0 and p.tracks.occlusion_gate:
             usable &= ~beside_nearer_surface(

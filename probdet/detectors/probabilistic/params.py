@@ -10,6 +10,7 @@ Defaults come from the physics of the camera and the tracker, not from a data se
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Literal
@@ -179,6 +180,25 @@ class Grouping:
 
     def __post_init__(self) -> None:
         _non_negative(self, "group_m", "link_max_m", "extent_max_m", "contact_m", "flank_reach_m", "flank_m")
+
+    def keywords(self) -> dict[str, float | int]:
+        """The keywords of :func:`probdet.detectors.grouping.group_points` these parameters give (bearing gap in rad).
+
+        Examples
+        --------
+        >>> Grouping().keywords()["max_gap_m"]
+        0.8
+        """
+        return {
+            "max_gap_rad": math.radians(self.group_deg),
+            "min_points": self.min_points,
+            "max_gap_m": self.group_m,
+            "max_link_m": self.link_max_m,
+            "max_extent_m": self.extent_max_m,
+            "contact_m": self.contact_m,
+            "flank_reach_m": self.flank_reach_m,
+            "flank_m": self.flank_m,
+        }
 
 
 @dataclass(frozen=True, slots=True)
