@@ -84,3 +84,10 @@ def test_ward_learning_defaults_are_unchanged_and_options_tighten_the_floor():
     assert np.median(floor_distance(x[:1500], robust)) < 3.0  # the clean floor stays floor
     with pytest.raises(InputError):
         FloorParams(robust_h=0.3)
+
+
+@pytest.mark.parametrize("bad", [{"robust_h": 1.5}, {"robust_h": 0.4}, {"support": -1.0}])
+def test_ward_learning_refuses_options_out_of_range(bad):
+    data, _ = _floor_with_outliers(n_clean=300)
+    with pytest.raises(InputError, match="robust_h="):
+        ward_floor_colours(data, T_D=2000.0, T_N=10, **bad)

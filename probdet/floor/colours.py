@@ -109,6 +109,8 @@ def ward_floor_colours(
     check_shape(x, "(N, 3)", name="colours")
     if x.shape[0] == 0:
         raise InputError("no colour data to learn the floor from (empty free-space region)")
+    if not 0.5 < robust_h <= 1.0 or support < 0:
+        raise InputError(f"need 0.5 < robust_h={robust_h} <= 1 and support={support} >= 0")
     # --- pool near-identical colours on the finest grid with <= max_initial cells
     step = 1.0
     while True:
