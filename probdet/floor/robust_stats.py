@@ -92,7 +92,7 @@ def mcd_mean_cov(
         np.argsort(np.einsum("ij,ij->i", x - med, x - med))[:m],
         np.argsort(_mahalanobis2(x, mu0, cov0, ridge))[:m],
     ]
-    best: tuple[float, np.ndarray, np.ndarray] | None = None
+    ends = []
     for idx in starts:  # two starts
         subset = np.sort(idx)
         for _ in range(max_steps):  # concentration steps: each lowers the determinant
@@ -102,11 +102,8 @@ def mcd_mean_cov(
                 break
             subset = new
         mu, cov = _mean_cov(x[subset])
-        det = float(np.linalg.det(cov + ridge * np.eye(p)))
-        if best is None or det < best[0]:
-            best = (det, mu, cov)
-    assert best is not None
-    _, mu, cov = best
+        ends.append((float(np.linalg.det(cov + ridge * np.eye(p))), mu, cov))
+    _, mu, cov = min(ends, key=lambda end: end[0])  # the first of equal determinants, as before
     d2 = _mahalanobis2(x, mu, cov, ridge)
     cov = cov * (np.median(d2) / chi2.ppf(0.5, p))
     inliers = _mahalanobis2(x, mu, cov, ridge) <= chi2.ppf(0.975, p)
