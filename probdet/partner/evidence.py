@@ -138,9 +138,13 @@ def calls(
         A face was reported around the cell since the previous step.
     last_call_s : ndarray, shape (B, S) [s]
         The previous answer (-inf: never).
+    t_s : float [s]
+        The step's time, written into the cells with a call act.
     dt_s : float [s]
         Time since the previous step: a term is rising when it exceeds its previous value, relaxed over ``dt_s``,
         by ``call_rise``.
+    params : EvidenceParams
+        ``call_attention``, ``call_rise`` and the terms' relaxation times ``engagement_tau_s``, ``comfort_tau_s``.
 
     Examples
     --------
