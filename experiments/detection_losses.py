@@ -75,7 +75,7 @@ TURNING_RAD_S = 0.3
 DRIVING_M_S = 0.05
 
 
-def _rebuild(seq_dir: Path, seed: int):
+def rebuild_scene(seq_dir: Path, seed: int):
     """The simulation of ``seed`` rebuilt from its draw; refused unless it is the draw in ``scenario.yaml``."""
     path = seq_dir / "scenario.yaml"
     if not path.is_file():
@@ -248,7 +248,7 @@ def _groups(points_m: np.ndarray, found: list[Detection], params) -> np.ndarray:
 def account_seed(seq_dir: Path, cell_dir: Path, method: str, params: dict, seed: int, a) -> dict:
     """Every miss's cause and every false detection's class of one seed, with their circumstances."""
     seq = read_sequence(seq_dir)
-    sim = _rebuild(seq_dir, seed)
+    sim = rebuild_scene(seq_dir, seed)
     camera, fps = seq.camera, seq.fps
     poses = true_poses(sim)
     omega, motion = _robot_motion(poses, fps)

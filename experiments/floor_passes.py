@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from detection_losses import Truth, _rebuild  # noqa: E402
+from detection_losses import Truth, rebuild_scene  # noqa: E402
 
 from probdet.detectors.run_on_source import run_sequence  # noqa: E402
 from probdet.errors import InputError  # noqa: E402
@@ -45,7 +45,7 @@ def main() -> None:
     try:
         params = json.loads(a.params)
         seq = read_sequence(a.sequence)
-        sim = _rebuild(a.sequence, int(m.group(1)))
+        sim = rebuild_scene(a.sequence, int(m.group(1)))
     except (InputError, json.JSONDecodeError) as exc:
         print(f"probdet: error: {exc}", file=sys.stderr)
         sys.exit(2)

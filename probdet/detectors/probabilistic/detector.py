@@ -257,7 +257,7 @@ class ProbabilisticDetector:
                 pixel_sigma=self.pixel_sigma,
                 radial_sigma_px=p.measurement.radial_sigma_px,
                 gate=self.gate_1,
-                moving=self._moving_rays(pixels[moving]) if p.tracks.occlusion_static_only else None,
+                no_junction=self._moving_rays(pixels[moving]) if p.tracks.occlusion_static_only else None,
             )
         elif p.tracks.occlusion_jump_px > 0:
             usable &= ~self.front.beside_nearer(
@@ -267,7 +267,7 @@ class ProbabilisticDetector:
             usable &= ~beside_nearer_surface(
                 camera, red.boundary_uv, red.points_m, red.found, window_px=p.lk.window_px,
                 pixel_sigma=self.pixel_sigma, radial_sigma_px=p.measurement.radial_sigma_px, gate=self.gate_1,
-                moving=~self._moving_rays(pixels[moving]),
+                no_junction=~self._moving_rays(pixels[moving]),
             )  # fmt: skip
         self.bank = renew(
             update,

@@ -57,7 +57,7 @@ def beside_nearer_surface(
     pixel_sigma: float,
     radial_sigma_px: float,
     gate: float,
-    moving: np.ndarray | None = None,
+    no_junction: np.ndarray | None = None,
 ) -> np.ndarray:
     """Rays (R,) whose boundary contact lies beside a statistically nearer one: occlusion junctions.
 
@@ -76,9 +76,11 @@ def beside_nearer_surface(
         Isotropic and extra radial 1-sigma noise of a boundary pixel [px].
     gate : float
         Chi-square (1 dof) threshold on the squared normalised range difference.
-    moving : ndarray of bool, shape (R,), optional
-        Rays whose contact is a moving surface: no junction beside them. A static occluder's silhouette
-        slides by parallax, which reads as motion; a moving one's is the motion of what is there.
+    no_junction : ndarray of bool, shape (R,), optional
+        Rays whose contact makes no junction beside it. With ``occlusion_static_only`` these are the rays of
+        moving points (a static occluder's silhouette slides by parallax, which reads as motion; a moving
+        one's is the motion of what is there); with ``mover_occlusion`` the rays of the static ones (only a
+        nearer moving contact makes the junction).
 
     Returns
     -------
@@ -94,8 +96,8 @@ def beside_nearer_surface(
     rho = np.where(ok, np.hypot(rel[:, 0], rel[:, 1]), np.inf)  # no contact: free to the rim
     var = np.full(n, np.inf)
     var[ok] = radial_variance(camera, points_m[ok], pixel_sigma=pixel_sigma, radial_sigma_px=radial_sigma_px)
-    if moving is not None:  # only static contacts make junctions (each ray's own contact is kept below)
-        rho_k, rho = rho, np.where(moving, np.inf, rho)
+    if no_junction is not None:  # only the other rays' contacts make junctions (each ray's own is kept below)
+        rho_k, rho = rho, np.where(no_junction, np.inf, rho)
     else:
         rho_k = rho
     # pair m is rays (m, m + 1): a significant step of the contact's range between them, and its direction
