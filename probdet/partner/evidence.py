@@ -59,6 +59,7 @@ __all__ = [
     "occupancy",
     "friendliness_map",
     "choose",
+    "beaten",
     "calls",
     "update_rates",
     "run_evidence",
@@ -71,20 +72,47 @@ __all__ = [
 FRAME_S = 0.02
 
 
-def choose(
+def beaten(
     F: np.ndarray, p: np.ndarray, current: tuple[int, int], params: EvidenceParams, calling: np.ndarray | None = None
+) -> bool:
+    """Whether the current partner is still there and above ``release_threshold``, but another qualifying cell beats
+    its friendliness by ``switch_margin`` (see :func:`choose`); False without a current partner."""
+    if current[0] < 0:
+        return False
+    fb = float(np.max(np.where(p >= params.min_occupancy, F, -np.inf)))
+    fc = float(F[current])
+    return _here(p, current, params, calling) and fc >= params.release_threshold and fb >= fc + params.switch_margin
+
+
+def _here(p: np.ndarray, current: tuple[int, int], params: EvidenceParams, calling: np.ndarray | None) -> bool:
+    still = calling is not None and bool(near_max(calling.astype(float))[current] > 0)
+    return bool(near_max(p)[current] >= (params.call_occupancy if still else params.min_occupancy))
+
+
+def choose(
+    F: np.ndarray,
+    p: np.ndarray,
+    current: tuple[int, int],
+    params: EvidenceParams,
+    calling: np.ndarray | None = None,
+    beaten_s: float = math.inf,
 ) -> tuple[int, int]:
     """The partner cell with hysteresis; ``(-1, -1)`` for nobody.
 
     A cell qualifies when its occupancy ``p`` reaches ``min_occupancy``; the current partner
     keeps qualifying while some cell around it does (the person moved within the map's
     resolution) and its friendliness stays above ``release_threshold``, unless another cell
-    beats it by ``switch_margin``; a new partner needs ``nobody_threshold``.
+    has beaten it by ``switch_margin`` for ``switch_dwell_s``; a new partner needs ``nobody_threshold``.
 
     ``calling`` (B, S) bool, when given, marks the cells where somebody has called within ``call_hold_s``
     (:func:`calls`). A partner who has just called is there: its silence since (turned away after a pat, between
     two faces of a camera that finds it half the time) is what a partner's silence looks like, not evidence that it
     left, so around such a cell the partner keeps qualifying down to ``call_occupancy``.
+
+    ``beaten_s`` [s] is for how long the current partner has been :func:`beaten` without a break, this step
+    included (the caller keeps the count; inf, the default, switches at once). A partner's friendliness is an
+    estimate from sparse reports: a caller whose camera finds half its faces dips for a second now and then,
+    while one who hands the call to another falls behind and stays there.
 
     Examples
     --------
@@ -99,6 +127,11 @@ def choose(
     >>> called = np.zeros((4, 24), dtype=bool); called[1, 5] = True
     >>> choose(F, 0.3 * p, (1, 5), EvidenceParams(), called)   # unseen for a moment after calling: kept
     (1, 5)
+    >>> F[1, 6] = 1.2                                # beaten, but only just now
+    >>> choose(F, p, (1, 5), EvidenceParams(switch_dwell_s=2.0), beaten_s=1.0)
+    (1, 5)
+    >>> choose(F, p, (1, 5), EvidenceParams(switch_dwell_s=2.0), beaten_s=2.0)
+    (1, 6)
     """
     Fq = np.where(p >= params.min_occupancy, F, -np.inf)
     flat = int(np.argmax(Fq))
@@ -106,10 +139,9 @@ def choose(
     fb = float(Fq[best])
     if current[0] >= 0:
         fc = float(F[current])
-        still = calling is not None and bool(near_max(calling.astype(float))[current] > 0)
-        here = near_max(p)[current] >= (params.call_occupancy if still else params.min_occupancy)
-        if here and fc >= params.release_threshold and fb < fc + params.switch_margin:
-            return current
+        if _here(p, current, params, calling) and fc >= params.release_threshold:
+            if fb < fc + params.switch_margin or beaten_s < params.switch_dwell_s:
+                return current
     if fb >= params.nobody_threshold:
         return int(best[0]), int(best[1])
     return -1, -1
@@ -365,6 +397,7 @@ def run_evidence(
     f = 0
     last_call = np.full(cells.shape, -np.inf)  # when somebody in each cell last called (a call act)
     prev_terms, t_prev_call = None, 0.0
+    beaten_since = math.inf  # since when the current partner has been beaten by another cell, without a break
     for s_i, t in enumerate(steps):
         while f < step_frames[s_i]:
             a, e = int(starts[f]), int(stops[f])
@@ -395,7 +428,13 @@ def run_evidence(
         seen = near_max(state.last_report_s[FACE]) > t_prev_call
         last_call = calls(terms, prev_terms, seen, last_call, float(t), float(t) - t_prev_call, model.evidence)
         prev_terms, t_prev_call = terms, float(t)
-        current = choose(F, terms["p"], current, model.evidence, last_call >= float(t) - model.evidence.call_hold_s)
+        calling = last_call >= float(t) - model.evidence.call_hold_s
+        if beaten(F, terms["p"], current, model.evidence, calling):
+            beaten_since = min(beaten_since, float(t))
+        else:
+            beaten_since = math.inf
+        step_s = float(t) - (float(steps[s_i - 1]) if s_i else 0.0)
+        current = choose(F, terms["p"], current, model.evidence, calling, float(t) - beaten_since + step_s)
         if current[0] >= 0:
             found = _locate_track(tracks, current, ctx)
             if found is not None:

@@ -164,6 +164,7 @@ class EvidenceParams:
     nobody_threshold: float = 0.25
     release_threshold: float = 0.2
     switch_margin: float = 0.4
+    switch_dwell_s: float = 2.0
     call_attention: float = 0.9
     call_occupancy: float = 0.2
     call_hold_s: float = 3.0
@@ -213,6 +214,7 @@ class EvidenceParams:
             "gaze_gain",
             "sound_engagement_gain",
             "switch_margin",
+            "switch_dwell_s",
             "move_gate_m",
         ):
             check_field(getattr(self, n) >= 0, n, "must be >= 0")

@@ -170,6 +170,43 @@ def test_choice_needs_occupancy_and_keeps_the_partner_with_hysteresis():
     assert ev.choose(np.full(CELLS.shape, 0.1), p, (-1, -1), params) == (-1, -1)
 
 
+def test_a_switch_needs_the_lead_to_last_the_dwell():
+    F = np.zeros(CELLS.shape)
+    p = np.full(CELLS.shape, 0.9)
+    params = replace(EvidenceParams(), switch_dwell_s=2.0)
+    F[1, 5], F[1, 6] = 0.5, 0.5 + params.switch_margin + 0.1
+    assert ev.beaten(F, p, (1, 5), params)
+    assert ev.choose(F, p, (1, 5), params, beaten_s=1.0) == (1, 5)  # a dip of one step
+    assert ev.choose(F, p, (1, 5), params, beaten_s=2.0) == (1, 6)  # a lead that lasts
+    assert ev.choose(F, p, (1, 5), replace(params, switch_dwell_s=0.0), beaten_s=0.0) == (1, 6)
+    F[1, 6] = 0.5 + params.switch_margin - 0.1
+    assert not ev.beaten(F, p, (1, 5), params)
+    F[1, 5] = 0.1  # below release_threshold: a partner who fades out is released at once, dwell or not
+    assert not ev.beaten(F, p, (1, 5), params)
+    assert ev.choose(F, p, (1, 5), params, beaten_s=0.0) == (1, 6)
+    assert not ev.beaten(F, p, (-1, -1), params)
+
+
+def test_the_dwell_only_removes_switches():
+    """A partner held through a dip is the same partner: with the dwell the grid changes partner no more often,
+    and with no dwell it chooses exactly as a grid that switches at once."""
+    from probdet.sim.interaction_generator import generate_interaction
+
+    run = generate_interaction("interaction_two_callers", 3).as_run()
+
+    def changes(dwell: float) -> tuple[np.ndarray, int]:
+        model = replace(MODEL, evidence=replace(MODEL.evidence, switch_dwell_s=dwell))
+        tr = ev.run_evidence(run.events, run.meta.cells, model, run.steps_t)
+        cell = tr.band * 100 + tr.sector
+        return cell, int(np.count_nonzero((cell[1:] != cell[:-1]) & (cell[1:] >= 0) & (cell[:-1] >= 0)))
+
+    at_once, n_at_once = changes(0.0)
+    tiny, _ = changes(1e-9)  # any lead lasts one step: the same choices
+    held, n_held = changes(3.0)
+    np.testing.assert_array_equal(at_once, tiny)
+    assert n_held <= n_at_once
+
+
 def test_run_evidence_follows_a_caller_and_explains_why():
     rows = [(0.2 * i, "face", 30.0 + 0.5 * math.sin(i), 0.8, 0) for i in range(30)]
     rows += [
