@@ -29,7 +29,7 @@ from probdet.partner.grid import (
     update,
     update_frame,
 )
-from probdet.partner.grid_readout import exposure, face_onset, friendliness_map, near_max
+from probdet.partner.grid_readout import exposure, face_onset, friendliness_map, near_max, near_max_at
 from probdet.partner.map_cells import Cells
 from probdet.partner.model import (
     FACE,
@@ -85,8 +85,8 @@ def beaten(
 
 
 def _here(p: np.ndarray, current: tuple[int, int], params: EvidenceParams, calling: np.ndarray | None) -> bool:
-    still = calling is not None and bool(near_max(calling.astype(float))[current] > 0)
-    return bool(near_max(p)[current] >= (params.call_occupancy if still else params.min_occupancy))
+    still = calling is not None and near_max_at(calling.astype(float), current) > 0
+    return near_max_at(p, current) >= (params.call_occupancy if still else params.min_occupancy)
 
 
 def choose(

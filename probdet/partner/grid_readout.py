@@ -17,7 +17,7 @@ from probdet.partner.grid import GridContext, GridState, occupancy, smooth_secto
 from probdet.partner.model import FACE
 from probdet.partner.rates import near_sum, roll_sectors
 
-__all__ = ["near_max", "face_onset", "exposure", "attention", "friendliness_map"]
+__all__ = ["near_max", "near_max_at", "face_onset", "exposure", "attention", "friendliness_map"]
 
 
 def near_max(x: np.ndarray) -> np.ndarray:
@@ -34,6 +34,21 @@ def near_max(x: np.ndarray) -> np.ndarray:
     out[1:] = np.maximum(out[1:], m[:-1])
     out[:-1] = np.maximum(out[:-1], m[1:])
     return out
+
+
+def near_max_at(x: np.ndarray, cell: tuple[int, int]) -> float:
+    """``near_max(x)[cell]``: the maximum over ``cell`` (band, sector) of ``x`` (B, S) and its 8 neighbours, read
+    without the whole map.
+
+    Examples
+    --------
+    >>> x = np.zeros((4, 24)); x[1, 0] = 1.0
+    >>> near_max_at(x, (0, 23)), near_max_at(x, (2, 1)), near_max_at(x, (3, 0))
+    (1.0, 1.0, 0.0)
+    """
+    b, s = cell
+    S = x.shape[1]
+    return float(x[max(b - 1, 0) : b + 2][:, [(s - 1) % S, s, (s + 1) % S]].max())
 
 
 def face_onset(state: GridState, ctx: GridContext, onset_s: np.ndarray, t_prev_s: float) -> np.ndarray:

@@ -267,3 +267,12 @@ def test_a_partner_who_has_just_called_stays_chosen_through_a_short_silence():
     held, plain = chosen[MODEL.evidence.call_hold_s], chosen[0.0]
     assert plain.size and held.max() > plain.max()  # kept longer into the silence
     assert held.max() < 10.0 + MODEL.evidence.call_hold_s  # but not past the hold
+
+
+def test_near_max_at_reads_one_cell_of_near_max():
+    from probdet.partner.grid_readout import near_max, near_max_at
+
+    x = np.random.default_rng(5).normal(size=CELLS.shape)
+    full = near_max(x)
+    for cell in [(0, 0), (0, 23), (1, 12), (3, 0), (3, 23), (2, 7)]:
+        assert near_max_at(x, cell) == full[cell]
