@@ -173,6 +173,13 @@ class HyperbolicMirror:
         """Mirror axis in the robot frame, shape (2,) [m]."""
         return np.array([self.mount_x, self.mount_y])
 
+    def mount_world(self, pose_world: np.ndarray) -> np.ndarray:
+        """The mirror axis (where the focus stands above the floor) in the world frame, shape (2,) [m], for the
+        robot at ``pose_world`` (3,) (x [m], y [m], heading [rad])."""
+        pose = np.asarray(pose_world, dtype=float)
+        c, s = math.cos(pose[2]), math.sin(pose[2])
+        return pose[:2] + np.array([c * self.mount_x - s * self.mount_y, s * self.mount_x + c * self.mount_y])
+
     def unified(self) -> UnifiedCamera:
         """The equivalent unified camera (xi, gamma, cx, cy); exact for every point, floor or not."""
         s = self.b * self.b + self.c * self.c

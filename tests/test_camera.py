@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -403,3 +404,12 @@ def test_help(command: str, capsys: pytest.CaptureFixture[str]) -> None:
         main([command, "--help"])
     assert info.value.code == 0
     assert "example" in capsys.readouterr().out
+
+
+def test_mount_world_turns_the_mount_with_the_robot(cam: HyperbolicMirror) -> None:
+    cam = dataclasses.replace(cam, mount_x=0.1, mount_y=-0.05)
+    pose = np.array([2.0, -1.0, 0.7])
+    # the mount, rotated by the heading as a floor point of the robot frame is, then moved to the robot
+    R = np.array([[np.cos(0.7), -np.sin(0.7)], [np.sin(0.7), np.cos(0.7)]])
+    assert np.allclose(cam.mount_world(pose), pose[:2] + R @ np.array([0.1, -0.05]), atol=1e-15)
+    assert np.allclose(cam.mount_world(np.array([2.0, -1.0, 0.7 + np.pi])), pose[:2] - R @ np.array([0.1, -0.05]))

@@ -158,8 +158,7 @@ def mover_contact_view(
     (static objects, other movers, the mover's own other parts) cuts its line of sight.
     """
     pose = np.asarray(pose_world, dtype=float)
-    c, s = math.cos(pose[2]), math.sin(pose[2])
-    focus_xy = pose[:2] + np.array([c * camera.mount_x - s * camera.mount_y, s * camera.mount_x + c * camera.mount_y])
+    focus_xy = camera.mount_world(pose)
     static = [p for o in scene.obstacles for p in o.primitives]
     own = list(scene.actors[actor_index].primitives(t_s))
     others = [p for k, a in enumerate(scene.actors) if k != actor_index for p in a.primitives(t_s)]

@@ -47,7 +47,7 @@ def floor_lookup(rays: RayTable, scene: Scene, pose_world: np.ndarray) -> tuple[
     pose = np.asarray(pose_world, dtype=float)
     c, s = math.cos(pose[2]), math.sin(pose[2])
     cam = rays.camera
-    focus_w = pose[:2] + np.array([c * cam.mount_x - s * cam.mount_y, s * cam.mount_x + c * cam.mount_y])
+    focus_w = cam.mount_world(pose)
     tex = scene.floor
     res = tex.resolution_m
     M = np.array(
