@@ -12,12 +12,11 @@ once, to report.
 
 from __future__ import annotations
 
-import argparse
 import math
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict
 
 from probdet.experiments.partner_factors import bin_partner_counts, binned_table
+from probdet.experiments.seed_map import map_seeds, seed_range
 from probdet.metrics.partner_files import score_track
 from probdet.partner import run_method
 from probdet.partner.model import SensorModel
@@ -38,17 +37,8 @@ def one(seed: int) -> tuple[dict, dict[str, dict[str, int]]]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--first-seed", type=int, default=0)
-    ap.add_argument("--seeds", type=int, default=20)
-    ap.add_argument("--jobs", type=int, default=1)
-    args = ap.parse_args(argv)
-    seeds = range(args.first_seed, args.first_seed + args.seeds)
-    if args.jobs > 1:
-        with ProcessPoolExecutor(args.jobs) as ex:
-            res = list(ex.map(one, seeds, chunksize=4))
-    else:
-        res = [one(s) for s in seeds]
+    seeds, jobs = seed_range(__doc__.splitlines()[0], argv)
+    res = map_seeds(one, seeds, jobs)
     tot = {m: {"T_lab": 0, "T_rob": 0, "T_out": 0, "T_exist": 0} for m in METHODS}
     for _, c in res:
         for m in METHODS:

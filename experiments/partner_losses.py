@@ -11,12 +11,11 @@ only.
 
 from __future__ import annotations
 
-import argparse
 from collections import Counter
-from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
+from probdet.experiments.seed_map import map_seeds, seed_range
 from probdet.io.interaction_truth import label_matrix, people_positions
 from probdet.metrics.partner import chosen_person
 from probdet.metrics.partner_files import estimated_position_m
@@ -93,17 +92,8 @@ def one(seed: int) -> list[dict]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--first-seed", type=int, default=0)
-    ap.add_argument("--seeds", type=int, default=20)
-    ap.add_argument("--jobs", type=int, default=1)
-    args = ap.parse_args(argv)
-    seeds = range(args.first_seed, args.first_seed + args.seeds)
-    if args.jobs > 1:
-        with ProcessPoolExecutor(args.jobs) as ex:
-            res = [r for rows in ex.map(one, seeds, chunksize=4) for r in rows]
-    else:
-        res = [r for s in seeds for r in one(s)]
+    seeds, jobs = seed_range(__doc__.splitlines()[0], argv)
+    res = [r for rows in map_seeds(one, seeds, jobs) for r in rows]
     print(f"interaction_random seeds {seeds.start}-{seeds.stop - 1}: {len(res)} missed labelled steps\n")
     whats = Counter(r["what"] for r in res)
     print("| missed by | steps |\n|---|---|")

@@ -3,7 +3,7 @@
 The partner is the cell of highest expected friendliness ``F`` (see :mod:`~probdet.partner.grid`)
 among the cells that probably hold somebody, with hysteresis (keep the current partner while
 it stays above ``release_threshold`` and no cell beats it by ``switch_margin``) and nobody
-below ``nobody_threshold``. The reported position, and the cell holding it, come from the
+below ``nobody_threshold`` (the rules are :mod:`probdet.partner.choice`'s). The reported position, and the cell holding it, come from the
 per-person position filter around the chosen cell (:mod:`probdet.partner.track`,
 :func:`_locate_track`), or, without one, from the recent face reports there (:func:`_locate`).
 """
@@ -16,6 +16,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from probdet.partner.choice import beaten, calls, choose
 from probdet.partner.grid import (
     GridContext,
     GridState,
@@ -29,19 +30,9 @@ from probdet.partner.grid import (
     update,
     update_frame,
 )
-from probdet.partner.grid_readout import exposure, face_onset, friendliness_map, near_max, near_max_at
+from probdet.partner.grid_readout import exposure, face_onset, friendliness_map, near_max
 from probdet.partner.map_cells import Cells
-from probdet.partner.model import (
-    FACE,
-    FUNCTIONS,
-    SOUND,
-    TACTILE,
-    Events,
-    EvidenceParams,
-    PartnerTrack,
-    SensorModel,
-    frames,
-)
+from probdet.partner.model import FACE, FUNCTIONS, SOUND, TACTILE, Events, PartnerTrack, SensorModel, frames
 from probdet.partner.rates import FaceRate, observed_rate, relax_rate
 from probdet.partner.report_geometry import ReportGeometry
 from probdet.partner.track import Tracks, constrain_reaches, empty_tracks, predict, prune, update_faces
@@ -70,128 +61,6 @@ __all__ = [
 #: 30 frames/s, sound scans at about 10/s), so a frame never holds two of one sensor's reports,
 #: and wide enough that a log of 3,000 reports a second costs 50 frames a second
 FRAME_S = 0.02
-
-
-def beaten(
-    F: np.ndarray, p: np.ndarray, current: tuple[int, int], params: EvidenceParams, calling: np.ndarray | None = None
-) -> bool:
-    """Whether the current partner is still there and above ``release_threshold``, but another qualifying cell beats
-    its friendliness by ``switch_margin`` (see :func:`choose`); False without a current partner."""
-    if current[0] < 0:
-        return False
-    fb = float(np.max(np.where(p >= params.min_occupancy, F, -np.inf)))
-    fc = float(F[current])
-    return _here(p, current, params, calling) and fc >= params.release_threshold and fb >= fc + params.switch_margin
-
-
-def _here(p: np.ndarray, current: tuple[int, int], params: EvidenceParams, calling: np.ndarray | None) -> bool:
-    still = calling is not None and near_max_at(calling.astype(float), current) > 0
-    return near_max_at(p, current) >= (params.call_occupancy if still else params.min_occupancy)
-
-
-def choose(
-    F: np.ndarray,
-    p: np.ndarray,
-    current: tuple[int, int],
-    params: EvidenceParams,
-    calling: np.ndarray | None = None,
-    beaten_s: float = math.inf,
-) -> tuple[int, int]:
-    """The partner cell with hysteresis; ``(-1, -1)`` for nobody.
-
-    A cell qualifies when its occupancy ``p`` reaches ``min_occupancy``; the current partner
-    keeps qualifying while some cell around it does (the person moved within the map's
-    resolution) and its friendliness stays above ``release_threshold``, unless another cell
-    has beaten it by ``switch_margin`` for ``switch_dwell_s``; a new partner needs ``nobody_threshold``.
-
-    ``calling`` (B, S) bool, when given, marks the cells where somebody has called within ``call_hold_s``
-    (:func:`calls`). A partner who has just called is there: its silence since (turned away after a pat, between
-    two faces of a camera that finds it half the time) is what a partner's silence looks like, not evidence that it
-    left, so around such a cell the partner keeps qualifying down to ``call_occupancy``.
-
-    ``beaten_s`` [s] is for how long the current partner has been :func:`beaten` without a break, this step
-    included (the caller keeps the count; inf, the default, switches at once). A partner's friendliness is an
-    estimate from sparse reports: a caller whose camera finds half its faces dips for a second now and then,
-    while one who hands the call to another falls behind and stays there.
-
-    Examples
-    --------
-    >>> F = np.zeros((4, 24)); F[1, 5] = 0.6; F[1, 6] = 0.7
-    >>> p = np.ones((4, 24))
-    >>> choose(F, p, (1, 5), EvidenceParams())      # 0.7 does not beat 0.6 by the 0.4 margin
-    (1, 5)
-    >>> choose(F, p, (-1, -1), EvidenceParams())
-    (1, 6)
-    >>> choose(F, 0.1 * p, (-1, -1), EvidenceParams())   # nobody is likely there
-    (-1, -1)
-    >>> called = np.zeros((4, 24), dtype=bool); called[1, 5] = True
-    >>> choose(F, 0.3 * p, (1, 5), EvidenceParams(), called)   # unseen for a moment after calling: kept
-    (1, 5)
-    >>> F[1, 6] = 1.2                                # beaten, but only just now
-    >>> choose(F, p, (1, 5), EvidenceParams(switch_dwell_s=2.0), beaten_s=1.0)
-    (1, 5)
-    >>> choose(F, p, (1, 5), EvidenceParams(switch_dwell_s=2.0), beaten_s=2.0)
-    (1, 6)
-    """
-    Fq = np.where(p >= params.min_occupancy, F, -np.inf)
-    flat = int(np.argmax(Fq))
-    best = divmod(flat, F.shape[1])
-    fb = float(Fq[best])
-    if current[0] >= 0:
-        fc = float(F[current])
-        if _here(p, current, params, calling) and fc >= params.release_threshold:
-            if fb < fc + params.switch_margin or beaten_s < params.switch_dwell_s:
-                return current
-    if fb >= params.nobody_threshold:
-        return int(best[0]), int(best[1])
-    return -1, -1
-
-
-def calls(
-    terms: dict[str, np.ndarray],
-    prev: dict[str, np.ndarray] | None,
-    face_seen: np.ndarray,
-    last_call_s: np.ndarray,
-    t_s: float,
-    dt_s: float,
-    params: EvidenceParams,
-) -> np.ndarray:
-    """(B, S) [s] when somebody in each cell last made a call act, after the step at ``t_s`` [s].
-
-    A call act is what the labelers of any interaction would count as calling the robot, as far as the sensors show
-    it: words or a voice (the cell's engagement rising), a pat (its comfort rising), or a face turned steadily to
-    the robot (attention of at least ``call_attention``) seen since the previous step (a wave is seen now).
-
-    Parameters
-    ----------
-    terms, prev : dict of ndarray, shape (B, S)
-        :func:`friendliness_map`'s terms at this step and at the previous one (None at the first step).
-    face_seen : ndarray of bool, shape (B, S)
-        A face was reported around the cell since the previous step.
-    last_call_s : ndarray, shape (B, S) [s]
-        The previous answer (-inf: never).
-    t_s : float [s]
-        The step's time, written into the cells with a call act.
-    dt_s : float [s]
-        Time since the previous step: a term is rising when it exceeds its previous value, relaxed over ``dt_s``,
-        by ``call_rise``.
-    params : EvidenceParams
-        ``call_attention``, ``call_rise`` and the terms' relaxation times ``engagement_tau_s``, ``comfort_tau_s``.
-
-    Examples
-    --------
-    >>> z = np.zeros((4, 24)); prev = {"attention": z, "engagement": z, "comfort": z}
-    >>> e = np.zeros((4, 24)); e[1, 5] = 0.3          # words credited to cell (1, 5)
-    >>> last = calls(dict(prev, engagement=e), prev, z > 0, np.full((4, 24), -np.inf), 10.0, 1.0, EvidenceParams())
-    >>> float(last[1, 5]), float(last[1, 6])
-    (10.0, -inf)
-    """
-    act = (terms["attention"] >= params.call_attention) & face_seen
-    if prev is not None:
-        de, dc = math.exp(-dt_s / params.engagement_tau_s), math.exp(-dt_s / params.comfort_tau_s)
-        act = act | (terms["engagement"] > prev["engagement"] * de + params.call_rise)
-        act = act | (terms["comfort"] > prev["comfort"] * dc + params.call_rise)
-    return np.where(act, t_s, last_call_s)
 
 
 @dataclass(frozen=True, slots=True)
