@@ -24,6 +24,10 @@ import numpy as np
 from probdet._camera_numpy import _floor_point, _jacobian, _project_floor, _project_mirror
 from probdet.errors import InputError, check_format, check_shape
 
+#: a wide mirror's floor ends where rays look this little below the horizontal [rad] (0.5 degrees: floor points
+#: 115 focus heights away, beyond any room's walls)
+FLOOR_MIN_DEPRESSION_RAD = math.radians(0.5)
+
 __all__ = ["HyperbolicMirror", "UnifiedCamera", "FORMAT", "FloorPoints"]
 
 FORMAT = "probdet-camera/1"
@@ -149,7 +153,7 @@ class HyperbolicMirror:
             )
         _require(self.unified().xi < 1.0, "b", "b/c gives a degenerate mirror")
         # the annulus must see the floor: its outer radius below the horizon radius gamma / xi
-        horizon_px = self.unified().gamma / self.unified().xi
+        horizon_px = self.horizon_px
         _require(
             self.r_min_px < horizon_px,
             "r_min_px",
@@ -245,6 +249,26 @@ class HyperbolicMirror:
         p = self._to_mirror(points)
         return _project_mirror(p, self.b, self.c, self.f, self.cx, self.cy)
 
+    @property
+    def horizon_px(self) -> float:
+        """Image radius [px] where the reflected rays are horizontal (``gamma / xi``): inside it the mirror sees
+        the floor, beyond it walls and ceiling."""
+        uc = self.unified()
+        return float(uc.gamma / uc.xi)
+
+    @property
+    def floor_r_max_px(self) -> float:
+        """Outer radius [px] of the part of the usable annulus that images the floor.
+
+        ``r_max_px`` when the rim lies inside the horizon (the floor is seen to the rim); for a wide mirror whose
+        rim lies at or beyond the horizon, the radius of rays :data:`FLOOR_MIN_DEPRESSION_RAD` below the
+        horizontal (floor points about 115 focus heights away): the annulus beyond images walls and ceiling.
+        """
+        if self.r_max_px < self.horizon_px:
+            return float(self.r_max_px)
+        h = self.h
+        return float(self.radius_px(np.array(h / math.tan(FLOOR_MIN_DEPRESSION_RAD))))
+
     def radius_px(self, range_m: np.ndarray) -> np.ndarray:
         """Image radius [px] of floor points at distance ``range_m`` [m] from the mirror axis (any shape)."""
         R = np.asarray(range_m, dtype=float)
@@ -338,7 +362,7 @@ class HyperbolicMirror:
 
     def floor_ring_m(self) -> tuple[float, float]:
         """Floor distances [m] from the mirror axis seen by the usable annulus: (inner, outer)."""
-        lo, hi = self.range_m(np.array([self.r_min_px, self.r_max_px]))
+        lo, hi = self.range_m(np.array([self.r_min_px, self.floor_r_max_px]))
         return float(lo), float(hi) if np.isfinite(hi) else math.inf
 
     # ---------------------------------------------------------------- mappings

@@ -10,7 +10,7 @@ import numpy as np
 
 from probdet.calibration import METHODS, PARAMETER_NAMES, calibrate
 from probdet.errors import InputError
-from probdet.io.camera_file import check_rim, load_camera, save_camera
+from probdet.io.camera_file import load_camera, save_camera
 from probdet.io.marks import yaml_mark
 from probdet.io.outputs import Output, marked_yaml, target
 from probdet.io.tables import Column, read_csv_table
@@ -108,10 +108,6 @@ def run(args: argparse.Namespace) -> int:
                 file=sys.stderr,
             )
     if args.output:
-        try:  # the camera file must read back: the fit may move the horizon inside the initial annulus
-            check_rim(result.camera)
-        except InputError as exc:
-            raise InputError(f"the fitted camera: {exc.problem}", source=args.initial) from None
         save_camera(
             result.camera,
             target(args, "output"),

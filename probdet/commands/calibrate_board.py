@@ -10,7 +10,7 @@ from probdet.calibration.board_camera import mirror_from_board
 from probdet.calibration.corners import BoardPattern, detect_corners
 from probdet.errors import InputError
 from probdet.io.board_points import read_board_points, save_board_unified, write_board_csv
-from probdet.io.camera_file import check_annulus_in_image, check_rim, load_camera, save_camera
+from probdet.io.camera_file import check_annulus_in_image, load_camera, save_camera
 from probdet.io.images import read_image
 from probdet.io.marks import yaml_mark
 from probdet.io.outputs import Output, csv_header, marked_yaml, target
@@ -234,7 +234,6 @@ def _camera(
         **kwargs,
     )
     try:  # the camera file must read back: refuse before writing anything
-        check_rim(camera)
         if size is not None:
             check_annulus_in_image(camera, *size)
     except InputError as exc:

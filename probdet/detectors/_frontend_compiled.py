@@ -47,7 +47,7 @@ def beside_nearer(camera, boundary_uv: np.ndarray, found: np.ndarray, window_px:
     the nearest boundary beside each ray is the compiled loop.
     """
     found = np.ascontiguousarray(found, dtype=bool)
-    r = np.where(found, np.hypot(boundary_uv[:, 0] - camera.cx, boundary_uv[:, 1] - camera.cy), camera.r_max_px)
+    r = np.where(found, np.hypot(boundary_uv[:, 0] - camera.cx, boundary_uv[:, 1] - camera.cy), camera.floor_r_max_px)
     out = np.empty(found.shape[0], dtype=bool)
     beside_nearer_into(r, window_rays(r, window_px, r.size), found, float(jump_px), out)
     return out

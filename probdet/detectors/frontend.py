@@ -229,7 +229,7 @@ class FrontEnd:
         """
         b = scan_boundary(distance, self.table.threshold_codes(sigma), self.grid, p=self.params.p, rays=rays)
         lo = self.camera.r_min_px + self.params.edge_margin_px
-        hi = self.camera.r_max_px - self.rim_margin_px
+        hi = self.camera.floor_r_max_px - self.rim_margin_px
         with np.errstate(invalid="ignore"):
             found = b.found & (b.radius_px >= lo) & (b.radius_px <= hi)
         uv = np.where(found[:, None], b.pixels_uv, np.nan)
@@ -260,7 +260,7 @@ def _beside_nearer_numpy(
 ) -> np.ndarray:
     """:meth:`FrontEnd.beside_nearer` in numpy: the nearest boundary beside each ray by circular range minima."""
     r = np.hypot(boundary_uv[:, 0] - camera.cx, boundary_uv[:, 1] - camera.cy)
-    r = np.where(found, r, camera.r_max_px)  # no boundary: free to the rim
+    r = np.where(found, r, camera.floor_r_max_px)  # no boundary: free to the floor's end
     n = r.size
     half = window_rays(r, window_px, n)
     i = np.arange(n)

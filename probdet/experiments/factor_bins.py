@@ -28,6 +28,7 @@ FACTORS: dict[str, tuple[str, tuple[float, ...]]] = {
     "glossy_floor": ("a glossy floor reflecting the lamps (1) or not (0)", (0.0, 1.0, 2.0)),
     "cast_shadows": ("strength of the shadows the light casts [1]", (0.0, 0.01, 0.7, 1.01)),
     "exposure_ms": ("shutter time blurring motion [ms]", (0.0, 0.01, 10.0, 41.0)),
+    "wide_mirror": ("a wide mirror whose rim lies beyond the horizon (1) or not (0)", (0.0, 1.0, 2.0)),
 }
 
 

@@ -50,7 +50,7 @@ class RayGrid:
         """Rays one degree apart (for ``n_rays=360``), first ray at bearing 0 (forward)."""
         angle = np.arange(n_rays) * (2.0 * np.pi / n_rays)
         angle = (angle + np.pi) % (2.0 * np.pi) - np.pi
-        radius = np.arange(camera.r_min_px, camera.r_max_px + 1e-9, step_px)
+        radius = np.arange(camera.r_min_px, camera.floor_r_max_px + 1e-9, step_px)  # the floor's part
         mu = (camera.cx + np.cos(angle)[:, None] * radius[None, :]).astype(np.float32)
         mv = (camera.cy + np.sin(angle)[:, None] * radius[None, :]).astype(np.float32)
         return cls(

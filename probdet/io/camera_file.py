@@ -26,7 +26,6 @@ __all__ = [
     "save_unified",
     "UNIFIED_FORMAT",
     "check_annulus_in_image",
-    "check_rim",
 ]
 
 UNIFIED_FORMAT = "probdet-unified/1"
@@ -67,25 +66,6 @@ def camera_from_spec(spec: Any, *, base: str | Path, source: str | Path) -> Hype
     raise InputError("must be a path to a camera file or an inline mapping", source=source, where="field 'camera'")
 
 
-def check_rim(camera: HyperbolicMirror) -> None:
-    """Refuse a usable annulus that reaches the mirror's horizon radius (or beyond), naming ``r_max_px``.
-
-    The camera model carries no rim, so the bound is the horizon: the radius ``gamma / xi`` [px] at
-    which the reflected ray is horizontal (elevation 0, eq. 10 at ``Z = c``). Floor points approach
-    it as their range grows without bound; beyond it the mirror images walls and ceiling, never the
-    floor, and a real mirror's rim lies there or farther out (docs/camera.md).
-    """
-    uc = camera.unified()
-    horizon_px = uc.gamma / uc.xi
-    if not camera.r_max_px < horizon_px:
-        raise InputError(
-            f"{camera.r_max_px:g} px reaches the mirror's horizon at {horizon_px:.1f} px (where rays "
-            "reach elevation 0; beyond it the mirror sees no floor): r_max_px must stay inside the "
-            "mirror rim, below the horizon",
-            where="field 'r_max_px'",
-        )
-
-
 def check_annulus_in_image(
     camera: HyperbolicMirror,
     width: int,
@@ -121,8 +101,11 @@ def check_annulus_in_image(
 
 
 def _physical(camera: HyperbolicMirror) -> HyperbolicMirror:
-    """``camera`` after the checks that need more than its own fields' ranges: rim, and image size if known."""
-    check_rim(camera)
+    """``camera`` after the checks that need more than its own fields' ranges: the image size, if known.
+
+    A rim at or beyond the horizon radius is a wide mirror's: the annulus beyond the horizon images walls and
+    ceiling, and the floor is taken inside it only (:attr:`HyperbolicMirror.floor_r_max_px`).
+    """
     if camera.width is not None and camera.height is not None:
         try:
             check_annulus_in_image(camera, camera.width, camera.height)

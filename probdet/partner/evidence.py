@@ -3,9 +3,10 @@
 The partner is the cell of highest expected friendliness ``F`` (see :mod:`~probdet.partner.grid`)
 among the cells that probably hold somebody, with hysteresis (keep the current partner while
 it stays above ``release_threshold`` and no cell beats it by ``switch_margin``) and nobody
-below ``nobody_threshold`` (the rules are :mod:`probdet.partner.choice`'s). The reported position, and the cell holding it, come from the
-per-person position filter around the chosen cell (:mod:`probdet.partner.track`,
-:func:`_locate_track`), or, without one, from the recent face reports there (:func:`_locate`).
+below ``nobody_threshold``; the rules are :mod:`probdet.partner.choice`'s. The reported position,
+and the cell holding it, come from the per-person position filter around the chosen cell
+(:mod:`probdet.partner.track`, :func:`_locate_track`), or, without one, from the recent face
+reports there (:func:`_locate`).
 """
 
 from __future__ import annotations

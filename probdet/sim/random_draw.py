@@ -65,6 +65,18 @@ def occlusions(statics: list[dict[str, Any]]) -> int:
     return int(hides.any(axis=0).sum())
 
 
+def _widen(camera: dict[str, Any], fraction: float) -> None:
+    """A wide mirror: the camera's rim ``fraction`` of its horizon radius out, cut to the image (2 px margin), where
+    the image leaves room beyond the horizon (else the camera is left as drawn)."""
+    cx, cy, w, h = camera["cx"], camera["cy"], camera["width"], camera["height"]
+    limit = min(cx, w - cx, cy, h - cy) - 2.0
+    horizon = camera["horizon_px"]
+    r_max = math.floor(min(fraction * horizon, limit))
+    if r_max > horizon + 1.0:
+        camera["r_max_px"] = float(r_max)
+        camera["horizon_fraction"] = _r(r_max / horizon, 3)
+
+
 def draw_factors(seed: int, overrides: tuple[tuple[str, Any], ...] = ()) -> dict[str, Any]:
     """Every factor of the randomised scene for ``seed`` (plain data, ``scenario.yaml``).
 
@@ -132,6 +144,8 @@ def draw_factors(seed: int, overrides: tuple[tuple[str, Any], ...] = ()) -> dict
     room["gloss"] = fx["gloss"]
     light["cast_shadow_strength"] = fx["cast_shadow_strength"]
     light["exposure_ms"] = fx["exposure_ms"]
+    if fx["wide_fraction"] is not None:
+        _widen(camera, fx["wide_fraction"])
     out = {
         "format": FORMAT,
         "seed": int(seed),
@@ -195,4 +209,5 @@ def _bins(f: dict[str, Any], poses: np.ndarray, t: np.ndarray) -> dict[str, Any]
         "glossy_floor": int(f["room"]["gloss"] is not None),
         "cast_shadows": f["light"]["cast_shadow_strength"],
         "exposure_ms": f["light"]["exposure_ms"],
+        "wide_mirror": int(f["camera"]["r_max_px"] > f["camera"]["horizon_px"]),
     }

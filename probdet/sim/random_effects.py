@@ -1,4 +1,4 @@
-"""The randomised scene's surface and sensor effects: glossy floors, cast shadows, motion blur.
+"""The randomised scene's surface and sensor effects: glossy floors, cast shadows, motion blur, wide mirrors.
 
 They are drawn from a random stream of their own (``random-effects``), after and apart from every
 other factor, so that adding them left the rest of each seed's draw (camera, room, route, objects,
@@ -20,7 +20,8 @@ __all__ = ["draw_effects"]
 
 def draw_effects(seed: int, R: dict[str, dict[str, Any]], room: dict[str, Any]) -> dict[str, Any]:
     """The effects of ``seed``'s scene: ``gloss`` (None or lamps, strength, spread),
-    ``cast_shadow_strength`` [1] and ``exposure_ms`` [ms] (0: none).
+    ``cast_shadow_strength`` [1], ``exposure_ms`` [ms] (0: none) and ``wide_fraction`` (None, or the rim of a wide
+    mirror as a fraction of its horizon radius; drawn last, so the others are as they were before it).
 
     Parameters
     ----------
@@ -52,4 +53,6 @@ def draw_effects(seed: int, R: dict[str, dict[str, Any]], room: dict[str, Any]) 
         }
     shadows = _r(_u(rng, rl["shadow_strength"]), 3) if rng.random() < rl["p_cast_shadows"] else 0.0
     exposure = _r(_u(rng, rl["exposure_ms"]), 2) if rng.random() < rl["p_motion_blur"] else 0.0
-    return {"gloss": gloss, "cast_shadow_strength": shadows, "exposure_ms": exposure}
+    rc = R["camera"]
+    wide = _r(_u(rng, rc["wide_fraction"]), 3) if rng.random() < rc["p_wide"] else None
+    return {"gloss": gloss, "cast_shadow_strength": shadows, "exposure_ms": exposure, "wide_fraction": wide}

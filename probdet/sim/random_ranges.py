@@ -26,6 +26,8 @@ DEFAULT_RANGES: dict[str, dict[str, Any]] = {
         "centre_offset_px": (0.0, 3.0),  # mirror axis off the image centre [px] (at 320x240)
         "p_vga": 0.2,  # probability of 640x480 rather than 320x240
         "horizon_fraction": (0.8, 0.985),  # r_max_px as a fraction of the horizon radius (or the image)
+        "p_wide": 0.15,  # probability of a wide mirror whose rim lies beyond the horizon (walls and ceiling)
+        "wide_fraction": (1.02, 1.2),  # ... its r_max_px as a fraction of the horizon radius (cut to the image)
     },
     "room": {
         "floor_kinds": ("plain", "tiles", "carpet", "planks"),
@@ -96,6 +98,7 @@ LIMITS: dict[tuple[str, str], tuple[float, float]] = {
     ("camera", "focus_height_m"): (0.6, 1.6),
     ("camera", "centre_offset_px"): (0.0, 6.0),
     ("camera", "horizon_fraction"): (0.5, 0.99),
+    ("camera", "wide_fraction"): (1.0, 1.3),
     ("room", "gradient"): (0.0, 0.5),
     ("room", "light_pools"): (0, 6),
     ("room", "pool_gain"): (0.0, 0.6),

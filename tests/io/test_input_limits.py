@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -214,7 +215,7 @@ def _camera_yaml(tmp_path: Path, **changes) -> Path:
 def test_r_max_500_on_a_320x240_image_is_refused_in_one_line(sequence_dir, tmp_path, capsys):
     import shutil
 
-    with pytest.raises(InputError, match=r"field 'r_max_px': .*horizon") as e:
+    with pytest.raises(InputError, match=r"field 'r_max_px': the usable annulus leaves the 320x240 image") as e:
         load_camera(_camera_yaml(tmp_path, r_max_px=500))
     assert e.value.source == str(tmp_path / "cam.yaml")
     # inline in a sequence: the same line, naming sequence.yaml
@@ -242,13 +243,27 @@ def test_the_annulus_must_lie_inside_the_image():
         check_annulus_in_image(bare, 320, 280)  # ... but not 10 px off centre
 
 
-def test_the_horizon_bound_is_where_rays_reach_elevation_zero():
+def test_the_horizon_is_where_rays_reach_elevation_zero():
     cam = load_camera(ROOT / "models" / "cameras" / "default.yaml")
     uc = cam.unified()
     horizon = uc.gamma / uc.xi
+    assert cam.horizon_px == pytest.approx(horizon, rel=1e-12)
     # floor points approach the horizon radius as their range grows, and never reach it
     r = cam.radius_px(np.array([10.0, 100.0, 1e6]))
     assert np.all(r < horizon) and horizon - r[-1] < 1e-3
     # a point at the focus height (elevation 0) far away is imaged at the horizon radius
     uv = cam.project(np.array([[1e6, 0.0, cam.c]]))
     assert uv[0, 0] - cam.cx == pytest.approx(horizon, rel=1e-5)
+
+
+def test_a_wide_mirror_rim_beyond_the_horizon_is_read_and_its_floor_ends_below_the_horizon(tmp_path):
+    cam = load_camera(ROOT / "models" / "cameras" / "default.yaml")
+    inside = cam.with_params(r_max_px=0.9 * cam.horizon_px, width=None, height=None)
+    assert inside.floor_r_max_px == inside.r_max_px  # a rim inside the horizon: the floor is seen to it
+    wide = load_camera(
+        _camera_yaml(tmp_path, r_max_px=round(cam.horizon_px + 8.0, 1), width=640, height=480, cx=320.0, cy=240.0)
+    )
+    assert wide.r_max_px > wide.horizon_px > wide.floor_r_max_px
+    # the floor's end: rays half a degree below the horizontal, floor points h / tan(0.5 deg) away
+    assert wide.range_m(np.array(wide.floor_r_max_px)) == pytest.approx(wide.h / math.tan(math.radians(0.5)), rel=1e-9)
+    assert wide.floor_ring_m()[1] == pytest.approx(wide.h / math.tan(math.radians(0.5)), rel=1e-9)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from probdet.errors import InputError
-from probdet.io.camera_file import check_annulus_in_image, check_rim
+from probdet.io.camera_file import check_annulus_in_image
 from probdet.io.yamlio import dump_yaml, load_yaml
 from probdet.odometry import OdometryNoise
 from probdet.sim.random_build import random_camera_from
@@ -36,7 +36,8 @@ def test_default_ranges_hold_and_every_camera_passes_the_input_checks(draws):
         assert 200 * s <= c["focal_px"] <= 340 * s and 0.9 <= c["focus_height_m"] <= 1.3
         assert np.hypot(c["cx"] - c["width"] / 2, c["cy"] - c["height"] / 2) <= 3 * s + 0.01
         cam = random_camera_from(c)
-        check_rim(cam)  # the annulus ends below the horizon radius
+        assert cam.floor_r_max_px <= cam.r_max_px and cam.floor_r_max_px < cam.horizon_px  # the floor: inside it
+        assert (cam.r_max_px > cam.horizon_px) == bool(d["bins"]["wide_mirror"])  # a wide rim: beyond it
         check_annulus_in_image(cam, c["width"], c["height"])
         assert 0 < cam.r_min_px < cam.r_max_px
         assert len(d["statics"]) <= 15 and sum(m["kind"] == "person" for m in d["movers"]) <= 3

@@ -110,7 +110,7 @@ def beside_nearer_surface(
     down_right = big & (nxt < rho)  # the contact comes nearer going to higher ray numbers
     down_left = big & (rho < nxt)  # ... going to lower ray numbers
     r_px = np.hypot(boundary_uv[:, 0] - camera.cx, boundary_uv[:, 1] - camera.cy)
-    r_px = np.where(ok, r_px, camera.r_max_px)
+    r_px = np.where(ok, r_px, camera.floor_r_max_px)
     half = window_rays(r_px, window_px, n)
     i = np.arange(n)
     # ray k sees the right-hand pairs k .. k + half - 1 and the left-hand pairs k - half .. k - 1 (circular sums)
