@@ -118,3 +118,51 @@ def test_centre_motion_is_checked():
 
     with pytest.raises(InputError, match="centre_motion"):
         ProbParams.from_mapping({"centre_motion": True})
+
+
+def _sigma_theta(step, rot_frac=0.02, rot_per_m=0.01, rot_floor=0.0005):
+    """The odometry model's 1-sigma rotation noise of one step, written out (OdometryNoise's docstring)."""
+    return rot_frac * abs(step[2]) + rot_per_m * np.hypot(step[0], step[1]) + rot_floor
+
+
+def test_a_turn_is_significant_beyond_the_odometrys_heading_noise():
+    from probdet.detectors.probabilistic.motion_field import turn_is_significant
+    from probdet.detectors.probabilistic.params import ProbParams
+
+    p = ProbParams()
+    k = 1.959964  # sqrt(chi2.ppf(0.95, 1))
+    for d in (0.0, 0.03):
+        below, above = np.array([d, 0.0, 0.0]), np.array([d, 0.0, 0.0])
+        # solve |a| = k (rot_frac |a| + rot_per_m d + rot_floor) for the boundary angle
+        edge = k * (0.01 * d + 0.0005) / (1.0 - k * 0.02)
+        below[2], above[2] = 0.99 * edge, 1.01 * edge
+        assert abs(below[2]) < k * _sigma_theta(below) < abs(above[2])
+        assert not turn_is_significant(below, p)
+        assert turn_is_significant(above, p)
+        assert turn_is_significant(-above, p)
+    assert turn_is_significant(below, ProbParams.from_mapping({"centre_motion_confidence": 0.0}))
+    assert turn_is_significant(below, ProbParams.from_mapping({"odometry_noise": False}))
+
+
+def test_a_straight_drives_heading_noise_is_not_taken_out_as_a_turn(camera):
+    from probdet.detectors.probabilistic.motion_field import centre_motion
+    from probdet.detectors.probabilistic.params import ProbParams
+    from probdet.errors import InputError
+
+    img = _scene(camera, np.random.default_rng(7))
+    b = np.linspace(-np.pi, np.pi, 60, endpoint=False)
+    uv = np.column_stack([camera.cx + WALL_PX * np.cos(b), camera.cy + WALL_PX * np.sin(b)])
+    step = np.array([0.03, 0.0, 0.001])  # inside 1.96 sigma of the heading noise, yet a term above 0.01 px
+    assert 2.0 * np.sin(0.5 * step[2]) * 15 > 0.01
+    tr = track_points(img, _rotated(camera, img, step[2]), uv, LKParams(fb_levels=1))
+    pts = camera.floor_point(uv).points_robot_m
+    rim = np.zeros(len(uv), dtype=bool)
+    tensor = window_tensor(img, uv, 15)
+    gated = ProbParams.from_mapping({"centre_motion": "turn"})
+    out = centre_motion(tr, camera, img, uv, pts, step, rim, tensor, gated)
+    np.testing.assert_array_equal(out.pixels_uv, tr.pixels_uv)
+    always = ProbParams.from_mapping({"centre_motion": "turn", "centre_motion_confidence": 0.0})
+    moved = centre_motion(tr, camera, img, uv, pts, step, rim, tensor, always)
+    assert np.nanmax(np.abs(moved.pixels_uv - tr.pixels_uv)) > 0.0
+    with pytest.raises(InputError, match="centre_motion_confidence"):
+        ProbParams.from_mapping({"centre_motion_confidence": 0.3})

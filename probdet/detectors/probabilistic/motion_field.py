@@ -13,12 +13,14 @@ from __future__ import annotations
 import numpy as np
 
 from probdet.camera import HyperbolicMirror
+from probdet.detectors.probabilistic.noise import odometry_covariance
 from probdet.detectors.probabilistic.params import ProbParams
+from probdet.filters import chi2_threshold
 from probdet.mat2 import inv2
 from probdet.odometry import apply_eq12
 from probdet.tracking import Track, affine_bias, window_moments
 
-__all__ = ["static_field", "centre_motion"]
+__all__ = ["static_field", "turn_is_significant", "centre_motion"]
 
 _NEGLIGIBLE_PX = 0.01  # a correction that can be no larger than this is not computed [px]
 
@@ -45,6 +47,27 @@ def static_field(camera: HyperbolicMirror, points_m: np.ndarray, motion: np.ndar
         return J1 @ R @ inv2(J0) - np.eye(2)
 
 
+def turn_is_significant(motion: np.ndarray, params: ProbParams) -> bool:
+    """Whether the eq. 12 step ``motion`` (3,) [m, m, rad] turns by more than the odometry's noise explains.
+
+    The step's rotation against its 1-sigma ``sigma_theta`` from the odometry model
+    (:func:`probdet.detectors.probabilistic.noise.odometry_covariance`): significant when
+    ``dTheta^2 > chi2.ppf(confidence, 1) sigma_theta^2`` at ``params.tracks.centre_motion_confidence``;
+    always with confidence 0 or without odometry noise.
+
+    Examples
+    --------
+    >>> p = ProbParams()
+    >>> turn_is_significant(np.array([0.03, 0.0, 0.0007]), p), turn_is_significant(np.array([0.0, 0.0, 0.015]), p)
+    (False, True)
+    """
+    confidence = params.tracks.centre_motion_confidence
+    var = float(odometry_covariance(motion, params)[2, 2])
+    if confidence == 0.0 or not var > 0.0:
+        return True
+    return float(motion[2]) ** 2 > chi2_threshold(confidence, 1) * var
+
+
 def centre_motion(
     tr: Track,
     camera: HyperbolicMirror,
@@ -60,7 +83,9 @@ def centre_motion(
 
     ``params.tracks.centre_motion`` says of which step: ``"turn"`` the step's rotation alone (about the
     mirror axis a rotation of the image, exact for points at any height), ``"floor"`` the whole step
-    with every pixel of the window on the floor.
+    with every pixel of the window on the floor. A ``"turn"`` is taken out only when the step's rotation
+    differs from none at ``params.tracks.centre_motion_confidence`` under the odometry's noise model
+    (:func:`turn_is_significant`): on a straight drive the odometry's heading noise turns no image.
 
     Parameters
     ----------
@@ -83,7 +108,7 @@ def centre_motion(
     turn_only = params.tracks.centre_motion != "floor"
     # the term is at most |A| sqrt(2) half the window, |A| = 2 |sin(dTheta / 2)| sqrt(2) for a turn
     largest_px = 2.0 * abs(np.sin(0.5 * float(motion[2]))) * params.lk.window_px
-    if not tr.valid.any() or (turn_only and largest_px < _NEGLIGIBLE_PX):
+    if not tr.valid.any() or (turn_only and (largest_px < _NEGLIGIBLE_PX or not turn_is_significant(motion, params))):
         return tr
     ok = tr.valid
     side = np.where(rim[ok], params.tracks.rim_window_px, params.lk.window_px)

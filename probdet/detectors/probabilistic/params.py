@@ -131,6 +131,9 @@ class TrackRules:
     # step's rotation, exact at every height ("turn"), of the whole step on a floor ("floor"), or not ("off",
     # default: "turn" costs the headline's p5 0.008 F, docs/probabilistic.md "Turning")
     centre_motion: Literal["off", "turn", "floor"] = "off"
+    # "turn" only where the step's rotation differs from none at this confidence (1 dof) under the odometry's
+    # own noise (a straight drive's heading noise is no turn of the image); 0: wherever the term can exceed 0.01 px
+    centre_motion_confidence: float = 0.95
     gain_compensation: bool = True  # track on the previous image times the global gain between frames
     history: int = 4  # frames the front end keeps (only the previous one is used)
 
@@ -140,6 +143,8 @@ class TrackRules:
             raise InputError(f"centre_motion={self.centre_motion!r} must be 'turn', 'floor' or 'off'")
         if not 0.5 <= self.occlusion_confidence < 1.0:
             raise InputError(f"occlusion_confidence={self.occlusion_confidence} must be in [0.5, 1)")
+        if not (self.centre_motion_confidence == 0.0 or 0.5 <= self.centre_motion_confidence < 1.0):
+            raise InputError(f"centre_motion_confidence={self.centre_motion_confidence} must be 0 or in [0.5, 1)")
         if (self.occlusion_gate or self.occlusion_static_only) and not self.occlusion_jump_px > 0:
             raise InputError(
                 "occlusion_gate and occlusion_static_only refine the junction test, which occlusion_jump_px=0 turns off"
