@@ -9,6 +9,7 @@ from __future__ import annotations
 from collections import deque
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 from probdet._jit import twin
@@ -75,6 +76,9 @@ def circular_range_min(values: np.ndarray, start: np.ndarray, length: np.ndarray
     return np.minimum(table[j, a], table[j, b])
 
 
+_GAIN_UNIT = 3e-3  # a global gain this close to 1 leaves the frame as it is (as the tracker's, gain.py)
+
+
 class FrontEnd:
     """Floor colours from the first frame's free space, the ray grid and a history of frames.
 
@@ -116,6 +120,8 @@ class FrontEnd:
         self.free_space = free_space
         self.grid = RayGrid.build(camera, n_rays=params.n_rays)
         self.colours: FloorColours | None = None
+        self.gain = 1.0  # global gain of the current frame since the floor was learnt (params.follow_gain)
+        self._gain_sample: np.ndarray | None = None
         self.table: FloorDistanceTable | None = None
         self._clamp_maps: tuple[np.ndarray, np.ndarray] | None = None
         self.records: deque[FrameRecord] = deque(maxlen=max(2, history))
@@ -204,13 +210,14 @@ class FrontEnd:
             raise InputError(f"frame {frame.index}: odometry pose is not finite: {frame.pose}")
         if frame.image.dtype != np.uint8:
             raise InputError(f"frame {frame.index}: expected 8-bit colour, got {frame.image.dtype}")
-        dist = self.distance_codes(frame.image)
+        gray = self.tracking_image(frame.image)
+        dist = self.distance_codes(self._at_learnt_light(frame.image, gray))
         uv, found = self.scan(dist, sigma)
         rec = FrameRecord(
             index=frame.index,
             t=frame.t,
             pose=np.asarray(frame.pose, dtype=float),
-            gray=self.tracking_image(frame.image),
+            gray=gray,
             distance=dist,
             boundary_uv=uv,
             found=found,
@@ -218,6 +225,28 @@ class FrontEnd:
         )
         self.records.append(rec)
         return rec
+
+    def _at_learnt_light(self, image: np.ndarray, gray: np.ndarray) -> np.ndarray:
+        """``image`` divided by the global gain since the floor was learnt (``params.follow_gain``), else itself.
+
+        The gain is chained over consecutive frames, each the median brightness ratio over a fixed
+        sample of annulus pixels (:func:`probdet.detectors.probabilistic.gain.median_gain`, robust to
+        what moves); a frame whose gain is unknown keeps the chain.
+        """
+        if not self.params.follow_gain:
+            return image
+        # imported here: the probabilistic package's detector imports this module
+        from probdet.detectors.probabilistic.gain import gain_sample, median_gain
+
+        if self.records:
+            if self._gain_sample is None:
+                self._gain_sample = gain_sample(self.camera, gray.shape)
+            g = median_gain(self.records[-1].gray, gray, self._gain_sample)
+            if np.isfinite(g) and g > 0:
+                self.gain *= g
+        if abs(self.gain - 1.0) < _GAIN_UNIT:
+            return image
+        return cv2.convertScaleAbs(image, alpha=1.0 / self.gain)
 
     def scan(
         self, distance: np.ndarray, sigma: np.ndarray, rays: np.ndarray | None = None

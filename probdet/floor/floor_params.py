@@ -26,6 +26,8 @@ class FloorParams:
     # determinant, floor/robust_stats.py) [1]; 1: the classical mean and covariance (the paper's)
     texture_support: float = 0.0  # Mahalanobis radius of the floor texture's support, put at the scan's start
     # threshold (floor/robust_stats.py) [1]; 0: eq. 9's covariance as learned (the paper's)
+    follow_gain: bool = False  # test each frame's colours divided by the global gain since the floor was learnt
+    # (a change of light or exposure scales every floor colour); False: as the paper, against the first frame's
 
     def __post_init__(self) -> None:
         if self.T_D <= 0 or self.T_N < 1 or self.p < 1 or self.n_rays < 8 or self.max_colour_data < 10:

@@ -1,0 +1,61 @@
+"""The shared front end (probdet.detectors.frontend): the floor test under a global change of light.
+
+A change of exposure or of the room's light scales every colour of the floor by one gain. The floor's
+colours are learnt on the first frame, so without following that gain a brighter floor reads as "not
+floor" on every ray; dividing each frame by the gain chained since then gives the learnt floor back.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from probdet.detectors.base import Frame
+from probdet.detectors.frontend import FrontEnd
+from probdet.floor import FloorParams
+
+SIGMA = 4.0  # the scan's threshold of eq. 9 [1]
+FLOOR_BGR = np.array([96.0, 106.0, 124.0])  # a mid-grey beige floor, room to brighten
+WALL_BGR = np.array([40.0, 70.0, 60.0])  # a wall of another chromaticity beyond WALL_PX
+WALL_PX = 80.0  # image radius of the wall's base [px]
+
+
+class _Free:
+    x, y = (0.3, 0.8), (-0.3, 0.3)
+
+
+def _scene(camera, rng):
+    h, w = int(2 * camera.cy + 1), int(2 * camera.cx + 1)
+    v, u = np.mgrid[0:h, 0:w]
+    img = FLOOR_BGR + rng.normal(0.0, 2.0, (h, w, 3))
+    wall = np.hypot(u - camera.cx, v - camera.cy) > WALL_PX
+    img[wall] = WALL_BGR + rng.normal(0.0, 2.0, (int(wall.sum()), 3))
+    return img
+
+
+def _radii(camera, fe, images):
+    sigma = np.full(fe.params.n_rays, SIGMA)
+    out = []
+    for i, img in enumerate(images):
+        rec = fe.observe(Frame(index=i, t=i / 30.0, image=img, pose=np.zeros(3)), sigma)
+        r = np.hypot(rec.boundary_uv[:, 0] - camera.cx, rec.boundary_uv[:, 1] - camera.cy)
+        out.append(np.where(rec.found, r, np.nan))
+    return out
+
+
+def test_a_global_light_change_is_followed_by_the_floor_test(camera):
+    rng = np.random.default_rng(19)
+    base = _scene(camera, rng)
+    gains = [1.0, 1.0, 1.1, 1.25, 1.25]  # the light rises by a quarter over two frames
+    images = [np.clip(base * g + rng.normal(0.0, 0.5, base.shape), 0, 255).astype(np.uint8) for g in gains]
+    followed = FrontEnd(camera, FloorParams(follow_gain=True), _Free, history=2, max_sigma=8.0)
+    learnt = FrontEnd(camera, FloorParams(), _Free, history=2, max_sigma=8.0)
+    r_f, r_l = _radii(camera, followed, images), _radii(camera, learnt, images)
+    assert abs(followed.gain - 1.25) < 0.01  # the chained median ratios
+    # before the change both find the wall's base on nearly every ray
+    for r in (r_f[0], r_l[0]):
+        assert np.mean(np.abs(r - WALL_PX) < 3.0) > 0.9
+    # after it the learnt floor no longer matches: the scan stops on the floor itself
+    assert np.mean(np.abs(r_l[-1] - WALL_PX) < 3.0) < 0.5
+    # divided by the chained gain the floor is the learnt one again, and the wall is where it was
+    assert np.mean(np.abs(r_f[-1] - WALL_PX) < 3.0) > 0.9
+    assert learnt.gain == 1.0  # the paper's front end: tested against the first frame's colours
