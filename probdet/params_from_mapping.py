@@ -15,11 +15,14 @@ __all__ = ["build_params", "params_to_mapping"]
 T = TypeVar("T")
 
 
-def build_params(cls: type[T], mapping: Mapping[str, Any] | None, *, where: str = "") -> T:
+def build_params(cls: type[T], mapping: Mapping[str, Any] | None, *, where: str = "", base: T | None = None) -> T:
     """Instantiate dataclass ``cls`` from ``mapping``; nested dataclass fields take nested mappings.
 
     Unknown keys are refused with the valid ones listed, and types are checked (an int is
-    accepted for a float field); the dataclass's own ``__post_init__`` checks values.
+    accepted for a float field); the dataclass's own ``__post_init__`` checks values. The keys left out
+    keep ``base``'s values (the class's defaults when None); a nested mapping updates the nested field's
+    default (its ``default_factory``'s instance, which may differ from its class's defaults), not the
+    nested class's own defaults.
 
     Examples
     --------
@@ -43,13 +46,23 @@ def build_params(cls: type[T], mapping: Mapping[str, Any] | None, *, where: str 
         if dataclasses.is_dataclass(hint):
             if not isinstance(value, Mapping):
                 raise InputError(f"parameter '{path}' must be a mapping")
-            kwargs[key] = build_params(hint, value, where=path)
+            inner = getattr(base, key) if base is not None else _field_default(fields[key])
+            kwargs[key] = build_params(hint, value, where=path, base=inner)
         else:
             kwargs[key] = _coerce(value, hint, path)
     try:
-        return cls(**kwargs)
+        return dataclasses.replace(base, **kwargs) if base is not None else cls(**kwargs)
     except InputError as exc:
         raise InputError(f"{where + ': ' if where else ''}{exc.problem}", where=exc.where) from None
+
+
+def _field_default(f: dataclasses.Field) -> Any:
+    """The default instance of dataclass field ``f``, or None without one."""
+    if f.default is not dataclasses.MISSING:
+        return f.default
+    if f.default_factory is not dataclasses.MISSING:
+        return f.default_factory()
+    return None
 
 
 def _coerce(value: Any, hint: Any, path: str) -> Any:

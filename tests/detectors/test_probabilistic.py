@@ -256,3 +256,25 @@ def test_a_step_leaves_the_previous_bank_untouched(camera):
             np.testing.assert_array_equal(getattr(before.state, k), v)
         np.testing.assert_array_equal(before.alive, alive)
         assert not np.array_equal(det.bank.state.x[alive], copies["x"][alive])
+
+
+def test_a_nested_mapping_updates_the_detectors_defaults_not_its_class_defaults():
+    """ProbParams' Lucas-Kanade checks forward-backward over one level (LKParams' own default is -1): setting
+    another key of ``lk:`` keeps that, and build_params does the same for any nested field's default."""
+
+    from probdet.params_from_mapping import build_params
+    from probdet.tracking import LKParams
+
+    assert ProbParams().lk.fb_levels == 1 != LKParams().fb_levels
+    p = ProbParams.from_mapping({"lk": {"window_px": 9}})
+    assert p.lk.window_px == 9 and p.lk.fb_levels == 1
+    assert ProbParams.from_mapping({"lk": {"fb_levels": 3}}).lk.fb_levels == 3
+
+    @dataclasses.dataclass(frozen=True)
+    class Outer:
+        lk: LKParams = dataclasses.field(default_factory=lambda: LKParams(fb_levels=2))
+        k: int = 1
+
+    o = build_params(Outer, {"lk": {"levels": 1}})
+    assert o.lk.levels == 1 and o.lk.fb_levels == 2 and o.k == 1
+    assert build_params(Outer, {"k": 3}, base=Outer(lk=LKParams(levels=4))).lk.levels == 4

@@ -301,7 +301,8 @@ class ProbParams:
             if key in _NESTED:
                 if not isinstance(value, Mapping):
                     raise InputError(f"parameter '{key}' must be a mapping")
-                nested[key] = build_params(_NESTED[key], value, where=key)
+                # a nested mapping updates this class's default (lk's is not LKParams()'s), not its class's
+                nested[key] = build_params(_NESTED[key], value, where=key, base=getattr(cls(), key))
             elif key in _GROUP_OF:
                 by_group[_GROUP_OF[key]][key] = value
             else:
