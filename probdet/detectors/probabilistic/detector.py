@@ -21,6 +21,7 @@ from probdet.detectors.base import Detection, Frame
 from probdet.detectors.frontend import FrameRecord, FrontEnd
 from probdet.detectors.grouping import group_points
 from probdet.detectors.paper import MOVING, STATIC, UNKNOWN, ClassifiedPoints
+from probdet.detectors.probabilistic.drift import DriftSums, drift_step, empty_drift
 from probdet.detectors.probabilistic.ego_scale import corrected_motion, initial_factors, update_factors
 from probdet.detectors.probabilistic.gain import gain_matched, gain_sample
 from probdet.detectors.probabilistic.height import edge_step, empty_edges, m_prior
@@ -45,6 +46,7 @@ from probdet.detectors.probabilistic.tracks import (
     begin_update,
     current,
     empty_bank,
+    nearest_donor,
     ray_of,
     renew,
     restart,
@@ -54,7 +56,9 @@ from probdet.detectors.probabilistic.tracks import (
     window_tensors,
 )
 from probdet.filters import chi2_cdf, chi2_threshold, imm_step, take
+from probdet.mat2 import inv2
 from probdet.odometry import apply_eq12, relative_motion
+from probdet.tracking import aperture
 
 __all__ = ["ProbabilisticDetector", "make_probabilistic"]
 
@@ -98,6 +102,7 @@ class ProbabilisticDetector:
         self.ego = initial_factors(params.ego)  # the odometry's factors, estimated online (ego_scale.py)
         self.edges = empty_edges(self.bank.capacity)  # the third hypothesis, an edge above the floor (height.py)
         self.m_prior = m_prior(params.evidence.edge_max_height)
+        self.drift = empty_drift(self.bank.capacity)  # the static innovations' sums (drift.py)
 
     def step(self, frame: Frame) -> list[Detection]:
         """One frame: track, predict, gate, fuse, re-detect, re-seed, group."""
@@ -168,6 +173,9 @@ class ProbabilisticDetector:
                 min_probability=ev.min_model_probability,
             )  # fmt: skip
             on_floor = 1.0 - p_edge
+        p_drift = np.zeros(live.size)  # the longer-baseline test's probability that a point drifts
+        if ev.drift_test and ev.temporal:
+            self.drift, p_drift = self._drift(live, pos, res, ok, motion, F[0, :2, :2], dt, tensor, rim)
         uv_next = tr.pixels_uv
         if p.tracks.recentre and ok.any():
             # the next window is centred on the filtered point: along an edge the tracker slides, and
@@ -193,6 +201,11 @@ class ProbabilisticDetector:
             p_moving = np.zeros(cap)
             p_moving[measured] = mu[ok, 1] * on_floor[ok]
             candidate = meas & (p_moving >= ev.confidence)
+            if ev.drift_test:
+                drifts = np.zeros(cap)
+                drifts[measured] = p_drift[ok] * on_floor[ok]
+                candidate |= meas & (drifts >= ev.drift_confidence)
+                p_moving = np.maximum(p_moving, drifts)
         else:  # the gate alone on this frame pair: the Mahalanobis form of the paper's CE
             p_moving = np.where(meas, chi2_cdf(np.nan_to_num(d2), 2), 0.0)
             candidate = fails_gate
@@ -282,8 +295,55 @@ class ProbabilisticDetector:
             gate=self.gate,
             jump_gate=self.gate_1 if p.tracks.jump_gate else None,
         )
+        if ev.drift_test and ev.temporal:  # a new track that continues an old one continues its sums
+            self.drift = self._inherit_drift(update, meas)
         self.sigma = sigma
         return dets
+
+    def _drift(self, live, pos, res, ok, motion, rotation, dt, tensor, rim):
+        """The drift sums after this frame and each live track's probability of drifting (``drift.py``)."""
+        p, camera, ev = self.params, self.camera, self.params.evidence
+        J = camera.jacobian(pos)
+        Jinv = inv2(J)
+        du = (J @ (apply_eq12(pos, motion) - pos)[:, :, None])[:, :, 0]  # a static point's image motion [px]
+        weak, edginess = aperture(tensor)
+        scale = pixel_scale(rim, p)  # the rim window's errors are larger by the side ratio
+        along = p.process.edge_slide * edginess * (weak[:, 0] * du[:, 0] + weak[:, 1] * du[:, 1]) * scale
+        bias = (Jinv @ weak[:, :, None])[:, :, 0] * along[:, None]  # the slide along the edge [m]
+        jitter = p.process.motion_jitter * np.hypot(du[:, 0], du[:, 1]) * scale
+        if p.tracks.centre_motion != "off":  # no centroid term left: the error is along the motion
+            unit = du / np.maximum(np.hypot(du[:, 0], du[:, 1]), 1e-12)[:, None]
+            bias = bias + (Jinv @ unit[:, :, None])[:, :, 0] * jitter[:, None]
+            jitter = np.zeros_like(jitter)
+        los = None
+        if ev.drift_radial:
+            off = pos - camera.mount
+            los = off / np.maximum(np.hypot(off[:, 0], off[:, 1]), 1e-9)[:, None]
+        sums, T, covered = drift_step(
+            self.drift, live, self.bank.ids[live], res.y[:, 0], res.S[:, 0], ok,
+            bias_m=bias, jitter_px=jitter,
+            Jinv=Jinv, rotation=rotation, dt=dt, tau_s=ev.drift_tau_s, los=los,
+        )  # fmt: skip
+        return sums, np.where(covered >= ev.drift_min_s, chi2_cdf(T, 1 if ev.drift_radial else 2), 0.0)
+
+    def _inherit_drift(self, update, measured: np.ndarray):
+        """The drift sums with each track born this frame given those of the track it continues: the
+        measured track nearest it inside the gate, as the IMM's evidence is passed on (``tracks.renew``)."""
+        bank, drift = self.bank, self.drift
+        born = np.flatnonzero(bank.alive & (bank.ids >= update.next_id))
+        donor_rows = np.flatnonzero(measured[update.live])
+        if born.size == 0 or donor_rows.size == 0:
+            return drift
+        rows = update.rows
+        j, d2 = nearest_donor(bank.state.x[born, 0, :2], bank.state.P[born, 0, :2, :2], rows.x, rows.P, rows.mu,
+                              donor_rows)  # fmt: skip
+        near = d2 <= self.gate
+        to, src = born[near], update.live[donor_rows[j[near]]]
+        out = [a.copy() for a in (drift.s, drift.cov, drift.bias, drift.jitter_px, drift.time_s, drift.ids)]
+        for a in out[:-1]:
+            a[to] = a[src]
+        out[-1][to] = bank.ids[to]
+        return DriftSums(*out)
 
     def _moving_rays(self, pixels_uv: np.ndarray) -> np.ndarray:
         """(R,) bool: the rays of pixels (K, 2) [px] (those of the moving points)."""

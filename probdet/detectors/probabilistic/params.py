@@ -97,6 +97,11 @@ class Evidence:
     prior_moving: float = 0.05  # probability that a newly seen point moves [1]
     edge_prior: float = 0.0  # probability that a newly seen point is a static edge above the floor (height.py); 0: off
     edge_max_height: float = 0.9  # edges' heights are uniform below this fraction of the mirror focus' height [1]
+    drift_test: bool = False  # also call a point moving when its summed static innovations drift (drift.py)
+    drift_confidence: float = 0.999  # chi-square level of that test [1]
+    drift_radial: bool = True  # test the sums along the line of sight only (1 dof); False: both directions
+    drift_tau_s: float = 1.0  # time constant of the sums' forgetting: how long a mover keeps its velocity [s]
+    drift_min_s: float = 0.2  # history a track needs before the test may call it [s]
 
     def __post_init__(self) -> None:
         if not 0.5 <= self.confidence < 1.0:
@@ -111,6 +116,10 @@ class Evidence:
             raise InputError(f"edge_prior={self.edge_prior} must be in [0, 1)")
         if not 0 < self.edge_max_height < 1:
             raise InputError(f"edge_max_height={self.edge_max_height} must be in (0, 1)")
+        if not 0.5 <= self.drift_confidence < 1.0:
+            raise InputError(f"drift_confidence={self.drift_confidence} must be in [0.5, 1)")
+        _positive(self, "drift_tau_s")
+        _non_negative(self, "drift_min_s")
 
 
 @dataclass(frozen=True, slots=True)

@@ -45,6 +45,7 @@ __all__ = [
     "trackers",
     "track",
     "window_tensors",
+    "nearest_donor",
 ]
 
 
@@ -397,3 +398,13 @@ def _nearest_donor_numpy(
 
 # the kernel's one dispatch point (probdet._jit): the compiled twin with Numba, else the numpy form
 _nearest_donor = twin(_tracks_compiled.nearest_donor, _nearest_donor_numpy)
+
+
+def nearest_donor(
+    z: np.ndarray, Rz: np.ndarray, x: np.ndarray, P: np.ndarray, mu: np.ndarray, donors: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """For new points ``z`` (n, 2) [m] of covariance ``Rz`` (n, 2, 2), the track among rows ``donors`` (D,)
+    of ``x`` (C, 2, 4), ``P`` (C, 2, 4, 4), ``mu`` (C, 2) nearest in the Mahalanobis sense of both
+    covariances: its index into ``donors`` (n,) and the squared distance (n,) (what :func:`renew` passes
+    evidence on by)."""
+    return _nearest_donor(z, Rz, x, P, mu, donors)
