@@ -114,14 +114,34 @@ def test_the_sums_follow_the_track_ids_and_rotate_with_the_robot():
     quarter = np.array([[0.0, -1.0], [1.0, 0.0]])  # a quarter turn of robot-frame vectors
     kw = dict(bias_m=zero, jitter_px=np.zeros(2), Jinv=np.tile(np.eye(2), (2, 1, 1)), dt=0.1, tau_s=1e9)
     sums, T, t = drift_step(sums, live, ids, y, S, np.ones(2, dtype=bool), rotation=np.eye(2), **kw)
-    np.testing.assert_allclose(T, [1.0, 4.0])
+    np.testing.assert_allclose(T, [1.0, 4.0])  # one frame: y^T S^-1 y
     np.testing.assert_allclose(t, [0.1, 0.1])
     # the second frame: slot 0 keeps its track and rotates its sum, slot 2 holds a new track
     sums, T, t = drift_step(sums, live, np.array([7, 10]), y, S, np.array([True, False]), rotation=quarter, **kw)
-    np.testing.assert_allclose(sums.s[0], [0.01, 0.01])  # (0.01, 0) turned a quarter, plus (0.01, 0)
+    np.testing.assert_allclose(sums.u[0], [100.0, 100.0])  # S^-1 (0.01, 0) turned a quarter, plus S^-1 (0.01, 0)
+    # the mean of two innovations (0.01, 0) and (0, 0.01) of covariance S each: |sum|^2 / (2 S)
     np.testing.assert_allclose(T[0], (0.01**2 + 0.01**2) / 2e-4)
     assert T[1] == 0.0 and t[1] == 0.0 and sums.ids[2] == 10
     assert sums.ids[1] == -1  # slots that are not live are untouched
+
+
+def test_a_frame_of_large_covariance_counts_for_little():
+    # the same drift seen once through a birth prior of 1 px and then sharply: the weighted sum keeps
+    # the sharp frames' evidence where a plain sum of innovations would be swamped by the first
+    live, ids = np.array([0]), np.array([1])
+    kw = dict(bias_m=np.zeros((1, 2)), jitter_px=np.zeros(1), Jinv=np.eye(2)[None], rotation=np.eye(2), dt=0.1,
+              tau_s=1e9)  # fmt: skip
+    sums = empty_drift(1)
+    S_big, S_small = 1.0 * np.eye(2)[None], 0.01 * np.eye(2)[None]
+    y = np.array([[0.1, 0.0]])
+    sums, _, _ = drift_step(sums, live, ids, y, S_big, np.ones(1, dtype=bool), **kw)
+    for _ in range(16):  # each a one-sigma innovation
+        sums, T, _ = drift_step(sums, live, ids, y, S_small, np.ones(1, dtype=bool), **kw)
+    u = 0.1 / 1.0 + 16 * 0.1 / 0.01
+    np.testing.assert_allclose(T, [u * u / (1.0 + 16 / 0.01)])
+    assert T[0] > chi2.ppf(0.999, 2)
+    plain = (0.1 + 16 * 0.1) ** 2 / (1.0 + 16 * 0.01)  # the unweighted sum against its covariance
+    assert plain < chi2.ppf(0.95, 2)
 
 
 def test_drift_parameters_are_validated():
@@ -145,3 +165,53 @@ def test_the_detector_keeps_one_drift_row_per_live_track_and_calls_nothing_at_st
     assert measured.size > 200
     np.testing.assert_array_equal(det.drift.ids[measured], det.bank.ids[measured])
     assert np.all(det.drift.time_s[measured] > 0)
+
+
+def _textured(camera):
+    h, w = 240, 320
+    rng = np.random.default_rng(5)
+    tex = np.kron(rng.normal(0, 6, (h // 4 + 1, w // 4 + 1)), np.ones((4, 4)))[:h, :w]
+    v, u = np.mgrid[0:h, 0:w]
+    img = np.clip(np.array([120.0, 130.0, 140.0]) + tex[..., None], 0, 255)
+    wall = np.hypot(u - camera.cx, v - camera.cy) > 85 + 10 * np.cos(4 * np.arctan2(v - camera.cy, u - camera.cx))
+    img[wall] = np.array([40.0, 60.0, 160.0]) + 2 * tex[wall][:, None]
+    return img.astype(np.uint8)
+
+
+@pytest.mark.parametrize("grace_s", [0.0, 0.2])
+def test_a_track_outlives_a_scan_that_misses_its_contact_for_the_grace_time_only(camera, grace_s):
+    # the scan finds no boundary on rays 0-29 from frame 5 on (its colour test missed the contact);
+    # the tracker still follows those points, which live on for scan_grace_s and no longer
+    from dataclasses import replace
+
+    img = _textured(camera)
+    cfg = {"scan_grace_s": grace_s} if grace_s else {}
+    det = make_detector("probabilistic", camera, cfg, free_space=FreeSpace((-0.5, 0.5), (-0.5, 0.5)))
+    observe = det.front.observe
+
+    def missing(frame, sigma):
+        rec = observe(frame, sigma)
+        if frame.index < 5:
+            return rec
+        found = rec.found.copy()
+        found[:30] = False
+        uv, pm = rec.boundary_uv.copy(), rec.points_m.copy()
+        uv[:30], pm[:30] = np.nan, np.nan
+        return replace(rec, found=found, boundary_uv=uv, points_m=pm)
+
+    det.front.observe = missing
+    ids = {}
+    for i in range(14):
+        det.step(Frame(i, i / 30.0, img, np.zeros(3)))
+        ray = np.full(det.bank.capacity, -1)
+        alive = np.flatnonzero(det.bank.alive)
+        a = np.arctan2(det.bank.state.pixels_uv[alive, 1] - camera.cy, det.bank.state.pixels_uv[alive, 0] - camera.cx)
+        ray[alive] = np.round(a / (2 * np.pi / 360)).astype(int) % 360
+        ids[i] = set(det.bank.ids[(ray >= 0) & (ray < 30)].tolist())
+    assert len(ids[4]) >= 20
+    frames_kept = [i for i in range(5, 14) if ids[i] & ids[4]]
+    if grace_s == 0:
+        assert frames_kept == []  # killed on the first frame the scan misses them
+    else:
+        # frames 5-10 are 0.033-0.2 s without a boundary: kept; frame 11 is past the grace
+        assert frames_kept == [5, 6, 7, 8, 9, 10]

@@ -215,11 +215,11 @@ def test_flat_keys_go_to_their_groups_and_come_back():
     assert set(flat) == set(FLAT_KEYS) and flat["confidence"] == 0.99 and flat["odometry"]["trans_frac"] == 0.05
     assert ProbParams.from_mapping(flat) == params
     assert ProbParams.from_mapping({}) == ProbParams()
-    # every parameter has one flat key (53), plus the odometry factors' and the floor light's groups
+    # every parameter has one flat key (59), plus the odometry factors' and the floor light's groups
     assert (
         len(FLAT_KEYS)
         == len(set(FLAT_KEYS))
-        == 53 + len(dataclasses.fields(EgoScale)) + len(dataclasses.fields(FloorLight))
+        == 59 + len(dataclasses.fields(EgoScale)) + len(dataclasses.fields(FloorLight))
     )
     assert ProbParams().tracks.centre_motion == "off"
     assert ProbParams.from_mapping({"centre_motion": "turn"}).tracks.centre_motion == "turn"

@@ -103,6 +103,8 @@ class ProbabilisticDetector:
         self.edges = empty_edges(self.bank.capacity)  # the third hypothesis, an edge above the floor (height.py)
         self.m_prior = m_prior(params.evidence.edge_max_height)
         self.drift = empty_drift(self.bank.capacity)  # the static innovations' sums (drift.py)
+        self.unscanned_s = np.zeros(self.bank.capacity)  # how long each track's ray has had no boundary [s]
+        self.unscanned_ids = np.full(self.bank.capacity, -1)  # the tracks those times belong to
 
     def step(self, frame: Frame) -> list[Detection]:
         """One frame: track, predict, gate, fuse, re-detect, re-seed, group."""
@@ -294,6 +296,7 @@ class ProbabilisticDetector:
             pixel_sigma=self.pixel_sigma,
             gate=self.gate,
             jump_gate=self.gate_1 if p.tracks.jump_gate else None,
+            unscanned=self._unscanned(update, meas, pixels, red.found, dt),
         )
         if ev.drift_test and ev.temporal:  # a new track that continues an old one continues its sums
             self.drift = self._inherit_drift(update, meas)
@@ -326,6 +329,19 @@ class ProbabilisticDetector:
         )  # fmt: skip
         return sums, np.where(covered >= ev.drift_min_s, chi2_cdf(T, 1 if ev.drift_radial else 2), 0.0)
 
+    def _unscanned(self, update, measured: np.ndarray, pixels: np.ndarray, found: np.ndarray, dt: float):
+        """(C,) bool: the measured tracks whose ray's scan found no boundary this frame, for at most
+        ``scan_grace_s`` in a row (None when that is 0); keeps each slot's time without one."""
+        grace = self.params.tracks.scan_grace_s
+        if grace <= 0:
+            return None
+        ray = ray_of(self.camera, pixels, found.size)
+        missed = measured & (ray >= 0) & ~found[np.maximum(ray, 0)]
+        same = update.ids == self.unscanned_ids  # the slot still holds the track it held
+        self.unscanned_s = np.where(missed, np.where(same, self.unscanned_s, 0.0) + dt, 0.0)
+        self.unscanned_ids = update.ids.copy()
+        return missed & (self.unscanned_s <= grace + 1e-9)
+
     def _inherit_drift(self, update, measured: np.ndarray):
         """The drift sums with each track born this frame given those of the track it continues: the
         measured track nearest it inside the gate, as the IMM's evidence is passed on (``tracks.renew``)."""
@@ -339,7 +355,7 @@ class ProbabilisticDetector:
                               donor_rows)  # fmt: skip
         near = d2 <= self.gate
         to, src = born[near], update.live[donor_rows[j[near]]]
-        out = [a.copy() for a in (drift.s, drift.cov, drift.bias, drift.jitter_px, drift.time_s, drift.ids)]
+        out = [a.copy() for a in (drift.u, drift.info, drift.bias, drift.jitter, drift.time_s, drift.ids)]
         for a in out[:-1]:
             a[to] = a[src]
         out[-1][to] = bank.ids[to]

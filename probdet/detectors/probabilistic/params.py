@@ -134,6 +134,7 @@ class TrackRules:
     mover_occlusion: bool = False  # no track where the contact lies beside a nearer MOVING contact (by that gate)
     jump_gate: bool = False  # a track ends where the contact on its ray jumps in depth by that gate (junction.py)
     max_age_s: float = 10.0  # tracks are re-seeded at least this often [s]
+    scan_grace_s: float = 0.0  # a followed track survives this long while its ray's scan finds no boundary [s]
     rim_window_px: int = 7  # odd Lucas-Kanade window of points whose main window would cross the rim [px]; 0: none
     recentre: bool = True  # centre the next tracking window on the filtered point, not the raw tracker output
     # take the affine term of the static motion field out of the tracker output (motion_field.py): of the
@@ -148,6 +149,7 @@ class TrackRules:
 
     def __post_init__(self) -> None:
         _positive(self, "match_px", "max_age_s")
+        _non_negative(self, "scan_grace_s")
         if self.centre_motion not in ("turn", "floor", "off"):
             raise InputError(f"centre_motion={self.centre_motion!r} must be 'turn', 'floor' or 'off'")
         if not 0.5 <= self.occlusion_confidence < 1.0:

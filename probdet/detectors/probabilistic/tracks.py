@@ -306,6 +306,7 @@ def renew(
     pixel_sigma: float,
     gate: float,
     jump_gate: float | None = None,
+    unscanned: np.ndarray | None = None,
 ) -> Bank:
     """Deaths (lost, off the boundary, duplicate, too old) and births on the uncovered rays; the new bank.
 
@@ -313,7 +314,9 @@ def renew(
     (K,) the slots whose point the re-detection relocated; ``boundary_uv`` (R, 2) [px] and
     ``points_m`` (R, 2) [m] are each ray's boundary point, ``usable`` (R,) where a track may follow it.
     With ``jump_gate`` (chi-square, 1 dof) a track also ends where its ray's contact jumped in depth
-    (``junction.depth_jump``): a new surface, whose new track starts afresh.
+    (``junction.depth_jump``): a new surface, whose new track starts afresh. ``unscanned`` (C,) marks
+    the slots that may stay although their ray's scan found no boundary this frame (the tracker still
+    follows them; the scan's colour test missed the contact).
     The frame's changes and the births are written with one copy of the bank's arrays.
     """
     p = params
@@ -331,6 +334,8 @@ def renew(
     r_bound = np.hypot(boundary_uv[ray, 0] - camera.cx, boundary_uv[ray, 1] - camera.cy)
     with np.errstate(invalid="ignore"):
         at_boundary = usable[ray] & (np.abs(r_track - r_bound) <= p.tracks.match_px)
+    if unscanned is not None:
+        at_boundary |= unscanned[idx]
     if jump_gate is not None and idx.size:  # and the contact on its ray is still its surface
         mu, x, P = current(update, "mu")[idx], current(update, "x")[idx], current(update, "P")[idx]
         mean = mean_position(mu, x)
