@@ -41,6 +41,7 @@ from probdet.detectors.probabilistic.noise import (
 from probdet.detectors.probabilistic.params import ProbParams
 from probdet.detectors.probabilistic.redetect import redetect
 from probdet.detectors.probabilistic.tracks import (
+    FrameUpdate,
     PointTracks,
     at_rim,
     begin_update,
@@ -303,8 +304,21 @@ class ProbabilisticDetector:
         self.sigma = sigma
         return dets
 
-    def _drift(self, live, pos, res, ok, motion, rotation, dt, tensor, rim):
-        """The drift sums after this frame and each live track's probability of drifting (``drift.py``)."""
+    def _drift(
+        self,
+        live: np.ndarray,
+        pos: np.ndarray,
+        res: Any,
+        ok: np.ndarray,
+        motion: np.ndarray,
+        rotation: np.ndarray,
+        dt: float,
+        tensor: np.ndarray,
+        rim: np.ndarray,
+    ) -> tuple[DriftSums, np.ndarray]:
+        """The drift sums after this frame and the probability (L,) that each live track drifts (``drift.py``):
+        ``live`` (L,) slots at mixture positions ``pos`` (L, 2) [m], ``res`` the IMM's update result,
+        ``ok`` (L,) measured, ``rotation`` (2, 2) the step's, ``tensor`` (L, 3) and ``rim`` (L,) their windows."""
         p, camera, ev = self.params, self.camera, self.params.evidence
         J = camera.jacobian(pos)
         Jinv = inv2(J)
@@ -329,7 +343,9 @@ class ProbabilisticDetector:
         )  # fmt: skip
         return sums, np.where(covered >= ev.drift_min_s, chi2_cdf(T, 1 if ev.drift_radial else 2), 0.0)
 
-    def _unscanned(self, update, measured: np.ndarray, pixels: np.ndarray, found: np.ndarray, dt: float):
+    def _unscanned(
+        self, update: FrameUpdate, measured: np.ndarray, pixels: np.ndarray, found: np.ndarray, dt: float
+    ) -> np.ndarray | None:
         """(C,) bool: the measured tracks whose ray's scan found no boundary this frame, for at most
         ``scan_grace_s`` in a row (None when that is 0); keeps each slot's time without one."""
         grace = self.params.tracks.scan_grace_s
@@ -342,7 +358,7 @@ class ProbabilisticDetector:
         self.unscanned_ids = update.ids.copy()
         return missed & (self.unscanned_s <= grace + 1e-9)
 
-    def _inherit_drift(self, update, measured: np.ndarray):
+    def _inherit_drift(self, update: FrameUpdate, measured: np.ndarray) -> DriftSums:
         """The drift sums with each track born this frame given those of the track it continues: the
         measured track nearest it inside the gate, as the IMM's evidence is passed on (``tracks.renew``)."""
         bank, drift = self.bank, self.drift
