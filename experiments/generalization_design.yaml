@@ -13,7 +13,7 @@ methods:
   - simple
   - paper
   - probabilistic
-  - {method: probabilistic, label: probabilistic_all_options, params: {ego_scale: true, trans_scale_sigma: 0.05, yaw_bias_sigma: 0.05, depth_mixture: 1.0, lit_floor: true, centre_motion: turn, edge_prior: 0.05, floor: {robust_h: 0.75}}}
+  - {method: probabilistic, label: probabilistic_all_options, params: {ego_scale: true, trans_scale_sigma: 0.05, yaw_bias_sigma: 0.05, depth_mixture: 1.0, lit_floor: true, centre_motion: turn, edge_prior: 0.05, floor: {robust_h: 0.75}, scan_grace_s: 0.2}}
 seeds: [0, 1, 2, 3, 4, 5, 6, 7]
 metrics: [R, P, F]
 interval: t

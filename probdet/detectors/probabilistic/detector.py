@@ -356,7 +356,7 @@ class ProbabilisticDetector:
         same = update.ids == self.unscanned_ids  # the slot still holds the track it held
         self.unscanned_s = np.where(missed, np.where(same, self.unscanned_s, 0.0) + dt, 0.0)
         self.unscanned_ids = update.ids.copy()
-        return missed & (self.unscanned_s <= grace + 1e-9)
+        return missed & (self.unscanned_s <= grace)
 
     def _inherit_drift(self, update: FrameUpdate, measured: np.ndarray) -> DriftSums:
         """The drift sums with each track born this frame given those of the track it continues: the
