@@ -23,7 +23,7 @@ methods:
   - probabilistic
   # the probabilistic detector with all its physics options on (chosen on design seeds 0-79 only,
   # experiments/detector_physics_design.yaml; off by default because they cost the headline scenes)
-  - {method: probabilistic, label: probabilistic_all_options, params: {ego_scale: true, trans_scale_sigma: 0.05, yaw_bias_sigma: 0.05, depth_mixture: 1.0, lit_floor: true, centre_motion: turn, edge_prior: 0.05, floor: {robust_h: 0.75}}}
+  - {method: probabilistic, label: probabilistic_all_options, params: {ego_scale: true, trans_scale_sigma: 0.05, yaw_bias_sigma: 0.05, depth_mixture: 1.0, lit_floor: true, centre_motion: turn, edge_prior: 0.05, floor: {robust_h: 0.75}, scan_grace_s: 0.2}}
 seeds: [10000, 10001, 10002, 10003, 10004, 10005, 10006, 10007, 10008, 10009, 10010, 10011, 10012, 10013, 10014, 10015, 10016, 10017, 10018, 10019, 10020, 10021, 10022, 10023, 10024, 10025, 10026, 10027, 10028, 10029, 10030, 10031, 10032, 10033, 10034, 10035, 10036, 10037, 10038, 10039]
 metrics: [R, P, F]
 interval: t
