@@ -14,14 +14,18 @@ import numpy as np
 from probdet.partner.evidence_params import EvidenceParams
 from probdet.partner.grid_readout import near_max_at
 
-__all__ = ["beaten", "choose", "calls"]
+__all__ = ["beaten", "choose", "choose_step", "calls", "pats"]
 
 
 def beaten(
     F: np.ndarray, p: np.ndarray, current: tuple[int, int], params: EvidenceParams, calling: np.ndarray | None = None
 ) -> bool:
     """Whether the current partner is still there and above ``release_threshold``, but another qualifying cell beats
-    its friendliness by ``switch_margin`` (see :func:`choose`); False without a current partner."""
+    its friendliness by ``switch_margin`` (see :func:`choose`); False without a current partner.
+
+    ``F`` (B, S) is the friendliness map, ``p`` (B, S) the occupancy, ``calling`` (B, S) bool the cells with a call
+    act within ``call_hold_s`` (or None).
+    """
     if current[0] < 0:
         return False
     fb = float(np.max(np.where(p >= params.min_occupancy, F, -np.inf)))
@@ -41,13 +45,15 @@ def choose(
     params: EvidenceParams,
     calling: np.ndarray | None = None,
     beaten_s: float = math.inf,
+    patted: np.ndarray | None = None,
 ) -> tuple[int, int]:
     """The partner cell with hysteresis; ``(-1, -1)`` for nobody.
 
     A cell qualifies when its occupancy ``p`` reaches ``min_occupancy``; the current partner
     keeps qualifying while some cell around it does (the person moved within the map's
     resolution) and its friendliness stays above ``release_threshold``, unless another cell
-    has beaten it by ``switch_margin`` for ``switch_dwell_s``; a new partner needs ``nobody_threshold``.
+    has been beaten by ``switch_margin`` (by some other cell) at every step for ``switch_dwell_s``; a new partner
+    needs ``nobody_threshold``.
 
     ``calling`` (B, S) bool, when given, marks the cells where somebody has called within ``call_hold_s``
     (:func:`calls`). A partner who has just called is there: its silence since (turned away after a pat, between
@@ -57,7 +63,9 @@ def choose(
     ``beaten_s`` [s] is for how long the current partner has been :func:`beaten` without a break, this step
     included (the caller keeps the count; inf, the default, switches at once). A partner's friendliness is an
     estimate from sparse reports: a caller whose camera finds half its faces dips for a second now and then,
-    while one who hands the call to another falls behind and stays there.
+    while one who hands the call to another falls behind and stays there. A pat needs no such wait: it is a
+    deliberate act the touch sensors report at once and almost never falsely, so a leading cell patted this
+    step (``patted`` (B, S) bool, :func:`pats`, around it) takes over without the dwell.
 
     Examples
     --------
@@ -85,11 +93,58 @@ def choose(
     if current[0] >= 0:
         fc = float(F[current])
         if _here(p, current, params, calling) and fc >= params.release_threshold:
-            if fb < fc + params.switch_margin or beaten_s < params.switch_dwell_s:
+            pat = patted is not None and near_max_at(patted.astype(float), best) > 0
+            if fb < fc + params.switch_margin or (beaten_s < params.switch_dwell_s and not pat):
                 return current
     if fb >= params.nobody_threshold:
         return int(best[0]), int(best[1])
     return -1, -1
+
+
+def choose_step(
+    F: np.ndarray,
+    p: np.ndarray,
+    current: tuple[int, int],
+    params: EvidenceParams,
+    calling: np.ndarray | None,
+    t_s: float,
+    step_s: float,
+    beaten_since_s: float,
+    patted: np.ndarray | None = None,
+) -> tuple[tuple[int, int], float]:
+    """One step of the choice with the switch dwell: the partner cell, and since when [s] the partner has been
+    :func:`beaten` without a break (inf: it is not), to hand to the next step.
+
+    ``F``, ``p``, ``calling`` and ``patted`` are (B, S) as for :func:`choose`; ``t_s`` [s] is the step's time,
+    ``step_s`` [s] the time since the previous step. A new partner starts its own count: the lead that took the
+    old one's place says nothing about the new one, which is held through its own dips as any partner is.
+
+    Examples
+    --------
+    >>> params = EvidenceParams(switch_dwell_s=2.0)
+    >>> F = np.zeros((4, 24)); F[1, 5], F[1, 9] = 0.5, 1.2    # (1, 9) leads the partner (1, 5) by 0.7
+    >>> p = np.ones((4, 24)); since = math.inf
+    >>> cell, since = choose_step(F, p, (1, 5), params, None, 1.0, 1.0, since); cell
+    (1, 5)
+    >>> cell, since = choose_step(F, p, cell, params, None, 2.0, 1.0, since); cell, since
+    ((1, 9), inf)
+    >>> F[1, 5], F[1, 9] = 1.2, 0.5                          # the new partner dips for a step
+    >>> choose_step(F, p, cell, params, None, 3.0, 1.0, since)[0]
+    (1, 9)
+    """
+    since = min(beaten_since_s, t_s) if beaten(F, p, current, params, calling) else math.inf
+    cell = choose(F, p, current, params, calling, t_s - since + step_s, patted)
+    return cell, (since if cell == current else math.inf)
+
+
+def pats(
+    terms: dict[str, np.ndarray], prev: dict[str, np.ndarray] | None, dt_s: float, params: EvidenceParams
+) -> np.ndarray:
+    """(B, S) bool: the cells patted since the previous step, their comfort risen by ``call_rise`` above its value
+    then relaxed over ``dt_s`` [s] (``terms`` and ``prev`` as for :func:`calls`; none at the first step)."""
+    if prev is None:
+        return np.zeros(terms["comfort"].shape, dtype=bool)
+    return terms["comfort"] > prev["comfort"] * math.exp(-dt_s / params.comfort_tau_s) + params.call_rise
 
 
 def calls(
@@ -131,9 +186,8 @@ def calls(
     >>> float(last[1, 5]), float(last[1, 6])
     (10.0, -inf)
     """
-    act = (terms["attention"] >= params.call_attention) & face_seen
+    act = ((terms["attention"] >= params.call_attention) & face_seen) | pats(terms, prev, dt_s, params)
     if prev is not None:
-        de, dc = math.exp(-dt_s / params.engagement_tau_s), math.exp(-dt_s / params.comfort_tau_s)
+        de = math.exp(-dt_s / params.engagement_tau_s)
         act = act | (terms["engagement"] > prev["engagement"] * de + params.call_rise)
-        act = act | (terms["comfort"] > prev["comfort"] * dc + params.call_rise)
     return np.where(act, t_s, last_call_s)

@@ -17,7 +17,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from probdet.partner.choice import beaten, calls, choose
+from probdet.partner.choice import beaten, calls, choose, choose_step, pats
 from probdet.partner.grid import (
     GridContext,
     GridState,
@@ -52,6 +52,8 @@ __all__ = [
     "friendliness_map",
     "choose",
     "beaten",
+    "choose_step",
+    "pats",
     "calls",
     "update_rates",
     "run_evidence",
@@ -296,15 +298,14 @@ def run_evidence(
         if all_maps is not None:
             all_maps[s_i] = F
         seen = near_max(state.last_report_s[FACE]) > t_prev_call
+        patted = pats(terms, prev_terms, float(t) - t_prev_call, model.evidence)
         last_call = calls(terms, prev_terms, seen, last_call, float(t), float(t) - t_prev_call, model.evidence)
         prev_terms, t_prev_call = terms, float(t)
         calling = last_call >= float(t) - model.evidence.call_hold_s
-        if beaten(F, terms["p"], current, model.evidence, calling):
-            beaten_since = min(beaten_since, float(t))
-        else:
-            beaten_since = math.inf
         step_s = float(t) - (float(steps[s_i - 1]) if s_i else 0.0)
-        current = choose(F, terms["p"], current, model.evidence, calling, float(t) - beaten_since + step_s)
+        current, beaten_since = choose_step(
+            F, terms["p"], current, model.evidence, calling, float(t), step_s, beaten_since, patted
+        )
         if current[0] >= 0:
             found = _locate_track(tracks, current, ctx)
             if found is not None:

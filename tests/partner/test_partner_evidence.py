@@ -187,6 +187,44 @@ def test_a_switch_needs_the_lead_to_last_the_dwell():
     assert not ev.beaten(F, p, (-1, -1), params)
 
 
+def test_a_new_partner_is_held_through_its_own_first_dip():
+    """The count of a lead starts again with every partner: the lead that made the switch is not the new
+    partner's, so a one-step dip right after the switch does not switch back."""
+    params = replace(EvidenceParams(), switch_dwell_s=2.0)
+    p = np.full(CELLS.shape, 0.9)
+    a, b = (1, 5), (1, 9)
+
+    def maps(fa: float, fb: float) -> np.ndarray:
+        F = np.zeros(CELLS.shape)
+        F[a], F[b] = fa, fb
+        return F
+
+    cell, since, chosen = a, math.inf, []
+    for t, (fa, fb) in enumerate([(0.5, 1.2), (0.5, 1.2), (1.2, 0.5), (1.2, 0.5), (1.2, 0.5)], start=1):
+        cell, since = ev.choose_step(maps(fa, fb), p, cell, params, None, float(t), 1.0, since)
+        chosen.append(cell)
+    # b leads for two steps and takes over; a leads back for two steps and takes over again, not at once
+    assert chosen == [a, b, b, a, a]
+
+
+def test_a_pat_takes_over_without_the_dwell():
+    params = replace(EvidenceParams(), switch_dwell_s=2.0)
+    F = np.zeros(CELLS.shape)
+    p = np.full(CELLS.shape, 0.9)
+    F[1, 5], F[0, 12] = 0.5, 0.5 + params.switch_margin + 0.6
+    patted = np.zeros(CELLS.shape, dtype=bool)
+    assert ev.choose(F, p, (1, 5), params, beaten_s=1.0, patted=patted) == (1, 5)  # a lead of faces: wait
+    patted[0, 13] = True  # the touch credited beside the leading cell
+    assert ev.choose(F, p, (1, 5), params, beaten_s=1.0, patted=patted) == (0, 12)  # a pat: at once
+    patted[:] = False
+    patted[1, 5] = True  # a pat of the partner itself waives nothing for another cell
+    assert ev.choose(F, p, (1, 5), params, beaten_s=1.0, patted=patted) == (1, 5)
+    prev = {"comfort": np.zeros(CELLS.shape)}
+    now = {"comfort": np.where(np.arange(24) == 7, 0.3, 0.0)[None, :].repeat(4, 0)}
+    assert ev.pats(now, prev, 1.0, params)[:, 7].all() and not ev.pats(now, prev, 1.0, params)[:, 6].any()
+    assert not ev.pats(now, None, 1.0, params).any()
+
+
 def test_the_dwell_only_removes_switches():
     """A partner held through a dip is the same partner: with the dwell the grid changes partner no more often,
     and with no dwell it chooses exactly as a grid that switches at once."""

@@ -63,6 +63,9 @@ from probdet.tracking import aperture
 
 __all__ = ["ProbabilisticDetector", "make_probabilistic"]
 
+#: tolerance [s] on times summed from frame steps (grace and history spans)
+_TIME_EPS_S = 1e-6
+
 
 class ProbabilisticDetector:
     """Kalman/IMM point tracks with mirror-Jacobian noise; ``step(frame)`` per frame.
@@ -341,7 +344,8 @@ class ProbabilisticDetector:
             bias_m=bias, jitter_px=jitter,
             Jinv=Jinv, rotation=rotation, dt=dt, tau_s=ev.drift_tau_s, los=los,
         )  # fmt: skip
-        return sums, np.where(covered >= ev.drift_min_s, chi2_cdf(T, 1 if ev.drift_radial else 2), 0.0)
+        # times are sums of frame steps: compare with a tolerance (six 1/30 s steps sum to 0.19999999999999998)
+        return sums, np.where(covered >= ev.drift_min_s - _TIME_EPS_S, chi2_cdf(T, 1 if ev.drift_radial else 2), 0.0)
 
     def _unscanned(
         self, update: FrameUpdate, measured: np.ndarray, pixels: np.ndarray, found: np.ndarray, dt: float
@@ -356,7 +360,7 @@ class ProbabilisticDetector:
         same = update.ids == self.unscanned_ids  # the slot still holds the track it held
         self.unscanned_s = np.where(missed, np.where(same, self.unscanned_s, 0.0) + dt, 0.0)
         self.unscanned_ids = update.ids.copy()
-        return missed & (self.unscanned_s <= grace)
+        return missed & (self.unscanned_s <= grace + _TIME_EPS_S)  # a sum of frame steps: with a tolerance
 
     def _inherit_drift(self, update: FrameUpdate, measured: np.ndarray) -> DriftSums:
         """The drift sums with each track born this frame given those of the track it continues: the
