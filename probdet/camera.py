@@ -152,13 +152,13 @@ class HyperbolicMirror:
                 f"(r_min_px {self.r_min_px} >= {inner:.1f} px to the nearest edge)",
             )
         _require(self.unified().xi < 1.0, "b", "b/c gives a degenerate mirror")
-        # the annulus must see the floor: its outer radius below the horizon radius gamma / xi
-        horizon_px = self.horizon_px
+        # the annulus must see the floor: its inner radius inside the floor's end (the rim, or for a wide mirror
+        # rays 0.5 degrees below the horizontal, inside the horizon radius gamma / xi)
         _require(
-            self.r_min_px < horizon_px,
+            self.r_min_px < self.floor_r_max_px,
             "r_min_px",
-            f"the annulus starts at {self.r_min_px} px, beyond the floor horizon at "
-            f"{horizon_px:.1f} px: it sees no floor",
+            f"the annulus starts at {self.r_min_px} px, beyond where it sees the floor ({self.floor_r_max_px:.1f} px; "
+            f"the horizon is at {self.horizon_px:.1f} px): it sees no floor",
         )
 
     # ---------------------------------------------------------------- derived constants

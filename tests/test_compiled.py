@@ -10,10 +10,10 @@ import pytest
 from probdet import _camera_compiled, _tracking_compiled
 from probdet._camera_numpy import _floor_point_numpy, _jacobian_numpy, _project_floor_numpy
 from probdet._jit import numba_available
-from probdet.detectors import _frontend_compiled, make_detector
+from probdet.detectors import _frontend_compiled, _gain_compiled, make_detector
 from probdet.detectors.frontend import _beside_nearer_numpy, circular_range_min
-from probdet.detectors.probabilistic import _gain_compiled, _noise_compiled, _tracks_compiled, noise
-from probdet.detectors.probabilistic.gain import MIN_COUNT, MIN_LEVEL, _median_gain_numpy
+from probdet.detectors.gain import MIN_COUNT, MIN_LEVEL, _median_gain_numpy
+from probdet.detectors.probabilistic import _noise_compiled, _tracks_compiled, noise
 from probdet.detectors.probabilistic.noise import floor_covariance
 from probdet.detectors.probabilistic.tracks import _nearest_donor_numpy
 from probdet.errors import InputError
@@ -49,7 +49,7 @@ def test_each_dispatch_point_runs_the_compiled_twin():
     """With Numba, every kernel's dispatch point (chosen once, at import) is the compiled twin."""
     import probdet.camera as camera_mod
     import probdet.detectors.frontend as frontend_mod
-    import probdet.detectors.probabilistic.gain as gain_mod
+    import probdet.detectors.gain as gain_mod
     import probdet.detectors.probabilistic.tracks as tracks_mod
     import probdet.tracking as tracking_mod
 

@@ -10,7 +10,7 @@ import numpy as np
 
 from probdet.calibration import METHODS, PARAMETER_NAMES, calibrate
 from probdet.errors import InputError
-from probdet.io.camera_file import load_camera, save_camera
+from probdet.io.camera_file import load_camera, save_camera, wide_mirror_note
 from probdet.io.marks import yaml_mark
 from probdet.io.outputs import Output, marked_yaml, target
 from probdet.io.tables import Column, read_csv_table
@@ -108,6 +108,8 @@ def run(args: argparse.Namespace) -> int:
                 file=sys.stderr,
             )
     if args.output:
+        if (note := wide_mirror_note(result.camera)) is not None:
+            print(note, file=sys.stderr)
         save_camera(
             result.camera,
             target(args, "output"),

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from probdet.calibration.board import BoardCalibration, BoardModel, BoardOptions, BoardView, calibrate_board
@@ -10,7 +11,7 @@ from probdet.calibration.board_camera import mirror_from_board
 from probdet.calibration.corners import BoardPattern, detect_corners
 from probdet.errors import InputError
 from probdet.io.board_points import read_board_points, save_board_unified, write_board_csv
-from probdet.io.camera_file import check_annulus_in_image, load_camera, save_camera
+from probdet.io.camera_file import check_annulus_in_image, load_camera, save_camera, wide_mirror_note
 from probdet.io.images import read_image
 from probdet.io.marks import yaml_mark
 from probdet.io.outputs import Output, csv_header, marked_yaml, target
@@ -185,6 +186,8 @@ def run(args: argparse.Namespace) -> int:
     )
     print(f"wrote {args.output} (probdet-unified/1)")
     if camera is not None:
+        if (note := wide_mirror_note(camera)) is not None:
+            print(note, file=sys.stderr)
         if fit is not result:
             print(f"camera file: refitted with one focal length and no distortion: RMS {fit.rms_px:.4f} px")
         save_camera(

@@ -62,7 +62,10 @@ def run(args: argparse.Namespace) -> int:
     print(f"camera {args.camera}")
     print(f"  beta = b/c = {cam.beta:.6f}   h = c - Z = {cam.h:.4f} m   f = {cam.f:.2f} px")
     print(f"  unified model: xi = {uc.xi:.6f}   gamma = {uc.gamma:.3f} px   centre ({uc.cx}, {uc.cy})")
-    print(f"  annulus {cam.r_min_px:g}-{cam.r_max_px:g} px sees the floor from {lo:.3f} to {hi:.3f} m")
+    print(f"  annulus {cam.r_min_px:g}-{cam.r_max_px:g} px sees the floor from {lo:.3f} to {hi:.3f} m", end="")
+    if cam.floor_r_max_px < cam.r_max_px:  # a wide mirror: beyond the horizon it sees walls and ceiling
+        print(f" (to {cam.floor_r_max_px:.1f} px; the horizon is at {cam.horizon_px:.1f} px)", end="")
+    print()
     R = np.asarray(args.ranges, dtype=float)
     radial, tangential = cam.metres_per_pixel(R)
     r_px = cam.radius_px(R)

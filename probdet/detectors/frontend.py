@@ -16,6 +16,7 @@ from probdet._jit import twin
 from probdet.camera import HyperbolicMirror
 from probdet.detectors import _frontend_compiled
 from probdet.detectors.base import Frame
+from probdet.detectors.gain import gain_sample, median_gain
 from probdet.errors import InputError
 from probdet.floor import (
     FloorColours,
@@ -230,14 +231,11 @@ class FrontEnd:
         """``image`` divided by the global gain since the floor was learnt (``params.follow_gain``), else itself.
 
         The gain is chained over consecutive frames, each the median brightness ratio over a fixed
-        sample of annulus pixels (:func:`probdet.detectors.probabilistic.gain.median_gain`, robust to
+        sample of annulus pixels (:func:`probdet.detectors.gain.median_gain`, robust to
         what moves); a frame whose gain is unknown keeps the chain.
         """
         if not self.params.follow_gain:
             return image
-        # imported here: the probabilistic package's detector imports this module
-        from probdet.detectors.probabilistic.gain import gain_sample, median_gain
-
         if self.records:
             if self._gain_sample is None:
                 self._gain_sample = gain_sample(self.camera, gray.shape)

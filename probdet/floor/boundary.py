@@ -20,7 +20,8 @@ __all__ = ["RayGrid", "Boundary", "scan_boundary", "window_rays"]
 
 @dataclass(frozen=True, slots=True)
 class RayGrid:
-    """360 rays around the mirror axis, sampled every ``step_px`` from r_min to r_max.
+    """360 rays around the mirror axis, sampled every ``step_px`` from ``r_min_px`` to the floor's end
+    (``floor_r_max_px``: the rim, or a wide mirror's last rays below the horizon).
 
     Ray k points along the image angle ``angle_rad[k]`` = ``atan2(v - cy, u - cx)``, which equals
     the floor bearing around the mirror axis (FORMATS.md: x and y carry the signs of X and Y).

@@ -26,6 +26,7 @@ __all__ = [
     "save_unified",
     "UNIFIED_FORMAT",
     "check_annulus_in_image",
+    "wide_mirror_note",
 ]
 
 UNIFIED_FORMAT = "probdet-unified/1"
@@ -64,6 +65,17 @@ def camera_from_spec(spec: Any, *, base: str | Path, source: str | Path) -> Hype
         except ArithmeticError as exc:
             raise _out_of_range(exc, spec, source, prefix="camera: ") from None
     raise InputError("must be a path to a camera file or an inline mapping", source=source, where="field 'camera'")
+
+
+def wide_mirror_note(camera: HyperbolicMirror) -> str | None:
+    """A one-line note when ``camera``'s horizon lies inside its rim (a wide mirror, or a calibration to check):
+    the floor is then taken to ``floor_r_max_px`` only. None otherwise."""
+    if camera.floor_r_max_px >= camera.r_max_px:
+        return None
+    return (
+        f"note: the horizon ({camera.horizon_px:.1f} px) lies inside r_max_px {camera.r_max_px:g}: the floor is "
+        f"taken to {camera.floor_r_max_px:.1f} px (a wide mirror; if it is not one, check the fit)"
+    )
 
 
 def check_annulus_in_image(

@@ -5,8 +5,8 @@ import pytest
 
 import probdet.detectors.probabilistic.detector as detector_mod
 from probdet.detectors import Frame, make_detector
+from probdet.detectors.gain import gain_matched, gain_sample
 from probdet.detectors.probabilistic import ProbParams, floor_covariance
-from probdet.detectors.probabilistic.gain import gain_matched, gain_sample
 from probdet.detectors.probabilistic.noise import odometry_covariance, process_noise
 from probdet.detectors.probabilistic.params import FLAT_KEYS, EgoScale
 from probdet.detectors.probabilistic.tracks import at_rim, rim_tracker

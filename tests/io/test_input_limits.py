@@ -267,3 +267,16 @@ def test_a_wide_mirror_rim_beyond_the_horizon_is_read_and_its_floor_ends_below_t
     # the floor's end: rays half a degree below the horizontal, floor points h / tan(0.5 deg) away
     assert wide.range_m(np.array(wide.floor_r_max_px)) == pytest.approx(wide.h / math.tan(math.radians(0.5)), rel=1e-9)
     assert wide.floor_ring_m()[1] == pytest.approx(wide.h / math.tan(math.radians(0.5)), rel=1e-9)
+
+
+def test_a_wide_mirror_is_noted_and_a_camera_seeing_no_floor_is_refused():
+    from probdet.io.camera_file import wide_mirror_note
+
+    cam = load_camera(ROOT / "models" / "cameras" / "default.yaml")
+    assert wide_mirror_note(cam) is None  # the rim inside the horizon
+    wide = cam.with_params(width=640, height=480, cx=320.0, cy=240.0, r_max_px=round(cam.horizon_px + 8.0, 1))
+    note = wide_mirror_note(wide)
+    assert note is not None and "\n" not in note and f"{wide.floor_r_max_px:.1f} px" in note
+    # an annulus that starts beyond the floor's end sees no floor: one line naming r_min_px
+    with pytest.raises(InputError, match=r"r_min_px.*sees no floor"):
+        wide.with_params(r_min_px=wide.floor_r_max_px + 0.2)

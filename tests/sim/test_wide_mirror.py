@@ -59,7 +59,7 @@ def test_wide_mirrors_are_drawn_apart_from_every_other_factor():
     from probdet.sim.random_draw import draw_factors
 
     never = parse_random_ranges({"camera": {"p_wide": 0.0}})
-    always = parse_random_ranges({"camera": {"p_wide": 1.0, "wide_fraction": [1.1, 1.1]}})
+    always = parse_random_ranges({"camera": {"p_wide": 1.0}})
     for seed in range(12):
         a, b = draw_factors(seed, never), draw_factors(seed, always)
         assert a["bins"]["wide_mirror"] == 0
@@ -71,4 +71,10 @@ def test_wide_mirrors_are_drawn_apart_from_every_other_factor():
         assert ca == cb
         for group in ("ego", "room", "statics", "movers", "odometry", "light"):
             assert a[group] == b[group], (seed, group)
-    assert any(draw_factors(s)["bins"]["wide_mirror"] for s in range(80))  # the defaults draw some
+    # the defaults draw a wide rim with probability p_wide on the seeds whose image leaves room for one: those
+    # wide with p_wide = 1 (the same stream, so the defaults' wide seeds are among them), about 15 % of them
+    wide_always = [s for s in range(100, 250) if draw_factors(s, always)["bins"]["wide_mirror"]]
+    wide = [s for s in range(100, 250) if draw_factors(s)["bins"]["wide_mirror"]]
+    assert set(wide) <= set(wide_always) and len(wide_always) >= 30
+    n, p = len(wide_always), 0.15
+    assert abs(len(wide) - n * p) <= 3 * math.sqrt(n * p * (1 - p))

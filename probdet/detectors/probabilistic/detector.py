@@ -19,11 +19,11 @@ import numpy as np
 from probdet.camera import HyperbolicMirror
 from probdet.detectors.base import Detection, Frame
 from probdet.detectors.frontend import FrameRecord, FrontEnd
+from probdet.detectors.gain import gain_matched, gain_sample
 from probdet.detectors.grouping import group_points
 from probdet.detectors.paper import MOVING, STATIC, UNKNOWN, ClassifiedPoints
 from probdet.detectors.probabilistic.drift import DriftSums, drift_step, empty_drift
 from probdet.detectors.probabilistic.ego_scale import corrected_motion, initial_factors, update_factors
-from probdet.detectors.probabilistic.gain import gain_matched, gain_sample
 from probdet.detectors.probabilistic.height import edge_step, empty_edges, m_prior
 from probdet.detectors.probabilistic.junction import beside_nearer_surface
 from probdet.detectors.probabilistic.mixture import depth_mixture_noise

@@ -56,7 +56,7 @@ class DriftSums:
     u: np.ndarray  # (C, 2) sum of the static model's precision-weighted innovations S^-1 y [1/m]
     info: np.ndarray  # (C, 2, 2) sum of the precisions S^-1 [1/m^2]
     bias: np.ndarray  # (C, 2) sum of S^-1 b of the signed systematic errors b the static model allows [1/m]
-    jitter: np.ndarray  # (C, 2, 2) sum of j S^-1 J^-1 of the errors of j px in any direction it allows [1/m/px.px]
+    jitter: np.ndarray  # (C, 2, 2) sum of j S^-1 J^-1 of the errors of j px in any direction it allows [1/m]
     time_s: np.ndarray  # (C,) time the sums cover [s]
     ids: np.ndarray  # (C,) int64: the track id the row belongs to (-1: none); another id restarts it
 

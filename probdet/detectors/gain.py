@@ -13,7 +13,7 @@ import numpy as np
 
 from probdet._jit import twin
 from probdet.camera import HyperbolicMirror
-from probdet.detectors.probabilistic import _gain_compiled
+from probdet.detectors import _gain_compiled
 
 __all__ = ["gain_sample", "median_gain", "gain_matched"]
 
