@@ -27,7 +27,7 @@ from probdet.detectors.probabilistic.ego_scale import corrected_motion, initial_
 from probdet.detectors.probabilistic.height import edge_step, empty_edges, m_prior
 from probdet.detectors.probabilistic.junction import beside_nearer_surface
 from probdet.detectors.probabilistic.mixture import depth_mixture_noise
-from probdet.detectors.probabilistic.motion_field import centre_motion
+from probdet.detectors.probabilistic.motion_field import centre_motion, centre_term_taken
 from probdet.detectors.probabilistic.noise import (
     H_POSITION,
     filter_noise,
@@ -331,7 +331,7 @@ class ProbabilisticDetector:
         along = p.process.edge_slide * edginess * (weak[:, 0] * du[:, 0] + weak[:, 1] * du[:, 1]) * scale
         bias = (Jinv @ weak[:, :, None])[:, :, 0] * along[:, None]  # the slide along the edge [m]
         jitter = p.process.motion_jitter * np.hypot(du[:, 0], du[:, 1]) * scale
-        if p.tracks.centre_motion != "off":  # no centroid term left: the error is along the motion
+        if centre_term_taken(motion, p):  # no centroid term left this step: the error is along the motion
             unit = du / np.maximum(np.hypot(du[:, 0], du[:, 1]), 1e-12)[:, None]
             bias = bias + (Jinv @ unit[:, :, None])[:, :, 0] * jitter[:, None]
             jitter = np.zeros_like(jitter)

@@ -20,7 +20,7 @@ from probdet.mat2 import inv2
 from probdet.odometry import apply_eq12
 from probdet.tracking import Track, affine_bias, window_moments
 
-__all__ = ["static_field", "turn_is_significant", "centre_motion"]
+__all__ = ["static_field", "centre_term_taken", "turn_is_significant", "centre_motion"]
 
 _NEGLIGIBLE_PX = 0.01  # a correction that can be no larger than this is not computed [px]
 
@@ -45,6 +45,20 @@ def static_field(camera: HyperbolicMirror, points_m: np.ndarray, motion: np.ndar
     J1 = camera.jacobian(apply_eq12(points_m, motion))
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         return J1 @ R @ inv2(J0) - np.eye(2)
+
+
+def centre_term_taken(motion: np.ndarray, params: ProbParams) -> bool:
+    """Whether :func:`centre_motion` takes the centroid term out for the eq. 12 step ``motion`` (3,) [m, m, rad]:
+    always with ``centre_motion: floor``, never with ``off``; with ``turn`` where the turn moves a window's
+    centroid by at least a negligible amount and is more than the odometry's heading noise explains."""
+    mode = params.tracks.centre_motion
+    if mode == "off":
+        return False
+    if mode == "floor":
+        return True
+    # the term is at most |A| sqrt(2) half the window, |A| = 2 |sin(dTheta / 2)| sqrt(2) for a turn
+    largest_px = 2.0 * abs(np.sin(0.5 * float(motion[2]))) * params.lk.window_px
+    return largest_px >= _NEGLIGIBLE_PX and turn_is_significant(motion, params)
 
 
 def turn_is_significant(motion: np.ndarray, params: ProbParams) -> bool:
@@ -106,9 +120,7 @@ def centre_motion(
         The same validity and forward-backward errors; pixels of the windows' centres [px].
     """
     turn_only = params.tracks.centre_motion != "floor"
-    # the term is at most |A| sqrt(2) half the window, |A| = 2 |sin(dTheta / 2)| sqrt(2) for a turn
-    largest_px = 2.0 * abs(np.sin(0.5 * float(motion[2]))) * params.lk.window_px
-    if not tr.valid.any() or (turn_only and (largest_px < _NEGLIGIBLE_PX or not turn_is_significant(motion, params))):
+    if not tr.valid.any() or not centre_term_taken(motion, params):
         return tr
     ok = tr.valid
     side = np.where(rim[ok], params.tracks.rim_window_px, params.lk.window_px)
