@@ -150,14 +150,8 @@ def test_drift_parameters_are_validated():
             ProbParams.from_mapping(bad)
 
 
-def test_the_detector_keeps_one_drift_row_per_live_track_and_calls_nothing_at_standstill(camera):
-    h, w = 240, 320
-    rng = np.random.default_rng(5)
-    tex = np.kron(rng.normal(0, 6, (h // 4 + 1, w // 4 + 1)), np.ones((4, 4)))[:h, :w]
-    v, u = np.mgrid[0:h, 0:w]
-    img = np.clip(np.array([120.0, 130.0, 140.0]) + tex[..., None], 0, 255)
-    wall = np.hypot(u - camera.cx, v - camera.cy) > 85 + 10 * np.cos(4 * np.arctan2(v - camera.cy, u - camera.cx))
-    img[wall] = np.array([40.0, 60.0, 160.0]) + 2 * tex[wall][:, None]
+def test_the_detector_keeps_one_drift_row_per_live_track_and_calls_nothing_at_standstill(camera, textured_room):
+    img = textured_room
     det = make_detector("probabilistic", camera, {"drift_test": True}, free_space=FreeSpace((-0.5, 0.5), (-0.5, 0.5)))
     for i in range(20):
         assert det.step(Frame(i, i / 30.0, img.astype(np.uint8), np.zeros(3))) == []
@@ -167,24 +161,13 @@ def test_the_detector_keeps_one_drift_row_per_live_track_and_calls_nothing_at_st
     assert np.all(det.drift.time_s[measured] > 0)
 
 
-def _textured(camera):
-    h, w = 240, 320
-    rng = np.random.default_rng(5)
-    tex = np.kron(rng.normal(0, 6, (h // 4 + 1, w // 4 + 1)), np.ones((4, 4)))[:h, :w]
-    v, u = np.mgrid[0:h, 0:w]
-    img = np.clip(np.array([120.0, 130.0, 140.0]) + tex[..., None], 0, 255)
-    wall = np.hypot(u - camera.cx, v - camera.cy) > 85 + 10 * np.cos(4 * np.arctan2(v - camera.cy, u - camera.cx))
-    img[wall] = np.array([40.0, 60.0, 160.0]) + 2 * tex[wall][:, None]
-    return img.astype(np.uint8)
-
-
 @pytest.mark.parametrize("grace_s", [0.0, 0.2])
-def test_a_track_outlives_a_scan_that_misses_its_contact_for_the_grace_time_only(camera, grace_s):
+def test_a_track_outlives_a_scan_that_misses_its_contact_for_the_grace_time_only(camera, textured_room, grace_s):
     # the scan finds no boundary on rays 0-29 from frame 5 on (its colour test missed the contact);
     # the tracker still follows those points, which live on for scan_grace_s and no longer
     from dataclasses import replace
 
-    img = _textured(camera)
+    img = textured_room
     cfg = {"scan_grace_s": grace_s} if grace_s else {}
     det = make_detector("probabilistic", camera, cfg, free_space=FreeSpace((-0.5, 0.5), (-0.5, 0.5)))
     observe = det.front.observe

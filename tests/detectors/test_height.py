@@ -229,16 +229,10 @@ def test_edge_parameters_are_validated():
         ProbParams.from_mapping({"edge_max_height": 1.0})
 
 
-def test_the_detector_keeps_one_edge_row_per_live_track_and_learns_little_at_standstill(camera):
+def test_the_detector_keeps_one_edge_row_per_live_track_and_learns_little_at_standstill(camera, textured_room):
     # identical frames and no motion: only the odometry's per-step translation noise at rest, which an
     # edge would feel k times, speaks (a little) for the floor
-    h, w = 240, 320
-    rng = np.random.default_rng(5)
-    tex = np.kron(rng.normal(0, 6, (h // 4 + 1, w // 4 + 1)), np.ones((4, 4)))[:h, :w]
-    v, u = np.mgrid[0:h, 0:w]
-    img = np.clip(np.array([120.0, 130.0, 140.0]) + tex[..., None], 0, 255)
-    wall = np.hypot(u - camera.cx, v - camera.cy) > 85 + 10 * np.cos(4 * np.arctan2(v - camera.cy, u - camera.cx))
-    img[wall] = np.array([40.0, 60.0, 160.0]) + 2 * tex[wall][:, None]
+    img = textured_room
     det = make_detector("probabilistic", camera, {"edge_prior": 0.05}, free_space=FreeSpace((-0.5, 0.5), (-0.5, 0.5)))
     for i in range(20):
         assert det.step(Frame(i, i / 30.0, img.astype(np.uint8), np.zeros(3))) == []
