@@ -57,36 +57,7 @@ def test_two_people_side_by_side_are_two_detections():
     assert sorted(round(np.degrees(d.bearing_rad), 6) for d in dets) == [-22.0, 22.0]
 
 
-def _reference(pts, max_gap_rad, max_gap_m, max_link_m, contact_m):
-    """Union-find over neighbours in bearing with both link rules, then each component's contact bearing."""
-    n = len(pts)
-    bearing = np.arctan2(pts[:, 1], pts[:, 0])
-    rng_m = np.hypot(pts[:, 0], pts[:, 1])
-    order = list(np.argsort(bearing))
-    parent = list(range(n))
-
-    def find(i):
-        while parent[i] != i:
-            i = parent[i]
-        return i
-
-    for a, b in zip(order, order[1:] + order[:1], strict=True):
-        gap = (bearing[b] - bearing[a]) % (2 * np.pi)
-        dist = np.hypot(*(pts[b] - pts[a]))
-        if n > 1 and (gap <= max_gap_rad or dist <= max_gap_m) and dist <= max_link_m:
-            parent[find(a)] = find(b)
-    groups = {}
-    for i in range(n):
-        groups.setdefault(find(i), []).append(i)
-    out = []
-    for members in groups.values():
-        m = np.array(members)
-        c = m[rng_m[m] <= rng_m[m].min() + contact_m]
-        out.append((np.arctan2(np.sin(bearing[c]).sum(), np.cos(bearing[c]).sum()), rng_m[m].min()))
-    return sorted(out)
-
-
-def test_capped_contact_grouping_matches_a_union_find_reference(rng):
+def test_capped_contact_grouping_matches_a_union_find_reference(rng, reference_groups):
     for trial in range(200):
         n = int(rng.integers(1, 40))
         cluster = rng.integers(0, 4, size=n)
@@ -94,9 +65,11 @@ def test_capped_contact_grouping_matches_a_union_find_reference(rng):
         rng_m = rng.uniform(0.5, 4.0, size=n)
         pts = np.stack([rng_m * np.cos(bearing), rng_m * np.sin(bearing)], axis=1)
         got = group_points(pts, np.ones(n), max_gap_rad=np.radians(10), max_gap_m=0.8, max_link_m=0.6, contact_m=0.3)
-        ref = _reference(pts, np.radians(10), 0.8, 0.6, 0.3)
+        ref = reference_groups(
+            pts, np.ones(n), max_gap_rad=np.radians(10), max_gap_m=0.8, max_link_m=0.6, contact_m=0.3
+        )
         assert len(got) == len(ref), trial
-        for d, (mean, near) in zip(got, ref, strict=True):
+        for d, (mean, near, _) in zip(got, ref, strict=True):
             assert abs(np.angle(np.exp(1j * (d.bearing_rad - mean)))) < 1e-9
             assert d.range_m == pytest.approx(near)
 

@@ -56,36 +56,7 @@ def test_grouping_min_points():
     assert len(dets) == 1 and abs(dets[0].bearing_rad) < 0.01
 
 
-def _reference_groups(pts, scores, max_gap_rad, min_points):
-    """Union-find over neighbours in bearing (circularly), then each component's summary."""
-    n = len(pts)
-    bearing = np.arctan2(pts[:, 1], pts[:, 0])
-    order = list(np.argsort(bearing))
-    parent = list(range(n))
-
-    def find(i):
-        while parent[i] != i:
-            i = parent[i]
-        return i
-
-    for a, b in zip(order, order[1:] + order[:1], strict=True):
-        gap = (bearing[b] - bearing[a]) % (2 * np.pi)
-        if n > 1 and gap <= max_gap_rad:
-            parent[find(a)] = find(b)
-    groups = {}
-    for i in range(n):
-        groups.setdefault(find(i), []).append(i)
-    out = []
-    for members in groups.values():
-        if len(members) < min_points:
-            continue
-        m = np.array(members)
-        mean = np.arctan2(np.sin(bearing[m]).sum(), np.cos(bearing[m]).sum())
-        out.append((mean, np.hypot(pts[m, 0], pts[m, 1]).min(), scores[m].max()))
-    return sorted(out)
-
-
-def test_grouping_matches_a_union_find_reference(rng):
+def test_grouping_matches_a_union_find_reference(rng, reference_groups):
     for trial in range(200):
         n = int(rng.integers(1, 40))
         cluster = rng.integers(0, 4, size=n)  # a few clumps plus spread, across the seam too
@@ -95,7 +66,7 @@ def test_grouping_matches_a_union_find_reference(rng):
         scores = rng.uniform(size=n)
         min_points = int(rng.integers(1, 3))
         got = group_points(pts, scores, max_gap_rad=np.radians(10), min_points=min_points)
-        ref = _reference_groups(pts, scores, np.radians(10), min_points)
+        ref = reference_groups(pts, scores, max_gap_rad=np.radians(10), min_points=min_points)
         assert len(got) == len(ref), trial
         for d, (mean, near, best) in zip(got, ref, strict=True):
             assert abs(np.angle(np.exp(1j * (d.bearing_rad - mean)))) < 1e-9
