@@ -96,7 +96,7 @@ def birdseye_map(camera: HyperbolicMirror, *, scale_m: float, range_m: float | N
         raise InputError(f"scale must be a positive number of metres per pixel, got {scale_m!r}")
     if range_m is None:
         range_m = camera.floor_ring_m()[1]
-        if not math.isfinite(range_m):
+        if not math.isfinite(range_m) or camera.floor_r_max_px < camera.r_max_px:  # floor to 100 m and more
             raise InputError("the camera's annulus reaches the horizon: give the range to show")
     if not (isinstance(range_m, int | float) and math.isfinite(range_m) and range_m > 0):
         raise InputError(f"range must be a positive number of metres, got {range_m!r}")

@@ -178,3 +178,11 @@ def test_birdseye_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) ->
         main(["birdseye", str(tmp_path / "omni.png"), "--camera", str(tmp_path / "moved.yaml"), "--output", str(out)])
         == 0
     )
+
+
+def test_a_wide_mirror_needs_the_range_to_show() -> None:
+    cam = load_camera(Path(__file__).resolve().parents[1] / "models" / "cameras" / "default.yaml")
+    wide = cam.with_params(width=640, height=480, cx=320.0, cy=240.0, r_max_px=round(cam.horizon_px + 8.0, 1))
+    with pytest.raises(InputError, match="give the range"):
+        birdseye_map(wide, scale_m=0.05)
+    assert birdseye_map(wide, scale_m=0.05, range_m=3.0).valid.any()
