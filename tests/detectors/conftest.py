@@ -1,10 +1,11 @@
-"""Fixtures of the detector tests: a still textured room seen by the default camera, and an independent reference
-of the grouping (union-find over neighbours in bearing)."""
+"""Fixtures of the detector tests: a still textured room seen by the default camera, an image turned about the
+mirror axis, and an independent reference of the grouping (union-find over neighbours in bearing)."""
 
 from __future__ import annotations
 
 import math
 
+import cv2
 import numpy as np
 import pytest
 
@@ -73,3 +74,19 @@ def _reference_groups(
 def reference_groups():
     """:func:`_reference_groups`, the independent reference of ``group_points``."""
     return _reference_groups
+
+
+def _rotate_about_axis(camera, img: np.ndarray, angle_rad: float) -> np.ndarray:
+    """``img`` rotated by ``angle_rad`` (image coordinates) about the mirror axis ``(cx, cy)``, edges reflected."""
+    v, u = np.mgrid[0 : img.shape[0], 0 : img.shape[1]].astype(np.float64)
+    du, dv = u - camera.cx, v - camera.cy
+    c, s = np.cos(-angle_rad), np.sin(-angle_rad)
+    map_u = (camera.cx + c * du - s * dv).astype(np.float32)
+    map_v = (camera.cy + s * du + c * dv).astype(np.float32)
+    return cv2.remap(img, map_u, map_v, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT)
+
+
+@pytest.fixture
+def rotate_about_axis():
+    """:func:`_rotate_about_axis`: what a turn in place does to the image of static things."""
+    return _rotate_about_axis

@@ -168,25 +168,18 @@ def _scene(camera, rng):
     return np.clip(img, 0, 255).astype(np.uint8)
 
 
-def _turned(camera, img, theta):
+def _turned(camera, img, theta, rotate):
     """``img`` as seen after the robot turned in place by ``theta`` [rad]: the image rotated about the
     mirror axis by the angle the camera model gives a static floor point."""
-    import cv2
-
     p = np.array([[2.0, 0.0]])
     c, s = np.cos(-theta), np.sin(-theta)
     q = p @ np.array([[c, s], [-s, c]])  # the point in the turned robot frame
     a0, a1 = (np.arctan2(x[0, 1] - camera.cy, x[0, 0] - camera.cx) for x in (camera.project(p), camera.project(q)))
     d = a1 - a0  # the image angle a static point moves by
-    v, u = np.mgrid[0 : img.shape[0], 0 : img.shape[1]].astype(np.float32)
-    du, dv = u - camera.cx, v - camera.cy
-    cs, sn = np.cos(-d), np.sin(-d)
-    map_u = (camera.cx + cs * du - sn * dv).astype(np.float32)
-    map_v = (camera.cy + sn * du + cs * dv).astype(np.float32)
-    return cv2.remap(img, map_u, map_v, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT)
+    return rotate(camera, img, d)
 
 
-def _learned_rotation_factor(camera, over: float, centre_motion: str = "turn") -> float:
+def _learned_rotation_factor(camera, rotate, over: float, centre_motion: str = "turn") -> float:
     """The detector's rotation factor after 3 s turning in place at 0.6 rad/s, the odometry reporting ``over``
     times the turn."""
     from probdet.detectors import Frame, make_detector
@@ -202,23 +195,26 @@ def _learned_rotation_factor(camera, over: float, centre_motion: str = "turn") -
     )
     for i in range(90):
         t = i / FPS
-        det.step(Frame(i, t, _turned(camera, img, rate * t), np.array([0.0, 0.0, over * rate * t])))
+        det.step(Frame(i, t, _turned(camera, img, rate * t, rotate), np.array([0.0, 0.0, over * rate * t])))
     assert det.ego.frames > 60
     return float(det.ego.c[1])
 
 
-def test_the_detector_learns_an_over_reported_turn_from_the_image(camera):
+def test_the_detector_learns_an_over_reported_turn_from_the_image(camera, rotate_about_axis):
     # the same images, the odometry once right and once 3 % over: the factors differ by the 3 %,
     # and with the right odometry the image chain reads the true turn
-    right, over = _learned_rotation_factor(camera, 1.0), _learned_rotation_factor(camera, 1.03)
+    right, over = (
+        _learned_rotation_factor(camera, rotate_about_axis, 1.0),
+        _learned_rotation_factor(camera, rotate_about_axis, 1.03),
+    )
     assert over / right == pytest.approx(1 / 1.03, abs=0.003)
     assert right == pytest.approx(1.0, abs=0.003)
 
 
-def test_without_the_centroid_term_the_image_reads_the_turn_high(camera):
+def test_without_the_centroid_term_the_image_reads_the_turn_high(camera, rotate_about_axis):
     # the wall lobes' windows have their stronger texture outward: Lucas-Kanade follows their
     # centroids, which a turn moves faster than the centres (motion_field.py)
-    assert _learned_rotation_factor(camera, 1.0, centre_motion="off") > 1.008
+    assert _learned_rotation_factor(camera, rotate_about_axis, 1.0, centre_motion="off") > 1.008
 
 
 def test_the_update_is_the_kalman_update_on_the_measured_step(camera):

@@ -9,7 +9,6 @@ large. Taking out the first-order term must give the true angle back.
 
 from __future__ import annotations
 
-import cv2
 import numpy as np
 import pytest
 
@@ -29,16 +28,6 @@ def _scene(camera, rng):
     wall = np.hypot(u - camera.cx, v - camera.cy) > WALL_PX
     img[wall] = 60.0 + 3 * tex[wall]
     return np.clip(img, 0, 255).astype(np.uint8)
-
-
-def _rotated(camera, img, angle):
-    """``img`` rotated by ``angle`` [rad] (image coordinates) about the mirror axis."""
-    v, u = np.mgrid[0 : img.shape[0], 0 : img.shape[1]].astype(np.float64)
-    du, dv = u - camera.cx, v - camera.cy
-    c, s = np.cos(-angle), np.sin(-angle)
-    map_u = (camera.cx + c * du - s * dv).astype(np.float32)
-    map_v = (camera.cy + s * du + c * dv).astype(np.float32)
-    return cv2.remap(img, map_u, map_v, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT)
 
 
 def _bearing(camera, uv):
@@ -76,9 +65,9 @@ def test_the_field_is_the_derivative_of_the_static_displacement(camera):
 
 
 @pytest.mark.parametrize("angle", [0.02, -0.03])
-def test_the_centroid_term_gives_the_true_turn_back_at_a_boundary(camera, angle):
+def test_the_centroid_term_gives_the_true_turn_back_at_a_boundary(camera, rotate_about_axis, angle):
     img = _scene(camera, np.random.default_rng(5))
-    g0, g1 = _rotated(camera, img, 0.3), _rotated(camera, img, 0.3 + angle)
+    g0, g1 = rotate_about_axis(camera, img, 0.3), rotate_about_axis(camera, img, 0.3 + angle)
     b = np.linspace(-np.pi, np.pi, 240, endpoint=False)
     uv = np.column_stack([camera.cx + WALL_PX * np.cos(b), camera.cy + WALL_PX * np.sin(b)])
     lk = LKParams(fb_levels=1)
@@ -144,7 +133,7 @@ def test_a_turn_is_significant_beyond_the_odometrys_heading_noise():
     assert turn_is_significant(below, ProbParams.from_mapping({"odometry_noise": False}))
 
 
-def test_a_straight_drives_heading_noise_is_not_taken_out_as_a_turn(camera):
+def test_a_straight_drives_heading_noise_is_not_taken_out_as_a_turn(camera, rotate_about_axis):
     from probdet.detectors.probabilistic.motion_field import centre_motion
     from probdet.detectors.probabilistic.params import ProbParams
     from probdet.errors import InputError
@@ -154,7 +143,7 @@ def test_a_straight_drives_heading_noise_is_not_taken_out_as_a_turn(camera):
     uv = np.column_stack([camera.cx + WALL_PX * np.cos(b), camera.cy + WALL_PX * np.sin(b)])
     step = np.array([0.03, 0.0, 0.001])  # inside 1.96 sigma of the heading noise, yet a term above 0.01 px
     assert 2.0 * np.sin(0.5 * step[2]) * 15 > 0.01
-    tr = track_points(img, _rotated(camera, img, step[2]), uv, LKParams(fb_levels=1))
+    tr = track_points(img, rotate_about_axis(camera, img, step[2]), uv, LKParams(fb_levels=1))
     pts = camera.floor_point(uv).points_robot_m
     rim = np.zeros(len(uv), dtype=bool)
     tensor = window_tensor(img, uv, 15)
