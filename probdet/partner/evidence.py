@@ -76,6 +76,24 @@ class _Frame:
     dep: dict[str, np.ndarray]
 
 
+def _explain_nobody(ctx: GridContext, t: float, F: np.ndarray, p: np.ndarray) -> str:
+    """Why nobody was chosen at ``t`` [s]: the friendliest cell that qualifies (occupancy ``p`` (B, S) at least
+    ``min_occupancy``) is below ``nobody_threshold``, and where the friendliest cell of all does not qualify, its
+    occupancy."""
+    ev = ctx.model.evidence
+    ok = p >= ev.min_occupancy
+    best = float(F[ok].max()) if ok.any() else -math.inf
+    line = (
+        f"t={t:g}: nobody (highest friendliness {best:.3f} < {ev.nobody_threshold:g})"
+        if ok.any()
+        else f"t={t:g}: nobody (no cell has occupancy p >= {ev.min_occupancy:g})"
+    )
+    top = divmod(int(np.argmax(F)), F.shape[1])
+    if not ok[top] and float(F[top]) > best:
+        line = line[:-1] + f"; the friendliest cell, {ctx.cells.label(*top)} F={F[top]:.3f}, has p={p[top]:.2f})"
+    return line
+
+
 def _explain(
     state: GridState,
     ctx: GridContext,
@@ -88,7 +106,7 @@ def _explain(
 ) -> str:
     ev = ctx.model.evidence
     if cell[0] < 0:
-        return f"t={t:g}: nobody (highest friendliness {float(F.max()):.3f} < {ev.nobody_threshold:g})"
+        return _explain_nobody(ctx, t, F, terms["p"])
     b, s = cell
     C = components(state, ctx)
     comps = ", ".join(f"{FUNCTIONS[k]} {C[k, b, s]:+.2f}" for k in range(len(FUNCTIONS)))

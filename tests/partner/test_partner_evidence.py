@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import replace
 
 import numpy as np
@@ -264,6 +265,22 @@ def test_run_evidence_follows_a_caller_and_explains_why():
     # the face stops after 5.8 s: the partner is kept through a short silence (a look away),
     # released once the cell is probably empty
     assert track.band[6] == 1 and np.all(track.band[9:] == -1)
+
+
+def test_nobody_is_explained_by_the_occupancy_of_the_friendliest_cell():
+    # a lone comfortable pat: comfort makes the touched side's cells the friendliest, but without a face nothing
+    # says a person stands there (p < 0.5), so nobody is chosen, and the explanation must say why
+    track = ev.run_evidence(
+        events([(0.5, "tactile", 90.0, math.nan, 1)]), CELLS, MODEL, np.array([1.0]), explain=True, maps=True
+    )
+    assert track.band[0] == -1
+    note = track.explanations[0]
+    top = divmod(int(np.argmax(track.maps[0])), CELLS.shape[1])
+    m = re.search(r"; the friendliest cell, (.+) F=([0-9.]+), has p=([0-9.]+)\)$", note)
+    assert note.startswith("t=1: nobody (no cell has occupancy p >= 0.5") and m is not None, note
+    assert m.group(1) == CELLS.label(*top) and top[0] == 0 and abs(int(m.group(1).split()[1]) - 90) <= 45
+    assert_allclose(float(m.group(2)), track.maps[0][top], atol=5e-4)
+    assert 0 < float(m.group(3)) < MODEL.evidence.min_occupancy
 
 
 def test_a_call_act_is_a_rise_of_engagement_or_comfort_or_a_steady_face_seen_now():
