@@ -14,6 +14,7 @@ from probdet.commands.run import (
     load_experiments,
     options_from,
     report_failures,
+    run_status,
 )
 from probdet.experiments.compare import compare_experiment, markdown_assets, write_results_markdown
 from probdet.experiments.report import comparison_text, shown_path, write_report
@@ -88,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
         print()
         print(describe(c.run))
         report_failures(c.run)
-        status = max(status, 1 if c.run.failed else 0)
+        status = max(status, run_status(c.run))
         sys.stdout.flush()
     if args.markdown is not None:
         command = "probdet compare --markdown " + " ".join(

@@ -208,5 +208,14 @@ def run(args: argparse.Namespace) -> int:
         write_report(result)
         print(describe(result))
         report_failures(result)
-        status = max(status, 1 if result.failed else 0)
+        status = max(status, run_status(result))
     return status
+
+
+def run_status(result: RunResult) -> int:
+    """The exit status of one experiment: 0 when every cell is ok, 2 when a cell failed on bad input
+    (a file of the user's, a sequence that cannot be read: the report names it), 1 when any other failed."""
+    failed = result.failed
+    if any(o.bad_input for o in failed):
+        return 2
+    return 1 if failed else 0

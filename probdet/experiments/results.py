@@ -22,6 +22,7 @@ class CellOutcome:
     result: dict[str, Any] | None  # result.json's mapping when ok
     error: str | None = None
     reused: bool = False  # finished by an earlier run
+    bad_input: bool = False  # failed on bad input (an InputError: a user's file, a config value), not a defect
 
 
 @dataclass(frozen=True, slots=True)

@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from probdet import __version__
+from probdet.errors import InputError
 from probdet.experiments.cells import Cell, DataSpec, expand_cells, format_value, variants
 from probdet.experiments.config import COUNTS, METRICS, Experiment
 from probdet.experiments.execution import open_backend
@@ -43,7 +44,9 @@ from probdet.experiments.worker import (
     run_cell,
     simulate_data,
 )
-from probdet.io.atomic import atomic_write_text
+from probdet.io.atomic import atomic_write_text, foreign_entry
+from probdet.io.interaction import INTERACTION_WRITES
+from probdet.io.sequence import SEQUENCE_WRITES
 from probdet.io.tables import write_csv_rows
 
 __all__ = ["RunOptions", "run_experiment", "load_outcomes", "experiment_dir"]
@@ -96,7 +99,9 @@ def load_outcomes(exp: Experiment, out_dir: Path) -> list[CellOutcome]:
         try:
             err = json.loads((cdir / ERROR_FILE).read_text(encoding="utf-8"))
             if err.get("digest") == cell.digest:
-                outcomes.append(CellOutcome(cell, "failed", None, error=err.get("error")))
+                outcomes.append(
+                    CellOutcome(cell, "failed", None, error=err.get("error"), bad_input=err.get("input_error") is True)
+                )
                 continue
         except (OSError, ValueError):
             pass
@@ -113,10 +118,10 @@ def run_experiment(exp: Experiment, options: RunOptions | None = None) -> RunRes
     options = options or RunOptions()
     out = experiment_dir(exp, options.results_dir)
     cells = expand_cells(exp)
+    stale = _simulated_dirs(out, cells) if options.resimulate else []  # checked before anything is removed
     if options.fresh or options.resimulate:
         _forget_cells(out, cells)
-    if options.resimulate:
-        _forget_sequences(out, cells)
+    _forget_sequences(stale)
     out.mkdir(parents=True, exist_ok=True)
     state: dict[int, CellOutcome] = {}
     todo: dict[str, list[Cell]] = {}  # data key -> cells to run on it
@@ -173,19 +178,35 @@ def _forget_cells(out: Path, cells: list[Cell]) -> None:
             pass
 
 
-def _forget_sequences(out: Path, cells: list[Cell]) -> None:
-    """--resimulate: remove the simulated data of ``cells``: only folders the simulator wrote.
+def _simulated_dirs(out: Path, cells: list[Cell]) -> list[Path]:
+    """--resimulate: the folders of ``sequences/`` holding the simulated data of ``cells``, each checked.
 
-    A folder of ``sequences/`` is removed whole only when it holds a sequence or an interaction
-    log's metadata file (the simulator's output); it is first renamed to a private hidden name, so
-    a crash never leaves half a sequence that would count as present.
+    A folder counts only when it holds a sequence or an interaction log's metadata file (the simulator's
+    output); one that also holds anything the simulator does not write (a user's file) is refused with an
+    InputError, so that nothing is removed when any folder would take a user's file with it.
     """
     seqs = out / "sequences"
-    for key in sorted({_data_key(c.data) for c in cells if c.data.path is None}):
-        d = seqs / key
-        if d.is_symlink() or not d.is_dir() or not any((d / m).is_file() for m in _DATA_META):
-            continue
-        trash = Path(tempfile.mkdtemp(prefix=f".{key}.", suffix=".old", dir=seqs))
+    keys = sorted({_data_key(c.data) for c in cells if c.data.path is None})
+    dirs = [seqs / k for k in keys]
+    dirs = [d for d in dirs if not d.is_symlink() and d.is_dir() and any((d / m).is_file() for m in _DATA_META)]
+    for d in dirs:
+        extra = foreign_entry(d, SEQUENCE_WRITES if (d / _DATA_META[0]).is_file() else INTERACTION_WRITES)
+        if extra is not None:
+            raise InputError(
+                f"holds {extra}, which probdet did not write: refusing to remove it (--resimulate)", source=d
+            )
+    return dirs
+
+
+def _forget_sequences(dirs: list[Path]) -> None:
+    """--resimulate: remove the checked folders ``dirs`` (from :func:`_simulated_dirs`).
+
+    Each is first renamed to a private hidden name beside it, so a crash never leaves half a sequence
+    that would count as present.
+    """
+    for d in dirs:
+        key = d.name
+        trash = Path(tempfile.mkdtemp(prefix=f".{key}.", suffix=".old", dir=d.parent))
         d.rename(trash / key)
         shutil.rmtree(trash)
 
@@ -232,7 +253,9 @@ def _drive(
         if res.get("status") == "ok":
             state[cell.index] = CellOutcome(cell, "ok", res)
         else:
-            state[cell.index] = CellOutcome(cell, "failed", None, error=str(res.get("error")))
+            state[cell.index] = CellOutcome(
+                cell, "failed", None, error=str(res.get("error")), bad_input=res.get("input_error") is True
+            )
         if bar is not None:
             bar.update(1)
             postfix()
@@ -274,7 +297,8 @@ def _drive(
                             ready.extend(todo[item])
                         else:
                             for cell in todo[item]:
-                                finish(cell, {"status": "failed", "error": res.get("error")})
+                                why = {"error": res.get("error"), "input_error": res.get("input_error")}
+                                finish(cell, {"status": "failed", **why})
                     else:
                         finish(item, res)
         except BaseException as exc:

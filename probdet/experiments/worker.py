@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from probdet.errors import InputError
 from probdet.experiments.cells import Cell, DataSpec
 from probdet.experiments.config import COUNTS, METRICS, Scoring
 from probdet.io.atomic import atomic_write_text
@@ -90,6 +91,11 @@ def data_ready(spec: DataSpec, data_dir: str | Path) -> bool:
     return (Path(data_dir) / marker).is_file()
 
 
+def _describe(exc: Exception) -> str:
+    """One line for a failed cell: a bad input's own line (it names the file), else the error's type and text."""
+    return str(exc) if isinstance(exc, InputError) else f"{type(exc).__name__}: {exc}"
+
+
 def simulate_data(spec: DataSpec, data_dir: str) -> dict[str, Any]:
     """Simulate ``spec`` into ``data_dir`` unless it is there already.
 
@@ -125,7 +131,11 @@ def simulate_data(spec: DataSpec, data_dir: str) -> dict[str, Any]:
             "cpu_s": time.process_time() - c0,
         }
     except Exception as exc:  # reported per cell, the run goes on
-        return {"ok": False, "error": f"simulating {spec.name} seed {spec.seed} failed: {type(exc).__name__}: {exc}"}
+        return {
+            "ok": False,
+            "error": f"simulating {spec.name} seed {spec.seed} failed: {_describe(exc)}",
+            "input_error": isinstance(exc, InputError),
+        }
 
 
 @dataclass(frozen=True, slots=True)
@@ -180,7 +190,6 @@ def range_binned_counts(seq: Any, det: Any, scoring: Scoring) -> dict[str, list]
 
 def _detect(job: CellJob, cell_dir: Path) -> dict[str, Any]:
     from probdet.detectors.run_on_source import run_sequence
-    from probdet.errors import InputError
     from probdet.io.detections import detection_rows, read_detections, write_detections
     from probdet.io.sequence import read_sequence
     from probdet.metrics.detection_files import score_sequence
@@ -262,7 +271,13 @@ def run_cell(job: CellJob) -> dict[str, Any]:
         _limit_threads()
         body = _detect(job, cell_dir) if job.task == "detection" else _partner(job, cell_dir)
     except Exception as exc:  # the cell fails, the experiment goes on
-        err = {**head, "status": "failed", "error": f"{type(exc).__name__}: {exc}", "traceback": traceback.format_exc()}
+        err = {
+            **head,
+            "status": "failed",
+            "error": _describe(exc),
+            "input_error": isinstance(exc, InputError),
+            "traceback": traceback.format_exc(),
+        }
         atomic_write_text(cell_dir / ERROR_FILE, json.dumps(err, indent=1) + "\n")
         return err
     name = OUTPUT_FILES[job.task]

@@ -23,12 +23,13 @@ import shutil
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
+from fnmatch import fnmatchcase
 from pathlib import Path
 
 from probdet.errors import InputError
 from probdet.io import interrupt
 
-__all__ = ["atomic_path", "atomic_write_bytes", "atomic_write_text", "building_dir"]
+__all__ = ["atomic_path", "atomic_write_bytes", "atomic_write_text", "building_dir", "foreign_entry"]
 
 
 def _umask() -> int:
@@ -94,8 +95,34 @@ def atomic_write_text(path: str | Path, text: str) -> None:
     atomic_write_bytes(path, text.encode("utf-8"))
 
 
+def foreign_entry(root: str | Path, writes: tuple[str, ...]) -> str | None:
+    """The first entry of the directory ``root`` (a ``/``-separated path relative to it) that matches none of the
+    glob patterns ``writes`` (every file and folder a writer may leave there), or None.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> d = Path(tempfile.mkdtemp())
+    >>> (d / "frames").mkdir(); _ = (d / "frames" / "000000.png").write_bytes(b"")
+    >>> foreign_entry(d, ("frames", "frames/*.png")) is None
+    True
+    >>> _ = (d / "frames" / "notes.txt").write_text("mine")
+    >>> foreign_entry(d, ("frames", "frames/*.png"))
+    'frames/notes.txt'
+    """
+    root = Path(root)
+    for dirpath, dirs, files in os.walk(root):
+        base = Path(dirpath).relative_to(root)
+        dirs.sort()
+        for name in dirs + sorted(files):
+            rel = (base / name).as_posix()
+            if not any(fnmatchcase(rel, pat) for pat in writes):
+                return rel
+    return None
+
+
 @contextmanager
-def building_dir(root: str | Path, *, own: str) -> Iterator[Path]:
+def building_dir(root: str | Path, *, own: str, writes: tuple[str, ...] = ()) -> Iterator[Path]:
     """A directory to build in a private folder beside ``root``; swapped in when the block ends normally.
 
     Yields a path that does not exist yet (the writer creates and fills it). On success an
@@ -110,6 +137,10 @@ def building_dir(root: str | Path, *, own: str) -> Iterator[Path]:
     own : str
         The file every result of this writer holds (``"sequence.yaml"``): an existing ``root`` is
         replaced only when it is empty or holds that file; any other is refused before the build.
+    writes : tuple of str
+        Glob patterns (relative, ``/``-separated) of every file and folder this writer may have left in a
+        previous ``root``; when given, a previous ``root`` holding anything else (a user's file) is refused
+        before the build, since the swap would remove it.
     """
     shown = root
     root = Path(os.path.abspath(root))
@@ -117,6 +148,8 @@ def building_dir(root: str | Path, *, own: str) -> Iterator[Path]:
         raise InputError("exists and is not a directory: refusing to replace it", source=shown)
     if root.is_dir() and any(root.iterdir()) and not (root / own).is_file():
         raise InputError(f"is not empty and holds no {own}: refusing to replace it", source=shown)
+    if writes and root.is_dir() and (extra := foreign_entry(root, writes)) is not None:
+        raise InputError(f"holds {extra}, which probdet did not write: refusing to replace it", source=shown)
     root.parent.mkdir(parents=True, exist_ok=True)
     stage: Path | None = None
     try:

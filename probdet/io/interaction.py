@@ -18,11 +18,16 @@ from probdet.io.atomic import atomic_write_text, building_dir
 from probdet.io.events_file import read_events
 from probdet.io.interaction_meta import FORMAT, InteractionMeta, read_meta, step_times
 from probdet.io.interaction_truth import Labels, People, read_labels, read_people
+from probdet.io.output_dirs import MARKER
 from probdet.io.tables import bearing_deg_text, format_float, write_csv_rows
 from probdet.io.yamlio import dump_yaml
 from probdet.partner.model import FUNCTIONS, STIMULI, Events
 
-__all__ = ["Interaction", "read_interaction", "write_interaction"]
+__all__ = ["Interaction", "read_interaction", "write_interaction", "INTERACTION_WRITES"]
+
+# every file probdet leaves in an interaction directory (a randomised log's scenario.yaml, an output marker): a
+# previous directory holding anything else is never replaced (a user's file would go with it)
+INTERACTION_WRITES = ("interaction.yaml", "events.csv", "people.csv", "labels.csv", "scenario.yaml", MARKER)
 
 
 @dataclass(frozen=True, slots=True)
@@ -82,7 +87,7 @@ def write_interaction(
     replaced only when it is empty or an interaction directory (holds ``interaction.yaml``).
     """
     root = Path(root)
-    with building_dir(root, own="interaction.yaml") as tmp:
+    with building_dir(root, own="interaction.yaml", writes=INTERACTION_WRITES) as tmp:
         tmp.mkdir()
         _write_files(tmp, meta, events, people, labels)
     return root

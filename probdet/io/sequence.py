@@ -16,6 +16,7 @@ from probdet.errors import InputError, check_format
 from probdet.floor import FreeSpace
 from probdet.io.atomic import atomic_write_text, building_dir
 from probdet.io.camera_file import camera_from_spec, check_annulus_in_image
+from probdet.io.output_dirs import MARKER
 from probdet.io.plausibility import check_odometry
 from probdet.io.tables import Column, format_float, read_csv_table, write_csv_rows
 from probdet.io.yamlio import dump_yaml, load_yaml
@@ -30,10 +31,16 @@ __all__ = [
     "write_sequence_frames",
     "read_groundtruth",
     "GT_KINDS",
+    "SEQUENCE_WRITES",
 ]
 
 FORMAT = "probdet-sequence/1"
 GT_KINDS = ("person", "robot", "box", "other")
+# every file and folder probdet leaves in a sequence directory (a randomised scene's scenario.yaml, an output
+# marker): a previous directory holding anything else is never replaced (a user's file would go with it)
+SEQUENCE_WRITES = (
+    "sequence.yaml", "odometry.csv", "groundtruth.csv", "scenario.yaml", MARKER, "frames", "frames/[0-9]*.png"
+)  # fmt: skip
 _PNG_SIG = b"\x89PNG\r\n\x1a\n"
 
 
@@ -369,7 +376,7 @@ def write_sequence_frames(
         Refuse frames of differing sizes, non-increasing or non-finite times and poses.
     """
     root = Path(root)
-    with building_dir(root, own="sequence.yaml") as tmp:
+    with building_dir(root, own="sequence.yaml", writes=SEQUENCE_WRITES) as tmp:
         (tmp / "frames").mkdir(parents=True)
         cam_spec: Any = camera if isinstance(camera, str) else dict(camera.to_mapping())
         meta = {

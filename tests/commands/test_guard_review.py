@@ -355,6 +355,34 @@ def test_fresh_and_resimulate_remove_only_what_the_runner_wrote(box, capsys):
     assert not [p for p in (ws / "sequences").iterdir() if p.name.startswith(".")]
 
 
+@pytest.mark.parametrize(
+    ("where", "named"), [("notes.txt", "notes.txt"), ("frames/notes.txt", "frames/notes.txt"), ("mine/a.txt", "mine")]
+)
+def test_resimulate_refuses_a_cached_sequence_holding_a_users_file(box, capsys, where, named):
+    b = box("exp.yaml")
+    argv = ["run", b / "exp.yaml", "--results", b / "res", "--jobs", "1", "--progress", "off"]
+    assert run_cli(capsys, argv)[0] == 0
+    ws = b / "res" / TINY_EXPERIMENT["name"]
+    (seq,) = [p for p in (ws / "sequences").iterdir() if p.is_dir()]
+    (seq / where).parent.mkdir(parents=True, exist_ok=True)
+    (seq / where).write_text("the user's")
+    before = tree_digest(b)
+    line = refused(capsys, [*argv, "--resimulate"], f"holds {named}, which probdet did not write")
+    assert seq.name in line
+    assert tree_digest(b) == before
+
+
+@pytest.mark.parametrize("where", ["notes.txt", "frames/notes.txt", "frames/000000.png.bak"])
+def test_the_sequence_writer_refuses_a_sequence_holding_a_users_file(tmp_path, where):
+    _sequence(tmp_path / "seq", 2)
+    _sequence(tmp_path / "seq", 3)  # its own output is replaced
+    (tmp_path / "seq" / where).write_text("the user's")
+    before = tree_digest(tmp_path)
+    with pytest.raises(InputError, match=f"holds {where}, which probdet did not write"):
+        _sequence(tmp_path / "seq", 2)
+    assert tree_digest(tmp_path) == before and sorted(p.name for p in tmp_path.iterdir()) == ["seq"]
+
+
 def test_ctrl_c_while_the_gif_file_is_made_leaves_no_partial_file(box, capsys, monkeypatch):
     b = box("run")
     argv = ["partner", b / "run", "--method", "paper", "--output", b / "p.csv", "--animate", b / "a.gif"]

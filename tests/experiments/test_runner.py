@@ -9,8 +9,9 @@ from pathlib import Path
 import pytest
 
 from probdet.cli import main
+from probdet.errors import InputError
 from probdet.experiments.config import load_experiment
-from probdet.experiments.runner import RunOptions, run_experiment
+from probdet.experiments.runner import RunOptions, load_outcomes, run_experiment
 
 from .conftest import write_config
 
@@ -135,9 +136,10 @@ def test_a_failing_cell_is_reported_and_does_not_stop_the_others(tmp_path, capsy
         "duration_s": 1.0,
     }
     cfg = write_config(tmp_path, doc)
-    assert main(["run", str(cfg), "--results", str(tmp_path / "r"), "--jobs", "1", "--progress", "off"]) == 1
+    # a cell that fails on bad input (the user's sequence) makes the run exit 2, naming the folder and the problem
+    assert main(["run", str(cfg), "--results", str(tmp_path / "r"), "--jobs", "1", "--progress", "off"]) == 2
     err = capsys.readouterr().err
-    assert "failed nogt--paper: InputError:" in err and "no groundtruth.csv" in err
+    assert f"failed nogt--paper: {bad}: no groundtruth.csv" in err
     out = tmp_path / "r" / "fails"
     rows = {r.split(",")[0]: r for r in (out / "cells.csv").read_text().splitlines()[1:]}
     assert ",failed," in rows["nogt--paper"] and "no groundtruth.csv" in rows["nogt--paper"]
@@ -148,6 +150,33 @@ def test_a_failing_cell_is_reported_and_does_not_stop_the_others(tmp_path, capsy
     # the next run retries the failed cell only
     again = run_experiment(load_experiment(cfg), RunOptions(results_dir=tmp_path / "r", jobs=1))
     assert again.computed == 1 and again.reused == 1 and len(again.failed) == 1
+
+
+def test_a_cell_failing_on_a_defect_exits_1_and_one_failing_on_bad_input_exits_2(tmp_path, capsys, monkeypatch):
+    from probdet.experiments import worker
+
+    doc = {"name": "defect", "scenarios": ["p2"], "methods": ["paper"], "seeds": [0], "duration_s": 0.5}
+    cfg = write_config(tmp_path, doc)
+    argv = ["run", str(cfg), "--results", str(tmp_path / "r"), "--jobs", "1", "--progress", "off"]
+
+    def broken(job, cell_dir):
+        raise ZeroDivisionError("a defect")
+
+    monkeypatch.setattr(worker, "_detect", broken)
+    assert main(argv) == 1
+    assert "failed p2--paper--s0: ZeroDivisionError: a defect" in capsys.readouterr().err
+
+    def unreadable(job, cell_dir):
+        raise InputError("row 3: time goes backwards", source="seq/odometry.csv")
+
+    monkeypatch.setattr(worker, "_detect", unreadable)
+    assert main(argv) == 2  # the failed cell is retried, and fails on its input
+    assert "failed p2--paper--s0: seq/odometry.csv: row 3: time goes backwards" in capsys.readouterr().err
+    exp = load_experiment(cfg)
+    (failed,) = load_outcomes(exp, tmp_path / "r" / "defect")  # as read back from its error.json
+    assert failed.status == "failed" and failed.bad_input
+    monkeypatch.undo()
+    assert main(argv) == 0
 
 
 def test_a_partner_experiment_scores_e1_e2_as_evaluate_partner_does(tmp_path, capsys):
