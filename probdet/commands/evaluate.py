@@ -33,8 +33,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    if not args.max_range > 0:
-        raise InputError(f"--max-range must be > 0, got {args.max_range}")
+    if not args.max_range > 0:  # also refuses nan
+        raise InputError(f"must be > 0 m, got {args.max_range}", where="option '--max-range'")
+    if not 0 < args.match_deg <= 180:
+        raise InputError(f"must be in (0, 180] deg, got {args.match_deg}", where="option '--match-deg'")
     s = evaluate_files(args.sequence, args.detections, max_range_m=args.max_range, match_deg=args.match_deg)
     if args.json:
         print(json.dumps(s.as_dict()))

@@ -176,6 +176,21 @@ def read_odometry(path: Path) -> Odometry:
     return Odometry(frame=frame, t=t, pose=pose)
 
 
+def _first_repeat(frame: np.ndarray, object_id: np.ndarray) -> int | None:
+    """The index of the first row whose (frame, object_id) an earlier row already has, or None.
+
+    ``frame`` (N,) int and ``object_id`` (N,) str are the columns of the rows in file order.
+    """
+    if frame.size == 0:
+        return None
+    _, code = np.unique(object_id, return_inverse=True)
+    key = np.stack([frame.astype(np.int64), code.astype(np.int64)], axis=1)
+    _, first = np.unique(key, axis=0, return_index=True)
+    seen = np.zeros(frame.size, bool)
+    seen[first] = True
+    return None if seen.all() else int(np.flatnonzero(~seen)[0])
+
+
 def read_groundtruth(path: Path, n_frames: int | None = None) -> GroundTruth:
     """Read ``groundtruth.csv`` (FORMATS.md)."""
     cols = read_csv_table(
@@ -205,6 +220,12 @@ def read_groundtruth(path: Path, n_frames: int | None = None) -> GroundTruth:
     if np.any(cols["radius"] < 0):
         i = int(np.flatnonzero(cols["radius"] < 0)[0])
         raise InputError("radius must be >= 0", source=path, where=f"row {i + 2}, column 'radius'")
+    if (i := _first_repeat(cols["frame"], cols["object_id"])) is not None:
+        raise InputError(
+            f"object {cols['object_id'][i]} appears twice in frame {int(cols['frame'][i])} (one row per object, frame)",
+            source=path,
+            where=f"row {i + 2}",
+        )
     return GroundTruth(
         frame=cols["frame"],
         object_id=cols["object_id"],

@@ -314,7 +314,10 @@ def test_sequence_directory(base, sequence_dir, data):
         assert np.all(np.diff(seq.odometry.t) > 0) and np.all(np.isfinite(seq.odometry.pose))
         assert all(img.shape == (seq.height, seq.width, 3) and img.dtype == np.uint8 for _, _, img, _ in frames)
         if seq.groundtruth is not None:
-            assert np.all(seq.groundtruth.frame < len(seq)) and np.all(np.isfinite(seq.groundtruth.x))
+            gt = seq.groundtruth
+            assert np.all(gt.frame < len(seq)) and np.all(np.isfinite(gt.x))
+            pairs = set(zip(gt.frame.tolist(), gt.object_id.tolist(), strict=True))
+            assert len(pairs) == len(gt.frame)  # one row per object and frame
 
 
 # ---------------------------------------------------------------- strict CSV tables

@@ -89,3 +89,34 @@ def test_bad_sequences_exit_2_with_one_line(seq_dir, tmp_path, capsys, mutate, e
 def test_missing_directory(tmp_path, capsys):
     code, err, out = _detect(tmp_path / "nope", tmp_path, capsys)
     assert code == 2 and "does not exist" in err
+
+
+def _evaluate(seq_dir, tmp_path, capsys, *options):
+    det = tmp_path / "det.csv"
+    if not det.exists():
+        code, err, det = _detect(seq_dir, tmp_path, capsys)
+        assert code == 0, err
+    code = main(["evaluate", str(seq_dir), str(det), *options])
+    return code, capsys.readouterr().err.strip()
+
+
+def test_a_ground_truth_object_twice_in_one_frame_is_refused(seq_dir, tmp_path, capsys):
+    assert _evaluate(seq_dir, tmp_path, capsys)[0] == 0
+    gt = seq_dir / "groundtruth.csv"
+    lines = gt.read_text().splitlines()
+    gt.write_text("\n".join([*lines, lines[4].replace("2.0", "3.0")]) + "\n")  # p1 again in frame 3
+    code, err = _evaluate(seq_dir, tmp_path, capsys)
+    assert code == 2 and len(err.splitlines()) == 1, err
+    assert f"groundtruth.csv: row {len(lines) + 1}: object p1 appears twice in frame 3" in err
+    # another object in the same frame is fine
+    gt.write_text("\n".join([*lines, lines[4].replace("p1", "p2")]) + "\n")
+    assert _evaluate(seq_dir, tmp_path, capsys)[0] == 0
+
+
+@pytest.mark.parametrize(
+    "option, value", [("--match-deg", v) for v in ("nan", "-5", "0", "181", "1e9")] + [("--max-range", "nan")]
+)
+def test_evaluate_refuses_an_impossible_window(seq_dir, tmp_path, capsys, option, value):
+    code, err = _evaluate(seq_dir, tmp_path, capsys, option, value)
+    assert code == 2 and len(err.splitlines()) == 1, err
+    assert f"option '{option}'" in err and value.replace("1e9", "1000000000.0") in err
