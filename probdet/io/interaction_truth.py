@@ -72,14 +72,19 @@ def read_labels(path: str | Path, *, duration_s: float, step_s: float) -> Labels
     return Labels(t=cols["t"], labeler=cols["labeler"], partner_id=cols["partner_id"])
 
 
-def people_positions(people: People, steps_t: np.ndarray) -> tuple[tuple[str, ...], np.ndarray, np.ndarray]:
-    """Each person's true position at the steps, interpolated linearly on the floor.
+def people_positions(
+    people: People, steps_t: np.ndarray, *, max_gap_s: float | None = None
+) -> tuple[tuple[str, ...], np.ndarray, np.ndarray]:
+    """Each person's true position at the steps ``steps_t`` (K,) [s], interpolated linearly on the floor.
+
+    ``max_gap_s``: where two consecutive samples of a person lie further apart than this [s], the
+    person is not known (not there) at the steps between them; None interpolates across every gap.
 
     Returns
     -------
     ids : tuple of str, length P
     bearing_rad, range_m : ndarray, shape (P, K)
-        NaN where the step lies outside the person's first and last sample.
+        NaN where the step lies outside the person's first and last sample, or inside a gap.
     """
     steps = np.asarray(steps_t, dtype=float)
     ids = tuple(dict.fromkeys(people.person_id.tolist()))
@@ -91,6 +96,10 @@ def people_positions(people: People, steps_t: np.ndarray) -> tuple[tuple[str, ..
         rows = people.person_id == pid
         t = people.t[rows]
         inside = (steps >= t[0] - 1e-6) & (steps <= t[-1] + 1e-6)
+        if max_gap_s is not None and t.size > 1:
+            j = np.clip(np.searchsorted(t, steps), 1, t.size - 1)  # the samples t[j-1] <= step <= t[j]
+            on_sample = (np.abs(steps - t[j - 1]) <= 1e-6) | (np.abs(steps - t[j]) <= 1e-6)
+            inside &= on_sample | (t[j] - t[j - 1] <= max_gap_s)
         xi = np.interp(steps, t, x[rows])
         yi = np.interp(steps, t, y[rows])
         B[p] = np.where(inside, np.arctan2(yi, xi), np.nan)

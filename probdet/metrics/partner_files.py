@@ -14,7 +14,9 @@ from probdet.metrics.partner import PartnerScore, score_partners
 from probdet.partner.map_cells import Cells
 from probdet.partner.model import PartnerTrack
 
-__all__ = ["estimated_position_m", "evaluate_files", "score_track"]
+__all__ = ["estimated_position_m", "evaluate_files", "score_track", "GAP_STEPS"]
+
+GAP_STEPS = 1.5  # people.csv samples further apart than this many steps leave the person unplaced between them
 
 
 def score_track(run: Interaction, track: PartnerTrack) -> PartnerScore:
@@ -23,7 +25,8 @@ def score_track(run: Interaction, track: PartnerTrack) -> PartnerScore:
         missing = "people.csv" if run.people is None else "labels.csv"
         raise InputError(f"no {missing}: nothing to score against", source=run.root)
     steps = run.steps_t
-    ids, bearing, range_m = people_positions(run.people, steps)
+    # FORMATS.md: people.csv samples each person at least every step; a longer gap is a spell away
+    ids, bearing, range_m = people_positions(run.people, steps, max_gap_s=GAP_STEPS * run.meta.step_s)
     pb, ps = run.meta.cells.cell_of(bearing, range_m)
     labelers, M = label_matrix(run.labels, steps, run.meta.step_s)
     if len(labelers) < 2:
@@ -33,6 +36,7 @@ def score_track(run: Interaction, track: PartnerTrack) -> PartnerScore:
     if missing:
         raise InputError(f"partner(s) {', '.join(missing)} never appear in people.csv", source=run.root / "labels.csv")
     lab = np.array([[-2 if m is None else (-1 if m == "" else index[m]) for m in row] for row in M], dtype=int)
+    _check_partners_placed(run, ids, lab, np.isfinite(bearing) & np.isfinite(range_m))
     P = len(ids)
     return score_partners(
         robot_band=track.band,
@@ -43,6 +47,29 @@ def score_track(run: Interaction, track: PartnerTrack) -> PartnerScore:
         person_sector=ps.reshape(P, -1),
         person_xy_m=np.stack([range_m * np.cos(bearing), range_m * np.sin(bearing)], axis=-1).reshape(P, -1, 2),
         step_s=run.meta.step_s,
+    )
+
+
+def _check_partners_placed(run: Interaction, ids: tuple[str, ...], lab: np.ndarray, placed: np.ndarray) -> None:
+    """Refuse a step where a labeler chose a person whom people.csv does not place there.
+
+    ``lab`` (L, K): each labeler's partner index per step (-1 nobody, -2 no row); ``placed`` (P, K):
+    whether each person has a position at each step. Such a step cannot be scored (the robot
+    could never be right on it), so it is an error of the truth files, not a miss.
+    """
+    chosen = lab >= 0
+    bad = chosen & ~placed[np.maximum(lab, 0), np.arange(lab.shape[1])[None, :]]
+    if not bad.any():
+        return
+    li, k = np.argwhere(bad)[np.argmin(np.argwhere(bad)[:, 1])]
+    pid = ids[lab[li, k]]
+    t = run.people.t[run.people.person_id == pid]
+    seen = f"its samples run {t[0]:.2f}-{t[-1]:.2f} s" if t.size else "it has no samples"
+    raise InputError(
+        f"{pid}, labelled the partner at t={run.steps_t[k]:.2f} s, has no position there ({seen}, with no gap "
+        f"over {GAP_STEPS:g} steps of {run.meta.step_s:g} s allowed): people.csv must sample each person at least "
+        "every step",
+        source=run.root / "people.csv",
     )
 
 

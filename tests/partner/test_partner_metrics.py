@@ -143,3 +143,44 @@ def test_evaluate_partner_command(tmp_path: Path, capsys):
     (run / "labels.csv").unlink()
     assert main(["evaluate-partner", str(run), str(partners)]) == 2
     assert "no labels.csv" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "samples, expect",
+    [
+        ("".join(f"{t},p1,31,0.8\n" for t in range(3)), "p1, labelled the partner at t=3.00 s"),  # cut short
+        ("0,p1,31,0.8\n3,p1,31,0.8\n", "p1, labelled the partner at t=1.00 s"),  # a gap of 3 steps
+    ],
+)
+def test_evaluate_partner_refuses_people_that_miss_a_labelled_partner(tmp_path: Path, capsys, samples, expect):
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "interaction.yaml").write_text("format: probdet-interaction/1\nname: m\nduration_s: 3\nstep_s: 1\n")
+    (run / "events.csv").write_text("t,function,bearing_deg,range_m,stimulus\n")
+    (run / "labels.csv").write_text("t,labeler,partner_id\n" + "".join(f"{t},A,p1\n{t},B,p1\n" for t in range(4)))
+    partners = tmp_path / "partners.csv"
+    partners.write_text("t,band,sector_deg,bearing_deg,range_m,friendliness\n0,personal,30,31,0.8,1\n")
+    (run / "people.csv").write_text("t,person_id,bearing_deg,range_m\n" + "".join(f"{t},p1,31,0.8\n" for t in range(4)))
+    assert main(["evaluate-partner", str(run), str(partners)]) == 0
+    capsys.readouterr()
+    (run / "people.csv").write_text("t,person_id,bearing_deg,range_m\n" + samples)
+    assert main(["evaluate-partner", str(run), str(partners)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "people.csv: " in err and expect in err, err
+    assert "people.csv must sample each person at least every step" in err
+
+
+def test_a_person_is_not_placed_inside_a_gap_of_their_samples():
+    from probdet.io.interaction_truth import People, people_positions
+
+    people = People(
+        t=np.array([0.0, 1.0, 4.0, 5.0]),
+        person_id=np.array(["p"] * 4, dtype=object),
+        bearing_rad=np.zeros(4),
+        range_m=np.array([1.0, 2.0, 2.0, 1.0]),
+    )
+    steps = np.arange(6.0)
+    _, _, r_all = people_positions(people, steps)
+    _, _, r_gap = people_positions(people, steps, max_gap_s=1.5)
+    np.testing.assert_allclose(r_all, [[1, 2, 2, 2, 2, 1]])
+    np.testing.assert_allclose(r_gap, [[1, 2, np.nan, np.nan, 2, 1]])  # on the gap's samples themselves: placed
