@@ -39,6 +39,19 @@ def test_one_point_repeated_144_times_is_refused(tmp_path, capsys):
     assert err.count("\n") == 1 and str(pts) in err and "4 distinct floor points, got 1 among 144" in err
 
 
+@pytest.mark.parametrize("u, v", [(-3.0, 50.0), (50.0, 240.0), (319.6, 10.0), (1e6, 1e6)])
+def test_a_pixel_outside_the_image_is_refused(tmp_path, capsys, initial, u, v):
+    lines = SAMPLE.read_text().splitlines()
+    x, y, _, _ = lines[5].split(",")
+    lines[5] = f"{x},{y},{u},{v}"
+    pts = tmp_path / "out.csv"
+    pts.write_text("\n".join(lines) + "\n")
+    assert (initial.width, initial.height) == (320, 240)
+    assert main(["calibrate", str(pts), "--initial", str(DEFAULT)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"{pts}: row 6: pixel ({u:g}, {v:g}) is outside the image" in err, err
+
+
 def test_three_distinct_points_among_many_and_collinear_points_are_refused(initial):
     grid = floor_grid_points(initial)
     three = np.repeat(grid[[0, 10, 20]], 10, axis=0)

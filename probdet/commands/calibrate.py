@@ -84,6 +84,16 @@ def run(args: argparse.Namespace) -> int:
     cols = read_csv_table(args.points, POINT_COLUMNS)
     pts = np.column_stack([cols["X"], cols["Y"]])
     uv = np.column_stack([cols["u"], cols["v"]])
+    width, height = initial.width or np.inf, initial.height or np.inf  # pixel centres 0 .. W-1 (FORMATS.md)
+    outside = ~((uv[:, 0] >= -0.5) & (uv[:, 0] <= width - 0.5) & (uv[:, 1] >= -0.5) & (uv[:, 1] <= height - 0.5))
+    if outside.any():  # also a NaN pixel
+        i = int(np.flatnonzero(outside)[0])
+        raise InputError(
+            f"pixel ({uv[i, 0]:g}, {uv[i, 1]:g}) is outside the image of {args.initial} "
+            f"({initial.width}x{initial.height} px)",
+            source=args.points,
+            where=f"row {i + 2}",
+        )
     try:
         result = calibrate(
             pts,
