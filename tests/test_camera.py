@@ -396,6 +396,16 @@ def test_camera_command_converts_both_ways(
         load_camera(tmp_path / "u.yaml")
 
 
+@pytest.mark.parametrize("bad", ["-1", "nan", "0", "inf"])
+def test_camera_command_refuses_an_impossible_range(bad: str, capsys: pytest.CaptureFixture[str]) -> None:
+    from probdet.cli import main
+
+    assert main(["camera", str(DEFAULT), "--ranges", "1", bad]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == "" and captured.err.count("\n") == 1
+    assert f"option '--ranges': floor ranges must be finite and > 0 m, got {bad}" in captured.err
+
+
 @pytest.mark.parametrize("command", ["camera", "calibrate", "birdseye"])
 def test_help(command: str, capsys: pytest.CaptureFixture[str]) -> None:
     from probdet.cli import main

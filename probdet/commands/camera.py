@@ -6,6 +6,7 @@ import argparse
 
 import numpy as np
 
+from probdet.errors import InputError
 from probdet.io.camera_file import load_camera, save_camera, save_unified
 from probdet.io.marks import yaml_mark
 from probdet.io.outputs import Output, marked_yaml, target
@@ -56,6 +57,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    R = np.asarray(args.ranges, dtype=float)
+    if not np.all(np.isfinite(R) & (R > 0)):
+        bad = R[~(np.isfinite(R) & (R > 0))][0]
+        raise InputError(f"floor ranges must be finite and > 0 m, got {bad:g}", where="option '--ranges'")
     cam = load_camera(args.camera, allow_unified=True)
     uc = cam.unified()
     lo, hi = cam.floor_ring_m()
@@ -66,7 +71,6 @@ def run(args: argparse.Namespace) -> int:
     if cam.floor_r_max_px < cam.r_max_px:  # a wide mirror: beyond the horizon it sees walls and ceiling
         print(f" (to {cam.floor_r_max_px:.1f} px; the horizon is at {cam.horizon_px:.1f} px)", end="")
     print()
-    R = np.asarray(args.ranges, dtype=float)
     radial, tangential = cam.metres_per_pixel(R)
     r_px = cam.radius_px(R)
     sep = "|" if args.markdown else " "
