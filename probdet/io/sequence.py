@@ -42,6 +42,8 @@ SEQUENCE_WRITES = (
     "sequence.yaml", "odometry.csv", "groundtruth.csv", "scenario.yaml", MARKER, "frames", "frames/[0-9]*.png"
 )  # fmt: skip
 _PNG_SIG = b"\x89PNG\r\n\x1a\n"
+_COLOUR_TYPES = (2, 3)  # PNG IHDR colour types of colour frames: RGB, palette
+_OTHER_TYPES = {0: "greyscale", 4: "greyscale-with-alpha", 6: "RGBA (an alpha channel would be dropped)"}
 
 
 @dataclass(frozen=True, slots=True)
@@ -132,6 +134,9 @@ def _png_size(path: Path) -> tuple[int, int]:
         raise InputError(f"PNG header gives an empty image ({w}x{h})", source=path)
     if head[24] > 8:
         raise InputError(f"{head[24]}-bit PNG: frames must be 8-bit colour (pixels are never rescaled)", source=path)
+    if head[25] not in _COLOUR_TYPES:
+        kind = _OTHER_TYPES.get(head[25], f"colour type {head[25]}")
+        raise InputError(f"{kind} PNG: frames must be 8-bit colour (RGB or palette), never converted", source=path)
     return int(w), int(h)
 
 

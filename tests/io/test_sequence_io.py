@@ -74,6 +74,9 @@ def _replace_line(path, old, new):
         ),
         (lambda d: _replace_line(d / "sequence.yaml", "b: 0.0234", "b: 0.5"), "field 'c'"),
         (lambda d: shutil.rmtree(d / "frames"), "frames"),
+        (lambda d: cv2.imwrite(str(d / "frames" / "000002.png"), np.zeros((240, 320), np.uint8)), "greyscale PNG"),
+        (lambda d: cv2.imwrite(str(d / "frames" / "000004.png"), np.zeros((240, 320, 4), np.uint8)), "RGBA"),
+        (lambda d: cv2.imwrite(str(d / "frames" / "000001.png"), np.zeros((240, 320, 3), np.uint16)), "16-bit"),
     ],
 )
 def test_bad_sequences_exit_2_with_one_line(seq_dir, tmp_path, capsys, mutate, expect):
