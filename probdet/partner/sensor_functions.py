@@ -64,7 +64,8 @@ class FunctionSpec:
                 f.name,
                 f"must be a finite number, got {v!r}",
             )
-            check_field(v >= 0, f.name, f"must be >= 0, got {v}")
+            shown = f"{math.degrees(v):g} deg" if f.name.endswith("_rad") else f"{v}"  # in the file's unit
+            check_field(v >= 0, f.name, f"must be >= 0, got {shown}")
         check_field(self.range_m > 0, "range_m", f"must be > 0, got {self.range_m}")
         for name in ("detection_prob", "detection_prob_at_range", "adjacent_touch_prob", "stimulus_error_prob"):
             check_field(getattr(self, name) <= 1, name, f"must be a probability in [0, 1], got {getattr(self, name)}")
