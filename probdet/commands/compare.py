@@ -15,6 +15,7 @@ from probdet.commands.run import (
     options_from,
     report_failures,
     run_status,
+    worse_status,
 )
 from probdet.experiments.compare import compare_experiment, markdown_assets, write_results_markdown
 from probdet.experiments.report import comparison_text, shown_path, write_report
@@ -89,7 +90,7 @@ def run(args: argparse.Namespace) -> int:
         print()
         print(describe(c.run))
         report_failures(c.run)
-        status = max(status, run_status(c.run))
+        status = worse_status(status, run_status(c.run))
         sys.stdout.flush()
     if args.markdown is not None:
         command = "probdet compare --markdown " + " ".join(

@@ -11,7 +11,7 @@ from probdet.errors import InputError
 from probdet.experiments.config import Experiment, load_experiment
 from probdet.experiments.report import write_report
 from probdet.experiments.results import RunResult
-from probdet.experiments.runner import RunOptions, experiment_dir, run_experiment
+from probdet.experiments.runner import RunOptions, check_resimulate, experiment_dir, run_experiment
 from probdet.io.outputs import Output, claim_workspace, input_paths, mark_workspace
 
 NAME = "run"
@@ -120,6 +120,8 @@ def load_experiments(args: argparse.Namespace) -> list[Experiment]:
             force=args.force,
             legacy=is_unmarked_workspace,
         )
+    if args.resimulate:  # every experiment's cached data checked before the first one removes any
+        check_resimulate(experiments, args.results)
     for exp in experiments:
         mark_workspace(
             experiment_dir(exp, args.results), owner=WORKSPACE_OWNER, source=str(exp.source), digest=exp.digest()
@@ -208,14 +210,20 @@ def run(args: argparse.Namespace) -> int:
         write_report(result)
         print(describe(result))
         report_failures(result)
-        status = max(status, run_status(result))
+        status = worse_status(status, run_status(result))
     return status
 
 
+def worse_status(a: int, b: int) -> int:
+    """The exit status of two experiments together: a defect (1) over bad input (2) over success (0)."""
+    return 1 if 1 in (a, b) else max(a, b)
+
+
 def run_status(result: RunResult) -> int:
-    """The exit status of one experiment: 0 when every cell is ok, 2 when a cell failed on bad input
-    (a file of the user's, a sequence that cannot be read: the report names it), 1 when any other failed."""
+    """The exit status of one experiment: 0 when every cell is ok; 1 when a cell failed on a defect (an error
+    other than bad input: one to report), also when others failed on bad input; 2 when the only failures are
+    bad input (a file of the user's, a sequence that cannot be read: each cell's line names it)."""
     failed = result.failed
-    if any(o.bad_input for o in failed):
-        return 2
-    return 1 if failed else 0
+    if any(not o.bad_input for o in failed):
+        return 1
+    return 2 if failed else 0

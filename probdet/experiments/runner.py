@@ -18,9 +18,7 @@ cells finish does not change any file but ``summary.json``'s ``last_run``.
 from __future__ import annotations
 
 import json
-import shutil
 import sys
-import tempfile
 import time
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, Future, wait
@@ -29,10 +27,10 @@ from pathlib import Path
 from typing import Any
 
 from probdet import __version__
-from probdet.errors import InputError
 from probdet.experiments.cells import Cell, DataSpec, expand_cells, format_value, variants
 from probdet.experiments.config import COUNTS, METRICS, Experiment
 from probdet.experiments.execution import open_backend
+from probdet.experiments.forget import data_key, forget_cells, forget_sequences, simulated_dirs
 from probdet.experiments.provenance import code_hash, code_revision
 from probdet.experiments.results import CellOutcome, RunResult
 from probdet.experiments.worker import (
@@ -44,12 +42,10 @@ from probdet.experiments.worker import (
     run_cell,
     simulate_data,
 )
-from probdet.io.atomic import atomic_write_text, foreign_entry
-from probdet.io.interaction import INTERACTION_WRITES
-from probdet.io.sequence import SEQUENCE_WRITES
+from probdet.io.atomic import atomic_write_text
 from probdet.io.tables import write_csv_rows
 
-__all__ = ["RunOptions", "run_experiment", "load_outcomes", "experiment_dir"]
+__all__ = ["RunOptions", "run_experiment", "load_outcomes", "experiment_dir", "check_resimulate"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -68,6 +64,13 @@ class RunOptions:
 def experiment_dir(exp: Experiment, results_dir: str | Path) -> Path:
     """``results_dir / exp.name``."""
     return Path(results_dir) / exp.name
+
+
+def check_resimulate(experiments: list[Experiment], results_dir: str | Path) -> None:
+    """Refuse (InputError) before anything is removed when ``--resimulate`` would take a user's file with a
+    simulated data folder of any of ``experiments`` (each run one after another, so all are checked first)."""
+    for exp in experiments:
+        simulated_dirs(experiment_dir(exp, results_dir), expand_cells(exp))
 
 
 def _check_result(cell: Cell, cell_dir: Path) -> tuple[dict[str, Any] | None, str | None]:
@@ -118,10 +121,10 @@ def run_experiment(exp: Experiment, options: RunOptions | None = None) -> RunRes
     options = options or RunOptions()
     out = experiment_dir(exp, options.results_dir)
     cells = expand_cells(exp)
-    stale = _simulated_dirs(out, cells) if options.resimulate else []  # checked before anything is removed
+    stale = simulated_dirs(out, cells) if options.resimulate else []  # checked before anything is removed
     if options.fresh or options.resimulate:
-        _forget_cells(out, cells)
-    _forget_sequences(stale)
+        forget_cells(out, cells)
+    forget_sequences(stale)
     out.mkdir(parents=True, exist_ok=True)
     state: dict[int, CellOutcome] = {}
     todo: dict[str, list[Cell]] = {}  # data key -> cells to run on it
@@ -134,7 +137,7 @@ def run_experiment(exp: Experiment, options: RunOptions | None = None) -> RunRes
         if res is not None:
             state[cell.index] = CellOutcome(cell, "ok", res, reused=True)
         else:
-            key = _data_key(cell.data)
+            key = data_key(cell.data)
             todo.setdefault(key, []).append(cell)
             specs[key] = cell.data
     n_reused = len(state)
@@ -158,61 +161,6 @@ def run_experiment(exp: Experiment, options: RunOptions | None = None) -> RunRes
     return replace(
         _write_outputs(exp, out, cells, state, options, t0, n_reused, n_sim, sim_cpu), recomputed=tuple(rechecked)
     )
-
-
-_CELL_FILES = (RESULT_FILE, ERROR_FILE, "detections.csv", "partners.csv")
-_DATA_META = ("sequence.yaml", "interaction.yaml")
-
-
-def _forget_cells(out: Path, cells: list[Cell]) -> None:
-    """--fresh: remove the files this runner wrote for ``cells`` (nothing else, and no folder a user filled)."""
-    for cell in cells:
-        cdir = out / "cells" / cell.cell_id
-        for name in _CELL_FILES:
-            p = cdir / name
-            if p.is_file() and not p.is_symlink():
-                p.unlink()
-        try:
-            cdir.rmdir()  # only when now empty
-        except OSError:
-            pass
-
-
-def _simulated_dirs(out: Path, cells: list[Cell]) -> list[Path]:
-    """--resimulate: the folders of ``sequences/`` holding the simulated data of ``cells``, each checked.
-
-    A folder counts only when it holds a sequence or an interaction log's metadata file (the simulator's
-    output); one that also holds anything the simulator does not write (a user's file) is refused with an
-    InputError, so that nothing is removed when any folder would take a user's file with it.
-    """
-    seqs = out / "sequences"
-    keys = sorted({_data_key(c.data) for c in cells if c.data.path is None})
-    dirs = [seqs / k for k in keys]
-    dirs = [d for d in dirs if not d.is_symlink() and d.is_dir() and any((d / m).is_file() for m in _DATA_META)]
-    for d in dirs:
-        extra = foreign_entry(d, SEQUENCE_WRITES if (d / _DATA_META[0]).is_file() else INTERACTION_WRITES)
-        if extra is not None:
-            raise InputError(
-                f"holds {extra}, which probdet did not write: refusing to remove it (--resimulate)", source=d
-            )
-    return dirs
-
-
-def _forget_sequences(dirs: list[Path]) -> None:
-    """--resimulate: remove the checked folders ``dirs`` (from :func:`_simulated_dirs`).
-
-    Each is first renamed to a private hidden name beside it, so a crash never leaves half a sequence
-    that would count as present.
-    """
-    for d in dirs:
-        key = d.name
-        trash = Path(tempfile.mkdtemp(prefix=f".{key}.", suffix=".old", dir=d.parent))
-        d.rename(trash / key)
-        shutil.rmtree(trash)
-
-
-def _data_key(ds: DataSpec) -> str:
-    return ds.path if ds.path is not None else ds.key
 
 
 def _drive(
@@ -242,7 +190,7 @@ def _drive(
         return CellJob(
             cell=cell,
             task=exp.task,
-            data_dir=data_dir[_data_key(cell.data)],
+            data_dir=data_dir[data_key(cell.data)],
             cell_dir=str(out / "cells" / cell.cell_id),
             scoring=exp.scoring,
             code=__version__,

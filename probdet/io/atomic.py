@@ -102,13 +102,14 @@ def foreign_entry(root: str | Path, writes: tuple[str, ...]) -> str | None:
     Examples
     --------
     >>> import tempfile
-    >>> d = Path(tempfile.mkdtemp())
+    >>> tmp = tempfile.TemporaryDirectory(); d = Path(tmp.name)
     >>> (d / "frames").mkdir(); _ = (d / "frames" / "000000.png").write_bytes(b"")
     >>> foreign_entry(d, ("frames", "frames/*.png")) is None
     True
     >>> _ = (d / "frames" / "notes.txt").write_text("mine")
     >>> foreign_entry(d, ("frames", "frames/*.png"))
     'frames/notes.txt'
+    >>> tmp.cleanup()
     """
     root = Path(root)
     for dirpath, dirs, files in os.walk(root):

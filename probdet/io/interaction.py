@@ -27,7 +27,7 @@ __all__ = ["Interaction", "read_interaction", "write_interaction", "INTERACTION_
 
 # every file probdet leaves in an interaction directory (a randomised log's scenario.yaml, an output marker): a
 # previous directory holding anything else is never replaced (a user's file would go with it)
-INTERACTION_WRITES = ("interaction.yaml", "events.csv", "people.csv", "labels.csv", "scenario.yaml", MARKER)
+INTERACTION_WRITES = ("interaction.yaml", "events.csv", "people.csv", "labels.csv", "scenario.yaml", MARKER, ".*.part")
 
 
 @dataclass(frozen=True, slots=True)
@@ -84,7 +84,9 @@ def write_interaction(
     """Write an interaction directory atomically (:func:`probdet.io.atomic.building_dir`).
 
     Built in a private folder beside ``ROOT`` and swapped in by renames; an existing ``ROOT`` is
-    replaced only when it is empty or an interaction directory (holds ``interaction.yaml``).
+    replaced only when it is empty or an interaction directory (holds
+    ``interaction.yaml``) holding nothing but what probdet writes there (``INTERACTION_WRITES``): a user's
+    file in it is refused before the build.
     """
     root = Path(root)
     with building_dir(root, own="interaction.yaml", writes=INTERACTION_WRITES) as tmp:

@@ -39,7 +39,8 @@ FORMAT = "probdet-sequence/1"
 # every file and folder probdet leaves in a sequence directory (a randomised scene's scenario.yaml, an output
 # marker): a previous directory holding anything else is never replaced (a user's file would go with it)
 SEQUENCE_WRITES = (
-    "sequence.yaml", "odometry.csv", "groundtruth.csv", "scenario.yaml", MARKER, "frames", "frames/[0-9]*.png"
+    "sequence.yaml", "odometry.csv", "groundtruth.csv", "scenario.yaml", MARKER, "frames", "frames/[0-9]*.png",
+    ".*.part", "frames/.*.part",  # what a crash of an atomic write leaves behind
 )  # fmt: skip
 _PNG_SIG = b"\x89PNG\r\n\x1a\n"
 _COLOUR_TYPES = (2, 3)  # PNG IHDR colour types of colour frames: RGB, palette
@@ -318,7 +319,9 @@ def write_sequence_frames(
     folder beside ``ROOT`` and swapped in by renames only when every frame has been written
     (:func:`probdet.io.atomic.building_dir`), so an input refused half-way (an :class:`InputError`
     raised by ``frames``) or a Ctrl-C leaves the previous ``ROOT``. An existing ``ROOT`` is
-    replaced only when it is empty or a sequence directory (holds ``sequence.yaml``).
+    replaced only when it is empty or a sequence directory (holds ``sequence.yaml``)
+    holding nothing but what probdet writes there (``SEQUENCE_WRITES``): a user's file in it is refused
+    before the build.
 
     Parameters
     ----------

@@ -185,7 +185,7 @@ def score_partners(
     # cell level
     inside = (pb == rb[None, :]) & (ps == rs[None, :]) & (pb >= 0) & selected[None, :]  # (P, K)
     partner = np.where(agree, first, 0)
-    rob_cell = agree & inside[partner, np.arange(K)]
+    rob_cell = agree & inside[partner, np.arange(K)] if inside.shape[0] else np.zeros(K, dtype=bool)
     T_lab, T_out = int(agree.sum()), int(selected.sum())
     ratio = lambda n, d: n / d if d else math.nan  # noqa: E731
     return PartnerScore(

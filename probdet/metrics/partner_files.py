@@ -43,9 +43,9 @@ def score_track(run: Interaction, track: PartnerTrack) -> PartnerScore:
         robot_sector=track.sector,
         robot_xy_m=estimated_position_m(track, run.meta.cells),
         label_partner=lab,
-        person_band=pb.reshape(P, -1),
-        person_sector=ps.reshape(P, -1),
-        person_xy_m=np.stack([range_m * np.cos(bearing), range_m * np.sin(bearing)], axis=-1).reshape(P, -1, 2),
+        person_band=pb.reshape(P, steps.size),
+        person_sector=ps.reshape(P, steps.size),
+        person_xy_m=np.stack([range_m * np.cos(bearing), range_m * np.sin(bearing)], axis=-1).reshape(P, steps.size, 2),
         step_s=run.meta.step_s,
     )
 
@@ -58,6 +58,8 @@ def _check_partners_placed(run: Interaction, ids: tuple[str, ...], lab: np.ndarr
     could never be right on it), so it is an error of the truth files, not a miss.
     """
     chosen = lab >= 0
+    if not chosen.any():
+        return
     bad = chosen & ~placed[np.maximum(lab, 0), np.arange(lab.shape[1])[None, :]]
     if not bad.any():
         return
@@ -66,9 +68,9 @@ def _check_partners_placed(run: Interaction, ids: tuple[str, ...], lab: np.ndarr
     t = run.people.t[run.people.person_id == pid]
     seen = f"its samples run {t[0]:.2f}-{t[-1]:.2f} s" if t.size else "it has no samples"
     raise InputError(
-        f"{pid}, labelled the partner at t={run.steps_t[k]:.2f} s, has no position there ({seen}, with no gap "
-        f"over {GAP_STEPS:g} steps of {run.meta.step_s:g} s allowed): people.csv must sample each person at least "
-        "every step",
+        f"{pid}, labelled the partner at t={run.steps_t[k]:.2f} s, has no position there ({seen}; a gap over "
+        f"{GAP_STEPS:g} steps of {run.meta.step_s:g} s, or a step beyond half that from the samples, places "
+        "nobody): people.csv must sample each person at least every step",
         source=run.root / "people.csv",
     )
 

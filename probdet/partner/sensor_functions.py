@@ -64,7 +64,7 @@ class FunctionSpec:
                 f.name,
                 f"must be a finite number, got {v!r}",
             )
-            shown = f"{math.degrees(v):g} deg" if f.name.endswith("_rad") else f"{v}"  # in the file's unit
+            shown = f"{v:g} rad ({math.degrees(v):g} deg)" if f.name.endswith("_rad") else f"{v}"  # both units
             check_field(v >= 0, f.name, f"must be >= 0, got {shown}")
         check_field(self.range_m > 0, "range_m", f"must be > 0, got {self.range_m}")
         for name in ("detection_prob", "detection_prob_at_range", "adjacent_touch_prob", "stimulus_error_prob"):

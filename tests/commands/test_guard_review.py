@@ -372,6 +372,28 @@ def test_resimulate_refuses_a_cached_sequence_holding_a_users_file(box, capsys, 
     assert tree_digest(b) == before
 
 
+def test_resimulate_checks_every_experiment_before_removing_any(box, capsys):
+    import yaml
+
+    b = box("exp.yaml")
+    (b / "second.yaml").write_text(yaml.safe_dump({**TINY_EXPERIMENT, "name": "second", "seeds": [1]}))
+    argv = ["run", b / "exp.yaml", b / "second.yaml", "--results", b / "res", "--jobs", "1", "--progress", "off"]
+    assert run_cli(capsys, argv)[0] == 0
+    (seq,) = [p for p in (b / "res" / "second" / "sequences").iterdir() if p.is_dir()]
+    (seq / "notes.txt").write_text("the user's")
+    before = tree_digest(b)
+    refused(capsys, [*argv, "--resimulate"], "holds notes.txt, which probdet did not write")
+    assert tree_digest(b) == before  # the first experiment's sequence and cells too
+
+
+def test_a_crash_leftover_of_probdets_own_is_not_a_users_file(tmp_path):
+    _sequence(tmp_path / "seq", 2)
+    (tmp_path / "seq" / ".scenario.yaml.k2j3h4.part").write_text("half a file")
+    (tmp_path / "seq" / "frames" / ".000001.png.x1y2.part").write_bytes(b"half")
+    _sequence(tmp_path / "seq", 3)  # replaced: the leftovers are probdet's, and go with the old folder
+    assert sorted(p.name for p in (tmp_path / "seq").iterdir() if p.name.startswith(".")) == []
+
+
 @pytest.mark.parametrize("where", ["notes.txt", "frames/notes.txt", "frames/000000.png.bak"])
 def test_the_sequence_writer_refuses_a_sequence_holding_a_users_file(tmp_path, where):
     _sequence(tmp_path / "seq", 2)

@@ -179,6 +179,23 @@ def test_a_cell_failing_on_a_defect_exits_1_and_one_failing_on_bad_input_exits_2
     assert main(argv) == 0
 
 
+def test_a_defect_outranks_bad_input_in_the_exit_status(tmp_path, capsys, monkeypatch):
+    from probdet.experiments import worker
+
+    doc = {"name": "mixed", "scenarios": ["p2"], "methods": ["paper"], "seeds": [0, 1], "duration_s": 0.5}
+    cfg = write_config(tmp_path, doc)
+
+    def half_broken(job, cell_dir):  # seed 0 on bad input, seed 1 on a defect
+        if job.cell.data.seed == 0:
+            raise InputError("row 3: time goes backwards", source="seq/odometry.csv")
+        raise ZeroDivisionError("a defect")
+
+    monkeypatch.setattr(worker, "_detect", half_broken)
+    assert main(["run", str(cfg), "--results", str(tmp_path / "r"), "--jobs", "1", "--progress", "off"]) == 1
+    err = capsys.readouterr().err
+    assert "time goes backwards" in err and "ZeroDivisionError: a defect" in err
+
+
 def test_a_partner_experiment_scores_e1_e2_as_evaluate_partner_does(tmp_path, capsys):
     doc = {
         "name": "partners",

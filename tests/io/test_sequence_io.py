@@ -123,3 +123,16 @@ def test_evaluate_refuses_an_impossible_window(seq_dir, tmp_path, capsys, option
     code, err = _evaluate(seq_dir, tmp_path, capsys, option, value)
     assert code == 2 and len(err.splitlines()) == 1, err
     assert f"option '{option}'" in err and value.replace("1e9", "1000000000.0") in err
+
+
+def test_a_palette_frame_is_colour_and_is_read(seq_dir, tmp_path, capsys):
+    from PIL import Image
+
+    path = seq_dir / "frames" / "000002.png"
+    rgb = cv2.cvtColor(cv2.imread(str(path)), cv2.COLOR_BGR2RGB)
+    Image.fromarray(rgb).quantize(colors=256).save(path)  # PNG colour type 3: 8-bit indices into a palette
+    assert path.read_bytes()[25] == 3
+    expect = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    np.testing.assert_array_equal(read_sequence(seq_dir).image(2), expect)
+    code, err, _ = _detect(seq_dir, tmp_path, capsys)
+    assert code == 0, err

@@ -198,5 +198,5 @@ def test_sensor_model_files_refuse_unknown_keys(tmp_path):
     path.write_text("format: probdet-sensors/1\nfunctions: {sound: {bearing_sigma_deg: 6}}\n")
     assert_allclose(load_sensor_model(path).functions.sound.bearing_sigma_rad, math.radians(6.0))
     path.write_text("format: probdet-sensors/1\nfunctions: {sound: {bearing_sigma_deg: -2}}\n")
-    with pytest.raises(InputError, match=r"field 'functions.sound.bearing_sigma_deg': must be >= 0, got -2 deg$"):
-        load_sensor_model(path)  # in the file's unit, not the radians it is held in
+    with pytest.raises(InputError, match=r"field 'functions.sound.bearing_sigma_deg': must be >= 0, got .*\(-2 deg\)$"):
+        load_sensor_model(path)  # in the file's unit too, not only the radians it is held in

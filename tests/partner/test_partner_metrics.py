@@ -184,3 +184,28 @@ def test_a_person_is_not_placed_inside_a_gap_of_their_samples():
     _, _, r_gap = people_positions(people, steps, max_gap_s=1.5)
     np.testing.assert_allclose(r_all, [[1, 2, 2, 2, 2, 1]])
     np.testing.assert_allclose(r_gap, [[1, 2, np.nan, np.nan, 2, 1]])  # on the gap's samples themselves: placed
+    # beyond the ends, a step within half the gap takes the nearest sample, as one inside is never farther
+    late = People(t=np.array([0.8, 1.8, 2.8]), person_id=np.array(["p"] * 3, dtype=object),
+                  bearing_rad=np.zeros(3), range_m=np.array([1.0, 1.5, 2.0]))  # fmt: skip
+    _, _, r_end = people_positions(late, np.arange(5.0), max_gap_s=1.5)
+    np.testing.assert_allclose(r_end, [[np.nan, 1.1, 1.6, 2.0, np.nan]])
+
+
+def test_people_sampled_between_the_steps_are_accepted(tmp_path: Path, capsys):
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "interaction.yaml").write_text("format: probdet-interaction/1\nname: m\nduration_s: 3\nstep_s: 1\n")
+    (run / "events.csv").write_text("t,function,bearing_deg,range_m,stimulus\n")
+    (run / "labels.csv").write_text("t,labeler,partner_id\n" + "".join(f"{t},A,p1\n{t},B,p1\n" for t in range(4)))
+    partners = tmp_path / "partners.csv"
+    partners.write_text("t,band,sector_deg,bearing_deg,range_m,friendliness\n0,personal,30,31,0.8,1\n")
+    ten_hz = "".join(f"{0.05 + 0.1 * i:.2f},p1,31,0.8\n" for i in range(30))  # 0.05 .. 2.95 s: no sample on a step
+    (run / "people.csv").write_text("t,person_id,bearing_deg,range_m\n" + ten_hz)
+    assert main(["evaluate-partner", str(run), str(partners), "--json"]) == 0, capsys.readouterr().err
+    assert json.loads(capsys.readouterr().out)["T_lab"] == 4
+    # nobody about and nobody labelled: the robot's one selection chose nobody
+    (run / "people.csv").write_text("t,person_id,bearing_deg,range_m\n")
+    (run / "labels.csv").write_text("t,labeler,partner_id\n" + "".join(f"{t},A,\n{t},B,\n" for t in range(4)))
+    assert main(["evaluate-partner", str(run), str(partners), "--json"]) == 0, capsys.readouterr().err
+    got = json.loads(capsys.readouterr().out)
+    assert (got["T_lab"], got["T_out"], got["T_exist"], got["E2"], got["T_exist_cell"]) == (0, 1, 0, 0.0, 0)
