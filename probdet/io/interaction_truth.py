@@ -78,9 +78,10 @@ def people_positions(
     """Each person's true position at the steps ``steps_t`` (K,) [s], interpolated linearly on the floor.
 
     ``max_gap_s``: where two consecutive samples of a person lie further apart than this [s], the
-    person is not known (not there) at the steps between them, and a step up to half of it before a
-    person's first sample or after their last takes that sample (as a step inside the samples is at
-    most that far from one); None interpolates across every gap and places nobody beyond the samples.
+    person is not known (not there) at the steps between them, and a step before a person's first
+    sample or after their last takes that sample when it is within half their sampling interval there
+    (as near as a step between two samples can be to one of them; half ``max_gap_s`` at most). None
+    interpolates across every gap and places nobody beyond the samples.
 
     Returns
     -------
@@ -97,8 +98,11 @@ def people_positions(
     for p, pid in enumerate(ids):
         rows = people.person_id == pid
         t = people.t[rows]
-        reach = 1e-6 if max_gap_s is None else max(0.5 * max_gap_s, 1e-6)
-        inside = (steps >= t[0] - reach) & (steps <= t[-1] + reach)
+        lo, hi = t[0] - 1e-6, t[-1] + 1e-6
+        if max_gap_s is not None and t.size > 1:  # half the person's own sampling interval at each end
+            lo -= 0.5 * min(t[1] - t[0], max_gap_s)
+            hi += 0.5 * min(t[-1] - t[-2], max_gap_s)
+        inside = (steps >= lo) & (steps <= hi)
         if max_gap_s is not None and t.size > 1:
             j = np.clip(np.searchsorted(t, steps), 1, t.size - 1)  # the samples t[j-1] <= step <= t[j]
             on_sample = (np.abs(steps - t[j - 1]) <= 1e-6) | (np.abs(steps - t[j]) <= 1e-6)

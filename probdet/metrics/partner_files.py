@@ -69,8 +69,8 @@ def _check_partners_placed(run: Interaction, ids: tuple[str, ...], lab: np.ndarr
     seen = f"its samples run {t[0]:.2f}-{t[-1]:.2f} s" if t.size else "it has no samples"
     raise InputError(
         f"{pid}, labelled the partner at t={run.steps_t[k]:.2f} s, has no position there ({seen}; a gap over "
-        f"{GAP_STEPS:g} steps of {run.meta.step_s:g} s, or a step beyond half that from the samples, places "
-        "nobody): people.csv must sample each person at least every step",
+        f"{GAP_STEPS:g} steps of {run.meta.step_s:g} s places nobody, as does a step beyond half a sampling "
+        "interval from the first or last sample): people.csv must sample each person at least every step",
         source=run.root / "people.csv",
     )
 

@@ -184,11 +184,14 @@ def test_a_person_is_not_placed_inside_a_gap_of_their_samples():
     _, _, r_gap = people_positions(people, steps, max_gap_s=1.5)
     np.testing.assert_allclose(r_all, [[1, 2, 2, 2, 2, 1]])
     np.testing.assert_allclose(r_gap, [[1, 2, np.nan, np.nan, 2, 1]])  # on the gap's samples themselves: placed
-    # beyond the ends, a step within half the gap takes the nearest sample, as one inside is never farther
-    late = People(t=np.array([0.8, 1.8, 2.8]), person_id=np.array(["p"] * 3, dtype=object),
-                  bearing_rad=np.zeros(3), range_m=np.array([1.0, 1.5, 2.0]))  # fmt: skip
-    _, _, r_end = people_positions(late, np.arange(5.0), max_gap_s=1.5)
-    np.testing.assert_allclose(r_end, [[np.nan, 1.1, 1.6, 2.0, np.nan]])
+    # beyond the ends, a step within half the person's sampling interval takes the nearest sample, as a step
+    # between two samples is never farther from one
+    late = People(t=np.array([0.6, 1.4, 2.2, 2.5]), person_id=np.array(["p"] * 4, dtype=object),
+                  bearing_rad=np.zeros(4), range_m=np.array([1.0, 1.8, 2.6, 2.9]))  # fmt: skip
+    _, _, r_end = people_positions(late, np.arange(4.0), max_gap_s=1.5)
+    np.testing.assert_allclose(r_end, [[np.nan, 1.4, 2.4, np.nan]])  # step 0 is 0.6 s early (0.4 allowed), 3 0.5 s late
+    _, _, r_end = people_positions(late, np.array([0.25, 2.6, 2.7]), max_gap_s=1.5)
+    np.testing.assert_allclose(r_end, [[1.0, 2.9, np.nan]])  # 0.35 s before 0.6 (0.4 allowed); 0.1 after 2.5 (0.15)
 
 
 def test_people_sampled_between_the_steps_are_accepted(tmp_path: Path, capsys):
