@@ -28,7 +28,8 @@ simple (constant threshold, Table 2), previous (panorama + background motion, re
 probabilistic (Kalman point tracks with mirror-Jacobian noise and a Mahalanobis gate).
 
 --config takes a YAML mapping of parameter overrides, either for the chosen method directly
-or with one section per method name, e.g.  paper: {epsilon_m: 0.15, dt_s: 0.25}
+or with one section per method name (and nothing else), e.g.  paper: {epsilon_m: 0.15, dt_s: 0.25};
+an optional 'format: probdet-detector/1' is checked.
 
 A ROS bag or a video is read directly, frame by frame, with the input options of
 'probdet convert' (see its help): odometry is interpolated to each image's time stamp and

@@ -14,25 +14,39 @@ from typing import Any
 import numpy as np
 
 from probdet.detectors.base import REGISTRY, Detection, Frame, make_detector
-from probdet.errors import InputError
+from probdet.errors import InputError, check_format
 from probdet.io.sources import FrameSource
 
-__all__ = ["run_sequence", "method_config"]
+__all__ = ["run_sequence", "method_config", "CONFIG_FORMAT"]
+
+CONFIG_FORMAT = "probdet-detector/1"  # the optional 'format:' key of a detector config file
 
 
 def method_config(config: Mapping[str, Any] | None, method: str) -> dict[str, Any]:
     """The overrides for ``method`` from a config mapping.
 
     A config is either the method's overrides directly, or a mapping with one section per
-    method name (``{paper: {...}, probabilistic: {...}}``), of which ``method``'s is taken.
+    method name (``{paper: {...}, probabilistic: {...}}``), of which ``method``'s is taken; such a
+    mapping holds nothing but sections. An optional ``format`` key must be ``probdet-detector/1``.
     A NaN or infinite number anywhere in the overrides is refused.
     """
     from probdet.detectors.base import detector_names
 
-    cfg = {k: v for k, v in dict(config or {}).items() if k != "format"}
-    names = set(detector_names())
+    cfg = dict(config or {})
+    if "format" in cfg:
+        check_format(cfg.pop("format"), CONFIG_FORMAT)
+    names = detector_names()
     if any(k in names for k in cfg):
-        section = cfg.get(method) or {}
+        stray = [k for k in cfg if k not in names]
+        if stray:
+            raise InputError(
+                f"a config with method sections holds only sections ({', '.join(names)}); "
+                f"'{stray[0]}' is none of them (a misspelt section, or a parameter outside its section?)",
+                where=f"key '{stray[0]}'",
+            )
+        section = cfg.get(method)
+        if section is None:
+            section = {}
         if not isinstance(section, Mapping):
             raise InputError(f"must be a mapping of parameter overrides, got {section!r}", where=f"section '{method}'")
         cfg = dict(section)
