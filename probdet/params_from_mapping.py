@@ -13,6 +13,9 @@ from probdet.errors import InputError
 __all__ = ["build_params", "params_to_mapping"]
 
 T = TypeVar("T")
+# no setting of a config is this large (metres, pixels, seconds, frames, counts); beyond, numbers overflow
+MAX_FLOAT = 1e9
+MAX_INT = 10**6
 
 
 def build_params(cls: type[T], mapping: Mapping[str, Any] | None, *, where: str = "", base: T | None = None) -> T:
@@ -71,10 +74,14 @@ def _coerce(value: Any, hint: Any, path: str) -> Any:
             raise InputError(f"parameter '{path}' must be a number, got {value!r}")
         if not math.isfinite(float(value)):
             raise InputError(f"parameter '{path}' must be finite, got {value!r}")
+        if abs(value) > MAX_FLOAT:
+            raise InputError(f"parameter '{path}' must be at most {MAX_FLOAT:g} in magnitude, got {value!r}")
         return float(value)
     if hint is int:
         if isinstance(value, bool) or not isinstance(value, int):
             raise InputError(f"parameter '{path}' must be an integer, got {value!r}")
+        if abs(value) > MAX_INT:
+            raise InputError(f"parameter '{path}' must be at most {MAX_INT} in magnitude, got {value!r}")
         return value
     if hint is bool:
         if not isinstance(value, bool):

@@ -48,12 +48,15 @@ class LKParams:
     # check of whether the tracked window leads back there (converged tracks cost a few iterations)
 
     def __post_init__(self) -> None:
-        if self.window_px < 3 or self.window_px % 2 == 0:
-            raise InputError(f"window_px={self.window_px} must be an odd integer >= 3")
+        if not 3 <= self.window_px <= 101 or self.window_px % 2 == 0:
+            raise InputError(f"window_px={self.window_px} must be an odd integer in 3 .. 101")
         if not 0 <= self.levels <= 8:
             raise InputError(f"levels={self.levels} must be in 0..8")
-        if self.max_iter < 1 or self.eps_px <= 0:
-            raise InputError("max_iter must be >= 1 and eps_px > 0")
+        if not 1 <= self.max_iter <= 1000 or self.eps_px <= 0 or self.min_eig < 0:
+            raise InputError(
+                f"need max_iter in 1 .. 1000, eps_px > 0 and min_eig >= 0, got {self.max_iter}, {self.eps_px}, "
+                f"{self.min_eig}"
+            )
         if self.fb_levels < -1:
             raise InputError(f"fb_levels={self.fb_levels} must be -1 or a number of levels >= 0")
 

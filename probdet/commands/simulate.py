@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import functools
+import math
 from pathlib import Path
 
 import cv2
@@ -17,6 +18,7 @@ from probdet.sim import all_scenarios
 
 NAME = "simulate"
 HELP = "render a built-in scenario: frames, odometry and ground truth (or an interaction log)"
+MAX_SHEET_FRAMES = 64  # frames a --preview contact sheet can hold
 DESCRIPTION = """Render a named, seeded scenario of the built-in suite.
 
 Sequence scenarios write a sequence directory (FORMATS.md probdet-sequence/1: frames,
@@ -96,6 +98,10 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("give a scenario name, or --list to see them")
     if args.seed < 0:
         raise InputError(f"must be >= 0, got {args.seed}", where="option '--seed'")
+    if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
+        raise InputError(f"must be a finite time > 0 s, got {args.duration}", where="option '--duration'")
+    if not 1 <= args.frames <= MAX_SHEET_FRAMES:
+        raise InputError(f"must be in 1 .. {MAX_SHEET_FRAMES}, got {args.frames}", where="option '--frames'")
     output, preview = target(args, "output"), target(args, "preview")
     if args.name == CALIBRATION:
         from probdet.sim.calibration import write_calibration_scene
@@ -113,8 +119,6 @@ def run(args: argparse.Namespace) -> int:
         build = getattr(fn, "build", None)
         if build is None:
             raise InputError(f"{args.name} is not an image sequence: nothing to preview", where="option '--preview'")
-        if args.frames < 1:
-            raise InputError(f"must be >= 1, got {args.frames}", where="option '--frames'")
         from probdet.sim.simulation import preview_sheet
 
         sheet = preview_sheet(build(args.seed), n_frames=args.frames, scale=args.scale)

@@ -84,11 +84,11 @@ class PreviousParams:
                 raise InputError(
                     f"must be one of {', '.join(choices)}, got {getattr(self, name)!r}", where=f"field '{name}'"
                 )
-        _need(self.panorama_width >= 36, "panorama_width", "must be >= 36 columns")
+        _need(36 <= self.panorama_width <= 8192, "panorama_width", "must be in 36 .. 8192 columns")
         _need(
-            self.panorama_rows is None or self.panorama_rows >= 8,
+            self.panorama_rows is None or 8 <= self.panorama_rows <= 4096,
             "panorama_rows",
-            "must be >= 8 rows (or null for one per pixel of radius)",
+            "must be in 8 .. 4096 rows (or null for one per pixel of radius)",
         )
         _need(
             0 <= self.seam_pad_cols <= self.panorama_width // 2,
@@ -98,7 +98,7 @@ class PreviousParams:
         _need(self.inner_margin_px >= 0.0, "inner_margin_px", "must be >= 0 px")
         _need(0.0 <= self.interval_s <= 10.0, "interval_s", "must be in [0, 10] s")
         _need(self.farneback_levels >= 1, "farneback_levels", "must be >= 1")
-        _need(self.farneback_winsize >= 3, "farneback_winsize", "must be >= 3 px")
+        _need(3 <= self.farneback_winsize <= 101, "farneback_winsize", "must be in 3 .. 101 px")
         _need(self.farneback_iterations >= 1, "farneback_iterations", "must be >= 1")
         _need(
             3 <= self.background_bands <= self.panorama_width,
@@ -106,15 +106,19 @@ class PreviousParams:
             f"must be in [3, panorama_width = {self.panorama_width}]",
         )
         _need(0 <= self.background_degree <= 4, "background_degree", "must be in [0, 4]")
-        _need(self.background_iterations >= 1, "background_iterations", "must be >= 1")
+        _need(1 <= self.background_iterations <= 100, "background_iterations", "must be in 1 .. 100")
         _need(self.background_tukey > 0.0, "background_tukey", "must be > 0")
-        _need(self.background_stride >= 1, "background_stride", "must be >= 1 px")
+        _need(1 <= self.background_stride <= 64, "background_stride", "must be in 1 .. 64 px")
         _need(self.background_min_px >= 1, "background_min_px", "must be >= 1 sample")
-        _need(self.texture_block >= 3 and self.texture_block % 2 == 1, "texture_block", "must be an odd number >= 3 px")
+        _need(
+            3 <= self.texture_block <= 101 and self.texture_block % 2 == 1,
+            "texture_block",
+            "must be an odd number in 3 .. 101 px",
+        )
         _need(self.min_texture >= 0.0, "min_texture", "must be >= 0")
         _need(self.residual_px > 0.0, "residual_px", "must be > 0 px")
         _need(self.residual_rel >= 0.0, "residual_rel", "must be >= 0")
-        _need(self.close_px >= 0, "close_px", "must be >= 0 px")
+        _need(0 <= self.close_px <= 101, "close_px", "must be in 0 .. 101 px")
         _need(self.min_blob_px >= 1, "min_blob_px", "must be >= 1 px")
         _need(0.0 <= self.group_deg < 180.0, "group_deg", "must be in [0, 180) deg")
 

@@ -30,8 +30,11 @@ class FloorParams:
     # (a change of light or exposure scales every floor colour); False: as the paper, against the first frame's
 
     def __post_init__(self) -> None:
-        if self.T_D <= 0 or self.T_N < 1 or self.p < 1 or self.n_rays < 8 or self.max_colour_data < 10:
-            raise InputError("floor parameters need T_D > 0, T_N >= 1, p >= 1, n_rays >= 8, max_colour_data >= 10")
+        if self.T_D <= 0 or self.T_N < 1 or self.p < 1 or not 8 <= self.n_rays <= 7200 or self.max_colour_data < 10:
+            raise InputError(
+                "floor parameters need T_D > 0, T_N >= 1, p >= 1, n_rays in 8 .. 7200 (0.05 deg apart), "
+                "max_colour_data >= 10"
+            )
         if not 0.5 < self.robust_h <= 1.0 or self.texture_support < 0:
             raise InputError(
                 f"need 0.5 < robust_h={self.robust_h} <= 1 and texture_support={self.texture_support} >= 0"

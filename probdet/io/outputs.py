@@ -388,7 +388,8 @@ def guard_outputs(
 
     The result is cached on ``args`` (``args._guarded``), so the command line's check and the
     command's own call agree and run once. ``args.force`` (when the command has ``--force``) is
-    passed to directory checks. Two outputs of one command may not be the same path. An input
+    passed to directory checks. Two outputs of one command may not be the same path, nor one lie inside
+    the other (a directory output holding a file output). An input
     left half-written by an interrupted commit is refused. A command writes to the path returned
     here (:func:`target`), never to its raw argument.
     """
@@ -417,6 +418,13 @@ def guard_outputs(
             if p == q:
                 raise InputError(
                     f"is given for both --{o.dest.replace('_', '-')} and --{other.replace('_', '-')}", source=value
+                )
+            if p.is_relative_to(q) or q.is_relative_to(p):  # one output inside another's directory
+                inner, outer = (o.dest, other) if p.is_relative_to(q) else (other, o.dest)
+                raise InputError(
+                    f"the output of --{inner.replace('_', '-')} lies inside that of --{outer.replace('_', '-')}: "
+                    "give them apart",
+                    source=getattr(args, inner),
                 )
         done[o.dest] = p
     args._guarded = done

@@ -447,3 +447,19 @@ def test_the_bag_writer_replaces_only_a_bag(tmp_path, ros):
     assert write_bag(tmp_path / name, ros=ros, **data) == first  # its own earlier bag: replaced
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["mine.bag", name, f"{name}.partial"])
     assert tree_digest(tmp_path / f"{name}.partial") == {"mine.txt": before[f"{name}.partial/mine.txt"]}
+
+
+def test_one_output_inside_another_is_refused_before_any_work(box, capsys):
+    b = box("seq")
+    before = tree_digest(b)
+    refused(
+        capsys,
+        ["simulate", "p2", "--seed", "0", "--output", b / "so", "--preview", b / "so" / "frames" / "000000.png"],
+        "the output of --preview lies inside that of --output",
+    )
+    refused(
+        capsys,
+        ["detect", b / "seq", "--method", "paper", "--output", b / "ov" / "000005.png", "--overlay", b / "ov"],
+        "the output of --output lies inside that of --overlay",
+    )
+    assert tree_digest(b) == before and sorted(p.name for p in b.iterdir()) == ["seq"]

@@ -161,3 +161,28 @@ def test_a_detector_config_is_never_read_in_part(seq_dir, tmp_path, capsys, text
     assert not out.exists()
     cfg.write_text("format: probdet-detector/1\npaper: {epsilon_m: 0.2}\nsimple:\n")  # sections only, one empty
     assert main(argv) == 0
+
+
+@pytest.mark.parametrize(
+    "method, text, expect",
+    [
+        ("paper", "history: 100000000000000000000000\n", "'history' must be at most 1000000"),
+        ("paper", "lk: {max_iter: 100000000000}\n", "'lk.max_iter' must be at most"),
+        ("paper", "lk: {max_iter: 5000}\n", "max_iter in 1 .. 1000"),
+        ("paper", "floor: {n_rays: 100000}\n", "n_rays in 8 .. 7200"),
+        ("paper", "lk: {min_eig: -5}\n", "min_eig >= 0"),
+        ("paper", "lk: {window_px: 1001}\n", "odd integer in 3 .. 101"),
+        ("probabilistic", "accel_sigma: 1.0e+300\n", "'accel_sigma' must be at most 1e+09"),
+        ("previous", "background_iterations: 100000\n", "must be in 1 .. 100"),
+        ("previous", "panorama_width: 100000\n", "must be in 36 .. 8192 columns"),
+        ("previous", "close_px: 100000\n", "must be in 0 .. 101 px"),
+    ],
+)
+def test_a_setting_beyond_any_use_is_refused_before_it_overflows(seq_dir, tmp_path, capsys, method, text, expect):
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text(text)
+    out = tmp_path / "det.csv"
+    argv = ["detect", str(seq_dir), "--method", method, "--config", str(cfg), "--output", str(out)]
+    assert main([*argv, "--progress", "off"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and f"{cfg}: " in err and expect in err, err

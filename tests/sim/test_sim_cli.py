@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import cv2
+import pytest
 
 from probdet.cli import main
 from probdet.io.sequence import read_sequence
@@ -34,3 +35,19 @@ def test_bad_input_exits_with_status_2(tmp_path, capsys):
     assert "--output" in capsys.readouterr().err
     assert main(["simulate", "p1", "--seed", "-1", "--output", str(tmp_path / "y")]) == 2
     assert not (tmp_path / "y").exists()
+
+
+@pytest.mark.parametrize(
+    "extra, expect",
+    [
+        (["--duration", "inf"], "option '--duration': must be a finite time > 0 s"),
+        (["--duration", "-1"], "option '--duration': must be a finite time > 0 s"),
+        (["--preview", "P", "--frames", "100000000000000000000"], "option '--frames': must be in 1 .. 64"),
+    ],
+)
+def test_impossible_options_are_refused_before_any_work(tmp_path, capsys, extra, expect):
+    extra = [str(tmp_path / "p.png") if a == "P" else a for a in extra]
+    assert main(["simulate", "p2", "--seed", "0", "--output", str(tmp_path / "x"), *extra]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and expect in err, err
+    assert list(tmp_path.iterdir()) == []
