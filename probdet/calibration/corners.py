@@ -29,10 +29,10 @@ class BoardPattern:
     square_m: float
 
     def __post_init__(self) -> None:
-        if self.cols < 2 or self.rows < 2:
-            raise InputError(f"a board needs at least 2 x 2 inner corners, got {self.cols}x{self.rows}")
-        if not self.square_m > 0.0:
-            raise InputError(f"the square size must be > 0 m, got {self.square_m}")
+        if not (3 <= self.cols <= 100 and 3 <= self.rows <= 100):  # OpenCV's detector needs 3 or more a side
+            raise InputError(f"a board has 3 .. 100 inner corners a side, got {self.cols}x{self.rows}")
+        if not 0.0 < self.square_m <= 10.0:
+            raise InputError(f"the square size must be in (0, 10] m, got {self.square_m}")
 
     @classmethod
     def parse(cls, text: str, square_m: float) -> BoardPattern:
@@ -48,8 +48,8 @@ def board_points(pattern: BoardPattern) -> np.ndarray:
 
     Examples
     --------
-    >>> board_points(BoardPattern(3, 2, 0.5))[:, :2].tolist()
-    [[0.0, 0.0], [0.5, 0.0], [1.0, 0.0], [0.0, 0.5], [0.5, 0.5], [1.0, 0.5]]
+    >>> board_points(BoardPattern(3, 3, 0.5))[:5, :2].tolist()
+    [[0.0, 0.0], [0.5, 0.0], [1.0, 0.0], [0.0, 0.5], [0.5, 0.5]]
     """
     k = np.arange(pattern.cols * pattern.rows)
     return np.column_stack(

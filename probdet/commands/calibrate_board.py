@@ -156,6 +156,10 @@ def _views_from_images(args: argparse.Namespace) -> tuple[list[BoardView], list[
 def run(args: argparse.Namespace) -> int:
     if bool(args.points) == bool(args.images):
         raise InputError("give either board IMAGES or --points FILE")
+    if args.floor_height is not None and not 0.0 < args.floor_height <= 10.0:  # also refuses nan
+        raise InputError(f"must be in (0, 10] m, got {args.floor_height}", where="option '--floor-height'")
+    if args.camera_output and (args.floor_height is None or (args.mirror_c is None and args.mirror is None)):
+        raise InputError("--camera-output needs --floor-height and the mirror's c (--mirror-c or --mirror)")
     options = BoardOptions(reject_factor=args.reject_factor, reject_min_px=args.reject_min_px)
     model = BoardModel(xi=1.0 if args.parabolic else None, focal=args.focal, distortion=args.distortion)
     if args.points:
@@ -169,13 +173,13 @@ def run(args: argparse.Namespace) -> int:
         print(f"found the board in {len(views)} of {len(args.images)} images")
         for name, why in failed:
             print(f"  {name}: {why}")
-        if args.save_points:
-            write_board_csv(target(args, "save_points"), views)
-            print(f"wrote {args.save_points} ({len(views)} views)")
     try:
         result = calibrate_board(views, model=model, options=options, image_size=size)
     except InputError as exc:
         raise exc.with_source(args.points) if args.points else exc from None
+    if args.save_points and not args.points:  # only once the views calibrate
+        write_board_csv(target(args, "save_points"), views)
+        print(f"wrote {args.save_points} ({len(views)} views)")
     print(result.summary())
     camera, fit = _camera(args, result, views, options, size)
     note = f"{len(failed)} image(s) without a board" if failed else None

@@ -91,8 +91,8 @@ def read_board_points(path: str | Path, *, square_m: float | None = None) -> Boa
             source=path,
         )
     if square_m is not None:
-        if not (math.isfinite(square_m) and square_m > 0.0):
-            raise InputError(f"the square size must be > 0 m, got {square_m}", source=path)
+        if not (math.isfinite(square_m) and 0.0 < square_m <= 10.0):
+            raise InputError(f"the square size must be in (0, 10] m, got {square_m}", source=path)
         spacing = grid_spacing(views[0].points_board)
         views = [BoardView(v.name, v.points_board * (square_m / spacing), v.pixels_uv) for v in views]
     return BoardPoints(views=tuple(views), image_size=size, source=str(path))
@@ -171,10 +171,9 @@ def _read_storage(path: Path) -> tuple[list[BoardView], tuple[int, int] | None]:
 
     try:
         fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ)
-    except cv2.error as exc:
-        raise InputError(
-            f"not a readable OpenCV FileStorage file ({str(exc).strip().splitlines()[-1]})", source=path
-        ) from None
+    except (cv2.error, SystemError) as exc:  # a truncated file: cv2 raises SystemError around its error
+        why = "truncated or malformed" if isinstance(exc, SystemError) else str(exc).strip().splitlines()[-1]
+        raise InputError(f"not a readable OpenCV FileStorage file ({why})", source=path) from None
     try:
         if not fs.isOpened():
             raise InputError("not a readable OpenCV FileStorage file", source=path)

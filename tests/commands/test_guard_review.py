@@ -463,3 +463,29 @@ def test_one_output_inside_another_is_refused_before_any_work(box, capsys):
         "the output of --output lies inside that of --overlay",
     )
     assert tree_digest(b) == before and sorted(p.name for p in b.iterdir()) == ["seq"]
+
+
+@pytest.mark.parametrize(
+    "extra, expect",
+    [
+        (["--pattern", "3x2", "--square", "0.03"], "a board has 3 .. 100 inner corners a side, got 3x2"),
+        (["--pattern", "7x6", "--square", "1e300"], "the square size must be in (0, 10] m"),
+        (["--pattern", "7x6", "--square", "0.03", "--floor-height", "1e300"], "option '--floor-height'"),
+        (["--pattern", "7x6", "--square", "0.03", "--camera-output", "C"], "--camera-output needs --floor-height"),
+    ],
+)
+def test_calibrate_board_checks_its_options_before_it_writes(box, capsys, extra, expect):
+    b = box("board.csv")
+    (b / "view.png").write_bytes(cv2.imencode(".png", np.full((60, 80, 3), 128, np.uint8))[1].tobytes())
+    extra = [str(b / "c.yaml") if a == "C" else a for a in extra]
+    before = tree_digest(b)
+    argv = ["calibrate-board", b / "view.png", *extra, "--output", b / "u.yaml", "--save-points", b / "sp.csv"]
+    refused(capsys, argv, expect)
+    assert tree_digest(b) == before
+
+
+def test_a_truncated_filestorage_file_is_refused_in_one_line(tmp_path, capsys):
+    xml = tmp_path / "trunc.xml"
+    xml.write_text('<?xml version="1.0"?>\n<opencv_storage>\n<imagePoints>\n  <_ type_id="opencv-matrix">\n    <rows>4')
+    refused(capsys, ["calibrate-board", "--points", xml, "--output", tmp_path / "u.yaml"], "truncated or malformed")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["trunc.xml"]
