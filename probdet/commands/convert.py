@@ -145,9 +145,17 @@ def run(args: argparse.Namespace) -> int:
     source = open_input(args, inp)
     frames = ((t, image, pose) for _, t, image, pose in source.frames())
     with staged_dir(target(args, "output"), owner=NAME, force=args.force) as work:
-        _, n = write_sequence_frames(
-            work, name=source.name, fps=source.fps, camera=source.camera, free_space=source.free_space, frames=frames
-        )
+        try:
+            _, n = write_sequence_frames(
+                work,
+                name=source.name,
+                fps=source.fps,
+                camera=source.camera,
+                free_space=source.free_space,
+                frames=frames,
+            )
+        except InputError as exc:  # a frame the recording gives (its time, size): name the recording
+            raise exc.with_source(args.input) from None
     counts = getattr(source, "counts", None)
     summary = counts.summary(args.max_odom_gap) if counts is not None else f"{n} frames"
     print(f"wrote {args.output}: {summary}")

@@ -400,6 +400,12 @@ def _check_frame(
         raise InputError(f"frame is {img.shape[1]}x{img.shape[0]}, frame 0 is {size[1]}x{size[0]}", where=where)
     if not np.isfinite(t) or (t_prev is not None and t <= t_prev):
         raise InputError(f"time {t} s is not finite and greater than the previous {t_prev} s", where=where)
+    if t_prev is not None and float(format_float(t)) <= float(format_float(t_prev)):  # as odometry.csv holds them
+        raise InputError(
+            f"time {t} s is within a microsecond of the previous {t_prev} s: odometry.csv holds times to the "
+            "microsecond, so the two would read as one",
+            where=where,
+        )
     p = np.asarray(pose, dtype=float)
     if p.shape != (3,) or not np.all(np.isfinite(p)):
         raise InputError(f"pose must be 3 finite numbers (x, y, theta), got {p}", where=where)

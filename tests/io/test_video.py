@@ -193,6 +193,17 @@ def test_fps_override_sets_frame_times(sim, tmp_path):
     np.testing.assert_allclose(times, np.arange(10) / 10.0, atol=1e-12)
 
 
+def test_frames_closer_than_the_written_precision_are_refused(sim, tmp_path, capsys):
+    video = _write_video(tmp_path / "walk.mkv", sim.images[:5], sim.seq.fps, "FFV1")
+    t = np.arange(0.0, 1.5, 0.05)
+    odo = _odometry(tmp_path / "o.csv", t, np.zeros((t.size, 3)))
+    out = tmp_path / "seq"
+    argv = ["convert", str(video), "--odometry", str(odo), "--camera", str(sim.camera), "--output", str(out)]
+    # 2 MHz: frames 0.5 us apart, which odometry.csv's microseconds would write as one time
+    expect = f"{video}: frame 1: time 5e-07 s is within a microsecond"
+    _one_line_refusal(capsys, [*argv, "--fps", "2000000"], out, expect)
+
+
 def _one_line_refusal(capsys, argv, out, expect):
     code = main(argv)
     err = capsys.readouterr().err.strip()
