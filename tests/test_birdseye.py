@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import cv2
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
@@ -186,3 +187,22 @@ def test_a_wide_mirror_needs_the_range_to_show() -> None:
     with pytest.raises(InputError, match="give the range"):
         birdseye_map(wide, scale_m=0.05)
     assert birdseye_map(wide, scale_m=0.05, range_m=3.0).valid.any()
+
+
+def test_birdseye_refuses_float_pixels_and_an_annulus_outside_the_image(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    cam = load_camera(DEFAULT)
+    cv2.imwrite(str(tmp_path / "float.tif"), np.full((cam.height, cam.width, 3), 0.5, np.float32))
+    argv = ["birdseye", str(tmp_path / "float.tif"), "--camera", str(DEFAULT), "--output", str(tmp_path / "b.png")]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "float.tif: float32 pixels: the image must be 8- or 16-bit" in err, err
+    # a camera file without an image size, and an image the annulus does not fit in
+    save_camera(cam.with_params(width=None, height=None), tmp_path / "nosize.yaml")
+    write_image(tmp_path / "tiny.png", np.zeros((10, 10, 3), np.uint8))
+    argv = ["birdseye", str(tmp_path / "tiny.png"), "--camera", str(tmp_path / "nosize.yaml")]
+    assert main([*argv, "--output", str(tmp_path / "b.png")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "the usable annulus leaves the 10x10 image" in err, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["float.tif", "nosize.yaml", "tiny.png"]

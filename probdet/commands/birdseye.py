@@ -5,11 +5,12 @@ from __future__ import annotations
 import argparse
 
 import cv2
+import numpy as np
 
 from probdet.birdseye import birdseye_map, render_birdseye
 from probdet.errors import InputError
 from probdet.io.atomic import atomic_write_bytes
-from probdet.io.camera_file import load_camera
+from probdet.io.camera_file import check_annulus_in_image, load_camera
 from probdet.io.images import read_image, write_image
 from probdet.io.marks import mark_image
 from probdet.io.outputs import IMAGE, Output, target
@@ -53,11 +54,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     camera = load_camera(args.camera)
     image = read_image(args.image, mode="unchanged")
+    if image.dtype not in (np.uint8, np.uint16):  # a float or signed image: no pixel scale to keep
+        raise InputError(f"{image.dtype} pixels: the image must be 8- or 16-bit", source=args.image)
     h, w = image.shape[:2]
     if camera.width is not None and camera.height is not None and (w, h) != (camera.width, camera.height):
         raise InputError(
             f"image is {w}x{h} but the camera {args.camera} is {camera.width}x{camera.height}", source=args.image
         )
+    check_annulus_in_image(camera, w, h, source=args.camera, image=str(args.image))
     bmap = birdseye_map(camera, scale_m=args.scale, range_m=args.range_m)
     out = target(args, "output")
     picture = render_birdseye(image, bmap)
