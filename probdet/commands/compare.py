@@ -17,6 +17,7 @@ from probdet.commands.run import (
     run_status,
     worse_status,
 )
+from probdet.errors import InputError
 from probdet.experiments.compare import compare_experiment, markdown_assets, write_results_markdown
 from probdet.experiments.report import comparison_text, shown_path, write_report
 from probdet.io.outputs import Output, check_dir, contains_line, input_paths, target
@@ -67,6 +68,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     markdown = target(args, "markdown")
+    if markdown is not None and markdown.suffix.lower() not in (".md", ".markdown"):  # figures go in FILE's stem
+        raise InputError(
+            "a results page must be a .md file (its figures go in a folder of its stem)", source=args.markdown
+        )
     if markdown is not None:  # the figures' folder beside FILE, checked before anything runs
         check_dir(
             markdown_assets(markdown), owner=NAME, inputs=input_paths(args, INPUTS), force=args.force, names=("*/*",)

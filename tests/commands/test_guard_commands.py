@@ -129,6 +129,9 @@ def test_compare_markdown(box, capsys, tmp_path):
     before = a.read_bytes()
     refused(capsys, ["compare", a, "--markdown", a, *exe], "is an input")
     assert a.read_bytes() == before and not (tmp_path / "res").exists()
+    # a page without the .md suffix: its figures' folder would be the page's own path
+    refused(capsys, ["compare", a, "--markdown", tmp_path / "md" / "page", *exe], "must be a .md file")
+    assert not (tmp_path / "res").exists() and not (tmp_path / "md").exists()
     page = tmp_path / "docs" / "page.md"
     (tmp_path / "docs" / "page").mkdir(parents=True)
     (tmp_path / "docs" / "page" / "mine.txt").write_text("foreign")
