@@ -244,6 +244,13 @@ class PaperDetector:
             kept = {r.index for r in self.front.records}
             self._chain_sigma = {k: v for k, v in self._chain_sigma.items() if k in kept}
             self._chain_sigma[rec.index] = self.sigma  # replaced below when frame t is classified
+        if old is None and len(self.front.records) == self.front.records.maxlen:
+            span = frame.t - self.front.records[0].t
+            raise InputError(
+                f"the detector's history of {p.history} frames spans {span:.3f} s here, less than dt_s = {p.dt_s} s: "
+                f"no frame is ever compared (raise history to {int(np.ceil(p.history * p.dt_s / span)) + 1} or more)",
+                where=f"frame {frame.index}",
+            )
         if old is None:
             self.last = ClassifiedPoints(
                 np.full(n, UNKNOWN), np.full((n, 2), np.nan), np.full((n, 2), np.nan), np.full(n, np.nan)

@@ -186,3 +186,14 @@ def test_a_setting_beyond_any_use_is_refused_before_it_overflows(seq_dir, tmp_pa
     assert main([*argv, "--progress", "off"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and f"{cfg}: " in err and expect in err, err
+
+
+def test_a_history_too_short_for_dt_is_refused_not_silent(seq_dir, tmp_path, capsys):
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text("history: 3\n")  # 3 frames at 30 fps span 0.067 s, and dt_s is 0.33 s: nothing ever compared
+    out = tmp_path / "det.csv"
+    argv = ["detect", str(seq_dir), "--method", "paper", "--config", str(cfg), "--output", str(out)]
+    assert main([*argv, "--progress", "off"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "frame 2: the detector's history of 3 frames spans 0.067 s" in err, err
+    assert not out.exists()
