@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import typing
 from collections.abc import Mapping
 from typing import Any, TypeVar
@@ -71,7 +72,7 @@ def _field_default(f: dataclasses.Field) -> Any:
 def _coerce(value: Any, hint: Any, path: str) -> Any:
     if hint is float:
         if isinstance(value, bool) or not isinstance(value, int | float):
-            raise InputError(f"parameter '{path}' must be a number, got {value!r}")
+            raise InputError(f"parameter '{path}' must be a number, got {value!r}{_yaml_number_hint(value)}")
         if not math.isfinite(float(value)):
             raise InputError(f"parameter '{path}' must be finite, got {value!r}")
         if abs(value) > MAX_FLOAT:
@@ -97,6 +98,19 @@ def _coerce(value: Any, hint: Any, path: str) -> Any:
             raise InputError(f"parameter '{path}' must be a string, got {value!r}")
         return value
     return value
+
+
+def _yaml_number_hint(value: Any) -> str:
+    """A hint for text that is a number to Python but not to YAML 1.1 (``1e-1`` needs a dot: ``1.0e-1``)."""
+    if not isinstance(value, str):
+        return ""
+    if re.fullmatch(r"\s*[-+]?\d+[eE][-+]?\d+\s*", value):
+        return " (YAML reads e-notation without a dot as text: write 1.0e-1, not 1e-1)"
+    try:
+        float(value)
+    except ValueError:
+        return ""
+    return " (text, not a number: write it without quotes)"
 
 
 def params_to_mapping(params: Any) -> dict[str, Any]:

@@ -158,6 +158,15 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("give either board IMAGES or --points FILE")
     if args.floor_height is not None and not 0.0 < args.floor_height <= 10.0:  # also refuses nan
         raise InputError(f"must be in (0, 10] m, got {args.floor_height}", where="option '--floor-height'")
+    camera_options = {
+        "--floor-height": args.floor_height,
+        "--mirror-c": args.mirror_c,
+        "--mirror": args.mirror,
+        "--annulus": args.annulus,
+    }
+    unused = [o for o, v in camera_options.items() if v is not None]
+    if unused and not args.camera_output:
+        raise InputError("builds the camera file: give --camera-output too", where=f"option '{unused[0]}'")
     if args.camera_output and (args.floor_height is None or (args.mirror_c is None and args.mirror is None)):
         raise InputError("--camera-output needs --floor-height and the mirror's c (--mirror-c or --mirror)")
     options = BoardOptions(reject_factor=args.reject_factor, reject_min_px=args.reject_min_px)

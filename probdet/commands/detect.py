@@ -11,6 +11,7 @@ import cv2
 from probdet.commands.convert import add_input_arguments, open_input
 from probdet.detectors.base import detector_names
 from probdet.detectors.run_on_source import run_sequence
+from probdet.errors import InputError
 from probdet.io import interrupt
 from probdet.io.atomic import atomic_write_bytes
 from probdet.io.detections import DETECTION_HEADER, detection_rows, write_detections
@@ -72,6 +73,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.mp4 and args.overlay is None:
+        raise InputError("writes the overlay's video: give --overlay DIR too", where="option '--mp4'")
     output, overlay = target(args, "output"), target(args, "overlay")
     seq = open_input(args, args.sequence)
     config = load_yaml(args.config) if args.config else {}

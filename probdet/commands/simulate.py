@@ -106,6 +106,10 @@ def run(args: argparse.Namespace) -> int:
     if args.name == CALIBRATION:
         from probdet.sim.calibration import write_calibration_scene
 
+        for given, option in ((args.preview, "--preview"), (args.duration, "--duration")):
+            if given is not None:
+                raise InputError(f"{CALIBRATION} is one still scene: it takes no {option}", where=f"option '{option}'")
+
         if args.output is None:
             raise InputError("needs --output DIR", where="option '--output'")
         with staged_dir(output, owner=NAME, force=args.force) as work:

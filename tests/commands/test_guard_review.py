@@ -489,3 +489,20 @@ def test_a_truncated_filestorage_file_is_refused_in_one_line(tmp_path, capsys):
     xml.write_text('<?xml version="1.0"?>\n<opencv_storage>\n<imagePoints>\n  <_ type_id="opencv-matrix">\n    <rows>4')
     refused(capsys, ["calibrate-board", "--points", xml, "--output", tmp_path / "u.yaml"], "truncated or malformed")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["trunc.xml"]
+
+
+@pytest.mark.parametrize(
+    "argv, expect",
+    [
+        (["detect", "SEQ", "--method", "paper", "--output", "OUT/d.csv", "--mp4"], "'--mp4': writes the overlay"),
+        (["simulate", "calibration", "--output", "OUT/cal", "--preview", "OUT/p.png"], "it takes no --preview"),
+        (["calibrate-board", "--points", "BOARD", "--output", "OUT/u.yaml", "--mirror-c", "0.03"], "--camera-output"),
+    ],
+)
+def test_an_option_that_would_do_nothing_is_refused(box, capsys, argv, expect):
+    b = box("seq", "board.csv")
+    (b / "out").mkdir()
+    argv = [str(b / "seq") if a == "SEQ" else str(b / "board.csv") if a == "BOARD" else a for a in argv]
+    argv = [a.replace("OUT", str(b / "out")) for a in argv]
+    refused(capsys, argv, expect)
+    assert list((b / "out").iterdir()) == []

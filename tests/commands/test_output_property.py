@@ -40,20 +40,8 @@ CLASSES = (
 )
 REFUSED = {"input", "inside_new", "inside_existing", "lookalike", "file", "unwritable"}
 _EXPERIMENT = ["--jobs", "1", "--progress", "off"]
-_BOARD = [
-    "calibrate-board",
-    "--points",
-    "board.csv",
-    "--image-size",
-    "1024x768",
-    "--floor-height",
-    "0.9",
-    "--mirror-c",
-    "0.0365",
-    "--annulus",
-    "40",
-    "250",
-]
+_BOARD_UNIFIED = ["calibrate-board", "--points", "board.csv", "--image-size", "1024x768"]
+_BOARD = [*_BOARD_UNIFIED, "--floor-height", "0.9", "--mirror-c", "0.0365", "--annulus", "40", "250"]
 
 # (command, output dest) -> (argv with OUT where the generated path goes (relative input names are
 # in the sandbox), the inputs to copy, the inputs the command reads, the suffix of a fresh name)
@@ -99,7 +87,7 @@ CASES: dict[tuple[str, str], tuple[list[str], tuple[str, ...], tuple[str, ...], 
         ("calib/points.csv", "calib/camera.yaml"),
         ".yaml",
     ),
-    ("calibrate-board", "output"): ([*_BOARD, "--output", OUT], ("board.csv",), ("board.csv",), ".yaml"),
+    ("calibrate-board", "output"): ([*_BOARD_UNIFIED, "--output", OUT], ("board.csv",), ("board.csv",), ".yaml"),
     ("calibrate-board", "camera_output"): (
         [*_BOARD, "--output", "u.yaml", "--camera-output", OUT],
         ("board.csv",),
@@ -107,7 +95,7 @@ CASES: dict[tuple[str, str], tuple[list[str], tuple[str, ...], tuple[str, ...], 
         ".yaml",
     ),
     ("calibrate-board", "save_points"): (
-        [*_BOARD, "--output", "u.yaml", "--save-points", OUT],
+        [*_BOARD_UNIFIED, "--output", "u.yaml", "--save-points", OUT],
         ("board.csv",),
         ("board.csv",),
         ".csv",
