@@ -80,7 +80,7 @@ def _coerce(value: Any, hint: Any, path: str) -> Any:
         return float(value)
     if hint is int:
         if isinstance(value, bool) or not isinstance(value, int):
-            raise InputError(f"parameter '{path}' must be an integer, got {value!r}")
+            raise InputError(f"parameter '{path}' must be an integer, got {value!r}{_yaml_number_hint(value)}")
         if abs(value) > MAX_INT:
             raise InputError(f"parameter '{path}' must be at most {MAX_INT} in magnitude, got {value!r}")
         return value
@@ -101,11 +101,12 @@ def _coerce(value: Any, hint: Any, path: str) -> Any:
 
 
 def _yaml_number_hint(value: Any) -> str:
-    """A hint for text that is a number to Python but not to YAML 1.1 (``1e-1`` needs a dot: ``1.0e-1``)."""
+    """A hint for text that is a number to Python but not to YAML 1.1, whose e-notation needs a dot and a
+    signed exponent (``1.0e-1``, ``2.5e+3``; ``1e-1`` and ``2.5e3`` are text), or that is quoted."""
     if not isinstance(value, str):
         return ""
-    if re.fullmatch(r"\s*[-+]?\d+[eE][-+]?\d+\s*", value):
-        return " (YAML reads e-notation without a dot as text: write 1.0e-1, not 1e-1)"
+    if re.fullmatch(r"\s*[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+\s*", value):
+        return " (YAML reads e-notation as a number only with a dot and a signed exponent: 1.0e-1, 2.5e+3)"
     try:
         float(value)
     except ValueError:

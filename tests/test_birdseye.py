@@ -197,7 +197,9 @@ def test_birdseye_refuses_float_pixels_and_an_annulus_outside_the_image(
     argv = ["birdseye", str(tmp_path / "float.tif"), "--camera", str(DEFAULT), "--output", str(tmp_path / "b.png")]
     assert main(argv) == 2
     err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and "float.tif: float32 pixels: the image must be 8- or 16-bit" in err, err
+    assert len(err.splitlines()) == 1 and "float.tif: float32 pixels: the image must be 8- or 16-bit unsigned" in err, (
+        err
+    )
     # a camera file without an image size, and an image the annulus does not fit in
     save_camera(cam.with_params(width=None, height=None), tmp_path / "nosize.yaml")
     write_image(tmp_path / "tiny.png", np.zeros((10, 10, 3), np.uint8))

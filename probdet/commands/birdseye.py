@@ -55,7 +55,7 @@ def run(args: argparse.Namespace) -> int:
     camera = load_camera(args.camera)
     image = read_image(args.image, mode="unchanged")
     if image.dtype not in (np.uint8, np.uint16):  # a float or signed image: no pixel scale to keep
-        raise InputError(f"{image.dtype} pixels: the image must be 8- or 16-bit", source=args.image)
+        raise InputError(f"{image.dtype} pixels: the image must be 8- or 16-bit unsigned", source=args.image)
     h, w = image.shape[:2]
     if camera.width is not None and camera.height is not None and (w, h) != (camera.width, camera.height):
         raise InputError(

@@ -169,6 +169,8 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("builds the camera file: give --camera-output too", where=f"option '{unused[0]}'")
     if args.camera_output and (args.floor_height is None or (args.mirror_c is None and args.mirror is None)):
         raise InputError("--camera-output needs --floor-height and the mirror's c (--mirror-c or --mirror)")
+    if args.camera_output and args.annulus is None and args.mirror is None:
+        raise InputError("--camera-output needs the usable annulus: --annulus R_MIN R_MAX [px] (or --mirror)")
     options = BoardOptions(reject_factor=args.reject_factor, reject_min_px=args.reject_min_px)
     model = BoardModel(xi=1.0 if args.parabolic else None, focal=args.focal, distortion=args.distortion)
     if args.points:

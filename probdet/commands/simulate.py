@@ -100,7 +100,7 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"must be >= 0, got {args.seed}", where="option '--seed'")
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         raise InputError(f"must be a finite time > 0 s, got {args.duration}", where="option '--duration'")
-    if not 1 <= args.frames <= MAX_SHEET_FRAMES:
+    if args.preview is not None and not 1 <= args.frames <= MAX_SHEET_FRAMES:
         raise InputError(f"must be in 1 .. {MAX_SHEET_FRAMES}, got {args.frames}", where="option '--frames'")
     output, preview = target(args, "output"), target(args, "preview")
     if args.name == CALIBRATION:

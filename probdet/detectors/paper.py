@@ -218,6 +218,7 @@ class PaperDetector:
         self.sigma = np.full(params.floor.n_rays, params.sigma_start)
         self.last: ClassifiedPoints | None = None
         self._chain_sigma: dict[int, np.ndarray] = {}  # chained: frame index -> thresholds it hands on
+        self._history_checked = False  # whether the history's span was checked against dt_s (when it first filled)
 
     def _sigma_for(self, t_s: float) -> np.ndarray:
         """Thresholds (R,) to scan frame ``t_s`` with: those handed on by the frame it is compared with
@@ -232,6 +233,21 @@ class PaperDetector:
             return np.full(self.params.floor.n_rays, self.params.sigma_start)
         return self._chain_sigma[old.index]
 
+    def _check_history_span(self, frame: Frame) -> None:
+        """Refuse a history that, at the frame rate of its first ``history`` frames, never reaches ``dt_s`` back
+        (no frame would ever be compared: nothing detected, without a word)."""
+        p = self.params
+        span = frame.t - self.front.records[0].t
+        if span >= p.dt_s - 1e-9:
+            return
+        need = int(np.ceil(p.dt_s / (span / (p.history - 1)))) + 1 if span > 0 else None
+        fix = f"raise history to {need} or more" if need is not None and need <= 10**6 else "shorten dt_s"
+        raise InputError(
+            f"the detector's history of {p.history} frames spans {span:.3f} s at this frame rate, less than "
+            f"dt_s = {p.dt_s} s: no frame would be compared ({fix})",
+            where=f"frame {frame.index}",
+        )
+
     def step(self, frame: Frame) -> list[Detection]:
         """Classify the boundary points of ``frame`` and return the grouped moving obstacles."""
         p = self.params
@@ -244,13 +260,9 @@ class PaperDetector:
             kept = {r.index for r in self.front.records}
             self._chain_sigma = {k: v for k, v in self._chain_sigma.items() if k in kept}
             self._chain_sigma[rec.index] = self.sigma  # replaced below when frame t is classified
-        if old is None and len(self.front.records) == self.front.records.maxlen:
-            span = frame.t - self.front.records[0].t
-            raise InputError(
-                f"the detector's history of {p.history} frames spans {span:.3f} s here, less than dt_s = {p.dt_s} s: "
-                f"no frame is ever compared (raise history to {int(np.ceil(p.history * p.dt_s / span)) + 1} or more)",
-                where=f"frame {frame.index}",
-            )
+        if not self._history_checked and len(self.front.records) == self.front.records.maxlen:
+            self._history_checked = True  # once, when it first fills: later bursts of frames are the input's
+            self._check_history_span(frame)
         if old is None:
             self.last = ClassifiedPoints(
                 np.full(n, UNKNOWN), np.full((n, 2), np.nan), np.full((n, 2), np.nan), np.full(n, np.nan)

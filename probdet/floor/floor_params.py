@@ -33,7 +33,7 @@ class FloorParams:
         if self.T_D <= 0 or self.T_N < 1 or self.p < 1 or not 8 <= self.n_rays <= 7200 or self.max_colour_data < 10:
             raise InputError(
                 "floor parameters need T_D > 0, T_N >= 1, p >= 1, n_rays in 8 .. 7200 (0.05 deg apart), "
-                "max_colour_data >= 10"
+                f"max_colour_data >= 10; got {self.T_D}, {self.T_N}, {self.p}, {self.n_rays}, {self.max_colour_data}"
             )
         if not 0.5 < self.robust_h <= 1.0 or self.texture_support < 0:
             raise InputError(

@@ -80,7 +80,8 @@ def people_positions(
     ``max_gap_s``: where two consecutive samples of a person lie further apart than this [s], the
     person is not known (not there) at the steps between them, and a step before a person's first
     sample or after their last takes that sample when it is within half their sampling interval there
-    (as near as a step between two samples can be to one of them; half ``max_gap_s`` at most). None
+    (as near as a step between two samples can be to one of them; half ``max_gap_s`` at most, and for a
+    person sampled once). None
     interpolates across every gap and places nobody beyond the samples.
 
     Returns
@@ -99,9 +100,9 @@ def people_positions(
         rows = people.person_id == pid
         t = people.t[rows]
         lo, hi = t[0] - 1e-6, t[-1] + 1e-6
-        if max_gap_s is not None and t.size > 1:  # half the person's own sampling interval at each end
-            lo -= 0.5 * min(t[1] - t[0], max_gap_s)
-            hi += 0.5 * min(t[-1] - t[-2], max_gap_s)
+        if max_gap_s is not None:  # half the person's own sampling interval at each end (one sample: half the gap)
+            lo -= 0.5 * (min(t[1] - t[0], max_gap_s) if t.size > 1 else max_gap_s)
+            hi += 0.5 * (min(t[-1] - t[-2], max_gap_s) if t.size > 1 else max_gap_s)
         inside = (steps >= lo) & (steps <= hi)
         if max_gap_s is not None and t.size > 1:
             j = np.clip(np.searchsorted(t, steps), 1, t.size - 1)  # the samples t[j-1] <= step <= t[j]

@@ -404,6 +404,7 @@ def guard_outputs(
                 check_complete(_abs(v), shown=v)
     force = bool(getattr(args, "force", False))
     done: dict[str, Path] = {}
+    kinds: dict[str, str] = {}
     for o in outputs:
         value = getattr(args, o.dest, None)
         if value is None or str(value) == "":
@@ -419,7 +420,9 @@ def guard_outputs(
                 raise InputError(
                     f"is given for both --{o.dest.replace('_', '-')} and --{other.replace('_', '-')}", source=value
                 )
-            if p.is_relative_to(q) or q.is_relative_to(p):  # one output inside another's directory
+            nested = p.is_relative_to(q) or q.is_relative_to(p)
+            if nested and "root" not in (o.kind, kinds[other]):  # one output inside another's directory (a root,
+                # such as --results, holds only its named folders: a page beside them is the user's choice)
                 inner, outer = (o.dest, other) if p.is_relative_to(q) else (other, o.dest)
                 raise InputError(
                     f"the output of --{inner.replace('_', '-')} lies inside that of --{outer.replace('_', '-')}: "
@@ -427,6 +430,7 @@ def guard_outputs(
                     source=getattr(args, inner),
                 )
         done[o.dest] = p
+        kinds[o.dest] = o.kind
     args._guarded = done
     return done
 

@@ -472,6 +472,11 @@ def test_one_output_inside_another_is_refused_before_any_work(box, capsys):
         (["--pattern", "7x6", "--square", "1e300"], "the square size must be in (0, 10] m"),
         (["--pattern", "7x6", "--square", "0.03", "--floor-height", "1e300"], "option '--floor-height'"),
         (["--pattern", "7x6", "--square", "0.03", "--camera-output", "C"], "--camera-output needs --floor-height"),
+        (
+            ["--pattern", "7x6", "--square", "0.03", "--camera-output", "C", "--floor-height", "0.8"]
+            + ["--mirror-c", "0.04"],
+            "--camera-output needs the usable annulus",
+        ),
     ],
 )
 def test_calibrate_board_checks_its_options_before_it_writes(box, capsys, extra, expect):

@@ -231,3 +231,24 @@ def test_chained_thresholds_advance_along_frames_dt_apart():
     assert any(not np.array_equal(a[k], b[k]) for k in range(n) if k % step)
     flat_a, flat_b = states(images, False), states(disturbed, False)
     assert any(not np.array_equal(flat_a[k], flat_b[k]) for k in chain0)
+
+
+def test_the_history_span_is_checked_once_when_it_first_fills():
+    """A burst of frames later in a run is the input's, not a history too short for dt_s."""
+    from pathlib import Path
+
+    from probdet.detectors.base import Frame, make_detector
+    from probdet.errors import InputError
+    from probdet.floor import FreeSpace
+    from probdet.io.camera_file import load_camera
+
+    cam = load_camera(Path(__file__).resolve().parents[2] / "models" / "cameras" / "default.yaml")
+    img = np.full((cam.height, cam.width, 3), 128, np.uint8)
+    t = np.concatenate([np.arange(30) / 30.0, 1.0 + 0.002 * np.arange(20), 1.05 + np.arange(10) / 30.0])
+    det = make_detector("paper", cam, {"history": 12}, free_space=FreeSpace((-0.5, 0.5), (-1.0, 1.0)))
+    for i, ti in enumerate(t):
+        det.step(Frame(index=i, t=float(ti), image=img, pose=np.zeros(3)))  # the burst at 1.0 s passes
+    short = make_detector("paper", cam, {"history": 3}, free_space=FreeSpace((-0.5, 0.5), (-1.0, 1.0)))
+    with pytest.raises(InputError, match="frame 2: the detector's history of 3 frames spans 0.067 s"):
+        for i, ti in enumerate(t):
+            short.step(Frame(index=i, t=float(ti), image=img, pose=np.zeros(3)))

@@ -195,12 +195,16 @@ def test_a_history_too_short_for_dt_is_refused_not_silent(seq_dir, tmp_path, cap
     argv = ["detect", str(seq_dir), "--method", "paper", "--config", str(cfg), "--output", str(out)]
     assert main([*argv, "--progress", "off"]) == 2
     err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and "frame 2: the detector's history of 3 frames spans 0.067 s" in err, err
+    assert (
+        len(err.splitlines()) == 1
+        and "frame 2: the detector's history of 3 frames spans 0.067 s at this frame rate" in err
+    ), err
     assert not out.exists()
 
 
 @pytest.mark.parametrize(
-    "value, hint", [("1e-1", "write 1.0e-1, not 1e-1"), ("'0.1'", "write it without quotes"), ("abc", None)]
+    "value, hint",
+    [("1e-1", "a dot and a signed exponent"), ("2.5e3", "1.0e-1, 2.5e+3"), ("'0.1'", "without quotes"), ("abc", None)],
 )
 def test_a_number_yaml_reads_as_text_is_explained(seq_dir, tmp_path, capsys, value, hint):
     cfg = tmp_path / "c.yaml"

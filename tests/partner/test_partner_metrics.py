@@ -192,6 +192,10 @@ def test_a_person_is_not_placed_inside_a_gap_of_their_samples():
     np.testing.assert_allclose(r_end, [[np.nan, 1.4, 2.4, np.nan]])  # step 0 is 0.6 s early (0.4 allowed), 3 0.5 s late
     _, _, r_end = people_positions(late, np.array([0.25, 2.6, 2.7]), max_gap_s=1.5)
     np.testing.assert_allclose(r_end, [[1.0, 2.9, np.nan]])  # 0.35 s before 0.6 (0.4 allowed); 0.1 after 2.5 (0.15)
+    once = People(t=np.array([0.32]), person_id=np.array(["p"], dtype=object), bearing_rad=np.zeros(1),
+                  range_m=np.ones(1))  # fmt: skip
+    _, _, r_once = people_positions(once, np.array([0.0, 0.3, 0.4, 0.5]), max_gap_s=0.15)
+    np.testing.assert_allclose(r_once, [[np.nan, 1.0, np.nan, np.nan]])  # sampled once: half the allowed gap
 
 
 def test_people_sampled_between_the_steps_are_accepted(tmp_path: Path, capsys):
