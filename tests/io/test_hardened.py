@@ -678,6 +678,13 @@ def test_cli_bad_camera_file(tmp_path, capsys, mutate, expect):
         ("paper: {epsilon_m: fast}\n", "config.yaml: parameter 'epsilon_m' must be a number"),
         ("paper: [1, 2]\n", "config.yaml: section 'paper': must be a mapping"),
         ("", "config.yaml: expected a mapping of fields, the file is empty"),
+        # never read in part: a format of another file or version, a key beside the sections, a section not a mapping
+        ("format: probdet-detector/99\n", "config.yaml: field 'format': unsupported version 'probdet-detector/99'"),
+        ("format: 17\n", "config.yaml: field 'format': format must look like"),
+        ("format: probdet-camera/1\n", "config.yaml: field 'format': expected a 'probdet-detector' file"),
+        ("paper: {epsilon_m: 0.2}\nepsilon_m: 5\n", "config.yaml: key 'epsilon_m': a config with method sections"),
+        ("paper: {epsilon_m: 0.2}\npapr: {epsilon_m: 5}\n", "config.yaml: key 'papr': a config with method sections"),
+        ("paper: false\n", "config.yaml: section 'paper': must be a mapping"),
     ],
 )
 def test_cli_bad_config(sequence_dir, tmp_path, capsys, text, expect):
@@ -690,6 +697,16 @@ def test_cli_bad_config(sequence_dir, tmp_path, capsys, text, expect):
         expect,
         out,
     )
+
+
+def test_cli_config_of_sections_only(sequence_dir, tmp_path, capsys):
+    from probdet.cli import main
+
+    cfg = tmp_path / "config.yaml"
+    cfg.write_text("format: probdet-detector/1\npaper: {epsilon_m: 0.2}\nsimple:\n")  # one section empty
+    out = tmp_path / "det.csv"
+    assert main(["detect", str(sequence_dir), "--config", str(cfg), "--output", str(out), "--progress", "off"]) == 0
+    capsys.readouterr()
 
 
 @pytest.mark.parametrize(

@@ -139,31 +139,6 @@ def test_a_palette_frame_is_colour_and_is_read(seq_dir, tmp_path, capsys):
 
 
 @pytest.mark.parametrize(
-    "text, expect",
-    [
-        ("format: probdet-detector/99\n", "unsupported version 'probdet-detector/99'"),
-        ("format: 17\n", "format must look like"),
-        ("format: probdet-camera/1\n", "expected a 'probdet-detector' file"),
-        ("paper: {epsilon_m: 0.2}\nepsilon_m: 5\n", "key 'epsilon_m': a config with method sections"),
-        ("paper: {epsilon_m: 0.2}\npapr: {epsilon_m: 5}\n", "'papr' is none of them"),
-        ("paper: false\n", "section 'paper': must be a mapping"),
-    ],
-)
-def test_a_detector_config_is_never_read_in_part(seq_dir, tmp_path, capsys, text, expect):
-    cfg = tmp_path / "c.yaml"
-    cfg.write_text(text)
-    out = tmp_path / "det.csv"
-    argv = ["detect", str(seq_dir), "--method", "paper", "--config", str(cfg), "--output", str(out)]
-    argv += ["--progress", "off"]
-    assert main(argv) == 2
-    err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and f"{cfg}: " in err and expect in err, err
-    assert not out.exists()
-    cfg.write_text("format: probdet-detector/1\npaper: {epsilon_m: 0.2}\nsimple:\n")  # sections only, one empty
-    assert main(argv) == 0
-
-
-@pytest.mark.parametrize(
     "method, text, expect",
     [
         ("paper", "history: 100000000000000000000000\n", "'history' must be at most 1000000"),

@@ -145,6 +145,18 @@ def test_evaluate_partner_command(tmp_path: Path, capsys):
     assert "no labels.csv" in capsys.readouterr().err
 
 
+def _four_step_run(tmp_path: Path) -> tuple[Path, Path]:
+    """A 4-step interaction run whose two labelers choose p1 at every step, and a partners file (no people.csv)."""
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "interaction.yaml").write_text("format: probdet-interaction/1\nname: m\nduration_s: 3\nstep_s: 1\n")
+    (run / "events.csv").write_text("t,function,bearing_deg,range_m,stimulus\n")
+    (run / "labels.csv").write_text("t,labeler,partner_id\n" + "".join(f"{t},A,p1\n{t},B,p1\n" for t in range(4)))
+    partners = tmp_path / "partners.csv"
+    partners.write_text("t,band,sector_deg,bearing_deg,range_m,friendliness\n0,personal,30,31,0.8,1\n")
+    return run, partners
+
+
 @pytest.mark.parametrize(
     "samples, expect",
     [
@@ -153,13 +165,7 @@ def test_evaluate_partner_command(tmp_path: Path, capsys):
     ],
 )
 def test_evaluate_partner_refuses_people_that_miss_a_labelled_partner(tmp_path: Path, capsys, samples, expect):
-    run = tmp_path / "run"
-    run.mkdir()
-    (run / "interaction.yaml").write_text("format: probdet-interaction/1\nname: m\nduration_s: 3\nstep_s: 1\n")
-    (run / "events.csv").write_text("t,function,bearing_deg,range_m,stimulus\n")
-    (run / "labels.csv").write_text("t,labeler,partner_id\n" + "".join(f"{t},A,p1\n{t},B,p1\n" for t in range(4)))
-    partners = tmp_path / "partners.csv"
-    partners.write_text("t,band,sector_deg,bearing_deg,range_m,friendliness\n0,personal,30,31,0.8,1\n")
+    run, partners = _four_step_run(tmp_path)
     (run / "people.csv").write_text("t,person_id,bearing_deg,range_m\n" + "".join(f"{t},p1,31,0.8\n" for t in range(4)))
     assert main(["evaluate-partner", str(run), str(partners)]) == 0
     capsys.readouterr()
@@ -199,13 +205,7 @@ def test_a_person_is_not_placed_inside_a_gap_of_their_samples():
 
 
 def test_people_sampled_between_the_steps_are_accepted(tmp_path: Path, capsys):
-    run = tmp_path / "run"
-    run.mkdir()
-    (run / "interaction.yaml").write_text("format: probdet-interaction/1\nname: m\nduration_s: 3\nstep_s: 1\n")
-    (run / "events.csv").write_text("t,function,bearing_deg,range_m,stimulus\n")
-    (run / "labels.csv").write_text("t,labeler,partner_id\n" + "".join(f"{t},A,p1\n{t},B,p1\n" for t in range(4)))
-    partners = tmp_path / "partners.csv"
-    partners.write_text("t,band,sector_deg,bearing_deg,range_m,friendliness\n0,personal,30,31,0.8,1\n")
+    run, partners = _four_step_run(tmp_path)
     ten_hz = "".join(f"{0.05 + 0.1 * i:.2f},p1,31,0.8\n" for i in range(30))  # 0.05 .. 2.95 s: no sample on a step
     (run / "people.csv").write_text("t,person_id,bearing_deg,range_m\n" + ten_hz)
     assert main(["evaluate-partner", str(run), str(partners), "--json"]) == 0, capsys.readouterr().err
