@@ -63,7 +63,8 @@ def _check_partners_placed(run: Interaction, ids: tuple[str, ...], lab: np.ndarr
     bad = chosen & ~placed[np.maximum(lab, 0), np.arange(lab.shape[1])[None, :]]
     if not bad.any():
         return
-    li, k = np.argwhere(bad)[np.argmin(np.argwhere(bad)[:, 1])]
+    where = np.argwhere(bad)  # (labeler, step) pairs
+    li, k = where[np.argmin(where[:, 1])]  # the earliest step
     pid = ids[lab[li, k]]
     t = run.people.t[run.people.person_id == pid]
     seen = f"its samples run {t[0]:.2f}-{t[-1]:.2f} s" if t.size else "it has no samples"
