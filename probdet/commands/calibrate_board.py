@@ -156,21 +156,7 @@ def _views_from_images(args: argparse.Namespace) -> tuple[list[BoardView], list[
 def run(args: argparse.Namespace) -> int:
     if bool(args.points) == bool(args.images):
         raise InputError("give either board IMAGES or --points FILE")
-    if args.floor_height is not None and not 0.0 < args.floor_height <= 10.0:  # also refuses nan
-        raise InputError(f"must be in (0, 10] m, got {args.floor_height}", where="option '--floor-height'")
-    camera_options = {
-        "--floor-height": args.floor_height,
-        "--mirror-c": args.mirror_c,
-        "--mirror": args.mirror,
-        "--annulus": args.annulus,
-    }
-    unused = [o for o, v in camera_options.items() if v is not None]
-    if unused and not args.camera_output:
-        raise InputError("builds the camera file: give --camera-output too", where=f"option '{unused[0]}'")
-    if args.camera_output and (args.floor_height is None or (args.mirror_c is None and args.mirror is None)):
-        raise InputError("--camera-output needs --floor-height and the mirror's c (--mirror-c or --mirror)")
-    if args.camera_output and args.annulus is None and args.mirror is None:
-        raise InputError("--camera-output needs the usable annulus: --annulus R_MIN R_MAX [px] (or --mirror)")
+    _check_camera_options(args)
     options = BoardOptions(reject_factor=args.reject_factor, reject_min_px=args.reject_min_px)
     model = BoardModel(xi=1.0 if args.parabolic else None, focal=args.focal, distortion=args.distortion)
     if args.points:
@@ -219,6 +205,23 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _check_camera_options(args: argparse.Namespace) -> None:
+    """Refuse, before any work, camera-file options without --camera-output and --camera-output without them."""
+    if args.floor_height is not None and not 0.0 < args.floor_height <= 10.0:  # also refuses nan
+        raise InputError(f"must be in (0, 10] m, got {args.floor_height}", where="option '--floor-height'")
+    given = {"--floor-height": args.floor_height, "--mirror-c": args.mirror_c, "--mirror": args.mirror,
+             "--annulus": args.annulus}  # fmt: skip
+    unused = [o for o, v in given.items() if v is not None]
+    if unused and not args.camera_output:
+        raise InputError("builds the camera file: give --camera-output too", where=f"option '{unused[0]}'")
+    if not args.camera_output:
+        return
+    if args.floor_height is None or (args.mirror_c is None and args.mirror is None):
+        raise InputError("--camera-output needs --floor-height and the mirror's c (--mirror-c or --mirror)")
+    if args.annulus is None and args.mirror is None:
+        raise InputError("--camera-output needs the usable annulus: --annulus R_MIN R_MAX [px] (or --mirror)")
+
+
 def _camera(
     args: argparse.Namespace,
     result: BoardCalibration,
@@ -228,8 +231,6 @@ def _camera(
 ):
     if not args.camera_output:
         return None, result
-    if args.floor_height is None or (args.mirror_c is None and args.mirror is None):
-        raise InputError("--camera-output needs --floor-height and the mirror's c (--mirror-c or --mirror)")
     kwargs = {}
     annulus = args.annulus
     c = args.mirror_c
@@ -238,8 +239,6 @@ def _camera(
         c = ref.c if c is None else c
         annulus = annulus or (ref.r_min_px, ref.r_max_px)
         kwargs = {"mount_x": ref.mount_x, "mount_y": ref.mount_y, "pixel_sigma": ref.pixel_sigma}
-    if annulus is None:
-        raise InputError("--camera-output needs the usable annulus: --annulus R_MIN R_MAX [px] (or --mirror)")
     camera, fit = mirror_from_board(
         result,
         views,

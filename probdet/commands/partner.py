@@ -12,12 +12,11 @@ from probdet.errors import InputError
 from probdet.io import interrupt
 from probdet.io.atomic import atomic_path
 from probdet.io.interaction import Interaction, read_interaction
-from probdet.io.interaction_truth import people_positions
 from probdet.io.marks import mark_image
 from probdet.io.outputs import IMAGE, Output, csv_header, target
 from probdet.io.partners_file import PARTNER_HEADER, write_partners
 from probdet.io.sensor_file import load_sensor_model
-from probdet.metrics.partner_files import GAP_STEPS
+from probdet.metrics.partner_files import scored_positions
 from probdet.partner import METHODS, run_method
 from probdet.partner.model import PartnerTrack, SensorModel
 
@@ -115,8 +114,7 @@ def animate(interaction: Interaction, track: PartnerTrack, path: Path, *, title:
     theta_edges = np.append(cells.sector_centres_rad - half, cells.sector_centres_rad[-1] + half)
     r_edges = np.asarray(cells.band_edges_m)
     if interaction.people is not None:
-        # as scoring places them: nobody inside a gap of their samples
-        ids, pb, pr = people_positions(interaction.people, track.t, max_gap_s=GAP_STEPS * interaction.meta.step_s)
+        ids, pb, pr = scored_positions(interaction, track.t)  # as scoring places them
     else:
         ids, pb, pr = (), np.zeros((0, len(track.t))), np.zeros((0, len(track.t)))
     lim = float(np.nanmax(np.abs(track.maps))) or 1.0

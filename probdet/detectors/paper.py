@@ -29,7 +29,7 @@ from probdet.detectors.grouping import group_points
 from probdet.errors import InputError
 from probdet.floor import FloorParams, FreeSpace
 from probdet.odometry import apply_eq12, relative_motion
-from probdet.params_from_mapping import build_params
+from probdet.params_from_mapping import MAX_INT, build_params
 from probdet.tracking import LKParams, track_points
 
 __all__ = ["PaperParams", "PaperDetector", "ClassifiedPoints", "classify_ce", "next_sigma", "make_paper", "make_simple"]
@@ -241,7 +241,7 @@ class PaperDetector:
         if span >= p.dt_s - 1e-9:
             return
         need = int(np.ceil(p.dt_s / (span / (p.history - 1)))) + 1 if span > 0 else None
-        fix = f"raise history to {need} or more" if need is not None and need <= 10**6 else "shorten dt_s"
+        fix = f"raise history to {need} or more" if need is not None and need <= MAX_INT else "shorten dt_s"
         raise InputError(
             f"the detector's history of {p.history} frames spans {span:.3f} s at this frame rate, less than "
             f"dt_s = {p.dt_s} s: no frame would be compared ({fix})",

@@ -81,8 +81,7 @@ def people_positions(
     person is not known (not there) at the steps between them, and a step before a person's first
     sample or after their last takes that sample when it is within half their sampling interval there
     (as near as a step between two samples can be to one of them; half ``max_gap_s`` at most, and for a
-    person sampled once). None
-    interpolates across every gap and places nobody beyond the samples.
+    person sampled once). None interpolates across every gap and places nobody beyond the samples.
 
     Returns
     -------

@@ -14,9 +14,18 @@ from probdet.metrics.partner import PartnerScore, score_partners
 from probdet.partner.map_cells import Cells
 from probdet.partner.model import PartnerTrack
 
-__all__ = ["estimated_position_m", "evaluate_files", "score_track", "GAP_STEPS"]
+__all__ = ["estimated_position_m", "evaluate_files", "score_track", "scored_positions", "GAP_STEPS"]
 
 GAP_STEPS = 1.5  # people.csv samples further apart than this many steps leave the person unplaced between them
+
+
+def scored_positions(run: Interaction, steps_t: np.ndarray) -> tuple[tuple[str, ...], np.ndarray, np.ndarray]:
+    """The people of ``run`` at the steps ``steps_t`` (K,) [s] as scoring places them: ids, and (P, K) bearing
+    [rad] and range [m], NaN inside a gap of a person's samples over ``GAP_STEPS`` steps (FORMATS.md: people.csv
+    samples each person at least every step; a longer gap is a spell away)."""
+    if run.people is None:
+        raise InputError("no people.csv: nobody to place", source=run.root)
+    return people_positions(run.people, steps_t, max_gap_s=GAP_STEPS * run.meta.step_s)
 
 
 def score_track(run: Interaction, track: PartnerTrack) -> PartnerScore:
@@ -25,8 +34,7 @@ def score_track(run: Interaction, track: PartnerTrack) -> PartnerScore:
         missing = "people.csv" if run.people is None else "labels.csv"
         raise InputError(f"no {missing}: nothing to score against", source=run.root)
     steps = run.steps_t
-    # FORMATS.md: people.csv samples each person at least every step; a longer gap is a spell away
-    ids, bearing, range_m = people_positions(run.people, steps, max_gap_s=GAP_STEPS * run.meta.step_s)
+    ids, bearing, range_m = scored_positions(run, steps)
     pb, ps = run.meta.cells.cell_of(bearing, range_m)
     labelers, M = label_matrix(run.labels, steps, run.meta.step_s)
     if len(labelers) < 2:
