@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+from scipy.stats import chi2
 
 from probdet._jit import twin
 from probdet.camera import HyperbolicMirror
@@ -22,15 +23,18 @@ from probdet.floor import (
     FloorColours,
     FloorDistanceTable,
     FloorLight,
+    FloorMotion,
     FloorParams,
     FreeSpace,
     RayGrid,
+    floor_motion_nonfloor,
     free_space_pixels,
     lit_floor_distance,
     scan_boundary,
     ward_floor_colours,
     window_rays,
 )
+from probdet.odometry import relative_motion
 from probdet.tracking import to_gray
 
 __all__ = ["FrameRecord", "FrontEnd", "circular_range_min"]
@@ -125,6 +129,9 @@ class FrontEnd:
         self._gain_sample: np.ndarray | None = None
         self.table: FloorDistanceTable | None = None
         self._clamp_maps: tuple[np.ndarray, np.ndarray] | None = None
+        self._floor_motion: FloorMotion | None = None  # params.motion_test: the grid's floor points
+        self._prev_bgr: np.ndarray | None = None  # ... and the last frame's colours
+        self._motion_gate = float(chi2.ppf(params.motion_test, 1)) if params.motion_test > 0 else np.inf
         self.records: deque[FrameRecord] = deque(maxlen=max(2, history))
 
     def learn(self, image: np.ndarray) -> FloorColours:
@@ -213,6 +220,10 @@ class FrontEnd:
             raise InputError(f"frame {frame.index}: expected 8-bit colour, got {frame.image.dtype}")
         gray = self.tracking_image(frame.image)
         dist = self.distance_codes(self._at_learnt_light(frame.image, gray))
+        if self.params.motion_test > 0:
+            if self.records:
+                dist = self._with_floor_motion(dist, sigma, gray, frame.image, np.asarray(frame.pose, dtype=float))
+            self._prev_bgr = frame.image
         uv, found = self.scan(dist, sigma)
         rec = FrameRecord(
             index=frame.index,
@@ -226,6 +237,38 @@ class FrontEnd:
         )
         self.records.append(rec)
         return rec
+
+    def _with_floor_motion(
+        self, dist: np.ndarray, sigma: np.ndarray, gray: np.ndarray, bgr: np.ndarray, pose: np.ndarray
+    ) -> np.ndarray:
+        """``dist`` (R, S) codes with the samples that fail the floor-motion test (``params.motion_test``,
+        :func:`probdet.floor.floor_motion_nonfloor`) set to the largest code: not floor at any threshold."""
+        prev = self.records[-1]
+        if self._floor_motion is None:
+            self._floor_motion = FloorMotion.build(self.camera, self.grid)
+            self._gain_sample = (
+                self._gain_sample if self._gain_sample is not None else gain_sample(self.camera, gray.shape)
+            )
+        b = scan_boundary(dist, self.table.threshold_codes(sigma), self.grid, p=self.params.p)
+        first = np.where(b.found, np.searchsorted(self.grid.radius_px, b.radius_px), dist.shape[1])
+        g = median_gain(prev.gray, gray, self._gain_sample)
+        moved = floor_motion_nonfloor(
+            self._floor_motion,
+            self.camera,
+            self.grid,
+            self._prev_bgr,
+            bgr,
+            prev.gray,
+            gray,
+            relative_motion(prev.pose, pose),
+            first,
+            threshold=self._motion_gate,
+            align_px=self.params.motion_align_px,
+            align_frac=self.params.motion_align_frac,
+            gain=g if np.isfinite(g) and g > 0 else 1.0,
+            light_ratio_max=self.params.motion_light_max,
+        )
+        return np.where(moved, np.uint8(255), dist)
 
     def _at_learnt_light(self, image: np.ndarray, gray: np.ndarray) -> np.ndarray:
         """``image`` divided by the global gain since the floor was learnt (``params.follow_gain``), else itself.

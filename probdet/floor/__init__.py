@@ -17,6 +17,7 @@ from probdet.floor.colours import FloorColours, FloorDistanceTable, floor_distan
 from probdet.floor.floor_params import FloorParams
 from probdet.floor.free_space import FreeSpace, free_space_pixels
 from probdet.floor.lighting import FloorLight, lit_floor_distance
+from probdet.floor.parallax import FloorMotion, floor_motion_nonfloor
 
 __all__ = [
     "FloorColours",
@@ -32,4 +33,6 @@ __all__ = [
     "free_space_pixels",
     "FloorLight",
     "lit_floor_distance",
+    "FloorMotion",
+    "floor_motion_nonfloor",
 ]

@@ -28,6 +28,12 @@ class FloorParams:
     # threshold (floor/robust_stats.py) [1]; 0: eq. 9's covariance as learned (the paper's)
     follow_gain: bool = False  # test each frame's colours divided by the global gain since the floor was learnt
     # (a change of light or exposure scales every floor colour); False: as the paper, against the first frame's
+    motion_test: float = 0.0  # confidence of the floor-motion test (floor/parallax.py): a sample whose grey level does
+    # not follow the floor's motion under odometry since the previous frame is not floor, beside eq. 9 [1]; 0: off
+    motion_align_px: float = 0.3  # that test's prediction error [px] ...
+    motion_align_frac: float = 0.05  # ... plus this share of the predicted image motion [1]
+    motion_light_max: float = 1.25  # the most a change of light brightens the floor between two frames [1]; a sample
+    # that keeps its colour's direction and is darker (a shadow) or at most this much brighter stays floor
 
     def __post_init__(self) -> None:
         if self.T_D <= 0 or self.T_N < 1 or self.p < 1 or not 8 <= self.n_rays <= 7200 or self.max_colour_data < 10:
@@ -38,6 +44,17 @@ class FloorParams:
         if not 0.5 < self.robust_h <= 1.0 or self.texture_support < 0:
             raise InputError(
                 f"need 0.5 < robust_h={self.robust_h} <= 1 and texture_support={self.texture_support} >= 0"
+            )
+        if not (
+            0.0 <= self.motion_test < 1.0
+            and self.motion_align_px >= 0
+            and 0.0 <= self.motion_align_frac <= 1.0
+            and 1.0 <= self.motion_light_max <= 20.0
+        ):
+            raise InputError(
+                f"need 0 <= motion_test={self.motion_test} < 1, motion_align_px={self.motion_align_px} >= 0, "
+                f"0 <= motion_align_frac={self.motion_align_frac} <= 1, "
+                f"1 <= motion_light_max={self.motion_light_max} <= 20"
             )
         if self.edge_margin_px < 0:
             raise InputError(f"edge_margin_px={self.edge_margin_px} must be >= 0")

@@ -1,0 +1,188 @@
+"""The floor's own motion: a ray sample that does not show the floor it showed a frame ago is not floor.
+
+Between two frames the odometry says how the floor moved relative to the robot (paper eq. 12), and
+the mirror (eq. 10) says where each floor point was imaged: every ray sample of the current frame,
+read as a floor point, has a predicted pixel in the previous frame. On the floor the two agree up to
+noise, the error of that prediction and a change of light. What fails is what covers or uncovers
+floor: a person who passes over it, and, while the robot moves, anything standing above the floor,
+whose image moves with another parallax (as in inverse-perspective obstacle detection). This is a
+floor model per position, the previous frame's: eq. 9 asks whether a colour is one of the floor's
+colours anywhere, so a person in the colour of one part of a patterned or glossy floor passes as
+floor over the other parts; this test sees them there. :func:`floor_motion_nonfloor` is the test, one
+vectorised pass over the ray grid.
+
+Two stages:
+
+1. The grey level: ``e = g_t(u) - k g_{t-1}(u')`` (``k`` the global gain between the frames) has
+   variance ``2 s_n^2 + |grad g|^2 (a_0^2 + (a_1 d)^2)``: the image noise ``s_n``, estimated per
+   frame from the flat samples before the colour boundary (robustly: the median), and the
+   prediction's error in pixels (``a_0``, plus ``a_1`` of the predicted image motion ``d``: odometry
+   and interpolation errors grow with it, as the static tracks' motion jitter does) turned into grey
+   levels by the image gradient. A sample whose ``e^2`` passes the chi-square gate fails.
+2. The light: a failing sample whose colour keeps the previous colour's direction and is darker, or
+   at most ``light_ratio_max`` brighter, is floor under other light (a shadow's edge, flicker, a
+   texture seen a fraction of a pixel off, which the floors of rooms have mostly in brightness).
+
+What it cannot see: an object whose colour has the direction of the floor's under it (a grey coat on
+a grey floor, unless much brighter), and the inside of a uniform object, which looks the same in
+both frames: a moving person fails at their leading and trailing edges. The trailing edge is floor
+the person uncovered, so the first failing sample on a ray can lie up to a frame's displacement
+nearer than the person (a "ghost"); where a strong shadow leaves the floor, the floor brightens
+beyond ``light_ratio_max`` and fails.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+from scipy.stats import chi2
+
+from probdet.camera import HyperbolicMirror
+from probdet.floor.boundary import RayGrid
+
+__all__ = ["FloorMotion", "floor_motion_nonfloor"]
+
+_CHI2_1_MEDIAN = 0.454936  # median of a chi-square variable of one degree of freedom
+_MIN_NOISE = 0.5  # the image noise is at least this [grey levels] (quantisation)
+_MIN_SAMPLES = 200  # fewer floor samples to estimate the noise from: assume the minimum
+_DARKEST = 0.05  # a change of light keeps at least this share of the floor's brightness [1]
+_SHADE_GATE = float(chi2.ppf(0.999, 2))  # the colour across the previous one, in noise units squared [1]
+
+
+@dataclass(frozen=True, slots=True)
+class FloorMotion:
+    """The ray grid's samples read as floor points, for :func:`floor_motion_nonfloor`.
+
+    Attributes
+    ----------
+    points_m : ndarray, shape (R, S, 2)
+        Floor point of each ray sample in the robot frame [m] (NaN where the sample sees no floor).
+    lo_px, hi_px : float
+        Image radii [px] within which a previous frame's pixel is read (the usable floor annulus,
+        less a pixel at each edge for the interpolation).
+    """
+
+    points_m: np.ndarray
+    lo_px: float
+    hi_px: float
+
+    @classmethod
+    def build(cls, camera: HyperbolicMirror, grid: RayGrid) -> FloorMotion:
+        """The floor points of ``grid``'s samples through ``camera``."""
+        uv = np.stack([grid.map_u, grid.map_v], axis=-1).reshape(-1, 2).astype(float)
+        pts = camera.floor_point(uv).points_robot_m.reshape(grid.map_u.shape + (2,))
+        return cls(points_m=pts, lo_px=float(camera.r_min_px) + 1.0, hi_px=float(camera.floor_r_max_px) - 1.0)
+
+
+def floor_motion_nonfloor(
+    fm: FloorMotion,
+    camera: HyperbolicMirror,
+    grid: RayGrid,
+    prev_bgr: np.ndarray,
+    bgr: np.ndarray,
+    prev_gray: np.ndarray,
+    gray: np.ndarray,
+    motion: np.ndarray,
+    floor_until: np.ndarray,
+    *,
+    threshold: float,
+    align_px: float = 0.3,
+    align_frac: float = 0.05,
+    gain: float = 1.0,
+    light_ratio_max: float = 1.25,
+) -> np.ndarray:
+    """Ray samples (R, S) whose grey level does not follow the floor's motion since the previous frame.
+
+    Parameters
+    ----------
+    fm : FloorMotion
+        The grid's floor points (:meth:`FloorMotion.build`).
+    camera : HyperbolicMirror
+    grid : RayGrid
+    prev_bgr, bgr : ndarray, shape (H, W, 3), uint8
+        The previous and the current colour image.
+    prev_gray, gray : ndarray, shape (H, W), uint8
+        Their grey images.
+    motion : ndarray, shape (3,)
+        (dX [m], dY [m], dTheta [rad]) of eq. 12 from the previous frame to this one
+        (:func:`probdet.odometry.relative_motion`).
+    floor_until : ndarray of int, shape (R,)
+        Per ray, the sample index up to which the colour test found floor: the samples that
+        estimate the image noise.
+    threshold : float
+        Squared normalised residual beyond which a sample is not floor (a chi-square quantile of
+        one degree of freedom) [1].
+    align_px, align_frac : float
+        The prediction's error [px]: ``align_px`` plus ``align_frac`` of the predicted image motion.
+    gain : float
+        The global gain from the previous frame to this one [1].
+    light_ratio_max : float
+        The most a change of light may brighten a sample between the frames and leave it floor [1]
+        (darkening of any depth is a shadow's edge).
+
+    Returns
+    -------
+    ndarray of bool, shape (R, S)
+        True where the sample is not floor; False where it is, or where the previous frame did not
+        image its floor point (outside the annulus, or no floor point at all).
+    """
+    dx, dy, dth = (float(v) for v in motion)
+    c, s = np.cos(dth), np.sin(dth)
+    x1 = fm.points_m[..., 0] - dx  # eq. 12 inverted: X_{t-1} = R(-dTheta) (X_t - d)
+    y1 = fm.points_m[..., 1] - dy
+    prev_pts = np.stack([c * x1 + s * y1, -s * x1 + c * y1], axis=-1)
+    shape = prev_pts.shape[:2]
+    uv0 = camera.project(prev_pts.reshape(-1, 2)).reshape(shape + (2,))
+    r0 = np.hypot(uv0[..., 0] - camera.cx, uv0[..., 1] - camera.cy)
+    with np.errstate(invalid="ignore"):
+        seen = (r0 >= fm.lo_px) & (r0 <= fm.hi_px)
+    mu = np.where(seen, uv0[..., 0], -10.0).astype(np.float32)
+    mv = np.where(seen, uv0[..., 1], -10.0).astype(np.float32)
+    g0 = prev_gray.astype(np.float32) * np.float32(gain)
+    gx = cv2.Sobel(g0, cv2.CV_32F, 1, 0, ksize=3, scale=0.125)
+    gy = cv2.Sobel(g0, cv2.CV_32F, 0, 1, ksize=3, scale=0.125)
+    warp = lambda img: cv2.remap(img, mu, mv, interpolation=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)  # noqa: E731
+    g1 = grid.sample(gray.astype(np.float32))
+    g0w = warp(g0)
+    e = g1 - g0w
+    grad2 = warp(gx) ** 2 + warp(gy) ** 2
+    d = np.hypot(grid.map_u - mu, grid.map_v - mv)
+    align2 = align_px**2 + (align_frac * d) ** 2
+    # the image noise, from the samples the colour test calls floor (the median of chi-square-1 residuals)
+    before = np.arange(shape[1])[None, :] < np.asarray(floor_until)[:, None]
+    ref = before & seen & (grad2 * align2 < 1.0)  # flat enough that the noise dominates
+    if ref.sum() >= _MIN_SAMPLES:
+        noise2 = max(float(np.median(e[ref] ** 2)) / _CHI2_1_MEDIAN / 2.0, _MIN_NOISE**2)
+    else:
+        noise2 = _MIN_NOISE**2
+    var = 2.0 * noise2 + grad2 * align2
+    failed = seen & (e * e > threshold * var)
+    if failed.any():
+        c1 = grid.sample(bgr.astype(np.float32))
+        c0 = warp(prev_bgr.astype(np.float32) * np.float32(gain))
+        failed &= ~_light_changed(c1, c0, var, failed, light_ratio_max, _SHADE_GATE)
+    return failed
+
+
+def _light_changed(
+    c1: np.ndarray, c0: np.ndarray, var: np.ndarray, where: np.ndarray, ratio_max: float, threshold: float
+) -> np.ndarray:
+    """Samples (R, S) of ``where`` that show the previous floor colour under another amount of light.
+
+    A shadow's edge passing over the floor, flicker or a change of exposure scale every channel of
+    the floor's colour by one factor ``k`` and keep its direction (white light). ``c1`` and ``c0``
+    (R, S, 3) are the current colours and the previous ones at the floor's predicted pixels: the
+    sample is floor under other light when ``k`` lies in ``(0.05, ratio_max]`` and the part of
+    ``c1`` across ``c0`` is noise (two degrees of freedom of variance ``var`` (R, S) each, under the
+    chi-square quantile ``threshold``).
+    """
+    out = np.zeros(where.shape, dtype=bool)
+    idx = np.nonzero(where)
+    a, b = c1[idx].astype(np.float64), c0[idx].astype(np.float64)
+    bb = np.maximum(np.einsum("ni,ni->n", b, b), 1.0)
+    k = np.einsum("ni,ni->n", a, b) / bb
+    across = np.einsum("ni,ni->n", a, a) - k * k * bb
+    out[idx] = (k > _DARKEST) & (k <= ratio_max) & (across < threshold * var[idx])
+    return out

@@ -1,0 +1,155 @@
+"""The floor-motion test (probdet/floor/parallax.py) on floors rendered through the mirror.
+
+Each image is made by reading every pixel as a floor point (the exact inverse of eq. 10) and
+painting the floor there in the world frame: tiles of two colours with a finer brightness texture.
+A static floor moves in the image exactly as odometry says; a patch of one tile colour moved over
+the other tiles does not (the colour test cannot see it: its colour is a floor colour); a shadow
+scales the floor's colour and keeps its direction, so it stays floor.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.stats import chi2
+
+from probdet.detectors.base import Frame
+from probdet.detectors.frontend import FrontEnd
+from probdet.errors import InputError
+from probdet.floor import FloorMotion, FloorParams, FreeSpace, RayGrid, floor_motion_nonfloor
+from probdet.odometry import relative_motion
+from probdet.tracking import to_gray
+
+GATE = float(chi2.ppf(0.999, 1))
+TILE_A = np.array([150.0, 118.0, 96.0])  # two tile colours (BGR), 0.5 m squares
+TILE_B = np.array([96.0, 124.0, 158.0])
+TILE_M = 0.5
+
+
+def _texture(xy_world: np.ndarray) -> np.ndarray:
+    """A smooth two-scale texture of the floor, (N,) in [-1, 1], at world points (N, 2) [m]."""
+    x, y = xy_world[:, 0], xy_world[:, 1]
+    return 0.6 * np.sin(9.0 * x + 2.0 * np.sin(4.0 * y)) * np.cos(7.0 * y) + 0.4 * np.sin(23.0 * x - 17.0 * y)
+
+
+def _render(camera, pose, *, patch=None, shadow=None, rng=None, supersample: int = 4) -> np.ndarray:
+    """The floor seen from robot pose (x, y, theta) [m, rad], (H, W, 3) uint8.
+
+    Each pixel averages ``supersample``^2 rays over its area (a camera integrates its pixel, so a
+    tile's edge is not aliased). ``patch`` (centre (2,), radius [m], bgr (3,)) paints a flat disc
+    of one colour on the floor; ``shadow`` (centre (2,), radius [m], factor) scales the floor's
+    colour inside a disc.
+    """
+    h, w = int(round(2 * camera.cy)), int(round(2 * camera.cx))
+    n = supersample
+    v, u = np.mgrid[0 : h * n, 0 : w * n]
+    uv = (np.stack([u.ravel(), v.ravel()], axis=1) + 0.5) / n - 0.5
+    fp = camera.floor_point(uv)
+    c, s = np.cos(pose[2]), np.sin(pose[2])
+    p = np.nan_to_num(fp.points_robot_m)
+    world = np.stack([pose[0] + c * p[:, 0] - s * p[:, 1], pose[1] + s * p[:, 0] + c * p[:, 1]], axis=1)
+    tile = (np.floor(world[:, 0] / TILE_M) + np.floor(world[:, 1] / TILE_M)) % 2 == 0
+    img = np.where(tile[:, None], TILE_A, TILE_B) * (1.0 + 0.1 * _texture(world)[:, None])
+    if patch is not None:
+        img[np.hypot(*(world - patch[0]).T) < patch[1]] = patch[2]
+    if shadow is not None:
+        img[np.hypot(*(world - shadow[0]).T) < shadow[1]] *= shadow[2]
+    img[~fp.valid] = 0.0
+    img = img.reshape(h, n, w, n, 3).mean(axis=(1, 3))
+    if rng is not None:
+        img = img + rng.normal(0.0, 1.5, img.shape)
+    return np.clip(np.rint(img), 0, 255).astype(np.uint8)
+
+
+def _test(camera, pose0, pose1, img0, img1):
+    grid = RayGrid.build(camera)
+    fm = FloorMotion.build(camera, grid)
+    until = np.full(len(grid.angle_rad), grid.radius_px.size)
+    out = floor_motion_nonfloor(
+        fm, camera, grid, img0, img1, to_gray(img0), to_gray(img1), relative_motion(pose0, pose1), until, threshold=GATE
+    )
+    return grid, fm, out
+
+
+POSE0 = np.array([0.0, 0.0, 0.0])
+POSE1 = np.array([0.03, 0.01, 0.04])  # 3 cm forward, 1 cm left, 2.3 degrees of turn
+
+
+def test_static_floor_follows_odometry(camera, rng):
+    img0 = _render(camera, POSE0, rng=rng)
+    img1 = _render(camera, POSE1, rng=rng)
+    _, fm, out = _test(camera, POSE0, POSE1, img0, img1)
+    tested = np.isfinite(fm.points_m[..., 0]).sum()
+    assert out.sum() < 0.002 * tested  # the false-alarm rate of a 0.999 gate, and interpolation
+
+
+def test_wrong_odometry_is_seen(camera, rng):
+    """The same images with the turn left out: the floor no longer follows the step."""
+    img0 = _render(camera, POSE0, rng=rng)
+    img1 = _render(camera, POSE1, rng=rng)
+    _, fm, out = _test(camera, POSE0, np.array([0.03, 0.01, 0.0]), img0, img1)
+    tested = np.isfinite(fm.points_m[..., 0]).sum()
+    assert out.sum() > 0.05 * tested
+
+
+def test_floor_coloured_patch_that_moves_is_found(camera, rng):
+    """A disc of one tile's colour, 0.24 m across, moved 0.2 m over the other tiles (2 m/s for 0.1 s)."""
+    centre0, centre1 = np.array([1.15, 0.75]), np.array([1.33, 0.75])  # inside one B tile
+    img0 = _render(camera, POSE0, patch=(centre0, 0.12, TILE_A), rng=rng)
+    img1 = _render(camera, POSE1, patch=(centre1, 0.12, TILE_A), rng=rng)
+    grid, fm, out = _test(camera, POSE0, POSE1, img0, img1)
+    world = fm.points_m.copy()  # robot frame at POSE1 to world
+    c, s = np.cos(POSE1[2]), np.sin(POSE1[2])
+    wx = POSE1[0] + c * world[..., 0] - s * world[..., 1]
+    wy = POSE1[1] + s * world[..., 0] + c * world[..., 1]
+    # the patch's leading edge: patch now, B tile before (its inside is the patch in both frames)
+    on_patch = (np.hypot(wx - centre1[0], wy - centre1[1]) < 0.1) & (np.hypot(wx - centre0[0], wy - centre0[1]) > 0.14)
+    away = np.hypot(wx - centre1[0], wy - centre1[1]) > 0.4
+    assert on_patch.sum() >= 5
+    assert out[on_patch].mean() > 0.5  # the patch hides the floor that was there
+    assert out[away & np.isfinite(wx)].mean() < 0.002
+
+
+def test_shadow_arriving_is_floor(camera, rng):
+    """A shadow (the floor's colour scaled by 0.4) that spreads from 0.2 to 0.35 m stays floor.
+
+    (Where a shadow leaves, the floor brightens 2.5 times, beyond ``motion_light_max``, and is not
+    floor to the test: the rule is asymmetric, see the module's docstring.)
+    """
+    img0 = _render(camera, POSE0, shadow=(np.array([1.0, -0.6]), 0.2, 0.4), rng=rng)
+    img1 = _render(camera, POSE1, shadow=(np.array([1.0, -0.6]), 0.35, 0.4), rng=rng)
+    _, fm, out = _test(camera, POSE0, POSE1, img0, img1)
+    tested = np.isfinite(fm.points_m[..., 0]).sum()
+    assert out.sum() < 0.002 * tested
+
+
+def test_front_end_marks_what_the_colour_test_misses(camera, rng):
+    """Through the front end the moved floor-coloured patch becomes a boundary; without the test it does not."""
+    free = FreeSpace(x=(-1.0, 1.0), y=(-1.0, 1.0))  # both tiles: both are floor colours
+    centre0, centre1 = np.array([1.15, 0.75]), np.array([1.33, 0.75])
+    frames = [
+        Frame(index=0, t=0.0, image=_render(camera, POSE0, patch=(centre0, 0.12, TILE_A), rng=rng), pose=POSE0),
+        Frame(index=1, t=0.1, image=_render(camera, POSE1, patch=(centre1, 0.12, TILE_A), rng=rng), pose=POSE1),
+    ]
+    c, s = np.cos(POSE1[2]), np.sin(POSE1[2])
+    to_robot = lambda xy: np.array([[c, s], [-s, c]]) @ (xy - POSE1[:2])  # noqa: E731
+    found = {}
+    for test in (0.0, 0.999):
+        front = FrontEnd(camera, FloorParams(motion_test=test), free, history=3)
+        sigma = np.full(360, 8.0)
+        for f in frames:
+            rec = front.observe(f, sigma)
+        pts = rec.points_m[rec.found]
+        # where the patch is, or was a frame ago (a two-frame test also sees the floor it uncovered)
+        near = np.minimum(*(np.hypot(*(pts - to_robot(x)).T) for x in (centre0, centre1))) < 0.15
+        found[test] = int(near.sum())
+    assert found[0.0] == 0
+    assert found[0.999] >= 3
+
+
+@pytest.mark.parametrize(
+    "bad", [{"motion_test": 1.0}, {"motion_test": -0.1}, {"motion_align_px": -1.0}, {"motion_light_max": 0.5}]
+)
+def test_bad_parameters_are_refused(bad):
+    with pytest.raises(InputError, match="motion"):
+        FloorParams(**bad)
