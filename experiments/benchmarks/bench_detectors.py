@@ -13,6 +13,7 @@ the cores go to sequences in parallel) and with OpenCV's default thread pool (``
 from __future__ import annotations
 
 import argparse
+import json
 import tempfile
 import time
 from pathlib import Path
@@ -54,7 +55,23 @@ def main() -> None:
     ap.add_argument(
         "--threads", default="1,0", help="OpenCV thread counts to measure, comma-separated (0: OpenCV's default)"
     )
+    ap.add_argument(
+        "--variant",
+        action="append",
+        default=[],
+        metavar="LABEL=JSON",
+        help="also time the probabilistic method with these parameters, under LABEL "
+        '(e.g. motion=\'{"floor": {"motion_test": 0.999}}\'); repeatable',
+    )
     args = ap.parse_args()
+    args.variants = {}
+    for v in args.variant:
+        label, _, params = v.partition("=")
+        try:
+            args.variants[label] = json.loads(params)
+        except json.JSONDecodeError as exc:
+            ap.error(f"--variant {label}: not JSON: {exc}")
+    args.methods = ",".join([args.methods, *args.variants])
     default_threads = cv2.getNumThreads()
     with tempfile.TemporaryDirectory() as tmp:
         seq = read_sequence(SCENARIOS[args.scenario](args.seed, Path(tmp) / "seq"))
@@ -91,15 +108,21 @@ def measure(args: argparse.Namespace, seq, frames: list[Frame]) -> None:
     spent = timed_lk()
     print(f"  Lucas-Kanade of 360 points, forward-backward: {lk360:.2f} ms (budget for the rest: {lk360 / 4:.2f} ms)")
     methods = args.methods.split(",")
+
+    def build(label: str):
+        if label in args.variants:
+            return make_detector("probabilistic", seq.camera, args.variants[label], free_space=seq.free_space)
+        return make_detector(label, seq.camera, {}, free_space=seq.free_space)
+
     for method in methods:  # compile and load what each method compiles before anything is timed
-        det = make_detector(method, seq.camera, {}, free_space=seq.free_space)
+        det = build(method)
         for f in frames[:30]:
             det.step(f)
     runs = {m: [] for m in methods}
     lk_share = {m: [] for m in methods}
     for _ in range(args.repeats):  # the methods take turns, so that a slow spell of the machine hits all
         for method in methods:
-            det = make_detector(method, seq.camera, {}, free_space=seq.free_space)
+            det = build(method)
             det.step(frames[0])  # floor learning happens once, on the first frame
             spent[0] = 0.0
             t0 = time.perf_counter()
@@ -125,6 +148,13 @@ def measure(args: argparse.Namespace, seq, frames: list[Frame]) -> None:
             f"(the ratio within each turn: median {np.median(ratios):.2f}, range {ratios.min():.2f}-"
             f"{ratios.max():.2f})"
         )
+    for label in args.variants:
+        if "paper" in per_frame:
+            ratios = np.array(runs[label]) / np.array(runs["paper"])
+            print(
+                f"  {label} / paper per-frame time: {per_frame[label] / per_frame['paper']:.2f} "
+                f"(the ratio within each turn: median {np.median(ratios):.2f})"
+            )
     if "paper" in per_frame:
         stage_split(args, seq, frames, lk360)
 

@@ -47,6 +47,7 @@ __all__ = ["FloorMotion", "floor_motion_nonfloor"]
 _CHI2_1_MEDIAN = 0.454936  # median of a chi-square variable of one degree of freedom
 _MIN_NOISE = 0.5  # the image noise is at least this [grey levels] (quantisation)
 _MIN_SAMPLES = 200  # fewer floor samples to estimate the noise from: assume the minimum
+_ROW = 4096  # points per row of the sampling maps [1]
 _DARKEST = 0.05  # a change of light keeps at least this share of the floor's brightness [1]
 _SHADE_GATE = float(chi2.ppf(0.999, 2))  # the colour across the previous one, in noise units squared [1]
 
@@ -109,8 +110,9 @@ def floor_motion_nonfloor(
         (dX [m], dY [m], dTheta [rad]) of eq. 12 from the previous frame to this one
         (:func:`probdet.odometry.relative_motion`).
     floor_until : ndarray of int, shape (R,)
-        Per ray, the sample index up to which the colour test found floor: the samples that
-        estimate the image noise.
+        Per ray, the index of the first sample the colour test calls a boundary (S where none): only
+        the samples before it are tested (the others cannot move the ray's first boundary nearer),
+        and they estimate the image noise.
     threshold : float
         Squared normalised residual beyond which a sample is not floor (a chi-square quantile of
         one degree of freedom) [1].
@@ -125,64 +127,78 @@ def floor_motion_nonfloor(
     Returns
     -------
     ndarray of bool, shape (R, S)
-        True where the sample is not floor; False where it is, or where the previous frame did not
-        image its floor point (outside the annulus, or no floor point at all).
+        True where a tested sample is not floor; False where it is, where it was not tested, or where
+        the previous frame did not image its floor point (outside the annulus, or no floor point).
     """
+    R, S = grid.map_u.shape
+    out = np.zeros((R, S), dtype=bool)
+    # only the samples before the colour boundary can move a ray's first boundary: test those alone
+    before = (np.arange(S)[None, :] < np.asarray(floor_until)[:, None]) & np.isfinite(fm.points_m[..., 0])
+    rows, cols = np.nonzero(before)
+    if rows.size == 0:
+        return out
     dx, dy, dth = (float(v) for v in motion)
     c, s = np.cos(dth), np.sin(dth)
-    x1 = fm.points_m[..., 0] - dx  # eq. 12 inverted: X_{t-1} = R(-dTheta) (X_t - d)
-    y1 = fm.points_m[..., 1] - dy
-    prev_pts = np.stack([c * x1 + s * y1, -s * x1 + c * y1], axis=-1)
-    shape = prev_pts.shape[:2]
-    uv0 = camera.project(prev_pts.reshape(-1, 2)).reshape(shape + (2,))
-    r0 = np.hypot(uv0[..., 0] - camera.cx, uv0[..., 1] - camera.cy)
+    x1 = fm.points_m[rows, cols, 0] - dx  # eq. 12 inverted: X_{t-1} = R(-dTheta) (X_t - d)
+    y1 = fm.points_m[rows, cols, 1] - dy
+    uv0 = camera.project(np.stack([c * x1 + s * y1, -s * x1 + c * y1], axis=1))
+    r0 = np.hypot(uv0[:, 0] - camera.cx, uv0[:, 1] - camera.cy)
     with np.errstate(invalid="ignore"):
         seen = (r0 >= fm.lo_px) & (r0 <= fm.hi_px)
-    mu = np.where(seen, uv0[..., 0], -10.0).astype(np.float32)
-    mv = np.where(seen, uv0[..., 1], -10.0).astype(np.float32)
+    rows, cols, uv0 = rows[seen], cols[seen], uv0[seen]
+    if rows.size == 0:
+        return out
+    u1, v1 = grid.map_u[rows, cols], grid.map_v[rows, cols]
+    u0, v0 = uv0[:, 0].astype(np.float32), uv0[:, 1].astype(np.float32)
+
+    def at(img: np.ndarray, mu: np.ndarray, mv: np.ndarray) -> np.ndarray:
+        """Bilinear samples (N,) or (N, C) of ``img`` at the pixels ``mu``, ``mv`` (N,) float32.
+
+        OpenCV's maps are images of under 32767 columns: the points go in rows of ``_ROW``.
+        """
+        n = mu.size
+        rows_ = -(-n // _ROW)
+        pad = rows_ * _ROW - n
+        mx = np.pad(mu, (0, pad)).reshape(rows_, _ROW)
+        my = np.pad(mv, (0, pad)).reshape(rows_, _ROW)
+        got = cv2.remap(img, mx, my, interpolation=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        return got.reshape((rows_ * _ROW,) + img.shape[2:])[:n]
+
     g0 = prev_gray.astype(np.float32) * np.float32(gain)
     gx = cv2.Sobel(g0, cv2.CV_32F, 1, 0, ksize=3, scale=0.125)
     gy = cv2.Sobel(g0, cv2.CV_32F, 0, 1, ksize=3, scale=0.125)
-    warp = lambda img: cv2.remap(img, mu, mv, interpolation=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)  # noqa: E731
-    g1 = grid.sample(gray.astype(np.float32))
-    g0w = warp(g0)
-    e = g1 - g0w
-    grad2 = warp(gx) ** 2 + warp(gy) ** 2
-    d = np.hypot(grid.map_u - mu, grid.map_v - mv)
+    e = at(gray.astype(np.float32), u1, v1) - at(g0, u0, v0)
+    grad2 = at(gx, u0, v0) ** 2 + at(gy, u0, v0) ** 2
+    d = np.hypot(u1 - u0, v1 - v0)
     align2 = align_px**2 + (align_frac * d) ** 2
-    # the image noise, from the samples the colour test calls floor (the median of chi-square-1 residuals)
-    before = np.arange(shape[1])[None, :] < np.asarray(floor_until)[:, None]
-    ref = before & seen & (grad2 * align2 < 1.0)  # flat enough that the noise dominates
+    # the image noise, from the flat samples (the median of chi-square-1 residuals)
+    ref = grad2 * align2 < 1.0  # flat enough that the noise dominates
     if ref.sum() >= _MIN_SAMPLES:
         noise2 = max(float(np.median(e[ref] ** 2)) / _CHI2_1_MEDIAN / 2.0, _MIN_NOISE**2)
     else:
         noise2 = _MIN_NOISE**2
     var = 2.0 * noise2 + grad2 * align2
-    failed = seen & (e * e > threshold * var)
-    if failed.any():
-        c1 = grid.sample(bgr.astype(np.float32))
-        c0 = warp(prev_bgr.astype(np.float32) * np.float32(gain))
-        failed &= ~_light_changed(c1, c0, var, failed, light_ratio_max, _SHADE_GATE)
-    return failed
+    failed = np.flatnonzero(e * e > threshold * var)
+    if failed.size:
+        c1 = at(bgr.astype(np.float32), u1[failed], v1[failed])
+        c0 = at(prev_bgr.astype(np.float32) * np.float32(gain), u0[failed], v0[failed])
+        failed = failed[~_light_changed(c1, c0, var[failed], light_ratio_max, _SHADE_GATE)]
+    out[rows[failed], cols[failed]] = True
+    return out
 
 
-def _light_changed(
-    c1: np.ndarray, c0: np.ndarray, var: np.ndarray, where: np.ndarray, ratio_max: float, threshold: float
-) -> np.ndarray:
-    """Samples (R, S) of ``where`` that show the previous floor colour under another amount of light.
+def _light_changed(c1: np.ndarray, c0: np.ndarray, var: np.ndarray, ratio_max: float, threshold: float) -> np.ndarray:
+    """Samples (N,) that show the previous floor colour under another amount of light.
 
     A shadow's edge passing over the floor, flicker or a change of exposure scale every channel of
     the floor's colour by one factor ``k`` and keep its direction (white light). ``c1`` and ``c0``
-    (R, S, 3) are the current colours and the previous ones at the floor's predicted pixels: the
+    (N, 3) are the current colours and the previous ones at the floor's predicted pixels: the
     sample is floor under other light when ``k`` lies in ``(0.05, ratio_max]`` and the part of
-    ``c1`` across ``c0`` is noise (two degrees of freedom of variance ``var`` (R, S) each, under the
+    ``c1`` across ``c0`` is noise (two degrees of freedom of variance ``var`` (N,) each, under the
     chi-square quantile ``threshold``).
     """
-    out = np.zeros(where.shape, dtype=bool)
-    idx = np.nonzero(where)
-    a, b = c1[idx].astype(np.float64), c0[idx].astype(np.float64)
+    a, b = c1.astype(np.float64), c0.astype(np.float64)
     bb = np.maximum(np.einsum("ni,ni->n", b, b), 1.0)
     k = np.einsum("ni,ni->n", a, b) / bb
     across = np.einsum("ni,ni->n", a, a) - k * k * bb
-    out[idx] = (k > _DARKEST) & (k <= ratio_max) & (across < threshold * var[idx])
-    return out
+    return (k > _DARKEST) & (k <= ratio_max) & (across < threshold * var)
