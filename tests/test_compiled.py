@@ -51,7 +51,9 @@ def test_each_dispatch_point_runs_the_compiled_twin():
     import probdet.detectors.frontend as frontend_mod
     import probdet.detectors.gain as gain_mod
     import probdet.detectors.probabilistic.tracks as tracks_mod
+    import probdet.floor.parallax as parallax_mod
     import probdet.tracking as tracking_mod
+    from probdet.floor import _parallax_compiled
 
     assert camera_mod._project_floor is _camera_compiled.project_floor
     assert camera_mod._floor_point is _camera_compiled.floor_point
@@ -64,6 +66,7 @@ def test_each_dispatch_point_runs_the_compiled_twin():
     assert noise._finite_median is _noise_compiled.finite_median
     assert tracks_mod._nearest_donor is _tracks_compiled.nearest_donor
     assert gain_mod._median_gain is _gain_compiled.median_gain
+    assert parallax_mod._residuals is _parallax_compiled.residuals
 
 
 def test_window_tensor_equals_the_numpy_form_inside_and_at_the_edges(rng):

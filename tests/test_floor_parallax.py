@@ -13,10 +13,11 @@ import numpy as np
 import pytest
 from scipy.stats import chi2
 
+from probdet._jit import numba_available
 from probdet.detectors.base import Frame
 from probdet.detectors.frontend import FrontEnd
 from probdet.errors import InputError
-from probdet.floor import FloorMotion, FloorParams, FreeSpace, RayGrid, floor_motion_nonfloor
+from probdet.floor import FloorMotion, FloorParams, FreeSpace, RayGrid, floor_motion_nonfloor, parallax
 from probdet.odometry import relative_motion
 from probdet.tracking import to_gray
 
@@ -153,3 +154,36 @@ def test_front_end_marks_what_the_colour_test_misses(camera, rng):
 def test_bad_parameters_are_refused(bad):
     with pytest.raises(InputError, match="motion"):
         FloorParams(**bad)
+
+
+def test_bilinear_is_exact_on_a_plane_and_clamps_at_the_border():
+    """On a plane a + b u + c v the bilinear interpolant is exact, and its slope is (b, c)."""
+    v, u = np.mgrid[0:40, 0:50].astype(float)
+    img = 3.0 + 0.5 * u - 0.25 * v
+    uv = np.array([[10.3, 7.6], [0.0, 0.0], [48.99, 38.5], [60.0, -5.0]])
+    got = parallax.bilinear(img, uv)
+    clamped = np.clip(uv, 0.0, [49.0, 39.0])
+    np.testing.assert_allclose(got, 3.0 + 0.5 * clamped[:, 0] - 0.25 * clamped[:, 1], atol=1e-12)
+    g, du, dv = parallax._bilinear_slope(img, uv[:3])
+    np.testing.assert_allclose(g, got[:3], atol=1e-12)
+    np.testing.assert_allclose(du, 0.5, atol=1e-12)
+    np.testing.assert_allclose(dv, -0.25, atol=1e-12)
+
+
+@pytest.mark.skipif(not numba_available(), reason="numba is not installed: only the numpy form runs")
+def test_compiled_residuals_equal_the_numpy_form(camera, rng):
+    """The per-sample kernel's compiled twin gives the numpy form's samples, in its order, to rounding."""
+    from probdet.floor import _parallax_compiled
+
+    img0 = to_gray(_render(camera, POSE0, rng=rng))
+    img1 = to_gray(_render(camera, POSE1, rng=rng))
+    grid = RayGrid.build(camera)
+    fm = FloorMotion.build(camera, grid)
+    until = rng.integers(0, grid.radius_px.size + 1, len(grid.angle_rad)).astype(np.intp)
+    args = (fm.points_m, until, grid.map_u, grid.map_v, relative_motion(POSE0, POSE1),
+            parallax._mirror_constants(camera), fm.lo_px, fm.hi_px, img1, img0, 1.07, 0.3, 0.05)  # fmt: skip
+    want = parallax._residuals_numpy(*args)
+    got = _parallax_compiled.residuals(*args)
+    assert want[0].size > 1000
+    for w, g in zip(want, got, strict=True):
+        np.testing.assert_allclose(g, w, rtol=1e-12, atol=1e-9)

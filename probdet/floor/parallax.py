@@ -35,19 +35,19 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import cv2
 import numpy as np
 from scipy.stats import chi2
 
+from probdet._jit import twin
 from probdet.camera import HyperbolicMirror
+from probdet.floor import _parallax_compiled
 from probdet.floor.boundary import RayGrid
 
-__all__ = ["FloorMotion", "floor_motion_nonfloor"]
+__all__ = ["FloorMotion", "floor_motion_nonfloor", "bilinear"]
 
 _CHI2_1_MEDIAN = 0.454936  # median of a chi-square variable of one degree of freedom
 _MIN_NOISE = 0.5  # the image noise is at least this [grey levels] (quantisation)
 _MIN_SAMPLES = 200  # fewer floor samples to estimate the noise from: assume the minimum
-_ROW = 4096  # points per row of the sampling maps [1]
 _DARKEST = 0.05  # a change of light keeps at least this share of the floor's brightness [1]
 _SHADE_GATE = float(chi2.ppf(0.999, 2))  # the colour across the previous one, in noise units squared [1]
 
@@ -132,59 +132,134 @@ def floor_motion_nonfloor(
     """
     R, S = grid.map_u.shape
     out = np.zeros((R, S), dtype=bool)
-    # only the samples before the colour boundary can move a ray's first boundary: test those alone
-    before = (np.arange(S)[None, :] < np.asarray(floor_until)[:, None]) & np.isfinite(fm.points_m[..., 0])
-    rows, cols = np.nonzero(before)
+    rows, cols, uv0, e, spread2 = _residuals(
+        fm.points_m,
+        np.ascontiguousarray(floor_until, dtype=np.intp),
+        grid.map_u,
+        grid.map_v,
+        np.asarray(motion, dtype=float),
+        _mirror_constants(camera),
+        fm.lo_px,
+        fm.hi_px,
+        gray,
+        prev_gray,
+        float(gain),
+        float(align_px),
+        float(align_frac),
+    )
     if rows.size == 0:
         return out
-    dx, dy, dth = (float(v) for v in motion)
-    c, s = np.cos(dth), np.sin(dth)
-    x1 = fm.points_m[rows, cols, 0] - dx  # eq. 12 inverted: X_{t-1} = R(-dTheta) (X_t - d)
-    y1 = fm.points_m[rows, cols, 1] - dy
-    uv0 = camera.project(np.stack([c * x1 + s * y1, -s * x1 + c * y1], axis=1))
-    r0 = np.hypot(uv0[:, 0] - camera.cx, uv0[:, 1] - camera.cy)
-    with np.errstate(invalid="ignore"):
-        seen = (r0 >= fm.lo_px) & (r0 <= fm.hi_px)
-    rows, cols, uv0 = rows[seen], cols[seen], uv0[seen]
-    if rows.size == 0:
-        return out
-    u1, v1 = grid.map_u[rows, cols], grid.map_v[rows, cols]
-    u0, v0 = uv0[:, 0].astype(np.float32), uv0[:, 1].astype(np.float32)
-
-    def at(img: np.ndarray, mu: np.ndarray, mv: np.ndarray) -> np.ndarray:
-        """Bilinear samples (N,) or (N, C) of ``img`` at the pixels ``mu``, ``mv`` (N,) float32.
-
-        OpenCV's maps are images of under 32767 columns: the points go in rows of ``_ROW``.
-        """
-        n = mu.size
-        rows_ = -(-n // _ROW)
-        pad = rows_ * _ROW - n
-        mx = np.pad(mu, (0, pad)).reshape(rows_, _ROW)
-        my = np.pad(mv, (0, pad)).reshape(rows_, _ROW)
-        got = cv2.remap(img, mx, my, interpolation=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-        return got.reshape((rows_ * _ROW,) + img.shape[2:])[:n]
-
-    g0 = prev_gray.astype(np.float32) * np.float32(gain)
-    gx = cv2.Sobel(g0, cv2.CV_32F, 1, 0, ksize=3, scale=0.125)
-    gy = cv2.Sobel(g0, cv2.CV_32F, 0, 1, ksize=3, scale=0.125)
-    e = at(gray.astype(np.float32), u1, v1) - at(g0, u0, v0)
-    grad2 = at(gx, u0, v0) ** 2 + at(gy, u0, v0) ** 2
-    d = np.hypot(u1 - u0, v1 - v0)
-    align2 = align_px**2 + (align_frac * d) ** 2
     # the image noise, from the flat samples (the median of chi-square-1 residuals)
-    ref = grad2 * align2 < 1.0  # flat enough that the noise dominates
+    ref = spread2 < 1.0  # flat enough that the noise dominates
     if ref.sum() >= _MIN_SAMPLES:
         noise2 = max(float(np.median(e[ref] ** 2)) / _CHI2_1_MEDIAN / 2.0, _MIN_NOISE**2)
     else:
         noise2 = _MIN_NOISE**2
-    var = 2.0 * noise2 + grad2 * align2
+    var = 2.0 * noise2 + spread2
     failed = np.flatnonzero(e * e > threshold * var)
     if failed.size:
-        c1 = at(bgr.astype(np.float32), u1[failed], v1[failed])
-        c0 = at(prev_bgr.astype(np.float32) * np.float32(gain), u0[failed], v0[failed])
+        uv1 = np.stack([grid.map_u[rows[failed], cols[failed]], grid.map_v[rows[failed], cols[failed]]], axis=1)
+        c1 = bilinear(bgr, uv1.astype(float))
+        c0 = bilinear(prev_bgr, uv0[failed]) * gain
         failed = failed[~_light_changed(c1, c0, var[failed], light_ratio_max, _SHADE_GATE)]
     out[rows[failed], cols[failed]] = True
     return out
+
+
+def _mirror_constants(camera: HyperbolicMirror) -> np.ndarray:
+    """(mount_x, mount_y, Z, b, c, f, cx, cy) of ``camera``, what eq. 10's kernel takes, (8,) float64."""
+    return np.array(
+        [camera.mount_x, camera.mount_y, camera.Z, camera.b, camera.c, camera.f, camera.cx, camera.cy], dtype=float
+    )
+
+
+def bilinear(img: np.ndarray, uv: np.ndarray) -> np.ndarray:
+    """Bilinear samples of ``img`` (H, W) or (H, W, C) at pixels ``uv`` (N, 2) [px], (N,) or (N, C) float64.
+
+    Coordinates are clamped to the image (the border replicated); pixel (u, v) is column u, row v.
+    Exact weights, unlike ``cv2.remap``'s 1/32-pixel ones, so that the numpy form and the compiled
+    twin of :func:`floor_motion_nonfloor` agree to rounding.
+    """
+    h, w = img.shape[:2]
+    u = np.clip(uv[:, 0], 0.0, w - 1.0)
+    v = np.clip(uv[:, 1], 0.0, h - 1.0)
+    u0 = np.minimum(np.floor(u).astype(np.intp), w - 2)
+    v0 = np.minimum(np.floor(v).astype(np.intp), h - 2)
+    a, b = u - u0, v - v0
+    if img.ndim == 3:
+        a, b = a[:, None], b[:, None]
+    q00, q01 = img[v0, u0].astype(np.float64), img[v0, u0 + 1].astype(np.float64)
+    q10, q11 = img[v0 + 1, u0].astype(np.float64), img[v0 + 1, u0 + 1].astype(np.float64)
+    top, bottom = q00 + (q01 - q00) * a, q10 + (q11 - q10) * a
+    return top + (bottom - top) * b
+
+
+def _residuals_numpy(
+    points_m: np.ndarray,
+    floor_until: np.ndarray,
+    map_u: np.ndarray,
+    map_v: np.ndarray,
+    motion: np.ndarray,
+    mirror: np.ndarray,
+    lo_px: float,
+    hi_px: float,
+    gray: np.ndarray,
+    prev_gray: np.ndarray,
+    gain: float,
+    align_px: float,
+    align_frac: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The grey residual of every tested sample: the per-sample kernel of :func:`floor_motion_nonfloor`.
+
+    Tested are the samples before ``floor_until`` (R,) on each ray whose floor point (``points_m``
+    (R, S, 2) [m]) the previous frame imaged within ``lo_px .. hi_px`` of the centre. Returns their
+    ray and sample indices (N,), their previous pixels (N, 2) [px], ``e = g_t(u) - k g_{t-1}(u')``
+    (N,) and the prediction's error in grey levels squared, ``|grad g|^2 (a_0^2 + (a_1 d)^2)`` (N,),
+    with the gradient of the bilinear interpolant of ``k g_{t-1}`` at ``u'`` (what a shift of the
+    prediction changes). ``mirror`` is :func:`_mirror_constants`; ``gray``, ``prev_gray`` (H, W)
+    uint8, ``gain`` ``k``.
+    """
+    S = map_u.shape[1]
+    before = (np.arange(S)[None, :] < floor_until[:, None]) & np.isfinite(points_m[..., 0])
+    rows, cols = np.nonzero(before)
+    dx, dy, dth = (float(v) for v in motion)
+    c, s = np.cos(dth), np.sin(dth)
+    x1 = points_m[rows, cols, 0] - dx  # eq. 12 inverted: X_{t-1} = R(-dTheta) (X_t - d)
+    y1 = points_m[rows, cols, 1] - dy
+    mx, my, Z, b, cc, f, cx, cy = (float(v) for v in mirror)
+    X, Y = c * x1 + s * y1 - mx, -s * x1 + c * y1 - my
+    dz = Z - cc
+    den = (b * b + cc * cc) * dz - 2.0 * b * cc * np.sqrt(X * X + Y * Y + dz * dz)  # eq. 10
+    with np.errstate(divide="ignore", invalid="ignore"):
+        scale = np.where(den < 0.0, f * (b * b - cc * cc) / den, np.nan)
+    uv0 = np.stack([cx + X * scale, cy + Y * scale], axis=1)
+    with np.errstate(invalid="ignore"):
+        q = (uv0[:, 0] - cx) ** 2 + (uv0[:, 1] - cy) ** 2
+        seen = (q >= lo_px * lo_px) & (q <= hi_px * hi_px)
+    rows, cols, uv0 = rows[seen], cols[seen], uv0[seen]
+    uv1 = np.stack([map_u[rows, cols], map_v[rows, cols]], axis=1).astype(float)
+    g0, du, dv = _bilinear_slope(prev_gray, uv0)
+    e = bilinear(gray, uv1) - gain * g0
+    d2 = (uv1[:, 0] - uv0[:, 0]) ** 2 + (uv1[:, 1] - uv0[:, 1]) ** 2
+    return rows, cols, uv0, e, gain * gain * (du * du + dv * dv) * (align_px**2 + align_frac**2 * d2)
+
+
+def _bilinear_slope(img: np.ndarray, uv: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`bilinear` of a grey image (H, W) at ``uv`` (N, 2), and its derivatives along u and v (N,)."""
+    h, w = img.shape
+    u = np.clip(uv[:, 0], 0.0, w - 1.0)
+    v = np.clip(uv[:, 1], 0.0, h - 1.0)
+    u0 = np.minimum(np.floor(u).astype(np.intp), w - 2)
+    v0 = np.minimum(np.floor(v).astype(np.intp), h - 2)
+    a, b = u - u0, v - v0
+    q00, q01 = img[v0, u0].astype(float), img[v0, u0 + 1].astype(float)
+    q10, q11 = img[v0 + 1, u0].astype(float), img[v0 + 1, u0 + 1].astype(float)
+    top, bottom = q00 + (q01 - q00) * a, q10 + (q11 - q10) * a
+    return top + (bottom - top) * b, (q01 - q00) * (1.0 - b) + (q11 - q10) * b, bottom - top
+
+
+# the kernel's one dispatch point (probdet._jit): the compiled twin with Numba, else the numpy form
+_residuals = twin(_parallax_compiled.residuals, _residuals_numpy)
 
 
 def _light_changed(c1: np.ndarray, c0: np.ndarray, var: np.ndarray, ratio_max: float, threshold: float) -> np.ndarray:
