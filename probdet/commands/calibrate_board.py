@@ -156,6 +156,8 @@ def _views_from_images(args: argparse.Namespace) -> tuple[list[BoardView], list[
 def run(args: argparse.Namespace) -> int:
     if bool(args.points) == bool(args.images):
         raise InputError("give either board IMAGES or --points FILE")
+    if args.save_points and args.points:  # the corners read are already in a file: nothing to save
+        raise InputError("saves the corners found in IMAGES: not with --points", where="option '--save-points'")
     _check_camera_options(args)
     options = BoardOptions(reject_factor=args.reject_factor, reject_min_px=args.reject_min_px)
     model = BoardModel(xi=1.0 if args.parabolic else None, focal=args.focal, distortion=args.distortion)
@@ -174,7 +176,7 @@ def run(args: argparse.Namespace) -> int:
         result = calibrate_board(views, model=model, options=options, image_size=size)
     except InputError as exc:
         raise exc.with_source(args.points) if args.points else exc from None
-    if args.save_points and not args.points:  # only once the views calibrate
+    if args.save_points:  # only once the views calibrate
         write_board_csv(target(args, "save_points"), views)
         print(f"wrote {args.save_points} ({len(views)} views)")
     print(result.summary())

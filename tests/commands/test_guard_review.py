@@ -502,6 +502,7 @@ def test_a_truncated_filestorage_file_is_refused_in_one_line(tmp_path, capsys):
         (["detect", "SEQ", "--method", "paper", "--output", "OUT/d.csv", "--mp4"], "'--mp4': writes the overlay"),
         (["simulate", "calibration", "--output", "OUT/cal", "--preview", "OUT/p.png"], "it takes no --preview"),
         (["calibrate-board", "--points", "BOARD", "--output", "OUT/u.yaml", "--mirror-c", "0.03"], "--camera-output"),
+        (["calibrate-board", "--points", "BOARD", "--output", "OUT/u.yaml", "--save-points", "OUT/c.csv"], "not with"),
     ],
 )
 def test_an_option_that_would_do_nothing_is_refused(box, capsys, argv, expect):
