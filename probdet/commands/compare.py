@@ -88,12 +88,14 @@ def run(args: argparse.Namespace) -> int:
             overlay=not (args.no_overlay or args.no_plots),
             run_missing=not args.no_run,
         )
-        if not args.no_run or any(o.status == "ok" for o in c.run.outcomes):
+        wrote = not args.no_run or any(o.status == "ok" for o in c.run.outcomes)
+        if wrote:
             write_report(c.run, figures=c.figures)
         done.append(c)
         print(comparison_text(c.comparison))
         print()
-        print(describe(c.run))
+        line = describe(c.run)
+        print(line if wrote else line.rsplit(" -> ", 1)[0] + " (no cell done yet: no report written)")
         report_failures(c.run)
         status = worse_status(status, run_status(c.run))
         sys.stdout.flush()

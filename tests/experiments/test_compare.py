@@ -214,6 +214,15 @@ def test_compare_runs_nothing_new_and_draws_the_overlay_strip(reference, capsys)
         (ref.out_dir / "result.json.kept").rename(ref.out_dir / "cells" / "p2--paper--s1" / "result.json")
 
 
+def test_no_run_on_an_empty_folder_names_no_report(reference, tmp_path, capsys):
+    """--no-run with nothing done writes no report, and says so instead of naming one."""
+    exp, _ = reference
+    assert main(["compare", str(exp.source), "--results", str(tmp_path / "res"), "--no-run"]) == 0
+    last = capsys.readouterr().out.strip().splitlines()[-1]
+    assert last.endswith("(no cell done yet: no report written)") and "report.md" not in last
+    assert not list((tmp_path / "res").rglob("report.md"))
+
+
 def test_nan_metrics_are_left_out_of_the_mean(synthetic):
     exp, outcomes = synthetic
     first = outcomes[0]
