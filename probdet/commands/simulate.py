@@ -125,6 +125,8 @@ def run(args: argparse.Namespace) -> int:
             raise InputError(f"{args.name} is not an image sequence: nothing to preview", where="option '--preview'")
         from probdet.sim.simulation import preview_sheet
 
+        if not 0.1 <= args.scale <= 4.0:  # also nan
+            raise InputError(f"must be in [0.1, 4], got {args.scale}", where="option '--scale'")
         sheet = preview_sheet(build(args.seed), n_frames=args.frames, scale=args.scale)
         ok, enc = cv2.imencode(".png", sheet, [cv2.IMWRITE_PNG_COMPRESSION, 9])
         if not ok:

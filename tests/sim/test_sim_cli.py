@@ -43,6 +43,8 @@ def test_bad_input_exits_with_status_2(tmp_path, capsys):
         (["--duration", "inf"], "option '--duration': must be a finite time > 0 s"),
         (["--duration", "-1"], "option '--duration': must be a finite time > 0 s"),
         (["--preview", "P", "--frames", "100000000000000000000"], "option '--frames': must be in 1 .. 64"),
+        (["--preview", "P", "--scale", "9"], "option '--scale': must be in [0.1, 4]"),
+        (["--preview", "P", "--scale", "nan"], "option '--scale': must be in [0.1, 4]"),
     ],
 )
 def test_impossible_options_are_refused_before_any_work(tmp_path, capsys, extra, expect):
