@@ -105,7 +105,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--output", required=True, metavar="UNIFIED.yaml", help="write the intrinsics here (probdet-unified/1)"
     )
-    p.add_argument("--save-points", metavar="POINTS.csv", help="write the detected corners (for --points)")
+    p.add_argument(
+        "--save-points",
+        metavar="POINTS.csv",
+        help="write the corners used, found in IMAGES or read with --points (a FileStorage file as CSV), for --points",
+    )
     p.add_argument(
         "--floor-height",
         type=float,
@@ -156,8 +160,6 @@ def _views_from_images(args: argparse.Namespace) -> tuple[list[BoardView], list[
 def run(args: argparse.Namespace) -> int:
     if bool(args.points) == bool(args.images):
         raise InputError("give either board IMAGES or --points FILE")
-    if args.save_points and args.points:  # the corners read are already in a file: nothing to save
-        raise InputError("saves the corners found in IMAGES: not with --points", where="option '--save-points'")
     _check_camera_options(args)
     options = BoardOptions(reject_factor=args.reject_factor, reject_min_px=args.reject_min_px)
     model = BoardModel(xi=1.0 if args.parabolic else None, focal=args.focal, distortion=args.distortion)

@@ -489,6 +489,20 @@ def test_calibrate_board_checks_its_options_before_it_writes(box, capsys, extra,
     assert tree_digest(b) == before
 
 
+def test_save_points_writes_the_corners_read_with_points(box, capsys):
+    """--save-points with --points writes the views it calibrated from, which read back the same."""
+    from probdet.io.board_points import read_board_points
+
+    b = box("board.csv")
+    argv = ["calibrate-board", "--points", b / "board.csv", "--image-size", "1024x768", "--output", b / "u.yaml"]
+    assert run_cli(capsys, [*argv, "--save-points", b / "again.csv"])[0] == 0
+    first, again = read_board_points(b / "board.csv"), read_board_points(b / "again.csv")
+    assert len(again.views) == len(first.views) > 2
+    for v, w in zip(first.views, again.views, strict=True):
+        np.testing.assert_allclose(w.points_board, v.points_board, atol=1e-6)
+        np.testing.assert_allclose(w.pixels_uv, v.pixels_uv, atol=1e-4)
+
+
 def test_a_truncated_filestorage_file_is_refused_in_one_line(tmp_path, capsys):
     xml = tmp_path / "trunc.xml"
     xml.write_text('<?xml version="1.0"?>\n<opencv_storage>\n<imagePoints>\n  <_ type_id="opencv-matrix">\n    <rows>4')
@@ -502,7 +516,6 @@ def test_a_truncated_filestorage_file_is_refused_in_one_line(tmp_path, capsys):
         (["detect", "SEQ", "--method", "paper", "--output", "OUT/d.csv", "--mp4"], "'--mp4': writes the overlay"),
         (["simulate", "calibration", "--output", "OUT/cal", "--preview", "OUT/p.png"], "it takes no --preview"),
         (["calibrate-board", "--points", "BOARD", "--output", "OUT/u.yaml", "--mirror-c", "0.03"], "--camera-output"),
-        (["calibrate-board", "--points", "BOARD", "--output", "OUT/u.yaml", "--save-points", "OUT/c.csv"], "not with"),
     ],
 )
 def test_an_option_that_would_do_nothing_is_refused(box, capsys, argv, expect):
