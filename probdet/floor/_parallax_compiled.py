@@ -15,12 +15,27 @@ __all__ = ["residuals"]
 
 
 @jit
+def _bilinear_slope(img, u, v):  # pragma: no cover - compiled
+    """``img`` (H, W) at pixel (u, v), bilinear and clamped to the image, and its slopes along u and v
+    (``parallax._bilinear_slope`` for one point)."""
+    h, w = img.shape
+    uc = min(max(u, 0.0), w - 1.0)
+    vc = min(max(v, 0.0), h - 1.0)
+    iu = min(int(math.floor(uc)), w - 2)
+    iv = min(int(math.floor(vc)), h - 2)
+    al, be = uc - iu, vc - iv
+    q00, q01 = float(img[iv, iu]), float(img[iv, iu + 1])
+    q10, q11 = float(img[iv + 1, iu]), float(img[iv + 1, iu + 1])
+    top, bottom = q00 + (q01 - q00) * al, q10 + (q11 - q10) * al
+    return top + (bottom - top) * be, (q01 - q00) * (1.0 - be) + (q11 - q10) * be, bottom - top
+
+
+@jit
 def residuals_into(
     points_m, floor_until, map_u, map_v, motion, mirror, lo_px, hi_px, gray, prev_gray, gain, align_px, align_frac,
     rows, cols, uv0, e, spread2,
 ):  # pragma: no cover - compiled  # fmt: skip
     """Writes the tested samples' rows, cols, previous pixels, residuals and spreads; returns their count."""
-    h, w = gray.shape
     dx, dy, dth = motion[0], motion[1], motion[2]
     c, s = math.cos(dth), math.sin(dth)
     mx, my, Z, b, cc, f, cx, cy = mirror[0], mirror[1], mirror[2], mirror[3], mirror[4], mirror[5], mirror[6], mirror[7]
@@ -47,33 +62,14 @@ def residuals_into(
             q = (u0 - cx) * (u0 - cx) + (v0 - cy) * (v0 - cy)
             if q < lo2 or q > hi2:
                 continue
-            # the previous grey level and its slope at (u0, v0), bilinear, clamped to the image
-            uc = min(max(u0, 0.0), w - 1.0)
-            vc = min(max(v0, 0.0), h - 1.0)
-            iu = min(int(math.floor(uc)), w - 2)
-            iv = min(int(math.floor(vc)), h - 2)
-            al, be = uc - iu, vc - iv
-            q00, q01 = float(prev_gray[iv, iu]), float(prev_gray[iv, iu + 1])
-            q10, q11 = float(prev_gray[iv + 1, iu]), float(prev_gray[iv + 1, iu + 1])
-            top, bottom = q00 + (q01 - q00) * al, q10 + (q11 - q10) * al
-            g0 = top + (bottom - top) * be
-            du = (q01 - q00) * (1.0 - be) + (q11 - q10) * be
-            dv = bottom - top
-            # the current grey level at the sample
+            g0, du, dv = _bilinear_slope(prev_gray, u0, v0)  # the previous grey level and its slope
             u1, v1 = float(map_u[r, j]), float(map_v[r, j])
-            uc = min(max(u1, 0.0), w - 1.0)
-            vc = min(max(v1, 0.0), h - 1.0)
-            iu = min(int(math.floor(uc)), w - 2)
-            iv = min(int(math.floor(vc)), h - 2)
-            al, be = uc - iu, vc - iv
-            q00, q01 = float(gray[iv, iu]), float(gray[iv, iu + 1])
-            q10, q11 = float(gray[iv + 1, iu]), float(gray[iv + 1, iu + 1])
-            top, bottom = q00 + (q01 - q00) * al, q10 + (q11 - q10) * al
+            g1, _, _ = _bilinear_slope(gray, u1, v1)  # the current grey level at the sample
             rows[n] = r
             cols[n] = j
             uv0[n, 0] = u0
             uv0[n, 1] = v0
-            e[n] = top + (bottom - top) * be - gain * g0
+            e[n] = g1 - gain * g0
             d2 = (u1 - u0) * (u1 - u0) + (v1 - v0) * (v1 - v0)
             spread2[n] = gain * gain * (du * du + dv * dv) * (a0 + a1 * d2)
             n += 1
