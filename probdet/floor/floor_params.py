@@ -31,7 +31,7 @@ class FloorParams:
     motion_test: float = 0.0  # confidence of the floor-motion test (floor/parallax.py): a sample whose grey level does
     # not follow the floor's motion under odometry since the previous frame is not floor, beside eq. 9 [1]; 0: off
     motion_align_px: float = 0.3  # that test's prediction error [px] ...
-    motion_align_frac: float = 0.05  # ... plus this share of the predicted image motion [1]
+    motion_align_frac: float = 0.05  # ... and this share of the predicted image motion, in quadrature [1]
     motion_light_max: float = 1.25  # the most a change of light brightens the floor between two frames [1]; a sample
     # that keeps its colour's direction and is darker (a shadow) or at most this much brighter stays floor
 

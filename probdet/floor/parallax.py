@@ -117,7 +117,8 @@ def floor_motion_nonfloor(
         Squared normalised residual beyond which a sample is not floor (a chi-square quantile of
         one degree of freedom) [1].
     align_px, align_frac : float
-        The prediction's error [px]: ``align_px`` plus ``align_frac`` of the predicted image motion.
+        The prediction's error [px]: ``align_px`` and ``align_frac`` of the predicted image motion, in
+        quadrature.
     gain : float
         The global gain from the previous frame to this one [1].
     light_ratio_max : float
