@@ -219,10 +219,12 @@ class FrontEnd:
         if frame.image.dtype != np.uint8:
             raise InputError(f"frame {frame.index}: expected 8-bit colour, got {frame.image.dtype}")
         gray = self.tracking_image(frame.image)
-        dist = self.distance_codes(self._at_learnt_light(frame.image, gray))
+        step_gain = self._step_gain(gray)
+        dist = self.distance_codes(self._at_learnt_light(frame.image, step_gain))
         if self.params.motion_test > 0:
             if self.records:
-                dist = self._with_floor_motion(dist, sigma, gray, frame.image, np.asarray(frame.pose, dtype=float))
+                pose = np.asarray(frame.pose, dtype=float)
+                dist = self._with_floor_motion(dist, sigma, gray, frame.image, pose, step_gain)
             self._prev_bgr = frame.image
         uv, found = self.scan(dist, sigma)
         rec = FrameRecord(
@@ -238,20 +240,28 @@ class FrontEnd:
         self.records.append(rec)
         return rec
 
+    def _step_gain(self, gray: np.ndarray) -> float:
+        """The global gain from the last record's grey image to ``gray`` [1], for the options that use it
+        (``params.follow_gain``, ``params.motion_test``): the median brightness ratio over a fixed sample
+        of annulus pixels (:func:`probdet.detectors.gain.median_gain`, robust to what moves); NaN when
+        unknown, not needed, or there is no previous frame."""
+        if not self.records or not (self.params.follow_gain or self.params.motion_test > 0):
+            return np.nan
+        if self._gain_sample is None:
+            self._gain_sample = gain_sample(self.camera, gray.shape)
+        return median_gain(self.records[-1].gray, gray, self._gain_sample)
+
     def _with_floor_motion(
-        self, dist: np.ndarray, sigma: np.ndarray, gray: np.ndarray, bgr: np.ndarray, pose: np.ndarray
+        self, dist: np.ndarray, sigma: np.ndarray, gray: np.ndarray, bgr: np.ndarray, pose: np.ndarray, gain: float
     ) -> np.ndarray:
         """``dist`` (R, S) codes with the samples that fail the floor-motion test (``params.motion_test``,
-        :func:`probdet.floor.floor_motion_nonfloor`) set to the largest code: not floor at any threshold."""
+        :func:`probdet.floor.floor_motion_nonfloor`) set to the largest code: not floor at any threshold.
+        ``gain`` is the step's global gain (NaN: unknown, taken as 1)."""
         prev = self.records[-1]
         if self._floor_motion is None:
             self._floor_motion = FloorMotion.build(self.camera, self.grid)
-            self._gain_sample = (
-                self._gain_sample if self._gain_sample is not None else gain_sample(self.camera, gray.shape)
-            )
         b = scan_boundary(dist, self.table.threshold_codes(sigma), self.grid, p=self.params.p)
         first = np.where(b.found, np.searchsorted(self.grid.radius_px, b.radius_px), dist.shape[1])
-        g = median_gain(prev.gray, gray, self._gain_sample)
         moved = floor_motion_nonfloor(
             self._floor_motion,
             self.camera,
@@ -265,26 +275,21 @@ class FrontEnd:
             threshold=self._motion_gate,
             align_px=self.params.motion_align_px,
             align_frac=self.params.motion_align_frac,
-            gain=g if np.isfinite(g) and g > 0 else 1.0,
+            gain=gain if np.isfinite(gain) and gain > 0 else 1.0,
             light_ratio_max=self.params.motion_light_max,
         )
         return np.where(moved, np.uint8(255), dist)
 
-    def _at_learnt_light(self, image: np.ndarray, gray: np.ndarray) -> np.ndarray:
+    def _at_learnt_light(self, image: np.ndarray, step_gain: float) -> np.ndarray:
         """``image`` divided by the global gain since the floor was learnt (``params.follow_gain``), else itself.
 
-        The gain is chained over consecutive frames, each the median brightness ratio over a fixed
-        sample of annulus pixels (:func:`probdet.detectors.gain.median_gain`, robust to
-        what moves); a frame whose gain is unknown keeps the chain.
+        The gain is chained over consecutive frames, each ``step_gain`` (:meth:`_step_gain`); a frame
+        whose gain is unknown (NaN) keeps the chain.
         """
         if not self.params.follow_gain:
             return image
-        if self.records:
-            if self._gain_sample is None:
-                self._gain_sample = gain_sample(self.camera, gray.shape)
-            g = median_gain(self.records[-1].gray, gray, self._gain_sample)
-            if np.isfinite(g) and g > 0:
-                self.gain *= g
+        if np.isfinite(step_gain) and step_gain > 0:
+            self.gain *= step_gain
         if abs(self.gain - 1.0) < _GAIN_UNIT:
             return image
         return cv2.convertScaleAbs(image, alpha=1.0 / self.gain)
