@@ -38,6 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.stats import chi2
 
+from probdet._camera_numpy import _project_mirror
 from probdet._jit import twin
 from probdet.camera import HyperbolicMirror
 from probdet.floor import _parallax_compiled
@@ -174,6 +175,18 @@ def _mirror_constants(camera: HyperbolicMirror) -> np.ndarray:
     )
 
 
+def _corners(img: np.ndarray, uv: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The four pixels around each of ``uv`` (N, 2) [px] in ``img`` (clamped to the image), float64,
+    and the fractional offsets ``a`` (along u) and ``b`` (along v) (N,): (q00, q01, q10, q11, a, b)."""
+    h, w = img.shape[:2]
+    u = np.clip(uv[:, 0], 0.0, w - 1.0)
+    v = np.clip(uv[:, 1], 0.0, h - 1.0)
+    u0 = np.minimum(np.floor(u).astype(np.intp), w - 2)
+    v0 = np.minimum(np.floor(v).astype(np.intp), h - 2)
+    q = [img[v0 + dv, u0 + du].astype(np.float64) for dv in (0, 1) for du in (0, 1)]  # gathered, then widened
+    return (*q, u - u0, v - v0)
+
+
 def bilinear(img: np.ndarray, uv: np.ndarray) -> np.ndarray:
     """Bilinear samples of ``img`` (H, W) or (H, W, C) at pixels ``uv`` (N, 2) [px], (N,) or (N, C) float64.
 
@@ -181,16 +194,9 @@ def bilinear(img: np.ndarray, uv: np.ndarray) -> np.ndarray:
     Exact weights, unlike ``cv2.remap``'s 1/32-pixel ones, so that the numpy form and the compiled
     twin of :func:`floor_motion_nonfloor` agree to rounding.
     """
-    h, w = img.shape[:2]
-    u = np.clip(uv[:, 0], 0.0, w - 1.0)
-    v = np.clip(uv[:, 1], 0.0, h - 1.0)
-    u0 = np.minimum(np.floor(u).astype(np.intp), w - 2)
-    v0 = np.minimum(np.floor(v).astype(np.intp), h - 2)
-    a, b = u - u0, v - v0
+    q00, q01, q10, q11, a, b = _corners(img, uv)
     if img.ndim == 3:
         a, b = a[:, None], b[:, None]
-    q00, q01 = img[v0, u0].astype(np.float64), img[v0, u0 + 1].astype(np.float64)
-    q10, q11 = img[v0 + 1, u0].astype(np.float64), img[v0 + 1, u0 + 1].astype(np.float64)
     top, bottom = q00 + (q01 - q00) * a, q10 + (q11 - q10) * a
     return top + (bottom - top) * b
 
@@ -228,12 +234,8 @@ def _residuals_numpy(
     x1 = points_m[rows, cols, 0] - dx  # eq. 12 inverted: X_{t-1} = R(-dTheta) (X_t - d)
     y1 = points_m[rows, cols, 1] - dy
     mx, my, Z, b, cc, f, cx, cy = (float(v) for v in mirror)
-    X, Y = c * x1 + s * y1 - mx, -s * x1 + c * y1 - my
-    dz = Z - cc
-    den = (b * b + cc * cc) * dz - 2.0 * b * cc * np.sqrt(X * X + Y * Y + dz * dz)  # eq. 10
-    with np.errstate(divide="ignore", invalid="ignore"):
-        scale = np.where(den < 0.0, f * (b * b - cc * cc) / den, np.nan)
-    uv0 = np.stack([cx + X * scale, cy + Y * scale], axis=1)
+    mirror_pts = np.stack([c * x1 + s * y1 - mx, -s * x1 + c * y1 - my, np.full(x1.shape, Z)], axis=1)
+    uv0 = _project_mirror(mirror_pts, b, cc, f, cx, cy)  # eq. 10
     with np.errstate(invalid="ignore"):
         q = (uv0[:, 0] - cx) ** 2 + (uv0[:, 1] - cy) ** 2
         seen = (q >= lo_px * lo_px) & (q <= hi_px * hi_px)
@@ -247,14 +249,7 @@ def _residuals_numpy(
 
 def _bilinear_slope(img: np.ndarray, uv: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """:func:`bilinear` of a grey image (H, W) at ``uv`` (N, 2), and its derivatives along u and v (N,)."""
-    h, w = img.shape
-    u = np.clip(uv[:, 0], 0.0, w - 1.0)
-    v = np.clip(uv[:, 1], 0.0, h - 1.0)
-    u0 = np.minimum(np.floor(u).astype(np.intp), w - 2)
-    v0 = np.minimum(np.floor(v).astype(np.intp), h - 2)
-    a, b = u - u0, v - v0
-    q00, q01 = img[v0, u0].astype(float), img[v0, u0 + 1].astype(float)
-    q10, q11 = img[v0 + 1, u0].astype(float), img[v0 + 1, u0 + 1].astype(float)
+    q00, q01, q10, q11, a, b = _corners(img, uv)
     top, bottom = q00 + (q01 - q00) * a, q10 + (q11 - q10) * a
     return top + (bottom - top) * b, (q01 - q00) * (1.0 - b) + (q11 - q10) * b, bottom - top
 
