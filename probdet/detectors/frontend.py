@@ -58,6 +58,8 @@ class FrameRecord:
     boundary_uv: np.ndarray
     found: np.ndarray
     points_m: np.ndarray
+    step_gain: float = np.nan  # global gain from the previous record's grey image to this one's [1] (NaN: unknown
+    # or not measured; measured when a stage uses it: FrontEnd(measure_gain=True), follow_gain, motion_test)
 
 
 def circular_range_min(values: np.ndarray, start: np.ndarray, length: np.ndarray) -> np.ndarray:
@@ -103,6 +105,10 @@ class FrontEnd:
     light : FloorLight, optional
         With ``light.lit_floor``, the scan measures the distance to the floor under shade and
         highlights (:func:`probdet.floor.lit_floor_distance`) instead of eq. 9's.
+    measure_gain : bool
+        Measure each frame's global gain to the previous one into its record (``step_gain``), for a
+        detector that matches its tracking images by it; the floor options that use the gain measure it
+        anyway. One measurement a frame serves them all.
     """
 
     def __init__(
@@ -114,10 +120,12 @@ class FrontEnd:
         window_px: int = 15,
         max_sigma: float = 8.0,
         light: FloorLight | None = None,
+        measure_gain: bool = False,
     ):
         if not (np.isfinite(max_sigma) and max_sigma > 0):
             raise InputError(f"max_sigma={max_sigma} must be a positive number")
         self.max_sigma = float(max_sigma)
+        self.measure_gain = measure_gain or params.follow_gain or params.motion_test > 0
         self.light = light if light is not None and light.lit_floor else None
         self.camera = camera
         self.params = params
@@ -236,16 +244,17 @@ class FrontEnd:
             boundary_uv=uv,
             found=found,
             points_m=self.camera.floor_point(uv).points_robot_m,
+            step_gain=step_gain,
         )
         self.records.append(rec)
         return rec
 
     def _step_gain(self, gray: np.ndarray) -> float:
-        """The global gain from the last record's grey image to ``gray`` [1], for the options that use it
-        (``params.follow_gain``, ``params.motion_test``): the median brightness ratio over a fixed sample
-        of annulus pixels (:func:`probdet.detectors.gain.median_gain`, robust to what moves); NaN when
-        unknown, not needed, or there is no previous frame."""
-        if not self.records or not (self.params.follow_gain or self.params.motion_test > 0):
+        """The global gain from the last record's grey image to ``gray`` [1], for the stages that use it
+        (``measure_gain``): the median brightness ratio over a fixed sample of annulus pixels
+        (:func:`probdet.detectors.gain.median_gain`, robust to what moves); NaN when unknown, not
+        needed, or there is no previous frame."""
+        if not self.records or not self.measure_gain:
             return np.nan
         if self._gain_sample is None:
             self._gain_sample = gain_sample(self.camera, gray.shape)

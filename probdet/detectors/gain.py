@@ -15,7 +15,7 @@ from probdet._jit import twin
 from probdet.camera import HyperbolicMirror
 from probdet.detectors import _gain_compiled
 
-__all__ = ["gain_sample", "median_gain", "gain_matched"]
+__all__ = ["gain_sample", "median_gain", "gain_matched", "with_gain"]
 
 MIN_LEVEL = 16.0  # darker pixels of the previous image do not vote [grey level]
 MIN_COUNT = 100  # fewer voting pixels: the gain is unknown (NaN)
@@ -40,7 +40,12 @@ def median_gain(prev_gray: np.ndarray, gray: np.ndarray, sample: np.ndarray) -> 
 def gain_matched(prev_gray: np.ndarray, gray: np.ndarray, sample: np.ndarray) -> np.ndarray:
     """``prev_gray`` (H, W) uint8 times the gain to ``gray`` (:func:`median_gain` over ``sample``), or
     ``prev_gray`` itself when the gain is within 0.3 % of 1 or unknown."""
-    gain = median_gain(prev_gray, gray, sample)
+    return with_gain(prev_gray, median_gain(prev_gray, gray, sample))
+
+
+def with_gain(prev_gray: np.ndarray, gain: float) -> np.ndarray:
+    """``prev_gray`` (H, W) uint8 times ``gain`` [1] (a :func:`median_gain`), or ``prev_gray`` itself when
+    the gain is within 0.3 % of 1 or unknown (NaN)."""
     if not abs(gain - 1.0) >= 3e-3:  # also NaN: too few lit pixels to tell
         return prev_gray
     return cv2.convertScaleAbs(prev_gray, alpha=gain)

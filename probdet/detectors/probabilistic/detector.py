@@ -19,7 +19,7 @@ import numpy as np
 from probdet.camera import HyperbolicMirror
 from probdet.detectors.base import Detection, Frame
 from probdet.detectors.frontend import FrameRecord, FrontEnd
-from probdet.detectors.gain import gain_matched, gain_sample
+from probdet.detectors.gain import with_gain
 from probdet.detectors.grouping import group_points
 from probdet.detectors.paper import MOVING, STATIC, UNKNOWN, ClassifiedPoints
 from probdet.detectors.probabilistic.drift import DriftSums, drift_step, empty_drift
@@ -94,6 +94,7 @@ class ProbabilisticDetector:
             window_px=params.tracks.rim_window_px or params.lk.window_px,
             max_sigma=params.threshold.sigma_start,
             light=params.light,
+            measure_gain=params.tracks.gain_compensation,
         )
         self.gate = chi2_threshold(params.evidence.confidence, 2)
         self.gate_1 = chi2_threshold(params.tracks.occlusion_confidence, 1)  # one floor range against another
@@ -102,7 +103,6 @@ class ProbabilisticDetector:
         self.sigma = np.full(params.floor.n_rays, params.threshold.sigma_start)
         self.pixel_sigma = params.measurement.pixel_sigma or camera.pixel_sigma
         self.last: ClassifiedPoints | None = None
-        self._gain_sample: np.ndarray | None = None  # flat pixel indices for the global gain
         self.ego = initial_factors(params.ego)  # the odometry's factors, estimated online (ego_scale.py)
         self.edges = empty_edges(self.bank.capacity)  # the third hypothesis, an edge above the floor (height.py)
         self.m_prior = m_prior(params.evidence.edge_max_height)
@@ -389,12 +389,11 @@ class ProbabilisticDetector:
         return out
 
     def _gain_matched(self, prev: FrameRecord, rec: FrameRecord) -> np.ndarray:
-        """The previous tracking image, times the global gain to the current one (``gain.py``)."""
+        """The previous tracking image, times the global gain to the current one (``gain.py``), which the
+        front end measured into ``rec.step_gain``."""
         if not self.params.tracks.gain_compensation:
             return prev.gray
-        if self._gain_sample is None:
-            self._gain_sample = gain_sample(self.camera, rec.gray.shape)
-        return gain_matched(prev.gray, rec.gray, self._gain_sample)
+        return with_gain(prev.gray, rec.step_gain)
 
 
 def make_probabilistic(camera: HyperbolicMirror, config: dict[str, Any], *, free_space: Any) -> ProbabilisticDetector:
