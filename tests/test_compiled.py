@@ -67,6 +67,8 @@ def test_each_dispatch_point_runs_the_compiled_twin():
     assert tracks_mod._nearest_donor is _tracks_compiled.nearest_donor
     assert gain_mod._median_gain is _gain_compiled.median_gain
     assert parallax_mod._residuals is _parallax_compiled.residuals
+    assert parallax_mod._mark is _parallax_compiled.mark
+    assert parallax_mod._flat_median is _parallax_compiled.flat_median
 
 
 def test_window_tensor_equals_the_numpy_form_inside_and_at_the_edges(rng):

@@ -62,13 +62,14 @@ def _render(camera, pose, *, patch=None, shadow=None, rng=None, supersample: int
     return np.clip(np.rint(img), 0, 255).astype(np.uint8)
 
 
-def _test(camera, pose0, pose1, img0, img1):
+def _test(camera, pose0, pose1, img0, img1, *, ray_step=1):
     grid = RayGrid.build(camera)
     fm = FloorMotion.build(camera, grid)
     until = np.full(len(grid.angle_rad), grid.radius_px.size)
     out = floor_motion_nonfloor(
-        fm, camera, grid, img0, img1, to_gray(img0), to_gray(img1), relative_motion(pose0, pose1), until, threshold=GATE
-    )
+        fm, camera, grid, img0, img1, to_gray(img0), to_gray(img1), relative_motion(pose0, pose1), until,
+        threshold=GATE, ray_step=ray_step,
+    )  # fmt: skip
     return grid, fm, out
 
 
@@ -109,6 +110,29 @@ def test_floor_coloured_patch_that_moves_is_found(camera, rng):
     assert on_patch.sum() >= 5
     assert out[on_patch].mean() > 0.5  # the patch hides the floor that was there
     assert out[away & np.isfinite(wx)].mean() < 0.002
+
+
+@pytest.mark.parametrize("ray_step", [2, 3, 5])
+def test_ray_step_sees_a_wide_object_whole(camera, rng, ray_step):
+    """Testing every ``ray_step``-th ray, then the neighbours of a failing one, finds the moved patch (over
+    10 rays wide) on every ray the full test finds it on, and tests no more than it must elsewhere."""
+    centre0, centre1 = np.array([1.15, 0.75]), np.array([1.33, 0.75])
+    img0 = _render(camera, POSE0, patch=(centre0, 0.12, TILE_A), rng=rng)
+    img1 = _render(camera, POSE1, patch=(centre1, 0.12, TILE_A), rng=rng)
+    _, _, full = _test(camera, POSE0, POSE1, img0, img1)
+    _, _, step = _test(camera, POSE0, POSE1, img0, img1, ray_step=ray_step)
+    patch_rays = np.flatnonzero(full.sum(axis=1) >= 3)  # the patch's rays (a few stray samples elsewhere)
+    assert patch_rays.size >= 10
+    assert not (step & ~full).any()  # nothing the full test passes (the noise differs by rounding only)
+    np.testing.assert_array_equal(step[patch_rays], full[patch_rays])
+
+
+def test_ray_step_out_of_range_is_refused(camera, rng):
+    img = _render(camera, POSE0, supersample=1)
+    with pytest.raises(ValueError, match="ray_step"):
+        _test(camera, POSE0, POSE1, img, img, ray_step=0)
+    with pytest.raises(InputError, match="motion_ray_step"):
+        FloorParams(motion_ray_step=17)
 
 
 def test_shadow_arriving_is_floor(camera, rng):
@@ -180,10 +204,39 @@ def test_compiled_residuals_equal_the_numpy_form(camera, rng):
     grid = RayGrid.build(camera)
     fm = FloorMotion.build(camera, grid)
     until = rng.integers(0, grid.radius_px.size + 1, len(grid.angle_rad)).astype(np.intp)
-    args = (fm.points_m, until, grid.map_u, grid.map_v, relative_motion(POSE0, POSE1),
-            parallax._mirror_constants(camera), fm.lo_px, fm.hi_px, img1, img0, 1.07, 0.3, 0.05)  # fmt: skip
-    want = parallax._residuals_numpy(*args)
-    got = _parallax_compiled.residuals(*args)
-    assert want[0].size > 1000
-    for w, g in zip(want, got, strict=True):
-        np.testing.assert_allclose(g, w, rtol=1e-12, atol=1e-9)
+    for rays in (np.arange(len(grid.angle_rad)), np.array([0, 7, 8, 100, 359])):
+        args = (fm.points_m, until, rays, grid.map_u, grid.map_v, relative_motion(POSE0, POSE1),
+                parallax._mirror_constants(camera), fm.lo_px, fm.hi_px, img1, img0, 1.07, 0.3, 0.05)  # fmt: skip
+        want = parallax._residuals_numpy(*args)
+        got = _parallax_compiled.residuals(*args)
+        assert want[0].size > (1000 if rays.size > 5 else 20)
+        assert set(want[0]) <= set(rays)
+        for w, g in zip(want, got, strict=True):
+            np.testing.assert_allclose(g, w, rtol=1e-12, atol=1e-9)
+
+
+@pytest.mark.skipif(not numba_available(), reason="numba is not installed: only the numpy form runs")
+def test_compiled_marks_equal_the_numpy_form(camera, rng):
+    """The gate and the light test's compiled twin set the samples the numpy form sets: a moved patch
+    (fails), a shadow spreading (stays floor) and the floor (mostly stays) in one pair of frames."""
+    from probdet.floor import _parallax_compiled
+
+    c0, c1 = np.array([1.15, 0.75]), np.array([1.33, 0.75])
+    img0 = _render(camera, POSE0, patch=(c0, 0.12, TILE_A), shadow=(np.array([1.0, -0.6]), 0.2, 0.4), rng=rng)
+    img1 = _render(camera, POSE1, patch=(c1, 0.12, TILE_A), shadow=(np.array([1.0, -0.6]), 0.35, 0.4), rng=rng)
+    grid = RayGrid.build(camera)
+    fm = FloorMotion.build(camera, grid)
+    until = np.full(len(grid.angle_rad), grid.radius_px.size, dtype=np.intp)
+    rays = np.arange(len(grid.angle_rad))
+    res = parallax._residuals_numpy(fm.points_m, until, rays, grid.map_u, grid.map_v, relative_motion(POSE0, POSE1),
+                                    parallax._mirror_constants(camera), fm.lo_px, fm.hi_px, to_gray(img1),
+                                    to_gray(img0), 1.0, 0.3, 0.05)  # fmt: skip
+    noise_var = 2.0 * parallax._noise2(res[3], res[4])
+    want, got = (np.zeros(grid.map_u.shape, dtype=bool) for _ in range(2))
+    for form, out in ((parallax._mark_numpy, want), (_parallax_compiled.mark, got)):
+        form(*res, grid.map_u, grid.map_v, img1, img0, 1.0, noise_var, GATE, 1.25, parallax._DARKEST,
+             parallax._SHADE_GATE, out)  # fmt: skip
+    assert want.sum() >= 20
+    np.testing.assert_array_equal(got, want)
+    np.testing.assert_allclose(_parallax_compiled.flat_median(res[3], res[4]),
+                               parallax._flat_median_numpy(res[3], res[4]), rtol=1e-12)  # fmt: skip

@@ -20,6 +20,7 @@ from probdet.detectors.base import Frame
 from probdet.detectors.gain import gain_sample, median_gain
 from probdet.errors import InputError
 from probdet.floor import (
+    Boundary,
     FloorColours,
     FloorDistanceTable,
     FloorLight,
@@ -229,12 +230,13 @@ class FrontEnd:
         gray = self.tracking_image(frame.image)
         step_gain = self._step_gain(gray)
         dist = self.distance_codes(self._at_learnt_light(frame.image, step_gain))
+        if self.params.motion_test > 0 and self.records:
+            pose = np.asarray(frame.pose, dtype=float)
+            dist, uv, found = self._with_floor_motion(dist, sigma, gray, frame.image, pose, step_gain)
+        else:
+            uv, found = self.scan(dist, sigma)
         if self.params.motion_test > 0:
-            if self.records:
-                pose = np.asarray(frame.pose, dtype=float)
-                dist = self._with_floor_motion(dist, sigma, gray, frame.image, pose, step_gain)
             self._prev_bgr = frame.image
-        uv, found = self.scan(dist, sigma)
         rec = FrameRecord(
             index=frame.index,
             t=frame.t,
@@ -262,14 +264,16 @@ class FrontEnd:
 
     def _with_floor_motion(
         self, dist: np.ndarray, sigma: np.ndarray, gray: np.ndarray, bgr: np.ndarray, pose: np.ndarray, gain: float
-    ) -> np.ndarray:
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``dist`` (R, S) codes with the samples that fail the floor-motion test (``params.motion_test``,
-        :func:`probdet.floor.floor_motion_nonfloor`) set to the largest code: not floor at any threshold.
+        :func:`probdet.floor.floor_motion_nonfloor`) set to the largest code (not floor at any
+        threshold), and the boundary pixels (R, 2) and found flags (R,) of :meth:`scan` on them.
         ``gain`` is the step's global gain (NaN: unknown, taken as 1)."""
         prev = self.records[-1]
         if self._floor_motion is None:
             self._floor_motion = FloorMotion.build(self.camera, self.grid)
-        b = scan_boundary(dist, self.table.threshold_codes(sigma), self.grid, p=self.params.p)
+        thresholds = self.table.threshold_codes(sigma)
+        b = scan_boundary(dist, thresholds, self.grid, p=self.params.p)
         first = np.where(b.found, np.searchsorted(self.grid.radius_px, b.radius_px), dist.shape[1])
         moved = floor_motion_nonfloor(
             self._floor_motion,
@@ -286,8 +290,15 @@ class FrontEnd:
             align_frac=self.params.motion_align_frac,
             gain=gain if np.isfinite(gain) and gain > 0 else 1.0,
             light_ratio_max=self.params.motion_light_max,
+            ray_step=self.params.motion_ray_step,
         )
-        return np.where(moved, np.uint8(255), dist)
+        changed = np.flatnonzero(moved.any(axis=1))
+        if changed.size == 0:
+            return dist, *self._within_margins(b)
+        dist = np.where(moved, np.uint8(255), dist)
+        again = scan_boundary(dist, thresholds, self.grid, p=self.params.p, rays=changed)  # only these moved
+        b.radius_px[changed], b.found[changed], b.pixels_uv[changed] = again.radius_px, again.found, again.pixels_uv
+        return dist, *self._within_margins(b)
 
     def _at_learnt_light(self, image: np.ndarray, step_gain: float) -> np.ndarray:
         """``image`` divided by the global gain since the floor was learnt (``params.follow_gain``), else itself.
@@ -311,7 +322,13 @@ class FrontEnd:
         ``distance`` (R, S) holds the uint8 codes of :meth:`distance_codes` (a frame record's
         ``distance``) and ``sigma`` (R,) the per-ray thresholds [1].
         """
-        b = scan_boundary(distance, self.table.threshold_codes(sigma), self.grid, p=self.params.p, rays=rays)
+        return self._within_margins(
+            scan_boundary(distance, self.table.threshold_codes(sigma), self.grid, p=self.params.p, rays=rays)
+        )
+
+    def _within_margins(self, b: Boundary) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`scan`'s boundary pixels (K, 2) and found flags (K,) from a scan ``b`` of K rays: the
+        boundaries within ``edge_margin_px`` of the robot's body or ``rim_margin_px`` of the rim dropped."""
         lo = self.camera.r_min_px + self.params.edge_margin_px
         hi = self.camera.floor_r_max_px - self.rim_margin_px
         with np.errstate(invalid="ignore"):

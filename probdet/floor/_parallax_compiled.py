@@ -1,6 +1,8 @@
-"""Compiled twin of the floor-motion test's per-sample kernel (:mod:`probdet.floor.parallax`): one loop.
+"""Compiled twins of the floor-motion test's kernels (:mod:`probdet.floor.parallax`): one loop each.
 
-It takes and returns what ``parallax._residuals_numpy`` does (see :mod:`probdet._jit`).
+``residuals`` takes and returns what ``parallax._residuals_numpy`` does, ``mark`` what
+``parallax._mark_numpy`` does and ``flat_median`` what ``parallax._flat_median_numpy`` does (see
+:mod:`probdet._jit`).
 """
 
 from __future__ import annotations
@@ -11,7 +13,7 @@ import numpy as np
 
 from probdet._jit import jit
 
-__all__ = ["residuals"]
+__all__ = ["residuals", "mark", "flat_median"]
 
 
 @jit
@@ -32,8 +34,8 @@ def _bilinear_slope(img, u, v):  # pragma: no cover - compiled
 
 @jit
 def residuals_into(
-    points_m, floor_until, map_u, map_v, motion, mirror, lo_px, hi_px, gray, prev_gray, gain, align_px, align_frac,
-    rows, cols, uv0, e, spread2,
+    points_m, floor_until, rays, map_u, map_v, motion, mirror, lo_px, hi_px, gray, prev_gray, gain, align_px,
+    align_frac, rows, cols, uv0, e, spread2,
 ):  # pragma: no cover - compiled  # fmt: skip
     """Writes the tested samples' rows, cols, previous pixels, residuals and spreads; returns their count."""
     dx, dy, dth = motion[0], motion[1], motion[2]
@@ -46,7 +48,7 @@ def residuals_into(
     a0 = align_px * align_px
     a1 = align_frac * align_frac
     n = 0
-    for r in range(points_m.shape[0]):
+    for r in rays:
         for j in range(min(floor_until[r], points_m.shape[1])):
             px, py = points_m[r, j, 0], points_m[r, j, 1]
             if not math.isfinite(px):
@@ -77,17 +79,87 @@ def residuals_into(
 
 
 def residuals(
-    points_m, floor_until, map_u, map_v, motion, mirror, lo_px, hi_px, gray, prev_gray, gain, align_px, align_frac
-):
+    points_m, floor_until, rays, map_u, map_v, motion, mirror, lo_px, hi_px, gray, prev_gray, gain, align_px,
+    align_frac,
+):  # fmt: skip
     """``parallax._residuals_numpy`` compiled: the same arrays, in the same (ray, sample) order."""
-    m = points_m.shape[0] * points_m.shape[1]
+    m = rays.shape[0] * points_m.shape[1]
     rows = np.empty(m, dtype=np.intp)
     cols = np.empty(m, dtype=np.intp)
     uv0 = np.empty((m, 2))
     e = np.empty(m)
     spread2 = np.empty(m)
     n = residuals_into(
-        points_m, floor_until, map_u, map_v, motion, mirror, lo_px, hi_px, gray, prev_gray, gain, align_px,
-        align_frac, rows, cols, uv0, e, spread2,
+        points_m, floor_until, np.ascontiguousarray(rays, dtype=np.intp), map_u, map_v, motion, mirror, lo_px,
+        hi_px, gray, prev_gray, gain, align_px, align_frac, rows, cols, uv0, e, spread2,
     )  # fmt: skip
     return rows[:n], cols[:n], uv0[:n], e[:n], spread2[:n]
+
+
+@jit
+def _channel(img, iu, iv, al, be, ch):  # pragma: no cover - compiled
+    """Channel ``ch`` of ``img`` (H, W, C), bilinear from corner (iv, iu) at offsets (al, be)."""
+    q00, q01 = float(img[iv, iu, ch]), float(img[iv, iu + 1, ch])
+    q10, q11 = float(img[iv + 1, iu, ch]), float(img[iv + 1, iu + 1, ch])
+    top, bottom = q00 + (q01 - q00) * al, q10 + (q11 - q10) * al
+    return top + (bottom - top) * be
+
+
+@jit
+def _bilinear_colour(img, u, v):  # pragma: no cover - compiled
+    """``img`` (H, W, 3) at pixel (u, v), bilinear and clamped to the image (``parallax.bilinear`` for
+    one point), as three floats."""
+    h, w = img.shape[0], img.shape[1]
+    uc = min(max(u, 0.0), w - 1.0)
+    vc = min(max(v, 0.0), h - 1.0)
+    iu = min(int(math.floor(uc)), w - 2)
+    iv = min(int(math.floor(vc)), h - 2)
+    al, be = uc - iu, vc - iv
+    return _channel(img, iu, iv, al, be, 0), _channel(img, iu, iv, al, be, 1), _channel(img, iu, iv, al, be, 2)
+
+
+@jit
+def mark_into(
+    rows, cols, uv0, e, spread2, noise_var, map_u, map_v, bgr, prev_bgr, gain, threshold, ratio_max, darkest,
+    shade_gate, out,
+):  # pragma: no cover - compiled  # fmt: skip
+    """Sets ``out[r, j]`` where a tested sample fails the gate and is no change of light."""
+    for n in range(rows.shape[0]):
+        var = noise_var + spread2[n]
+        if not e[n] * e[n] > threshold * var:
+            continue
+        r, j = rows[n], cols[n]
+        a0, a1, a2 = _bilinear_colour(bgr, float(map_u[r, j]), float(map_v[r, j]))
+        b0, b1, b2 = _bilinear_colour(prev_bgr, uv0[n, 0], uv0[n, 1])
+        b0, b1, b2 = b0 * gain, b1 * gain, b2 * gain
+        bb = max(b0 * b0 + b1 * b1 + b2 * b2, 1.0)
+        k = (a0 * b0 + a1 * b1 + a2 * b2) / bb
+        across = (a0 * a0 + a1 * a1 + a2 * a2) - k * k * bb
+        if k > darkest and k <= ratio_max and across < shade_gate * var:
+            continue  # the previous colour under another light
+        out[r, j] = True
+
+
+def mark(
+    rows, cols, uv0, e, spread2, map_u, map_v, bgr, prev_bgr, gain, noise_var, threshold, light_ratio_max, darkest,
+    shade_gate, out,
+):  # fmt: skip
+    """``parallax._mark_numpy`` compiled: the same samples of ``out`` set."""
+    mark_into(
+        rows, cols, uv0, e, spread2, noise_var, map_u, map_v, bgr, prev_bgr, gain, threshold, light_ratio_max,
+        darkest, shade_gate, out,
+    )  # fmt: skip
+
+
+@jit
+def flat_median(e, spread2):  # pragma: no cover - compiled
+    """``parallax._flat_median_numpy`` compiled: the median of ``e^2`` where ``spread2 < 1``, and the count."""
+    buf = np.empty(e.shape[0])
+    n = 0
+    for i in range(e.shape[0]):
+        if spread2[i] < 1.0:
+            buf[n] = e[i] * e[i]
+            n += 1
+    if n == 0:
+        return 0.0, 0
+    return np.median(buf[:n]), n

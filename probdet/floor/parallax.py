@@ -94,6 +94,7 @@ def floor_motion_nonfloor(
     align_frac: float = 0.05,
     gain: float = 1.0,
     light_ratio_max: float = 1.25,
+    ray_step: int = 1,
 ) -> np.ndarray:
     """Ray samples (R, S) whose grey level does not follow the floor's motion since the previous frame.
 
@@ -125,6 +126,10 @@ def floor_motion_nonfloor(
     light_ratio_max : float
         The most a change of light may brighten a sample between the frames and leave it floor [1]
         (darkening of any depth is a shadow's edge).
+    ray_step : int
+        Test every ``ray_step``-th ray, then the untested rays within ``ray_step - 1`` of one with a
+        failing sample: an object spanning ``ray_step`` rays or more is seen on all of them (its edge
+        covers a tested ray). 1: every ray. The image noise comes from the first rays.
 
     Returns
     -------
@@ -132,39 +137,29 @@ def floor_motion_nonfloor(
         True where a tested sample is not floor; False where it is, where it was not tested, or where
         the previous frame did not image its floor point (outside the annulus, or no floor point).
     """
+    if not 1 <= ray_step <= 16:
+        raise ValueError(f"ray_step={ray_step} must be in 1 .. 16")
     R, S = grid.map_u.shape
     out = np.zeros((R, S), dtype=bool)
-    rows, cols, uv0, e, spread2 = _residuals(
-        fm.points_m,
-        np.ascontiguousarray(floor_until, dtype=np.intp),
-        grid.map_u,
-        grid.map_v,
-        np.asarray(motion, dtype=float),
-        _mirror_constants(camera),
-        fm.lo_px,
-        fm.hi_px,
-        gray,
-        prev_gray,
-        float(gain),
-        float(align_px),
-        float(align_frac),
-    )
-    if rows.size == 0:
+    until = np.ascontiguousarray(floor_until, dtype=np.intp)
+    args = (np.asarray(motion, dtype=float), _mirror_constants(camera), fm.lo_px, fm.hi_px, gray, prev_gray,
+            float(gain), float(align_px), float(align_frac))  # fmt: skip
+    tested = np.zeros(R, dtype=bool)
+    tested[::ray_step] = True
+    first = np.flatnonzero(tested)
+    res = _residuals(fm.points_m, until, first, grid.map_u, grid.map_v, *args)
+    if res[0].size == 0:
         return out
-    # the image noise, from the flat samples (the median of chi-square-1 residuals)
-    ref = spread2 < 1.0  # flat enough that the noise dominates
-    if ref.sum() >= _MIN_SAMPLES:
-        noise2 = max(float(np.median(e[ref] ** 2)) / _CHI2_1_MEDIAN / 2.0, _MIN_NOISE**2)
-    else:
-        noise2 = _MIN_NOISE**2
-    var = 2.0 * noise2 + spread2
-    failed = np.flatnonzero(e * e > threshold * var)
-    if failed.size:
-        uv1 = np.stack([grid.map_u[rows[failed], cols[failed]], grid.map_v[rows[failed], cols[failed]]], axis=1)
-        c1 = bilinear(bgr, uv1.astype(float))
-        c0 = bilinear(prev_bgr, uv0[failed]) * gain
-        failed = failed[~_light_changed(c1, c0, var[failed], light_ratio_max, _SHADE_GATE)]
-    out[rows[failed], cols[failed]] = True
+    noise_var = 2.0 * _noise2(res[3], res[4])  # one noise for every ray: the image's
+    mark = (grid.map_u, grid.map_v, bgr, prev_bgr, float(gain), noise_var, float(threshold), float(light_ratio_max),
+            _DARKEST, _SHADE_GATE)  # fmt: skip
+    _mark(*res, *mark, out)
+    if ray_step > 1:  # the rays within a step of a failing one
+        hit = first[out[first].any(axis=1)]
+        near = np.unique((hit[:, None] + np.arange(1 - ray_step, ray_step)[None, :]) % R)
+        near = near[~tested[near]]
+        if near.size:
+            _mark(*_residuals(fm.points_m, until, near, grid.map_u, grid.map_v, *args), *mark, out)
     return out
 
 
@@ -204,6 +199,7 @@ def bilinear(img: np.ndarray, uv: np.ndarray) -> np.ndarray:
 def _residuals_numpy(
     points_m: np.ndarray,
     floor_until: np.ndarray,
+    rays: np.ndarray,
     map_u: np.ndarray,
     map_v: np.ndarray,
     motion: np.ndarray,
@@ -218,8 +214,9 @@ def _residuals_numpy(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The grey residual of every tested sample: the per-sample kernel of :func:`floor_motion_nonfloor`.
 
-    Tested are the samples before ``floor_until`` (R,) on each ray whose floor point (``points_m``
-    (R, S, 2) [m]) the previous frame imaged within ``lo_px .. hi_px`` of the centre. Returns their
+    Tested are the samples before ``floor_until`` (R,) on each of ``rays`` (K,) (ray indices,
+    increasing) whose floor point (``points_m`` (R, S, 2) [m]) the previous frame imaged within
+    ``lo_px .. hi_px`` of the centre. Returns their
     ray and sample indices (N,), their previous pixels (N, 2) [px], ``e = g_t(u) - k g_{t-1}(u')``
     (N,) and the prediction's error in grey levels squared, ``|grad g|^2 (a_0^2 + (a_1 d)^2)`` (N,),
     with the gradient of the bilinear interpolant of ``k g_{t-1}`` at ``u'`` (what a shift of the
@@ -227,8 +224,9 @@ def _residuals_numpy(
     uint8, ``gain`` ``k``.
     """
     S = map_u.shape[1]
-    before = (np.arange(S)[None, :] < floor_until[:, None]) & np.isfinite(points_m[..., 0])
-    rows, cols = np.nonzero(before)
+    before = (np.arange(S)[None, :] < floor_until[rays, None]) & np.isfinite(points_m[rays, :, 0])
+    sub, cols = np.nonzero(before)
+    rows = rays[sub]
     dx, dy, dth = (float(v) for v in motion)
     c, s = np.cos(dth), np.sin(dth)
     x1 = points_m[rows, cols, 0] - dx  # eq. 12 inverted: X_{t-1} = R(-dTheta) (X_t - d)
@@ -254,17 +252,73 @@ def _bilinear_slope(img: np.ndarray, uv: np.ndarray) -> tuple[np.ndarray, np.nda
     return top + (bottom - top) * b, (q01 - q00) * (1.0 - b) + (q11 - q10) * b, bottom - top
 
 
-# the kernel's one dispatch point (probdet._jit): the compiled twin with Numba, else the numpy form
+def _noise2(e: np.ndarray, spread2: np.ndarray) -> float:
+    """The image noise's variance [grey levels^2] from the residuals ``e`` (N,) of the samples whose
+    prediction error ``spread2`` (N,) is small (flat floor, where the noise dominates): the median of
+    chi-square-1 residuals of variance ``2 s_n^2``; the quantisation floor where there are too few."""
+    median, n = _flat_median(e, spread2)
+    if n < _MIN_SAMPLES:
+        return _MIN_NOISE**2
+    return max(float(median) / _CHI2_1_MEDIAN / 2.0, _MIN_NOISE**2)
+
+
+def _flat_median_numpy(e: np.ndarray, spread2: np.ndarray) -> tuple[float, int]:
+    """The median of ``e^2`` over the samples (N,) with ``spread2 < 1``, and their count (0.0 when none)."""
+    flat = e[spread2 < 1.0]
+    return (float(np.median(flat * flat)) if flat.size else 0.0), int(flat.size)
+
+
+def _mark_numpy(
+    rows: np.ndarray,
+    cols: np.ndarray,
+    uv0: np.ndarray,
+    e: np.ndarray,
+    spread2: np.ndarray,
+    map_u: np.ndarray,
+    map_v: np.ndarray,
+    bgr: np.ndarray,
+    prev_bgr: np.ndarray,
+    gain: float,
+    noise_var: float,
+    threshold: float,
+    light_ratio_max: float,
+    darkest: float,
+    shade_gate: float,
+    out: np.ndarray,
+) -> None:
+    """The gate and the light of :func:`floor_motion_nonfloor`: sets ``out[rows, cols]`` (R, S) where a
+    tested sample (the five arrays of :func:`_residuals_numpy`, N each) is not floor.
+
+    The residual's variance is ``noise_var + spread2`` (``noise_var`` = ``2 s_n^2``, :func:`_noise2`);
+    a sample past the ``threshold`` gate fails unless its colour (``bgr`` at ``map_u, map_v``) is the previous
+    colour (``gain`` times ``prev_bgr`` at ``uv0``) under another light (:func:`_light_changed`, with
+    ``darkest`` and ``shade_gate``).
+    """
+    var = noise_var + spread2
+    failed = np.flatnonzero(e * e > threshold * var)
+    if failed.size:
+        r, c = rows[failed], cols[failed]
+        c1 = bilinear(bgr, np.stack([map_u[r, c], map_v[r, c]], axis=1).astype(float))
+        c0 = bilinear(prev_bgr, uv0[failed]) * gain
+        failed = failed[~_light_changed(c1, c0, var[failed], light_ratio_max, shade_gate, darkest)]
+    out[rows[failed], cols[failed]] = True
+
+
+# the kernels' one dispatch point (probdet._jit): the compiled twin with Numba, else the numpy form
 _residuals = twin(_parallax_compiled.residuals, _residuals_numpy)
+_mark = twin(_parallax_compiled.mark, _mark_numpy)
+_flat_median = twin(_parallax_compiled.flat_median, _flat_median_numpy)
 
 
-def _light_changed(c1: np.ndarray, c0: np.ndarray, var: np.ndarray, ratio_max: float, threshold: float) -> np.ndarray:
+def _light_changed(
+    c1: np.ndarray, c0: np.ndarray, var: np.ndarray, ratio_max: float, threshold: float, darkest: float
+) -> np.ndarray:
     """Samples (N,) that show the previous floor colour under another amount of light.
 
     A shadow's edge passing over the floor, flicker or a change of exposure scale every channel of
     the floor's colour by one factor ``k`` and keep its direction (white light). ``c1`` and ``c0``
     (N, 3) are the current colours and the previous ones at the floor's predicted pixels: the
-    sample is floor under other light when ``k`` lies in ``(0.05, ratio_max]`` and the part of
+    sample is floor under other light when ``k`` lies in ``(darkest, ratio_max]`` and the part of
     ``c1`` across ``c0`` is noise (two degrees of freedom of variance ``var`` (N,) each, under the
     chi-square quantile ``threshold``).
     """
@@ -272,4 +326,4 @@ def _light_changed(c1: np.ndarray, c0: np.ndarray, var: np.ndarray, ratio_max: f
     bb = np.maximum(np.einsum("ni,ni->n", b, b), 1.0)
     k = np.einsum("ni,ni->n", a, b) / bb
     across = np.einsum("ni,ni->n", a, a) - k * k * bb
-    return (k > _DARKEST) & (k <= ratio_max) & (across < threshold * var)
+    return (k > darkest) & (k <= ratio_max) & (across < threshold * var)
