@@ -8,9 +8,11 @@ floor" on every ray; dividing each frame by the gain chained since then gives th
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from probdet.detectors.base import Frame
 from probdet.detectors.frontend import FrontEnd
+from probdet.errors import InputError
 from probdet.floor import FloorParams
 
 SIGMA = 4.0  # the scan's threshold of eq. 9 [1]
@@ -59,3 +61,16 @@ def test_a_global_light_change_is_followed_by_the_floor_test(camera):
     # divided by the chained gain the floor is the learnt one again, and the wall is where it was
     assert np.mean(np.abs(r_f[-1] - WALL_PX) < 3.0) > 0.9
     assert learnt.gain == 1.0  # the paper's front end: tested against the first frame's colours
+
+
+@pytest.mark.parametrize(
+    "params, window", [({"edge_margin_px": 200.0}, 15), ({"rim_margin_px": 200.0}, 15), ({"edge_margin_px": 45.0}, 101)]
+)
+def test_margins_that_leave_no_annulus_are_refused(camera, params, window):
+    """Margins (or a tracking window whose half is the rim margin) wider than the floor's annulus would drop
+    every boundary: no detection at all, without a word. They are refused, naming the margins."""
+    width = camera.floor_r_max_px - camera.r_min_px
+    assert params.get("edge_margin_px", 3.0) + params.get("rim_margin_px", (window + 1) / 2) >= width
+    with pytest.raises(InputError, match="edge_margin_px.*rim margin.*annulus"):
+        FrontEnd(camera, FloorParams(**params), _Free(), history=2, window_px=window)
+    FrontEnd(camera, FloorParams(), _Free(), history=2, window_px=window)  # the defaults leave some
