@@ -213,6 +213,17 @@ def _check_camera_options(args: argparse.Namespace) -> None:
     """Refuse, before any work, camera-file options without --camera-output and --camera-output without them."""
     if args.floor_height is not None and not 0.0 < args.floor_height <= 10.0:  # also refuses nan
         raise InputError(f"must be in (0, 10] m, got {args.floor_height}", where="option '--floor-height'")
+    if args.mirror_c is not None and not 0.0 < args.mirror_c <= 1.0:  # also refuses nan
+        raise InputError(
+            f"the mirror's c (half the distance between its foci) must be in (0, 1] m, got {args.mirror_c}",
+            where="option '--mirror-c'",
+        )
+    if args.mirror_c is not None and args.floor_height is not None and not args.floor_height > 2.0 * args.mirror_c:
+        raise InputError(
+            f"the camera's pinhole, 2 c = {2.0 * args.mirror_c:g} m below the mirror's focus, would be at or under "
+            f"the floor (--floor-height {args.floor_height:g} m): one of the two is wrong",
+            where="option '--mirror-c'",
+        )
     given = {"--floor-height": args.floor_height, "--mirror-c": args.mirror_c, "--mirror": args.mirror,
              "--annulus": args.annulus}  # fmt: skip
     unused = [o for o, v in given.items() if v is not None]

@@ -477,6 +477,18 @@ def test_one_output_inside_another_is_refused_before_any_work(box, capsys):
             + ["--mirror-c", "0.04"],
             "--camera-output needs the usable annulus",
         ),
+        *(
+            (
+                ["--pattern", "7x6", "--square", "0.03", "--camera-output", "C", "--floor-height", "0.8"]
+                + ["--annulus", "40", "200", "--mirror-c", c],
+                expect_c,
+            )
+            for c, expect_c in [
+                ("-0.01", "option '--mirror-c': the mirror's c"),
+                ("nan", "option '--mirror-c': the mirror's c"),
+                ("0.5", "option '--mirror-c': the camera's pinhole, 2 c = 1 m below"),
+            ]
+        ),
     ],
 )
 def test_calibrate_board_checks_its_options_before_it_writes(box, capsys, extra, expect):
