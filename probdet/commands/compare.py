@@ -67,6 +67,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.no_run and (args.fresh or args.resimulate):  # "recompute every cell" and "run nothing"
+        flag = "--fresh" if args.fresh else "--resimulate"
+        raise InputError(
+            f"runs nothing: it cannot go with {flag}, which recomputes every cell", where="option '--no-run'"
+        )
     markdown = target(args, "markdown")
     if markdown is not None and markdown.suffix.lower() not in (".md", ".markdown"):  # figures go in FILE's stem
         raise InputError(

@@ -537,3 +537,13 @@ def test_an_option_that_would_do_nothing_is_refused(box, capsys, argv, expect):
     argv = [a.replace("OUT", str(b / "out")) for a in argv]
     refused(capsys, argv, expect)
     assert list((b / "out").iterdir()) == []
+
+
+@pytest.mark.parametrize("flag", ["--fresh", "--resimulate"])
+def test_compare_no_run_refuses_to_recompute(box, capsys, flag):
+    """--no-run runs nothing; with --fresh it tabulated every finished cell as pending. The pair is refused
+    before anything is written."""
+    b = box("exp.yaml")
+    before = tree_digest(b)
+    refused(capsys, ["compare", b / "exp.yaml", "--no-run", flag, "--results", b / "r"], f"cannot go with {flag}")
+    assert tree_digest(b) == before and not (b / "r").exists()
