@@ -20,6 +20,7 @@ sample on both sides, or inside a gap longer than ``max_gap_s``, is dropped and 
 
 from __future__ import annotations
 
+import os
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -68,7 +69,13 @@ def read_video_odometry(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
 
 @contextmanager
 def _quiet_opencv() -> Iterator[None]:
-    """Silence OpenCV's and FFmpeg's own stderr messages; our errors say what went wrong."""
+    """Silence OpenCV's and FFmpeg's own stderr messages; our errors say what went wrong.
+
+    OpenCV's log level is set for the block. FFmpeg's (a corrupt file's "moov atom not found") is
+    not OpenCV's: OpenCV's FFmpeg backend reads it once, from ``OPENCV_FFMPEG_LOGLEVEL``, when the
+    process opens its first capture; it is set to quiet (-8) unless the environment already sets it.
+    """
+    os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")
     logging = cv2.utils.logging
     old = logging.getLogLevel()
     logging.setLogLevel(logging.LOG_LEVEL_SILENT)

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 from types import SimpleNamespace
 
 import cv2
@@ -288,3 +291,21 @@ def test_video_of_the_wrong_size_for_the_camera(sim, tmp_path):
     src = VideoSource(video, odometry=sim.odo, camera=sim.seq.camera, free_space=DEFAULT_FREE_SPACE, fps=10.0)
     with pytest.raises(InputError, match="frames are 160x120 but the camera file says 320x240"):
         list(src.frames())
+
+
+def test_a_corrupt_video_gives_one_line_and_no_ffmpeg_chatter(sim, tmp_path):
+    """FFmpeg writes its own complaint ("moov atom not found") to the process's stderr, below Python:
+    in a fresh process the refusal is still the one line."""
+    video = tmp_path / "walk.mp4"
+    video.write_bytes(b"not a video at all")
+    argv = ["convert", str(video), "--odometry", str(sim.odo), "--camera", str(sim.camera), "--output",
+            str(tmp_path / "seq")]  # fmt: skip
+    env = {k: v for k, v in os.environ.items() if k != "OPENCV_FFMPEG_LOGLEVEL"}
+    run = subprocess.run(
+        [sys.executable, "-c", f"from probdet.cli import main; raise SystemExit(main({argv!r}))"],
+        capture_output=True, text=True, env=env, timeout=120,
+    )  # fmt: skip
+    assert run.returncode == 2
+    assert run.stderr.splitlines() == [f"probdet convert: error: {video}: cannot open the video (corrupt, "
+                                       "truncated or an unknown codec)"]  # fmt: skip
+    assert not (tmp_path / "seq").exists()
