@@ -62,8 +62,8 @@ def _render(camera, pose, *, patch=None, shadow=None, rng=None, supersample: int
     return np.clip(np.rint(img), 0, 255).astype(np.uint8)
 
 
-def _test(camera, pose0, pose1, img0, img1, *, ray_step=1):
-    grid = RayGrid.build(camera)
+def _test(camera, pose0, pose1, img0, img1, *, ray_step=1, n_rays=360):
+    grid = RayGrid.build(camera, n_rays=n_rays)
     fm = FloorMotion.build(camera, grid)
     until = np.full(len(grid.angle_rad), grid.radius_px.size)
     out = floor_motion_nonfloor(
@@ -112,19 +112,41 @@ def test_floor_coloured_patch_that_moves_is_found(camera, rng):
     assert out[away & np.isfinite(wx)].mean() < 0.002
 
 
-@pytest.mark.parametrize("ray_step", [2, 3, 5])
-def test_ray_step_sees_a_wide_object_whole(camera, rng, ray_step):
-    """Testing every ``ray_step``-th ray, then the neighbours of a failing one, finds the moved patch (over
-    10 rays wide) on every ray the full test finds it on, and tests no more than it must elsewhere."""
-    centre0, centre1 = np.array([1.15, 0.75]), np.array([1.33, 0.75])
+@pytest.mark.parametrize(
+    "ray_step, n_rays, centre1",
+    [(2, 360, (1.33, 0.75)), (3, 360, (1.33, 0.75)), (5, 360, (1.33, 0.75)), (7, 361, (1.45, 0.0))],
+)
+def test_ray_step_tests_the_rays_of_a_wide_object(camera, rng, monkeypatch, ray_step, n_rays, centre1):
+    """Testing every ``ray_step``-th ray, then the untested rays within a step of a failing one: a moved
+    patch wider than a step (10 degrees and more) is tested on every ray the full test finds it on, and found
+    there as by the full test; no other ray is tested. The last case has 361 rays (a step does not divide
+    them) and the patch across ray 0, where the neighbours wrap round."""
+    centre0, centre1 = np.array(centre1) - [0.18, 0.0], np.array(centre1)
     img0 = _render(camera, POSE0, patch=(centre0, 0.12, TILE_A), rng=rng)
     img1 = _render(camera, POSE1, patch=(centre1, 0.12, TILE_A), rng=rng)
-    _, _, full = _test(camera, POSE0, POSE1, img0, img1)
-    _, _, step = _test(camera, POSE0, POSE1, img0, img1, ray_step=ray_step)
-    patch_rays = np.flatnonzero(full.sum(axis=1) >= 3)  # the patch's rays (a few stray samples elsewhere)
-    assert patch_rays.size >= 10
-    assert not (step & ~full).any()  # nothing the full test passes (the noise differs by rounding only)
-    np.testing.assert_array_equal(step[patch_rays], full[patch_rays])
+    grid, _, full = _test(camera, POSE0, POSE1, img0, img1, n_rays=n_rays)
+    calls = []
+    residuals = parallax._residuals
+    monkeypatch.setattr(parallax, "_residuals", lambda *a: calls.append(np.asarray(a[2])) or residuals(*a))
+    _, _, step = _test(camera, POSE0, POSE1, img0, img1, ray_step=ray_step, n_rays=n_rays)
+    tested = np.unique(np.concatenate(calls))
+    # the patch's rays: through its middle, as seen from the second pose, where the full test fails
+    rel = centre1 - POSE1[:2]
+    bearing = np.arctan2(rel[1], rel[0]) - POSE1[2]
+    half = np.arcsin(0.12 / np.hypot(*rel))
+    off = np.abs(np.angle(np.exp(1j * (grid.angle_rad - bearing))))
+    patch_rays = np.flatnonzero((off < 0.7 * half) & full.any(axis=1))
+    assert patch_rays.size >= 5
+    if n_rays == 361:
+        assert {0, 360} <= set(np.flatnonzero(off < 0.7 * half))  # the patch lies across ray 0
+    assert set(patch_rays) <= set(tested)
+    first = np.arange(0, n_rays, ray_step)
+    hit = first[step[first].any(axis=1)]
+    allowed = set(first) | {int(r + d) % n_rays for r in hit for d in range(1 - ray_step, ray_step)}
+    assert set(tested) <= allowed
+    assert tested.size < n_rays  # the step saved work
+    # found as by the full test (the image noise is estimated from the first pass's rays only)
+    assert step[patch_rays].sum() >= 0.9 * full[patch_rays].sum()
 
 
 def test_ray_step_out_of_range_is_refused(camera, rng):
@@ -164,6 +186,9 @@ def test_front_end_marks_what_the_colour_test_misses(camera, rng):
         sigma = np.full(360, 8.0)
         for f in frames:
             rec = front.observe(f, sigma)
+        uv, on = front.scan(rec.distance, sigma)  # the rays the test changed were scanned again: as a full scan
+        np.testing.assert_array_equal(rec.found, on)
+        np.testing.assert_array_equal(rec.boundary_uv, uv)
         pts = rec.points_m[rec.found]
         # where the patch is, or was a frame ago (a two-frame test also sees the floor it uncovered)
         near = np.minimum(*(np.hypot(*(pts - to_robot(x)).T) for x in (centre0, centre1))) < 0.15
@@ -232,11 +257,12 @@ def test_compiled_marks_equal_the_numpy_form(camera, rng):
                                     parallax._mirror_constants(camera), fm.lo_px, fm.hi_px, to_gray(img1),
                                     to_gray(img0), 1.0, 0.3, 0.05)  # fmt: skip
     noise_var = 2.0 * parallax._noise2(res[3], res[4])
-    want, got = (np.zeros(grid.map_u.shape, dtype=bool) for _ in range(2))
-    for form, out in ((parallax._mark_numpy, want), (_parallax_compiled.mark, got)):
-        form(*res, grid.map_u, grid.map_v, img1, img0, 1.0, noise_var, GATE, 1.25, parallax._DARKEST,
-             parallax._SHADE_GATE, out)  # fmt: skip
-    assert want.sum() >= 20
-    np.testing.assert_array_equal(got, want)
+    for gain in (1.0, 0.93):  # a frame 7 % darker than the last: k g_{t-1} is what the current one is held to
+        want, got = (np.zeros(grid.map_u.shape, dtype=bool) for _ in range(2))
+        for form, out in ((parallax._mark_numpy, want), (_parallax_compiled.mark, got)):
+            form(*res, grid.map_u, grid.map_v, img1, img0, gain, noise_var, GATE, 1.25, parallax._DARKEST,
+                 parallax._SHADE_GATE, out)  # fmt: skip
+        assert want.sum() >= 20
+        np.testing.assert_array_equal(got, want)
     np.testing.assert_allclose(_parallax_compiled.flat_median(res[3], res[4]),
                                parallax._flat_median_numpy(res[3], res[4]), rtol=1e-12)  # fmt: skip

@@ -218,12 +218,14 @@ def _check_camera_options(args: argparse.Namespace) -> None:
             f"the mirror's c (half the distance between its foci) must be in (0, 1] m, got {args.mirror_c}",
             where="option '--mirror-c'",
         )
-    if args.mirror_c is not None and args.floor_height is not None and not args.floor_height > 2.0 * args.mirror_c:
-        raise InputError(
-            f"the camera's pinhole, 2 c = {2.0 * args.mirror_c:g} m below the mirror's focus, would be at or under "
-            f"the floor (--floor-height {args.floor_height:g} m): one of the two is wrong",
-            where="option '--mirror-c'",
-        )
+    if args.floor_height is not None and (args.mirror_c is not None or args.mirror is not None):
+        c, name = (args.mirror_c, "--mirror-c") if args.mirror_c is not None else (_mirror_c(args.mirror), "--mirror")
+        if not args.floor_height > 2.0 * c:
+            raise InputError(
+                f"the camera's pinhole, 2 c = {2.0 * c:g} m below the mirror's focus, would be at or under the "
+                f"floor (--floor-height {args.floor_height:g} m): one of the two is wrong",
+                where=f"option '{name}'",
+            )
     given = {"--floor-height": args.floor_height, "--mirror-c": args.mirror_c, "--mirror": args.mirror,
              "--annulus": args.annulus}  # fmt: skip
     unused = [o for o, v in given.items() if v is not None]
@@ -235,6 +237,11 @@ def _check_camera_options(args: argparse.Namespace) -> None:
         raise InputError("--camera-output needs --floor-height and the mirror's c (--mirror-c or --mirror)")
     if args.annulus is None and args.mirror is None:
         raise InputError("--camera-output needs the usable annulus: --annulus R_MIN R_MAX [px] (or --mirror)")
+
+
+def _mirror_c(path: str) -> float:
+    """The mirror's c [m] of the probdet camera file ``path`` (``--mirror``)."""
+    return float(load_camera(path, allow_unified=True).c)
 
 
 def _camera(

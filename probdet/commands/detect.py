@@ -111,6 +111,8 @@ def run(args: argparse.Namespace) -> int:
                     video.append(
                         cv2.VideoWriter(str(staging / "overlay.mp4"), cv2.VideoWriter_fourcc(*"mp4v"), seq.fps, (w, h))
                     )
+                    if not video[0].isOpened():  # no mp4v encoder in this OpenCV build
+                        raise InputError("this OpenCV cannot write mp4v video; leave out --mp4", where="option '--mp4'")
                 video[0].write(img)
 
         results = run_sequence(seq, args.method, config, on_frame=on_frame, progress=show, config_source=args.config)

@@ -133,10 +133,15 @@ class FrontEnd:
         self.rim_margin_px = params.rim_margin_px if params.rim_margin_px >= 0 else (window_px + 1) / 2
         lo, hi = camera.r_min_px + params.edge_margin_px, camera.floor_r_max_px - self.rim_margin_px
         if not lo < hi:  # every boundary would be dropped: no detection at all, silently
+            rim = (
+                f"rim_margin_px={params.rim_margin_px:g}"
+                if params.rim_margin_px >= 0
+                else f"the rim margin {self.rim_margin_px:g} px (half the {window_px} px tracking window; "
+                "floor.rim_margin_px sets it)"
+            )
             raise InputError(
-                f"floor: edge_margin_px={params.edge_margin_px:g} and the rim margin {self.rim_margin_px:g} px "
-                f"(rim_margin_px, or half the tracking window) leave nothing of the camera's floor annulus "
-                f"{camera.r_min_px:g}-{camera.floor_r_max_px:g} px to scan"
+                f"floor: edge_margin_px={params.edge_margin_px:g} and {rim} leave nothing of the camera's floor "
+                f"annulus {camera.r_min_px:g}-{camera.floor_r_max_px:g} px to scan"
             )
         self.free_space = free_space
         self.grid = RayGrid.build(camera, n_rays=params.n_rays)

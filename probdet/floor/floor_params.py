@@ -35,7 +35,7 @@ class FloorParams:
     motion_light_max: float = 1.25  # the most a change of light brightens the floor between two frames [1]; a sample
     # that keeps its colour's direction and is darker (a shadow) or at most this much brighter stays floor
     motion_ray_step: int = 1  # the test runs on every this-th ray, and on the rays within a step of one that
-    # fails [rays]: an object as wide as a step in bearing is still seen whole; 1: every ray
+    # fails [rays]: an object as wide as a step holds a tested ray, its other rays are tested where it fails; 1: all
 
     def __post_init__(self) -> None:
         if self.T_D <= 0 or self.T_N < 1 or self.p < 1 or not 8 <= self.n_rays <= 7200 or self.max_colour_data < 10:

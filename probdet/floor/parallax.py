@@ -8,8 +8,9 @@ floor: a person who passes over it, and, while the robot moves, anything standin
 whose image moves with another parallax (as in inverse-perspective obstacle detection). This is a
 floor model per position, the previous frame's: eq. 9 asks whether a colour is one of the floor's
 colours anywhere, so a person in the colour of one part of a patterned or glossy floor passes as
-floor over the other parts; this test sees them there. :func:`floor_motion_nonfloor` is the test, one
-vectorised pass over the ray grid.
+floor over the other parts; this test sees them there. :func:`floor_motion_nonfloor` is the test: one
+compiled (or vectorised numpy) pass over the ray grid's samples for the residuals, one for the gate and
+the light.
 
 Two stages:
 
@@ -128,8 +129,9 @@ def floor_motion_nonfloor(
         (darkening of any depth is a shadow's edge).
     ray_step : int
         Test every ``ray_step``-th ray, then the untested rays within ``ray_step - 1`` of one with a
-        failing sample: an object spanning ``ray_step`` rays or more is seen on all of them (its edge
-        covers a tested ray). 1: every ray. The image noise comes from the first rays.
+        failing sample: an object spanning ``ray_step`` rays or more holds a tested ray, and its other
+        rays are tested where that one fails. 1: every ray. The image noise comes from the first pass's
+        rays (every ``ray_step``-th).
 
     Returns
     -------

@@ -35,6 +35,12 @@ from probdet.io.plausibility import check_odometry
 from probdet.io.sources import FrameChecker, FrameCounts, interpolate_poses
 from probdet.io.tables import Column, read_csv_table
 
+# FFmpeg, under OpenCV's video capture, writes its own complaints about a file to the process's stderr
+# (below Python), beside the one line our refusal prints. OpenCV's FFmpeg backend reads its log level
+# once, from this variable, when the process opens its first capture or writer; importing this module
+# sets it to quiet (-8), process-wide, unless the environment already sets it.
+os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")
+
 __all__ = ["VideoSource", "read_video_odometry", "VIDEO_ODOMETRY_HEADER"]
 
 VIDEO_ODOMETRY_HEADER = ("t", "x", "y", "theta")
@@ -69,13 +75,11 @@ def read_video_odometry(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
 
 @contextmanager
 def _quiet_opencv() -> Iterator[None]:
-    """Silence OpenCV's and FFmpeg's own stderr messages; our errors say what went wrong.
+    """Silence OpenCV's own stderr messages for the block; our errors say what went wrong.
 
-    OpenCV's log level is set for the block. FFmpeg's (a corrupt file's "moov atom not found") is
-    not OpenCV's: OpenCV's FFmpeg backend reads it once, from ``OPENCV_FFMPEG_LOGLEVEL``, when the
-    process opens its first capture; it is set to quiet (-8) unless the environment already sets it.
+    FFmpeg's (a corrupt file's "moov atom not found") are not OpenCV's: see ``OPENCV_FFMPEG_LOGLEVEL``
+    at the top of this module.
     """
-    os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")
     logging = cv2.utils.logging
     old = logging.getLogLevel()
     logging.setLogLevel(logging.LOG_LEVEL_SILENT)

@@ -17,7 +17,7 @@ from probdet.errors import InputError
 from probdet.io import interrupt
 from probdet.io.outputs import MARKER, commit_dir, staged_dir
 
-from .conftest import TINY_EXPERIMENT, refused, run_cli, tree_digest
+from .conftest import ROOT, TINY_EXPERIMENT, refused, run_cli, tree_digest
 
 _DET_HEADER = "frame,t,bearing_deg,range_m,x,y,score\n"
 
@@ -488,6 +488,11 @@ def test_one_output_inside_another_is_refused_before_any_work(box, capsys):
                 ("nan", "option '--mirror-c': the mirror's c"),
                 ("0.5", "option '--mirror-c': the camera's pinhole, 2 c = 1 m below"),
             ]
+        ),
+        (
+            ["--pattern", "7x6", "--square", "0.03", "--camera-output", "C", "--floor-height", "0.05"]
+            + ["--mirror", str(ROOT / "models" / "cameras" / "default.yaml")],
+            "option '--mirror': the camera's pinhole, 2 c = 0.073 m below",
         ),
     ],
 )

@@ -71,6 +71,6 @@ def test_margins_that_leave_no_annulus_are_refused(camera, params, window):
     every boundary: no detection at all, without a word. They are refused, naming the margins."""
     width = camera.floor_r_max_px - camera.r_min_px
     assert params.get("edge_margin_px", 3.0) + params.get("rim_margin_px", (window + 1) / 2) >= width
-    with pytest.raises(InputError, match="edge_margin_px.*rim margin.*annulus"):
+    with pytest.raises(InputError, match="edge_margin_px.*(rim margin .* tracking window|rim_margin_px=200).*annulus"):
         FrontEnd(camera, FloorParams(**params), _Free(), history=2, window_px=window)
     FrontEnd(camera, FloorParams(), _Free(), history=2, window_px=window)  # the defaults leave some
