@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import re
 import sys
 from collections.abc import Sequence
 
@@ -22,6 +23,12 @@ from probdet.io import interrupt
 from probdet.io.outputs import guard_outputs
 
 __all__ = ["main", "COMMANDS"]
+
+# What argparse reads as a negative number (a value) rather than an option: its own pattern knows
+# "-5" and "-0.5" but not "-1e300" or "-inf", which it then reports as a missing value ("expected one
+# argument") instead of letting the command say what is wrong with the number. No option of ours
+# looks like a number, so nothing else changes.
+_NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)(e[-+]?\d+)?$|^-(inf|infinity|nan)$", re.IGNORECASE)
 
 # module names under probdet.commands, in the order --help lists them
 COMMANDS = (
@@ -59,6 +66,7 @@ def build_parser() -> argparse.ArgumentParser:
             formatter_class=argparse.RawDescriptionHelpFormatter,
         )
         mod.add_arguments(p)
+        p._negative_number_matcher = _NEGATIVE_NUMBER  # argparse's attribute (module comment above)
         p.set_defaults(_run=mod.run, _module=mod)
     return parser
 

@@ -470,6 +470,8 @@ def test_one_output_inside_another_is_refused_before_any_work(box, capsys):
     [
         (["--pattern", "3x2", "--square", "0.03"], "a board has 3 .. 100 inner corners a side, got 3x2"),
         (["--pattern", "7x6", "--square", "1e300"], "the square size must be in (0, 10] m"),
+        (["--pattern", "7x6", "--square", "-1e300"], "the square size must be in (0, 10] m"),  # a value, not an option
+        (["--pattern", "7x6", "--square", "-inf"], "the square size must be in (0, 10] m"),
         (["--pattern", "7x6", "--square", "0.03", "--floor-height", "1e300"], "option '--floor-height'"),
         (["--pattern", "7x6", "--square", "0.03", "--camera-output", "C"], "--camera-output needs --floor-height"),
         (
