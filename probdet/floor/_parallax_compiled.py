@@ -17,15 +17,21 @@ __all__ = ["residuals", "mark", "flat_median"]
 
 
 @jit
-def _bilinear_slope(img, u, v):  # pragma: no cover - compiled
-    """``img`` (H, W) at pixel (u, v), bilinear and clamped to the image, and its slopes along u and v
-    (``parallax._bilinear_slope`` for one point)."""
-    h, w = img.shape
+def _corner(h, w, u, v):  # pragma: no cover - compiled
+    """The top-left pixel (iu, iv) of the four around (u, v) in an (h, w) image, clamped to it, and the
+    fractional offsets (al along u, be along v) (``parallax._corners`` for one point)."""
     uc = min(max(u, 0.0), w - 1.0)
     vc = min(max(v, 0.0), h - 1.0)
     iu = min(int(math.floor(uc)), w - 2)
     iv = min(int(math.floor(vc)), h - 2)
-    al, be = uc - iu, vc - iv
+    return iu, iv, uc - iu, vc - iv
+
+
+@jit
+def _bilinear_slope(img, u, v):  # pragma: no cover - compiled
+    """``img`` (H, W) at pixel (u, v), bilinear and clamped to the image, and its slopes along u and v
+    (``parallax._bilinear_slope`` for one point)."""
+    iu, iv, al, be = _corner(img.shape[0], img.shape[1], u, v)
     q00, q01 = float(img[iv, iu]), float(img[iv, iu + 1])
     q10, q11 = float(img[iv + 1, iu]), float(img[iv + 1, iu + 1])
     top, bottom = q00 + (q01 - q00) * al, q10 + (q11 - q10) * al
@@ -109,21 +115,17 @@ def _channel(img, iu, iv, al, be, ch):  # pragma: no cover - compiled
 def _bilinear_colour(img, u, v):  # pragma: no cover - compiled
     """``img`` (H, W, 3) at pixel (u, v), bilinear and clamped to the image (``parallax.bilinear`` for
     one point), as three floats."""
-    h, w = img.shape[0], img.shape[1]
-    uc = min(max(u, 0.0), w - 1.0)
-    vc = min(max(v, 0.0), h - 1.0)
-    iu = min(int(math.floor(uc)), w - 2)
-    iv = min(int(math.floor(vc)), h - 2)
-    al, be = uc - iu, vc - iv
+    iu, iv, al, be = _corner(img.shape[0], img.shape[1], u, v)
     return _channel(img, iu, iv, al, be, 0), _channel(img, iu, iv, al, be, 1), _channel(img, iu, iv, al, be, 2)
 
 
 @jit
-def mark_into(
-    rows, cols, uv0, e, spread2, noise_var, map_u, map_v, bgr, prev_bgr, gain, threshold, ratio_max, darkest,
+def mark(
+    rows, cols, uv0, e, spread2, map_u, map_v, bgr, prev_bgr, gain, noise_var, threshold, ratio_max, darkest,
     shade_gate, out,
 ):  # pragma: no cover - compiled  # fmt: skip
-    """Sets ``out[r, j]`` where a tested sample fails the gate and is no change of light."""
+    """``parallax._mark_numpy`` compiled: sets ``out[r, j]`` where a tested sample fails the gate and is no
+    change of light."""
     for n in range(rows.shape[0]):
         var = noise_var + spread2[n]
         if not e[n] * e[n] > threshold * var:
@@ -138,17 +140,6 @@ def mark_into(
         if k > darkest and k <= ratio_max and across < shade_gate * var:
             continue  # the previous colour under another light
         out[r, j] = True
-
-
-def mark(
-    rows, cols, uv0, e, spread2, map_u, map_v, bgr, prev_bgr, gain, noise_var, threshold, light_ratio_max, darkest,
-    shade_gate, out,
-):  # fmt: skip
-    """``parallax._mark_numpy`` compiled: the same samples of ``out`` set."""
-    mark_into(
-        rows, cols, uv0, e, spread2, noise_var, map_u, map_v, bgr, prev_bgr, gain, threshold, light_ratio_max,
-        darkest, shade_gate, out,
-    )  # fmt: skip
 
 
 @jit
