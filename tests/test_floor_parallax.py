@@ -266,3 +266,26 @@ def test_compiled_marks_equal_the_numpy_form(camera, rng):
         np.testing.assert_array_equal(got, want)
     np.testing.assert_allclose(_parallax_compiled.flat_median(res[3], res[4]),
                                parallax._flat_median_numpy(res[3], res[4]), rtol=1e-12)  # fmt: skip
+
+
+@pytest.mark.skipif(not numba_available(), reason="numba is not installed: only the numpy form runs")
+def test_compiled_median_is_exact(rng):
+    """The compiled noise median (a histogram, then one bin sorted) is np.median of the flat samples'
+    e^2 exactly: odd and even counts, ties, both middle ranks in one bin or in two, residuals past the
+    histogram's last bin, and no flat sample."""
+    from probdet.floor import _parallax_compiled
+
+    cases = [
+        (rng.normal(0.0, 2.0, 5001), rng.uniform(0.0, 2.0, 5001)),  # about half flat, either parity
+        (rng.normal(0.0, 2.0, 5000), np.zeros(5000)),  # even: the two middle ranks
+        (np.round(rng.normal(0.0, 3.0, 4000)), np.zeros(4000)),  # whole grey levels: ties across bins
+        (rng.uniform(60.0, 300.0, 999) * rng.choice([-1.0, 1.0], 999), np.zeros(999)),  # past the last bin
+        (np.array([0.0, 1.0]), np.zeros(2)),  # the two middle values in different bins
+        (np.array([3.0]), np.zeros(1)),
+        (rng.normal(0.0, 2.0, 50), np.full(50, 5.0)),  # no flat sample
+    ]
+    for e, spread2 in cases:
+        got = _parallax_compiled.flat_median(e, spread2)
+        want = parallax._flat_median_numpy(e, spread2)
+        assert got[1] == want[1]
+        assert got[0] == want[0]

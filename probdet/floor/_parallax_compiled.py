@@ -43,7 +43,12 @@ def residuals_into(
     points_m, floor_until, rays, map_u, map_v, motion, mirror, lo_px, hi_px, gray, prev_gray, gain, align_px,
     align_frac, rows, cols, uv0, e, spread2,
 ):  # pragma: no cover - compiled  # fmt: skip
-    """Writes the tested samples' rows, cols, previous pixels, residuals and spreads; returns their count."""
+    """Writes the tested samples' rows, cols, previous pixels, residuals and spreads; returns their count.
+
+    One ray at a time, in two loops: the projections of its samples first (arithmetic only, into a
+    buffer that stays in the cache), then the reads of the images at them, whose addresses are then
+    known ahead instead of waiting on each projection's square root and division.
+    """
     dx, dy, dth = motion[0], motion[1], motion[2]
     c, s = math.cos(dth), math.sin(dth)
     mx, my, Z, b, cc, f, cx, cy = mirror[0], mirror[1], mirror[2], mirror[3], mirror[4], mirror[5], mirror[6], mirror[7]
@@ -53,22 +58,24 @@ def residuals_into(
     lo2, hi2 = lo_px * lo_px, hi_px * hi_px
     a0 = align_px * align_px
     a1 = align_frac * align_frac
+    S = points_m.shape[1]
+    off_u = np.empty(S)  # the previous pixel of each sample of the ray, less the image centre [px]
+    off_v = np.empty(S)
     n = 0
     for r in rays:
-        for j in range(min(floor_until[r], points_m.shape[1])):
-            px, py = points_m[r, j, 0], points_m[r, j, 1]
-            if not math.isfinite(px):
-                continue
-            x1, y1 = px - dx, py - dy
+        m = min(floor_until[r], S)
+        for j in range(m):
+            x1, y1 = points_m[r, j, 0] - dx, points_m[r, j, 1] - dy  # NaN where no floor point
             X = c * x1 + s * y1 - mx
             Y = -s * x1 + c * y1 - my
             den = k2 * dz - 2.0 * b * cc * math.sqrt(X * X + Y * Y + dz * dz)
-            if not den < 0.0:
-                continue
-            u0 = cx + X * (num / den)
-            v0 = cy + Y * (num / den)
+            g = num / den if den < 0.0 else math.nan
+            off_u[j] = X * g
+            off_v[j] = Y * g
+        for j in range(m):
+            u0, v0 = cx + off_u[j], cy + off_v[j]
             q = (u0 - cx) * (u0 - cx) + (v0 - cy) * (v0 - cy)
-            if q < lo2 or q > hi2:
+            if not (q >= lo2 and q <= hi2):  # also NaN: no floor point, or no image of it
                 continue
             g0, du, dv = _bilinear_slope(prev_gray, u0, v0)  # the previous grey level and its slope
             u1, v1 = float(map_u[r, j]), float(map_v[r, j])
@@ -142,15 +149,48 @@ def mark(
         out[r, j] = True
 
 
+_BIN_GREY = 16.0  # bins of the residual's size per grey level, for the median's histogram [1/grey level]
+_BINS = 1024  # bins up to 64 grey levels, then one that holds every larger residual, then the steep samples'
+
+
+@jit
+def _rank_value(e, bins, counts, k):  # pragma: no cover - compiled
+    """The ``k``-th smallest ``e^2`` (from 0) over the samples of ``bins`` (N,) below ``_BINS + 1``, whose
+    histogram is ``counts``: the bin that holds rank ``k``, then only that bin's values, sorted."""
+    below = 0
+    at = 0
+    while below + counts[at] <= k:
+        below += counts[at]
+        at += 1
+    buf = np.empty(counts[at])
+    m = 0
+    for i in range(e.shape[0]):
+        if bins[i] == at:
+            buf[m] = e[i] * e[i]
+            m += 1
+    buf.sort()
+    return buf[k - below]
+
+
 @jit
 def flat_median(e, spread2):  # pragma: no cover - compiled
-    """``parallax._flat_median_numpy`` compiled: the median of ``e^2`` where ``spread2 < 1``, and the count."""
-    buf = np.empty(e.shape[0])
-    n = 0
-    for i in range(e.shape[0]):
-        if spread2[i] < 1.0:
-            buf[n] = e[i] * e[i]
-            n += 1
+    """``parallax._flat_median_numpy`` compiled: the median of ``e^2`` where ``spread2 < 1``, and the count.
+
+    Exact, in linear time: the order of ``e^2`` is that of ``|e|``, so a histogram of ``|e|`` finds the
+    bin of each middle rank, and only that bin's values are sorted (a selection over all of them costs
+    about as much as the residuals themselves).
+    """
+    N = e.shape[0]
+    bins = np.empty(N, dtype=np.int32)
+    for i in range(N):  # no branch: the steep samples go to a bin of their own
+        at = min(int(abs(e[i]) * _BIN_GREY), _BINS)
+        bins[i] = at if spread2[i] < 1.0 else _BINS + 1
+    counts = np.zeros(_BINS + 2, dtype=np.int64)
+    for i in range(N):
+        counts[bins[i]] += 1
+    n = N - counts[_BINS + 1]
     if n == 0:
         return 0.0, 0
-    return np.median(buf[:n]), n
+    lo = _rank_value(e, bins, counts, (n - 1) // 2)
+    hi = lo if n % 2 else _rank_value(e, bins, counts, n // 2)
+    return 0.5 * (lo + hi), n
