@@ -62,13 +62,13 @@ def _render(camera, pose, *, patch=None, shadow=None, rng=None, supersample: int
     return np.clip(np.rint(img), 0, 255).astype(np.uint8)
 
 
-def _test(camera, pose0, pose1, img0, img1, *, ray_step=1, n_rays=360):
+def _test(camera, pose0, pose1, img0, img1, *, ray_step=1, n_rays=360, sample_step=1):
     grid = RayGrid.build(camera, n_rays=n_rays)
     fm = FloorMotion.build(camera, grid)
     until = np.full(len(grid.angle_rad), grid.radius_px.size)
     out = floor_motion_nonfloor(
         fm, camera, grid, img0, img1, to_gray(img0), to_gray(img1), relative_motion(pose0, pose1), until,
-        threshold=GATE, ray_step=ray_step,
+        threshold=GATE, ray_step=ray_step, sample_step=sample_step,
     )  # fmt: skip
     return grid, fm, out
 
@@ -149,12 +149,63 @@ def test_ray_step_tests_the_rays_of_a_wide_object(camera, rng, monkeypatch, ray_
     assert step[patch_rays].sum() >= 0.9 * full[patch_rays].sum()
 
 
+def _runs_at_least(mask: np.ndarray, k: int) -> np.ndarray:
+    """The samples (R, S) of ``mask`` that lie in a run of at least ``k`` True along their ray."""
+    out = np.zeros_like(mask)
+    for start in range(mask.shape[1] - k + 1):
+        whole = mask[:, start : start + k].all(axis=1)
+        out[whole, start : start + k] = True
+    return out
+
+
+@pytest.mark.parametrize("ray_step, sample_step", [(1, 2), (1, 3), (2, 3)])
+def test_sample_step_finds_every_run_as_long_as_a_step(camera, rng, monkeypatch, ray_step, sample_step):
+    """Testing every ``sample_step``-th sample of a ray, then the samples beside a failing one: with the
+    image noise held fixed, every sample marked is one the full test marks, and every run of at least
+    ``sample_step`` failing samples of the full test is marked whole; a patch moved across tile colours
+    and the wrong turn make such runs."""
+    monkeypatch.setattr(parallax, "_noise2", lambda e, spread2: 1.5**2)
+    centre0, centre1 = np.array([1.15, 0.75]), np.array([1.33, 0.75])
+    img0 = _render(camera, POSE0, patch=(centre0, 0.12, TILE_A), rng=rng)
+    img1 = _render(camera, POSE1, patch=(centre1, 0.12, TILE_A), rng=rng)
+    for pose1 in (POSE1, np.array([0.03, 0.01, 0.0])):  # the step as it was, and with the turn left out
+        _, _, full = _test(camera, POSE0, pose1, img0, img1, ray_step=ray_step)
+        _, _, step = _test(camera, POSE0, pose1, img0, img1, ray_step=ray_step, sample_step=sample_step)
+        runs = _runs_at_least(full, sample_step)
+        assert runs.sum() >= 50
+        assert not (step & ~full).any()
+        assert not (runs & ~step).any()
+
+
+@pytest.mark.parametrize("step", [2, 3, 5])
+def test_samples_beside_failing_ones(rng, step):
+    """The untested samples within a step of a failing one, before each ray's end, in (ray, sample)
+    order and once each: both forms against a direct count."""
+    from probdet.floor import _parallax_compiled
+
+    out = np.zeros((40, 30), dtype=bool)
+    out[:, ::step] = rng.random((40, len(range(0, 30, step)))) < 0.2  # only tested samples fail
+    until = rng.integers(0, 31, 40)
+    out &= np.arange(30)[None, :] < until[:, None]
+    want = [(r, j) for r in range(40) for j in range(until[r]) if j % step
+            and any(out[r, t] for t in range(max(j - step + 1, 0), min(j + step, 30)))]  # fmt: skip
+    forms = [parallax._beside_failing_numpy] + ([_parallax_compiled.beside_failing] if numba_available() else [])
+    assert len(want) > 20
+    for form in forms:
+        rows, cols = form(out, until, step)
+        assert list(zip(rows.tolist(), cols.tolist(), strict=True)) == want
+
+
 def test_ray_step_out_of_range_is_refused(camera, rng):
     img = _render(camera, POSE0, supersample=1)
     with pytest.raises(ValueError, match="ray_step"):
         _test(camera, POSE0, POSE1, img, img, ray_step=0)
     with pytest.raises(InputError, match="motion_ray_step"):
         FloorParams(motion_ray_step=17)
+    with pytest.raises(ValueError, match="sample_step"):
+        _test(camera, POSE0, POSE1, img, img, sample_step=0)
+    with pytest.raises(InputError, match="motion_sample_step"):
+        FloorParams(motion_sample_step=17)
 
 
 def test_shadow_arriving_is_floor(camera, rng):
@@ -229,8 +280,9 @@ def test_compiled_residuals_equal_the_numpy_form(camera, rng):
     grid = RayGrid.build(camera)
     fm = FloorMotion.build(camera, grid)
     until = rng.integers(0, grid.radius_px.size + 1, len(grid.angle_rad)).astype(np.intp)
-    for rays in (np.arange(len(grid.angle_rad)), np.array([0, 7, 8, 100, 359])):
-        args = (fm.points_m, until, rays, grid.map_u, grid.map_v, relative_motion(POSE0, POSE1),
+    for rays, step in ((np.arange(len(grid.angle_rad)), 1), (np.array([0, 7, 8, 100, 359]), 1),
+                       (np.arange(len(grid.angle_rad)), 3)):  # fmt: skip
+        args = (fm.points_m, until, rays, step, grid.map_u, grid.map_v, relative_motion(POSE0, POSE1),
                 parallax._mirror_constants(camera), fm.lo_px, fm.hi_px, img1, img0, 1.07, 0.3, 0.05)  # fmt: skip
         want = parallax._residuals_numpy(*args)
         got = _parallax_compiled.residuals(*args)
@@ -238,6 +290,18 @@ def test_compiled_residuals_equal_the_numpy_form(camera, rng):
         assert set(want[0]) <= set(rays)
         for w, g in zip(want, got, strict=True):
             np.testing.assert_allclose(g, w, rtol=1e-12, atol=1e-9)
+        if step > 1:
+            assert not (want[1] % step).any()
+    # the listed samples' twin (the samples beside failing ones), in the listed order
+    rows, cols = np.nonzero(np.arange(grid.radius_px.size)[None, :] < until[:, None])
+    pick = rng.permutation(rows.size)[:3000]
+    args = (fm.points_m, rows[pick], cols[pick], grid.map_u, grid.map_v, relative_motion(POSE0, POSE1),
+            parallax._mirror_constants(camera), fm.lo_px, fm.hi_px, img1, img0, 1.07, 0.3, 0.05)  # fmt: skip
+    want = parallax._pair_residuals_numpy(*args)
+    got = _parallax_compiled.pair_residuals(*args)
+    assert want[0].size > 1000
+    for w, g in zip(want, got, strict=True):
+        np.testing.assert_allclose(g, w, rtol=1e-12, atol=1e-9)
 
 
 @pytest.mark.skipif(not numba_available(), reason="numba is not installed: only the numpy form runs")
@@ -253,7 +317,7 @@ def test_compiled_marks_equal_the_numpy_form(camera, rng):
     fm = FloorMotion.build(camera, grid)
     until = np.full(len(grid.angle_rad), grid.radius_px.size, dtype=np.intp)
     rays = np.arange(len(grid.angle_rad))
-    res = parallax._residuals_numpy(fm.points_m, until, rays, grid.map_u, grid.map_v, relative_motion(POSE0, POSE1),
+    res = parallax._residuals_numpy(fm.points_m, until, rays, 1, grid.map_u, grid.map_v, relative_motion(POSE0, POSE1),
                                     parallax._mirror_constants(camera), fm.lo_px, fm.hi_px, to_gray(img1),
                                     to_gray(img0), 1.0, 0.3, 0.05)  # fmt: skip
     noise_var = 2.0 * parallax._noise2(res[3], res[4])

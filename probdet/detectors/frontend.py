@@ -303,6 +303,7 @@ class FrontEnd:
             gain=gain if np.isfinite(gain) and gain > 0 else 1.0,
             light_ratio_max=self.params.motion_light_max,
             ray_step=self.params.motion_ray_step,
+            sample_step=self.params.motion_sample_step,
         )
         changed = np.flatnonzero(moved.any(axis=1))
         if changed.size == 0:

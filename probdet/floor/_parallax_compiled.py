@@ -1,7 +1,8 @@
 """Compiled twins of the floor-motion test's kernels (:mod:`probdet.floor.parallax`): one loop each.
 
-``residuals`` takes and returns what ``parallax._residuals_numpy`` does, ``mark`` what
-``parallax._mark_numpy`` does and ``flat_median`` what ``parallax._flat_median_numpy`` does (see
+``residuals`` takes and returns what ``parallax._residuals_numpy`` does, ``pair_residuals`` what
+``parallax._pair_residuals_numpy`` does, ``beside_failing`` what ``parallax._beside_failing_numpy``
+does, ``mark`` what ``parallax._mark_numpy`` does and ``flat_median`` what ``parallax._flat_median_numpy`` does (see
 :mod:`probdet._jit`).
 """
 
@@ -13,7 +14,7 @@ import numpy as np
 
 from probdet._jit import jit
 
-__all__ = ["residuals", "mark", "flat_median"]
+__all__ = ["residuals", "pair_residuals", "beside_failing", "mark", "flat_median"]
 
 
 @jit
@@ -40,7 +41,7 @@ def _bilinear_slope(img, u, v):  # pragma: no cover - compiled
 
 @jit
 def residuals_into(
-    points_m, floor_until, rays, map_u, map_v, motion, mirror, lo_px, hi_px, gray, prev_gray, gain, align_px,
+    points_m, floor_until, rays, step, map_u, map_v, motion, mirror, lo_px, hi_px, gray, prev_gray, gain, align_px,
     align_frac, rows, cols, uv0, e, spread2,
 ):  # pragma: no cover - compiled  # fmt: skip
     """Writes the tested samples' rows, cols, previous pixels, residuals and spreads; returns their count.
@@ -64,7 +65,7 @@ def residuals_into(
     n = 0
     for r in rays:
         m = min(floor_until[r], S)
-        for j in range(m):
+        for j in range(0, m, step):
             x1, y1 = points_m[r, j, 0] - dx, points_m[r, j, 1] - dy  # NaN where no floor point
             X = c * x1 + s * y1 - mx
             Y = -s * x1 + c * y1 - my
@@ -72,7 +73,7 @@ def residuals_into(
             g = num / den if den < 0.0 else math.nan
             off_u[j] = X * g
             off_v[j] = Y * g
-        for j in range(m):
+        for j in range(0, m, step):
             u0, v0 = cx + off_u[j], cy + off_v[j]
             q = (u0 - cx) * (u0 - cx) + (v0 - cy) * (v0 - cy)
             if not (q >= lo2 and q <= hi2):  # also NaN: no floor point, or no image of it
@@ -92,21 +93,107 @@ def residuals_into(
 
 
 def residuals(
-    points_m, floor_until, rays, map_u, map_v, motion, mirror, lo_px, hi_px, gray, prev_gray, gain, align_px,
+    points_m, floor_until, rays, step, map_u, map_v, motion, mirror, lo_px, hi_px, gray, prev_gray, gain, align_px,
     align_frac,
 ):  # fmt: skip
     """``parallax._residuals_numpy`` compiled: the same arrays, in the same (ray, sample) order."""
-    m = rays.shape[0] * points_m.shape[1]
+    m = rays.shape[0] * ((points_m.shape[1] + step - 1) // step)
     rows = np.empty(m, dtype=np.intp)
     cols = np.empty(m, dtype=np.intp)
     uv0 = np.empty((m, 2))
     e = np.empty(m)
     spread2 = np.empty(m)
     n = residuals_into(
-        points_m, floor_until, np.ascontiguousarray(rays, dtype=np.intp), map_u, map_v, motion, mirror, lo_px,
+        points_m, floor_until, np.ascontiguousarray(rays, dtype=np.intp), step, map_u, map_v, motion, mirror, lo_px,
         hi_px, gray, prev_gray, gain, align_px, align_frac, rows, cols, uv0, e, spread2,
     )  # fmt: skip
     return rows[:n], cols[:n], uv0[:n], e[:n], spread2[:n]
+
+
+@jit
+def pair_residuals_into(
+    points_m, rows_in, cols_in, map_u, map_v, motion, mirror, lo_px, hi_px, gray, prev_gray, gain, align_px,
+    align_frac, rows, cols, uv0, e, spread2,
+):  # pragma: no cover - compiled  # fmt: skip
+    """:func:`residuals_into` for the listed samples (``rows_in``, ``cols_in``), one at a time."""
+    dx, dy, dth = motion[0], motion[1], motion[2]
+    c, s = math.cos(dth), math.sin(dth)
+    mx, my, Z, b, cc, f, cx, cy = mirror[0], mirror[1], mirror[2], mirror[3], mirror[4], mirror[5], mirror[6], mirror[7]
+    dz = Z - cc
+    k2 = b * b + cc * cc
+    num = f * (b * b - cc * cc)
+    lo2, hi2 = lo_px * lo_px, hi_px * hi_px
+    a0 = align_px * align_px
+    a1 = align_frac * align_frac
+    n = 0
+    for i in range(rows_in.shape[0]):
+        r, j = rows_in[i], cols_in[i]
+        x1, y1 = points_m[r, j, 0] - dx, points_m[r, j, 1] - dy
+        X = c * x1 + s * y1 - mx
+        Y = -s * x1 + c * y1 - my
+        den = k2 * dz - 2.0 * b * cc * math.sqrt(X * X + Y * Y + dz * dz)
+        g = num / den if den < 0.0 else math.nan
+        u0, v0 = cx + X * g, cy + Y * g
+        q = (u0 - cx) * (u0 - cx) + (v0 - cy) * (v0 - cy)
+        if not (q >= lo2 and q <= hi2):
+            continue
+        g0, du, dv = _bilinear_slope(prev_gray, u0, v0)
+        u1, v1 = float(map_u[r, j]), float(map_v[r, j])
+        g1, _, _ = _bilinear_slope(gray, u1, v1)
+        rows[n] = r
+        cols[n] = j
+        uv0[n, 0] = u0
+        uv0[n, 1] = v0
+        e[n] = g1 - gain * g0
+        d2 = (u1 - u0) * (u1 - u0) + (v1 - v0) * (v1 - v0)
+        spread2[n] = gain * gain * (du * du + dv * dv) * (a0 + a1 * d2)
+        n += 1
+    return n
+
+
+def pair_residuals(
+    points_m, rows_in, cols_in, map_u, map_v, motion, mirror, lo_px, hi_px, gray, prev_gray, gain, align_px,
+    align_frac,
+):  # fmt: skip
+    """``parallax._pair_residuals_numpy`` compiled: the same arrays, in the listed order."""
+    rows_in = np.ascontiguousarray(rows_in, dtype=np.intp)
+    cols_in = np.ascontiguousarray(cols_in, dtype=np.intp)
+    m = rows_in.shape[0]
+    rows = np.empty(m, dtype=np.intp)
+    cols = np.empty(m, dtype=np.intp)
+    uv0 = np.empty((m, 2))
+    e = np.empty(m)
+    spread2 = np.empty(m)
+    n = pair_residuals_into(
+        points_m, rows_in, cols_in, map_u, map_v, motion, mirror, lo_px, hi_px, gray, prev_gray, gain, align_px,
+        align_frac, rows, cols, uv0, e, spread2,
+    )  # fmt: skip
+    return rows[:n], cols[:n], uv0[:n], e[:n], spread2[:n]
+
+
+@jit
+def _beside_failing_into(out, floor_until, step, rows, cols):  # pragma: no cover - compiled
+    """Writes the untested samples within ``step - 1`` of a failing one, ray by ray; returns their count."""
+    S = out.shape[1]
+    n = 0
+    for r in range(out.shape[0]):
+        for j in range(min(floor_until[r], S)):
+            j0 = j - j % step  # the tested samples within a step: j0 and j0 + step
+            if j == j0:
+                continue
+            if out[r, j0] or (j0 + step < S and out[r, j0 + step]):
+                rows[n] = r
+                cols[n] = j
+                n += 1
+    return n
+
+
+def beside_failing(out, floor_until, step):
+    """``parallax._beside_failing_numpy`` compiled: the same indices, in the same order."""
+    rows = np.empty(out.size, dtype=np.intp)
+    cols = np.empty(out.size, dtype=np.intp)
+    n = _beside_failing_into(out, np.ascontiguousarray(floor_until, dtype=np.intp), step, rows, cols)
+    return rows[:n], cols[:n]
 
 
 @jit

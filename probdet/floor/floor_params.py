@@ -36,6 +36,8 @@ class FloorParams:
     # that keeps its colour's direction and is darker (a shadow) or at most this much brighter stays floor
     motion_ray_step: int = 1  # the test runs on every this-th ray, and on the rays within a step of one that
     # fails [rays]: an object as wide as a step holds a tested ray, its other rays are tested where it fails; 1: all
+    motion_sample_step: int = 1  # the same along each ray [samples]: every this-th sample, then the samples within a
+    # step of one that fails, so that every run of failing samples as long as a step is found whole; 1: all
 
     def __post_init__(self) -> None:
         if self.T_D <= 0 or self.T_N < 1 or self.p < 1 or not 8 <= self.n_rays <= 7200 or self.max_colour_data < 10:
@@ -53,12 +55,14 @@ class FloorParams:
             and 0.0 <= self.motion_align_frac <= 1.0
             and 1.0 <= self.motion_light_max <= 20.0
             and 1 <= self.motion_ray_step <= 16
+            and 1 <= self.motion_sample_step <= 16
         ):
             raise InputError(
                 f"need 0 <= motion_test={self.motion_test} < 1, motion_align_px={self.motion_align_px} >= 0, "
                 f"0 <= motion_align_frac={self.motion_align_frac} <= 1, "
                 f"1 <= motion_light_max={self.motion_light_max} <= 20, "
-                f"1 <= motion_ray_step={self.motion_ray_step} <= 16"
+                f"1 <= motion_ray_step={self.motion_ray_step} <= 16, "
+                f"1 <= motion_sample_step={self.motion_sample_step} <= 16"
             )
         if self.edge_margin_px < 0:
             raise InputError(f"edge_margin_px={self.edge_margin_px} must be >= 0")

@@ -96,6 +96,7 @@ def floor_motion_nonfloor(
     gain: float = 1.0,
     light_ratio_max: float = 1.25,
     ray_step: int = 1,
+    sample_step: int = 1,
 ) -> np.ndarray:
     """Ray samples (R, S) whose grey level does not follow the floor's motion since the previous frame.
 
@@ -132,6 +133,13 @@ def floor_motion_nonfloor(
         failing sample: an object spanning ``ray_step`` rays or more holds a tested ray, and its other
         rays are tested where that one fails. 1: every ray. The image noise comes from the first pass's
         rays (every ``ray_step``-th).
+    sample_step : int
+        Test every ``sample_step``-th sample of each tested ray (from its first), then the untested
+        samples within ``sample_step - 1`` of a failing one: every run of at least ``sample_step``
+        failing samples holds a tested one, and each of its samples lies within ``sample_step - 1`` of
+        it, so such a run is found whole (a step up to the scan's run length ``p`` finds every run
+        that can make a boundary by itself); what is missed is a shorter run between passing tested
+        samples. The image noise comes from the first pass's samples. 1: every sample.
 
     Returns
     -------
@@ -139,8 +147,8 @@ def floor_motion_nonfloor(
         True where a tested sample is not floor; False where it is, where it was not tested, or where
         the previous frame did not image its floor point (outside the annulus, or no floor point).
     """
-    if not 1 <= ray_step <= 16:
-        raise ValueError(f"ray_step={ray_step} must be in 1 .. 16")
+    if not 1 <= ray_step <= 16 or not 1 <= sample_step <= 16:
+        raise ValueError(f"ray_step={ray_step} and sample_step={sample_step} must be in 1 .. 16")
     R, S = grid.map_u.shape
     out = np.zeros((R, S), dtype=bool)
     until = np.ascontiguousarray(floor_until, dtype=np.intp)
@@ -149,7 +157,7 @@ def floor_motion_nonfloor(
     tested = np.zeros(R, dtype=bool)
     tested[::ray_step] = True
     first = np.flatnonzero(tested)
-    res = _residuals(fm.points_m, until, first, grid.map_u, grid.map_v, *args)
+    res = _residuals(fm.points_m, until, first, int(sample_step), grid.map_u, grid.map_v, *args)
     if res[0].size == 0:
         return out
     noise_var = 2.0 * _noise2(res[3], res[4])  # one noise for every ray: the image's
@@ -161,8 +169,28 @@ def floor_motion_nonfloor(
         near = np.unique((hit[:, None] + np.arange(1 - ray_step, ray_step)[None, :]) % R)
         near = near[~tested[near]]
         if near.size:
-            _mark(*_residuals(fm.points_m, until, near, grid.map_u, grid.map_v, *args), *mark, out)
+            _mark(*_residuals(fm.points_m, until, near, int(sample_step), grid.map_u, grid.map_v, *args), *mark, out)
+    if sample_step > 1:  # the untested samples within a step of a failing one (all failing ones are tested)
+        rows, cols = _beside_failing(out, until, int(sample_step))
+        if rows.size:
+            _mark(*_pair_residuals(fm.points_m, rows, cols, grid.map_u, grid.map_v, *args), *mark, out)
     return out
+
+
+def _beside_failing_numpy(out: np.ndarray, floor_until: np.ndarray, step: int) -> tuple[np.ndarray, np.ndarray]:
+    """The ray and sample indices (N,) of the untested samples within ``step - 1`` of a failing one.
+
+    ``out`` (R, S) holds the failing samples, all tested (every ``step``-th sample of a ray, from its
+    first); only samples before ``floor_until`` (R,) count. In (ray, sample) order, each once.
+    """
+    S = out.shape[1]
+    rows, cols = np.nonzero(out)
+    offsets = np.array([d for d in range(1 - step, step) if d % step], dtype=np.intp)
+    rows = np.repeat(rows, offsets.size)
+    cols = (cols[:, None] + offsets[None, :]).ravel()
+    keep = (cols >= 0) & (cols < floor_until[rows])
+    flat = np.unique(rows[keep] * S + cols[keep])
+    return flat // S, flat % S
 
 
 def _mirror_constants(camera: HyperbolicMirror) -> np.ndarray:
@@ -202,6 +230,7 @@ def _residuals_numpy(
     points_m: np.ndarray,
     floor_until: np.ndarray,
     rays: np.ndarray,
+    step: int,
     map_u: np.ndarray,
     map_v: np.ndarray,
     motion: np.ndarray,
@@ -217,18 +246,46 @@ def _residuals_numpy(
     """The grey residual of every tested sample: the per-sample kernel of :func:`floor_motion_nonfloor`.
 
     Tested are the samples before ``floor_until`` (R,) on each of ``rays`` (K,) (ray indices,
-    increasing) whose floor point (``points_m`` (R, S, 2) [m]) the previous frame imaged within
-    ``lo_px .. hi_px`` of the centre. Returns their
-    ray and sample indices (N,), their previous pixels (N, 2) [px], ``e = g_t(u) - k g_{t-1}(u')``
-    (N,) and the prediction's error in grey levels squared, ``|grad g|^2 (a_0^2 + (a_1 d)^2)`` (N,),
-    with the gradient of the bilinear interpolant of ``k g_{t-1}`` at ``u'`` (what a shift of the
-    prediction changes). ``mirror`` is :func:`_mirror_constants`; ``gray``, ``prev_gray`` (H, W)
-    uint8, ``gain`` ``k``.
+    increasing), every ``step``-th from the ray's first; :func:`_pair_residuals_numpy` for them (its
+    arrays, in (ray, sample) order).
     """
     S = map_u.shape[1]
-    before = (np.arange(S)[None, :] < floor_until[rays, None]) & np.isfinite(points_m[rays, :, 0])
-    sub, cols = np.nonzero(before)
-    rows = rays[sub]
+    j = np.arange(S)[None, :]
+    sub, cols = np.nonzero((j < floor_until[rays, None]) & (j % step == 0))
+    return _pair_residuals_numpy(
+        points_m, rays[sub], cols, map_u, map_v, motion, mirror, lo_px, hi_px, gray, prev_gray, gain, align_px,
+        align_frac,
+    )  # fmt: skip
+
+
+def _pair_residuals_numpy(
+    points_m: np.ndarray,
+    rows: np.ndarray,
+    cols: np.ndarray,
+    map_u: np.ndarray,
+    map_v: np.ndarray,
+    motion: np.ndarray,
+    mirror: np.ndarray,
+    lo_px: float,
+    hi_px: float,
+    gray: np.ndarray,
+    prev_gray: np.ndarray,
+    gain: float,
+    align_px: float,
+    align_frac: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The grey residuals of the samples (``rows``, ``cols``) (N,) (ray and sample indices).
+
+    Tested are those whose floor point (``points_m`` (R, S, 2) [m]) the previous frame imaged within
+    ``lo_px .. hi_px`` of the centre. Returns their ray and sample indices (M,), their previous
+    pixels (M, 2) [px], ``e = g_t(u) - k g_{t-1}(u')`` (M,) and the prediction's error in grey levels
+    squared, ``|grad g|^2 (a_0^2 + (a_1 d)^2)`` (M,), with the gradient of the bilinear interpolant of
+    ``k g_{t-1}`` at ``u'`` (what a shift of the prediction changes). ``mirror`` is
+    :func:`_mirror_constants`; ``gray``, ``prev_gray`` (H, W) uint8, ``gain`` ``k``.
+    """
+    rows, cols = np.asarray(rows, dtype=np.intp), np.asarray(cols, dtype=np.intp)
+    finite = np.isfinite(points_m[rows, cols, 0])
+    rows, cols = rows[finite], cols[finite]
     dx, dy, dth = (float(v) for v in motion)
     c, s = np.cos(dth), np.sin(dth)
     x1 = points_m[rows, cols, 0] - dx  # eq. 12 inverted: X_{t-1} = R(-dTheta) (X_t - d)
@@ -308,6 +365,8 @@ def _mark_numpy(
 
 # the kernels' one dispatch point (probdet._jit): the compiled twin with Numba, else the numpy form
 _residuals = twin(_parallax_compiled.residuals, _residuals_numpy)
+_pair_residuals = twin(_parallax_compiled.pair_residuals, _pair_residuals_numpy)
+_beside_failing = twin(_parallax_compiled.beside_failing, _beside_failing_numpy)
 _mark = twin(_parallax_compiled.mark, _mark_numpy)
 _flat_median = twin(_parallax_compiled.flat_median, _flat_median_numpy)
 
