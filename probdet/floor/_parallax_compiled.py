@@ -177,14 +177,17 @@ def _beside_failing_into(out, floor_until, step, rows, cols):  # pragma: no cove
     S = out.shape[1]
     n = 0
     for r in range(out.shape[0]):
-        for j in range(min(floor_until[r], S)):
-            j0 = j - j % step  # the tested samples within a step: j0 and j0 + step
-            if j == j0:
+        m = min(floor_until[r], S)
+        last = -1  # the last sample written on this ray (each once, in order)
+        for t in range(0, m, step):  # the tested samples; most rays have no failing one
+            if not out[r, t]:
                 continue
-            if out[r, j0] or (j0 + step < S and out[r, j0 + step]):
-                rows[n] = r
-                cols[n] = j
-                n += 1
+            for j in range(max(t - step + 1, last + 1, 0), min(t + step, m)):
+                if j != t and (j - t) % step != 0:
+                    rows[n] = r
+                    cols[n] = j
+                    n += 1
+                last = j
     return n
 
 
