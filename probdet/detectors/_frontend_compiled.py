@@ -1,7 +1,7 @@
-"""Compiled twin of the front end's occlusion test (:mod:`probdet.detectors.frontend`): one loop over the rays.
+"""Compiled twins of the front end's kernels (:mod:`probdet.detectors.frontend`): one loop over the rays each.
 
-The wrapper takes and returns what :func:`probdet.detectors.frontend._beside_nearer_numpy` does (see
-:mod:`probdet._jit`).
+``beside_nearer`` takes and returns what :func:`probdet.detectors.frontend._beside_nearer_numpy` does,
+``rescan_moved`` what :func:`probdet.detectors.frontend._rescan_moved_numpy` does (see :mod:`probdet._jit`).
 """
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ import numpy as np
 from probdet._jit import jit
 from probdet.floor import window_rays
 
-__all__ = ["beside_nearer"]
+__all__ = ["beside_nearer", "rescan_moved"]
 
 
 @jit
@@ -51,3 +51,43 @@ def beside_nearer(camera, boundary_uv: np.ndarray, found: np.ndarray, window_px:
     out = np.empty(found.shape[0], dtype=bool)
     beside_nearer_into(r, window_rays(r, window_px, r.size), found, float(jump_px), out)
     return out
+
+
+@jit
+def rescan_moved_into(dist, moved, thresholds, p, changed, first, found):  # pragma: no cover - compiled
+    """Sets ``dist`` (R, S) to 255 where ``moved``; writes each changed ray's index, its first run of
+    ``p`` samples at or over its threshold and whether there is one; returns the count of changed rays."""
+    R, S = dist.shape
+    n = 0
+    for r in range(R):
+        hit = False
+        for j in range(S):
+            if moved[r, j]:
+                dist[r, j] = 255
+                hit = True
+        if not hit:
+            continue
+        run = 0
+        at = -1
+        for j in range(S):
+            run = run + 1 if dist[r, j] >= thresholds[r] else 0
+            if run == p:
+                at = j - p + 1
+                break
+        changed[n] = r
+        first[n] = max(at, 0)
+        found[n] = at >= 0
+        n += 1
+    return n
+
+
+def rescan_moved(dist, moved, thresholds, p):
+    """:func:`probdet.detectors.frontend._rescan_moved_numpy` compiled: the same arrays."""
+    out = np.array(dist, dtype=np.uint8, order="C")  # a copy: the caller's codes are kept
+    R = out.shape[0]
+    changed = np.empty(R, dtype=np.intp)
+    first = np.empty(R, dtype=np.intp)
+    found = np.empty(R, dtype=bool)
+    n = rescan_moved_into(out, np.ascontiguousarray(moved), np.ascontiguousarray(thresholds), int(p), changed, first,
+                          found)  # fmt: skip
+    return out, changed[:n], first[:n], found[:n]

@@ -305,12 +305,11 @@ class FrontEnd:
             ray_step=self.params.motion_ray_step,
             sample_step=self.params.motion_sample_step,
         )
-        changed = np.flatnonzero(moved.any(axis=1))
-        if changed.size == 0:
-            return dist, *self._within_margins(b)
-        dist = np.where(moved, np.uint8(255), dist)
-        again = scan_boundary(dist, thresholds, self.grid, p=self.params.p, rays=changed)  # only these moved
-        b.radius_px[changed], b.found[changed], b.pixels_uv[changed] = again.radius_px, again.found, again.pixels_uv
+        dist, changed, first, found = _rescan_moved(dist, moved, thresholds, self.params.p)  # only these moved
+        if changed.size:
+            radius = np.where(found, self.grid.radius_px[np.minimum(first, dist.shape[1] - 1)], np.nan)
+            b.radius_px[changed], b.found[changed] = radius, found
+            b.pixels_uv[changed] = self.grid.pixel(changed, radius)
         return dist, *self._within_margins(b)
 
     def _at_learnt_light(self, image: np.ndarray, step_gain: float) -> np.ndarray:
@@ -383,5 +382,26 @@ def _beside_nearer_numpy(
     return found & (r - near > jump_px)
 
 
-# the kernel's one dispatch point (probdet._jit): the compiled twin with Numba, else the numpy form
+def _rescan_moved_numpy(
+    dist: np.ndarray, moved: np.ndarray, thresholds: np.ndarray, p: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The codes ``dist`` (R, S) uint8 with the ``moved`` (R, S) samples set to the largest code (a copy),
+    and the rays (K,) with a moved sample, the first sample of each one's first run of ``p`` codes at or
+    over its threshold (``thresholds`` (R,) uint8; 0 where none) (K,) and whether it has one (K,):
+    :func:`probdet.floor.scan_boundary` of the changed rays, before their radii."""
+    changed = np.flatnonzero(moved.any(axis=1))
+    out = np.where(moved, np.uint8(255), dist)
+    nonfloor = out[changed] >= thresholds[changed, None]
+    S = out.shape[1]
+    if S < p or changed.size == 0:
+        return out, changed, np.zeros(changed.size, dtype=np.intp), np.zeros(changed.size, dtype=bool)
+    run = nonfloor[:, : S - p + 1].copy()
+    for k in range(1, p):  # run[:, s]: samples s .. s+p-1 all non-floor
+        run &= nonfloor[:, k : S - p + 1 + k]
+    first = np.argmax(run, axis=1)
+    return out, changed, first, run[np.arange(changed.size), first]
+
+
+# the kernels' one dispatch point (probdet._jit): the compiled twin with Numba, else the numpy form
 _beside_nearer = twin(_frontend_compiled.beside_nearer, _beside_nearer_numpy)
+_rescan_moved = twin(_frontend_compiled.rescan_moved, _rescan_moved_numpy)

@@ -74,3 +74,42 @@ def test_margins_that_leave_no_annulus_are_refused(camera, params, window):
     with pytest.raises(InputError, match="edge_margin_px.*(rim margin .* tracking window|rim_margin_px=200).*annulus"):
         FrontEnd(camera, FloorParams(**params), _Free(), history=2, window_px=window)
     FrontEnd(camera, FloorParams(), _Free(), history=2, window_px=window)  # the defaults leave some
+
+
+@pytest.mark.parametrize("p, S", [(3, 98), (1, 20), (4, 3)])
+def test_rescan_of_moved_samples_is_the_scan_of_the_changed_rays(camera, p, S):
+    """The moved samples set to the largest code, then the changed rays' first runs: both forms give
+    the codes of ``np.where`` and the first samples and flags of the ray scan on those rays (and
+    leave the caller's codes as they were)."""
+    from probdet._jit import numba_available
+    from probdet.detectors import _frontend_compiled
+    from probdet.detectors.frontend import _rescan_moved_numpy
+    from probdet.floor import RayGrid, scan_boundary
+
+    rng = np.random.default_rng(7)
+    grid = RayGrid.build(camera)
+    R = grid.map_u.shape[0]
+    grid_s = grid if S == grid.map_u.shape[1] else None
+    dist = rng.integers(0, 256, (R, S)).astype(np.uint8)
+    dist[rng.random((R, S)) < 0.5] = 0  # runs of every length
+    moved = rng.random((R, S)) < max(0.01, 0.2 / S)  # about 50 changed rays or more
+    thresholds = rng.integers(60, 200, R).astype(np.uint8)
+    kept = dist.copy()
+    forms = [_rescan_moved_numpy] + ([_frontend_compiled.rescan_moved] if numba_available() else [])
+    want_codes = np.where(moved, np.uint8(255), dist)
+    for form in forms:
+        codes, changed, first, found = form(dist, moved, thresholds, p)
+        np.testing.assert_array_equal(dist, kept)
+        np.testing.assert_array_equal(codes, want_codes)
+        np.testing.assert_array_equal(changed, np.flatnonzero(moved.any(axis=1)))
+        assert changed.size > 50
+        if grid_s is not None:  # the ray scan needs the grid's samples
+            b = scan_boundary(codes, thresholds, grid_s, p=p, rays=changed)
+            np.testing.assert_array_equal(found, b.found)
+            np.testing.assert_array_equal(grid.radius_px[first[found]], b.radius_px[b.found])
+        else:  # by hand: the first run of p at or over the threshold
+            for k, r in enumerate(changed):
+                over = codes[r] >= thresholds[r]
+                starts = [j for j in range(S - p + 1) if over[j : j + p].all()]
+                assert found[k] == bool(starts)
+                assert first[k] == (starts[0] if starts else 0)
