@@ -161,9 +161,11 @@ def _runs_at_least(mask: np.ndarray, k: int) -> np.ndarray:
 @pytest.mark.parametrize("ray_step, sample_step", [(1, 2), (1, 3), (2, 3)])
 def test_sample_step_finds_every_run_as_long_as_a_step(camera, rng, monkeypatch, ray_step, sample_step):
     """Testing every ``sample_step``-th sample of a ray, then the samples beside a failing one: with the
-    image noise held fixed, every sample marked is one the full test marks, and every run of at least
-    ``sample_step`` failing samples of the full test is marked whole; a patch moved across tile colours
-    and the wrong turn make such runs."""
+    image noise held fixed, every sample marked is one the full test marks, and (on every ray, with
+    ``ray_step`` 1) every run of at least ``sample_step`` failing samples of the full test is marked
+    whole; a patch moved across tile colours and the wrong turn make such runs. With ``ray_step`` > 1
+    a ray whose only failures are short runs off the step does not bring in its neighbours, so there
+    only the first property is asserted."""
     monkeypatch.setattr(parallax, "_noise2", lambda e, spread2: 1.5**2)
     centre0, centre1 = np.array([1.15, 0.75]), np.array([1.33, 0.75])
     img0 = _render(camera, POSE0, patch=(centre0, 0.12, TILE_A), rng=rng)
@@ -174,7 +176,10 @@ def test_sample_step_finds_every_run_as_long_as_a_step(camera, rng, monkeypatch,
         runs = _runs_at_least(full, sample_step)
         assert runs.sum() >= 50
         assert not (step & ~full).any()
-        assert not (runs & ~step).any()
+        if ray_step == 1:
+            assert not (runs & ~step).any()
+        else:
+            assert step.sum() >= 0.8 * full.sum()
 
 
 @pytest.mark.parametrize("step", [2, 3, 5])
@@ -185,9 +190,9 @@ def test_samples_beside_failing_ones(rng, step):
 
     out = np.zeros((40, 30), dtype=bool)
     out[:, ::step] = rng.random((40, len(range(0, 30, step)))) < 0.2  # only tested samples fail
-    until = rng.integers(0, 31, 40)
+    until = rng.integers(0, 36, 40)  # past the rays' 30 samples too (S where none, or more)
     out &= np.arange(30)[None, :] < until[:, None]
-    want = [(r, j) for r in range(40) for j in range(until[r]) if j % step
+    want = [(r, j) for r in range(40) for j in range(min(until[r], 30)) if j % step
             and any(out[r, t] for t in range(max(j - step + 1, 0), min(j + step, 30)))]  # fmt: skip
     forms = [parallax._beside_failing_numpy] + ([_parallax_compiled.beside_failing] if numba_available() else [])
     assert len(want) > 20
@@ -347,9 +352,12 @@ def test_compiled_median_is_exact(rng):
         (np.array([0.0, 1.0]), np.zeros(2)),  # the two middle values in different bins
         (np.array([3.0]), np.zeros(1)),
         (rng.normal(0.0, 2.0, 50), np.full(50, 5.0)),  # no flat sample
+        (np.array([1.0, 2.0, np.inf, 3.0, 6e17]), np.zeros(5)),  # past any bin, and past int64 when binned
+        (np.array([1.0, np.nan, 2.0]), np.zeros(3)),  # NaN: NaN, as np.median
+        (np.array([1.0, np.nan, 2.0]), np.array([0.0, 5.0, 0.0])),  # a steep NaN is not counted
     ]
     for e, spread2 in cases:
         got = _parallax_compiled.flat_median(e, spread2)
         want = parallax._flat_median_numpy(e, spread2)
         assert got[1] == want[1]
-        assert got[0] == want[0]
+        np.testing.assert_equal(got[0], want[0])

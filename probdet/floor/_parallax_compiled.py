@@ -272,15 +272,21 @@ def flat_median(e, spread2):  # pragma: no cover - compiled
     """
     N = e.shape[0]
     bins = np.empty(N, dtype=np.int32)
-    for i in range(N):  # no branch: the steep samples go to a bin of their own
-        at = min(int(abs(e[i]) * _BIN_GREY), _BINS)
-        bins[i] = at if spread2[i] < 1.0 else _BINS + 1
+    nan = False
+    for i in range(N):  # the steep samples go to a bin of their own
+        a = abs(e[i]) * _BIN_GREY
+        flat = spread2[i] < 1.0
+        nan |= flat and a != a
+        at = int(a) if a < _BINS else _BINS  # also inf and NaN: past the last grey bin
+        bins[i] = at if flat else _BINS + 1
     counts = np.zeros(_BINS + 2, dtype=np.int64)
     for i in range(N):
         counts[bins[i]] += 1
     n = N - counts[_BINS + 1]
     if n == 0:
         return 0.0, 0
+    if nan:  # as np.median: NaN in, NaN out
+        return math.nan, n
     lo = _rank_value(e, bins, counts, (n - 1) // 2)
     hi = lo if n % 2 else _rank_value(e, bins, counts, n // 2)
     return 0.5 * (lo + hi), n

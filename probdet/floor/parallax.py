@@ -136,10 +136,13 @@ def floor_motion_nonfloor(
     sample_step : int
         Test every ``sample_step``-th sample of each tested ray (from its first), then the untested
         samples within ``sample_step - 1`` of a failing one: every run of at least ``sample_step``
-        failing samples holds a tested one, and each of its samples lies within ``sample_step - 1`` of
-        it, so such a run is found whole (a step up to the scan's run length ``p`` finds every run
-        that can make a boundary by itself); what is missed is a shorter run between passing tested
-        samples. The image noise comes from the first pass's samples. 1: every sample.
+        failing samples on a tested ray holds a tested one, and each of its samples lies within
+        ``sample_step - 1`` of it, so such a run is found whole (a step up to the scan's run length
+        ``p`` finds every run that can make a boundary by itself); what is missed is a shorter run
+        between passing tested samples. With ``ray_step`` > 1 the rays beside a ray are tested only
+        where a tested sample of it fails, so a ray whose only failures are such short runs does not
+        bring in its neighbours (the full samples would). The image noise comes from the first
+        pass's samples. 1: every sample.
 
     Returns
     -------
@@ -188,7 +191,7 @@ def _beside_failing_numpy(out: np.ndarray, floor_until: np.ndarray, step: int) -
     offsets = np.array([d for d in range(1 - step, step) if d % step], dtype=np.intp)
     rows = np.repeat(rows, offsets.size)
     cols = (cols[:, None] + offsets[None, :]).ravel()
-    keep = (cols >= 0) & (cols < floor_until[rows])
+    keep = (cols >= 0) & (cols < np.minimum(floor_until[rows], S))
     flat = np.unique(rows[keep] * S + cols[keep])
     return flat // S, flat % S
 
