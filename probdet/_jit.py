@@ -41,19 +41,23 @@ def numba_available() -> bool:
     return True
 
 
-def jit(fn: F | None = None, *, error_model: Literal["python", "numpy"] = "python") -> F | Callable[[F], F]:
+def jit(
+    fn: F | None = None, *, error_model: Literal["python", "numpy"] = "python", inline: bool = False
+) -> F | Callable[[F], F]:
     """``fn`` compiled by Numba (nopython, cached on disk, no GIL) when Numba is installed, else ``fn``.
 
-    Use as ``@jit`` or ``@jit(error_model="numpy")`` (floating-point errors give inf/NaN as in
-    numpy instead of raising, for kernels whose numpy reference lets them through).
+    Use as ``@jit``, ``@jit(error_model="numpy")`` (floating-point errors give inf/NaN as in
+    numpy instead of raising, for kernels whose numpy reference lets them through) or
+    ``@jit(inline=True)`` (a helper of a per-sample loop, inlined into its callers by Numba itself: a
+    call with many array arguments is not always inlined later, and costs more than its body).
     """
     if fn is None:
-        return lambda f: jit(f, error_model=error_model)
+        return lambda f: jit(f, error_model=error_model, inline=inline)
     if not numba_available():
         return fn
     import numba
 
-    return numba.njit(cache=True, nogil=True, error_model=error_model)(fn)
+    return numba.njit(cache=True, nogil=True, error_model=error_model, inline="always" if inline else "never")(fn)
 
 
 def twin(compiled: F, numpy_form: F) -> F:

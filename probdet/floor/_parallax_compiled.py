@@ -39,6 +39,52 @@ def _bilinear_slope(img, u, v):  # pragma: no cover - compiled
     return top + (bottom - top) * be, (q01 - q00) * (1.0 - be) + (q11 - q10) * be, bottom - top
 
 
+@jit(inline=True)
+def _step_constants(motion, mirror):  # pragma: no cover - compiled
+    """What eq. 12 inverted and eq. 10 take for every sample of a step: (dx, dy, cos, sin, mount_x, mount_y,
+    Z - c, b^2 + c^2, 2 b c, f (b^2 - c^2))."""
+    b, cc = mirror[3], mirror[4]
+    return (motion[0], motion[1], math.cos(motion[2]), math.sin(motion[2]), mirror[0], mirror[1], mirror[2] - cc,
+            b * b + cc * cc, 2.0 * b * cc, mirror[5] * (b * b - cc * cc))  # fmt: skip
+
+
+@jit(inline=True)
+def _previous_offset(px, py, k):  # pragma: no cover - compiled
+    """The previous frame's pixel, less the image centre [px], of the floor point (px, py) [m] of this
+    frame (eq. 12 inverted, then eq. 10), with the constants ``k`` of :func:`_step_constants`; NaN where
+    there is no floor point (px NaN) or no image of it."""
+    dx, dy, c, s, mx, my, dz, k2, two_bc, num = k
+    x1, y1 = px - dx, py - dy
+    X = c * x1 + s * y1 - mx
+    Y = -s * x1 + c * y1 - my
+    den = k2 * dz - two_bc * math.sqrt(X * X + Y * Y + dz * dz)
+    g = num / den if den < 0.0 else math.nan
+    return X * g, Y * g
+
+
+@jit(inline=True)
+def _put_residual(r, j, ou, ov, cx, cy, lo2, hi2, map_u, map_v, gray, prev_gray, gain, a0, a1, n, rows, cols, uv0, e,
+                  spread2):  # pragma: no cover - compiled  # fmt: skip
+    """Writes sample (r, j)'s residual at index ``n`` when the previous frame imaged its floor point
+    (offset (ou, ov) [px] from the centre (cx, cy), within the annulus ``lo2 .. hi2`` [px^2]); returns
+    the next index."""
+    u0, v0 = cx + ou, cy + ov
+    q = (u0 - cx) * (u0 - cx) + (v0 - cy) * (v0 - cy)
+    if not (q >= lo2 and q <= hi2):  # also NaN: no floor point, or no image of it
+        return n
+    g0, du, dv = _bilinear_slope(prev_gray, u0, v0)  # the previous grey level and its slope
+    u1, v1 = float(map_u[r, j]), float(map_v[r, j])
+    g1, _, _ = _bilinear_slope(gray, u1, v1)  # the current grey level at the sample
+    rows[n] = r
+    cols[n] = j
+    uv0[n, 0] = u0
+    uv0[n, 1] = v0
+    e[n] = g1 - gain * g0
+    d2 = (u1 - u0) * (u1 - u0) + (v1 - v0) * (v1 - v0)
+    spread2[n] = gain * gain * (du * du + dv * dv) * (a0 + a1 * d2)
+    return n + 1
+
+
 @jit
 def residuals_into(
     points_m, floor_until, rays, step, map_u, map_v, motion, mirror, lo_px, hi_px, gray, prev_gray, gain, align_px,
@@ -50,15 +96,10 @@ def residuals_into(
     buffer that stays in the cache), then the reads of the images at them, whose addresses are then
     known ahead instead of waiting on each projection's square root and division.
     """
-    dx, dy, dth = motion[0], motion[1], motion[2]
-    c, s = math.cos(dth), math.sin(dth)
-    mx, my, Z, b, cc, f, cx, cy = mirror[0], mirror[1], mirror[2], mirror[3], mirror[4], mirror[5], mirror[6], mirror[7]
-    dz = Z - cc
-    k2 = b * b + cc * cc
-    num = f * (b * b - cc * cc)
+    k = _step_constants(motion, mirror)
+    cx, cy = mirror[6], mirror[7]
     lo2, hi2 = lo_px * lo_px, hi_px * hi_px
-    a0 = align_px * align_px
-    a1 = align_frac * align_frac
+    a0, a1 = align_px * align_px, align_frac * align_frac
     S = points_m.shape[1]
     off_u = np.empty(S)  # the previous pixel of each sample of the ray, less the image centre [px]
     off_v = np.empty(S)
@@ -66,29 +107,10 @@ def residuals_into(
     for r in rays:
         m = min(floor_until[r], S)
         for j in range(0, m, step):
-            x1, y1 = points_m[r, j, 0] - dx, points_m[r, j, 1] - dy  # NaN where no floor point
-            X = c * x1 + s * y1 - mx
-            Y = -s * x1 + c * y1 - my
-            den = k2 * dz - 2.0 * b * cc * math.sqrt(X * X + Y * Y + dz * dz)
-            g = num / den if den < 0.0 else math.nan
-            off_u[j] = X * g
-            off_v[j] = Y * g
+            off_u[j], off_v[j] = _previous_offset(points_m[r, j, 0], points_m[r, j, 1], k)
         for j in range(0, m, step):
-            u0, v0 = cx + off_u[j], cy + off_v[j]
-            q = (u0 - cx) * (u0 - cx) + (v0 - cy) * (v0 - cy)
-            if not (q >= lo2 and q <= hi2):  # also NaN: no floor point, or no image of it
-                continue
-            g0, du, dv = _bilinear_slope(prev_gray, u0, v0)  # the previous grey level and its slope
-            u1, v1 = float(map_u[r, j]), float(map_v[r, j])
-            g1, _, _ = _bilinear_slope(gray, u1, v1)  # the current grey level at the sample
-            rows[n] = r
-            cols[n] = j
-            uv0[n, 0] = u0
-            uv0[n, 1] = v0
-            e[n] = g1 - gain * g0
-            d2 = (u1 - u0) * (u1 - u0) + (v1 - v0) * (v1 - v0)
-            spread2[n] = gain * gain * (du * du + dv * dv) * (a0 + a1 * d2)
-            n += 1
+            n = _put_residual(r, j, off_u[j], off_v[j], cx, cy, lo2, hi2, map_u, map_v, gray, prev_gray, gain, a0, a1,
+                              n, rows, cols, uv0, e, spread2)  # fmt: skip
     return n
 
 
@@ -97,17 +119,17 @@ def residuals(
     align_frac,
 ):  # fmt: skip
     """``parallax._residuals_numpy`` compiled: the same arrays, in the same (ray, sample) order."""
-    m = rays.shape[0] * ((points_m.shape[1] + step - 1) // step)
-    rows = np.empty(m, dtype=np.intp)
-    cols = np.empty(m, dtype=np.intp)
-    uv0 = np.empty((m, 2))
-    e = np.empty(m)
-    spread2 = np.empty(m)
+    out = _outputs(rays.shape[0] * ((points_m.shape[1] + step - 1) // step))
     n = residuals_into(
         points_m, floor_until, np.ascontiguousarray(rays, dtype=np.intp), step, map_u, map_v, motion, mirror, lo_px,
-        hi_px, gray, prev_gray, gain, align_px, align_frac, rows, cols, uv0, e, spread2,
+        hi_px, gray, prev_gray, gain, align_px, align_frac, *out,
     )  # fmt: skip
-    return rows[:n], cols[:n], uv0[:n], e[:n], spread2[:n]
+    return tuple(a[:n] for a in out)
+
+
+def _outputs(m: int) -> tuple[np.ndarray, ...]:
+    """Room for ``m`` tested samples: rows, cols (m,) intp, previous pixels (m, 2), residuals and spreads (m,)."""
+    return np.empty(m, dtype=np.intp), np.empty(m, dtype=np.intp), np.empty((m, 2)), np.empty(m), np.empty(m)
 
 
 @jit
@@ -116,38 +138,16 @@ def pair_residuals_into(
     align_frac, rows, cols, uv0, e, spread2,
 ):  # pragma: no cover - compiled  # fmt: skip
     """:func:`residuals_into` for the listed samples (``rows_in``, ``cols_in``), one at a time."""
-    dx, dy, dth = motion[0], motion[1], motion[2]
-    c, s = math.cos(dth), math.sin(dth)
-    mx, my, Z, b, cc, f, cx, cy = mirror[0], mirror[1], mirror[2], mirror[3], mirror[4], mirror[5], mirror[6], mirror[7]
-    dz = Z - cc
-    k2 = b * b + cc * cc
-    num = f * (b * b - cc * cc)
+    k = _step_constants(motion, mirror)
+    cx, cy = mirror[6], mirror[7]
     lo2, hi2 = lo_px * lo_px, hi_px * hi_px
-    a0 = align_px * align_px
-    a1 = align_frac * align_frac
+    a0, a1 = align_px * align_px, align_frac * align_frac
     n = 0
     for i in range(rows_in.shape[0]):
         r, j = rows_in[i], cols_in[i]
-        x1, y1 = points_m[r, j, 0] - dx, points_m[r, j, 1] - dy
-        X = c * x1 + s * y1 - mx
-        Y = -s * x1 + c * y1 - my
-        den = k2 * dz - 2.0 * b * cc * math.sqrt(X * X + Y * Y + dz * dz)
-        g = num / den if den < 0.0 else math.nan
-        u0, v0 = cx + X * g, cy + Y * g
-        q = (u0 - cx) * (u0 - cx) + (v0 - cy) * (v0 - cy)
-        if not (q >= lo2 and q <= hi2):
-            continue
-        g0, du, dv = _bilinear_slope(prev_gray, u0, v0)
-        u1, v1 = float(map_u[r, j]), float(map_v[r, j])
-        g1, _, _ = _bilinear_slope(gray, u1, v1)
-        rows[n] = r
-        cols[n] = j
-        uv0[n, 0] = u0
-        uv0[n, 1] = v0
-        e[n] = g1 - gain * g0
-        d2 = (u1 - u0) * (u1 - u0) + (v1 - v0) * (v1 - v0)
-        spread2[n] = gain * gain * (du * du + dv * dv) * (a0 + a1 * d2)
-        n += 1
+        ou, ov = _previous_offset(points_m[r, j, 0], points_m[r, j, 1], k)
+        n = _put_residual(r, j, ou, ov, cx, cy, lo2, hi2, map_u, map_v, gray, prev_gray, gain, a0, a1, n, rows, cols,
+                          uv0, e, spread2)  # fmt: skip
     return n
 
 
@@ -158,17 +158,12 @@ def pair_residuals(
     """``parallax._pair_residuals_numpy`` compiled: the same arrays, in the listed order."""
     rows_in = np.ascontiguousarray(rows_in, dtype=np.intp)
     cols_in = np.ascontiguousarray(cols_in, dtype=np.intp)
-    m = rows_in.shape[0]
-    rows = np.empty(m, dtype=np.intp)
-    cols = np.empty(m, dtype=np.intp)
-    uv0 = np.empty((m, 2))
-    e = np.empty(m)
-    spread2 = np.empty(m)
+    out = _outputs(rows_in.shape[0])
     n = pair_residuals_into(
         points_m, rows_in, cols_in, map_u, map_v, motion, mirror, lo_px, hi_px, gray, prev_gray, gain, align_px,
-        align_frac, rows, cols, uv0, e, spread2,
+        align_frac, *out,
     )  # fmt: skip
-    return rows[:n], cols[:n], uv0[:n], e[:n], spread2[:n]
+    return tuple(a[:n] for a in out)
 
 
 @jit
