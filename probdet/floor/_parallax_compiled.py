@@ -1,9 +1,9 @@
 """Compiled twins of the floor-motion test's kernels (:mod:`probdet.floor.parallax`): one loop each.
 
-``residuals`` takes and returns what ``parallax._residuals_numpy`` does, ``pair_residuals`` what
-``parallax._pair_residuals_numpy`` does, ``beside_failing`` what ``parallax._beside_failing_numpy``
-does, ``mark`` what ``parallax._mark_numpy`` does and ``flat_median`` what ``parallax._flat_median_numpy`` does (see
-:mod:`probdet._jit`).
+Each takes and returns what its numpy form in :mod:`probdet.floor.parallax` does (see
+:mod:`probdet._jit`): ``residuals`` as ``_residuals_numpy``, ``pair_residuals`` as
+``_pair_residuals_numpy``, ``beside_failing`` as ``_beside_failing_numpy``, ``mark`` as
+``_mark_numpy`` and ``flat_median`` as ``_flat_median_numpy``.
 """
 
 from __future__ import annotations
@@ -178,7 +178,7 @@ def _beside_failing_into(out, floor_until, step, rows, cols):  # pragma: no cove
             if not out[r, t]:
                 continue
             for j in range(max(t - step + 1, last + 1, 0), min(t + step, m)):
-                if j != t and (j - t) % step != 0:
+                if j != t:  # the only tested sample within a step of t
                     rows[n] = r
                     cols[n] = j
                     n += 1
