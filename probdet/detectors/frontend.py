@@ -28,6 +28,7 @@ from probdet.floor import (
     FloorParams,
     FreeSpace,
     RayGrid,
+    first_runs,
     floor_motion_nonfloor,
     free_space_pixels,
     lit_floor_distance,
@@ -132,6 +133,7 @@ class FrontEnd:
         self.params = params
         self.rim_margin_px = params.rim_margin_px if params.rim_margin_px >= 0 else (window_px + 1) / 2
         lo, hi = camera.r_min_px + params.edge_margin_px, camera.floor_r_max_px - self.rim_margin_px
+        self._scan_band_px = (lo, hi)  # the image radii a boundary may lie at (_within_margins)
         if not lo < hi:  # every boundary would be dropped: no detection at all, silently
             rim = (
                 f"rim_margin_px={params.rim_margin_px:g}"
@@ -341,8 +343,7 @@ class FrontEnd:
     def _within_margins(self, b: Boundary) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`scan`'s boundary pixels (K, 2) and found flags (K,) from a scan ``b`` of K rays: the
         boundaries within ``edge_margin_px`` of the robot's body or ``rim_margin_px`` of the rim dropped."""
-        lo = self.camera.r_min_px + self.params.edge_margin_px
-        hi = self.camera.floor_r_max_px - self.rim_margin_px
+        lo, hi = self._scan_band_px
         with np.errstate(invalid="ignore"):
             found = b.found & (b.radius_px >= lo) & (b.radius_px <= hi)
         uv = np.where(found[:, None], b.pixels_uv, np.nan)
@@ -391,15 +392,7 @@ def _rescan_moved_numpy(
     :func:`probdet.floor.scan_boundary` of the changed rays, before their radii."""
     changed = np.flatnonzero(moved.any(axis=1))
     out = np.where(moved, np.uint8(255), dist)
-    nonfloor = out[changed] >= thresholds[changed, None]
-    S = out.shape[1]
-    if S < p or changed.size == 0:
-        return out, changed, np.zeros(changed.size, dtype=np.intp), np.zeros(changed.size, dtype=bool)
-    run = nonfloor[:, : S - p + 1].copy()
-    for k in range(1, p):  # run[:, s]: samples s .. s+p-1 all non-floor
-        run &= nonfloor[:, k : S - p + 1 + k]
-    first = np.argmax(run, axis=1)
-    return out, changed, first, run[np.arange(changed.size), first]
+    return out, changed, *first_runs(out[changed] >= thresholds[changed, None], p)
 
 
 # the kernels' one dispatch point (probdet._jit): the compiled twin with Numba, else the numpy form

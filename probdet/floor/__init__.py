@@ -12,7 +12,7 @@
    under specular highlights (:class:`FloorLight`; an option of the probabilistic detector).
 """
 
-from probdet.floor.boundary import Boundary, RayGrid, scan_boundary, window_rays
+from probdet.floor.boundary import Boundary, RayGrid, first_runs, scan_boundary, window_rays
 from probdet.floor.colours import FloorColours, FloorDistanceTable, floor_distance, ward_floor_colours
 from probdet.floor.floor_params import FloorParams
 from probdet.floor.free_space import FreeSpace, free_space_pixels
@@ -26,6 +26,7 @@ __all__ = [
     "FloorDistanceTable",
     "RayGrid",
     "Boundary",
+    "first_runs",
     "scan_boundary",
     "window_rays",
     "FloorParams",

@@ -15,7 +15,7 @@ import numpy as np
 from probdet.camera import HyperbolicMirror
 from probdet.errors import InputError
 
-__all__ = ["RayGrid", "Boundary", "scan_boundary", "window_rays"]
+__all__ = ["RayGrid", "Boundary", "first_runs", "scan_boundary", "window_rays"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -146,6 +146,19 @@ class Boundary:
     pixels_uv: np.ndarray
 
 
+def first_runs(nonfloor: np.ndarray, p: int) -> tuple[np.ndarray, np.ndarray]:
+    """The first sample (K,) of the first run of ``p`` True along each row of ``nonfloor`` (K, S) bool
+    (0 where there is none), and whether there is one (K,): the rule of :func:`scan_boundary`."""
+    K, S = nonfloor.shape
+    if S < p or K == 0:
+        return np.zeros(K, dtype=np.intp), np.zeros(K, dtype=bool)
+    run = nonfloor[:, : S - p + 1].copy()
+    for k in range(1, p):  # run[:, s]: samples s .. s+p-1 all True (shifted ANDs)
+        run &= nonfloor[:, k : S - p + 1 + k]
+    first = np.argmax(run, axis=1)
+    return first, run[np.arange(K), first]
+
+
 def scan_boundary(
     distance: np.ndarray, sigma: np.ndarray, grid: RayGrid, *, p: int, rays: np.ndarray | None = None
 ) -> Boundary:
@@ -181,17 +194,8 @@ def scan_boundary(
     if sig.dtype.kind not in "fu":
         sig = sig.astype(float)
     sig = np.broadcast_to(sig, (distance.shape[0],))[idx]
-    nonfloor = rows >= sig[:, None]
-    S = nonfloor.shape[1]
-    if S < p or len(idx) == 0:
-        first = np.zeros(len(idx), dtype=np.intp)
-        found = np.zeros(len(idx), dtype=bool)
-    else:
-        run = nonfloor[:, : S - p + 1] & nonfloor[:, 1 : S - p + 2] if p > 1 else nonfloor.copy()
-        for k in range(2, p):  # run[:, s]: samples s .. s+p-1 all non-floor (shifted ANDs)
-            run &= nonfloor[:, k : S - p + 1 + k]
-        first = np.argmax(run, axis=1)
-        found = run[np.arange(run.shape[0]), first]
+    S = rows.shape[1]
+    first, found = first_runs(rows >= sig[:, None], p)
     radius = np.where(found, grid.radius_px[np.minimum(first, S - 1)], np.nan)
     pix = grid.pixel(idx, radius)
     return Boundary(rays=idx, radius_px=radius, found=found, pixels_uv=pix)
