@@ -221,8 +221,11 @@ def test_flat_keys_go_to_their_groups_and_come_back():
         == len(set(FLAT_KEYS))
         == 59 + len(dataclasses.fields(EgoScale)) + len(dataclasses.fields(FloorLight))
     )
-    assert ProbParams().tracks.centre_motion == "off"
-    assert ProbParams.from_mapping({"centre_motion": "turn"}).tracks.centre_motion == "turn"
+    assert ProbParams().tracks.centre_motion == "turn"
+    assert ProbParams.from_mapping({"centre_motion": "off"}).tracks.centre_motion == "off"
+    # a nested floor mapping updates the detector's floor defaults (the floor-motion test on), not FloorParams()'s
+    floor = ProbParams.from_mapping({"floor": {"robust_h": 0.75}}).floor
+    assert floor.robust_h == 0.75 and floor.motion_test == 0.999 and floor.motion_sample_step == 6
     assert ProbParams.from_mapping({"lit_floor": True, "shade_min": 0.6}).light == FloorLight(
         lit_floor=True, shade_min=0.6
     )

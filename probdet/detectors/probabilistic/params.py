@@ -138,9 +138,9 @@ class TrackRules:
     rim_window_px: int = 7  # odd Lucas-Kanade window of points whose main window would cross the rim [px]; 0: none
     recentre: bool = True  # centre the next tracking window on the filtered point, not the raw tracker output
     # take the affine term of the static motion field out of the tracker output (motion_field.py): of the
-    # step's rotation, exact at every height ("turn"), of the whole step on a floor ("floor"), or not ("off",
-    # default: "turn" costs the headline's p5 0.008 F, docs/probabilistic.md "Turning")
-    centre_motion: Literal["off", "turn", "floor"] = "off"
+    # step's rotation, exact at every height ("turn", default, with the floor-motion test: docs/probabilistic.md
+    # "As defaults?"), of the whole step on a floor ("floor"), or not ("off")
+    centre_motion: Literal["off", "turn", "floor"] = "turn"
     # "turn" only where the step's rotation differs from none at this confidence (1 dof) under the odometry's
     # own noise (a straight drive's heading noise is no turn of the image); 0: wherever the term can exceed 0.01 px
     centre_motion_confidence: float = 0.95
@@ -265,7 +265,8 @@ FLAT_KEYS: tuple[str, ...] = tuple(_NESTED) + tuple(_GROUP_OF)  # the keys a con
 class ProbParams:
     """Parameters of the probabilistic detector, by concern; build them from flat keys with :meth:`from_mapping`."""
 
-    floor: FloorParams = field(default_factory=FloorParams)  # floor learning and the ray scan (front end)
+    # floor learning and the ray scan (front end), with the floor-motion test on every 6th sample of a ray
+    floor: FloorParams = field(default_factory=lambda: FloorParams(motion_test=0.999, motion_sample_step=6))
     # Lucas-Kanade; the forward-backward check is local, back from the original point with one level
     lk: LKParams = field(default_factory=lambda: LKParams(fb_levels=1))
     odometry: OdometryNoise = field(default_factory=OdometryNoise)  # the wheel odometry's assumed noise
