@@ -247,3 +247,17 @@ def test_markdown_links_are_relative_to_the_file(tmp_path, synthetic):
     md = write_results_markdown(tmp_path / "a" / "b" / "res.md", [Compared(run, cmp, tuple(figs))])
     assert "](res/swept/bars_F.png)" in md.read_text()
     assert Path(tmp_path / "a" / "b" / "res" / "swept" / "bars_F.png").is_file()
+
+
+def test_the_shipped_figures_are_owned_by_compare_so_make_results_can_rewrite_them():
+    """docs/results/ carries the marker of its writer: without it, make_results.py refuses to write there.
+
+    Every file in it must be listed (an unlisted figure would make the next regeneration refuse too).
+    """
+    from probdet.io.output_dirs import MARKER, read_marker
+
+    folder = Path(__file__).resolve().parents[2] / "docs" / "results"
+    marker = read_marker(folder)
+    assert marker is not None and marker["command"] == "compare" and marker["complete"]
+    present = sorted(str(p.relative_to(folder)) for p in folder.rglob("*") if p.is_file() and p.name != MARKER)
+    assert present == sorted(marker["files"])
