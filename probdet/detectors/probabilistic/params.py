@@ -265,8 +265,11 @@ FLAT_KEYS: tuple[str, ...] = tuple(_NESTED) + tuple(_GROUP_OF)  # the keys a con
 class ProbParams:
     """Parameters of the probabilistic detector, by concern; build them from flat keys with :meth:`from_mapping`."""
 
-    # floor learning and the ray scan (front end), with the floor-motion test on every 6th sample of a ray
-    floor: FloorParams = field(default_factory=lambda: FloorParams(motion_test=0.999, motion_sample_step=6))
+    # floor learning and the ray scan (front end): robust floor statistics, the frame's gain divided out, and the
+    # floor-motion test on every 6th sample of a ray (docs/probabilistic.md "As defaults?")
+    floor: FloorParams = field(
+        default_factory=lambda: FloorParams(robust_h=0.75, follow_gain=True, motion_test=0.999, motion_sample_step=6)
+    )
     # Lucas-Kanade; the forward-backward check is local, back from the original point with one level
     lk: LKParams = field(default_factory=lambda: LKParams(fb_levels=1))
     odometry: OdometryNoise = field(default_factory=OdometryNoise)  # the wheel odometry's assumed noise
@@ -277,9 +280,8 @@ class ProbParams:
     threshold: Threshold = field(default_factory=Threshold)
     grouping: Grouping = field(default_factory=Grouping)
     ego: EgoScale = field(default_factory=EgoScale)
-    light: FloorLight = field(
-        default_factory=FloorLight
-    )  # the floor test under shade and highlights (floor/lighting.py)
+    # the floor test under shade and highlights (floor/lighting.py), on
+    light: FloorLight = field(default_factory=lambda: FloorLight(lit_floor=True))
 
     def __post_init__(self) -> None:
         rim = self.tracks.rim_window_px
@@ -307,6 +309,7 @@ class ProbParams:
         ...
         probdet.errors.InputError: unknown parameter 'confidense'; valid: accel_sigma, ... yaw_bias_walk
         """
+        defaults = cls()
         by_group: dict[str, dict[str, Any]] = {name: {} for name in _GROUPS}
         nested: dict[str, Any] = {}
         for key, value in dict(config or {}).items():
@@ -314,12 +317,13 @@ class ProbParams:
                 if not isinstance(value, Mapping):
                     raise InputError(f"parameter '{key}' must be a mapping")
                 # a nested mapping updates this class's default (lk's is not LKParams()'s), not its class's
-                nested[key] = build_params(_NESTED[key], value, where=key, base=getattr(cls(), key))
+                nested[key] = build_params(_NESTED[key], value, where=key, base=getattr(defaults, key))
             elif key in _GROUP_OF:
                 by_group[_GROUP_OF[key]][key] = value
             else:
                 raise InputError(f"unknown parameter '{key}'; valid: {', '.join(sorted(FLAT_KEYS))}")
-        groups = {name: build_params(_GROUPS[name], by_group[name]) for name in _GROUPS}
+        # a flat key updates this class's default of its group (light's is not FloorLight()'s), as a nested mapping does
+        groups = {name: build_params(_GROUPS[name], by_group[name], base=getattr(defaults, name)) for name in _GROUPS}
         return cls(**nested, **groups)
 
     def to_mapping(self) -> dict[str, Any]:
