@@ -3,7 +3,8 @@
 ``data/<scenario>_s<seed>_<duration>s.<method>.csv`` were written by ``probdet detect SEQ --method
 METHOD`` on ``probdet simulate SCENARIO --seed SEED --duration DURATION`` before the probabilistic
 detector became a package and the compiled kernels got one dispatch point each; the probabilistic
-ones again when its defaults took the turn term and the floor-motion test. The simulator is
+ones again when its defaults took the turn term and the floor-motion test, and when they took the
+lit-floor test, robust floor statistics and the followed gain. The simulator is
 deterministic, so the sequences are rendered again here and every method must write the same file.
 Three sequences that exercise the detectors: a person walking toward and past the driving robot
 (p1), one crossing its path (p2), the robot rotating in place while a person walks by (p5).

@@ -11,7 +11,7 @@ from probdet.detectors.probabilistic.noise import odometry_covariance, process_n
 from probdet.detectors.probabilistic.params import FLAT_KEYS, EgoScale
 from probdet.detectors.probabilistic.tracks import at_rim, rim_tracker
 from probdet.errors import InputError
-from probdet.floor import FloorLight, FreeSpace
+from probdet.floor import FloorLight, FloorParams, FreeSpace
 from probdet.odometry import apply_eq12
 from probdet.params_from_mapping import params_to_mapping
 
@@ -171,7 +171,7 @@ def test_only_points_seeded_in_the_previous_frame_are_re_detected(tmp_path, monk
     from probdet.io.sequence import read_sequence
     from probdet.sim.scenarios import SCENARIOS
 
-    seq = read_sequence(SCENARIOS["table2_pass_robot"](0, tmp_path / "s"))
+    seq = read_sequence(SCENARIOS["p1"](0, tmp_path / "s"))  # a walker met head-on: new points fail the gate there
     frames = [
         Frame(int(seq.odometry.frame[i]), float(seq.odometry.t[i]), seq.image(i), seq.odometry.pose[i])
         for i in range(len(seq))
@@ -224,12 +224,13 @@ def test_flat_keys_go_to_their_groups_and_come_back():
     assert ProbParams().tracks.centre_motion == "turn"
     assert ProbParams.from_mapping({"centre_motion": "off"}).tracks.centre_motion == "off"
     # a nested floor mapping updates the detector's floor defaults (the floor-motion test on), not FloorParams()'s
-    floor = ProbParams.from_mapping({"floor": {"robust_h": 0.75}}).floor
-    assert floor.robust_h == 0.75 and floor.motion_test == 0.999 and floor.motion_sample_step == 6
-    assert ProbParams.from_mapping({"lit_floor": True, "shade_min": 0.6}).light == FloorLight(
-        lit_floor=True, shade_min=0.6
-    )
-    assert not ProbParams().light.lit_floor  # eq. 9 alone by default
+    floor = ProbParams.from_mapping({"floor": {"robust_h": 1.0}}).floor
+    assert floor.robust_h == 1.0 and floor.motion_test == 0.999 and floor.motion_sample_step == 6 and floor.follow_gain
+    assert ProbParams().floor.robust_h == 0.75 and FloorParams().robust_h == 1.0 and not FloorParams().follow_gain
+    # a flat key updates the detector's default of its group too: the lit-floor test stays on under another shade_min
+    assert ProbParams().light.lit_floor and not FloorLight().lit_floor
+    assert ProbParams.from_mapping({"shade_min": 0.6}).light == FloorLight(lit_floor=True, shade_min=0.6)
+    assert not ProbParams.from_mapping({"lit_floor": False}).light.lit_floor  # eq. 9 alone
 
 
 def test_unknown_and_grouped_keys_are_refused_with_the_valid_ones():
