@@ -3,8 +3,9 @@
 Sweep axes on ``sim`` multiply the data (every method runs on every changed sequence); axes on a
 method label multiply only that method's runs, so ``probabilistic.confidence`` and
 ``paper.epsilon_m`` in one grid give each method its own curve, and the other methods run once.
-A cell's :attr:`Cell.digest` hashes everything its result depends on; a stored result is reused
-only while the digest matches.
+A cell's :attr:`Cell.digest` hashes everything its result depends on, the method's parameters as resolved
+(its defaults with the config's overrides applied, not the overrides alone: a change of a default is a change
+of the cell); a stored result is reused only while the digest matches.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from probdet.experiments.config import Experiment, SweepAxis
-from probdet.experiments.methods import with_value
+from probdet.experiments.methods import resolved_params, with_value
 from probdet.experiments.simdata import SimChange, parse_sim_change
 
 __all__ = ["DataSpec", "Variant", "Cell", "expand_cells", "format_value", "variants", "data_specs"]
@@ -185,8 +186,12 @@ def expand_cells(exp: Experiment) -> list[Cell]:
         groups.setdefault((ds.scenario, ds.sim_point), []).append(ds)
     cells: list[Cell] = []
     seen: set[str] = set()
+    resolved: dict[str, dict[str, Any]] = {}  # each variant's parameters with the method's defaults, built once
     for (_, _), group in groups.items():
         for v in vs:
+            key = _digest([v.method, v.params])
+            if key not in resolved:
+                resolved[key] = resolved_params(exp.task, v.method, v.params)
             for ds in group:
                 parts = [ds.scenario]
                 if ds.sim_point:
@@ -201,7 +206,14 @@ def expand_cells(exp: Experiment) -> list[Cell]:
                     cid = f"{cid}--{len(cells)}"
                 seen.add(cid)
                 digest = _digest(
-                    {"task": exp.task, "data": ds.spec(), "method": v.method, "params": v.params, "scoring": scoring}
+                    {
+                        "task": exp.task,
+                        "data": ds.spec(),
+                        "method": v.method,
+                        "params": v.params,
+                        "resolved": resolved[key],
+                        "scoring": scoring,
+                    }
                 )
                 cells.append(Cell(index=len(cells), cell_id=cid, data=ds, variant=v, digest=digest))
     return cells

@@ -339,3 +339,24 @@ def test_a_contrast_change_rebuilds_floor_like_bases_and_is_refused_elsewhere(tm
     doc = {**BASE, "scenarios": ["p1"], "sweep": {"parameter": "sim.contrast", "values": [10, 20]}}
     with pytest.raises(InputError, match="no floor-like bases"):
         load_experiment(write_config(tmp_path, doc))
+
+
+def test_a_new_default_of_a_method_changes_its_cells_digests(tmp_path, monkeypatch):
+    """A cell's digest holds the method's parameters as resolved, not the config's overrides alone: a
+    stored result computed under other defaults is not reused for the same config."""
+    import probdet.experiments.cells as cells_mod
+    from probdet.experiments.methods import resolved_params
+
+    exp = load_experiment(write_config(tmp_path, {**BASE, "scenarios": ["p2"]}))
+    before = {c.cell_id: c.digest for c in expand_cells(exp)}
+    assert resolved_params("detection", "probabilistic", {})["lit_floor"] is True  # the defaults are in it
+
+    def other_default(task, method, params):  # as if the detector's default confidence had changed
+        out = resolved_params(task, method, params)
+        return {**out, "confidence": 0.5} if method == "probabilistic" else out
+
+    monkeypatch.setattr(cells_mod, "resolved_params", other_default)
+    after = {c.cell_id: c.digest for c in expand_cells(exp)}
+    changed = {cid for cid in before if before[cid] != after[cid]}
+    assert changed and all("--probabilistic--" in cid for cid in changed)
+    assert all(before[cid] == after[cid] for cid in before if "--probabilistic--" not in cid)
