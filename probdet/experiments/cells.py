@@ -186,12 +186,9 @@ def expand_cells(exp: Experiment) -> list[Cell]:
         groups.setdefault((ds.scenario, ds.sim_point), []).append(ds)
     cells: list[Cell] = []
     seen: set[str] = set()
-    resolved: dict[str, dict[str, Any]] = {}  # each variant's parameters with the method's defaults, built once
+    resolved = [resolved_params(exp.task, v.method, v.params) for v in vs]  # with the method's defaults
     for (_, _), group in groups.items():
-        for v in vs:
-            key = _digest([v.method, v.params])
-            if key not in resolved:
-                resolved[key] = resolved_params(exp.task, v.method, v.params)
+        for v, v_resolved in zip(vs, resolved, strict=True):
             for ds in group:
                 parts = [ds.scenario]
                 if ds.sim_point:
@@ -211,7 +208,7 @@ def expand_cells(exp: Experiment) -> list[Cell]:
                         "data": ds.spec(),
                         "method": v.method,
                         "params": v.params,
-                        "resolved": resolved[key],
+                        "resolved": v_resolved,
                         "scoring": scoring,
                     }
                 )
