@@ -51,9 +51,10 @@ def test_each_dispatch_point_runs_the_compiled_twin():
     import probdet.detectors.frontend as frontend_mod
     import probdet.detectors.gain as gain_mod
     import probdet.detectors.probabilistic.tracks as tracks_mod
+    import probdet.floor.lighting as lighting_mod
     import probdet.floor.parallax as parallax_mod
     import probdet.tracking as tracking_mod
-    from probdet.floor import _parallax_compiled
+    from probdet.floor import _lighting_compiled, _parallax_compiled
 
     assert camera_mod._project_floor is _camera_compiled.project_floor
     assert camera_mod._floor_point is _camera_compiled.floor_point
@@ -69,6 +70,7 @@ def test_each_dispatch_point_runs_the_compiled_twin():
     assert parallax_mod._residuals is _parallax_compiled.residuals
     assert parallax_mod._mark is _parallax_compiled.mark
     assert parallax_mod._flat_median is _parallax_compiled.flat_median
+    assert lighting_mod._clipped_runs is _lighting_compiled.clipped_runs
 
 
 def test_window_tensor_equals_the_numpy_form_inside_and_at_the_edges(rng):
@@ -320,3 +322,21 @@ def test_filter_noise_equals_the_numpy_noise_models(camera, rng, config):
     np.testing.assert_allclose(R, want_R, rtol=1e-9, atol=1e-15)
     np.testing.assert_allclose(Q, want_Q, rtol=1e-9, atol=1e-15)
     assert np.all(np.linalg.eigvalsh(R[ok]) > 0) and np.all(np.linalg.eigvalsh(Q[:, 1]) > 0)
+
+
+@pytest.mark.parametrize("level", [254, 200, 256])
+def test_clipped_runs_equal_the_numpy_form(rng, level):
+    """The clipped-run rule in one compiled pass against its numpy form: runs at the rays' ends, runs met by
+    a surface, runs with floor after them, single clipped samples, every threshold."""
+    from probdet.floor import _lighting_compiled
+    from probdet.floor.lighting import _clipped_runs_numpy
+
+    bgr = rng.integers(0, 256, (90, 40, 4), dtype=np.uint8)
+    bgr[rng.uniform(size=(90, 40)) < 0.5, :3] = 255  # long clipped runs
+    packed = bgr.view("<u4")[..., 0]
+    codes = rng.integers(0, 256, (90, 40), dtype=np.uint8)
+    thresholds = rng.integers(0, 256, 90, dtype=np.uint8)
+    want = _clipped_runs_numpy(codes, packed, thresholds, level)
+    got = _lighting_compiled.clipped_runs(codes, packed, thresholds, level)
+    np.testing.assert_array_equal(got, want)
+    assert (want != codes).any() == (level <= 255)

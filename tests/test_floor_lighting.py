@@ -65,6 +65,106 @@ def test_white_highlight_stays_floor(learned):
     assert _boundary_rate(floor_distance(lit, learned)) > 0.9  # eq. 9 reads the strongest as a boundary
 
 
+def test_clipped_highlight_stays_floor(learned):
+    # a lamp's highlight bright enough that the sensor clips the floor's brightest channel, then every channel
+    rng = np.random.default_rng(12)
+    no_clip = FloorLight(lit_floor=True, saturation_level=256.0)
+    for added in (110.0, 125.0, 180.0):  # red clipped; red and green; all three
+        lit = np.clip(_floor(rng) + added, 0, 255)
+        assert np.mean(lit >= 254.0) > 0.25, added
+        assert _boundary_rate(_lit(lit, learned)) < 0.01, added
+    assert _boundary_rate(_lit(lit, learned, no_clip)) > 0.9  # taken at face value, white is not this floor's colour
+
+
+def test_clipped_colour_of_another_chromaticity_is_not_floor(learned):
+    # clipped in red and green but dark in blue: no white added to the beige floor gives that
+    rng = np.random.default_rng(13)
+    base = np.clip(np.array([60.0, 255.0, 255.0]) + rng.normal(0.0, 2.0, (500, 3)), 0, 255)
+    base[:, 1:] = 255.0
+    assert np.mean(_lit(base, learned) >= SIGMA) > 0.99
+
+
+def test_clipped_channels_only_bring_a_colour_nearer(learned):
+    rng = np.random.default_rng(14)
+    pixels = rng.uniform(0, 255, (5000, 3))
+    pixels[rng.uniform(size=pixels.shape) < 0.4] = 255.0
+    no_clip = FloorLight(lit_floor=True, saturation_level=256.0)
+    assert np.all(_lit(pixels, learned) <= _lit(pixels, learned, no_clip) + 1e-4)
+    unclipped = ~np.any(pixels >= LIGHT.saturation_level, axis=1)
+    np.testing.assert_array_equal(_lit(pixels[unclipped], learned), _lit(pixels[unclipped], learned, no_clip))
+
+
+def test_clipped_fit_matches_a_general_optimiser(learned):
+    # the face enumeration against scipy's bounded quasi-Newton on (a, w, z of each clipped channel)
+    from scipy.optimize import minimize
+
+    from probdet.floor.lighting import _fit_highlight_clipped
+
+    rng = np.random.default_rng(15)
+    pixels = rng.uniform(120, 255, (60, 3))
+    pixels[rng.uniform(size=pixels.shape) < 0.5] = 255.0
+    pixels[np.all(pixels < 254.0, axis=1), 2] = 255.0
+    lo, hi, level = LIGHT.highlight_shade_min, LIGHT.light_max, LIGHT.saturation_level
+    mu, Q = learned.mean[0], learned.cov_inv[0]
+    got = _fit_highlight_clipped(pixels, learned.mean, learned.cov_inv, lo, hi, level)[:, 0]
+    for x, g in zip(pixels, got, strict=True):
+        clipped = np.flatnonzero(x >= level)
+
+        def f(theta, x=x, clipped=clipped):
+            y = x.copy()
+            y[clipped] = theta[2:]
+            r = y - theta[0] * mu - theta[1]
+            return float(r @ Q @ r)
+
+        best = np.inf
+        for a0, w0 in ((lo, 0.0), (hi, 50.0), (1.0, 150.0)):
+            start = np.concatenate([[a0, w0], np.full(clipped.size, 260.0)])
+            bounds = [(lo, hi), (0.0, None)] + [(level, None)] * clipped.size
+            res = minimize(f, start, bounds=bounds, method="L-BFGS-B", options={"ftol": 1e-14, "gtol": 1e-10})
+            best = min(best, res.fun)
+        assert g <= best + 1e-6 * max(1.0, best)  # the enumeration finds the optimum: never worse
+        assert g == pytest.approx(best, rel=1e-4, abs=1e-4)
+
+
+def test_clipped_flags_read_each_channel_of_the_packed_samples():
+    from probdet.floor import clipped_samples
+
+    bgr = np.array([[[10, 20, 30], [254, 0, 0], [0, 255, 0], [0, 0, 254], [253, 253, 253]]], dtype=np.uint8)
+    packed = np.concatenate([bgr, np.zeros((1, 5, 1), np.uint8)], axis=2).view("<u4")[..., 0]
+    assert clipped_samples(packed, 254.0).tolist() == [[False, True, True, True, False]]
+    assert not clipped_samples(packed, 256.0).any()
+
+
+def _ray_of(pixels: np.ndarray, learned, light: FloorLight = LIGHT) -> int:
+    """Boundary sample of one ray of BGR ``pixels`` (S, 3) through the lit-floor table and the clipped-run rule."""
+    from probdet.floor import clipped_samples, clipped_within_floor
+
+    table = FloorDistanceTable.build(learned, d_max=2 * SIGMA, distance=lambda c, fc: _lit(c, fc, light))
+    px = pixels.astype(np.uint8)[None]
+    packed = np.concatenate([px, np.zeros(px.shape[:2] + (1,), np.uint8)], axis=2).view("<u4")[..., 0]
+    codes = table.code_lookup_packed(packed)
+    thresholds = table.threshold_codes(np.array([SIGMA]))
+    codes = clipped_within_floor(codes, clipped_samples(packed, light.saturation_level), thresholds)
+    nf = codes[0] >= thresholds[0]
+    runs = np.flatnonzero(nf[:-2] & nf[1:-1] & nf[2:])
+    return int(runs[0]) if runs.size else -1
+
+
+def test_a_clipped_highlight_on_the_floor_is_passed_a_clipped_wall_is_not(learned):
+    rng = np.random.default_rng(16)
+    ray = np.clip(_floor(rng, 90), 0, 255)
+    ray[60:] = np.clip(np.array([70.0, 60.0, 40.0]) + rng.normal(0.0, 2.0, (30, 3)), 0, 255)  # the wall's base
+    ray[20:35] = 255.0  # a lamp's reflection, clipped in every channel, floor beyond it
+    assert _ray_of(ray, learned) == 60
+    assert _ray_of(ray, learned, FloorLight(lit_floor=True, saturation_level=256.0)) == 20  # at face value
+    wall = ray.copy()
+    wall[60:] = 255.0  # a white wall the light clips: nothing but clipped samples to the end of the ray
+    assert _ray_of(wall, learned) == 60
+    base = ray.copy()
+    base[45:60] = 255.0  # a clipped run that meets the base of the wall: not known to be floor
+    assert _ray_of(base, learned) == 45
+
+
 def test_darker_grey_base_of_another_chromaticity_is_not_floor(learned):
     rng = np.random.default_rng(3)
     for grey in (70.0, 85.0, 100.0):  # neutral grey, darker than the beige floor and within 60 levels of it
@@ -147,6 +247,8 @@ def test_bad_bands_are_refused():
         FloorLight(shade_min=0.5, highlight_shade_min=0.3)
     with pytest.raises(InputError):
         FloorLight(chroma_sigma=0.0)
+    with pytest.raises(InputError):
+        FloorLight(saturation_level=100.0)
 
 
 def test_front_end_keeps_eq9_unless_lit_floor_is_on(camera):

@@ -28,6 +28,7 @@ from probdet.floor import (
     FloorParams,
     FreeSpace,
     RayGrid,
+    clipped_runs_off_floor,
     first_runs,
     floor_motion_nonfloor,
     free_space_pixels,
@@ -196,11 +197,26 @@ class FrontEnd:
             self.learn(image)
         return self.table.lookup(self.grid.sample(image))
 
-    def distance_codes(self, image: np.ndarray) -> np.ndarray:
-        """Eq. 9 distance (R, S) along every ray sample of ``image`` as uint8 codes (for :meth:`scan`)."""
+    def distance_codes(self, image: np.ndarray, sigma: np.ndarray | None = None) -> np.ndarray:
+        """Eq. 9 distance (R, S) along every ray sample of ``image`` as uint8 codes (for :meth:`scan`).
+
+        With the floor tested under highlights and the scan's per-ray thresholds ``sigma`` (R,) given, a run of
+        samples the sensor clipped stays floor only where floor follows it on its ray
+        (:func:`probdet.floor.clipped_within_floor`).
+        """
         if self.table is None:
             self.learn(image)
-        return self.table.code_lookup_packed(self.grid.sample_packed(image))
+        packed = self.grid.sample_packed(image)
+        codes = self.table.code_lookup_packed(packed)
+        light = self.light
+        if (
+            sigma is not None
+            and light is not None
+            and light.highlight
+            and int(image.max()) >= light.saturation_level  # one pass over the bytes: most frames clip nothing
+        ):
+            codes = clipped_runs_off_floor(codes, packed, self.table.threshold_codes(sigma), light.saturation_level)
+        return codes
 
     def tracking_image(self, image: np.ndarray) -> np.ndarray:
         """Grey image for Lucas-Kanade with everything outside the usable annulus filled in.
@@ -243,7 +259,7 @@ class FrontEnd:
             raise InputError(f"frame {frame.index}: expected 8-bit colour, got {frame.image.dtype}")
         gray = self.tracking_image(frame.image)
         step_gain = self._step_gain(gray)
-        dist = self.distance_codes(self._at_learnt_light(frame.image, step_gain))
+        dist = self.distance_codes(self._at_learnt_light(frame.image, step_gain), sigma)
         if self.params.motion_test > 0 and self.records:
             pose = np.asarray(frame.pose, dtype=float)
             dist, uv, found = self._with_floor_motion(dist, sigma, gray, frame.image, pose, step_gain)

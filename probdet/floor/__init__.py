@@ -16,7 +16,13 @@ from probdet.floor.boundary import Boundary, RayGrid, first_runs, scan_boundary,
 from probdet.floor.colours import FloorColours, FloorDistanceTable, floor_distance, ward_floor_colours
 from probdet.floor.floor_params import FloorParams
 from probdet.floor.free_space import FreeSpace, free_space_pixels
-from probdet.floor.lighting import FloorLight, lit_floor_distance
+from probdet.floor.lighting import (
+    FloorLight,
+    clipped_runs_off_floor,
+    clipped_samples,
+    clipped_within_floor,
+    lit_floor_distance,
+)
 from probdet.floor.parallax import FloorMotion, floor_motion_nonfloor
 
 __all__ = [
@@ -34,6 +40,9 @@ __all__ = [
     "free_space_pixels",
     "FloorLight",
     "lit_floor_distance",
+    "clipped_samples",
+    "clipped_within_floor",
+    "clipped_runs_off_floor",
     "FloorMotion",
     "floor_motion_nonfloor",
 ]

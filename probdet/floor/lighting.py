@@ -24,18 +24,39 @@ what eq. 9 calls floor stays floor. A floor-coloured object base stays non-floor
 from every lit floor colour by more than the threshold: a darker base of another chromaticity (its
 colour is off the line ``alpha mu``), or darker than the shade band allows. Eq. 9's covariance is
 kept for every alpha (the texture of a shaded floor is weaker, so this errs toward floor there).
+
+The sensor clips: a channel at ``saturation_level`` or above (254 and 255 by default) says only that the
+light there was at least that bright. The core of a lamp's highlight on a bright floor is clipped in every
+channel, or in the channels the floor is brightest in, and is then no longer ``alpha mu + w white`` (white
+added to a coloured floor saturates its channels one after the other). For a pixel with clipped channels
+the highlight fit therefore takes each clipped channel's value as unknown, at least the level
+(:func:`_fit_highlight_clipped`: the same least squares with those channels as bounded unknowns). A
+clipped pixel is never farther from the floor than the same pixel taken at its face value.
+
+A pixel clipped in every channel has no colour left: a highlight's core and a white wall under a light
+that clips it look alike. What tells them apart is where they lie: a lamp's reflection lies on the floor,
+so along the ray from the robot floor follows it, while a clipped wall or object reaches the rim or meets
+another surface. :func:`clipped_within_floor` keeps the floor reading of a run of clipped ray samples only
+where floor follows the run. A frame divided by the light's gain since the floor was learnt (the front end's
+``follow_gain``) has its clipped channels divided too: they are then read at face value, as before (forcing
+them back to the clip would claim them brighter than the sensor says, which turned a clipped floor under a
+brighter light into a boundary on design seed 3).
 """
 
 from __future__ import annotations
 
+import functools
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
 
+from probdet._jit import twin
 from probdet.errors import InputError
+from probdet.floor import _lighting_compiled
 from probdet.floor.colours import FloorColours, floor_distance
 
-__all__ = ["FloorLight", "lit_floor_distance"]
+__all__ = ["FloorLight", "lit_floor_distance", "clipped_samples", "clipped_within_floor", "clipped_runs_off_floor"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -49,6 +70,7 @@ class FloorLight:
     highlight_shade_min: float = 0.85  # darkest floor under a highlight, as a factor (highlights meet lit floor) [1]
     chroma_sigma: float = 2.0  # largest chromaticity distortion of lit floor, Mahalanobis, at the start threshold [1]
     noise_sigma: float = 2.0  # the sensor's 1-sigma noise, which shade does not scale [grey levels]
+    saturation_level: float = 254.0  # a channel this bright or brighter is clipped [grey levels]; above 255: none
 
     def __post_init__(self) -> None:
         if not 0 < self.shade_min <= 1.0 <= self.light_max:
@@ -57,6 +79,8 @@ class FloorLight:
             raise InputError(f"highlight_shade_min={self.highlight_shade_min} must be in [shade_min, 1]")
         if not (self.chroma_sigma > 0 and self.noise_sigma >= 0):
             raise InputError(f"need chroma_sigma={self.chroma_sigma} > 0 and noise_sigma={self.noise_sigma} >= 0")
+        if not self.saturation_level > 128.0:
+            raise InputError(f"saturation_level={self.saturation_level} must be > 128 grey levels (the sensor's clip)")
 
 
 def _fit_shade(P: np.ndarray, M: np.ndarray, lam: np.ndarray, n2: float, lo: float, hi: float) -> np.ndarray:
@@ -101,6 +125,76 @@ def _fit_highlight(y: np.ndarray, m: np.ndarray, e: np.ndarray, lo: float, hi: f
     return best
 
 
+def _fit_highlight_clipped(
+    pixels: np.ndarray, mean: np.ndarray, cov_inv: np.ndarray, lo: float, hi: float, level: float
+) -> np.ndarray:
+    """Squared distance (N, K) of clipped colours to the floor under a highlight, ``a mu_k + w (1, 1, 1)``.
+
+    ``pixels`` (N, 3) [grey levels] each have at least one channel at ``level`` or above: the sensor clipped
+    those, so each is an unknown ``z_c >= level``. The distance is
+    ``min (x - a mu_k - w 1)^T Sigma_k^-1 (x - a mu_k - w 1)`` over ``a`` in [lo, hi], ``w >= 0`` and the
+    clipped channels' ``z_c >= level`` (``x`` the pixel with ``z`` in its clipped channels), in the lit floor's
+    metric ``Sigma_k^-1 = cov_inv[k]`` (K, 3, 3), ``mean`` (K, 3) the floor colours ``mu_k``.
+
+    A convex quadratic programme in at most five unknowns with bounds: its optimum is the unconstrained
+    optimum on the affine hull of one face of the box (some bounds held, the other unknowns free) whose
+    reduced problem has a unique optimum, and which is feasible. That optimum is affine in the pixel
+    (:func:`_clipped_faces`), so every face is tried at once, vectorised over the pixels that share a set of
+    clipped channels (at most 3 x 2 x 8 = 48 faces for each of the seven sets).
+    """
+    x = np.asarray(pixels, dtype=float)
+    code = (x >= level) @ np.array([1, 2, 4])
+    out = np.full((x.shape[0], mean.shape[0]), np.inf)
+    for c in np.unique(code):
+        rows = np.flatnonzero(code == c)
+        chans = [j for j in range(3) if (int(c) >> j) & 1]
+        base = x[rows].copy()
+        base[:, chans] = 0.0  # the clipped channels' values are unknowns, columns of M
+        lower = np.array([lo, 0.0] + [level] * len(chans)) - 1e-9
+        for k in range(mean.shape[0]):
+            Q = np.asarray(cov_inv[k], dtype=float)
+            P, q, M = _clipped_faces(int(c), tuple(mean[k]), tuple(Q.ravel()), lo, hi, level)
+            theta = np.einsum("fvi,ni->fnv", P, base) + q[:, None, :]  # (faces, n, unknowns)
+            ok = np.all(theta >= lower, axis=2) & (theta[..., 0] <= hi + 1e-9)
+            r = base[None] + theta @ M.T
+            obj = np.einsum("fni,ij,fnj->fn", r, Q, r)
+            out[rows, k] = np.where(ok, obj, np.inf).min(axis=0)
+    return out
+
+
+@functools.lru_cache(maxsize=64)
+def _clipped_faces(
+    code: int, mu: tuple[float, ...], q_flat: tuple[float, ...], lo: float, hi: float, level: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The faces of :func:`_fit_highlight_clipped`'s box for the clipped channels ``code`` (bit c: channel c),
+    floor colour ``mu`` (3,) and metric ``q_flat`` (9,): per face whose reduced problem has a unique optimum,
+    that optimum as ``theta = P x + q`` of the pixel ``x`` (its clipped channels 0): ``P`` (F, V, 3),
+    ``q`` (F, V), and ``M`` (3, V) with the residual ``x + M theta``; unknowns ``theta = (a, w, z_c...)``."""
+    chans = [j for j in range(3) if (code >> j) & 1]
+    n_var = 2 + len(chans)
+    Q = np.array(q_flat).reshape(3, 3)
+    M = np.zeros((3, n_var))
+    M[:, 0], M[:, 1] = -np.array(mu), -1.0
+    for i, j in enumerate(chans):
+        M[j, 2 + i] = 1.0
+    Ps, qs = [], []
+    for state in itertools.product((None, lo, hi), (None, 0.0), *[(None, level)] * len(chans)):
+        free = [i for i, v in enumerate(state) if v is None]
+        fixed = np.array([0.0 if v is None else v for v in state])
+        P, q = np.zeros((n_var, 3)), fixed.copy()
+        if free:
+            Mf = M[:, free]
+            H = Mf.T @ Q @ Mf
+            if np.linalg.cond(H) > 1e10:  # no unique optimum on this face's hull: a smaller face holds it
+                continue
+            G = -np.linalg.solve(H, Mf.T @ Q)  # (free, 3): theta_free = G (x + M fixed)
+            P[free] = G
+            q[free] = G @ (M @ fixed)
+        Ps.append(P)
+        qs.append(q)
+    return np.array(Ps), np.array(qs), M
+
+
 def lit_floor_distance(
     pixels: np.ndarray, colours: FloorColours, light: FloorLight, *, sigma_start: float
 ) -> np.ndarray:
@@ -140,5 +234,77 @@ def lit_floor_distance(
     if light.highlight:
         e = V.sum(axis=1) * s_lit  # white (1, 1, 1), whitened: (K, 3)
         d2 = np.minimum(d2, _fit_highlight(y, m, e, light.highlight_shade_min, light.light_max))
+        flat = I.reshape(-1, 3)
+        clipped = np.flatnonzero(np.any(flat >= light.saturation_level, axis=1))
+        if clipped.size:  # what the sensor clipped may be any brighter light: the highlight's core
+            fit = _fit_highlight_clipped(
+                flat[clipped],
+                colours.mean,
+                colours.cov_inv,
+                light.highlight_shade_min,
+                light.light_max,
+                light.saturation_level,
+            )
+            d2[clipped] = np.minimum(d2[clipped], fit.astype(d2.dtype))
     d_lit = np.sqrt((d2 * (sigma_start / light.chroma_sigma) ** 2).min(axis=1)).astype(np.float32)
     return np.minimum(floor_distance(I, colours), d_lit.reshape(I.shape[:-1]))  # eq. 9's own distance
+
+
+def clipped_samples(packed: np.ndarray, level: float) -> np.ndarray:
+    """(R, S) bool: ray samples with a channel at ``level`` [grey levels] or above (the sensor clipped them).
+
+    ``packed`` (R, S) uint32 holds each sample's three channels in its low three bytes
+    (:meth:`probdet.floor.RayGrid.sample_packed`).
+    """
+    v = np.asarray(packed, dtype="<u4")
+    lvl = np.uint32(min(int(np.ceil(level)), 256))
+    return ((v & 0xFF) >= lvl) | (((v >> 8) & 0xFF) >= lvl) | (((v >> 16) & 0xFF) >= lvl)
+
+
+def clipped_within_floor(codes: np.ndarray, clipped: np.ndarray, thresholds: np.ndarray) -> np.ndarray:
+    """``codes`` (R, S) uint8 with each clipped sample set to the largest code unless floor follows its run.
+
+    A run of clipped samples on a ray (``clipped`` (R, S) bool) is read as the floor under a highlight only
+    where the first unclipped sample after it is floor at the ray's threshold (its code below
+    ``thresholds`` (R,) uint8, :meth:`probdet.floor.FloorDistanceTable.threshold_codes`); a run that reaches
+    the end of the ray, or meets a surface that is not floor, is not (see the module's note). Returns a new
+    array; ``codes`` is not changed.
+
+    Examples
+    --------
+    >>> codes = np.array([[0, 0, 0, 0, 200, 0, 0]], dtype=np.uint8)
+    >>> clipped = np.array([[0, 1, 1, 0, 0, 1, 1]], dtype=bool)
+    >>> clipped_within_floor(codes, clipped, np.array([128], dtype=np.uint8)).tolist()
+    [[0, 0, 0, 0, 200, 255, 255]]
+    >>> codes[0, 3] = 200                                  # the first run now meets a surface
+    >>> clipped_within_floor(codes, clipped, np.array([128], dtype=np.uint8)).tolist()
+    [[0, 255, 255, 200, 200, 255, 255]]
+    """
+    R, S = codes.shape
+    index = np.where(clipped, S, np.arange(S))
+    after = np.minimum.accumulate(index[:, ::-1], axis=1)[:, ::-1]  # first unclipped sample at or after each
+    floor = np.zeros((R, S + 1), dtype=bool)  # past the ray's end: no floor follows
+    floor[:, :S] = codes < np.asarray(thresholds)[:, None]
+    off = clipped & ~np.take_along_axis(floor, after, axis=1)
+    return np.where(off, np.uint8(255), codes)
+
+
+def clipped_runs_off_floor(codes: np.ndarray, packed: np.ndarray, thresholds: np.ndarray, level: float) -> np.ndarray:
+    """:func:`clipped_within_floor` of the samples :func:`clipped_samples` finds in ``packed`` (R, S) at ``level``
+    [grey levels]: ``codes`` (R, S) uint8 with the clipped runs that no floor follows set to 255, ``thresholds``
+    (R,) uint8 the rays' threshold codes; a new array. One compiled pass with Numba, else the numpy form."""
+    return _clipped_runs(
+        np.ascontiguousarray(codes, dtype=np.uint8),
+        np.ascontiguousarray(packed, dtype=np.uint32),
+        np.ascontiguousarray(thresholds, dtype=np.uint8),
+        min(int(np.ceil(level)), 256),
+    )
+
+
+def _clipped_runs_numpy(codes: np.ndarray, packed: np.ndarray, thresholds: np.ndarray, level: int) -> np.ndarray:
+    """The numpy form of :func:`clipped_runs_off_floor` (``level`` an int)."""
+    return clipped_within_floor(codes, clipped_samples(packed, level), thresholds)
+
+
+# the kernel's one dispatch point (probdet._jit): the compiled twin with Numba, else the numpy form
+_clipped_runs = twin(_lighting_compiled.clipped_runs, _clipped_runs_numpy)

@@ -63,6 +63,32 @@ def test_a_global_light_change_is_followed_by_the_floor_test(camera):
     assert learnt.gain == 1.0  # the paper's front end: tested against the first frame's colours
 
 
+def test_the_scan_passes_a_clipped_highlight_and_stops_at_a_clipped_wall(camera):
+    from probdet.floor import FloorLight
+
+    rng = np.random.default_rng(4)
+    base = np.clip(_scene(camera, rng), 0, 255)
+    h, w = base.shape[:2]
+    v, u = np.mgrid[0:h, 0:w]
+    r = np.hypot(u - camera.cx, v - camera.cy)
+    b = np.arctan2(v - camera.cy, u - camera.cx)
+    image = base.copy()
+    cu, cv = camera.cx + 55.0, camera.cy  # a lamp's reflection on the floor: white added, clipped at its core
+    image += 300.0 * np.exp(-((u - cu) ** 2 + (v - cv) ** 2) / (2 * 9.0**2))[..., None]
+    image[(r > WALL_PX) & (b > 1.5)] = 255.0  # a white wall that the light clips
+    image = np.clip(image, 0, 255).astype(np.uint8)
+    assert np.all(image[int(cv), int(cu) - 8 : int(cu) + 9] == 255)
+    fe = FrontEnd(camera, FloorParams(), _Free, history=2, max_sigma=8.0, light=FloorLight(True))
+    fe.learn(base.astype(np.uint8))
+    rec = fe.observe(Frame(index=0, t=0.0, image=image, pose=np.zeros(3)), np.full(fe.params.n_rays, 8.0))
+    radii = np.where(rec.found, np.hypot(rec.boundary_uv[:, 0] - camera.cx, rec.boundary_uv[:, 1] - camera.cy), np.nan)
+    ray_b = fe.grid.angle_rad
+    through = np.abs(np.angle(np.exp(1j * ray_b))) < 0.05
+    walled = np.angle(np.exp(1j * ray_b)) > 1.6
+    assert np.mean(np.abs(radii[through] - WALL_PX) < 3.0) > 0.9  # the reflection is floor: the wall's base beyond
+    assert np.mean(np.abs(radii[walled] - WALL_PX) < 3.0) > 0.9  # the clipped wall is not floor
+
+
 @pytest.mark.parametrize(
     "params, window", [({"edge_margin_px": 200.0}, 15), ({"rim_margin_px": 200.0}, 15), ({"edge_margin_px": 45.0}, 101)]
 )
