@@ -129,9 +129,10 @@ def test_clipped_fit_matches_a_general_optimiser(learned):
 def test_clipped_flags_read_each_channel_of_the_packed_samples():
     from probdet.floor import clipped_samples
 
-    bgr = np.array([[[10, 20, 30], [254, 0, 0], [0, 255, 0], [0, 0, 254], [253, 253, 253]]], dtype=np.uint8)
-    packed = np.concatenate([bgr, np.zeros((1, 5, 1), np.uint8)], axis=2).view("<u4")[..., 0]
-    assert clipped_samples(packed, 254.0).tolist() == [[False, True, True, True, False]]
+    bgr = np.array([[[10, 20, 30], [254, 255, 0], [0, 255, 255], [254, 0, 254], [253, 255, 255], [254, 254, 255]]])
+    packed = np.concatenate([bgr, np.zeros((1, 6, 1))], axis=2).astype(np.uint8).view("<u4")[..., 0]
+    assert clipped_samples(packed, 254.0).tolist() == [[False, False, False, False, False, True]]
+    assert clipped_samples(packed, 253.0).tolist() == [[False, False, False, False, True, True]]
     assert not clipped_samples(packed, 256.0).any()
 
 
@@ -163,6 +164,13 @@ def test_a_clipped_highlight_on_the_floor_is_passed_a_clipped_wall_is_not(learne
     base = ray.copy()
     base[45:60] = 255.0  # a clipped run that meets the base of the wall: not known to be floor
     assert _ray_of(base, learned) == 45
+    # a floor whose brightest channel the sensor clips everywhere, learnt so: each sample keeps two channels of
+    # colour, so no run of colourless samples, and the floor stays floor
+    bright_floor = _floor(rng)
+    bright_floor[:, 2] = 255.0
+    bright = ray.copy()
+    bright[:60] = bright_floor[:60]
+    assert _ray_of(bright, ward_floor_colours(bright_floor, T_D=18000.0, T_N=10)) == 60
 
 
 def test_darker_grey_base_of_another_chromaticity_is_not_floor(learned):

@@ -201,7 +201,7 @@ class FrontEnd:
         """Eq. 9 distance (R, S) along every ray sample of ``image`` as uint8 codes (for :meth:`scan`).
 
         With the floor tested under highlights and the scan's per-ray thresholds ``sigma`` (R,) given, a run of
-        samples the sensor clipped stays floor only where floor follows it on its ray
+        samples the sensor clipped in every channel stays floor only where floor follows it on its ray
         (:func:`probdet.floor.clipped_within_floor`).
         """
         if self.table is None:

@@ -14,7 +14,7 @@ __all__ = ["clipped_runs"]
 
 @jit
 def clipped_runs(codes, packed, thresholds, level):  # pragma: no cover - compiled
-    """``codes`` (R, S) uint8 with each sample clipped at ``level`` (int, any of the low three bytes of
+    """``codes`` (R, S) uint8 with each sample clipped at ``level`` (int, all of the low three bytes of
     ``packed`` (R, S) uint32) set to 255 unless the first unclipped sample after its run is below its ray's
     threshold ``thresholds`` (R,) uint8; a new array. A ray with a clipped sample is read from its end
     towards the robot; the others (most, in most frames) only once, to find none."""
@@ -27,8 +27,8 @@ def clipped_runs(codes, packed, thresholds, level):  # pragma: no cover - compil
             v = packed[r, s]
             n += (
                 ((v & np.uint32(0xFF)) >= lvl)
-                | (((v >> np.uint32(8)) & np.uint32(0xFF)) >= lvl)
-                | (((v >> np.uint32(16)) & np.uint32(0xFF)) >= lvl)
+                & (((v >> np.uint32(8)) & np.uint32(0xFF)) >= lvl)
+                & (((v >> np.uint32(16)) & np.uint32(0xFF)) >= lvl)
             )
         if n == 0:
             continue
@@ -38,8 +38,8 @@ def clipped_runs(codes, packed, thresholds, level):  # pragma: no cover - compil
             v = packed[r, s]
             if (
                 (v & np.uint32(0xFF)) >= lvl
-                or ((v >> np.uint32(8)) & np.uint32(0xFF)) >= lvl
-                or ((v >> np.uint32(16)) & np.uint32(0xFF)) >= lvl
+                and ((v >> np.uint32(8)) & np.uint32(0xFF)) >= lvl
+                and ((v >> np.uint32(16)) & np.uint32(0xFF)) >= lvl
             ):
                 if not follows:
                     out[r, s] = 255

@@ -36,11 +36,12 @@ clipped pixel is never farther from the floor than the same pixel taken at its f
 A pixel clipped in every channel has no colour left: a highlight's core and a white wall under a light
 that clips it look alike. What tells them apart is where they lie: a lamp's reflection lies on the floor,
 so along the ray from the robot floor follows it, while a clipped wall or object reaches the rim or meets
-another surface. :func:`clipped_within_floor` keeps the floor reading of a run of clipped ray samples only
-where floor follows the run. A frame divided by the light's gain since the floor was learnt (the front end's
-``follow_gain``) has its clipped channels divided too: they are then read at face value, as before (forcing
-them back to the clip would claim them brighter than the sensor says, which turned a clipped floor under a
-brighter light into a boundary on design seed 3).
+another surface. :func:`clipped_within_floor` keeps the floor reading of a run of colourless ray samples
+only where floor follows the run (a sample clipped in some channels keeps the colour of the others: a
+floor whose brightest channel is clipped everywhere stays floor). A frame divided by the light's gain
+since the floor was learnt (the front end's ``follow_gain``) has its clipped channels divided too: they
+are then read at face value, as before (forcing them back to the clip would claim them brighter than the
+sensor says, which turned a clipped floor under a brighter light into a boundary on design seed 3).
 """
 
 from __future__ import annotations
@@ -251,21 +252,22 @@ def lit_floor_distance(
 
 
 def clipped_samples(packed: np.ndarray, level: float) -> np.ndarray:
-    """(R, S) bool: ray samples with a channel at ``level`` [grey levels] or above (the sensor clipped them).
+    """(R, S) bool: colourless ray samples, every channel at ``level`` [grey levels] or above (clipped).
 
     ``packed`` (R, S) uint32 holds each sample's three channels in its low three bytes
-    (:meth:`probdet.floor.RayGrid.sample_packed`).
+    (:meth:`probdet.floor.RayGrid.sample_packed`). A sample clipped in some channels only keeps the colour
+    of the others, which the highlight fit weighs; one clipped in all has none.
     """
     v = np.asarray(packed, dtype="<u4")
     lvl = np.uint32(min(int(np.ceil(level)), 256))
-    return ((v & 0xFF) >= lvl) | (((v >> 8) & 0xFF) >= lvl) | (((v >> 16) & 0xFF) >= lvl)
+    return ((v & 0xFF) >= lvl) & (((v >> 8) & 0xFF) >= lvl) & (((v >> 16) & 0xFF) >= lvl)
 
 
 def clipped_within_floor(codes: np.ndarray, clipped: np.ndarray, thresholds: np.ndarray) -> np.ndarray:
     """``codes`` (R, S) uint8 with each clipped sample set to the largest code unless floor follows its run.
 
-    A run of clipped samples on a ray (``clipped`` (R, S) bool) is read as the floor under a highlight only
-    where the first unclipped sample after it is floor at the ray's threshold (its code below
+    A run of clipped samples on a ray (``clipped`` (R, S) bool, :func:`clipped_samples`) is read as the floor
+    under a highlight only where the first unclipped sample after it is floor at the ray's threshold (its code below
     ``thresholds`` (R,) uint8, :meth:`probdet.floor.FloorDistanceTable.threshold_codes`); a run that reaches
     the end of the ray, or meets a surface that is not floor, is not (see the module's note). Returns a new
     array; ``codes`` is not changed.
@@ -290,9 +292,10 @@ def clipped_within_floor(codes: np.ndarray, clipped: np.ndarray, thresholds: np.
 
 
 def clipped_runs_off_floor(codes: np.ndarray, packed: np.ndarray, thresholds: np.ndarray, level: float) -> np.ndarray:
-    """:func:`clipped_within_floor` of the samples :func:`clipped_samples` finds in ``packed`` (R, S) at ``level``
-    [grey levels]: ``codes`` (R, S) uint8 with the clipped runs that no floor follows set to 255, ``thresholds``
-    (R,) uint8 the rays' threshold codes; a new array. One compiled pass with Numba, else the numpy form."""
+    """:func:`clipped_within_floor` of the colourless samples :func:`clipped_samples` finds in ``packed``
+    (R, S) at ``level`` [grey levels]: ``codes`` (R, S) uint8 with the clipped runs that no floor follows set
+    to 255, ``thresholds`` (R,) uint8 the rays' threshold codes; a new array. One compiled pass with Numba,
+    else the numpy form."""
     return _clipped_runs(
         np.ascontiguousarray(codes, dtype=np.uint8),
         np.ascontiguousarray(packed, dtype=np.uint32),
