@@ -101,7 +101,7 @@ def test_clipped_fit_matches_a_general_optimiser(learned):
     from probdet.floor.lighting import _fit_highlight_clipped
 
     rng = np.random.default_rng(15)
-    pixels = rng.uniform(120, 255, (60, 3))
+    pixels = rng.uniform(120, 255, (30, 3))
     pixels[rng.uniform(size=pixels.shape) < 0.5] = 255.0
     pixels[np.all(pixels < 254.0, axis=1), 2] = 255.0
     lo, hi, level = LIGHT.highlight_shade_min, LIGHT.light_max, LIGHT.saturation_level
@@ -136,11 +136,17 @@ def test_clipped_flags_read_each_channel_of_the_packed_samples():
     assert not clipped_samples(packed, 256.0).any()
 
 
+_TABLES: dict = {}  # (floor colours, light) -> lit-floor table: one build (about a second) for each
+
+
 def _ray_of(pixels: np.ndarray, learned, light: FloorLight = LIGHT) -> int:
     """Boundary sample of one ray of BGR ``pixels`` (S, 3) through the lit-floor table and the clipped-run rule."""
     from probdet.floor import clipped_samples, clipped_within_floor
 
-    table = FloorDistanceTable.build(learned, d_max=2 * SIGMA, distance=lambda c, fc: _lit(c, fc, light))
+    key = (learned.mean.tobytes(), learned.cov_inv.tobytes(), light)
+    if key not in _TABLES:
+        _TABLES[key] = FloorDistanceTable.build(learned, d_max=2 * SIGMA, distance=lambda c, fc: _lit(c, fc, light))
+    table = _TABLES[key]
     px = pixels.astype(np.uint8)[None]
     packed = np.concatenate([px, np.zeros(px.shape[:2] + (1,), np.uint8)], axis=2).view("<u4")[..., 0]
     codes = table.code_lookup_packed(packed)

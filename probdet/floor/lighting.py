@@ -155,10 +155,10 @@ def _fit_highlight_clipped(
         for k in range(mean.shape[0]):
             Q = np.asarray(cov_inv[k], dtype=float)
             P, q, M = _clipped_faces(int(c), tuple(mean[k]), tuple(Q.ravel()), lo, hi, level)
-            theta = np.einsum("fvi,ni->fnv", P, base) + q[:, None, :]  # (faces, n, unknowns)
+            theta = base @ P.transpose(0, 2, 1) + q[:, None, :]  # (faces, n, unknowns)
             ok = np.all(theta >= lower, axis=2) & (theta[..., 0] <= hi + 1e-9)
-            r = base[None] + theta @ M.T
-            obj = np.einsum("fni,ij,fnj->fn", r, Q, r)
+            r = base + theta @ M.T
+            obj = np.sum((r @ Q) * r, axis=2)
             out[rows, k] = np.where(ok, obj, np.inf).min(axis=0)
     return out
 
