@@ -1,4 +1,4 @@
-"""Compiled twin of the clipped-run rule's kernel (:mod:`probdet.floor.lighting`): one pass over each ray.
+"""Compiled twin of the clipped-run rule's kernel (:mod:`probdet.floor.lighting`): a loop over the rays.
 
 ``clipped_runs`` takes and returns what ``lighting._clipped_runs_numpy`` does (see :mod:`probdet._jit`).
 """
@@ -23,7 +23,7 @@ def clipped_runs(codes, packed, thresholds, level):  # pragma: no cover - compil
     lvl = np.uint32(min(level, 256))
     for r in range(R):
         n = 0
-        for s in range(S):  # branch-free: vectorised
+        for s in range(S):  # is any sample of this ray colourless?
             v = packed[r, s]
             n += (
                 ((v & np.uint32(0xFF)) >= lvl)
