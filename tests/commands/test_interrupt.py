@@ -100,7 +100,7 @@ def test_ctrl_c_at_every_write_keeps_the_previous_result_or_the_whole_new_one(bo
         ]
         == 0
     )
-    assert run_cli(capsys, ["simulate", "p2", "--duration", "0.2", "--output", b / "seq"])[0] == 0
+    assert run_cli(capsys, ["simulate", "p2", "--duration", "0.15", "--output", b / "seq"])[0] == 0
     saved = tree_digest(b)
     snapshot = b.parent / f"{b.name}.saved"
     shutil.copytree(b, snapshot, symlinks=True)

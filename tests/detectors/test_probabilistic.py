@@ -171,7 +171,8 @@ def test_only_points_seeded_in_the_previous_frame_are_re_detected(tmp_path, monk
     from probdet.io.sequence import read_sequence
     from probdet.sim.scenarios import SCENARIOS
 
-    seq = read_sequence(SCENARIOS["p1"](0, tmp_path / "s"))  # a walker met head-on: new points fail the gate there
+    # a walker met head-on: new points fail the gate there within the first 3 s
+    seq = read_sequence(SCENARIOS["p1"](0, tmp_path / "s", duration_s=3.0))
     frames = [
         Frame(int(seq.odometry.frame[i]), float(seq.odometry.t[i]), seq.image(i), seq.odometry.pose[i])
         for i in range(len(seq))
