@@ -253,3 +253,23 @@ def test_the_update_is_the_kalman_update_on_the_measured_step(camera):
         np.testing.assert_allclose(f1.c, f0.c + K @ nu, rtol=0, atol=1e-12)
         assert (d > params.scale_frame_huber) == (scale > 1.0)
         assert f1.frames == 1
+
+
+def test_each_point_reads_the_translation_factor_its_innovation_says():
+    """A floor point whose step was 3 % longer than the one predicted reads the factor times 1.03, with the
+    information g^T S^-1 g; an edge at height h under the focus at H reads H / (H - h) times it."""
+    from probdet.detectors.probabilistic.ego_scale import point_translation_factors
+
+    rng = np.random.default_rng(4)
+    motion = np.array([-0.012, 0.003, 0.0])  # the step predicted with c_t = 1.02
+    n = 50
+    S = np.stack([np.diag(rng.uniform(1e-6, 4e-6, 2)) for _ in range(n)])
+    H, h = 1.1, np.where(np.arange(n) < 25, 0.0, 0.1)  # half on the floor, half 10 cm above it
+    scale = H / (H - h)
+    y = (1.03 * scale[:, None] - 1.0) * motion[:2]  # the observed minus the predicted displacement
+    f, info = point_translation_factors(y, S, motion, 1.02)
+    np.testing.assert_allclose(f, 1.02 * 1.03 * scale, rtol=1e-12)
+    g = motion[:2]
+    np.testing.assert_allclose(info, [g @ np.linalg.inv(Si) @ g for Si in S], rtol=1e-12)
+    f0, info0 = point_translation_factors(y, S, np.array([0.0, 0.0, 0.01]), 1.0)  # turning in place
+    assert np.all(np.isnan(f0)) and np.all(info0 == 0.0)

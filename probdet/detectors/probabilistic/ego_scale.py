@@ -55,6 +55,7 @@ __all__ = [
     "frame_step_error",
     "along_edge_covariance",
     "update_factors",
+    "point_translation_factors",
 ]
 
 _PRIOR = np.array([1.0, 1.0, 0.0])  # (c_t, c_r, beta): the odometry taken as it reports
@@ -238,3 +239,41 @@ def update_factors(
     IKD = np.eye(3) - K @ D
     C_new = IKD @ C @ IKD.T + K @ N @ K.T  # Joseph form
     return EgoFactors(c_new, 0.5 * (C_new + C_new.T), factors.frames + 1)
+
+
+def point_translation_factors(
+    y: np.ndarray, S: np.ndarray, motion: np.ndarray, c_t: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Each static point's own reading of the translation factor, and its information (a diagnostic).
+
+    With the translation part ``g = (dX, dY)`` of the step ``motion`` (3,) [m, m, rad] the tracks were
+    predicted with, ``c_t`` times the odometry's (eq. 12's Jacobian with respect to the translation is the
+    identity), a point whose static-model innovation is ``y`` (2,) [m], of covariance ``S`` (2, 2) [m^2],
+    reads the factor as ``c_t (1 + g^T S^-1 y / g^T S^-1 g)``, with information ``g^T S^-1 g`` [1]: what the
+    point alone says the step was, as a multiple of the odometry's, if it is a static point on the floor.
+    An edge at height ``h`` under a mirror focus at ``H`` reads ``H / (H - h)`` times the floor's factor,
+    whatever its range.
+
+    Parameters
+    ----------
+    y : ndarray, shape (N, 2)
+        The points' static-model innovations [m].
+    S : ndarray, shape (N, 2, 2)
+        Their covariances without the shared odometry term [m^2].
+    motion : ndarray, shape (3,)
+        The step they were predicted with, ``c_t`` times the odometry's translation.
+    c_t : float
+        The translation factor that step used [1].
+
+    Returns
+    -------
+    (ndarray (N,), ndarray (N,))
+        The factor each point reads [1] and its information [1]; NaN and 0 on a step without translation.
+    """
+    g = np.asarray(motion, dtype=float)[:2]
+    Sinv = inv2(np.asarray(S, dtype=float))
+    Sg = Sinv @ g  # (N, 2)
+    info = Sg @ g
+    with np.errstate(divide="ignore", invalid="ignore"):
+        factor = c_t * (1.0 + np.einsum("ni,ni->n", Sg, np.asarray(y, dtype=float)) / info)
+    return np.where(info > 0, factor, np.nan), np.where(info > 0, info, 0.0)
