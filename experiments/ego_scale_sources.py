@@ -49,7 +49,7 @@ def main(argv: list[str] | None = None) -> int:
     real = detector_mod.update_factors
     per_frame: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # (range, factor, information) per frame
 
-    def reading(factors, ego, motion, dt, points_m, p_moving, age_s, measured, res, S_odo, camera, tensor):
+    def reading(factors, ego, motion, dt, points_m, p_moving, age_s, measured, res, S_odo, camera, tensor, *floor):
         use = measured & (p_moving <= ego.scale_max_moving) & (age_s > 0.0)
         if np.count_nonzero(use) >= ego.scale_min_points and np.hypot(motion[0], motion[1]) > 0.0:
             pts = points_m[use]
@@ -60,7 +60,7 @@ def main(argv: list[str] | None = None) -> int:
                 S = S + along_edge_covariance(camera, pts, tensor[use], ego.scale_edge_px)
             f, info = point_translation_factors(res.y[use, 0], S, used, float(factors.c[0]))
             per_frame.append((np.hypot(pts[:, 0], pts[:, 1]), f, info))
-        return real(factors, ego, motion, dt, points_m, p_moving, age_s, measured, res, S_odo, camera, tensor)
+        return real(factors, ego, motion, dt, points_m, p_moving, age_s, measured, res, S_odo, camera, tensor, *floor)
 
     detector_mod.update_factors = reading
     try:

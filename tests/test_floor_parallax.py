@@ -361,3 +361,34 @@ def test_compiled_median_is_exact(rng):
         want = parallax._flat_median_numpy(e, spread2)
         assert got[1] == want[1]
         np.testing.assert_equal(got[0], want[0])
+
+
+@pytest.mark.parametrize("true_scale", [0.97, 1.0, 1.03])
+def test_the_floor_reads_the_translation_scale_of_the_step(camera, rng, true_scale):
+    """The odometry reports 3 cm forward and 1 cm left with a turn; the robot moved ``true_scale`` times that
+    translation. The floor's texture reads the scale to within 1.5 % (with 1.5 grey levels of noise), and within
+    three of its own sigma."""
+    reported = np.array([0.03, 0.01, 0.02])
+    moved = np.array([true_scale * reported[0], true_scale * reported[1], reported[2]])
+    img0, img1 = _render(camera, POSE0, rng=rng), _render(camera, POSE0 + moved, rng=rng)
+    grid = RayGrid.build(camera, n_rays=360)
+    until = np.full(len(grid.angle_rad), grid.radius_px.size)
+    delta, var = parallax.floor_translation_error(
+        FloorMotion.build(camera, grid), camera, grid, to_gray(img0), to_gray(img1),
+        relative_motion(POSE0, POSE0 + reported), until, threshold=GATE, sample_step=2,
+    )  # fmt: skip
+    err = delta - (true_scale - 1.0)
+    assert abs(err) < 0.015 and abs(err) < 3.0 * np.sqrt(var) and np.sqrt(var) < 0.01, (delta, var)
+
+
+def test_a_floor_without_texture_or_a_step_without_translation_reads_nothing(camera, rng):
+    grid = RayGrid.build(camera, n_rays=360)
+    fm = FloorMotion.build(camera, grid)
+    until = np.full(len(grid.angle_rad), grid.radius_px.size)
+    plain = np.full((int(round(2 * camera.cy)), int(round(2 * camera.cx))), 128, dtype=np.uint8)
+    noisy = [np.clip(plain + rng.normal(0.0, 1.5, plain.shape), 0, 255).astype(np.uint8) for _ in range(2)]
+    step = relative_motion(POSE0, np.array([0.03, 0.0, 0.0]))
+    assert parallax.floor_translation_error(fm, camera, grid, *noisy, step, until, threshold=GATE) is None
+    img = to_gray(_render(camera, POSE0, rng=rng))
+    turn = relative_motion(POSE0, np.array([0.0, 0.0, 0.05]))
+    assert parallax.floor_translation_error(fm, camera, grid, img, img, turn, until, threshold=GATE) is None

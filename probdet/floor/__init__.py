@@ -23,7 +23,7 @@ from probdet.floor.lighting import (
     clipped_within_floor,
     lit_floor_distance,
 )
-from probdet.floor.parallax import FloorMotion, floor_motion_nonfloor
+from probdet.floor.parallax import FloorMotion, floor_motion_nonfloor, floor_translation_error
 
 __all__ = [
     "FloorColours",
@@ -45,4 +45,5 @@ __all__ = [
     "clipped_runs_off_floor",
     "FloorMotion",
     "floor_motion_nonfloor",
+    "floor_translation_error",
 ]

@@ -14,6 +14,7 @@ import pytest
 
 from probdet.detectors.probabilistic.ego_scale import corrected_motion, initial_factors, update_factors
 from probdet.detectors.probabilistic.params import EgoScale, ProbParams
+from probdet.errors import InputError
 from probdet.filters import IMMUpdateResult
 from probdet.odometry import OdometryNoise, apply_eq12, eq12_jacobians, relative_motion
 from probdet.sim.wheel_odometry import WheelErrors, simulate_wheel_odometry
@@ -56,8 +57,10 @@ def _run(
     mover_p_moving: float = 0.9,
     seconds: float = 10.0,
     seed: int = 0,
+    floor_reads: float | None = None,
 ):
-    """The factors after ``seconds`` of the route, and their history (frames, 3)."""
+    """The factors after ``seconds`` of the route, and their history (frames, 3); ``floor_reads``: every frame
+    with a translation also brings the floor's reading that the translation factor is that, 1-sigma 2 %."""
     rng = np.random.default_rng(seed)
     truth = _route(seconds)
     quiet = OdometryNoise(trans_frac=0.005, trans_floor_m=0.0002, rot_frac=0.005, rot_per_m=0.0, rot_floor_rad=0.0002)
@@ -100,6 +103,7 @@ def _run(
             S_odo,
             camera,
             tensor,
+            None if floor_reads is None or not np.hypot(*odo[:2]) > 0 else (floor_reads - 1.0, 0.02**2),
         )
         history.append(factors.c.copy())
     return factors, np.array(history)
@@ -273,3 +277,16 @@ def test_each_point_reads_the_translation_factor_its_innovation_says():
     np.testing.assert_allclose(info, [g @ np.linalg.inv(Si) @ g for Si in S], rtol=1e-12)
     f0, info0 = point_translation_factors(y, S, np.array([0.0, 0.0, 0.01]), 1.0)  # turning in place
     assert np.all(np.isnan(f0)) and np.all(info0 == 0.0)
+
+
+def test_with_the_floor_as_source_the_points_do_not_measure_the_translation(camera):
+    """The floor reads a translation factor of 0.95 where the points' motion says 1 / 1.03: with
+    ``trans_scale_source: floor`` the factor follows the floor, the rotation factor still the points."""
+    floor = EgoScale(trans_scale_sigma=0.05, yaw_bias_sigma=0.05, trans_scale_source="floor")
+    factors, _ = _run(camera, params=floor, floor_reads=0.95)
+    assert factors.c[0] == pytest.approx(0.95, abs=0.005)
+    assert factors.c[1] == pytest.approx(TRUE_CR, abs=0.005)
+    points, _ = _run(camera, floor_reads=0.95)  # the points as the source: the floor's reading is not used
+    assert points.c[0] == pytest.approx(TRUE_CT, abs=0.005)
+    with pytest.raises(InputError, match="trans_scale_source"):
+        EgoScale(trans_scale_source="wheels")

@@ -163,9 +163,12 @@ class ProbabilisticDetector:
         if p.measurement.depth_mixture > 0 and p.measurement.jacobian_noise and ok.any():  # mixture.py
             R = depth_mixture_noise(camera, p, R, pos, z, ok, rows.pixels_uv, tr.pixels_uv, rim, prev, motion)
         post, res = imm_step(sub, F, Q, model_transition(dt, p), z, H_POSITION, R, B=B, u=motion[:2], mask=ok)
-        if p.ego.ego_scale:  # the confidently static points calibrate the next frame's step
+        if p.ego.ego_scale:  # the confidently static points (and the floor) calibrate the next frame's step
+            floor = None
+            if p.ego.trans_scale_source == "floor":
+                floor = self.front.floor_step_error(p.ego.trans_floor_baseline_m)
             self.ego = update_factors(
-                self.ego, p.ego, odo, dt, pos, sub.mu[:, 1], rows.age_s, ok, res, S_odo, camera, tensor
+                self.ego, p.ego, odo, dt, pos, sub.mu[:, 1], rows.age_s, ok, res, S_odo, camera, tensor, floor
             )
         ev = p.evidence
         mu = np.clip(post.mu, ev.min_model_probability, 1.0 - ev.min_model_probability)

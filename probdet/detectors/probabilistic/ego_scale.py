@@ -98,6 +98,8 @@ def observed_design(motion: np.ndarray, dt: float, params: EgoScale) -> np.ndarr
     """
     D = motion_design(motion)
     D[:, _prior_sigmas(params) == 0] = 0.0
+    if params.trans_scale_source == "floor":  # the floor's texture measures the translation, not the points
+        D[:2, 0] = 0.0
     if np.hypot(motion[0], motion[1]) < params.scale_min_speed * dt:
         D[:, 0] = 0.0
         D[2, 2] = 0.0
@@ -197,6 +199,7 @@ def update_factors(
     S_odo: np.ndarray,
     camera: HyperbolicMirror,
     tensor: np.ndarray,
+    floor_reading: tuple[float, float] | None = None,
 ) -> EgoFactors:
     """The factors after one frame: random walk over ``dt`` [s], then the update from the static points.
 
@@ -205,17 +208,63 @@ def update_factors(
     probabilities of moving ``p_moving`` (L,) before the frame, ages ``age_s`` (L,) [s], ``measured``
     (L,) bool and the IMM cycle's result ``res`` (model 0 static) select and weigh the points, their
     windows' gradient matrices ``tensor`` (L, 3) take the along-edge part out
-    (:func:`along_edge_covariance`); ``S_odo`` (3, 3) is the step's per-step noise.
+    (:func:`along_edge_covariance`); ``S_odo`` (3, 3) is the step's per-step noise. With
+    ``trans_scale_source: floor`` the points do not measure the translation factor; ``floor_reading``
+    ``(delta, var)`` (:meth:`probdet.detectors.frontend.FrontEnd.floor_step_error`: the true translation
+    ``1 + delta`` times the odometry's, of variance ``var``) does, as a direct measurement of ``c_t``.
     """
     walk = np.array([params.scale_walk, params.scale_walk, params.yaw_bias_walk]) * (_prior_sigmas(params) > 0)
     C = factors.C + np.diag(walk * walk) * dt
+    c, C, frames = _points_update(factors, params, motion, dt, C, points_m, p_moving, age_s, measured, res, S_odo,
+                                  camera, tensor)  # fmt: skip
+    if floor_reading is not None and params.trans_scale_source == "floor" and params.trans_scale_sigma > 0:
+        c, C = _floor_update(c, C, floor_reading, params.scale_frame_huber)
+    return EgoFactors(c, C, frames)
+
+
+def _floor_update(
+    c: np.ndarray, C: np.ndarray, reading: tuple[float, float], huber: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """A scalar Kalman update of ``c_t`` by the floor's reading ``(delta, var)``: ``c_t`` measured as ``1 + delta``
+    with variance ``var``, the innovation Huber-bounded at ``huber`` [sigma] by inflating ``var``."""
+    delta, var = (float(v) for v in reading)
+    if not (np.isfinite(delta) and np.isfinite(var) and var > 0):
+        return c, C
+    nu = 1.0 + delta - c[0]
+    s = C[0, 0] + var
+    d = abs(nu) / np.sqrt(s)
+    if d > huber:
+        var *= d / huber
+        s = C[0, 0] + var
+    K = C[:, 0] / s
+    c_new = c + K * nu
+    C_new = C - np.outer(K, C[0, :])
+    return c_new, 0.5 * (C_new + C_new.T)
+
+
+def _points_update(
+    factors: EgoFactors,
+    params: EgoScale,
+    motion: np.ndarray,
+    dt: float,
+    C: np.ndarray,
+    points_m: np.ndarray,
+    p_moving: np.ndarray,
+    age_s: np.ndarray,
+    measured: np.ndarray,
+    res: IMMUpdateResult,
+    S_odo: np.ndarray,
+    camera: HyperbolicMirror,
+    tensor: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """:func:`update_factors`' update from the static points, after the random walk (``C``)."""
     c = factors.c
     use = measured & (p_moving <= params.scale_max_moving) & (age_s > 0.0)
     if np.count_nonzero(use) < params.scale_min_points:
-        return EgoFactors(c, C, factors.frames)
+        return c, C, factors.frames
     D = observed_design(motion, dt, params)
     if not np.any(D):
-        return EgoFactors(c, C, factors.frames)
+        return c, C, factors.frames
     pts = points_m[use]
     used = corrected_motion(factors, motion)
     _, G = eq12_jacobians(pts, used)
@@ -224,7 +273,7 @@ def update_factors(
         S = S + along_edge_covariance(camera, pts, tensor[use], params.scale_edge_px)
     fit = frame_step_error(pts, res.y[use, 0], S, used, params.scale_huber, params.scale_tukey)
     if fit is None:
-        return EgoFactors(c, C, factors.frames)
+        return c, C, factors.frames
     # the measured true step used + dm less its prediction D(motion) c = used (the columns left out of D
     # do not change the prediction): the innovation is the fitted step error
     nu, Cdm = fit
@@ -238,7 +287,7 @@ def update_factors(
     c_new = c + K @ nu
     IKD = np.eye(3) - K @ D
     C_new = IKD @ C @ IKD.T + K @ N @ K.T  # Joseph form
-    return EgoFactors(c_new, 0.5 * (C_new + C_new.T), factors.frames + 1)
+    return c_new, 0.5 * (C_new + C_new.T), factors.frames + 1
 
 
 def point_translation_factors(

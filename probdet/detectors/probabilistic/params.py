@@ -235,9 +235,17 @@ class EgoScale:
     scale_edge_px: float = 10.0  # along-edge 1-sigma of a window on an edge, per unit of e/(1-e) [px]; 0: none
     scale_min_speed: float = 0.1  # slowest step whose translation scale is observed [m/s]
     scale_min_turn_rate: float = 0.1  # slowest turn whose rotation scale is observed [rad/s]
+    # what measures the translation factor: the static points ("points"; their edges above the floor read it
+    # long), or the floor's own texture before the boundary ("floor": parallax.floor_translation_error over
+    # a baseline of at least trans_floor_baseline_m, from the front end's kept frames)
+    trans_scale_source: Literal["points", "floor"] = "points"
+    trans_floor_baseline_m: float = 0.03  # shortest baseline of the floor's reading (shorter ones read short) [m]
 
     def __post_init__(self) -> None:
+        if self.trans_scale_source not in ("points", "floor"):
+            raise InputError(f"trans_scale_source={self.trans_scale_source!r} must be 'points' or 'floor'")
         _positive(self, "scale_huber", "scale_tukey", "scale_frame_huber")
+        _non_negative(self, "trans_floor_baseline_m")
         _non_negative(self, "trans_scale_sigma", "rot_scale_sigma", "yaw_bias_sigma", "scale_walk", "yaw_bias_walk")
         _non_negative(self, "scale_edge_px", "scale_min_speed", "scale_min_turn_rate")
         if not 0 < self.scale_max_moving < 1:
