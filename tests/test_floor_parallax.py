@@ -17,7 +17,7 @@ from probdet._jit import numba_available
 from probdet.detectors.base import Frame
 from probdet.detectors.frontend import FrontEnd
 from probdet.errors import InputError
-from probdet.floor import FloorMotion, FloorParams, FreeSpace, RayGrid, floor_motion_nonfloor, parallax
+from probdet.floor import FloorMotion, FloorParams, FreeSpace, RayGrid, floor_motion_nonfloor, floor_scale, parallax
 from probdet.odometry import relative_motion
 from probdet.tracking import to_gray
 
@@ -373,7 +373,7 @@ def test_the_floor_reads_the_translation_scale_of_the_step(camera, rng, true_sca
     img0, img1 = _render(camera, POSE0, rng=rng), _render(camera, POSE0 + moved, rng=rng)
     grid = RayGrid.build(camera, n_rays=360)
     until = np.full(len(grid.angle_rad), grid.radius_px.size)
-    delta, var = parallax.floor_translation_error(
+    delta, var = floor_scale.floor_translation_error(
         FloorMotion.build(camera, grid), camera, grid, to_gray(img0), to_gray(img1),
         relative_motion(POSE0, POSE0 + reported), until, threshold=GATE, sample_step=2,
     )  # fmt: skip
@@ -388,7 +388,7 @@ def test_a_floor_without_texture_or_a_step_without_translation_reads_nothing(cam
     plain = np.full((int(round(2 * camera.cy)), int(round(2 * camera.cx))), 128, dtype=np.uint8)
     noisy = [np.clip(plain + rng.normal(0.0, 1.5, plain.shape), 0, 255).astype(np.uint8) for _ in range(2)]
     step = relative_motion(POSE0, np.array([0.03, 0.0, 0.0]))
-    assert parallax.floor_translation_error(fm, camera, grid, *noisy, step, until, threshold=GATE) is None
+    assert floor_scale.floor_translation_error(fm, camera, grid, *noisy, step, until, threshold=GATE) is None
     img = to_gray(_render(camera, POSE0, rng=rng))
     turn = relative_motion(POSE0, np.array([0.0, 0.0, 0.05]))
-    assert parallax.floor_translation_error(fm, camera, grid, img, img, turn, until, threshold=GATE) is None
+    assert floor_scale.floor_translation_error(fm, camera, grid, img, img, turn, until, threshold=GATE) is None

@@ -31,10 +31,10 @@ from probdet.floor import (
     clipped_runs_off_floor,
     first_runs,
     floor_motion_nonfloor,
-    floor_translation_error,
     free_space_pixels,
     lit_floor_distance,
     scan_boundary,
+    span_translation_error,
     ward_floor_colours,
     window_rays,
 )
@@ -88,7 +88,6 @@ def circular_range_min(values: np.ndarray, start: np.ndarray, length: np.ndarray
 
 
 _GAIN_UNIT = 3e-3  # a global gain this close to 1 leaves the frame as it is (as the tracker's, gain.py)
-_FLOOR_SCALE_MARGIN = 4  # samples kept clear of a ray's boundary when the floor reads the translation [1]
 
 
 class FrontEnd:
@@ -333,48 +332,17 @@ class FrontEnd:
         return dist, *self._within_margins(b)
 
     def floor_step_error(self, baseline_m: float) -> tuple[float, float] | None:
-        """The odometry's translation error up to the last frame, read from the floor's own texture.
-
-        Over the shortest span of kept frames whose odometry translation is at least ``baseline_m`` [m]
-        (shorter spans move the floor by a fraction of a pixel and read short), the floor samples before
-        each ray's boundary in the last frame are fitted (:func:`probdet.floor.floor_translation_error`).
-        Returns ``(delta, var)``: the true translation is ``1 + delta`` times the odometry's, ``var`` [1^2]
-        its variance times the span's number of steps (consecutive readings share all but one); None when
-        no span is long enough, the floor-motion test is off, or the floor has no texture to read.
-        """
-        if self._floor_motion is None or len(self.records) < 2:
+        """The odometry's translation error up to the last frame, read from the floor's own texture over the
+        kept frames (:func:`probdet.floor.span_translation_error`, ``baseline_m`` [m]): ``(delta, var)``, the true
+        translation ``1 + delta`` times the odometry's; None without the floor-motion test or a long enough span."""
+        if self._floor_motion is None or not self.records:
             return None
         cur = self.records[-1]
-        for k in range(2, len(self.records) + 1):
-            old = self.records[-k]
-            motion = relative_motion(old.pose, cur.pose)
-            if np.hypot(motion[0], motion[1]) >= baseline_m:
-                break
-        else:
-            return None
-        gains = [r.step_gain for r in list(self.records)[-k + 1 :]]
-        gain = float(np.prod([g if np.isfinite(g) and g > 0 else 1.0 for g in gains]))
-        radius = np.hypot(cur.boundary_uv[:, 0] - self.camera.cx, cur.boundary_uv[:, 1] - self.camera.cy)
-        S = self.grid.radius_px.size
-        until = np.where(cur.found, np.searchsorted(self.grid.radius_px, np.nan_to_num(radius, nan=np.inf)), S)
-        # clear of the boundary by a few pixels: a sample beside it interpolates the object's edge, which
-        # stands above the floor and moves with it, not with the floor
-        until = np.where(cur.found, np.maximum(until - _FLOOR_SCALE_MARGIN, 0), until)
-        read = floor_translation_error(
-            self._floor_motion,
-            self.camera,
-            self.grid,
-            old.gray,
-            cur.gray,
-            motion,
-            until,
-            threshold=self._motion_gate,
-            align_px=self.params.motion_align_px,
-            align_frac=self.params.motion_align_frac,
-            gain=gain,
-            sample_step=2,
-        )
-        return None if read is None else (read[0], read[1] * (k - 1))
+        return span_translation_error(
+            self._floor_motion, self.camera, self.grid, [(r.pose, r.gray, r.step_gain) for r in self.records],
+            cur.boundary_uv, cur.found, baseline_m=baseline_m, threshold=self._motion_gate,
+            align_px=self.params.motion_align_px, align_frac=self.params.motion_align_frac,
+        )  # fmt: skip
 
     def _at_learnt_light(self, image: np.ndarray, step_gain: float) -> np.ndarray:
         """``image`` divided by the global gain since the floor was learnt (``params.follow_gain``), else itself.

@@ -15,6 +15,7 @@
 from probdet.floor.boundary import Boundary, RayGrid, first_runs, scan_boundary, window_rays
 from probdet.floor.colours import FloorColours, FloorDistanceTable, floor_distance, ward_floor_colours
 from probdet.floor.floor_params import FloorParams
+from probdet.floor.floor_scale import floor_translation_error, span_translation_error
 from probdet.floor.free_space import FreeSpace, free_space_pixels
 from probdet.floor.lighting import (
     FloorLight,
@@ -23,7 +24,7 @@ from probdet.floor.lighting import (
     clipped_within_floor,
     lit_floor_distance,
 )
-from probdet.floor.parallax import FloorMotion, floor_motion_nonfloor, floor_translation_error
+from probdet.floor.parallax import FloorMotion, floor_motion_nonfloor
 
 __all__ = [
     "FloorColours",
@@ -46,4 +47,5 @@ __all__ = [
     "FloorMotion",
     "floor_motion_nonfloor",
     "floor_translation_error",
+    "span_translation_error",
 ]
