@@ -25,10 +25,9 @@ import yaml
 
 import probdet.detectors.probabilistic.detector as detector_mod
 from probdet.detectors.base import Frame, make_detector
-from probdet.detectors.probabilistic.ego_scale import along_edge_covariance, corrected_motion, point_translation_factors
+from probdet.detectors.probabilistic.ego_scale import calibration_points, point_translation_factors
 from probdet.errors import InputError
 from probdet.io.sequence import read_sequence
-from probdet.odometry import eq12_jacobians
 
 EDGES_M = (0.0, 1.5, 2.5, 4.0, np.inf)
 FACTORS = {"ego_scale": True, "trans_scale_sigma": 0.05, "yaw_bias_sigma": 0.05}
@@ -50,15 +49,12 @@ def main(argv: list[str] | None = None) -> int:
     per_frame: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # (range, factor, information) per frame
 
     def reading(factors, ego, motion, dt, points_m, p_moving, age_s, measured, res, S_odo, camera, tensor, *floor):
-        use = measured & (p_moving <= ego.scale_max_moving) & (age_s > 0.0)
-        if np.count_nonzero(use) >= ego.scale_min_points and np.hypot(motion[0], motion[1]) > 0.0:
-            pts = points_m[use]
-            used = corrected_motion(factors, motion)
-            _, G = eq12_jacobians(pts, used)
-            S = res.S[use, 0] - G @ S_odo @ G.transpose(0, 2, 1)
-            if ego.scale_edge_px > 0:
-                S = S + along_edge_covariance(camera, pts, tensor[use], ego.scale_edge_px)
-            f, info = point_translation_factors(res.y[use, 0], S, used, float(factors.c[0]))
+        points = calibration_points(
+            factors, ego, motion, points_m, p_moving, age_s, measured, res, S_odo, camera, tensor
+        )
+        if points is not None and np.hypot(motion[0], motion[1]) > 0.0:
+            pts, y, S, used = points
+            f, info = point_translation_factors(y, S, used, float(factors.c[0]))
             per_frame.append((np.hypot(pts[:, 0], pts[:, 1]), f, info))
         return real(factors, ego, motion, dt, points_m, p_moving, age_s, measured, res, S_odo, camera, tensor, *floor)
 

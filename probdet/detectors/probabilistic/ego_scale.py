@@ -56,6 +56,7 @@ __all__ = [
     "along_edge_covariance",
     "update_factors",
     "point_translation_factors",
+    "calibration_points",
 ]
 
 _PRIOR = np.array([1.0, 1.0, 0.0])  # (c_t, c_r, beta): the odometry taken as it reports
@@ -259,19 +260,16 @@ def _points_update(
 ) -> tuple[np.ndarray, np.ndarray, int]:
     """:func:`update_factors`' update from the static points, after the random walk (``C``)."""
     c = factors.c
-    use = measured & (p_moving <= params.scale_max_moving) & (age_s > 0.0)
-    if np.count_nonzero(use) < params.scale_min_points:
-        return c, C, factors.frames
     D = observed_design(motion, dt, params)
-    if not np.any(D):
+    if not np.any(D):  # no factor observed on this step: the points are not even selected
         return c, C, factors.frames
-    pts = points_m[use]
-    used = corrected_motion(factors, motion)
-    _, G = eq12_jacobians(pts, used)
-    S = res.S[use, 0] - G @ S_odo @ G.transpose(0, 2, 1)  # the point's own noise, without the shared step noise
-    if params.scale_edge_px > 0:
-        S = S + along_edge_covariance(camera, pts, tensor[use], params.scale_edge_px)
-    fit = frame_step_error(pts, res.y[use, 0], S, used, params.scale_huber, params.scale_tukey)
+    points = calibration_points(
+        factors, params, motion, points_m, p_moving, age_s, measured, res, S_odo, camera, tensor
+    )
+    if points is None:
+        return c, C, factors.frames
+    pts, y, S, used = points
+    fit = frame_step_error(pts, y, S, used, params.scale_huber, params.scale_tukey)
     if fit is None:
         return c, C, factors.frames
     # the measured true step used + dm less its prediction D(motion) c = used (the columns left out of D
@@ -288,6 +286,35 @@ def _points_update(
     IKD = np.eye(3) - K @ D
     C_new = IKD @ C @ IKD.T + K @ N @ K.T  # Joseph form
     return c_new, 0.5 * (C_new + C_new.T), factors.frames + 1
+
+
+def calibration_points(
+    factors: EgoFactors,
+    params: EgoScale,
+    motion: np.ndarray,
+    points_m: np.ndarray,
+    p_moving: np.ndarray,
+    age_s: np.ndarray,
+    measured: np.ndarray,
+    res: IMMUpdateResult,
+    S_odo: np.ndarray,
+    camera: HyperbolicMirror,
+    tensor: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+    """The points that calibrate the factors this frame (:func:`update_factors`' arguments): their previous
+    positions (N, 2) [m], static-model innovations (N, 2) [m], covariances without the shared odometry term and
+    with the along-edge part (N, 2, 2) [m^2], and the step (3,) they were predicted with; None when fewer than
+    ``scale_min_points`` are measured, confidently static and older than one frame."""
+    use = measured & (p_moving <= params.scale_max_moving) & (age_s > 0.0)
+    if np.count_nonzero(use) < params.scale_min_points:
+        return None
+    pts = points_m[use]
+    used = corrected_motion(factors, motion)
+    _, G = eq12_jacobians(pts, used)
+    S = res.S[use, 0] - G @ S_odo @ G.transpose(0, 2, 1)  # the point's own noise, without the shared step noise
+    if params.scale_edge_px > 0:
+        S = S + along_edge_covariance(camera, pts, tensor[use], params.scale_edge_px)
+    return pts, res.y[use, 0], S, used
 
 
 def point_translation_factors(
