@@ -159,6 +159,39 @@ def test_distance_codes_agree_with_eq9_to_one_step(rng):
     np.testing.assert_allclose(table.lookup(px), exact_cell, rtol=2e-3, atol=2e-3)  # float16 table
 
 
+@pytest.mark.parametrize("shift", [1, 2])
+def test_a_lazy_table_fills_the_blocks_it_meets_with_the_eager_values(rng, shift):
+    from probdet.floor import FloorDistanceTable
+    from probdet.floor.lighting import FloorLight, lit_floor_distance
+
+    fc = _two_colour_floor()
+    light = FloorLight(lit_floor=True)
+
+    def lit(c, f):
+        return lit_floor_distance(c, f, light, sigma_start=4.0)
+
+    eager = FloorDistanceTable.build(fc, shift=shift, d_max=8.0, distance=lit)
+    lazy = FloorDistanceTable.build_lazy(fc, shift=shift, d_max=8.0, distance=lit)
+    assert not lazy.known.any()
+    one = np.array([[200, 3, 77]], dtype=np.uint8)
+    lazy.lookup(one)
+    # one colour fills its block of 8^3 cells, the block whose cells share the colour's top bits
+    filled = np.flatnonzero(lazy.known)
+    assert filled.size == 512
+    bits = 8 - shift
+    q = np.stack([filled >> (2 * bits), (filled >> bits) & ((1 << bits) - 1), filled & ((1 << bits) - 1)], axis=1)
+    np.testing.assert_array_equal(q >> 3, np.broadcast_to((one[0].astype(int) >> shift) >> 3, q.shape))
+    px = rng.integers(0, 256, size=(300, 3)).astype(np.uint8)
+    packed = np.concatenate([px, np.zeros((len(px), 1), np.uint8)], axis=1).view("<u4")[:, 0]
+    np.testing.assert_array_equal(lazy.code_lookup_packed(packed), eager.code_lookup_packed(packed))
+    np.testing.assert_array_equal(lazy.lookup(px), eager.lookup(px))
+    assert 0 < lazy.known.mean() < 1
+    lazy.complete()  # every cell as the eager build has it, bit for bit
+    assert lazy.known.all()
+    np.testing.assert_array_equal(lazy.codes, eager.codes)
+    np.testing.assert_array_equal(lazy.table, eager.table)
+
+
 def test_threshold_codes_refuse_nan():
     from probdet.floor import FloorDistanceTable
 
@@ -167,6 +200,8 @@ def test_threshold_codes_refuse_nan():
         table.threshold_codes(np.array([3.0, np.nan]))
     with pytest.raises(InputError, match="d_max"):
         FloorDistanceTable.build(_two_colour_floor(), d_max=0.0)
+    with pytest.raises(InputError, match="shift"):
+        FloorDistanceTable.build_lazy(_two_colour_floor(), shift=5)
 
 
 def test_packed_samples_are_the_colour_samples(camera, rng):

@@ -182,10 +182,10 @@ class FrontEnd:
             sigma_ref=self.max_sigma,
         )
         if self.light is None:
-            self.table = FloorDistanceTable.build(self.colours, d_max=2.0 * self.max_sigma)
+            self.table = FloorDistanceTable.build_lazy(self.colours, d_max=2.0 * self.max_sigma)
         else:
             light = self.light
-            self.table = FloorDistanceTable.build(
+            self.table = FloorDistanceTable.build_lazy(
                 self.colours,
                 d_max=2.0 * self.max_sigma,
                 distance=lambda c, fc: lit_floor_distance(c, fc, light, sigma_start=self.max_sigma),

@@ -241,7 +241,10 @@ def _whitening(colours: FloorColours) -> tuple[np.ndarray, np.ndarray]:
     return W, b
 
 
-@dataclass(frozen=True, slots=True)
+_BLOCK_BITS = 3  # a lazily filled table computes blocks of 8 x 8 x 8 cells at once
+
+
+@dataclass(slots=True)
 class FloorDistanceTable:
     """Eq. 9's distance tabulated over the 8-bit colour cube, for per-frame lookup.
 
@@ -253,12 +256,19 @@ class FloorDistanceTable:
     :meth:`threshold_codes` of a threshold sigma says "distance >= sigma" to within one step
     (default 1/16 for distances up to 16; everything beyond the largest code is non-floor for
     every threshold below it).
+
+    :meth:`build` fills every cell; :meth:`build_lazy` fills a block of 8^3 cells the first time a
+    lookup meets one of its colours (a frame's colours occupy a few percent of the cube, and the
+    distance under other light costs some microseconds a cell per floor colour). Each cell holds
+    the same value either way: the distance of its centre.
     """
 
     table: np.ndarray  # (2 ** (3 * (8 - shift)),) float16
     shift: int
     codes: np.ndarray  # same cells, uint8 codes of the distance
     code_scale: float  # codes per unit of eq. 9's distance
+    known: np.ndarray | None = None  # (cells,) bool: which cells are filled (None: all, the eager build)
+    fill: Callable[[np.ndarray], np.ndarray] | None = None  # the cells' centres (N, 3) float32 to distances (N,)
 
     @classmethod
     def build(
@@ -276,10 +286,7 @@ class FloorDistanceTable:
         colours (N, 3) and the floor colours to distances (N,)), e.g. that of the floor under
         other light (:func:`probdet.floor.lit_floor_distance`).
         """
-        if not 0 <= shift <= 4:
-            raise InputError(f"shift={shift} must be in 0..4")
-        if not (np.isfinite(d_max) and d_max > 0):
-            raise InputError(f"d_max={d_max} must be a positive number")
+        _check_table_args(shift, d_max)
         n = 256 >> shift
         centres = np.arange(n, dtype=np.float32) * (1 << shift) + 0.5 * ((1 << shift) - 1)
         b, c = np.meshgrid(centres, centres, indexing="ij")
@@ -293,6 +300,57 @@ class FloorDistanceTable:
             table[i] = d
             codes[i] = np.minimum(np.floor(d * scale), 255.0)
         return cls(table=table.ravel(), shift=shift, codes=codes.ravel(), code_scale=scale)
+
+    @classmethod
+    def build_lazy(
+        cls,
+        colours: FloorColours,
+        *,
+        shift: int = 1,
+        d_max: float = 16.0,
+        distance: Callable[[np.ndarray, FloorColours], np.ndarray] = floor_distance,
+    ) -> FloorDistanceTable:
+        """The table of :meth:`build` (the same arguments), its cells filled block by block as lookups meet them."""
+        _check_table_args(shift, d_max)
+        cells = 1 << (3 * (8 - shift))
+        return cls(
+            table=np.zeros(cells, dtype=np.float16),
+            shift=shift,
+            codes=np.zeros(cells, dtype=np.uint8),
+            code_scale=255.0 / d_max,
+            known=np.zeros(cells, dtype=bool),
+            fill=lambda centres: distance(centres, colours),
+        )
+
+    def complete(self) -> FloorDistanceTable:
+        """This table with every cell filled (``table`` and ``codes`` whole); returns ``self``."""
+        if self.known is not None:
+            self._ensure(np.flatnonzero(~self.known))
+        return self
+
+    def _ensure(self, idx: np.ndarray) -> None:
+        """Fill the blocks of the cells ``idx`` (any shape, int) that are not filled yet."""
+        known = self.known
+        if known is None or self.fill is None:
+            return
+        met = np.take(known, idx)
+        if met.all():  # after the first frames, nearly every frame
+            return
+        missing = idx[~met]
+        bits = 8 - self.shift
+        hi, mask = bits - _BLOCK_BITS, (1 << bits) - 1
+        q = np.stack([missing >> (2 * bits), (missing >> bits) & mask, missing & mask], axis=-1) >> _BLOCK_BITS
+        blocks = np.unique((q[:, 0] << (2 * hi)) | (q[:, 1] << hi) | q[:, 2])  # (B,) block numbers
+        origin = np.stack([blocks >> (2 * hi), (blocks >> hi) & ((1 << hi) - 1), blocks & ((1 << hi) - 1)], axis=-1)
+        o = np.arange(1 << _BLOCK_BITS)
+        offsets = np.stack(np.meshgrid(o, o, o, indexing="ij"), axis=-1).reshape(-1, 3)  # (512, 3)
+        qc = ((origin[:, None, :] << _BLOCK_BITS) + offsets[None]).reshape(-1, 3)  # (B * 512, 3) cell coordinates
+        cells = (qc[:, 0] << (2 * bits)) | (qc[:, 1] << bits) | qc[:, 2]
+        centres = qc.astype(np.float32) * (1 << self.shift) + 0.5 * ((1 << self.shift) - 1)  # as build()'s
+        d = self.fill(centres)
+        self.table[cells] = d
+        self.codes[cells] = np.minimum(np.floor(d * self.code_scale), 255.0)
+        known[cells] = True
 
     def index(self, pixels: np.ndarray) -> np.ndarray:
         """Cell index (...,) int32 of uint8 colours of shape (..., 3)."""
@@ -317,11 +375,15 @@ class FloorDistanceTable:
 
     def lookup(self, pixels: np.ndarray) -> np.ndarray:
         """Distance of uint8 colours of shape (..., 3), same leading shape, float32."""
-        return np.take(self.table, self.index(pixels)).astype(np.float32)
+        idx = self.index(pixels)
+        self._ensure(idx)
+        return np.take(self.table, idx).astype(np.float32)
 
     def code_lookup_packed(self, packed: np.ndarray) -> np.ndarray:
         """uint8 distance codes of packed colours (see :meth:`index_packed`), same shape."""
-        return np.take(self.codes, self.index_packed(packed))
+        idx = self.index_packed(packed)
+        self._ensure(idx)
+        return np.take(self.codes, idx)
 
     def threshold_codes(self, sigma: np.ndarray | float) -> np.ndarray:
         """uint8 codes c with ``code >= c`` equivalent to ``distance >= sigma`` to one code step.
@@ -332,3 +394,10 @@ class FloorDistanceTable:
         if not np.isfinite(c).all():
             raise InputError("floor thresholds sigma must be finite")
         return np.clip(c, 0.0, 255.0).astype(np.uint8)
+
+
+def _check_table_args(shift: int, d_max: float) -> None:
+    if not 0 <= shift <= 4:
+        raise InputError(f"shift={shift} must be in 0..4")
+    if not (np.isfinite(d_max) and d_max > 0):
+        raise InputError(f"d_max={d_max} must be a positive number")
