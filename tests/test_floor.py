@@ -171,7 +171,7 @@ def test_a_lazy_table_fills_the_blocks_it_meets_with_the_eager_values(rng, shift
         return lit_floor_distance(c, f, light, sigma_start=4.0)
 
     eager = FloorDistanceTable.build(fc, shift=shift, d_max=8.0, distance=lit)
-    lazy = FloorDistanceTable.build_lazy(fc, shift=shift, d_max=8.0, distance=lit)
+    lazy = FloorDistanceTable.build(fc, shift=shift, d_max=8.0, distance=lit, lazy=True)
     assert not lazy.known.any()
     one = np.array([[200, 3, 77]], dtype=np.uint8)
     lazy.lookup(one)
@@ -201,7 +201,7 @@ def test_threshold_codes_refuse_nan():
     with pytest.raises(InputError, match="d_max"):
         FloorDistanceTable.build(_two_colour_floor(), d_max=0.0)
     with pytest.raises(InputError, match="shift"):
-        FloorDistanceTable.build_lazy(_two_colour_floor(), shift=5)
+        FloorDistanceTable.build(_two_colour_floor(), shift=5, lazy=True)
 
 
 def test_packed_samples_are_the_colour_samples(camera, rng):

@@ -51,7 +51,7 @@ def main() -> None:
             t0 = time.perf_counter()
             full = FloorDistanceTable.build(colours, d_max=d_max, **kw)
             whole.append(time.perf_counter() - t0)
-            lazy = FloorDistanceTable.build_lazy(colours, d_max=d_max, **kw)
+            lazy = FloorDistanceTable.build(colours, d_max=d_max, lazy=True, **kw)
             frame_s, eager_s = [], []
             for p in packed:
                 t0 = time.perf_counter()

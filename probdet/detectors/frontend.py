@@ -182,12 +182,13 @@ class FrontEnd:
             sigma_ref=self.max_sigma,
         )
         if self.light is None:
-            self.table = FloorDistanceTable.build_lazy(self.colours, d_max=2.0 * self.max_sigma)
+            self.table = FloorDistanceTable.build(self.colours, d_max=2.0 * self.max_sigma, lazy=True)
         else:
             light = self.light
-            self.table = FloorDistanceTable.build_lazy(
+            self.table = FloorDistanceTable.build(
                 self.colours,
                 d_max=2.0 * self.max_sigma,
+                lazy=True,
                 distance=lambda c, fc: lit_floor_distance(c, fc, light, sigma_start=self.max_sigma),
             )
         return self.colours

@@ -257,7 +257,7 @@ class FloorDistanceTable:
     (default 1/16 for distances up to 16; everything beyond the largest code is non-floor for
     every threshold below it).
 
-    :meth:`build` fills every cell; :meth:`build_lazy` fills a block of 8^3 cells the first time a
+    :meth:`build` fills every cell; with ``lazy=True`` it fills a block of 8^3 cells the first time a
     lookup meets one of its colours (a frame's colours occupy a few percent of the cube, and the
     distance under other light costs some microseconds a cell per floor colour). Each cell holds
     the same value either way: the distance of its centre.
@@ -278,15 +278,30 @@ class FloorDistanceTable:
         shift: int = 1,
         d_max: float = 16.0,
         distance: Callable[[np.ndarray, FloorColours], np.ndarray] = floor_distance,
+        lazy: bool = False,
     ) -> FloorDistanceTable:
         """Tabulate :func:`floor_distance` of ``colours`` at the cell centres.
 
         ``d_max`` is the distance of the largest code (255) [1]: make it at least the largest
         threshold the scan will use. ``distance`` replaces eq. 9's distance (the same signature:
         colours (N, 3) and the floor colours to distances (N,)), e.g. that of the floor under
-        other light (:func:`probdet.floor.lit_floor_distance`).
+        other light (:func:`probdet.floor.lit_floor_distance`). ``lazy``: fill nothing now, each block
+        of cells the first time a lookup meets it (:meth:`complete` fills the rest).
         """
-        _check_table_args(shift, d_max)
+        if not 0 <= shift <= 4:
+            raise InputError(f"shift={shift} must be in 0..4")
+        if not (np.isfinite(d_max) and d_max > 0):
+            raise InputError(f"d_max={d_max} must be a positive number")
+        if lazy:
+            cells = 1 << (3 * (8 - shift))
+            return cls(
+                table=np.zeros(cells, dtype=np.float16),
+                shift=shift,
+                codes=np.zeros(cells, dtype=np.uint8),
+                code_scale=255.0 / d_max,
+                known=np.zeros(cells, dtype=bool),
+                fill=lambda centres: distance(centres, colours),
+            )
         n = 256 >> shift
         centres = np.arange(n, dtype=np.float32) * (1 << shift) + 0.5 * ((1 << shift) - 1)
         b, c = np.meshgrid(centres, centres, indexing="ij")
@@ -300,27 +315,6 @@ class FloorDistanceTable:
             table[i] = d
             codes[i] = np.minimum(np.floor(d * scale), 255.0)
         return cls(table=table.ravel(), shift=shift, codes=codes.ravel(), code_scale=scale)
-
-    @classmethod
-    def build_lazy(
-        cls,
-        colours: FloorColours,
-        *,
-        shift: int = 1,
-        d_max: float = 16.0,
-        distance: Callable[[np.ndarray, FloorColours], np.ndarray] = floor_distance,
-    ) -> FloorDistanceTable:
-        """The table of :meth:`build` (the same arguments), its cells filled block by block as lookups meet them."""
-        _check_table_args(shift, d_max)
-        cells = 1 << (3 * (8 - shift))
-        return cls(
-            table=np.zeros(cells, dtype=np.float16),
-            shift=shift,
-            codes=np.zeros(cells, dtype=np.uint8),
-            code_scale=255.0 / d_max,
-            known=np.zeros(cells, dtype=bool),
-            fill=lambda centres: distance(centres, colours),
-        )
 
     def complete(self) -> FloorDistanceTable:
         """This table with every cell filled (``table`` and ``codes`` whole); returns ``self``."""
@@ -394,10 +388,3 @@ class FloorDistanceTable:
         if not np.isfinite(c).all():
             raise InputError("floor thresholds sigma must be finite")
         return np.clip(c, 0.0, 255.0).astype(np.uint8)
-
-
-def _check_table_args(shift: int, d_max: float) -> None:
-    if not 0 <= shift <= 4:
-        raise InputError(f"shift={shift} must be in 0..4")
-    if not (np.isfinite(d_max) and d_max > 0):
-        raise InputError(f"d_max={d_max} must be a positive number")
