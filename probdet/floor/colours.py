@@ -319,7 +319,9 @@ class FloorDistanceTable:
     def complete(self) -> FloorDistanceTable:
         """This table with every cell filled (``table`` and ``codes`` whole); returns ``self``."""
         if self.known is not None:
-            self._ensure(np.flatnonzero(~self.known))
+            step = 1 << 14  # a slab of cells at a time, as build() goes: bounded memory
+            for start in range(0, self.known.size, step):
+                self._ensure(np.arange(start, min(start + step, self.known.size)))
         return self
 
     def _ensure(self, idx: np.ndarray) -> None:
@@ -332,10 +334,9 @@ class FloorDistanceTable:
             return
         missing = idx[~met]
         bits = 8 - self.shift
-        hi, mask = bits - _BLOCK_BITS, (1 << bits) - 1
-        q = np.stack([missing >> (2 * bits), (missing >> bits) & mask, missing & mask], axis=-1) >> _BLOCK_BITS
-        blocks = np.unique((q[:, 0] << (2 * hi)) | (q[:, 1] << hi) | q[:, 2])  # (B,) block numbers
-        origin = np.stack([blocks >> (2 * hi), (blocks >> hi) & ((1 << hi) - 1), blocks & ((1 << hi) - 1)], axis=-1)
+        mask = (1 << bits) - 1
+        q = np.stack([missing >> (2 * bits), (missing >> bits) & mask, missing & mask], axis=-1).astype(np.int64)
+        origin = np.unique(q >> _BLOCK_BITS, axis=0)  # (B, 3) the blocks met, in block coordinates
         o = np.arange(1 << _BLOCK_BITS)
         offsets = np.stack(np.meshgrid(o, o, o, indexing="ij"), axis=-1).reshape(-1, 3)  # (512, 3)
         qc = ((origin[:, None, :] << _BLOCK_BITS) + offsets[None]).reshape(-1, 3)  # (B * 512, 3) cell coordinates
